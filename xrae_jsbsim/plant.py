@@ -1,0 +1,92 @@
+"""The two small interfaces every plant offers.
+
+``DerivativeModel`` is what trim and linearization need: the state derivative
+of one aircraft for a given state and controls. ``Plant`` is what the
+simulation loop needs: N aircraft stepped together at a fixed physics rate
+with controls held between control ticks.
+
+The native 6-DOF model, JSBSim and the linear model (3) all implement both, so
+trim, linearize, the MAVLink vehicles and the scenario runner never know which
+plant they drive. Arrays follow :mod:`xrae_jsbsim.states`: a state is a row of
+12 (``STATE_NAMES``), controls a row of 4 (``CONTROL_NAMES``).
+"""
+
+from __future__ import annotations
+
+from typing import Protocol, runtime_checkable
+
+import numpy as np
+
+__all__ = ["DerivativeModel", "Plant"]
+
+
+@runtime_checkable
+class DerivativeModel(Protocol):
+    """State derivative of one aircraft, without wind."""
+
+    #: Short name of the plant ("native", "jsbsim", "linear").
+    name: str
+
+    def derivatives(self, state: np.ndarray, controls: np.ndarray) -> np.ndarray:
+        """Return d(state)/dt, shape (12,), for ``state`` (12,) and ``controls`` (4,).
+
+        Controls are applied as given (no saturation), so that finite
+        differences can straddle a limit. The Euler-angle and position rows
+        are the kinematic rates [rad/s, m/s].
+        """
+        ...
+
+
+@runtime_checkable
+class Plant(Protocol):
+    """N aircraft integrated together at ``physics_hz``."""
+
+    name: str
+    #: Number of aircraft.
+    n_aircraft: int
+    #: Physics (integration) rate [Hz].
+    physics_hz: float
+
+    @property
+    def time_s(self) -> float:
+        """Simulation time [s]."""
+        ...
+
+    def states(self) -> np.ndarray:
+        """Return a copy of the full states, shape (N, 12)."""
+        ...
+
+    def airspeeds_mps(self) -> np.ndarray:
+        """Return the true airspeed of each aircraft [m/s], shape (N,)."""
+        ...
+
+    def set_controls(self, controls: np.ndarray) -> None:
+        """Command the controls (N, 4); held until the next call.
+
+        The plant saturates them at the aircraft's limits; see
+        :meth:`applied_controls` and :meth:`saturated`.
+        """
+        ...
+
+    def applied_controls(self) -> np.ndarray:
+        """Return the controls actually applied after saturation, shape (N, 4)."""
+        ...
+
+    def saturated(self) -> np.ndarray:
+        """Return which commanded controls hit a limit, boolean, shape (N, 4)."""
+        ...
+
+    def step(self, n_steps: int = 1) -> None:
+        """Advance ``n_steps`` physics steps of 1 / physics_hz each."""
+        ...
+
+    def apply_w_impulse(self, index: int, delta_w_mps: float) -> None:
+        """Add ``delta_w_mps`` to aircraft ``index``'s body w at once (momentum kick)."""
+        ...
+
+    def set_wind_ned(self, wind_ned_mps: np.ndarray) -> None:
+        """Set the wind at each aircraft, NED components [m/s], shape (N, 3).
+
+        Positive down component is a sinking air mass.
+        """
+        ...
