@@ -1,0 +1,333 @@
+"""The linear longitudinal plant: N aircraft flying model (3) about a trim point.
+
+Each aircraft's longitudinal deviation ``x = [u, w, q, theta]`` from the
+operating point obeys ``x_dot = A x_air + B (c - c0)``, where ``x_air`` is
+``x`` with the wind's body components removed from ``u`` and ``w`` (the
+aerodynamic columns of ``A`` act on the air-relative velocity), ``c`` are the
+applied (saturated) controls and ``c0`` the trim controls. Height and north
+position come from the linearized kinematics about level flight at pitch
+``theta0`` (= alpha0):
+
+    h_dot = sin(theta0) u - cos(theta0) w + V0 theta
+    n_dot = V0 + cos(theta0) u + sin(theta0) w
+
+(the theta term of ``n_dot`` vanishes at level trim). Inputs are held
+between physics steps, so the six states are advanced exactly with the
+zero-order-hold transition matrix ``expm`` of the augmented system; the step
+costs one small matrix product for all aircraft together. Lateral states
+(east, v, p, r, phi, psi) stay at zero. Full states are reported as
+``trim + deviation`` in the layout of :mod:`xrae_jsbsim.states`.
+
+Sign conventions are those of :mod:`xrae_jsbsim.states`: positive ``w`` is
+downward, positive elevator is trailing edge down, the wind is given in NED
+with positive down meaning sinking air.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+import scipy.linalg
+
+from controllers.paper import A_PAPER, B_PAPER, INPUTS, STATES
+from xrae_jsbsim import states as st
+from xrae_jsbsim.errors import XraeError
+from xrae_jsbsim.operating_point import OperatingPoint
+
+__all__ = [
+    "DEFAULT_ELEVATOR_LIMITS_RAD",
+    "LinearPlant",
+    "LinearPlantError",
+    "paper_operating_point",
+]
+
+#: Default elevator travel [rad]: +/- 20 deg (assumed; no published value).
+DEFAULT_ELEVATOR_LIMITS_RAD: tuple[float, float] = (-0.349, 0.349)
+#: Default aileron and rudder travel [rad] (assumed; lateral states are not simulated).
+_LATERAL_LIMITS_RAD: tuple[float, float] = (-0.349, 0.349)
+_THROTTLE_LIMITS: tuple[float, float] = (0.0, 1.0)
+
+# Columns of the 6-state deviation vector z = [u, w, q, theta, height, north].
+_ZU, _ZW, _ZQ, _ZTH, _ZH, _ZN = range(6)
+# Columns of the held input vector v = [d_elevator, d_throttle, u_wind, w_wind, 1].
+_N_INPUTS_AUG = 5
+
+
+class LinearPlantError(XraeError):
+    """The linear model or its operating point is malformed."""
+
+
+def paper_operating_point(
+    height_m: float = 100.0,
+    elevator_rad: float = 0.0,
+    throttle: float = 0.6,
+) -> OperatingPoint:
+    """Return the trim of model (3): 30 m/s, pitch from its gravity column.
+
+    ``X_theta = -g cos(theta0)`` and ``Z_theta = -g sin(theta0)`` give
+    theta0 = alpha0 = -0.0855 rad (PAPER-NOTES.md section 2). The paper does
+    not publish trim controls; the defaults (elevator 0 rad, throttle 0.6) are
+    assumptions that only shift the absolute controls the plant reports and
+    saturates, never the deviation dynamics.
+
+    Examples
+    --------
+    >>> op = paper_operating_point()
+    >>> round(op.alpha_rad, 4), op.airspeed_mps
+    (-0.0855, 30.0)
+    """
+    theta0 = float(np.arctan2(-A_PAPER[1, 3], -A_PAPER[0, 3]))
+    return OperatingPoint(
+        airspeed_mps=30.0,
+        height_m=height_m,
+        alpha_rad=theta0,
+        elevator_rad=elevator_rad,
+        throttle=throttle,
+        residual=0.0,
+        plant="linear",
+    )
+
+
+def _check_names(got: Sequence[str], want: Sequence[str], what: str) -> None:
+    if tuple(got) != tuple(want):
+        raise LinearPlantError(
+            f"linear model {what} must be {tuple(want)}, got {tuple(got)}: "
+            f"reorder the rows/columns of the model to match"
+        )
+
+
+class LinearPlant:
+    """N aircraft on a linear longitudinal model; implements ``Plant`` and ``DerivativeModel``.
+
+    Parameters
+    ----------
+    operating_point
+        Trim about which ``A`` and ``B`` were obtained.
+    n_aircraft
+        Number of aircraft.
+    physics_hz
+        Integration rate [Hz].
+    A, B
+        Longitudinal model, default (3) of the paper. Shapes (4, 4) and (4, 2).
+    state_names, input_names
+        Names of the rows of ``A`` and the columns of ``B``; must be
+        ``("u", "w", "q", "theta")`` and ``("elevator", "throttle")``.
+    elevator_limits_rad
+        Elevator travel (min, max) [rad]; throttle is limited to 0..1.
+    initial_states
+        Full states (N, 12) to start from; default every aircraft at trim.
+        Only north, height and the longitudinal columns are used.
+
+    Examples
+    --------
+    >>> plant = LinearPlant(paper_operating_point(), n_aircraft=2, physics_hz=100.0)
+    >>> plant.step(100)
+    >>> round(plant.time_s, 6), float(abs(plant.states()[:, 2] - 100.0).max()) < 1e-9
+    (1.0, True)
+    """
+
+    name = "linear"
+
+    def __init__(
+        self,
+        operating_point: OperatingPoint,
+        n_aircraft: int,
+        physics_hz: float,
+        A: np.ndarray = A_PAPER,
+        B: np.ndarray = B_PAPER,
+        state_names: Sequence[str] = STATES,
+        input_names: Sequence[str] = INPUTS,
+        elevator_limits_rad: tuple[float, float] = DEFAULT_ELEVATOR_LIMITS_RAD,
+        initial_states: np.ndarray | None = None,
+    ) -> None:
+        _check_names(state_names, STATES, "states")
+        _check_names(input_names, INPUTS, "inputs")
+        A = np.asarray(A, dtype=float)
+        B = np.asarray(B, dtype=float)
+        if A.shape != (4, 4) or B.shape != (4, 2):
+            raise LinearPlantError(f"A must be 4x4 and B 4x2, got {A.shape} and {B.shape}")
+        if not (np.isfinite(A).all() and np.isfinite(B).all()):
+            raise LinearPlantError("A and B must be finite")
+        if n_aircraft < 1:
+            raise LinearPlantError(f"n_aircraft must be at least 1, got {n_aircraft}")
+        if not physics_hz > 0:
+            raise LinearPlantError(f"physics_hz must be positive, got {physics_hz}")
+        lo, hi = elevator_limits_rad
+        if not lo < operating_point.elevator_rad < hi:
+            raise LinearPlantError(
+                f"trim elevator {operating_point.elevator_rad} rad lies outside the "
+                f"elevator limits {elevator_limits_rad}: widen the limits"
+            )
+        self.n_aircraft = int(n_aircraft)
+        self.physics_hz = float(physics_hz)
+        self.operating_point = operating_point
+        self.A = A.copy()
+        self.B = B.copy()
+        self._v0 = float(operating_point.airspeed_mps)
+        self._theta0 = float(operating_point.theta_rad)
+        self._trim = operating_point.state.copy()
+        self._trim_controls = operating_point.controls.copy()
+        # Limits in CONTROL_NAMES order: elevator, aileron, rudder, throttle.
+        lat_lo, lat_hi = _LATERAL_LIMITS_RAD
+        self._lower = np.array([lo, lat_lo, lat_lo, _THROTTLE_LIMITS[0]])
+        self._upper = np.array([hi, lat_hi, lat_hi, _THROTTLE_LIMITS[1]])
+        self._Fc, self._Gc = self._continuous()
+        self._Phi_T, self._Gamma_T = self._discretize(1.0 / self.physics_hz)
+        self._steps = 0
+        self._z = np.zeros((self.n_aircraft, 6))
+        self._v = np.zeros((self.n_aircraft, _N_INPUTS_AUG))
+        self._v[:, 4] = 1.0
+        self._commanded = np.tile(self._trim_controls, (self.n_aircraft, 1))
+        self._applied = self._commanded.copy()
+        self._wind_ned = np.zeros((self.n_aircraft, 3))
+        if initial_states is not None:
+            self._set_initial(np.asarray(initial_states, dtype=float))
+
+    # -- model ---------------------------------------------------------------
+
+    def _continuous(self) -> tuple[np.ndarray, np.ndarray]:
+        """Return (F, G) of z_dot = F z + G v for z = [u w q theta h n], v = [de dT uw ww 1]."""
+        s0, c0 = np.sin(self._theta0), np.cos(self._theta0)
+        F = np.zeros((6, 6))
+        F[:4, :4] = self.A
+        F[_ZH, [_ZU, _ZW, _ZTH]] = [s0, -c0, self._v0]
+        F[_ZN, [_ZU, _ZW]] = [c0, s0]
+        G = np.zeros((6, _N_INPUTS_AUG))
+        G[:4, :2] = self.B
+        G[:4, 2] = -self.A[:, 0]  # the aerodynamic u column acts on u - u_wind
+        G[:4, 3] = -self.A[:, 1]  # the aerodynamic w column acts on w - w_wind
+        G[_ZN, 4] = self._v0
+        return F, G
+
+    def _discretize(self, dt_s: float) -> tuple[np.ndarray, np.ndarray]:
+        """Zero-order-hold (Phi^T, Gamma^T) for row-vector states."""
+        n, m = 6, _N_INPUTS_AUG
+        M = np.zeros((n + m, n + m))
+        M[:n, :n] = self._Fc
+        M[:n, n:] = self._Gc
+        E = scipy.linalg.expm(M * dt_s)
+        return E[:n, :n].T.copy(), E[:n, n:].T.copy()
+
+    def _set_initial(self, x: np.ndarray) -> None:
+        if x.shape != (self.n_aircraft, st.N_STATES):
+            raise LinearPlantError(
+                f"initial_states must have shape ({self.n_aircraft}, {st.N_STATES}), got {x.shape}"
+            )
+        self._z[:, _ZU] = x[:, st.U] - self._trim[st.U]
+        self._z[:, _ZW] = x[:, st.W] - self._trim[st.W]
+        self._z[:, _ZQ] = x[:, st.Q]
+        self._z[:, _ZTH] = x[:, st.THETA] - self._trim[st.THETA]
+        self._z[:, _ZH] = x[:, st.HEIGHT] - self._trim[st.HEIGHT]
+        self._z[:, _ZN] = x[:, st.NORTH]
+
+    def _wind_body(self, wind_ned: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Body (u, w) wind components at the trim pitch, for wings-level flight on north."""
+        s0, c0 = np.sin(self._theta0), np.cos(self._theta0)
+        wn, wd = wind_ned[..., 0], wind_ned[..., 2]
+        return c0 * wn - s0 * wd, s0 * wn + c0 * wd
+
+    # -- DerivativeModel -------------------------------------------------------
+
+    def derivatives(self, state: np.ndarray, controls: np.ndarray) -> np.ndarray:
+        """Return d(state)/dt (12,) of the linear model, without wind and without saturation.
+
+        Lateral rows are zero; the north row includes the trim ground speed.
+        """
+        x = np.asarray(state, dtype=float)
+        c = np.asarray(controls, dtype=float)
+        z = np.array([
+            x[st.U] - self._trim[st.U],
+            x[st.W] - self._trim[st.W],
+            x[st.Q],
+            x[st.THETA] - self._trim[st.THETA],
+            x[st.HEIGHT] - self._trim[st.HEIGHT],
+            x[st.NORTH],
+        ])
+        v = np.array([
+            c[st.ELEVATOR] - self._trim_controls[st.ELEVATOR],
+            c[st.THROTTLE] - self._trim_controls[st.THROTTLE],
+            0.0, 0.0, 1.0,
+        ])
+        zd = self._Fc @ z + self._Gc @ v
+        out = np.zeros(st.N_STATES)
+        out[[st.U, st.W, st.Q, st.THETA, st.HEIGHT, st.NORTH]] = zd
+        return out
+
+    # -- Plant -----------------------------------------------------------------
+
+    @property
+    def time_s(self) -> float:
+        """Simulation time [s]."""
+        return self._steps / self.physics_hz
+
+    def states(self) -> np.ndarray:
+        """Return full states (N, 12): trim plus deviation, lateral columns zero."""
+        out = np.tile(self._trim, (self.n_aircraft, 1))
+        z = self._z
+        out[:, st.U] += z[:, _ZU]
+        out[:, st.W] += z[:, _ZW]
+        out[:, st.Q] = z[:, _ZQ]
+        out[:, st.THETA] += z[:, _ZTH]
+        out[:, st.HEIGHT] += z[:, _ZH]
+        out[:, st.NORTH] = z[:, _ZN]
+        return out
+
+    def airspeeds_mps(self) -> np.ndarray:
+        """True airspeed [m/s] (N,) from the air-relative body velocities."""
+        uw, ww = self._wind_body(self._wind_ned)
+        u_air = self._trim[st.U] + self._z[:, _ZU] - uw
+        w_air = self._trim[st.W] + self._z[:, _ZW] - ww
+        return np.hypot(u_air, w_air)
+
+    def set_controls(self, controls: np.ndarray) -> None:
+        """Command absolute controls (N, 4), ``CONTROL_NAMES`` order; saturated at the limits.
+
+        Non-finite entries are replaced by the trim value of that control.
+        """
+        c = np.array(controls, dtype=float)
+        if c.shape != (self.n_aircraft, st.N_CONTROLS):
+            raise LinearPlantError(
+                f"controls must have shape ({self.n_aircraft}, {st.N_CONTROLS}), got {c.shape}"
+            )
+        bad = ~np.isfinite(c)
+        if bad.any():
+            c[bad] = np.broadcast_to(self._trim_controls, c.shape)[bad]
+        self._commanded = c
+        self._applied = np.clip(c, self._lower, self._upper)
+        self._v[:, 0] = self._applied[:, st.ELEVATOR] - self._trim_controls[st.ELEVATOR]
+        self._v[:, 1] = self._applied[:, st.THROTTLE] - self._trim_controls[st.THROTTLE]
+
+    def applied_controls(self) -> np.ndarray:
+        """Return the applied (saturated) controls (N, 4)."""
+        return self._applied.copy()
+
+    def saturated(self) -> np.ndarray:
+        """Return which commanded controls were clipped (N, 4), boolean."""
+        return (self._commanded < self._lower) | (self._commanded > self._upper)
+
+    def step(self, n_steps: int = 1) -> None:
+        """Advance ``n_steps`` exact zero-order-hold steps of 1 / physics_hz."""
+        z = self._z
+        forced = self._v @ self._Gamma_T  # inputs are held across the steps
+        Phi_T = self._Phi_T
+        for _ in range(n_steps):
+            z = z @ Phi_T + forced
+        self._z = z
+        self._steps += n_steps
+
+    def apply_w_impulse(self, index: int, delta_w_mps: float) -> None:
+        """Add ``delta_w_mps`` [m/s] to aircraft ``index``'s body w deviation."""
+        self._z[index, _ZW] += float(delta_w_mps)
+
+    def set_wind_ned(self, wind_ned_mps: np.ndarray) -> None:
+        """Set the wind (N, 3) NED [m/s]; held until the next call."""
+        wind = np.array(wind_ned_mps, dtype=float)
+        if wind.shape != (self.n_aircraft, 3):
+            raise LinearPlantError(
+                f"wind must have shape ({self.n_aircraft}, 3), got {wind.shape}"
+            )
+        self._wind_ned = wind
+        uw, ww = self._wind_body(wind)
+        self._v[:, 2] = uw
+        self._v[:, 3] = ww
