@@ -83,7 +83,9 @@ def test_saturation_at_limits(op):
     np.testing.assert_array_equal(plant.applied_controls()[:, st.ELEVATOR], [0.3, -0.2])
     np.testing.assert_array_equal(plant.applied_controls()[:, st.THROTTLE], [1.0, op.throttle])
     sat = plant.saturated()
-    assert sat[0, st.ELEVATOR] and sat[1, st.ELEVATOR] and sat[0, st.THROTTLE]
+    assert sat[0, st.ELEVATOR]
+    assert sat[1, st.ELEVATOR]
+    assert sat[0, st.THROTTLE]
     assert not sat[1, st.THROTTLE]  # NaN became trim, not a limit
 
 
