@@ -1,0 +1,319 @@
+<?xml version="1.0"?>
+<!--
+  X-RAE1 low-speed experimental UAV: the one home of the aircraft's numbers.
+
+  Both plants of xrae-jsbsim read this file: JSBSim loads it as it is, and the
+  native 6-DOF model (xrae_jsbsim/aircraft_data.py) reads the same numbers from
+  it. Every number says where it comes from:
+
+    [paper]     model (3) of the paper (VT0 = 30 m/s), as published
+    [assumed]   a project decision (PAPER-NOTES.md), stated in the README
+    [derived]   identified from model (3) by `xrae-jsbsim identify`
+                (xrae_jsbsim/identify.py); rewritten in place by that command
+    [template]  Aerosonde small UAV, Beard & McLain, "Small Unmanned Aircraft"
+                (2012), appendix E, and its companion simulator
+
+  Sign conventions: elevator positive trailing edge down (nose down), aileron
+  positive rolls right, rudder positive yaws the nose left (the template's).
+-->
+<fdm_config name="X-RAE1" version="2.0" release="ALPHA">
+
+  <fileheader>
+    <author>xrae-jsbsim</author>
+    <filecreationdate>2026-12-14</filecreationdate>
+    <version>1</version>
+    <description>X-RAE1 longitudinal dynamics identified from the linear model (3) of
+      "LQR distributed cooperative control of a formation of low-speed experimental UAVs";
+      geometry, inertia and lateral-directional data from the Aerosonde template.</description>
+    <reference refID="1" author="(see ../shared/paper)"
+      title="LQR distributed cooperative control of a formation of low-speed experimental UAVs"
+      date="n/a"/>
+    <reference refID="2" author="R. W. Beard, T. W. McLain" title="Small Unmanned Aircraft:
+      Theory and Practice (Aerosonde parameters, appendix E)" date="2012"/>
+  </fileheader>
+
+  <!--
+    Planet: a non-rotating sphere whose gravity at the trim altitude (300 m)
+    is standard gravity, so that JSBSim sees the same gravity field as the
+    native model, g(h) = GM / (R + h)^2, and no Coriolis or centrifugal terms.
+    [assumed] R = WGS84 semi-major axis; GM = 9.80665 m/s^2 * (R + 300 m)^2.
+  -->
+  <planet name="xrae1-test-planet">
+    <semimajor_axis unit="M"> 6378137.0 </semimajor_axis>
+    <semiminor_axis unit="M"> 6378137.0 </semiminor_axis>
+    <rotation_rate unit="RAD/SEC"> 0.0 </rotation_rate>
+    <GM unit="FT3/SEC2"> 1.4089783771306588e16 </GM>
+    <J2> 0.0 </J2>
+  </planet>
+
+  <metrics>
+    <wingarea unit="M2"> 0.55 </wingarea>      <!-- [template] S -->
+    <wingspan unit="M"> 2.8956 </wingspan>     <!-- [template] b -->
+    <chord unit="M"> 0.18994 </chord>          <!-- [template] c -->
+    <!-- Aerodynamic reference point, CG and thrust line coincide: no
+         moment transfer terms (h0 = eT = 0 in the paper's pitch equation). [assumed] -->
+    <location name="AERORP" unit="M"> <x> 0.0 </x> <y> 0.0 </y> <z> 0.0 </z> </location>
+    <location name="EYEPOINT" unit="M"> <x> 0.0 </x> <y> 0.0 </y> <z> 0.0 </z> </location>
+    <location name="VRP" unit="M"> <x> 0.0 </x> <y> 0.0 </y> <z> 0.0 </z> </location>
+  </metrics>
+
+  <mass_balance>
+    <ixx unit="KG*M2"> 0.8244 </ixx>           <!-- [template] Jx -->
+    <iyy unit="KG*M2"> 1.135 </iyy>            <!-- [template] Jy -->
+    <izz unit="KG*M2"> 1.759 </izz>            <!-- [template] Jz -->
+    <!-- [template] Jxz = +0.1204 kg m^2 in the textbook convention
+         J = [[Jx, 0, -Jxz], [0, Jy, 0], [-Jxz, 0, Jz]]. JSBSim's file
+         convention carries the opposite sign, hence -0.1204 here. -->
+    <ixz unit="KG*M2"> -0.1204 </ixz>
+    <emptywt unit="KG"> 11.0 </emptywt>        <!-- [assumed] within the template's 11-13.5 kg -->
+    <location name="CG" unit="M"> <x> 0.0 </x> <y> 0.0 </y> <z> 0.0 </z> </location>
+  </mass_balance>
+
+  <!-- No landing gear: the plants fly, they do not roll. -->
+  <ground_reactions>
+  </ground_reactions>
+
+  <propulsion>
+    <!-- Thrust along the body x axis through the CG; its law lives in
+         Engines/xrae1_motor.xml (thrust = throttle * maximum thrust). -->
+    <engine file="xrae1_motor">
+      <thruster file="direct">
+        <location unit="M"> <x> 0.0 </x> <y> 0.0 </y> <z> 0.0 </z> </location>
+        <orient unit="DEG"> <roll> 0.0 </roll> <pitch> 0.0 </pitch> <yaw> 0.0 </yaw> </orient>
+      </thruster>
+    </engine>
+  </propulsion>
+
+  <!--
+    Flight controls: normalized commands (-1..1, throttle 0..1) to surface
+    positions in radians. The limits below are the only ones in the project:
+    the native plant, the MAVLink channel mapping and the controllers read them.
+  -->
+  <flight_control name="X-RAE1 FCS">
+    <property value="0.4363323"> xrae1/limits/elevator-max-rad </property> <!-- [assumed] 25 deg -->
+    <property value="0.3490659"> xrae1/limits/aileron-max-rad </property>  <!-- [assumed] 20 deg -->
+    <property value="0.3490659"> xrae1/limits/rudder-max-rad </property>   <!-- [assumed] 20 deg -->
+
+    <channel name="Pitch">
+      <summer name="fcs/pitch-sum">
+        <input>fcs/elevator-cmd-norm</input>
+        <input>fcs/pitch-trim-cmd-norm</input>
+        <clipto> <min>-1</min> <max>1</max> </clipto>
+      </summer>
+      <pure_gain name="fcs/elevator-pos-rad">
+        <input>fcs/pitch-sum</input>
+        <gain>xrae1/limits/elevator-max-rad</gain>
+        <output>fcs/elevator-pos-rad</output>
+      </pure_gain>
+    </channel>
+
+    <channel name="Roll">
+      <summer name="fcs/roll-sum">
+        <input>fcs/aileron-cmd-norm</input>
+        <input>fcs/roll-trim-cmd-norm</input>
+        <clipto> <min>-1</min> <max>1</max> </clipto>
+      </summer>
+      <pure_gain name="fcs/aileron-pos-rad">
+        <input>fcs/roll-sum</input>
+        <gain>xrae1/limits/aileron-max-rad</gain>
+        <output>fcs/left-aileron-pos-rad</output>
+      </pure_gain>
+    </channel>
+
+    <channel name="Yaw">
+      <summer name="fcs/yaw-sum">
+        <input>fcs/rudder-cmd-norm</input>
+        <input>fcs/yaw-trim-cmd-norm</input>
+        <clipto> <min>-1</min> <max>1</max> </clipto>
+      </summer>
+      <pure_gain name="fcs/rudder-pos-rad">
+        <input>fcs/yaw-sum</input>
+        <gain>xrae1/limits/rudder-max-rad</gain>
+        <output>fcs/rudder-pos-rad</output>
+      </pure_gain>
+    </channel>
+
+    <channel name="Throttle">
+      <pure_gain name="fcs/throttle-clipped">
+        <input>fcs/throttle-cmd-norm</input>
+        <gain>1.0</gain>
+        <clipto> <min>0</min> <max>1</max> </clipto>
+        <output>fcs/throttle-pos-norm</output>
+      </pure_gain>
+    </channel>
+  </flight_control>
+
+  <!--
+    Aerodynamics. Forces in the wind axes (DRAG, SIDE, LIFT), moments in body
+    axes about the CG. alpha, beta from the air-relative body velocity;
+    rates made non-dimensional with c/(2V) and b/(2V).
+
+    Longitudinal coefficients: [derived] from model (3) at 30 m/s, 300 m ISA,
+    by `xrae-jsbsim identify`, except where marked. The pitching moment has a
+    speed term (for M_u) and a term in the BODY-axis w_dot (the concise
+    model's M_wdot, PAPER-NOTES.md section 2): Cm_wdot * wdot * c / (2 V^2),
+    driven by accelerations/wdot-ft_sec2 (computed by the previous evaluation
+    of the model).
+  -->
+  <aerodynamics>
+    <property value="0.8020184811"> xrae1/aero/CL0 </property>             <!-- [derived] -->
+    <property value="5.062696341"> xrae1/aero/CL_alpha </property>          <!-- [derived] per rad -->
+    <property value="14.77809788"> xrae1/aero/CL_q </property>              <!-- [derived] per c/(2V) rad -->
+    <property value="0.4895617099"> xrae1/aero/CL_de </property>            <!-- [derived] per rad -->
+    <property value="1.4"> xrae1/aero/CL_max </property>               <!-- [assumed] stall: lift saturates -->
+    <property value="-0.8"> xrae1/aero/CL_min </property>              <!-- [assumed] -->
+    <property value="0.05848316076"> xrae1/aero/CD0 </property>               <!-- [derived] -->
+    <property value="0.3021193016"> xrae1/aero/CD_alpha </property>           <!-- [derived] per rad -->
+    <property value="0.5946438478"> xrae1/aero/CD_alpha2 </property>          <!-- [template] CL_alpha^2/(pi e AR), e = 0.9 -->
+    <property value="-0.467045009"> xrae1/aero/CD_q </property>              <!-- [derived] -->
+    <property value="0.0006421722887"> xrae1/aero/CD_de </property>            <!-- [derived] -->
+    <property value="-0.1802427431"> xrae1/aero/Cm0 </property>              <!-- [derived] (trim elevator 0 [assumed]) -->
+    <property value="-2.109260663"> xrae1/aero/Cm_alpha </property>          <!-- [derived] -->
+    <property value="-68.99254534"> xrae1/aero/Cm_q </property>               <!-- [derived] -->
+    <property value="-2.279245379"> xrae1/aero/Cm_de </property>             <!-- [derived] from B[2][0] = -110.26 [assumed] -->
+    <property value="0.05359673766"> xrae1/aero/Cm_u </property>              <!-- [derived] per unit V/V_ref - 1 -->
+    <property value="-30.77910793"> xrae1/aero/Cm_wdot </property>            <!-- [derived] per wdot c/(2V^2) -->
+    <property value="98.42519685"> xrae1/aero/V_ref-fps </property>     <!-- [paper] VT0 = 30 m/s, in ft/s -->
+
+    <property value="-0.98"> xrae1/aero/CY_beta </property>            <!-- [template] -->
+    <property value="0.0"> xrae1/aero/CY_p </property>                 <!-- [template] -->
+    <property value="0.0"> xrae1/aero/CY_r </property>                 <!-- [template] -->
+    <property value="0.0"> xrae1/aero/CY_da </property>                <!-- [template] -->
+    <property value="-0.17"> xrae1/aero/CY_dr </property>              <!-- [template] -->
+    <property value="-0.12"> xrae1/aero/Cl_beta </property>            <!-- [template] -->
+    <property value="-0.26"> xrae1/aero/Cl_p </property>               <!-- [template] -->
+    <property value="0.14"> xrae1/aero/Cl_r </property>                <!-- [template] -->
+    <property value="0.08"> xrae1/aero/Cl_da </property>               <!-- [template] -->
+    <property value="0.105"> xrae1/aero/Cl_dr </property>              <!-- [template] -->
+    <property value="0.25"> xrae1/aero/Cn_beta </property>             <!-- [template] -->
+    <property value="0.022"> xrae1/aero/Cn_p </property>               <!-- [template] -->
+    <property value="-0.35"> xrae1/aero/Cn_r </property>               <!-- [template] -->
+    <property value="0.06"> xrae1/aero/Cn_da </property>               <!-- [template] -->
+    <property value="-0.032"> xrae1/aero/Cn_dr </property>             <!-- [template] -->
+
+    <axis name="DRAG">
+      <function name="aero/force/drag">
+        <description>Drag: CD0 + CD_alpha a + CD_alpha2 a^2 + CD_q qc/2V + CD_de de</description>
+        <product>
+          <property>aero/qbar-psf</property>
+          <property>metrics/Sw-sqft</property>
+          <sum>
+            <property>xrae1/aero/CD0</property>
+            <product> <property>xrae1/aero/CD_alpha</property> <property>aero/alpha-rad</property> </product>
+            <product> <property>xrae1/aero/CD_alpha2</property> <property>aero/alpha-rad</property> <property>aero/alpha-rad</property> </product>
+            <product> <property>xrae1/aero/CD_q</property> <property>aero/ci2vel</property> <property>velocities/q-aero-rad_sec</property> </product>
+            <product> <property>xrae1/aero/CD_de</property> <property>fcs/elevator-pos-rad</property> </product>
+          </sum>
+        </product>
+      </function>
+    </axis>
+
+    <axis name="SIDE">
+      <function name="aero/force/side">
+        <description>Side force: CY_beta b + CY_p pb/2V + CY_r rb/2V + CY_da da + CY_dr dr</description>
+        <product>
+          <property>aero/qbar-psf</property>
+          <property>metrics/Sw-sqft</property>
+          <sum>
+            <product> <property>xrae1/aero/CY_beta</property> <property>aero/beta-rad</property> </product>
+            <product> <property>xrae1/aero/CY_p</property> <property>aero/bi2vel</property> <property>velocities/p-aero-rad_sec</property> </product>
+            <product> <property>xrae1/aero/CY_r</property> <property>aero/bi2vel</property> <property>velocities/r-aero-rad_sec</property> </product>
+            <product> <property>xrae1/aero/CY_da</property> <property>fcs/left-aileron-pos-rad</property> </product>
+            <product> <property>xrae1/aero/CY_dr</property> <property>fcs/rudder-pos-rad</property> </product>
+          </sum>
+        </product>
+      </function>
+    </axis>
+
+    <axis name="LIFT">
+      <function name="aero/force/lift">
+        <description>Lift: clip(CL0 + CL_alpha a, CL_min, CL_max) + CL_q qc/2V + CL_de de</description>
+        <product>
+          <property>aero/qbar-psf</property>
+          <property>metrics/Sw-sqft</property>
+          <sum>
+            <max>
+              <property>xrae1/aero/CL_min</property>
+              <min>
+                <property>xrae1/aero/CL_max</property>
+                <sum>
+                  <property>xrae1/aero/CL0</property>
+                  <product> <property>xrae1/aero/CL_alpha</property> <property>aero/alpha-rad</property> </product>
+                </sum>
+              </min>
+            </max>
+            <product> <property>xrae1/aero/CL_q</property> <property>aero/ci2vel</property> <property>velocities/q-aero-rad_sec</property> </product>
+            <product> <property>xrae1/aero/CL_de</property> <property>fcs/elevator-pos-rad</property> </product>
+          </sum>
+        </product>
+      </function>
+    </axis>
+
+    <axis name="ROLL">
+      <function name="aero/moment/roll">
+        <description>Rolling moment: Cl_beta b + Cl_p pb/2V + Cl_r rb/2V + Cl_da da + Cl_dr dr</description>
+        <product>
+          <property>aero/qbar-psf</property>
+          <property>metrics/Sw-sqft</property>
+          <property>metrics/bw-ft</property>
+          <sum>
+            <product> <property>xrae1/aero/Cl_beta</property> <property>aero/beta-rad</property> </product>
+            <product> <property>xrae1/aero/Cl_p</property> <property>aero/bi2vel</property> <property>velocities/p-aero-rad_sec</property> </product>
+            <product> <property>xrae1/aero/Cl_r</property> <property>aero/bi2vel</property> <property>velocities/r-aero-rad_sec</property> </product>
+            <product> <property>xrae1/aero/Cl_da</property> <property>fcs/left-aileron-pos-rad</property> </product>
+            <product> <property>xrae1/aero/Cl_dr</property> <property>fcs/rudder-pos-rad</property> </product>
+          </sum>
+        </product>
+      </function>
+    </axis>
+
+    <axis name="PITCH">
+      <function name="aero/moment/pitch">
+        <description>Pitching moment: Cm0 + Cm_alpha a + Cm_q qc/2V + Cm_de de
+          + Cm_u (V/V_ref - 1) + Cm_wdot wdot c/(2V^2)</description>
+        <product>
+          <property>aero/qbar-psf</property>
+          <property>metrics/Sw-sqft</property>
+          <property>metrics/cbarw-ft</property>
+          <sum>
+            <property>xrae1/aero/Cm0</property>
+            <product> <property>xrae1/aero/Cm_alpha</property> <property>aero/alpha-rad</property> </product>
+            <product> <property>xrae1/aero/Cm_q</property> <property>aero/ci2vel</property> <property>velocities/q-aero-rad_sec</property> </product>
+            <product> <property>xrae1/aero/Cm_de</property> <property>fcs/elevator-pos-rad</property> </product>
+            <product>
+              <property>xrae1/aero/Cm_u</property>
+              <difference>
+                <quotient> <property>velocities/vt-fps</property> <property>xrae1/aero/V_ref-fps</property> </quotient>
+                <value>1.0</value>
+              </difference>
+            </product>
+            <product>
+              <property>xrae1/aero/Cm_wdot</property>
+              <property>aero/ci2vel</property>
+              <quotient> <property>accelerations/wdot-ft_sec2</property> <property>velocities/vt-fps</property> </quotient>
+            </product>
+          </sum>
+        </product>
+      </function>
+    </axis>
+
+    <axis name="YAW">
+      <function name="aero/moment/yaw">
+        <description>Yawing moment: Cn_beta b + Cn_p pb/2V + Cn_r rb/2V + Cn_da da + Cn_dr dr</description>
+        <product>
+          <property>aero/qbar-psf</property>
+          <property>metrics/Sw-sqft</property>
+          <property>metrics/bw-ft</property>
+          <sum>
+            <product> <property>xrae1/aero/Cn_beta</property> <property>aero/beta-rad</property> </product>
+            <product> <property>xrae1/aero/Cn_p</property> <property>aero/bi2vel</property> <property>velocities/p-aero-rad_sec</property> </product>
+            <product> <property>xrae1/aero/Cn_r</property> <property>aero/bi2vel</property> <property>velocities/r-aero-rad_sec</property> </product>
+            <product> <property>xrae1/aero/Cn_da</property> <property>fcs/left-aileron-pos-rad</property> </product>
+            <product> <property>xrae1/aero/Cn_dr</property> <property>fcs/rudder-pos-rad</property> </product>
+          </sum>
+        </product>
+      </function>
+    </axis>
+  </aerodynamics>
+
+</fdm_config>

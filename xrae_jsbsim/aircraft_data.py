@@ -1,0 +1,298 @@
+"""Read (and, for ``identify``, rewrite) the X-RAE1 numbers in aircraft/xrae1/.
+
+The JSBSim aircraft file is the one home of the aircraft's numbers. The
+native plant never carries its own copy: it reads this module's
+:class:`AircraftData`, which is parsed from the same XML that JSBSim loads,
+converting JSBSim's units to SI once, here.
+
+What is read:
+
+- ``<metrics>``: wing area, span, chord;
+- ``<mass_balance>``: mass and inertias (JSBSim's file convention for the
+  product of inertia is the negative of the textbook Jxz, see the file);
+- ``<planet>``: radius and GM of the spherical, non-rotating test planet;
+- ``Engines/<engine>.xml``: the electric "power" that, through JSBSim's
+  direct thruster, sets the maximum thrust;
+- ``<property value=...>`` declarations in ``<flight_control>`` (surface
+  limits) and ``<aerodynamics>`` (coefficients, ``xrae1/aero/NAME``).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import re
+import xml.etree.ElementTree as ET
+from collections.abc import Mapping
+from dataclasses import dataclass
+from functools import lru_cache
+from pathlib import Path
+from types import MappingProxyType
+
+from xrae_jsbsim.errors import AircraftDataError
+
+__all__ = [
+    "AIRCRAFT_NAME",
+    "FT",
+    "LBF",
+    "SLUG",
+    "AircraftData",
+    "aircraft_root",
+    "engine_file",
+    "load_aircraft",
+    "model_file",
+    "write_aero_coefficients",
+    "write_max_thrust",
+]
+
+#: Metres per foot (exact).
+FT = 0.3048
+#: Newtons per pound-force (exact).
+LBF = 4.4482216152605
+#: Kilograms per slug.
+SLUG = LBF / FT
+#: JSBSim's conversion constants used by FGElectric: W per hp, ft lbf/s per hp.
+_WATTS_PER_HP = 745.7
+_FTLBS_PER_HP = 550.0
+
+#: Name of the aircraft folder and file under the aircraft root.
+AIRCRAFT_NAME = "xrae1"
+
+_UNIT_TO_SI: dict[str, float] = {
+    "M": 1.0,
+    "FT": FT,
+    "IN": 0.0254,
+    "M2": 1.0,
+    "FT2": FT * FT,
+    "KG": 1.0,
+    "LBS": 0.45359237,
+    "KG*M2": 1.0,
+    "SLUG*FT2": SLUG * FT * FT,
+    "WATTS": 1.0,
+    "FT3/SEC2": FT**3,
+    "M3/SEC2": 1.0,
+    "RAD/SEC": 1.0,
+}
+
+_AERO_PREFIX = "xrae1/aero/"
+_LIMIT_PREFIX = "xrae1/limits/"
+
+
+def aircraft_root() -> Path:
+    """Return the folder that holds ``xrae1/xrae1.xml`` (JSBSim's aircraft path).
+
+    ``XRAE_AIRCRAFT_DIR`` overrides the default, the ``aircraft/`` folder of
+    the source checkout this package runs from.
+    """
+    env = os.environ.get("XRAE_AIRCRAFT_DIR")
+    root = Path(env) if env else Path(__file__).resolve().parent.parent / "aircraft"
+    if not (root / AIRCRAFT_NAME / f"{AIRCRAFT_NAME}.xml").is_file():
+        raise AircraftDataError(
+            f"aircraft definition not found: {root / AIRCRAFT_NAME / (AIRCRAFT_NAME + '.xml')}; "
+            "install the project editable from its checkout (pip install -e .) "
+            "or set XRAE_AIRCRAFT_DIR to the folder that contains xrae1/"
+        )
+    return root
+
+
+def model_file(root: Path | None = None) -> Path:
+    """Path of the JSBSim aircraft file."""
+    base = aircraft_root() if root is None else root
+    return base / AIRCRAFT_NAME / f"{AIRCRAFT_NAME}.xml"
+
+
+def engine_file(root: Path | None = None) -> Path:
+    """Path of the engine file named by the aircraft file's ``<engine file=...>``."""
+    path = model_file(root)
+    engine = _parse(path).find("propulsion/engine")
+    if engine is None or not engine.get("file"):
+        raise AircraftDataError(f"{path}: <propulsion> has no <engine file=...>")
+    return path.parent / "Engines" / f"{engine.get('file')}.xml"
+
+
+@dataclass(frozen=True)
+class AircraftData:
+    """The X-RAE1's numbers in SI units.
+
+    Attributes
+    ----------
+    mass_kg
+        Mass [kg].
+    wing_area_m2, span_m, chord_m
+        Reference area [m^2], span [m], mean aerodynamic chord [m].
+    jx_kgm2, jy_kgm2, jz_kgm2, jxz_kgm2
+        Inertias about the body axes through the CG [kg m^2]; ``jxz_kgm2``
+        in the textbook convention J = [[Jx, 0, -Jxz], [0, Jy, 0], [-Jxz, 0, Jz]].
+    thrust_max_n
+        Thrust at full throttle [N], along body x through the CG.
+    elevator_max_rad, aileron_max_rad, rudder_max_rad
+        Symmetric surface limits [rad].
+    planet_radius_m, planet_gm_m3ps2
+        Radius [m] and gravitational parameter [m^3/s^2] of the test planet.
+    aero
+        Aerodynamic coefficients by name (``CL0``, ``CL_alpha``, ...); rate
+        derivatives per non-dimensional rate (p b/2V, q c/2V, r b/2V).
+    v_ref_mps
+        Reference airspeed of the Cm_u term [m/s].
+    source
+        The aircraft file these numbers were read from.
+    """
+
+    mass_kg: float
+    wing_area_m2: float
+    span_m: float
+    chord_m: float
+    jx_kgm2: float
+    jy_kgm2: float
+    jz_kgm2: float
+    jxz_kgm2: float
+    thrust_max_n: float
+    elevator_max_rad: float
+    aileron_max_rad: float
+    rudder_max_rad: float
+    planet_radius_m: float
+    planet_gm_m3ps2: float
+    aero: Mapping[str, float]
+    v_ref_mps: float
+    source: Path
+
+    def gravity_mps2(self, height_m: float) -> float:
+        """Gravity at ``height_m`` above the test planet's surface [m/s^2]."""
+        r = self.planet_radius_m + height_m
+        return self.planet_gm_m3ps2 / (r * r)
+
+    def surface_limits_rad(self) -> tuple[float, float, float]:
+        """(elevator, aileron, rudder) limits [rad], symmetric about zero."""
+        return (self.elevator_max_rad, self.aileron_max_rad, self.rudder_max_rad)
+
+
+def _parse(path: Path) -> ET.Element:
+    try:
+        return ET.parse(path).getroot()
+    except (OSError, ET.ParseError) as exc:
+        raise AircraftDataError(f"{path}: cannot read aircraft XML: {exc}") from exc
+
+
+def _value_si(el: ET.Element | None, what: str, path: Path) -> float:
+    if el is None or el.text is None:
+        raise AircraftDataError(f"{path}: missing <{what}>")
+    unit = el.get("unit", "")
+    try:
+        value = float(el.text)
+    except ValueError as exc:
+        raise AircraftDataError(f"{path}: <{what}> is not a number: {el.text!r}") from exc
+    if unit not in _UNIT_TO_SI:
+        raise AircraftDataError(
+            f"{path}: <{what} unit={unit!r}> not understood; use one of {sorted(_UNIT_TO_SI)}"
+        )
+    return value * _UNIT_TO_SI[unit]
+
+
+def _declared_properties(section: ET.Element | None) -> dict[str, float]:
+    out: dict[str, float] = {}
+    if section is None:
+        return out
+    for prop in section.findall("property"):
+        if prop.get("value") is not None and prop.text:
+            out[prop.text.strip()] = float(prop.get("value", "nan"))
+    return out
+
+
+@lru_cache(maxsize=8)
+def _load_cached(path: Path, mtime_ns: int, engine_mtime_ns: int) -> AircraftData:
+    root = _parse(path)
+    metrics = root.find("metrics")
+    mass = root.find("mass_balance")
+    planet = root.find("planet")
+    if metrics is None or mass is None or planet is None:
+        raise AircraftDataError(f"{path}: needs <metrics>, <mass_balance> and <planet>")
+    eng_path = engine_file(path.parent.parent)
+    eng = _parse(eng_path)
+    power_w = _value_si(eng.find("power"), "power", eng_path)
+    thrust_max_n = power_w / _WATTS_PER_HP * _FTLBS_PER_HP * LBF
+
+    limits = _declared_properties(root.find("flight_control"))
+    aero_props = _declared_properties(root.find("aerodynamics"))
+    aero = {k[len(_AERO_PREFIX):]: v for k, v in aero_props.items() if k.startswith(_AERO_PREFIX)}
+    try:
+        v_ref_mps = aero.pop("V_ref-fps") * FT
+        lim = {k[len(_LIMIT_PREFIX):]: v for k, v in limits.items()}
+        elevator_max = lim["elevator-max-rad"]
+        aileron_max = lim["aileron-max-rad"]
+        rudder_max = lim["rudder-max-rad"]
+    except KeyError as exc:
+        raise AircraftDataError(f"{path}: missing declared property {exc}") from exc
+    a = _value_si(planet.find("semimajor_axis"), "semimajor_axis", path)
+    b = _value_si(planet.find("semiminor_axis"), "semiminor_axis", path)
+    rate = _value_si(planet.find("rotation_rate"), "rotation_rate", path)
+    if not math.isclose(a, b) or rate != 0.0:
+        raise AircraftDataError(
+            f"{path}: the native model needs a spherical, non-rotating <planet> "
+            f"(got a={a} m, b={b} m, rotation {rate} rad/s)"
+        )
+    return AircraftData(
+        mass_kg=_value_si(mass.find("emptywt"), "emptywt", path),
+        wing_area_m2=_value_si(metrics.find("wingarea"), "wingarea", path),
+        span_m=_value_si(metrics.find("wingspan"), "wingspan", path),
+        chord_m=_value_si(metrics.find("chord"), "chord", path),
+        jx_kgm2=_value_si(mass.find("ixx"), "ixx", path),
+        jy_kgm2=_value_si(mass.find("iyy"), "iyy", path),
+        jz_kgm2=_value_si(mass.find("izz"), "izz", path),
+        jxz_kgm2=-_value_si(mass.find("ixz"), "ixz", path),
+        thrust_max_n=thrust_max_n,
+        elevator_max_rad=elevator_max,
+        aileron_max_rad=aileron_max,
+        rudder_max_rad=rudder_max,
+        planet_radius_m=a,
+        planet_gm_m3ps2=_value_si(planet.find("GM"), "GM", path),
+        aero=MappingProxyType(aero),
+        v_ref_mps=v_ref_mps,
+        source=path,
+    )
+
+
+def load_aircraft(root: Path | None = None) -> AircraftData:
+    """Read the X-RAE1 numbers (cached until the files change)."""
+    path = model_file(root)
+    eng = engine_file(root)
+    return _load_cached(path, path.stat().st_mtime_ns, eng.stat().st_mtime_ns)
+
+
+def _format(value: float) -> str:
+    return f"{value:.10g}"
+
+
+def write_aero_coefficients(values: Mapping[str, float], root: Path | None = None) -> None:
+    """Rewrite ``<property value="...">xrae1/aero/NAME</property>`` in place.
+
+    Comments and layout of the file are kept; every name must already be
+    declared in the file (a new coefficient is a model change, made by hand).
+    """
+    path = model_file(root)
+    text = path.read_text()
+    for name, value in values.items():
+        pattern = re.compile(
+            r'(<property value=")([^"]*)("\s*>\s*'
+            + re.escape(_AERO_PREFIX + name)
+            + r"\s*</property>)"
+        )
+        text, n = pattern.subn(lambda m, v=value: m.group(1) + _format(v) + m.group(3), text)
+        if n != 1:
+            raise AircraftDataError(
+                f"{path}: {_AERO_PREFIX + name} declared {n} times, expected once"
+            )
+    path.write_text(text)
+
+
+def write_max_thrust(thrust_max_n: float, root: Path | None = None) -> None:
+    """Rewrite the engine file's power so that full throttle gives ``thrust_max_n`` [N]."""
+    path = engine_file(root)
+    power_w = thrust_max_n / LBF / _FTLBS_PER_HP * _WATTS_PER_HP
+    text, n = re.subn(
+        r'(<power unit="WATTS">\s*)([^<\s]+)(\s*</power>)',
+        lambda m: m.group(1) + _format(power_w) + m.group(3),
+        path.read_text(),
+    )
+    if n != 1:
+        raise AircraftDataError(f"{path}: expected one <power unit=\"WATTS\">, found {n}")
+    path.write_text(text)

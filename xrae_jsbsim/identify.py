@@ -1,0 +1,199 @@
+"""Identify the X-RAE1's longitudinal coefficients from the paper's model (3).
+
+The X-RAE1's physical data are not public; its linear model (3) is. This
+routine finds the aerodynamic coefficients of the model in
+aircraft/xrae1/xrae1.xml (with the template's geometry and inertia) whose
+finite-difference linearization about trim at 30 m/s reproduces (3).
+
+Unknowns (15): CL0, CL_alpha, CL_q, CL_de, CD0, CD_alpha, CD_alpha2, CD_q,
+CD_de, Cm0, Cm_alpha, Cm_q, Cm_de, Cm_u, Cm_wdot and the trim throttle;
+the maximum thrust is fixed beforehand by X_dT: thrust_max = B[0][1] * m.
+
+Equations (15 + 1):
+
+- trim at the paper's condition: u_dot = w_dot = q_dot = 0 with
+  alpha0 = theta0 = atan2(-A[1][3], -A[0][3]) (the gravity column of (3))
+  and the elevator at 0 [assumed: the tailplane is rigged for cruise];
+- the entries of (3) the coefficients can set: X_u, X_w, X_q, Z_w, Z_q,
+  M_u, M_w, M_q, M_theta (the M_wdot signature), X_eta, Z_eta and
+  B[2][0] = -110.26 [assumed];
+- the induced-drag curvature CD_alpha2 = CL_alpha^2 / (pi e AR), e = 0.9
+  [template].
+
+Four entries follow from the structure and are *not* fitted: X_theta and
+Z_theta (gravity and alpha0), X_dT (the thrust scale) and Z_u, which in
+body axes tilted by alpha0 is tied to Z_w and g (PAPER-NOTES.md section 2).
+The report states how far each lands from (3).
+
+The system is square and solved by Gauss-Newton (scipy least_squares) on
+the same native model and finite differences that the tests check, so what
+is identified is exactly what is flown.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+from types import MappingProxyType
+
+import numpy as np
+from scipy.optimize import least_squares
+
+from controllers.paper import A_PAPER, AIRSPEED_TRIM_MPS, B_PAPER
+from xrae_jsbsim import states as st
+from xrae_jsbsim.aircraft_data import (
+    FT,
+    AircraftData,
+    load_aircraft,
+    write_aero_coefficients,
+    write_max_thrust,
+)
+from xrae_jsbsim.errors import XraeError
+from xrae_jsbsim.linearize import jacobians
+from xrae_jsbsim.native_model import NativeModel
+from xrae_jsbsim.trim import DEFAULT_HEIGHT_M, level_flight_state
+
+__all__ = [
+    "FITTED",
+    "OSWALD_EFFICIENCY",
+    "IdentificationResult",
+    "identify",
+    "paper_tolerance",
+    "trim_alpha_from_paper",
+]
+
+#: Coefficients the identification solves for, in order.
+FITTED: tuple[str, ...] = (
+    "CL0", "CL_alpha", "CL_q", "CL_de",
+    "CD0", "CD_alpha", "CD_alpha2", "CD_q", "CD_de",
+    "Cm0", "Cm_alpha", "Cm_q", "Cm_de", "Cm_u", "Cm_wdot",
+)
+#: Oswald efficiency of the induced-drag curvature [template: Aerosonde e = 0.9].
+OSWALD_EFFICIENCY = 0.9
+#: Trim elevator of the identification [rad] [assumed].
+TRIM_ELEVATOR_RAD = 0.0
+
+# (row, column) of A and B that the coefficients set; rows/cols in (u, w, q, theta).
+_A_FITTED = ((0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 0), (2, 1), (2, 2), (2, 3))
+_B_FITTED = ((0, 0), (1, 0), (2, 0))
+_LON = (st.U, st.W, st.Q, st.THETA)
+_LON_IN = (st.ELEVATOR, st.THROTTLE)
+
+
+def paper_tolerance(entry: float, rel: float = 0.005, floor: float = 0.002) -> float:
+    """The issues' per-entry tolerance max(rel * |entry|, floor)."""
+    return max(rel * abs(entry), floor)
+
+
+def trim_alpha_from_paper(A: np.ndarray = A_PAPER) -> float:
+    """Trim alpha = theta [rad] implied by the gravity column of (3): about -4.9 deg."""
+    return math.atan2(-A[1, 3], -A[0, 3])
+
+
+@dataclass(frozen=True)
+class IdentificationResult:
+    """Identified coefficients and how well the model then matches (3)."""
+
+    coefficients: MappingProxyType
+    thrust_max_n: float
+    throttle_trim: float
+    alpha_trim_rad: float
+    A: np.ndarray
+    B: np.ndarray
+    trim_residual: float
+
+    def errors(self) -> list[dict[str, float | str | bool]]:
+        """Every entry of A and B against (3), with the issue's tolerance."""
+        rows = []
+        for name, ours, ref in (("A", self.A, A_PAPER), ("B", self.B, B_PAPER)):
+            for i in range(ref.shape[0]):
+                for j in range(ref.shape[1]):
+                    tol = paper_tolerance(ref[i, j])
+                    err = float(ours[i, j] - ref[i, j])
+                    rows.append({"entry": f"{name}[{i}][{j}]", "ours": float(ours[i, j]),
+                                 "paper": float(ref[i, j]), "error": err, "tolerance": tol,
+                                 "ok": abs(err) <= tol})
+        return rows
+
+
+def _model_with(data: AircraftData, values: np.ndarray, thrust_max_n: float) -> NativeModel:
+    aero = dict(data.aero)
+    aero.update(zip(FITTED, (float(v) for v in values), strict=True))
+    return NativeModel(dataclasses.replace(data, aero=MappingProxyType(aero),
+                                           thrust_max_n=thrust_max_n))
+
+
+def _lon_jacobians(model: NativeModel, x: np.ndarray, u: np.ndarray):
+    A, B = jacobians(model, x, u)
+    return A[np.ix_(_LON, _LON)], B[np.ix_(_LON, _LON_IN)]
+
+
+def identify(data: AircraftData | None = None, height_m: float = DEFAULT_HEIGHT_M,
+             airspeed_mps: float = AIRSPEED_TRIM_MPS) -> IdentificationResult:
+    """Solve for the coefficients that make the native model reproduce (3).
+
+    Starts from the coefficients currently in the aircraft file.
+
+    Raises
+    ------
+    XraeError
+        When the solve does not converge.
+    """
+    ac = load_aircraft() if data is None else data
+    thrust_max_n = float(B_PAPER[0, 1]) * ac.mass_kg
+    alpha0 = trim_alpha_from_paper()
+    x0 = level_flight_state(airspeed_mps, height_m, alpha0)
+    aspect_ratio = ac.span_m**2 / ac.wing_area_m2
+    i_cda2 = FITTED.index("CD_alpha2")
+    i_cla = FITTED.index("CL_alpha")
+
+    def controls(throttle: float) -> np.ndarray:
+        u = np.zeros(st.N_CONTROLS)
+        u[st.ELEVATOR] = TRIM_ELEVATOR_RAD
+        u[st.THROTTLE] = throttle
+        return u
+
+    def residual(z: np.ndarray) -> np.ndarray:
+        coeffs, throttle = z[:-1], z[-1]
+        model = _model_with(ac, coeffs, thrust_max_n)
+        u = controls(throttle)
+        xdot = model.derivatives(x0, u)
+        A, B = _lon_jacobians(model, x0, u)
+        res = [xdot[st.U], xdot[st.W], xdot[st.Q]]
+        for i, j in _A_FITTED:
+            res.append((A[i, j] - A_PAPER[i, j]) / paper_tolerance(A_PAPER[i, j]))
+        for i, j in _B_FITTED:
+            res.append((B[i, j] - B_PAPER[i, j]) / paper_tolerance(B_PAPER[i, j]))
+        induced = coeffs[i_cla] ** 2 / (math.pi * OSWALD_EFFICIENCY * aspect_ratio)
+        res.append(coeffs[i_cda2] - induced)
+        return np.array(res)
+
+    z0 = np.array([ac.aero[name] for name in FITTED] + [0.6])
+    sol = least_squares(residual, z0, method="lm", xtol=1e-15, ftol=1e-15, gtol=1e-15,
+                        x_scale=np.maximum(np.abs(z0), 1e-2))
+    if not sol.success or float(np.max(np.abs(sol.fun))) > 1e-6:
+        raise XraeError(f"identification did not converge: {sol.message}; "
+                        f"largest scaled residual {float(np.max(np.abs(sol.fun))):.3g}")
+    coeffs, throttle = sol.x[:-1], float(sol.x[-1])
+    model = _model_with(ac, coeffs, thrust_max_n)
+    u = controls(throttle)
+    A, B = _lon_jacobians(model, x0, u)
+    xdot = model.derivatives(x0, u)
+    return IdentificationResult(
+        coefficients=MappingProxyType(dict(zip(FITTED, (float(c) for c in coeffs), strict=True))),
+        thrust_max_n=thrust_max_n,
+        throttle_trim=throttle,
+        alpha_trim_rad=alpha0,
+        A=A,
+        B=B,
+        trim_residual=float(np.max(np.abs(xdot[[st.U, st.W, st.Q]]))),
+    )
+
+
+def write_identification(result: IdentificationResult) -> None:
+    """Write the identified numbers into aircraft/xrae1/ (the one home)."""
+    values = dict(result.coefficients)
+    values["V_ref-fps"] = AIRSPEED_TRIM_MPS / FT
+    write_aero_coefficients(values)
+    write_max_thrust(result.thrust_max_n)

@@ -1,0 +1,281 @@
+"""Native 6-DOF equations of motion of the X-RAE1 (the paper's Section III-A).
+
+Body-axis rigid-body equations with the errata of PAPER-NOTES.md section 4
+(yaw moment uses the span b; 3-2-1 Euler kinematics with R sin(Phi)), a flat
+north-east-down Earth with gravity g(h) = GM / (R + h)^2 of the test planet,
+the ISA atmosphere of :mod:`xrae_jsbsim.atmosphere`, wind from an Earth-frame
+field, and the aerodynamic model of aircraft/xrae1/xrae1.xml evaluated exactly
+as JSBSim evaluates it:
+
+- forces in wind axes (drag, side, lift) rotated to body axes by the same
+  wind-to-body matrix as JSBSim (alpha, beta from the air-relative velocity);
+- moments in body axes about the CG (aerodynamic reference point = CG);
+- lift ``clip(CL0 + CL_alpha a, CL_min, CL_max) + CL_q qc/2V + CL_de de``;
+- pitching moment with a speed term ``Cm_u (V/V_ref - 1)`` and a body-axis
+  w-dot term ``Cm_wdot wdot c/(2V^2)``; here ``wdot`` is the current body
+  w-dot of the Earth-relative velocity (it does not depend on q-dot, so no
+  iteration is needed);
+- thrust = throttle * thrust_max along body x through the CG.
+
+The kernels are compiled with numba: a plant step costs about a microsecond
+per aircraft, which is what lets 1000-aircraft formations run faster than
+real time. They take a flat parameter vector built by :func:`pack_params`
+from :class:`~xrae_jsbsim.aircraft_data.AircraftData`.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from xrae_jsbsim import states as st
+from xrae_jsbsim.aircraft_data import AircraftData, load_aircraft
+from xrae_jsbsim.atmosphere import G0_MPS2, P0_PA, R_AIR_JKGK, R_EARTH_ISA_M, T0_K
+
+__all__ = [
+    "PARAM_NAMES",
+    "NativeModel",
+    "derivatives_into",
+    "pack_params",
+    "rk4_steps",
+]
+
+#: Order of the flat parameter vector of the compiled kernels.
+PARAM_NAMES: tuple[str, ...] = (
+    "mass_kg", "S_m2", "b_m", "c_m", "jx", "jy", "jz", "jxz", "thrust_max_n",
+    "planet_radius_m", "planet_gm",
+    "CL0", "CL_alpha", "CL_q", "CL_de", "CL_max", "CL_min",
+    "CD0", "CD_alpha", "CD_alpha2", "CD_q", "CD_de",
+    "Cm0", "Cm_alpha", "Cm_q", "Cm_de", "Cm_u", "Cm_wdot", "v_ref_mps",
+    "CY_beta", "CY_p", "CY_r", "CY_da", "CY_dr",
+    "Cl_beta", "Cl_p", "Cl_r", "Cl_da", "Cl_dr",
+    "Cn_beta", "Cn_p", "Cn_r", "Cn_da", "Cn_dr",
+)
+_I = {name: i for i, name in enumerate(PARAM_NAMES)}
+(
+    _MASS, _S, _B, _C, _JX, _JY, _JZ, _JXZ, _TMAX, _RP, _GM,
+    _CL0, _CLA, _CLQ, _CLDE, _CLMAX, _CLMIN,
+    _CD0, _CDA, _CDA2, _CDQ, _CDDE,
+    _CM0, _CMA, _CMQ, _CMDE, _CMU, _CMWD, _VREF,
+    _CYB, _CYP, _CYR, _CYDA, _CYDR,
+    _CLB, _CLP, _CLR, _CLDA, _CLDR,
+    _CNB, _CNP, _CNR, _CNDA, _CNDR,
+) = range(len(PARAM_NAMES))
+
+# ISA troposphere constants for the kernel (the first layer covers every
+# flight this testbed makes; :mod:`xrae_jsbsim.atmosphere` has all layers).
+_ISA_LAPSE = -0.0065
+_ISA_EXP = -G0_MPS2 / (R_AIR_JKGK * _ISA_LAPSE)
+
+
+def pack_params(data: AircraftData) -> np.ndarray:
+    """Flatten the aircraft's numbers into the kernels' parameter vector."""
+    values = {
+        "mass_kg": data.mass_kg, "S_m2": data.wing_area_m2, "b_m": data.span_m,
+        "c_m": data.chord_m, "jx": data.jx_kgm2, "jy": data.jy_kgm2, "jz": data.jz_kgm2,
+        "jxz": data.jxz_kgm2, "thrust_max_n": data.thrust_max_n,
+        "planet_radius_m": data.planet_radius_m, "planet_gm": data.planet_gm_m3ps2,
+        "v_ref_mps": data.v_ref_mps,
+    }
+    p = np.empty(len(PARAM_NAMES))
+    for name, i in _I.items():
+        p[i] = values[name] if name in values else data.aero[name]
+    return p
+
+
+@njit(cache=True, fastmath=False)
+def _isa_density(height_m: float) -> float:
+    hg = height_m * R_EARTH_ISA_M / (R_EARTH_ISA_M + height_m)
+    t = T0_K + _ISA_LAPSE * hg
+    p = P0_PA * (t / T0_K) ** _ISA_EXP
+    return p / (R_AIR_JKGK * t)
+
+
+@njit(cache=True, fastmath=False)
+def derivatives_into(x: np.ndarray, u: np.ndarray, wind_ned: np.ndarray,
+                     p: np.ndarray, out: np.ndarray) -> None:  # pragma: no cover - compiled
+    """Write d(state)/dt of one aircraft into ``out`` (all arrays float64).
+
+    ``x`` (12,) follows :data:`~xrae_jsbsim.states.STATE_NAMES`, ``u`` (4,)
+    :data:`~xrae_jsbsim.states.CONTROL_NAMES` (used as given, unsaturated),
+    ``wind_ned`` (3,) [m/s], ``p`` from :func:`pack_params`.
+    """
+    h = x[2]
+    ub = x[3]
+    vb = x[4]
+    wb = x[5]
+    pr = x[6]
+    qr = x[7]
+    rr = x[8]
+    phi = x[9]
+    theta = x[10]
+    psi = x[11]
+    de = u[0]
+    da = u[1]
+    dr = u[2]
+    dt = u[3]
+
+    cph = math.cos(phi)
+    sph = math.sin(phi)
+    cth = math.cos(theta)
+    sth = math.sin(theta)
+    cps = math.cos(psi)
+    sps = math.sin(psi)
+    # Body-to-NED direction cosines (3-2-1); columns are body axes in NED.
+    c11 = cth * cps
+    c12 = sph * sth * cps - cph * sps
+    c13 = cph * sth * cps + sph * sps
+    c21 = cth * sps
+    c22 = sph * sth * sps + cph * cps
+    c23 = cph * sth * sps - sph * cps
+    c31 = -sth
+    c32 = sph * cth
+    c33 = cph * cth
+
+    # Air-relative body velocity: v_air = v - C_bn wind.
+    wn = wind_ned[0]
+    we = wind_ned[1]
+    wd = wind_ned[2]
+    ua = ub - (c11 * wn + c21 * we + c31 * wd)
+    va = vb - (c12 * wn + c22 * we + c32 * wd)
+    wa = wb - (c13 * wn + c23 * we + c33 * wd)
+    vt = math.sqrt(ua * ua + va * va + wa * wa)
+    if vt < 1e-6:
+        vt = 1e-6
+    alpha = math.atan2(wa, ua)
+    beta = math.atan2(va, math.sqrt(ua * ua + wa * wa))
+    ca = math.cos(alpha)
+    sa = math.sin(alpha)
+    cb = math.cos(beta)
+    sb = math.sin(beta)
+
+    rho = _isa_density(h)
+    qbar = 0.5 * rho * vt * vt
+    qs = qbar * p[_S]
+    ci2v = p[_C] / (2.0 * vt)
+    bi2v = p[_B] / (2.0 * vt)
+
+    cl_static = p[_CL0] + p[_CLA] * alpha
+    cl_static = max(p[_CLMIN], min(p[_CLMAX], cl_static))
+    cl = cl_static + p[_CLQ] * ci2v * qr + p[_CLDE] * de
+    cd = (p[_CD0] + p[_CDA] * alpha + p[_CDA2] * alpha * alpha
+          + p[_CDQ] * ci2v * qr + p[_CDDE] * de)
+    cy = (p[_CYB] * beta + p[_CYP] * bi2v * pr + p[_CYR] * bi2v * rr
+          + p[_CYDA] * da + p[_CYDR] * dr)
+    drag = qs * cd
+    side = qs * cy
+    lift = qs * cl
+    # Wind-to-body rotation, as JSBSim's Tw2b, applied to (-D, Y, -L).
+    fx = ca * cb * (-drag) - ca * sb * side - sa * (-lift)
+    fy = sb * (-drag) + cb * side
+    fz = sa * cb * (-drag) - sa * sb * side + ca * (-lift)
+    fx += dt * p[_TMAX]
+
+    rad = p[_RP] + h
+    g = p[_GM] / (rad * rad)
+    m = p[_MASS]
+    udot = rr * vb - qr * wb + fx / m - g * sth
+    vdot = pr * wb - rr * ub + fy / m + g * sph * cth
+    wdot = qr * ub - pr * vb + fz / m + g * cph * cth
+
+    cl_roll = (p[_CLB] * beta + p[_CLP] * bi2v * pr + p[_CLR] * bi2v * rr
+               + p[_CLDA] * da + p[_CLDR] * dr)
+    cm = (p[_CM0] + p[_CMA] * alpha + p[_CMQ] * ci2v * qr + p[_CMDE] * de
+          + p[_CMU] * (vt / p[_VREF] - 1.0) + p[_CMWD] * ci2v * wdot / vt)
+    cn = (p[_CNB] * beta + p[_CNP] * bi2v * pr + p[_CNR] * bi2v * rr
+          + p[_CNDA] * da + p[_CNDR] * dr)
+    l_mom = qs * p[_B] * cl_roll
+    m_mom = qs * p[_C] * cm
+    n_mom = qs * p[_B] * cn
+
+    jx = p[_JX]
+    jy = p[_JY]
+    jz = p[_JZ]
+    jxz = p[_JXZ]
+    gam = jx * jz - jxz * jxz
+    pdot = (jz * l_mom + jxz * n_mom + jxz * (jx - jy + jz) * pr * qr
+            - (jz * (jz - jy) + jxz * jxz) * qr * rr) / gam
+    qdot = (m_mom + (jz - jx) * pr * rr - jxz * (pr * pr - rr * rr)) / jy
+    rdot = (jxz * l_mom + jx * n_mom + (jx * (jx - jy) + jxz * jxz) * pr * qr
+            - jxz * (jx - jy + jz) * qr * rr) / gam
+
+    out[0] = c11 * ub + c12 * vb + c13 * wb
+    out[1] = c21 * ub + c22 * vb + c23 * wb
+    out[2] = -(c31 * ub + c32 * vb + c33 * wb)
+    out[3] = udot
+    out[4] = vdot
+    out[5] = wdot
+    out[6] = pdot
+    out[7] = qdot
+    out[8] = rdot
+    out[9] = pr + (qr * sph + rr * cph) * sth / cth
+    out[10] = qr * cph - rr * sph
+    out[11] = (qr * sph + rr * cph) / cth
+
+
+@njit(cache=True, fastmath=False)
+def rk4_steps(X: np.ndarray, U: np.ndarray, W: np.ndarray, dt: float,
+              p: np.ndarray, n_steps: int) -> None:  # pragma: no cover - compiled
+    """Advance every row of ``X`` (N, 12) in place by ``n_steps`` RK4 steps of ``dt`` [s].
+
+    Controls ``U`` (N, 4) and wind ``W`` (N, 3) are held over the steps.
+    """
+    n = X.shape[0]
+    k1 = np.empty(12)
+    k2 = np.empty(12)
+    k3 = np.empty(12)
+    k4 = np.empty(12)
+    xt = np.empty(12)
+    for i in range(n):
+        x = X[i]
+        u = U[i]
+        w = W[i]
+        for _ in range(n_steps):
+            derivatives_into(x, u, w, p, k1)
+            for j in range(12):
+                xt[j] = x[j] + 0.5 * dt * k1[j]
+            derivatives_into(xt, u, w, p, k2)
+            for j in range(12):
+                xt[j] = x[j] + 0.5 * dt * k2[j]
+            derivatives_into(xt, u, w, p, k3)
+            for j in range(12):
+                xt[j] = x[j] + dt * k3[j]
+            derivatives_into(xt, u, w, p, k4)
+            for j in range(12):
+                x[j] += dt / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
+
+
+class NativeModel:
+    """The native equations as a :class:`~xrae_jsbsim.plant.DerivativeModel`.
+
+    Parameters
+    ----------
+    data
+        Aircraft numbers; read from aircraft/xrae1/ when omitted.
+    """
+
+    name = "native"
+
+    def __init__(self, data: AircraftData | None = None) -> None:
+        self.data = load_aircraft() if data is None else data
+        self.params = pack_params(self.data)
+        self._zero_wind = np.zeros(3)
+
+    def derivatives(self, state: np.ndarray, controls: np.ndarray) -> np.ndarray:
+        """d(state)/dt (12,) for ``state`` (12,) and ``controls`` (4,), no wind."""
+        return self.derivatives_with_wind(state, controls, self._zero_wind)
+
+    def derivatives_with_wind(self, state: np.ndarray, controls: np.ndarray,
+                              wind_ned_mps: np.ndarray) -> np.ndarray:
+        """d(state)/dt (12,) with an Earth-frame wind [m/s] at the aircraft."""
+        out = np.empty(st.N_STATES)
+        derivatives_into(
+            np.ascontiguousarray(state, dtype=float),
+            np.ascontiguousarray(controls, dtype=float),
+            np.ascontiguousarray(wind_ned_mps, dtype=float),
+            self.params,
+            out,
+        )
+        return out

@@ -1,0 +1,129 @@
+"""N native X-RAE1 aircraft integrated together (the :class:`~xrae_jsbsim.plant.Plant` protocol).
+
+Fixed-step RK4 at ``physics_hz`` on the compiled equations of
+:mod:`xrae_jsbsim.native_model`; controls are held between calls to
+:meth:`NativePlant.set_controls` (the control ticks). Commanded controls are
+saturated at the aircraft's limits (surfaces symmetric about zero, throttle
+0..1) and the saturation is reported.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from xrae_jsbsim import states as st
+from xrae_jsbsim.aircraft_data import AircraftData, load_aircraft
+from xrae_jsbsim.errors import XraeError
+from xrae_jsbsim.frames import ned_to_body
+from xrae_jsbsim.native_model import pack_params, rk4_steps
+from xrae_jsbsim.operating_point import OperatingPoint
+
+__all__ = ["DEFAULT_PHYSICS_HZ", "NativePlant", "control_limits"]
+
+#: Default physics rate of every plant [Hz] (JSBSim's default 120 Hz).
+DEFAULT_PHYSICS_HZ = 120.0
+
+
+def control_limits(data: AircraftData) -> tuple[np.ndarray, np.ndarray]:
+    """Lower and upper control limits (4,) in :data:`~xrae_jsbsim.states.CONTROL_NAMES` order."""
+    hi = np.array([data.elevator_max_rad, data.aileron_max_rad, data.rudder_max_rad, 1.0])
+    lo = np.array([-data.elevator_max_rad, -data.aileron_max_rad, -data.rudder_max_rad, 0.0])
+    return lo, hi
+
+
+class NativePlant:
+    """N native 6-DOF aircraft, vectorized.
+
+    Parameters
+    ----------
+    operating_point
+        Trim condition every aircraft starts from (state and controls).
+    n_aircraft
+        Number of aircraft.
+    physics_hz
+        Integration rate [Hz].
+    initial_offsets
+        Optional (N, 12) added to the trim state (e.g. formation positions).
+    data
+        Aircraft numbers; read from aircraft/xrae1/ when omitted.
+    """
+
+    name = "native"
+
+    def __init__(
+        self,
+        operating_point: OperatingPoint,
+        n_aircraft: int = 1,
+        physics_hz: float = DEFAULT_PHYSICS_HZ,
+        initial_offsets: np.ndarray | None = None,
+        data: AircraftData | None = None,
+    ) -> None:
+        if n_aircraft < 1:
+            raise XraeError(f"n_aircraft must be at least 1, got {n_aircraft}")
+        if not physics_hz > 0:
+            raise XraeError(f"physics_hz must be positive, got {physics_hz}")
+        self.data = load_aircraft() if data is None else data
+        self.n_aircraft = int(n_aircraft)
+        self.physics_hz = float(physics_hz)
+        self._dt = 1.0 / self.physics_hz
+        self._params = pack_params(self.data)
+        self._lo, self._hi = control_limits(self.data)
+        self._x = np.tile(operating_point.state, (self.n_aircraft, 1)).astype(float)
+        if initial_offsets is not None:
+            off = np.asarray(initial_offsets, dtype=float)
+            if off.shape != self._x.shape:
+                raise XraeError(f"initial_offsets must have shape {self._x.shape}, got {off.shape}")
+            self._x += off
+        self._cmd = np.tile(operating_point.controls, (self.n_aircraft, 1)).astype(float)
+        self._u = self._cmd.copy()
+        self._wind = np.zeros((self.n_aircraft, 3))
+        self._steps = 0
+
+    @property
+    def time_s(self) -> float:
+        """Simulation time [s]."""
+        return self._steps * self._dt
+
+    def states(self) -> np.ndarray:
+        """Copy of the full states (N, 12)."""
+        return self._x.copy()
+
+    def airspeeds_mps(self) -> np.ndarray:
+        """True airspeed of each aircraft [m/s] (N,)."""
+        x = self._x
+        phi, theta, psi = x[:, st.PHI], x[:, st.THETA], x[:, st.PSI]
+        wind_b = np.einsum("nij,nj->ni", ned_to_body(phi, theta, psi), self._wind)
+        v_air = x[:, st.U:st.W + 1] - wind_b
+        return np.linalg.norm(v_air, axis=1)
+
+    def set_controls(self, controls: np.ndarray) -> None:
+        """Command (N, 4) controls; saturated at the limits and held until the next call."""
+        c = np.asarray(controls, dtype=float)
+        if c.shape != self._cmd.shape:
+            raise XraeError(f"controls must have shape {self._cmd.shape}, got {c.shape}")
+        self._cmd[:] = np.nan_to_num(c, nan=0.0)
+        np.clip(self._cmd, self._lo, self._hi, out=self._u)
+
+    def applied_controls(self) -> np.ndarray:
+        """Controls applied after saturation (N, 4)."""
+        return self._u.copy()
+
+    def saturated(self) -> np.ndarray:
+        """Which commanded controls hit a limit (N, 4), boolean."""
+        return (self._cmd <= self._lo) | (self._cmd >= self._hi)
+
+    def step(self, n_steps: int = 1) -> None:
+        """Advance ``n_steps`` RK4 steps of 1 / physics_hz."""
+        rk4_steps(self._x, self._u, self._wind, self._dt, self._params, int(n_steps))
+        self._steps += int(n_steps)
+
+    def apply_w_impulse(self, index: int, delta_w_mps: float) -> None:
+        """Add ``delta_w_mps`` to aircraft ``index``'s body w (momentum kick)."""
+        self._x[index, st.W] += float(delta_w_mps)
+
+    def set_wind_ned(self, wind_ned_mps: np.ndarray) -> None:
+        """Set the wind (N, 3) NED [m/s] at each aircraft; held until changed."""
+        w = np.asarray(wind_ned_mps, dtype=float)
+        if w.shape != self._wind.shape:
+            raise XraeError(f"wind must have shape {self._wind.shape}, got {w.shape}")
+        self._wind[:] = w
