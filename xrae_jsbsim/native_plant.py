@@ -42,8 +42,8 @@ class NativePlant:
         Number of aircraft.
     physics_hz
         Integration rate [Hz].
-    initial_offsets
-        Optional (N, 12) added to the trim state (e.g. formation positions).
+    initial_states
+        Full states (N, 12) to start from; default every aircraft at trim.
     data
         Aircraft numbers; read from aircraft/xrae1/ when omitted.
     """
@@ -55,7 +55,7 @@ class NativePlant:
         operating_point: OperatingPoint,
         n_aircraft: int = 1,
         physics_hz: float = DEFAULT_PHYSICS_HZ,
-        initial_offsets: np.ndarray | None = None,
+        initial_states: np.ndarray | None = None,
         data: AircraftData | None = None,
     ) -> None:
         if n_aircraft < 1:
@@ -69,11 +69,11 @@ class NativePlant:
         self._params = pack_params(self.data)
         self._lo, self._hi = control_limits(self.data)
         self._x = np.tile(operating_point.state, (self.n_aircraft, 1)).astype(float)
-        if initial_offsets is not None:
-            off = np.asarray(initial_offsets, dtype=float)
-            if off.shape != self._x.shape:
-                raise XraeError(f"initial_offsets must have shape {self._x.shape}, got {off.shape}")
-            self._x += off
+        if initial_states is not None:
+            x0 = np.asarray(initial_states, dtype=float)
+            if x0.shape != self._x.shape:
+                raise XraeError(f"initial_states must have shape {self._x.shape}, got {x0.shape}")
+            self._x[:] = x0
         self._cmd = np.tile(operating_point.controls, (self.n_aircraft, 1)).astype(float)
         self._u = self._cmd.copy()
         self._wind = np.zeros((self.n_aircraft, 3))

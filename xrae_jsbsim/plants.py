@@ -1,0 +1,66 @@
+"""Choose a plant by name: "native", "jsbsim" or "linear".
+
+One place maps the names users type (CLI ``--plant``, scenario ``plant``)
+to the classes, so trim, linearize and the runner never import a plant
+directly. JSBSim is imported only when asked for.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from xrae_jsbsim.errors import XraeError
+from xrae_jsbsim.operating_point import OperatingPoint
+from xrae_jsbsim.plant import DerivativeModel, Plant
+
+__all__ = ["NONLINEAR_PLANTS", "PLANT_NAMES", "derivative_model", "make_plant"]
+
+#: Every plant name, in the order the CLI lists them.
+PLANT_NAMES: tuple[str, ...] = ("native", "jsbsim", "linear")
+#: Plants that can be trimmed and linearized (the linear one is a linearization).
+NONLINEAR_PLANTS: tuple[str, ...] = ("native", "jsbsim")
+
+
+def _unknown(name: str, valid: tuple[str, ...]) -> XraeError:
+    return XraeError(f"unknown plant {name!r}; choose one of {', '.join(valid)}")
+
+
+def derivative_model(name: str) -> DerivativeModel:
+    """The single-aircraft derivative model of a nonlinear plant, for trim and linearize."""
+    if name == "native":
+        from xrae_jsbsim.native_model import NativeModel
+
+        return NativeModel()
+    if name == "jsbsim":
+        from xrae_jsbsim.jsbsim_plant import JSBSimModel
+
+        return JSBSimModel()
+    raise _unknown(name, NONLINEAR_PLANTS)
+
+
+def make_plant(
+    name: str,
+    operating_point: OperatingPoint,
+    n_aircraft: int,
+    physics_hz: float,
+    initial_states: np.ndarray | None = None,
+) -> Plant:
+    """Build N aircraft of plant ``name`` starting at ``operating_point``.
+
+    ``initial_states`` (N, 12) are full states; default every aircraft at trim.
+    For "linear", the model is (3) about ``operating_point``.
+    """
+    if name == "native":
+        from xrae_jsbsim.native_plant import NativePlant
+
+        return NativePlant(operating_point, n_aircraft, physics_hz, initial_states)
+    if name == "jsbsim":
+        from xrae_jsbsim.jsbsim_plant import JSBSimPlant
+
+        return JSBSimPlant(operating_point, n_aircraft, physics_hz, initial_states)
+    if name == "linear":
+        from xrae_jsbsim.linear_plant import LinearPlant
+
+        return LinearPlant(operating_point, n_aircraft, physics_hz,
+                           initial_states=initial_states)
+    raise _unknown(name, PLANT_NAMES)
