@@ -1,0 +1,514 @@
+"""The per-agent control law: what each aircraft runs at every control step.
+
+An :class:`AgentLaw` holds one agent's local gains (from
+:meth:`controllers.distributed.DistributedDesign.local_gains` or
+:meth:`controllers.integral.IntegralDesign.local_gains`), its trim point,
+actuator limits, integrator states and references. At each call of
+:meth:`AgentLaw.update` it forms its deviation state (the *shared vector* its
+neighbours need), takes whatever neighbour vectors it currently has, and
+returns absolute, saturated controls::
+
+    u_i = u_trim - own @ x_i - neighbour @ sum_{j usable} x_j      (u = -K x)
+
+Neighbour data policy (:class:`NeighbourPolicy`). A sample carries the time
+``stamp_s`` of the state in it; its *age* at a call is ``t_s - stamp_s``
+(a negative age, from clock offsets, counts as 0). A sample is *stale* when
+its age exceeds ``stale_after_s``.
+
+- ``DROP``: a neighbour whose sample is missing or stale contributes nothing
+  (the paper's link loss).
+- ``HOLD_THEN_DROP``: the newest sample ever received from that neighbour is
+  used while its age is at most ``hold_s`` (>= ``stale_after_s``); then the
+  term is dropped.
+
+Because M keeps its diagonal at a, dropping the terms of a lost link is
+*exactly* the closed loop with that edge removed from A(G) and M's diagonal
+unchanged: :func:`controllers.distributed.closed_loop_matrix` with
+``lost_links`` (re-exported here as :func:`link_loss_closed_loop`).
+
+Integral action: the law integrates ``z_dot = y - y_ref`` itself, with dt
+from successive ``t_s``, by a rectangle rule on the error at the current
+call, with conditional integration against windup
+(:func:`controllers.integral.conditional_integration`).
+
+An optional :class:`LateralRegulator` (single-agent LQR on a lateral model
+``v, p, r, phi`` -> ``aileron, rudder`` the caller passes in) holds wings level
+on nonlinear plants; without it aileron and rudder stay at trim.
+"""
+
+from __future__ import annotations
+
+import enum
+from collections.abc import Mapping
+from dataclasses import dataclass
+
+import numpy as np
+
+from controllers.distributed import LocalGains
+from controllers.distributed import closed_loop_matrix as link_loss_closed_loop
+from controllers.errors import LawError
+from controllers.integral import IntegralSpec, conditional_integration
+from controllers.lqr import lqr
+from controllers.paper import INPUTS, STATES
+
+__all__ = [
+    "LATERAL_INPUTS",
+    "LATERAL_STATES",
+    "AgentLaw",
+    "Command",
+    "ControlLimits",
+    "LateralRegulator",
+    "NeighbourPolicy",
+    "NeighbourSample",
+    "OwnMeasurement",
+    "PolicyKind",
+    "TrimPoint",
+    "link_loss_closed_loop",
+]
+
+#: Lateral states and inputs of :class:`LateralRegulator`, in order.
+LATERAL_STATES: tuple[str, ...] = ("v", "p", "r", "phi")
+LATERAL_INPUTS: tuple[str, ...] = ("aileron", "rudder")
+
+
+@dataclass(frozen=True)
+class TrimPoint:
+    """Absolute trim values the law's deviations are taken from.
+
+    Attributes
+    ----------
+    u0_mps, w0_mps
+        Body velocities [m/s] (paper trim: 29.89, -2.56).
+    theta0_rad
+        Pitch [rad].
+    height0_m
+        Height [m] (also the default height reference).
+    airspeed0_mps
+        Airspeed [m/s] (also the default airspeed reference).
+    elevator0_rad, throttle0
+        Trim elevator [rad] and throttle [0..1].
+    aileron0_rad, rudder0_rad
+        Trim aileron and rudder [rad] (0 for a symmetric aircraft).
+    """
+
+    u0_mps: float
+    w0_mps: float
+    theta0_rad: float
+    height0_m: float
+    airspeed0_mps: float
+    elevator0_rad: float
+    throttle0: float
+    aileron0_rad: float = 0.0
+    rudder0_rad: float = 0.0
+
+
+@dataclass(frozen=True)
+class ControlLimits:
+    """Actuator limits (absolute). Aileron/rudder defaults of +-0.35 rad are assumptions."""
+
+    elevator_min_rad: float
+    elevator_max_rad: float
+    throttle_min: float = 0.0
+    throttle_max: float = 1.0
+    aileron_min_rad: float = -0.35
+    aileron_max_rad: float = 0.35
+    rudder_min_rad: float = -0.35
+    rudder_max_rad: float = 0.35
+
+    def __post_init__(self) -> None:
+        for name in ("elevator", "throttle", "aileron", "rudder"):
+            unit = "" if name == "throttle" else "_rad"
+            low = getattr(self, f"{name}_min{unit}")
+            high = getattr(self, f"{name}_max{unit}")
+            if not low < high:
+                raise LawError(f"{name} limits must satisfy min < max, got {low} .. {high}")
+
+
+class PolicyKind(enum.Enum):
+    """What to do with a missing or stale neighbour sample."""
+
+    DROP = "drop"
+    HOLD_THEN_DROP = "hold_then_drop"
+
+
+@dataclass(frozen=True)
+class NeighbourPolicy:
+    """Neighbour data policy (module docstring); build with :meth:`drop` or :meth:`hold_then_drop`.
+
+    Attributes
+    ----------
+    kind
+        DROP or HOLD_THEN_DROP.
+    stale_after_s
+        A sample older than this [s] is stale.
+    hold_s
+        HOLD_THEN_DROP: the last sample is used up to this age [s], then dropped.
+    """
+
+    kind: PolicyKind
+    stale_after_s: float = 0.25
+    hold_s: float = 0.25
+
+    def __post_init__(self) -> None:
+        if not self.stale_after_s >= 0.0:
+            raise LawError(f"stale_after_s must be >= 0, got {self.stale_after_s}")
+        if self.kind is PolicyKind.HOLD_THEN_DROP and not self.hold_s >= self.stale_after_s:
+            raise LawError(
+                f"hold_s ({self.hold_s} s) must be >= stale_after_s "
+                f"({self.stale_after_s} s): a held value is older than a fresh one"
+            )
+
+    @classmethod
+    def drop(cls, stale_after_s: float = 0.25) -> NeighbourPolicy:
+        """DROP: missing or stale data -> neighbour term dropped (the paper's link loss)."""
+        return cls(PolicyKind.DROP, stale_after_s, stale_after_s)
+
+    @classmethod
+    def hold_then_drop(cls, hold_s: float, stale_after_s: float = 0.25) -> NeighbourPolicy:
+        """HOLD_THEN_DROP(hold_s): use the last value up to ``hold_s`` old, then drop."""
+        return cls(PolicyKind.HOLD_THEN_DROP, stale_after_s, hold_s)
+
+
+@dataclass(frozen=True)
+class OwnMeasurement:
+    """The agent's own absolute state at the call.
+
+    Attributes
+    ----------
+    u_mps, w_mps
+        Body velocities [m/s] (w positive down).
+    q_rps
+        Pitch rate [rad/s].
+    theta_rad
+        Pitch [rad].
+    height_m
+        Height [m] (up).
+    airspeed_mps
+        True airspeed [m/s].
+    v_mps, p_rps, r_rps, phi_rad
+        Lateral state [m/s, rad/s, rad/s, rad]; used only by a :class:`LateralRegulator`.
+    """
+
+    u_mps: float
+    w_mps: float
+    q_rps: float
+    theta_rad: float
+    height_m: float
+    airspeed_mps: float
+    v_mps: float = 0.0
+    p_rps: float = 0.0
+    r_rps: float = 0.0
+    phi_rad: float = 0.0
+
+
+@dataclass(frozen=True)
+class NeighbourSample:
+    """A neighbour's shared vector and the time [s] of the state it carries."""
+
+    stamp_s: float
+    vector: np.ndarray
+
+
+@dataclass(frozen=True)
+class Command:
+    """Absolute controls from one :meth:`AgentLaw.update`.
+
+    Attributes
+    ----------
+    elevator_rad, throttle, aileron_rad, rudder_rad
+        Saturated at the limits [rad, 0..1, rad, rad].
+    elevator_unsaturated_rad, throttle_unsaturated
+        What the linear law asked for.
+    elevator_saturated, throttle_saturated, aileron_saturated, rudder_saturated
+        True when the command was clipped.
+    neighbours_used, neighbours_held, neighbours_dropped
+        Neighbour ids with a fresh sample, a held sample, no usable sample.
+    """
+
+    elevator_rad: float
+    throttle: float
+    aileron_rad: float
+    rudder_rad: float
+    elevator_unsaturated_rad: float
+    throttle_unsaturated: float
+    elevator_saturated: bool
+    throttle_saturated: bool
+    aileron_saturated: bool
+    rudder_saturated: bool
+    neighbours_used: tuple[int, ...]
+    neighbours_held: tuple[int, ...]
+    neighbours_dropped: tuple[int, ...]
+
+
+@dataclass(frozen=True)
+class LateralRegulator:
+    """Wings-level LQR: ``[aileron, rudder] = -K [v, p, r, phi]`` (deviations from trim)."""
+
+    K: np.ndarray
+
+    @classmethod
+    def design(
+        cls,
+        A_lat: np.ndarray,
+        B_lat: np.ndarray,
+        Q: np.ndarray | None = None,
+        R: np.ndarray | None = None,
+    ) -> LateralRegulator:
+        """LQR on a lateral model with states (v, p, r, phi) and inputs (aileron, rudder).
+
+        Q and R default to identity (unit weights).
+        """
+        A_lat = np.asarray(A_lat, dtype=float)
+        B_lat = np.asarray(B_lat, dtype=float)
+        if A_lat.shape != (4, 4) or B_lat.shape != (4, 2):
+            raise LawError(
+                f"lateral model must be 4x4 / 4x2 with states {LATERAL_STATES} and "
+                f"inputs {LATERAL_INPUTS}, got {A_lat.shape} / {B_lat.shape}"
+            )
+        Q = np.eye(4) if Q is None else Q
+        R = np.eye(2) if R is None else R
+        return cls(K=lqr(A_lat, B_lat, Q, R).K)
+
+    def control(self, own: OwnMeasurement) -> np.ndarray:
+        """Deviation ``[aileron, rudder]`` [rad] for the measured lateral state (trim: 0)."""
+        x = np.array([own.v_mps, own.p_rps, own.r_rps, own.phi_rad])
+        return -self.K @ x
+
+
+def _clip(value: float, low: float, high: float) -> tuple[float, bool]:
+    clipped = min(max(value, low), high)
+    return clipped, clipped != value
+
+
+class AgentLaw:
+    """One agent's distributed LQR law (module docstring).
+
+    Parameters
+    ----------
+    agent_id
+        Must equal ``gains.agent_id``.
+    gains
+        Own and neighbour gains; states ``u, w, q, theta`` or, with integral
+        action, ``u, w, q, theta[, h], z_...`` as the spec implies.
+    trim
+        Absolute trim values.
+    limits
+        Actuator limits.
+    neighbour_policy
+        What to do with missing or stale neighbour data.
+    integral
+        The :class:`~controllers.integral.IntegralSpec` the gains were designed with, or None.
+    lateral
+        Optional wings-level regulator.
+    """
+
+    def __init__(
+        self,
+        agent_id: int,
+        gains: LocalGains,
+        trim: TrimPoint,
+        limits: ControlLimits,
+        neighbour_policy: NeighbourPolicy,
+        integral: IntegralSpec | None = None,
+        lateral: LateralRegulator | None = None,
+    ) -> None:
+        if gains.agent_id != agent_id:
+            raise LawError(f"gains are for agent {gains.agent_id}, not agent {agent_id}")
+        if tuple(gains.inputs) != INPUTS:
+            raise LawError(f"gains must act on inputs {INPUTS}, got {gains.inputs}")
+        expected = STATES
+        if integral is not None:
+            expected = (
+                *STATES,
+                *(("h",) if integral.tracks_height else ()),
+                *integral.integrator_names,
+            )
+        if tuple(gains.states) != expected:
+            raise LawError(
+                f"gains are for states {gains.states} but the integral spec implies "
+                f"{expected}: design the gains with the same IntegralSpec"
+            )
+        self.agent_id = agent_id
+        self.gains = gains
+        self.trim = trim
+        self.limits = limits
+        self.policy = neighbour_policy
+        self.integral = integral
+        self.lateral = lateral
+        self._n = len(expected)
+        self._p = 0 if integral is None else len(integral.outputs)
+        self._own_integrator_gain = gains.own[:, self._n - self._p :]
+        self._z = np.zeros(self._p)
+        self._height_ref_m = trim.height0_m
+        self._airspeed_ref_mps = trim.airspeed0_mps
+        self._t_last: float | None = None
+        self._shared = np.zeros(self._n)
+        self._memory: dict[int, NeighbourSample] = {}
+
+    # ------------------------------------------------------------------ state
+    @property
+    def neighbours(self) -> tuple[int, ...]:
+        return self.gains.neighbours
+
+    @property
+    def integrators(self) -> np.ndarray:
+        """Integrator states, in the order of the spec's outputs [m s, m]."""
+        return self._z.copy()
+
+    @property
+    def references(self) -> tuple[float, float]:
+        """(height [m], airspeed [m/s]) references."""
+        return self._height_ref_m, self._airspeed_ref_mps
+
+    def set_reference(
+        self, height_m: float | None = None, airspeed_mps: float | None = None
+    ) -> None:
+        """Set absolute references; None leaves one unchanged.
+
+        Raises
+        ------
+        LawError
+            A reference for an output this law does not integrate.
+        """
+        outputs = () if self.integral is None else self.integral.outputs
+        if height_m is not None:
+            if "height" not in outputs:
+                raise LawError(
+                    "this law has no height integrator: design with "
+                    "IntegralSpec(outputs=(..., 'height')) to track height"
+                )
+            self._height_ref_m = float(height_m)
+        if airspeed_mps is not None:
+            if "airspeed" not in outputs:
+                raise LawError(
+                    "this law has no airspeed integrator: design with "
+                    "IntegralSpec(outputs=(..., 'airspeed')) to track airspeed"
+                )
+            self._airspeed_ref_mps = float(airspeed_mps)
+
+    def shared_vector(self) -> np.ndarray:
+        """The augmented deviation state at the last update (what neighbours need), float64."""
+        return self._shared.copy()
+
+    # ------------------------------------------------------------ neighbours
+    def _neighbour_sum(
+        self, t_s: float, samples: Mapping[int, NeighbourSample]
+    ) -> tuple[np.ndarray, tuple[int, ...], tuple[int, ...], tuple[int, ...]]:
+        total = np.zeros(self._n)
+        used: list[int] = []
+        held: list[int] = []
+        dropped: list[int] = []
+        hold = self.policy.kind is PolicyKind.HOLD_THEN_DROP
+        for j in self.gains.neighbours:
+            sample = samples.get(j)
+            if sample is not None:
+                vec = np.asarray(sample.vector, dtype=float)
+                if vec.shape != (self._n,):
+                    raise LawError(
+                        f"agent {j}'s vector has shape {vec.shape}, expected ({self._n},) "
+                        f"for states {self.gains.states}"
+                    )
+                if hold:
+                    last = self._memory.get(j)
+                    if last is None or sample.stamp_s >= last.stamp_s:
+                        self._memory[j] = NeighbourSample(float(sample.stamp_s), vec.copy())
+            if hold:
+                sample = self._memory.get(j)
+            if sample is None:
+                dropped.append(j)
+                continue
+            age = max(0.0, t_s - float(sample.stamp_s))
+            if age <= self.policy.stale_after_s:
+                used.append(j)
+            elif hold and age <= self.policy.hold_s:
+                held.append(j)
+            else:
+                dropped.append(j)
+                continue
+            total += np.asarray(sample.vector, dtype=float)
+        return total, tuple(used), tuple(held), tuple(dropped)
+
+    # --------------------------------------------------------------- update
+    def _state(self, own: OwnMeasurement, z: np.ndarray) -> np.ndarray:
+        tr = self.trim
+        x = [own.u_mps - tr.u0_mps, own.w_mps - tr.w0_mps, own.q_rps, own.theta_rad - tr.theta0_rad]
+        if self.integral is not None and self.integral.tracks_height:
+            x.append(own.height_m - tr.height0_m)
+        return np.concatenate([np.array(x, dtype=float), z])
+
+    def _errors(self, own: OwnMeasurement) -> np.ndarray:
+        if self.integral is None:
+            return np.zeros(0)
+        values = {
+            "height": own.height_m - self._height_ref_m,
+            "airspeed": own.airspeed_mps - self._airspeed_ref_mps,
+        }
+        return np.array([values[o] for o in self.integral.outputs])
+
+    def _absolute(self, delta: np.ndarray) -> tuple[float, float]:
+        return self.trim.elevator0_rad + float(delta[0]), self.trim.throttle0 + float(delta[1])
+
+    def update(
+        self, t_s: float, own: OwnMeasurement, neighbours: Mapping[int, NeighbourSample]
+    ) -> Command:
+        """Controls at time ``t_s`` [s] from the own measurement and the neighbour samples at hand.
+
+        Samples from agents that are not neighbours in the graph are ignored.
+
+        Raises
+        ------
+        LawError
+            ``t_s`` earlier than the previous call, or a neighbour vector of the wrong size.
+        """
+        t_s = float(t_s)
+        if self._t_last is not None and t_s < self._t_last:
+            raise LawError(
+                f"time went back from {self._t_last} s to {t_s} s: "
+                "pass a monotonic clock to update()"
+            )
+        dt = 0.0 if self._t_last is None else t_s - self._t_last
+        total, used, held, dropped = self._neighbour_sum(t_s, neighbours)
+        lim = self.limits
+        errors = self._errors(own)
+
+        def command(z: np.ndarray) -> tuple[np.ndarray, float, float]:
+            x = self._state(own, z)
+            delta = -self.gains.own @ x - self.gains.neighbour @ total
+            return (x, *self._absolute(delta))
+
+        z = self._z
+        if self._p:
+            _, elev, thr = command(z + errors * dt)
+            at_upper = (elev > lim.elevator_max_rad, thr > lim.throttle_max)
+            at_lower = (elev < lim.elevator_min_rad, thr < lim.throttle_min)
+            z = conditional_integration(
+                z, errors, dt, self._own_integrator_gain, at_upper, at_lower
+            )
+        x, elev, thr = command(z)
+        elev_sat, elev_clip = _clip(elev, lim.elevator_min_rad, lim.elevator_max_rad)
+        thr_sat, thr_clip = _clip(thr, lim.throttle_min, lim.throttle_max)
+        lat = np.zeros(2) if self.lateral is None else self.lateral.control(own)
+        ail, ail_clip = _clip(
+            self.trim.aileron0_rad + float(lat[0]), lim.aileron_min_rad, lim.aileron_max_rad
+        )
+        rud, rud_clip = _clip(
+            self.trim.rudder0_rad + float(lat[1]), lim.rudder_min_rad, lim.rudder_max_rad
+        )
+        self._z = z
+        self._shared = x
+        self._t_last = t_s
+        return Command(
+            elevator_rad=elev_sat,
+            throttle=thr_sat,
+            aileron_rad=ail,
+            rudder_rad=rud,
+            elevator_unsaturated_rad=elev,
+            throttle_unsaturated=thr,
+            elevator_saturated=elev_clip,
+            throttle_saturated=thr_clip,
+            aileron_saturated=ail_clip,
+            rudder_saturated=rud_clip,
+            neighbours_used=used,
+            neighbours_held=held,
+            neighbours_dropped=dropped,
+        )
