@@ -83,7 +83,7 @@ _LON_IN = (st.ELEVATOR, st.THROTTLE)
 
 def paper_tolerance(entry: float, rel: float = 0.005, floor: float = 0.002) -> float:
     """The issues' per-entry tolerance max(rel * |entry|, floor)."""
-    return max(rel * abs(entry), floor)
+    return float(max(rel * abs(entry), floor))
 
 
 def trim_alpha_from_paper(A: np.ndarray = A_PAPER) -> float:
@@ -109,11 +109,11 @@ class IdentificationResult:
         for name, ours, ref in (("A", self.A, A_PAPER), ("B", self.B, B_PAPER)):
             for i in range(ref.shape[0]):
                 for j in range(ref.shape[1]):
-                    tol = paper_tolerance(ref[i, j])
+                    tol = paper_tolerance(float(ref[i, j]))
                     err = float(ours[i, j] - ref[i, j])
                     rows.append({"entry": f"{name}[{i}][{j}]", "ours": float(ours[i, j]),
                                  "paper": float(ref[i, j]), "error": err, "tolerance": tol,
-                                 "ok": abs(err) <= tol})
+                                 "ok": bool(abs(err) <= tol)})
         return rows
 
 

@@ -1,0 +1,20 @@
+"""Shared fixtures: the native model and its trim at the paper's condition."""
+
+from __future__ import annotations
+
+import pytest
+
+from xrae_jsbsim.native_model import NativeModel
+from xrae_jsbsim.operating_point import OperatingPoint
+from xrae_jsbsim.trim import trim
+
+
+@pytest.fixture(scope="session")
+def native_model() -> NativeModel:
+    return NativeModel()
+
+
+@pytest.fixture(scope="session")
+def native_trim(native_model: NativeModel) -> OperatingPoint:
+    """Trim at 30 m/s, 300 m ISA (the identification condition)."""
+    return trim(native_model)

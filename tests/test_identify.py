@@ -1,0 +1,52 @@
+"""Identification from (3): reproducible, and the aircraft file is what it gives."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from xrae_jsbsim.aircraft_data import load_aircraft
+from xrae_jsbsim.identify import IdentificationResult, identify
+
+
+@pytest.fixture(scope="module")
+def result() -> IdentificationResult:
+    return identify()
+
+
+def test_aircraft_file_holds_the_identified_numbers(result: IdentificationResult) -> None:
+    data = load_aircraft()
+    for name, value in result.coefficients.items():
+        # written with 10 significant digits
+        assert data.aero[name] == pytest.approx(value, rel=1e-8), name
+    assert data.thrust_max_n == pytest.approx(result.thrust_max_n, rel=1e-8)
+
+
+def test_fitted_entries_land_on_3(result: IdentificationResult) -> None:
+    structural = {"A[0][3]", "A[1][3]", "A[1][0]", "B[0][1]"}  # set by g, alpha0, the mass
+    for row in result.errors():
+        assert row["ok"], row
+        if row["entry"] not in structural:
+            assert abs(row["error"]) < 1e-8, row
+
+
+def test_z_u_follows_from_structure(result: IdentificationResult) -> None:
+    # Z_u = -2 g / V - Z_w tan(alpha0) in tilted body axes (PAPER-NOTES section 2)
+    g, v, a0 = 9.80665, 30.0, result.alpha_trim_rad
+    assert result.A[1, 0] == pytest.approx(-2 * g / v - (-4.476) * math.tan(a0), abs=1e-6)
+
+
+def test_trim_of_identification(result: IdentificationResult) -> None:
+    assert 0.0 < result.throttle_trim < 1.0
+    assert math.degrees(result.alpha_trim_rad) == pytest.approx(-4.896, abs=1e-3)
+    assert result.trim_residual < 1e-9
+
+
+def test_coefficients_are_physically_plausible(result: IdentificationResult) -> None:
+    c = result.coefficients
+    assert 3.0 < c["CL_alpha"] < 7.0  # per rad: a finite wing of aspect ratio 15
+    assert c["Cm_alpha"] < 0  # statically stable
+    assert c["Cm_q"] < 0  # pitch damping
+    assert c["Cm_de"] < 0  # trailing edge down pitches nose down
+    assert c["CD0"] > 0

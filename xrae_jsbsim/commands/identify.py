@@ -1,0 +1,57 @@
+"""``xrae-jsbsim identify``: derive the longitudinal coefficients from (3)."""
+
+from __future__ import annotations
+
+import argparse
+
+from xrae_jsbsim.aircraft_data import load_aircraft
+from xrae_jsbsim.commands._common import print_json
+from xrae_jsbsim.identify import identify, write_identification
+
+__all__ = ["register", "run"]
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    """Add the ``identify`` subcommand."""
+    p = sub.add_parser("identify", help="identify the X-RAE1 coefficients from the paper's (3)")
+    p.add_argument("--write", action="store_true",
+                   help="rewrite the identified numbers into aircraft/xrae1/ (the one home)")
+    p.add_argument("--json", action="store_true", help="print JSON")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Identify, report, and optionally write the aircraft file."""
+    data = load_aircraft()
+    result = identify(data)
+    errors = result.errors()
+    stored = {k: data.aero[k] for k in result.coefficients}
+    drift = max(abs(stored[k] - v) / max(abs(v), 1e-9) for k, v in result.coefficients.items())
+    if args.write:
+        write_identification(result)
+    if args.json:
+        print_json({
+            "coefficients": dict(result.coefficients),
+            "thrust_max_n": result.thrust_max_n,
+            "throttle_trim": result.throttle_trim,
+            "alpha_trim_rad": result.alpha_trim_rad,
+            "trim_residual": result.trim_residual,
+            "entries": errors,
+            "file_up_to_date": drift < 1e-8,
+            "written": bool(args.write),
+        })
+        return 0
+    print(f"identified from (3): trim alpha {result.alpha_trim_rad:+.6f} rad, "
+          f"throttle {result.throttle_trim:.6f}, thrust_max {result.thrust_max_n:.4f} N")
+    for name, value in result.coefficients.items():
+        print(f"  {name:<10} {value:+.8g}   (file: {stored[name]:+.8g})")
+    print("entries of (3): ours, paper, |error| / tolerance")
+    for row in errors:
+        print(f"  {row['entry']:<8} {row['ours']:+10.5f} {row['paper']:+10.5f} "
+              f"{abs(row['error']) / row['tolerance']:6.3f} {'ok' if row['ok'] else 'FAIL'}")
+    if args.write:
+        print(f"written to {data.source}")
+    elif drift >= 1e-8:
+        print(f"the aircraft file differs from this identification (relative {drift:.2e}); "
+              "run with --write to update it")
+    return 0 if all(r["ok"] for r in errors) else 1
