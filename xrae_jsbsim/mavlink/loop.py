@@ -1,0 +1,429 @@
+"""The simulation loop: a Plant, N vehicles, N agent controllers and the network.
+
+:class:`SimulationLoop` steps the plant at ``physics_hz`` and runs the
+control loop at ``control_hz`` (``physics_hz`` must be a multiple). It has two
+control paths that share everything else:
+
+- ``"mavlink"`` (default): every control action is a real MAVLink 2 frame
+  through :class:`~xrae_jsbsim.mavlink.network.Network`: vehicle ODOMETRY and
+  VFR_HUD to its agent, agent DEBUG_FLOAT_ARRAY to its neighbours, agent
+  SET_ACTUATOR_CONTROL_TARGET to its vehicle; reference changes are
+  COMMAND_LONGs from the ground station.
+- ``"direct"``: the same :class:`~controllers.law.AgentLaw` objects called
+  with float64 measurements, neighbour vectors passed in memory with the same
+  one-tick delay, and link cuts of the network applied at law level (a sample
+  sent while its link is cut never arrives). Loss, latency and jitter exist
+  only on the MAVLink path.
+
+One control tick at t_k = k / control_hz, in order:
+
+1. vehicles sample the plant and send their telemetry;
+2. frames due at t_k are delivered (agents get ODOMETRY of t_k and the
+   neighbour vectors of t_{k-1});
+3. every agent runs its law and sends its command and its shared vector;
+4. frames due are delivered (vehicles take the commands); vehicles check the
+   command timeout;
+5. the applied controls are set on the plant and a :class:`Sample` is recorded;
+6. the plant advances one control period, frames with latency being
+   delivered at the physics step they fall due.
+
+The scenario runner drives the loop with :meth:`SimulationLoop.step` or
+:meth:`SimulationLoop.run_until`, applies disturbances to
+:attr:`SimulationLoop.plant` between ticks, changes references with
+:meth:`SimulationLoop.set_reference`, and reads :meth:`SimulationLoop.records`
+and :meth:`SimulationLoop.counters`.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from controllers.law import AgentLaw, NeighbourSample, OwnMeasurement
+from xrae_jsbsim import states as st
+from xrae_jsbsim.errors import XraeError
+from xrae_jsbsim.mavlink.agent import AgentController
+from xrae_jsbsim.mavlink.failsafe import FailsafeSettings
+from xrae_jsbsim.mavlink.ground import GroundSide, GroundStation
+from xrae_jsbsim.mavlink.network import LinkKind, Network, Node, NodeKind, agent, gcs, vehicle
+from xrae_jsbsim.mavlink.protocol import ChannelMap, mavlink2
+from xrae_jsbsim.mavlink.vehicle import Vehicle, VehicleSettings
+from xrae_jsbsim.plant import Plant
+
+__all__ = ["CONTROL_PATHS", "LoopError", "Records", "Sample", "SimulationLoop"]
+
+#: The two control paths of :class:`SimulationLoop`.
+CONTROL_PATHS: tuple[str, ...] = ("mavlink", "direct")
+_KIND_BY_NAME = {"gcs": LinkKind.GCS, "onboard": LinkKind.ONBOARD}
+
+
+class LoopError(XraeError):
+    """The loop was configured inconsistently (rates, agent ids, graph)."""
+
+
+@dataclass(frozen=True)
+class Sample:
+    """One control tick.
+
+    Attributes
+    ----------
+    t_s
+        Time of the tick [s].
+    states
+        Full states (N, 12) at ``t_s`` (:data:`~xrae_jsbsim.states.STATE_NAMES`).
+    airspeed_mps
+        True airspeeds (N,) [m/s].
+    controls
+        Controls (N, 4) applied from ``t_s`` to the next tick, after saturation.
+    saturated
+        Which commanded controls the plant clipped (N, 4).
+    references
+        (height [m], airspeed [m/s]) reference of each agent's law (N, 2).
+    failsafe
+        Vehicles holding trim for lack of commands (N,); always False in direct mode.
+    """
+
+    t_s: float
+    states: np.ndarray
+    airspeed_mps: np.ndarray
+    controls: np.ndarray
+    saturated: np.ndarray
+    references: np.ndarray
+    failsafe: np.ndarray
+
+
+@dataclass(frozen=True)
+class Records:
+    """Every :class:`Sample` of a run stacked along a first axis of K ticks.
+
+    Shapes: ``t_s`` (K,), ``states`` (K, N, 12), ``airspeed_mps`` (K, N),
+    ``controls`` and ``saturated`` (K, N, 4), ``references`` (K, N, 2),
+    ``failsafe`` (K, N).
+    """
+
+    t_s: np.ndarray
+    states: np.ndarray
+    airspeed_mps: np.ndarray
+    controls: np.ndarray
+    saturated: np.ndarray
+    references: np.ndarray
+    failsafe: np.ndarray
+
+    @property
+    def height_m(self) -> np.ndarray:
+        """Heights (K, N) [m]."""
+        return self.states[:, :, st.HEIGHT]
+
+
+class SimulationLoop:
+    """N aircraft of ``plant`` flown by ``laws`` (module docstring).
+
+    Parameters
+    ----------
+    plant
+        Any :class:`~xrae_jsbsim.plant.Plant`, with ``n_aircraft == len(laws)``.
+    laws
+        One law per aircraft; ``laws[i].agent_id`` must be ``i + 1``.
+    control_hz
+        Control rate [Hz]; ``plant.physics_hz`` must be a multiple of it.
+    path
+        "mavlink" or "direct".
+    network
+        The network, with its faults set; default a fault-free one on the laws' graph.
+    signing_key
+        32-byte MAVLink 2 key: every endpoint signs and rejects unsigned frames.
+    failsafe
+        Command staleness limit and timeout of the vehicles.
+    gcs_telemetry
+        Send HEARTBEAT, SYS_STATUS, ATTITUDE, GLOBAL_POSITION_INT and VFR_HUD to
+        the ground station (needed when a ground station watches, e.g. over UDP).
+    ground
+        Extra ground sides (e.g. :class:`~xrae_jsbsim.mavlink.ground.UdpGroundLink`);
+        the in-process :attr:`ground_station` is always attached.
+    realtime_factor
+        Pace simulated time at this multiple of wall time; None runs as fast as possible.
+    """
+
+    def __init__(
+        self,
+        plant: Plant,
+        laws: Sequence[AgentLaw],
+        control_hz: float,
+        path: str = "mavlink",
+        network: Network | None = None,
+        signing_key: bytes | None = None,
+        failsafe: FailsafeSettings | None = None,
+        gcs_telemetry: bool = False,
+        ground: Sequence[GroundSide] = (),
+        realtime_factor: float | None = None,
+    ) -> None:
+        if path not in CONTROL_PATHS:
+            raise LoopError(f"unknown control path {path!r}; choose one of {CONTROL_PATHS}")
+        n = plant.n_aircraft
+        if len(laws) != n:
+            raise LoopError(f"{len(laws)} laws for {n} aircraft: give one law per aircraft")
+        for i, law in enumerate(laws, start=1):
+            if law.agent_id != i:
+                raise LoopError(
+                    f"laws[{i - 1}] is for agent {law.agent_id}; agents are 1..{n} in order"
+                )
+        ratio = plant.physics_hz / control_hz
+        if not (control_hz > 0 and ratio >= 1 and abs(ratio - round(ratio)) < 1e-9):
+            raise LoopError(
+                f"physics_hz ({plant.physics_hz}) must be a multiple of control_hz ({control_hz})"
+            )
+        if realtime_factor is not None and not realtime_factor > 0:
+            raise LoopError(f"realtime factor must be positive, got {realtime_factor}")
+        self.plant = plant
+        self.laws = tuple(laws)
+        self.n = n
+        self.path = path
+        self.control_hz = float(control_hz)
+        self.steps_per_tick = round(ratio)
+        self.realtime_factor = realtime_factor
+        edges = sorted({(min(i, j), max(i, j)) for law in laws for i in [law.agent_id]
+                        for j in law.neighbours})
+        self.network = network if network is not None else Network(n, edges, with_gcs=True)
+        self._check_network(edges)
+        self.gcs_telemetry = gcs_telemetry
+        self.ground_station = GroundStation(signing_key)
+        self._ground: list[GroundSide] = [self.ground_station, *ground]
+        trim = plant.applied_controls()
+        self.vehicles: list[Vehicle] = []
+        self.agents: list[AgentController] = []
+        settings = VehicleSettings(control_hz=self.control_hz,
+                                   failsafe=failsafe or FailsafeSettings())
+        for i, law in enumerate(self.laws, start=1):
+            channels = ChannelMap.from_limits(law.limits)
+            h_ref, v_ref = law.references
+            tracked = frozenset(() if law.integral is None else law.integral.outputs)
+            self.vehicles.append(Vehicle(i, trim[i - 1], channels, settings, h_ref, v_ref,
+                                         signing_key, tracked))
+            self.agents.append(AgentController(law, channels, signing_key))
+        self._k = 0
+        self._samples: list[Sample] = []
+        self._direct_inbox: list[dict[int, NeighbourSample]] = [{} for _ in range(n)]
+        self._wall_start: float | None = None
+
+    def _check_network(self, edges: list[tuple[int, int]]) -> None:
+        net = self.network
+        if net.n_agents != self.n:
+            raise LoopError(f"network has {net.n_agents} agents, the plant {self.n} aircraft")
+        missing = [e for e in edges if e not in net.edges]
+        if missing:
+            raise LoopError(f"the laws use links {missing} the network does not have")
+        try:
+            net.link(gcs(), vehicle(1))
+        except XraeError:
+            raise LoopError("the network needs GCS links: build it with with_gcs=True") from None
+
+    # -- public API ------------------------------------------------------------
+
+    @property
+    def time_s(self) -> float:
+        """Time of the next control tick [s]."""
+        return self._k / self.control_hz
+
+    def set_reference(
+        self, agent_id: int, height_m: float | None = None, airspeed_mps: float | None = None
+    ) -> None:
+        """Change agent ``agent_id``'s references [m, m/s]; None leaves one unchanged.
+
+        MAVLink path: the in-process ground station sends COMMAND_LONG
+        DO_CHANGE_ALTITUDE / DO_CHANGE_SPEED to vehicle ``agent_id`` at the next
+        tick; its COMMAND_ACK lands in :attr:`ground_station`. Direct path: the
+        law's references are set at once.
+        """
+        if not 1 <= agent_id <= self.n:
+            raise LoopError(f"agent {agent_id} does not exist; agents are 1..{self.n}")
+        if self.path == "direct":
+            self.laws[agent_id - 1].set_reference(height_m=height_m, airspeed_mps=airspeed_mps)
+            return
+        t = self.time_s
+        if height_m is not None:
+            self.ground_station.command_long(
+                t, agent_id, mavlink2.MAV_CMD_DO_CHANGE_ALTITUDE,
+                (float(height_m), float(mavlink2.MAV_FRAME_GLOBAL)))
+        if airspeed_mps is not None:
+            self.ground_station.command_long(
+                t, agent_id, mavlink2.MAV_CMD_DO_CHANGE_SPEED,
+                (float(mavlink2.SPEED_TYPE_AIRSPEED), float(airspeed_mps), -1.0))
+
+    def step(self) -> Sample:
+        """Run one control tick, advance the plant one control period; return the tick's sample."""
+        t = self.time_s
+        states = self.plant.states()
+        airspeeds = self.plant.airspeeds_mps()
+        if self.path == "mavlink":
+            controls, failsafe = self._mavlink_tick(t, states, airspeeds)
+        else:
+            controls, failsafe = self._direct_tick(t, states, airspeeds), np.zeros(self.n, bool)
+        self.plant.set_controls(controls)
+        sample = Sample(
+            t_s=t, states=states, airspeed_mps=airspeeds,
+            controls=self.plant.applied_controls(), saturated=self.plant.saturated(),
+            references=np.array([law.references for law in self.laws]), failsafe=failsafe,
+        )
+        self._samples.append(sample)
+        self._advance(t)
+        self._k += 1
+        self._pace()
+        return sample
+
+    def run_until(self, t_end_s: float) -> None:
+        """Step until the next tick would be at or after ``t_end_s`` [s]."""
+        n_ticks = round(t_end_s * self.control_hz) - self._k
+        for _ in range(max(0, n_ticks)):
+            self.step()
+
+    def records(self) -> Records:
+        """All samples so far, stacked (see :class:`Records`)."""
+        s = self._samples
+        if not s:
+            raise LoopError("no samples yet: call step() or run_until() first")
+        return Records(
+            t_s=np.array([x.t_s for x in s]),
+            states=np.stack([x.states for x in s]),
+            airspeed_mps=np.stack([x.airspeed_mps for x in s]),
+            controls=np.stack([x.controls for x in s]),
+            saturated=np.stack([x.saturated for x in s]),
+            references=np.stack([x.references for x in s]),
+            failsafe=np.stack([x.failsafe for x in s]),
+        )
+
+    def counters(self) -> dict[str, dict[str, dict[str, int]]]:
+        """Counters of every vehicle, agent and link (JSON-ready)."""
+        return {
+            "vehicles": {str(v.sysid): _endpoint_counters(v) for v in self.vehicles},
+            "agents": {str(a.sysid): _endpoint_counters(a) for a in self.agents},
+            "links": self.network.counters(),
+        }
+
+    def close(self) -> None:
+        """Close the ground sides (sockets)."""
+        for side in self._ground:
+            side.close()
+
+    # -- MAVLink path ----------------------------------------------------------
+
+    def _mavlink_tick(
+        self, t: float, states: np.ndarray, airspeeds: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        net = self.network
+        send = net.send
+        for v, x, va in zip(self.vehicles, states, airspeeds.tolist(), strict=True):
+            node = vehicle(v.sysid)
+            od, hud = v.controller_telemetry(t, x, va)
+            send(node, LinkKind.ONBOARD, od, t)
+            send(node, LinkKind.ONBOARD, hud, t)
+            if self.gcs_telemetry:
+                for frame in v.gcs_telemetry(t, x, hud):
+                    send(node, LinkKind.GCS, frame, t)
+        for side in self._ground:
+            for frame in side.poll(t):
+                send(gcs(), LinkKind.GCS, frame, t)
+        self._pump(t)
+        for a in self.agents:
+            out = a.step()
+            if out is not None:
+                node = agent(a.sysid)
+                send(node, LinkKind.ONBOARD, out[0], t)
+                send(node, LinkKind.NEIGHBOUR, out[1], t)
+        self._pump(t)
+        for v in self.vehicles:
+            for frame in v.check_failsafe(t):
+                send(vehicle(v.sysid), LinkKind.GCS, frame, t)
+        self._pump(t)
+        return self._vehicle_controls(), np.array([v.watchdog.active for v in self.vehicles])
+
+    def _vehicle_controls(self) -> np.ndarray:
+        for v in self.vehicles:
+            v.controls_changed = False
+        return np.array([v.applied_controls() for v in self.vehicles])
+
+    def _pump(self, t: float) -> None:
+        """Deliver every frame due at ``t``, including replies that fall due at once."""
+        net = self.network
+        batch = net.due(t)
+        while batch:
+            for dst, src, frame in batch:
+                self._dispatch(t, dst, src, frame)
+            batch = net.due(t)
+
+    def _dispatch(self, t: float, dst: Node, src: Node, frame: bytes) -> None:
+        kind = dst.kind
+        if kind is NodeKind.AGENT:
+            self.agents[dst.index - 1].receive(frame)
+        elif kind is NodeKind.VEHICLE:
+            link = "gcs" if src.kind is NodeKind.GCS else "onboard"
+            replies = self.vehicles[dst.index - 1].receive(t, frame, link)
+            for link_name, reply in replies:
+                self.network.send(dst, _KIND_BY_NAME[link_name], reply, t)
+        else:
+            for side in self._ground:
+                side.deliver(t, frame)
+
+    def _advance(self, t: float) -> None:
+        """Step the plant one control period, delivering delayed frames at their physics step."""
+        plant = self.plant
+        net = self.network
+        n_steps = self.steps_per_tick
+        if self.path == "direct" or net.in_flight == 0:
+            plant.step(n_steps)
+            return
+        dt = 1.0 / plant.physics_hz
+        for s in range(n_steps):
+            if s > 0 and net.in_flight:
+                self._pump(t + s * dt)
+                if any(v.controls_changed for v in self.vehicles):
+                    plant.set_controls(self._vehicle_controls())
+            plant.step(1)
+
+    # -- direct path -----------------------------------------------------------
+
+    def _direct_tick(self, t: float, states: np.ndarray, airspeeds: np.ndarray) -> np.ndarray:
+        controls = np.empty((self.n, st.N_CONTROLS))
+        for i, (law, x, va) in enumerate(zip(self.laws, states.tolist(), airspeeds.tolist(),
+                                             strict=True)):
+            own = OwnMeasurement(
+                u_mps=x[st.U], w_mps=x[st.W], q_rps=x[st.Q], theta_rad=x[st.THETA],
+                height_m=x[st.HEIGHT], airspeed_mps=va, v_mps=x[st.V], p_rps=x[st.P],
+                r_rps=x[st.R], phi_rad=x[st.PHI],
+            )
+            cmd = law.update(t, own, self._direct_inbox[i])
+            row = controls[i]
+            row[st.ELEVATOR] = cmd.elevator_rad
+            row[st.AILERON] = cmd.aileron_rad
+            row[st.RUDDER] = cmd.rudder_rad
+            row[st.THROTTLE] = cmd.throttle
+        net = self.network
+        for law in self.laws:
+            j = law.agent_id
+            sample = NeighbourSample(t, law.shared_vector())
+            for i in law.neighbours:
+                if net.is_up(agent(j), agent(i), t):
+                    self._direct_inbox[i - 1][j] = sample
+        return controls
+
+    def _pace(self) -> None:
+        if self.realtime_factor is None:
+            return
+        now = time.perf_counter()
+        if self._wall_start is None:
+            self._wall_start = now
+            return
+        ahead = self.time_s / self.realtime_factor - (now - self._wall_start)
+        if ahead > 0:
+            time.sleep(ahead)
+
+
+def _endpoint_counters(node: Vehicle | AgentController) -> dict[str, int]:
+    ep = node.endpoint
+    return {
+        **node.stats.as_dict(),
+        **{"parse_" + k: v for k, v in ep.parse_stats.as_dict().items()},
+        **{"signing_" + k: v for k, v in ep.signing_stats.as_dict().items()},
+    }

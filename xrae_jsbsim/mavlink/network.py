@@ -1,0 +1,315 @@
+"""The network that carries every MAVLink frame, with per-link fault injection.
+
+Nodes are named by :class:`Node` (a vehicle, an agent, or the ground
+station). A directed :class:`Link` carries frames from one node to another;
+links come in three kinds:
+
+- ``ONBOARD``: vehicle i <-> agent i (the aircraft's own bus),
+- ``NEIGHBOUR``: agent i -> agent j for every edge of the communication graph
+  (both directions),
+- ``GCS``: vehicle i <-> ground station.
+
+Every link can be cut at a time and restored at a time (each direction on
+its own), lose frames with a seeded probability, and delay them by a fixed
+latency plus a uniform jitter. Each link counts frames sent, delivered and
+dropped. Delivery is deterministic: frames leave in order of delivery time,
+ties in order of sending.
+"""
+
+from __future__ import annotations
+
+import heapq
+import math
+import random
+from collections.abc import Iterable
+from dataclasses import dataclass, field
+from enum import Enum
+
+from xrae_jsbsim.errors import XraeError
+
+__all__ = [
+    "Link",
+    "LinkKind",
+    "LinkStats",
+    "Network",
+    "NetworkError",
+    "Node",
+    "NodeKind",
+    "agent",
+    "gcs",
+    "vehicle",
+]
+
+
+class NetworkError(XraeError):
+    """A link or fault refers to something the network does not have."""
+
+
+class NodeKind(Enum):
+    """What a network node is."""
+
+    VEHICLE = "vehicle"
+    AGENT = "agent"
+    GCS = "gcs"
+
+
+class LinkKind(Enum):
+    """What a link connects."""
+
+    ONBOARD = "onboard"
+    NEIGHBOUR = "neighbour"
+    GCS = "gcs"
+
+
+@dataclass(frozen=True, order=True)
+class Node:
+    """A network address: kind and agent number (1..N; 0 for the ground station)."""
+
+    kind: NodeKind
+    index: int
+
+    def __str__(self) -> str:
+        return f"{self.kind.value}{self.index}" if self.kind is not NodeKind.GCS else "gcs"
+
+
+def vehicle(i: int) -> Node:
+    """Vehicle node of agent ``i``."""
+    return Node(NodeKind.VEHICLE, i)
+
+
+def agent(i: int) -> Node:
+    """Agent-controller node of agent ``i``."""
+    return Node(NodeKind.AGENT, i)
+
+
+def gcs() -> Node:
+    """The ground-station node."""
+    return Node(NodeKind.GCS, 0)
+
+
+@dataclass
+class LinkStats:
+    """Frame counters of one directed link [counts]."""
+
+    sent: int = 0
+    delivered: int = 0
+    dropped_cut: int = 0
+    dropped_loss: int = 0
+
+    @property
+    def dropped(self) -> int:
+        """Frames that never arrived (cut plus random loss)."""
+        return self.dropped_cut + self.dropped_loss
+
+    def as_dict(self) -> dict[str, int]:
+        """Counters by name, with the total of dropped frames."""
+        return {
+            "sent": self.sent,
+            "delivered": self.delivered,
+            "dropped": self.dropped,
+            "dropped_cut": self.dropped_cut,
+            "dropped_loss": self.dropped_loss,
+        }
+
+
+@dataclass
+class Link:
+    """A directed link and its faults.
+
+    Attributes
+    ----------
+    src, dst
+        End nodes.
+    kind
+        What the link connects.
+    loss_probability
+        Probability that a frame is lost [0..1], drawn from the link's own seeded generator.
+    latency_s
+        Fixed delay [s].
+    jitter_s
+        Extra delay drawn uniformly from [0, jitter_s] [s].
+    outages
+        Intervals [start, end) [s] during which the link is cut; end may be inf.
+    """
+
+    src: Node
+    dst: Node
+    kind: LinkKind
+    loss_probability: float = 0.0
+    latency_s: float = 0.0
+    jitter_s: float = 0.0
+    outages: list[tuple[float, float]] = field(default_factory=list)
+    stats: LinkStats = field(default_factory=LinkStats)
+    rng: random.Random = field(default_factory=random.Random, repr=False)
+
+    def is_up(self, t_s: float) -> bool:
+        """True when the link is not cut at time ``t_s`` [s]."""
+        return all(not start <= t_s < end for start, end in self.outages)
+
+    @property
+    def ideal(self) -> bool:
+        """True when the link never loses, delays or cuts a frame."""
+        return not (self.outages or self.loss_probability or self.latency_s or self.jitter_s)
+
+
+class Network:
+    """Routes frames between nodes along links; see the module docstring.
+
+    Parameters
+    ----------
+    n_agents
+        Number of aircraft (agents 1..N); an onboard link pair is created for each.
+    edges
+        Undirected communication-graph edges (i, j), agents numbered from 1.
+    seed
+        Seed of the per-link loss and jitter generators.
+    with_gcs
+        Create a GCS link pair for every vehicle.
+
+    Examples
+    --------
+    >>> net = Network(3, [(1, 2), (2, 3)], seed=0)
+    >>> net.cut(1, 2, at_s=9.2)
+    >>> net.send(agent(1), LinkKind.NEIGHBOUR, b"x", t_s=9.0)
+    >>> net.send(agent(1), LinkKind.NEIGHBOUR, b"y", t_s=9.3)
+    >>> [(str(d), f) for d, _, f in net.due(10.0)]
+    [('agent2', b'x')]
+    >>> net.link(agent(1), agent(2)).stats.as_dict()["dropped_cut"]
+    1
+    """
+
+    def __init__(
+        self,
+        n_agents: int,
+        edges: Iterable[tuple[int, int]],
+        seed: int = 0,
+        with_gcs: bool = False,
+    ) -> None:
+        self.n_agents = int(n_agents)
+        self.seed = int(seed)
+        self._links: dict[tuple[Node, Node], Link] = {}
+        self._out: dict[tuple[Node, LinkKind], list[Link]] = {}
+        self._queue: list[tuple[float, int, Link, bytes]] = []
+        self._order = 0
+        for i in range(1, self.n_agents + 1):
+            self._add(vehicle(i), agent(i), LinkKind.ONBOARD)
+            self._add(agent(i), vehicle(i), LinkKind.ONBOARD)
+            if with_gcs:
+                self._add(vehicle(i), gcs(), LinkKind.GCS)
+                self._add(gcs(), vehicle(i), LinkKind.GCS)
+        self.edges: tuple[tuple[int, int], ...] = tuple(
+            (min(i, j), max(i, j)) for i, j in edges
+        )
+        for i, j in self.edges:
+            for a, b in ((i, j), (j, i)):
+                if not 1 <= a <= self.n_agents:
+                    raise NetworkError(f"edge ({i}, {j}) names agent {a}; agents are 1..{n_agents}")
+                self._add(agent(a), agent(b), LinkKind.NEIGHBOUR)
+
+    def _add(self, src: Node, dst: Node, kind: LinkKind) -> None:
+        rng = random.Random(f"{self.seed}:{src}:{dst}")
+        link = Link(src, dst, kind, rng=rng)
+        self._links[(src, dst)] = link
+        self._out.setdefault((src, kind), []).append(link)
+
+    # -- configuration -------------------------------------------------------
+
+    def link(self, src: Node, dst: Node) -> Link:
+        """Return the directed link src -> dst."""
+        try:
+            return self._links[(src, dst)]
+        except KeyError:
+            raise NetworkError(
+                f"no link {src} -> {dst}: neighbour links follow the graph edges {self.edges}"
+            ) from None
+
+    def links(self) -> list[Link]:
+        """All directed links, in creation order."""
+        return list(self._links.values())
+
+    def neighbour_links(self, i: int, j: int, both: bool = True) -> list[Link]:
+        """The neighbour link agent i -> agent j, and j -> i when ``both``."""
+        out = [self.link(agent(i), agent(j))]
+        if both:
+            out.append(self.link(agent(j), agent(i)))
+        return out
+
+    def cut(
+        self, i: int, j: int, at_s: float, restore_s: float = math.inf, both: bool = True
+    ) -> None:
+        """Cut the neighbour link i -> j (and j -> i when ``both``) over [at_s, restore_s) [s]."""
+        if not restore_s > at_s:
+            raise NetworkError(f"restore time {restore_s} s must be after cut time {at_s} s")
+        for link in self.neighbour_links(i, j, both):
+            link.outages.append((float(at_s), float(restore_s)))
+
+    def impair(
+        self,
+        i: int,
+        j: int,
+        loss_probability: float = 0.0,
+        latency_s: float = 0.0,
+        jitter_s: float = 0.0,
+        both: bool = True,
+    ) -> None:
+        """Set loss [0..1], latency [s] and jitter [s] of the neighbour link(s) i - j."""
+        if not 0.0 <= loss_probability <= 1.0:
+            raise NetworkError(f"loss probability must lie in [0, 1], got {loss_probability}")
+        if latency_s < 0.0 or jitter_s < 0.0:
+            raise NetworkError(f"latency and jitter must be >= 0 s, got {latency_s}, {jitter_s}")
+        for link in self.neighbour_links(i, j, both):
+            link.loss_probability = float(loss_probability)
+            link.latency_s = float(latency_s)
+            link.jitter_s = float(jitter_s)
+
+    def is_up(self, src: Node, dst: Node, t_s: float) -> bool:
+        """True when the link src -> dst is not cut at ``t_s`` [s]."""
+        return self.link(src, dst).is_up(t_s)
+
+    # -- traffic -------------------------------------------------------------
+
+    def send(self, src: Node, kind: LinkKind, frame: bytes, t_s: float) -> None:
+        """Send ``frame`` from ``src`` on every link of ``kind`` that leaves it."""
+        for link in self._out.get((src, kind), ()):
+            self._transmit(link, frame, t_s)
+
+    def send_to(self, src: Node, dst: Node, frame: bytes, t_s: float) -> None:
+        """Send ``frame`` on the single link src -> dst."""
+        self._transmit(self.link(src, dst), frame, t_s)
+
+    def _transmit(self, link: Link, frame: bytes, t_s: float) -> None:
+        stats = link.stats
+        stats.sent += 1
+        delay = 0.0
+        if not link.ideal:
+            if not link.is_up(t_s):
+                stats.dropped_cut += 1
+                return
+            if link.loss_probability and link.rng.random() < link.loss_probability:
+                stats.dropped_loss += 1
+                return
+            delay = link.latency_s
+            if link.jitter_s:
+                delay += link.rng.uniform(0.0, link.jitter_s)
+        self._order += 1
+        heapq.heappush(self._queue, (t_s + delay, self._order, link, frame))
+
+    def due(self, t_s: float) -> list[tuple[Node, Node, bytes]]:
+        """Pop every frame due at or before ``t_s`` [s], in order, as (dst, src, frame)."""
+        q = self._queue
+        out: list[tuple[Node, Node, bytes]] = []
+        limit = t_s + 1e-9
+        while q and q[0][0] <= limit:
+            _, _, link, frame = heapq.heappop(q)
+            link.stats.delivered += 1
+            out.append((link.dst, link.src, frame))
+        return out
+
+    @property
+    def in_flight(self) -> int:
+        """Frames sent but not yet delivered."""
+        return len(self._queue)
+
+    def counters(self) -> dict[str, dict[str, int]]:
+        """Counters of every link, keyed ``"src->dst"``."""
+        return {f"{k.src}->{k.dst}": k.stats.as_dict() for k in self._links.values()}

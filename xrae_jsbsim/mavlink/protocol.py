@@ -1,0 +1,261 @@
+"""The MAVLink 2 boundary: ids, unit conversions, channel mapping and a counting endpoint.
+
+Every frame of the testbed is a real MAVLink 2 frame of the common dialect,
+encoded and parsed by pymavlink. This module is the one place where SI units
+become MAVLink units (``MM = 1e-3`` m, ``CDEG`` = 0.01 deg, ``US`` = 1e-6 s,
+1e-7 deg for latitude) and where normalized actuator channels become surface
+angles. docs/mavlink.md is the contract these constants implement.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+from pymavlink.dialects.v20 import common as mavlink2
+
+from controllers.law import ControlLimits as LawLimits
+from xrae_jsbsim.mavlink.signing import SigningMAVLink, SigningStats
+
+__all__ = [
+    "AGENT_COMPID",
+    "GCS_COMPID",
+    "GCS_SYSID",
+    "SHARED_VECTOR_NAME",
+    "VEHICLE_COMPID",
+    "ChannelMap",
+    "Endpoint",
+    "ParseStats",
+    "euler_to_quaternion",
+    "mavlink2",
+    "quaternion_to_euler",
+    "seconds_to_usec",
+    "usec_to_seconds",
+]
+
+#: Component id of a vehicle (the simulated autopilot).
+VEHICLE_COMPID: int = mavlink2.MAV_COMP_ID_AUTOPILOT1
+#: Component id of an agent controller (the companion computer of vehicle i).
+AGENT_COMPID: int = mavlink2.MAV_COMP_ID_ONBOARD_COMPUTER
+#: System and component id the in-process ground station uses (MAVProxy's default too).
+GCS_SYSID: int = 255
+GCS_COMPID: int = mavlink2.MAV_COMP_ID_MISSIONPLANNER
+#: ``name`` field of the DEBUG_FLOAT_ARRAY that carries an agent's shared vector.
+SHARED_VECTOR_NAME: str = "XRAE_X"
+
+_US_PER_S = 1_000_000
+
+
+def seconds_to_usec(t_s: float) -> int:
+    """Simulation time [s] to a MAVLink ``time_usec`` [us], rounded to the microsecond."""
+    return round(t_s * _US_PER_S)
+
+
+def usec_to_seconds(t_us: int) -> float:
+    """MAVLink ``time_usec`` [us] to simulation time [s]."""
+    return t_us / _US_PER_S
+
+
+def euler_to_quaternion(phi_rad: float, theta_rad: float, psi_rad: float) -> list[float]:
+    """3-2-1 Euler angles [rad] to the unit quaternion [w, x, y, z] (body to NED).
+
+    Examples
+    --------
+    >>> q = euler_to_quaternion(0.1, -0.2, 0.3)
+    >>> [round(a, 12) for a in quaternion_to_euler(q)]
+    [0.1, -0.2, 0.3]
+    """
+    cr, sr = math.cos(0.5 * phi_rad), math.sin(0.5 * phi_rad)
+    cp, sp = math.cos(0.5 * theta_rad), math.sin(0.5 * theta_rad)
+    cy, sy = math.cos(0.5 * psi_rad), math.sin(0.5 * psi_rad)
+    return [
+        cr * cp * cy + sr * sp * sy,
+        sr * cp * cy - cr * sp * sy,
+        cr * sp * cy + sr * cp * sy,
+        cr * cp * sy - sr * sp * cy,
+    ]
+
+
+def quaternion_to_euler(q: list[float] | tuple[float, ...]) -> tuple[float, float, float]:
+    """Unit quaternion [w, x, y, z] to 3-2-1 Euler angles (phi, theta, psi) [rad]."""
+    w, x, y, z = q
+    phi = math.atan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
+    s = max(-1.0, min(1.0, 2.0 * (w * y - z * x)))
+    theta = math.asin(s)
+    psi = math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+    return phi, theta, psi
+
+
+@dataclass(frozen=True)
+class ChannelMap:
+    """Surface travel that the normalized actuator channels map onto.
+
+    Channel convention (SET_ACTUATOR_CONTROL_TARGET group 0, PX4 style):
+    roll, pitch, yaw in -1..1 and throttle in 0..1. Positive pitch is nose up,
+    which is *negative* elevator (trailing edge up); positive yaw is nose right,
+    which is *negative* rudder; positive roll is right aileron. Each sign of a
+    channel maps linearly onto its side of the travel, so -1, 0 and +1 land
+    exactly on the lower limit, zero and the upper limit.
+
+    Attributes
+    ----------
+    elevator_rad, aileron_rad, rudder_rad
+        (min, max) travel [rad]; min < 0 < max.
+    """
+
+    elevator_rad: tuple[float, float] = (-0.349, 0.349)
+    aileron_rad: tuple[float, float] = (-0.349, 0.349)
+    rudder_rad: tuple[float, float] = (-0.349, 0.349)
+
+    def __post_init__(self) -> None:
+        for name in ("elevator_rad", "aileron_rad", "rudder_rad"):
+            lo, hi = getattr(self, name)
+            if not lo < 0.0 < hi:
+                raise ValueError(f"{name} limits must satisfy min < 0 < max, got {(lo, hi)}")
+
+    def to_surfaces(
+        self, roll: float, pitch: float, yaw: float, throttle: float
+    ) -> tuple[float, float, float, float]:
+        """Normalized channels to (elevator [rad], aileron [rad], rudder [rad], throttle).
+
+        Channels are clipped to their range first; NaN must be rejected by the caller.
+        """
+        pitch = min(1.0, max(-1.0, pitch))
+        roll = min(1.0, max(-1.0, roll))
+        yaw = min(1.0, max(-1.0, yaw))
+        lo, hi = self.elevator_rad
+        elevator = -pitch * (-lo if pitch > 0.0 else hi)
+        lo, hi = self.aileron_rad
+        aileron = roll * (hi if roll > 0.0 else -lo)
+        lo, hi = self.rudder_rad
+        rudder = -yaw * (-lo if yaw > 0.0 else hi)
+        return elevator, aileron, rudder, min(1.0, max(0.0, throttle))
+
+    @classmethod
+    def from_limits(cls, limits: LawLimits) -> ChannelMap:
+        """The channel map of a control law's actuator limits."""
+        return cls(
+            elevator_rad=(limits.elevator_min_rad, limits.elevator_max_rad),
+            aileron_rad=(limits.aileron_min_rad, limits.aileron_max_rad),
+            rudder_rad=(limits.rudder_min_rad, limits.rudder_max_rad),
+        )
+
+    def to_channels(
+        self, elevator_rad: float, aileron_rad: float, rudder_rad: float, throttle: float
+    ) -> tuple[float, float, float, float]:
+        """Surfaces to normalized (roll, pitch, yaw, throttle), clipped to the channel ranges."""
+        lo, hi = self.elevator_rad
+        pitch = -elevator_rad / (hi if elevator_rad > 0.0 else -lo)
+        lo, hi = self.aileron_rad
+        roll = aileron_rad / (hi if aileron_rad > 0.0 else -lo)
+        lo, hi = self.rudder_rad
+        yaw = -rudder_rad / (hi if rudder_rad > 0.0 else -lo)
+        return (
+            min(1.0, max(-1.0, roll)),
+            min(1.0, max(-1.0, pitch)),
+            min(1.0, max(-1.0, yaw)),
+            min(1.0, max(0.0, throttle)),
+        )
+
+
+@dataclass
+class ParseStats:
+    """What an endpoint's parser saw, frame by frame [counts]."""
+
+    frames_ok: int = 0
+    bad_prefix: int = 0
+    bad_crc: int = 0
+    bad_length: int = 0
+    bad_signature: int = 0
+    unknown_msgid: int = 0
+    truncated: int = 0
+    other_errors: int = 0
+    bytes_in: int = 0
+
+    def as_dict(self) -> dict[str, int]:
+        """Counters by name."""
+        return dict(self.__dict__)
+
+
+@dataclass
+class Endpoint:
+    """One MAVLink 2 endpoint (system id, component id) with its pymavlink state.
+
+    Frames arrive as datagrams (whole packets, the unit the network and UDP
+    carry). Bytes left over at the end of a datagram (a truncated frame) are
+    discarded and counted, so a broken frame never swallows the next packet.
+    """
+
+    sysid: int
+    compid: int
+    signing_key: bytes | None = None
+    parse_stats: ParseStats = field(default_factory=ParseStats)
+    mav: SigningMAVLink = field(init=False)
+
+    def __post_init__(self) -> None:
+        self.mav = SigningMAVLink(None, self.sysid, self.compid)
+        self.mav.robust_parsing = True
+        if self.signing_key is not None:
+            self.mav.enable_signing(self.signing_key)
+
+    @property
+    def signing_stats(self) -> SigningStats:
+        """Signature counters (all zero without a key)."""
+        return self.mav.stats
+
+    def encode(self, msg: mavlink2.MAVLink_message, t_s: float) -> bytes:
+        """Pack ``msg`` as the next frame of this endpoint at simulation time ``t_s`` [s]."""
+        mav = self.mav
+        if mav.signing.sign_outgoing:
+            mav.advance_signing_clock(t_s)
+        buf = msg.pack(mav)
+        mav.seq = (mav.seq + 1) & 0xFF
+        return buf
+
+    def parse(self, data: bytes) -> list[mavlink2.MAVLink_message]:
+        """Return the valid messages in one datagram; count everything else."""
+        stats = self.parse_stats
+        stats.bytes_in += len(data)
+        mav = self.mav
+        out: list[mavlink2.MAVLink_message] = []
+        try:
+            m = mav.parse_char(data)
+            while m is not None:
+                self._sort(m, out)
+                m = mav.parse_char(b"")
+        except Exception:  # pymavlink must never take the vehicle down
+            stats.other_errors += 1
+            self._reset_parser()
+            return out
+        if mav.buf_len() > 0:
+            stats.truncated += 1
+            self._reset_parser()
+        return out
+
+    def _reset_parser(self) -> None:
+        mav = self.mav
+        mav.buf = bytearray()
+        mav.buf_index = 0
+        mav.expected_length = mavlink2.HEADER_LEN_V1 + 2
+        mav.have_prefix_error = False
+
+    def _sort(self, m: mavlink2.MAVLink_message, out: list[mavlink2.MAVLink_message]) -> None:
+        stats = self.parse_stats
+        mtype = m._type
+        if mtype == "BAD_DATA":
+            reason = m.reason
+            if reason.startswith("Bad prefix"):
+                stats.bad_prefix += 1
+            elif "CRC" in reason:
+                stats.bad_crc += 1
+            elif "signature" in reason:
+                stats.bad_signature += 1
+            elif "length" in reason:
+                stats.bad_length += 1
+            else:
+                stats.other_errors += 1
+        elif mtype == "UNKNOWN" or mtype.startswith("UNKNOWN"):
+            stats.unknown_msgid += 1
+        else:
+            stats.frames_ok += 1
+            out.append(m)
