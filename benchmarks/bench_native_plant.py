@@ -30,6 +30,7 @@ def bare_jsbsim_us(steps: int = 20000) -> float:
     fdm = jsbsim.FGFDMExec(None)
     fdm.set_debug_level(0)
     fdm.load_model("c172x")
+    fdm.disable_output()  # c172x ships <output> directives that would write a CSV
     fdm.set_dt(1.0 / PHYSICS_HZ)
     fdm["ic/h-sl-ft"] = 3000.0
     fdm["ic/vc-kts"] = 100.0
