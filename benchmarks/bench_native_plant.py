@@ -13,6 +13,7 @@ counted, not hidden behind a batched ``step(n)``.
 
 from __future__ import annotations
 
+import tempfile
 import time
 
 import jsbsim
@@ -29,8 +30,11 @@ def bare_jsbsim_us(steps: int = 20000) -> float:
     """Microseconds per bare ``run()`` of the stock c172x in cruise."""
     fdm = jsbsim.FGFDMExec(None)
     fdm.set_debug_level(0)
+    # c172x ships <output> directives: send their CSV to a scratch folder, then mute them
+    scratch = tempfile.mkdtemp(prefix="bench_c172x_")
+    fdm.set_output_path(scratch)
     fdm.load_model("c172x")
-    fdm.disable_output()  # c172x ships <output> directives that would write a CSV
+    fdm.disable_output()
     fdm.set_dt(1.0 / PHYSICS_HZ)
     fdm["ic/h-sl-ft"] = 3000.0
     fdm["ic/vc-kts"] = 100.0
