@@ -8,13 +8,16 @@ slower per aircraft-step than bare JSBSim; at N = 1000 at least 10x faster.
 
 Each plant step is one ``step(1)`` call preceded by ``set_controls`` (the
 worst case: control at the physics rate), so the Python call overhead is
-counted, not hidden behind a batched ``step(n)``.
+counted, not hidden behind a batched ``step(n)``. Shared machines are noisy:
+the bare-JSBSim and native measurements alternate in short blocks, and the
+fastest block of each is kept, so both see the same machine.
 """
 
 from __future__ import annotations
 
 import tempfile
 import time
+from collections.abc import Callable
 
 import jsbsim
 import numpy as np
@@ -24,15 +27,15 @@ from xrae_jsbsim.native_plant import NativePlant
 from xrae_jsbsim.trim import trim
 
 PHYSICS_HZ = 120.0
+REPEATS = 7
 
 
-def bare_jsbsim_us(steps: int = 20000) -> float:
-    """Microseconds per bare ``run()`` of the stock c172x in cruise."""
+def bare_jsbsim_stepper() -> Callable[[int], None]:
+    """A function running n bare ``run()`` of the stock c172x in cruise."""
     fdm = jsbsim.FGFDMExec(None)
     fdm.set_debug_level(0)
     # c172x ships <output> directives: send their CSV to a scratch folder, then mute them
-    scratch = tempfile.mkdtemp(prefix="bench_c172x_")
-    fdm.set_output_path(scratch)
+    fdm.set_output_path(tempfile.mkdtemp(prefix="bench_c172x_"))
     fdm.load_model("c172x")
     fdm.disable_output()
     fdm.set_dt(1.0 / PHYSICS_HZ)
@@ -40,37 +43,48 @@ def bare_jsbsim_us(steps: int = 20000) -> float:
     fdm["ic/vc-kts"] = 100.0
     fdm.run_ic()
     fdm["propulsion/set-running"] = -1
-    for _ in range(200):
-        fdm.run()
+
+    def run(n: int) -> None:
+        for _ in range(n):
+            fdm.run()
+
+    run(200)
+    return run
+
+
+def native_stepper(n_aircraft: int) -> Callable[[int], None]:
+    """A function running n control-and-step calls of an N-aircraft native plant."""
+    op = trim(NativeModel())
+    plant = NativePlant(op, n_aircraft, PHYSICS_HZ)
+    u = np.tile(op.controls, (n_aircraft, 1))
+
+    def run(n: int) -> None:
+        for _ in range(n):
+            plant.set_controls(u)
+            plant.step(1)
+
+    run(2)  # compile / warm up
+    return run
+
+
+def best_us(run: Callable[[int], None], steps: int) -> float:
     t0 = time.perf_counter()
-    for _ in range(steps):
-        fdm.run()
+    run(steps)
     return (time.perf_counter() - t0) / steps * 1e6
 
 
-def native_us_per_aircraft_step(n: int) -> float:
-    """Microseconds per aircraft-step of the native plant with N aircraft."""
-    op = trim(NativeModel())
-    plant = NativePlant(op, n, PHYSICS_HZ)
-    u = np.tile(op.controls, (n, 1))
-    plant.set_controls(u)
-    plant.step(1)  # compile / warm up
-    steps = max(50, int(2e5 / n))
-    t0 = time.perf_counter()
-    for _ in range(steps):
-        plant.set_controls(u)
-        plant.step(1)
-    elapsed = time.perf_counter() - t0
-    return elapsed / (steps * n) * 1e6
-
-
 def main() -> None:
-    bare = bare_jsbsim_us()
-    print(f"bare JSBSim c172x run(): {bare:8.2f} us per aircraft-step (yardstick)")
-    print(f"{'N':>6} {'native us/aircraft-step':>24} {'JSBSim / native':>16}")
+    bare = bare_jsbsim_stepper()
+    print(f"{'N':>6} {'bare JSBSim us/step':>20} {'native us/aircraft-step':>24} "
+          f"{'JSBSim / native':>16}")
     for n in (1, 4, 100, 1000):
-        us = native_us_per_aircraft_step(n)
-        print(f"{n:>6} {us:>24.3f} {bare / us:>15.1f}x")
+        native = native_stepper(n)
+        steps = max(20, int(2e4 / n))
+        b, m = [], []
+        for _ in range(REPEATS):
+            b.append(best_us(bare, 2000))
+            m.append(best_us(native, steps) / n)
+        print(f"{n:>6} {min(b):>20.2f} {min(m):>24.3f} {min(b) / min(m):>15.1f}x")
     print("targets: N=4 ratio >= 1 (no slower than bare JSBSim); N=1000 ratio >= 10")
 
 
