@@ -238,10 +238,14 @@ class Network:
         self, i: int, j: int, at_s: float, restore_s: float = math.inf, both: bool = True
     ) -> None:
         """Cut the neighbour link i -> j (and j -> i when ``both``) over [at_s, restore_s) [s]."""
+        for link in self.neighbour_links(i, j, both):
+            self.cut_link(link.src, link.dst, at_s, restore_s)
+
+    def cut_link(self, src: Node, dst: Node, at_s: float, restore_s: float = math.inf) -> None:
+        """Cut any directed link (also onboard or GCS) over [at_s, restore_s) [s]."""
         if not restore_s > at_s:
             raise NetworkError(f"restore time {restore_s} s must be after cut time {at_s} s")
-        for link in self.neighbour_links(i, j, both):
-            link.outages.append((float(at_s), float(restore_s)))
+        self.link(src, dst).outages.append((float(at_s), float(restore_s)))
 
     def impair(
         self,
