@@ -57,11 +57,13 @@ class AgentStats:
     steps: int = 0
     commands_sent: int = 0
     no_measurement: int = 0
+    bad_measurements: int = 0
     neighbour_vectors: int = 0
     bad_vectors: int = 0
     reference_changes: int = 0
     reference_errors: int = 0
     ignored_messages: int = 0
+    handler_errors: int = 0
 
     def as_dict(self) -> dict[str, int]:
         """Counters by name."""
@@ -108,22 +110,36 @@ class AgentController:
     def receive(self, frame: bytes) -> None:
         """Take one datagram from the vehicle or a neighbour; never raises on bad input."""
         for msg in self.endpoint.parse(frame):
-            mtype = msg._type
-            src = msg._header.srcSystem
-            comp = msg._header.srcComponent
-            if mtype == "DEBUG_FLOAT_ARRAY" and comp == AGENT_COMPID:
-                self._on_vector(src, msg)
-            elif src != self.sysid or comp != VEHICLE_COMPID:
-                self.stats.ignored_messages += 1
-            elif mtype == "ODOMETRY":
-                self._odometry = msg
-                self._fresh = True
-            elif mtype == "VFR_HUD":
-                self._airspeed_mps = msg.airspeed
-            elif mtype == "COMMAND_LONG" and msg.target_component == AGENT_COMPID:
-                self._on_reference(msg)
-            else:
-                self.stats.ignored_messages += 1
+            try:
+                self._handle(msg)
+            except Exception:  # a handler bug must not stop the controller
+                self.stats.handler_errors += 1
+
+    def _handle(self, msg: mavlink2.MAVLink_message) -> None:
+        mtype = msg._type
+        src = msg._header.srcSystem
+        comp = msg._header.srcComponent
+        if mtype == "DEBUG_FLOAT_ARRAY" and comp == AGENT_COMPID:
+            self._on_vector(src, msg)
+        elif src != self.sysid or comp != VEHICLE_COMPID:
+            self.stats.ignored_messages += 1
+        elif mtype == "ODOMETRY":
+            values = (msg.x, msg.y, msg.z, *msg.q, msg.vx, msg.vy, msg.vz,
+                      msg.rollspeed, msg.pitchspeed, msg.yawspeed)
+            if not all(map(math.isfinite, values)):
+                self.stats.bad_measurements += 1
+                return
+            self._odometry = msg
+            self._fresh = True
+        elif mtype == "VFR_HUD":
+            if not (math.isfinite(msg.airspeed) and msg.airspeed >= 0.0):
+                self.stats.bad_measurements += 1
+                return
+            self._airspeed_mps = msg.airspeed
+        elif mtype == "COMMAND_LONG" and msg.target_component == AGENT_COMPID:
+            self._on_reference(msg)
+        else:
+            self.stats.ignored_messages += 1
 
     def _on_vector(self, src: int, msg: mavlink2.MAVLink_message) -> None:
         n = self._n

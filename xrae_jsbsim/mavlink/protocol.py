@@ -166,6 +166,7 @@ class ParseStats:
     bad_prefix: int = 0
     bad_crc: int = 0
     bad_length: int = 0
+    bad_flags: int = 0
     bad_signature: int = 0
     unknown_msgid: int = 0
     truncated: int = 0
@@ -252,6 +253,8 @@ class Endpoint:
                 stats.bad_signature += 1
             elif "length" in reason:
                 stats.bad_length += 1
+            elif "incompat" in reason:
+                stats.bad_flags += 1
             else:
                 stats.other_errors += 1
         elif mtype == "UNKNOWN" or mtype.startswith("UNKNOWN"):

@@ -99,6 +99,7 @@ class VehicleStats:
     command_long_unsupported: int = 0
     param_requests: int = 0
     ignored_messages: int = 0
+    handler_errors: int = 0
     failsafe_activations: int = 0
     statustext_sent: int = 0
     frames_sent: int = 0
@@ -259,14 +260,17 @@ class Vehicle:
         replies: list[Reply] = []
         for msg in self.endpoint.parse(frame):
             mtype = msg._type
-            if mtype == "SET_ACTUATOR_CONTROL_TARGET":
-                self._on_actuators(t_s, msg)
-            elif mtype == "COMMAND_LONG":
-                self._on_command(t_s, msg, link, replies)
-            elif mtype in ("PARAM_REQUEST_LIST", "PARAM_REQUEST_READ", "PARAM_SET"):
-                self._on_param(t_s, msg, link, replies)
-            else:
-                self.stats.ignored_messages += 1
+            try:
+                if mtype == "SET_ACTUATOR_CONTROL_TARGET":
+                    self._on_actuators(t_s, msg)
+                elif mtype == "COMMAND_LONG":
+                    self._on_command(t_s, msg, link, replies)
+                elif mtype in ("PARAM_REQUEST_LIST", "PARAM_REQUEST_READ", "PARAM_SET"):
+                    self._on_param(t_s, msg, link, replies)
+                else:
+                    self.stats.ignored_messages += 1
+            except Exception:  # a handler bug must not take the aircraft down
+                self.stats.handler_errors += 1
         self.stats.frames_sent += len(replies)
         return replies
 
@@ -346,14 +350,14 @@ class Vehicle:
             return _M.MAV_RESULT_ACCEPTED
         return _M.MAV_RESULT_UNSUPPORTED
 
-    def _parameters(self) -> list[tuple[bytes, float]]:
+    def _parameters(self) -> list[tuple[str, float]]:
         s = self.settings
         return [
-            (b"XRAE_CTRL_HZ", s.control_hz),
-            (b"XRAE_FS_TOUT", s.failsafe.timeout_s),
-            (b"XRAE_FS_STALE", s.failsafe.staleness_s),
-            (b"XRAE_ELEV_MIN", self.channels.elevator_rad[0]),
-            (b"XRAE_ELEV_MAX", self.channels.elevator_rad[1]),
+            ("XRAE_CTRL_HZ", s.control_hz),
+            ("XRAE_FS_TOUT", s.failsafe.timeout_s),
+            ("XRAE_FS_STALE", s.failsafe.staleness_s),
+            ("XRAE_ELEV_MIN", self.channels.elevator_rad[0]),
+            ("XRAE_ELEV_MAX", self.channels.elevator_rad[1]),
         ]
 
     def _on_param(
@@ -366,13 +370,13 @@ class Vehicle:
         if msg._type == "PARAM_REQUEST_LIST":
             wanted = range(len(params))
         else:  # READ by index or name; SET is refused by echoing the current value
-            name = bytes(msg.param_id).rstrip(b"\x00") if hasattr(msg, "param_id") else b""
-            index = getattr(msg, "param_index", -1)
+            name = msg.param_id  # pymavlink decodes char[16] as str
+            index = getattr(msg, "param_index", -1)  # PARAM_SET has none
             wanted = [k for k, (pid, _) in enumerate(params) if pid == name or k == index]
         for k in wanted:
             pid, value = params[k]
             pv = _M.MAVLink_param_value_message(
-                pid, value, _M.MAV_PARAM_TYPE_REAL32, len(params), k
+                pid.encode("ascii"), value, _M.MAV_PARAM_TYPE_REAL32, len(params), k
             )
             replies.append((link, self.endpoint.encode(pv, t_s)))
 
