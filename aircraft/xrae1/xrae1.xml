@@ -58,13 +58,20 @@
   </metrics>
 
   <mass_balance>
-    <ixx unit="KG*M2"> 0.8244 </ixx>           <!-- [template] Jx -->
-    <iyy unit="KG*M2"> 1.135 </iyy>            <!-- [template] Jy -->
-    <izz unit="KG*M2"> 1.759 </izz>            <!-- [template] Jz -->
+    <!-- Inertias are written in SLUG*FT2, the unit JSBSim computes in, because
+         JSBSim converts KG*M2 with the rounded factor 1 slug ft^2 = 1.35594 kg m^2
+         (exact: 1.3558179483), which would give it inertias 9.0e-5 smaller than
+         the native plant's. Each value below is the template's kg m^2 number
+         divided by the exact factor; aircraft_data.py converts back exactly. -->
+    <ixx unit="SLUG*FT2"> 0.6080462358641776 </ixx>   <!-- [template] Jx = 0.8244 kg m^2 -->
+    <iyy unit="SLUG*FT2"> 0.8371330394296962 </iyy>   <!-- [template] Jy = 1.135 kg m^2 -->
+    <izz unit="SLUG*FT2"> 1.2973718205787097 </izz>   <!-- [template] Jz = 1.759 kg m^2 -->
     <!-- [template] Jxz = +0.1204 kg m^2 in the textbook convention
          J = [[Jx, 0, -Jxz], [0, Jy, 0], [-Jxz, 0, Jz]]. JSBSim's file
-         convention carries the opposite sign, hence -0.1204 here. -->
-    <ixz unit="KG*M2"> -0.1204 </ixz>
+         convention (negated_crossproduct_inertia="true", its default) puts the
+         file's ixz straight into J[0][2], so the file carries -Jxz: -0.1204 kg m^2
+         (checked against FGMassBalance::GetJ() in tests/test_jsbsim_plant.py). -->
+    <ixz unit="SLUG*FT2"> -0.08880248277298275 </ixz>
     <emptywt unit="KG"> 11.0 </emptywt>        <!-- [assumed] within the template's 11-13.5 kg -->
     <location name="CG" unit="M"> <x> 0.0 </x> <y> 0.0 </y> <z> 0.0 </z> </location>
   </mass_balance>

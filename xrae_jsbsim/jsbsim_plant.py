@@ -1,0 +1,526 @@
+"""The X-RAE1 flown by JSBSim: a derivative model and an N-aircraft plant.
+
+Both read aircraft/xrae1/xrae1.xml with the stock ``jsbsim`` package (one
+``FGFDMExec`` per aircraft) and speak SI at the boundary: every conversion
+from JSBSim's feet, slugs and normalized commands happens in this module.
+
+How the pieces map onto JSBSim (details and measured differences from the
+native plant in docs/aircraft-jsbsim.md):
+
+- **State.** ``north``/``east`` are arc lengths on the test planet's sphere
+  from the start point (latitude = longitude = 0), at the aircraft's current
+  radius R + h; ``height`` is ``position/h-sl-ft``; ``u, v, w`` are
+  ``velocities/u-fps`` ... (body axes, relative to the Earth, as the native
+  plant); ``p, q, r`` are ``velocities/p-rad_sec`` ...; the Euler angles are
+  JSBSim's, relative to the local north-east-down frame, ``psi`` wrapped into
+  (-pi, pi].
+- **Derivatives.** :class:`JSBSimModel` writes the state into the initial
+  condition (``ic/...``) and calls ``run_ic()``, then reads
+  ``accelerations/udot-ft_sec2`` ..., ``accelerations/pdot-rad_sec2`` ...,
+  ``velocities/phidot-rad_sec`` ... and ``velocities/v-north-fps`` ... The
+  pitching moment's M_wdot term reads ``accelerations/wdot-ft_sec2`` of the
+  *previous* evaluation, so ``run_ic()`` is repeated until that value no
+  longer changes (PAPER-NOTES.md section 2).
+- **Controls.** elevator [rad] -> ``fcs/elevator-cmd-norm`` = elevator /
+  ``elevator-max-rad`` (likewise aileron, rudder); throttle ->
+  ``fcs/throttle-cmd-norm``. The FCS clips normalized commands at +/-1 (the
+  surface limits), so the derivative model is unsaturated up to the limits.
+- **Wind.** ``atmosphere/wind-north-fps``, ``-east-fps``, ``-down-fps``: the
+  velocity of the air mass in NED, positive down = sinking air, as the
+  native plant.
+- **Impulse on w.** JSBSim has no writable velocity property. The plant
+  writes the aircraft's current state, with w + delta w, into the initial
+  condition and calls ``run_ic()`` (which sets exactly that state and nothing
+  else), restores the wind that ``run_ic()`` resets, and refreshes the
+  derivatives and the multistep integrator history with a few
+  zero-time-step runs (integration suspended).
+
+Every property this module touches is checked at start-up (a misspelled
+name written through ``fdm[...]`` would silently create a new property) and
+the hot paths go through cached ``FGPropertyNode`` objects.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from pathlib import Path
+
+import jsbsim
+import numpy as np
+
+from xrae_jsbsim import states as st
+from xrae_jsbsim.aircraft_data import (
+    AIRCRAFT_NAME,
+    FT,
+    AircraftData,
+    aircraft_root,
+    load_aircraft,
+)
+from xrae_jsbsim.errors import JSBSimLoadError, XraeError
+from xrae_jsbsim.frames import ned_to_body
+from xrae_jsbsim.native_plant import DEFAULT_PHYSICS_HZ, control_limits
+from xrae_jsbsim.operating_point import OperatingPoint
+
+__all__ = [
+    "DEFAULT_INTEGRATORS",
+    "INTEGRATOR_CODES",
+    "JSBSIM_DEFAULT_INTEGRATORS",
+    "ORIGIN_LAT_RAD",
+    "ORIGIN_LON_RAD",
+    "JSBSimAircraft",
+    "JSBSimModel",
+    "JSBSimPlant",
+    "new_fdm",
+]
+
+#: Latitude and longitude of the start point on the test planet [rad].
+ORIGIN_LAT_RAD = 0.0
+ORIGIN_LON_RAD = 0.0
+
+#: Values of JSBSim's ``simulation/integrator/*`` properties (FGPropagate::eIntegrateType).
+INTEGRATOR_CODES: Mapping[str, int] = {
+    "none": 0, "rect-euler": 1, "trapezoidal": 2, "ab2": 3, "ab3": 4, "ab4": 5,
+    "buss1": 6, "buss2": 7, "local-linearization": 8, "ab5": 9,
+}
+#: JSBSim 1.3's own choice, per ``simulation/integrator/<key>``.
+JSBSIM_DEFAULT_INTEGRATORS: Mapping[str, str] = {
+    "rate/rotational": "rect-euler",
+    "rate/translational": "ab2",
+    "position/rotational": "rect-euler",
+    "position/translational": "ab3",
+}
+#: What the plant sets: third-order Adams-Bashforth for all four, the choice
+#: that follows the native RK4 most closely at 120 Hz (as closely as AB4, with
+#: a larger stability region: stable for physics rates down to about 25 Hz).
+#: Measured by ``xrae-jsbsim crosscheck``; see docs/aircraft-jsbsim.md.
+DEFAULT_INTEGRATORS: Mapping[str, str] = {
+    "rate/rotational": "ab3",
+    "rate/translational": "ab3",
+    "position/rotational": "ab3",
+    "position/translational": "ab3",
+}
+
+# Zero-time-step runs that refresh the derivatives and the multistep history
+# (JSBSim keeps five past derivatives) after the state is set.
+_REFRESH_RUNS = 5
+# run_ic() repetitions allowed for the M_wdot term to settle, and the settling test.
+_MAX_IC_ITERATIONS = 8
+_WDOT_TOL_FPS2 = 1e-10
+
+_IC_STATE = (
+    "ic/lat-gc-rad", "ic/long-gc-rad", "ic/h-sl-ft",
+    "ic/phi-rad", "ic/theta-rad", "ic/psi-true-rad",
+    "ic/u-fps", "ic/v-fps", "ic/w-fps",
+    "ic/p-rad_sec", "ic/q-rad_sec", "ic/r-rad_sec",
+)
+_STATE_PROPS = (
+    "position/lat-gc-rad", "position/long-gc-rad", "position/h-sl-ft",
+    "velocities/u-fps", "velocities/v-fps", "velocities/w-fps",
+    "velocities/p-rad_sec", "velocities/q-rad_sec", "velocities/r-rad_sec",
+    "attitude/phi-rad", "attitude/theta-rad", "attitude/psi-rad",
+)
+# In STATE_NAMES order: north, east, height rates, then u, v, w, p, q, r, phi, theta, psi rates.
+_RATE_PROPS = (
+    "velocities/v-north-fps", "velocities/v-east-fps", "velocities/h-dot-fps",
+    "accelerations/udot-ft_sec2", "accelerations/vdot-ft_sec2", "accelerations/wdot-ft_sec2",
+    "accelerations/pdot-rad_sec2", "accelerations/qdot-rad_sec2", "accelerations/rdot-rad_sec2",
+    "velocities/phidot-rad_sec", "velocities/thetadot-rad_sec", "velocities/psidot-rad_sec",
+)
+# Feet in the first six rates, radians in the rest.
+_RATE_SCALE = np.array([FT] * 6 + [1.0] * 6)
+_CONTROL_PROPS = (
+    "fcs/elevator-cmd-norm", "fcs/aileron-cmd-norm", "fcs/rudder-cmd-norm",
+    "fcs/throttle-cmd-norm",
+)
+_WIND_PROPS = ("atmosphere/wind-north-fps", "atmosphere/wind-east-fps",
+               "atmosphere/wind-down-fps")
+_LIMIT_PROPS = ("xrae1/limits/elevator-max-rad", "xrae1/limits/aileron-max-rad",
+                "xrae1/limits/rudder-max-rad")
+_OTHER_PROPS = ("velocities/vt-fps", "fcs/pitch-trim-cmd-norm", "fcs/roll-trim-cmd-norm",
+                "fcs/yaw-trim-cmd-norm", "fcs/elevator-pos-rad")
+_INTEGRATOR_PREFIX = "simulation/integrator/"
+#: Every property the module reads or writes; checked when an FDM is built.
+_ALL_PROPS = (_IC_STATE + _STATE_PROPS + _RATE_PROPS + _CONTROL_PROPS + _WIND_PROPS
+              + _LIMIT_PROPS + _OTHER_PROPS
+              + tuple(_INTEGRATOR_PREFIX + k for k in JSBSIM_DEFAULT_INTEGRATORS))
+
+
+def new_fdm(physics_hz: float = DEFAULT_PHYSICS_HZ, root: Path | None = None,
+            integrators: Mapping[str, str] | None = None) -> jsbsim.FGFDMExec:
+    """Build a silent ``FGFDMExec`` with the X-RAE1 loaded and its properties checked.
+
+    Parameters
+    ----------
+    physics_hz
+        Integration rate [Hz]: ``set_dt(1 / physics_hz)``.
+    root
+        Folder holding ``xrae1/xrae1.xml``; default
+        :func:`~xrae_jsbsim.aircraft_data.aircraft_root`.
+    integrators
+        ``simulation/integrator/<key>`` choices by name (:data:`INTEGRATOR_CODES`);
+        default :data:`DEFAULT_INTEGRATORS`.
+
+    Raises
+    ------
+    JSBSimLoadError
+        ``load_model`` returned False (the message names the files searched),
+        or a property this module relies on is missing from the model.
+    """
+    if not physics_hz > 0:
+        raise XraeError(f"physics_hz must be positive, got {physics_hz}")
+    base = aircraft_root() if root is None else Path(root)
+    # Silence JSBSim before construction: the banner and load report are
+    # printed by the constructor and load_model when debug_lvl > 0.
+    jsbsim.FGJSBBase().debug_lvl = 0
+    fdm = jsbsim.FGFDMExec(str(base), None)
+    fdm.set_debug_level(0)
+    engines = base / AIRCRAFT_NAME / "Engines"
+    systems = base / AIRCRAFT_NAME / "Systems"
+    if not fdm.load_model_with_paths(AIRCRAFT_NAME, str(base), str(engines), str(systems)):
+        raise JSBSimLoadError(
+            f"JSBSim could not load {AIRCRAFT_NAME!r}: searched "
+            f"{base / AIRCRAFT_NAME / (AIRCRAFT_NAME + '.xml')} (engines in {engines}); "
+            "check that the file exists and is valid JSBSim XML "
+            "(set XRAE_AIRCRAFT_DIR to the folder that holds xrae1/)"
+        )
+    fdm.disable_output()
+    pm = fdm.get_property_manager()
+    missing = [name for name in _ALL_PROPS if not pm.hasNode(name)]
+    if missing:
+        raise JSBSimLoadError(
+            f"the JSBSim model {base / AIRCRAFT_NAME} lacks the properties "
+            f"{', '.join(missing)}; the JSBSim plant needs them (see xrae_jsbsim/jsbsim_plant.py)"
+        )
+    fdm.set_dt(1.0 / float(physics_hz))
+    chosen = dict(DEFAULT_INTEGRATORS if integrators is None else integrators)
+    for key, value in chosen.items():
+        if key not in JSBSIM_DEFAULT_INTEGRATORS:
+            raise XraeError(f"unknown integrator key {key!r}; use one of "
+                            f"{', '.join(JSBSIM_DEFAULT_INTEGRATORS)}")
+        if value not in INTEGRATOR_CODES:
+            raise XraeError(f"unknown integrator {value!r} for {key}; use one of "
+                            f"{', '.join(INTEGRATOR_CODES)}")
+        pm.get_node(_INTEGRATOR_PREFIX + key).set_double_value(float(INTEGRATOR_CODES[value]))
+    return fdm
+
+
+def _wrap_pi(angle: float) -> float:
+    return math.atan2(math.sin(angle), math.cos(angle))
+
+
+class JSBSimAircraft:
+    """One X-RAE1 in its own ``FGFDMExec``, with SI state and controls.
+
+    The building block of :class:`JSBSimModel` and :class:`JSBSimPlant`;
+    it owns the cached property nodes and every unit conversion.
+
+    Parameters
+    ----------
+    data
+        Aircraft numbers (surface limits, planet radius).
+    physics_hz
+        Integration rate [Hz].
+    integrators
+        See :func:`new_fdm`.
+    """
+
+    def __init__(self, data: AircraftData, physics_hz: float = DEFAULT_PHYSICS_HZ,
+                 integrators: Mapping[str, str] | None = None) -> None:
+        self.data = data
+        self.fdm = new_fdm(physics_hz, data.source.parent.parent, integrators)
+        pm = self.fdm.get_property_manager()
+
+        def nodes(names: tuple[str, ...]) -> list[jsbsim.FGPropertyNode]:
+            return [pm.get_node(n) for n in names]
+
+        self._ic = nodes(_IC_STATE)
+        self._state = nodes(_STATE_PROPS)
+        self._rates = nodes(_RATE_PROPS)
+        self._controls = nodes(_CONTROL_PROPS)
+        self._wind = nodes(_WIND_PROPS)
+        self._wdot = pm.get_node("accelerations/wdot-ft_sec2")
+        limits = np.array([n.get_double_value() for n in nodes(_LIMIT_PROPS)])
+        if not np.allclose(limits, data.surface_limits_rad(), rtol=1e-12, atol=0.0):
+            raise JSBSimLoadError(
+                f"surface limits in JSBSim {limits} rad differ from the aircraft data "
+                f"{data.surface_limits_rad()} rad"
+            )
+        # Normalized command per unit control: 1/limit for the surfaces, 1 for throttle.
+        self._to_norm = np.array([1.0 / limits[0], 1.0 / limits[1], 1.0 / limits[2], 1.0])
+        self._written = np.full(st.N_CONTROLS, np.nan)
+        self._wind_fps = np.zeros(3)
+        self.radius_m = data.planet_radius_m
+        #: run_ic() calls the last :meth:`settle_ic` needed.
+        self.ic_iterations = 0
+
+    # ----------------------------------------------------------------- state
+    def write_ic(self, state: np.ndarray) -> None:
+        """Write a full SI state (12,) into the initial condition (not applied until run_ic)."""
+        x = state
+        h = float(x[st.HEIGHT])
+        rad = self.radius_m + h
+        lat = ORIGIN_LAT_RAD + float(x[st.NORTH]) / rad
+        lon = ORIGIN_LON_RAD + float(x[st.EAST]) / (rad * math.cos(lat))
+        values = (lat, lon, h / FT,
+                  x[st.PHI], x[st.THETA], x[st.PSI],
+                  x[st.U] / FT, x[st.V] / FT, x[st.W] / FT,
+                  x[st.P], x[st.Q], x[st.R])
+        # Order matters: JSBSim's IC re-expresses the body velocity whenever the
+        # attitude changes, so the attitude goes in before the velocities.
+        for node, value in zip(self._ic, values, strict=True):
+            node.set_double_value(float(value))
+
+    def read_state(self) -> np.ndarray:
+        """The current full SI state (12,)."""
+        lat, lon, h_ft, u, v, w, p, q, r, phi, theta, psi = (
+            n.get_double_value() for n in self._state)
+        h = h_ft * FT
+        rad = self.radius_m + h
+        return np.array([
+            (lat - ORIGIN_LAT_RAD) * rad, (lon - ORIGIN_LON_RAD) * rad * math.cos(lat), h,
+            u * FT, v * FT, w * FT, p, q, r, phi, theta, _wrap_pi(psi),
+        ])
+
+    def read_rates(self) -> np.ndarray:
+        """d(state)/dt (12,) as JSBSim last computed it, SI."""
+        return np.array([n.get_double_value() for n in self._rates]) * _RATE_SCALE
+
+    def settle_ic(self) -> None:
+        """``run_ic()`` until the M_wdot term's input (``wdot``) stops changing.
+
+        JSBSim evaluates the aerodynamics before the accelerations, so the
+        pitching moment reads the w-dot of the previous evaluation.
+
+        Raises
+        ------
+        XraeError
+            ``run_ic()`` failed, or w-dot did not settle.
+        """
+        previous = math.nan
+        for k in range(1, _MAX_IC_ITERATIONS + 1):
+            if not self.fdm.run_ic():
+                raise XraeError("JSBSim run_ic() failed")
+            wdot = self._wdot.get_double_value()
+            if abs(wdot - previous) <= _WDOT_TOL_FPS2 * max(1.0, abs(wdot)):
+                self.ic_iterations = k
+                return
+            previous = wdot
+        raise XraeError(f"JSBSim w-dot did not settle in {_MAX_IC_ITERATIONS} run_ic() calls")
+
+    def refresh(self) -> None:
+        """Recompute the derivatives at the current state without advancing time.
+
+        Zero-time-step runs (integration suspended) also fill JSBSim's
+        multistep integrator history with the current derivatives.
+        """
+        self.fdm.suspend_integration()
+        try:
+            for _ in range(_REFRESH_RUNS):
+                self.fdm.run()
+        finally:
+            self.fdm.resume_integration()
+
+    # -------------------------------------------------------- inputs
+    def write_controls(self, controls: np.ndarray) -> None:
+        """Command SI controls (4,) [rad, rad, rad, 1]; writes only the ones that changed."""
+        norm = controls * self._to_norm
+        for i in range(st.N_CONTROLS):
+            value = float(norm[i])
+            if value != self._written[i]:
+                self._controls[i].set_double_value(value)
+                self._written[i] = value
+
+    def write_wind(self, wind_ned_mps: np.ndarray) -> None:
+        """Set the wind NED [m/s] (velocity of the air mass, positive down = sinking)."""
+        fps = np.asarray(wind_ned_mps, dtype=float) / FT
+        for node, value in zip(self._wind, fps, strict=True):
+            node.set_double_value(float(value))
+        self._wind_fps[:] = fps
+
+    def restore_wind(self) -> None:
+        """Write back the last wind set (``run_ic()`` resets JSBSim's wind to the IC's)."""
+        for node, value in zip(self._wind, self._wind_fps, strict=True):
+            node.set_double_value(float(value))
+
+
+class JSBSimModel:
+    """JSBSim's X-RAE1 as a :class:`~xrae_jsbsim.plant.DerivativeModel` (no wind).
+
+    Each call writes the state into JSBSim's initial condition, runs
+    ``run_ic()`` until the M_wdot input is consistent and reads the
+    derivatives back in SI.
+
+    Parameters
+    ----------
+    data
+        Aircraft numbers; read from aircraft/xrae1/ when omitted.
+
+    Examples
+    --------
+    >>> from xrae_jsbsim.trim import trim
+    >>> op = trim(JSBSimModel())
+    >>> round(op.throttle, 3)
+    0.689
+    """
+
+    name = "jsbsim"
+
+    def __init__(self, data: AircraftData | None = None) -> None:
+        self.data = load_aircraft() if data is None else data
+        self.aircraft = JSBSimAircraft(self.data)
+
+    @property
+    def fdm(self) -> jsbsim.FGFDMExec:
+        """The ``FGFDMExec`` behind the model (for JSBSim's own trim and linearization)."""
+        return self.aircraft.fdm
+
+    def derivatives(self, state: np.ndarray, controls: np.ndarray) -> np.ndarray:
+        """d(state)/dt (12,) for ``state`` (12,) and ``controls`` (4,), SI."""
+        ac = self.aircraft
+        ac.write_ic(np.asarray(state, dtype=float))
+        ac.write_controls(np.asarray(controls, dtype=float))
+        ac.settle_ic()
+        return ac.read_rates()
+
+
+class JSBSimPlant:
+    """N X-RAE1 aircraft flown by JSBSim (the :class:`~xrae_jsbsim.plant.Plant` protocol).
+
+    Same behaviour as :class:`~xrae_jsbsim.native_plant.NativePlant`: fixed
+    steps at ``physics_hz``, controls saturated at the aircraft's limits and
+    held between calls to :meth:`set_controls`, wind per aircraft, and the
+    "impulse on w" as a jump of w.
+
+    Parameters
+    ----------
+    operating_point
+        Trim condition every aircraft starts from (state and controls).
+    n_aircraft
+        Number of aircraft (one ``FGFDMExec`` each).
+    physics_hz
+        Integration rate [Hz].
+    initial_states
+        Full states (N, 12) to start from; default every aircraft at trim.
+    data
+        Aircraft numbers; read from aircraft/xrae1/ when omitted.
+    integrators
+        JSBSim integrator choice (see :func:`new_fdm`); default
+        :data:`DEFAULT_INTEGRATORS`.
+    """
+
+    name = "jsbsim"
+
+    def __init__(
+        self,
+        operating_point: OperatingPoint,
+        n_aircraft: int = 1,
+        physics_hz: float = DEFAULT_PHYSICS_HZ,
+        initial_states: np.ndarray | None = None,
+        data: AircraftData | None = None,
+        integrators: Mapping[str, str] | None = None,
+    ) -> None:
+        if n_aircraft < 1:
+            raise XraeError(f"n_aircraft must be at least 1, got {n_aircraft}")
+        if not physics_hz > 0:
+            raise XraeError(f"physics_hz must be positive, got {physics_hz}")
+        self.data = load_aircraft() if data is None else data
+        self.n_aircraft = int(n_aircraft)
+        self.physics_hz = float(physics_hz)
+        self._dt = 1.0 / self.physics_hz
+        self._lo, self._hi = control_limits(self.data)
+        x0 = np.tile(operating_point.state, (self.n_aircraft, 1)).astype(float)
+        if initial_states is not None:
+            given = np.asarray(initial_states, dtype=float)
+            if given.shape != x0.shape:
+                raise XraeError(f"initial_states must have shape {x0.shape}, got {given.shape}")
+            x0[:] = given
+        self._cmd = np.tile(operating_point.controls, (self.n_aircraft, 1)).astype(float)
+        self._u = np.clip(self._cmd, self._lo, self._hi)
+        self._wind = np.zeros((self.n_aircraft, 3))
+        self._aircraft = [JSBSimAircraft(self.data, self.physics_hz, integrators)
+                          for _ in range(self.n_aircraft)]
+        for ac, x, u in zip(self._aircraft, x0, self._u, strict=True):
+            ac.write_ic(x)
+            ac.write_controls(u)
+            ac.settle_ic()
+            ac.refresh()
+        self._runs = [ac.fdm.run for ac in self._aircraft]
+        self._steps = 0
+
+    @property
+    def time_s(self) -> float:
+        """Simulation time [s]."""
+        return self._steps * self._dt
+
+    @property
+    def fdms(self) -> tuple[jsbsim.FGFDMExec, ...]:
+        """The ``FGFDMExec`` of each aircraft (read-only use: benchmarks, diagnostics)."""
+        return tuple(ac.fdm for ac in self._aircraft)
+
+    def states(self) -> np.ndarray:
+        """Copy of the full states (N, 12), SI."""
+        return np.array([ac.read_state() for ac in self._aircraft])
+
+    def airspeeds_mps(self) -> np.ndarray:
+        """True airspeed of each aircraft [m/s] (N,), from the state and the current wind."""
+        x = self.states()
+        c_bn = ned_to_body(x[:, st.PHI], x[:, st.THETA], x[:, st.PSI])
+        v_air = x[:, st.U:st.W + 1] - np.einsum("nij,nj->ni", c_bn, self._wind)
+        return np.linalg.norm(v_air, axis=1)
+
+    def set_controls(self, controls: np.ndarray) -> None:
+        """Command (N, 4) controls; saturated at the limits and held until the next call."""
+        c = np.asarray(controls, dtype=float)
+        if c.shape != self._cmd.shape:
+            raise XraeError(f"controls must have shape {self._cmd.shape}, got {c.shape}")
+        self._cmd[:] = np.nan_to_num(c, nan=0.0)
+        np.clip(self._cmd, self._lo, self._hi, out=self._u)
+        for ac, u in zip(self._aircraft, self._u, strict=True):
+            ac.write_controls(u)
+
+    def applied_controls(self) -> np.ndarray:
+        """Controls applied after saturation (N, 4)."""
+        return self._u.copy()
+
+    def saturated(self) -> np.ndarray:
+        """Which commanded controls hit a limit (N, 4), boolean."""
+        return (self._cmd <= self._lo) | (self._cmd >= self._hi)
+
+    def step(self, n_steps: int = 1) -> None:
+        """Advance ``n_steps`` JSBSim steps of 1 / physics_hz (``fdm.run()`` each)."""
+        n = int(n_steps)
+        if n <= 0:
+            return
+        for run in self._runs:
+            for _ in range(n - 1):
+                run()
+            if not run():
+                raise XraeError("JSBSim stopped the simulation (run() returned False)")
+        self._steps += n
+
+    def apply_w_impulse(self, index: int, delta_w_mps: float) -> None:
+        """Add ``delta_w_mps`` to aircraft ``index``'s body w at once (momentum kick).
+
+        The rest of the state is kept: it is read back and rewritten through
+        JSBSim's initial condition with ``run_ic()``; the wind is restored and
+        the derivatives refreshed at zero time step.
+        """
+        ac = self._aircraft[index]
+        x = ac.read_state()
+        x[st.W] += float(delta_w_mps)
+        ac.write_ic(x)
+        ac.settle_ic()
+        ac.restore_wind()
+        ac.refresh()
+
+    def set_wind_ned(self, wind_ned_mps: np.ndarray) -> None:
+        """Set the wind (N, 3) NED [m/s] at each aircraft; held until changed."""
+        w = np.asarray(wind_ned_mps, dtype=float)
+        if w.shape != self._wind.shape:
+            raise XraeError(f"wind must have shape {self._wind.shape}, got {w.shape}")
+        for i, ac in enumerate(self._aircraft):
+            if not np.array_equal(w[i], self._wind[i]):
+                ac.write_wind(w[i])
+        self._wind[:] = w
+
