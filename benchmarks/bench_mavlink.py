@@ -1,0 +1,97 @@
+"""Cost of flying the formation through MAVLink, against direct calls of the same laws.
+
+The 4-agent paper scenario (native plant, integral action, impulses on w at
+1 s, a +10 m height step for agent 2 at 2 s) runs ``--duration`` simulated
+seconds twice in this process: once with every control action a MAVLink 2
+frame through the in-process network, once with the control laws called
+directly. Prints the best of ``--repeat`` wall times of each, their ratio
+(target of issue 5: at most 1.3), the real-time factors and the frames per
+second through the network.
+
+Run: ``python benchmarks/bench_mavlink.py [--duration 30] [--repeat 3] [--plant native]
+[--signing] [--gcs-telemetry] [--profile]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import cProfile
+import pstats
+import time
+
+from xrae_jsbsim.linear_plant import LinearPlant, paper_operating_point
+from xrae_jsbsim.mavlink import SimulationLoop, key_from_passphrase
+from xrae_jsbsim.mavlink.formation import paper_laws
+from xrae_jsbsim.native_plant import NativePlant
+from xrae_jsbsim.operating_point import OperatingPoint
+from xrae_jsbsim.plants import derivative_model
+from xrae_jsbsim.trim import trim
+
+PHYSICS_HZ = 120.0
+CONTROL_HZ = 40.0
+IMPULSES_MPS = (1.0, -0.5, 0.8, -1.2)
+
+
+def build(plant_name: str, op: OperatingPoint, path: str, signing: bool,
+          gcs_telemetry: bool) -> SimulationLoop:
+    if plant_name == "native":
+        plant = NativePlant(op, 4, PHYSICS_HZ)
+        emax = plant.data.elevator_max_rad
+    else:
+        emax = 0.4363
+        plant = LinearPlant(op, 4, PHYSICS_HZ, elevator_limits_rad=(-emax, emax))
+    key = key_from_passphrase("bench") if signing else None
+    return SimulationLoop(plant, paper_laws(op, (-emax, emax)), CONTROL_HZ, path=path,
+                          signing_key=key, gcs_telemetry=gcs_telemetry)
+
+
+def fly(loop: SimulationLoop, duration_s: float) -> float:
+    """Run the scenario; return the wall time [s] of the loop alone."""
+    start = time.perf_counter()
+    for k in range(round(duration_s * CONTROL_HZ)):
+        if k == round(CONTROL_HZ):
+            for i, dw in enumerate(IMPULSES_MPS):
+                loop.plant.apply_w_impulse(i, dw)
+        if k == round(2 * CONTROL_HZ):
+            loop.set_reference(2, height_m=110.0)
+        loop.step()
+    return time.perf_counter() - start
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--duration", type=float, default=30.0, help="simulated time [s]")
+    parser.add_argument("--repeat", type=int, default=3)
+    parser.add_argument("--plant", choices=("native", "linear"), default="native")
+    parser.add_argument("--signing", action="store_true", help="MAVLink 2 signing on")
+    parser.add_argument("--gcs-telemetry", action="store_true",
+                        help="also send the ground-station streams")
+    parser.add_argument("--profile", action="store_true", help="profile one MAVLink run")
+    args = parser.parse_args()
+    op = (trim(derivative_model("native"), 30.0, 100.0) if args.plant == "native"
+          else paper_operating_point())
+    best = {"direct": float("inf"), "mavlink": float("inf")}
+    frames = 0
+    for _ in range(args.repeat):
+        for path in ("direct", "mavlink"):  # side by side, alternating
+            loop = build(args.plant, op, path, args.signing, args.gcs_telemetry)
+            best[path] = min(best[path], fly(loop, args.duration))
+            if path == "mavlink":
+                frames = sum(c["sent"] for c in loop.network.counters().values())
+    ratio = best["mavlink"] / best["direct"]
+    print(f"plant {args.plant}, 4 agents, {args.duration:g} s simulated, physics "
+          f"{PHYSICS_HZ:g} Hz, control {CONTROL_HZ:g} Hz, signing {args.signing}, "
+          f"gcs telemetry {args.gcs_telemetry}")
+    for path, wall in best.items():
+        print(f"  {path:8s} {wall:7.3f} s wall   {args.duration / wall:7.1f} x real time")
+    print(f"  frames through the network: {frames} ({frames / best['mavlink']:.0f} per s)")
+    print(f"  ratio mavlink / direct: {ratio:.2f}  (target <= 1.3)")
+    if args.profile:
+        loop = build(args.plant, op, "mavlink", args.signing, args.gcs_telemetry)
+        prof = cProfile.Profile()
+        prof.runcall(fly, loop, args.duration)
+        pstats.Stats(prof).sort_stats("tottime").print_stats(20)
+
+
+if __name__ == "__main__":
+    main()
