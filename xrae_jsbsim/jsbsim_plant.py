@@ -137,12 +137,13 @@ _WIND_PROPS = ("atmosphere/wind-north-fps", "atmosphere/wind-east-fps",
                "atmosphere/wind-down-fps")
 _LIMIT_PROPS = ("xrae1/limits/elevator-max-rad", "xrae1/limits/aileron-max-rad",
                 "xrae1/limits/rudder-max-rad")
-_OTHER_PROPS = ("velocities/vt-fps", "fcs/pitch-trim-cmd-norm", "fcs/roll-trim-cmd-norm",
-                "fcs/yaw-trim-cmd-norm", "fcs/elevator-pos-rad")
+# The trim commands are held at zero: every control goes through the *-cmd-norm.
+_TRIM_PROPS = ("fcs/pitch-trim-cmd-norm", "fcs/roll-trim-cmd-norm", "fcs/yaw-trim-cmd-norm")
+_OTHER_PROPS = ("velocities/vt-fps", "fcs/elevator-pos-rad")
 _INTEGRATOR_PREFIX = "simulation/integrator/"
 #: Every property the module reads or writes; checked when an FDM is built.
 _ALL_PROPS = (_IC_STATE + _STATE_PROPS + _RATE_PROPS + _CONTROL_PROPS + _WIND_PROPS
-              + _LIMIT_PROPS + _OTHER_PROPS
+              + _LIMIT_PROPS + _TRIM_PROPS + _OTHER_PROPS
               + tuple(_INTEGRATOR_PREFIX + k for k in JSBSIM_DEFAULT_INTEGRATORS))
 
 
@@ -238,6 +239,7 @@ class JSBSimAircraft:
         self._state = nodes(_STATE_PROPS)
         self._rates = nodes(_RATE_PROPS)
         self._controls = nodes(_CONTROL_PROPS)
+        self._trims = nodes(_TRIM_PROPS)
         self._wind = nodes(_WIND_PROPS)
         self._wdot = pm.get_node("accelerations/wdot-ft_sec2")
         limits = np.array([n.get_double_value() for n in nodes(_LIMIT_PROPS)])
@@ -322,12 +324,21 @@ class JSBSimAircraft:
             self.fdm.resume_integration()
 
     # -------------------------------------------------------- inputs
-    def write_controls(self, controls: np.ndarray) -> None:
-        """Command SI controls (4,) [rad, rad, rad, 1]; writes only the ones that changed."""
+    def write_controls(self, controls: np.ndarray, force: bool = False) -> None:
+        """Command SI controls (4,) [rad, rad, rad, 1].
+
+        Only the commands that changed since the last call are written, unless
+        ``force`` (for when something else, such as JSBSim's trimmer, may have
+        written the command properties since): then the trim commands are
+        also reset to zero.
+        """
+        if force:
+            for node in self._trims:
+                node.set_double_value(0.0)
         norm = controls * self._to_norm
         for i in range(st.N_CONTROLS):
             value = float(norm[i])
-            if value != self._written[i]:
+            if force or value != self._written[i]:
                 self._controls[i].set_double_value(value)
                 self._written[i] = value
 
@@ -379,7 +390,7 @@ class JSBSimModel:
         """d(state)/dt (12,) for ``state`` (12,) and ``controls`` (4,), SI."""
         ac = self.aircraft
         ac.write_ic(np.asarray(state, dtype=float))
-        ac.write_controls(np.asarray(controls, dtype=float))
+        ac.write_controls(np.asarray(controls, dtype=float), force=True)
         ac.settle_ic()
         return ac.read_rates()
 

@@ -1,0 +1,43 @@
+"""``xrae-jsbsim crosscheck``: the JSBSim plant against the native plant, figure by figure."""
+
+from __future__ import annotations
+
+import argparse
+
+from xrae_jsbsim.commands._common import finite_float, print_json
+from xrae_jsbsim.crosscheck import RESPONSE_DURATION_S, SAMPLE_HZ, crosscheck
+from xrae_jsbsim.errors import XraeError
+from xrae_jsbsim.native_plant import DEFAULT_PHYSICS_HZ
+
+__all__ = ["register", "run"]
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    """Add the ``crosscheck`` subcommand."""
+    p = sub.add_parser(
+        "crosscheck",
+        help="cross-validate the JSBSim plant against the native plant "
+             "(trim, linear models, open-loop responses); exit 1 if a figure fails")
+    p.add_argument("--physics-hz", type=finite_float, default=DEFAULT_PHYSICS_HZ,
+                   metavar="HZ", help=f"physics rate of both plants [Hz] "
+                                      f"(default {DEFAULT_PHYSICS_HZ:g}; a multiple of "
+                                      f"{SAMPLE_HZ:g})")
+    p.add_argument("--duration", type=finite_float, default=RESPONSE_DURATION_S,
+                   metavar="S", help=f"length of each open-loop response [s] "
+                                     f"(default {RESPONSE_DURATION_S:g})")
+    p.add_argument("--json", action="store_true", help="print JSON")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Cross-check and print every figure; 0 if all pass, 1 otherwise."""
+    if not args.physics_hz > 0:
+        raise XraeError(f"--physics-hz must be positive, got {args.physics_hz:g}")
+    if not args.duration > 0:
+        raise XraeError(f"--duration must be positive, got {args.duration:g}")
+    report = crosscheck(physics_hz=args.physics_hz, duration_s=args.duration)
+    if args.json:
+        print_json(report.as_dict())
+    else:
+        print(report.format_text())
+    return 0 if report.passed else 1
