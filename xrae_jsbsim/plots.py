@@ -1,0 +1,153 @@
+"""Paper-style figures (PNG, matplotlib's Agg renderer; no display needed).
+
+- :func:`plot_run`: height deviation and airspeed deviation of every agent.
+- :func:`plot_integral_comparison`: without and with integral action side by
+  side, heights (Figs. 3 and 5) or airspeed deviations (Figs. 4 and 6).
+- :func:`plot_link_loss`: agent 1's height and airspeed with the impulse and
+  link-loss times marked (Fig. 7).
+- :func:`plot_plant_overlay`: the nonlinear plants' heights over the linear
+  ones (the "close to linear" claim).
+
+Heights are deviations from the trim height [m], airspeeds deviations from
+the trim airspeed [m/s], as the paper plots them. Large formations draw at
+most :data:`MAX_LINES` agents (evenly chosen) so a figure stays readable.
+Figures are built on :class:`matplotlib.figure.Figure` directly (no pyplot
+state), so plotting is safe from worker threads and processes.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from matplotlib.axes import Axes
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+
+__all__ = [
+    "MAX_LINES",
+    "plot_integral_comparison",
+    "plot_link_loss",
+    "plot_plant_overlay",
+    "plot_run",
+]
+
+#: Largest number of agents drawn in one axes.
+MAX_LINES = 12
+_DPI = 110
+
+
+def _shown(n: int) -> np.ndarray:
+    return np.unique(np.linspace(0, n - 1, min(n, MAX_LINES)).round().astype(int))
+
+
+def _save(fig: Figure, path: Path) -> Path:
+    FigureCanvasAgg(fig)
+    fig.savefig(path, dpi=_DPI)
+    return path
+
+
+def _agents(ax: Axes, result: Any, series: np.ndarray, style: str = "-",
+            label_prefix: str = "agent ") -> None:
+    for k in _shown(len(result.agent_ids)):
+        ax.plot(result.time_s, series[k], style, lw=1.2,
+                label=f"{label_prefix}{result.agent_ids[k]}")
+
+
+def _height_axes(ax: Axes, result: Any, title: str) -> None:
+    h0 = result.operating_point.height_m
+    _agents(ax, result, result.height_m - h0)
+    if np.any(result.height_ref_m != h0):
+        for k in _shown(len(result.agent_ids)):
+            ax.plot(result.time_s, result.height_ref_m[k] - h0, ":", color="0.5", lw=0.8)
+    ax.set_title(title, fontsize=10)
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel("height deviation [m]")
+    ax.grid(True, alpha=0.3)
+
+
+def _airspeed_axes(ax: Axes, result: Any, title: str) -> None:
+    _agents(ax, result, result.airspeed_mps - result.operating_point.airspeed_mps)
+    ax.set_title(title, fontsize=10)
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel(f"airspeed - {result.operating_point.airspeed_mps:g} m/s [m/s]")
+    ax.grid(True, alpha=0.3)
+
+
+def _legend(ax: Axes, n: int) -> None:
+    ax.legend(fontsize=7, ncol=2 if n > 4 else 1, loc="best")
+
+
+def plot_run(result: Any, path: Path) -> Path:
+    """Height and airspeed deviations of every agent of one run."""
+    fig = Figure(figsize=(10, 4))
+    a1, a2 = fig.subplots(1, 2)
+    where = f"{result.scenario.label} on {result.plant}"
+    _height_axes(a1, result, f"height responses: {where}")
+    _airspeed_axes(a2, result, f"airspeed deviation: {where}")
+    _legend(a1, len(result.agent_ids))
+    fig.tight_layout()
+    return _save(fig, path)
+
+
+def plot_integral_comparison(without: Any, with_: Any, path: Path, quantity: str) -> Path:
+    """Without (left) and with (right) integral action; ``quantity`` "height" or "airspeed"."""
+    if quantity not in ("height", "airspeed"):
+        raise ValueError(f"quantity must be 'height' or 'airspeed', got {quantity!r}")
+    fig = Figure(figsize=(11, 4))
+    axes = fig.subplots(1, 2, sharey=True)
+    draw = _height_axes if quantity == "height" else _airspeed_axes
+    what = "height responses" if quantity == "height" else "airspeed deviation"
+    draw(axes[0], without, f"{what}, {without.plant}: distributed LQR")
+    draw(axes[1], with_, f"{what}, {with_.plant}: distributed LQR with integral action")
+    _legend(axes[0], len(without.agent_ids))
+    fig.tight_layout()
+    return _save(fig, path)
+
+
+def plot_link_loss(result: Any, path: Path, agent: int = 1,
+                   marks: Sequence[tuple[float, str]] = ()) -> Path:
+    """Height and airspeed of ``agent`` (Fig. 7), with vertical lines at ``marks`` (time, label)."""
+    k = result.agent_ids.index(agent)
+    op = result.operating_point
+    fig = Figure(figsize=(10, 4))
+    a1, a2 = fig.subplots(1, 2)
+    a1.plot(result.time_s, result.height_m[k] - op.height_m, lw=1.4, label=f"agent {agent}")
+    a1.plot(result.time_s, result.height_ref_m[k] - op.height_m, ":", color="0.5",
+            label="demand")
+    a2.plot(result.time_s, result.airspeed_mps[k] - op.airspeed_mps, lw=1.4,
+            label=f"agent {agent}")
+    for ax in (a1, a2):
+        for t, label in marks:
+            ax.axvline(t, color="tab:red", ls="--", lw=0.8)
+            ax.text(t, 0.97, f" {label}", transform=ax.get_xaxis_transform(), fontsize=7,
+                    va="top", color="tab:red")
+        ax.set_xlabel("time [s]")
+        ax.grid(True, alpha=0.3)
+    a1.set_ylabel("height deviation [m]")
+    a2.set_ylabel(f"airspeed - {op.airspeed_mps:g} m/s [m/s]")
+    a1.set_title(f"agent {agent} height, {result.plant}", fontsize=10)
+    a2.set_title(f"agent {agent} airspeed, {result.plant}", fontsize=10)
+    a1.legend(fontsize=7)
+    fig.tight_layout()
+    return _save(fig, path)
+
+
+def plot_plant_overlay(linear: Any, others: Sequence[Any], path: Path) -> Path:
+    """Heights of nonlinear runs (solid) over the linear run (dashed black), one axes per plant."""
+    fig = Figure(figsize=(5.5 * max(1, len(others)), 4))
+    axes = np.atleast_1d(fig.subplots(1, max(1, len(others)), sharey=True))
+    for ax, r in zip(axes, others, strict=False):
+        h0, h0_lin = r.operating_point.height_m, linear.operating_point.height_m
+        _agents(ax, r, r.height_m - h0)
+        for k in _shown(len(linear.agent_ids)):
+            ax.plot(linear.time_s, linear.height_m[k] - h0_lin, "--", color="k", lw=0.8)
+        ax.set_title(f"{r.plant} (solid) vs linear (dashed): {r.scenario.label}", fontsize=9)
+        ax.set_xlabel("time [s]")
+        ax.grid(True, alpha=0.3)
+    axes[0].set_ylabel("height deviation [m]")
+    _legend(axes[0], len(linear.agent_ids))
+    fig.tight_layout()
+    return _save(fig, path)

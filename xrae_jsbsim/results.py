@@ -1,0 +1,257 @@
+"""Write a run's results: timeseries.csv, summary.json, manifest.json, atomically.
+
+Every file is first written into a hidden temporary folder inside the output
+folder, then moved into place with :func:`os.replace` (atomic on one file
+system), ``manifest.json`` last but one and ``summary.json`` last. A run that
+fails before :meth:`ResultWriter.commit` leaves no new file behind (the
+temporary folder is removed), so a ``summary.json`` in a folder always goes
+with a complete set of the files it lists.
+
+timeseries.csv has one row per sample and one column per agent and quantity,
+with the unit in the header: ``time_s, a1.height_m, a1.airspeed_mps,
+a1.u_mps, a1.w_mps, a1.q_rps, a1.theta_rad, a1.elevator_rad, a1.aileron_rad,
+a1.rudder_rad, a1.throttle_frac, a1.height_ref_m, a1.airspeed_ref_mps, a2...``.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import importlib.metadata
+import json
+import math
+import os
+import platform
+import shutil
+import sys
+import tempfile
+from collections.abc import Callable, Sequence
+from datetime import UTC, datetime
+from pathlib import Path
+from types import TracebackType
+from typing import Any
+
+import numpy as np
+
+from xrae_jsbsim.errors import XraeError
+
+__all__ = [
+    "PACKAGES",
+    "TIMESERIES_QUANTITIES",
+    "ResultWriter",
+    "ResultsError",
+    "add_runs",
+    "manifest",
+    "run_key",
+    "sha256_file",
+    "timeseries_columns",
+    "timeseries_table",
+    "write_json",
+]
+
+#: Per-agent columns of timeseries.csv: (header suffix, RunResult attribute or control index).
+TIMESERIES_QUANTITIES: tuple[tuple[str, str | int], ...] = (
+    ("height_m", "height_m"),
+    ("airspeed_mps", "airspeed_mps"),
+    ("u_mps", "u_mps"),
+    ("w_mps", "w_mps"),
+    ("q_rps", "q_rps"),
+    ("theta_rad", "theta_rad"),
+    ("elevator_rad", 0),
+    ("aileron_rad", 1),
+    ("rudder_rad", 2),
+    ("throttle_frac", 3),
+    ("height_ref_m", "height_ref_m"),
+    ("airspeed_ref_mps", "airspeed_ref_mps"),
+)
+#: Distributions whose versions go into the manifest.
+PACKAGES: tuple[str, ...] = (
+    "xrae-jsbsim", "numpy", "scipy", "control", "networkx", "numba", "pymavlink",
+    "jsbsim", "matplotlib",
+)
+
+
+class ResultsError(XraeError):
+    """The output folder cannot be written."""
+
+
+def timeseries_columns(agent_ids: Sequence[int]) -> list[str]:
+    """Header of timeseries.csv for these agents."""
+    return ["time_s"] + [f"a{a}.{q}" for a in agent_ids for q, _ in TIMESERIES_QUANTITIES]
+
+
+def timeseries_table(result: Any) -> np.ndarray:
+    """The (T, 1 + 12 N) table of a :class:`~xrae_jsbsim.runner.RunResult`."""
+    cols = [result.time_s]
+    for k in range(len(result.agent_ids)):
+        for _, src in TIMESERIES_QUANTITIES:
+            cols.append(result.controls[k, :, src] if isinstance(src, int)
+                        else getattr(result, src)[k])
+    return np.column_stack(cols)
+
+
+def _clean(obj: Any) -> Any:
+    """JSON-safe copy: numpy scalars to Python, non-finite floats to None."""
+    if isinstance(obj, dict):
+        return {str(k): _clean(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_clean(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return _clean(obj.tolist())
+    if isinstance(obj, np.generic):
+        return _clean(obj.item())
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return None
+    return obj
+
+
+def write_json(path: Path, data: Any) -> None:
+    """Write ``data`` as indented JSON (non-finite numbers as null)."""
+    path.write_text(json.dumps(_clean(data), indent=2, allow_nan=False) + "\n")
+
+
+def sha256_file(path: Path) -> str:
+    """Hex SHA-256 of a file's bytes."""
+    h = hashlib.sha256()
+    with Path(path).open("rb") as f:
+        for block in iter(lambda: f.read(1 << 16), b""):
+            h.update(block)
+    return h.hexdigest()
+
+
+def _versions() -> dict[str, str | None]:
+    out: dict[str, str | None] = {"python": platform.python_version()}
+    for name in PACKAGES:
+        try:
+            out[name] = importlib.metadata.version(name)
+        except importlib.metadata.PackageNotFoundError:
+            out[name] = None
+    return out
+
+
+def manifest(
+    scenario_files: Sequence[Path],
+    seeds: dict[str, int],
+    command_line: Sequence[str] | None = None,
+    extra: dict[str, Any] | None = None,
+) -> dict[str, Any]:
+    """The manifest: scenario files and their SHA-256, package versions, seeds, command line."""
+    files = []
+    for p in scenario_files:
+        p = Path(p)
+        files.append({"path": str(p), "sha256": sha256_file(p) if p.is_file() else None})
+    return {
+        "created_utc": datetime.now(UTC).isoformat(timespec="seconds"),
+        "command_line": list(sys.argv if command_line is None else command_line),
+        "scenario_files": files,
+        "seeds": seeds,
+        "versions": _versions(),
+        "platform": platform.platform(),
+        **(extra or {}),
+    }
+
+
+class ResultWriter:
+    """Collect output files in a temporary folder; move them into ``out_dir`` on commit.
+
+    Use as a context manager: leaving the block with an exception discards
+    everything; :meth:`commit` moves the files (summary last).
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> out = Path(tempfile.mkdtemp()) / "run"
+    >>> with ResultWriter(out) as w:
+    ...     w.json("summary.json", {"ok": True})
+    ...     w.commit()
+    >>> sorted(p.name for p in out.iterdir())
+    ['summary.json']
+    """
+
+    #: Files moved last, in this order (everything else first).
+    LAST: tuple[str, ...] = ("manifest.json", "summary.json")
+
+    def __init__(self, out_dir: Path) -> None:
+        self.out_dir = Path(out_dir)
+        try:
+            self.out_dir.mkdir(parents=True, exist_ok=True)
+            self._tmp = Path(tempfile.mkdtemp(prefix=".partial-", dir=self.out_dir))
+        except OSError as exc:
+            raise ResultsError(f"{self.out_dir}: cannot write results ({exc.strerror})") from None
+        self._names: list[str] = []
+        self._done = False
+
+    def path(self, name: str) -> Path:
+        """Where to write ``name`` now (inside the temporary folder); registers it."""
+        if name not in self._names:
+            self._names.append(name)
+        return self._tmp / name
+
+    def write(self, name: str, fn: Callable[[Path], None]) -> None:
+        """Call ``fn(path)`` to write ``name``."""
+        fn(self.path(name))
+
+    def json(self, name: str, data: Any) -> None:
+        write_json(self.path(name), data)
+
+    def csv(self, name: str, header: Sequence[str], table: np.ndarray) -> None:
+        """Write a numeric table with a header line (9 significant digits)."""
+        path = self.path(name)
+        with path.open("w", newline="") as f:
+            f.write(",".join(header) + "\n")
+            np.savetxt(f, table, fmt="%.9g", delimiter=",")
+
+    @property
+    def names(self) -> list[str]:
+        return list(self._names)
+
+    def commit(self) -> list[Path]:
+        """Move every file into ``out_dir`` (summary.json last); return their final paths."""
+        order = [n for n in self._names if n not in self.LAST]
+        order += [n for n in self.LAST if n in self._names]
+        final = []
+        try:
+            for name in order:
+                dst = self.out_dir / name
+                os.replace(self._tmp / name, dst)
+                final.append(dst)
+        except OSError as exc:
+            raise ResultsError(f"{self.out_dir}: cannot move results into place "
+                               f"({exc.strerror})") from None
+        finally:
+            self._discard()
+        self._done = True
+        return final
+
+    def _discard(self) -> None:
+        shutil.rmtree(self._tmp, ignore_errors=True)
+
+    def __enter__(self) -> ResultWriter:
+        return self
+
+    def __exit__(
+        self,
+        exc_type: type[BaseException] | None,
+        exc: BaseException | None,
+        tb: TracebackType | None,
+    ) -> None:
+        self._discard()
+
+
+def run_key(result: Any) -> str:
+    """``plant`` or ``plant-variant``: the name of a run inside one output folder."""
+    v = result.scenario.variant
+    return f"{result.plant}-{v}" if v else result.plant
+
+
+def add_runs(writer: ResultWriter, results: Sequence[Any]) -> dict[str, Any]:
+    """Write one timeseries CSV per run; return the runs' summaries keyed by :func:`run_key`.
+
+    A single run writes ``timeseries.csv``; several write ``timeseries_<key>.csv``.
+    """
+    summaries: dict[str, Any] = {}
+    for r in results:
+        key = run_key(r)
+        name = "timeseries.csv" if len(results) == 1 else f"timeseries_{key}.csv"
+        writer.csv(name, timeseries_columns(r.agent_ids), timeseries_table(r))
+        summaries[key] = {**r.summary, "timeseries": name}
+    return summaries

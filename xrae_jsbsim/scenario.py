@@ -1,0 +1,768 @@
+"""Scenario files: TOML read with :mod:`tomllib` into frozen, validated dataclasses.
+
+A scenario describes one experiment: the trim condition, the formation and
+its communication graph, the controller, the disturbances, communication
+faults, reference steps, the plants to run it on, the physics and control
+rates and the transport. Units are in the key names (``duration_s``,
+``delta_w_mps``, ``height_step_m``); docs/scenarios.md lists every key with
+its unit and default.
+
+Every problem is reported as one :class:`ScenarioError` whose message reads
+``FILE: key.path: what is wrong (did you mean ...)``: unknown keys (with the
+closest valid key, by :mod:`difflib`), wrong types, negative durations,
+agents missing from the graph, a disconnected graph, ``physics_hz`` not a
+multiple of ``control_hz``, an aircraft that cannot be found. Nothing else
+escapes :func:`load_scenario` or :func:`scenario_from_dict`.
+
+``--set key.path=value`` overrides (:func:`apply_overrides`) edit the raw
+table before validation; the value is parsed as TOML (``3``, ``"text"``,
+``[1, 2]``) and falls back to a plain string (``controller.kind=distributed``).
+A numeric path element indexes an array of tables
+(``disturbances.impulses.0.delta_w_mps=3``).
+
+Variants: a ``[variants.NAME]`` table holds overrides (quoted dotted keys)
+that turn the base scenario into a named variant, e.g. the paper's runs
+without and with integral action in one file; :func:`expand_variants`
+returns one scenario per variant.
+
+Examples
+--------
+>>> s = scenario_from_dict({"name": "demo", "duration_s": 10.0})
+>>> s.formation.graph, s.controller.kind, s.plants
+('paper', 'distributed_integral', ('linear',))
+>>> s.agents
+(1, 2, 3, 4)
+>>> scenario_from_dict({"name": "demo", "duration_s": 10.0, "duraton_s": 3})
+Traceback (most recent call last):
+...
+xrae_jsbsim.scenario.ScenarioError: <dict>: duraton_s: unknown key (did you mean 'duration_s'?)
+"""
+
+from __future__ import annotations
+
+import copy
+import dataclasses
+import difflib
+import functools
+import math
+import re
+import tomllib
+import types
+import typing
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from xrae_jsbsim.errors import XraeError
+
+__all__ = [
+    "CONTROLLER_KINDS",
+    "PLANT_NAMES",
+    "TRANSPORT_KINDS",
+    "AircraftSpec",
+    "CommsSpec",
+    "ControllerSpec",
+    "DisturbanceSpec",
+    "FormationSpec",
+    "Gust",
+    "Impulse",
+    "LinkCut",
+    "LinkImpairment",
+    "Offset",
+    "ReferenceStep",
+    "Scenario",
+    "ScenarioError",
+    "TransportSpec",
+    "Turbulence",
+    "Variant",
+    "apply_overrides",
+    "expand_variants",
+    "load_scenario",
+    "scenario_from_dict",
+]
+
+#: Controller kinds: plain single-agent LQR, distributed LQR (Theorem 4.1), with integral action.
+CONTROLLER_KINDS: tuple[str, ...] = ("lqr", "distributed", "distributed_integral")
+#: Plant names a scenario may list (see :mod:`xrae_jsbsim.plants`).
+PLANT_NAMES: tuple[str, ...] = ("linear", "native", "jsbsim")
+#: Transports: MAVLink in-process lockstep, MAVLink over UDP, or the law called directly.
+TRANSPORT_KINDS: tuple[str, ...] = ("inprocess", "udp", "direct")
+_DIRECTIONS: tuple[str, ...] = ("both", "forward", "reverse")
+
+
+class ScenarioError(XraeError):
+    """A scenario file or override is wrong: ``FILE: key.path: what is wrong``."""
+
+    def __init__(self, source: str, key_path: str, problem: str) -> None:
+        self.source = source
+        self.key_path = key_path
+        self.problem = problem
+        where = f"{source}: {key_path}: " if key_path else f"{source}: "
+        super().__init__(where + problem)
+
+
+def _meta(
+    doc: str,
+    *,
+    ge: float | None = None,
+    gt: float | None = None,
+    le: float | None = None,
+    choices: tuple[str, ...] | None = None,
+    length: int | None = None,
+    allow_inf: bool = False,
+) -> dict[str, Any]:
+    return {
+        "doc": doc, "ge": ge, "gt": gt, "le": le, "choices": choices,
+        "length": length, "allow_inf": allow_inf,
+    }
+
+
+def _f(default: Any, doc: str, **kw: Any) -> Any:
+    """A field with a default and its validation metadata."""
+    if isinstance(default, (list, dict)):
+        raise TypeError("use tuples for sequence defaults")
+    return field(default=default, metadata=_meta(doc, **kw))
+
+
+def _req(doc: str, **kw: Any) -> Any:
+    """A required field (no default)."""
+    return field(metadata=_meta(doc, **kw))
+
+
+# --------------------------------------------------------------------- sections
+@dataclass(frozen=True)
+class AircraftSpec:
+    """Aircraft and trim condition."""
+
+    name: str = _f("xrae1", "JSBSim aircraft folder under aircraft/ (the native plant is xrae1)")
+    airspeed_mps: float = _f(30.0, "trim true airspeed [m/s]", gt=0.0)
+    height_m: float = _f(300.0, "trim height above mean sea level [m]", ge=0.0)
+
+
+@dataclass(frozen=True)
+class Offset:
+    """Initial offset of one agent from the trim state."""
+
+    agent: int = _req("agent id")
+    north_m: float = _f(0.0, "north offset [m]")
+    east_m: float = _f(0.0, "east offset [m]")
+    height_m: float = _f(0.0, "height offset [m] (up)")
+    delta_w_mps: float = _f(0.0, "initial body w deviation [m/s]")
+
+
+@dataclass(frozen=True)
+class FormationSpec:
+    """Agents and communication graph."""
+
+    graph: str = _f("paper", "graph family: paper, ring:N, path:N, grid:RxC, complete:N, star:N, "
+                    "rgg:N:RADIUS:SEED; ignored when edges are given")
+    agents: int = _f(0, "number of agents (ids 1..N); 0 = as many as the graph has", ge=0)
+    edges: tuple[tuple[int, int], ...] = _f((), "explicit undirected links [[i, j], ...]")
+    spacing_m: float = _f(30.0, "east spacing of agents in the initial line-abreast [m]", ge=0.0)
+    offsets: tuple[Offset, ...] = _f((), "per-agent initial offsets")
+
+
+@dataclass(frozen=True)
+class ControllerSpec:
+    """Control law and its design weights (defaults: the paper's Section V)."""
+
+    kind: str = _f("distributed_integral", "lqr | distributed | distributed_integral",
+                   choices=CONTROLLER_KINDS)
+    Q_ii: tuple[float, ...] = _f((), "diagonal of Q~_ii over (u, w, q, theta); "
+                                 "empty = paper weights for the graph's d_max", length=4)
+    Q_ij: tuple[float, ...] = _f((), "diagonal of Q~_ij (i != j); empty = paper", length=4)
+    R: tuple[float, ...] = _f((10.0, 10.0), "diagonal of R over (elevator, throttle)", length=2)
+    a: float | None = _f(None, "a of M = aI - bA(G); omitted = b d_max (paper: 2)", ge=0.0)
+    b: float = _f(1.0, "b of M = aI - bA(G)", ge=0.0)
+    gamma: float = _f(1.0, "integral action: weight on each integrator", gt=0.0)
+    rho: float = _f(10.0, "integral action: input weight R~_I = rho I (replaces R)", gt=0.0)
+    tracked_outputs: tuple[str, ...] = _f(("height", "airspeed"),
+                                          "integrated outputs, subset of height, airspeed")
+    design_model: str = _f("paper", "paper = model (3); plant = FD linearization of the plant",
+                           choices=("paper", "plant"))
+    neighbour_policy: str = _f("drop", "drop | hold_then_drop (missing neighbour data)",
+                               choices=("drop", "hold_then_drop"))
+    stale_after_s: float = _f(0.25, "neighbour sample older than this is stale [s]", ge=0.0)
+    hold_s: float = _f(0.25, "hold_then_drop: use the last sample up to this age [s]", ge=0.0)
+    lateral: bool = _f(True, "wings-level lateral LQR on the nonlinear plants")
+
+
+@dataclass(frozen=True)
+class Impulse:
+    """A momentum kick on one agent's body w (the paper's impulse disturbance)."""
+
+    agent: int = _req("agent id")
+    time_s: float = _req("time of the kick [s]", ge=0.0)
+    delta_w_mps: float = _req("change of body w [m/s] (positive down)")
+
+
+@dataclass(frozen=True)
+class Gust:
+    """A 1-cos discrete gust at one agent: wind = A (1 - cos(2 pi (t - start) / duration)) / 2."""
+
+    agent: int = _req("agent id")
+    start_s: float = _req("gust start [s]", ge=0.0)
+    duration_s: float = _req("gust length [s]", gt=0.0)
+    amplitude_ned_mps: tuple[float, ...] = _req("peak wind (north, east, down) [m/s]", length=3)
+
+
+@dataclass(frozen=True)
+class Turbulence:
+    """First-order Gauss-Markov turbulence, independent per agent and NED component."""
+
+    sigma_mps: float = _f(0.0, "standard deviation of each component [m/s]; 0 = off", ge=0.0)
+    length_scale_m: float = _f(200.0, "correlation length L [m]; time constant L / V", gt=0.0)
+    seed: int = _f(0, "random seed")
+
+
+@dataclass(frozen=True)
+class DisturbanceSpec:
+    """Impulses, gusts and turbulence."""
+
+    impulses: tuple[Impulse, ...] = _f((), "impulses on w")
+    gusts: tuple[Gust, ...] = _f((), "1-cos gusts")
+    turbulence: Turbulence = field(default_factory=Turbulence, metadata=_meta("turbulence"))
+
+
+@dataclass(frozen=True)
+class LinkCut:
+    """A neighbour link cut at a time and optionally restored."""
+
+    link: tuple[int, ...] = _req("the link [i, j]", length=2)
+    at_s: float = _req("cut time [s]", ge=0.0)
+    restore_s: float = _f(math.inf, "restore time [s]; omitted = never", ge=0.0, allow_inf=True)
+    direction: str = _f("both", "both | forward (i -> j) | reverse (j -> i)", choices=_DIRECTIONS)
+
+
+@dataclass(frozen=True)
+class LinkImpairment:
+    """Loss, latency and jitter on neighbour links for the whole run."""
+
+    link: tuple[int, ...] = _f((), "the link [i, j]; empty = every neighbour link")
+    loss_probability: float = _f(0.0, "frame loss probability [0..1]", ge=0.0, le=1.0)
+    latency_s: float = _f(0.0, "fixed delay [s]", ge=0.0)
+    jitter_s: float = _f(0.0, "extra uniform delay in [0, jitter_s] [s]", ge=0.0)
+    direction: str = _f("both", "both | forward | reverse", choices=_DIRECTIONS)
+
+
+@dataclass(frozen=True)
+class CommsSpec:
+    """Communication faults on the neighbour links."""
+
+    seed: int = _f(0, "seed of the loss and jitter generators")
+    cuts: tuple[LinkCut, ...] = _f((), "link cuts")
+    impairments: tuple[LinkImpairment, ...] = _f((), "link impairments")
+
+
+@dataclass(frozen=True)
+class ReferenceStep:
+    """From ``time_s`` on, an agent's references are trim + step (absolute from trim)."""
+
+    agent: int = _req("agent id")
+    time_s: float = _req("time of the step [s]", ge=0.0)
+    height_step_m: float | None = _f(None, "height reference minus trim height [m]")
+    airspeed_step_mps: float | None = _f(None, "airspeed reference minus trim airspeed [m/s]")
+
+
+@dataclass(frozen=True)
+class TransportSpec:
+    """How the agents talk to the vehicles."""
+
+    kind: str = _f("inprocess", "inprocess (MAVLink lockstep) | udp (MAVLink on loopback) | "
+                   "direct (law called without MAVLink)", choices=TRANSPORT_KINDS)
+    gcs_port: int = _f(14550, "udp: ground-station port on 127.0.0.1", ge=1, le=65535)
+    realtime_factor: float = _f(0.0, "pace simulated time at this multiple of wall time; "
+                                "0 = as fast as possible", ge=0.0)
+
+
+@dataclass(frozen=True)
+class Variant:
+    """Named overrides ``(key.path, value)`` applied to the base scenario."""
+
+    name: str
+    overrides: tuple[tuple[str, Any], ...]
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A validated scenario; see the module docstring and docs/scenarios.md."""
+
+    name: str = _req("scenario name (file stem when omitted in a file)")
+    duration_s: float = _req("simulated time [s]", gt=0.0)
+    description: str = _f("", "free text")
+    physics_hz: int = _f(120, "physics (integration) rate [Hz]", gt=0)
+    control_hz: int = _f(40, "control rate [Hz]; physics_hz % control_hz == 0", gt=0)
+    record_hz: int = _f(0, "recording rate [Hz]; 0 = control_hz; must divide control_hz", ge=0)
+    seed: int = _f(0, "master seed (recorded in the manifest)")
+    plants: tuple[str, ...] = _f(("linear",), "plants to run on: linear, native, jsbsim")
+    aircraft: AircraftSpec = field(default_factory=AircraftSpec, metadata=_meta("trim"))
+    formation: FormationSpec = field(default_factory=FormationSpec, metadata=_meta("formation"))
+    controller: ControllerSpec = field(default_factory=ControllerSpec, metadata=_meta("controller"))
+    disturbances: DisturbanceSpec = field(
+        default_factory=DisturbanceSpec, metadata=_meta("disturbances")
+    )
+    comms: CommsSpec = field(default_factory=CommsSpec, metadata=_meta("communication faults"))
+    references: tuple[ReferenceStep, ...] = _f((), "reference steps")
+    transport: TransportSpec = field(default_factory=TransportSpec, metadata=_meta("transport"))
+    variants: tuple[Variant, ...] = _f((), "named override sets")
+    variant: str = _f("", "name of the variant this scenario is (set by expand_variants)")
+    source: str = field(default="<dict>", compare=False, metadata=_meta("", ))
+    raw: Mapping[str, Any] = field(default_factory=dict, compare=False, repr=False,
+                                   metadata=_meta(""))
+
+    @property
+    def agents(self) -> tuple[int, ...]:
+        """Agent ids 1..N."""
+        return tuple(range(1, self.n_agents + 1))
+
+    @property
+    def n_agents(self) -> int:
+        return _graph_of(self).n_agents
+
+    @property
+    def edges(self) -> tuple[tuple[int, int], ...]:
+        """Undirected links of the communication graph."""
+        return _graph_of(self).edges
+
+    @property
+    def label(self) -> str:
+        """``name`` or ``name/variant``."""
+        return f"{self.name}/{self.variant}" if self.variant else self.name
+
+    def graph(self) -> Any:
+        """The :class:`controllers.Graph` of the formation."""
+        return _graph_of(self)
+
+
+_INTERNAL = {"source", "raw"}
+
+
+# ---------------------------------------------------------------- conversion
+class _Ctx:
+    def __init__(self, source: str) -> None:
+        self.source = source
+
+    def fail(self, path: str, problem: str) -> ScenarioError:
+        return ScenarioError(self.source, path, problem)
+
+
+def _join(path: str, key: str | int) -> str:
+    if isinstance(key, int):
+        return f"{path}[{key}]"
+    return f"{path}.{key}" if path else key
+
+
+def _type_name(value: Any) -> str:
+    return {
+        bool: "boolean", int: "integer", float: "number", str: "string",
+        list: "array", dict: "table",
+    }.get(type(value), type(value).__name__)
+
+
+def _suggest(key: str, valid: Sequence[str]) -> str:
+    close = difflib.get_close_matches(key, valid, n=1, cutoff=0.5)
+    if close:
+        return f"did you mean {close[0]!r}?"
+    return "valid keys: " + ", ".join(valid)
+
+
+_HINTS: dict[type, dict[str, Any]] = {}
+
+
+def _hints(cls: type) -> dict[str, Any]:
+    if cls not in _HINTS:
+        _HINTS[cls] = typing.get_type_hints(cls)
+    return _HINTS[cls]
+
+
+def _check_number(value: float, meta: Mapping[str, Any], path: str, ctx: _Ctx) -> None:
+    if isinstance(value, float) and math.isnan(value):
+        raise ctx.fail(path, "must be a number, got nan")
+    if isinstance(value, float) and math.isinf(value) and not meta.get("allow_inf"):
+        raise ctx.fail(path, f"must be finite, got {value}")
+    if meta.get("gt") is not None and not value > meta["gt"]:
+        raise ctx.fail(path, f"must be greater than {meta['gt']:g}, got {value:g}")
+    if meta.get("ge") is not None and not value >= meta["ge"]:
+        what = "negative" if meta["ge"] == 0 else f"below {meta['ge']:g}"
+        raise ctx.fail(path, f"must not be {what}, got {value:g}")
+    if meta.get("le") is not None and not value <= meta["le"]:
+        raise ctx.fail(path, f"must be at most {meta['le']:g}, got {value:g}")
+
+
+def _convert(tp: Any, value: Any, path: str, meta: Mapping[str, Any], ctx: _Ctx) -> Any:
+    origin = typing.get_origin(tp)
+    if origin in (types.UnionType, typing.Union):
+        inner = [a for a in typing.get_args(tp) if a is not type(None)]
+        return _convert(inner[0], value, path, meta, ctx)
+    if dataclasses.is_dataclass(tp):
+        return _build(tp, value, path, ctx)  # type: ignore[arg-type]
+    if origin is tuple:
+        args = typing.get_args(tp)
+        if not isinstance(value, list):
+            raise ctx.fail(path, f"expected an array, got {_type_name(value)} {value!r}")
+        if args[-1] is Ellipsis:
+            items = [
+                _convert(args[0], v, _join(path, k), {**meta, "length": None}, ctx)
+                for k, v in enumerate(value)
+            ]
+            length = meta.get("length")
+            if length is not None and items and len(items) != length:
+                raise ctx.fail(path, f"expected {length} values, got {len(items)}")
+            return tuple(items)
+        if len(value) != len(args):
+            raise ctx.fail(path, f"expected {len(args)} values, got {len(value)}")
+        return tuple(
+            _convert(a, v, _join(path, k), {}, ctx)
+            for k, (a, v) in enumerate(zip(args, value, strict=True))
+        )
+    if tp is bool:
+        if not isinstance(value, bool):
+            raise ctx.fail(path, f"expected true or false, got {_type_name(value)} {value!r}")
+        return value
+    if tp is int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise ctx.fail(path, f"expected an integer, got {_type_name(value)} {value!r}")
+        _check_number(value, meta, path, ctx)
+        return value
+    if tp is float:
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ctx.fail(path, f"expected a number, got {_type_name(value)} {value!r}")
+        number = float(value)
+        _check_number(number, meta, path, ctx)
+        return number
+    if tp is str:
+        if not isinstance(value, str):
+            raise ctx.fail(path, f"expected a string, got {_type_name(value)} {value!r}")
+        choices = meta.get("choices")
+        if choices and value not in choices:
+            close = difflib.get_close_matches(value, choices, n=1, cutoff=0.4)
+            hint = f"did you mean {close[0]!r}?" if close else "choose one of " + ", ".join(choices)
+            raise ctx.fail(path, f"{value!r} is not one of {', '.join(choices)} ({hint})")
+        return value
+    raise ctx.fail(path, f"unsupported field type {tp!r}")  # pragma: no cover
+
+
+def _build(cls: type, data: Any, path: str, ctx: _Ctx) -> Any:
+    if not isinstance(data, Mapping):
+        raise ctx.fail(path, f"expected a table, got {_type_name(data)} {data!r}")
+    fields = [f for f in dataclasses.fields(cls) if f.name not in _INTERNAL]
+    names = [f.name for f in fields]
+    for key in data:
+        if key not in names:
+            raise ctx.fail(_join(path, str(key)), f"unknown key ({_suggest(str(key), names)})")
+    hints = _hints(cls)
+    kwargs: dict[str, Any] = {}
+    for f in fields:
+        sub = _join(path, f.name)
+        if f.name not in data:
+            if f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING:
+                raise ctx.fail(sub, f"missing required key ({f.metadata.get('doc', '')})")
+            continue
+        if cls is Scenario and f.name == "variants":
+            kwargs[f.name] = _variants(data[f.name], sub, ctx)
+            continue
+        kwargs[f.name] = _convert(hints[f.name], data[f.name], sub, f.metadata, ctx)
+    return cls(**kwargs)
+
+
+def _variants(data: Any, path: str, ctx: _Ctx) -> tuple[Variant, ...]:
+    if not isinstance(data, Mapping):
+        raise ctx.fail(path, f"expected a table of variants, got {_type_name(data)}")
+    out = []
+    for name, body in data.items():
+        if not isinstance(body, Mapping):
+            raise ctx.fail(
+                _join(path, name),
+                f"expected a table of overrides like \"controller.kind\" = \"distributed\", "
+                f"got {_type_name(body)}",
+            )
+        out.append(Variant(str(name), tuple((str(k), copy.deepcopy(v)) for k, v in body.items())))
+    return tuple(out)
+
+
+# ------------------------------------------------------------ cross-checks
+#: Largest formation a scenario may describe (keeps a typo like grid:1000x1000 from hanging).
+MAX_AGENTS = 10_000
+
+
+def _graph_of(s: Scenario) -> Any:
+    return _graph_of_formation(s.formation)
+
+
+@functools.lru_cache(maxsize=64)
+def _graph_of_formation(f: FormationSpec) -> Any:
+    from controllers import Graph, GraphSpecError, parse_graph_spec
+
+    if f.edges:
+        n = f.agents or max(max(e) for e in f.edges)
+        return Graph(range(1, n + 1), f.edges, name="custom")
+    numbers = [int(n) for n in re.findall(r"\d+", f.graph.split(":", 1)[-1])[:2]]
+    size = numbers[0] * numbers[1] if f.graph.startswith("grid") and len(numbers) == 2 else (
+        numbers[0] if numbers else 0)
+    if size > MAX_AGENTS:
+        raise GraphSpecError(f"{f.graph!r} has {size} agents; at most {MAX_AGENTS} are supported")
+    return parse_graph_spec(f.graph)
+
+
+def _aircraft_exists(name: str) -> bool:
+    from xrae_jsbsim.aircraft_data import aircraft_root
+
+    try:
+        root = aircraft_root()
+    except XraeError:
+        return False
+    return (root / name / f"{name}.xml").is_file()
+
+
+def _check(s: Scenario, ctx: _Ctx) -> None:
+    from controllers import ControllersError
+
+    if s.physics_hz % s.control_hz:
+        raise ctx.fail(
+            "physics_hz",
+            f"{s.physics_hz} Hz is not a multiple of control_hz = {s.control_hz} Hz "
+            f"(did you mean {s.control_hz * max(1, round(s.physics_hz / s.control_hz))}?)",
+        )
+    if s.record_hz and s.control_hz % s.record_hz:
+        raise ctx.fail("record_hz", f"{s.record_hz} Hz does not divide control_hz = "
+                       f"{s.control_hz} Hz")
+    if not s.plants:
+        raise ctx.fail("plants", "list at least one plant: " + ", ".join(PLANT_NAMES))
+    for k, p in enumerate(s.plants):
+        if p not in PLANT_NAMES:
+            raise ctx.fail(f"plants[{k}]", f"unknown plant {p!r} ({_suggest(p, PLANT_NAMES)})")
+    if not _aircraft_exists(s.aircraft.name):
+        raise ctx.fail("aircraft.name", f"no JSBSim aircraft {s.aircraft.name!r} "
+                       f"(aircraft/{s.aircraft.name}/{s.aircraft.name}.xml not found; "
+                       "did you mean 'xrae1'?)")
+    if s.aircraft.name != "xrae1" and ("native" in s.plants or "linear" in s.plants):
+        raise ctx.fail("aircraft.name", "the native and linear plants model only 'xrae1' "
+                       "(did you mean 'xrae1'?)")
+    f = s.formation
+    for k, e in enumerate(f.edges):
+        if e[0] == e[1]:
+            raise ctx.fail(f"formation.edges[{k}]", f"self-loop on agent {e[0]}")
+        if min(e) < 1:
+            raise ctx.fail(f"formation.edges[{k}]", f"agent ids start at 1, got {list(e)}")
+        if f.agents and max(e) > f.agents:
+            raise ctx.fail(f"formation.edges[{k}]",
+                           f"agent {max(e)} is not in the formation (agents = {f.agents})")
+    try:
+        graph = _graph_of(s)
+    except ControllersError as exc:
+        raise ctx.fail("formation.graph", str(exc)) from None
+    if f.agents and not f.edges and f.agents != graph.n_agents:
+        raise ctx.fail("formation.agents", f"{f.agents} agents but graph {f.graph!r} has "
+                       f"{graph.n_agents} (did you mean {graph.n_agents}?)")
+    if graph.n_agents > 1:
+        linked = {a for e in graph.edges for a in e}
+        missing = [a for a in graph.agents if a not in linked]
+        if missing:
+            raise ctx.fail("formation.edges", f"agents {missing} are missing from the graph "
+                           "(no link names them)")
+        if not graph.is_connected:
+            raise ctx.fail("formation.edges", "the communication graph is disconnected: "
+                           "link its components")
+    agents = set(graph.agents)
+
+    def agent_ok(path: str, a: int) -> None:
+        if a not in agents:
+            raise ctx.fail(path, f"agent {a} is not in the formation (agents 1..{graph.n_agents})")
+
+    def time_ok(path: str, t: float) -> None:
+        if t > s.duration_s:
+            raise ctx.fail(path, f"{t:g} s is after the end of the run (duration_s = "
+                           f"{s.duration_s:g})")
+
+    for k, o in enumerate(f.offsets):
+        agent_ok(f"formation.offsets[{k}].agent", o.agent)
+    for k, imp in enumerate(s.disturbances.impulses):
+        agent_ok(f"disturbances.impulses[{k}].agent", imp.agent)
+        time_ok(f"disturbances.impulses[{k}].time_s", imp.time_s)
+    for k, g in enumerate(s.disturbances.gusts):
+        agent_ok(f"disturbances.gusts[{k}].agent", g.agent)
+        time_ok(f"disturbances.gusts[{k}].start_s", g.start_s)
+    for k, r in enumerate(s.references):
+        agent_ok(f"references[{k}].agent", r.agent)
+        time_ok(f"references[{k}].time_s", r.time_s)
+        if r.height_step_m is not None and "height" not in s.controller.tracked_outputs:
+            raise ctx.fail(f"references[{k}].height_step_m",
+                           "height is not in controller.tracked_outputs")
+        if r.airspeed_step_mps is not None and "airspeed" not in s.controller.tracked_outputs:
+            raise ctx.fail(f"references[{k}].airspeed_step_mps",
+                           "airspeed is not in controller.tracked_outputs")
+    for k, c in enumerate(s.comms.cuts):
+        path = f"comms.cuts[{k}]"
+        if not graph.has_link(*c.link):
+            raise ctx.fail(f"{path}.link", f"{list(c.link)} is not a link of the graph "
+                           f"(links: {[list(e) for e in graph.edges][:8]}...)")
+        if not c.restore_s > c.at_s:
+            raise ctx.fail(f"{path}.restore_s", f"restore time {c.restore_s:g} s must be after "
+                           f"the cut at {c.at_s:g} s")
+        time_ok(f"{path}.at_s", c.at_s)
+    for k, imp_ in enumerate(s.comms.impairments):
+        if imp_.link:
+            if len(imp_.link) != 2:
+                raise ctx.fail(f"comms.impairments[{k}].link", "expected [i, j] or []")
+            if not graph.has_link(*imp_.link):
+                raise ctx.fail(f"comms.impairments[{k}].link",
+                               f"{list(imp_.link)} is not a link of the graph")
+    outs = s.controller.tracked_outputs
+    for k, o in enumerate(outs):
+        if o not in ("height", "airspeed"):
+            raise ctx.fail(f"controller.tracked_outputs[{k}]",
+                           f"{o!r} cannot be tracked ({_suggest(o, ('height', 'airspeed'))})")
+    if s.controller.kind == "distributed_integral" and (not outs or len(set(outs)) != len(outs)):
+        raise ctx.fail("controller.tracked_outputs", "list distinct outputs: height, airspeed")
+    c = s.controller
+    if c.a is not None and c.a < c.b * graph.d_max:
+        raise ctx.fail("controller.a", f"a = {c.a:g} < b d_max = {c.b * graph.d_max:g}: "
+                       f"M = aI - bA(G) needs a - b d_max >= 0 (did you mean "
+                       f"{c.b * graph.d_max:g}?)")
+    if c.neighbour_policy == "hold_then_drop" and c.hold_s < c.stale_after_s:
+        raise ctx.fail("controller.hold_s", f"must be >= stale_after_s = {c.stale_after_s:g}")
+    for name in ("Q_ii", "Q_ij"):
+        if getattr(c, name) and not getattr(c, "Q_ij" if name == "Q_ii" else "Q_ii"):
+            raise ctx.fail(f"controller.{name}", "give both Q_ii and Q_ij, or neither")
+    if any(v <= 0 for v in c.R):
+        raise ctx.fail("controller.R", "R must be positive definite (every entry > 0)")
+    if s.transport.kind == "udp" and s.n_agents > 250:
+        raise ctx.fail("transport.kind", "udp supports at most 250 vehicles (system ids)")
+
+
+# ------------------------------------------------------------------ public API
+def _finalize(data: Mapping[str, Any], ctx: _Ctx) -> Scenario:
+    scenario = _build(Scenario, data, "", ctx)
+    _check(scenario, ctx)
+    return dataclasses.replace(scenario, source=ctx.source, raw=copy.deepcopy(dict(data)))
+
+
+def scenario_from_dict(data: Mapping[str, Any], source: str = "<dict>") -> Scenario:
+    """Validate a raw table (as :func:`tomllib.load` returns it) into a :class:`Scenario`.
+
+    Every variant is validated too.
+
+    Raises
+    ------
+    ScenarioError
+        The first problem found, as ``SOURCE: key.path: what is wrong``.
+    """
+    ctx = _Ctx(source)
+    try:
+        scenario = _finalize(data, ctx)
+        for v in scenario.variants:
+            try:
+                _variant(scenario, v)
+            except ScenarioError as exc:
+                raise ctx.fail(f"variants.{v.name} -> {exc.key_path}", exc.problem) from None
+    except ScenarioError:
+        raise
+    except (RecursionError, MemoryError):
+        raise
+    except Exception as exc:  # a check tripped on input it did not expect
+        raise ctx.fail("", f"invalid scenario ({type(exc).__name__}: {exc})") from None
+    return scenario
+
+
+def _variant(base: Scenario, v: Variant) -> Scenario:
+    data = copy.deepcopy(dict(base.raw))
+    data.pop("variants", None)
+    for path, value in v.overrides:
+        _set_path(data, path, value, f"variants.{v.name}")
+    data["variant"] = v.name
+    return _finalize(data, _Ctx(base.source))
+
+
+def expand_variants(scenario: Scenario) -> list[Scenario]:
+    """One scenario per ``[variants.NAME]`` (in file order), or ``[scenario]`` without variants."""
+    if not scenario.variants:
+        return [scenario]
+    return [_variant(scenario, v) for v in scenario.variants]
+
+
+def _parse_value(text: str) -> Any:
+    try:
+        return tomllib.loads(f"v = {text}")["v"]
+    except tomllib.TOMLDecodeError:
+        return text
+
+
+def _set_path(data: dict[str, Any], path: str, value: Any, source: str) -> None:
+    parts = path.split(".")
+    if not path or any(not p for p in parts):
+        raise ScenarioError(source, path, "empty key path element")
+    node: Any = data
+    for k, part in enumerate(parts):
+        last = k == len(parts) - 1
+        where = ".".join(parts[: k + 1])
+        if isinstance(node, list):
+            if not part.isdigit():
+                raise ScenarioError(source, where, f"{'.'.join(parts[:k])} is an array: "
+                                    "index it with a number (key.0.field)")
+            index = int(part)
+            if index >= len(node):
+                raise ScenarioError(source, where, f"index {index} is out of range "
+                                    f"({len(node)} entries)")
+            if last:
+                node[index] = value
+            else:
+                node = node[index]
+            continue
+        if not isinstance(node, dict):
+            raise ScenarioError(source, where, f"{'.'.join(parts[:k])} is not a table")
+        if last:
+            node[part] = value
+        else:
+            node = node.setdefault(part, {})
+
+
+def apply_overrides(data: dict[str, Any], overrides: Sequence[str]) -> dict[str, Any]:
+    """Return a deep copy of ``data`` with each ``key.path=value`` override applied.
+
+    Raises
+    ------
+    ScenarioError
+        An override without ``=`` or whose path runs through a value that is not a table.
+
+    Examples
+    --------
+    >>> apply_overrides({"controller": {"a": 2.0}}, ["controller.a=3", "plants=['native']"])
+    {'controller': {'a': 3}, 'plants': ['native']}
+    """
+    out = copy.deepcopy(data)
+    for text in overrides:
+        source = f"--set {text!r}"
+        key, sep, value = str(text).partition("=")
+        key = key.strip()
+        if not sep or not key:
+            raise ScenarioError(source, "", "expected key.path=value")
+        _set_path(out, key, _parse_value(value.strip()), source)
+    return out
+
+
+def load_scenario(path: Path, overrides: Sequence[str] = ()) -> Scenario:
+    """Read a TOML scenario file, apply ``--set`` overrides and validate.
+
+    ``name`` defaults to the file's stem.
+
+    Raises
+    ------
+    ScenarioError
+        Unreadable file, TOML syntax error, or any validation problem.
+    """
+    path = Path(path)
+    source = str(path)
+    try:
+        text = path.read_bytes().decode("utf-8")
+    except FileNotFoundError:
+        raise ScenarioError(source, "", "no such scenario file") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ScenarioError(source, "", f"cannot read the file ({exc})") from None
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError(source, "", f"not valid TOML ({exc})") from None
+    data.setdefault("name", path.stem)
+    data = apply_overrides(data, overrides)
+    return scenario_from_dict(data, source)
