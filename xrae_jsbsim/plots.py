@@ -32,6 +32,7 @@ __all__ = [
     "plot_link_loss",
     "plot_plant_overlay",
     "plot_run",
+    "write_figures",
 ]
 
 #: Largest number of agents drawn in one axes.
@@ -151,3 +152,51 @@ def plot_plant_overlay(linear: Any, others: Sequence[Any], path: Path) -> Path:
     _legend(axes[0], len(linear.agent_ids))
     fig.tight_layout()
     return _save(fig, path)
+
+
+def _marks(scenario: Any, agent: int) -> list[tuple[float, str]]:
+    marks = [(e.time_s, f"impulse {e.delta_w_mps:+g} m/s")
+             for e in scenario.disturbances.impulses if e.agent == agent]
+    for c in scenario.comms.cuts:
+        if agent in c.link:
+            marks.append((c.at_s, f"link {c.link[0]}-{c.link[1]} lost"))
+            if c.restore_s < scenario.duration_s:
+                marks.append((c.restore_s, "restored"))
+    return marks
+
+
+def write_figures(results: Sequence[Any], path_for: Any) -> list[str]:
+    """Every figure that fits ``results`` (runs of one scenario); returns the file names.
+
+    ``path_for(name)`` gives the path to write file ``name`` to. Always one
+    ``<plant>[-<variant>].png`` per run; per plant, the side-by-side
+    comparison when runs without and with integral action exist; the Fig. 7
+    view of the first cut link's lower agent when the scenario cuts links.
+    """
+    names: list[str] = []
+
+    def key(r: Any) -> str:
+        return f"{r.plant}-{r.scenario.variant}" if r.scenario.variant else r.plant
+
+    for r in results:
+        name = f"{key(r)}.png"
+        plot_run(r, path_for(name))
+        names.append(name)
+    by_plant: dict[str, dict[str, Any]] = {}
+    for r in results:
+        by_plant.setdefault(r.plant, {})[r.scenario.controller.kind] = r
+    for plant, kinds in by_plant.items():
+        if "distributed" in kinds and "distributed_integral" in kinds:
+            for quantity in ("height", "airspeed"):
+                name = f"integral_comparison_{quantity}_{plant}.png"
+                plot_integral_comparison(kinds["distributed"], kinds["distributed_integral"],
+                                         path_for(name), quantity)
+                names.append(name)
+    for r in results:
+        cuts = r.scenario.comms.cuts
+        if cuts:
+            agent = min(cuts[0].link)
+            name = f"link_loss_agent{agent}_{key(r)}.png"
+            plot_link_loss(r, path_for(name), agent, _marks(r.scenario, agent))
+            names.append(name)
+    return names
