@@ -372,31 +372,23 @@ def _trim_figures(label: str, alpha: tuple[float, float], elevator: tuple[float,
 
 def _linear_figures(lin_n: Linearization, lin_j: Linearization, own_lon: LinearModel,
                     own_lat: LinearModel) -> list[Figure]:
-    lon_n, lon_j = lin_n.longitudinal, lin_j.longitudinal
-    lat_n, lat_j = lin_n.lateral, lin_j.lateral
-    ratio = "worst |diff|/tol"
-    return [
-        Figure("lon A: JSBSim FD vs native FD, max(1 %, 0.005)",
-               entry_ratio(lon_j.A, lon_n.A, 0.01, 0.005), 1.0, ratio),
-        Figure("lon B: JSBSim FD vs native FD, max(1 %, 0.005)",
-               entry_ratio(lon_j.B, lon_n.B, 0.01, 0.005), 1.0, ratio),
-        Figure("lon A: JSBSim FD vs paper (3), max(1 %, 0.005)",
-               entry_ratio(lon_j.A, A_PAPER, 0.01, 0.005), 1.0, ratio),
-        Figure("lon B: JSBSim FD vs paper (3), max(1 %, 0.005)",
-               entry_ratio(lon_j.B, B_PAPER, 0.01, 0.005), 1.0, ratio),
-        Figure("lon A: JSBSim FD vs FGLinearization, max(2 %, 0.01)",
-               entry_ratio(lon_j.A, own_lon.A, 0.02, 0.01), 1.0, ratio),
-        Figure("lon B: JSBSim FD vs FGLinearization, max(2 %, 0.01)",
-               entry_ratio(lon_j.B, own_lon.B, 0.02, 0.01), 1.0, ratio),
-        Figure("lat A: JSBSim FD vs native FD, max(2 %, 0.01)",
-               entry_ratio(lat_j.A, lat_n.A, 0.02, 0.01), 1.0, ratio),
-        Figure("lat B: JSBSim FD vs native FD, max(2 %, 0.01)",
-               entry_ratio(lat_j.B, lat_n.B, 0.02, 0.01), 1.0, ratio),
-        Figure("lat A: JSBSim FD vs FGLinearization, max(2 %, 0.01)",
-               entry_ratio(lat_j.A, own_lat.A, 0.02, 0.01), 1.0, ratio),
-        Figure("lat B: JSBSim FD vs FGLinearization, max(2 %, 0.01)",
-               entry_ratio(lat_j.B, own_lat.B, 0.02, 0.01), 1.0, ratio),
-    ]
+    paper = LinearModel(A=A_PAPER, B=B_PAPER, states=LONGITUDINAL_STATES,
+                        inputs=LONGITUDINAL_INPUTS)
+    # (model, what it is compared with, reference, relative and absolute tolerance)
+    pairs = (
+        ("lon", "native FD", lin_j.longitudinal, lin_n.longitudinal, 0.01, 0.005),
+        ("lon", "paper (3)", lin_j.longitudinal, paper, 0.01, 0.005),
+        ("lon", "FGLinearization", lin_j.longitudinal, own_lon, 0.02, 0.01),
+        ("lat", "native FD", lin_j.lateral, lin_n.lateral, 0.02, 0.01),
+        ("lat", "FGLinearization", lin_j.lateral, own_lat, 0.02, 0.01),
+    )
+    out = []
+    for axis, against, ours, ref, rel, abs_tol in pairs:
+        for matrix in ("A", "B"):
+            value = entry_ratio(getattr(ours, matrix), getattr(ref, matrix), rel, abs_tol)
+            out.append(Figure(f"{axis} {matrix}: JSBSim FD vs {against}, "
+                              f"max({rel:.0%}, {abs_tol:g})", value, 1.0, "worst |diff|/tol"))
+    return out
 
 
 def _response_figures(r: Response) -> list[Figure]:

@@ -140,10 +140,15 @@ _LIMIT_PROPS = ("xrae1/limits/elevator-max-rad", "xrae1/limits/aileron-max-rad",
 # The trim commands are held at zero: every control goes through the *-cmd-norm.
 _TRIM_PROPS = ("fcs/pitch-trim-cmd-norm", "fcs/roll-trim-cmd-norm", "fcs/yaw-trim-cmd-norm")
 _OTHER_PROPS = ("velocities/vt-fps", "fcs/elevator-pos-rad")
+# Clip bounds of the FCS's normalized commands (+/-1, throttle 0..1 in flight).
+_CLIP_PROPS = ("xrae1/fcs/cmd-norm-min", "xrae1/fcs/cmd-norm-max",
+               "xrae1/fcs/throttle-norm-min", "xrae1/fcs/throttle-norm-max")
+#: Clip bound the derivative model uses instead: wide enough to never bite.
+_UNCLIPPED = 1e6
 _INTEGRATOR_PREFIX = "simulation/integrator/"
 #: Every property the module reads or writes; checked when an FDM is built.
 _ALL_PROPS = (_IC_STATE + _STATE_PROPS + _RATE_PROPS + _CONTROL_PROPS + _WIND_PROPS
-              + _LIMIT_PROPS + _TRIM_PROPS + _OTHER_PROPS
+              + _LIMIT_PROPS + _TRIM_PROPS + _OTHER_PROPS + _CLIP_PROPS
               + tuple(_INTEGRATOR_PREFIX + k for k in JSBSIM_DEFAULT_INTEGRATORS))
 
 
@@ -360,7 +365,12 @@ class JSBSimModel:
 
     Each call writes the state into JSBSim's initial condition, runs
     ``run_ic()`` until the M_wdot input is consistent and reads the
-    derivatives back in SI.
+    derivatives back in SI. The FCS's clip bounds are widened in this
+    model's FDM, so the controls act unsaturated as in the native model
+    (finite differences may straddle a limit, and the trim finds the
+    throttle or elevator a condition needs even beyond its limit). One
+    exception: JSBSim's engine gives no negative thrust, so throttle below 0
+    acts as 0.
 
     Parameters
     ----------
@@ -380,6 +390,8 @@ class JSBSimModel:
     def __init__(self, data: AircraftData | None = None) -> None:
         self.data = load_aircraft() if data is None else data
         self.aircraft = JSBSimAircraft(self.data)
+        for name, sign in zip(_CLIP_PROPS, (-1.0, 1.0, -1.0, 1.0), strict=True):
+            self.fdm[name] = sign * _UNCLIPPED
 
     @property
     def fdm(self) -> jsbsim.FGFDMExec:

@@ -100,12 +100,20 @@
     <property value="0.4363323"> xrae1/limits/elevator-max-rad </property> <!-- [assumed] 25 deg -->
     <property value="0.3490659"> xrae1/limits/aileron-max-rad </property>  <!-- [assumed] 20 deg -->
     <property value="0.3490659"> xrae1/limits/rudder-max-rad </property>   <!-- [assumed] 20 deg -->
+    <!-- Clip bounds of the normalized commands: +/-1 (throttle 0..1) in flight.
+         The finite-difference derivative model (xrae_jsbsim/jsbsim_plant.py)
+         widens them while it evaluates, so that, like the native model, it
+         sees the controls unsaturated; the plants saturate the commands themselves. -->
+    <property value="-1.0"> xrae1/fcs/cmd-norm-min </property>  <!-- [assumed] -->
+    <property value="1.0"> xrae1/fcs/cmd-norm-max </property>  <!-- [assumed] -->
+    <property value="0.0"> xrae1/fcs/throttle-norm-min </property>  <!-- [assumed] -->
+    <property value="1.0"> xrae1/fcs/throttle-norm-max </property>  <!-- [assumed] -->
 
     <channel name="Pitch">
       <summer name="fcs/pitch-sum">
         <input>fcs/elevator-cmd-norm</input>
         <input>fcs/pitch-trim-cmd-norm</input>
-        <clipto> <min>-1</min> <max>1</max> </clipto>
+        <clipto> <min>xrae1/fcs/cmd-norm-min</min> <max>xrae1/fcs/cmd-norm-max</max> </clipto>
       </summer>
       <pure_gain name="fcs/elevator-pos-rad">
         <input>fcs/pitch-sum</input>
@@ -118,7 +126,7 @@
       <summer name="fcs/roll-sum">
         <input>fcs/aileron-cmd-norm</input>
         <input>fcs/roll-trim-cmd-norm</input>
-        <clipto> <min>-1</min> <max>1</max> </clipto>
+        <clipto> <min>xrae1/fcs/cmd-norm-min</min> <max>xrae1/fcs/cmd-norm-max</max> </clipto>
       </summer>
       <pure_gain name="fcs/aileron-pos-rad">
         <input>fcs/roll-sum</input>
@@ -131,7 +139,7 @@
       <summer name="fcs/yaw-sum">
         <input>fcs/rudder-cmd-norm</input>
         <input>fcs/yaw-trim-cmd-norm</input>
-        <clipto> <min>-1</min> <max>1</max> </clipto>
+        <clipto> <min>xrae1/fcs/cmd-norm-min</min> <max>xrae1/fcs/cmd-norm-max</max> </clipto>
       </summer>
       <pure_gain name="fcs/rudder-pos-rad">
         <input>fcs/yaw-sum</input>
@@ -144,7 +152,7 @@
       <pure_gain name="fcs/throttle-clipped">
         <input>fcs/throttle-cmd-norm</input>
         <gain>1.0</gain>
-        <clipto> <min>0</min> <max>1</max> </clipto>
+        <clipto> <min>xrae1/fcs/throttle-norm-min</min> <max>xrae1/fcs/throttle-norm-max</max> </clipto>
         <output>fcs/throttle-pos-norm</output>
       </pure_gain>
     </channel>
