@@ -1,0 +1,603 @@
+"""Campaign files: many runs of one scenario, swept or searched, judged by a criterion.
+
+A campaign file (TOML) names a base scenario, the parameters to vary, the
+metrics to record and the criterion for "the formation recovered"::
+
+    [campaign]
+    name = "loss_latency_map"
+    scenario = "../paper_fig7_link_loss.toml"    # relative to this file
+    description = "packet loss x latency against the worst height error"
+
+    [sweep]
+    mode = "grid"                                # or "random" (samples, seed)
+    set = { duration_s = 30.0 }                  # overrides every variant shares
+
+    [[sweep.axis]]
+    key = "network.loss_rate"                    # any scenario key
+    values = [0.0, 0.1, 0.2]
+
+    [[sweep.axis]]
+    name = "latency_s"                           # a parameter for templates
+    start = 0.0
+    stop = 0.2
+    step = 0.05
+
+    [[sweep.derived]]
+    key = "network.latency_s"
+    value = "${latency_s}"
+
+    [[sweep.axis]]                               # named alternatives, each a set of overrides
+    name = "link_1_2"
+    cases.lost = { "comms.cuts" = [{ link = [1, 2], at_s = "${fail_s}" }] }
+    cases.kept = { "comms.cuts" = [] }
+
+    [search]                                     # optional: bisection instead of a grid
+    variable = "delta_w_mps"
+    low = 0.0
+    high = 40.0
+    tolerance = 0.25
+    find = "largest_passing"                     # or "smallest_passing"
+
+    [criterion]
+    height_tolerance_m = 0.1
+    recover_within_s = 15.0
+    after_s = "${impulse_s}"
+    max_saturation_s = 2.0
+    max_height_error_m = 10.0
+    divergence_m = 100.0
+    height_reference = "demand"                  # or "final"
+
+    [metrics]
+    record = ["worst_height_error_m", "summary.formation.spectral_abscissa"]
+
+    [report]
+    question = "..."
+    summarize_by = ["plant"]
+    [[report.figure]]
+    kind = "heatmap"                             # curve | heatmap | bars
+    x = "loss_rate"
+    y = "latency_s"
+    metric = "worst_height_error_m"
+
+The key ``plant`` (an axis or a fixed override) chooses the plant and goes to
+the runner, not into the scenario. Every error names the file and the key:
+``FILE: sweep.axis[1].stop: must be >= start (did you mean ...)``.
+"""
+
+from __future__ import annotations
+
+import difflib
+import hashlib
+import math
+import tomllib
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from xrae_jsbsim.errors import XraeError
+from xrae_jsbsim.recovery import RECOVERY_METRICS, Criterion
+from xrae_jsbsim.sweep import (
+    PLANT_KEY,
+    Axis,
+    Derived,
+    ExpressionError,
+    Variant,
+    build_variant,
+    grid_points,
+    random_points,
+    render_template,
+)
+
+__all__ = [
+    "FIGURE_KINDS",
+    "SEARCH_FINDS",
+    "Campaign",
+    "CampaignError",
+    "Figure",
+    "ReportSpec",
+    "SearchSpec",
+    "campaign_from_dict",
+    "load_campaign",
+]
+
+#: Plot kinds a ``[[report.figure]]`` may ask for.
+FIGURE_KINDS: tuple[str, ...] = ("curve", "heatmap", "bars")
+#: What a search looks for: the largest value that passes, or the smallest.
+SEARCH_FINDS: tuple[str, ...] = ("largest_passing", "smallest_passing")
+#: What a height error is measured from (see :mod:`xrae_jsbsim.recovery`).
+HEIGHT_REFERENCES: tuple[str, ...] = ("demand", "final")
+#: Most variants a grid may expand to (a typo in a step should not launch a million runs).
+MAX_VARIANTS = 200_000
+
+
+class CampaignError(XraeError):
+    """A campaign file or its results directory is wrong; the message names file and key."""
+
+
+@dataclass(frozen=True)
+class SearchSpec:
+    """Bisection of one parameter per line of the sweep.
+
+    variable
+        Parameter searched (its name carries its unit).
+    key
+        Scenario key it overrides directly, or None when templates use it.
+    low, high
+        Search bracket, same unit as the variable.
+    tolerance
+        Final bracket width, same unit.
+    find
+        "largest_passing" (pass below the answer) or "smallest_passing".
+    """
+
+    variable: str
+    key: str | None
+    low: float
+    high: float
+    tolerance: float
+    find: str
+
+    @property
+    def max_steps(self) -> int:
+        """Bisection steps after the two bracket ends, enough for ``tolerance``."""
+        return max(0, math.ceil(math.log2((self.high - self.low) / self.tolerance)))
+
+
+@dataclass(frozen=True)
+class Figure:
+    """One plot of the report (see :mod:`xrae_jsbsim.campaign_report`)."""
+
+    kind: str
+    x: str
+    metric: str
+    y: str | None = None
+    group: str | None = None
+    facet: str | None = None
+    title: str | None = None
+
+
+@dataclass(frozen=True)
+class ReportSpec:
+    """What the Markdown report states."""
+
+    question: str = ""
+    summarize_by: tuple[str, ...] = ()
+    figures: tuple[Figure, ...] = ()
+
+
+@dataclass(frozen=True)
+class Campaign:
+    """A parsed campaign file.
+
+    name
+        Short name (results directory, report title).
+    source
+        File it was read from (for messages and the manifest).
+    scenario_path
+        Base scenario file.
+    mode
+        "grid" or "random".
+    axes
+        Sweep axes (for a search: the lines).
+    fixed
+        Overrides every variant shares.
+    derived
+        Templated overrides.
+    samples, seed
+        Random sampling only.
+    search
+        Bisection, or None for a plain sweep.
+    criterion
+        Recovery criterion, or None (metrics only).
+    record
+        Metric names recorded per variant.
+    report
+        Report contents.
+    """
+
+    name: str
+    source: str
+    scenario_path: Path
+    description: str = ""
+    mode: str = "grid"
+    axes: tuple[Axis, ...] = ()
+    fixed: Mapping[str, Any] = field(default_factory=dict)
+    derived: tuple[Derived, ...] = ()
+    samples: int = 0
+    seed: int = 0
+    search: SearchSpec | None = None
+    criterion: Criterion | None = None
+    record: tuple[str, ...] = RECOVERY_METRICS
+    report: ReportSpec = ReportSpec()
+    text_sha256: str = ""
+
+    @property
+    def param_names(self) -> tuple[str, ...]:
+        """Axis names, then the search variable."""
+        names = tuple(a.name for a in self.axes)
+        return (*names, self.search.variable) if self.search else names
+
+    @property
+    def all_axes(self) -> tuple[Axis, ...]:
+        """The axes plus the search variable as an axis (for building variants)."""
+        if self.search is None:
+            return self.axes
+        return (*self.axes, Axis(self.search.variable, self.search.key, ()))
+
+    def points(self) -> list[dict[str, Any]]:
+        """The sweep's parameter points (for a search: one per line)."""
+        if self.mode == "random":
+            return list(random_points(self.axes, self.samples, self.seed))
+        return list(grid_points(self.axes))
+
+    def variant(self, params: Mapping[str, Any]) -> Variant:
+        """The variant of ``params`` (axis names, and the search variable for a search)."""
+        return build_variant(params, self.all_axes, self.fixed, self.derived)
+
+    def variants(self) -> list[Variant]:
+        """Every variant of a plain sweep, in sweep order."""
+        return [self.variant(p) for p in self.points()]
+
+
+# --------------------------------------------------------------------------- parsing
+
+
+class _Reader:
+    """Reads one table, tracking the key path for messages."""
+
+    def __init__(self, source: str, path: str, data: Any) -> None:
+        self.source = source
+        self.path = path
+        if not isinstance(data, Mapping):
+            raise self.error(f"must be a table, got {type(data).__name__}")
+        self.data = data
+
+    def error(self, message: str, key: str | None = None) -> CampaignError:
+        where = self.path if key is None else (f"{self.path}.{key}" if self.path else key)
+        return CampaignError(f"{self.source}: {where or '<top>'}: {message}")
+
+    def check_keys(self, allowed: Sequence[str]) -> None:
+        for key in self.data:
+            if key not in allowed:
+                close = difflib.get_close_matches(str(key), allowed, n=1)
+                hint = f" (did you mean {close[0]!r}?)" if close else (
+                    f" (valid keys: {', '.join(allowed)})")
+                raise self.error(f"unknown key{hint}", str(key))
+
+    def sub(self, key: str, default: Any = None) -> _Reader:
+        value = self.data.get(key, {} if default is None else default)
+        return _Reader(self.source, f"{self.path}.{key}" if self.path else key, value)
+
+    def get(self, key: str, kinds: type | tuple[type, ...], default: Any = ..., *,
+            what: str = "") -> Any:
+        if key not in self.data:
+            if default is ...:
+                raise self.error(f"missing (required{': ' + what if what else ''})", key)
+            return default
+        value = self.data[key]
+        ok_kinds = kinds if isinstance(kinds, tuple) else (kinds,)
+        if float in ok_kinds and isinstance(value, int) and not isinstance(value, bool):
+            value = float(value)
+        if isinstance(value, bool) and bool not in ok_kinds:
+            raise self.error(f"must be {_kind_names(ok_kinds)}, got a boolean", key)
+        if not isinstance(value, ok_kinds):
+            raise self.error(f"must be {_kind_names(ok_kinds)}, got {type(value).__name__}", key)
+        return value
+
+    def number(self, key: str, default: Any = ..., *, positive: bool = False,
+               minimum: float | None = None) -> Any:
+        if key not in self.data and default is not ...:
+            return default
+        value = float(self.get(key, (int, float)))
+        if not math.isfinite(value):
+            raise self.error("must be finite", key)
+        if positive and value <= 0:
+            raise self.error(f"must be > 0, got {value:g}", key)
+        if minimum is not None and value < minimum:
+            raise self.error(f"must be >= {minimum:g}, got {value:g}", key)
+        return value
+
+
+def _kind_names(kinds: tuple[type, ...]) -> str:
+    names = {int: "an integer", float: "a number", str: "a string", bool: "a boolean",
+             list: "an array", dict: "a table"}
+    return " or ".join(names.get(k, k.__name__) for k in kinds)
+
+
+def _identifier(reader: _Reader, key: str, value: str) -> str:
+    if not value.isidentifier():
+        raise reader.error(f"{value!r} is not a usable parameter name (letters, digits, _)", key)
+    return value
+
+
+def _axis_values(r: _Reader, mode: str) -> tuple[tuple[Any, ...], float | None, float | None,
+                                                 bool]:
+    forms = [k for k in ("values", "start", "low") if k in r.data]
+    if len(forms) != 1:
+        raise r.error("give exactly one of values = [...], start/stop/step (or num), "
+                      "low/high (random sampling)")
+    if "values" in r.data:
+        values = r.get("values", list)
+        if not values:
+            raise r.error("must not be empty", "values")
+        return tuple(values), None, None, False
+    if "start" in r.data:
+        start = r.number("start")
+        stop = r.number("stop")
+        if stop < start:
+            raise r.error(f"must be >= start ({start:g}), got {stop:g}", "stop")
+        if ("step" in r.data) == ("num" in r.data):
+            raise r.error("give exactly one of step or num", "start")
+        if "step" in r.data:
+            step = r.number("step", positive=True)
+            count = math.floor((stop - start) / step + 1e-9) + 1
+        else:
+            count = int(r.get("num", int))
+            if count < 1:
+                raise r.error(f"must be >= 1, got {count}", "num")
+            step = (stop - start) / (count - 1) if count > 1 else 0.0
+        if count > MAX_VARIANTS:
+            raise r.error(f"expands to {count} values (more than {MAX_VARIANTS})", "step")
+        return tuple(float(f"{start + i * step:.12g}") for i in range(count)), None, None, False
+    if mode != "random":
+        raise r.error('low/high sample a range: only with sweep.mode = "random"', "low")
+    low = r.number("low")
+    high = r.number("high")
+    if high <= low:
+        raise r.error(f"must be > low ({low:g}), got {high:g}", "high")
+    log = bool(r.get("log", bool, False))
+    if log and low <= 0:
+        raise r.error("log sampling needs low > 0", "low")
+    return (), low, high, log
+
+
+def _parse_axes(sweep: _Reader, mode: str) -> tuple[Axis, ...]:
+    raw = sweep.data.get("axis", [])
+    if not isinstance(raw, list):
+        raise sweep.error("must be an array of tables ([[sweep.axis]])", "axis")
+    axes: list[Axis] = []
+    for i, item in enumerate(raw):
+        r = _Reader(sweep.source, f"{sweep.path}.axis[{i}]", item)
+        r.check_keys(["name", "key", "values", "start", "stop", "step", "num", "low", "high",
+                      "log", "cases"])
+        cases = r.get("cases", dict, None)
+        if cases is not None:
+            for case, table in cases.items():
+                if not isinstance(table, Mapping):
+                    raise r.error("must be a table of overrides (key.path = value)",
+                                  f"cases.{case}")
+            if "values" not in r.data:
+                r.data = {**r.data, "values": list(cases)}
+        key = r.get("key", str, None)
+        name = r.get("name", str, None)
+        if name is None:
+            if key is None:
+                raise r.error("give key (a scenario key) or name (a parameter), or both")
+            name = key.rsplit(".", 1)[-1]
+        _identifier(r, "name", name)
+        if any(a.name == name for a in axes):
+            raise r.error(f"parameter {name!r} is already an axis; give this one a name", "name")
+        values, low, high, log = _axis_values(r, mode)
+        if cases is not None:
+            for v in values:
+                if str(v) not in cases:
+                    raise r.error(_unknown_name(str(v), list(cases), "case"), "values")
+        axes.append(Axis(name=name, key=key, values=values, low=low, high=high, log=log,
+                         cases=cases))
+    return tuple(axes)
+
+
+def _parse_search(root: _Reader, axes: Sequence[Axis]) -> SearchSpec | None:
+    if "search" not in root.data:
+        return None
+    r = root.sub("search")
+    r.check_keys(["variable", "key", "low", "high", "tolerance", "find"])
+    variable = _identifier(r, "variable", r.get("variable", str, what="parameter to search"))
+    if any(a.name == variable for a in axes):
+        raise r.error(f"{variable!r} is also a sweep axis; the search variable must not be",
+                      "variable")
+    low = r.number("low")
+    high = r.number("high")
+    if high <= low:
+        raise r.error(f"must be > low ({low:g}), got {high:g}", "high")
+    tol = r.number("tolerance", positive=True)
+    find = r.get("find", str, "largest_passing")
+    if find not in SEARCH_FINDS:
+        close = difflib.get_close_matches(find, SEARCH_FINDS, n=1)
+        hint = f" (did you mean {close[0]!r}?)" if close else ""
+        raise r.error(f"must be one of {', '.join(SEARCH_FINDS)}{hint}", "find")
+    return SearchSpec(variable, r.get("key", str, None), low, high, tol, find)
+
+
+def _parse_criterion(root: _Reader) -> Criterion | None:
+    if "criterion" not in root.data:
+        return None
+    r = root.sub("criterion")
+    r.check_keys(["height_tolerance_m", "recover_within_s", "after_s", "max_saturation_s",
+                  "max_height_error_m", "divergence_m", "height_reference"])
+    after = r.get("after_s", (int, float, str), 0.0)
+    reference = r.get("height_reference", str, "demand")
+    if reference not in HEIGHT_REFERENCES:
+        raise r.error(_unknown_name(reference, HEIGHT_REFERENCES, "height reference"),
+                      "height_reference")
+    return Criterion(
+        height_tolerance_m=r.number("height_tolerance_m", 0.1, positive=True),
+        recover_within_s=r.number("recover_within_s", None, minimum=0.0),
+        after_s=float(after) if not isinstance(after, str) else after,
+        max_saturation_s=r.number("max_saturation_s", None, minimum=0.0),
+        max_height_error_m=r.number("max_height_error_m", None, positive=True),
+        divergence_m=r.number("divergence_m", 100.0, positive=True),
+        height_reference=reference,
+    )
+
+
+def _parse_report(root: _Reader, params: Sequence[str], record: Sequence[str],
+                  search: SearchSpec | None) -> ReportSpec:
+    r = root.sub("report")
+    r.check_keys(["question", "summarize_by", "figure"])
+    summarize = tuple(r.get("summarize_by", list, []))
+    for name in summarize:
+        if name not in params:
+            raise r.error(_unknown_name(name, params, "parameter"), "summarize_by")
+    raw = r.data.get("figure", [])
+    if not isinstance(raw, list):
+        raise r.error("must be an array of tables ([[report.figure]])", "figure")
+    columns = [*params, *record, "recovered"]
+    if search is not None:
+        columns += ["answer"]
+    figures = []
+    for i, item in enumerate(raw):
+        f = _Reader(r.source, f"{r.path}.figure[{i}]", item)
+        f.check_keys(["kind", "x", "y", "metric", "group", "facet", "title"])
+        kind = f.get("kind", str)
+        if kind not in FIGURE_KINDS:
+            raise f.error(_unknown_name(kind, FIGURE_KINDS, "kind"), "kind")
+        names = {k: f.get(k, str, None) for k in ("x", "y", "group", "facet")}
+        for k, v in names.items():
+            if v is not None and v not in params:
+                raise f.error(_unknown_name(v, params, "parameter"), k)
+        if names["x"] is None:
+            raise f.error("missing (the parameter on the horizontal axis)", "x")
+        if kind == "heatmap" and names["y"] is None:
+            raise f.error("a heatmap needs y (the parameter on the vertical axis)", "y")
+        metric = f.get("metric", str)
+        if metric not in columns:
+            raise f.error(_unknown_name(metric, columns, "column"), "metric")
+        figures.append(Figure(kind=kind, x=names["x"], metric=metric, y=names["y"],
+                              group=names["group"], facet=names["facet"],
+                              title=f.get("title", str, None)))
+    return ReportSpec(question=r.get("question", str, ""), summarize_by=summarize,
+                      figures=tuple(figures))
+
+
+def _unknown_name(name: str, valid: Sequence[str], what: str) -> str:
+    close = difflib.get_close_matches(name, list(valid), n=1)
+    hint = f" (did you mean {close[0]!r}?)" if close else f" (known: {', '.join(valid)})"
+    return f"unknown {what} {name!r}{hint}"
+
+
+def campaign_from_dict(
+    data: Mapping[str, Any],
+    source: str = "<dict>",
+    base_dir: Path | None = None,
+    text_sha256: str = "",
+) -> Campaign:
+    """Parse and check campaign ``data`` (a TOML document as a dict).
+
+    Parameters
+    ----------
+    data
+        The document.
+    source
+        File name used in messages.
+    base_dir
+        Directory relative scenario paths start from (default: current directory).
+    text_sha256
+        Hash of the file text, kept for the results manifest.
+
+    Raises
+    ------
+    CampaignError
+        ``SOURCE: key.path: what is wrong (did you mean ...)``.
+    """
+    root = _Reader(source, "", data)
+    root.check_keys(["campaign", "sweep", "search", "criterion", "metrics", "report"])
+    head = root.sub("campaign")
+    head.check_keys(["name", "scenario", "description"])
+    scenario = Path(head.get("scenario", str, what="path of the base scenario file"))
+    if not scenario.is_absolute():
+        scenario = (base_dir or Path.cwd()) / scenario
+    if not scenario.is_file():
+        raise head.error(f"scenario file {scenario} not found", "scenario")
+    default_name = Path(source).stem if source != "<dict>" else "campaign"
+    name = head.get("name", str, default_name)
+
+    sweep = root.sub("sweep")
+    sweep.check_keys(["mode", "samples", "seed", "set", "axis", "derived"])
+    mode = sweep.get("mode", str, "grid")
+    if mode not in ("grid", "random"):
+        raise sweep.error(_unknown_name(mode, ("grid", "random"), "mode"), "mode")
+    samples = int(sweep.get("samples", int, 0))
+    if mode == "random" and samples < 1:
+        raise sweep.error("random sampling needs samples >= 1", "samples")
+    seed = int(sweep.get("seed", int, 0))
+    fixed = dict(sweep.get("set", dict, {}))
+    axes = _parse_axes(sweep, mode)
+    raw_derived = sweep.data.get("derived", [])
+    if not isinstance(raw_derived, list):
+        raise sweep.error("must be an array of tables ([[sweep.derived]])", "derived")
+    derived = []
+    for i, item in enumerate(raw_derived):
+        r = _Reader(source, f"sweep.derived[{i}]", item)
+        r.check_keys(["key", "value"])
+        if "value" not in r.data:
+            raise r.error("missing (the value, with ${expressions} of parameters)", "value")
+        derived.append(Derived(key=r.get("key", str), template=r.data["value"]))
+
+    search = _parse_search(root, axes)
+    criterion = _parse_criterion(root)
+    if search is not None and criterion is None:
+        raise root.error("a search bisects on the recovery criterion: add [criterion]",
+                         "criterion")
+    metrics = root.sub("metrics")
+    metrics.check_keys(["record"])
+    record = tuple(str(m) for m in metrics.get("record", list, list(RECOVERY_METRICS)))
+    params = [a.name for a in axes] + ([search.variable] if search else [])
+    campaign = Campaign(
+        name=name, source=source, scenario_path=scenario, description=head.get(
+            "description", str, ""), mode=mode, axes=axes, fixed=fixed,
+        derived=tuple(derived), samples=samples, seed=seed, search=search,
+        criterion=criterion, record=record, text_sha256=text_sha256,
+        report=_parse_report(root, params, record, search),
+    )
+    _check_expansion(campaign, root)
+    return campaign
+
+
+def _check_expansion(campaign: Campaign, root: _Reader) -> None:
+    """Render every variant so that template errors surface now, not on a worker."""
+    count = math.prod(len(a.values) for a in campaign.axes) if campaign.mode == "grid" else (
+        campaign.samples)
+    if count > MAX_VARIANTS:
+        raise root.error(f"expands to {count} variants (more than {MAX_VARIANTS})", "sweep")
+    for point in campaign.points() or [{}]:
+        params = dict(point)
+        if campaign.search is not None:
+            params[campaign.search.variable] = campaign.search.low
+        try:
+            campaign.variant(params)
+        except ExpressionError as exc:
+            raise root.error(str(exc), "sweep") from None
+        if campaign.criterion is not None:
+            try:
+                render_template(campaign.criterion.after_s, params)
+            except ExpressionError as exc:
+                raise root.error(str(exc), "criterion.after_s") from None
+    plant = campaign.fixed.get(PLANT_KEY)
+    if plant is not None and not isinstance(plant, str):
+        raise root.error("must be a plant name string", f"sweep.set.{PLANT_KEY}")
+
+
+def load_campaign(path: Path) -> Campaign:
+    """Read and check the campaign file at ``path``.
+
+    Raises
+    ------
+    CampaignError
+        Missing file, TOML syntax error, or any check of :func:`campaign_from_dict`.
+    """
+    path = Path(path)
+    try:
+        raw = path.read_bytes()
+    except OSError as exc:
+        raise CampaignError(f"{path}: cannot read: {exc.strerror}") from None
+    try:
+        data = tomllib.loads(raw.decode("utf-8"))
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+        raise CampaignError(f"{path}: not valid TOML: {exc}") from None
+    return campaign_from_dict(data, str(path), path.parent, hashlib.sha256(raw).hexdigest())
+
+
+#: A task maps a variant's overrides to its metrics (see :mod:`xrae_jsbsim.campaign_run`).
+Task = Callable[[dict[str, Any]], dict[str, Any]]

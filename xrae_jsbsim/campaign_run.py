@@ -1,0 +1,411 @@
+"""Running a campaign on Dask: independent tasks, durable rows, resume, searches.
+
+Each variant is one Dask task. Results are taken as they complete
+(``as_completed``) and each becomes a row of ``results.csv`` before the next
+is taken (:class:`~xrae_jsbsim.campaign_store.ResultStore`). Variants whose
+id already has a row are not submitted again, so re-running a campaign
+resumes it. A task that raises is a *failed* row with the error; a task
+whose worker dies is retried by Dask on another worker and, past Dask's
+``allowed-failures``, becomes a failed row too.
+
+Sweeps submit every variant at once. Searches (:mod:`xrae_jsbsim.search`)
+submit one step at a time: the midpoints of every unfinished line, together.
+
+The cluster: :func:`open_client` starts a ``LocalCluster`` on 127.0.0.1
+(one single-threaded worker process per core unless told otherwise: the
+plants hold the GIL) or connects to an existing scheduler.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import csv
+import hashlib
+import json
+import os
+import platform
+import socket
+import sys
+import time
+from collections.abc import Callable, Iterator, Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from xrae_jsbsim.campaign import Campaign, CampaignError, Task
+from xrae_jsbsim.campaign_store import HEAD_COLUMNS, TAIL_COLUMNS, ResultStore
+from xrae_jsbsim.campaign_task import ScenarioTask
+from xrae_jsbsim.search import LineResult, bisect_lines
+from xrae_jsbsim.sweep import Variant
+
+__all__ = [
+    "CampaignOutcome",
+    "Executor",
+    "default_task",
+    "open_client",
+    "result_columns",
+    "run_campaign",
+    "run_variant",
+]
+
+RESULTS_FILE = "results.csv"
+SEARCH_FILE = "search.csv"
+MANIFEST_FILE = "manifest.json"
+
+
+def default_task(campaign: Campaign) -> ScenarioTask:
+    """The task that runs the campaign's base scenario (see :class:`ScenarioTask`)."""
+    crit = campaign.criterion
+    return ScenarioTask(
+        scenario_path=str(campaign.scenario_path),
+        record=campaign.record,
+        height_tolerance_m=crit.height_tolerance_m if crit else 0.1,
+        divergence_m=crit.divergence_m if crit else 100.0,
+        height_reference=crit.height_reference if crit else "demand",
+    )
+
+
+def run_variant(task: Task, overrides: Mapping[str, Any]) -> dict[str, Any]:
+    """Run one variant on a worker; never raises for an error of the task itself.
+
+    Returns ``{"ok", "metrics" or "error", "elapsed_s", "worker"}``.
+    """
+    start = time.perf_counter()
+    out: dict[str, Any]
+    try:
+        out = {"ok": True, "metrics": dict(task(dict(overrides)))}
+    except Exception as exc:  # a failed variant is a result, not a crash
+        out = {"ok": False, "error": f"{type(exc).__name__}: {exc}"}
+    out["elapsed_s"] = time.perf_counter() - start
+    out["worker"] = f"{socket.gethostname()}:{os.getpid()}"
+    return out
+
+
+def result_columns(campaign: Campaign) -> list[str]:
+    """Columns of ``results.csv`` for ``campaign``."""
+    metrics = [m for m in campaign.record if m not in campaign.param_names]
+    return [*HEAD_COLUMNS, *campaign.param_names, *metrics, *TAIL_COLUMNS]
+
+
+@contextlib.contextmanager
+def open_client(workers: int | None = None, scheduler: str | None = None,
+                timeout_s: float = 30.0) -> Iterator[Any]:
+    """A Dask client: on an existing ``scheduler`` address, or a new LocalCluster.
+
+    Parameters
+    ----------
+    workers
+        Worker processes of the local cluster (default: one per core).
+    scheduler
+        ``tcp://HOST:PORT`` of a running scheduler; then ``workers`` must be None.
+    timeout_s
+        How long to wait for the scheduler [s].
+    """
+    from distributed import Client, LocalCluster
+
+    if scheduler is not None:
+        if workers is not None:
+            raise CampaignError("give --workers or --scheduler, not both")
+        if "://" not in scheduler:
+            raise CampaignError(f"scheduler address {scheduler!r} must look like tcp://HOST:PORT")
+        try:
+            client = Client(scheduler, timeout=timeout_s)
+        except (OSError, TimeoutError) as exc:
+            raise CampaignError(f"cannot reach the scheduler at {scheduler}: {exc}") from None
+        try:
+            yield client
+        finally:
+            client.close()
+        return
+    n = workers if workers is not None else (os.cpu_count() or 1)
+    if n < 1:
+        raise CampaignError(f"--workers must be at least 1, got {n}")
+    with LocalCluster(n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
+                      dashboard_address="127.0.0.1:0", silence_logs=40) as cluster, \
+            Client(cluster) as client:
+        yield client
+
+
+class _Progress:
+    """Variants done, failed and remaining: a tqdm bar on a terminal, silent elsewhere."""
+
+    def __init__(self, total: int, enabled: bool, label: str) -> None:
+        self.done = 0
+        self.failed = 0
+        self.total = total
+        self._bar = None
+        if enabled:
+            from tqdm import tqdm
+
+            self._bar = tqdm(total=total, desc=label, unit="run", file=sys.stderr,
+                             dynamic_ncols=True)
+            self._refresh()
+
+    def add(self, more: int) -> None:
+        self.total += more
+        if self._bar is not None:
+            self._bar.total = self.total
+            self._refresh()
+
+    def tick(self, ok: bool) -> None:
+        if ok:
+            self.done += 1
+        else:
+            self.failed += 1
+        if self._bar is not None:
+            self._bar.update(1)
+            self._refresh()
+
+    def _refresh(self) -> None:
+        assert self._bar is not None
+        left = self.total - self.done - self.failed
+        self._bar.set_postfix_str(f"{self.done} done, {self.failed} failed, {left} remaining")
+
+    def close(self) -> None:
+        if self._bar is not None:
+            self._bar.close()
+
+
+@dataclass
+class Executor:
+    """Runs batches of variants on ``client``, recording each into ``store``.
+
+    client
+        A ``distributed.Client``.
+    task
+        The task shipped to the workers.
+    store
+        Results table; variants with a row there are not run again.
+    campaign
+        Gives the criterion and the columns.
+    retry_failed
+        Run again variants whose row is failed.
+    on_row
+        Called after each new row is stored (tests interrupt campaigns with it).
+    """
+
+    client: Any
+    task: Task
+    store: ResultStore
+    campaign: Campaign
+    retry_failed: bool = False
+    on_row: Callable[[dict[str, Any]], None] | None = None
+    progress: _Progress | None = None
+    submitted: int = 0
+    skipped: int = 0
+    _seen: set[str] = field(default_factory=set)
+
+    def _row(self, variant: Variant, out: Mapping[str, Any]) -> dict[str, Any]:
+        row: dict[str, Any] = {"variant_id": variant.id, **variant.params,
+                               "overrides": dict(variant.overrides)}
+        row.update(elapsed_s=out.get("elapsed_s"), worker=out.get("worker"))
+        if out.get("ok"):
+            metrics = dict(out["metrics"])
+            row["status"] = "ok"
+            row.update({m: metrics.get(m) for m in self.campaign.record})
+            crit = self.campaign.criterion
+            if crit is not None:
+                row["recovered"], row["reason"] = crit.evaluate(metrics, variant.params)
+        else:
+            row["status"] = "failed"
+            row["error"] = out.get("error", "unknown error")
+            if self.campaign.criterion is not None:
+                row["recovered"], row["reason"] = False, "run failed"
+        return row
+
+    def run(self, variants: Sequence[Variant]) -> dict[str, dict[str, Any]]:
+        """Run the variants not yet done; return the row of every variant by id."""
+        from distributed import as_completed
+
+        todo: dict[str, Variant] = {}
+        for v in variants:
+            if v.id in todo:
+                continue
+            first_time = v.id not in self._seen
+            self._seen.add(v.id)
+            if self.store.done(v.id, self.retry_failed and first_time):
+                self.skipped += int(first_time)
+            else:
+                todo[v.id] = v
+        if self.progress is not None:
+            self.progress.add(len(todo))
+        futures = {
+            self.client.submit(run_variant, self.task, dict(v.overrides),
+                               key=f"xrae-variant-{v.id}-{time.time_ns()}", pure=False): v
+            for v in todo.values()
+        }
+        self.submitted += len(futures)
+        try:
+            for fut in as_completed(list(futures)):
+                variant = futures[fut]
+                try:
+                    out = fut.result()
+                except Exception as exc:
+                    from distributed import KilledWorker
+
+                    if not isinstance(exc, KilledWorker):
+                        raise
+                    out = {"ok": False, "error": f"KilledWorker: {exc}"}
+                row = self._row(variant, out)
+                self.store.append(row)
+                if self.progress is not None:
+                    self.progress.tick(row["status"] == "ok")
+                if self.on_row is not None:
+                    self.on_row(row)
+        finally:
+            pending = [f for f in futures if not f.done()]
+            if pending:
+                self.client.cancel(pending)
+        return {v.id: self.store.rows[v.id] for v in variants if v.id in self.store.rows}
+
+
+@dataclass
+class CampaignOutcome:
+    """What a campaign run produced.
+
+    rows
+        Every variant's row (this run's and earlier ones'), in sweep order.
+    lines
+        Search results per line (searches only).
+    submitted, skipped
+        Variants run now, and variants found done.
+    out_dir
+        Where the table, manifest and search results are.
+    """
+
+    rows: list[dict[str, Any]]
+    lines: list[LineResult]
+    submitted: int
+    skipped: int
+    out_dir: Path
+
+
+def _sha256(path: Path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+def _fingerprint(campaign: Campaign, task: Task) -> dict[str, Any]:
+    """What must not change for the rows of a results directory to stay valid."""
+    crit = campaign.criterion
+    return {
+        "scenario_sha256": _sha256(campaign.scenario_path),
+        "task": type(task).__qualname__,
+        "height_tolerance_m": crit.height_tolerance_m if crit else None,
+        "divergence_m": crit.divergence_m if crit else None,
+        "height_reference": crit.height_reference if crit else None,
+    }
+
+
+def _check_manifest(out_dir: Path, campaign: Campaign, task: Task) -> None:
+    path = out_dir / MANIFEST_FILE
+    finger = _fingerprint(campaign, task)
+    if path.exists():
+        try:
+            old = json.loads(path.read_text())
+        except (OSError, ValueError):
+            old = {}
+        changed = [k for k, v in finger.items() if old.get("fingerprint", {}).get(k) != v]
+        if old and changed:
+            raise CampaignError(
+                f"{out_dir}: results were made with a different {', '.join(changed)}; "
+                "their rows would not match this campaign: choose another --out")
+    versions = {}
+    for mod in ("numpy", "dask", "distributed", "jsbsim"):
+        with contextlib.suppress(Exception):
+            versions[mod] = __import__(mod).__version__
+    manifest = {
+        "campaign": campaign.name,
+        "source": campaign.source,
+        "campaign_sha256": campaign.text_sha256,
+        "scenario": str(campaign.scenario_path),
+        "fingerprint": finger,
+        "python": platform.python_version(),
+        "versions": versions,
+        "command": sys.argv,
+    }
+    tmp = path.with_suffix(".tmp")
+    tmp.write_text(json.dumps(manifest, indent=2) + "\n")
+    os.replace(tmp, path)
+
+
+def _write_lines(path: Path, campaign: Campaign, lines: Sequence[LineResult]) -> None:
+    """Write the search result per line to ``path`` atomically."""
+    names = [a.name for a in campaign.axes]
+    cols = ["line", *names, "status", "answer", "pass_end", "fail_end", "width", "evaluations"]
+    tmp = path.with_suffix(".tmp")
+    with tmp.open("w", newline="", encoding="utf-8") as f:
+        writer = csv.writer(f, lineterminator="\n")
+        writer.writerow(cols)
+        for i, r in enumerate(lines):
+            values = [i, *(r.params[n] for n in names), r.status, r.answer, r.low_pass,
+                      r.high_fail, r.width, r.evaluations]
+            writer.writerow(["" if v is None else (repr(v) if isinstance(v, float) else v)
+                             for v in values])
+        f.flush()
+        os.fsync(f.fileno())
+    os.replace(tmp, path)
+
+
+def run_campaign(
+    campaign: Campaign,
+    out_dir: Path,
+    client: Any,
+    task: Task | None = None,
+    progress: bool = False,
+    retry_failed: bool = False,
+    on_row: Callable[[dict[str, Any]], None] | None = None,
+) -> CampaignOutcome:
+    """Run (or resume) ``campaign`` on ``client``, writing into ``out_dir``.
+
+    Parameters
+    ----------
+    campaign
+        The parsed campaign.
+    out_dir
+        Results directory: ``results.csv``, ``manifest.json``, ``search.csv``.
+    client
+        A ``distributed.Client`` (see :func:`open_client`).
+    task
+        ``task(overrides) -> metrics``; default :func:`default_task`.
+    progress
+        Show a progress bar (done, failed, remaining).
+    retry_failed
+        Run failed variants again instead of keeping their failed rows.
+    on_row
+        Called after each new row is stored.
+
+    Raises
+    ------
+    CampaignError
+        The results directory belongs to another campaign or scenario.
+    """
+    task = default_task(campaign) if task is None else task
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    _check_manifest(out_dir, campaign, task)
+    store = ResultStore(out_dir / RESULTS_FILE, result_columns(campaign))
+    bar = _Progress(0, progress, campaign.name)
+    ex = Executor(client, task, store, campaign, retry_failed, on_row, bar)
+    lines: list[LineResult] = []
+    try:
+        if campaign.search is None:
+            variants = campaign.variants()
+            rows_by_id = ex.run(variants)
+            rows = [rows_by_id[v.id] for v in variants if v.id in rows_by_id]
+        else:
+            s = campaign.search
+            order: list[str] = []
+
+            def evaluate(points: list[dict[str, Any]]) -> list[bool]:
+                variants = [campaign.variant(p) for p in points]
+                got = ex.run(variants)
+                order.extend(v.id for v in variants)
+                return [got[v.id].get("recovered") is True for v in variants]
+
+            lines = bisect_lines(campaign.points(), s.variable, s.low, s.high, s.tolerance,
+                                 s.find, evaluate)
+            _write_lines(out_dir / SEARCH_FILE, campaign, lines)
+            rows = [store.rows[i] for i in dict.fromkeys(order)]
+    finally:
+        bar.close()
+    return CampaignOutcome(rows, lines, ex.submitted, ex.skipped, out_dir)

@@ -1,0 +1,63 @@
+"""``xrae-jsbsim campaign FILE``: run a robustness campaign on Dask, then plot and report it.
+
+Each variant of the campaign file runs as an independent Dask task, on a
+LocalCluster sized to this machine (``--workers N``) or on a running
+cluster (``--scheduler tcp://HOST:PORT``). Rows land in DIR/results.csv as
+runs complete; running the same command again resumes, skipping finished
+variants. Figures and DIR/report.md follow the last row (``--no-report`` skips
+them; ``--report-only`` redraws them from the table without running anything).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from xrae_jsbsim.campaign import load_campaign
+from xrae_jsbsim.campaign_report import write_report
+from xrae_jsbsim.campaign_run import open_client, run_campaign
+
+__all__ = ["register", "run"]
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    """Add the ``campaign`` subcommand."""
+    parser = subparsers.add_parser(
+        "campaign",
+        help="robustness campaign (sweep or bisection search) on Dask",
+        description=__doc__.split("\n\n")[0],
+    )
+    parser.add_argument("file", type=Path, help="campaign file (TOML)")
+    where = parser.add_mutually_exclusive_group()
+    where.add_argument("--workers", type=int, default=None,
+                       help="worker processes of the local cluster (default: one per core)")
+    where.add_argument("--scheduler", default=None, metavar="tcp://HOST:PORT",
+                       help="address of a running Dask scheduler to use instead")
+    parser.add_argument("--out", type=Path, default=None, metavar="DIR",
+                        help="results directory (default: campaigns/NAME)")
+    parser.add_argument("--retry-failed", action="store_true",
+                        help="run failed variants again instead of keeping their rows")
+    parser.add_argument("--no-report", action="store_true", help="skip figures and report.md")
+    parser.add_argument("--report-only", action="store_true",
+                        help="only redraw figures and report.md from DIR/results.csv")
+    parser.add_argument("--quiet", action="store_true", help="no progress bar")
+    parser.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run the subcommand; returns the exit code (0)."""
+    campaign = load_campaign(args.file)
+    out = args.out if args.out is not None else Path("campaigns") / campaign.name
+    if not args.report_only:
+        progress = not args.quiet and sys.stderr.isatty()
+        with open_client(args.workers, args.scheduler) as client:
+            outcome = run_campaign(campaign, out, client, progress=progress,
+                                   retry_failed=args.retry_failed)
+        failed = sum(1 for r in outcome.rows if r.get("status") != "ok")
+        print(f"{campaign.name}: {len(outcome.rows)} variants ({outcome.submitted} run now, "
+              f"{outcome.skipped} already done, {failed} failed) -> {out / 'results.csv'}")
+    if not args.no_report:
+        report = write_report(campaign, out)
+        print(f"report: {report}")
+    return 0
