@@ -548,7 +548,7 @@ def certify(
     X0: np.ndarray | None = None,
     *,
     direct_max_states: int = 400,
-    cost_max_states: int = 800,
+    cost_max_states: int = 400,
 ) -> Certificate:
     """Identity, stability and cost checks of ``design``.
 

@@ -29,7 +29,10 @@ unchanged: :func:`controllers.distributed.closed_loop_matrix` with
 Integral action: the law integrates ``z_dot = y - y_ref`` itself, with dt
 from successive ``t_s``, by a rectangle rule on the error at the current
 call, with conditional integration against windup
-(:func:`controllers.integral.conditional_integration`).
+(:func:`controllers.integral.conditional_integration`): the command is first
+formed with the integrators held; an input beyond a limit freezes every
+integrator whose step would push that input further out. The command can
+therefore pass a limit by at most one step's worth of integration.
 
 An optional :class:`LateralRegulator` (single-agent LQR on a lateral model
 ``v, p, r, phi`` -> ``aileron, rudder`` the caller passes in) holds wings level
@@ -339,8 +342,7 @@ class AgentLaw:
         self._p = 0 if integral is None else len(integral.outputs)
         self._own_integrator_gain = gains.own[:, self._n - self._p :]
         self._z = np.zeros(self._p)
-        self._height_ref_m = trim.height0_m
-        self._airspeed_ref_mps = trim.airspeed0_mps
+        self._refs = {"height": trim.height0_m, "airspeed": trim.airspeed0_mps}
         self._t_last: float | None = None
         self._shared = np.zeros(self._n)
         self._memory: dict[int, NeighbourSample] = {}
@@ -358,7 +360,7 @@ class AgentLaw:
     @property
     def references(self) -> tuple[float, float]:
         """(height [m], airspeed [m/s]) references."""
-        return self._height_ref_m, self._airspeed_ref_mps
+        return self._refs["height"], self._refs["airspeed"]
 
     def set_reference(
         self, height_m: float | None = None, airspeed_mps: float | None = None
@@ -371,20 +373,15 @@ class AgentLaw:
             A reference for an output this law does not integrate.
         """
         outputs = () if self.integral is None else self.integral.outputs
-        if height_m is not None:
-            if "height" not in outputs:
+        for name, value in (("height", height_m), ("airspeed", airspeed_mps)):
+            if value is None:
+                continue
+            if name not in outputs:
                 raise LawError(
-                    "this law has no height integrator: design with "
-                    "IntegralSpec(outputs=(..., 'height')) to track height"
+                    f"this law has no {name} integrator: design with "
+                    f"IntegralSpec(outputs=(..., {name!r})) to track {name}"
                 )
-            self._height_ref_m = float(height_m)
-        if airspeed_mps is not None:
-            if "airspeed" not in outputs:
-                raise LawError(
-                    "this law has no airspeed integrator: design with "
-                    "IntegralSpec(outputs=(..., 'airspeed')) to track airspeed"
-                )
-            self._airspeed_ref_mps = float(airspeed_mps)
+            self._refs[name] = float(value)
 
     def shared_vector(self) -> np.ndarray:
         """The augmented deviation state at the last update (what neighbours need), float64."""
@@ -439,11 +436,8 @@ class AgentLaw:
     def _errors(self, own: OwnMeasurement) -> np.ndarray:
         if self.integral is None:
             return np.zeros(0)
-        values = {
-            "height": own.height_m - self._height_ref_m,
-            "airspeed": own.airspeed_mps - self._airspeed_ref_mps,
-        }
-        return np.array([values[o] for o in self.integral.outputs])
+        measured = {"height": own.height_m, "airspeed": own.airspeed_mps}
+        return np.array([measured[o] - self._refs[o] for o in self.integral.outputs])
 
     def _absolute(self, delta: np.ndarray) -> tuple[float, float]:
         return self.trim.elevator0_rad + float(delta[0]), self.trim.throttle0 + float(delta[1])
@@ -478,7 +472,7 @@ class AgentLaw:
 
         z = self._z
         if self._p:
-            _, elev, thr = command(z + errors * dt)
+            _, elev, thr = command(z)  # what the actuators get if z is held
             at_upper = (elev > lim.elevator_max_rad, thr > lim.throttle_max)
             at_lower = (elev < lim.elevator_min_rad, thr < lim.throttle_min)
             z = conditional_integration(

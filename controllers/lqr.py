@@ -106,8 +106,14 @@ def check_weight(W: np.ndarray, name: str, *, definite: bool) -> np.ndarray:
 
 
 def _unstable_eigs(A: np.ndarray) -> np.ndarray:
+    """Distinct eigenvalues with Re >= 0 (repeats, e.g. of N identical agents, merged)."""
     lam = np.linalg.eigvals(A)
-    return lam[lam.real > -_MARGIN * np.maximum(1.0, np.abs(lam))]
+    lam = lam[lam.real > -_MARGIN * np.maximum(1.0, np.abs(lam))]
+    distinct: list[complex] = []
+    for value in lam:  # a cluster within 1e-6 (a numerically split Jordan block) is one mode
+        if not any(abs(value - d) <= 1e-6 * max(1.0, abs(d)) for d in distinct):
+            distinct.append(complex(value))
+    return np.array(distinct, dtype=complex)
 
 
 def _rank_deficient(stack: np.ndarray) -> bool:

@@ -1,0 +1,92 @@
+"""``xrae-jsbsim design``: JSON report, text report, one-line errors with exit code 2."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from controllers import certify, design_paper, design_paper_integral, paper_graph, spectral_abscissa
+from xrae_jsbsim.cli import main
+
+REQUIRED = {
+    "K",
+    "K12",
+    "P",
+    "P_a12",
+    "spectral_abscissa",
+    "spectral_abscissa_link_1_2_lost",
+    "cost_ratio_to_centralized",
+}
+
+
+def run_json(capsys, *args: str) -> dict:
+    assert main(["design", "--json", *args]) == 0
+    return json.loads(capsys.readouterr().out)
+
+
+def test_json_report_for_the_paper(capsys):
+    report = run_json(capsys)
+    assert report.keys() >= REQUIRED
+    design = design_paper(paper_graph())
+    cert = certify(design)
+    assert report["K"] == design.K.tolist()  # exact: same computation
+    assert report["P_a12"] == design.P_a12.tolist()
+    assert report["spectral_abscissa"] == pytest.approx(-0.346228, abs=1e-6)
+    assert report["spectral_abscissa_link_1_2_lost"] == pytest.approx(
+        spectral_abscissa(design, [(1, 2)]), abs=1e-12
+    )
+    assert report["cost_ratio_to_centralized"] == pytest.approx(cert.cost_ratio, rel=1e-12)
+    assert report["cost_ratio_to_centralized"] >= 1.0
+    assert report["identity_relative_error"] < 1e-8
+    assert (report["a"], report["b"], report["n_min"]) == (2.0, 1.0, 3)
+
+
+def test_json_report_with_integral_action(capsys):
+    report = run_json(capsys, "--integral")
+    design = design_paper_integral(paper_graph())
+    assert report["states"] == ["u", "w", "q", "theta", "h", "z_h", "z_V"]
+    assert report["integral"]["K_I"] == design.K_I.tolist()
+    assert report["spectral_abscissa"] == pytest.approx(-0.470642, abs=1e-6)
+    assert report["spectral_abscissa_link_1_2_lost"] == pytest.approx(-0.472977, abs=1e-6)
+
+
+def test_height_only_integral_and_other_graphs(capsys):
+    report = run_json(capsys, "--integral", "--outputs", "height", "--graph", "ring:6")
+    assert report["integral"]["outputs"] == ["height"]
+    assert report["graph"]["d_max"] == 2
+    assert report["spectral_abscissa"] < 0.0
+    grid = run_json(capsys, "--graph", "grid:3x3")
+    assert (grid["a"], grid["n_min"]) == (4.0, 5)  # a defaults to b d_max
+    assert grid["spectral_abscissa_link_1_2_lost"] < 0.0
+
+
+def test_link_1_2_absent_gives_null(capsys):
+    report = run_json(capsys, "--graph", "rgg:5:0.01:1")  # radius too small: no links
+    assert report["spectral_abscissa_link_1_2_lost"] is None
+
+
+def test_text_report(capsys):
+    assert main(["design"]) == 0
+    out = capsys.readouterr().out
+    assert "local law: u_i = -(K - a K12) x_i - b K12 sum_{j in N(i)} x_j" in out
+    assert "spectral abscissa: -0.346228 1/s" in out
+    assert "spectral abscissa, link 1-2 lost: -0.347182 1/s" in out
+    assert "cost ratio to centralized LQR: 1.000115" in out
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["--graph", "tree:4"], "valid forms: paper, ring:N"),
+        (["--graph", "ring:6", "--a", "1"], "a - b d_max = 1 - 1 * 2 = -1 < 0"),
+        (["--b", "-1"], "b = -1 < 0"),
+        (["--integral", "--outputs", "height,altitude"], "integral outputs must be distinct"),
+    ],
+)
+def test_bad_arguments_exit_2_with_one_line(capsys, args, message):
+    assert main(["design", *args]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1
+    assert err.startswith("xrae-jsbsim design: ")
+    assert message in err
