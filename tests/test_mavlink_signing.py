@@ -84,14 +84,15 @@ def test_wrong_key_is_rejected(signed_reference):
 def test_replayed_frames_are_rejected(signed_reference, monkeypatch):
     loop = make_loop(KEY)
     captured: list[bytes] = []
-    send = loop.network.send
+    send_on = loop.network.send_on
 
-    def spy(src, kind, frame, t_s):
-        if src == agent(1) and kind is LinkKind.ONBOARD and t_s < 1.0:
+    def spy(links, frame, t_s):
+        if links and links[0].src == agent(1) and links[0].kind is LinkKind.ONBOARD \
+                and t_s < 1.0:
             captured.append(frame)  # genuine, correctly signed commands of agent 1
-        send(src, kind, frame, t_s)
+        send_on(links, frame, t_s)
 
-    monkeypatch.setattr(loop.network, "send", spy)
+    monkeypatch.setattr(loop.network, "send_on", spy)
     run(loop, until_s=FORGE_FROM_S)
     assert len(captured) == 50
     replay = iter(captured)

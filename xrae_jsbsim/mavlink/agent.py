@@ -28,16 +28,23 @@ forwarded by the own vehicle after it accepted them.
 from __future__ import annotations
 
 import math
+import struct
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
 from controllers.errors import LawError
 from controllers.law import AgentLaw, Command, NeighbourSample, OwnMeasurement
+from xrae_jsbsim.mavlink.codec import wire_index
 from xrae_jsbsim.mavlink.protocol import (
     AGENT_COMPID,
+    DFA,
+    ODOMETRY,
+    SACT,
     SHARED_VECTOR_NAME,
     VEHICLE_COMPID,
+    VFR_HUD,
     ChannelMap,
     Endpoint,
     mavlink2,
@@ -47,7 +54,15 @@ from xrae_jsbsim.mavlink.protocol import (
 __all__ = ["AgentController", "AgentStats"]
 
 _M = mavlink2
-_DFA_LEN = 58  # entries of DEBUG_FLOAT_ARRAY.data
+_DFA_ID = DFA.msg_id
+_DFA_TIME = wire_index(DFA.cls, "time_usec")
+_DFA_ARRAY_ID = wire_index(DFA.cls, "array_id")
+_DFA_NAME = wire_index(DFA.cls, "name")
+_DFA_DATA = wire_index(DFA.cls, "data")
+_ODOMETRY_ID = ODOMETRY.msg_id
+_ODOMETRY_USED = wire_index(ODOMETRY.cls, "pose_covariance")  # time_usec .. yawspeed
+_VFR_HUD_ID = VFR_HUD.msg_id
+_HUD_AIRSPEED = wire_index(VFR_HUD.cls, "airspeed")
 
 
 @dataclass
@@ -95,62 +110,87 @@ class AgentController:
         self._n = len(law.gains.states)
         self._neighbours = frozenset(law.neighbours)
         self._samples: dict[int, NeighbourSample] = {}
-        self._odometry: mavlink2.MAVLink_message | None = None
+        # Newest ODOMETRY values: time_usec, x, y, z, q[4], vx, vy, vz, p, q, r.
+        self._odometry: tuple[float, ...] | None = None
         self._airspeed_mps = math.nan
         self._fresh = False
-        self._actuators = _M.MAVLink_set_actuator_control_target_message(
-            0, 0, self.sysid, VEHICLE_COMPID, [0.0] * 8
-        )
-        self._shared = _M.MAVLink_debug_float_array_message(
-            0, SHARED_VECTOR_NAME.encode("ascii"), self._n, [0.0] * _DFA_LEN
-        )
+        self._shared_head = struct.Struct(f"<QH10s{self._n}f")
+        self._name_raw = SHARED_VECTOR_NAME.encode("ascii")
 
     # -- input ---------------------------------------------------------------
 
     def receive(self, frame: bytes) -> None:
         """Take one datagram from the vehicle or a neighbour; never raises on bad input."""
-        for msg in self.endpoint.parse(frame):
-            try:
+        try:
+            hot = self.endpoint.parse_hot(frame)
+            if hot is not None:
+                if hot is not False:
+                    self._on_hot(*hot)
+                return
+            for msg in self.endpoint.parse(frame):
                 self._handle(msg)
-            except Exception:  # a handler bug must not stop the controller
-                self.stats.handler_errors += 1
+        except Exception:  # a handler bug must not stop the controller
+            self.stats.handler_errors += 1
+
+    def _on_hot(self, msg_id: int, src: int, comp: int, v: tuple) -> None:
+        """The control-loop messages, as wire-order value tuples (see :mod:`.codec`)."""
+        if msg_id == _DFA_ID and comp == AGENT_COMPID:
+            name = v[_DFA_NAME].split(b"\x00", 1)[0].decode("ascii", "replace")
+            self._on_vector(src, name, v[_DFA_ARRAY_ID], v[_DFA_TIME],
+                            v[_DFA_DATA:_DFA_DATA + self._n])
+        elif src != self.sysid or comp != VEHICLE_COMPID:
+            self.stats.ignored_messages += 1
+        elif msg_id == _ODOMETRY_ID:
+            self._on_odometry(v[:_ODOMETRY_USED])
+        elif msg_id == _VFR_HUD_ID:
+            self._on_airspeed(v[_HUD_AIRSPEED])
+        else:
+            self.stats.ignored_messages += 1
 
     def _handle(self, msg: mavlink2.MAVLink_message) -> None:
+        """Any other message (pymavlink object)."""
         mtype = msg._type
         src = msg._header.srcSystem
         comp = msg._header.srcComponent
         if mtype == "DEBUG_FLOAT_ARRAY" and comp == AGENT_COMPID:
-            self._on_vector(src, msg)
+            self._on_vector(src, msg.name, msg.array_id, msg.time_usec, msg.data[:self._n])
         elif src != self.sysid or comp != VEHICLE_COMPID:
             self.stats.ignored_messages += 1
         elif mtype == "ODOMETRY":
-            values = (msg.x, msg.y, msg.z, *msg.q, msg.vx, msg.vy, msg.vz,
-                      msg.rollspeed, msg.pitchspeed, msg.yawspeed)
-            if not all(map(math.isfinite, values)):
-                self.stats.bad_measurements += 1
-                return
-            self._odometry = msg
-            self._fresh = True
+            self._on_odometry((msg.time_usec, msg.x, msg.y, msg.z, *msg.q, msg.vx, msg.vy,
+                               msg.vz, msg.rollspeed, msg.pitchspeed, msg.yawspeed))
         elif mtype == "VFR_HUD":
-            if not (math.isfinite(msg.airspeed) and msg.airspeed >= 0.0):
-                self.stats.bad_measurements += 1
-                return
-            self._airspeed_mps = msg.airspeed
+            self._on_airspeed(msg.airspeed)
         elif mtype == "COMMAND_LONG" and msg.target_component == AGENT_COMPID:
             self._on_reference(msg)
         else:
             self.stats.ignored_messages += 1
 
-    def _on_vector(self, src: int, msg: mavlink2.MAVLink_message) -> None:
+    def _on_odometry(self, values: tuple[float, ...]) -> None:
+        if not all(map(math.isfinite, values[1:])):
+            self.stats.bad_measurements += 1
+            return
+        self._odometry = values
+        self._fresh = True
+
+    def _on_airspeed(self, airspeed_mps: float) -> None:
+        if not (math.isfinite(airspeed_mps) and airspeed_mps >= 0.0):
+            self.stats.bad_measurements += 1
+            return
+        self._airspeed_mps = airspeed_mps
+
+    def _on_vector(
+        self, src: int, name: str, array_id: int, time_usec: int, data: Sequence[float]
+    ) -> None:
         n = self._n
-        if src not in self._neighbours or msg.name != SHARED_VECTOR_NAME or msg.array_id != n:
+        if src not in self._neighbours or name != SHARED_VECTOR_NAME or array_id != n:
             self.stats.bad_vectors += 1
             return
-        vec = np.array(msg.data[:n], dtype=float)
+        vec = np.array(data, dtype=float)
         if not np.isfinite(vec).all():
             self.stats.bad_vectors += 1
             return
-        stamp = msg.time_usec * 1e-6
+        stamp = time_usec * 1e-6
         last = self._samples.get(src)
         if last is None or stamp >= last.stamp_s:
             self._samples[src] = NeighbourSample(stamp, vec)
@@ -183,26 +223,23 @@ class AgentController:
             self.stats.no_measurement += 1
             return None
         self._fresh = False
-        t_us = od.time_usec
+        t_us, _x, _y, z, q0, q1, q2, q3, vx, vy, vz, p, q, r = od
+        t_us = int(t_us)
         t_s = t_us * 1e-6
-        phi, theta, _ = quaternion_to_euler(od.q)
+        phi, theta, _ = quaternion_to_euler((q0, q1, q2, q3))
         own = OwnMeasurement(
-            u_mps=od.vx, w_mps=od.vz, q_rps=od.pitchspeed, theta_rad=theta,
-            height_m=-od.z, airspeed_mps=self._airspeed_mps,
-            v_mps=od.vy, p_rps=od.rollspeed, r_rps=od.yawspeed, phi_rad=phi,
+            u_mps=vx, w_mps=vz, q_rps=q, theta_rad=theta, height_m=-z,
+            airspeed_mps=self._airspeed_mps, v_mps=vy, p_rps=p, r_rps=r, phi_rad=phi,
         )
         cmd = self.law.update(t_s, own, self._samples)
         self.last_command = cmd
         roll, pitch, yaw, thr = self.channels.to_channels(
             cmd.elevator_rad, cmd.aileron_rad, cmd.rudder_rad, cmd.throttle
         )
-        act = self._actuators
-        act.time_usec = t_us
-        act.controls = [roll, pitch, yaw, thr, 0.0, 0.0, 0.0, 0.0]
-        shared = self._shared
-        shared.time_usec = t_us
-        vec = self.law.shared_vector().tolist()
-        shared.data = vec + [0.0] * (_DFA_LEN - len(vec))
+        command = SACT.unpacker.pack(t_us, roll, pitch, yaw, thr, 0.0, 0.0, 0.0, 0.0,
+                                     0, self.sysid, VEHICLE_COMPID)
+        shared = self._shared_head.pack(t_us, self._n, self._name_raw,
+                                        *self.law.shared_vector().tolist())
         ep = self.endpoint
         self.stats.commands_sent += 1
-        return ep.encode(act, t_s), ep.encode(shared, t_s)
+        return ep.frame(SACT, command, t_s), ep.frame(DFA, shared, t_s)

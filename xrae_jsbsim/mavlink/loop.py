@@ -39,6 +39,7 @@ from __future__ import annotations
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
+from functools import partial
 
 import numpy as np
 
@@ -48,7 +49,7 @@ from xrae_jsbsim.errors import XraeError
 from xrae_jsbsim.mavlink.agent import AgentController
 from xrae_jsbsim.mavlink.failsafe import FailsafeSettings
 from xrae_jsbsim.mavlink.ground import GroundSide, GroundStation
-from xrae_jsbsim.mavlink.network import LinkKind, Network, Node, NodeKind, agent, gcs, vehicle
+from xrae_jsbsim.mavlink.network import LinkKind, Network, NodeKind, agent, gcs, vehicle
 from xrae_jsbsim.mavlink.protocol import ChannelMap, mavlink2
 from xrae_jsbsim.mavlink.vehicle import Vehicle, VehicleSettings
 from xrae_jsbsim.plant import Plant
@@ -57,7 +58,6 @@ __all__ = ["CONTROL_PATHS", "LoopError", "Records", "Sample", "SimulationLoop"]
 
 #: The two control paths of :class:`SimulationLoop`.
 CONTROL_PATHS: tuple[str, ...] = ("mavlink", "direct")
-_KIND_BY_NAME = {"gcs": LinkKind.GCS, "onboard": LinkKind.ONBOARD}
 
 
 class LoopError(XraeError):
@@ -203,6 +203,7 @@ class SimulationLoop:
             self.vehicles.append(Vehicle(i, trim[i - 1], channels, settings, h_ref, v_ref,
                                          signing_key, tracked))
             self.agents.append(AgentController(law, channels, signing_key))
+        self._wire()
         self._k = 0
         self._samples: list[Sample] = []
         self._direct_inbox: list[dict[int, NeighbourSample]] = [{} for _ in range(n)]
@@ -313,30 +314,29 @@ class SimulationLoop:
         self, t: float, states: np.ndarray, airspeeds: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray]:
         net = self.network
-        send = net.send
-        for v, x, va in zip(self.vehicles, states, airspeeds.tolist(), strict=True):
-            node = vehicle(v.sysid)
+        send_on = net.send_on
+        for k, (v, x, va) in enumerate(zip(self.vehicles, states, airspeeds.tolist(),
+                                           strict=True)):
             od, hud = v.controller_telemetry(t, x, va)
-            send(node, LinkKind.ONBOARD, od, t)
-            send(node, LinkKind.ONBOARD, hud, t)
+            send_on(self._onboard_out[k], od, t)
+            send_on(self._onboard_out[k], hud, t)
             if self.gcs_telemetry:
                 for frame in v.gcs_telemetry(t, x, hud):
-                    send(node, LinkKind.GCS, frame, t)
+                    send_on(self._gcs_out[k], frame, t)
         for side in self._ground:
             for frame in side.poll(t):
-                send(gcs(), LinkKind.GCS, frame, t)
-        self._pump(t)
-        for a in self.agents:
+                send_on(self._ground_out, frame, t)
+        net.deliver_due(t)
+        for k, a in enumerate(self.agents):
             out = a.step()
             if out is not None:
-                node = agent(a.sysid)
-                send(node, LinkKind.ONBOARD, out[0], t)
-                send(node, LinkKind.NEIGHBOUR, out[1], t)
-        self._pump(t)
-        for v in self.vehicles:
+                send_on(self._agent_onboard[k], out[0], t)
+                send_on(self._agent_radio[k], out[1], t)
+        net.deliver_due(t)
+        for k, v in enumerate(self.vehicles):
             for frame in v.check_failsafe(t):
-                send(vehicle(v.sysid), LinkKind.GCS, frame, t)
-        self._pump(t)
+                send_on(self._gcs_out[k], frame, t)
+        net.deliver_due(t)
         return self._vehicle_controls(), np.array([v.watchdog.active for v in self.vehicles])
 
     def _vehicle_controls(self) -> np.ndarray:
@@ -346,25 +346,39 @@ class SimulationLoop:
 
     def _pump(self, t: float) -> None:
         """Deliver every frame due at ``t``, including replies that fall due at once."""
-        net = self.network
-        batch = net.due(t)
-        while batch:
-            for dst, src, frame in batch:
-                self._dispatch(t, dst, src, frame)
-            batch = net.due(t)
+        self.network.deliver_due(t)
 
-    def _dispatch(self, t: float, dst: Node, src: Node, frame: bytes) -> None:
-        kind = dst.kind
-        if kind is NodeKind.AGENT:
-            self.agents[dst.index - 1].receive(frame)
-        elif kind is NodeKind.VEHICLE:
-            link = "gcs" if src.kind is NodeKind.GCS else "onboard"
-            replies = self.vehicles[dst.index - 1].receive(t, frame, link)
-            for link_name, reply in replies:
-                self.network.send(dst, _KIND_BY_NAME[link_name], reply, t)
-        else:
-            for side in self._ground:
-                side.deliver(t, frame)
+    def _wire(self) -> None:
+        """Connect every link to its receiver and cache the links each node sends on."""
+        net = self.network
+        for link in net.links():
+            dst = link.dst
+            if dst.kind is NodeKind.AGENT:
+                a = self.agents[dst.index - 1]
+                link.sink = lambda _t, frame, a=a: a.receive(frame)
+            elif dst.kind is NodeKind.VEHICLE:
+                came_on = "gcs" if link.src.kind is NodeKind.GCS else "onboard"
+                link.sink = partial(self._to_vehicle, self.vehicles[dst.index - 1], came_on)
+            else:
+                link.sink = self._to_ground
+        self._onboard_out = [net.outgoing(vehicle(v.sysid), LinkKind.ONBOARD)
+                             for v in self.vehicles]
+        self._gcs_out = [net.outgoing(vehicle(v.sysid), LinkKind.GCS) for v in self.vehicles]
+        self._agent_onboard = [net.outgoing(agent(a.sysid), LinkKind.ONBOARD)
+                               for a in self.agents]
+        self._agent_radio = [net.outgoing(agent(a.sysid), LinkKind.NEIGHBOUR)
+                             for a in self.agents]
+        self._ground_out = net.outgoing(gcs(), LinkKind.GCS)
+
+    def _to_vehicle(self, v: Vehicle, came_on: str, t: float, frame: bytes) -> None:
+        replies = v.receive(t, frame, came_on)
+        for link_name, reply in replies:
+            out = self._gcs_out if link_name == "gcs" else self._onboard_out
+            self.network.send_on(out[v.sysid - 1], reply, t)
+
+    def _to_ground(self, t: float, frame: bytes) -> None:
+        for side in self._ground:
+            side.deliver(t, frame)
 
     def _advance(self, t: float) -> None:
         """Step the plant one control period, delivering delayed frames at their physics step."""

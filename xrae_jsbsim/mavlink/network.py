@@ -21,7 +21,7 @@ from __future__ import annotations
 import heapq
 import math
 import random
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 from enum import Enum
 
@@ -141,6 +141,8 @@ class Link:
     outages: list[tuple[float, float]] = field(default_factory=list)
     stats: LinkStats = field(default_factory=LinkStats)
     rng: random.Random = field(default_factory=random.Random, repr=False)
+    #: Receiver of the frames of this link, ``sink(t_s, frame)``; see :meth:`Network.deliver_due`.
+    sink: Callable[[float, bytes], None] | None = field(default=None, repr=False)
 
     def is_up(self, t_s: float) -> bool:
         """True when the link is not cut at time ``t_s`` [s]."""
@@ -189,7 +191,8 @@ class Network:
         self.seed = int(seed)
         self._links: dict[tuple[Node, Node], Link] = {}
         self._out: dict[tuple[Node, LinkKind], list[Link]] = {}
-        self._queue: list[tuple[float, int, Link, bytes]] = []
+        self._queue: list[tuple[float, int, Link, bytes]] = []  # delayed frames (heap)
+        self._now: list[tuple[Link, bytes]] = []  # frames without delay, in sending order
         self._order = 0
         for i in range(1, self.n_agents + 1):
             self._add(vehicle(i), agent(i), LinkKind.ONBOARD)
@@ -277,6 +280,15 @@ class Network:
         for link in self._out.get((src, kind), ()):
             self._transmit(link, frame, t_s)
 
+    def outgoing(self, src: Node, kind: LinkKind) -> list[Link]:
+        """The links of ``kind`` that leave ``src`` (for :meth:`send_on` on hot paths)."""
+        return list(self._out.get((src, kind), ()))
+
+    def send_on(self, links: list[Link], frame: bytes, t_s: float) -> None:
+        """Send ``frame`` on each of ``links`` (as returned by :meth:`outgoing`)."""
+        for link in links:
+            self._transmit(link, frame, t_s)
+
     def send_to(self, src: Node, dst: Node, frame: bytes, t_s: float) -> None:
         """Send ``frame`` on the single link src -> dst."""
         self._transmit(self.link(src, dst), frame, t_s)
@@ -295,24 +307,56 @@ class Network:
             delay = link.latency_s
             if link.jitter_s:
                 delay += link.rng.uniform(0.0, link.jitter_s)
+        if delay == 0.0:
+            self._now.append((link, frame))  # due at once: no heap needed
+            return
         self._order += 1
         heapq.heappush(self._queue, (t_s + delay, self._order, link, frame))
 
     def due(self, t_s: float) -> list[tuple[Node, Node, bytes]]:
         """Pop every frame due at or before ``t_s`` [s], in order, as (dst, src, frame)."""
-        q = self._queue
         out: list[tuple[Node, Node, bytes]] = []
+        for link, frame in self._due_links(t_s):  # delayed frames first: sent earlier
+            link.stats.delivered += 1
+            out.append((link.dst, link.src, frame))
+        return out
+
+    def deliver_due(self, t_s: float) -> int:
+        """Hand every frame due at ``t_s`` [s] to its link's sink, until none is left.
+
+        Frames that sinks send in reply and that fall due at once are delivered
+        too. Returns the number of frames delivered.
+        """
+        count = 0
+        while self._queue or self._now:
+            batch = self._due_links(t_s)
+            if not batch:
+                break
+            for link, frame in batch:
+                link.stats.delivered += 1
+                sink = link.sink
+                if sink is None:
+                    raise NetworkError(f"link {link.src} -> {link.dst} has no receiver")
+                sink(t_s, frame)
+            count += len(batch)
+        return count
+
+    def _due_links(self, t_s: float) -> list[tuple[Link, bytes]]:
+        q = self._queue
+        out: list[tuple[Link, bytes]] = []
         limit = t_s + 1e-9
         while q and q[0][0] <= limit:
             _, _, link, frame = heapq.heappop(q)
-            link.stats.delivered += 1
-            out.append((link.dst, link.src, frame))
+            out.append((link, frame))
+        if self._now:
+            out.extend(self._now)
+            self._now = []
         return out
 
     @property
     def in_flight(self) -> int:
         """Frames sent but not yet delivered."""
-        return len(self._queue)
+        return len(self._queue) + len(self._now)
 
     def counters(self) -> dict[str, dict[str, int]]:
         """Counters of every link, keyed ``"src->dst"``."""

@@ -15,14 +15,20 @@ from dataclasses import dataclass, field
 from pymavlink.dialects.v20 import common as mavlink2
 
 from controllers.law import ControlLimits as LawLimits
+from xrae_jsbsim.mavlink.codec import FrameDecoder, FrameEncoder, HotFrame
 from xrae_jsbsim.mavlink.signing import SigningMAVLink, SigningStats
 
 __all__ = [
     "AGENT_COMPID",
+    "DFA",
     "GCS_COMPID",
     "GCS_SYSID",
+    "HOT_DECODER",
+    "ODOMETRY",
+    "SACT",
     "SHARED_VECTOR_NAME",
     "VEHICLE_COMPID",
+    "VFR_HUD",
     "ChannelMap",
     "Endpoint",
     "ParseStats",
@@ -44,6 +50,21 @@ GCS_COMPID: int = mavlink2.MAV_COMP_ID_MISSIONPLANNER
 SHARED_VECTOR_NAME: str = "XRAE_X"
 
 _US_PER_S = 1_000_000
+
+# The four messages of the control loop, encoded from and decoded to wire-order
+# tuples (:mod:`.codec`); every other message goes through pymavlink objects.
+#: ODOMETRY encoder; wire order time_usec, x, y, z, q[4], vx, vy, vz, rates[3], covariances...
+ODOMETRY = FrameEncoder(mavlink2.MAVLink_odometry_message)
+#: VFR_HUD encoder; wire order airspeed, groundspeed, alt, climb, heading, throttle.
+VFR_HUD = FrameEncoder(mavlink2.MAVLink_vfr_hud_message)
+#: SET_ACTUATOR_CONTROL_TARGET encoder; wire order time_usec, controls[8], group, targets.
+SACT = FrameEncoder(mavlink2.MAVLink_set_actuator_control_target_message)
+#: DEBUG_FLOAT_ARRAY encoder; wire order time_usec, array_id, name[10], data[58].
+DFA = FrameEncoder(mavlink2.MAVLink_debug_float_array_message)
+#: Decoder of those four to value tuples.
+HOT_DECODER = FrameDecoder(tuple(e.cls for e in (ODOMETRY, VFR_HUD, SACT, DFA)))
+_MARKER_V2 = mavlink2.PROTOCOL_MARKER_V2
+_SIG_LEN = mavlink2.MAVLINK_SIGNATURE_BLOCK_LEN
 
 
 def seconds_to_usec(t_s: float) -> int:
@@ -204,6 +225,30 @@ class Endpoint:
         """Signature counters (all zero without a key)."""
         return self.mav.stats
 
+    def frame(self, encoder: FrameEncoder, payload: bytes, t_s: float) -> bytes:
+        """Frame of a payload packed in wire order (hot messages), at ``t_s`` [s]."""
+        mav = self.mav
+        if mav.signing.sign_outgoing:
+            mav.advance_signing_clock(t_s)
+        return encoder.frame(mav, payload)
+
+    def parse_hot(self, data: bytes) -> HotFrame | bool | None:
+        """Decode a hot message to (id, src system, src component, values) without objects.
+
+        Returns False for a frame rejected for its signature (counted), None when
+        the datagram must go through :meth:`parse` instead.
+        """
+        r = HOT_DECODER.decode(self.mav, data)
+        if r is None:
+            return None
+        stats = self.parse_stats
+        stats.bytes_in += len(data)
+        if r is False:
+            stats.bad_signature += 1
+            return False
+        stats.frames_ok += 1
+        return r
+
     def encode(self, msg: mavlink2.MAVLink_message, t_s: float) -> bytes:
         """Pack ``msg`` as the next frame of this endpoint at simulation time ``t_s`` [s]."""
         mav = self.mav
@@ -219,6 +264,23 @@ class Endpoint:
         stats.bytes_in += len(data)
         mav = self.mav
         out: list[mavlink2.MAVLink_message] = []
+        n = len(data)
+        # Fast path: a datagram that is exactly one MAVLink 2 frame (the normal case)
+        # goes straight to the decoder; the stream parser would find the same frame.
+        if (n >= 12 and data[0] == _MARKER_V2 and mav.buf_len() == 0
+                and n == 12 + data[1] + (_SIG_LEN if data[2] & 1 else 0)):
+            if data[2] & ~1:
+                stats.bad_flags += 1
+                return out
+            try:
+                m = mav.decode(bytearray(data))
+            except mavlink2.MAVError as err:
+                m = mavlink2.MAVLink_bad_data(data, err.message)
+            except Exception:
+                stats.other_errors += 1
+                return out
+            self._sort(m, out)
+            return out
         try:
             m = mav.parse_char(data)
             while m is not None:

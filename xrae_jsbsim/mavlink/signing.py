@@ -24,6 +24,8 @@ from dataclasses import dataclass
 
 from pymavlink.dialects.v20 import common as mavlink2
 
+from xrae_jsbsim.mavlink import codec
+
 __all__ = ["SigningMAVLink", "SigningStats", "key_from_passphrase"]
 
 #: 2015-01-01T00:00:00Z as a Unix time [s]: the epoch of MAVLink signing timestamps.
@@ -82,6 +84,10 @@ class SigningMAVLink(mavlink2.MAVLink):
         ticks = self._clock_base_ticks + int(t_s * _TICKS_PER_S)
         if ticks > self.signing.timestamp:
             self.signing.timestamp = ticks
+
+    def decode(self, msgbuf: bytearray) -> mavlink2.MAVLink_message:
+        """pymavlink's decode, with field offsets cached (:func:`.codec.decode`)."""
+        return codec.decode(self, msgbuf)
 
     def _reject_unsigned(self, _mav: object, _msg_id: int) -> bool:
         # pymavlink calls this for unsigned frames and after a failed signature check.

@@ -20,15 +20,21 @@ the contract.
 from __future__ import annotations
 
 import math
+import struct
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from xrae_jsbsim import states as st
+from xrae_jsbsim.mavlink.codec import wire_index
 from xrae_jsbsim.mavlink.failsafe import CommandWatchdog, FailsafeSettings, Verdict
 from xrae_jsbsim.mavlink.protocol import (
     AGENT_COMPID,
+    ODOMETRY,
+    SACT,
     VEHICLE_COMPID,
+    VFR_HUD,
     ChannelMap,
     Endpoint,
     euler_to_quaternion,
@@ -47,6 +53,19 @@ _CDEG_PER_RAD = 18000.0 / math.pi
 _MS_PER_S = 1000.0
 _CHANNEL_TOLERANCE = 1e-6  # float32 slack on the normalized channel ranges
 _NAN21 = [math.nan] + [0.0] * 20  # "covariance unknown" (first element NaN, MAVLink spec)
+# ODOMETRY payload = head (time_usec, x, y, z, q[4], vx, vy, vz, rates[3]) + constant tail.
+_ODOMETRY_HEAD = struct.Struct("<Q13f")
+_ODOMETRY_TAIL = struct.Struct("<21f21fBBBBb").pack(
+    *_NAN21, *_NAN21, _M.MAV_FRAME_LOCAL_NED, _M.MAV_FRAME_BODY_FRD, 0,
+    _M.MAV_ESTIMATOR_TYPE_NAIVE, 100,
+)
+assert _ODOMETRY_HEAD.size + len(_ODOMETRY_TAIL) == ODOMETRY.unpacker.size
+_SACT_CLS = _M.MAVLink_set_actuator_control_target_message
+_SACT_TIME = wire_index(_SACT_CLS, "time_usec")
+_SACT_CONTROLS = wire_index(_SACT_CLS, "controls")
+_SACT_GROUP = wire_index(_SACT_CLS, "group_mlx")
+_SACT_TARGET_SYS = wire_index(_SACT_CLS, "target_system")
+_SACT_TARGET_COMP = wire_index(_SACT_CLS, "target_component")
 
 #: (link kind, frame): a frame to send back on the kind of link a request came from.
 Reply = tuple[str, bytes]
@@ -158,13 +177,6 @@ class Vehicle:
         self._hb_every = max(1, round(settings.control_hz))
         self._tick = 0
         self._cos_lat0 = math.cos(math.radians(settings.origin_lat_deg))
-        # Messages reused every tick: only their fields change (no per-frame churn).
-        self._odometry = _M.MAVLink_odometry_message(
-            0, _M.MAV_FRAME_LOCAL_NED, _M.MAV_FRAME_BODY_FRD, 0.0, 0.0, 0.0,
-            [1.0, 0.0, 0.0, 0.0], 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, _NAN21, _NAN21,
-            0, _M.MAV_ESTIMATOR_TYPE_NAIVE, 100,
-        )
-        self._vfr_hud = _M.MAVLink_vfr_hud_message(0.0, 0.0, 0, 0, 0.0, 0.0)
         self._params = self._parameters()
 
     # -- telemetry -----------------------------------------------------------
@@ -174,23 +186,20 @@ class Vehicle:
     ) -> tuple[bytes, bytes]:
         """ODOMETRY and VFR_HUD frames of ``state`` (12,) at ``t_s`` [s] for the agent."""
         x = state.tolist()
-        od = self._odometry
-        od.time_usec = round(t_s * 1e6)
-        od.x, od.y, od.z = x[st.NORTH], x[st.EAST], -x[st.HEIGHT]
-        od.q = euler_to_quaternion(x[st.PHI], x[st.THETA], x[st.PSI])
-        od.vx, od.vy, od.vz = x[st.U], x[st.V], x[st.W]
-        od.rollspeed, od.pitchspeed, od.yawspeed = x[st.P], x[st.Q], x[st.R]
+        q = euler_to_quaternion(x[st.PHI], x[st.THETA], x[st.PSI])
+        odometry = _ODOMETRY_HEAD.pack(
+            round(t_s * 1e6), x[st.NORTH], x[st.EAST], -x[st.HEIGHT], *q,
+            x[st.U], x[st.V], x[st.W], x[st.P], x[st.Q], x[st.R],
+        ) + _ODOMETRY_TAIL
         vn, ve, vd = _body_to_ned(x)
-        hud = self._vfr_hud
-        hud.airspeed = airspeed_mps
-        hud.groundspeed = math.hypot(vn, ve)
-        hud.heading = int(math.degrees(x[st.PSI]) % 360.0)
-        hud.throttle = round(100.0 * float(self.applied_controls()[st.THROTTLE]))
-        hud.alt = x[st.HEIGHT]
-        hud.climb = -vd
+        hud = VFR_HUD.unpacker.pack(
+            airspeed_mps, math.hypot(vn, ve), x[st.HEIGHT], -vd,
+            int(math.degrees(x[st.PSI]) % 360.0),
+            max(0, min(100, round(100.0 * float(self.applied_controls()[st.THROTTLE])))),
+        )
         ep = self.endpoint
         self.stats.frames_sent += 2
-        return ep.encode(od, t_s), ep.encode(hud, t_s)
+        return ep.frame(ODOMETRY, odometry, t_s), ep.frame(VFR_HUD, hud, t_s)
 
     def gcs_telemetry(
         self, t_s: float, state: np.ndarray, hud_frame: bytes
@@ -258,11 +267,23 @@ class Vehicle:
         ("gcs", "onboard"). Never raises on bad input.
         """
         replies: list[Reply] = []
+        hot = self.endpoint.parse_hot(frame)
+        if hot is not None:
+            if hot is not False:
+                msg_id, _, _, v = hot
+                if msg_id == SACT.msg_id:
+                    self._on_actuators(t_s, v[_SACT_TARGET_SYS], v[_SACT_TARGET_COMP],
+                                       v[_SACT_GROUP], v[_SACT_CONTROLS:_SACT_CONTROLS + 4],
+                                       v[_SACT_TIME])
+                else:
+                    self.stats.ignored_messages += 1
+            return replies
         for msg in self.endpoint.parse(frame):
             mtype = msg._type
             try:
                 if mtype == "SET_ACTUATOR_CONTROL_TARGET":
-                    self._on_actuators(t_s, msg)
+                    self._on_actuators(t_s, msg.target_system, msg.target_component,
+                                       msg.group_mlx, msg.controls[:4], msg.time_usec)
                 elif mtype == "COMMAND_LONG":
                     self._on_command(t_s, msg, link, replies)
                 elif mtype in ("PARAM_REQUEST_LIST", "PARAM_REQUEST_READ", "PARAM_SET"):
@@ -280,20 +301,23 @@ class Vehicle:
         self.stats.wrong_target += 1
         return False
 
-    def _on_actuators(self, t_s: float, msg: mavlink2.MAVLink_message) -> None:
-        if not self._for_me(msg.target_system, msg.target_component):
+    def _on_actuators(
+        self, t_s: float, target_system: int, target_component: int, group: int,
+        channels: Sequence[float], time_usec: int,
+    ) -> None:
+        if not self._for_me(target_system, target_component):
             return
-        if msg.group_mlx != 0:
+        if group != 0:
             self.stats.commands_wrong_group += 1
             return
-        roll, pitch, yaw, throttle = msg.controls[:4]
+        roll, pitch, yaw, throttle = channels
         tol = 1.0 + _CHANNEL_TOLERANCE
         # Written so that NaN fails every comparison and is rejected.
         if not (abs(roll) <= tol and abs(pitch) <= tol and abs(yaw) <= tol
                 and -_CHANNEL_TOLERANCE <= throttle <= tol):
             self.stats.commands_bad_value += 1
             return
-        verdict = self.watchdog.offer(usec_to_seconds(msg.time_usec), t_s)
+        verdict = self.watchdog.offer(usec_to_seconds(time_usec), t_s)
         if verdict is Verdict.STALE:
             self.stats.commands_stale += 1
             return

@@ -1,0 +1,309 @@
+"""Faster twins of pymavlink's frame packer and decoder, byte-for-byte the same.
+
+pymavlink (2.4.x, pure Python) spends most of a frame's cost on bookkeeping:
+the decoder recomputes array offsets with ``sum(lengths[:k])`` for every
+field of every frame (17 us for an ODOMETRY), the packer builds header
+objects and copies bytearrays. The simulation loop sends ~800 frames per
+simulated second for 4 aircraft, so this module keeps pymavlink's generated
+message classes (field layout, ``unpacker`` structs, ``crc_extra``,
+constructors) and replaces only those two routines:
+
+- :func:`fast_pack`: the body of ``MAVLink_message._pack`` (trailing-zero
+  truncation, header, CRC-16/MCRF4XX with crc_extra, optional signature) with
+  precompiled structs; install it on a reused message with :func:`speed_up`.
+- :func:`decode`: ``MAVLink.decode`` with per-message-type field offsets
+  computed once; same checks in the same order (prefix, length, CRC,
+  signature), same exceptions, same message objects.
+
+tests/test_mavlink_codec.py checks both against stock pymavlink on random
+frames of every message of the common dialect, valid and corrupted.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import struct
+import types
+from collections.abc import Callable
+from typing import Any
+
+from pymavlink.dialects.v20 import common as mavlink2
+
+__all__ = [
+    "FrameDecoder",
+    "FrameEncoder",
+    "HotFrame",
+    "build_frame",
+    "decode",
+    "fast_pack",
+    "speed_up",
+    "wire_index",
+]
+
+_M = mavlink2
+_HEADER_V2 = struct.Struct("<BBBBBBBHB")
+_CRC = struct.Struct("<H")
+_SIGN_PREFIX = struct.Struct("<BQ")
+_MARKER_V1 = _M.PROTOCOL_MARKER_V1
+_MARKER_V2 = _M.PROTOCOL_MARKER_V2
+_SIGNED = _M.MAVLINK_IFLAG_SIGNED
+_SIG_LEN = _M.MAVLINK_SIGNATURE_BLOCK_LEN
+_mcrf4xx: Callable[[bytes, int], int] | None = getattr(_M, "mcrf4xx", None)
+
+
+def _crc(data: bytes | bytearray) -> int:
+    if _mcrf4xx is not None:
+        return _mcrf4xx(bytes(data), 0xFFFF)
+    return _M.x25crc(data).crc  # pragma: no cover - fastcrc is a pymavlink dependency
+
+
+def build_frame(
+    mav: _M.MAVLink, msg_id: int, crc_extra: int, payload: bytes
+) -> tuple[bytes, bytes, int, int]:
+    """One MAVLink 2 frame of ``payload`` as pymavlink's ``_pack`` builds it.
+
+    Returns (frame, truncated payload, incompat flags, crc). Does not advance ``mav.seq``.
+    """
+    plen = len(payload)
+    while plen > 1 and payload[plen - 1] == 0:  # MAVLink 2 payload truncation
+        plen -= 1
+    payload = payload[:plen]
+    signing = mav.signing
+    flags = _SIGNED if signing.sign_outgoing else 0
+    header = _HEADER_V2.pack(_MARKER_V2, plen, flags, 0, mav.seq, mav.srcSystem,
+                             mav.srcComponent, msg_id & 0xFFFF, msg_id >> 16)
+    crc = _crc(header[1:] + payload + bytes((crc_extra,)))
+    buf = header + payload + _CRC.pack(crc)
+    if flags:
+        buf += _SIGN_PREFIX.pack(signing.link_id, signing.timestamp)[:7]
+        h = hashlib.sha256(signing.secret_key)
+        h.update(buf)
+        buf += h.digest()[:6]
+        signing.timestamp += 1
+    return buf, payload, flags, crc
+
+
+def fast_pack(
+    self: _M.MAVLink_message, mav: _M.MAVLink, crc_extra: int, payload: bytes,
+    force_mavlink1: bool = False,
+) -> bytes:
+    """Drop-in for ``MAVLink_message._pack`` (MAVLink 2 path); MAVLink 1 falls back."""
+    if force_mavlink1:
+        return _M.MAVLink_message._pack(self, mav, crc_extra, payload, force_mavlink1)
+    msg_id = self._header.msgId
+    buf, payload, flags, crc = build_frame(mav, msg_id, crc_extra, payload)
+    plen = len(payload)
+    self._payload = payload
+    self._header = _M.MAVLink_header(msg_id, flags, 0, plen, mav.seq, mav.srcSystem,
+                                     mav.srcComponent)
+    self._crc = crc
+    self._msgbuf = bytearray(buf)
+    return buf
+
+
+def speed_up(msg: _M.MAVLink_message) -> _M.MAVLink_message:
+    """Make ``msg.pack`` use :func:`fast_pack` (for a message object reused every tick)."""
+    msg._pack = types.MethodType(fast_pack, msg)  # type: ignore[method-assign]
+    return msg
+
+
+# -- decoding --------------------------------------------------------------------
+
+# Per message id: (class, crc_extra, payload size, unpacker, fields) where fields
+# lists, in constructor order, (offset into the unpacked tuple, count, is_string).
+_Layout = tuple[type, int, int, struct.Struct, tuple[tuple[int, int, bool], ...], bool]
+_layouts: dict[int, _Layout] = {}
+
+
+def _layout(msg_id: int) -> _Layout:
+    lay = _layouts.get(msg_id)
+    if lay is None:
+        cls = _M.mavlink_map[msg_id]
+        lengths = cls.lengths
+        offsets = [sum(lengths[:k]) for k in range(len(lengths))]
+        no_arrays = sum(lengths) == len(lengths)
+        fields = []
+        for i in range(len(cls.orders)):
+            order = cls.orders[i]
+            is_string = cls.fieldtypes[i] == "char"
+            fields.append((offsets[order], lengths[order], is_string))
+        lay = (cls, cls.crc_extra, cls.unpacker.size, cls.unpacker, tuple(fields), no_arrays)
+        _layouts[msg_id] = lay
+    return lay
+
+
+def decode(mav: _M.MAVLink, msgbuf: bytearray) -> _M.MAVLink_message:
+    """Same as ``mav.decode(msgbuf)`` of pymavlink, faster; raises the same MAVError."""
+    MAVError = _M.MAVError
+    if msgbuf[0] != _MARKER_V1:
+        headerlen = 10
+        try:
+            magic, mlen, incompat_flags, compat_flags, seq, src_system, src_component, lo, hi = (
+                mav.mav20_unpacker.unpack(msgbuf[:headerlen]))
+        except struct.error as emsg:
+            raise MAVError(f"Unable to unpack MAVLink header: {emsg}") from None
+        msg_id = lo | (hi << 16)
+    else:
+        headerlen = 6
+        try:
+            magic, mlen, seq, src_system, src_component, msg_id = mav.mav10_unpacker.unpack(
+                msgbuf[:headerlen])
+        except struct.error as emsg:
+            raise MAVError(f"Unable to unpack MAVLink header: {emsg}") from None
+        incompat_flags = 0
+        compat_flags = 0
+    signature_len = _SIG_LEN if incompat_flags & _SIGNED else 0
+    if ord(magic) not in (_MARKER_V1, _MARKER_V2):
+        raise MAVError(f"invalid MAVLink prefix '{hex(ord(magic))}'")
+    if mlen != len(msgbuf) - (headerlen + 2 + signature_len):
+        got = len(msgbuf) - (headerlen + 2 + signature_len)
+        raise MAVError(f"invalid MAVLink message length. Got {got} expected {mlen}, "
+                       f"msgId={msg_id} headerlen={headerlen}")
+    if msg_id not in _M.mavlink_map:
+        return _M.MAVLink_unknown(msg_id, msgbuf)
+    cls, crc_extra, csize, unpacker, fields, no_arrays = _layout(msg_id)
+    end = len(msgbuf) - signature_len
+    try:
+        (crc,) = _CRC.unpack(msgbuf[end - 2:end])
+    except struct.error as emsg:
+        raise MAVError(f"Unable to unpack MAVLink CRC: {emsg}") from None
+    crcbuf = msgbuf[1:end - 2]
+    crcbuf.append(crc_extra)
+    crc2 = _crc(crcbuf)
+    if crc != crc2 and not _M.MAVLINK_IGNORE_CRC:
+        raise MAVError(f"invalid MAVLink CRC in msgID {msg_id} 0x{crc:04x} should be "
+                       f"0x{crc2:04x}")
+    sig_ok = False
+    signing = mav.signing
+    if signature_len:
+        signing.sig_count += 1
+    if signing.secret_key is not None:
+        accept = False
+        if signature_len:
+            sig_ok = mav.check_signature(msgbuf, src_system, src_component)
+            accept = sig_ok
+            if sig_ok:
+                signing.goodsig_count += 1
+            else:
+                signing.badsig_count += 1
+            if not accept and signing.allow_unsigned_callback is not None:
+                accept = signing.allow_unsigned_callback(mav, msg_id)
+                if accept:
+                    signing.unsigned_count += 1
+                else:
+                    signing.reject_count += 1
+        elif signing.allow_unsigned_callback is not None:
+            accept = signing.allow_unsigned_callback(mav, msg_id)
+            if accept:
+                signing.unsigned_count += 1
+            else:
+                signing.reject_count += 1
+        if not accept:
+            raise MAVError("Invalid signature")
+    mbuf = msgbuf[headerlen:end - 2]
+    if len(mbuf) < csize:
+        mbuf.extend(bytes(csize - len(mbuf)))
+    try:
+        t = unpacker.unpack(mbuf[:csize])
+    except struct.error as emsg:  # pragma: no cover - sizes are checked above
+        raise MAVError(f"Unable to unpack MAVLink payload type={cls}: {emsg}") from None
+    args: list[Any] = []
+    for offset, count, is_string in fields:
+        value = t[offset]
+        if count == 1 or is_string or isinstance(value, bytes) or no_arrays:
+            args.append(value.rstrip(b"\x00") if isinstance(value, bytes) else value)
+        else:
+            args.append(list(t[offset:offset + count]))
+    try:
+        m = cls(*args)
+    except Exception as emsg:
+        raise MAVError(f"Unable to instantiate MAVLink message of type {cls} : {emsg}") from None
+    m._signed = sig_ok
+    if sig_ok:
+        m._link_id = msgbuf[-13]
+    m._msgbuf = msgbuf
+    m._payload = msgbuf[6:end - 2]
+    m._crc = crc
+    m._header = _M.MAVLink_header(msg_id, incompat_flags, compat_flags, mlen, seq,
+                                  src_system, src_component)
+    return m
+
+
+# -- hot path: payload tuples, no message objects -------------------------------
+
+
+def wire_index(cls: type, field: str) -> int:
+    """Index of ``field``'s first value in the tuple ``cls.unpacker.unpack`` returns."""
+    index = 0
+    for name in cls.ordered_fieldnames:
+        if name == field:
+            return index
+        k = cls.fieldnames.index(name)
+        n = cls.array_lengths[cls.ordered_fieldnames.index(name)]
+        index += 1 if (n == 0 or cls.fieldtypes[k] == "char") else n
+    raise KeyError(f"{cls.msgname} has no field {field!r}")
+
+
+class FrameEncoder:
+    """Frames of one message type from a payload packed in wire order (``cls.unpacker``)."""
+
+    def __init__(self, cls: type) -> None:
+        self.cls = cls
+        self.msg_id: int = cls.id
+        self.crc_extra: int = cls.crc_extra
+        self.unpacker: struct.Struct = cls.unpacker
+
+    def frame(self, mav: _M.MAVLink, payload: bytes) -> bytes:
+        """The next frame of ``mav`` carrying ``payload``; advances ``mav.seq``."""
+        buf = build_frame(mav, self.msg_id, self.crc_extra, payload)[0]
+        mav.seq = (mav.seq + 1) & 0xFF
+        return buf
+
+
+#: (msg id, source system, source component, payload values in wire order)
+HotFrame = tuple[int, int, int, tuple[Any, ...]]
+
+
+class FrameDecoder:
+    """Decodes well-formed single-frame datagrams of a few message types to value tuples.
+
+    Returns None for anything it does not fully vouch for (other ids, bad
+    length or CRC, unexpected flags, unsigned frames where signing is on), so
+    that the caller hands the datagram to pymavlink's parser, which decides
+    and counts. Signed frames are verified with ``mav.check_signature``.
+    """
+
+    def __init__(self, classes: tuple[type, ...]) -> None:
+        self._info = {cls.id: (cls.crc_extra, cls.unpacker) for cls in classes}
+
+    def decode(self, mav: _M.MAVLink, data: bytes) -> HotFrame | bool | None:
+        """Value tuple, None (let pymavlink parse it), or False (rejected signature, counted)."""
+        n = len(data)
+        if n < 12 or data[0] != _MARKER_V2:
+            return None
+        info = self._info.get(data[7] | (data[8] << 8) | (data[9] << 16))
+        if info is None:
+            return None
+        mlen, flags = data[1], data[2]
+        signed = mav.signing.secret_key is not None
+        if flags != (_SIGNED if signed else 0):
+            return None
+        end = 10 + mlen
+        if n != end + 2 + (_SIG_LEN if flags else 0):
+            return None
+        crc_extra, unpacker = info
+        if _crc(data[1:end] + bytes((crc_extra,))) != data[end] | (data[end + 1] << 8):
+            return None
+        if signed and not mav.check_signature(bytearray(data), data[5], data[6]):
+            callback = mav.signing.allow_unsigned_callback
+            if callback is not None:  # as pymavlink does after a failed check
+                callback(mav, data[7] | (data[8] << 8) | (data[9] << 16))
+            return False
+        payload = data[10:end]
+        size = unpacker.size
+        if mlen < size:
+            payload += bytes(size - mlen)
+        elif mlen > size:
+            payload = payload[:size]
+        msg_id = data[7] | (data[8] << 8) | (data[9] << 16)
+        return msg_id, data[5], data[6], unpacker.unpack(payload)
