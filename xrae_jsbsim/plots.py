@@ -121,10 +121,10 @@ def plot_link_loss(result: Any, path: Path, agent: int = 1,
     a2.plot(result.time_s, result.airspeed_mps[k] - op.airspeed_mps, lw=1.4,
             label=f"agent {agent}")
     for ax in (a1, a2):
-        for t, label in marks:
+        for n, (t, label) in enumerate(marks):
             ax.axvline(t, color="tab:red", ls="--", lw=0.8)
-            ax.text(t, 0.97, f" {label}", transform=ax.get_xaxis_transform(), fontsize=7,
-                    va="top", color="tab:red")
+            ax.text(t, 0.97 - 0.06 * n, f" {label}", transform=ax.get_xaxis_transform(),
+                    fontsize=7, va="top", color="tab:red")
         ax.set_xlabel("time [s]")
         ax.grid(True, alpha=0.3)
     a1.set_ylabel("height deviation [m]")

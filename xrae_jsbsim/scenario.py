@@ -110,11 +110,12 @@ def _meta(
     le: float | None = None,
     choices: tuple[str, ...] | None = None,
     length: int | None = None,
+    empty_ok: bool = False,
     allow_inf: bool = False,
 ) -> dict[str, Any]:
     return {
         "doc": doc, "ge": ge, "gt": gt, "le": le, "choices": choices,
-        "length": length, "allow_inf": allow_inf,
+        "length": length, "empty_ok": empty_ok, "allow_inf": allow_inf,
     }
 
 
@@ -170,8 +171,10 @@ class ControllerSpec:
     kind: str = _f("distributed_integral", "lqr | distributed | distributed_integral",
                    choices=CONTROLLER_KINDS)
     Q_ii: tuple[float, ...] = _f((), "diagonal of Q~_ii over (u, w, q, theta); "
-                                 "empty = paper weights for the graph's d_max", length=4)
-    Q_ij: tuple[float, ...] = _f((), "diagonal of Q~_ij (i != j); empty = paper", length=4)
+                                 "empty = paper weights for the graph's d_max", length=4,
+                                 empty_ok=True)
+    Q_ij: tuple[float, ...] = _f((), "diagonal of Q~_ij (i != j); empty = paper", length=4,
+                                 empty_ok=True)
     R: tuple[float, ...] = _f((10.0, 10.0), "diagonal of R over (elevator, throttle)", length=2)
     a: float | None = _f(None, "a of M = aI - bA(G); omitted = b d_max (paper: 2)", ge=0.0)
     b: float = _f(1.0, "b of M = aI - bA(G)", ge=0.0)
@@ -239,7 +242,8 @@ class LinkCut:
 class LinkImpairment:
     """Loss, latency and jitter on neighbour links for the whole run."""
 
-    link: tuple[int, ...] = _f((), "the link [i, j]; empty = every neighbour link")
+    link: tuple[int, ...] = _f((), "the link [i, j]; empty = every neighbour link", length=2,
+                               empty_ok=True)
     loss_probability: float = _f(0.0, "frame loss probability [0..1]", ge=0.0, le=1.0)
     latency_s: float = _f(0.0, "fixed delay [s]", ge=0.0)
     jitter_s: float = _f(0.0, "extra uniform delay in [0, jitter_s] [s]", ge=0.0)
@@ -407,7 +411,7 @@ def _convert(tp: Any, value: Any, path: str, meta: Mapping[str, Any], ctx: _Ctx)
                 for k, v in enumerate(value)
             ]
             length = meta.get("length")
-            if length is not None and items and len(items) != length:
+            if length is not None and len(items) != length and (items or not meta.get("empty_ok")):
                 raise ctx.fail(path, f"expected {length} values, got {len(items)}")
             return tuple(items)
         if len(value) != len(args):
