@@ -211,10 +211,6 @@ def new_fdm(physics_hz: float = DEFAULT_PHYSICS_HZ, root: Path | None = None,
     return fdm
 
 
-def _wrap_pi(angle: float) -> float:
-    return math.atan2(math.sin(angle), math.cos(angle))
-
-
 class JSBSimAircraft:
     """One X-RAE1 in its own ``FGFDMExec``, with SI state and controls.
 
@@ -241,9 +237,10 @@ class JSBSimAircraft:
             return [pm.get_node(n) for n in names]
 
         self._ic = nodes(_IC_STATE)
-        self._state = nodes(_STATE_PROPS)
-        self._rates = nodes(_RATE_PROPS)
-        self._controls = nodes(_CONTROL_PROPS)
+        # Bound getters and setters: the hot paths call them without attribute lookups.
+        self._get_state = [n.get_double_value for n in nodes(_STATE_PROPS)]
+        self._get_rates = [n.get_double_value for n in nodes(_RATE_PROPS)]
+        self._set_controls = [n.set_double_value for n in nodes(_CONTROL_PROPS)]
         self._trims = nodes(_TRIM_PROPS)
         self._wind = nodes(_WIND_PROPS)
         self._wdot = pm.get_node("accelerations/wdot-ft_sec2")
@@ -254,8 +251,8 @@ class JSBSimAircraft:
                 f"{data.surface_limits_rad()} rad"
             )
         # Normalized command per unit control: 1/limit for the surfaces, 1 for throttle.
-        self._to_norm = np.array([1.0 / limits[0], 1.0 / limits[1], 1.0 / limits[2], 1.0])
-        self._written = np.full(st.N_CONTROLS, np.nan)
+        self._to_norm = [1.0 / limits[0], 1.0 / limits[1], 1.0 / limits[2], 1.0]
+        self._written = [math.nan] * st.N_CONTROLS
         self._wind_fps = np.zeros(3)
         self.radius_m = data.planet_radius_m
         #: run_ic() calls the last :meth:`settle_ic` needed.
@@ -280,18 +277,21 @@ class JSBSimAircraft:
 
     def read_state(self) -> np.ndarray:
         """The current full SI state (12,)."""
-        lat, lon, h_ft, u, v, w, p, q, r, phi, theta, psi = (
-            n.get_double_value() for n in self._state)
+        return np.array(self.read_state_list())
+
+    def read_state_list(self) -> list[float]:
+        """The current full SI state as a list of 12 floats (the plant's hot path)."""
+        lat, lon, h_ft, u, v, w, p, q, r, phi, theta, psi = [g() for g in self._get_state]
         h = h_ft * FT
         rad = self.radius_m + h
-        return np.array([
-            (lat - ORIGIN_LAT_RAD) * rad, (lon - ORIGIN_LON_RAD) * rad * math.cos(lat), h,
-            u * FT, v * FT, w * FT, p, q, r, phi, theta, _wrap_pi(psi),
-        ])
+        if psi > math.pi:  # JSBSim reports psi in [0, 2 pi)
+            psi -= 2.0 * math.pi
+        return [(lat - ORIGIN_LAT_RAD) * rad, (lon - ORIGIN_LON_RAD) * rad * math.cos(lat), h,
+                u * FT, v * FT, w * FT, p, q, r, phi, theta, psi]
 
     def read_rates(self) -> np.ndarray:
         """d(state)/dt (12,) as JSBSim last computed it, SI."""
-        return np.array([n.get_double_value() for n in self._rates]) * _RATE_SCALE
+        return np.array([g() for g in self._get_rates]) * _RATE_SCALE
 
     def settle_ic(self) -> None:
         """``run_ic()`` until the M_wdot term's input (``wdot``) stops changing.
@@ -329,7 +329,7 @@ class JSBSimAircraft:
             self.fdm.resume_integration()
 
     # -------------------------------------------------------- inputs
-    def write_controls(self, controls: np.ndarray, force: bool = False) -> None:
+    def write_controls(self, controls: np.ndarray | list[float], force: bool = False) -> None:
         """Command SI controls (4,) [rad, rad, rad, 1].
 
         Only the commands that changed since the last call are written, unless
@@ -340,12 +340,15 @@ class JSBSimAircraft:
         if force:
             for node in self._trims:
                 node.set_double_value(0.0)
-        norm = controls * self._to_norm
-        for i in range(st.N_CONTROLS):
-            value = float(norm[i])
-            if force or value != self._written[i]:
-                self._controls[i].set_double_value(value)
-                self._written[i] = value
+        values = controls.tolist() if isinstance(controls, np.ndarray) else controls
+        norm = [v * s for v, s in zip(values, self._to_norm, strict=True)]
+        written = self._written
+        if norm == written and not force:
+            return
+        for i, value in enumerate(norm):
+            if force or value != written[i]:
+                self._set_controls[i](value)
+        self._written = norm
 
     def write_wind(self, wind_ned_mps: np.ndarray) -> None:
         """Set the wind NED [m/s] (velocity of the air mass, positive down = sinking)."""
@@ -458,12 +461,14 @@ class JSBSimPlant:
             if given.shape != x0.shape:
                 raise XraeError(f"initial_states must have shape {x0.shape}, got {given.shape}")
             x0[:] = given
-        self._cmd = np.tile(operating_point.controls, (self.n_aircraft, 1)).astype(float)
-        self._u = np.clip(self._cmd, self._lo, self._hi)
+        self._lo_list, self._hi_list = self._lo.tolist(), self._hi.tolist()
+        cmd0 = np.tile(operating_point.controls, (self.n_aircraft, 1)).astype(float)
+        self._cmd_rows: list[list[float]] = cmd0.tolist()
+        self._u_rows: list[list[float]] = np.clip(cmd0, self._lo, self._hi).tolist()
         self._wind = np.zeros((self.n_aircraft, 3))
         self._aircraft = [JSBSimAircraft(self.data, self.physics_hz, integrators)
                           for _ in range(self.n_aircraft)]
-        for ac, x, u in zip(self._aircraft, x0, self._u, strict=True):
+        for ac, x, u in zip(self._aircraft, x0, self._u_rows, strict=True):
             ac.write_ic(x)
             ac.write_controls(u)
             ac.settle_ic()
@@ -483,7 +488,7 @@ class JSBSimPlant:
 
     def states(self) -> np.ndarray:
         """Copy of the full states (N, 12), SI."""
-        return np.array([ac.read_state() for ac in self._aircraft])
+        return np.array([ac.read_state_list() for ac in self._aircraft])
 
     def airspeeds_mps(self) -> np.ndarray:
         """True airspeed of each aircraft [m/s] (N,), from the state and the current wind."""
@@ -495,20 +500,28 @@ class JSBSimPlant:
     def set_controls(self, controls: np.ndarray) -> None:
         """Command (N, 4) controls; saturated at the limits and held until the next call."""
         c = np.asarray(controls, dtype=float)
-        if c.shape != self._cmd.shape:
-            raise XraeError(f"controls must have shape {self._cmd.shape}, got {c.shape}")
-        self._cmd[:] = np.nan_to_num(c, nan=0.0)
-        np.clip(self._cmd, self._lo, self._hi, out=self._u)
-        for ac, u in zip(self._aircraft, self._u, strict=True):
+        shape = (self.n_aircraft, st.N_CONTROLS)
+        if c.shape != shape:
+            raise XraeError(f"controls must have shape {shape}, got {c.shape}")
+        # On rows of 4 numbers plain Python beats numpy's per-call overhead
+        # (np.nan_to_num + np.clip cost ~20 us; this ~2 us per aircraft).
+        # NaN commands count as 0, as in the native plant.
+        lo, hi = self._lo_list, self._hi_list
+        rows = c.tolist()
+        applied = [[min(max(v if v == v else 0.0, a), b)
+                    for v, a, b in zip(row, lo, hi, strict=True)] for row in rows]
+        for ac, u in zip(self._aircraft, applied, strict=True):
             ac.write_controls(u)
+        self._cmd_rows, self._u_rows = rows, applied
 
     def applied_controls(self) -> np.ndarray:
         """Controls applied after saturation (N, 4)."""
-        return self._u.copy()
+        return np.array(self._u_rows)
 
     def saturated(self) -> np.ndarray:
         """Which commanded controls hit a limit (N, 4), boolean."""
-        return (self._cmd <= self._lo) | (self._cmd >= self._hi)
+        cmd = np.nan_to_num(np.array(self._cmd_rows), nan=0.0)
+        return (cmd <= self._lo) | (cmd >= self._hi)
 
     def step(self, n_steps: int = 1) -> None:
         """Advance ``n_steps`` JSBSim steps of 1 / physics_hz (``fdm.run()`` each)."""
