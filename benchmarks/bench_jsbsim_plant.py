@@ -6,10 +6,11 @@ every case sees the same machine load:
 - ``bare``: ``fdm.run()`` on one X-RAE1 ``FGFDMExec`` at trim, the physics
   steps of one tick;
 - ``step N``: ``JSBSimPlant.step()`` of N aircraft, controls held;
-- ``loop N``: what the MAVLink loop does at each control tick of
-  ``--control-hz``: new controls (``set_controls`` with a small elevator
-  sweep, so the commands really change), ``step()`` to the next tick,
-  ``states()``.
+- ``loop N``: the plant calls the MAVLink loop (``SimulationLoop.step``)
+  makes at each control tick of ``--control-hz``: ``states()``,
+  ``airspeeds_mps()``, ``set_controls()`` (a small elevator sweep, so the
+  commands really change), ``applied_controls()``, ``saturated()`` and
+  ``step()`` to the next tick.
 
 Prints microseconds per aircraft-step (the minimum and the median over the
 ticks) and the ratio to bare (target of issue 4: at most 1.5 for the loop).
@@ -60,16 +61,19 @@ def step_tick(op: OperatingPoint, n: int, per_tick: int) -> Callable[[int], None
 
 
 def loop_tick(op: OperatingPoint, n: int, per_tick: int) -> Callable[[int], None]:
-    """One control tick of set_controls + step + states."""
+    """One control tick of the plant calls SimulationLoop.step makes."""
     plant = JSBSimPlant(op, n, DEFAULT_PHYSICS_HZ)
     # The controller's output, computed outside the timing: a small elevator sweep.
     sweep = np.tile(op.controls, (SWEEP_TICKS, n, 1))
     sweep[:, :, 0] += 1e-3 * np.sin(0.1 * np.arange(SWEEP_TICKS))[:, None]
 
     def tick(k: int) -> None:
-        plant.set_controls(sweep[k % SWEEP_TICKS])
-        plant.step(per_tick)
         plant.states()
+        plant.airspeeds_mps()
+        plant.set_controls(sweep[k % SWEEP_TICKS])
+        plant.applied_controls()
+        plant.saturated()
+        plant.step(per_tick)
     return tick
 
 
@@ -99,7 +103,8 @@ def main() -> None:
     lo = {key: min(v) for key, v in samples.items()}
     med = {key: float(np.median(v)) for key, v in samples.items()}
     print(f"JSBSim X-RAE1 at {DEFAULT_PHYSICS_HZ:g} Hz physics, {args.ticks} control ticks of "
-          f"{per_tick} steps ({args.control_hz:g} Hz); loop = set_controls + step + states")
+          f"{per_tick} steps ({args.control_hz:g} Hz); loop = the plant calls of one "
+          "SimulationLoop tick")
     print(f"{'case':>10} {'min us/ac-step':>15} {'ratio':>7} "
           f"{'median us/ac-step':>18} {'ratio':>7}")
     for key in cases:

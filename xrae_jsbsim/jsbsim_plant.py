@@ -244,6 +244,7 @@ class JSBSimAircraft:
         self._trims = nodes(_TRIM_PROPS)
         self._wind = nodes(_WIND_PROPS)
         self._wdot = pm.get_node("accelerations/wdot-ft_sec2")
+        self._get_vt = pm.get_node("velocities/vt-fps").get_double_value
         limits = np.array([n.get_double_value() for n in nodes(_LIMIT_PROPS)])
         if not np.allclose(limits, data.surface_limits_rad(), rtol=1e-12, atol=0.0):
             raise JSBSimLoadError(
@@ -288,6 +289,10 @@ class JSBSimAircraft:
             psi -= 2.0 * math.pi
         return [(lat - ORIGIN_LAT_RAD) * rad, (lon - ORIGIN_LON_RAD) * rad * math.cos(lat), h,
                 u * FT, v * FT, w * FT, p, q, r, phi, theta, psi]
+
+    def read_airspeed(self) -> float:
+        """True airspeed [m/s] as JSBSim computed it in its last run."""
+        return self._get_vt() * FT
 
     def read_rates(self) -> np.ndarray:
         """d(state)/dt (12,) as JSBSim last computed it, SI."""
@@ -475,6 +480,10 @@ class JSBSimPlant:
             ac.refresh()
         self._runs = [ac.fdm.run for ac in self._aircraft]
         self._steps = 0
+        # Caches, valid until the next step, impulse or control change.
+        self._state_cache: np.ndarray | None = None
+        self._saturated: np.ndarray | None = None
+        self._wind_changed = False
 
     @property
     def time_s(self) -> float:
@@ -487,11 +496,19 @@ class JSBSimPlant:
         return tuple(ac.fdm for ac in self._aircraft)
 
     def states(self) -> np.ndarray:
-        """Copy of the full states (N, 12), SI."""
-        return np.array([ac.read_state_list() for ac in self._aircraft])
+        """Copy of the full states (N, 12), SI (read from JSBSim once per step)."""
+        if self._state_cache is None:
+            self._state_cache = np.array([ac.read_state_list() for ac in self._aircraft])
+        return self._state_cache.copy()
 
     def airspeeds_mps(self) -> np.ndarray:
-        """True airspeed of each aircraft [m/s] (N,), from the state and the current wind."""
+        """True airspeed of each aircraft [m/s] (N,), with the current wind.
+
+        JSBSim's own ``velocities/vt-fps`` unless the wind changed since the
+        last step; then from the state and the new wind, as the native plant.
+        """
+        if not self._wind_changed:
+            return np.array([ac.read_airspeed() for ac in self._aircraft])
         x = self.states()
         c_bn = ned_to_body(x[:, st.PHI], x[:, st.THETA], x[:, st.PSI])
         v_air = x[:, st.U:st.W + 1] - np.einsum("nij,nj->ni", c_bn, self._wind)
@@ -513,6 +530,7 @@ class JSBSimPlant:
         for ac, u in zip(self._aircraft, applied, strict=True):
             ac.write_controls(u)
         self._cmd_rows, self._u_rows = rows, applied
+        self._saturated = None
 
     def applied_controls(self) -> np.ndarray:
         """Controls applied after saturation (N, 4)."""
@@ -520,8 +538,12 @@ class JSBSimPlant:
 
     def saturated(self) -> np.ndarray:
         """Which commanded controls hit a limit (N, 4), boolean."""
-        cmd = np.nan_to_num(np.array(self._cmd_rows), nan=0.0)
-        return (cmd <= self._lo) | (cmd >= self._hi)
+        if self._saturated is None:
+            lo, hi = self._lo_list, self._hi_list
+            self._saturated = np.array([
+                [(v if v == v else 0.0) <= a or (v if v == v else 0.0) >= b
+                 for v, a, b in zip(row, lo, hi, strict=True)] for row in self._cmd_rows])
+        return self._saturated.copy()
 
     def step(self, n_steps: int = 1) -> None:
         """Advance ``n_steps`` JSBSim steps of 1 / physics_hz (``fdm.run()`` each)."""
@@ -534,6 +556,8 @@ class JSBSimPlant:
             if not run():
                 raise XraeError("JSBSim stopped the simulation (run() returned False)")
         self._steps += n
+        self._state_cache = None
+        self._wind_changed = False
 
     def apply_w_impulse(self, index: int, delta_w_mps: float) -> None:
         """Add ``delta_w_mps`` to aircraft ``index``'s body w at once (momentum kick).
@@ -549,6 +573,7 @@ class JSBSimPlant:
         ac.settle_ic()
         ac.restore_wind()
         ac.refresh()
+        self._state_cache = None
 
     def set_wind_ned(self, wind_ned_mps: np.ndarray) -> None:
         """Set the wind (N, 3) NED [m/s] at each aircraft; held until changed."""
@@ -558,5 +583,6 @@ class JSBSimPlant:
         for i, ac in enumerate(self._aircraft):
             if not np.array_equal(w[i], self._wind[i]):
                 ac.write_wind(w[i])
+                self._wind_changed = True
         self._wind[:] = w
 
