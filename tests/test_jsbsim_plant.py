@@ -231,3 +231,16 @@ def test_psi_is_wrapped_like_an_angle(jsbsim_trim: OperatingPoint) -> None:
     plant = JSBSimPlant(jsbsim_trim, 1, HZ, initial_states=x0)
     assert plant.states()[0, st.PSI] == pytest.approx(-0.3, abs=1e-12)  # not 2 pi - 0.3
     assert math.isclose(plant.airspeeds_mps()[0], 30.0, abs_tol=1e-9)
+
+
+def test_airspeed_follows_a_new_wind_before_the_next_step(jsbsim_trim: OperatingPoint) -> None:
+    plant = JSBSimPlant(jsbsim_trim, 1, HZ)
+    plant.step(3)
+    plant.set_wind_ned(np.array([[-4.0, 0.0, 0.0]]))  # 4 m/s tail wind
+    x = plant.states()[0]
+    v_air = x[st.U:st.W + 1] - ned_to_body(x[st.PHI], x[st.THETA], x[st.PSI]) @ [-4.0, 0.0, 0.0]
+    assert plant.airspeeds_mps()[0] == pytest.approx(np.linalg.norm(v_air), abs=1e-12)
+    assert plant.airspeeds_mps()[0] == pytest.approx(26.0, abs=0.05)  # [m/s]
+    states = plant.states()
+    states[0, st.U] = 0.0  # a copy: the plant is not changed
+    assert plant.states()[0, st.U] == pytest.approx(x[st.U], abs=0.0)
