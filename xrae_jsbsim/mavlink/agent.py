@@ -186,10 +186,10 @@ class AgentController:
         if src not in self._neighbours or name != SHARED_VECTOR_NAME or array_id != n:
             self.stats.bad_vectors += 1
             return
-        vec = np.array(data, dtype=float)
-        if not np.isfinite(vec).all():
+        if not all(map(math.isfinite, data)):
             self.stats.bad_vectors += 1
             return
+        vec = np.array(data, dtype=float)
         stamp = time_usec * 1e-6
         last = self._samples.get(src)
         if last is None or stamp >= last.stamp_s:

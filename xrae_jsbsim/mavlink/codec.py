@@ -53,7 +53,7 @@ _mcrf4xx: Callable[[bytes, int], int] | None = getattr(_M, "mcrf4xx", None)
 
 def _crc(data: bytes | bytearray) -> int:
     if _mcrf4xx is not None:
-        return _mcrf4xx(bytes(data), 0xFFFF)
+        return _mcrf4xx(data, 0xFFFF)
     return _M.x25crc(data).crc  # pragma: no cover - fastcrc is a pymavlink dependency
 
 
@@ -274,14 +274,15 @@ class FrameDecoder:
     """
 
     def __init__(self, classes: tuple[type, ...]) -> None:
-        self._info = {cls.id: (cls.crc_extra, cls.unpacker) for cls in classes}
+        self._info = {cls.id: (bytes((cls.crc_extra,)), cls.unpacker) for cls in classes}
 
     def decode(self, mav: _M.MAVLink, data: bytes) -> HotFrame | bool | None:
         """Value tuple, None (let pymavlink parse it), or False (rejected signature, counted)."""
         n = len(data)
         if n < 12 or data[0] != _MARKER_V2:
             return None
-        info = self._info.get(data[7] | (data[8] << 8) | (data[9] << 16))
+        msg_id = data[7] | (data[8] << 8) | (data[9] << 16)
+        info = self._info.get(msg_id)
         if info is None:
             return None
         mlen, flags = data[1], data[2]
@@ -292,12 +293,12 @@ class FrameDecoder:
         if n != end + 2 + (_SIG_LEN if flags else 0):
             return None
         crc_extra, unpacker = info
-        if _crc(data[1:end] + bytes((crc_extra,))) != data[end] | (data[end + 1] << 8):
+        if _crc(data[1:end] + crc_extra) != data[end] | (data[end + 1] << 8):
             return None
         if signed and not mav.check_signature(bytearray(data), data[5], data[6]):
             callback = mav.signing.allow_unsigned_callback
             if callback is not None:  # as pymavlink does after a failed check
-                callback(mav, data[7] | (data[8] << 8) | (data[9] << 16))
+                callback(mav, msg_id)
             return False
         payload = data[10:end]
         size = unpacker.size
@@ -305,5 +306,4 @@ class FrameDecoder:
             payload += bytes(size - mlen)
         elif mlen > size:
             payload = payload[:size]
-        msg_id = data[7] | (data[8] << 8) | (data[9] << 16)
         return msg_id, data[5], data[6], unpacker.unpack(payload)
