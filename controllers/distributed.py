@@ -530,7 +530,7 @@ class Certificate:
 
 
 def _rel(x: np.ndarray, ref: np.ndarray) -> float:
-    return float(np.linalg.norm(x - ref) / max(np.linalg.norm(ref), 1e-300))
+    return float(np.linalg.norm(x - ref)) / max(float(np.linalg.norm(ref)), 1e-300)
 
 
 def _structure_error(design: DistributedDesign) -> float:

@@ -83,6 +83,9 @@ class Graph:
     removed
         Links of the original graph that are currently down (used by
         :meth:`restore_links`); normally left empty.
+    _spectrum
+        Private: closed-form adjacency spectrum of the family the graph came
+        from, used only while no link is down.
     """
 
     def __init__(

@@ -4,9 +4,11 @@ from __future__ import annotations
 
 import json
 
+import numpy as np
 import pytest
 
 from controllers import certify, design_paper, design_paper_integral, paper_graph, spectral_abscissa
+from controllers.paper import A_PAPER
 from xrae_jsbsim.cli import main
 
 REQUIRED = {
@@ -59,6 +61,17 @@ def test_height_only_integral_and_other_graphs(capsys):
     grid = run_json(capsys, "--graph", "grid:3x3")
     assert (grid["a"], grid["n_min"]) == (4.0, 5)  # a defaults to b d_max
     assert grid["spectral_abscissa_link_1_2_lost"] < 0.0
+
+
+def test_design_on_the_native_linearization(capsys):
+    report = run_json(capsys, "--model", "native")
+    assert report["model"] == "native"
+    # the native plant is built to reproduce (3) within max(0.5 %, 0.002) per entry
+    np.testing.assert_allclose(report["A"], A_PAPER, rtol=5e-3, atol=2e-3)
+    paper = design_paper(paper_graph())
+    np.testing.assert_allclose(report["K"], paper.K, rtol=0.05, atol=1e-3)
+    assert report["spectral_abscissa"] == pytest.approx(spectral_abscissa(paper), abs=1e-2)
+    assert report["identity_relative_error"] < 1e-8
 
 
 def test_link_1_2_absent_gives_null(capsys):

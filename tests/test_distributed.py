@@ -89,6 +89,11 @@ def test_local_gains_rebuild_the_global_gain(paper):
             expected = local.neighbour if other in local.neighbours else 0.0 * local.neighbour
             if j != i:
                 np.testing.assert_allclose(rows[:, 4 * j : 4 * j + 4], expected, rtol=1e-14)
+    # LocalGains.control is the row block of -K~ x
+    x = np.random.default_rng(1).normal(size=(4, 4))
+    local = paper.local_gains(1)
+    u1 = local.control(x[0], [x[1], x[2]])  # neighbours of agent 1: agents 2 and 3
+    np.testing.assert_allclose(u1, -(kt @ x.ravel())[:2], rtol=1e-12)
 
 
 def test_paper_closed_loop_is_stable_with_and_without_link_1_2(paper):

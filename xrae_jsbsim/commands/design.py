@@ -4,7 +4,9 @@ Prints K, K12, each agent's local gains, the closed-loop spectral abscissa
 for the graph and for the graph with link 1-2 lost (M's diagonal kept at a),
 the identity error of PAPER-NOTES.md section 5 and the cost ratio to the
 centralized LQR. ``--json`` prints the same as one JSON object. The model is
-the paper's (3) with the weights of Section V (:mod:`controllers.paper`).
+the paper's (3) (:mod:`controllers.paper`) or, with ``--model native|jsbsim``,
+that plant's finite-difference linearization about trim at 30 m/s; the
+weights are those of Section V (:func:`controllers.paper_weights`).
 """
 
 from __future__ import annotations
@@ -20,18 +22,22 @@ from controllers import (
     DistributedDesign,
     IntegralSpec,
     certify,
-    design_paper,
-    design_paper_integral,
+    design_distributed,
+    design_integral,
+    paper_weights,
     parse_graph_spec,
     spectral_abscissa,
 )
 from controllers.graph import GRAPH_SPEC_FORMS
+from controllers.paper import A_PAPER, AIRSPEED_TRIM_MPS, B_PAPER, INPUTS, R_PAPER, STATES
 from xrae_jsbsim.errors import XraeError
 
-__all__ = ["DesignError", "design_report", "register", "run"]
+__all__ = ["MODELS", "DesignError", "design_report", "register", "run"]
 
 #: The link whose loss the paper studies (Fig. 7).
 LINK_1_2 = (1, 2)
+#: Where the agent model comes from: the paper's (3) or a plant's linearization.
+MODELS: tuple[str, ...] = ("paper", "native", "jsbsim")
 
 
 class DesignError(XraeError):
@@ -62,8 +68,36 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "--a", type=float, default=None, help="a of M = aI - bA(G) (default b d_max)"
     )
     parser.add_argument("--b", type=float, default=1.0, help="b of M = aI - bA(G) (default 1)")
+    parser.add_argument(
+        "--model",
+        choices=MODELS,
+        default="paper",
+        help="agent model: the paper's (3) or a plant linearized about trim (default: paper)",
+    )
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     parser.set_defaults(func=run)
+
+
+def agent_model(model: str) -> tuple[np.ndarray, np.ndarray, float]:
+    """(A, B, trim airspeed [m/s]) of the longitudinal model named ``model`` (see MODELS)."""
+    if model == "paper":
+        return A_PAPER.copy(), B_PAPER.copy(), AIRSPEED_TRIM_MPS
+    if model not in MODELS:
+        raise DesignError(f"unknown model {model!r}; valid: {', '.join(MODELS)}")
+    # imported here: only these models need a plant (JSBSim loads an aircraft)
+    from xrae_jsbsim.linearize import linearize
+    from xrae_jsbsim.plants import derivative_model
+    from xrae_jsbsim.trim import trim
+
+    plant = derivative_model(model)
+    op = trim(plant, AIRSPEED_TRIM_MPS)
+    lon = linearize(plant, op).longitudinal
+    if lon.states != STATES or lon.inputs != INPUTS:
+        raise DesignError(
+            f"the {model} linearization has states {lon.states} and inputs "
+            f"{lon.inputs}; the design needs {STATES} and {INPUTS}"
+        )
+    return np.asarray(lon.A, dtype=float), np.asarray(lon.B, dtype=float), op.airspeed_mps
 
 
 def _finite(value: float | None) -> float | None:
@@ -75,6 +109,7 @@ def design_report(
     integral_outputs: tuple[str, ...] | None = None,
     a: float | None = None,
     b: float = 1.0,
+    model: str = "paper",
 ) -> dict[str, object]:
     """Design on ``graph_spec`` and return the report as plain JSON-ready data.
 
@@ -83,14 +118,18 @@ def design_report(
     DesignError
         Any :class:`controllers.ControllersError`, as a one-line message.
     """
+    A, B, airspeed0_mps = agent_model(model)
     try:
         graph = parse_graph_spec(graph_spec)
+        q_ii, q_ij = paper_weights(graph.d_max)
         integral_part: dict[str, object] | None = None
         if integral_outputs is None:
-            design: DistributedDesign = design_paper(graph, a, b)
+            design: DistributedDesign = design_distributed(
+                A, B, q_ii, q_ij, R_PAPER, graph, a, b, states=STATES, inputs=INPUTS
+            )
         else:
-            spec = IntegralSpec(outputs=integral_outputs)
-            idesign = design_paper_integral(graph, spec, a, b)
+            spec = IntegralSpec(outputs=integral_outputs, airspeed0_mps=airspeed0_mps)
+            idesign = design_integral(A, B, q_ii, q_ij, graph, spec, a, b)
             design = idesign.distributed
             integral_part = {
                 "outputs": list(spec.outputs),
@@ -107,6 +146,9 @@ def design_report(
     except ControllersError as exc:
         raise DesignError(str(exc)) from exc
     return {
+        "model": model,
+        "A": A.tolist(),
+        "B": B.tolist(),
         "graph": {
             "name": graph.name,
             "agents": list(graph.agents),
@@ -154,7 +196,8 @@ def _text(report: dict[str, object]) -> str:
     assert isinstance(graph, dict)
     states = list(report["states"])  # type: ignore[call-overload]
     lines = [
-        f"graph {graph['name']}: {len(graph['agents'])} agents, {len(graph['edges'])} links, "
+        f"model {report['model']}; graph {graph['name']}: {len(graph['agents'])} agents, "
+        f"{len(graph['edges'])} links, "
         f"d_max {graph['d_max']}, N_min {report['n_min']}, a = {report['a']:g}, "
         f"b = {report['b']:g}",
         _matrix("K = R^-1 B^T P", report["K"], states),
@@ -175,6 +218,6 @@ def run(args: argparse.Namespace) -> int:
     outputs = None
     if args.integral:
         outputs = tuple(o.strip() for o in str(args.outputs).split(",") if o.strip())
-    report = design_report(args.graph, outputs, args.a, args.b)
+    report = design_report(args.graph, outputs, args.a, args.b, args.model)
     print(json.dumps(report, indent=2) if args.json else _text(report))
     return 0
