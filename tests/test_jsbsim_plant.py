@@ -236,9 +236,9 @@ def test_psi_is_wrapped_like_an_angle(jsbsim_trim: OperatingPoint) -> None:
 def test_airspeed_follows_a_new_wind_before_the_next_step(jsbsim_trim: OperatingPoint) -> None:
     plant = JSBSimPlant(jsbsim_trim, 1, HZ)
     plant.step(3)
-    plant.set_wind_ned(np.array([[-4.0, 0.0, 0.0]]))  # 4 m/s tail wind
+    plant.set_wind_ned(np.array([[4.0, 0.0, 0.0]]))  # air moving north: tail wind
     x = plant.states()[0]
-    v_air = x[st.U:st.W + 1] - ned_to_body(x[st.PHI], x[st.THETA], x[st.PSI]) @ [-4.0, 0.0, 0.0]
+    v_air = x[st.U:st.W + 1] - ned_to_body(x[st.PHI], x[st.THETA], x[st.PSI]) @ [4.0, 0.0, 0.0]
     assert plant.airspeeds_mps()[0] == pytest.approx(np.linalg.norm(v_air), abs=1e-12)
     assert plant.airspeeds_mps()[0] == pytest.approx(26.0, abs=0.05)  # [m/s]
     states = plant.states()
