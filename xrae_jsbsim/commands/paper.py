@@ -284,8 +284,9 @@ def run(args: argparse.Namespace) -> int:
         wall = time.perf_counter() - t0
         writer.json("manifest.json", manifest(
             [directory / n for n in PAPER_SCENARIOS.values()],
-            {"seed": 0}, extra={"plants": plants, "files": sorted([*writer.names,
-                                                                    "summary.json"])}))
+            {"seed": 0}, extra={
+                "plants": plants,
+                "files": sorted({*writer.names, "manifest.json", "summary.json"})}))
         writer.json("summary.json", {
             "all_claims_hold": ok,
             "claims": [c.as_dict() for c in claims],

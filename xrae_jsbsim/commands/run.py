@@ -100,7 +100,7 @@ def run(args: argparse.Namespace) -> int:
                  "disturbances.turbulence.seed": scenario.disturbances.turbulence.seed}
         writer.json("manifest.json", manifest([args.scenario], seeds, extra={
             "overrides": list(args.overrides), "plants": plants,
-            "files": sorted([*writer.names, "summary.json"])}))
+            "files": sorted({*writer.names, "manifest.json", "summary.json"})}))
         writer.json("summary.json", {"scenario": scenario.name, "source": str(args.scenario),
                                      "figures": figures, "runs": runs})
         writer.commit()

@@ -1,0 +1,135 @@
+"""Results: CSV layout and round trip, atomic writes, manifest hashes, the run command's folder."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from xrae_jsbsim import results as res
+from xrae_jsbsim.cli import main
+from xrae_jsbsim.results import (
+    ResultWriter,
+    manifest,
+    timeseries_columns,
+    timeseries_table,
+    write_json,
+)
+from xrae_jsbsim.runner import run_scenario
+from xrae_jsbsim.scenario import scenario_from_dict
+
+SCENARIOS = Path(__file__).resolve().parents[1] / "scenarios"
+
+
+@pytest.fixture(scope="module")
+def short_run():
+    s = scenario_from_dict({"name": "short", "duration_s": 2.0, "disturbances": {
+        "impulses": [{"agent": 1, "time_s": 0.5, "delta_w_mps": 0.5}]}})
+    return run_scenario(s, "linear")
+
+
+def test_header_names_agent_quantity_and_unit():
+    cols = timeseries_columns((1, 2))
+    assert cols[0] == "time_s" and len(cols) == 1 + 2 * 12
+    assert cols[1:4] == ["a1.height_m", "a1.airspeed_mps", "a1.u_mps"]
+    assert "a2.throttle_frac" in cols and "a2.height_ref_m" in cols
+    assert all("_" in c for c in cols)  # every column carries a unit
+
+
+def test_csv_round_trip(tmp_path, short_run):
+    with ResultWriter(tmp_path) as w:
+        w.csv("timeseries.csv", timeseries_columns(short_run.agent_ids),
+              timeseries_table(short_run))
+        w.commit()
+    path = tmp_path / "timeseries.csv"
+    header = path.read_text().splitlines()[0].split(",")
+    data = np.loadtxt(path, delimiter=",", skiprows=1)
+    assert data.shape == (short_run.time_s.size, len(header))
+    # 9 significant digits: heights of ~300 m to 1e-6 m.
+    np.testing.assert_allclose(data[:, header.index("a1.height_m")], short_run.height_m[0],
+                               rtol=0, atol=1e-6)
+    np.testing.assert_allclose(data[:, header.index("a3.elevator_rad")],
+                               short_run.controls[2, :, 0], rtol=1e-8, atol=1e-12)
+
+
+def test_failed_run_leaves_nothing(tmp_path):
+    out = tmp_path / "out"
+
+    def fail_midway():
+        with ResultWriter(out) as w:
+            w.json("summary.json", {"x": 1})
+            raise RuntimeError("simulation blew up")
+
+    with pytest.raises(RuntimeError):
+        fail_midway()
+    assert list(out.iterdir()) == []
+
+
+def test_summary_is_moved_last(tmp_path, monkeypatch):
+    moved = []
+    real = os.replace
+
+    def spy(src, dst):
+        moved.append(Path(dst).name)
+        real(src, dst)
+
+    monkeypatch.setattr(res.os, "replace", spy)
+    with ResultWriter(tmp_path) as w:
+        w.json("summary.json", {})
+        w.json("manifest.json", {})
+        w.json("a.json", {})
+        w.commit()
+    assert moved == ["a.json", "manifest.json", "summary.json"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["a.json", "manifest.json",
+                                                          "summary.json"]
+
+
+def test_json_writes_non_finite_as_null(tmp_path):
+    write_json(tmp_path / "x.json", {"a": float("nan"), "b": np.float64(2.5), "c": np.arange(2)})
+    assert json.loads((tmp_path / "x.json").read_text()) == {"a": None, "b": 2.5, "c": [0, 1]}
+
+
+def test_manifest_hashes_the_scenario_file(tmp_path):
+    path = SCENARIOS / "paper_fig7_link_loss.toml"
+    m = manifest([path], {"seed": 0}, ["xrae-jsbsim", "run", str(path)])
+    assert m["scenario_files"][0]["sha256"] == hashlib.sha256(path.read_bytes()).hexdigest()
+    assert m["versions"]["numpy"] == np.__version__
+    assert m["command_line"] == ["xrae-jsbsim", "run", str(path)]
+
+
+def test_run_command_writes_every_file(tmp_path, capsys):
+    out = tmp_path / "fig7"
+    code = main(["run", str(SCENARIOS / "paper_fig7_link_loss.toml"), "--plant", "linear",
+                 "--out", str(out), "--set", "duration_s=12.0", "--quiet"])
+    assert code == 0
+    assert capsys.readouterr().out == ""  # --quiet
+    names = sorted(p.name for p in out.iterdir())
+    assert names == ["linear.png", "link_loss_agent1_linear.png", "manifest.json",
+                     "summary.json", "timeseries.csv"]
+    summary = json.loads((out / "summary.json").read_text())
+    run = summary["runs"]["linear"]
+    assert run["formation"]["lost_links"] == [[1, 2]]
+    assert run["duration_s"] == 12.0
+    man = json.loads((out / "manifest.json").read_text())
+    assert man["overrides"] == ["duration_s=12.0"]
+    assert man["seeds"]["seed"] == 0
+    assert sorted(man["files"]) == names
+    assert (out / "linear.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_run_that_fails_leaves_no_summary(tmp_path, monkeypatch):
+    import xrae_jsbsim.commands.run as run_cmd
+
+    def boom(*args, **kwargs):
+        raise RuntimeError("plotting failed")
+
+    monkeypatch.setattr(run_cmd, "write_figures", boom)
+    out = tmp_path / "out"
+    with pytest.raises(RuntimeError):
+        main(["run", str(SCENARIOS / "paper_fig7_link_loss.toml"), "--plant", "linear",
+              "--out", str(out), "--set", "duration_s=10.0", "--quiet"])
+    assert list(out.iterdir()) == []
