@@ -244,3 +244,12 @@ def test_airspeed_follows_a_new_wind_before_the_next_step(jsbsim_trim: Operating
     states = plant.states()
     states[0, st.U] = 0.0  # a copy: the plant is not changed
     assert plant.states()[0, st.U] == pytest.approx(x[st.U], abs=0.0)
+
+
+def test_too_low_physics_rate_for_ab3_is_an_error(jsbsim_trim: OperatingPoint) -> None:
+    """AB3 is unstable for the roll mode (-13.8 1/s) at 25 Hz; the plant says so."""
+    with pytest.raises(XraeError, match="too low"):
+        JSBSimPlant(jsbsim_trim, 1, 25.0)
+    plant = JSBSimPlant(jsbsim_trim, 1, 25.0, integrators=jsbsim_plant.JSBSIM_DEFAULT_INTEGRATORS)
+    plant.step(25 * 20)
+    assert abs(plant.airspeeds_mps()[0] - 30.0) < 0.05  # [m/s] stays trimmed at 25 Hz

@@ -66,6 +66,7 @@ __all__ = [
     "DEFAULT_INTEGRATORS",
     "INTEGRATOR_CODES",
     "JSBSIM_DEFAULT_INTEGRATORS",
+    "MIN_PHYSICS_HZ_DEFAULT_INTEGRATORS",
     "ORIGIN_LAT_RAD",
     "ORIGIN_LON_RAD",
     "JSBSimAircraft",
@@ -92,7 +93,8 @@ JSBSIM_DEFAULT_INTEGRATORS: Mapping[str, str] = {
 }
 #: What the plant sets: third-order Adams-Bashforth for all four, the choice
 #: that follows the native RK4 most closely at 120 Hz (as closely as AB4, with
-#: a larger stability region: stable for physics rates down to about 25 Hz).
+#: a larger stability region: the X-RAE1 stays stable with AB3 from 30 Hz up,
+#: with AB4 only from 50 Hz up; the roll mode is -13.8 1/s).
 #: Measured by ``xrae-jsbsim crosscheck``; see docs/aircraft-jsbsim.md.
 DEFAULT_INTEGRATORS: Mapping[str, str] = {
     "rate/rotational": "ab3",
@@ -100,6 +102,9 @@ DEFAULT_INTEGRATORS: Mapping[str, str] = {
     "position/rotational": "ab3",
     "position/translational": "ab3",
 }
+
+#: Lowest physics rate at which :data:`DEFAULT_INTEGRATORS` keep the X-RAE1 stable [Hz].
+MIN_PHYSICS_HZ_DEFAULT_INTEGRATORS = 30.0
 
 # Zero-time-step runs that refresh the derivatives and the multistep history
 # (JSBSim keeps five past derivatives) after the state is set.
@@ -197,6 +202,13 @@ def new_fdm(physics_hz: float = DEFAULT_PHYSICS_HZ, root: Path | None = None,
         raise JSBSimLoadError(
             f"the JSBSim model {base / AIRCRAFT_NAME} lacks the properties "
             f"{', '.join(missing)}; the JSBSim plant needs them (see xrae_jsbsim/jsbsim_plant.py)"
+        )
+    if integrators is None and physics_hz < MIN_PHYSICS_HZ_DEFAULT_INTEGRATORS:
+        raise XraeError(
+            f"physics_hz {physics_hz:g} is too low for the JSBSim plant's AB3 integrators "
+            f"(unstable below {MIN_PHYSICS_HZ_DEFAULT_INTEGRATORS:g} Hz for the X-RAE1's "
+            "roll mode); use a higher physics rate or JSBSim's own "
+            "integrators=JSBSIM_DEFAULT_INTEGRATORS"
         )
     fdm.set_dt(1.0 / float(physics_hz))
     chosen = dict(DEFAULT_INTEGRATORS if integrators is None else integrators)
