@@ -135,3 +135,42 @@ def test_endpoint_parse_never_raises(datagrams):
         assert isinstance(msgs, list)
     s = ep.parse_stats
     assert s.bytes_in == sum(len(d) for d in datagrams)
+
+
+def test_hostile_frames_to_an_agent_never_escape():
+    """Spoofed ODOMETRY (old, NaN), bad neighbour vectors and garbage, straight to agent 1."""
+    op = paper_operating_point()
+    plant = LinearPlant(op, 4, 100.0, elevator_limits_rad=LIMITS_RAD)
+    loop = SimulationLoop(plant, paper_laws(op, LIMITS_RAD), 50.0)
+    rng = random.Random(3)
+    spoof_vehicle = Endpoint(1, 1)
+    spoof_neighbour = Endpoint(2, AGENT_COMPID)
+    sent = 0
+    while loop.time_s < 4.0 - 1e-9:
+        t = loop.time_s
+        for _ in range(5):
+            r = rng.random()
+            if r < 0.3:
+                stamp = max(0, round((t - rng.uniform(0.0, 2.0)) * 1e6))  # older than now
+                vals = [rng.choice([math.nan, 1.0, 1e30]) for _ in range(13)]
+                frame = spoof_vehicle.encode(M.MAVLink_odometry_message(
+                    stamp, 1, 12, *vals[:3], vals[3:7], *vals[7:13], [0.0] * 21, [0.0] * 21,
+                    0, 0, 0), t)
+            elif r < 0.6:
+                n = rng.choice([4, 7, 9])
+                data = [rng.choice([math.nan, math.inf, 0.5]) for _ in range(n)] + [0.0] * (58 - n)
+                frame = spoof_neighbour.encode(M.MAVLink_debug_float_array_message(
+                    round(t * 1e6), rng.choice([b"XRAE_X", b"OTHER"]), n, data), t)
+            else:
+                frame = bytes(rng.randrange(256) for _ in range(rng.randrange(1, 120)))
+            loop.agents[0].receive(frame)  # must not raise
+            sent += 1
+        loop.step()
+    a = loop.counters()["agents"]["1"]
+    assert sent == 1000
+    assert a["handler_errors"] == 0
+    assert a["law_errors"] == 0  # bad measurements are filtered before the law sees them
+    assert a["bad_measurements"] + a["old_measurements"] > 100
+    assert a["bad_vectors"] > 100
+    assert loop.counters()["vehicles"]["1"]["commands_accepted"] == 200  # every tick commanded
+    assert np.isfinite(loop.records().controls).all()

@@ -73,6 +73,8 @@ class AgentStats:
     commands_sent: int = 0
     no_measurement: int = 0
     bad_measurements: int = 0
+    old_measurements: int = 0
+    law_errors: int = 0
     neighbour_vectors: int = 0
     bad_vectors: int = 0
     reference_changes: int = 0
@@ -114,6 +116,7 @@ class AgentController:
         self._odometry: tuple[float, ...] | None = None
         self._airspeed_mps = math.nan
         self._fresh = False
+        self._last_stamp_us = -1
         self._shared_head = struct.Struct(f"<QH10s{self._n}f")
         self._name_raw = SHARED_VECTOR_NAME.encode("ascii")
 
@@ -170,6 +173,9 @@ class AgentController:
         if not all(map(math.isfinite, values[1:])):
             self.stats.bad_measurements += 1
             return
+        if values[0] <= self._last_stamp_us:  # not newer than the state last used
+            self.stats.old_measurements += 1
+            return
         self._odometry = values
         self._fresh = True
 
@@ -225,13 +231,18 @@ class AgentController:
         self._fresh = False
         t_us, _x, _y, z, q0, q1, q2, q3, vx, vy, vz, p, q, r = od
         t_us = int(t_us)
+        self._last_stamp_us = t_us
         t_s = t_us * 1e-6
         phi, theta, _ = quaternion_to_euler((q0, q1, q2, q3))
         own = OwnMeasurement(
             u_mps=vx, w_mps=vz, q_rps=q, theta_rad=theta, height_m=-z,
             airspeed_mps=self._airspeed_mps, v_mps=vy, p_rps=p, r_rps=r, phi_rad=phi,
         )
-        cmd = self.law.update(t_s, own, self._samples)
+        try:
+            cmd = self.law.update(t_s, own, self._samples)
+        except LawError:  # e.g. a measurement the law refuses: no command this tick
+            self.stats.law_errors += 1
+            return None
         self.last_command = cmd
         roll, pitch, yaw, thr = self.channels.to_channels(
             cmd.elevator_rad, cmd.aileron_rad, cmd.rudder_rad, cmd.throttle
