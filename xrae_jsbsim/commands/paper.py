@@ -111,6 +111,15 @@ def paper_runs(directory: Path, plants: Sequence[str], overrides: Sequence[str] 
     return runs
 
 
+def _seeds(scenarios: Sequence[Scenario]) -> dict[str, int]:
+    out: dict[str, int] = {}
+    for s in scenarios:
+        out[f"{s.name}.seed"] = s.seed
+        out[f"{s.name}.comms.seed"] = s.comms.seed
+        out[f"{s.name}.disturbances.turbulence.seed"] = s.disturbances.turbulence.seed
+    return out
+
+
 def _task(item: tuple[str, Scenario, str]) -> RunResult:
     return run_scenario(item[1], item[2])
 
@@ -284,7 +293,7 @@ def run(args: argparse.Namespace) -> int:
         wall = time.perf_counter() - t0
         writer.json("manifest.json", manifest(
             [directory / n for n in PAPER_SCENARIOS.values()],
-            {"seed": 0}, extra={
+            _seeds([s for _, s, _ in items]), extra={
                 "plants": plants,
                 "files": sorted({*writer.names, "manifest.json", "summary.json"})}))
         writer.json("summary.json", {
