@@ -25,7 +25,7 @@ import hashlib
 import struct
 import types
 from collections.abc import Callable
-from typing import Any
+from typing import Any, Literal
 
 from pymavlink.dialects.v20 import common as mavlink2
 
@@ -53,12 +53,12 @@ _mcrf4xx: Callable[[bytes, int], int] | None = getattr(_M, "mcrf4xx", None)
 
 def _crc(data: bytes | bytearray) -> int:
     if _mcrf4xx is not None:
-        return _mcrf4xx(data, 0xFFFF)
+        return _mcrf4xx(bytes(data) if isinstance(data, bytearray) else data, 0xFFFF)
     return _M.x25crc(data).crc  # pragma: no cover - fastcrc is a pymavlink dependency
 
 
 def build_frame(
-    mav: _M.MAVLink, msg_id: int, crc_extra: int, payload: bytes
+    mav: mavlink2.MAVLink, msg_id: int, crc_extra: int, payload: bytes
 ) -> tuple[bytes, bytes, int, int]:
     """One MAVLink 2 frame of ``payload`` as pymavlink's ``_pack`` builds it.
 
@@ -84,12 +84,12 @@ def build_frame(
 
 
 def fast_pack(
-    self: _M.MAVLink_message, mav: _M.MAVLink, crc_extra: int, payload: bytes,
+    self: mavlink2.MAVLink_message, mav: mavlink2.MAVLink, crc_extra: int, payload: bytes,
     force_mavlink1: bool = False,
 ) -> bytes:
     """Drop-in for ``MAVLink_message._pack`` (MAVLink 2 path); MAVLink 1 falls back."""
     if force_mavlink1:
-        return _M.MAVLink_message._pack(self, mav, crc_extra, payload, force_mavlink1)
+        return mavlink2.MAVLink_message._pack(self, mav, crc_extra, payload, force_mavlink1)
     msg_id = self._header.msgId
     buf, payload, flags, crc = build_frame(mav, msg_id, crc_extra, payload)
     plen = len(payload)
@@ -101,9 +101,9 @@ def fast_pack(
     return buf
 
 
-def speed_up(msg: _M.MAVLink_message) -> _M.MAVLink_message:
+def speed_up(msg: mavlink2.MAVLink_message) -> mavlink2.MAVLink_message:
     """Make ``msg.pack`` use :func:`fast_pack` (for a message object reused every tick)."""
-    msg._pack = types.MethodType(fast_pack, msg)  # type: ignore[method-assign]
+    msg._pack = types.MethodType(fast_pack, msg)
     return msg
 
 
@@ -132,7 +132,7 @@ def _layout(msg_id: int) -> _Layout:
     return lay
 
 
-def decode(mav: _M.MAVLink, msgbuf: bytearray) -> _M.MAVLink_message:
+def decode(mav: mavlink2.MAVLink, msgbuf: bytearray) -> mavlink2.MAVLink_message:
     """Same as ``mav.decode(msgbuf)`` of pymavlink, faster; raises the same MAVError."""
     MAVError = _M.MAVError
     if msgbuf[0] != _MARKER_V1:
@@ -232,7 +232,7 @@ def decode(mav: _M.MAVLink, msgbuf: bytearray) -> _M.MAVLink_message:
 # -- hot path: payload tuples, no message objects -------------------------------
 
 
-def wire_index(cls: type, field: str) -> int:
+def wire_index(cls: type[mavlink2.MAVLink_message], field: str) -> int:
     """Index of ``field``'s first value in the tuple ``cls.unpacker.unpack`` returns."""
     index = 0
     for name in cls.ordered_fieldnames:
@@ -247,13 +247,13 @@ def wire_index(cls: type, field: str) -> int:
 class FrameEncoder:
     """Frames of one message type from a payload packed in wire order (``cls.unpacker``)."""
 
-    def __init__(self, cls: type) -> None:
+    def __init__(self, cls: type[mavlink2.MAVLink_message]) -> None:
         self.cls = cls
         self.msg_id: int = cls.id
         self.crc_extra: int = cls.crc_extra
         self.unpacker: struct.Struct = cls.unpacker
 
-    def frame(self, mav: _M.MAVLink, payload: bytes) -> bytes:
+    def frame(self, mav: mavlink2.MAVLink, payload: bytes) -> bytes:
         """The next frame of ``mav`` carrying ``payload``; advances ``mav.seq``."""
         buf = build_frame(mav, self.msg_id, self.crc_extra, payload)[0]
         mav.seq = (mav.seq + 1) & 0xFF
@@ -273,10 +273,10 @@ class FrameDecoder:
     and counts. Signed frames are verified with ``mav.check_signature``.
     """
 
-    def __init__(self, classes: tuple[type, ...]) -> None:
+    def __init__(self, classes: tuple[type[mavlink2.MAVLink_message], ...]) -> None:
         self._info = {cls.id: (bytes((cls.crc_extra,)), cls.unpacker) for cls in classes}
 
-    def decode(self, mav: _M.MAVLink, data: bytes) -> HotFrame | bool | None:
+    def decode(self, mav: mavlink2.MAVLink, data: bytes) -> HotFrame | Literal[False] | None:
         """Value tuple, None (let pymavlink parse it), or False (rejected signature, counted)."""
         n = len(data)
         if n < 12 or data[0] != _MARKER_V2:

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import Literal
 
 from pymavlink.dialects.v20 import common as mavlink2
 
@@ -232,7 +233,7 @@ class Endpoint:
             mav.advance_signing_clock(t_s)
         return encoder.frame(mav, payload)
 
-    def parse_hot(self, data: bytes) -> HotFrame | bool | None:
+    def parse_hot(self, data: bytes) -> HotFrame | Literal[False] | None:
         """Decode a hot message to (id, src system, src component, values) without objects.
 
         Returns False for a frame rejected for its signature (counted), None when

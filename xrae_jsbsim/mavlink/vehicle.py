@@ -392,7 +392,7 @@ class Vehicle:
         self.stats.param_requests += 1
         params = self._params
         if msg._type == "PARAM_REQUEST_LIST":
-            wanted = range(len(params))
+            wanted = list(range(len(params)))
         else:  # READ by index or name; SET is refused by echoing the current value
             name = msg.param_id  # pymavlink decodes char[16] as str
             index = getattr(msg, "param_index", -1)  # PARAM_SET has none
