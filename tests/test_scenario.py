@@ -249,3 +249,27 @@ def test_fuzz_mutated_valid_scenario_raises_only_scenario_errors(edits):
         except (IndexError, ValueError, TypeError, KeyError, AttributeError):
             continue
     _check_outcome(data)
+
+
+def _key_paths(cls, prefix=""):
+    import dataclasses
+    import typing
+
+    hints = typing.get_type_hints(cls)
+    for f in dataclasses.fields(cls):
+        if f.name in ("source", "raw", "variants", "variant"):
+            continue
+        tp = hints[f.name]
+        args = typing.get_args(tp)
+        if dataclasses.is_dataclass(tp):
+            yield from _key_paths(tp, f"{prefix}{f.name}.")
+        elif args and args[-1] is Ellipsis and dataclasses.is_dataclass(args[0]):
+            yield from _key_paths(args[0], f"{prefix}{f.name}[].")
+        else:
+            yield prefix + f.name
+
+
+def test_docs_list_every_key():
+    text = (Path(__file__).resolve().parents[1] / "docs" / "scenarios.md").read_text()
+    missing = [k for k in _key_paths(Scenario) if f"| `{k}` |" not in text]
+    assert missing == []
