@@ -134,9 +134,10 @@ def test_link_loss_matches_continuous_closed_loop_of_controllers():
         want = (scipy.linalg.expm(acl * rec.t_s[k]) @ x0).reshape(4, 4)
         got = rec.states[k][:, cols] - trim
         worst = max(worst, float(np.abs(got - want)[:, 1].max()))
-    # Sampling at 200 Hz with a one-tick neighbour delay and ZOH: O(dt) = 0.5 %
-    # of the 2 m/s kick per step; 0.1 m/s bounds it (5 % of the peak).
-    assert worst < 0.1
+    # Sampling at 200 Hz with a one-tick neighbour delay and ZOH differs from the
+    # continuous loop by O(dt): measured 0.013 m/s (0.6 % of the 2 m/s kick);
+    # 0.03 m/s (1.5 %) bounds it with margin.
+    assert worst < 0.03
 
 
 def test_failsafe_holds_trim_and_resumes():
