@@ -7,7 +7,11 @@ For rings and grids of N = 4, 100 and 10,000 agents, prints (best of
   identity check and the gains K, K12 (depends on d_max, not on N);
 - ``K~``: building the sparse formation gain I (x) K - M (x) K12 (O(N));
 - ``abscissa``: the closed-loop spectral abscissa from the graph spectrum (O(N));
-- ``central``: the centralized LQR (ARE on N n states) where feasible (N <= 100).
+- ``central``: the centralized LQR (ARE on N n states, with its PBH checks) where
+  feasible (N <= 100).
+
+Graph construction (networkx) is not timed. The machine's load matters: run
+it alone for figures to quote.
 
 Run: ``python benchmarks/bench_design.py [--repeat 3] [--integral]``.
 """
@@ -70,6 +74,8 @@ def main() -> None:
 
     def make(g: Graph) -> DistributedDesign:
         return design_paper_integral(g).distributed if args.integral else design_paper(g)
+
+    make(ring(4))  # warm-up: first calls pay for imports and caches
 
     print(
         f"{'graph':>14} {'N':>6} {'d_max':>5} {'design':>9} {'K~':>9} {'abscissa':>9} "

@@ -124,6 +124,10 @@ class Graph:
         self._nx = nx.Graph()
         self._nx.add_nodes_from(ids)
         self._nx.add_edges_from(self._edges)
+        self._degrees = np.zeros(len(ids), dtype=int)
+        for i, j in self._edges:
+            self._degrees[self._index[i]] += 1
+            self._degrees[self._index[j]] += 1
 
     # ------------------------------------------------------------------ structure
     @property
@@ -162,12 +166,12 @@ class Graph:
 
     def degrees(self) -> np.ndarray:
         """Degree of each agent, in agent order (int)."""
-        return np.array([self._nx.degree(a) for a in self._agents], dtype=int)
+        return self._degrees.copy()
 
     @property
     def d_max(self) -> int:
         """Maximum vertex degree d_max(G)."""
-        return int(self.degrees().max())
+        return int(self._degrees.max())
 
     @property
     def is_connected(self) -> bool:

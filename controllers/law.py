@@ -42,8 +42,9 @@ on nonlinear plants; without it aileron and rudder stay at trim.
 from __future__ import annotations
 
 import enum
+import math
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 
 import numpy as np
 
@@ -452,13 +453,20 @@ class AgentLaw:
         Raises
         ------
         LawError
-            ``t_s`` earlier than the previous call, or a neighbour vector of the wrong size.
+            ``t_s`` earlier than the previous call, a non-finite measurement,
+            or a neighbour vector of the wrong size.
         """
         t_s = float(t_s)
         if self._t_last is not None and t_s < self._t_last:
             raise LawError(
                 f"time went back from {self._t_last} s to {t_s} s: "
                 "pass a monotonic clock to update()"
+            )
+        bad = [f.name for f in fields(own) if not math.isfinite(getattr(own, f.name))]
+        if bad or not math.isfinite(t_s):
+            raise LawError(
+                f"non-finite input to agent {self.agent_id}'s law ({', '.join(bad) or 't_s'}): "
+                "check the state estimate before calling update()"
             )
         dt = 0.0 if self._t_last is None else t_s - self._t_last
         total, used, held, dropped = self._neighbour_sum(t_s, neighbours)

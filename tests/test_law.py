@@ -157,7 +157,7 @@ def test_saturation_flags_and_unsaturated_values(paper):
     assert LIMITS.throttle_min <= cmd.throttle <= LIMITS.throttle_max
 
 
-def _simulate(design, spec, refs, t_end_s, dt_s=0.01, w_kick=2.0):
+def _simulate(design, spec, refs, t_end_s, dt_s=0.02, w_kick=2.0):
     """Four linear agents (3) with height, each run by its AgentLaw: (heights, airspeeds)."""
     plant = augment(A_PAPER, B_PAPER, IntegralSpec(outputs=("height",)))  # rows u, w, q, theta, h
     a5, b5 = plant.A[:5, :5], plant.B[:5]
@@ -187,17 +187,19 @@ def test_agents_reach_their_height_steps_with_integral_action():
     design = design_paper_integral(paper_graph(), spec)
     steps = {1: 5.0, 2: -3.0, 3: 2.0, 4: 0.0}
     refs = {a: {"height_m": TRIM.height0_m + s} for a, s in steps.items()}
-    heights, airspeeds = _simulate(design, spec, refs, t_end_s=60.0)
-    np.testing.assert_allclose(heights - TRIM.height0_m, list(steps.values()), atol=1e-3)  # [m]
-    np.testing.assert_allclose(airspeeds, V0, atol=1e-3)  # back to 30 m/s
+    heights, airspeeds = _simulate(design, spec, refs, t_end_s=40.0)
+    # zero steady-state error: measured residue 1e-9 after 40 s (abscissa -0.47 1/s)
+    np.testing.assert_allclose(heights - TRIM.height0_m, list(steps.values()), atol=1e-6)  # [m]
+    np.testing.assert_allclose(airspeeds, V0, atol=1e-6)  # back to 30 m/s
 
 
 def test_height_only_integral_law_tracks_height():
     spec = IntegralSpec(outputs=("height",))
     design = design_paper_integral(paper_graph(), spec)
     refs = {a: {"height_m": TRIM.height0_m + 2.0} for a in range(1, 5)}
-    heights, _ = _simulate(design, spec, refs, t_end_s=90.0)
-    np.testing.assert_allclose(heights - TRIM.height0_m, 2.0, atol=1e-3)  # [m]
+    heights, _ = _simulate(design, spec, refs, t_end_s=70.0)
+    # measured residue 1e-9 after 70 s (abscissa -0.18 1/s); airspeed is not integrated here
+    np.testing.assert_allclose(heights - TRIM.height0_m, 2.0, atol=1e-6)  # [m]
 
 
 def test_integrators_stop_winding_up_when_throttle_is_pinned():
@@ -261,6 +263,11 @@ def test_law_input_errors(paper):
         law.update(0.5, measurement(np.zeros(4)), {})
     with pytest.raises(LawError, match=r"shape \(3,\), expected \(4,\)"):
         law.update(1.1, measurement(np.zeros(4)), {2: NeighbourSample(1.1, np.zeros(3))})
+    bad = measurement(np.array([0.0, np.nan, 0.0, 0.0]))  # airspeed is computed from w too
+    with pytest.raises(
+        LawError, match=r"non-finite input to agent 1's law \(w_mps, airspeed_mps\)"
+    ):
+        law.update(1.2, bad, {})
     with pytest.raises(LawError, match="no height integrator"):
         law.set_reference(height_m=120.0)
     with pytest.raises(LawError, match="not agent 2"):
