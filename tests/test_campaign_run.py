@@ -197,6 +197,17 @@ def test_search_resumes_from_its_recorded_steps(tmp_path: Path, client: Any) -> 
     assert sum(task.calls.values()) == first  # replayed from results.csv
     assert [r.answer for r in again.lines] == [r.answer for r in out.lines]
     assert (tmp_path / "out" / "search.csv").read_text().count("\n") == 3
+    from xrae_jsbsim.campaign_report import monotonicity_violations, write_report
+
+    assert monotonicity_violations(c, again.rows) == []
+    report = write_report(c, tmp_path / "out").read_text()
+    assert "every line switches once from pass to fail" in report
+    assert "height error outside 0.1 m until" in (tmp_path / "out" / "search.csv").read_text()
+    # Results of another base scenario are not mixed in: the directory is refused.
+    base.write_text('name = "b"\nduration_s = 20.0\n')
+    with pytest.raises(CampaignError, match=r"made with a different scenario; .* choose "
+                                            r"another --out"):
+        run_campaign(c, tmp_path / "out", client, task=task)
 
 
 # ------------------------------------------------------------------ real worker processes

@@ -18,6 +18,7 @@ answer per ``summarize_by`` group (worst case over the rest) and the figures.
 from __future__ import annotations
 
 import csv
+import itertools
 import math
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from pathlib import Path
@@ -27,7 +28,8 @@ from xrae_jsbsim.campaign import Campaign, CampaignError, Figure
 from xrae_jsbsim.campaign_run import RESULTS_FILE, SEARCH_FILE
 from xrae_jsbsim.campaign_store import parse_cell
 
-__all__ = ["criterion_text", "read_table", "summarize", "write_report"]
+__all__ = ["criterion_text", "monotonicity_violations", "read_table", "summarize",
+           "write_report"]
 
 Row = dict[str, Any]
 
@@ -231,6 +233,32 @@ def summarize(campaign: Campaign, rows: Sequence[Row], lines: Sequence[Row]) -> 
     return out
 
 
+def monotonicity_violations(campaign: Campaign, rows: Sequence[Row]) -> list[str]:
+    """Lines whose evaluated runs do not switch from pass to fail once along the variable.
+
+    The bisection assumes they do; a listed line means its answer is one
+    boundary of several, not necessarily the smallest or largest.
+    """
+    assert campaign.search is not None
+    s = campaign.search
+    names = [a.name for a in campaign.axes]
+    lines: dict[tuple[Any, ...], list[tuple[float, bool]]] = {}
+    for r in rows:
+        value = r.get(s.variable)
+        if isinstance(value, int | float):
+            key = tuple(r.get(n) for n in names)
+            lines.setdefault(key, []).append((float(value), r.get("recovered") is True))
+    bad = []
+    for key, points in lines.items():
+        flags = [ok for _, ok in sorted(points)]
+        if s.find == "smallest_passing":
+            flags = flags[::-1]
+        # Expected: True...True False...False along the oriented variable.
+        if any(not a and b for a, b in itertools.pairwise(flags)):
+            bad.append(", ".join(f"{n}={v}" for n, v in zip(names, key, strict=True)))
+    return bad
+
+
 def _md_table(rows: Sequence[Mapping[str, Any]], limit: int = 80) -> str:
     if not rows:
         return "(no rows)\n"
@@ -283,6 +311,11 @@ def write_report(campaign: Campaign, out_dir: Path) -> Path:
     text.append("## Answer\n")
     text.append(_md_table(summarize(campaign, rows, lines)))
     if campaign.search is not None:
+        bad = monotonicity_violations(campaign, rows)
+        text.append(f"\nMonotonicity check over all {len(rows)} evaluated runs: "
+                    + ("every line switches once from pass to fail.\n" if not bad else
+                       f"{len(bad)} line(s) switch more than once ({'; '.join(bad[:5])}): "
+                       "their answer is one boundary of several.\n"))
         text.append("\n## Every line\n")
         text.append(_md_table([{k: v for k, v in r.items() if k != "variant_id"}
                                for r in lines]))

@@ -284,6 +284,26 @@ def _sha256(path: Path) -> str:
     return hashlib.sha256(path.read_bytes()).hexdigest()
 
 
+def code_sha256() -> str:
+    """Hash of the code and data a run depends on: both packages' modules and aircraft/.
+
+    The report and the CLI are left out: redrawing figures does not change a result.
+    """
+    pkg = Path(__file__).resolve().parent
+    roots = [pkg, pkg.parent / "controllers", pkg.parent / "aircraft"]
+    digest = hashlib.sha256()
+    for root in roots:
+        if not root.is_dir():
+            continue
+        for path in sorted(root.rglob("*")):
+            if (not path.is_file() or "__pycache__" in path.parts or "commands" in path.parts
+                    or path.name == "campaign_report.py" or path.suffix in (".pyc", ".png")):
+                continue
+            digest.update(str(path.relative_to(root.parent)).encode())
+            digest.update(path.read_bytes())
+    return digest.hexdigest()
+
+
 def _fingerprint(campaign: Campaign, task: Task) -> dict[str, Any]:
     """What must not change for the rows of a results directory to stay valid."""
     crit = campaign.criterion
@@ -297,18 +317,32 @@ def _fingerprint(campaign: Campaign, task: Task) -> dict[str, Any]:
 
 
 def _check_manifest(out_dir: Path, campaign: Campaign, task: Task) -> None:
+    """Refuse a directory made for another scenario or criterion; record this run.
+
+    A change of the code (:func:`code_sha256`) is not refused, only recorded:
+    every code version a directory's rows came from is listed in the
+    manifest (``code_sha256``) and a note goes to stderr.
+    """
     path = out_dir / MANIFEST_FILE
     finger = _fingerprint(campaign, task)
+    code = code_sha256()
+    old: dict[str, Any] = {}
     if path.exists():
         try:
             old = json.loads(path.read_text())
         except (OSError, ValueError):
             old = {}
+        codes = list(old.get("code_sha256", []))
+        if codes and code not in codes:
+            print(f"note: {out_dir}: the code changed since its first rows were made; they "
+                  "are kept (use another --out to run everything with this code)",
+                  file=sys.stderr)
         changed = [k for k, v in finger.items() if old.get("fingerprint", {}).get(k) != v]
         if old and changed:
+            names = ", ".join(c.removesuffix("_sha256") for c in changed)
             raise CampaignError(
-                f"{out_dir}: results were made with a different {', '.join(changed)}; "
-                "their rows would not match this campaign: choose another --out")
+                f"{out_dir}: its results were made with a different {names}; they would "
+                "not match this run: choose another --out (or remove the directory)")
     versions = {}
     for mod in ("numpy", "dask", "distributed", "jsbsim"):
         with contextlib.suppress(Exception):
@@ -319,6 +353,7 @@ def _check_manifest(out_dir: Path, campaign: Campaign, task: Task) -> None:
         "campaign_sha256": campaign.text_sha256,
         "scenario": str(campaign.scenario_path),
         "fingerprint": finger,
+        "code_sha256": list(dict.fromkeys([*old.get("code_sha256", []), code])),
         "python": platform.python_version(),
         "versions": versions,
         "command": sys.argv,
@@ -328,17 +363,29 @@ def _check_manifest(out_dir: Path, campaign: Campaign, task: Task) -> None:
     os.replace(tmp, path)
 
 
-def _write_lines(path: Path, campaign: Campaign, lines: Sequence[LineResult]) -> None:
+def _fail_reason(campaign: Campaign, store: ResultStore, line: LineResult) -> str:
+    """Why the run at the fail end of ``line`` did not recover (the binding criterion)."""
+    assert campaign.search is not None
+    if line.high_fail is None:
+        return ""
+    vid = campaign.variant({**line.params, campaign.search.variable: line.high_fail}).id
+    row = store.rows.get(vid, {})
+    return str(row.get("error") or row.get("reason") or "")
+
+
+def _write_lines(path: Path, campaign: Campaign, lines: Sequence[LineResult],
+                 store: ResultStore) -> None:
     """Write the search result per line to ``path`` atomically."""
     names = [a.name for a in campaign.axes]
-    cols = ["line", *names, "status", "answer", "pass_end", "fail_end", "width", "evaluations"]
+    cols = ["line", *names, "status", "answer", "pass_end", "fail_end", "width", "evaluations",
+            "fail_reason"]
     tmp = path.with_suffix(".tmp")
     with tmp.open("w", newline="", encoding="utf-8") as f:
         writer = csv.writer(f, lineterminator="\n")
         writer.writerow(cols)
         for i, r in enumerate(lines):
             values = [i, *(r.params[n] for n in names), r.status, r.answer, r.low_pass,
-                      r.high_fail, r.width, r.evaluations]
+                      r.high_fail, r.width, r.evaluations, _fail_reason(campaign, store, r)]
             writer.writerow(["" if v is None else (repr(v) if isinstance(v, float) else v)
                              for v in values])
         f.flush()
@@ -404,7 +451,7 @@ def run_campaign(
 
             lines = bisect_lines(campaign.points(), s.variable, s.low, s.high, s.tolerance,
                                  s.find, evaluate)
-            _write_lines(out_dir / SEARCH_FILE, campaign, lines)
+            _write_lines(out_dir / SEARCH_FILE, campaign, lines, store)
             rows = [store.rows[i] for i in dict.fromkeys(order)]
     finally:
         bar.close()
