@@ -157,6 +157,14 @@ _ALL_PROPS = (_IC_STATE + _STATE_PROPS + _RATE_PROPS + _CONTROL_PROPS + _WIND_PR
               + tuple(_INTEGRATOR_PREFIX + k for k in JSBSIM_DEFAULT_INTEGRATORS))
 
 
+def _node(pm: jsbsim.FGPropertyManager, name: str) -> jsbsim.FGPropertyNode:
+    """The property node ``name`` (new_fdm has checked that it exists)."""
+    node = pm.get_node(name)
+    if node is None:
+        raise JSBSimLoadError(f"JSBSim property {name!r} does not exist")
+    return node
+
+
 def new_fdm(physics_hz: float = DEFAULT_PHYSICS_HZ, root: Path | None = None,
             integrators: Mapping[str, str] | None = None) -> jsbsim.FGFDMExec:
     """Build a silent ``FGFDMExec`` with the X-RAE1 loaded and its properties checked.
@@ -219,7 +227,7 @@ def new_fdm(physics_hz: float = DEFAULT_PHYSICS_HZ, root: Path | None = None,
         if value not in INTEGRATOR_CODES:
             raise XraeError(f"unknown integrator {value!r} for {key}; use one of "
                             f"{', '.join(INTEGRATOR_CODES)}")
-        pm.get_node(_INTEGRATOR_PREFIX + key).set_double_value(float(INTEGRATOR_CODES[value]))
+        _node(pm, _INTEGRATOR_PREFIX + key).set_double_value(float(INTEGRATOR_CODES[value]))
     return fdm
 
 
@@ -246,7 +254,7 @@ class JSBSimAircraft:
         pm = self.fdm.get_property_manager()
 
         def nodes(names: tuple[str, ...]) -> list[jsbsim.FGPropertyNode]:
-            return [pm.get_node(n) for n in names]
+            return [_node(pm, n) for n in names]
 
         self._ic = nodes(_IC_STATE)
         # Bound getters and setters: the hot paths call them without attribute lookups.
@@ -255,8 +263,8 @@ class JSBSimAircraft:
         self._set_controls = [n.set_double_value for n in nodes(_CONTROL_PROPS)]
         self._trims = nodes(_TRIM_PROPS)
         self._wind = nodes(_WIND_PROPS)
-        self._wdot = pm.get_node("accelerations/wdot-ft_sec2")
-        self._get_vt = pm.get_node("velocities/vt-fps").get_double_value
+        self._wdot = _node(pm, "accelerations/wdot-ft_sec2")
+        self._get_vt = _node(pm, "velocities/vt-fps").get_double_value
         limits = np.array([n.get_double_value() for n in nodes(_LIMIT_PROPS)])
         if not np.allclose(limits, data.surface_limits_rad(), rtol=1e-12, atol=0.0):
             raise JSBSimLoadError(
