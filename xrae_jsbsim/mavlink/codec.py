@@ -64,10 +64,8 @@ def build_frame(
 
     Returns (frame, truncated payload, incompat flags, crc). Does not advance ``mav.seq``.
     """
+    payload = payload.rstrip(b"\x00") or payload[:1]  # MAVLink 2 truncation, >= 1 byte
     plen = len(payload)
-    while plen > 1 and payload[plen - 1] == 0:  # MAVLink 2 payload truncation
-        plen -= 1
-    payload = payload[:plen]
     signing = mav.signing
     flags = _SIGNED if signing.sign_outgoing else 0
     header = _HEADER_V2.pack(_MARKER_V2, plen, flags, 0, mav.seq, mav.srcSystem,
@@ -252,10 +250,18 @@ class FrameEncoder:
         self.msg_id: int = cls.id
         self.crc_extra: int = cls.crc_extra
         self.unpacker: struct.Struct = cls.unpacker
+        self._crc_extra = bytes((cls.crc_extra,))
+        self._id_lo, self._id_hi = cls.id & 0xFFFF, cls.id >> 16
 
     def frame(self, mav: mavlink2.MAVLink, payload: bytes) -> bytes:
         """The next frame of ``mav`` carrying ``payload``; advances ``mav.seq``."""
-        buf = build_frame(mav, self.msg_id, self.crc_extra, payload)[0]
+        if mav.signing.sign_outgoing:
+            buf = build_frame(mav, self.msg_id, self.crc_extra, payload)[0]
+        else:  # build_frame's unsigned branch, inlined for the control loop
+            payload = payload.rstrip(b"\x00") or payload[:1]
+            body = _HEADER_V2.pack(_MARKER_V2, len(payload), 0, 0, mav.seq, mav.srcSystem,
+                                   mav.srcComponent, self._id_lo, self._id_hi) + payload
+            buf = body + _CRC.pack(_crc(body[1:] + self._crc_extra))
         mav.seq = (mav.seq + 1) & 0xFF
         return buf
 

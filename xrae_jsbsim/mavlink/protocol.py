@@ -166,17 +166,17 @@ class ChannelMap:
         self, elevator_rad: float, aileron_rad: float, rudder_rad: float, throttle: float
     ) -> tuple[float, float, float, float]:
         """Surfaces to normalized (roll, pitch, yaw, throttle), clipped to the channel ranges."""
-        lo, hi = self.elevator_rad
-        pitch = -elevator_rad / (hi if elevator_rad > 0.0 else -lo)
-        lo, hi = self.aileron_rad
-        roll = aileron_rad / (hi if aileron_rad > 0.0 else -lo)
-        lo, hi = self.rudder_rad
-        yaw = -rudder_rad / (hi if rudder_rad > 0.0 else -lo)
+        e_lo, e_hi = self.elevator_rad
+        pitch = -elevator_rad / e_hi if elevator_rad > 0.0 else elevator_rad / e_lo
+        a_lo, a_hi = self.aileron_rad
+        roll = aileron_rad / a_hi if aileron_rad > 0.0 else -aileron_rad / a_lo
+        r_lo, r_hi = self.rudder_rad
+        yaw = -rudder_rad / r_hi if rudder_rad > 0.0 else rudder_rad / r_lo
         return (
-            min(1.0, max(-1.0, roll)),
-            min(1.0, max(-1.0, pitch)),
-            min(1.0, max(-1.0, yaw)),
-            min(1.0, max(0.0, throttle)),
+            -1.0 if roll < -1.0 else (1.0 if roll > 1.0 else roll),
+            -1.0 if pitch < -1.0 else (1.0 if pitch > 1.0 else pitch),
+            -1.0 if yaw < -1.0 else (1.0 if yaw > 1.0 else yaw),
+            0.0 if throttle < 0.0 else (1.0 if throttle > 1.0 else throttle),
         )
 
 
