@@ -23,8 +23,9 @@ native plant in docs/aircraft-jsbsim.md):
   longer changes (PAPER-NOTES.md section 2).
 - **Controls.** elevator [rad] -> ``fcs/elevator-cmd-norm`` = elevator /
   ``elevator-max-rad`` (likewise aileron, rudder); throttle ->
-  ``fcs/throttle-cmd-norm``. The FCS clips normalized commands at +/-1 (the
-  surface limits), so the derivative model is unsaturated up to the limits.
+  ``fcs/throttle-cmd-norm``. The plant saturates the commands at the
+  limits itself (and reports it, as the native plant); the derivative model
+  widens the FCS's clip bounds so that it sees the controls unsaturated.
 - **Wind.** ``atmosphere/wind-north-fps``, ``-east-fps``, ``-down-fps``: the
   velocity of the air mass in NED, positive down = sinking air, as the
   native plant.
@@ -34,6 +35,10 @@ native plant in docs/aircraft-jsbsim.md):
   else), restores the wind that ``run_ic()`` resets, and refreshes the
   derivatives and the multistep integrator history with a few
   zero-time-step runs (integration suspended).
+
+- **Integration.** ``fdm.run()`` at ``physics_hz`` with JSBSim's
+  third-order Adams-Bashforth for all four ``simulation/integrator/*``
+  (:data:`DEFAULT_INTEGRATORS`).
 
 Every property this module touches is checked at start-up (a misspelled
 name written through ``fdm[...]`` would silently create a new property) and
