@@ -2,9 +2,11 @@
 
 docs/mavlink.md is the interface contract. Modules, one concept each:
 :mod:`.protocol` (ids, units, channel mapping, counting endpoint),
+:mod:`.codec` (pymavlink's packer and decoder without the per-frame overhead),
 :mod:`.signing`, :mod:`.failsafe`, :mod:`.vehicle`, :mod:`.agent`,
 :mod:`.network`, :mod:`.ground` (in-process and UDP ground stations),
-:mod:`.loop` (the simulation loop, MAVLink and direct paths).
+:mod:`.loop` (the simulation loop, MAVLink and direct paths),
+:mod:`.formation` (per-agent laws from a design and an operating point).
 """
 
 from xrae_jsbsim.mavlink.agent import AgentController, AgentStats
