@@ -45,9 +45,9 @@ def build(plant_name: str, op: OperatingPoint, path: str, signing: bool,
                           signing_key=key, gcs_telemetry=gcs_telemetry)
 
 
-def fly(loop: SimulationLoop, duration_s: float) -> float:
-    """Run the scenario; return the wall time [s] of the loop alone."""
-    start = time.perf_counter()
+def fly(loop: SimulationLoop, duration_s: float) -> tuple[float, float]:
+    """Run the scenario; return (wall time, process CPU time) [s] of the loop alone."""
+    start, cpu = time.perf_counter(), time.process_time()
     for k in range(round(duration_s * CONTROL_HZ)):
         if k == round(CONTROL_HZ):
             for i, dw in enumerate(IMPULSES_MPS):
@@ -55,7 +55,7 @@ def fly(loop: SimulationLoop, duration_s: float) -> float:
         if k == round(2 * CONTROL_HZ):
             loop.set_reference(2, height_m=110.0)
         loop.step()
-    return time.perf_counter() - start
+    return time.perf_counter() - start, time.process_time() - cpu
 
 
 def main() -> None:
@@ -71,11 +71,14 @@ def main() -> None:
     op = (trim(derivative_model("native"), 30.0, 100.0) if args.plant == "native"
           else paper_operating_point())
     best = {"direct": float("inf"), "mavlink": float("inf")}
+    best_cpu = dict(best)
     frames = 0
     for _ in range(args.repeat):
         for path in ("direct", "mavlink"):  # side by side, alternating
             loop = build(args.plant, op, path, args.signing, args.gcs_telemetry)
-            best[path] = min(best[path], fly(loop, args.duration))
+            wall, cpu = fly(loop, args.duration)
+            best[path] = min(best[path], wall)
+            best_cpu[path] = min(best_cpu[path], cpu)
             if path == "mavlink":
                 frames = sum(c["sent"] for c in loop.network.counters().values())
     ratio = best["mavlink"] / best["direct"]
@@ -83,9 +86,12 @@ def main() -> None:
           f"{PHYSICS_HZ:g} Hz, control {CONTROL_HZ:g} Hz, signing {args.signing}, "
           f"gcs telemetry {args.gcs_telemetry}")
     for path, wall in best.items():
-        print(f"  {path:8s} {wall:7.3f} s wall   {args.duration / wall:7.1f} x real time")
+        print(f"  {path:8s} {wall:7.3f} s wall  {best_cpu[path]:7.3f} s cpu  "
+              f"{args.duration / wall:7.1f} x real time")
     print(f"  frames through the network: {frames} ({frames / best['mavlink']:.0f} per s)")
-    print(f"  ratio mavlink / direct: {ratio:.2f}  (target <= 1.3)")
+    print(f"  ratio mavlink / direct: {ratio:.2f} wall, "
+          f"{best_cpu['mavlink'] / best_cpu['direct']:.2f} cpu  (target <= 1.3; cpu time is "
+          "the fairer figure on a loaded machine)")
     if args.profile:
         loop = build(args.plant, op, "mavlink", args.signing, args.gcs_telemetry)
         prof = cProfile.Profile()
