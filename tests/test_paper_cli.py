@@ -30,7 +30,7 @@ def test_paper_on_linear_and_native_every_claim_holds(tmp_path, capsys):
     claims = {(c["claim"], c["plant"]): c for c in summary["claims"]}
     assert claims[("ii", "native")]["values"]["max_abs_final_height_error_m"] < 0.01
     assert claims[("iii", "native")]["values"]["height_nrms_without_integral"] <= 0.10
-    assert claims[("iv", "linear")]["values"]["frames_cut"] == 2466
+    assert claims[("iv", "linear")]["values"]["frames_cut"] == 1666
     for name in ("fig3_height_linear.png", "fig4_airspeed_linear.png",
                  "fig5_height_native.png", "fig6_airspeed_native.png",
                  "fig7_link_loss_native.png", "nonlinear_vs_linear_with_integral.png"):
@@ -46,7 +46,7 @@ def test_a_failing_claim_exits_1(tmp_path, capsys):
     for name in ("paper_fig3_4_linear.toml", "paper_fig5_6_nonlinear.toml"):
         path = folder / name
         # Stop 2 s after the height demands: integral action cannot have converged.
-        path.write_text(path.read_text().replace("duration_s = 40.0", "duration_s = 12.0"))
+        path.write_text(path.read_text().replace("duration_s = 30.0", "duration_s = 12.0"))
     code = main(["paper", "--out", str(tmp_path / "out"), "--plants", "linear",
                  "--scenarios", str(folder), "--jobs", "1"])
     assert code == 1

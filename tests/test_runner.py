@@ -173,8 +173,8 @@ def test_claim_iv_link_loss_stable_and_agent_1_recovers(paper_runs, plant):
     # M's eigenvalues {0.382, ..., 3.618} with a = 2: abscissa -0.4730 1/s (1e-3).
     assert f["spectral_abscissa_after_faults"] == pytest.approx(-0.4730, abs=1e-3)
     assert f["lost_links"] == [[1, 2]]
-    # Ticks 9.2 s .. 40 s: 1233 per direction, exactly.
-    assert f["links"]["neighbour"]["dropped_cut"] == 2 * 1233
+    # Ticks 9.2 s .. 30 s: 833 per direction, exactly.
+    assert f["links"]["neighbour"]["dropped_cut"] == 2 * 833
     assert abs(a1["final_height_error_m"]) < 0.01
     assert abs(a1["final_airspeed_error_mps"]) <= 0.05
     assert 0.1 < a1["peak_height_deviation_m"] < 0.5  # measured 0.23 m
