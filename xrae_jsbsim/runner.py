@@ -535,7 +535,7 @@ def summarize(result: RunResult, controller: Controller) -> dict[str, Any]:
     v, vref = result.airspeed_mps, result.airspeed_ref_mps
     d_el = result.controls[:, :, st.ELEVATOR] - op.elevator_rad
     d_thr = result.controls[:, :, st.THROTTLE] - op.throttle
-    sat = result.saturated[:, :, [st.ELEVATOR, st.THROTTLE]].any(axis=2)
+    sat: np.ndarray = np.asarray(result.saturated[:, :, [st.ELEVATOR, st.THROTTLE]].any(axis=2))
     agents: dict[str, Any] = {}
     for k, a in enumerate(result.agent_ids):
         steps = [r for r in s.references if r.agent == a and r.height_step_m is not None]
@@ -571,8 +571,9 @@ def summarize(result: RunResult, controller: Controller) -> dict[str, Any]:
             "saturation_time_s": float(np.sum(sat[k]) * dt),
         }
     lost = sorted({tuple(sorted(c.link)) for c in s.comms.cuts})
-    before = controller.abscissa_fn([])
-    after = controller.abscissa_fn([(int(i), int(j)) for i, j in lost]) if lost else before
+    sa_before = controller.abscissa_fn([])
+    sa_after = (controller.abscissa_fn([(int(i), int(j)) for i, j in lost]) if lost
+                else sa_before)
     window = t >= t[-1] - SETTLED_WINDOW_S
     rate = np.abs(np.gradient(h[:, window], t[window], axis=1)) if window.sum() > 1 else (
         np.zeros((1, 1)))
@@ -580,11 +581,11 @@ def summarize(result: RunResult, controller: Controller) -> dict[str, Any]:
     final_dev = h[:, -1] - op.height_m
     formation = {
         "n_agents": len(result.agent_ids),
-        "spectral_abscissa": before,
-        "spectral_abscissa_before_faults": before,
-        "spectral_abscissa_after_faults": after,
+        "spectral_abscissa": sa_before,
+        "spectral_abscissa_before_faults": sa_before,
+        "spectral_abscissa_after_faults": sa_after,
         "lost_links": [list(e) for e in lost],
-        "stable": bool(before < 0.0 and after < 0.0),
+        "stable": bool(sa_before < 0.0 and sa_after < 0.0),
         "cost": _none_if_nan(_measured_cost(result, controller, dt)),
         "final_height_spread_m": float(final_dev.max() - final_dev.min()),
         "max_abs_final_height_error_m": float(np.max(np.abs(h[:, -1] - href[:, -1]))),

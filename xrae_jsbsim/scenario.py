@@ -579,8 +579,8 @@ def _check(s: Scenario, ctx: _Ctx) -> None:
             raise ctx.fail(path, f"{t:g} s is after the end of the run (duration_s = "
                            f"{s.duration_s:g})")
 
-    for k, o in enumerate(f.offsets):
-        agent_ok(f"formation.offsets[{k}].agent", o.agent)
+    for k, off in enumerate(f.offsets):
+        agent_ok(f"formation.offsets[{k}].agent", off.agent)
     for k, imp in enumerate(s.disturbances.impulses):
         agent_ok(f"disturbances.impulses[{k}].agent", imp.agent)
         time_ok(f"disturbances.impulses[{k}].time_s", imp.time_s)
@@ -596,15 +596,15 @@ def _check(s: Scenario, ctx: _Ctx) -> None:
         if r.airspeed_step_mps is not None and "airspeed" not in s.controller.tracked_outputs:
             raise ctx.fail(f"references[{k}].airspeed_step_mps",
                            "airspeed is not in controller.tracked_outputs")
-    for k, c in enumerate(s.comms.cuts):
+    for k, cut in enumerate(s.comms.cuts):
         path = f"comms.cuts[{k}]"
-        if not graph.has_link(*c.link):
-            raise ctx.fail(f"{path}.link", f"{list(c.link)} is not a link of the graph "
+        if not graph.has_link(*cut.link):
+            raise ctx.fail(f"{path}.link", f"{list(cut.link)} is not a link of the graph "
                            f"(links: {[list(e) for e in graph.edges][:8]}...)")
-        if not c.restore_s > c.at_s:
-            raise ctx.fail(f"{path}.restore_s", f"restore time {c.restore_s:g} s must be after "
-                           f"the cut at {c.at_s:g} s")
-        time_ok(f"{path}.at_s", c.at_s)
+        if not cut.restore_s > cut.at_s:
+            raise ctx.fail(f"{path}.restore_s", f"restore time {cut.restore_s:g} s must be after "
+                           f"the cut at {cut.at_s:g} s")
+        time_ok(f"{path}.at_s", cut.at_s)
     for k, imp_ in enumerate(s.comms.impairments):
         if imp_.link:
             if len(imp_.link) != 2:
@@ -619,17 +619,17 @@ def _check(s: Scenario, ctx: _Ctx) -> None:
                            f"{o!r} cannot be tracked ({_suggest(o, ('height', 'airspeed'))})")
     if s.controller.kind == "distributed_integral" and (not outs or len(set(outs)) != len(outs)):
         raise ctx.fail("controller.tracked_outputs", "list distinct outputs: height, airspeed")
-    c = s.controller
-    if c.a is not None and c.a < c.b * graph.d_max:
-        raise ctx.fail("controller.a", f"a = {c.a:g} < b d_max = {c.b * graph.d_max:g}: "
+    ctl = s.controller
+    if ctl.a is not None and ctl.a < ctl.b * graph.d_max:
+        raise ctx.fail("controller.a", f"a = {ctl.a:g} < b d_max = {ctl.b * graph.d_max:g}: "
                        f"M = aI - bA(G) needs a - b d_max >= 0 (did you mean "
-                       f"{c.b * graph.d_max:g}?)")
-    if c.neighbour_policy == "hold_then_drop" and c.hold_s < c.stale_after_s:
-        raise ctx.fail("controller.hold_s", f"must be >= stale_after_s = {c.stale_after_s:g}")
+                       f"{ctl.b * graph.d_max:g}?)")
+    if ctl.neighbour_policy == "hold_then_drop" and ctl.hold_s < ctl.stale_after_s:
+        raise ctx.fail("controller.hold_s", f"must be >= stale_after_s = {ctl.stale_after_s:g}")
     for name in ("Q_ii", "Q_ij"):
-        if getattr(c, name) and not getattr(c, "Q_ij" if name == "Q_ii" else "Q_ii"):
+        if getattr(ctl, name) and not getattr(ctl, "Q_ij" if name == "Q_ii" else "Q_ii"):
             raise ctx.fail(f"controller.{name}", "give both Q_ii and Q_ij, or neither")
-    if any(v <= 0 for v in c.R):
+    if any(v <= 0 for v in ctl.R):
         raise ctx.fail("controller.R", "R must be positive definite (every entry > 0)")
     if s.transport.kind == "udp" and s.n_agents > 250:
         raise ctx.fail("transport.kind", "udp supports at most 250 vehicles (system ids)")

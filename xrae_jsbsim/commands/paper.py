@@ -103,7 +103,7 @@ class Claim:
 def paper_runs(directory: Path, plants: Sequence[str], overrides: Sequence[str] = ()
                ) -> list[tuple[str, Scenario, str]]:
     """(role, scenario variant, plant) of every run ``paper`` makes, restricted to ``plants``."""
-    runs = []
+    runs: list[tuple[str, Scenario, str]] = []
     for role, name in PAPER_SCENARIOS.items():
         scenario = load_scenario(directory / name, overrides)
         for variant in expand_variants(scenario):
