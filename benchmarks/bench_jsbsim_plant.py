@@ -29,8 +29,8 @@ from collections.abc import Callable
 import numpy as np
 
 from xrae_jsbsim.jsbsim_plant import JSBSimAircraft, JSBSimModel, JSBSimPlant
-from xrae_jsbsim.native_plant import DEFAULT_PHYSICS_HZ
 from xrae_jsbsim.operating_point import OperatingPoint
+from xrae_jsbsim.plant import DEFAULT_PHYSICS_HZ
 from xrae_jsbsim.trim import trim
 
 #: Length of the precomputed control sweep [ticks].

@@ -45,9 +45,9 @@ from xrae_jsbsim.linearize import (
     linearize,
 )
 from xrae_jsbsim.native_model import NativeModel
-from xrae_jsbsim.native_plant import DEFAULT_PHYSICS_HZ, NativePlant
+from xrae_jsbsim.native_plant import NativePlant
 from xrae_jsbsim.operating_point import OperatingPoint
-from xrae_jsbsim.plant import Plant
+from xrae_jsbsim.plant import DEFAULT_PHYSICS_HZ, Plant
 from xrae_jsbsim.trim import DEFAULT_AIRSPEED_MPS, DEFAULT_HEIGHT_M, trim
 
 __all__ = [

@@ -64,8 +64,9 @@ from xrae_jsbsim.aircraft_data import (
 )
 from xrae_jsbsim.errors import JSBSimLoadError, XraeError
 from xrae_jsbsim.frames import ned_to_body
-from xrae_jsbsim.native_plant import DEFAULT_PHYSICS_HZ, control_limits
 from xrae_jsbsim.operating_point import OperatingPoint
+from xrae_jsbsim.plant import DEFAULT_PHYSICS_HZ, control_limits
+from xrae_jsbsim.plant import initial_states as plant_initial_states
 
 __all__ = [
     "DEFAULT_INTEGRATORS",
@@ -476,21 +477,12 @@ class JSBSimPlant:
         data: AircraftData | None = None,
         integrators: Mapping[str, str] | None = None,
     ) -> None:
-        if n_aircraft < 1:
-            raise XraeError(f"n_aircraft must be at least 1, got {n_aircraft}")
-        if not physics_hz > 0:
-            raise XraeError(f"physics_hz must be positive, got {physics_hz}")
+        x0 = plant_initial_states(operating_point, n_aircraft, physics_hz, initial_states)
         self.data = load_aircraft() if data is None else data
         self.n_aircraft = int(n_aircraft)
         self.physics_hz = float(physics_hz)
         self._dt = 1.0 / self.physics_hz
         self._lo, self._hi = control_limits(self.data)
-        x0 = np.tile(operating_point.state, (self.n_aircraft, 1)).astype(float)
-        if initial_states is not None:
-            given = np.asarray(initial_states, dtype=float)
-            if given.shape != x0.shape:
-                raise XraeError(f"initial_states must have shape {x0.shape}, got {given.shape}")
-            x0[:] = given
         self._lo_list, self._hi_list = self._lo.tolist(), self._hi.tolist()
         cmd0 = np.tile(operating_point.controls, (self.n_aircraft, 1)).astype(float)
         self._cmd_rows: list[list[float]] = cmd0.tolist()

@@ -17,19 +17,10 @@ from xrae_jsbsim.errors import XraeError
 from xrae_jsbsim.frames import ned_to_body
 from xrae_jsbsim.native_model import pack_params, rk4_steps
 from xrae_jsbsim.operating_point import OperatingPoint
+from xrae_jsbsim.plant import DEFAULT_PHYSICS_HZ, control_limits
+from xrae_jsbsim.plant import initial_states as plant_initial_states
 
-__all__ = ["DEFAULT_PHYSICS_HZ", "NativePlant", "control_limits"]
-
-#: Default physics rate of every plant [Hz] (JSBSim's default 120 Hz).
-DEFAULT_PHYSICS_HZ = 120.0
-
-
-def control_limits(data: AircraftData) -> tuple[np.ndarray, np.ndarray]:
-    """Lower and upper control limits (4,) in :data:`~xrae_jsbsim.states.CONTROL_NAMES` order."""
-    hi = np.array([data.elevator_max_rad, data.aileron_max_rad, data.rudder_max_rad, 1.0])
-    lo = np.array([-data.elevator_max_rad, -data.aileron_max_rad, -data.rudder_max_rad, 0.0])
-    return lo, hi
-
+__all__ = ["NativePlant"]
 
 class NativePlant:
     """N native 6-DOF aircraft, vectorized.
@@ -58,22 +49,13 @@ class NativePlant:
         initial_states: np.ndarray | None = None,
         data: AircraftData | None = None,
     ) -> None:
-        if n_aircraft < 1:
-            raise XraeError(f"n_aircraft must be at least 1, got {n_aircraft}")
-        if not physics_hz > 0:
-            raise XraeError(f"physics_hz must be positive, got {physics_hz}")
+        self._x = plant_initial_states(operating_point, n_aircraft, physics_hz, initial_states)
         self.data = load_aircraft() if data is None else data
         self.n_aircraft = int(n_aircraft)
         self.physics_hz = float(physics_hz)
         self._dt = 1.0 / self.physics_hz
         self._params = pack_params(self.data)
         self._lo, self._hi = control_limits(self.data)
-        self._x = np.tile(operating_point.state, (self.n_aircraft, 1)).astype(float)
-        if initial_states is not None:
-            x0 = np.asarray(initial_states, dtype=float)
-            if x0.shape != self._x.shape:
-                raise XraeError(f"initial_states must have shape {self._x.shape}, got {x0.shape}")
-            self._x[:] = x0
         self._cmd = np.tile(operating_point.controls, (self.n_aircraft, 1)).astype(float)
         self._u = self._cmd.copy()
         self._wind = np.zeros((self.n_aircraft, 3))
@@ -101,8 +83,11 @@ class NativePlant:
         c = np.asarray(controls, dtype=float)
         if c.shape != self._cmd.shape:
             raise XraeError(f"controls must have shape {self._cmd.shape}, got {c.shape}")
-        self._cmd[:] = np.nan_to_num(c, nan=0.0)
-        np.clip(self._cmd, self._lo, self._hi, out=self._u)
+        self._cmd[:] = c
+        np.clip(c, self._lo, self._hi, out=self._u)
+        if not np.isfinite(self._u).all():  # NaN commands count as 0 (cheap check first)
+            self._cmd[~np.isfinite(self._cmd)] = 0.0
+            np.clip(self._cmd, self._lo, self._hi, out=self._u)
 
     def applied_controls(self) -> np.ndarray:
         """Controls applied after saturation (N, 4)."""

@@ -17,7 +17,21 @@ from typing import Protocol, runtime_checkable
 
 import numpy as np
 
-__all__ = ["DerivativeModel", "Plant"]
+from xrae_jsbsim.aircraft_data import AircraftData
+from xrae_jsbsim.errors import XraeError
+from xrae_jsbsim.operating_point import OperatingPoint
+
+__all__ = ["DEFAULT_PHYSICS_HZ", "DerivativeModel", "Plant", "control_limits", "initial_states"]
+
+#: Default physics rate of every plant [Hz] (JSBSim's default 120 Hz).
+DEFAULT_PHYSICS_HZ = 120.0
+
+
+def control_limits(data: AircraftData) -> tuple[np.ndarray, np.ndarray]:
+    """Lower and upper control limits (4,) in :data:`~xrae_jsbsim.states.CONTROL_NAMES` order."""
+    hi = np.array([data.elevator_max_rad, data.aileron_max_rad, data.rudder_max_rad, 1.0])
+    lo = np.array([-data.elevator_max_rad, -data.aileron_max_rad, -data.rudder_max_rad, 0.0])
+    return lo, hi
 
 
 @runtime_checkable
@@ -90,3 +104,23 @@ class Plant(Protocol):
         Positive down component is a sinking air mass.
         """
         ...
+
+
+def initial_states(operating_point: OperatingPoint, n_aircraft: int, physics_hz: float,
+                   given: np.ndarray | None = None) -> np.ndarray:
+    """Validate a plant's size and rate and return its starting states (N, 12).
+
+    Every aircraft starts at ``operating_point`` unless ``given`` full states
+    (N, 12) are passed. Shared by the plants so they refuse the same inputs.
+    """
+    if n_aircraft < 1:
+        raise XraeError(f"n_aircraft must be at least 1, got {n_aircraft}")
+    if not physics_hz > 0:
+        raise XraeError(f"physics_hz must be positive, got {physics_hz}")
+    x0 = np.tile(operating_point.state, (int(n_aircraft), 1)).astype(float)
+    if given is not None:
+        arr = np.asarray(given, dtype=float)
+        if arr.shape != x0.shape:
+            raise XraeError(f"initial_states must have shape {x0.shape}, got {arr.shape}")
+        x0[:] = arr
+    return x0
