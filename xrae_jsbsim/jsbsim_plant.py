@@ -5,7 +5,7 @@ Both read aircraft/xrae1/xrae1.xml with the stock ``jsbsim`` package (one
 from JSBSim's feet, slugs and normalized commands happens in this module.
 
 How the pieces map onto JSBSim (details and measured differences from the
-native plant in docs/aircraft-jsbsim.md):
+native plant in docs/aircraft.md ("JSBSim vs native")):
 
 - **State.** ``north``/``east`` are arc lengths on the test planet's sphere
   from the start point (latitude = longitude = 0), at the aircraft's current
@@ -101,7 +101,7 @@ JSBSIM_DEFAULT_INTEGRATORS: Mapping[str, str] = {
 #: that follows the native RK4 most closely at 120 Hz (as closely as AB4, with
 #: a larger stability region: the X-RAE1 stays stable with AB3 from 30 Hz up,
 #: with AB4 only from 50 Hz up; the roll mode is -13.8 1/s).
-#: Measured by ``xrae-jsbsim crosscheck``; see docs/aircraft-jsbsim.md.
+#: Measured by ``xrae-jsbsim crosscheck``; see docs/aircraft.md ("JSBSim vs native").
 DEFAULT_INTEGRATORS: Mapping[str, str] = {
     "rate/rotational": "ab3",
     "rate/translational": "ab3",
