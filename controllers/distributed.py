@@ -39,7 +39,7 @@ True
 from __future__ import annotations
 
 from collections.abc import Iterable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 import scipy.linalg as sla
@@ -160,7 +160,6 @@ class DistributedDesign:
     K12: np.ndarray
     states: tuple[str, ...]
     inputs: tuple[str, ...]
-    _cache: dict[str, object] = field(default_factory=dict, repr=False, compare=False)
 
     @property
     def n_states(self) -> int:
@@ -295,10 +294,10 @@ def design_distributed(
     a = float(b * graph.d_max if a is None else a)
     _check_ab(a, b, graph)
     n_min = graph.d_max + 1
-    for name, W in (
-        ("Q_ii + (N_min - 1) Q_ij", Q_ii + (n_min - 1) * Q_ij),
-        ("Q_ii - Q_ij", Q_ii - Q_ij),
-    ):
+    blocks = [("Q_ii + (N_min - 1) Q_ij", Q_ii + (n_min - 1) * Q_ij)]
+    if n_min > 1:
+        blocks.append(("Q_ii - Q_ij", Q_ii - Q_ij))
+    for name, W in blocks:
         low = float(np.min(np.linalg.eigvalsh((W + W.T) / 2.0)))
         if low < -1e-9 * max(1.0, float(np.max(np.abs(W)))):
             raise WeightError(

@@ -11,6 +11,7 @@ from controllers import (
     DesignParameterError,
     Graph,
     WeightError,
+    centralized_cost,
     certify,
     closed_loop_eigenvalues,
     closed_loop_matrix,
@@ -19,6 +20,7 @@ from controllers import (
     design_distributed,
     design_paper,
     direct_closed_loop_eigenvalues,
+    distributed_cost,
     eigenvalue_set_distance,
     global_weight,
     grid,
@@ -173,6 +175,10 @@ def test_two_scalar_integrators_one_edge_by_hand():
     )
     # graph = complete N_min graph and a = d_max: the distributed law is the optimum
     assert cost_ratio(design) == pytest.approx(1.0, abs=1e-10)
+    # cost trace(P X0): X0 = I gives 2 P_a11 = 3 sqrt 2; x0 = (1, 1) gives 2 (P_a11 + P_a12)
+    assert distributed_cost(design) == pytest.approx(3.0 * s2, rel=1e-10)
+    assert distributed_cost(design, np.ones((2, 2))) == pytest.approx(2.0 * s2, rel=1e-10)
+    assert centralized_cost(design, np.ones((2, 2))) == pytest.approx(2.0 * s2, rel=1e-10)
 
 
 def test_complete_graph_with_a_equal_d_max_is_optimal():
