@@ -190,15 +190,17 @@ def evaluate_claims(results: Sequence[tuple[str, RunResult]]) -> list[Claim]:
         if r is not None:
             f = r.summary["formation"]
             a1 = r.summary["agents"]["1"]
-            dropped = f["links"]["neighbour"]["dropped_cut"]
-            if r.transport == "direct":
-                dropped = max(dropped, 1)  # direct mode drops at law level, without counters
+            # The direct path cuts links at law level and sends no frames to count.
+            direct = r.transport == "direct"
+            dropped = None if direct else f["links"]["neighbour"]["dropped_cut"]
             eh, ev = abs(a1["final_height_error_m"]), abs(a1["final_airspeed_error_mps"])
-            ok = (f["spectral_abscissa_after_faults"] < 0 and f["settled"] and dropped > 0
-                  and eh < HEIGHT_ERROR_MAX_M and ev <= AIRSPEED_ERROR_MAX_MPS)
+            ok = (f["spectral_abscissa_after_faults"] < 0 and f["settled"]
+                  and (direct or bool(dropped)) and eh < HEIGHT_ERROR_MAX_M
+                  and ev <= AIRSPEED_ERROR_MAX_MPS)
+            cut = "link cut at law level (direct)" if direct else f"{dropped} frames cut"
             claims.append(Claim("iv", p, ok,
                                 f"abscissa after loss {f['spectral_abscissa_after_faults']:.3f} "
-                                f"1/s, {dropped} frames cut, agent 1 |height error| {_fmt(eh)} m, "
+                                f"1/s, {cut}, agent 1 |height error| {_fmt(eh)} m, "
                                 f"|airspeed error| {_fmt(ev)} m/s, peak "
                                 f"{_fmt(a1['peak_height_deviation_m'])} m",
                                 {"spectral_abscissa_after_faults":
