@@ -276,7 +276,8 @@ def write_aero_coefficients(values: Mapping[str, float], root: Path | None = Non
             + re.escape(_AERO_PREFIX + name)
             + r"\s*</property>)"
         )
-        text, n = pattern.subn(lambda m, v=value: m.group(1) + _format(v) + m.group(3), text)
+        replacement = r"\g<1>" + _format(value) + r"\g<3>"
+        text, n = pattern.subn(replacement, text)
         if n != 1:
             raise AircraftDataError(
                 f"{path}: {_AERO_PREFIX + name} declared {n} times, expected once"

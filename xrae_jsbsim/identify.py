@@ -36,6 +36,7 @@ import dataclasses
 import math
 from dataclasses import dataclass
 from types import MappingProxyType
+from typing import TypedDict
 
 import numpy as np
 from scipy.optimize import least_squares
@@ -57,10 +58,12 @@ from xrae_jsbsim.trim import DEFAULT_HEIGHT_M, level_flight_state
 __all__ = [
     "FITTED",
     "OSWALD_EFFICIENCY",
+    "EntryCheck",
     "IdentificationResult",
     "identify",
     "paper_tolerance",
     "trim_alpha_from_paper",
+    "write_identification",
 ]
 
 #: Coefficients the identification solves for, in order.
@@ -91,6 +94,17 @@ def trim_alpha_from_paper(A: np.ndarray = A_PAPER) -> float:
     return math.atan2(-A[1, 3], -A[0, 3])
 
 
+class EntryCheck(TypedDict):
+    """One entry of (3): our value, the paper's, the error and its tolerance."""
+
+    entry: str
+    ours: float
+    paper: float
+    error: float
+    tolerance: float
+    ok: bool
+
+
 @dataclass(frozen=True)
 class IdentificationResult:
     """Identified coefficients and how well the model then matches (3)."""
@@ -103,17 +117,17 @@ class IdentificationResult:
     B: np.ndarray
     trim_residual: float
 
-    def errors(self) -> list[dict[str, float | str | bool]]:
+    def errors(self) -> list[EntryCheck]:
         """Every entry of A and B against (3), with the issue's tolerance."""
-        rows = []
+        rows: list[EntryCheck] = []
         for name, ours, ref in (("A", self.A, A_PAPER), ("B", self.B, B_PAPER)):
             for i in range(ref.shape[0]):
                 for j in range(ref.shape[1]):
                     tol = paper_tolerance(float(ref[i, j]))
                     err = float(ours[i, j] - ref[i, j])
-                    rows.append({"entry": f"{name}[{i}][{j}]", "ours": float(ours[i, j]),
-                                 "paper": float(ref[i, j]), "error": err, "tolerance": tol,
-                                 "ok": bool(abs(err) <= tol)})
+                    rows.append(EntryCheck(entry=f"{name}[{i}][{j}]", ours=float(ours[i, j]),
+                                           paper=float(ref[i, j]), error=err, tolerance=tol,
+                                           ok=bool(abs(err) <= tol)))
         return rows
 
 
