@@ -250,3 +250,19 @@ def test_open_client_checks_its_arguments() -> None:
     with pytest.raises(CampaignError, match="--workers must be at least 1"), \
             open_client(workers=0):
         pass
+
+
+def test_progress_bar_counts_done_failed_remaining(campaign: Campaign, tmp_path: Path,
+                                                   client: Any,
+                                                   capsys: pytest.CaptureFixture[str]) -> None:
+    run_campaign(campaign, tmp_path / "out", client, task=settle_task, progress=True)
+    err = capsys.readouterr().err
+    assert "9 done, 3 failed, 0 remaining" in err  # the bar's last state (3 negative sizes)
+    assert "12/12" in err
+
+
+def test_existing_scheduler_by_address(campaign: Campaign, tmp_path: Path, client: Any) -> None:
+    address = client.scheduler.address  # the in-process cluster of this module
+    with open_client(scheduler=address) as other:
+        out = run_campaign(campaign, tmp_path / "out", other, task=settle_task)
+    assert len(out.rows) == 12
