@@ -10,7 +10,8 @@
 
 Heights are deviations from the trim height [m], airspeeds deviations from
 the trim airspeed [m/s], as the paper plots them. Large formations draw at
-most :data:`MAX_LINES` agents (evenly chosen) so a figure stays readable.
+most :data:`MAX_LINES` agents in colour (those an event touches first, then
+evenly chosen ones) and the rest in light grey, so a figure stays readable.
 Figures are built on :class:`matplotlib.figure.Figure` directly (no pyplot
 state), so plotting is safe from worker threads and processes.
 """
@@ -35,13 +36,31 @@ __all__ = [
     "write_figures",
 ]
 
-#: Largest number of agents drawn in one axes.
-MAX_LINES = 12
+#: Largest number of agents drawn in colour in one axes (the others in light grey).
+MAX_LINES = 10
 _DPI = 110
 
 
-def _shown(n: int) -> np.ndarray:
-    return np.unique(np.linspace(0, n - 1, min(n, MAX_LINES)).round().astype(int))
+def _event_agents(result: Any) -> list[int]:
+    """Rows of the agents that a disturbance, a reference step or a link cut touches."""
+    s = result.scenario
+    ids = {e.agent for e in s.disturbances.impulses} | {g.agent for g in s.disturbances.gusts}
+    ids |= {r.agent for r in s.references} | {a for c in s.comms.cuts for a in c.link}
+    return sorted(result.agent_ids.index(a) for a in ids if a in result.agent_ids)
+
+
+def _shown(result: Any) -> list[int]:
+    """Rows to draw in colour: every agent, or (large formations) the touched ones first."""
+    n = len(result.agent_ids)
+    if n <= MAX_LINES:
+        return list(range(n))
+    rows = _event_agents(result)[:MAX_LINES]
+    for k in np.linspace(0, n - 1, MAX_LINES).round().astype(int):
+        if len(rows) >= MAX_LINES:
+            break
+        if int(k) not in rows:
+            rows.append(int(k))
+    return sorted(rows)
 
 
 def _save(fig: Figure, path: Path) -> Path:
@@ -52,7 +71,12 @@ def _save(fig: Figure, path: Path) -> Path:
 
 def _agents(ax: Axes, result: Any, series: np.ndarray, style: str = "-",
             label_prefix: str = "agent ") -> None:
-    for k in _shown(len(result.agent_ids)):
+    shown = _shown(result)
+    others = [k for k in range(len(result.agent_ids)) if k not in shown]
+    for n, k in enumerate(others):
+        ax.plot(result.time_s, series[k], style, lw=0.5, color="0.8",
+                label="other agents" if n == 0 else None)
+    for k in shown:
         ax.plot(result.time_s, series[k], style, lw=1.2,
                 label=f"{label_prefix}{result.agent_ids[k]}")
 
@@ -61,7 +85,7 @@ def _height_axes(ax: Axes, result: Any, title: str) -> None:
     h0 = result.operating_point.height_m
     _agents(ax, result, result.height_m - h0)
     if np.any(result.height_ref_m != h0):
-        for k in _shown(len(result.agent_ids)):
+        for k in _shown(result):
             ax.plot(result.time_s, result.height_ref_m[k] - h0, ":", color="0.5", lw=0.8)
     ax.set_title(title, fontsize=10)
     ax.set_xlabel("time [s]")
@@ -143,7 +167,7 @@ def plot_plant_overlay(linear: Any, others: Sequence[Any], path: Path) -> Path:
     for ax, r in zip(axes, others, strict=False):
         h0, h0_lin = r.operating_point.height_m, linear.operating_point.height_m
         _agents(ax, r, r.height_m - h0)
-        for k in _shown(len(linear.agent_ids)):
+        for k in _shown(linear):
             ax.plot(linear.time_s, linear.height_m[k] - h0_lin, "--", color="k", lw=0.8)
         ax.set_title(f"{r.plant} (solid) vs linear (dashed): {r.scenario.label}", fontsize=9)
         ax.set_xlabel("time [s]")
