@@ -162,7 +162,7 @@ class ResultWriter:
     >>> out = Path(tempfile.mkdtemp()) / "run"
     >>> with ResultWriter(out) as w:
     ...     w.json("summary.json", {"ok": True})
-    ...     w.commit()
+    ...     _ = w.commit()
     >>> sorted(p.name for p in out.iterdir())
     ['summary.json']
     """
