@@ -186,3 +186,22 @@ def test_paper_scenario_runs_faster_than_real_time(paper_runs):
     # 5x is the floor that still catches a pathological slowdown.
     for r in paper_runs.values():
         assert r.summary["sim_to_wall_ratio"] > 5.0
+
+
+def test_seeded_loss_and_one_way_cut_reach_the_network():
+    s = scenario_from_dict({"name": "lossy", "duration_s": 5.0, "comms": {
+        "seed": 3,
+        "impairments": [{"loss_probability": 0.3, "latency_s": 0.01}],
+        "cuts": [{"link": [3, 4], "at_s": 1.0, "direction": "reverse"}]}})
+    r = run_scenario(s, "linear")
+    links = r.summary["formation"]["links"]
+    total = links["neighbour"]
+    # 8 directed links x 201 ticks sent; ~30 % of the uncut ones lost (binomial, 4 sigma).
+    assert total["sent"] == 8 * 201
+    uncut = total["sent"] - total["dropped_cut"]
+    assert abs(total["dropped_loss"] / uncut - 0.3) < 4 * math.sqrt(0.3 * 0.7 / uncut)
+    # Only 4 -> 3 is cut: ticks 1.0 .. 5.0 s, 161 frames.
+    assert links["with_drops"]["agent4->agent3"]["dropped_cut"] == 161
+    assert links["with_drops"]["agent3->agent4"]["dropped_cut"] == 0
+    again = run_scenario(s, "linear").summary["formation"]["links"]["neighbour"]
+    assert again == total  # same seed, same losses
