@@ -11,7 +11,7 @@ the paper scenarios at least 50x on the native plant, the 100-agent grid at
 least 10x).
 
 Run: ``python benchmarks/bench_paper.py [--repeat 2] [--skip-command] [--skip-jsbsim]
-[--grid-duration 5]``.
+[--grid-duration S]``.
 """
 
 from __future__ import annotations
@@ -51,15 +51,16 @@ def main() -> None:
     parser.add_argument("--repeat", type=int, default=2)
     parser.add_argument("--skip-command", action="store_true")
     parser.add_argument("--skip-jsbsim", action="store_true")
-    parser.add_argument("--grid-duration", type=float, default=5.0,
-                        help="simulated seconds of the 100-agent grid run (default 5)")
+    parser.add_argument("--grid-duration", type=float, default=None,
+                        help="simulated seconds of the 100-agent grid run (default: the file's)")
     args = parser.parse_args()
     if not args.skip_command:
         wall = command_wall_time(args.repeat)
         print(f"xrae-jsbsim paper: {wall:.1f} s wall (best of {args.repeat}; target <= 20 s)")
     print(f"{'scenario':40s} {'plant':7s} {'sim s':>6s} {'MAVLink':>9s} {'direct':>9s}")
     for name in FILES:
-        extra = [f"duration_s={args.grid_duration}"] if name.startswith("grid") else []
+        extra = ([f"duration_s={args.grid_duration}"]
+                 if name.startswith("grid") and args.grid_duration else [])
         base = load_scenario(SCENARIOS / f"{name}.toml", extra)
         for variant in expand_variants(base):
             for plant in variant.plants:
