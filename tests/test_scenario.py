@@ -107,6 +107,7 @@ def _with(path: str, value):
         (_with("physics_hz", "100"), "physics_hz", "not a multiple of control_hz"),
         (_with("aircraft.name", '"c999"'), "aircraft.name", "no JSBSim aircraft 'c999'"),
         (_with("plants", '["nativ"]'), "plants[0]", "did you mean 'native'"),
+        (_with("plants", '["linear", "linear"]'), "plants[1]", "listed twice"),
         (_with("controller.kind", '"distributed_integrel"'), "controller.kind",
          "did you mean 'distributed_integral'"),
         (_with("formation", "{agents = 4, edges = [[1, 2], [2, 3]]}"), "formation.edges",

@@ -536,6 +536,8 @@ def _check(s: Scenario, ctx: _Ctx) -> None:
     for k, p in enumerate(s.plants):
         if p not in PLANT_NAMES:
             raise ctx.fail(f"plants[{k}]", f"unknown plant {p!r} ({_suggest(p, PLANT_NAMES)})")
+        if p in s.plants[:k]:
+            raise ctx.fail(f"plants[{k}]", f"{p!r} is listed twice")
     if not _aircraft_exists(s.aircraft.name):
         raise ctx.fail("aircraft.name", f"no JSBSim aircraft {s.aircraft.name!r} "
                        f"(aircraft/{s.aircraft.name}/{s.aircraft.name}.xml not found; "
