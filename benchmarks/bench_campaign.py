@@ -51,6 +51,31 @@ def bench_campaign(variants: int, duration_s: float) -> Campaign:
     }, source="bench")
 
 
+def _spin(n: int) -> int:
+    total = 0
+    for i in range(n):
+        total += i * i
+    return total
+
+
+def machine_scaling(n: int = 10_000_000) -> float:
+    """How much faster 2 processes finish 2 units of pure Python work than 1 does 1 unit x 2.
+
+    1.0 means the second core adds nothing (taken by other load), 2.0 a free second core.
+    """
+    import multiprocessing
+
+    start = time.perf_counter()
+    _spin(n)
+    one = time.perf_counter() - start
+    with multiprocessing.get_context("spawn").Pool(2) as pool:
+        pool.map(_spin, [1000, 1000])  # start-up outside the clock
+        start = time.perf_counter()
+        pool.map(_spin, [n, n])
+        two = time.perf_counter() - start
+    return 2.0 * one / two
+
+
 def warm_up(client: Any, task: ScenarioTask, overrides: dict[str, Any]) -> None:
     """Compile (numba) and trim on every worker before any clock starts."""
     workers = list(client.scheduler_info()["workers"])
@@ -78,6 +103,7 @@ def main() -> int:
     failed = {1: 0, 2: 0}
     busy = {1: 0.0, 2: 0.0}
     load_before = os.getloadavg()[0]
+    scaling_before = machine_scaling()
     with tempfile.TemporaryDirectory() as tmp, open_client(workers=1) as one, \
             open_client(workers=2) as two:
         clients = {1: one, 2: two}
@@ -101,8 +127,9 @@ def main() -> int:
               f"{wall[n]:7.1f} s = {rows[n] / wall[n]:6.2f} variants/s, "
               f"{rows[n] * args.duration_s / wall[n]:6.1f} s simulated per s; mean task "
               f"{busy[n] / rows[n]:.3f} s, workers busy {100 * busy[n] / (n * wall[n]):.0f} %")
-    print(f"load average (1 min) before {load_before:.2f}, after {os.getloadavg()[0]:.2f} "
-          "(other processes on the machine share its cores)")
+    print(f"load average (1 min) before {load_before:.2f}, after {os.getloadavg()[0]:.2f}; "
+          f"the machine's own 2-process scaling of pure Python work: {scaling_before:.2f}x "
+          f"before, {machine_scaling():.2f}x after (2.0 = a free second core)")
     ratio = (rows[2] / wall[2]) / (rows[1] / wall[1])
     verdict = "meets" if ratio >= TARGET_RATIO else "below"
     print(f"throughput ratio 2 workers / 1 worker: {ratio:.2f}x ({verdict} the "

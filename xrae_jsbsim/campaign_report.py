@@ -97,13 +97,20 @@ def _reduce(rows: Sequence[Row], keys: Sequence[str], metric: str,
 
 
 def _values(rows: Sequence[Row], key: str | None) -> list[Any]:
+    """Distinct values of ``key``: numbers sorted, text in the order the sweep gives it."""
     if key is None:
         return [None]
     seen = list(dict.fromkeys(r.get(key) for r in rows))
-    try:
+    if all(isinstance(v, int | float) for v in seen):
         return sorted(seen)
-    except TypeError:
-        return seen
+    return seen
+
+
+def _ylabel(campaign: Campaign, metric: str) -> str:
+    if metric == "answer" and campaign.search is not None:
+        s = campaign.search
+        return f"{s.find.split('_')[0]} passing {s.variable}"
+    return metric
 
 
 def _label(name: str | None, value: Any) -> str:
@@ -124,9 +131,16 @@ def _draw(campaign: Campaign, fig_spec: Figure, rows: Sequence[Row], path: Path)
     for ax, facet in zip(axes.flat, facets, strict=False):
         sub = [r for r in rows if fig_spec.facet is None or r.get(fig_spec.facet) == facet]
         if fig_spec.kind == "heatmap":
-            _heatmap(ax, fig, fig_spec, sub, worst)
+            _heatmap(ax, fig, fig_spec, sub, worst, rows)
         else:
             _lines_or_bars(ax, fig_spec, sub, worst)
+            ax.set_ylabel(_ylabel(campaign, fig_spec.metric))
+            if fig_spec.metric == "answer":
+                none = [r for r in sub if r.get("answer") is None]
+                if none:
+                    ax.text(0.5, 0.5, f"{len(none)} line(s): no passing value in the bracket",
+                            transform=ax.transAxes, ha="center", va="center", fontsize=9,
+                            color="tab:red")
         ax.set_title(_label(fig_spec.facet, facet), fontsize=10)
     for ax in list(axes.flat)[len(facets):]:
         ax.set_visible(False)
@@ -137,19 +151,24 @@ def _draw(campaign: Campaign, fig_spec: Figure, rows: Sequence[Row], path: Path)
 
 
 def _heatmap(ax: Any, fig: Any, spec: Figure, rows: Sequence[Row],
-             worst: Callable[[Iterable[float]], float]) -> None:
+             worst: Callable[[Iterable[float]], float], every: Sequence[Row]) -> None:
+    """One panel; ``every`` (all panels' rows) fixes the cells and the colour scale."""
     import numpy as np
 
     assert spec.y is not None
-    xs, ys = _values(rows, spec.x), _values(rows, spec.y)
+    xs, ys = _values(every, spec.x), _values(every, spec.y)
     cells = _reduce(rows, (spec.x, spec.y), spec.metric, worst)
+    scale = [v for v, _ in _reduce(every, (spec.x, spec.y, spec.facet or spec.x), spec.metric,
+                                   worst).values() if np.isfinite(v)]
+    low, high = min(scale, default=0.0), max(scale, default=1.0)
     grid = np.full((len(ys), len(xs)), np.nan)
     for (xv, yv), (value, recovered) in cells.items():
         i, j = ys.index(yv), xs.index(xv)
         grid[i, j] = value
-        ax.text(j, i, f"{value:.3g}" + ("" if recovered else "\n✗"), ha="center",
-                va="center", fontsize=7, color="white" if not recovered else "black")
-    image = ax.imshow(grid, origin="lower", aspect="auto", cmap="viridis")
+        bright = high > low and (value - low) / (high - low) > 0.6  # viridis: light at the top
+        ax.text(j, i, f"{value:.3g}" + ("" if recovered else " ✗"), ha="center",
+                va="center", fontsize=7, color="black" if bright else "white")
+    image = ax.imshow(grid, origin="lower", aspect="auto", cmap="viridis", vmin=low, vmax=high)
     fig.colorbar(image, ax=ax, label=spec.metric)
     ax.set_xticks(range(len(xs)), [f"{v:g}" if isinstance(v, float) else str(v) for v in xs])
     ax.set_yticks(range(len(ys)), [f"{v:g}" if isinstance(v, float) else str(v) for v in ys])
@@ -181,7 +200,6 @@ def _lines_or_bars(ax: Any, spec: Figure, rows: Sequence[Row],
             if bad:
                 ax.plot(*zip(*bad, strict=True), "x", color=line.get_color(), markersize=8)
     ax.set_xlabel(spec.x)
-    ax.set_ylabel(spec.metric)
     ax.grid(alpha=0.3)
     if spec.group is not None:
         ax.legend(fontsize=8)
@@ -278,10 +296,20 @@ def _md_table(rows: Sequence[Mapping[str, Any]], limit: int = 80) -> str:
     return "\n".join(lines) + "\n"
 
 
+def _sweep_order(campaign: Campaign, rows: list[Row]) -> list[Row]:
+    """Rows in the order of the axes' values (the table is in completion order)."""
+    order = {a.name: {repr(v): i for i, v in enumerate(a.values)} for a in campaign.axes}
+
+    def key(r: Row) -> tuple[float, ...]:
+        return tuple(float(order[n].get(repr(r.get(n)), math.inf)) for n in order)
+
+    return sorted(rows, key=key)
+
+
 def write_report(campaign: Campaign, out_dir: Path) -> Path:
     """Draw the campaign's figures and write ``report.md`` in ``out_dir``; return its path."""
     out_dir = Path(out_dir)
-    rows = read_table(out_dir / RESULTS_FILE)
+    rows = _sweep_order(campaign, read_table(out_dir / RESULTS_FILE))
     lines = read_table(out_dir / SEARCH_FILE) if campaign.search is not None else []
     figures = []
     for i, spec in enumerate(campaign.report.figures):
