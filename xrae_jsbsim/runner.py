@@ -203,7 +203,8 @@ class Controller:
     abscissa_fn
         Spectral abscissa [1/s] of the closed loop with the given links lost.
     Q_own, W, R
-        Weights of the measured cost (plant states u, w, q, theta; inputs).
+        Weights of the measured cost: own and pairwise weights on the plant
+        states u, w, q, theta, and the input weight (rho I with integral action).
     """
 
     laws: list[AgentLaw]
@@ -244,12 +245,12 @@ def build_controller(scenario: Scenario, plant: str, op: OperatingPoint) -> Cont
     limits = _limits(plant)
     policy = (NeighbourPolicy.drop(c.stale_after_s) if c.neighbour_policy == "drop"
               else NeighbourPolicy.hold_then_drop(c.hold_s, c.stale_after_s))
-    lateral = None
-    if c.lateral and plant != "linear":
-        lat = _linearization(plant, op).lateral
-        lateral = LateralRegulator.design(lat.A, lat.B)
     trim = trim_point(op)
     try:
+        lateral = None
+        if c.lateral and plant != "linear":
+            lat = _linearization(plant, op).lateral
+            lateral = LateralRegulator.design(lat.A, lat.B)
         spec = None
         design: DistributedDesign | None = None
         if c.kind == "lqr":
@@ -279,7 +280,8 @@ def build_controller(scenario: Scenario, plant: str, op: OperatingPoint) -> Cont
                 for i, g in zip(graph.agents, gains, strict=True)]
     except ControllersError as exc:
         raise RunError(f"{scenario.source}: controller: {exc}") from None
-    return Controller(laws, design, abscissa_fn, q_own, -q_ij, R)
+    r_cost = c.rho * np.eye(len(INPUTS)) if c.kind == "distributed_integral" else R
+    return Controller(laws, design, abscissa_fn, q_own, -q_ij, r_cost)
 
 
 # ------------------------------------------------------------------ plant
