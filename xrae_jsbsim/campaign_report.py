@@ -226,11 +226,12 @@ def summarize(campaign: Campaign, rows: Sequence[Row], lines: Sequence[Row]) -> 
                 values = [float(m["answer"]) for m in found]
                 pick = found[values.index(worst(values))]
                 row.update(answer=pick["answer"], fail_end=pick.get("fail_end"),
-                           status=pick.get("status"),
+                           status=pick.get("status"), binding=pick.get("fail_reason"),
                            worst_line=", ".join(f"{a.name}={pick.get(a.name)}"
                                                 for a in campaign.axes if a.name not in keys))
             else:
-                row.update(answer=None, status="fails_everywhere", fail_end=None, worst_line="")
+                row.update(answer=None, status="fails_everywhere", fail_end=None, worst_line="",
+                           binding=members[0].get("fail_reason"))
             row["lines"] = len(members)
             out.append(row)
         return out

@@ -35,7 +35,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     where.add_argument("--scheduler", default=None, metavar="tcp://HOST:PORT",
                        help="address of a running Dask scheduler to use instead")
     parser.add_argument("--out", type=Path, default=None, metavar="DIR",
-                        help="results directory (default: campaigns/NAME)")
+                        help="results directory (default: results/campaigns/NAME)")
     parser.add_argument("--retry-failed", action="store_true",
                         help="run failed variants again instead of keeping their rows")
     parser.add_argument("--no-report", action="store_true", help="skip figures and report.md")
@@ -48,7 +48,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     """Run the subcommand; returns the exit code (0)."""
     campaign = load_campaign(args.file)
-    out = args.out if args.out is not None else Path("campaigns") / campaign.name
+    out = args.out if args.out is not None else Path("results") / "campaigns" / campaign.name
     if not args.report_only:
         progress = not args.quiet and sys.stderr.isatty()
         with open_client(args.workers, args.scheduler) as client:
