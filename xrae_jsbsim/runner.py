@@ -19,7 +19,8 @@
 
 Events are applied at the first control tick at or after their time, so they
 are quantized to 1 / control_hz. Turbulence is a first-order Gauss-Markov
-process per agent and NED component, sampled at the control rate.
+process per agent and NED component, sampled at the control rate, starting
+from calm air (it reaches its standard deviation after a few L / V).
 
 Per-agent arrays are agent-major: ``height_m[i]`` is agent ``i + 1``'s series.
 """
@@ -334,8 +335,7 @@ class _Wind:
         tau = turb.length_scale_m / scenario.aircraft.airspeed_mps
         self.phi = math.exp(-dt_s / tau)
         self.rng = np.random.default_rng(turb.seed)
-        self.state = (self.sigma * self.rng.standard_normal((self.n, 3)) if self.sigma
-                      else np.zeros((self.n, 3)))
+        self.state = np.zeros((self.n, 3))  # calm at t = 0: the trim is still exact
         self.active = bool(self.gusts) or self.sigma > 0
 
     def at(self, t_s: float) -> np.ndarray:
