@@ -182,11 +182,12 @@ def _limits(plant: str) -> ControlLimits:
         lo, hi = DEFAULT_ELEVATOR_LIMITS_RAD
         return ControlLimits(lo, hi)  # lateral states are not simulated on this plant
     from xrae_jsbsim.aircraft_data import load_aircraft
+    from xrae_jsbsim.plant import control_limits
 
-    d = load_aircraft()
-    return ControlLimits(-d.elevator_max_rad, d.elevator_max_rad,
-                         aileron_min_rad=-d.aileron_max_rad, aileron_max_rad=d.aileron_max_rad,
-                         rudder_min_rad=-d.rudder_max_rad, rudder_max_rad=d.rudder_max_rad)
+    lo, hi = control_limits(load_aircraft())  # the limits the nonlinear plants apply
+    return ControlLimits(
+        lo[st.ELEVATOR], hi[st.ELEVATOR], lo[st.THROTTLE], hi[st.THROTTLE],
+        lo[st.AILERON], hi[st.AILERON], lo[st.RUDDER], hi[st.RUDDER])
 
 
 # ----------------------------------------------------------------- controller
