@@ -185,9 +185,10 @@ def _limits(plant: str) -> ControlLimits:
     from xrae_jsbsim.plant import control_limits
 
     lo, hi = control_limits(load_aircraft())  # the limits the nonlinear plants apply
+    lo_, hi_ = lo.tolist(), hi.tolist()
     return ControlLimits(
-        lo[st.ELEVATOR], hi[st.ELEVATOR], lo[st.THROTTLE], hi[st.THROTTLE],
-        lo[st.AILERON], hi[st.AILERON], lo[st.RUDDER], hi[st.RUDDER])
+        lo_[st.ELEVATOR], hi_[st.ELEVATOR], lo_[st.THROTTLE], hi_[st.THROTTLE],
+        lo_[st.AILERON], hi_[st.AILERON], lo_[st.RUDDER], hi_[st.RUDDER])
 
 
 # ----------------------------------------------------------------- controller
