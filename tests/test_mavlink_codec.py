@@ -120,7 +120,7 @@ def test_corrupted_frames_raise_the_same_errors():
 
 def test_hot_frames_of_vehicle_and_agent_equal_pymavlink_objects():
     """The four control-loop messages, as the vehicle and agent send them."""
-    op = paper_operating_point()
+    op = paper_operating_point(height_m=100.0)
     law = paper_laws(op, (-0.349, 0.349))[0]
     channels = ChannelMap.from_limits(law.limits)
     v = Vehicle(1, op.controls, channels, VehicleSettings(50.0), 100.0, 30.0)

@@ -90,7 +90,7 @@ class Hostile:
 
 
 def test_ten_thousand_hostile_frames_during_a_run():
-    op = paper_operating_point()
+    op = paper_operating_point(height_m=100.0)
     plant = LinearPlant(op, 4, 100.0, elevator_limits_rad=LIMITS_RAD)
     plant.apply_w_impulse(0, 1.0)
     loop = SimulationLoop(plant, paper_laws(op, LIMITS_RAD), 50.0, gcs_telemetry=True)
@@ -139,7 +139,7 @@ def test_endpoint_parse_never_raises(datagrams):
 
 def test_hostile_frames_to_an_agent_never_escape():
     """Spoofed ODOMETRY (old, NaN), bad neighbour vectors and garbage, straight to agent 1."""
-    op = paper_operating_point()
+    op = paper_operating_point(height_m=100.0)
     plant = LinearPlant(op, 4, 100.0, elevator_limits_rad=LIMITS_RAD)
     loop = SimulationLoop(plant, paper_laws(op, LIMITS_RAD), 50.0)
     rng = random.Random(3)

@@ -26,7 +26,7 @@ IMPULSES_MPS = (1.0, -0.5, 0.8, -1.2)
 def paper_run(path, duration_s=30.0, network=None, integral=True, height_steps=True,
               control_hz=CONTROL_HZ, physics_hz=PHYSICS_HZ, impulses_at_s=1.0,
               impulses=IMPULSES_MPS):
-    op = paper_operating_point()
+    op = paper_operating_point(height_m=100.0)
     plant = LinearPlant(op, 4, physics_hz, elevator_limits_rad=LIMITS_RAD)
     laws = paper_laws(op, LIMITS_RAD, integral=integral)
     loop = SimulationLoop(plant, laws, control_hz, path=path, network=network)
@@ -123,7 +123,7 @@ def test_link_loss_matches_continuous_closed_loop_of_controllers():
                      height_steps=False, control_hz=hz, physics_hz=hz, impulses_at_s=0.0,
                      impulses=(2.0, 0.0, 0.0, 0.0))
     rec = loop.records()
-    op = paper_operating_point()
+    op = paper_operating_point(height_m=100.0)
     acl = closed_loop_matrix(design, lost_links=[(1, 2)]).toarray()
     x0 = np.zeros(16)
     x0[1] = 2.0  # agent 1's w deviation [m/s]
@@ -141,7 +141,7 @@ def test_link_loss_matches_continuous_closed_loop_of_controllers():
 
 
 def test_failsafe_holds_trim_and_resumes():
-    op = paper_operating_point()
+    op = paper_operating_point(height_m=100.0)
     net = Network(4, paper_graph().edges, with_gcs=True)
     net.cut_link(agent(2), vehicle(2), at_s=5.0, restore_s=6.5)  # commands to vehicle 2 lost
     loop = paper_run("mavlink", duration_s=8.0, network=net, height_steps=False)
@@ -164,14 +164,14 @@ def test_failsafe_holds_trim_and_resumes():
 
 
 def test_rates_must_divide():
-    op = paper_operating_point()
+    op = paper_operating_point(height_m=100.0)
     plant = LinearPlant(op, 4, 100.0)
     with pytest.raises(LoopError, match="multiple of control_hz"):
         SimulationLoop(plant, paper_laws(op, LIMITS_RAD), 30.0)
 
 
 def test_hold_then_drop_policy_runs_through_mavlink():
-    op = paper_operating_point()
+    op = paper_operating_point(height_m=100.0)
     plant = LinearPlant(op, 4, PHYSICS_HZ)
     laws = paper_laws(op, LIMITS_RAD, policy=NeighbourPolicy.hold_then_drop(hold_s=1.0))
     net = _fig7_network()

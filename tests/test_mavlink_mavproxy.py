@@ -66,7 +66,7 @@ def mavproxy(tmp_path):
 
 def test_mavproxy_sees_four_vehicles_and_commands_one(mavproxy):
     port, proc, lines = mavproxy
-    op = paper_operating_point()
+    op = paper_operating_point(height_m=100.0)
     plant = LinearPlant(op, 4, 100.0, elevator_limits_rad=LIMITS_RAD)
     udp = UdpGroundLink(gcs_port=port)
     loop = SimulationLoop(plant, paper_laws(op, LIMITS_RAD), 50.0, gcs_telemetry=True,

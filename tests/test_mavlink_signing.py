@@ -20,7 +20,7 @@ FORGE_FROM_S, FORGE_TO_S = 3.0, 5.0  # forged frames every tick over [3, 5) s: 1
 def make_loop(signing_key):
     from xrae_jsbsim.mavlink.formation import paper_laws
 
-    op = paper_operating_point()
+    op = paper_operating_point(height_m=100.0)
     plant = LinearPlant(op, 4, 100.0, elevator_limits_rad=LIMITS_RAD)
     plant.apply_w_impulse(0, 1.0)
     return SimulationLoop(plant, paper_laws(op, LIMITS_RAD), CONTROL_HZ, signing_key=signing_key)

@@ -32,21 +32,16 @@ import scipy.linalg
 
 from controllers.paper import A_PAPER, B_PAPER, INPUTS, STATES
 from xrae_jsbsim import states as st
+from xrae_jsbsim.aircraft_data import load_aircraft
 from xrae_jsbsim.errors import XraeError
 from xrae_jsbsim.operating_point import OperatingPoint
+from xrae_jsbsim.plant import control_limits
 
 __all__ = [
-    "DEFAULT_ELEVATOR_LIMITS_RAD",
     "LinearPlant",
     "LinearPlantError",
     "paper_operating_point",
 ]
-
-#: Default elevator travel [rad]: +/- 20 deg (assumed; no published value).
-DEFAULT_ELEVATOR_LIMITS_RAD: tuple[float, float] = (-0.349, 0.349)
-#: Default aileron and rudder travel [rad] (assumed; lateral states are not simulated).
-_LATERAL_LIMITS_RAD: tuple[float, float] = (-0.349, 0.349)
-_THROTTLE_LIMITS: tuple[float, float] = (0.0, 1.0)
 
 # Columns of the 6-state deviation vector z = [u, w, q, theta, height, north].
 _ZU, _ZW, _ZQ, _ZTH, _ZH, _ZN = range(6)
@@ -59,7 +54,7 @@ class LinearPlantError(XraeError):
 
 
 def paper_operating_point(
-    height_m: float = 100.0,
+    height_m: float = 300.0,
     elevator_rad: float = 0.0,
     throttle: float = 0.6,
 ) -> OperatingPoint:
@@ -114,7 +109,9 @@ class LinearPlant:
         Names of the rows of ``A`` and the columns of ``B``; must be
         ``("u", "w", "q", "theta")`` and ``("elevator", "throttle")``.
     elevator_limits_rad
-        Elevator travel (min, max) [rad]; throttle is limited to 0..1.
+        Elevator travel (min, max) [rad]; default the X-RAE1's own limits
+        (aircraft/xrae1/), like every other plant. Aileron and rudder take the
+        aircraft's limits, throttle 0..1.
     initial_states
         Full states (N, 12) to start from; default every aircraft at trim.
         Only north, height and the longitudinal columns are used.
@@ -138,7 +135,7 @@ class LinearPlant:
         B: np.ndarray = B_PAPER,
         state_names: Sequence[str] = STATES,
         input_names: Sequence[str] = INPUTS,
-        elevator_limits_rad: tuple[float, float] = DEFAULT_ELEVATOR_LIMITS_RAD,
+        elevator_limits_rad: tuple[float, float] | None = None,
         initial_states: np.ndarray | None = None,
     ) -> None:
         _check_names(state_names, STATES, "states")
@@ -153,6 +150,9 @@ class LinearPlant:
             raise LinearPlantError(f"n_aircraft must be at least 1, got {n_aircraft}")
         if not physics_hz > 0:
             raise LinearPlantError(f"physics_hz must be positive, got {physics_hz}")
+        air_lo, air_hi = control_limits(load_aircraft())
+        if elevator_limits_rad is None:
+            elevator_limits_rad = (float(air_lo[st.ELEVATOR]), float(air_hi[st.ELEVATOR]))
         lo, hi = elevator_limits_rad
         if not lo < operating_point.elevator_rad < hi:
             raise LinearPlantError(
@@ -169,9 +169,9 @@ class LinearPlant:
         self._trim = operating_point.state.copy()
         self._trim_controls = operating_point.controls.copy()
         # Limits in CONTROL_NAMES order: elevator, aileron, rudder, throttle.
-        lat_lo, lat_hi = _LATERAL_LIMITS_RAD
-        self._lower = np.array([lo, lat_lo, lat_lo, _THROTTLE_LIMITS[0]])
-        self._upper = np.array([hi, lat_hi, lat_hi, _THROTTLE_LIMITS[1]])
+        self._lower = air_lo.copy()
+        self._upper = air_hi.copy()
+        self._lower[st.ELEVATOR], self._upper[st.ELEVATOR] = lo, hi
         self._Fc, self._Gc = self._continuous()
         self._Phi_T, self._Gamma_T = self._discretize(1.0 / self.physics_hz)
         self._steps = 0

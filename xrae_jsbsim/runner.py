@@ -2,8 +2,8 @@
 
 :func:`run_scenario` is the one entry point. For one plant of the scenario it
 
-1. trims that plant at the scenario's condition (the linear plant uses the
-   trim of model (3), :func:`~xrae_jsbsim.linear_plant.paper_operating_point`),
+1. trims that plant at the scenario's condition (the linear plant flies
+   model (3) about the native aircraft's trim, of which (3) is the linearization),
 2. designs the controller with :mod:`controllers` on model (3) (or on the
    plant's finite-difference linearization, ``controller.design_model = "plant"``),
 3. builds N aircraft of the plant and one :class:`~controllers.law.AgentLaw`
@@ -27,6 +27,7 @@ Per-agent arrays are agent-major: ``height_m[i]`` is agent ``i + 1``'s series.
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import math
 import sys
@@ -149,16 +150,18 @@ class RunResult:
 # -------------------------------------------------------------------- trim
 @functools.lru_cache(maxsize=32)
 def _trim_cached(plant: str, airspeed_mps: float, height_m: float) -> OperatingPoint:
-    if plant == "linear":
-        from xrae_jsbsim.linear_plant import paper_operating_point
-
-        if not math.isclose(airspeed_mps, 30.0):
-            raise RunError(f"the linear plant is model (3) at 30 m/s; aircraft.airspeed_mps = "
-                           f"{airspeed_mps:g} needs a nonlinear plant (native, jsbsim)")
-        return paper_operating_point(height_m=height_m)
     from xrae_jsbsim.plants import derivative_model
     from xrae_jsbsim.trim import trim
 
+    if plant == "linear":
+        if not math.isclose(airspeed_mps, 30.0):
+            raise RunError(f"the linear plant is model (3) at 30 m/s; aircraft.airspeed_mps = "
+                           f"{airspeed_mps:g} needs a nonlinear plant (native, jsbsim)")
+        # Model (3) is the X-RAE1 linearized about its trim: the linear plant
+        # flies about that same trim (alpha, elevator, throttle of the
+        # identified aircraft), so absolute controls and limits agree.
+        return dataclasses.replace(trim(derivative_model("native"), airspeed_mps, height_m),
+                                   plant="linear")
     return trim(derivative_model(plant), airspeed_mps, height_m)
 
 
@@ -175,16 +178,12 @@ def _linearization(plant: str, op: OperatingPoint) -> Any:
     return linearize(derivative_model(plant), op)
 
 
-def _limits(plant: str) -> ControlLimits:
-    if plant == "linear":
-        from xrae_jsbsim.linear_plant import DEFAULT_ELEVATOR_LIMITS_RAD
-
-        lo, hi = DEFAULT_ELEVATOR_LIMITS_RAD
-        return ControlLimits(lo, hi)  # lateral states are not simulated on this plant
+def _limits() -> ControlLimits:
+    """The aircraft's limits, which every plant (linear included) applies."""
     from xrae_jsbsim.aircraft_data import load_aircraft
     from xrae_jsbsim.plant import control_limits
 
-    lo, hi = control_limits(load_aircraft())  # the limits the nonlinear plants apply
+    lo, hi = control_limits(load_aircraft())
     lo_, hi_ = lo.tolist(), hi.tolist()
     return ControlLimits(
         lo_[st.ELEVATOR], hi_[st.ELEVATOR], lo_[st.THROTTLE], hi_[st.THROTTLE],
@@ -245,7 +244,7 @@ def build_controller(scenario: Scenario, plant: str, op: OperatingPoint) -> Cont
     q_ii, q_ij, R = _weights(scenario, graph)
     n_min = graph.d_max + 1
     q_own = q_ii + (n_min - 1) * q_ij
-    limits = _limits(plant)
+    limits = _limits()
     policy = (NeighbourPolicy.drop(c.stale_after_s) if c.neighbour_policy == "drop"
               else NeighbourPolicy.hold_then_drop(c.hold_s, c.stale_after_s))
     trim = trim_point(op)
