@@ -25,19 +25,8 @@ from xrae_jsbsim.native_model import NativeModel
 from xrae_jsbsim.native_plant import NativePlant
 from xrae_jsbsim.operating_point import OperatingPoint
 from xrae_jsbsim.plant import DerivativeModel, Plant
-from xrae_jsbsim.trim import trim
 
 HZ = 120.0
-
-
-@pytest.fixture(scope="module")
-def jsbsim_model() -> JSBSimModel:
-    return JSBSimModel()
-
-
-@pytest.fixture(scope="module")
-def jsbsim_trim(jsbsim_model: JSBSimModel) -> OperatingPoint:
-    return trim(jsbsim_model)
 
 
 def _general_state(op: OperatingPoint) -> np.ndarray:

@@ -24,16 +24,6 @@ THROTTLE_TOL = 0.005  # trim throttle [1]
 
 
 @pytest.fixture(scope="module")
-def jsbsim_model() -> JSBSimModel:
-    return JSBSimModel()
-
-
-@pytest.fixture(scope="module")
-def jsbsim_trim(jsbsim_model: JSBSimModel) -> OperatingPoint:
-    return trim(jsbsim_model)
-
-
-@pytest.fixture(scope="module")
 def jsbsim_lin(jsbsim_model: JSBSimModel, jsbsim_trim: OperatingPoint) -> Linearization:
     return linearize(jsbsim_model, jsbsim_trim)
 

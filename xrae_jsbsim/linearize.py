@@ -107,25 +107,25 @@ class Linearization:
         return out
 
 
+def _central_columns(f, z0: np.ndarray, names: tuple[str, ...]) -> np.ndarray:
+    """Columns (f(z0 + h e_j) - f(z0 - h e_j)) / 2h, with h = FD_STEPS[names[j]]."""
+    cols = []
+    for j, name in enumerate(names):
+        h = FD_STEPS[name]
+        zp, zm = z0.copy(), z0.copy()
+        zp[j] += h
+        zm[j] -= h
+        cols.append((f(zp) - f(zm)) / (2.0 * h))
+    return np.column_stack(cols)
+
+
 def jacobians(model: DerivativeModel, state: np.ndarray,
               controls: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Central-difference Jacobians d(x_dot)/dx (12, 12) and d(x_dot)/du (12, 4)."""
     x0 = np.asarray(state, dtype=float)
     u0 = np.asarray(controls, dtype=float)
-    A = np.empty((st.N_STATES, st.N_STATES))
-    B = np.empty((st.N_STATES, st.N_CONTROLS))
-    for j, name in enumerate(st.STATE_NAMES):
-        h = FD_STEPS[name]
-        xp, xm = x0.copy(), x0.copy()
-        xp[j] += h
-        xm[j] -= h
-        A[:, j] = (model.derivatives(xp, u0) - model.derivatives(xm, u0)) / (2.0 * h)
-    for j, name in enumerate(st.CONTROL_NAMES):
-        h = FD_STEPS[name]
-        up, um = u0.copy(), u0.copy()
-        up[j] += h
-        um[j] -= h
-        B[:, j] = (model.derivatives(x0, up) - model.derivatives(x0, um)) / (2.0 * h)
+    A = _central_columns(lambda x: model.derivatives(x, u0), x0, st.STATE_NAMES)
+    B = _central_columns(lambda u: model.derivatives(x0, u), u0, st.CONTROL_NAMES)
     return A, B
 
 

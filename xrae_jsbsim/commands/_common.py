@@ -11,7 +11,13 @@ import numpy as np
 
 from xrae_jsbsim.plants import NONLINEAR_PLANTS
 
-__all__ = ["add_plant_argument", "finite_float", "format_matrix", "print_json"]
+__all__ = [
+    "add_condition_arguments",
+    "add_plant_argument",
+    "finite_float",
+    "format_matrix",
+    "print_json",
+]
 
 
 def finite_float(text: str) -> float:
@@ -29,6 +35,18 @@ def add_plant_argument(parser: argparse.ArgumentParser) -> None:
     """``--plant native|jsbsim`` (default native)."""
     parser.add_argument("--plant", choices=NONLINEAR_PLANTS, default="native",
                         help="nonlinear plant to use (default: native)")
+
+
+def add_condition_arguments(parser: argparse.ArgumentParser) -> None:
+    """``--plant``, ``--airspeed``, ``--altitude`` and ``--json``: a trim condition."""
+    from xrae_jsbsim.trim import DEFAULT_AIRSPEED_MPS, DEFAULT_HEIGHT_M
+
+    add_plant_argument(parser)
+    parser.add_argument("--airspeed", type=finite_float, default=DEFAULT_AIRSPEED_MPS,
+                        metavar="M_S", help="true airspeed [m/s] (default 30)")
+    parser.add_argument("--altitude", type=finite_float, default=DEFAULT_HEIGHT_M,
+                        metavar="M", help="height above mean sea level [m] (default 300)")
+    parser.add_argument("--json", action="store_true", help="print JSON")
 
 
 def print_json(doc: object) -> None:

@@ -7,16 +7,11 @@ import argparse
 import numpy as np
 
 from controllers.paper import A_PAPER, B_PAPER
-from xrae_jsbsim.commands._common import (
-    add_plant_argument,
-    finite_float,
-    format_matrix,
-    print_json,
-)
+from xrae_jsbsim.commands._common import add_condition_arguments, format_matrix, print_json
 from xrae_jsbsim.identify import paper_tolerance
 from xrae_jsbsim.linearize import linearize
 from xrae_jsbsim.plants import derivative_model
-from xrae_jsbsim.trim import DEFAULT_AIRSPEED_MPS, DEFAULT_HEIGHT_M, trim
+from xrae_jsbsim.trim import trim
 
 __all__ = ["register", "run"]
 
@@ -24,12 +19,7 @@ __all__ = ["register", "run"]
 def register(sub: argparse._SubParsersAction) -> None:
     """Add the ``linearize`` subcommand."""
     p = sub.add_parser("linearize", help="linearize about trim and compare with the paper's (3)")
-    add_plant_argument(p)
-    p.add_argument("--airspeed", type=finite_float, default=DEFAULT_AIRSPEED_MPS,
-                   metavar="M_S", help="true airspeed [m/s] (default 30)")
-    p.add_argument("--altitude", type=finite_float, default=DEFAULT_HEIGHT_M,
-                   metavar="M", help="height above mean sea level [m] (default 300)")
-    p.add_argument("--json", action="store_true", help="print JSON")
+    add_condition_arguments(p)
     p.set_defaults(func=run)
 
 
