@@ -2,19 +2,25 @@
 
 3-2-1 Euler angles (yaw psi, pitch theta, roll phi) [rad]. The one place the
 direction cosine matrix is written; every other module converts through
-here. Functions accept scalars or arrays of equal shape and return arrays
-with the 3x3 (or 4) axis last.
+here. The array functions accept scalars or arrays of equal shape and return
+arrays with the 3x3 (or 4) axis last; :func:`euler_to_quaternion` and
+:func:`quaternion_to_euler` are their scalar twins for per-frame hot paths
+(MAVLink), tested equal to them.
 """
 
 from __future__ import annotations
+
+import math
 
 import numpy as np
 
 __all__ = [
     "body_to_ned",
     "euler_from_quaternion",
+    "euler_to_quaternion",
     "ned_to_body",
     "quaternion_from_euler",
+    "quaternion_to_euler",
 ]
 
 
@@ -72,4 +78,34 @@ def euler_from_quaternion(q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.nda
     phi = np.arctan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
     theta = np.arcsin(np.clip(2.0 * (w * y - z * x), -1.0, 1.0))
     psi = np.arctan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+    return phi, theta, psi
+
+
+def euler_to_quaternion(phi_rad: float, theta_rad: float, psi_rad: float) -> list[float]:
+    """3-2-1 Euler angles [rad] to the unit quaternion [w, x, y, z] (body to NED).
+
+    Examples
+    --------
+    >>> q = euler_to_quaternion(0.1, -0.2, 0.3)
+    >>> [round(a, 12) for a in quaternion_to_euler(q)]
+    [0.1, -0.2, 0.3]
+    """
+    cr, sr = math.cos(0.5 * phi_rad), math.sin(0.5 * phi_rad)
+    cp, sp = math.cos(0.5 * theta_rad), math.sin(0.5 * theta_rad)
+    cy, sy = math.cos(0.5 * psi_rad), math.sin(0.5 * psi_rad)
+    return [
+        cr * cp * cy + sr * sp * sy,
+        sr * cp * cy - cr * sp * sy,
+        cr * sp * cy + sr * cp * sy,
+        cr * cp * sy - sr * sp * cy,
+    ]
+
+
+def quaternion_to_euler(q: list[float] | tuple[float, ...]) -> tuple[float, float, float]:
+    """Unit quaternion [w, x, y, z] to 3-2-1 Euler angles (phi, theta, psi) [rad]."""
+    w, x, y, z = q
+    phi = math.atan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
+    s = max(-1.0, min(1.0, 2.0 * (w * y - z * x)))
+    theta = math.asin(s)
+    psi = math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
     return phi, theta, psi

@@ -9,13 +9,13 @@ angles. docs/mavlink.md is the contract these constants implement.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 from typing import Literal
 
 from pymavlink.dialects.v20 import common as mavlink2
 
 from controllers.law import ControlLimits as LawLimits
+from xrae_jsbsim.frames import euler_to_quaternion, quaternion_to_euler
 from xrae_jsbsim.mavlink.codec import FrameDecoder, FrameEncoder, HotFrame
 from xrae_jsbsim.mavlink.signing import SigningMAVLink, SigningStats
 
@@ -76,36 +76,6 @@ def seconds_to_usec(t_s: float) -> int:
 def usec_to_seconds(t_us: int) -> float:
     """MAVLink ``time_usec`` [us] to simulation time [s]."""
     return t_us / _US_PER_S
-
-
-def euler_to_quaternion(phi_rad: float, theta_rad: float, psi_rad: float) -> list[float]:
-    """3-2-1 Euler angles [rad] to the unit quaternion [w, x, y, z] (body to NED).
-
-    Examples
-    --------
-    >>> q = euler_to_quaternion(0.1, -0.2, 0.3)
-    >>> [round(a, 12) for a in quaternion_to_euler(q)]
-    [0.1, -0.2, 0.3]
-    """
-    cr, sr = math.cos(0.5 * phi_rad), math.sin(0.5 * phi_rad)
-    cp, sp = math.cos(0.5 * theta_rad), math.sin(0.5 * theta_rad)
-    cy, sy = math.cos(0.5 * psi_rad), math.sin(0.5 * psi_rad)
-    return [
-        cr * cp * cy + sr * sp * sy,
-        sr * cp * cy - cr * sp * sy,
-        cr * sp * cy + sr * cp * sy,
-        cr * cp * sy - sr * sp * cy,
-    ]
-
-
-def quaternion_to_euler(q: list[float] | tuple[float, ...]) -> tuple[float, float, float]:
-    """Unit quaternion [w, x, y, z] to 3-2-1 Euler angles (phi, theta, psi) [rad]."""
-    w, x, y, z = q
-    phi = math.atan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
-    s = max(-1.0, min(1.0, 2.0 * (w * y - z * x)))
-    theta = math.asin(s)
-    psi = math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
-    return phi, theta, psi
 
 
 @dataclass(frozen=True)
