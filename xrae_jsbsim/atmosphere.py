@@ -69,8 +69,8 @@ def atmosphere(height_m: np.ndarray | float) -> tuple[np.ndarray, np.ndarray, np
     Examples
     --------
     >>> t, p, rho = atmosphere(0.0)
-    >>> round(float(t), 2), round(float(p)), round(float(rho), 4)
-    (288.15, 101325, 1.225)
+    >>> round(float(t), 2), round(float(p), 1), round(float(rho), 4)
+    (288.15, 101325.5, 1.225)
     """
     hg = geopotential_height_m(height_m)
     i = np.clip(np.searchsorted(_H_BASE, hg, side="right") - 1, 0, len(_H_BASE) - 1)

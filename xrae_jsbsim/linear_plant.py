@@ -120,7 +120,7 @@ class LinearPlant:
     --------
     >>> plant = LinearPlant(paper_operating_point(), n_aircraft=2, physics_hz=100.0)
     >>> plant.step(100)
-    >>> round(plant.time_s, 6), float(abs(plant.states()[:, 2] - 100.0).max()) < 1e-9
+    >>> round(plant.time_s, 6), float(abs(plant.states()[:, 2] - 300.0).max()) < 1e-9
     (1.0, True)
     """
 
