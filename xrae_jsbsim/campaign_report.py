@@ -166,7 +166,8 @@ def _heatmap(ax: Any, fig: Any, spec: Figure, rows: Sequence[Row],
         i, j = ys.index(yv), xs.index(xv)
         grid[i, j] = value
         bright = high > low and (value - low) / (high - low) > 0.6  # viridis: light at the top
-        ax.text(j, i, f"{value:.3g}" + ("" if recovered else " ✗"), ha="center",
+        text = "0" if abs(value) < 5e-4 * max(abs(low), abs(high), 1e-12) else f"{value:.3g}"
+        ax.text(j, i, text + ("" if recovered else " ✗"), ha="center",
                 va="center", fontsize=7, color="black" if bright else "white")
     image = ax.imshow(grid, origin="lower", aspect="auto", cmap="viridis", vmin=low, vmax=high)
     fig.colorbar(image, ax=ax, label=spec.metric)
