@@ -64,19 +64,23 @@ def test_bad_campaign_file_is_one_line_and_exit_2(tmp_path: Path,
     assert not (tmp_path / "o").exists()  # nothing started
 
 
-def test_bad_override_key_is_a_failed_row_with_the_scenario_error(tmp_path: Path) -> None:
-    from xrae_jsbsim.campaign import campaign_from_dict
-    from xrae_jsbsim.campaign_run import default_task
-
-    c = campaign_from_dict({
-        "campaign": {"scenario": str(BASE)},
-        "sweep": {"set": {"plant": "linear"},
-                  "axis": [{"key": "disturbances.impulses.0.delta_w_mpz", "values": [1.0]}]},
-    })
-    task = default_task(c)
-    with pytest.raises(Exception, match=r"delta_w_mpz: unknown key \(did you mean "
-                                        r"'delta_w_mps'\?\)"):
-        task(dict(c.variants()[0].overrides))
+def test_override_the_scenario_rejects_stops_before_any_run(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    bad = tmp_path / "bad.toml"
+    bad.write_text(f"""
+[campaign]
+scenario = "{BASE}"
+[[sweep.axis]]
+key = "disturbances.impulses.0.delta_w_mpz"
+values = [1.0, 2.0]
+""")
+    assert main(["campaign", str(bad), "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith(f"xrae-jsbsim campaign: {bad}: sweep: variant {{'delta_w_mpz': 1.0}}: ")
+    assert err.rstrip().endswith("disturbances.impulses[0].delta_w_mpz: unknown key "
+                                 "(did you mean 'delta_w_mps'?)")
+    assert err.count("\n") == 1  # one line, no traceback
+    assert not (tmp_path / "o").exists()
 
 
 @pytest.mark.slow
@@ -172,3 +176,15 @@ def test_killed_worker_loses_no_completed_row(tmp_path: Path) -> None:
     # Dask ran the killed variant again on a live worker; every row is complete.
     assert all(r["status"] == "ok" for r in out.rows)
     assert sorted(r["worst_height_error_m"] for r in out.rows) == [0, 1, 2, 3, 4, 5]
+
+
+def test_unknown_plant_is_refused_before_any_run(tmp_path: Path) -> None:
+    from xrae_jsbsim.campaign import CampaignError, campaign_from_dict
+    from xrae_jsbsim.campaign_run import check_overrides, default_task
+
+    c = campaign_from_dict({"campaign": {"scenario": str(BASE)},
+                            "sweep": {"axis": [{"key": "plant", "values": ["native", "nativ"]}]}},
+                           source="c.toml")
+    with pytest.raises(CampaignError, match=r"c\.toml: sweep: variant \{'plant': 'nativ'\}: .*"
+                                            r"plant: unknown plant 'nativ'"):
+        check_overrides(c, default_task(c))

@@ -97,10 +97,14 @@ __all__ = [
     "Figure",
     "ReportSpec",
     "SearchSpec",
+    "Task",
     "campaign_from_dict",
     "load_campaign",
 ]
 
+#: A task maps a variant's overrides (scenario key path -> value, and ``plant``) to its
+#: metrics; the engine ships it to the Dask workers (see :mod:`xrae_jsbsim.campaign_run`).
+Task = Callable[[dict[str, Any]], dict[str, Any]]
 #: Plot kinds a ``[[report.figure]]`` may ask for.
 FIGURE_KINDS: tuple[str, ...] = ("curve", "heatmap", "bars")
 #: What a search looks for: the largest value that passes, or the smallest.
@@ -597,7 +601,3 @@ def load_campaign(path: Path) -> Campaign:
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
         raise CampaignError(f"{path}: not valid TOML: {exc}") from None
     return campaign_from_dict(data, str(path), path.parent, hashlib.sha256(raw).hexdigest())
-
-
-#: A task maps a variant's overrides to its metrics (see :mod:`xrae_jsbsim.campaign_run`).
-Task = Callable[[dict[str, Any]], dict[str, Any]]

@@ -41,6 +41,7 @@ from xrae_jsbsim.sweep import Variant
 __all__ = [
     "CampaignOutcome",
     "Executor",
+    "check_overrides",
     "default_task",
     "open_client",
     "result_columns",
@@ -191,9 +192,10 @@ class Executor:
     retry_failed: bool = False
     on_row: Callable[[dict[str, Any]], None] | None = None
     progress: _Progress | None = None
-    submitted: int = 0
-    skipped: int = 0
-    _seen: set[str] = field(default_factory=set)
+    #: Variants submitted by this executor, and variants found done already.
+    submitted: int = field(default=0, init=False)
+    skipped: int = field(default=0, init=False)
+    _seen: set[str] = field(default_factory=set, init=False, repr=False)
 
     def _row(self, variant: Variant, out: Mapping[str, Any]) -> dict[str, Any]:
         row: dict[str, Any] = {"variant_id": variant.id, **variant.params,
@@ -393,6 +395,35 @@ def _write_lines(path: Path, campaign: Campaign, lines: Sequence[LineResult],
     os.replace(tmp, path)
 
 
+def check_overrides(campaign: Campaign, task: ScenarioTask) -> None:
+    """Validate every variant's overrides against the base scenario before any run.
+
+    For a search, each line is checked at both ends of its bracket.
+
+    Raises
+    ------
+    CampaignError
+        ``CAMPAIGN: sweep: variant {...}: SCENARIO: key.path: what is wrong``.
+    """
+    from xrae_jsbsim.scenario import ScenarioError
+
+    points = campaign.points() or [{}]
+    if campaign.search is not None:
+        s = campaign.search
+        points = [{**p, s.variable: v} for p in points for v in (s.low, s.high)]
+    seen: set[str] = set()
+    for params in points:
+        variant = campaign.variant(params)
+        if variant.id in seen:
+            continue
+        seen.add(variant.id)
+        try:
+            task.scenario(variant.overrides)
+        except ScenarioError as exc:
+            raise CampaignError(f"{campaign.source}: sweep: variant {dict(params)}: "
+                                f"{exc}") from None
+
+
 def run_campaign(
     campaign: Campaign,
     out_dir: Path,
@@ -427,6 +458,8 @@ def run_campaign(
         The results directory belongs to another campaign or scenario.
     """
     task = default_task(campaign) if task is None else task
+    if isinstance(task, ScenarioTask):
+        check_overrides(campaign, task)
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     _check_manifest(out_dir, campaign, task)

@@ -26,7 +26,10 @@ from xrae_jsbsim import states as st
 from xrae_jsbsim.recovery import recovery_metrics
 from xrae_jsbsim.sweep import PLANT_KEY, toml_literal
 
-__all__ = ["ScenarioTask", "lookup_summary", "metrics_from_result"]
+__all__ = ["PLANTS", "ScenarioTask", "lookup_summary", "metrics_from_result"]
+
+#: Plant names the runner accepts.
+PLANTS: tuple[str, ...] = ("linear", "native", "jsbsim")
 
 
 def lookup_summary(summary: Any, path: str) -> Any:
@@ -115,13 +118,29 @@ class ScenarioTask:
     divergence_m: float = 100.0
     height_reference: str = "demand"
 
-    def __call__(self, overrides: dict[str, Any]) -> dict[str, Any]:
-        from xrae_jsbsim.runner import run_scenario
-        from xrae_jsbsim.scenario import load_scenario
+    def scenario(self, overrides: Mapping[str, Any]) -> Any:
+        """The validated scenario of ``overrides`` (without running it).
 
-        plant = overrides.get(PLANT_KEY)
+        Raises
+        ------
+        xrae_jsbsim.scenario.ScenarioError
+            An override names no key of the scenario, or gives a bad value.
+        """
+        from xrae_jsbsim.scenario import ScenarioError, load_scenario
+
         strings = [f"{k}={toml_literal(v)}" for k, v in overrides.items() if k != PLANT_KEY]
         scenario = load_scenario(Path(self.scenario_path), strings)
+        plant = overrides.get(PLANT_KEY)
+        if plant is not None and str(plant) not in PLANTS:
+            raise ScenarioError(self.scenario_path, PLANT_KEY,
+                                f"unknown plant {plant!r} (choose one of {', '.join(PLANTS)})")
+        return scenario
+
+    def __call__(self, overrides: dict[str, Any]) -> dict[str, Any]:
+        from xrae_jsbsim.runner import run_scenario
+
+        scenario = self.scenario(overrides)
+        plant = overrides.get(PLANT_KEY)
         result = run_scenario(scenario, plant=None if plant is None else str(plant),
                               progress=False)
         metrics = metrics_from_result(result, self.record, self.height_tolerance_m,

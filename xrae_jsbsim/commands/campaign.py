@@ -16,7 +16,7 @@ from pathlib import Path
 
 from xrae_jsbsim.campaign import load_campaign
 from xrae_jsbsim.campaign_report import write_report
-from xrae_jsbsim.campaign_run import open_client, run_campaign
+from xrae_jsbsim.campaign_run import check_overrides, default_task, open_client, run_campaign
 
 __all__ = ["register", "run"]
 
@@ -50,9 +50,11 @@ def run(args: argparse.Namespace) -> int:
     campaign = load_campaign(args.file)
     out = args.out if args.out is not None else Path("results") / "campaigns" / campaign.name
     if not args.report_only:
+        task = default_task(campaign)
+        check_overrides(campaign, task)  # bad keys or values: exit 2 before any cluster starts
         progress = not args.quiet and sys.stderr.isatty()
         with open_client(args.workers, args.scheduler) as client:
-            outcome = run_campaign(campaign, out, client, progress=progress,
+            outcome = run_campaign(campaign, out, client, task=task, progress=progress,
                                    retry_failed=args.retry_failed)
         failed = sum(1 for r in outcome.rows if r.get("status") != "ok")
         print(f"{campaign.name}: {len(outcome.rows)} variants ({outcome.submitted} run now, "
