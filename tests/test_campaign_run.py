@@ -230,6 +230,12 @@ def test_local_cluster_with_two_worker_processes(campaign: Campaign, tmp_path: P
             assert len(c.scheduler_info()["workers"]) == 2
             assert all(a.startswith("tcp://127.0.0.1:") for a in c.scheduler_info()["workers"])
             out = run_campaign(campaign, tmp_path / "out", c, task=slow_settle_task)
+            # The same cluster, reached as an existing one by its tcp address (--scheduler).
+            address = c.scheduler.address
+            assert address.startswith("tcp://127.0.0.1:")
+            with open_client(scheduler=address) as remote:
+                again = run_campaign(campaign, tmp_path / "out2", remote, task=settle_task)
+            assert again.submitted == 12
         elapsed = time.perf_counter() - start
     finally:
         cloudpickle.unregister_pickle_by_value(sys.modules[__name__])
