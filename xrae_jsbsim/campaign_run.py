@@ -154,13 +154,14 @@ class _Progress:
         else:
             self.failed += 1
         if self._bar is not None:
-            self._bar.update(1)
-            self._refresh()
+            self._refresh(draw=False)
+            self._bar.update(1)  # draws the bar with the new counts
 
-    def _refresh(self) -> None:
+    def _refresh(self, draw: bool = True) -> None:
         assert self._bar is not None
         left = self.total - self.done - self.failed
-        self._bar.set_postfix_str(f"{self.done} done, {self.failed} failed, {left} remaining")
+        self._bar.set_postfix_str(f"{self.done} done, {self.failed} failed, {left} remaining",
+                                  refresh=draw)
 
     def close(self) -> None:
         if self._bar is not None:
