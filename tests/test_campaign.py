@@ -226,3 +226,30 @@ def test_final_reference_judges_settling_not_the_offset() -> None:
     final = recovery_metrics(t, err[None, :], None, 0.1, 100.0, "final")
     assert demand["settled_at_s"] == math.inf
     assert final["settled_at_s"] == pytest.approx(math.log(20.0), abs=0.01)  # 3.0 s
+
+
+def test_metrics_from_a_run_result() -> None:
+    """The task's glue to the runner: series, saturation of elevator/throttle, summary paths."""
+    from types import SimpleNamespace
+
+    from xrae_jsbsim.campaign_task import lookup_summary, metrics_from_result
+
+    t = np.linspace(0.0, 10.0, 1001)  # dt = 0.01 s
+    ref = np.full((2, t.size), 300.0)
+    height = ref + np.vstack([np.where(t < 2.0, 0.0, 1.0 * np.exp(-(t - 2.0))), 0.0 * t])
+    saturated = np.zeros((2, t.size, 4), bool)
+    saturated[1, 100:150, 3] = True   # throttle 0.5 s: counts
+    saturated[0, 100:400, 1] = True   # aileron 3 s: not a longitudinal control
+    summary = {"agents": {"1": {"overshoot_m": None}, "2": {"overshoot_m": 0.3}},
+               "formation": {"spectral_abscissa": -0.4, "lost_links": [[1, 2]]}}
+    result = SimpleNamespace(time_s=t, height_m=height, height_ref_m=ref, saturated=saturated,
+                             summary=summary)
+    m = metrics_from_result(result, ("summary.formation.spectral_abscissa",
+                                     "summary.agents.*.overshoot_m"), 0.1, 100.0)
+    assert m["worst_height_error_m"] == pytest.approx(1.0)
+    assert m["settled_at_s"] == pytest.approx(2.0 + math.log(10.0), abs=0.01)  # 4.30 s
+    assert m["max_saturation_s"] == pytest.approx(0.5, abs=1e-9)
+    assert m["summary.formation.spectral_abscissa"] == -0.4
+    assert m["summary.agents.*.overshoot_m"] == 0.3  # the worst agent, None skipped
+    with pytest.raises(KeyError, match=r"summary has no 'formation\.cost'"):
+        lookup_summary(summary, "formation.cost")
