@@ -31,12 +31,13 @@ import math
 import struct
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
 from controllers.errors import LawError
 from controllers.law import AgentLaw, Command, NeighbourSample, OwnMeasurement
-from xrae_jsbsim.mavlink.codec import wire_index
+from xrae_jsbsim.mavlink.codec import HotFrame, wire_index
 from xrae_jsbsim.mavlink.protocol import (
     AGENT_COMPID,
     DFA,
@@ -63,6 +64,31 @@ _ODOMETRY_ID = ODOMETRY.msg_id
 _ODOMETRY_USED = wire_index(ODOMETRY.cls, "pose_covariance")  # time_usec .. yawspeed
 _VFR_HUD_ID = VFR_HUD.msg_id
 _HUD_AIRSPEED = wire_index(VFR_HUD.cls, "airspeed")
+_NAME_FIELD = SHARED_VECTOR_NAME.encode("ascii") + b"\x00"  # name[10], NUL-terminated
+# The sample of the last DEBUG_FLOAT_ARRAY values decoded (the decoder hands every
+# neighbour the same tuple): (values, n, sample or None if not finite).
+_last_sample: tuple[tuple[Any, ...] | None, int, NeighbourSample | None] = (None, 0, None)
+
+
+def _shared_sample(v: tuple[Any, ...], n: int) -> NeighbourSample | None:
+    """The neighbour sample of DEBUG_FLOAT_ARRAY values ``v`` (n entries), None if not finite.
+
+    One sample (read-only vector) per decoded frame, shared by all its receivers,
+    as the direct path shares one sample among an agent's neighbours.
+    """
+    global _last_sample
+    last_v, last_n, sample = _last_sample
+    if v is last_v and n == last_n:
+        return sample
+    data = v[_DFA_DATA:_DFA_DATA + n]
+    if all(map(math.isfinite, data)):
+        vec = np.array(data, dtype=float)
+        vec.flags.writeable = False
+        sample = NeighbourSample(v[_DFA_TIME] * 1e-6, vec)
+    else:
+        sample = None
+    _last_sample = (v, n, sample)
+    return sample
 
 
 @dataclass
@@ -128,19 +154,22 @@ class AgentController:
             hot = self.endpoint.parse_hot(frame)
             if hot is not None:
                 if hot is not False:
-                    self._on_hot(*hot)
+                    self._on_hot(hot)
                 return
             for msg in self.endpoint.parse(frame):
                 self._handle(msg)
         except Exception:  # a handler bug must not stop the controller
             self.stats.handler_errors += 1
 
-    def _on_hot(self, msg_id: int, src: int, comp: int, v: tuple) -> None:
+    def _on_hot(self, hot: HotFrame) -> None:
         """The control-loop messages, as wire-order value tuples (see :mod:`.codec`)."""
+        msg_id, src, comp, v = hot
         if msg_id == _DFA_ID and comp == AGENT_COMPID:
-            name = v[_DFA_NAME].split(b"\x00", 1)[0].decode("ascii", "replace")
-            self._on_vector(src, name, v[_DFA_ARRAY_ID], v[_DFA_TIME],
-                            v[_DFA_DATA:_DFA_DATA + self._n])
+            if (src not in self._neighbours or v[_DFA_ARRAY_ID] != self._n
+                    or not v[_DFA_NAME].startswith(_NAME_FIELD)):  # name == "XRAE_X"
+                self.stats.bad_vectors += 1
+                return
+            self._keep_sample(src, _shared_sample(v, self._n))
         elif src != self.sysid or comp != VEHICLE_COMPID:
             self.stats.ignored_messages += 1
         elif msg_id == _ODOMETRY_ID:
@@ -195,11 +224,16 @@ class AgentController:
         if not all(map(math.isfinite, data)):
             self.stats.bad_vectors += 1
             return
-        vec = np.array(data, dtype=float)
-        stamp = time_usec * 1e-6
+        self._keep_sample(src, NeighbourSample(time_usec * 1e-6, np.array(data, dtype=float)))
+
+    def _keep_sample(self, src: int, sample: NeighbourSample | None) -> None:
+        """Keep a neighbour's sample if it is the newest; None is a non-finite vector."""
+        if sample is None:
+            self.stats.bad_vectors += 1
+            return
         last = self._samples.get(src)
-        if last is None or stamp >= last.stamp_s:
-            self._samples[src] = NeighbourSample(stamp, vec)
+        if last is None or sample.stamp_s >= last.stamp_s:
+            self._samples[src] = sample
         self.stats.neighbour_vectors += 1
 
     def _on_reference(self, msg: mavlink2.MAVLink_message) -> None:

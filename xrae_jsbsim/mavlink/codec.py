@@ -48,13 +48,24 @@ _MARKER_V1 = _M.PROTOCOL_MARKER_V1
 _MARKER_V2 = _M.PROTOCOL_MARKER_V2
 _SIGNED = _M.MAVLINK_IFLAG_SIGNED
 _SIG_LEN = _M.MAVLINK_SIGNATURE_BLOCK_LEN
+_HEADER_V2_TAIL = struct.Struct("<BBBBBBHB")  # the header after the magic byte
+_MAGIC_V2 = bytes((_MARKER_V2,))
 _mcrf4xx: Callable[[bytes, int], int] | None = getattr(_M, "mcrf4xx", None)
 
 
+def _crc16_x25(data: bytes, crc: int) -> int:  # pragma: no cover - fastcrc is installed
+    x = _M.x25crc()
+    x.crc = crc
+    x.accumulate(data)
+    return int(x.crc)
+
+
+#: CRC-16/MCRF4XX of bytes, continuing from a start value (0xFFFF for a new frame).
+_crc16: Callable[[bytes, int], int] = _mcrf4xx if _mcrf4xx is not None else _crc16_x25
+
+
 def _crc(data: bytes | bytearray) -> int:
-    if _mcrf4xx is not None:
-        return _mcrf4xx(bytes(data) if isinstance(data, bytearray) else data, 0xFFFF)
-    return _M.x25crc(data).crc  # pragma: no cover - fastcrc is a pymavlink dependency
+    return _crc16(bytes(data) if isinstance(data, bytearray) else data, 0xFFFF)
 
 
 def build_frame(
@@ -255,14 +266,15 @@ class FrameEncoder:
 
     def frame(self, mav: mavlink2.MAVLink, payload: bytes) -> bytes:
         """The next frame of ``mav`` carrying ``payload``; advances ``mav.seq``."""
+        seq = mav.seq
         if mav.signing.sign_outgoing:
             buf = build_frame(mav, self.msg_id, self.crc_extra, payload)[0]
         else:  # build_frame's unsigned branch, inlined for the control loop
             payload = payload.rstrip(b"\x00") or payload[:1]
-            body = _HEADER_V2.pack(_MARKER_V2, len(payload), 0, 0, mav.seq, mav.srcSystem,
-                                   mav.srcComponent, self._id_lo, self._id_hi) + payload
-            buf = body + _CRC.pack(_crc(body[1:] + self._crc_extra))
-        mav.seq = (mav.seq + 1) & 0xFF
+            body = _HEADER_V2_TAIL.pack(len(payload), 0, 0, seq, mav.srcSystem,
+                                        mav.srcComponent, self._id_lo, self._id_hi) + payload
+            buf = _MAGIC_V2 + body + _CRC.pack(_crc16(body + self._crc_extra, 0xFFFF))
+        mav.seq = (seq + 1) & 0xFF
         return buf
 
 
@@ -277,13 +289,43 @@ class FrameDecoder:
     length or CRC, unexpected flags, unsigned frames where signing is on), so
     that the caller hands the datagram to pymavlink's parser, which decides
     and counts. Signed frames are verified with ``mav.check_signature``.
+
+    A frame sent to several receivers (a shared vector to every neighbour) is
+    one ``bytes`` object handed to each: the decoder keeps the checked, decoded
+    value tuple of the last ``bytes`` object it saw and hands the same
+    immutable tuple to the next receiver of that object. The signature, which
+    depends on the receiver's replay state, is still checked per receiver.
     """
 
     def __init__(self, classes: tuple[type[mavlink2.MAVLink_message], ...]) -> None:
         self._info = {cls.id: (bytes((cls.crc_extra,)), cls.unpacker) for cls in classes}
+        self._last_data: bytes | None = None
+        self._last: tuple[int, HotFrame] | None = None
 
     def decode(self, mav: mavlink2.MAVLink, data: bytes) -> HotFrame | Literal[False] | None:
         """Value tuple, None (let pymavlink parse it), or False (rejected signature, counted)."""
+        if data is self._last_data:
+            checked = self._last
+        else:
+            checked = self._check(data)
+            if type(data) is bytes:  # immutable: safe to recognise by identity
+                self._last_data, self._last = data, checked
+        if checked is None:
+            return None
+        flags, hot = checked
+        if mav.signing.secret_key is None:
+            return None if flags else hot
+        if not flags:
+            return None
+        if not mav.check_signature(bytearray(data), hot[1], hot[2]):
+            callback = mav.signing.allow_unsigned_callback
+            if callback is not None:  # as pymavlink does after a failed check
+                callback(mav, hot[0])
+            return False
+        return hot
+
+    def _check(self, data: bytes) -> tuple[int, HotFrame] | None:
+        """(incompat flags, decoded frame) of a well-formed hot frame, else None."""
         n = len(data)
         if n < 12 or data[0] != _MARKER_V2:
             return None
@@ -292,24 +334,19 @@ class FrameDecoder:
         if info is None:
             return None
         mlen, flags = data[1], data[2]
-        signed = mav.signing.secret_key is not None
-        if flags != (_SIGNED if signed else 0):
-            return None
         end = 10 + mlen
-        if n != end + 2 + (_SIG_LEN if flags else 0):
+        if flags == 0:
+            if n != end + 2:
+                return None
+        elif flags != _SIGNED or n != end + 2 + _SIG_LEN:
             return None
         crc_extra, unpacker = info
-        if _crc(data[1:end] + crc_extra) != data[end] | (data[end + 1] << 8):
+        if _crc16(data[1:end] + crc_extra, 0xFFFF) != data[end] | (data[end + 1] << 8):
             return None
-        if signed and not mav.check_signature(bytearray(data), data[5], data[6]):
-            callback = mav.signing.allow_unsigned_callback
-            if callback is not None:  # as pymavlink does after a failed check
-                callback(mav, msg_id)
-            return False
         payload = data[10:end]
         size = unpacker.size
         if mlen < size:
             payload += bytes(size - mlen)
         elif mlen > size:
             payload = payload[:size]
-        return msg_id, data[5], data[6], unpacker.unpack(payload)
+        return flags, (msg_id, data[5], data[6], unpacker.unpack(payload))
