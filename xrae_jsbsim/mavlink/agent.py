@@ -37,10 +37,11 @@ import numpy as np
 
 from controllers.errors import LawError
 from controllers.law import AgentLaw, Command, NeighbourSample, OwnMeasurement
-from xrae_jsbsim.mavlink.codec import HotFrame, wire_index
+from xrae_jsbsim.mavlink.codec import wire_index
 from xrae_jsbsim.mavlink.protocol import (
     AGENT_COMPID,
     DFA,
+    HOT_DECODER,
     ODOMETRY,
     SACT,
     SHARED_VECTOR_NAME,
@@ -73,7 +74,7 @@ _last_sample: tuple[tuple[Any, ...] | None, int, NeighbourSample | None] = (None
 def _shared_sample(v: tuple[Any, ...], n: int) -> NeighbourSample | None:
     """The neighbour sample of DEBUG_FLOAT_ARRAY values ``v`` (n entries), None if not finite.
 
-    One sample (read-only vector) per decoded frame, shared by all its receivers,
+    One sample per decoded frame, shared by all its receivers,
     as the direct path shares one sample among an agent's neighbours.
     """
     global _last_sample
@@ -82,9 +83,7 @@ def _shared_sample(v: tuple[Any, ...], n: int) -> NeighbourSample | None:
         return sample
     data = v[_DFA_DATA:_DFA_DATA + n]
     if all(map(math.isfinite, data)):
-        vec = np.array(data, dtype=float)
-        vec.flags.writeable = False
-        sample = NeighbourSample(v[_DFA_TIME] * 1e-6, vec)
+        sample = NeighbourSample(v[_DFA_TIME] * 1e-6, np.array(data, dtype=float))
     else:
         sample = None
     _last_sample = (v, n, sample)
@@ -150,34 +149,37 @@ class AgentController:
 
     def receive(self, frame: bytes) -> None:
         """Take one datagram from the vehicle or a neighbour; never raises on bad input."""
+        self.on_frame(0.0, frame)
+
+    def on_frame(self, _t_s: float, frame: bytes) -> None:
+        """:meth:`receive` with the network's sink signature ``sink(t_s, frame)``."""
+        ep = self.endpoint
         try:
-            hot = self.endpoint.parse_hot(frame)
-            if hot is not None:
-                if hot is not False:
-                    self._on_hot(hot)
+            hot = HOT_DECODER.decode(ep.mav, frame, ep.parse_stats)  # ep.parse_hot, inlined
+            if hot is None:
+                for msg in ep.parse(frame):
+                    self._handle(msg)
                 return
-            for msg in self.endpoint.parse(frame):
-                self._handle(msg)
+            if hot is False:
+                return
+            # The control-loop messages, as wire-order value tuples (see :mod:`.codec`).
+            msg_id, src, comp, v = hot
+            if msg_id == _DFA_ID and comp == AGENT_COMPID:
+                if (src not in self._neighbours or v[_DFA_ARRAY_ID] != self._n
+                        or not v[_DFA_NAME].startswith(_NAME_FIELD)):  # name == "XRAE_X"
+                    self.stats.bad_vectors += 1
+                    return
+                self._keep_sample(src, _shared_sample(v, self._n))
+            elif src != self.sysid or comp != VEHICLE_COMPID:
+                self.stats.ignored_messages += 1
+            elif msg_id == _ODOMETRY_ID:
+                self._on_odometry(v[:_ODOMETRY_USED])
+            elif msg_id == _VFR_HUD_ID:
+                self._on_airspeed(v[_HUD_AIRSPEED])
+            else:
+                self.stats.ignored_messages += 1
         except Exception:  # a handler bug must not stop the controller
             self.stats.handler_errors += 1
-
-    def _on_hot(self, hot: HotFrame) -> None:
-        """The control-loop messages, as wire-order value tuples (see :mod:`.codec`)."""
-        msg_id, src, comp, v = hot
-        if msg_id == _DFA_ID and comp == AGENT_COMPID:
-            if (src not in self._neighbours or v[_DFA_ARRAY_ID] != self._n
-                    or not v[_DFA_NAME].startswith(_NAME_FIELD)):  # name == "XRAE_X"
-                self.stats.bad_vectors += 1
-                return
-            self._keep_sample(src, _shared_sample(v, self._n))
-        elif src != self.sysid or comp != VEHICLE_COMPID:
-            self.stats.ignored_messages += 1
-        elif msg_id == _ODOMETRY_ID:
-            self._on_odometry(v[:_ODOMETRY_USED])
-        elif msg_id == _VFR_HUD_ID:
-            self._on_airspeed(v[_HUD_AIRSPEED])
-        else:
-            self.stats.ignored_messages += 1
 
     def _handle(self, msg: mavlink2.MAVLink_message) -> None:
         """Any other message (pymavlink object)."""

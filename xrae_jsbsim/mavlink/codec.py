@@ -22,6 +22,7 @@ frames of every message of the common dialect, valid and corrupted.
 from __future__ import annotations
 
 import hashlib
+import re
 import struct
 import types
 from collections.abc import Callable
@@ -48,6 +49,7 @@ _MARKER_V1 = _M.PROTOCOL_MARKER_V1
 _MARKER_V2 = _M.PROTOCOL_MARKER_V2
 _SIGNED = _M.MAVLINK_IFLAG_SIGNED
 _SIG_LEN = _M.MAVLINK_SIGNATURE_BLOCK_LEN
+_FORMAT_TOKEN = re.compile(r"(\d*)([a-zA-Z?])")
 _HEADER_V2_TAIL = struct.Struct("<BBBBBBHB")  # the header after the magic byte
 _MAGIC_V2 = bytes((_MARKER_V2,))
 _mcrf4xx: Callable[[bytes, int], int] | None = getattr(_M, "mcrf4xx", None)
@@ -266,16 +268,20 @@ class FrameEncoder:
 
     def frame(self, mav: mavlink2.MAVLink, payload: bytes) -> bytes:
         """The next frame of ``mav`` carrying ``payload``; advances ``mav.seq``."""
-        seq = mav.seq
-        if mav.signing.sign_outgoing:
-            buf = build_frame(mav, self.msg_id, self.crc_extra, payload)[0]
-        else:  # build_frame's unsigned branch, inlined for the control loop
-            payload = payload.rstrip(b"\x00") or payload[:1]
-            body = _HEADER_V2_TAIL.pack(len(payload), 0, 0, seq, mav.srcSystem,
-                                        mav.srcComponent, self._id_lo, self._id_hi) + payload
-            buf = _MAGIC_V2 + body + _CRC.pack(_crc16(body + self._crc_extra, 0xFFFF))
-        mav.seq = (seq + 1) & 0xFF
+        if not mav.signing.sign_outgoing:
+            return self.frame_unsigned(mav, payload)
+        buf = build_frame(mav, self.msg_id, self.crc_extra, payload)[0]
+        mav.seq = (mav.seq + 1) & 0xFF
         return buf
+
+    def frame_unsigned(self, mav: mavlink2.MAVLink, payload: bytes) -> bytes:
+        """:meth:`frame` for an endpoint that does not sign (build_frame's unsigned branch)."""
+        seq = mav.seq
+        payload = payload.rstrip(b"\x00") or payload[:1]
+        body = _HEADER_V2_TAIL.pack(len(payload), 0, 0, seq, mav.srcSystem,
+                                    mav.srcComponent, self._id_lo, self._id_hi) + payload
+        mav.seq = (seq + 1) & 0xFF
+        return _MAGIC_V2 + body + _CRC.pack(_crc16(body + self._crc_extra, 0xFFFF))
 
 
 #: (msg id, source system, source component, payload values in wire order)
@@ -297,13 +303,30 @@ class FrameDecoder:
     depends on the receiver's replay state, is still checked per receiver.
     """
 
-    def __init__(self, classes: tuple[type[mavlink2.MAVLink_message], ...]) -> None:
-        self._info = {cls.id: (bytes((cls.crc_extra,)), cls.unpacker) for cls in classes}
+    def __init__(
+        self, classes: tuple[type[mavlink2.MAVLink_message], ...],
+        heads: dict[int, str] | None = None,
+    ) -> None:
+        """``heads`` maps a message id to the first field *not* decoded (the values
+        before it, in wire order, are all its receivers use; the CRC covers the whole frame)."""
+        heads = heads or {}
+        self._info: dict[int, tuple[bytes, struct.Struct]] = {}
+        for cls in classes:
+            unpacker = cls.unpacker
+            if cls.id in heads:
+                unpacker = _head_struct(cls, heads[cls.id])
+            self._info[cls.id] = (bytes((cls.crc_extra,)), unpacker)
         self._last_data: bytes | None = None
         self._last: tuple[int, HotFrame] | None = None
 
-    def decode(self, mav: mavlink2.MAVLink, data: bytes) -> HotFrame | Literal[False] | None:
-        """Value tuple, None (let pymavlink parse it), or False (rejected signature, counted)."""
+    def decode(
+        self, mav: mavlink2.MAVLink, data: bytes, stats: Any = None
+    ) -> HotFrame | Literal[False] | None:
+        """Value tuple, None (let pymavlink parse it), or False (rejected signature, counted).
+
+        With ``stats`` (a :class:`~.protocol.ParseStats`), a decoded or rejected frame
+        is counted there (``bytes_in``, ``frames_ok`` / ``bad_signature``).
+        """
         if data is self._last_data:
             checked = self._last
         else:
@@ -314,14 +337,21 @@ class FrameDecoder:
             return None
         flags, hot = checked
         if mav.signing.secret_key is None:
-            return None if flags else hot
-        if not flags:
+            if flags:
+                return None
+        elif not flags:
             return None
-        if not mav.check_signature(bytearray(data), hot[1], hot[2]):
+        elif not mav.check_signature(bytearray(data), hot[1], hot[2]):
             callback = mav.signing.allow_unsigned_callback
             if callback is not None:  # as pymavlink does after a failed check
                 callback(mav, hot[0])
+            if stats is not None:
+                stats.bytes_in += len(data)
+                stats.bad_signature += 1
             return False
+        if stats is not None:
+            stats.bytes_in += len(data)
+            stats.frames_ok += 1
         return hot
 
     def _check(self, data: bytes) -> tuple[int, HotFrame] | None:
@@ -343,10 +373,21 @@ class FrameDecoder:
         crc_extra, unpacker = info
         if _crc16(data[1:end] + crc_extra, 0xFFFF) != data[end] | (data[end + 1] << 8):
             return None
-        payload = data[10:end]
         size = unpacker.size
-        if mlen < size:
-            payload += bytes(size - mlen)
-        elif mlen > size:
-            payload = payload[:size]
-        return flags, (msg_id, data[5], data[6], unpacker.unpack(payload))
+        if mlen >= size:
+            values = unpacker.unpack_from(data, 10)
+        else:  # truncated trailing zeros (MAVLink 2)
+            values = unpacker.unpack(data[10:end] + bytes(size - mlen))
+        return flags, (msg_id, data[5], data[6], values)
+
+
+def _head_struct(cls: type[mavlink2.MAVLink_message], field: str) -> struct.Struct:
+    """Struct of the wire-order values of ``cls`` before ``field`` (see :func:`wire_index`)."""
+    codes = []
+    for token in _FORMAT_TOKEN.findall(cls.unpacker.format.lstrip("<")):
+        count, code = token
+        if code == "s":
+            codes.append(f"{count}s")
+        else:
+            codes.extend([code] * int(count or 1))
+    return struct.Struct("<" + "".join(codes[:wire_index(cls, field)]))

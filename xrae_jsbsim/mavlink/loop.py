@@ -354,8 +354,7 @@ class SimulationLoop:
         for link in net.links():
             dst = link.dst
             if dst.kind is NodeKind.AGENT:
-                a = self.agents[dst.index - 1]
-                link.sink = lambda _t, frame, a=a: a.receive(frame)
+                link.sink = self.agents[dst.index - 1].on_frame
             elif dst.kind is NodeKind.VEHICLE:
                 came_on = "gcs" if link.src.kind is NodeKind.GCS else "onboard"
                 link.sink = partial(self._to_vehicle, self.vehicles[dst.index - 1], came_on)

@@ -287,7 +287,11 @@ class Network:
     def send_on(self, links: list[Link], frame: bytes, t_s: float) -> None:
         """Send ``frame`` on each of ``links`` (as returned by :meth:`outgoing`)."""
         for link in links:
-            self._transmit(link, frame, t_s)
+            if link.outages or link.loss_probability or link.latency_s or link.jitter_s:
+                self._transmit(link, frame, t_s)
+            else:  # an ideal link (see _transmit): due at once
+                link.stats.sent += 1
+                self._now.append((link, frame))
 
     def send_to(self, src: Node, dst: Node, frame: bytes, t_s: float) -> None:
         """Send ``frame`` on the single link src -> dst."""
@@ -328,8 +332,11 @@ class Network:
         too. Returns the number of frames delivered.
         """
         count = 0
-        while self._queue or self._now:
-            batch = self._due_links(t_s)
+        while True:
+            if self._queue:
+                batch = self._due_links(t_s)
+            else:  # nothing delayed: the frames sent without delay, in sending order
+                batch, self._now = self._now, []
             if not batch:
                 break
             for link, frame in batch:

@@ -63,7 +63,9 @@ SACT = FrameEncoder(mavlink2.MAVLink_set_actuator_control_target_message)
 #: DEBUG_FLOAT_ARRAY encoder; wire order time_usec, array_id, name[10], data[58].
 DFA = FrameEncoder(mavlink2.MAVLink_debug_float_array_message)
 #: Decoder of those four to value tuples.
-HOT_DECODER = FrameDecoder(tuple(e.cls for e in (ODOMETRY, VFR_HUD, SACT, DFA)))
+#: ODOMETRY is decoded up to yawspeed (what an agent uses), the covariances are not.
+HOT_DECODER = FrameDecoder(tuple(e.cls for e in (ODOMETRY, VFR_HUD, SACT, DFA)),
+                           heads={ODOMETRY.msg_id: "pose_covariance"})
 _MARKER_V2 = mavlink2.PROTOCOL_MARKER_V2
 _SIG_LEN = mavlink2.MAVLINK_SIGNATURE_BLOCK_LEN
 
@@ -201,7 +203,8 @@ class Endpoint:
         mav = self.mav
         if mav.signing.sign_outgoing:
             mav.advance_signing_clock(t_s)
-        return encoder.frame(mav, payload)
+            return encoder.frame(mav, payload)
+        return encoder.frame_unsigned(mav, payload)
 
     def parse_hot(self, data: bytes) -> HotFrame | Literal[False] | None:
         """Decode a hot message to (id, src system, src component, values) without objects.
@@ -209,16 +212,7 @@ class Endpoint:
         Returns False for a frame rejected for its signature (counted), None when
         the datagram must go through :meth:`parse` instead.
         """
-        r = HOT_DECODER.decode(self.mav, data)
-        if r is None:
-            return None
-        stats = self.parse_stats
-        stats.bytes_in += len(data)
-        if r is False:
-            stats.bad_signature += 1
-            return False
-        stats.frames_ok += 1
-        return r
+        return HOT_DECODER.decode(self.mav, data, self.parse_stats)
 
     def encode(self, msg: mavlink2.MAVLink_message, t_s: float) -> bytes:
         """Pack ``msg`` as the next frame of this endpoint at simulation time ``t_s`` [s]."""

@@ -31,6 +31,7 @@ from xrae_jsbsim.mavlink.codec import wire_index
 from xrae_jsbsim.mavlink.failsafe import CommandWatchdog, FailsafeSettings, Verdict
 from xrae_jsbsim.mavlink.protocol import (
     AGENT_COMPID,
+    HOT_DECODER,
     ODOMETRY,
     SACT,
     VEHICLE_COMPID,
@@ -61,6 +62,7 @@ _ODOMETRY_TAIL = struct.Struct("<21f21fBBBBb").pack(
 )
 assert _ODOMETRY_HEAD.size + len(_ODOMETRY_TAIL) == ODOMETRY.unpacker.size
 _SACT_CLS = _M.MAVLink_set_actuator_control_target_message
+_SACT_ID = SACT.msg_id
 _SACT_TIME = wire_index(_SACT_CLS, "time_usec")
 _SACT_CONTROLS = wire_index(_SACT_CLS, "controls")
 _SACT_GROUP = wire_index(_SACT_CLS, "group_mlx")
@@ -267,11 +269,12 @@ class Vehicle:
         ("gcs", "onboard"). Never raises on bad input.
         """
         replies: list[Reply] = []
-        hot = self.endpoint.parse_hot(frame)
+        ep = self.endpoint
+        hot = HOT_DECODER.decode(ep.mav, frame, ep.parse_stats)  # ep.parse_hot, inlined
         if hot is not None:
             if hot is not False:
                 msg_id, _, _, v = hot
-                if msg_id == SACT.msg_id:
+                if msg_id == _SACT_ID:
                     self._on_actuators(t_s, v[_SACT_TARGET_SYS], v[_SACT_TARGET_COMP],
                                        v[_SACT_GROUP], v[_SACT_CONTROLS:_SACT_CONTROLS + 4],
                                        v[_SACT_TIME])
@@ -305,7 +308,9 @@ class Vehicle:
         self, t_s: float, target_system: int, target_component: int, group: int,
         channels: Sequence[float], time_usec: int,
     ) -> None:
-        if not self._for_me(target_system, target_component):
+        if ((target_system != self.sysid and target_system != 0)
+                or (target_component != VEHICLE_COMPID and target_component != 0)):
+            self.stats.wrong_target += 1  # self._for_me, inlined
             return
         if group != 0:
             self.stats.commands_wrong_group += 1
