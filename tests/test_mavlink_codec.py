@@ -164,3 +164,130 @@ def test_wire_index_matches_unpacked_tuples():
     assert t[codec.wire_index(cls, "data") + 3] == 3.0
     with pytest.raises(KeyError):
         codec.wire_index(cls, "nope")
+
+
+HOT_CLASSES = (M.MAVLink_odometry_message, M.MAVLink_vfr_hud_message,
+               M.MAVLink_set_actuator_control_target_message,
+               M.MAVLink_debug_float_array_message)
+
+
+def _wire_values(cls, frame: bytes) -> tuple:
+    """The wire-order values of a frame's payload, zero-padded (as pymavlink unpacks it)."""
+    mlen = frame[1]
+    payload = frame[10:10 + mlen]
+    return cls.unpacker.unpack(payload + bytes(cls.unpacker.size - mlen))
+
+
+@pytest.mark.parametrize("signed", [False, True])
+def test_frame_encoder_and_decoder_equal_pymavlink_for_the_hot_messages(signed):
+    """FrameEncoder's frames are pymavlink's byte for byte; FrameDecoder's values are its fields."""
+    rng = random.Random(11)
+    stock_tx, fast_tx, rx = M.MAVLink(None, 3, 191), M.MAVLink(None, 3, 191), M.MAVLink(None, 9, 9)
+    if signed:
+        for mav in (stock_tx, fast_tx, rx):
+            mav.signing.secret_key = KEY
+            mav.signing.sign_outgoing = True
+            mav.signing.timestamp = 10**12
+    decoder = codec.FrameDecoder(HOT_CLASSES)
+    for _ in range(50):
+        for cls in HOT_CLASSES:
+            msg = random_message(rng, cls)
+            want = msg.pack(stock_tx)
+            stock_tx.seq = (stock_tx.seq + 1) % 256
+            values = _wire_values(cls, want)
+            got = codec.FrameEncoder(cls).frame(fast_tx, cls.unpacker.pack(*values))
+            assert got == want, cls.msgname  # byte-identical frames, seq advanced alike
+            assert fast_tx.seq == stock_tx.seq
+            hot = decoder.decode(rx, want)
+            assert hot == (cls.id, 3, 191, values), cls.msgname
+            stock = M.MAVLink(None, 9, 9).decode(bytearray(want))
+            assert stock.get_type() == cls.msgname
+
+
+def test_hot_decoder_head_and_rejections():
+    """A head-only layout gives pymavlink's leading values; a corrupt frame is left to pymavlink."""
+    cls = M.MAVLink_odometry_message
+    decoder = codec.FrameDecoder((cls,), heads={cls.id: "pose_covariance"})
+    tx, rx = M.MAVLink(None, 2, 1), M.MAVLink(None, 2, 191)
+    msg = random_message(random.Random(3), cls)
+    frame = msg.pack(tx)
+    n_head = codec.wire_index(cls, "pose_covariance")
+    assert n_head == 14  # time_usec, x, y, z, q[4], vx, vy, vz, rollspeed, pitchspeed, yawspeed
+    hot = decoder.decode(rx, frame)
+    assert hot is not None and hot is not False
+    assert hot[3] == _wire_values(cls, frame)[:n_head]
+    bad = bytearray(frame)
+    bad[12] ^= 0x01  # payload bit flip: CRC fails
+    assert decoder.decode(rx, bytes(bad)) is None
+    assert decoder.decode(rx, frame[:-1]) is None  # truncated
+    signed_rx = M.MAVLink(None, 2, 191)
+    signed_rx.signing.secret_key = KEY
+    assert decoder.decode(signed_rx, frame) is None  # unsigned where signing is on
+
+
+def test_one_bytes_object_to_several_receivers_is_decoded_once_and_counted_by_each():
+    """The shared vector goes to every neighbour as one bytes object: one decode, same tuple."""
+    cls = M.MAVLink_debug_float_array_message
+    decoder = codec.FrameDecoder((cls,))
+    calls = []
+    check = decoder._check
+    decoder._check = lambda data: calls.append(1) or check(data)  # type: ignore[method-assign]
+    tx = Endpoint(1, AGENT_COMPID)
+    frame = tx.encode(M.MAVLink_debug_float_array_message(5, b"XRAE_X", 7, [1.5] * 58), 0.0)
+    a, b = Endpoint(2, AGENT_COMPID), Endpoint(3, AGENT_COMPID)
+    ra = decoder.decode(a.mav, frame, a.parse_stats)
+    rb = decoder.decode(b.mav, frame, b.parse_stats)
+    assert ra is rb and ra is not None and ra is not False
+    assert len(calls) == 1
+    assert a.parse_stats.frames_ok == b.parse_stats.frames_ok == 1
+    assert a.parse_stats.bytes_in == b.parse_stats.bytes_in == len(frame)
+    copy = bytes(bytearray(frame))  # equal bytes, another object: checked again
+    assert decoder.decode(a.mav, copy) == ra
+    assert len(calls) == 2
+
+
+def test_shared_decode_still_checks_each_signature_and_replay():
+    """With signing, the cached decode never skips a receiver's signature or replay check."""
+    cls = M.MAVLink_set_actuator_control_target_message
+    decoder = codec.FrameDecoder((cls,))
+    tx = Endpoint(1, AGENT_COMPID, KEY)
+    frame = tx.encode(cls(1000, 0, 1, 1, [0.1] * 8), 0.0)
+    a, b = Endpoint(1, 1, KEY), Endpoint(2, 1, key_from_passphrase("other"))
+    assert decoder.decode(a.mav, frame, a.parse_stats) not in (None, False)
+    assert decoder.decode(b.mav, frame, b.parse_stats) is False  # wrong key
+    assert decoder.decode(a.mav, frame, a.parse_stats) is False  # replayed
+    assert a.signing_stats.replayed == 1
+    assert b.signing_stats.bad_signature == 1
+    assert a.parse_stats.bad_signature == b.parse_stats.bad_signature == 1
+
+
+def test_agents_take_one_shared_vector_frame_alike_and_reject_bad_ones():
+    """Two neighbours of agent 2 get the same frame; bad name, size or values are counted."""
+    op = paper_operating_point(height_m=100.0)
+    laws = paper_laws(op, (-0.349, 0.349))
+    channels = ChannelMap.from_limits(laws[0].limits)
+    receivers = [AgentController(law, channels) for law in laws if 2 in law.neighbours]
+    assert len(receivers) >= 2
+    n = len(laws[1].gains.states)
+    tx = Endpoint(2, AGENT_COMPID)
+    dfa = M.MAVLink_debug_float_array_message
+
+    def vector(name: bytes, size: int, value: float, t_us: int) -> bytes:
+        return tx.encode(dfa(t_us, name, size, [value] * n + [0.0] * (58 - n)), 0.0)
+
+    good = vector(b"XRAE_X", n, 0.25, 2_000_000)
+    for agent in receivers:
+        agent.receive(good)
+    samples = [agent._samples[2] for agent in receivers]
+    for s in samples:
+        assert s.stamp_s == 2.0
+        np.testing.assert_array_equal(s.vector, [0.25] * n)
+    for frame in (vector(b"XRAE_Y", n, 0.25, 3_000_000), vector(b"XRAE_XY", n, 0.25, 3_000_000),
+                  vector(b"XRAE_X", n + 1, 0.25, 3_000_000),
+                  vector(b"XRAE_X", n, math.nan, 3_000_000)):
+        for agent in receivers:
+            agent.receive(frame)
+    for agent, s in zip(receivers, samples, strict=True):
+        assert agent.stats.neighbour_vectors == 1
+        assert agent.stats.bad_vectors == 4
+        assert agent._samples[2] is s  # the bad frames changed nothing
