@@ -5,8 +5,9 @@ The 4-agent paper scenario (native plant, integral action, impulses on w at
 seconds twice in this process: once with every control action a MAVLink 2
 frame through the in-process network, once with the control laws called
 directly. Prints the best of ``--repeat`` wall times of each, their ratio
-(target of issue 5: at most 1.3), the real-time factors and the frames per
-second through the network.
+(target of issue 5: at most 1.3), the median ratio of the side-by-side pairs
+(less sensitive to load that comes and goes on a shared machine), the
+real-time factors and the frames per second through the network.
 
 Run: ``python benchmarks/bench_mavlink.py [--duration 30] [--repeat 3] [--plant native]
 [--signing] [--gcs-telemetry] [--profile]``.
@@ -17,6 +18,7 @@ from __future__ import annotations
 import argparse
 import cProfile
 import pstats
+import statistics
 import time
 
 from xrae_jsbsim.linear_plant import LinearPlant, paper_operating_point
@@ -73,14 +75,19 @@ def main() -> None:
     best = {"direct": float("inf"), "mavlink": float("inf")}
     best_cpu = dict(best)
     frames = 0
+    pair_ratios: list[tuple[float, float]] = []  # (wall, cpu) of each side-by-side pair
     for _ in range(args.repeat):
+        pair = {}
         for path in ("direct", "mavlink"):  # side by side, alternating
             loop = build(args.plant, op, path, args.signing, args.gcs_telemetry)
             wall, cpu = fly(loop, args.duration)
+            pair[path] = (wall, cpu)
             best[path] = min(best[path], wall)
             best_cpu[path] = min(best_cpu[path], cpu)
             if path == "mavlink":
                 frames = sum(c["sent"] for c in loop.network.counters().values())
+        pair_ratios.append((pair["mavlink"][0] / pair["direct"][0],
+                            pair["mavlink"][1] / pair["direct"][1]))
     ratio = best["mavlink"] / best["direct"]
     print(f"plant {args.plant}, 4 agents, {args.duration:g} s simulated, physics "
           f"{PHYSICS_HZ:g} Hz, control {CONTROL_HZ:g} Hz, signing {args.signing}, "
@@ -92,6 +99,9 @@ def main() -> None:
     print(f"  ratio mavlink / direct: {ratio:.2f} wall, "
           f"{best_cpu['mavlink'] / best_cpu['direct']:.2f} cpu  (target <= 1.3; cpu time is "
           "the fairer figure on a loaded machine)")
+    print(f"  median of the {len(pair_ratios)} side-by-side pairs: "
+          f"{statistics.median(r[0] for r in pair_ratios):.2f} wall, "
+          f"{statistics.median(r[1] for r in pair_ratios):.2f} cpu")
     if args.profile:
         loop = build(args.plant, op, "mavlink", args.signing, args.gcs_telemetry)
         prof = cProfile.Profile()

@@ -62,7 +62,6 @@ _DFA_ARRAY_ID = wire_index(DFA.cls, "array_id")
 _DFA_NAME = wire_index(DFA.cls, "name")
 _DFA_DATA = wire_index(DFA.cls, "data")
 _ODOMETRY_ID = ODOMETRY.msg_id
-_ODOMETRY_USED = wire_index(ODOMETRY.cls, "pose_covariance")  # time_usec .. yawspeed
 _VFR_HUD_ID = VFR_HUD.msg_id
 _HUD_AIRSPEED = wire_index(VFR_HUD.cls, "airspeed")
 _NAME_FIELD = SHARED_VECTOR_NAME.encode("ascii") + b"\x00"  # name[10], NUL-terminated
@@ -173,7 +172,7 @@ class AgentController:
             elif src != self.sysid or comp != VEHICLE_COMPID:
                 self.stats.ignored_messages += 1
             elif msg_id == _ODOMETRY_ID:
-                self._on_odometry(v[:_ODOMETRY_USED])
+                self._on_odometry(v)  # decoded up to yawspeed (HOT_DECODER's head)
             elif msg_id == _VFR_HUD_ID:
                 self._on_airspeed(v[_HUD_AIRSPEED])
             else:
