@@ -291,3 +291,29 @@ def test_agents_take_one_shared_vector_frame_alike_and_reject_bad_ones():
         assert agent.stats.neighbour_vectors == 1
         assert agent.stats.bad_vectors == 4
         assert agent._samples[2] is s  # the bad frames changed nothing
+
+
+@pytest.mark.parametrize("bad", [[math.nan], [math.inf], [-math.inf], [math.inf, -math.inf]])
+def test_agent_rejects_any_non_finite_odometry_or_vector_value(bad):
+    """The one-sum finiteness test catches NaN, inf and infinities that would cancel."""
+    op = paper_operating_point(height_m=100.0)
+    laws = paper_laws(op, (-0.349, 0.349))
+    channels = ChannelMap.from_limits(laws[0].limits)
+    agent = AgentController(laws[0], channels)
+    v = Vehicle(1, op.controls, channels, VehicleSettings(50.0), 100.0, 30.0)
+    x = op.state.copy()
+    for k, value in zip((st.U, st.W, st.Q, st.P), bad, strict=False):
+        x[k] = value
+    od, hud = v.controller_telemetry(1.0, x, 30.0)
+    agent.receive(od)
+    agent.receive(hud)
+    assert agent.stats.bad_measurements == 1
+    assert agent.step() is None  # no measurement: no command
+    j = laws[0].neighbours[0]
+    n = len(laws[0].gains.states)
+    data = [0.1] * n
+    data[:len(bad)] = bad
+    frame = Endpoint(j, AGENT_COMPID).encode(M.MAVLink_debug_float_array_message(
+        1_000_000, b"XRAE_X", n, data + [0.0] * (58 - n)), 0.0)
+    agent.receive(frame)
+    assert agent.stats.bad_vectors == 1 and j not in agent._samples

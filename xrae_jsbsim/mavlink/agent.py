@@ -64,6 +64,9 @@ _DFA_DATA = wire_index(DFA.cls, "data")
 _ODOMETRY_ID = ODOMETRY.msg_id
 _VFR_HUD_ID = VFR_HUD.msg_id
 _HUD_AIRSPEED = wire_index(VFR_HUD.cls, "airspeed")
+# _finite_f32: every value of a MAVLink float field is a float32, so a sum of finite
+# ones cannot overflow float64 and is finite exactly when all of them are (a NaN or
+# an inf makes the sum NaN or inf): one C-level sum instead of a test per value.
 _NAME_FIELD = SHARED_VECTOR_NAME.encode("ascii") + b"\x00"  # name[10], NUL-terminated
 # The sample of the last DEBUG_FLOAT_ARRAY values decoded (the decoder hands every
 # neighbour the same tuple): (values, n, sample or None if not finite).
@@ -81,7 +84,7 @@ def _shared_sample(v: tuple[Any, ...], n: int) -> NeighbourSample | None:
     if v is last_v and n == last_n:
         return sample
     data = v[_DFA_DATA:_DFA_DATA + n]
-    if all(map(math.isfinite, data)):
+    if math.isfinite(sum(data)):  # see _finite_f32
         sample = NeighbourSample(v[_DFA_TIME] * 1e-6, np.array(data, dtype=float))
     else:
         sample = None
@@ -200,7 +203,7 @@ class AgentController:
             self.stats.ignored_messages += 1
 
     def _on_odometry(self, values: tuple[float, ...]) -> None:
-        if not all(map(math.isfinite, values[1:])):
+        if not math.isfinite(sum(values[1:])):  # all finite (values are float32, _finite_f32)
             self.stats.bad_measurements += 1
             return
         if values[0] <= self._last_stamp_us:  # not newer than the state last used
@@ -288,4 +291,4 @@ class AgentController:
                                         *self.law.shared_vector().tolist())
         ep = self.endpoint
         self.stats.commands_sent += 1
-        return ep.frame(SACT, command, t_s), ep.frame(DFA, shared, t_s)
+        return ep.frame_pair(SACT, command, DFA, shared, t_s)

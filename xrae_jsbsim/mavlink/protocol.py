@@ -206,6 +206,18 @@ class Endpoint:
             return encoder.frame(mav, payload)
         return encoder.frame_unsigned(mav, payload)
 
+    def frame_pair(
+        self, first: FrameEncoder, first_payload: bytes, second: FrameEncoder,
+        second_payload: bytes, t_s: float,
+    ) -> tuple[bytes, bytes]:
+        """Two frames, as two calls of :meth:`frame` (one signing check for both)."""
+        mav = self.mav
+        if mav.signing.sign_outgoing:
+            mav.advance_signing_clock(t_s)
+            return first.frame(mav, first_payload), second.frame(mav, second_payload)
+        return (first.frame_unsigned(mav, first_payload),
+                second.frame_unsigned(mav, second_payload))
+
     def parse_hot(self, data: bytes) -> HotFrame | Literal[False] | None:
         """Decode a hot message to (id, src system, src component, values) without objects.
 

@@ -201,7 +201,7 @@ class Vehicle:
         )
         ep = self.endpoint
         self.stats.frames_sent += 2
-        return ep.frame(ODOMETRY, odometry, t_s), ep.frame(VFR_HUD, hud, t_s)
+        return ep.frame_pair(ODOMETRY, odometry, VFR_HUD, hud, t_s)
 
     def gcs_telemetry(
         self, t_s: float, state: np.ndarray, hud_frame: bytes
