@@ -58,7 +58,7 @@ from controllers import (
 from controllers.paper import A_PAPER, B_PAPER, INPUTS, STATES
 from xrae_jsbsim import states as st
 from xrae_jsbsim.errors import XraeError
-from xrae_jsbsim.mavlink.formation import trim_point
+from xrae_jsbsim.mavlink.formation import aircraft_law_limits, trim_point
 from xrae_jsbsim.operating_point import OperatingPoint
 from xrae_jsbsim.plant import Plant
 from xrae_jsbsim.scenario import Scenario
@@ -178,18 +178,6 @@ def _linearization(plant: str, op: OperatingPoint) -> Any:
     return linearize(derivative_model(plant), op)
 
 
-def _limits() -> ControlLimits:
-    """The aircraft's limits, which every plant (linear included) applies."""
-    from xrae_jsbsim.aircraft_data import load_aircraft
-    from xrae_jsbsim.plant import control_limits
-
-    lo, hi = control_limits(load_aircraft())
-    lo_, hi_ = lo.tolist(), hi.tolist()
-    return ControlLimits(
-        lo_[st.ELEVATOR], hi_[st.ELEVATOR], lo_[st.THROTTLE], hi_[st.THROTTLE],
-        lo_[st.AILERON], hi_[st.AILERON], lo_[st.RUDDER], hi_[st.RUDDER])
-
-
 # ----------------------------------------------------------------- controller
 @dataclass(frozen=True)
 class Controller:
@@ -244,7 +232,7 @@ def build_controller(scenario: Scenario, plant: str, op: OperatingPoint) -> Cont
     q_ii, q_ij, R = _weights(scenario, graph)
     n_min = graph.d_max + 1
     q_own = q_ii + (n_min - 1) * q_ij
-    limits = _limits()
+    limits = aircraft_law_limits()
     policy = (NeighbourPolicy.drop(c.stale_after_s) if c.neighbour_policy == "drop"
               else NeighbourPolicy.hold_then_drop(c.hold_s, c.stale_after_s))
     trim = trim_point(op)

@@ -11,9 +11,24 @@ from controllers.distributed import DistributedDesign, design_paper
 from controllers.graph import Graph, paper_graph
 from controllers.integral import IntegralDesign, design_paper_integral
 from controllers.law import AgentLaw, ControlLimits, NeighbourPolicy, TrimPoint
+from xrae_jsbsim import states as st
+from xrae_jsbsim.aircraft_data import load_aircraft
 from xrae_jsbsim.operating_point import OperatingPoint
+from xrae_jsbsim.plant import control_limits
 
-__all__ = ["laws_from_design", "paper_laws", "trim_point"]
+__all__ = ["aircraft_law_limits", "laws_from_design", "paper_laws", "trim_point"]
+
+
+def aircraft_law_limits(elevator_limits_rad: tuple[float, float] | None = None) -> ControlLimits:
+    """The law's view of the aircraft file's control limits (the ones every plant applies).
+
+    ``elevator_limits_rad`` (min, max) [rad] overrides the elevator travel only.
+    """
+    lo, hi = (v.tolist() for v in control_limits(load_aircraft()))
+    e_lo, e_hi = elevator_limits_rad or (lo[st.ELEVATOR], hi[st.ELEVATOR])
+    return ControlLimits(
+        e_lo, e_hi, lo[st.THROTTLE], hi[st.THROTTLE],
+        lo[st.AILERON], hi[st.AILERON], lo[st.RUDDER], hi[st.RUDDER])
 
 
 def trim_point(op: OperatingPoint) -> TrimPoint:
@@ -61,6 +76,5 @@ def paper_laws(
     design: DistributedDesign | IntegralDesign = (
         design_paper_integral(g) if integral else design_paper(g)
     )
-    lo, hi = elevator_limits_rad
-    limits = ControlLimits(elevator_min_rad=lo, elevator_max_rad=hi)
+    limits = aircraft_law_limits(elevator_limits_rad)
     return laws_from_design(design, op, limits, policy or NeighbourPolicy.drop())
