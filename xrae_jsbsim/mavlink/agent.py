@@ -38,6 +38,7 @@ import numpy as np
 from controllers.errors import LawError
 from controllers.law import AgentLaw, Command, NeighbourSample, OwnMeasurement
 from xrae_jsbsim.mavlink.codec import wire_index
+from xrae_jsbsim.mavlink.counters import Counters
 from xrae_jsbsim.mavlink.protocol import (
     AGENT_COMPID,
     DFA,
@@ -93,7 +94,7 @@ def _shared_sample(v: tuple[Any, ...], n: int) -> NeighbourSample | None:
 
 
 @dataclass
-class AgentStats:
+class AgentStats(Counters):
     """What an agent controller did [counts]."""
 
     steps: int = 0
@@ -108,10 +109,6 @@ class AgentStats:
     reference_errors: int = 0
     ignored_messages: int = 0
     handler_errors: int = 0
-
-    def as_dict(self) -> dict[str, int]:
-        """Counters by name."""
-        return dict(self.__dict__)
 
 
 class AgentController:

@@ -17,6 +17,7 @@ from pymavlink.dialects.v20 import common as mavlink2
 from controllers.law import ControlLimits as LawLimits
 from xrae_jsbsim.frames import euler_to_quaternion, quaternion_to_euler
 from xrae_jsbsim.mavlink.codec import FrameDecoder, FrameEncoder, HotFrame
+from xrae_jsbsim.mavlink.counters import Counters
 from xrae_jsbsim.mavlink.signing import SigningMAVLink, SigningStats
 
 __all__ = [
@@ -153,7 +154,7 @@ class ChannelMap:
 
 
 @dataclass
-class ParseStats:
+class ParseStats(Counters):
     """What an endpoint's parser saw, frame by frame [counts]."""
 
     frames_ok: int = 0
@@ -166,10 +167,6 @@ class ParseStats:
     truncated: int = 0
     other_errors: int = 0
     bytes_in: int = 0
-
-    def as_dict(self) -> dict[str, int]:
-        """Counters by name."""
-        return dict(self.__dict__)
 
 
 @dataclass

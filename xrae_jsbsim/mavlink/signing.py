@@ -25,6 +25,7 @@ from dataclasses import dataclass
 from pymavlink.dialects.v20 import common as mavlink2
 
 from xrae_jsbsim.mavlink import codec
+from xrae_jsbsim.mavlink.counters import Counters
 
 __all__ = ["SigningMAVLink", "SigningStats", "key_from_passphrase"]
 
@@ -46,17 +47,13 @@ def key_from_passphrase(passphrase: str) -> bytes:
 
 
 @dataclass
-class SigningStats:
+class SigningStats(Counters):
     """Signature counters of one endpoint [counts]."""
 
     good: int = 0
     unsigned_rejected: int = 0
     bad_signature: int = 0
     replayed: int = 0
-
-    def as_dict(self) -> dict[str, int]:
-        """Counters by name."""
-        return dict(self.__dict__)
 
 
 class SigningMAVLink(mavlink2.MAVLink):

@@ -28,6 +28,7 @@ import numpy as np
 
 from xrae_jsbsim import states as st
 from xrae_jsbsim.mavlink.codec import wire_index
+from xrae_jsbsim.mavlink.counters import Counters
 from xrae_jsbsim.mavlink.failsafe import CommandWatchdog, FailsafeSettings, Verdict
 from xrae_jsbsim.mavlink.protocol import (
     AGENT_COMPID,
@@ -106,7 +107,7 @@ class VehicleSettings:
 
 
 @dataclass
-class VehicleStats:
+class VehicleStats(Counters):
     """What a vehicle did with its input [counts]."""
 
     commands_accepted: int = 0
@@ -124,10 +125,6 @@ class VehicleStats:
     failsafe_activations: int = 0
     statustext_sent: int = 0
     frames_sent: int = 0
-
-    def as_dict(self) -> dict[str, int]:
-        """Counters by name."""
-        return dict(self.__dict__)
 
 
 class Vehicle:
