@@ -73,9 +73,10 @@ class NativePlant:
     def airspeeds_mps(self) -> np.ndarray:
         """True airspeed of each aircraft [m/s] (N,)."""
         x = self._x
-        phi, theta, psi = x[:, st.PHI], x[:, st.THETA], x[:, st.PSI]
-        wind_b = np.einsum("nij,nj->ni", ned_to_body(phi, theta, psi), self._wind)
-        v_air = x[:, st.U:st.W + 1] - wind_b
+        v_air = x[:, st.U:st.W + 1]
+        if self._wind.any():  # still air (the common case) needs no rotation
+            phi, theta, psi = x[:, st.PHI], x[:, st.THETA], x[:, st.PSI]
+            v_air = v_air - np.einsum("nij,nj->ni", ned_to_body(phi, theta, psi), self._wind)
         return np.linalg.norm(v_air, axis=1)
 
     def set_controls(self, controls: np.ndarray) -> None:
