@@ -41,7 +41,18 @@ import types  # noqa: E402
 
 import numpy as np  # noqa: E402
 from bench_mavlink import build, fly  # noqa: E402
-from pymavlink.dialects.v20 import common as m2  # noqa: E402
+from bench_mavlink_floor import (  # noqa: E402
+    _CLASSES,
+    _CRC,
+    _E_CMD,
+    _E_DFA,
+    _E_HUD,
+    _E_OD,
+    _S_HUD,
+    _U_CMD,
+    _U_HUD,
+    _U_OD,
+)
 
 from xrae_jsbsim import states as st  # noqa: E402
 from xrae_jsbsim.frames import euler_to_quaternion  # noqa: E402
@@ -49,22 +60,16 @@ from xrae_jsbsim.mavlink import agent as agent_module  # noqa: E402
 from xrae_jsbsim.mavlink import vehicle as vehicle_module  # noqa: E402
 from xrae_jsbsim.mavlink.codec import _crc16 as crc16  # noqa: E402
 from xrae_jsbsim.mavlink.loop import SimulationLoop  # noqa: E402
+from xrae_jsbsim.operating_point import OperatingPoint  # noqa: E402
 from xrae_jsbsim.plants import derivative_model  # noqa: E402
 from xrae_jsbsim.trim import trim  # noqa: E402
 
-_CLASSES = (m2.MAVLink_odometry_message, m2.MAVLink_vfr_hud_message,
-            m2.MAVLink_set_actuator_control_target_message,
-            m2.MAVLink_debug_float_array_message)
-_E_OD, _E_HUD, _E_CMD, _E_DFA = (bytes((c.crc_extra,)) for c in _CLASSES)
 _OD_ID, _HUD_ID, _CMD_ID, _DFA_ID = (c.id for c in _CLASSES)
 _TAIL = vehicle_module._ODOMETRY_TAIL
-_OD_LEN = 60 + len(_TAIL)
-# header after the magic byte (len, flags, flags, seq, sys, comp, id lo, id hi) + values
-_S_OD = struct.Struct("<BBBBBBHBQ13f")
-_S_HUD = struct.Struct("<BBBBBBHBffffhH")
-_U_OD = struct.Struct("<Q13f")
-_U_HUD, _U_CMD, _U_DFA = (c.unpacker for c in _CLASSES[1:])
-_CRC = struct.Struct("<H")
+_OD_LEN = _U_OD.size + len(_TAIL)
+# header after the magic byte (len, flags, flags, seq, sys, comp, id lo, id hi) + head values
+_S_OD = struct.Struct("<BBBBBBHB" + _U_OD.format.lstrip("<"))
+_U_DFA = _CLASSES[3].unpacker  # all 58 data values (the floor's sketch sends 7)
 
 
 def _finish(body: bytes, crc_extra: bytes) -> bytes:
@@ -115,7 +120,7 @@ def lean_tick(
         if _crc_ok(hud, _E_HUD):
             ps.bytes_in += len(hud)
             ps.frames_ok += 1
-            a._on_airspeed(_U_HUD.unpack(hud[10:10 + hud[1]] + bytes(20 - hud[1]))[0])
+            a._on_airspeed(_U_HUD.unpack(hud[10:10 + hud[1]] + bytes(_U_HUD.size - hud[1]))[0])
     for side in self._ground:  # ground-station frames: the real network
         for frame in side.poll(t):
             net.send_on(self._ground_out, frame, t)
@@ -165,9 +170,9 @@ def lean_tick(
     return self._vehicle_controls(), np.array([v.watchdog.active for v in vehicles])
 
 
-def lean_loop(op: object) -> SimulationLoop:
+def lean_loop(op: OperatingPoint) -> SimulationLoop:
     """The benchmark's MAVLink loop with :func:`lean_tick` in place of its tick."""
-    loop = build("native", op, "mavlink", False, False)  # type: ignore[arg-type]
+    loop = build("native", op, "mavlink", False, False)
     if any(link.outages or link.loss_probability or link.latency_s or link.jitter_s
            for link in loop.network.links()):
         raise ValueError("lean_tick covers ideal links only")
