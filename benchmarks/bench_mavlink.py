@@ -18,8 +18,15 @@ BLAS runs single-threaded here: OpenBLAS worker threads spin after each call
 and add CPU time (not wall time) to whichever path calls BLAS more, which made
 the CPU ratio look better than the wall ratio.
 
+``--phases`` adds where the time goes: both paths run again with timers
+wrapped around the loop's parts (plant, law, vehicle telemetry, each kind of
+frame delivery, agent step, failsafe), and the median cost of each part per
+agent-tick is printed for both paths side by side. The timers themselves add
+about 0.2 us per wrapped call; the table prints their total so that it can be
+compared with the untimed runs.
+
 Run: ``python benchmarks/bench_mavlink.py [--duration 30] [--repeat 3] [--plant native]
-[--signing] [--gcs-telemetry] [--profile]``.
+[--signing] [--gcs-telemetry] [--phases] [--profile]``.
 """
 
 from __future__ import annotations
@@ -34,6 +41,8 @@ import cProfile  # noqa: E402
 import pstats  # noqa: E402
 import statistics  # noqa: E402
 import time  # noqa: E402
+from collections.abc import Callable  # noqa: E402
+from typing import Any  # noqa: E402
 
 from xrae_jsbsim.linear_plant import LinearPlant, paper_operating_point  # noqa: E402
 from xrae_jsbsim.mavlink import SimulationLoop, key_from_passphrase  # noqa: E402
@@ -75,6 +84,87 @@ def fly(loop: SimulationLoop, duration_s: float) -> tuple[float, float]:
     return time.perf_counter() - start, time.process_time() - cpu
 
 
+def _timed(totals: dict[str, int], part: str, fn: Callable[..., Any]) -> Callable[..., Any]:
+    """``fn`` with its wall time [ns] added to ``totals[part]`` at every call."""
+    clock = time.perf_counter_ns
+
+    def wrapper(*args: Any) -> Any:
+        start = clock()
+        try:
+            return fn(*args)
+        finally:
+            totals[part] = totals.get(part, 0) + clock() - start
+    return wrapper
+
+
+#: Parts of a tick that --phases times, in the order it prints them. A part that
+#: contains another (a delivery contains its receiver's handler) is printed without it.
+PARTS = ("plant", "law update", "direct tick minus law", "vehicle telemetry",
+         "deliver: network", "handle ODOMETRY/VFR_HUD (agent)",
+         "handle neighbour vector (agent)", "handle SET_ACTUATOR (vehicle)",
+         "agent step minus law", "failsafe and applied controls", "rest of the loop")
+
+
+def phase_costs(loop: SimulationLoop, duration_s: float) -> dict[str, float]:
+    """Fly ``loop`` with timers on its parts; return each part's cost per agent-tick [us]."""
+    ns: dict[str, int] = {}
+    plant = loop.plant
+    for name in ("step", "states", "airspeeds_mps", "set_controls", "applied_controls",
+                 "saturated"):
+        setattr(plant, name, _timed(ns, "plant", getattr(plant, name)))
+    for law in loop.laws:
+        law.update = _timed(ns, "law update", law.update)  # type: ignore[method-assign]
+    loop._direct_tick = _timed(ns, "direct tick", loop._direct_tick)  # type: ignore
+    for v in loop.vehicles:
+        v.controller_telemetry = _timed(  # type: ignore[method-assign]
+            ns, "vehicle telemetry", v.controller_telemetry)
+        v.check_failsafe = _timed(ns, "failsafe", v.check_failsafe)  # type: ignore
+    for a in loop.agents:
+        a.step = _timed(ns, "agent step", a.step)  # type: ignore[method-assign]
+    loop._vehicle_controls = _timed(ns, "failsafe", loop._vehicle_controls)  # type: ignore
+    for link in loop.network.links():
+        kind = ("handle SET_ACTUATOR (vehicle)" if link.dst.kind.name == "VEHICLE"
+                else "handle neighbour vector (agent)" if link.src.kind.name == "AGENT"
+                else "handle ODOMETRY/VFR_HUD (agent)" if link.dst.kind.name == "AGENT"
+                else "handle (ground)")
+        link.sink = _timed(ns, kind, link.sink)  # type: ignore[arg-type]
+    net = loop.network
+    net.deliver_due = _timed(ns, "deliver", net.deliver_due)  # type: ignore[method-assign]
+    wall = fly(loop, duration_s)[0]
+    handled = sum(v for k, v in ns.items() if k.startswith("handle"))
+    us = {k: v * 1e-3 for k, v in ns.items()}
+    us["deliver: network"] = (ns.get("deliver", 0) - handled) * 1e-3
+    us["agent step minus law"] = us.pop("agent step", 0.0) - (
+        us["law update"] if loop.path == "mavlink" else 0.0)
+    if loop.path == "direct":
+        us["direct tick minus law"] = us["direct tick"] - us["law update"]
+    us["failsafe and applied controls"] = us.pop("failsafe", 0.0)
+    timed = sum(us.get(k, 0.0) for k in PARTS[:-1])
+    us["rest of the loop"] = wall * 1e6 - timed
+    agent_ticks = loop.n * round(duration_s * CONTROL_HZ)
+    return {k: us.get(k, 0.0) / agent_ticks for k in PARTS}
+
+
+def print_phases(args: argparse.Namespace, op: OperatingPoint) -> None:
+    """Median part costs of ``args.repeat`` timed runs of each path, side by side."""
+    runs: dict[str, list[dict[str, float]]] = {"direct": [], "mavlink": []}
+    for _ in range(args.repeat):
+        for path in runs:
+            loop = build(args.plant, op, path, args.signing, args.gcs_telemetry)
+            runs[path].append(phase_costs(loop, args.duration))
+    print(f"  where the time goes, median of {args.repeat} timed runs [us per agent-tick]:")
+    print(f"    {'part':34s} {'direct':>7s} {'mavlink':>8s} {'extra':>7s}")
+    total = {"direct": 0.0, "mavlink": 0.0}
+    for part in PARTS:
+        cost = {p: statistics.median(r[part] for r in runs[p]) for p in runs}
+        for p in runs:
+            total[p] += cost[p]
+        print(f"    {part:34s} {cost['direct']:7.2f} {cost['mavlink']:8.2f} "
+              f"{cost['mavlink'] - cost['direct']:7.2f}")
+    print(f"    {'whole run (timers included)':34s} {total['direct']:7.2f} "
+          f"{total['mavlink']:8.2f} {total['mavlink'] - total['direct']:7.2f}")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--duration", type=float, default=30.0, help="simulated time [s]")
@@ -83,6 +173,8 @@ def main() -> None:
     parser.add_argument("--signing", action="store_true", help="MAVLink 2 signing on")
     parser.add_argument("--gcs-telemetry", action="store_true",
                         help="also send the ground-station streams")
+    parser.add_argument("--phases", action="store_true",
+                        help="also time the loop's parts (module docstring)")
     parser.add_argument("--profile", action="store_true", help="profile one MAVLink run")
     args = parser.parse_args()
     op = (trim(derivative_model("native"), 30.0, 100.0) if args.plant == "native"
@@ -122,6 +214,8 @@ def main() -> None:
     extra_us = (best["mavlink"] - best["direct"]) / agent_ticks * 1e6
     print(f"  MAVLink cost per agent-tick: {extra_us:.1f} us; the target allows "
           f"{0.3 * direct_tick * 1e6:.1f} us")
+    if args.phases:
+        print_phases(args, op)
     if args.profile:
         loop = build(args.plant, op, "mavlink", args.signing, args.gcs_telemetry)
         prof = cProfile.Profile()
