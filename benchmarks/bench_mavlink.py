@@ -23,7 +23,10 @@ wrapped around the loop's parts (plant, law, vehicle telemetry, each kind of
 frame delivery, agent step, failsafe), and the median cost of each part per
 agent-tick is printed for both paths side by side. The timers themselves add
 about 0.2 us per wrapped call; the table prints their total so that it can be
-compared with the untimed runs.
+compared with the untimed runs. Its "alone" column times the MAVLink-only
+parts once more outside the run, each on 200 copies of the frames of one
+tick (:func:`alone_costs`): what they would cost if the run did not slow
+them down.
 
 Run: ``python benchmarks/bench_mavlink.py [--duration 30] [--repeat 3] [--plant native]
 [--signing] [--gcs-telemetry] [--phases] [--profile]``.
@@ -41,12 +44,14 @@ import cProfile  # noqa: E402
 import pstats  # noqa: E402
 import statistics  # noqa: E402
 import time  # noqa: E402
+import timeit  # noqa: E402
 from collections.abc import Callable  # noqa: E402
 from typing import Any  # noqa: E402
 
 from xrae_jsbsim.linear_plant import LinearPlant, paper_operating_point  # noqa: E402
 from xrae_jsbsim.mavlink import SimulationLoop, key_from_passphrase  # noqa: E402
 from xrae_jsbsim.mavlink.formation import paper_laws  # noqa: E402
+from xrae_jsbsim.mavlink.network import NodeKind, agent, vehicle  # noqa: E402
 from xrae_jsbsim.native_plant import NativePlant  # noqa: E402
 from xrae_jsbsim.operating_point import OperatingPoint  # noqa: E402
 from xrae_jsbsim.plants import derivative_model  # noqa: E402
@@ -145,24 +150,113 @@ def phase_costs(loop: SimulationLoop, duration_s: float) -> dict[str, float]:
     return {k: us.get(k, 0.0) / agent_ticks for k in PARTS}
 
 
+def _per_call_us(fn: Callable[[], Any], calls: int) -> float:
+    """Fastest of 5 timings of ``fn``, which makes ``calls`` calls; per call [us]."""
+    return min(timeit.repeat(fn, number=20, repeat=5)) / 20 / calls * 1e6
+
+
+def alone_costs(loop: SimulationLoop) -> dict[str, float]:
+    """The MAVLink-only parts of a tick timed alone, outside the run [us per agent-tick].
+
+    ``loop`` (MAVLink path) has flown a while. One more tick is recorded;
+    each part then handles 200 copies of the frames that tick sent (fresh
+    ``bytes`` objects, so that no check is served from the decoder's cache of
+    the last frame it saw): agent 1's telemetry, command and frames, and the
+    neighbour vector of agent 2 at every agent it reaches.
+    """
+    net = loop.network
+    send_on = net.send_on
+    sent: list[tuple[list[Any], bytes]] = []
+
+    def recording(links: list[Any], frame: bytes, t_s: float) -> None:
+        sent.append((links, frame))
+        send_on(links, frame, t_s)
+    net.send_on = recording  # type: ignore[method-assign]
+    loop.step()
+    net.send_on = send_on  # type: ignore[method-assign]
+    t = loop.time_s
+    v, a = loop.vehicles[0], loop.agents[0]
+    x, va = loop.plant.states()[0], float(loop.plant.airspeeds_mps()[0])
+
+    def copies(src: Any, dst_kind: NodeKind) -> list[tuple[list[Any], list[bytes]]]:
+        return [(links, [bytes(bytearray(f)) for _ in range(200)]) for links, f in sent
+                if links[0].src == src and links[0].dst.kind is dst_kind]
+    (_, odometry), (_, hud) = copies(vehicle(1), NodeKind.AGENT)
+    ((command_links, commands),) = copies(agent(1), NodeKind.VEHICLE)
+    ((vector_links, vectors),) = copies(agent(2), NodeKind.AGENT)
+
+    def take_telemetry() -> None:
+        a._last_stamp_us = -1  # the copies all carry the same stamp
+        for od, vfr in zip(odometry, hud, strict=True):
+            a.on_frame(t, od)
+            a.on_frame(t, vfr)
+
+    def take_vectors() -> None:
+        for frame in vectors:
+            for link in vector_links:
+                link.sink(t, frame)
+
+    def take_commands() -> None:
+        sink = command_links[0].sink
+        for frame in commands:
+            sink(t, frame)
+    quiet = [loop._onboard_out[0][0]]
+    receiver, quiet[0].sink = quiet[0].sink, lambda _t, _f: None
+
+    def network() -> None:  # 5 frames per agent-tick, counted and handed to a no-op
+        for _ in range(200):
+            for _ in range(5):
+                send_on(quiet, odometry[0], t)
+            net.deliver_due(t)
+    try:
+        return {
+            "vehicle telemetry": _per_call_us(
+                lambda: [v.controller_telemetry(t, x, va) for _ in range(200)], 200),
+            "deliver: network": _per_call_us(network, 200),
+            "handle ODOMETRY/VFR_HUD (agent)": _per_call_us(take_telemetry, 200),
+            "handle neighbour vector (agent)": _per_call_us(take_vectors, 200),
+            "handle SET_ACTUATOR (vehicle)": _per_call_us(take_commands, 200),
+            "failsafe and applied controls": _per_call_us(
+                lambda: [v.check_failsafe(t) for _ in range(200)], 200)
+            + _per_call_us(lambda: [loop._vehicle_controls() for _ in range(200)],
+                           200 * loop.n),
+        }
+    finally:
+        quiet[0].sink = receiver
+
+
 def print_phases(args: argparse.Namespace, op: OperatingPoint) -> None:
-    """Median part costs of ``args.repeat`` timed runs of each path, side by side."""
+    """Median part costs of ``args.repeat`` timed runs of each path, side by side,
+    and the MAVLink-only parts timed alone (:func:`alone_costs`)."""
     runs: dict[str, list[dict[str, float]]] = {"direct": [], "mavlink": []}
+    alone: list[dict[str, float]] = []
     for _ in range(args.repeat):
         for path in runs:
             loop = build(args.plant, op, path, args.signing, args.gcs_telemetry)
             runs[path].append(phase_costs(loop, args.duration))
+        loop = build(args.plant, op, "mavlink", args.signing, args.gcs_telemetry)
+        fly(loop, 5.0)
+        alone.append(alone_costs(loop))
     print(f"  where the time goes, median of {args.repeat} timed runs [us per agent-tick]:")
-    print(f"    {'part':34s} {'direct':>7s} {'mavlink':>8s} {'extra':>7s}")
-    total = {"direct": 0.0, "mavlink": 0.0}
+    print(f"    {'part':34s} {'direct':>7s} {'mavlink':>8s} {'extra':>7s} {'alone':>7s}")
+    total = {"direct": 0.0, "mavlink": 0.0, "alone": 0.0}
     for part in PARTS:
         cost = {p: statistics.median(r[part] for r in runs[p]) for p in runs}
         for p in runs:
             total[p] += cost[p]
-        print(f"    {part:34s} {cost['direct']:7.2f} {cost['mavlink']:8.2f} "
-              f"{cost['mavlink'] - cost['direct']:7.2f}")
+        line = (f"    {part:34s} {cost['direct']:7.2f} {cost['mavlink']:8.2f} "
+                f"{cost['mavlink'] - cost['direct']:7.2f}")
+        if part in alone[0]:
+            cost_alone = statistics.median(r[part] for r in alone)
+            total["alone"] += cost_alone
+            line += f" {cost_alone:7.2f}"
+        print(line)
     print(f"    {'whole run (timers included)':34s} {total['direct']:7.2f} "
-          f"{total['mavlink']:8.2f} {total['mavlink'] - total['direct']:7.2f}")
+          f"{total['mavlink']:8.2f} {total['mavlink'] - total['direct']:7.2f} "
+          f"{total['alone']:7.2f}")
+    print(f"  the MAVLink-only parts timed alone ('alone' column) add up to "
+          f"{total['alone']:.1f} us per agent-tick,\n  without the agent's framing of its "
+          f"command and vector; the target allows {0.3 * total['direct']:.1f} us")
 
 
 def main() -> None:
