@@ -51,7 +51,7 @@ from typing import Any  # noqa: E402
 from xrae_jsbsim.linear_plant import LinearPlant, paper_operating_point  # noqa: E402
 from xrae_jsbsim.mavlink import SimulationLoop, key_from_passphrase  # noqa: E402
 from xrae_jsbsim.mavlink.formation import paper_laws  # noqa: E402
-from xrae_jsbsim.mavlink.network import NodeKind, agent, vehicle  # noqa: E402
+from xrae_jsbsim.mavlink.network import LinkKind, NodeKind, agent, vehicle  # noqa: E402
 from xrae_jsbsim.native_plant import NativePlant  # noqa: E402
 from xrae_jsbsim.operating_point import OperatingPoint  # noqa: E402
 from xrae_jsbsim.plants import derivative_model  # noqa: E402
@@ -128,10 +128,10 @@ def phase_costs(loop: SimulationLoop, duration_s: float) -> dict[str, float]:
         a.step = _timed(ns, "agent step", a.step)  # type: ignore[method-assign]
     loop._vehicle_controls = _timed(ns, "failsafe", loop._vehicle_controls)  # type: ignore
     for link in loop.network.links():
-        kind = ("handle SET_ACTUATOR (vehicle)" if link.dst.kind.name == "VEHICLE"
-                else "handle neighbour vector (agent)" if link.src.kind.name == "AGENT"
-                else "handle ODOMETRY/VFR_HUD (agent)" if link.dst.kind.name == "AGENT"
-                else "handle (ground)")
+        kind = ("handle (ground)" if link.kind is LinkKind.GCS
+                else "handle neighbour vector (agent)" if link.kind is LinkKind.NEIGHBOUR
+                else "handle SET_ACTUATOR (vehicle)" if link.dst.kind is NodeKind.VEHICLE
+                else "handle ODOMETRY/VFR_HUD (agent)")
         link.sink = _timed(ns, kind, link.sink)  # type: ignore[arg-type]
     net = loop.network
     net.deliver_due = _timed(ns, "deliver", net.deliver_due)  # type: ignore[method-assign]
@@ -161,7 +161,7 @@ def alone_costs(loop: SimulationLoop) -> dict[str, float]:
     ``loop`` (MAVLink path) has flown a while. One more tick is recorded;
     each part then handles 200 copies of the frames that tick sent (fresh
     ``bytes`` objects, so that no check is served from the decoder's cache of
-    the last frame it saw): agent 1's telemetry, command and frames, and the
+    the last frame it saw): agent 1's telemetry and command, and the
     neighbour vector of agent 2 at every agent it reaches.
     """
     net = loop.network
@@ -225,9 +225,10 @@ def alone_costs(loop: SimulationLoop) -> dict[str, float]:
         quiet[0].sink = receiver
 
 
-def print_phases(args: argparse.Namespace, op: OperatingPoint) -> None:
+def print_phases(args: argparse.Namespace, op: OperatingPoint, allowance_us: float) -> None:
     """Median part costs of ``args.repeat`` timed runs of each path, side by side,
-    and the MAVLink-only parts timed alone (:func:`alone_costs`)."""
+    and the MAVLink-only parts timed alone (:func:`alone_costs`), whose sum is
+    compared with ``allowance_us``, what the target allows per agent-tick [us]."""
     runs: dict[str, list[dict[str, float]]] = {"direct": [], "mavlink": []}
     alone: list[dict[str, float]] = []
     for _ in range(args.repeat):
@@ -256,7 +257,7 @@ def print_phases(args: argparse.Namespace, op: OperatingPoint) -> None:
           f"{total['alone']:7.2f}")
     print(f"  the MAVLink-only parts timed alone ('alone' column) add up to "
           f"{total['alone']:.1f} us per agent-tick,\n  without the agent's framing of its "
-          f"command and vector; the target allows {0.3 * total['direct']:.1f} us")
+          f"command and vector; the target allows {allowance_us:.1f} us (untimed runs above)")
 
 
 def main() -> None:
@@ -306,10 +307,11 @@ def main() -> None:
           f"{statistics.median(r[1] for r in pair_ratios):.2f} cpu")
     direct_tick = best["direct"] / agent_ticks
     extra_us = (best["mavlink"] - best["direct"]) / agent_ticks * 1e6
+    allowance_us = 0.3 * direct_tick * 1e6
     print(f"  MAVLink cost per agent-tick: {extra_us:.1f} us; the target allows "
-          f"{0.3 * direct_tick * 1e6:.1f} us")
+          f"{allowance_us:.1f} us")
     if args.phases:
-        print_phases(args, op)
+        print_phases(args, op, allowance_us)
     if args.profile:
         loop = build(args.plant, op, "mavlink", args.signing, args.gcs_telemetry)
         prof = cProfile.Profile()
