@@ -22,10 +22,10 @@ import time
 from pathlib import Path
 from typing import Any
 
-from xrae_jsbsim.campaign import Campaign, campaign_from_dict
-from xrae_jsbsim.campaign_run import Executor, default_task, open_client, result_columns
-from xrae_jsbsim.campaign_store import ResultStore
-from xrae_jsbsim.campaign_task import ScenarioTask
+from xrae_jsbsim.campaigns.campaign import Campaign, campaign_from_dict
+from xrae_jsbsim.campaigns.run import Executor, default_task, open_client, result_columns
+from xrae_jsbsim.campaigns.store import ResultStore
+from xrae_jsbsim.campaigns.task import ScenarioTask
 
 ROOT = Path(__file__).resolve().parents[1]
 BASE = ROOT / "scenarios" / "campaigns" / "base_impulse.toml"

@@ -28,10 +28,10 @@ from collections.abc import Callable
 
 import numpy as np
 
-from xrae_jsbsim.jsbsim_plant import JSBSimAircraft, JSBSimModel, JSBSimPlant
+from xrae_jsbsim.analysis.trim import trim
 from xrae_jsbsim.operating_point import OperatingPoint
-from xrae_jsbsim.plant import DEFAULT_PHYSICS_HZ
-from xrae_jsbsim.trim import trim
+from xrae_jsbsim.plants.jsbsim_plant import JSBSimAircraft, JSBSimModel, JSBSimPlant
+from xrae_jsbsim.plants.protocol import DEFAULT_PHYSICS_HZ
 
 #: Length of the precomputed control sweep [ticks].
 SWEEP_TICKS = 64

@@ -48,14 +48,15 @@ import timeit  # noqa: E402
 from collections.abc import Callable  # noqa: E402
 from typing import Any  # noqa: E402
 
-from xrae_jsbsim.linear_plant import LinearPlant, paper_operating_point  # noqa: E402
-from xrae_jsbsim.mavlink import SimulationLoop, key_from_passphrase  # noqa: E402
-from xrae_jsbsim.mavlink.formation import paper_laws  # noqa: E402
+from xrae_jsbsim.analysis.trim import trim  # noqa: E402
+from xrae_jsbsim.mavlink import key_from_passphrase  # noqa: E402
 from xrae_jsbsim.mavlink.network import LinkKind, NodeKind, agent, vehicle  # noqa: E402
-from xrae_jsbsim.native_plant import NativePlant  # noqa: E402
 from xrae_jsbsim.operating_point import OperatingPoint  # noqa: E402
-from xrae_jsbsim.plants import derivative_model  # noqa: E402
-from xrae_jsbsim.trim import trim  # noqa: E402
+from xrae_jsbsim.plants.linear_plant import LinearPlant, paper_operating_point  # noqa: E402
+from xrae_jsbsim.plants.native_plant import NativePlant  # noqa: E402
+from xrae_jsbsim.plants.registry import derivative_model  # noqa: E402
+from xrae_jsbsim.sim.laws import paper_laws  # noqa: E402
+from xrae_jsbsim.sim.loop import SimulationLoop  # noqa: E402
 
 PHYSICS_HZ = 120.0
 CONTROL_HZ = 40.0

@@ -49,9 +49,9 @@ import numpy as np  # noqa: E402
 from bench_mavlink import CONTROL_HZ, build, fly  # noqa: E402
 from pymavlink.dialects.v20 import common as m2  # noqa: E402
 
+from xrae_jsbsim.analysis.trim import trim  # noqa: E402
 from xrae_jsbsim.mavlink.codec import _crc16 as crc16  # noqa: E402
-from xrae_jsbsim.plants import derivative_model  # noqa: E402
-from xrae_jsbsim.trim import trim  # noqa: E402
+from xrae_jsbsim.plants.registry import derivative_model  # noqa: E402
 
 N_AGENTS = 4
 NEIGHBOURS = {1: (2, 3), 2: (1, 4), 3: (1, 4), 4: (2, 3)}  # graph (20)

@@ -55,14 +55,14 @@ from bench_mavlink_floor import (  # noqa: E402
 )
 
 from xrae_jsbsim import states as st  # noqa: E402
+from xrae_jsbsim.analysis.trim import trim  # noqa: E402
 from xrae_jsbsim.frames import euler_to_quaternion  # noqa: E402
 from xrae_jsbsim.mavlink import agent as agent_module  # noqa: E402
 from xrae_jsbsim.mavlink import vehicle as vehicle_module  # noqa: E402
 from xrae_jsbsim.mavlink.codec import _crc16 as crc16  # noqa: E402
-from xrae_jsbsim.mavlink.loop import SimulationLoop  # noqa: E402
 from xrae_jsbsim.operating_point import OperatingPoint  # noqa: E402
-from xrae_jsbsim.plants import derivative_model  # noqa: E402
-from xrae_jsbsim.trim import trim  # noqa: E402
+from xrae_jsbsim.plants.registry import derivative_model  # noqa: E402
+from xrae_jsbsim.sim.loop import SimulationLoop  # noqa: E402
 
 _OD_ID, _HUD_ID, _CMD_ID, _DFA_ID = (c.id for c in _CLASSES)
 _TAIL = vehicle_module._ODOMETRY_TAIL

@@ -22,9 +22,9 @@ from collections.abc import Callable
 import jsbsim
 import numpy as np
 
-from xrae_jsbsim.native_model import NativeModel
-from xrae_jsbsim.native_plant import NativePlant
-from xrae_jsbsim.trim import trim
+from xrae_jsbsim.analysis.trim import trim
+from xrae_jsbsim.plants.native_model import NativeModel
+from xrae_jsbsim.plants.native_plant import NativePlant
 
 PHYSICS_HZ = 120.0
 REPEATS = 7

@@ -23,8 +23,8 @@ import tempfile
 import time
 from pathlib import Path
 
-from xrae_jsbsim.runner import run_scenario
-from xrae_jsbsim.scenario import expand_variants, load_scenario
+from xrae_jsbsim.sim.runner import run_scenario
+from xrae_jsbsim.sim.scenario import expand_variants, load_scenario
 
 SCENARIOS = Path(__file__).resolve().parents[1] / "scenarios"
 FILES = ("paper_fig3_4_linear", "paper_fig5_6_nonlinear", "paper_fig7_link_loss", "gust_field",

@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import pytest
 
-from xrae_jsbsim.jsbsim_plant import JSBSimModel
-from xrae_jsbsim.native_model import NativeModel
+from xrae_jsbsim.analysis.trim import trim
 from xrae_jsbsim.operating_point import OperatingPoint
-from xrae_jsbsim.trim import trim
+from xrae_jsbsim.plants.jsbsim_plant import JSBSimModel
+from xrae_jsbsim.plants.native_model import NativeModel
 
 
 @pytest.fixture(scope="session")

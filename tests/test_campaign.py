@@ -10,9 +10,14 @@ from typing import Any
 import numpy as np
 import pytest
 
-from xrae_jsbsim.campaign import Campaign, CampaignError, campaign_from_dict, load_campaign
-from xrae_jsbsim.recovery import Criterion, longest_run_s, recovery_metrics, settled_at_s
-from xrae_jsbsim.sweep import (
+from xrae_jsbsim.campaigns.campaign import (
+    Campaign,
+    CampaignError,
+    campaign_from_dict,
+    load_campaign,
+)
+from xrae_jsbsim.campaigns.recovery import Criterion, longest_run_s, recovery_metrics, settled_at_s
+from xrae_jsbsim.campaigns.sweep import (
     Axis,
     ExpressionError,
     evaluate_expression,
@@ -232,7 +237,7 @@ def test_metrics_from_a_run_result() -> None:
     """The task's glue to the runner: series, saturation of elevator/throttle, summary paths."""
     from types import SimpleNamespace
 
-    from xrae_jsbsim.campaign_task import lookup_summary, metrics_from_result
+    from xrae_jsbsim.campaigns.task import lookup_summary, metrics_from_result
 
     t = np.linspace(0.0, 10.0, 1001)  # dt = 0.01 s
     ref = np.full((2, t.size), 300.0)

@@ -156,8 +156,8 @@ def die_once(overrides: dict[str, Any]) -> dict[str, Any]:
 def test_killed_worker_loses_no_completed_row(tmp_path: Path) -> None:
     import cloudpickle
 
-    from xrae_jsbsim.campaign import campaign_from_dict
-    from xrae_jsbsim.campaign_run import open_client, run_campaign
+    from xrae_jsbsim.campaigns.campaign import campaign_from_dict
+    from xrae_jsbsim.campaigns.run import open_client, run_campaign
 
     c = campaign_from_dict({
         "campaign": {"scenario": str(BASE), "name": "kill"},
@@ -179,8 +179,8 @@ def test_killed_worker_loses_no_completed_row(tmp_path: Path) -> None:
 
 
 def test_unknown_plant_is_refused_before_any_run(tmp_path: Path) -> None:
-    from xrae_jsbsim.campaign import CampaignError, campaign_from_dict
-    from xrae_jsbsim.campaign_run import check_overrides, default_task
+    from xrae_jsbsim.campaigns.campaign import CampaignError, campaign_from_dict
+    from xrae_jsbsim.campaigns.run import check_overrides, default_task
 
     c = campaign_from_dict({"campaign": {"scenario": str(BASE)},
                             "sweep": {"axis": [{"key": "plant", "values": ["native", "nativ"]}]}},

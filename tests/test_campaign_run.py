@@ -18,9 +18,9 @@ from typing import Any
 
 import pytest
 
-from xrae_jsbsim.campaign import Campaign, CampaignError, campaign_from_dict
-from xrae_jsbsim.campaign_run import open_client, result_columns, run_campaign
-from xrae_jsbsim.campaign_store import ResultStore
+from xrae_jsbsim.campaigns.campaign import Campaign, CampaignError, campaign_from_dict
+from xrae_jsbsim.campaigns.run import open_client, result_columns, run_campaign
+from xrae_jsbsim.campaigns.store import ResultStore
 
 #: A settling-time stand-in: the error A exp(-g t) after an impulse at 5 s
 #: is back inside 0.1 m at 5 + ln(A / 0.1) / g.
@@ -197,7 +197,7 @@ def test_search_resumes_from_its_recorded_steps(tmp_path: Path, client: Any) -> 
     assert sum(task.calls.values()) == first  # replayed from results.csv
     assert [r.answer for r in again.lines] == [r.answer for r in out.lines]
     assert (tmp_path / "out" / "search.csv").read_text().count("\n") == 3
-    from xrae_jsbsim.campaign_report import monotonicity_violations, write_report
+    from xrae_jsbsim.campaigns.report import monotonicity_violations, write_report
 
     assert monotonicity_violations(c, again.rows) == []
     report = write_report(c, tmp_path / "out").read_text()

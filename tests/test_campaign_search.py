@@ -7,7 +7,7 @@ from typing import Any
 
 import pytest
 
-from xrae_jsbsim.search import bisect_lines
+from xrae_jsbsim.campaigns.search import bisect_lines
 
 
 class Counting:

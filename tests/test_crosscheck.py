@@ -7,13 +7,13 @@ import json
 import numpy as np
 import pytest
 
-from xrae_jsbsim import crosscheck as cc
+from xrae_jsbsim.analysis import crosscheck as cc
+from xrae_jsbsim.analysis.trim import trim
 from xrae_jsbsim.cli import main
 from xrae_jsbsim.errors import XraeError
-from xrae_jsbsim.jsbsim_plant import JSBSimPlant
-from xrae_jsbsim.native_model import NativeModel
-from xrae_jsbsim.native_plant import NativePlant
-from xrae_jsbsim.trim import trim
+from xrae_jsbsim.plants.jsbsim_plant import JSBSimPlant
+from xrae_jsbsim.plants.native_model import NativeModel
+from xrae_jsbsim.plants.native_plant import NativePlant
 
 
 @pytest.fixture(scope="module")

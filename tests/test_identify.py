@@ -7,7 +7,7 @@ import math
 import pytest
 
 from xrae_jsbsim.aircraft_data import load_aircraft
-from xrae_jsbsim.identify import IdentificationResult, identify
+from xrae_jsbsim.analysis.identify import IdentificationResult, identify
 
 
 @pytest.fixture(scope="module")

@@ -9,22 +9,22 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from xrae_jsbsim import jsbsim_plant
 from xrae_jsbsim import states as st
 from xrae_jsbsim.aircraft_data import FT, SLUG, load_aircraft
 from xrae_jsbsim.errors import JSBSimLoadError, XraeError
 from xrae_jsbsim.frames import ned_to_body
-from xrae_jsbsim.jsbsim_plant import (
+from xrae_jsbsim.operating_point import OperatingPoint
+from xrae_jsbsim.plants import jsbsim_plant
+from xrae_jsbsim.plants.jsbsim_plant import (
     DEFAULT_INTEGRATORS,
     INTEGRATOR_CODES,
     JSBSimModel,
     JSBSimPlant,
     new_fdm,
 )
-from xrae_jsbsim.native_model import NativeModel
-from xrae_jsbsim.native_plant import NativePlant
-from xrae_jsbsim.operating_point import OperatingPoint
-from xrae_jsbsim.plant import DerivativeModel, Plant
+from xrae_jsbsim.plants.native_model import NativeModel
+from xrae_jsbsim.plants.native_plant import NativePlant
+from xrae_jsbsim.plants.protocol import DerivativeModel, Plant
 
 HZ = 120.0
 

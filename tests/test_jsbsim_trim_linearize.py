@@ -10,14 +10,14 @@ import numpy as np
 import pytest
 
 from controllers.paper import A_PAPER, B_PAPER
+from xrae_jsbsim.analysis.crosscheck import entry_ratio, jsbsim_linearization, jsbsim_trimmer
+from xrae_jsbsim.analysis.linearize import Linearization, linearize
+from xrae_jsbsim.analysis.trim import trim
 from xrae_jsbsim.cli import main
-from xrae_jsbsim.crosscheck import entry_ratio, jsbsim_linearization, jsbsim_trimmer
 from xrae_jsbsim.errors import TrimError
-from xrae_jsbsim.jsbsim_plant import JSBSimModel
-from xrae_jsbsim.linearize import Linearization, linearize
-from xrae_jsbsim.native_model import NativeModel
 from xrae_jsbsim.operating_point import OperatingPoint
-from xrae_jsbsim.trim import trim
+from xrae_jsbsim.plants.jsbsim_plant import JSBSimModel
+from xrae_jsbsim.plants.native_model import NativeModel
 
 ANGLE_TOL_DEG = 0.05  # trim alpha and elevator [deg]
 THROTTLE_TOL = 0.005  # trim throttle [1]

@@ -8,8 +8,8 @@ import scipy.linalg
 
 from controllers.paper import A_PAPER, B_PAPER
 from xrae_jsbsim import states as st
-from xrae_jsbsim.linear_plant import LinearPlant, LinearPlantError, paper_operating_point
-from xrae_jsbsim.plant import DerivativeModel, Plant
+from xrae_jsbsim.plants.linear_plant import LinearPlant, LinearPlantError, paper_operating_point
+from xrae_jsbsim.plants.protocol import DerivativeModel, Plant
 
 HZ = 100.0
 

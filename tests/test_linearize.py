@@ -8,10 +8,10 @@ import numpy as np
 import pytest
 
 from controllers.paper import A_PAPER, B_PAPER
-from xrae_jsbsim.identify import paper_tolerance
-from xrae_jsbsim.linearize import Linearization, linearize
-from xrae_jsbsim.native_model import NativeModel
+from xrae_jsbsim.analysis.identify import paper_tolerance
+from xrae_jsbsim.analysis.linearize import Linearization, linearize
 from xrae_jsbsim.operating_point import OperatingPoint
+from xrae_jsbsim.plants.native_model import NativeModel
 
 
 @pytest.fixture(scope="module")

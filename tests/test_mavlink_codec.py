@@ -10,12 +10,12 @@ import numpy as np
 import pytest
 
 from xrae_jsbsim import states as st
-from xrae_jsbsim.linear_plant import paper_operating_point
 from xrae_jsbsim.mavlink import AGENT_COMPID, ChannelMap, Endpoint, codec, key_from_passphrase
 from xrae_jsbsim.mavlink.agent import AgentController
-from xrae_jsbsim.mavlink.formation import paper_laws
 from xrae_jsbsim.mavlink.protocol import mavlink2
 from xrae_jsbsim.mavlink.vehicle import Vehicle, VehicleSettings
+from xrae_jsbsim.plants.linear_plant import paper_operating_point
+from xrae_jsbsim.sim.laws import paper_laws
 
 M = mavlink2
 KEY = key_from_passphrase("codec")

@@ -10,10 +10,11 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as hs
 
-from xrae_jsbsim.linear_plant import LinearPlant, paper_operating_point
-from xrae_jsbsim.mavlink import AGENT_COMPID, GCS_COMPID, GCS_SYSID, Endpoint, SimulationLoop
-from xrae_jsbsim.mavlink.formation import paper_laws
+from xrae_jsbsim.mavlink import AGENT_COMPID, GCS_COMPID, GCS_SYSID, Endpoint
 from xrae_jsbsim.mavlink.protocol import mavlink2
+from xrae_jsbsim.plants.linear_plant import LinearPlant, paper_operating_point
+from xrae_jsbsim.sim.laws import paper_laws
+from xrae_jsbsim.sim.loop import SimulationLoop
 
 M = mavlink2
 LIMITS_RAD = (-0.349, 0.349)

@@ -10,11 +10,12 @@ from controllers.distributed import closed_loop_matrix, design_paper
 from controllers.graph import paper_graph
 from controllers.law import NeighbourPolicy
 from xrae_jsbsim import states as st
-from xrae_jsbsim.linear_plant import LinearPlant, paper_operating_point
-from xrae_jsbsim.mavlink import LoopError, Network, SimulationLoop
-from xrae_jsbsim.mavlink.formation import paper_laws
+from xrae_jsbsim.mavlink import Network
 from xrae_jsbsim.mavlink.network import agent, vehicle
 from xrae_jsbsim.mavlink.protocol import mavlink2
+from xrae_jsbsim.plants.linear_plant import LinearPlant, paper_operating_point
+from xrae_jsbsim.sim.laws import paper_laws
+from xrae_jsbsim.sim.loop import LoopError, SimulationLoop
 
 LIMITS_RAD = (-0.349, 0.349)
 PHYSICS_HZ = 100.0

@@ -13,9 +13,10 @@ import time
 
 import pytest
 
-from xrae_jsbsim.linear_plant import LinearPlant, paper_operating_point
-from xrae_jsbsim.mavlink import SimulationLoop, UdpGroundLink
-from xrae_jsbsim.mavlink.formation import paper_laws
+from xrae_jsbsim.mavlink import UdpGroundLink
+from xrae_jsbsim.plants.linear_plant import LinearPlant, paper_operating_point
+from xrae_jsbsim.sim.laws import paper_laws
+from xrae_jsbsim.sim.loop import SimulationLoop
 
 pytestmark = [pytest.mark.network, pytest.mark.slow]
 

@@ -5,11 +5,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from xrae_jsbsim.mavlink import SimulationLoop
-from xrae_jsbsim.mavlink.formation import paper_laws
-from xrae_jsbsim.native_plant import NativePlant
-from xrae_jsbsim.plants import derivative_model
-from xrae_jsbsim.trim import trim
+from xrae_jsbsim.analysis.trim import trim
+from xrae_jsbsim.plants.native_plant import NativePlant
+from xrae_jsbsim.plants.registry import derivative_model
+from xrae_jsbsim.sim.laws import paper_laws
+from xrae_jsbsim.sim.loop import SimulationLoop
 
 PHYSICS_HZ = 120.0
 CONTROL_HZ = 40.0

@@ -5,11 +5,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from xrae_jsbsim.linear_plant import LinearPlant, paper_operating_point
-from xrae_jsbsim.mavlink import AGENT_COMPID, Endpoint, SimulationLoop, key_from_passphrase
+from xrae_jsbsim.mavlink import AGENT_COMPID, Endpoint, key_from_passphrase
 from xrae_jsbsim.mavlink.network import LinkKind, agent
 from xrae_jsbsim.mavlink.protocol import mavlink2
 from xrae_jsbsim.mavlink.signing import SigningMAVLink
+from xrae_jsbsim.plants.linear_plant import LinearPlant, paper_operating_point
+from xrae_jsbsim.sim.loop import SimulationLoop
 
 LIMITS_RAD = (-0.349, 0.349)
 KEY = key_from_passphrase("xrae formation")
@@ -18,7 +19,7 @@ FORGE_FROM_S, FORGE_TO_S = 3.0, 5.0  # forged frames every tick over [3, 5) s: 1
 
 
 def make_loop(signing_key):
-    from xrae_jsbsim.mavlink.formation import paper_laws
+    from xrae_jsbsim.sim.laws import paper_laws
 
     op = paper_operating_point(height_m=100.0)
     plant = LinearPlant(op, 4, 100.0, elevator_limits_rad=LIMITS_RAD)

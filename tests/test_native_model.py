@@ -11,9 +11,9 @@ import pytest
 
 from xrae_jsbsim import states as st
 from xrae_jsbsim.aircraft_data import load_aircraft
-from xrae_jsbsim.native_model import NativeModel
-from xrae_jsbsim.native_plant import NativePlant
 from xrae_jsbsim.operating_point import OperatingPoint
+from xrae_jsbsim.plants.native_model import NativeModel
+from xrae_jsbsim.plants.native_plant import NativePlant
 
 
 def _inert(gravity: bool = True, principal: bool = False) -> NativeModel:

@@ -10,17 +10,17 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from xrae_jsbsim import results as res
 from xrae_jsbsim.cli import main
-from xrae_jsbsim.results import (
+from xrae_jsbsim.sim import results as res
+from xrae_jsbsim.sim.results import (
     ResultWriter,
     manifest,
     timeseries_columns,
     timeseries_table,
     write_json,
 )
-from xrae_jsbsim.runner import run_scenario
-from xrae_jsbsim.scenario import scenario_from_dict
+from xrae_jsbsim.sim.runner import run_scenario
+from xrae_jsbsim.sim.scenario import scenario_from_dict
 
 SCENARIOS = Path(__file__).resolve().parents[1] / "scenarios"
 

@@ -13,8 +13,8 @@ import numpy as np
 import pytest
 
 from xrae_jsbsim.commands.paper import _nrms
-from xrae_jsbsim.runner import RunError, _settling_time, run_scenario
-from xrae_jsbsim.scenario import expand_variants, load_scenario, scenario_from_dict
+from xrae_jsbsim.sim.runner import RunError, _settling_time, run_scenario
+from xrae_jsbsim.sim.scenario import expand_variants, load_scenario, scenario_from_dict
 
 SCENARIOS = Path(__file__).resolve().parents[1] / "scenarios"
 

@@ -11,7 +11,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as hs
 
 from xrae_jsbsim.cli import main
-from xrae_jsbsim.scenario import (
+from xrae_jsbsim.sim.scenario import (
     Scenario,
     ScenarioError,
     apply_overrides,

@@ -9,11 +9,11 @@ import pytest
 
 from controllers.paper import A_PAPER
 from xrae_jsbsim import states as st
+from xrae_jsbsim.analysis.trim import trim
 from xrae_jsbsim.errors import TrimError
-from xrae_jsbsim.native_model import NativeModel
-from xrae_jsbsim.native_plant import NativePlant
 from xrae_jsbsim.operating_point import OperatingPoint
-from xrae_jsbsim.trim import trim
+from xrae_jsbsim.plants.native_model import NativeModel
+from xrae_jsbsim.plants.native_plant import NativePlant
 
 
 def test_trim_reproduces_the_condition_of_3(native_trim: OperatingPoint) -> None:

@@ -9,7 +9,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from xrae_jsbsim.plants import NONLINEAR_PLANTS
+from xrae_jsbsim.plants.registry import NONLINEAR_PLANTS
 
 __all__ = [
     "add_condition_arguments",
@@ -39,7 +39,7 @@ def add_plant_argument(parser: argparse.ArgumentParser) -> None:
 
 def add_condition_arguments(parser: argparse.ArgumentParser) -> None:
     """``--plant``, ``--airspeed``, ``--altitude`` and ``--json``: a trim condition."""
-    from xrae_jsbsim.trim import DEFAULT_AIRSPEED_MPS, DEFAULT_HEIGHT_M
+    from xrae_jsbsim.analysis.trim import DEFAULT_AIRSPEED_MPS, DEFAULT_HEIGHT_M
 
     add_plant_argument(parser)
     parser.add_argument("--airspeed", type=finite_float, default=DEFAULT_AIRSPEED_MPS,

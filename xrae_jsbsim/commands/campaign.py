@@ -14,9 +14,9 @@ import argparse
 import sys
 from pathlib import Path
 
-from xrae_jsbsim.campaign import load_campaign
-from xrae_jsbsim.campaign_report import write_report
-from xrae_jsbsim.campaign_run import check_overrides, default_task, open_client, run_campaign
+from xrae_jsbsim.campaigns.campaign import load_campaign
+from xrae_jsbsim.campaigns.report import write_report
+from xrae_jsbsim.campaigns.run import check_overrides, default_task, open_client, run_campaign
 
 __all__ = ["register", "run"]
 

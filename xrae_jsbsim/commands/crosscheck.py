@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import argparse
 
+from xrae_jsbsim.analysis.crosscheck import RESPONSE_DURATION_S, SAMPLE_HZ, crosscheck
 from xrae_jsbsim.commands._common import finite_float, print_json
-from xrae_jsbsim.crosscheck import RESPONSE_DURATION_S, SAMPLE_HZ, crosscheck
 from xrae_jsbsim.errors import XraeError
-from xrae_jsbsim.plant import DEFAULT_PHYSICS_HZ
+from xrae_jsbsim.plants.protocol import DEFAULT_PHYSICS_HZ
 
 __all__ = ["register", "run"]
 

@@ -85,9 +85,9 @@ def agent_model(model: str) -> tuple[np.ndarray, np.ndarray, float]:
     if model not in MODELS:
         raise DesignError(f"unknown model {model!r}; valid: {', '.join(MODELS)}")
     # imported here: only these models need a plant (JSBSim loads an aircraft)
-    from xrae_jsbsim.linearize import linearize
-    from xrae_jsbsim.plants import derivative_model
-    from xrae_jsbsim.trim import trim
+    from xrae_jsbsim.analysis.linearize import linearize
+    from xrae_jsbsim.analysis.trim import trim
+    from xrae_jsbsim.plants.registry import derivative_model
 
     plant = derivative_model(model)
     op = trim(plant, AIRSPEED_TRIM_MPS)

@@ -5,8 +5,8 @@ from __future__ import annotations
 import argparse
 
 from xrae_jsbsim.aircraft_data import load_aircraft
+from xrae_jsbsim.analysis.identify import identify, write_identification
 from xrae_jsbsim.commands._common import print_json
-from xrae_jsbsim.identify import identify, write_identification
 
 __all__ = ["register", "run"]
 

@@ -7,11 +7,11 @@ import argparse
 import numpy as np
 
 from controllers.paper import A_PAPER, B_PAPER
+from xrae_jsbsim.analysis.identify import paper_tolerance
+from xrae_jsbsim.analysis.linearize import linearize
+from xrae_jsbsim.analysis.trim import trim
 from xrae_jsbsim.commands._common import add_condition_arguments, format_matrix, print_json
-from xrae_jsbsim.identify import paper_tolerance
-from xrae_jsbsim.linearize import linearize
-from xrae_jsbsim.plants import derivative_model
-from xrae_jsbsim.trim import trim
+from xrae_jsbsim.plants.registry import derivative_model
 
 __all__ = ["register", "run"]
 

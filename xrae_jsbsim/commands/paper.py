@@ -37,10 +37,10 @@ from typing import Any
 
 import numpy as np
 
-from xrae_jsbsim.plots import plot_integral_comparison, plot_link_loss, plot_plant_overlay
-from xrae_jsbsim.results import ResultWriter, manifest
-from xrae_jsbsim.runner import RunResult, run_scenario
-from xrae_jsbsim.scenario import (
+from xrae_jsbsim.sim.plots import plot_integral_comparison, plot_link_loss, plot_plant_overlay
+from xrae_jsbsim.sim.results import ResultWriter, manifest
+from xrae_jsbsim.sim.runner import RunResult, run_scenario
+from xrae_jsbsim.sim.scenario import (
     PLANT_NAMES,
     TRANSPORT_KINDS,
     Scenario,

@@ -4,7 +4,7 @@ Runs every variant of the scenario on every plant it lists (or on
 ``--plant``) through the MAVLink simulation loop, and writes into ``--out``
 (default ``results/<scenario name>``): ``timeseries.csv`` (one per run when
 there are several: ``timeseries_<plant>-<variant>.csv``), ``summary.json``,
-the figures and ``manifest.json``, atomically (:mod:`xrae_jsbsim.results`).
+the figures and ``manifest.json``, atomically (:mod:`xrae_jsbsim.sim.results`).
 A bad scenario file or override is one line ``FILE: key.path: what is wrong``
 on stderr and exit code 2.
 """
@@ -15,10 +15,10 @@ import argparse
 import sys
 from pathlib import Path
 
-from xrae_jsbsim.plots import write_figures
-from xrae_jsbsim.results import ResultWriter, add_runs, manifest
-from xrae_jsbsim.runner import RunResult, run_scenario
-from xrae_jsbsim.scenario import (
+from xrae_jsbsim.sim.plots import write_figures
+from xrae_jsbsim.sim.results import ResultWriter, add_runs, manifest
+from xrae_jsbsim.sim.runner import RunResult, run_scenario
+from xrae_jsbsim.sim.scenario import (
     PLANT_NAMES,
     TRANSPORT_KINDS,
     Scenario,

@@ -5,9 +5,9 @@ from __future__ import annotations
 import argparse
 import math
 
+from xrae_jsbsim.analysis.trim import trim
 from xrae_jsbsim.commands._common import add_condition_arguments, print_json
-from xrae_jsbsim.plants import derivative_model
-from xrae_jsbsim.trim import trim
+from xrae_jsbsim.plants.registry import derivative_model
 
 __all__ = ["register", "run"]
 

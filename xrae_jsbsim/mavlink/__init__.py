@@ -1,18 +1,17 @@
-"""The MAVLink 2 interface: vehicles, agent controllers, network, ground sides, loop.
+"""The MAVLink 2 interface: vehicles, agent controllers, network, ground sides.
 
 docs/mavlink.md is the interface contract. Modules, one concept each:
 :mod:`.protocol` (ids, units, channel mapping, counting endpoint),
 :mod:`.codec` (pymavlink's packer and decoder without the per-frame overhead),
 :mod:`.signing`, :mod:`.failsafe`, :mod:`.vehicle`, :mod:`.agent`,
-:mod:`.network`, :mod:`.ground` (in-process and UDP ground stations),
-:mod:`.loop` (the simulation loop, MAVLink and direct paths),
-:mod:`.formation` (per-agent laws from a design and an operating point).
+:mod:`.network`, :mod:`.ground` (in-process and UDP ground stations).
+The protocol only: the simulation loop that drives these parts (and the
+direct path that uses none of them) is :mod:`xrae_jsbsim.sim.loop`.
 """
 
 from xrae_jsbsim.mavlink.agent import AgentController, AgentStats
 from xrae_jsbsim.mavlink.failsafe import CommandWatchdog, FailsafeSettings
 from xrae_jsbsim.mavlink.ground import GroundStation, TransportError, UdpGroundLink
-from xrae_jsbsim.mavlink.loop import CONTROL_PATHS, LoopError, Records, Sample, SimulationLoop
 from xrae_jsbsim.mavlink.network import Link, LinkKind, LinkStats, Network, NetworkError
 from xrae_jsbsim.mavlink.protocol import (
     AGENT_COMPID,
@@ -27,7 +26,6 @@ from xrae_jsbsim.mavlink.vehicle import Vehicle, VehicleSettings, VehicleStats
 
 __all__ = [
     "AGENT_COMPID",
-    "CONTROL_PATHS",
     "GCS_COMPID",
     "GCS_SYSID",
     "VEHICLE_COMPID",
@@ -41,12 +39,8 @@ __all__ = [
     "Link",
     "LinkKind",
     "LinkStats",
-    "LoopError",
     "Network",
     "NetworkError",
-    "Records",
-    "Sample",
-    "SimulationLoop",
     "TransportError",
     "UdpGroundLink",
     "Vehicle",

@@ -35,7 +35,7 @@ Examples
 >>> scenario_from_dict({"name": "demo", "duration_s": 10.0, "duraton_s": 3})
 Traceback (most recent call last):
 ...
-xrae_jsbsim.scenario.ScenarioError: <dict>: duraton_s: unknown key (did you mean 'duration_s'?)
+xrae_jsbsim.sim.scenario.ScenarioError: <dict>: duraton_s: unknown key (did you mean 'duration_s'?)
 """
 
 from __future__ import annotations
@@ -84,7 +84,7 @@ __all__ = [
 
 #: Controller kinds: plain single-agent LQR, distributed LQR (Theorem 4.1), with integral action.
 CONTROLLER_KINDS: tuple[str, ...] = ("lqr", "distributed", "distributed_integral")
-#: Plant names a scenario may list (see :mod:`xrae_jsbsim.plants`).
+#: Plant names a scenario may list (see :mod:`xrae_jsbsim.plants.registry`).
 PLANT_NAMES: tuple[str, ...] = ("linear", "native", "jsbsim")
 #: Transports: MAVLink in-process lockstep, MAVLink over UDP, or the law called directly.
 TRANSPORT_KINDS: tuple[str, ...] = ("inprocess", "udp", "direct")

@@ -35,7 +35,7 @@ from xrae_jsbsim import states as st
 from xrae_jsbsim.aircraft_data import load_aircraft
 from xrae_jsbsim.errors import XraeError
 from xrae_jsbsim.operating_point import OperatingPoint
-from xrae_jsbsim.plant import control_limits
+from xrae_jsbsim.plants.protocol import control_limits
 
 __all__ = [
     "LinearPlant",

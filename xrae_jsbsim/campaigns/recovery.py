@@ -38,7 +38,7 @@ from typing import Any
 
 import numpy as np
 
-from xrae_jsbsim.sweep import render_template
+from xrae_jsbsim.campaigns.sweep import render_template
 
 __all__ = [
     "RECOVERY_METRICS",

@@ -248,7 +248,7 @@ def rk4_steps(X: np.ndarray, U: np.ndarray, W: np.ndarray, dt: float,
 
 
 class NativeModel:
-    """The native equations as a :class:`~xrae_jsbsim.plant.DerivativeModel`.
+    """The native equations as a :class:`~xrae_jsbsim.plants.protocol.DerivativeModel`.
 
     Parameters
     ----------

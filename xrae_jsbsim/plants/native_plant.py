@@ -1,7 +1,7 @@
-"""N native X-RAE1 aircraft integrated together (the :class:`~xrae_jsbsim.plant.Plant` protocol).
+"""N native X-RAE1 aircraft integrated together (the :class:`~.protocol.Plant` protocol).
 
 Fixed-step RK4 at ``physics_hz`` on the compiled equations of
-:mod:`xrae_jsbsim.native_model`; controls are held between calls to
+:mod:`xrae_jsbsim.plants.native_model`; controls are held between calls to
 :meth:`NativePlant.set_controls` (the control ticks). Commanded controls are
 saturated at the aircraft's limits (surfaces symmetric about zero, throttle
 0..1) and the saturation is reported.
@@ -15,10 +15,10 @@ from xrae_jsbsim import states as st
 from xrae_jsbsim.aircraft_data import AircraftData, load_aircraft
 from xrae_jsbsim.errors import XraeError
 from xrae_jsbsim.frames import ned_to_body
-from xrae_jsbsim.native_model import pack_params, rk4_steps
 from xrae_jsbsim.operating_point import OperatingPoint
-from xrae_jsbsim.plant import DEFAULT_PHYSICS_HZ, control_limits
-from xrae_jsbsim.plant import initial_states as plant_initial_states
+from xrae_jsbsim.plants.native_model import pack_params, rk4_steps
+from xrae_jsbsim.plants.protocol import DEFAULT_PHYSICS_HZ, control_limits
+from xrae_jsbsim.plants.protocol import initial_states as plant_initial_states
 
 __all__ = ["NativePlant"]
 

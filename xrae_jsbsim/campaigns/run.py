@@ -2,13 +2,13 @@
 
 Each variant is one Dask task. Results are taken as they complete
 (``as_completed``) and each becomes a row of ``results.csv`` before the next
-is taken (:class:`~xrae_jsbsim.campaign_store.ResultStore`). Variants whose
+is taken (:class:`~xrae_jsbsim.campaigns.store.ResultStore`). Variants whose
 id already has a row are not submitted again, so re-running a campaign
 resumes it. A task that raises is a *failed* row with the error; a task
 whose worker dies is retried by Dask on another worker and, past Dask's
 ``allowed-failures``, becomes a failed row too.
 
-Sweeps submit every variant at once. Searches (:mod:`xrae_jsbsim.search`)
+Sweeps submit every variant at once. Searches (:mod:`xrae_jsbsim.campaigns.search`)
 submit one step at a time: the midpoints of every unfinished line, together.
 
 The cluster: :func:`open_client` starts a ``LocalCluster`` on 127.0.0.1
@@ -32,11 +32,11 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from xrae_jsbsim.campaign import Campaign, CampaignError, Task
-from xrae_jsbsim.campaign_store import HEAD_COLUMNS, TAIL_COLUMNS, ResultStore
-from xrae_jsbsim.campaign_task import ScenarioTask
-from xrae_jsbsim.search import LineResult, bisect_lines
-from xrae_jsbsim.sweep import Variant
+from xrae_jsbsim.campaigns.campaign import Campaign, CampaignError, Task
+from xrae_jsbsim.campaigns.search import LineResult, bisect_lines
+from xrae_jsbsim.campaigns.store import HEAD_COLUMNS, TAIL_COLUMNS, ResultStore
+from xrae_jsbsim.campaigns.sweep import Variant
+from xrae_jsbsim.campaigns.task import ScenarioTask
 
 __all__ = [
     "CampaignOutcome",
@@ -292,7 +292,7 @@ def code_sha256() -> str:
 
     The report and the CLI are left out: redrawing figures does not change a result.
     """
-    pkg = Path(__file__).resolve().parent
+    pkg = Path(__file__).resolve().parents[1]
     roots = [pkg, pkg.parent / "controllers", pkg.parent / "aircraft"]
     digest = hashlib.sha256()
     for root in roots:
@@ -300,7 +300,7 @@ def code_sha256() -> str:
             continue
         for path in sorted(root.rglob("*")):
             if (not path.is_file() or "__pycache__" in path.parts or "commands" in path.parts
-                    or path.name == "campaign_report.py" or path.suffix in (".pyc", ".png")):
+                    or path.name == "report.py" or path.suffix in (".pyc", ".png")):
                 continue
             digest.update(str(path.relative_to(root.parent)).encode())
             digest.update(path.read_bytes())
@@ -406,7 +406,7 @@ def check_overrides(campaign: Campaign, task: ScenarioTask) -> None:
     CampaignError
         ``CAMPAIGN: sweep: variant {...}: SCENARIO: key.path: what is wrong``.
     """
-    from xrae_jsbsim.scenario import ScenarioError
+    from xrae_jsbsim.sim.scenario import ScenarioError
 
     points = campaign.points() or [{}]
     if campaign.search is not None:

@@ -21,7 +21,7 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-from xrae_jsbsim.campaign import CampaignError
+from xrae_jsbsim.campaigns.campaign import CampaignError
 
 __all__ = ["HEAD_COLUMNS", "TAIL_COLUMNS", "ResultStore", "StoreError", "parse_cell"]
 

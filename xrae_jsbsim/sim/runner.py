@@ -8,7 +8,7 @@
    plant's finite-difference linearization, ``controller.design_model = "plant"``),
 3. builds N aircraft of the plant and one :class:`~controllers.law.AgentLaw`
    per agent, the :class:`~xrae_jsbsim.mavlink.network.Network` with the
-   scenario's link faults, and the :class:`~xrae_jsbsim.mavlink.loop.SimulationLoop`
+   scenario's link faults, and the :class:`~xrae_jsbsim.sim.loop.SimulationLoop`
    (MAVLink in-process lockstep by default; UDP with a ground-station port;
    or the law called directly, ``transport.kind = "direct"``),
 4. steps the loop tick by tick, applying before each tick the events that
@@ -58,10 +58,10 @@ from controllers import (
 from controllers.paper import A_PAPER, B_PAPER, INPUTS, STATES
 from xrae_jsbsim import states as st
 from xrae_jsbsim.errors import XraeError
-from xrae_jsbsim.mavlink.formation import aircraft_law_limits, trim_point
 from xrae_jsbsim.operating_point import OperatingPoint
-from xrae_jsbsim.plant import Plant
-from xrae_jsbsim.scenario import Scenario
+from xrae_jsbsim.plants.protocol import Plant
+from xrae_jsbsim.sim.laws import aircraft_law_limits, trim_point
+from xrae_jsbsim.sim.scenario import Scenario
 
 __all__ = [
     "RunError",
@@ -150,8 +150,8 @@ class RunResult:
 # -------------------------------------------------------------------- trim
 @functools.lru_cache(maxsize=32)
 def _trim_cached(plant: str, airspeed_mps: float, height_m: float) -> OperatingPoint:
-    from xrae_jsbsim.plants import derivative_model
-    from xrae_jsbsim.trim import trim
+    from xrae_jsbsim.analysis.trim import trim
+    from xrae_jsbsim.plants.registry import derivative_model
 
     if plant == "linear":
         if not math.isclose(airspeed_mps, 30.0):
@@ -172,8 +172,8 @@ def operating_point(scenario: Scenario, plant: str) -> OperatingPoint:
 
 @functools.lru_cache(maxsize=32)
 def _linearization(plant: str, op: OperatingPoint) -> Any:
-    from xrae_jsbsim.linearize import linearize
-    from xrae_jsbsim.plants import derivative_model
+    from xrae_jsbsim.analysis.linearize import linearize
+    from xrae_jsbsim.plants.registry import derivative_model
 
     return linearize(derivative_model(plant), op)
 
@@ -289,7 +289,7 @@ def _initial_states(scenario: Scenario, op: OperatingPoint) -> np.ndarray:
 
 
 def _build_plant(scenario: Scenario, plant: str, op: OperatingPoint) -> Plant:
-    from xrae_jsbsim.plants import make_plant
+    from xrae_jsbsim.plants.registry import make_plant
 
     return make_plant(plant, op, scenario.n_agents, float(scenario.physics_hz),
                       _initial_states(scenario, op))
@@ -371,7 +371,7 @@ def _simulate(
 ) -> tuple[Any, dict[str, Any], str]:
     """Drive the MAVLink simulation loop (the seam between runner and mavlink/)."""
     from xrae_jsbsim.mavlink.ground import UdpGroundLink
-    from xrae_jsbsim.mavlink.loop import SimulationLoop
+    from xrae_jsbsim.sim.loop import SimulationLoop
 
     tp = scenario.transport
     ground = [UdpGroundLink(tp.gcs_port)] if tp.kind == "udp" else []

@@ -2,14 +2,14 @@
 
 Every check is a :class:`Figure`: a measured number beside its tolerance.
 
-- **Trim.** The same routine (:func:`xrae_jsbsim.trim.trim`) on both models:
+- **Trim.** The same routine (:func:`xrae_jsbsim.analysis.trim.trim`) on both models:
   alpha and elevator within 0.05 deg, throttle within 0.005; and the JSBSim
   result against JSBSim's own trimmer (``do_trim``, which puts the elevator
   into ``fcs/pitch-trim-cmd-norm``). At the paper's 30 m/s the identified
   trim elevator is zero, so the trims are also compared at
   :data:`OFF_DESIGN_AIRSPEED_MPS`, where it is not.
 - **Linear models.** The same finite differences
-  (:func:`xrae_jsbsim.linearize.linearize`) on both models, every entry
+  (:func:`xrae_jsbsim.analysis.linearize.linearize`) on both models, every entry
   within max(1 %, 0.005) longitudinally and max(2 %, 0.01) laterally; the
   JSBSim one against the paper's (3) (max(1 %, 0.005)) and against JSBSim's
   own ``FGLinearization`` (max(2 %, 0.01)) after the change of variables
@@ -33,9 +33,7 @@ import numpy as np
 from controllers.paper import A_PAPER, B_PAPER
 from xrae_jsbsim import states as st
 from xrae_jsbsim.aircraft_data import FT
-from xrae_jsbsim.errors import TrimError, XraeError
-from xrae_jsbsim.jsbsim_plant import JSBSimModel, JSBSimPlant
-from xrae_jsbsim.linearize import (
+from xrae_jsbsim.analysis.linearize import (
     LATERAL_INPUTS,
     LATERAL_STATES,
     LONGITUDINAL_INPUTS,
@@ -44,11 +42,13 @@ from xrae_jsbsim.linearize import (
     LinearModel,
     linearize,
 )
-from xrae_jsbsim.native_model import NativeModel
-from xrae_jsbsim.native_plant import NativePlant
+from xrae_jsbsim.analysis.trim import DEFAULT_AIRSPEED_MPS, DEFAULT_HEIGHT_M, trim
+from xrae_jsbsim.errors import TrimError, XraeError
 from xrae_jsbsim.operating_point import OperatingPoint
-from xrae_jsbsim.plant import DEFAULT_PHYSICS_HZ, Plant
-from xrae_jsbsim.trim import DEFAULT_AIRSPEED_MPS, DEFAULT_HEIGHT_M, trim
+from xrae_jsbsim.plants.jsbsim_plant import JSBSimModel, JSBSimPlant
+from xrae_jsbsim.plants.native_model import NativeModel
+from xrae_jsbsim.plants.native_plant import NativePlant
+from xrae_jsbsim.plants.protocol import DEFAULT_PHYSICS_HZ, Plant
 
 __all__ = [
     "DOUBLET_ELEVATOR_RAD",

@@ -3,7 +3,7 @@
 The unknowns are the angle of attack alpha (= pitch angle theta in level
 flight without wind), the elevator and the throttle; the equations are
 u_dot = w_dot = q_dot = 0 evaluated by the plant's
-:meth:`~xrae_jsbsim.plant.DerivativeModel.derivatives`. The native model and
+:meth:`~xrae_jsbsim.plants.protocol.DerivativeModel.derivatives`. The native model and
 JSBSim are trimmed by this same routine.
 
 A condition that cannot be trimmed raises :class:`~xrae_jsbsim.errors.TrimError`
@@ -22,7 +22,7 @@ from xrae_jsbsim.aircraft_data import AircraftData, load_aircraft
 from xrae_jsbsim.atmosphere import density_kgm3
 from xrae_jsbsim.errors import TrimError
 from xrae_jsbsim.operating_point import OperatingPoint
-from xrae_jsbsim.plant import DerivativeModel
+from xrae_jsbsim.plants.protocol import DerivativeModel
 
 __all__ = [
     "DEFAULT_AIRSPEED_MPS",

@@ -14,7 +14,7 @@ from controllers.law import AgentLaw, ControlLimits, NeighbourPolicy, TrimPoint
 from xrae_jsbsim import states as st
 from xrae_jsbsim.aircraft_data import load_aircraft
 from xrae_jsbsim.operating_point import OperatingPoint
-from xrae_jsbsim.plant import control_limits
+from xrae_jsbsim.plants.protocol import control_limits
 
 __all__ = ["aircraft_law_limits", "laws_from_design", "paper_laws", "trim_point"]
 

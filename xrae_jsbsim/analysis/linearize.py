@@ -1,6 +1,6 @@
 """Finite-difference linearization about an operating point, for any plant.
 
-Central differences of :meth:`~xrae_jsbsim.plant.DerivativeModel.derivatives`
+Central differences of :meth:`~xrae_jsbsim.plants.protocol.DerivativeModel.derivatives`
 with a step chosen per variable (:data:`FD_STEPS`) give the full 12-state,
 4-input Jacobians; from them come the longitudinal model in the paper's
 variables (x = u, w, q, theta; inputs elevator, throttle), the lateral model
@@ -16,7 +16,7 @@ import numpy as np
 
 from xrae_jsbsim import states as st
 from xrae_jsbsim.operating_point import OperatingPoint
-from xrae_jsbsim.plant import DerivativeModel
+from xrae_jsbsim.plants.protocol import DerivativeModel
 
 __all__ = [
     "FD_STEPS",
@@ -141,8 +141,8 @@ def linearize(model: DerivativeModel, op: OperatingPoint) -> Linearization:
 
     Examples
     --------
-    >>> from xrae_jsbsim.native_model import NativeModel
-    >>> from xrae_jsbsim.trim import trim
+    >>> from xrae_jsbsim.plants.native_model import NativeModel
+    >>> from xrae_jsbsim.analysis.trim import trim
     >>> model = NativeModel()
     >>> lin = linearize(model, trim(model))
     >>> lin.longitudinal.states

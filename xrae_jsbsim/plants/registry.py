@@ -11,7 +11,7 @@ import numpy as np
 
 from xrae_jsbsim.errors import XraeError
 from xrae_jsbsim.operating_point import OperatingPoint
-from xrae_jsbsim.plant import DerivativeModel, Plant
+from xrae_jsbsim.plants.protocol import DerivativeModel, Plant
 
 __all__ = ["NONLINEAR_PLANTS", "PLANT_NAMES", "derivative_model", "make_plant"]
 
@@ -28,11 +28,11 @@ def _unknown(name: str, valid: tuple[str, ...]) -> XraeError:
 def derivative_model(name: str) -> DerivativeModel:
     """The single-aircraft derivative model of a nonlinear plant, for trim and linearize."""
     if name == "native":
-        from xrae_jsbsim.native_model import NativeModel
+        from xrae_jsbsim.plants.native_model import NativeModel
 
         return NativeModel()
     if name == "jsbsim":
-        from xrae_jsbsim.jsbsim_plant import JSBSimModel
+        from xrae_jsbsim.plants.jsbsim_plant import JSBSimModel
 
         return JSBSimModel()
     raise _unknown(name, NONLINEAR_PLANTS)
@@ -51,15 +51,15 @@ def make_plant(
     For "linear", the model is (3) about ``operating_point``.
     """
     if name == "native":
-        from xrae_jsbsim.native_plant import NativePlant
+        from xrae_jsbsim.plants.native_plant import NativePlant
 
         return NativePlant(operating_point, n_aircraft, physics_hz, initial_states)
     if name == "jsbsim":
-        from xrae_jsbsim.jsbsim_plant import JSBSimPlant
+        from xrae_jsbsim.plants.jsbsim_plant import JSBSimPlant
 
         return JSBSimPlant(operating_point, n_aircraft, physics_hz, initial_states)
     if name == "linear":
-        from xrae_jsbsim.linear_plant import LinearPlant
+        from xrae_jsbsim.plants.linear_plant import LinearPlant
 
         return LinearPlant(operating_point, n_aircraft, physics_hz,
                            initial_states=initial_states)

@@ -75,9 +75,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from xrae_jsbsim.errors import XraeError
-from xrae_jsbsim.recovery import RECOVERY_METRICS, Criterion
-from xrae_jsbsim.sweep import (
+from xrae_jsbsim.campaigns.recovery import RECOVERY_METRICS, Criterion
+from xrae_jsbsim.campaigns.sweep import (
     PLANT_KEY,
     Axis,
     Derived,
@@ -88,6 +87,7 @@ from xrae_jsbsim.sweep import (
     random_points,
     render_template,
 )
+from xrae_jsbsim.errors import XraeError
 
 __all__ = [
     "FIGURE_KINDS",
@@ -103,13 +103,13 @@ __all__ = [
 ]
 
 #: A task maps a variant's overrides (scenario key path -> value, and ``plant``) to its
-#: metrics; the engine ships it to the Dask workers (see :mod:`xrae_jsbsim.campaign_run`).
+#: metrics; the engine ships it to the Dask workers (see :mod:`xrae_jsbsim.campaigns.run`).
 Task = Callable[[dict[str, Any]], dict[str, Any]]
 #: Plot kinds a ``[[report.figure]]`` may ask for.
 FIGURE_KINDS: tuple[str, ...] = ("curve", "heatmap", "bars")
 #: What a search looks for: the largest value that passes, or the smallest.
 SEARCH_FINDS: tuple[str, ...] = ("largest_passing", "smallest_passing")
-#: What a height error is measured from (see :mod:`xrae_jsbsim.recovery`).
+#: What a height error is measured from (see :mod:`xrae_jsbsim.campaigns.recovery`).
 HEIGHT_REFERENCES: tuple[str, ...] = ("demand", "final")
 #: Most variants a grid may expand to (a typo in a step should not launch a million runs).
 MAX_VARIANTS = 200_000
@@ -150,7 +150,7 @@ class SearchSpec:
 
 @dataclass(frozen=True)
 class Figure:
-    """One plot of the report (see :mod:`xrae_jsbsim.campaign_report`)."""
+    """One plot of the report (see :mod:`xrae_jsbsim.campaigns.report`)."""
 
     kind: str
     x: str

@@ -65,8 +65,8 @@ from xrae_jsbsim.aircraft_data import (
 from xrae_jsbsim.errors import JSBSimLoadError, XraeError
 from xrae_jsbsim.frames import ned_to_body
 from xrae_jsbsim.operating_point import OperatingPoint
-from xrae_jsbsim.plant import DEFAULT_PHYSICS_HZ, control_limits
-from xrae_jsbsim.plant import initial_states as plant_initial_states
+from xrae_jsbsim.plants.protocol import DEFAULT_PHYSICS_HZ, control_limits
+from xrae_jsbsim.plants.protocol import initial_states as plant_initial_states
 
 __all__ = [
     "DEFAULT_INTEGRATORS",
@@ -215,7 +215,8 @@ def new_fdm(physics_hz: float = DEFAULT_PHYSICS_HZ, root: Path | None = None,
     if missing:
         raise JSBSimLoadError(
             f"the JSBSim model {base / AIRCRAFT_NAME} lacks the properties "
-            f"{', '.join(missing)}; the JSBSim plant needs them (see xrae_jsbsim/jsbsim_plant.py)"
+            f"{', '.join(missing)}; the JSBSim plant needs them "
+            "(see xrae_jsbsim/plants/jsbsim_plant.py)"
         )
     if integrators is None and physics_hz < MIN_PHYSICS_HZ_DEFAULT_INTEGRATORS:
         raise XraeError(
@@ -395,7 +396,7 @@ class JSBSimAircraft:
 
 
 class JSBSimModel:
-    """JSBSim's X-RAE1 as a :class:`~xrae_jsbsim.plant.DerivativeModel` (no wind).
+    """JSBSim's X-RAE1 as a :class:`~xrae_jsbsim.plants.protocol.DerivativeModel` (no wind).
 
     Each call writes the state into JSBSim's initial condition, runs
     ``run_ic()`` until the M_wdot input is consistent and reads the
@@ -413,7 +414,7 @@ class JSBSimModel:
 
     Examples
     --------
-    >>> from xrae_jsbsim.trim import trim
+    >>> from xrae_jsbsim.analysis.trim import trim
     >>> op = trim(JSBSimModel())
     >>> round(op.throttle, 3)
     0.689
@@ -442,9 +443,9 @@ class JSBSimModel:
 
 
 class JSBSimPlant:
-    """N X-RAE1 aircraft flown by JSBSim (the :class:`~xrae_jsbsim.plant.Plant` protocol).
+    """N X-RAE1 aircraft flown by JSBSim (the :class:`~xrae_jsbsim.plants.protocol.Plant` protocol).
 
-    Same behaviour as :class:`~xrae_jsbsim.native_plant.NativePlant`: fixed
+    Same behaviour as :class:`~xrae_jsbsim.plants.native_plant.NativePlant`: fixed
     steps at ``physics_hz``, controls saturated at the aircraft's limits and
     held between calls to :meth:`set_controls`, wind per aircraft, and the
     "impulse on w" as a jump of w.

@@ -50,10 +50,10 @@ from xrae_jsbsim.aircraft_data import (
     write_aero_coefficients,
     write_max_thrust,
 )
+from xrae_jsbsim.analysis.linearize import jacobians
+from xrae_jsbsim.analysis.trim import DEFAULT_HEIGHT_M, level_flight_state
 from xrae_jsbsim.errors import XraeError
-from xrae_jsbsim.linearize import jacobians
-from xrae_jsbsim.native_model import NativeModel
-from xrae_jsbsim.trim import DEFAULT_HEIGHT_M, level_flight_state
+from xrae_jsbsim.plants.native_model import NativeModel
 
 __all__ = [
     "FITTED",

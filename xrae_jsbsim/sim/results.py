@@ -80,7 +80,7 @@ def timeseries_columns(agent_ids: Sequence[int]) -> list[str]:
 
 
 def timeseries_table(result: Any) -> np.ndarray:
-    """The (T, 1 + 12 N) table of a :class:`~xrae_jsbsim.runner.RunResult`."""
+    """The (T, 1 + 12 N) table of a :class:`~xrae_jsbsim.sim.runner.RunResult`."""
     cols = [result.time_s]
     for k in range(len(result.agent_ids)):
         for _, src in TIMESERIES_QUANTITIES:

@@ -5,7 +5,7 @@ scenario key path -> value, plus ``plant``); the campaign engine ships it to
 the Dask workers. :class:`ScenarioTask` is the one campaigns use unless a
 caller injects another (tests use closed-form ones).
 
-Metrics are flat: the recovery scalars of :mod:`xrae_jsbsim.recovery`
+Metrics are flat: the recovery scalars of :mod:`xrae_jsbsim.campaigns.recovery`
 computed from the run's time series, and any entry of the runner's
 ``summary`` addressed as a dotted path (``summary.formation.spectral_abscissa``,
 ``summary.agents.1.overshoot_m``); a path that names a list of numbers or a
@@ -23,8 +23,8 @@ from typing import Any
 import numpy as np
 
 from xrae_jsbsim import states as st
-from xrae_jsbsim.recovery import recovery_metrics
-from xrae_jsbsim.sweep import PLANT_KEY, toml_literal
+from xrae_jsbsim.campaigns.recovery import recovery_metrics
+from xrae_jsbsim.campaigns.sweep import PLANT_KEY, toml_literal
 
 __all__ = ["PLANTS", "ScenarioTask", "lookup_summary", "metrics_from_result"]
 
@@ -70,7 +70,7 @@ def _is_number(value: Any) -> bool:
 def height_error_series(result: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Time (T,), height error (N, T) and longitudinal-saturation flags (N, T) of a run.
 
-    Reads :class:`xrae_jsbsim.runner.RunResult`: ``time_s``, ``height_m``,
+    Reads :class:`xrae_jsbsim.sim.runner.RunResult`: ``time_s``, ``height_m``,
     ``height_ref_m`` and ``saturated`` (N, T, 4), of which elevator and
     throttle count (as in the runner's summary).
     """
@@ -123,10 +123,10 @@ class ScenarioTask:
 
         Raises
         ------
-        xrae_jsbsim.scenario.ScenarioError
+        xrae_jsbsim.sim.scenario.ScenarioError
             An override names no key of the scenario, or gives a bad value.
         """
-        from xrae_jsbsim.scenario import ScenarioError, load_scenario
+        from xrae_jsbsim.sim.scenario import ScenarioError, load_scenario
 
         strings = [f"{k}={toml_literal(v)}" for k, v in overrides.items() if k != PLANT_KEY]
         scenario = load_scenario(Path(self.scenario_path), strings)
@@ -137,7 +137,7 @@ class ScenarioTask:
         return scenario
 
     def __call__(self, overrides: dict[str, Any]) -> dict[str, Any]:
-        from xrae_jsbsim.runner import run_scenario
+        from xrae_jsbsim.sim.runner import run_scenario
 
         scenario = self.scenario(overrides)
         plant = overrides.get(PLANT_KEY)

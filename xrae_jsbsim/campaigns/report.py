@@ -24,9 +24,9 @@ from collections.abc import Callable, Iterable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-from xrae_jsbsim.campaign import Campaign, CampaignError, Figure
-from xrae_jsbsim.campaign_run import RESULTS_FILE, SEARCH_FILE
-from xrae_jsbsim.campaign_store import parse_cell
+from xrae_jsbsim.campaigns.campaign import Campaign, CampaignError, Figure
+from xrae_jsbsim.campaigns.run import RESULTS_FILE, SEARCH_FILE
+from xrae_jsbsim.campaigns.store import parse_cell
 
 __all__ = ["criterion_text", "monotonicity_violations", "read_table", "summarize",
            "write_report"]

@@ -52,7 +52,7 @@ from xrae_jsbsim.mavlink.ground import GroundSide, GroundStation
 from xrae_jsbsim.mavlink.network import LinkKind, Network, NodeKind, agent, gcs, vehicle
 from xrae_jsbsim.mavlink.protocol import ChannelMap, mavlink2
 from xrae_jsbsim.mavlink.vehicle import Vehicle, VehicleSettings
-from xrae_jsbsim.plant import Plant
+from xrae_jsbsim.plants.protocol import Plant
 
 __all__ = ["CONTROL_PATHS", "LoopError", "Records", "Sample", "SimulationLoop"]
 
@@ -124,7 +124,7 @@ class SimulationLoop:
     Parameters
     ----------
     plant
-        Any :class:`~xrae_jsbsim.plant.Plant`, with ``n_aircraft == len(laws)``.
+        Any :class:`~xrae_jsbsim.plants.protocol.Plant`, with ``n_aircraft == len(laws)``.
     laws
         One law per aircraft; ``laws[i].agent_id`` must be ``i + 1``.
     control_hz
