@@ -123,8 +123,8 @@ def test_ten_thousand_hostile_frames_during_a_run():
         assert c[i]["parse_bad_flags"] > 500
         assert c[i]["commands_bad_value"] > 50  # NaN, inf, out-of-range channels
         assert c[i]["handler_errors"] == 0
-    assert loop.records().states.shape == (400, 4, 12)
-    assert np.isfinite(loop.records().states).all()
+    assert loop.record().states.shape == (4, 400, 12)
+    assert np.isfinite(loop.record().states).all()
 
 
 @settings(max_examples=300, deadline=None)
@@ -174,4 +174,4 @@ def test_hostile_frames_to_an_agent_never_escape():
     assert a["bad_measurements"] + a["old_measurements"] > 100
     assert a["bad_vectors"] > 100
     assert loop.counters()["vehicles"]["1"]["commands_accepted"] == 200  # every tick commanded
-    assert np.isfinite(loop.records().controls).all()
+    assert np.isfinite(loop.record().controls).all()

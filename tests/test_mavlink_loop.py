@@ -51,8 +51,8 @@ def direct_and_mavlink():
 
 def test_mavlink_equals_direct_within_float32(direct_and_mavlink):
     direct, mav = direct_and_mavlink
-    a, b = direct.records(), mav.records()
-    assert a.t_s[-1] == pytest.approx(30.0 - 1 / CONTROL_HZ)
+    a, b = direct.record(), mav.record()
+    assert a.time_s[-1] == pytest.approx(30.0 - 1 / CONTROL_HZ)
     # Heights within 1e-3 m over 30 s (issue 5); the MAVLink fields are float32,
     # whose resolution at 100 m is 7.6e-6 m, so the difference is quantization only.
     assert np.abs(a.height_m - b.height_m).max() < 1e-3
@@ -60,8 +60,19 @@ def test_mavlink_equals_direct_within_float32(direct_and_mavlink):
     # the closed loop keeps the propagated difference far below 1e-4 rad.
     assert np.abs(a.controls - b.controls).max() < 1e-4
     # The same references are tracked, and the steps were actually followed.
-    np.testing.assert_array_equal(a.references[-1], b.references[-1])
-    np.testing.assert_allclose(b.height_m[-1], [100.0, 110.0, 100.0, 95.0], atol=0.05)
+    np.testing.assert_array_equal(a.height_ref_m[:, -1], b.height_ref_m[:, -1])
+    np.testing.assert_array_equal(a.airspeed_ref_mps[:, -1], b.airspeed_ref_mps[:, -1])
+    np.testing.assert_allclose(b.height_m[:, -1], [100.0, 110.0, 100.0, 95.0], atol=0.05)
+    # The record holds the references the laws held: agent 2's COMMAND_LONG reached
+    # its law at the tick of 2 s (float32 param1: 110 m is exact).
+    k = int(np.searchsorted(b.time_s, 2.0))
+    assert b.height_ref_m[1, k - 1] == 100.0 and b.height_ref_m[1, k] == 110.0
+    np.testing.assert_array_equal(b.height_ref_m[:, -1], [100.0, 110.0, 100.0, 95.0])
+    # Fault-free: every law used both its neighbours at every tick after the first
+    # (no vector has arrived yet at t = 0), none dropped, no failsafe.
+    assert (b.neighbours_used[:, 1:] == 2).all() and (b.neighbours_dropped[:, 1:] == 0).all()
+    assert (b.neighbours_dropped[:, 0] == 2).all()
+    assert not b.failsafe.any()
 
 
 def test_every_frame_went_through_the_network(direct_and_mavlink):
@@ -95,7 +106,7 @@ def test_link_loss_through_network_equals_law_level_model():
     mav = paper_run("mavlink", network=_fig7_network(), **kw)
     direct = paper_run("direct", network=_fig7_network(), **kw)
     intact = paper_run("direct", **kw)
-    a, b, c = mav.records(), direct.records(), intact.records()
+    a, b, c = mav.record(), direct.record(), intact.record()
     # Same response as the law-level link-loss model, within the float32 resolution.
     assert np.abs(a.height_m - b.height_m).max() < 1e-3  # [m]
     # ... and the loss matters: without it the formation (agent 2 most, 4.5 cm)
@@ -111,7 +122,14 @@ def test_link_loss_through_network_equals_law_level_model():
     assert cmd.neighbours_dropped == (2,)
     assert cmd.neighbours_used == (3,)
     # Agent 1 recovers: back at its 100 m demand within 1 cm at 20 s.
-    assert abs(a.height_m[-1, 0] - 100.0) < 0.01
+    assert abs(a.height_m[0, -1] - 100.0) < 0.01
+    # The record says so tick by tick: agent 1 drops neighbour 2 from 0.25 s after the
+    # cut (stale_after_s) on both paths; agent 4 never drops.
+    for rec in (a, b):
+        t = rec.time_s
+        assert (rec.neighbours_dropped[0, t >= 9.2 + 0.25 + 0.021] == 1).all()
+        assert (rec.neighbours_dropped[0, (t > 0.03) & (t < 9.2)] == 0).all()
+        assert (rec.neighbours_dropped[3, t > 0.03] == 0).all()
 
 
 def test_link_loss_matches_continuous_closed_loop_of_controllers():
@@ -123,7 +141,7 @@ def test_link_loss_matches_continuous_closed_loop_of_controllers():
     loop = paper_run("mavlink", duration_s=3.0, network=net, integral=False,
                      height_steps=False, control_hz=hz, physics_hz=hz, impulses_at_s=0.0,
                      impulses=(2.0, 0.0, 0.0, 0.0))
-    rec = loop.records()
+    rec = loop.record()
     op = paper_operating_point(height_m=100.0)
     acl = closed_loop_matrix(design, lost_links=[(1, 2)]).toarray()
     x0 = np.zeros(16)
@@ -131,9 +149,9 @@ def test_link_loss_matches_continuous_closed_loop_of_controllers():
     cols = [st.U, st.W, st.Q, st.THETA]
     trim = op.state[cols]
     worst = 0.0
-    for k in range(0, len(rec.t_s), 20):
-        want = (scipy.linalg.expm(acl * rec.t_s[k]) @ x0).reshape(4, 4)
-        got = rec.states[k][:, cols] - trim
+    for k in range(0, len(rec.time_s), 20):
+        want = (scipy.linalg.expm(acl * rec.time_s[k]) @ x0).reshape(4, 4)
+        got = rec.states[:, k][:, cols] - trim
         worst = max(worst, float(np.abs(got - want)[:, 1].max()))
     # Sampling at 200 Hz with a one-tick neighbour delay and ZOH differs from the
     # continuous loop by O(dt): measured 0.013 m/s (0.6 % of the 2 m/s kick);
@@ -146,17 +164,17 @@ def test_failsafe_holds_trim_and_resumes():
     net = Network(4, paper_graph().edges, with_gcs=True)
     net.cut_link(agent(2), vehicle(2), at_s=5.0, restore_s=6.5)  # commands to vehicle 2 lost
     loop = paper_run("mavlink", duration_s=8.0, network=net, height_steps=False)
-    rec = loop.records()
-    t = rec.t_s
-    fs = rec.failsafe[:, 1]
+    rec = loop.record()
+    t = rec.time_s
+    fs = rec.failsafe[1]
     # Last command accepted at 4.98 s; timeout 0.5 s -> failsafe from the first tick after 5.48 s.
     first = t[np.argmax(fs)]
     assert first == pytest.approx(5.5, abs=1e-9)
     assert not fs[t < 5.49].any()
     assert fs[(t >= 5.5) & (t < 6.5)].all()
     assert not fs[t >= 6.5].any()  # resumed with the first command after restore
-    np.testing.assert_allclose(rec.controls[fs, 1], np.tile(op.controls, (fs.sum(), 1)))
-    assert not rec.failsafe[:, [0, 2, 3]].any()
+    np.testing.assert_allclose(rec.controls[1, fs], np.tile(op.controls, (fs.sum(), 1)))
+    assert not rec.failsafe[[0, 2, 3]].any()
     texts = [(s, sev, txt) for _, s, sev, txt in loop.ground_station.statustexts]
     assert texts == [
         (2, mavlink2.MAV_SEVERITY_WARNING, "XRAE2: no valid command for 0.50 s, holding trim"),

@@ -36,11 +36,11 @@ def run(op, path):
 
 
 def test_native_plant_mavlink_equals_direct(op):
-    direct, mav = run(op, "direct").records(), run(op, "mavlink").records()
+    direct, mav = run(op, "direct").record(), run(op, "mavlink").record()
     # float32 MAVLink fields: heights within 1e-3 m (issue 5), as on the linear plant.
     assert np.abs(direct.height_m - mav.height_m).max() < 1e-3
     # The nonlinear plant flies the same step: agent 3 climbs towards 105 m.
-    assert mav.height_m[-1, 2] > 103.0
-    np.testing.assert_allclose(mav.height_m[-1, [0, 1, 3]], 100.0, atol=0.2)
+    assert mav.height_m[2, -1] > 103.0
+    np.testing.assert_allclose(mav.height_m[[0, 1, 3], -1], 100.0, atol=0.2)
     # Wings stay level with no lateral regulator: no lateral input, no lateral motion.
     assert np.abs(mav.states[:, :, 9]).max() < 1e-6  # phi [rad]

@@ -44,8 +44,9 @@ def run(loop, forge=None, until_s=8.0):
         t = loop.time_s
         if forge is not None and FORGE_FROM_S <= t < FORGE_TO_S - 1e-9:
             loop.ground_station.send_raw(forge(t))
-        loop.step()
-    return loop.records()
+        if not loop.step():
+            break  # an aircraft left the flight envelope: the run is over
+    return loop.record()
 
 
 @pytest.fixture(scope="module")
@@ -71,7 +72,11 @@ def test_forged_unsigned_command_has_no_effect(signed_reference):
     open_loop = make_loop(None)
     rec_open = run(open_loop, forge=forged_actuators)
     assert open_loop.counters()["vehicles"]["1"]["commands_out_of_order"] > 0
-    assert np.abs(rec_open.states - signed_reference.states).max() > 1.0  # [m, m/s]
+    n = rec_open.time_s.size
+    assert np.abs(rec_open.states - signed_reference.states[:, :n]).max() > 1.0  # [m, m/s]
+    # ... so much that aircraft 1 flies into the ground (100 m below at full nose-down).
+    assert open_loop.divergence is not None and open_loop.divergence.agent_id == 1
+    assert "below the ground" in open_loop.divergence.reason
 
 
 def test_wrong_key_is_rejected(signed_reference):
@@ -99,7 +104,7 @@ def test_replayed_frames_are_rejected(signed_reference, monkeypatch):
     replay = iter(captured)
     rec = run(loop, forge=lambda t: next(replay), until_s=4.0)
     n = round(CONTROL_HZ * (4.0 - FORGE_FROM_S))
-    np.testing.assert_array_equal(rec.states, signed_reference.states[: len(rec.t_s)])
+    np.testing.assert_array_equal(rec.states, signed_reference.states[:, : len(rec.time_s)])
     assert loop.counters()["vehicles"]["1"]["signing_replayed"] == n
 
 

@@ -34,9 +34,10 @@ def short_run():
 
 def test_header_names_agent_quantity_and_unit():
     cols = timeseries_columns((1, 2))
-    assert cols[0] == "time_s" and len(cols) == 1 + 2 * 12
+    assert cols[0] == "time_s" and len(cols) == 1 + 2 * 15
     assert cols[1:4] == ["a1.height_m", "a1.airspeed_mps", "a1.u_mps"]
     assert "a2.throttle_frac" in cols and "a2.height_ref_m" in cols
+    assert cols[13:16] == ["a1.failsafe_flag", "a1.neighbours_used", "a1.neighbours_dropped"]
     assert all("_" in c for c in cols)  # every column carries a unit
 
 
@@ -54,6 +55,30 @@ def test_csv_round_trip(tmp_path, short_run):
                                rtol=0, atol=1e-6)
     np.testing.assert_allclose(data[:, header.index("a3.elevator_rad")],
                                short_run.controls[2, :, 0], rtol=1e-8, atol=1e-12)
+    # The record's columns, exactly: no failsafe; agent 1 (neighbours 2, 3) used both
+    # vectors from the second tick (none has arrived at t = 0) and dropped none.
+    assert not data[:, header.index("a1.failsafe_flag")].any()
+    np.testing.assert_array_equal(data[1:, header.index("a1.neighbours_used")], 2)
+    np.testing.assert_array_equal(data[1:, header.index("a1.neighbours_dropped")], 0)
+    assert data[0, header.index("a1.neighbours_dropped")] == 2
+
+
+def test_table_is_the_record_column_by_column(short_run):
+    table = timeseries_table(short_run)
+    rec = short_run.record
+    n = len(res.TIMESERIES_QUANTITIES)
+    np.testing.assert_array_equal(table[:, 0], rec.time_s)
+    np.testing.assert_array_equal(table[:, 1 + n + 0], rec.height_m[1])  # a2.height_m
+    np.testing.assert_array_equal(table[:, 1 + n + 10], rec.height_ref_m[1])
+
+
+def test_runs_are_byte_for_byte_deterministic(tmp_path):
+    scenario = SCENARIOS / "paper_fig7_link_loss.toml"
+    for out in ("a", "b"):
+        assert main(["run", str(scenario), "--plant", "native", "--out", str(tmp_path / out),
+                     "--set", "duration_s=10.0", "--quiet"]) == 0
+    assert (tmp_path / "a" / "timeseries.csv").read_bytes() == (
+        tmp_path / "b" / "timeseries.csv").read_bytes()
 
 
 def test_failed_run_leaves_nothing(tmp_path):

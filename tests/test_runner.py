@@ -12,8 +12,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from xrae_jsbsim.commands.paper import _nrms
-from xrae_jsbsim.sim.runner import RunError, _settling_time, run_scenario
+from xrae_jsbsim.sim.claims import height_nrms
+from xrae_jsbsim.sim.metrics import settling_time_s
+from xrae_jsbsim.sim.runner import RunError, run_scenario
 from xrae_jsbsim.sim.scenario import expand_variants, load_scenario, scenario_from_dict
 
 SCENARIOS = Path(__file__).resolve().parents[1] / "scenarios"
@@ -132,7 +133,7 @@ def test_linear_plant_only_at_30_mps():
 def test_settling_time_of_a_decaying_exponential():
     t = np.linspace(0.0, 20.0, 20001)
     # |e^-t - e^-20| > 0.02 until t = ln 50 = 3.912 s (grid 1 ms).
-    assert _settling_time(t, np.exp(-t), 0.0) == pytest.approx(math.log(50.0), abs=2e-3)
+    assert settling_time_s(t, np.exp(-t), 0.0) == pytest.approx(math.log(50.0), abs=2e-3)
 
 
 # ------------------------------------------------------ the paper's claims
@@ -160,7 +161,7 @@ def test_claim_ii_with_integral_demands_reached(paper_runs, plant):
 
 def test_claim_iii_native_close_to_linear(paper_runs):
     for variant in ("without_integral", "with_integral"):
-        nrms = _nrms(paper_runs[(variant, "native")], paper_runs[(variant, "linear")])
+        nrms = height_nrms(paper_runs[(variant, "native")], paper_runs[(variant, "linear")])
         # Claim: <= 10 %; measured 5.1 % without and 0.06 % with integral action.
         assert nrms <= 0.10, variant
 

@@ -18,22 +18,30 @@ from __future__ import annotations
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from xrae_jsbsim import states as st
 from xrae_jsbsim.campaigns.recovery import recovery_metrics
 from xrae_jsbsim.campaigns.sweep import PLANT_KEY, toml_literal
+from xrae_jsbsim.plants.registry import PLANT_NAMES
+
+if TYPE_CHECKING:
+    from xrae_jsbsim.sim.runner import RunResult
+    from xrae_jsbsim.sim.scenario import Scenario
 
 __all__ = ["PLANTS", "ScenarioTask", "lookup_summary", "metrics_from_result"]
 
 #: Plant names the runner accepts.
-PLANTS: tuple[str, ...] = ("linear", "native", "jsbsim")
+PLANTS: tuple[str, ...] = PLANT_NAMES
 
 
 def lookup_summary(summary: Any, path: str) -> Any:
     """The value at dotted ``path`` of ``summary`` (``*`` takes the max over all entries).
+
+    Under ``*`` an entry without the rest of the path is skipped (an agent whose
+    height is not tracked has no ``final_height_error_m``).
 
     >>> s = {"agents": {"1": {"e": 0.5}, "2": {"e": 2.0}}, "formation": {"cost": 3.0}}
     >>> lookup_summary(s, "agents.*.e"), lookup_summary(s, "formation.cost")
@@ -45,7 +53,7 @@ def lookup_summary(summary: Any, path: str) -> Any:
         if part == "*":
             children = list(node.values()) if isinstance(node, Mapping) else list(node)
             rest = ".".join(parts[i + 1:])
-            values = [lookup_summary(c, rest) if rest else c for c in children]
+            values = [_lookup_or_none(c, rest) if rest else c for c in children]
             nums = [float(v) for v in values if _is_number(v)]
             return max(nums) if nums else None
         if isinstance(node, Mapping):
@@ -63,11 +71,19 @@ def lookup_summary(summary: Any, path: str) -> Any:
     return node
 
 
+def _lookup_or_none(node: Any, path: str) -> Any:
+    """:func:`lookup_summary`, None where an entry lacks the path (e.g. an untracked height)."""
+    try:
+        return lookup_summary(node, path)
+    except KeyError:
+        return None
+
+
 def _is_number(value: Any) -> bool:
     return isinstance(value, int | float) and not isinstance(value, bool)
 
 
-def height_error_series(result: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def height_error_series(result: RunResult) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Time (T,), height error (N, T) and longitudinal-saturation flags (N, T) of a run.
 
     Reads :class:`xrae_jsbsim.sim.runner.RunResult`: ``time_s``, ``height_m``,
@@ -81,17 +97,23 @@ def height_error_series(result: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray
 
 
 def metrics_from_result(
-    result: Any,
+    result: RunResult,
     record: Sequence[str],
     height_tolerance_m: float,
     divergence_m: float,
     height_reference: str = "demand",
 ) -> dict[str, Any]:
-    """The recorded metrics of one run (recovery scalars and ``summary.*`` paths)."""
+    """The recorded metrics of one run (recovery scalars and ``summary.*`` paths).
+
+    Always includes ``outcome``: "completed", or the divergence that ended the
+    run ("diverged: ... at t=... s"), so a diverged run is a row like any other.
+    """
     t, err, sat = height_error_series(result)
     metrics: dict[str, Any] = dict(recovery_metrics(t, err, sat, height_tolerance_m,
                                                     divergence_m, height_reference))
     summary = result.summary
+    metrics["outcome"] = result.outcome
+    metrics["diverged"] = bool(metrics["diverged"]) or result.divergence is not None
     for name in record:
         if name.startswith("summary."):
             metrics[name] = lookup_summary(summary, name.removeprefix("summary."))
@@ -118,7 +140,7 @@ class ScenarioTask:
     divergence_m: float = 100.0
     height_reference: str = "demand"
 
-    def scenario(self, overrides: Mapping[str, Any]) -> Any:
+    def scenario(self, overrides: Mapping[str, Any]) -> Scenario:
         """The validated scenario of ``overrides`` (without running it).
 
         Raises

@@ -5,8 +5,10 @@ Runs every variant of the scenario on every plant it lists (or on
 (default ``results/<scenario name>``): ``timeseries.csv`` (one per run when
 there are several: ``timeseries_<plant>-<variant>.csv``), ``summary.json``,
 the figures and ``manifest.json``, atomically (:mod:`xrae_jsbsim.sim.results`).
-A bad scenario file or override is one line ``FILE: key.path: what is wrong``
-on stderr and exit code 2.
+Exit codes: 0 every run completed; 2 a bad scenario file or override (one
+line ``FILE: key.path: what is wrong`` on stderr); 3 a run diverged (a state
+became non-finite or left the flight envelope: its results are written, its
+``outcome`` in summary.json says which aircraft, when and why).
 """
 
 from __future__ import annotations
@@ -15,11 +17,11 @@ import argparse
 import sys
 from pathlib import Path
 
+from xrae_jsbsim.plants.registry import PLANT_NAMES
 from xrae_jsbsim.sim.plots import write_figures
 from xrae_jsbsim.sim.results import ResultWriter, add_runs, manifest
 from xrae_jsbsim.sim.runner import RunResult, run_scenario
 from xrae_jsbsim.sim.scenario import (
-    PLANT_NAMES,
     TRANSPORT_KINDS,
     Scenario,
     ScenarioError,
@@ -27,7 +29,10 @@ from xrae_jsbsim.sim.scenario import (
     load_scenario,
 )
 
-__all__ = ["register", "run", "transport_overrides"]
+__all__ = ["EXIT_DIVERGED", "register", "run", "transport_overrides"]
+
+#: Exit code of a run command whose run diverged (an aircraft left the flight envelope).
+EXIT_DIVERGED = 3
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -36,6 +41,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "run",
         help="run a scenario file (MAVLink in-process by default) and write its results",
         description=__doc__.split("\n\n")[0],
+        epilog="exit codes: 0 every run completed, 2 bad scenario or override, "
+        f"{EXIT_DIVERGED} a run diverged (see its outcome in summary.json). "
+        "Example: xrae-jsbsim run scenarios/paper_fig7_link_loss.toml --plant native",
     )
     parser.add_argument("scenario", type=Path, metavar="SCENARIO", help="scenario TOML file")
     parser.add_argument("--plant", choices=PLANT_NAMES, default=None,
@@ -69,15 +77,26 @@ def transport_overrides(args: argparse.Namespace) -> list[str]:
     return out
 
 
+def _sci(x: float | None) -> str:
+    return "      n/a" if x is None else f"{x:9.2e}"
+
+
 def _line(r: RunResult) -> str:
     f = r.summary["formation"]
     ratio = r.summary["sim_to_wall_ratio"]
-    return (f"  {r.plant:7s} {r.scenario.variant or '-':18s} "
-            f"max |height error| {f['max_abs_final_height_error_m']:9.2e} m  "
-            f"max |airspeed error| {f['max_abs_final_airspeed_error_mps']:9.2e} m/s  "
+    state = ("settled" if f["settled"] else "NOT settled") + (
+        "" if f["stable"] else ", NOT stable")
+    text = (f"  {r.plant:7s} {r.scenario.variant or '-':18s} "
+            f"max |height error| {_sci(f['max_abs_final_height_error_m'])} m  "
+            f"max |airspeed error| {_sci(f['max_abs_final_airspeed_error_mps'])} m/s  "
             f"abscissa {f['spectral_abscissa_after_faults']:+.3f} 1/s  "
-            f"{'settled' if f['settled'] else 'NOT settled'}  "
-            f"{ratio:6.1f}x real time")
+            f"{state}  {ratio:6.1f}x real time")
+    reasons = f["flight_checks"]["reasons"]
+    if r.divergence is not None:
+        text += f"\n    {r.outcome} (agent {r.divergence.agent_id})"
+    elif reasons:
+        text += "\n    " + "; ".join(reasons)
+    return text
 
 
 def run(args: argparse.Namespace) -> int:
@@ -108,4 +127,8 @@ def run(args: argparse.Namespace) -> int:
         print(f"{scenario.name}: {len(results)} run(s) -> {out}")
         for r in results:
             print(_line(r))
-    return 0
+    diverged = [(r, r.divergence) for r in results if r.divergence is not None]
+    for r, d in diverged:
+        print(f"{scenario.name}: {r.plant} {r.scenario.variant or '-'}: agent {d.agent_id} "
+              f"{d.outcome}", file=sys.stderr)
+    return EXIT_DIVERGED if diverged else 0

@@ -15,8 +15,8 @@ from xrae_jsbsim.plants.protocol import DerivativeModel, Plant
 
 __all__ = ["NONLINEAR_PLANTS", "PLANT_NAMES", "derivative_model", "make_plant"]
 
-#: Every plant name, in the order the CLI lists them.
-PLANT_NAMES: tuple[str, ...] = ("native", "jsbsim", "linear")
+#: Every plant name, in the order the CLI and the paper's claims list them (model (3) first).
+PLANT_NAMES: tuple[str, ...] = ("linear", "native", "jsbsim")
 #: Plants that can be trimmed and linearized (the linear one is a linearization).
 NONLINEAR_PLANTS: tuple[str, ...] = ("native", "jsbsim")
 

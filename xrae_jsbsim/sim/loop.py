@@ -23,27 +23,34 @@ One control tick at t_k = k / control_hz, in order:
 3. every agent runs its law and sends its command and its shared vector;
 4. frames due are delivered (vehicles take the commands); vehicles check the
    command timeout;
-5. the applied controls are set on the plant and a :class:`Sample` is recorded;
+5. the applied controls are set on the plant and the tick is recorded
+   (:class:`~xrae_jsbsim.sim.record.Recorder`: states, applied controls,
+   saturation, the references the laws hold, failsafe, neighbours used and
+   dropped);
 6. the plant advances one control period, frames with latency being
    delivered at the physics step they fall due.
 
 The scenario runner drives the loop with :meth:`SimulationLoop.step` or
 :meth:`SimulationLoop.run_until`, applies disturbances to
 :attr:`SimulationLoop.plant` between ticks, changes references with
-:meth:`SimulationLoop.set_reference`, and reads :meth:`SimulationLoop.records`
+:meth:`SimulationLoop.set_reference`, and reads :meth:`SimulationLoop.record`
 and :meth:`SimulationLoop.counters`.
+
+Before step 1 the loop checks every aircraft against the flight envelope
+(:mod:`xrae_jsbsim.sim.envelope`). The first one outside it ends the run:
+the tick is recorded as found (no law runs), :attr:`SimulationLoop.divergence`
+says who, when and why, and :meth:`SimulationLoop.step` returns False.
 """
 
 from __future__ import annotations
 
 import time
 from collections.abc import Sequence
-from dataclasses import dataclass
 from functools import partial
 
 import numpy as np
 
-from controllers.law import AgentLaw, NeighbourSample, OwnMeasurement
+from controllers.law import AgentLaw, Command, NeighbourSample, OwnMeasurement
 from xrae_jsbsim import states as st
 from xrae_jsbsim.errors import XraeError
 from xrae_jsbsim.mavlink.agent import AgentController
@@ -53,8 +60,10 @@ from xrae_jsbsim.mavlink.network import LinkKind, Network, NodeKind, agent, gcs,
 from xrae_jsbsim.mavlink.protocol import ChannelMap, mavlink2
 from xrae_jsbsim.mavlink.vehicle import Vehicle, VehicleSettings
 from xrae_jsbsim.plants.protocol import Plant
+from xrae_jsbsim.sim.envelope import Divergence, check_envelope
+from xrae_jsbsim.sim.record import Recorder, RunRecord
 
-__all__ = ["CONTROL_PATHS", "LoopError", "Records", "Sample", "SimulationLoop"]
+__all__ = ["CONTROL_PATHS", "LoopError", "SimulationLoop"]
 
 #: The two control paths of :class:`SimulationLoop`.
 CONTROL_PATHS: tuple[str, ...] = ("mavlink", "direct")
@@ -62,60 +71,6 @@ CONTROL_PATHS: tuple[str, ...] = ("mavlink", "direct")
 
 class LoopError(XraeError):
     """The loop was configured inconsistently (rates, agent ids, graph)."""
-
-
-@dataclass(frozen=True)
-class Sample:
-    """One control tick.
-
-    Attributes
-    ----------
-    t_s
-        Time of the tick [s].
-    states
-        Full states (N, 12) at ``t_s`` (:data:`~xrae_jsbsim.states.STATE_NAMES`).
-    airspeed_mps
-        True airspeeds (N,) [m/s].
-    controls
-        Controls (N, 4) applied from ``t_s`` to the next tick, after saturation.
-    saturated
-        Which commanded controls the plant clipped (N, 4).
-    references
-        (height [m], airspeed [m/s]) reference of each agent's law (N, 2).
-    failsafe
-        Vehicles holding trim for lack of commands (N,); always False in direct mode.
-    """
-
-    t_s: float
-    states: np.ndarray
-    airspeed_mps: np.ndarray
-    controls: np.ndarray
-    saturated: np.ndarray
-    references: np.ndarray
-    failsafe: np.ndarray
-
-
-@dataclass(frozen=True)
-class Records:
-    """Every :class:`Sample` of a run stacked along a first axis of K ticks.
-
-    Shapes: ``t_s`` (K,), ``states`` (K, N, 12), ``airspeed_mps`` (K, N),
-    ``controls`` and ``saturated`` (K, N, 4), ``references`` (K, N, 2),
-    ``failsafe`` (K, N).
-    """
-
-    t_s: np.ndarray
-    states: np.ndarray
-    airspeed_mps: np.ndarray
-    controls: np.ndarray
-    saturated: np.ndarray
-    references: np.ndarray
-    failsafe: np.ndarray
-
-    @property
-    def height_m(self) -> np.ndarray:
-        """Heights (K, N) [m]."""
-        return self.states[:, :, st.HEIGHT]
 
 
 class SimulationLoop:
@@ -145,6 +100,9 @@ class SimulationLoop:
         the in-process :attr:`ground_station` is always attached.
     realtime_factor
         Pace simulated time at this multiple of wall time; None runs as fast as possible.
+    record_every
+        Record every this many control ticks (1: every tick); a divergence is
+        always recorded.
     """
 
     def __init__(
@@ -159,7 +117,41 @@ class SimulationLoop:
         gcs_telemetry: bool = False,
         ground: Sequence[GroundSide] = (),
         realtime_factor: float | None = None,
+        record_every: int = 1,
     ) -> None:
+        self._check_config(plant, laws, control_hz, path, realtime_factor, record_every)
+        n = plant.n_aircraft
+        self.plant = plant
+        self.laws = tuple(laws)
+        self.n = n
+        self.path = path
+        self.control_hz = float(control_hz)
+        self.steps_per_tick = round(plant.physics_hz / control_hz)
+        self.realtime_factor = realtime_factor
+        self.record_every = int(record_every)
+        edges = sorted({(min(i, j), max(i, j)) for law in laws for i in [law.agent_id]
+                        for j in law.neighbours})
+        self.network = network if network is not None else Network(n, edges, with_gcs=True)
+        self._check_network(edges)
+        self.gcs_telemetry = gcs_telemetry
+        self.ground_station = GroundStation(signing_key)
+        self._ground: list[GroundSide] = [self.ground_station, *ground]
+        self._build_endpoints(signing_key, failsafe)
+        self._wire()
+        self._k = 0
+        tracked = [() if law.integral is None else law.integral.outputs for law in self.laws]
+        self._recorder = Recorder(n, tuple("height" in o for o in tracked),
+                                  tuple("airspeed" in o for o in tracked))
+        self._direct_inbox: list[dict[int, NeighbourSample]] = [{} for _ in range(n)]
+        self._direct_commands: list[Command | None] = [None] * n
+        self._n_neighbours = np.array([len(law.neighbours) for law in self.laws], np.int32)
+        self._wall_start: float | None = None
+        #: Set when an aircraft left the flight envelope (the run is over).
+        self.divergence: Divergence | None = None
+
+    @staticmethod
+    def _check_config(plant: Plant, laws: Sequence[AgentLaw], control_hz: float, path: str,
+                      realtime_factor: float | None, record_every: int) -> None:
         if path not in CONTROL_PATHS:
             raise LoopError(f"unknown control path {path!r}; choose one of {CONTROL_PATHS}")
         n = plant.n_aircraft
@@ -170,28 +162,19 @@ class SimulationLoop:
                 raise LoopError(
                     f"laws[{i - 1}] is for agent {law.agent_id}; agents are 1..{n} in order"
                 )
-        ratio = plant.physics_hz / control_hz
+        ratio = plant.physics_hz / control_hz if control_hz > 0 else 0.0
         if not (control_hz > 0 and ratio >= 1 and abs(ratio - round(ratio)) < 1e-9):
             raise LoopError(
                 f"physics_hz ({plant.physics_hz}) must be a multiple of control_hz ({control_hz})"
             )
         if realtime_factor is not None and not realtime_factor > 0:
             raise LoopError(f"realtime factor must be positive, got {realtime_factor}")
-        self.plant = plant
-        self.laws = tuple(laws)
-        self.n = n
-        self.path = path
-        self.control_hz = float(control_hz)
-        self.steps_per_tick = round(ratio)
-        self.realtime_factor = realtime_factor
-        edges = sorted({(min(i, j), max(i, j)) for law in laws for i in [law.agent_id]
-                        for j in law.neighbours})
-        self.network = network if network is not None else Network(n, edges, with_gcs=True)
-        self._check_network(edges)
-        self.gcs_telemetry = gcs_telemetry
-        self.ground_station = GroundStation(signing_key)
-        self._ground: list[GroundSide] = [self.ground_station, *ground]
-        trim = plant.applied_controls()
+        if not (isinstance(record_every, int) and record_every >= 1):
+            raise LoopError(f"record_every must be a positive integer, got {record_every!r}")
+
+    def _build_endpoints(self, signing_key: bytes | None,
+                         failsafe: FailsafeSettings | None) -> None:
+        trim = self.plant.applied_controls()
         self.vehicles: list[Vehicle] = []
         self.agents: list[AgentController] = []
         settings = VehicleSettings(control_hz=self.control_hz,
@@ -203,11 +186,6 @@ class SimulationLoop:
             self.vehicles.append(Vehicle(i, trim[i - 1], channels, settings, h_ref, v_ref,
                                          signing_key, tracked))
             self.agents.append(AgentController(law, channels, signing_key))
-        self._wire()
-        self._k = 0
-        self._samples: list[Sample] = []
-        self._direct_inbox: list[dict[int, NeighbourSample]] = [{} for _ in range(n)]
-        self._wall_start: float | None = None
 
     def _check_network(self, edges: list[tuple[int, int]]) -> None:
         net = self.network
@@ -253,47 +231,87 @@ class SimulationLoop:
                 t, agent_id, mavlink2.MAV_CMD_DO_CHANGE_SPEED,
                 (float(mavlink2.SPEED_TYPE_AIRSPEED), float(airspeed_mps), -1.0))
 
-    def step(self) -> Sample:
-        """Run one control tick, advance the plant one control period; return the tick's sample."""
+    def step(self) -> bool:
+        """Run one control tick and advance the plant one control period.
+
+        Returns False, without running the laws or advancing, when an aircraft
+        is outside the flight envelope (:attr:`divergence` says which); the
+        tick is recorded as found.
+
+        Raises
+        ------
+        LoopError
+            Called again after a divergence: the run is over (time no longer
+            advances, so a loop on :attr:`time_s` would never end).
+        """
+        if self.divergence is not None:
+            raise LoopError(f"the run is over: agent {self.divergence.agent_id} "
+                            f"{self.divergence.outcome}; step() no longer advances")
         t = self.time_s
         states = self.plant.states()
         airspeeds = self.plant.airspeeds_mps()
+        self.divergence = check_envelope(t, states, airspeeds)
+        if self.divergence is not None:
+            self._record(t, states, airspeeds, self._failsafe(), ran=np.zeros(self.n, bool))
+            return False
         if self.path == "mavlink":
-            controls, failsafe = self._mavlink_tick(t, states, airspeeds)
+            controls, ran = self._mavlink_tick(t, states, airspeeds)
         else:
-            controls, failsafe = self._direct_tick(t, states, airspeeds), np.zeros(self.n, bool)
+            controls, ran = self._direct_tick(t, states, airspeeds), np.ones(self.n, bool)
         self.plant.set_controls(controls)
-        sample = Sample(
-            t_s=t, states=states, airspeed_mps=airspeeds,
-            controls=self.plant.applied_controls(), saturated=self.plant.saturated(),
-            references=np.array([law.references for law in self.laws]), failsafe=failsafe,
-        )
-        self._samples.append(sample)
+        if self._k % self.record_every == 0:
+            self._record(t, states, airspeeds, self._failsafe(), ran)
         self._advance(t)
         self._k += 1
         self._pace()
-        return sample
+        return True
 
     def run_until(self, t_end_s: float) -> None:
-        """Step until the next tick would be at or after ``t_end_s`` [s]."""
+        """Step until the next tick would be at or after ``t_end_s`` [s], or a divergence."""
         n_ticks = round(t_end_s * self.control_hz) - self._k
         for _ in range(max(0, n_ticks)):
-            self.step()
+            if not self.step():
+                return
 
-    def records(self) -> Records:
-        """All samples so far, stacked (see :class:`Records`)."""
-        s = self._samples
-        if not s:
-            raise LoopError("no samples yet: call step() or run_until() first")
-        return Records(
-            t_s=np.array([x.t_s for x in s]),
-            states=np.stack([x.states for x in s]),
-            airspeed_mps=np.stack([x.airspeed_mps for x in s]),
-            controls=np.stack([x.controls for x in s]),
-            saturated=np.stack([x.saturated for x in s]),
-            references=np.stack([x.references for x in s]),
-            failsafe=np.stack([x.failsafe for x in s]),
-        )
+    def record(self) -> RunRecord:
+        """Everything recorded so far, agent-major (:class:`~xrae_jsbsim.sim.record.RunRecord`)."""
+        if not len(self._recorder):
+            raise LoopError("nothing recorded yet: call step() or run_until() first")
+        return self._recorder.record()
+
+    # -- recording -------------------------------------------------------------
+
+    def _failsafe(self) -> np.ndarray:
+        if self.path == "direct":
+            return np.zeros(self.n, bool)
+        return np.array([v.watchdog.active for v in self.vehicles])
+
+    def _commands(self) -> list[Command | None]:
+        if self.path == "direct":
+            return self._direct_commands
+        return [a.last_command for a in self.agents]
+
+    def _record(self, t: float, states: np.ndarray, airspeeds: np.ndarray,
+                failsafe: np.ndarray, ran: np.ndarray) -> None:
+        """Record the tick: what the plant applies, what the laws held and did."""
+        saturated = self.plant.saturated()
+        used = np.zeros(self.n, np.int32)
+        dropped = self._n_neighbours.copy()
+        cmds = self._commands()
+        live = [i for i in range(self.n) if ran[i] and cmds[i] is not None]
+        if live:
+            got = [c for c in (cmds[i] for i in live) if c is not None]
+            rows = np.array(live)
+            used[rows] = [len(c.neighbours_used) + len(c.neighbours_held) for c in got]
+            dropped[rows] = [len(c.neighbours_dropped) for c in got]
+            # CONTROL_NAMES order: elevator, aileron, rudder, throttle.
+            law_sat = np.array([(c.elevator_saturated, c.aileron_saturated,
+                                 c.rudder_saturated, c.throttle_saturated) for c in got])
+            flying = ~failsafe[rows]  # a vehicle in failsafe applies trim, not the command
+            saturated[rows[flying]] |= law_sat[flying]
+        refs = np.array([law.references for law in self.laws])
+        self._recorder.add(t, states, airspeeds, self.plant.applied_controls(), saturated,
+                           refs, failsafe, used, dropped)
 
     def counters(self) -> dict[str, dict[str, dict[str, int]]]:
         """Counters of every vehicle, agent and link (JSON-ready)."""
@@ -327,9 +345,11 @@ class SimulationLoop:
             for frame in side.poll(t):
                 send_on(self._ground_out, frame, t)
         net.deliver_due(t)
+        ran = np.zeros(self.n, bool)
         for k, a in enumerate(self.agents):
             out = a.step()
             if out is not None:
+                ran[k] = True
                 send_on(self._agent_onboard[k], out[0], t)
                 send_on(self._agent_radio[k], out[1], t)
         net.deliver_due(t)
@@ -337,7 +357,7 @@ class SimulationLoop:
             for frame in v.check_failsafe(t):
                 send_on(self._gcs_out[k], frame, t)
         net.deliver_due(t)
-        return self._vehicle_controls(), np.array([v.watchdog.active for v in self.vehicles])
+        return self._vehicle_controls(), ran
 
     def _vehicle_controls(self) -> np.ndarray:
         for v in self.vehicles:
@@ -407,6 +427,7 @@ class SimulationLoop:
                 r_rps=x[st.R], phi_rad=x[st.PHI],
             )
             cmd = law.update(t, own, self._direct_inbox[i])
+            self._direct_commands[i] = cmd
             row = controls[i]
             row[st.ELEVATOR] = cmd.elevator_rad
             row[st.AILERON] = cmd.aileron_rad

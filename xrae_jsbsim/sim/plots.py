@@ -18,17 +18,24 @@ state), so plotting is safe from worker threads and processes.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING
 
 import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
+from xrae_jsbsim.plants.registry import NONLINEAR_PLANTS, PLANT_NAMES
+from xrae_jsbsim.sim.scenario import Scenario
+
+if TYPE_CHECKING:
+    from xrae_jsbsim.sim.runner import RunResult
+
 __all__ = [
     "MAX_LINES",
+    "paper_figures",
     "plot_integral_comparison",
     "plot_link_loss",
     "plot_plant_overlay",
@@ -41,7 +48,7 @@ MAX_LINES = 10
 _DPI = 110
 
 
-def _event_agents(result: Any) -> list[int]:
+def _event_agents(result: RunResult) -> list[int]:
     """Rows of the agents that a disturbance, a reference step or a link cut touches."""
     s = result.scenario
     ids = {e.agent for e in s.disturbances.impulses} | {g.agent for g in s.disturbances.gusts}
@@ -49,7 +56,7 @@ def _event_agents(result: Any) -> list[int]:
     return sorted(result.agent_ids.index(a) for a in ids if a in result.agent_ids)
 
 
-def _shown(result: Any) -> list[int]:
+def _shown(result: RunResult) -> list[int]:
     """Rows to draw in colour: every agent, or (large formations) the touched ones first."""
     n = len(result.agent_ids)
     if n <= MAX_LINES:
@@ -69,7 +76,7 @@ def _save(fig: Figure, path: Path) -> Path:
     return path
 
 
-def _agents(ax: Axes, result: Any, series: np.ndarray, style: str = "-",
+def _agents(ax: Axes, result: RunResult, series: np.ndarray, style: str = "-",
             label_prefix: str = "agent ") -> None:
     shown = _shown(result)
     others = [k for k in range(len(result.agent_ids)) if k not in shown]
@@ -81,7 +88,7 @@ def _agents(ax: Axes, result: Any, series: np.ndarray, style: str = "-",
                 label=f"{label_prefix}{result.agent_ids[k]}")
 
 
-def _height_axes(ax: Axes, result: Any, title: str) -> None:
+def _height_axes(ax: Axes, result: RunResult, title: str) -> None:
     h0 = result.operating_point.height_m
     _agents(ax, result, result.height_m - h0)
     if np.any(result.height_ref_m != h0):
@@ -93,7 +100,7 @@ def _height_axes(ax: Axes, result: Any, title: str) -> None:
     ax.grid(True, alpha=0.3)
 
 
-def _airspeed_axes(ax: Axes, result: Any, title: str) -> None:
+def _airspeed_axes(ax: Axes, result: RunResult, title: str) -> None:
     _agents(ax, result, result.airspeed_mps - result.operating_point.airspeed_mps)
     ax.set_title(title, fontsize=10)
     ax.set_xlabel("time [s]")
@@ -105,7 +112,7 @@ def _legend(ax: Axes, n: int) -> None:
     ax.legend(fontsize=7, ncol=2 if n > 4 else 1, loc="best")
 
 
-def plot_run(result: Any, path: Path) -> Path:
+def plot_run(result: RunResult, path: Path) -> Path:
     """Height and airspeed deviations of every agent of one run."""
     fig = Figure(figsize=(10, 4))
     a1, a2 = fig.subplots(1, 2)
@@ -117,7 +124,8 @@ def plot_run(result: Any, path: Path) -> Path:
     return _save(fig, path)
 
 
-def plot_integral_comparison(without: Any, with_: Any, path: Path, quantity: str) -> Path:
+def plot_integral_comparison(without: RunResult, with_: RunResult, path: Path,
+                             quantity: str) -> Path:
     """Without (left) and with (right) integral action; ``quantity`` "height" or "airspeed"."""
     if quantity not in ("height", "airspeed"):
         raise ValueError(f"quantity must be 'height' or 'airspeed', got {quantity!r}")
@@ -132,7 +140,7 @@ def plot_integral_comparison(without: Any, with_: Any, path: Path, quantity: str
     return _save(fig, path)
 
 
-def plot_link_loss(result: Any, path: Path, agent: int = 1,
+def plot_link_loss(result: RunResult, path: Path, agent: int = 1,
                    marks: Sequence[tuple[float, str]] = ()) -> Path:
     """Height and airspeed of ``agent`` (Fig. 7), with vertical lines at ``marks`` (time, label)."""
     k = result.agent_ids.index(agent)
@@ -160,7 +168,7 @@ def plot_link_loss(result: Any, path: Path, agent: int = 1,
     return _save(fig, path)
 
 
-def plot_plant_overlay(linear: Any, others: Sequence[Any], path: Path) -> Path:
+def plot_plant_overlay(linear: RunResult, others: Sequence[RunResult], path: Path) -> Path:
     """Heights of nonlinear runs (solid) over the linear run (dashed black), one axes per plant."""
     fig = Figure(figsize=(5.5 * max(1, len(others)), 4))
     axes = np.atleast_1d(fig.subplots(1, max(1, len(others)), sharey=True))
@@ -178,7 +186,7 @@ def plot_plant_overlay(linear: Any, others: Sequence[Any], path: Path) -> Path:
     return _save(fig, path)
 
 
-def _marks(scenario: Any, agent: int) -> list[tuple[float, str]]:
+def _marks(scenario: Scenario, agent: int) -> list[tuple[float, str]]:
     marks = [(e.time_s, f"impulse {e.delta_w_mps:+g} m/s")
              for e in scenario.disturbances.impulses if e.agent == agent]
     for c in scenario.comms.cuts:
@@ -189,7 +197,7 @@ def _marks(scenario: Any, agent: int) -> list[tuple[float, str]]:
     return marks
 
 
-def write_figures(results: Sequence[Any], path_for: Any) -> list[str]:
+def write_figures(results: Sequence[RunResult], path_for: Callable[[str], Path]) -> list[str]:
     """Every figure that fits ``results`` (runs of one scenario); returns the file names.
 
     ``path_for(name)`` gives the path to write file ``name`` to. Always one
@@ -199,14 +207,14 @@ def write_figures(results: Sequence[Any], path_for: Any) -> list[str]:
     """
     names: list[str] = []
 
-    def key(r: Any) -> str:
+    def key(r: RunResult) -> str:
         return f"{r.plant}-{r.scenario.variant}" if r.scenario.variant else r.plant
 
     for r in results:
         name = f"{key(r)}.png"
         plot_run(r, path_for(name))
         names.append(name)
-    by_plant: dict[str, dict[str, Any]] = {}
+    by_plant: dict[str, dict[str, RunResult]] = {}
     for r in results:
         by_plant.setdefault(r.plant, {})[r.scenario.controller.kind] = r
     for plant, kinds in by_plant.items():
@@ -222,5 +230,49 @@ def write_figures(results: Sequence[Any], path_for: Any) -> list[str]:
             agent = min(cuts[0].link)
             name = f"link_loss_agent{agent}_{key(r)}.png"
             plot_link_loss(r, path_for(name), agent, _marks(r.scenario, agent))
+            names.append(name)
+    return names
+
+
+#: Figure numbers of the paper's height and airspeed figures per plant.
+_PAPER_FIGURES: dict[str, tuple[int, int]] = {"linear": (3, 4), "native": (5, 6),
+                                              "jsbsim": (5, 6)}
+
+
+def paper_figures(results: Sequence[tuple[str, RunResult]],
+                  path_for: Callable[[str], Path]) -> list[str]:
+    """The paper's Figs. 3-7 and the nonlinear-over-linear overlays of ``paper``'s runs.
+
+    ``results`` are (role, run) with role "linear", "nonlinear" or "link_loss"
+    (:data:`~xrae_jsbsim.sim.claims.PAPER_SCENARIOS`); returns the file names.
+    """
+    names: list[str] = []
+    by: dict[tuple[str, str], RunResult] = {}
+    for role, r in results:
+        by[("link_loss" if role == "link_loss" else "experiment",
+            f"{r.plant}:{r.scenario.controller.kind}")] = r
+    plants = [p for p in PLANT_NAMES if p in _PAPER_FIGURES]
+    for p in plants:
+        wo = by.get(("experiment", f"{p}:distributed"))
+        wi = by.get(("experiment", f"{p}:distributed_integral"))
+        if wo is not None and wi is not None:
+            for quantity, number in zip(("height", "airspeed"), _PAPER_FIGURES[p], strict=True):
+                name = f"fig{number}_{quantity}_{p}.png"
+                plot_integral_comparison(wo, wi, path_for(name), quantity)
+                names.append(name)
+        ll = by.get(("link_loss", f"{p}:distributed_integral"))
+        if ll is not None:
+            name = f"fig7_link_loss_{p}.png"
+            agent = min(ll.scenario.comms.cuts[0].link) if ll.scenario.comms.cuts else 1
+            plot_link_loss(ll, path_for(name), agent, _marks(ll.scenario, agent))
+            names.append(name)
+    for kind, label in (("distributed", "without_integral"),
+                        ("distributed_integral", "with_integral")):
+        lin = by.get(("experiment", f"linear:{kind}"))
+        others = [by[("experiment", f"{p}:{kind}")] for p in NONLINEAR_PLANTS
+                  if ("experiment", f"{p}:{kind}") in by]
+        if lin is not None and others:
+            name = f"nonlinear_vs_linear_{label}.png"
+            plot_plant_overlay(lin, others, path_for(name))
             names.append(name)
     return names

@@ -10,7 +10,10 @@ with a complete set of the files it lists.
 timeseries.csv has one row per sample and one column per agent and quantity,
 with the unit in the header: ``time_s, a1.height_m, a1.airspeed_mps,
 a1.u_mps, a1.w_mps, a1.q_rps, a1.theta_rad, a1.elevator_rad, a1.aileron_rad,
-a1.rudder_rad, a1.throttle_frac, a1.height_ref_m, a1.airspeed_ref_mps, a2...``.
+a1.rudder_rad, a1.throttle_frac, a1.height_ref_m, a1.airspeed_ref_mps,
+a1.failsafe_flag, a1.neighbours_used, a1.neighbours_dropped, a2...``: the run's
+:class:`~xrae_jsbsim.sim.record.RunRecord`, column by column (references as
+the laws held them; failsafe 0/1; neighbour vectors used and dropped at the tick).
 """
 
 from __future__ import annotations
@@ -28,11 +31,14 @@ from collections.abc import Callable, Sequence
 from datetime import UTC, datetime
 from pathlib import Path
 from types import TracebackType
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from xrae_jsbsim.errors import XraeError
+
+if TYPE_CHECKING:
+    from xrae_jsbsim.sim.runner import RunResult
 
 __all__ = [
     "PACKAGES",
@@ -48,7 +54,8 @@ __all__ = [
     "write_json",
 ]
 
-#: Per-agent columns of timeseries.csv: (header suffix, RunResult attribute or control index).
+#: Per-agent columns of timeseries.csv: (header suffix, :class:`RunRecord` attribute or
+#: control index); failsafe is 0/1, the neighbour counts are vectors per tick.
 TIMESERIES_QUANTITIES: tuple[tuple[str, str | int], ...] = (
     ("height_m", "height_m"),
     ("airspeed_mps", "airspeed_mps"),
@@ -62,6 +69,9 @@ TIMESERIES_QUANTITIES: tuple[tuple[str, str | int], ...] = (
     ("throttle_frac", 3),
     ("height_ref_m", "height_ref_m"),
     ("airspeed_ref_mps", "airspeed_ref_mps"),
+    ("failsafe_flag", "failsafe"),
+    ("neighbours_used", "neighbours_used"),
+    ("neighbours_dropped", "neighbours_dropped"),
 )
 #: Distributions whose versions go into the manifest.
 PACKAGES: tuple[str, ...] = (
@@ -79,13 +89,14 @@ def timeseries_columns(agent_ids: Sequence[int]) -> list[str]:
     return ["time_s"] + [f"a{a}.{q}" for a in agent_ids for q, _ in TIMESERIES_QUANTITIES]
 
 
-def timeseries_table(result: Any) -> np.ndarray:
-    """The (T, 1 + 12 N) table of a :class:`~xrae_jsbsim.sim.runner.RunResult`."""
-    cols = [result.time_s]
-    for k in range(len(result.agent_ids)):
+def timeseries_table(result: RunResult) -> np.ndarray:
+    """The (T, 1 + 15 N) table of a run, read from its record as the loop left it."""
+    rec = result.record
+    cols = [rec.time_s]
+    for k in range(rec.n_agents):
         for _, src in TIMESERIES_QUANTITIES:
-            cols.append(result.controls[k, :, src] if isinstance(src, int)
-                        else getattr(result, src)[k])
+            cols.append(rec.controls[k, :, src] if isinstance(src, int)
+                        else getattr(rec, src)[k])
     return np.column_stack(cols)
 
 
@@ -237,13 +248,13 @@ class ResultWriter:
         self._discard()
 
 
-def run_key(result: Any) -> str:
+def run_key(result: RunResult) -> str:
     """``plant`` or ``plant-variant``: the name of a run inside one output folder."""
     v = result.scenario.variant
     return f"{result.plant}-{v}" if v else result.plant
 
 
-def add_runs(writer: ResultWriter, results: Sequence[Any]) -> dict[str, Any]:
+def add_runs(writer: ResultWriter, results: Sequence[RunResult]) -> dict[str, Any]:
     """Write one timeseries CSV per run; return the runs' summaries keyed by :func:`run_key`.
 
     A single run writes ``timeseries.csv``; several write ``timeseries_<key>.csv``.

@@ -41,7 +41,6 @@ import numpy as np
 from controllers import (
     AgentLaw,
     ControllersError,
-    ControlLimits,
     DistributedDesign,
     Graph,
     IntegralDesign,
@@ -60,25 +59,43 @@ from xrae_jsbsim import states as st
 from xrae_jsbsim.errors import XraeError
 from xrae_jsbsim.operating_point import OperatingPoint
 from xrae_jsbsim.plants.protocol import Plant
+from xrae_jsbsim.sim.envelope import Divergence
 from xrae_jsbsim.sim.laws import aircraft_law_limits, trim_point
-from xrae_jsbsim.sim.scenario import Scenario
+from xrae_jsbsim.sim.loop import SimulationLoop
+from xrae_jsbsim.sim.metrics import (
+    SETTLED_RATE_MPS,
+    control_effort,
+    expects_settling,
+    failsafe_activations,
+    failsafe_time_s,
+    final_error,
+    final_height_rates_mps,
+    final_height_spread_m,
+    flight_checks,
+    last_event_s,
+    link_totals,
+    longitudinal_saturation,
+    measured_cost,
+    none_if_nan,
+    overshoot,
+    peak_deviation,
+    saturation_fraction,
+    settling_time_s,
+)
+from xrae_jsbsim.sim.record import RunRecord
+from xrae_jsbsim.sim.scenario import ReferenceStep, Scenario
 
 __all__ = [
     "RunError",
     "RunResult",
     "build_controller",
     "operating_point",
+    "reference_demand",
     "run_scenario",
     "summarize",
+    "tracked_outputs",
+    "untracked_steps",
 ]
-
-#: Settling band of the settling time: 2 % of the peak excursion after the last event.
-SETTLING_FRACTION = 0.02
-#: Window at the end of a run over which "settled" is judged [s].
-SETTLED_WINDOW_S = 2.0
-#: Largest |height rate| over that window for a settled formation [m/s].
-SETTLED_RATE_MPS = 0.01
-
 
 class RunError(XraeError):
     """The scenario could not be run on this plant (no trim, design failed, bad plant)."""
@@ -86,7 +103,7 @@ class RunError(XraeError):
 
 @dataclass(frozen=True)
 class RunResult:
-    """What one run recorded. Shapes: T samples, N agents.
+    """One run: the loop's record, unchanged, and what was measured on it.
 
     Attributes
     ----------
@@ -96,50 +113,95 @@ class RunResult:
         Plant name.
     transport
         Control path actually used: "inprocess", "udp" (MAVLink) or "direct".
-    agent_ids
-        Agent ids 1..N (row order of every per-agent array).
-    time_s
-        Sample times (T,) [s].
-    height_m, airspeed_mps
-        Height above MSL [m] and true airspeed [m/s] (N, T).
-    u_mps, w_mps, q_rps, theta_rad
-        Body velocities [m/s], pitch rate [rad/s], pitch [rad] (N, T).
-    controls
-        Applied controls (N, T, 4) in :data:`~xrae_jsbsim.states.CONTROL_NAMES` order
-        [rad, rad, rad, 0..1].
-    saturated
-        Which applied controls sit at a limit of the law (N, T, 4).
-    height_ref_m, airspeed_ref_mps
-        Demanded height [m] and airspeed [m/s] (N, T) (trim plus the scenario's steps).
+    record
+        What the loop recorded (:class:`~xrae_jsbsim.sim.record.RunRecord`,
+        agent-major); the per-agent series below are views of it.
     operating_point
         The trim the run started from.
     summary
         JSON-ready metrics (:func:`summarize`).
     counters
-        MAVLink counters of vehicles, agents and links (empty in direct mode).
+        MAVLink counters of vehicles, agents and links (links only in direct mode).
     wall_time_s
         Wall time of the simulation loop [s].
+    divergence
+        The aircraft that left the flight envelope and ended the run, or None.
     """
 
     scenario: Scenario
     plant: str
     transport: str
-    agent_ids: tuple[int, ...]
-    time_s: np.ndarray
-    height_m: np.ndarray
-    airspeed_mps: np.ndarray
-    u_mps: np.ndarray
-    w_mps: np.ndarray
-    q_rps: np.ndarray
-    theta_rad: np.ndarray
-    controls: np.ndarray
-    saturated: np.ndarray
-    height_ref_m: np.ndarray
-    airspeed_ref_mps: np.ndarray
+    record: RunRecord
     operating_point: OperatingPoint
     summary: dict[str, Any] = field(repr=False)
     counters: dict[str, Any] = field(repr=False)
     wall_time_s: float = 0.0
+    divergence: Divergence | None = None
+
+    @property
+    def agent_ids(self) -> tuple[int, ...]:
+        """Agent ids 1..N (row order of every per-agent array)."""
+        return self.scenario.agents
+
+    @property
+    def outcome(self) -> str:
+        """"completed", or the divergence that ended the run."""
+        return "completed" if self.divergence is None else self.divergence.outcome
+
+    @property
+    def time_s(self) -> np.ndarray:
+        """Sample times (T,) [s]."""
+        return self.record.time_s
+
+    @property
+    def height_m(self) -> np.ndarray:
+        """Heights above MSL (N, T) [m]."""
+        return self.record.height_m
+
+    @property
+    def airspeed_mps(self) -> np.ndarray:
+        """True airspeeds (N, T) [m/s]."""
+        return self.record.airspeed_mps
+
+    @property
+    def u_mps(self) -> np.ndarray:
+        """Forward body velocities (N, T) [m/s]."""
+        return self.record.u_mps
+
+    @property
+    def w_mps(self) -> np.ndarray:
+        """Downward body velocities (N, T) [m/s]."""
+        return self.record.w_mps
+
+    @property
+    def q_rps(self) -> np.ndarray:
+        """Pitch rates (N, T) [rad/s]."""
+        return self.record.q_rps
+
+    @property
+    def theta_rad(self) -> np.ndarray:
+        """Pitch angles (N, T) [rad]."""
+        return self.record.theta_rad
+
+    @property
+    def controls(self) -> np.ndarray:
+        """Applied controls (N, T, 4) [rad, rad, rad, 0..1]."""
+        return self.record.controls
+
+    @property
+    def saturated(self) -> np.ndarray:
+        """Controls at a limit (N, T, 4), as the loop saw them."""
+        return self.record.saturated
+
+    @property
+    def height_ref_m(self) -> np.ndarray:
+        """Height references the laws held (N, T) [m]."""
+        return self.record.height_ref_m
+
+    @property
+    def airspeed_ref_mps(self) -> np.ndarray:
+        """Airspeed references the laws held (N, T) [m/s]."""
+        return self.record.airspeed_ref_mps
 
     @property
     def height_deviation_m(self) -> np.ndarray:
@@ -340,19 +402,39 @@ class _Wind:
         return wind
 
 
-def _reference_series(scenario: Scenario, op: OperatingPoint, t: np.ndarray
-                      ) -> tuple[np.ndarray, np.ndarray]:
-    n = scenario.n_agents
-    h = np.full((n, t.size), op.height_m)
-    v = np.full((n, t.size), op.airspeed_mps)
-    tick = 1.0 / scenario.control_hz
-    for r in sorted(scenario.references, key=lambda r: r.time_s):
-        on = t >= r.time_s - 1e-9 * tick
-        if r.height_step_m is not None:
-            h[r.agent - 1, on] = op.height_m + r.height_step_m
-        if r.airspeed_step_mps is not None:
-            v[r.agent - 1, on] = op.airspeed_mps + r.airspeed_step_mps
+# ------------------------------------------------------------- references
+def tracked_outputs(scenario: Scenario) -> frozenset[str]:
+    """Outputs the scenario's laws integrate (and so can track a step of)."""
+    c = scenario.controller
+    return frozenset(c.tracked_outputs) if c.kind == "distributed_integral" else frozenset()
+
+
+def reference_demand(step: ReferenceStep, op: OperatingPoint, tracked: frozenset[str]
+                     ) -> tuple[float | None, float | None]:
+    """What a reference step asks of the law: absolute (height [m], airspeed [m/s]).
+
+    The one meaning of a step: trim plus the step, for an output the law
+    integrates; None for an output it cannot track (no integral action on it)
+    or that the step leaves alone.
+    """
+    h = (op.height_m + step.height_step_m
+         if step.height_step_m is not None and "height" in tracked else None)
+    v = (op.airspeed_mps + step.airspeed_step_mps
+         if step.airspeed_step_mps is not None and "airspeed" in tracked else None)
     return h, v
+
+
+def untracked_steps(scenario: Scenario) -> list[str]:
+    """One line per reference step the laws cannot track (reported, never applied)."""
+    tracked = tracked_outputs(scenario)
+    notes = []
+    for r in sorted(scenario.references, key=lambda e: e.time_s):
+        for name, value, unit in (("height", r.height_step_m, "m"),
+                                  ("airspeed", r.airspeed_step_mps, "m/s")):
+            if value is not None and name not in tracked:
+                notes.append(f"agent {r.agent}: {name} step of {value:+g} {unit} at "
+                             f"{r.time_s:g} s not tracked (the law has no {name} integrator)")
+    return notes
 
 
 # ------------------------------------------------------------------ loop
@@ -365,269 +447,234 @@ def _progress(done: float, label: str) -> None:
     sys.stderr.flush()
 
 
-def _simulate(
-    scenario: Scenario, plant: Plant, controller: Controller, op: OperatingPoint,
-    progress: bool, label: str,
-) -> tuple[Any, dict[str, Any], str]:
-    """Drive the MAVLink simulation loop (the seam between runner and mavlink/)."""
+def _make_loop(scenario: Scenario, plant: Plant, controller: Controller) -> SimulationLoop:
     from xrae_jsbsim.mavlink.ground import UdpGroundLink
-    from xrae_jsbsim.sim.loop import SimulationLoop
 
     tp = scenario.transport
     ground = [UdpGroundLink(tp.gcs_port)] if tp.kind == "udp" else []
-    loop = SimulationLoop(
+    every = scenario.control_hz // scenario.record_hz if scenario.record_hz else 1
+    return SimulationLoop(
         plant, controller.laws, float(scenario.control_hz),
         path="direct" if tp.kind == "direct" else "mavlink",
         network=_build_network(scenario),
         gcs_telemetry=tp.kind == "udp",
         ground=ground,
         realtime_factor=tp.realtime_factor or None,
+        record_every=int(every),
     )
-    tick = 1.0 / scenario.control_hz
+
+
+def _apply_events(scenario: Scenario, loop: SimulationLoop, op: OperatingPoint
+                  ) -> Callable[[float], None]:
+    """The function that applies, before the tick at ``t``, every event that falls due."""
+    plant = loop.plant
     eps = 1e-9
     impulses = sorted(scenario.disturbances.impulses, key=lambda e: e.time_s)
     references = sorted(scenario.references, key=lambda e: e.time_s)
-    wind = _Wind(scenario, tick)
+    wind = _Wind(scenario, 1.0 / scenario.control_hz)
+    tracked = tracked_outputs(scenario)
+    at = {"impulse": 0, "reference": 0}
+
+    def apply(t: float) -> None:
+        while at["impulse"] < len(impulses) and impulses[at["impulse"]].time_s <= t + eps:
+            imp = impulses[at["impulse"]]
+            plant.apply_w_impulse(imp.agent - 1, imp.delta_w_mps)
+            at["impulse"] += 1
+        while at["reference"] < len(references) and references[at["reference"]].time_s <= t + eps:
+            r = references[at["reference"]]
+            h, v = reference_demand(r, op, tracked)
+            if h is not None or v is not None:
+                loop.set_reference(r.agent, height_m=h, airspeed_mps=v)
+            at["reference"] += 1
+        if wind.active:
+            plant.set_wind_ned(wind.at(t))
+
+    return apply
+
+
+def _simulate(
+    scenario: Scenario, plant: Plant, controller: Controller, op: OperatingPoint,
+    progress: bool, label: str,
+) -> tuple[RunRecord, dict[str, Any], Divergence | None]:
+    """Drive the simulation loop, events before each tick, until the end or a divergence."""
+    loop = _make_loop(scenario, plant, controller)
+    tick = 1.0 / scenario.control_hz
+    apply = _apply_events(scenario, loop, op)
     n_ticks = round(scenario.duration_s * scenario.control_hz) + 1
-    tracked = set(scenario.controller.tracked_outputs) if (
-        scenario.controller.kind == "distributed_integral") else set()
-    ii = ir = 0
     report_every = max(1, n_ticks // 100)
     try:
         for k in range(n_ticks):
-            t = k * tick
-            while ii < len(impulses) and impulses[ii].time_s <= t + eps:
-                imp = impulses[ii]
-                plant.apply_w_impulse(imp.agent - 1, imp.delta_w_mps)
-                ii += 1
-            while ir < len(references) and references[ir].time_s <= t + eps:
-                r = references[ir]
-                h = (op.height_m + r.height_step_m
-                     if r.height_step_m is not None and "height" in tracked else None)
-                v = (op.airspeed_mps + r.airspeed_step_mps
-                     if r.airspeed_step_mps is not None and "airspeed" in tracked else None)
-                if h is not None or v is not None:
-                    loop.set_reference(r.agent, height_m=h, airspeed_mps=v)
-                ir += 1
-            if wind.active:
-                plant.set_wind_ned(wind.at(t))
-            loop.step()
+            apply(k * tick)
+            if not loop.step():
+                break
             if progress and (k % report_every == 0 or k == n_ticks - 1):
                 _progress((k + 1) / n_ticks, label)
-        records = loop.records()
+        record = loop.record()
         counters = loop.counters() if loop.path == "mavlink" else {
             "links": loop.network.counters()}
     finally:
         loop.close()
-    return records, counters, tp.kind
+    return record, counters, loop.divergence
 
 
 def run_scenario(scenario: Scenario, plant: str | None = None,
                  progress: bool = False) -> RunResult:
     """Run ``scenario`` on ``plant`` (default: its first plant) and return the result.
 
+    A run whose state leaves the flight envelope ends there and returns
+    normally, with ``result.divergence`` and ``summary["outcome"]`` saying so.
+
     Raises
     ------
     RunError
         The plant is not one the scenario can run on, or trim / design failed.
     """
+    from xrae_jsbsim.plants.registry import PLANT_NAMES
+
     name = scenario.plants[0] if plant is None else plant
-    if name not in ("linear", "native", "jsbsim"):
-        raise RunError(f"unknown plant {name!r}; choose one of linear, native, jsbsim")
+    if name not in PLANT_NAMES:
+        raise RunError(f"unknown plant {name!r}; choose one of {', '.join(PLANT_NAMES)}")
     op = operating_point(scenario, name)
     controller = build_controller(scenario, name, op)
     sim_plant = _build_plant(scenario, name, op)
     wall0 = time.perf_counter()
-    records, counters, transport = _simulate(
+    record, counters, divergence = _simulate(
         scenario, sim_plant, controller, op, progress, f"{scenario.label} on {name}")
     wall = time.perf_counter() - wall0
-    every = scenario.control_hz // scenario.record_hz if scenario.record_hz else 1
-    sl = slice(None, None, every)
-    t = records.t_s[sl]
-    x = np.transpose(records.states[sl], (1, 0, 2))  # (N, T, 12)
-    h_ref, v_ref = _reference_series(scenario, op, t)
     result = RunResult(
-        scenario=scenario, plant=name, transport=transport, agent_ids=scenario.agents,
-        time_s=t, height_m=x[:, :, st.HEIGHT].copy(),
-        airspeed_mps=records.airspeed_mps[sl].T.copy(),
-        u_mps=x[:, :, st.U].copy(), w_mps=x[:, :, st.W].copy(), q_rps=x[:, :, st.Q].copy(),
-        theta_rad=x[:, :, st.THETA].copy(),
-        controls=np.transpose(records.controls[sl], (1, 0, 2)).copy(),
-        saturated=_at_limits(np.transpose(records.controls[sl], (1, 0, 2)),
-                             controller.laws[0].limits),
-        height_ref_m=h_ref, airspeed_ref_mps=v_ref, operating_point=op,
-        summary={}, counters=counters, wall_time_s=wall,
+        scenario=scenario, plant=name, transport=scenario.transport.kind, record=record,
+        operating_point=op, summary={}, counters=counters, wall_time_s=wall,
+        divergence=divergence,
     )
     result.summary.update(summarize(result, controller))
     return result
 
 
-# ------------------------------------------------------------------ metrics
-#: A control within this of a limit counts as saturated [rad or throttle fraction].
-AT_LIMIT_TOL = 1e-6
+# ------------------------------------------------------------------ summary
+def _agent_outcome(result: RunResult, agent_id: int) -> str:
+    d = result.divergence
+    if d is None:
+        return "completed"
+    if d.agent_id == agent_id:
+        return d.outcome
+    return f"stopped: agent {d.agent_id} diverged at t={d.t_s:.3f} s"
 
 
-def _at_limits(controls: np.ndarray, limits: ControlLimits) -> np.ndarray:
-    """Which applied controls (N, T, 4) sit at a limit of the law (same shape, bool).
+def _agent_summary(result: RunResult, k: int, t_event: float, dt: float) -> dict[str, Any]:
+    """The metrics of agent row ``k``."""
+    rec, op, t = result.record, result.operating_point, result.time_s
+    h, href = rec.height_m[k], rec.height_ref_m[k]
+    v, vref = rec.airspeed_mps[k], rec.airspeed_ref_mps[k]
+    tracked = rec.height_tracked[k]
+    over_m, over_pct = overshoot(t, h, href) if tracked else (None, None)
+    effort_el = control_effort(rec.controls[k, :, st.ELEVATOR], op.elevator_rad, dt)
+    effort_thr = control_effort(rec.controls[k, :, st.THROTTLE], op.throttle, dt)
+    sat = longitudinal_saturation(rec)[k]
+    out: dict[str, Any] = {
+        "outcome": _agent_outcome(result, result.agent_ids[k]),
+        "height_tracked": tracked,
+        "airspeed_tracked": rec.airspeed_tracked[k],
+        "final_height_m": float(h[-1]),
+        "final_height_deviation_m": float(h[-1] - op.height_m),
+    }
+    if tracked:
+        out["final_height_error_m"] = final_error(h, href)
+    out.update({
+        "settling_time_2pct_s": settling_time_s(t, h, t_event),
+        "overshoot_m": over_m,
+        "overshoot_pct": over_pct,
+        "peak_height_deviation_m": peak_deviation(h, href),
+        "peak_airspeed_deviation_mps": peak_deviation(v, vref),
+        "final_airspeed_error_mps": final_error(v, vref),
+        "control_effort_elevator_rad2s": effort_el,
+        "control_effort_throttle_s": effort_thr,
+        "control_effort": effort_el + effort_thr,
+        "saturation_time_s": float(np.sum(sat) * dt),
+        "saturation_fraction": saturation_fraction(sat),
+        "failsafe_activations": failsafe_activations(rec.failsafe[k]),
+        "failsafe_time_s": failsafe_time_s(rec.failsafe[k], dt),
+        "neighbour_vectors_dropped": int(np.sum(rec.neighbours_dropped[k])),
+    })
+    return out
 
-    Measured on the applied controls against the law's limits, so every plant
-    reports saturation the same way.
-    """
-    lo = np.array([limits.elevator_min_rad, limits.aileron_min_rad, limits.rudder_min_rad,
-                   limits.throttle_min])
-    hi = np.array([limits.elevator_max_rad, limits.aileron_max_rad, limits.rudder_max_rad,
-                   limits.throttle_max])
-    return (controls <= lo + AT_LIMIT_TOL) | (controls >= hi - AT_LIMIT_TOL)
 
-def _last_event_s(scenario: Scenario) -> float:
-    d = scenario.disturbances
-    times = [0.0]
-    times += [e.time_s for e in d.impulses]
-    times += [g.start_s + g.duration_s for g in d.gusts]
-    times += [r.time_s for r in scenario.references]
-    times += [c.at_s for c in scenario.comms.cuts]
-    times += [c.restore_s for c in scenario.comms.cuts if math.isfinite(c.restore_s)]
-    return min(max(times), scenario.duration_s)
+def _abscissae(scenario: Scenario, controller: Controller
+               ) -> tuple[float, float, list[tuple[int, int]]]:
+    lost = sorted({tuple(sorted(c.link)) for c in scenario.comms.cuts})
+    edges = [(int(i), int(j)) for i, j in lost]
+    before = controller.abscissa_fn([])
+    return before, (controller.abscissa_fn(edges) if edges else before), edges
 
 
-def _settling_time(t: np.ndarray, y: np.ndarray, t0: float) -> float:
-    after = t >= t0 - 1e-9
-    e = np.abs(y[after] - y[-1])
-    peak = float(e.max()) if e.size else 0.0
-    if peak == 0.0:
-        return 0.0
-    outside = np.nonzero(e > SETTLING_FRACTION * peak)[0]
-    return float(t[after][outside[-1]] - t0) if outside.size else 0.0
-
-
-def _none_if_nan(x: float) -> float | None:
-    return None if not math.isfinite(x) else float(x)
-
-
-def summarize(result: RunResult, controller: Controller) -> dict[str, Any]:
-    """Per-agent and formation metrics of ``result`` (JSON-ready).
-
-    Per agent: final height error [m] (height minus demand at the end),
-    2 % settling time of height after the last event [s], overshoot beyond a
-    height-step demand [m and %], peak height and airspeed deviation from
-    the demand [m, m/s], final airspeed error [m/s], control effort
-    (integral of squared elevator [rad^2 s] and throttle [s] deviations from
-    trim, and their sum), time with any longitudinal control saturated [s].
-    Formation: spectral abscissa before and after the link faults [1/s], the
-    measured quadratic cost of the design weights (eqs. (5)/(6)) over the run,
-    final height spread [m], whether the formation settled, link counters.
-    """
-    s = result.scenario
-    op = result.operating_point
-    t = result.time_s
-    dt = 1.0 / (s.record_hz or s.control_hz)
-    t_event = _last_event_s(s)
-    h, href = result.height_m, result.height_ref_m
-    v, vref = result.airspeed_mps, result.airspeed_ref_mps
-    d_el = result.controls[:, :, st.ELEVATOR] - op.elevator_rad
-    d_thr = result.controls[:, :, st.THROTTLE] - op.throttle
-    sat: np.ndarray = np.asarray(result.saturated[:, :, [st.ELEVATOR, st.THROTTLE]].any(axis=2))
-    agents: dict[str, Any] = {}
-    for k, a in enumerate(result.agent_ids):
-        steps = [r for r in s.references if r.agent == a and r.height_step_m is not None]
-        overshoot_m = overshoot_pct = None
-        if steps:
-            r = max(steps, key=lambda r: r.time_s)
-            before = op.height_m
-            earlier = [q for q in steps if q.time_s < r.time_s]
-            if earlier:
-                before += max(earlier, key=lambda q: q.time_s).height_step_m or 0.0
-            target = op.height_m + (r.height_step_m or 0.0)
-            delta = target - before
-            if delta != 0.0:
-                after = t >= r.time_s
-                over = float(np.max(np.sign(delta) * (h[k, after] - target), initial=0.0))
-                overshoot_m = max(0.0, over)
-                overshoot_pct = 100.0 * overshoot_m / abs(delta)
-        effort_el = float(np.sum(d_el[k] ** 2) * dt)
-        effort_thr = float(np.sum(d_thr[k] ** 2) * dt)
-        agents[str(a)] = {
-            "final_height_m": float(h[k, -1]),
-            "final_height_deviation_m": float(h[k, -1] - op.height_m),
-            "final_height_error_m": float(h[k, -1] - href[k, -1]),
-            "settling_time_2pct_s": _settling_time(t, h[k], t_event),
-            "overshoot_m": overshoot_m,
-            "overshoot_pct": overshoot_pct,
-            "peak_height_deviation_m": float(np.max(np.abs(h[k] - href[k]))),
-            "peak_airspeed_deviation_mps": float(np.max(np.abs(v[k] - vref[k]))),
-            "final_airspeed_error_mps": float(v[k, -1] - vref[k, -1]),
-            "control_effort_elevator_rad2s": effort_el,
-            "control_effort_throttle_s": effort_thr,
-            "control_effort": effort_el + effort_thr,
-            "saturation_time_s": float(np.sum(sat[k]) * dt),
-        }
-    lost = sorted({tuple(sorted(c.link)) for c in s.comms.cuts})
-    sa_before = controller.abscissa_fn([])
-    sa_after = (controller.abscissa_fn([(int(i), int(j)) for i, j in lost]) if lost
-                else sa_before)
-    window = t >= t[-1] - SETTLED_WINDOW_S
-    rate = np.abs(np.gradient(h[:, window], t[window], axis=1)) if window.sum() > 1 else (
-        np.zeros((1, 1)))
-    links = _link_totals(result.counters)
-    final_dev = h[:, -1] - op.height_m
-    formation = {
+def _formation_summary(result: RunResult, controller: Controller, dt: float
+                       ) -> dict[str, Any]:
+    s, rec, op = result.scenario, result.record, result.operating_point
+    sa_before, sa_after, lost = _abscissae(s, controller)
+    rate = float(final_height_rates_mps(result.time_s, rec.height_m).max())
+    settled = bool(rate < SETTLED_RATE_MPS)
+    stable_design = bool(sa_before < 0.0 and sa_after < 0.0)
+    flight = flight_checks(rec, result.divergence is not None, settled, expects_settling(s))
+    tracked = [k for k, on in enumerate(rec.height_tracked) if on]
+    h, v = rec.height_m, rec.airspeed_mps
+    return {
         "n_agents": len(result.agent_ids),
         "spectral_abscissa": sa_before,
         "spectral_abscissa_before_faults": sa_before,
         "spectral_abscissa_after_faults": sa_after,
         "lost_links": [list(e) for e in lost],
-        "stable": bool(sa_before < 0.0 and sa_after < 0.0),
-        "cost": _none_if_nan(_measured_cost(result, controller, dt)),
-        "final_height_spread_m": float(final_dev.max() - final_dev.min()),
-        "max_abs_final_height_error_m": float(np.max(np.abs(h[:, -1] - href[:, -1]))),
-        "max_abs_final_airspeed_error_mps": float(np.max(np.abs(v[:, -1] - vref[:, -1]))),
-        "max_final_height_rate_mps": float(rate.max()),
-        "settled": bool(rate.max() < SETTLED_RATE_MPS),
-        "saturation_time_s": float(np.sum(sat.any(axis=0)) * dt),
-        "links": links,
+        "stable": stable_design and flight["ok"],
+        "stable_design": stable_design,
+        "stable_flight": flight["ok"],
+        "flight_checks": flight,
+        "cost": none_if_nan(measured_cost(rec, op, s.edges, controller.Q_own, controller.W,
+                                          controller.R, dt)),
+        "final_height_spread_m": final_height_spread_m(h),
+        "max_abs_final_height_error_m": (
+            float(np.max(np.abs(h[tracked, -1] - rec.height_ref_m[tracked, -1])))
+            if tracked else None),
+        "max_abs_final_airspeed_error_mps": float(np.max(np.abs(v[:, -1]
+                                                                - rec.airspeed_ref_mps[:, -1]))),
+        "max_final_height_rate_mps": rate,
+        "settled": settled,
+        "saturation_time_s": float(np.sum(longitudinal_saturation(rec).any(axis=0)) * dt),
+        "failsafe_time_s": failsafe_time_s(np.asarray(rec.failsafe.any(axis=0)), dt),
+        "failsafe_activations": int(sum(failsafe_activations(f) for f in rec.failsafe)),
+        "links": link_totals(result.counters),
     }
+
+
+def summarize(result: RunResult, controller: Controller) -> dict[str, Any]:
+    """Per-agent and formation metrics of ``result`` (JSON-ready; :mod:`.metrics`).
+
+    Per agent: outcome, whether height and airspeed are tracked, final
+    height error [m] (tracked height only), 2 % settling time after the last
+    event [s], overshoot beyond a height-reference change [m and %], peak
+    height and airspeed deviation from the references held [m, m/s], final
+    airspeed error [m/s], control effort, saturation and failsafe time [s].
+    Formation: spectral abscissa before and after the link faults [1/s],
+    ``stable`` (design and flight, :func:`~.metrics.flight_checks`), the
+    measured cost of eqs. (5)/(6), final height spread [m], settled, links.
+    """
+    s, op = result.scenario, result.operating_point
+    dt = 1.0 / (s.record_hz or s.control_hz)
+    t_event = last_event_s(s)
+    agents = {str(a): _agent_summary(result, k, t_event, dt)
+              for k, a in enumerate(result.agent_ids)}
     return {
         "scenario": s.name,
         "variant": s.variant,
         "plant": result.plant,
         "transport": result.transport,
+        "outcome": result.outcome,
         "duration_s": float(s.duration_s),
+        "simulated_s": float(result.time_s[-1]),
         "control_hz": s.control_hz,
         "physics_hz": s.physics_hz,
         "trim": op.as_dict(),
         "wall_time_s": result.wall_time_s,
         "sim_to_wall_ratio": float(s.duration_s / result.wall_time_s)
         if result.wall_time_s > 0 else None,
+        "untracked_reference_steps": untracked_steps(s),
         "agents": agents,
-        "formation": formation,
+        "formation": _formation_summary(result, controller, dt),
     }
-
-
-def _measured_cost(result: RunResult, controller: Controller, dt: float) -> float:
-    """sum_i x_i' Q_own x_i + sum_edges (x_i - x_j)' W (x_i - x_j) + sum_i du_i' R du_i, dt."""
-    op = result.operating_point
-    x = np.stack([result.u_mps - op.u_mps, result.w_mps - op.w_mps, result.q_rps,
-                  result.theta_rad - op.theta_rad], axis=-1)  # (N, T, 4)
-    du = np.stack([result.controls[:, :, st.ELEVATOR] - op.elevator_rad,
-                   result.controls[:, :, st.THROTTLE] - op.throttle], axis=-1)
-    J = np.einsum("ntk,kl,ntl->", x, controller.Q_own, x)
-    J += np.einsum("ntk,kl,ntl->", du, controller.R, du)
-    edges = np.array(result.scenario.edges, dtype=int).reshape(-1, 2) - 1
-    if edges.size:
-        diff = x[edges[:, 0]] - x[edges[:, 1]]
-        J += np.einsum("etk,kl,etl->", diff, controller.W, diff)
-    return float(J * dt)
-
-
-def _link_totals(counters: dict[str, Any]) -> dict[str, Any]:
-    links = counters.get("links", {})
-    total = {"sent": 0, "delivered": 0, "dropped": 0, "dropped_cut": 0, "dropped_loss": 0}
-    faulted: dict[str, Any] = {}
-    for name, c in links.items():
-        if not name.startswith("agent") or "->agent" not in name:
-            continue
-        for key in total:
-            total[key] += int(c.get(key, 0))
-        if c.get("dropped", 0):
-            faulted[name] = c
-    return {"neighbour": total, "with_drops": faulted}

@@ -55,6 +55,7 @@ from pathlib import Path
 from typing import Any
 
 from xrae_jsbsim.errors import XraeError
+from xrae_jsbsim.plants.registry import PLANT_NAMES
 
 __all__ = [
     "CONTROLLER_KINDS",
@@ -84,8 +85,6 @@ __all__ = [
 
 #: Controller kinds: plain single-agent LQR, distributed LQR (Theorem 4.1), with integral action.
 CONTROLLER_KINDS: tuple[str, ...] = ("lqr", "distributed", "distributed_integral")
-#: Plant names a scenario may list (see :mod:`xrae_jsbsim.plants.registry`).
-PLANT_NAMES: tuple[str, ...] = ("linear", "native", "jsbsim")
 #: Transports: MAVLink in-process lockstep, MAVLink over UDP, or the law called directly.
 TRANSPORT_KINDS: tuple[str, ...] = ("inprocess", "udp", "direct")
 _DIRECTIONS: tuple[str, ...] = ("both", "forward", "reverse")

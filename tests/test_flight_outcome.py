@@ -1,0 +1,158 @@
+"""What the flight did: untracked steps, divergence as an outcome, stable from the flight.
+
+Issue 12 (a step the law cannot track is reported untracked), issue 13 item 2
+(a diverged run is an outcome, exit 3 for ``run``, a row for campaigns) and
+issue 16 (``stable`` needs the flight as well as the design).
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from xrae_jsbsim.campaigns.task import ScenarioTask
+from xrae_jsbsim.cli import main
+from xrae_jsbsim.mavlink.network import agent, vehicle
+from xrae_jsbsim.plants.linear_plant import LinearPlant, paper_operating_point
+from xrae_jsbsim.sim import runner
+from xrae_jsbsim.sim.claims import evaluate_claims
+from xrae_jsbsim.sim.envelope import ALPHA_MAX_RAD
+from xrae_jsbsim.sim.laws import paper_laws
+from xrae_jsbsim.sim.loop import LoopError, SimulationLoop
+from xrae_jsbsim.sim.metrics import SATURATION_FRACTION_MAX
+from xrae_jsbsim.sim.results import write_json
+from xrae_jsbsim.sim.runner import run_scenario
+from xrae_jsbsim.sim.scenario import load_scenario, scenario_from_dict
+
+SCENARIOS = Path(__file__).resolve().parents[1] / "scenarios"
+FIG7 = SCENARIOS / "paper_fig7_link_loss.toml"
+
+
+def _quick(**extra):
+    return scenario_from_dict({"name": "q", "duration_s": 4.0, **extra})
+
+
+# ----------------------------------------------------------- untracked steps
+def test_height_step_without_integral_action_is_untracked_not_an_error():
+    s = _quick(controller={"kind": "distributed"},
+               references=[{"agent": 1, "time_s": 1.0, "height_step_m": 5.0}])
+    r = run_scenario(s, "linear")
+    a1 = r.summary["agents"]["1"]
+    assert a1["height_tracked"] is False and "final_height_error_m" not in a1
+    assert a1["overshoot_m"] is None
+    assert r.summary["formation"]["max_abs_final_height_error_m"] is None
+    assert r.summary["untracked_reference_steps"] == [
+        "agent 1: height step of +5 m at 1 s not tracked (the law has no height integrator)"]
+    # The law held its trim height all along: that is what the record says.
+    np.testing.assert_array_equal(r.height_ref_m, r.operating_point.height_m)
+
+
+def test_tracked_height_step_is_held_by_the_law_from_its_tick():
+    s = _quick(references=[{"agent": 2, "time_s": 1.0, "height_step_m": 2.0}])
+    r = run_scenario(s, "linear")
+    k = int(np.searchsorted(r.time_s, 1.0))
+    h0 = r.operating_point.height_m
+    assert r.height_ref_m[1, k - 1] == h0 and r.height_ref_m[1, k] == h0 + 2.0
+    assert r.summary["agents"]["2"]["height_tracked"] is True
+    assert "final_height_error_m" in r.summary["agents"]["2"]
+
+
+# ---------------------------------------------------------------- divergence
+def test_impulse_of_500_mps_on_native_is_a_clean_divergence():
+    s = _quick(disturbances={"impulses": [{"agent": 2, "time_s": 1.0, "delta_w_mps": 500.0}]})
+    r = run_scenario(s, "native")
+    assert r.divergence is not None and r.divergence.agent_id == 2
+    # Found at the impulse's own tick: w = 500 m/s puts alpha near 1.5 rad.
+    assert r.divergence.t_s == pytest.approx(1.0, abs=1e-9)
+    assert r.summary["outcome"].startswith("diverged: alpha")
+    assert r.summary["agents"]["2"]["outcome"].endswith("at t=1.000 s")
+    assert r.summary["agents"]["1"]["outcome"] == "stopped: agent 2 diverged at t=1.000 s"
+    assert r.time_s[-1] == pytest.approx(1.0, abs=1e-9)  # the run ended there
+    assert abs(np.arctan2(r.w_mps[1, -1], r.u_mps[1, -1])) > ALPHA_MAX_RAD
+    f = r.summary["formation"]
+    assert f["stable"] is False and f["stable_design"] is True
+    assert "a state left the flight envelope" in f["flight_checks"]["reasons"]
+
+
+def test_non_finite_state_ends_the_loop_and_is_recorded():
+    op = paper_operating_point(height_m=100.0)
+    plant = LinearPlant(op, 4, 120.0)
+    loop = SimulationLoop(plant, paper_laws(op, (-0.349, 0.349)), 40.0)
+    loop.run_until(0.5)
+    plant.apply_w_impulse(2, float("nan"))
+    assert loop.step() is False
+    with pytest.raises(LoopError, match="the run is over"):
+        loop.step()  # time no longer advances: never a silent endless loop
+    assert loop.divergence is not None and loop.divergence.agent_id == 3
+    assert loop.divergence.outcome == "diverged: non-finite state (w) at t=0.500 s"
+    rec = loop.record()
+    assert rec.time_s.size == 21 and np.isnan(rec.w_mps[2, -1])
+
+
+def test_run_command_exits_3_on_divergence_with_one_line(tmp_path, capsys):
+    out = tmp_path / "out"
+    code = main(["run", str(FIG7), "--plant", "native", "--out", str(out), "--quiet",
+                 "--set", "disturbances.impulses.0.delta_w_mps=500.0"])
+    assert code == 3
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "agent 1 diverged: alpha" in err[0]
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["runs"]["native"]["outcome"].startswith("diverged: alpha")
+
+
+def test_campaign_task_records_a_diverged_run_as_a_row(tmp_path):
+    task = ScenarioTask(str(FIG7), ("summary.formation.stable",))
+    row = task({"plant": "native", "disturbances.impulses.0.delta_w_mps": 600.0,
+                "duration_s": 12.0})
+    assert row["outcome"].startswith("diverged: alpha") and row["diverged"] is True
+    assert row["summary.formation.stable"] is False
+    write_json(tmp_path / "row.json", row)  # JSON-clean
+    assert json.loads((tmp_path / "row.json").read_text())["diverged"] is True
+
+
+# ------------------------------------------------------- stable from flight
+def test_vehicle_in_failsafe_is_not_stable_and_fails_the_claim(monkeypatch):
+    build = runner._build_network
+
+    def with_lost_commands(scenario):
+        net = build(scenario)
+        net.cut_link(agent(2), vehicle(2), at_s=12.0, restore_s=13.0)
+        return net
+
+    monkeypatch.setattr(runner, "_build_network", with_lost_commands)
+    r = run_scenario(load_scenario(FIG7), "linear")
+    a2 = r.summary["agents"]["2"]
+    # Commands lost 12.0-13.0 s; the 0.5 s timeout trips at 12.5 s (first tick after
+    # 12.475 s + 0.5 s), commands resume at 13.0 s: 20 ticks of 25 ms = 0.5 s.
+    assert a2["failsafe_activations"] == 1
+    assert a2["failsafe_time_s"] == pytest.approx(0.5, abs=1e-9)
+    f = r.summary["formation"]
+    assert f["flight_checks"]["vehicles_in_failsafe"] == [2]
+    assert f["stable"] is False and f["stable_design"] is True
+    (claim,) = evaluate_claims([("link_loss", r)])
+    assert claim.claim == "iv" and claim.holds is False
+    assert "NOT stable in flight" in claim.measured
+
+
+def test_paper_runs_are_stable_from_the_flight_too():
+    for plant in ("linear", "native"):
+        f = run_scenario(load_scenario(FIG7), plant).summary["formation"]
+        checks = f["flight_checks"]
+        assert f["stable"] and checks["ok"] and checks["settling_expected"]
+        assert checks["max_saturation_fraction"] == 0.0 and checks["vehicles_in_failsafe"] == []
+
+
+@pytest.mark.slow
+def test_fig7_on_jsbsim_at_40_hz_physics_is_not_stable():
+    """Issue 16: JSBSim's inputs act a tick late at physics_hz = 40; the loop sits at limits."""
+    r = run_scenario(load_scenario(FIG7, ["physics_hz=40"]), "jsbsim")
+    f = r.summary["formation"]
+    assert f["stable_design"] is True and f["stable"] is False
+    # Measured: elevator/throttle at a limit ~97 % of the run (29.2 of 30 s on main).
+    assert f["flight_checks"]["max_saturation_fraction"] > SATURATION_FRACTION_MAX
+    assert f["settled"] is False
+    (claim,) = evaluate_claims([("link_loss", r)])
+    assert claim.holds is False

@@ -1,0 +1,256 @@
+"""The paper's Section V: its scenario files, its runs, and its four claims checked on them.
+
+:func:`paper_runs` lists the runs ``xrae-jsbsim paper`` makes (each variant of
+each of :data:`PAPER_SCENARIOS` on each of its plants); :func:`evaluate_claims`
+checks, on every plant that has the runs a claim needs:
+
+(i)   without integral action the formation is stable and the agents settle
+      at different heights (final height spread at least :data:`SPREAD_MIN_M`);
+(ii)  with integral action every agent reaches its height demand (|error| <
+      :data:`HEIGHT_ERROR_MAX_M` at the end) and its airspeed returns to the trim
+      airspeed (|error| <= :data:`AIRSPEED_ERROR_MAX_MPS`);
+(iii) the nonlinear responses stay close to the linear ones: RMS of the height
+      difference over RMS of the linear height deviation, all agents and
+      samples, at most :data:`NRMS_MAX`, for each controller;
+(iv)  after the impulse and the link loss of the link-loss scenario (their
+      times read from the scenario file's own events) the formation stays
+      stable (spectral abscissa with the link lost < 0, settled, frames on the
+      link actually dropped) and the impulsed agent recovers (errors as (ii)).
+
+"Stable" is the run's ``formation.stable``: the design model's spectral
+abscissa below zero *and* the flight's own checks (:func:`~xrae_jsbsim.sim.
+metrics.flight_checks`: finite and in the envelope, no vehicle in failsafe,
+not pinned at the limits, settled). Every claim needs every run it reads to
+be stable.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from xrae_jsbsim.plants.registry import PLANT_NAMES
+from xrae_jsbsim.sim.metrics import SETTLED_RATE_MPS
+from xrae_jsbsim.sim.runner import RunResult
+from xrae_jsbsim.sim.scenario import Scenario, expand_variants, load_scenario
+
+__all__ = [
+    "AIRSPEED_ERROR_MAX_MPS",
+    "CLAIM_TEXT",
+    "HEIGHT_ERROR_MAX_M",
+    "NRMS_MAX",
+    "PAPER_SCENARIOS",
+    "SPREAD_MIN_M",
+    "Claim",
+    "evaluate_claims",
+    "height_nrms",
+    "link_loss_events",
+    "paper_runs",
+    "paper_seeds",
+    "scenarios_dir",
+]
+
+#: The paper's scenario files, by role.
+PAPER_SCENARIOS: dict[str, str] = {
+    "linear": "paper_fig3_4_linear.toml",
+    "nonlinear": "paper_fig5_6_nonlinear.toml",
+    "link_loss": "paper_fig7_link_loss.toml",
+}
+#: (i): smallest final height spread that counts as "different heights" [m]
+#: (the paper's Figs. 3 and 5 show spreads of about 0.8 m).
+SPREAD_MIN_M = 0.1
+#: (ii), (iv): largest |final height error| that counts as "demand reached" [m].
+HEIGHT_ERROR_MAX_M = 0.01
+#: (ii), (iv): largest |final airspeed error| that counts as "back to trim" [m/s].
+AIRSPEED_ERROR_MAX_MPS = 0.05
+#: (iii): largest height NRMS of a nonlinear run against the linear one (10 %).
+NRMS_MAX = 0.10
+CLAIM_TEXT: dict[str, str] = {
+    "i": "no integral action: stable, agents settle at different heights",
+    "ii": "integral action: height demands reached, airspeed back to 30 m/s",
+    "iii": "nonlinear responses close to linear (height NRMS <= 10 %)",
+    "iv": "link 1-2 lost after the impulse: stable, agent 1 recovers",
+}
+
+
+def scenarios_dir() -> Path:
+    """The checkout's scenarios/ folder (the project is installed editable)."""
+    return Path(__file__).resolve().parents[2] / "scenarios"
+
+
+@dataclass(frozen=True)
+class Claim:
+    """One claim checked on one plant."""
+
+    claim: str
+    plant: str
+    holds: bool
+    measured: str
+    values: dict[str, Any]
+
+    def as_dict(self) -> dict[str, Any]:
+        return {"claim": self.claim, "text": CLAIM_TEXT[self.claim], "plant": self.plant,
+                "holds": self.holds, "measured": self.measured, "values": self.values}
+
+
+def paper_runs(directory: Path, plants: Sequence[str], overrides: Sequence[str] = ()
+               ) -> list[tuple[str, Scenario, str]]:
+    """(role, scenario variant, plant) of every run ``paper`` makes, restricted to ``plants``."""
+    runs: list[tuple[str, Scenario, str]] = []
+    for role, name in PAPER_SCENARIOS.items():
+        scenario = load_scenario(directory / name, overrides)
+        for variant in expand_variants(scenario):
+            runs.extend((role, variant, p) for p in variant.plants if p in plants)
+    return runs
+
+
+def paper_seeds(scenarios: Sequence[Scenario]) -> dict[str, int]:
+    """Every seed of ``scenarios``, keyed ``<name>.<key path>`` (for the manifest)."""
+    out: dict[str, int] = {}
+    for s in scenarios:
+        out[f"{s.name}.seed"] = s.seed
+        out[f"{s.name}.comms.seed"] = s.comms.seed
+        out[f"{s.name}.disturbances.turbulence.seed"] = s.disturbances.turbulence.seed
+    return out
+
+
+def link_loss_events(scenario: Scenario) -> list[tuple[float, str]]:
+    """(time [s], label) of the scenario's impulses and link cuts, in time order."""
+    marks = [(e.time_s, f"impulse on agent {e.agent}") for e in scenario.disturbances.impulses]
+    marks += [(c.at_s, f"link {c.link[0]}-{c.link[1]} lost") for c in scenario.comms.cuts]
+    return sorted(marks)
+
+
+def height_nrms(nonlinear: RunResult, linear: RunResult) -> float:
+    """RMS of the height-deviation difference over RMS of the linear height deviation."""
+    a = nonlinear.height_m - nonlinear.operating_point.height_m
+    b = linear.height_m - linear.operating_point.height_m
+    n = min(a.shape[1], b.shape[1])
+    a, b = a[:, :n], b[:, :n]
+    denom = float(np.sqrt(np.mean(b**2)))
+    return float(np.sqrt(np.mean((a - b) ** 2)) / denom) if denom > 0 else math.inf
+
+
+def _fmt(x: float | None) -> str:
+    return "n/a" if x is None else f"{x:.3g}"
+
+
+def _stable(r: RunResult) -> bool:
+    return bool(r.summary["formation"]["stable"])
+
+
+class _Runs:
+    """The runs of one ``paper`` call, found by role, controller kind and plant."""
+
+    def __init__(self, results: Sequence[tuple[str, RunResult]]) -> None:
+        self.results = list(results)
+
+    def find(self, role: str, kind: str | None, plant: str) -> RunResult | None:
+        roles = ("linear", "nonlinear") if role == "experiment" else (role,)
+        for r_role, r in self.results:
+            if r_role in roles and r.plant == plant and (
+                    kind is None or r.scenario.controller.kind == kind):
+                return r
+        return None
+
+    def plants(self) -> list[str]:
+        return [p for p in PLANT_NAMES if any(r.plant == p for _, r in self.results)]
+
+
+def _claim_i(r: RunResult, p: str) -> Claim:
+    f = r.summary["formation"]
+    ok = (_stable(r) and f["spectral_abscissa"] < 0
+          and f["max_final_height_rate_mps"] < SETTLED_RATE_MPS
+          and f["final_height_spread_m"] >= SPREAD_MIN_M)
+    return Claim("i", p, ok,
+                 f"spread {_fmt(f['final_height_spread_m'])} m (>= {SPREAD_MIN_M}),"
+                 f" max |dh/dt| {_fmt(f['max_final_height_rate_mps'])} m/s "
+                 f"(< {SETTLED_RATE_MPS}), abscissa {f['spectral_abscissa']:.3f} 1/s"
+                 + ("" if _stable(r) else ", NOT stable in flight"),
+                 {"final_height_spread_m": f["final_height_spread_m"],
+                  "max_final_height_rate_mps": f["max_final_height_rate_mps"],
+                  "spectral_abscissa": f["spectral_abscissa"], "stable": _stable(r)})
+
+
+def _claim_ii(r: RunResult, p: str) -> Claim:
+    f = r.summary["formation"]
+    eh, ev = f["max_abs_final_height_error_m"], f["max_abs_final_airspeed_error_mps"]
+    ok = (_stable(r) and eh is not None and eh < HEIGHT_ERROR_MAX_M
+          and ev <= AIRSPEED_ERROR_MAX_MPS)
+    return Claim("ii", p, ok,
+                 f"max |height error| {_fmt(eh)} m (< {HEIGHT_ERROR_MAX_M}), "
+                 f"max |airspeed - 30| {_fmt(ev)} m/s (<= {AIRSPEED_ERROR_MAX_MPS})"
+                 + ("" if _stable(r) else ", NOT stable in flight"),
+                 {"max_abs_final_height_error_m": eh, "max_abs_final_airspeed_error_mps": ev,
+                  "stable": _stable(r)})
+
+
+def _claim_iii(runs: _Runs, p: str) -> Claim | None:
+    values: dict[str, Any] = {}
+    stable = True
+    for kind, label in (("distributed", "without"), ("distributed_integral", "with")):
+        nl, lin = runs.find("experiment", kind, p), runs.find("experiment", kind, "linear")
+        if nl is not None and lin is not None:
+            values[f"height_nrms_{label}_integral"] = height_nrms(nl, lin)
+            stable = stable and _stable(nl) and _stable(lin)
+    if not values:
+        return None
+    worst = max(values.values())
+    measured = (", ".join(f"{k.split('_')[2]} integral {100 * v:.2f} %"
+                          for k, v in values.items()) + f" (<= {100 * NRMS_MAX:g} %)"
+                + ("" if stable else ", NOT stable in flight"))
+    return Claim("iii", p, stable and worst <= NRMS_MAX, measured, values)
+
+
+def _claim_iv(r: RunResult, p: str) -> Claim:
+    f = r.summary["formation"]
+    events = link_loss_events(r.scenario)
+    impulsed = next((e.agent for e in r.scenario.disturbances.impulses), 1)
+    a = r.summary["agents"][str(impulsed)]
+    # The direct path cuts links at law level and sends no frames to count.
+    direct = r.transport == "direct"
+    dropped = None if direct else f["links"]["neighbour"]["dropped_cut"]
+    eh = abs(a["final_height_error_m"]) if "final_height_error_m" in a else None
+    ev = abs(a["final_airspeed_error_mps"])
+    ok = (_stable(r) and f["spectral_abscissa_after_faults"] < 0 and f["settled"]
+          and (direct or bool(dropped)) and eh is not None and eh < HEIGHT_ERROR_MAX_M
+          and ev <= AIRSPEED_ERROR_MAX_MPS)
+    cut = "link cut at law level (direct)" if direct else f"{dropped} frames cut"
+    return Claim("iv", p, ok,
+                 f"abscissa after loss {f['spectral_abscissa_after_faults']:.3f} "
+                 f"1/s, {cut}, agent {impulsed} |height error| {_fmt(eh)} m, "
+                 f"|airspeed error| {_fmt(ev)} m/s, peak "
+                 f"{_fmt(a['peak_height_deviation_m'])} m"
+                 + ("" if _stable(r) else ", NOT stable in flight"),
+                 {"spectral_abscissa_after_faults": f["spectral_abscissa_after_faults"],
+                  "frames_cut": dropped, "agent1_final_height_error_m": eh,
+                  "agent1_final_airspeed_error_mps": ev,
+                  "agent1_peak_height_deviation_m": a["peak_height_deviation_m"],
+                  "settled": f["settled"], "stable": _stable(r), "impulsed_agent": impulsed,
+                  "events": [{"time_s": t, "event": e} for t, e in events]})
+
+
+def evaluate_claims(results: Sequence[tuple[str, RunResult]]) -> list[Claim]:
+    """Check claims (i)-(iv) on every plant that has the runs they need (module docstring)."""
+    runs = _Runs(results)
+    claims: list[Claim] = []
+    for p in runs.plants():
+        r = runs.find("experiment", "distributed", p)
+        if r is not None:
+            claims.append(_claim_i(r, p))
+        r = runs.find("experiment", "distributed_integral", p)
+        if r is not None:
+            claims.append(_claim_ii(r, p))
+        if p != "linear":
+            c = _claim_iii(runs, p)
+            if c is not None:
+                claims.append(c)
+        r = runs.find("link_loss", None, p)
+        if r is not None:
+            claims.append(_claim_iv(r, p))
+    return claims

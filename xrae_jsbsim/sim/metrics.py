@@ -1,0 +1,247 @@
+"""The metrics of a run, one function per quantity, read from its :class:`RunRecord`.
+
+Every function takes the recorded series (agent-major: agent first, sample
+second) and returns plain floats, ints or booleans; the runner's
+:func:`~xrae_jsbsim.sim.runner.summarize` only composes them. Nothing here
+recomputes what the loop recorded: references, saturation and failsafe are
+read as the loop saw them.
+
+Definitions and constants (the paper's claims use the same ones):
+
+- settling time: last time the height leaves a band of
+  :data:`SETTLING_FRACTION` of the peak excursion about its final value,
+  counted from the last event [s];
+- settled: every |height rate| under :data:`SETTLED_RATE_MPS` over the last
+  :data:`SETTLED_WINDOW_S` of the run;
+- saturation: elevator or throttle at a limit (the longitudinal loop);
+- stable from the flight (:func:`flight_checks`): every state finite and in
+  the envelope, no vehicle in failsafe, no agent with elevator or throttle
+  at a limit for more than :data:`SATURATION_FRACTION_MAX` of its samples,
+  and settled at the end when the scenario expects settling.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import numpy as np
+
+from xrae_jsbsim import states as st
+from xrae_jsbsim.operating_point import OperatingPoint
+from xrae_jsbsim.sim.record import RunRecord
+from xrae_jsbsim.sim.scenario import Scenario
+
+__all__ = [
+    "SATURATION_FRACTION_MAX",
+    "SETTLED_RATE_MPS",
+    "SETTLED_WINDOW_S",
+    "SETTLING_FRACTION",
+    "control_effort",
+    "expects_settling",
+    "failsafe_activations",
+    "failsafe_time_s",
+    "final_error",
+    "final_height_rates_mps",
+    "final_height_spread_m",
+    "flight_checks",
+    "last_event_s",
+    "link_totals",
+    "longitudinal_saturation",
+    "measured_cost",
+    "none_if_nan",
+    "overshoot",
+    "peak_deviation",
+    "saturation_fraction",
+    "settling_time_s",
+]
+
+#: Settling band of the settling time: 2 % of the peak excursion after the last event.
+SETTLING_FRACTION = 0.02
+#: Window at the end of a run over which "settled" is judged [s].
+SETTLED_WINDOW_S = 2.0
+#: Largest |height rate| over that window for a settled formation [m/s].
+SETTLED_RATE_MPS = 0.01
+#: Largest fraction of an agent's samples with elevator or throttle at a limit for a run
+#: to count as flying its (linear) design: beyond it the loop is a bang-bang limit cycle.
+SATURATION_FRACTION_MAX = 0.10
+
+
+def none_if_nan(x: float) -> float | None:
+    """``x`` as a float, or None when it is not finite (JSON has no NaN)."""
+    return None if not math.isfinite(x) else float(x)
+
+
+def last_event_s(scenario: Scenario) -> float:
+    """Time of the scenario's last event (impulse, gust end, reference step, cut, restore) [s]."""
+    d = scenario.disturbances
+    times = [0.0]
+    times += [e.time_s for e in d.impulses]
+    times += [g.start_s + g.duration_s for g in d.gusts]
+    times += [r.time_s for r in scenario.references]
+    times += [c.at_s for c in scenario.comms.cuts]
+    times += [c.restore_s for c in scenario.comms.cuts if math.isfinite(c.restore_s)]
+    return min(max(times), scenario.duration_s)
+
+
+def expects_settling(scenario: Scenario) -> bool:
+    """No turbulence, and the last event before the final settled window starts."""
+    return (scenario.disturbances.turbulence.sigma_mps == 0.0
+            and last_event_s(scenario) <= scenario.duration_s - SETTLED_WINDOW_S)
+
+
+def settling_time_s(t: np.ndarray, y: np.ndarray, t0: float) -> float:
+    """2 % settling time of ``y`` (T,) about its final value, from ``t0`` [s].
+
+    >>> t = np.linspace(0.0, 10.0, 1001)
+    >>> round(settling_time_s(t, np.exp(-t), 0.0), 2)  # ln(50) = 3.91
+    3.91
+    """
+    after = t >= t0 - 1e-9
+    e = np.abs(y[after] - y[-1])
+    peak = float(e.max()) if e.size else 0.0
+    if peak == 0.0:
+        return 0.0
+    outside = np.nonzero(e > SETTLING_FRACTION * peak)[0]
+    return float(t[after][outside[-1]] - t0) if outside.size else 0.0
+
+
+def final_error(y: np.ndarray, ref: np.ndarray) -> float:
+    """Last sample of ``y`` minus the reference in force then."""
+    return float(y[-1] - ref[-1])
+
+
+def peak_deviation(y: np.ndarray, ref: np.ndarray) -> float:
+    """Largest |y - ref| over the run."""
+    return float(np.max(np.abs(y - ref)))
+
+
+def overshoot(t: np.ndarray, y: np.ndarray, ref: np.ndarray) -> tuple[float | None, float | None]:
+    """Overshoot [unit of y, %] beyond the last change of the reference ``ref`` (T,).
+
+    Measured from the sample the new reference is first in force; None, None
+    when the reference never changed.
+
+    >>> t = np.arange(5.0); ref = np.array([0.0, 0.0, 2.0, 2.0, 2.0])
+    >>> overshoot(t, np.array([0.0, 0.0, 1.0, 2.5, 2.0]), ref)
+    (0.5, 25.0)
+    """
+    changes = np.nonzero(np.diff(ref) != 0.0)[0]
+    if not changes.size:
+        return None, None
+    j = int(changes[-1]) + 1
+    before, target = float(ref[j - 1]), float(ref[-1])
+    delta = target - before
+    if delta == 0.0:
+        return None, None
+    over = max(0.0, float(np.max(np.sign(delta) * (y[j:] - target), initial=0.0)))
+    return over, 100.0 * over / abs(delta)
+
+
+def control_effort(controls: np.ndarray, trim: float, dt_s: float) -> float:
+    """Integral of the squared deviation of one control (T,) from trim [unit^2 s]."""
+    return float(np.sum((controls - trim) ** 2) * dt_s)
+
+
+def longitudinal_saturation(record: RunRecord) -> np.ndarray:
+    """Elevator or throttle at a limit (N, T), as the loop recorded it."""
+    return np.asarray(record.saturated[:, :, [st.ELEVATOR, st.THROTTLE]].any(axis=2))
+
+
+def saturation_fraction(saturated: np.ndarray) -> float:
+    """Fraction of samples (T,) flagged."""
+    return float(np.mean(saturated)) if saturated.size else 0.0
+
+
+def failsafe_activations(failsafe: np.ndarray) -> int:
+    """Times the vehicle entered failsafe (rising edges of ``failsafe`` (T,), from off)."""
+    on = np.asarray(failsafe, dtype=bool)
+    return int(np.count_nonzero(on[1:] & ~on[:-1]) + (1 if on.size and on[0] else 0))
+
+
+def failsafe_time_s(failsafe: np.ndarray, dt_s: float) -> float:
+    """Time spent in failsafe [s]."""
+    return float(np.count_nonzero(failsafe) * dt_s)
+
+
+def final_height_spread_m(height_m: np.ndarray) -> float:
+    """Largest minus smallest final height of the agents (N, T) [m]."""
+    final = height_m[:, -1]
+    return float(final.max() - final.min())
+
+
+def final_height_rates_mps(t: np.ndarray, height_m: np.ndarray) -> np.ndarray:
+    """|height rate| (N, W) over the last :data:`SETTLED_WINDOW_S` [m/s]."""
+    window = t >= t[-1] - SETTLED_WINDOW_S
+    if window.sum() <= 1:
+        return np.zeros((1, 1))
+    return np.abs(np.gradient(height_m[:, window], t[window], axis=1))
+
+
+def measured_cost(record: RunRecord, op: OperatingPoint, edges: Sequence[tuple[int, int]],
+                  q_own: np.ndarray, w: np.ndarray, r: np.ndarray, dt_s: float) -> float:
+    """Quadratic cost of eqs. (5)/(6) over the run.
+
+    ``sum_i x_i' Q_own x_i + sum_edges (x_i - x_j)' W (x_i - x_j) + sum_i du_i' R du_i``
+    times ``dt_s``; x are the (u, w, q, theta) deviations from trim, du the
+    elevator and throttle deviations.
+    """
+    x = np.stack([record.u_mps - op.u_mps, record.w_mps - op.w_mps, record.q_rps,
+                  record.theta_rad - op.theta_rad], axis=-1)  # (N, T, 4)
+    du = np.stack([record.controls[:, :, st.ELEVATOR] - op.elevator_rad,
+                   record.controls[:, :, st.THROTTLE] - op.throttle], axis=-1)
+    cost = np.einsum("ntk,kl,ntl->", x, q_own, x)
+    cost += np.einsum("ntk,kl,ntl->", du, r, du)
+    e = np.array(edges, dtype=int).reshape(-1, 2) - 1
+    if e.size:
+        diff = x[e[:, 0]] - x[e[:, 1]]
+        cost += np.einsum("etk,kl,etl->", diff, w, diff)
+    return float(cost * dt_s)
+
+
+def link_totals(counters: Mapping[str, Any]) -> dict[str, Any]:
+    """Neighbour-link totals (sent, delivered, dropped, ...) and the links that dropped."""
+    links = counters.get("links", {})
+    total = {"sent": 0, "delivered": 0, "dropped": 0, "dropped_cut": 0, "dropped_loss": 0}
+    faulted: dict[str, Any] = {}
+    for name, c in links.items():
+        if not name.startswith("agent") or "->agent" not in name:
+            continue
+        for key in total:
+            total[key] += int(c.get(key, 0))
+        if c.get("dropped", 0):
+            faulted[name] = c
+    return {"neighbour": total, "with_drops": faulted}
+
+
+def flight_checks(record: RunRecord, diverged: bool, settled: bool,
+                  settling_expected: bool) -> dict[str, Any]:
+    """What the flight says about stability (module docstring); ``ok`` is the verdict.
+
+    Returns the checks with their measured figures and ``reasons``, one line
+    per failed check.
+    """
+    fractions = [saturation_fraction(s) for s in longitudinal_saturation(record)]
+    worst = max(fractions, default=0.0)
+    in_failsafe = [int(i + 1) for i, fs in enumerate(record.failsafe) if fs.any()]
+    reasons = []
+    if diverged:
+        reasons.append("a state left the flight envelope")
+    if in_failsafe:
+        reasons.append(f"vehicle(s) {in_failsafe} in failsafe")
+    if worst > SATURATION_FRACTION_MAX:
+        reasons.append(f"elevator/throttle at a limit {100 * worst:.0f} % of the run "
+                       f"(> {100 * SATURATION_FRACTION_MAX:g} %)")
+    if settling_expected and not settled:
+        reasons.append("not settled at the end")
+    return {
+        "ok": not reasons,
+        "finite_and_in_envelope": not diverged,
+        "vehicles_in_failsafe": in_failsafe,
+        "max_saturation_fraction": worst,
+        "saturation_fraction_max": SATURATION_FRACTION_MAX,
+        "settling_expected": settling_expected,
+        "settled": settled,
+        "reasons": reasons,
+    }
