@@ -507,6 +507,28 @@ def campaign_from_dict(
     """
     root = _Reader(source, "", data)
     root.check_keys(["campaign", "sweep", "search", "criterion", "metrics", "report"])
+    name, scenario, description = _parse_head(root, base_dir)
+    sweep = _parse_sweep(root)
+    search = _parse_search(root, sweep.axes)
+    criterion = _parse_criterion(root)
+    if search is not None and criterion is None:
+        raise root.error("a search bisects on the recovery criterion: add [criterion]",
+                         "criterion")
+    record = _parse_record(root)
+    params = [a.name for a in sweep.axes] + ([search.variable] if search else [])
+    campaign = Campaign(
+        name=name, source=source, scenario_path=scenario, description=description,
+        mode=sweep.mode, axes=sweep.axes, fixed=sweep.fixed, derived=sweep.derived,
+        samples=sweep.samples, seed=sweep.seed, search=search, criterion=criterion,
+        record=record, text_sha256=text_sha256,
+        report=_parse_report(root, params, record, search),
+    )
+    _check_expansion(campaign, root)
+    return campaign
+
+
+def _parse_head(root: _Reader, base_dir: Path | None) -> tuple[str, Path, str]:
+    """``[campaign]``: (name, absolute path of the base scenario, description)."""
     head = root.sub("campaign")
     head.check_keys(["name", "scenario", "description"])
     scenario = Path(head.get("scenario", str, what="path of the base scenario file"))
@@ -514,9 +536,25 @@ def campaign_from_dict(
         scenario = (base_dir or Path.cwd()) / scenario
     if not scenario.is_file():
         raise head.error(f"scenario file {scenario} not found", "scenario")
-    default_name = Path(source).stem if source != "<dict>" else "campaign"
+    default_name = Path(root.source).stem if root.source != "<dict>" else "campaign"
     name = head.get("name", str, default_name)
+    return name, scenario, head.get("description", str, "")
 
+
+@dataclass(frozen=True)
+class _Sweep:
+    """What ``[sweep]`` holds, checked (see :class:`Campaign` for the fields)."""
+
+    mode: str
+    samples: int
+    seed: int
+    fixed: dict[str, Any]
+    axes: tuple[Axis, ...]
+    derived: tuple[Derived, ...]
+
+
+def _parse_sweep(root: _Reader) -> _Sweep:
+    """``[sweep]``: mode, sampling, shared overrides, axes and derived keys."""
     sweep = root.sub("sweep")
     sweep.check_keys(["mode", "samples", "seed", "set", "axis", "derived"])
     mode = sweep.get("mode", str, "grid")
@@ -528,35 +566,29 @@ def campaign_from_dict(
     seed = int(sweep.get("seed", int, 0))
     fixed = dict(sweep.get("set", dict, {}))
     axes = _parse_axes(sweep, mode)
-    raw_derived = sweep.data.get("derived", [])
-    if not isinstance(raw_derived, list):
+    return _Sweep(mode, samples, seed, fixed, axes, _parse_derived(sweep))
+
+
+def _parse_derived(sweep: _Reader) -> tuple[Derived, ...]:
+    """``[[sweep.derived]]``: scenario keys computed from the parameters."""
+    raw = sweep.data.get("derived", [])
+    if not isinstance(raw, list):
         raise sweep.error("must be an array of tables ([[sweep.derived]])", "derived")
     derived = []
-    for i, item in enumerate(raw_derived):
-        r = _Reader(source, f"sweep.derived[{i}]", item)
+    for i, item in enumerate(raw):
+        r = _Reader(sweep.source, f"{sweep.path}.derived[{i}]", item)
         r.check_keys(["key", "value"])
         if "value" not in r.data:
             raise r.error("missing (the value, with ${expressions} of parameters)", "value")
         derived.append(Derived(key=r.get("key", str), template=r.data["value"]))
+    return tuple(derived)
 
-    search = _parse_search(root, axes)
-    criterion = _parse_criterion(root)
-    if search is not None and criterion is None:
-        raise root.error("a search bisects on the recovery criterion: add [criterion]",
-                         "criterion")
+
+def _parse_record(root: _Reader) -> tuple[str, ...]:
+    """``[metrics]``: the metrics each row records (default: the recovery metrics)."""
     metrics = root.sub("metrics")
     metrics.check_keys(["record"])
-    record = tuple(str(m) for m in metrics.get("record", list, list(RECOVERY_METRICS)))
-    params = [a.name for a in axes] + ([search.variable] if search else [])
-    campaign = Campaign(
-        name=name, source=source, scenario_path=scenario, description=head.get(
-            "description", str, ""), mode=mode, axes=axes, fixed=fixed,
-        derived=tuple(derived), samples=samples, seed=seed, search=search,
-        criterion=criterion, record=record, text_sha256=text_sha256,
-        report=_parse_report(root, params, record, search),
-    )
-    _check_expansion(campaign, root)
-    return campaign
+    return tuple(str(m) for m in metrics.get("record", list, list(RECOVERY_METRICS)))
 
 
 def _check_expansion(campaign: Campaign, root: _Reader) -> None:

@@ -109,42 +109,56 @@ def bisect_lines(
     # Orient every line so that `good` is the end expected to pass.
     good_end, bad_end = (low, high) if find == "largest_passing" else (high, low)
 
-    def points(values: Sequence[float], idx: Sequence[int]) -> list[dict[str, Any]]:
-        return [{**lines[i], variable: v} for i, v in zip(idx, values, strict=True)]
+    def at(values: Sequence[float], idx: Sequence[int]) -> list[bool]:
+        return evaluate([{**lines[i], variable: v} for i, v in zip(idx, values, strict=True)])
 
-    n = len(lines)
-    everyone = list(range(n))
-    counts = [0] * n
-    near = evaluate(points([good_end] * n, everyone))
-    far = evaluate(points([bad_end] * n, everyone))
-    good: list[float | None] = [None] * n
-    bad: list[float | None] = [None] * n
-    results: list[LineResult | None] = [None] * n
+    everyone = list(range(len(lines)))
+    near = at([good_end] * len(lines), everyone)
+    far = at([bad_end] * len(lines), everyone)
+    done: dict[int, LineResult] = {}
+    open_: dict[int, _Bracket] = {}
     for i in everyone:
-        counts[i] = 2
         if far[i]:
-            results[i] = LineResult(lines[i], "passes_everywhere", bad_end, bad_end, None, 2)
+            done[i] = LineResult(lines[i], "passes_everywhere", bad_end, bad_end, None, 2)
         elif not near[i]:
-            results[i] = LineResult(lines[i], "fails_everywhere", None, None, good_end, 2)
+            done[i] = LineResult(lines[i], "fails_everywhere", None, None, good_end, 2)
         else:
-            good[i], bad[i] = good_end, bad_end
-    steps = max(0, math.ceil(math.log2((high - low) / tolerance)))
+            open_[i] = _Bracket(good_end, bad_end)
+    _narrow(open_, max(0, math.ceil(math.log2((high - low) / tolerance))), tolerance, at)
+    for i, b in open_.items():
+        done[i] = LineResult(lines[i], "found", b.good, b.good, b.bad, b.evaluations)
+    return [done[i] for i in everyone]
+
+
+@dataclass
+class _Bracket:
+    """An unfinished line: ``good`` passed, ``bad`` failed [unit of the variable]."""
+
+    good: float
+    bad: float
+    evaluations: int = 2  # the two ends
+
+
+def _narrow(
+    brackets: Mapping[int, _Bracket],
+    steps: int,
+    tolerance: float,
+    at: Callable[[Sequence[float], Sequence[int]], list[bool]],
+) -> None:
+    """Halve every bracket wider than ``tolerance``, all lines in one batch per step.
+
+    ``at(values, lines)`` evaluates ``values`` on the numbered lines; at most
+    ``steps`` batches are evaluated.
+    """
     for _ in range(steps):
-        active = [i for i in everyone if results[i] is None
-                  and abs(bad[i] - good[i]) > tolerance]  # type: ignore[operator]
+        active = [i for i, b in brackets.items() if abs(b.bad - b.good) > tolerance]
         if not active:
-            break
-        mids = [0.5 * (good[i] + bad[i]) for i in active]  # type: ignore[operator]
-        flags = evaluate(points(mids, active))
-        for i, mid, ok in zip(active, mids, flags, strict=True):
-            counts[i] += 1
+            return
+        mids = [0.5 * (brackets[i].good + brackets[i].bad) for i in active]
+        for i, mid, ok in zip(active, mids, at(mids, active), strict=True):
+            b = brackets[i]
+            b.evaluations += 1
             if ok:
-                good[i] = mid
+                b.good = mid
             else:
-                bad[i] = mid
-    out: list[LineResult] = []
-    for i in everyone:
-        r = results[i]
-        out.append(r if r is not None else LineResult(
-            lines[i], "found", good[i], good[i], bad[i], counts[i]))
-    return out
+                b.bad = mid
