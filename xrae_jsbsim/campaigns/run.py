@@ -32,7 +32,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from xrae_jsbsim.campaigns.campaign import Campaign, CampaignError, Task
+from xrae_jsbsim.campaigns.campaign import Campaign, CampaignError, SearchSpec, Task
 from xrae_jsbsim.campaigns.search import LineResult, bisect_lines
 from xrae_jsbsim.campaigns.store import HEAD_COLUMNS, TAIL_COLUMNS, ResultStore
 from xrae_jsbsim.campaigns.sweep import Variant
@@ -474,19 +474,25 @@ def run_campaign(
             rows_by_id = ex.run(variants)
             rows = [rows_by_id[v.id] for v in variants if v.id in rows_by_id]
         else:
-            s = campaign.search
-            order: list[str] = []
-
-            def evaluate(points: list[dict[str, Any]]) -> list[bool]:
-                variants = [campaign.variant(p) for p in points]
-                got = ex.run(variants)
-                order.extend(v.id for v in variants)
-                return [got[v.id].get("recovered") is True for v in variants]
-
-            lines = bisect_lines(campaign.points(), s.variable, s.low, s.high, s.tolerance,
-                                 s.find, evaluate)
-            _write_lines(out_dir / SEARCH_FILE, campaign, lines, store)
-            rows = [store.rows[i] for i in dict.fromkeys(order)]
+            rows, lines = _run_search(campaign, campaign.search, ex, store, out_dir)
     finally:
         bar.close()
     return CampaignOutcome(rows, lines, ex.submitted, ex.skipped, out_dir)
+
+
+def _run_search(
+    campaign: Campaign, s: SearchSpec, ex: Executor, store: ResultStore, out_dir: Path
+) -> tuple[list[dict[str, Any]], list[LineResult]]:
+    """Bisect every line of search ``s``; (rows in evaluation order, lines)."""
+    order: list[str] = []
+
+    def evaluate(points: list[dict[str, Any]]) -> list[bool]:
+        variants = [campaign.variant(p) for p in points]
+        got = ex.run(variants)
+        order.extend(v.id for v in variants)
+        return [got[v.id].get("recovered") is True for v in variants]
+
+    lines = bisect_lines(campaign.points(), s.variable, s.low, s.high, s.tolerance, s.find,
+                         evaluate)
+    _write_lines(out_dir / SEARCH_FILE, campaign, lines, store)
+    return [store.rows[i] for i in dict.fromkeys(order)], lines

@@ -25,11 +25,9 @@ import numpy as np
 from xrae_jsbsim import states as st
 from xrae_jsbsim.campaigns.recovery import recovery_metrics
 from xrae_jsbsim.campaigns.sweep import PLANT_KEY, toml_literal
+from xrae_jsbsim.plants.registry import PLANT_NAMES
 
-__all__ = ["PLANTS", "ScenarioTask", "lookup_summary", "metrics_from_result"]
-
-#: Plant names the runner accepts.
-PLANTS: tuple[str, ...] = ("linear", "native", "jsbsim")
+__all__ = ["ScenarioTask", "lookup_summary", "metrics_from_result"]
 
 
 def lookup_summary(summary: Any, path: str) -> Any:
@@ -131,9 +129,9 @@ class ScenarioTask:
         strings = [f"{k}={toml_literal(v)}" for k, v in overrides.items() if k != PLANT_KEY]
         scenario = load_scenario(Path(self.scenario_path), strings)
         plant = overrides.get(PLANT_KEY)
-        if plant is not None and str(plant) not in PLANTS:
+        if plant is not None and str(plant) not in PLANT_NAMES:
             raise ScenarioError(self.scenario_path, PLANT_KEY,
-                                f"unknown plant {plant!r} (choose one of {', '.join(PLANTS)})")
+                                f"unknown plant {plant!r} (choose one of {', '.join(PLANT_NAMES)})")
         return scenario
 
     def __call__(self, overrides: dict[str, Any]) -> dict[str, Any]:
