@@ -44,7 +44,9 @@ from xrae_jsbsim.mavlink.protocol import (
     usec_to_seconds,
 )
 
-__all__ = ["Reply", "Vehicle", "VehicleSettings", "VehicleStats"]
+__all__ = [
+    "AIRSPEED_RANGE_MPS", "HEIGHT_RANGE_M", "Reply", "Vehicle", "VehicleSettings", "VehicleStats",
+]
 
 _M = mavlink2
 _EARTH_RADIUS_M = 6_378_137.0
@@ -74,6 +76,12 @@ _SACT_TARGET_COMP = wire_index(_SACT_CLS, "target_component")
 Reply = tuple[str, bytes]
 
 
+#: Heights DO_CHANGE_ALTITUDE accepts by default (MSL) [m]; scenarios are checked against it.
+HEIGHT_RANGE_M: tuple[float, float] = (10.0, 3000.0)
+#: Airspeeds DO_CHANGE_SPEED accepts by default [m/s]; scenarios are checked against it.
+AIRSPEED_RANGE_MPS: tuple[float, float] = (18.0, 45.0)
+
+
 @dataclass(frozen=True)
 class VehicleSettings:
     """Rates, ranges and origin of a vehicle endpoint.
@@ -99,8 +107,8 @@ class VehicleSettings:
     control_hz: float
     gcs_telemetry_hz: float = 10.0
     failsafe: FailsafeSettings = field(default_factory=FailsafeSettings)
-    height_range_m: tuple[float, float] = (10.0, 3000.0)
-    airspeed_range_mps: tuple[float, float] = (18.0, 45.0)
+    height_range_m: tuple[float, float] = HEIGHT_RANGE_M
+    airspeed_range_mps: tuple[float, float] = AIRSPEED_RANGE_MPS
     origin_lat_deg: float = 47.397742
     origin_lon_deg: float = 8.545594
     home_height_m: float = 0.0

@@ -43,7 +43,6 @@ from __future__ import annotations
 import copy
 import dataclasses
 import difflib
-import functools
 import math
 import re
 import tomllib
@@ -52,9 +51,33 @@ import typing
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from xrae_jsbsim.errors import XraeError
+from xrae_jsbsim.sim.scenario_checks import (
+    MAX_AGENTS,
+    MAX_CONTROL_HZ,
+    MAX_DEPTH,
+    MAX_DISTANCE_M,
+    MAX_DURATION_S,
+    MAX_EVENTS,
+    MAX_FILE_BYTES,
+    MAX_LINKS,
+    MAX_PHYSICS_HZ,
+    MAX_REALTIME_FACTOR,
+    MAX_SEED,
+    MAX_SPEED_MPS,
+    MAX_TRIM_HEIGHT_M,
+    check_scenario,
+    depth_problem,
+    formation_graph,
+    name_problem,
+    show,
+    suggest,
+)
+
+if TYPE_CHECKING:
+    from controllers import Graph
 
 __all__ = [
     "CONTROLLER_KINDS",
@@ -99,7 +122,14 @@ class ScenarioError(XraeError):
         self.key_path = key_path
         self.problem = problem
         where = f"{source}: {key_path}: " if key_path else f"{source}: "
-        super().__init__(where + problem)
+        super().__init__(_one_line(where + problem))
+
+
+def _one_line(text: str) -> str:
+    """``text`` with control characters escaped: a message is always one printable line."""
+    if text.isprintable():
+        return text
+    return "".join(c if c.isprintable() else repr(c)[1:-1] for c in text)
 
 
 def _meta(
@@ -112,10 +142,13 @@ def _meta(
     length: int | None = None,
     empty_ok: bool = False,
     allow_inf: bool = False,
+    name: bool = False,
+    max_items: int | None = None,
 ) -> dict[str, Any]:
     return {
         "doc": doc, "ge": ge, "gt": gt, "le": le, "choices": choices,
         "length": length, "empty_ok": empty_ok, "allow_inf": allow_inf,
+        "name": name, "max_items": max_items,
     }
 
 
@@ -136,9 +169,12 @@ def _req(doc: str, **kw: Any) -> Any:
 class AircraftSpec:
     """Aircraft and trim condition."""
 
-    name: str = _f("xrae1", "JSBSim aircraft folder under aircraft/ (the native plant is xrae1)")
-    airspeed_mps: float = _f(30.0, "trim true airspeed [m/s]", gt=0.0)
-    height_m: float = _f(300.0, "trim height above mean sea level [m]", ge=0.0)
+    name: str = _f("xrae1", "JSBSim aircraft folder under aircraft/ (the native plant is xrae1)",
+                   name=True)
+    airspeed_mps: float = _f(30.0, "trim true airspeed [m/s]", gt=0.0,
+                                le=MAX_SPEED_MPS)
+    height_m: float = _f(300.0, "trim height above mean sea level [m]", ge=0.0,
+                            le=MAX_TRIM_HEIGHT_M)
 
 
 @dataclass(frozen=True)
@@ -146,10 +182,11 @@ class Offset:
     """Initial offset of one agent from the trim state."""
 
     agent: int = _req("agent id")
-    north_m: float = _f(0.0, "north offset [m]")
-    east_m: float = _f(0.0, "east offset [m]")
-    height_m: float = _f(0.0, "height offset [m] (up)")
-    delta_w_mps: float = _f(0.0, "initial body w deviation [m/s]")
+    north_m: float = _f(0.0, "north offset [m]", ge=-MAX_DISTANCE_M, le=MAX_DISTANCE_M)
+    east_m: float = _f(0.0, "east offset [m]", ge=-MAX_DISTANCE_M, le=MAX_DISTANCE_M)
+    height_m: float = _f(0.0, "height offset [m] (up)", ge=-MAX_DISTANCE_M, le=MAX_DISTANCE_M)
+    delta_w_mps: float = _f(0.0, "initial body w deviation [m/s]", ge=-MAX_SPEED_MPS,
+                            le=MAX_SPEED_MPS)
 
 
 @dataclass(frozen=True)
@@ -158,10 +195,13 @@ class FormationSpec:
 
     graph: str = _f("paper", "graph family: paper, ring:N, path:N, grid:RxC, complete:N, star:N, "
                     "rgg:N:RADIUS:SEED; ignored when edges are given")
-    agents: int = _f(0, "number of agents (ids 1..N); 0 = as many as the graph has", ge=0)
-    edges: tuple[tuple[int, int], ...] = _f((), "explicit undirected links [[i, j], ...]")
-    spacing_m: float = _f(30.0, "east spacing of agents in the initial line-abreast [m]", ge=0.0)
-    offsets: tuple[Offset, ...] = _f((), "per-agent initial offsets")
+    agents: int = _f(0, "number of agents (ids 1..N); 0 = as many as the graph has", ge=0,
+                    le=MAX_AGENTS)
+    edges: tuple[tuple[int, int], ...] = _f((), "explicit undirected links [[i, j], ...]",
+                                              max_items=MAX_LINKS)
+    spacing_m: float = _f(30.0, "east spacing of agents in the initial line-abreast [m]", ge=0.0,
+                          le=MAX_DISTANCE_M)
+    offsets: tuple[Offset, ...] = _f((), "per-agent initial offsets", max_items=MAX_EVENTS)
 
 
 @dataclass(frozen=True)
@@ -186,8 +226,10 @@ class ControllerSpec:
                            choices=("paper", "plant"))
     neighbour_policy: str = _f("drop", "drop | hold_then_drop (missing neighbour data)",
                                choices=("drop", "hold_then_drop"))
-    stale_after_s: float = _f(0.25, "neighbour sample older than this is stale [s]", ge=0.0)
-    hold_s: float = _f(0.25, "hold_then_drop: use the last sample up to this age [s]", ge=0.0)
+    stale_after_s: float = _f(0.25, "neighbour sample older than this is stale [s]", ge=0.0,
+                               le=MAX_DURATION_S)
+    hold_s: float = _f(0.25, "hold_then_drop: use the last sample up to this age [s]", ge=0.0,
+                       le=MAX_DURATION_S)
     lateral: bool = _f(True, "wings-level lateral LQR on the nonlinear plants")
 
 
@@ -196,8 +238,9 @@ class Impulse:
     """A momentum kick on one agent's body w (the paper's impulse disturbance)."""
 
     agent: int = _req("agent id")
-    time_s: float = _req("time of the kick [s]", ge=0.0)
-    delta_w_mps: float = _req("change of body w [m/s] (positive down)")
+    time_s: float = _req("time of the kick [s]", ge=0.0, le=MAX_DURATION_S)
+    delta_w_mps: float = _req("change of body w [m/s] (positive down)", ge=-MAX_SPEED_MPS,
+                              le=MAX_SPEED_MPS)
 
 
 @dataclass(frozen=True)
@@ -205,26 +248,29 @@ class Gust:
     """A 1-cos discrete gust at one agent: wind = A (1 - cos(2 pi (t - start) / duration)) / 2."""
 
     agent: int = _req("agent id")
-    start_s: float = _req("gust start [s]", ge=0.0)
-    duration_s: float = _req("gust length [s]", gt=0.0)
-    amplitude_ned_mps: tuple[float, ...] = _req("peak wind (north, east, down) [m/s]", length=3)
+    start_s: float = _req("gust start [s]", ge=0.0, le=MAX_DURATION_S)
+    duration_s: float = _req("gust length [s]", gt=0.0, le=MAX_DURATION_S)
+    amplitude_ned_mps: tuple[float, ...] = _req("peak wind (north, east, down) [m/s]", length=3,
+                                                ge=-MAX_SPEED_MPS, le=MAX_SPEED_MPS)
 
 
 @dataclass(frozen=True)
 class Turbulence:
     """First-order Gauss-Markov turbulence, independent per agent and NED component."""
 
-    sigma_mps: float = _f(0.0, "standard deviation of each component [m/s]; 0 = off", ge=0.0)
-    length_scale_m: float = _f(200.0, "correlation length L [m]; time constant L / V", gt=0.0)
-    seed: int = _f(0, "random seed")
+    sigma_mps: float = _f(0.0, "standard deviation of each component [m/s]; 0 = off", ge=0.0,
+                           le=MAX_SPEED_MPS)
+    length_scale_m: float = _f(200.0, "correlation length L [m]; time constant L / V", gt=0.0,
+                               le=MAX_DISTANCE_M)
+    seed: int = _f(0, "random seed", ge=0, le=MAX_SEED)
 
 
 @dataclass(frozen=True)
 class DisturbanceSpec:
     """Impulses, gusts and turbulence."""
 
-    impulses: tuple[Impulse, ...] = _f((), "impulses on w")
-    gusts: tuple[Gust, ...] = _f((), "1-cos gusts")
+    impulses: tuple[Impulse, ...] = _f((), "impulses on w", max_items=MAX_EVENTS)
+    gusts: tuple[Gust, ...] = _f((), "1-cos gusts", max_items=MAX_EVENTS)
     turbulence: Turbulence = field(default_factory=Turbulence, metadata=_meta("turbulence"))
 
 
@@ -233,7 +279,7 @@ class LinkCut:
     """A neighbour link cut at a time and optionally restored."""
 
     link: tuple[int, ...] = _req("the link [i, j]", length=2)
-    at_s: float = _req("cut time [s]", ge=0.0)
+    at_s: float = _req("cut time [s]", ge=0.0, le=MAX_DURATION_S)
     restore_s: float = _f(math.inf, "restore time [s]; omitted = never", ge=0.0, allow_inf=True)
     direction: str = _f("both", "both | forward (i -> j) | reverse (j -> i)", choices=_DIRECTIONS)
 
@@ -245,8 +291,9 @@ class LinkImpairment:
     link: tuple[int, ...] = _f((), "the link [i, j]; empty = every neighbour link", length=2,
                                empty_ok=True)
     loss_probability: float = _f(0.0, "frame loss probability [0..1]", ge=0.0, le=1.0)
-    latency_s: float = _f(0.0, "fixed delay [s]", ge=0.0)
-    jitter_s: float = _f(0.0, "extra uniform delay in [0, jitter_s] [s]", ge=0.0)
+    latency_s: float = _f(0.0, "fixed delay [s]", ge=0.0, le=MAX_DURATION_S)
+    jitter_s: float = _f(0.0, "extra uniform delay in [0, jitter_s] [s]", ge=0.0,
+                         le=MAX_DURATION_S)
     direction: str = _f("both", "both | forward | reverse", choices=_DIRECTIONS)
 
 
@@ -254,9 +301,9 @@ class LinkImpairment:
 class CommsSpec:
     """Communication faults on the neighbour links."""
 
-    seed: int = _f(0, "seed of the loss and jitter generators")
-    cuts: tuple[LinkCut, ...] = _f((), "link cuts")
-    impairments: tuple[LinkImpairment, ...] = _f((), "link impairments")
+    seed: int = _f(0, "seed of the loss and jitter generators", ge=0, le=MAX_SEED)
+    cuts: tuple[LinkCut, ...] = _f((), "link cuts", max_items=MAX_EVENTS)
+    impairments: tuple[LinkImpairment, ...] = _f((), "link impairments", max_items=MAX_EVENTS)
 
 
 @dataclass(frozen=True)
@@ -264,9 +311,11 @@ class ReferenceStep:
     """From ``time_s`` on, an agent's references are trim + step (absolute from trim)."""
 
     agent: int = _req("agent id")
-    time_s: float = _req("time of the step [s]", ge=0.0)
-    height_step_m: float | None = _f(None, "height reference minus trim height [m]")
-    airspeed_step_mps: float | None = _f(None, "airspeed reference minus trim airspeed [m/s]")
+    time_s: float = _req("time of the step [s]", ge=0.0, le=MAX_DURATION_S)
+    height_step_m: float | None = _f(None, "height reference minus trim height [m]; the demand "
+                                     "must lie in the vehicles' DO_CHANGE_ALTITUDE range")
+    airspeed_step_mps: float | None = _f(None, "airspeed reference minus trim airspeed [m/s]; "
+                                         "the demand must lie in the DO_CHANGE_SPEED range")
 
 
 @dataclass(frozen=True)
@@ -277,7 +326,8 @@ class TransportSpec:
                    "direct (law called without MAVLink)", choices=TRANSPORT_KINDS)
     gcs_port: int = _f(14550, "udp: ground-station port on 127.0.0.1", ge=1, le=65535)
     realtime_factor: float = _f(0.0, "pace simulated time at this multiple of wall time; "
-                                "0 = as fast as possible", ge=0.0)
+                                "0 = as fast as possible", ge=0.0,
+                                le=MAX_REALTIME_FACTOR)
 
 
 @dataclass(frozen=True)
@@ -292,13 +342,17 @@ class Variant:
 class Scenario:
     """A validated scenario; see the module docstring and docs/scenarios.md."""
 
-    name: str = _req("scenario name (file stem when omitted in a file)")
-    duration_s: float = _req("simulated time [s]", gt=0.0)
+    name: str = _req("scenario name (file stem when omitted in a file)", name=True)
+    duration_s: float = _req("simulated time [s]", gt=0.0, le=MAX_DURATION_S)
     description: str = _f("", "free text")
-    physics_hz: int = _f(120, "physics (integration) rate [Hz]", gt=0)
-    control_hz: int = _f(40, "control rate [Hz]; physics_hz % control_hz == 0", gt=0)
-    record_hz: int = _f(0, "recording rate [Hz]; 0 = control_hz; must divide control_hz", ge=0)
-    seed: int = _f(0, "master seed (recorded in the manifest)")
+    physics_hz: int = _f(120, "physics (integration) rate [Hz]", gt=0, le=MAX_PHYSICS_HZ)
+    control_hz: int = _f(40, "control rate [Hz]; physics_hz % control_hz == 0", gt=0,
+                         le=MAX_CONTROL_HZ)
+    record_hz: int = _f(0, "recording rate [Hz]; 0 = control_hz; must divide control_hz", ge=0,
+                        le=MAX_CONTROL_HZ)
+    seed: int = _f(0, "master seed (recorded in the manifest)", ge=0, le=MAX_SEED)
+    allow_large_runs: bool = _f(False, "run past the size limits of docs/scenarios.md "
+                                "(agent-steps, samples, agents, paced wall time)")
     plants: tuple[str, ...] = _f(("linear",), "plants to run on: linear, native, jsbsim")
     aircraft: AircraftSpec = field(default_factory=AircraftSpec, metadata=_meta("trim"))
     formation: FormationSpec = field(default_factory=FormationSpec, metadata=_meta("formation"))
@@ -307,10 +361,11 @@ class Scenario:
         default_factory=DisturbanceSpec, metadata=_meta("disturbances")
     )
     comms: CommsSpec = field(default_factory=CommsSpec, metadata=_meta("communication faults"))
-    references: tuple[ReferenceStep, ...] = _f((), "reference steps")
+    references: tuple[ReferenceStep, ...] = _f((), "reference steps", max_items=MAX_EVENTS)
     transport: TransportSpec = field(default_factory=TransportSpec, metadata=_meta("transport"))
     variants: tuple[Variant, ...] = _f((), "named override sets")
-    variant: str = _f("", "name of the variant this scenario is (set by expand_variants)")
+    variant: str = _f("", "name of the variant this scenario is (set by expand_variants)",
+                      name=True, empty_ok=True)
     source: str = field(default="<dict>", compare=False, metadata=_meta("", ))
     raw: Mapping[str, Any] = field(default_factory=dict, compare=False, repr=False,
                                    metadata=_meta(""))
@@ -334,7 +389,7 @@ class Scenario:
         """``name`` or ``name/variant``."""
         return f"{self.name}/{self.variant}" if self.variant else self.name
 
-    def graph(self) -> Any:
+    def graph(self) -> Graph:
         """The :class:`controllers.Graph` of the formation."""
         return _graph_of(self)
 
@@ -351,9 +406,14 @@ class _Ctx:
         return ScenarioError(self.source, path, problem)
 
 
+_BARE_KEY = re.compile(r"[A-Za-z0-9_-]{1,64}")
+
+
 def _join(path: str, key: str | int) -> str:
     if isinstance(key, int):
         return f"{path}[{key}]"
+    if not _BARE_KEY.fullmatch(key):
+        key = show(key)  # a key with dots, spaces, control characters: quoted, one line
     return f"{path}.{key}" if path else key
 
 
@@ -362,13 +422,6 @@ def _type_name(value: Any) -> str:
         bool: "boolean", int: "integer", float: "number", str: "string",
         list: "array", dict: "table",
     }.get(type(value), type(value).__name__)
-
-
-def _suggest(key: str, valid: Sequence[str]) -> str:
-    close = difflib.get_close_matches(key, valid, n=1, cutoff=0.5)
-    if close:
-        return f"did you mean {close[0]!r}?"
-    return "valid keys: " + ", ".join(valid)
 
 
 _HINTS: dict[type, dict[str, Any]] = {}
@@ -380,7 +433,13 @@ def _hints(cls: type) -> dict[str, Any]:
     return _HINTS[cls]
 
 
+#: Integers past this are refused before any arithmetic (TOML's own 64-bit range).
+_INT_LIMIT = 2**63
+
+
 def _check_number(value: float, meta: Mapping[str, Any], path: str, ctx: _Ctx) -> None:
+    if isinstance(value, int) and not -_INT_LIMIT <= value < _INT_LIMIT:
+        raise ctx.fail(path, f"{show(value, 24)} is out of range")
     if isinstance(value, float) and math.isnan(value):
         raise ctx.fail(path, "must be a number, got nan")
     if isinstance(value, float) and math.isinf(value) and not meta.get("allow_inf"):
@@ -404,7 +463,10 @@ def _convert(tp: Any, value: Any, path: str, meta: Mapping[str, Any], ctx: _Ctx)
     if origin is tuple:
         args = typing.get_args(tp)
         if not isinstance(value, list):
-            raise ctx.fail(path, f"expected an array, got {_type_name(value)} {value!r}")
+            raise ctx.fail(path, f"expected an array, got {_type_name(value)} {show(value)}")
+        most = meta.get("max_items")
+        if most is not None and len(value) > most:
+            raise ctx.fail(path, f"{len(value)} entries; at most {most} are supported")
         if args[-1] is Ellipsis:
             items = [
                 _convert(args[0], v, _join(path, k), {**meta, "length": None}, ctx)
@@ -422,39 +484,45 @@ def _convert(tp: Any, value: Any, path: str, meta: Mapping[str, Any], ctx: _Ctx)
         )
     if tp is bool:
         if not isinstance(value, bool):
-            raise ctx.fail(path, f"expected true or false, got {_type_name(value)} {value!r}")
+            raise ctx.fail(path, f"expected true or false, got {_type_name(value)} {show(value)}")
         return value
     if tp is int:
         if isinstance(value, bool) or not isinstance(value, int):
-            raise ctx.fail(path, f"expected an integer, got {_type_name(value)} {value!r}")
+            raise ctx.fail(path, f"expected an integer, got {_type_name(value)} {show(value)}")
         _check_number(value, meta, path, ctx)
         return value
     if tp is float:
         if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise ctx.fail(path, f"expected a number, got {_type_name(value)} {value!r}")
+            raise ctx.fail(path, f"expected a number, got {_type_name(value)} {show(value)}")
+        if isinstance(value, int) and not -_INT_LIMIT <= value < _INT_LIMIT:
+            raise ctx.fail(path, f"{show(value, 24)} is out of range")
         number = float(value)
         _check_number(number, meta, path, ctx)
         return number
     if tp is str:
         if not isinstance(value, str):
-            raise ctx.fail(path, f"expected a string, got {_type_name(value)} {value!r}")
+            raise ctx.fail(path, f"expected a string, got {_type_name(value)} {show(value)}")
+        if meta.get("name") and (value or not meta.get("empty_ok")):
+            problem = name_problem(value)
+            if problem is not None:
+                raise ctx.fail(path, problem)
         choices = meta.get("choices")
         if choices and value not in choices:
             close = difflib.get_close_matches(value, choices, n=1, cutoff=0.4)
             hint = f"did you mean {close[0]!r}?" if close else "choose one of " + ", ".join(choices)
-            raise ctx.fail(path, f"{value!r} is not one of {', '.join(choices)} ({hint})")
+            raise ctx.fail(path, f"{show(value)} is not one of {', '.join(choices)} ({hint})")
         return value
     raise ctx.fail(path, f"unsupported field type {tp!r}")  # pragma: no cover
 
 
 def _build(cls: type, data: Any, path: str, ctx: _Ctx) -> Any:
     if not isinstance(data, Mapping):
-        raise ctx.fail(path, f"expected a table, got {_type_name(data)} {data!r}")
+        raise ctx.fail(path, f"expected a table, got {_type_name(data)} {show(data)}")
     fields = [f for f in dataclasses.fields(cls) if f.name not in _INTERNAL]
     names = [f.name for f in fields]
     for key in data:
         if key not in names:
-            raise ctx.fail(_join(path, str(key)), f"unknown key ({_suggest(str(key), names)})")
+            raise ctx.fail(_join(path, str(key)), f"unknown key ({suggest(str(key), names)})")
     hints = _hints(cls)
     kwargs: dict[str, Any] = {}
     for f in fields:
@@ -475,6 +543,9 @@ def _variants(data: Any, path: str, ctx: _Ctx) -> tuple[Variant, ...]:
         raise ctx.fail(path, f"expected a table of variants, got {_type_name(data)}")
     out = []
     for name, body in data.items():
+        problem = name_problem(str(name))
+        if problem is not None:
+            raise ctx.fail(_join(path, str(name)), f"variant name {problem}")
         if not isinstance(body, Mapping):
             raise ctx.fail(
                 _join(path, name),
@@ -486,161 +557,14 @@ def _variants(data: Any, path: str, ctx: _Ctx) -> tuple[Variant, ...]:
 
 
 # ------------------------------------------------------------ cross-checks
-#: Largest formation a scenario may describe (keeps a typo like grid:1000x1000 from hanging).
-MAX_AGENTS = 10_000
-
-
-def _graph_of(s: Scenario) -> Any:
-    return _graph_of_formation(s.formation)
-
-
-@functools.lru_cache(maxsize=64)
-def _graph_of_formation(f: FormationSpec) -> Any:
-    from controllers import Graph, GraphSpecError, parse_graph_spec
-
-    if f.edges:
-        n = f.agents or max(max(e) for e in f.edges)
-        return Graph(range(1, n + 1), f.edges, name="custom")
-    numbers = [int(n) for n in re.findall(r"\d+", f.graph.split(":", 1)[-1])[:2]]
-    size = numbers[0] * numbers[1] if f.graph.startswith("grid") and len(numbers) == 2 else (
-        numbers[0] if numbers else 0)
-    if size > MAX_AGENTS:
-        raise GraphSpecError(f"{f.graph!r} has {size} agents; at most {MAX_AGENTS} are supported")
-    return parse_graph_spec(f.graph)
-
-
-def _aircraft_exists(name: str) -> bool:
-    from xrae_jsbsim.aircraft_data import aircraft_root
-
-    try:
-        root = aircraft_root()
-    except XraeError:
-        return False
-    return (root / name / f"{name}.xml").is_file()
-
-
-def _check(s: Scenario, ctx: _Ctx) -> None:
-    from controllers import ControllersError
-
-    if s.physics_hz % s.control_hz:
-        raise ctx.fail(
-            "physics_hz",
-            f"{s.physics_hz} Hz is not a multiple of control_hz = {s.control_hz} Hz "
-            f"(did you mean {s.control_hz * max(1, round(s.physics_hz / s.control_hz))}?)",
-        )
-    if s.record_hz and s.control_hz % s.record_hz:
-        raise ctx.fail("record_hz", f"{s.record_hz} Hz does not divide control_hz = "
-                       f"{s.control_hz} Hz")
-    if not s.plants:
-        raise ctx.fail("plants", "list at least one plant: " + ", ".join(PLANT_NAMES))
-    for k, p in enumerate(s.plants):
-        if p not in PLANT_NAMES:
-            raise ctx.fail(f"plants[{k}]", f"unknown plant {p!r} ({_suggest(p, PLANT_NAMES)})")
-        if p in s.plants[:k]:
-            raise ctx.fail(f"plants[{k}]", f"{p!r} is listed twice")
-    if not _aircraft_exists(s.aircraft.name):
-        raise ctx.fail("aircraft.name", f"no JSBSim aircraft {s.aircraft.name!r} "
-                       f"(aircraft/{s.aircraft.name}/{s.aircraft.name}.xml not found; "
-                       "did you mean 'xrae1'?)")
-    if s.aircraft.name != "xrae1" and ("native" in s.plants or "linear" in s.plants):
-        raise ctx.fail("aircraft.name", "the native and linear plants model only 'xrae1' "
-                       "(did you mean 'xrae1'?)")
-    f = s.formation
-    for k, e in enumerate(f.edges):
-        if e[0] == e[1]:
-            raise ctx.fail(f"formation.edges[{k}]", f"self-loop on agent {e[0]}")
-        if min(e) < 1:
-            raise ctx.fail(f"formation.edges[{k}]", f"agent ids start at 1, got {list(e)}")
-        if f.agents and max(e) > f.agents:
-            raise ctx.fail(f"formation.edges[{k}]",
-                           f"agent {max(e)} is not in the formation (agents = {f.agents})")
-    try:
-        graph = _graph_of(s)
-    except ControllersError as exc:
-        raise ctx.fail("formation.graph", str(exc)) from None
-    if f.agents and not f.edges and f.agents != graph.n_agents:
-        raise ctx.fail("formation.agents", f"{f.agents} agents but graph {f.graph!r} has "
-                       f"{graph.n_agents} (did you mean {graph.n_agents}?)")
-    if graph.n_agents > 1:
-        linked = {a for e in graph.edges for a in e}
-        missing = [a for a in graph.agents if a not in linked]
-        if missing:
-            raise ctx.fail("formation.edges", f"agents {missing} are missing from the graph "
-                           "(no link names them)")
-        if not graph.is_connected:
-            raise ctx.fail("formation.edges", "the communication graph is disconnected: "
-                           "link its components")
-    agents = set(graph.agents)
-
-    def agent_ok(path: str, a: int) -> None:
-        if a not in agents:
-            raise ctx.fail(path, f"agent {a} is not in the formation (agents 1..{graph.n_agents})")
-
-    def time_ok(path: str, t: float) -> None:
-        if t > s.duration_s:
-            raise ctx.fail(path, f"{t:g} s is after the end of the run (duration_s = "
-                           f"{s.duration_s:g})")
-
-    for k, off in enumerate(f.offsets):
-        agent_ok(f"formation.offsets[{k}].agent", off.agent)
-    for k, imp in enumerate(s.disturbances.impulses):
-        agent_ok(f"disturbances.impulses[{k}].agent", imp.agent)
-        time_ok(f"disturbances.impulses[{k}].time_s", imp.time_s)
-    for k, g in enumerate(s.disturbances.gusts):
-        agent_ok(f"disturbances.gusts[{k}].agent", g.agent)
-        time_ok(f"disturbances.gusts[{k}].start_s", g.start_s)
-    for k, r in enumerate(s.references):
-        agent_ok(f"references[{k}].agent", r.agent)
-        time_ok(f"references[{k}].time_s", r.time_s)
-        if r.height_step_m is not None and "height" not in s.controller.tracked_outputs:
-            raise ctx.fail(f"references[{k}].height_step_m",
-                           "height is not in controller.tracked_outputs")
-        if r.airspeed_step_mps is not None and "airspeed" not in s.controller.tracked_outputs:
-            raise ctx.fail(f"references[{k}].airspeed_step_mps",
-                           "airspeed is not in controller.tracked_outputs")
-    for k, cut in enumerate(s.comms.cuts):
-        path = f"comms.cuts[{k}]"
-        if not graph.has_link(*cut.link):
-            raise ctx.fail(f"{path}.link", f"{list(cut.link)} is not a link of the graph "
-                           f"(links: {[list(e) for e in graph.edges][:8]}...)")
-        if not cut.restore_s > cut.at_s:
-            raise ctx.fail(f"{path}.restore_s", f"restore time {cut.restore_s:g} s must be after "
-                           f"the cut at {cut.at_s:g} s")
-        time_ok(f"{path}.at_s", cut.at_s)
-    for k, imp_ in enumerate(s.comms.impairments):
-        if imp_.link:
-            if len(imp_.link) != 2:
-                raise ctx.fail(f"comms.impairments[{k}].link", "expected [i, j] or []")
-            if not graph.has_link(*imp_.link):
-                raise ctx.fail(f"comms.impairments[{k}].link",
-                               f"{list(imp_.link)} is not a link of the graph")
-    outs = s.controller.tracked_outputs
-    for k, o in enumerate(outs):
-        if o not in ("height", "airspeed"):
-            raise ctx.fail(f"controller.tracked_outputs[{k}]",
-                           f"{o!r} cannot be tracked ({_suggest(o, ('height', 'airspeed'))})")
-    if s.controller.kind == "distributed_integral" and (not outs or len(set(outs)) != len(outs)):
-        raise ctx.fail("controller.tracked_outputs", "list distinct outputs: height, airspeed")
-    ctl = s.controller
-    if ctl.a is not None and ctl.a < ctl.b * graph.d_max:
-        raise ctx.fail("controller.a", f"a = {ctl.a:g} < b d_max = {ctl.b * graph.d_max:g}: "
-                       f"M = aI - bA(G) needs a - b d_max >= 0 (did you mean "
-                       f"{ctl.b * graph.d_max:g}?)")
-    if ctl.neighbour_policy == "hold_then_drop" and ctl.hold_s < ctl.stale_after_s:
-        raise ctx.fail("controller.hold_s", f"must be >= stale_after_s = {ctl.stale_after_s:g}")
-    for name in ("Q_ii", "Q_ij"):
-        if getattr(ctl, name) and not getattr(ctl, "Q_ij" if name == "Q_ii" else "Q_ii"):
-            raise ctx.fail(f"controller.{name}", "give both Q_ii and Q_ij, or neither")
-    if any(v <= 0 for v in ctl.R):
-        raise ctx.fail("controller.R", "R must be positive definite (every entry > 0)")
-    if s.transport.kind == "udp" and s.n_agents > 250:
-        raise ctx.fail("transport.kind", "udp supports at most 250 vehicles (system ids)")
+def _graph_of(s: Scenario) -> Graph:
+    return formation_graph(s.formation)
 
 
 # ------------------------------------------------------------------ public API
 def _finalize(data: Mapping[str, Any], ctx: _Ctx) -> Scenario:
     scenario = _build(Scenario, data, "", ctx)
-    _check(scenario, ctx)
+    check_scenario(scenario, ctx)
     return dataclasses.replace(scenario, source=ctx.source, raw=copy.deepcopy(dict(data)))
 
 
@@ -655,20 +579,20 @@ def scenario_from_dict(data: Mapping[str, Any], source: str = "<dict>") -> Scena
         The first problem found, as ``SOURCE: key.path: what is wrong``.
     """
     ctx = _Ctx(source)
-    try:
-        scenario = _finalize(data, ctx)
-        for v in scenario.variants:
-            try:
-                _variant(scenario, v)
-            except ScenarioError as exc:
-                raise ctx.fail(f"variants.{v.name} -> {exc.key_path}", exc.problem) from None
-    except ScenarioError:
-        raise
-    except (RecursionError, MemoryError):
-        raise
-    except Exception as exc:  # a check tripped on input it did not expect
-        raise ctx.fail("", f"invalid scenario ({type(exc).__name__}: {exc})") from None
+    _check_depth(data, ctx)
+    scenario = _finalize(data, ctx)
+    for v in scenario.variants:
+        try:
+            _variant(scenario, v)
+        except ScenarioError as exc:
+            raise ctx.fail(f"variants.{v.name} -> {exc.key_path}", exc.problem) from None
     return scenario
+
+
+def _check_depth(data: Any, ctx: _Ctx) -> None:
+    deep = depth_problem(data)
+    if deep is not None:
+        raise ctx.fail(*deep)
 
 
 def _variant(base: Scenario, v: Variant) -> Scenario:
@@ -687,11 +611,14 @@ def expand_variants(scenario: Scenario) -> list[Scenario]:
     return [_variant(scenario, v) for v in scenario.variants]
 
 
-def _parse_value(text: str) -> Any:
+def _parse_value(text: str, source: str, key: str) -> Any:
     try:
         return tomllib.loads(f"v = {text}")["v"]
     except tomllib.TOMLDecodeError:
         return text
+    except RecursionError:
+        raise ScenarioError(source, key, f"value nested more than {MAX_DEPTH} levels "
+                            "deep") from None
 
 
 def _set_path(data: dict[str, Any], path: str, value: Any, source: str) -> None:
@@ -743,8 +670,30 @@ def apply_overrides(data: dict[str, Any], overrides: Sequence[str]) -> dict[str,
         key = key.strip()
         if not sep or not key:
             raise ScenarioError(source, "", "expected key.path=value")
-        _set_path(out, key, _parse_value(value.strip()), source)
+        parts = key.split(".")
+        if len(parts) > MAX_DEPTH:
+            raise ScenarioError(source, show(key), f"key path deeper than {MAX_DEPTH} levels")
+        _set_path(out, key, _parse_value(value.strip(), source, key), source)
     return out
+
+
+def _read_text(path: Path, source: str) -> str:
+    """The file's text: UTF-8, at most :data:`MAX_FILE_BYTES`."""
+    try:
+        with path.open("rb") as f:
+            raw = f.read(MAX_FILE_BYTES + 1)
+    except FileNotFoundError:
+        raise ScenarioError(source, "", "no such scenario file") from None
+    except (OSError, ValueError) as exc:  # ValueError: a NUL in the path
+        raise ScenarioError(source, "", f"cannot read the file ({exc})") from None
+    if len(raw) > MAX_FILE_BYTES:
+        raise ScenarioError(source, "", f"larger than {MAX_FILE_BYTES // 1024} KiB: not a "
+                            "scenario file")
+    try:
+        return raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise ScenarioError(source, "", f"not UTF-8 text (byte {exc.start}: "
+                            f"{raw[exc.start:exc.start + 1]!r})") from None
 
 
 def load_scenario(path: Path, overrides: Sequence[str] = ()) -> Scenario:
@@ -759,16 +708,15 @@ def load_scenario(path: Path, overrides: Sequence[str] = ()) -> Scenario:
     """
     path = Path(path)
     source = str(path)
-    try:
-        text = path.read_bytes().decode("utf-8")
-    except FileNotFoundError:
-        raise ScenarioError(source, "", "no such scenario file") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ScenarioError(source, "", f"cannot read the file ({exc})") from None
+    text = _read_text(path, source)
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ScenarioError(source, "", f"not valid TOML ({exc})") from None
+    except RecursionError:
+        raise ScenarioError(source, "", f"not a scenario: arrays or inline tables nested "
+                            f"more than {MAX_DEPTH} levels deep") from None
+    _check_depth(data, _Ctx(source))
     data.setdefault("name", path.stem)
     data = apply_overrides(data, overrides)
     return scenario_from_dict(data, source)
