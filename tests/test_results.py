@@ -1,4 +1,4 @@
-"""Results: CSV layout and round trip, atomic writes, manifest hashes, the run command's folder."""
+"""Results: CSV layout and round trip, one whole folder per run, manifest hashes, the run folder."""
 
 from __future__ import annotations
 
@@ -11,8 +11,9 @@ import numpy as np
 import pytest
 
 from xrae_jsbsim.cli import main
-from xrae_jsbsim.sim import results as res
+from xrae_jsbsim.sim import result_folder as folder
 from xrae_jsbsim.sim.results import (
+    ResultsError,
     ResultWriter,
     manifest,
     timeseries_columns,
@@ -56,6 +57,18 @@ def test_csv_round_trip(tmp_path, short_run):
                                short_run.controls[2, :, 0], rtol=1e-8, atol=1e-12)
 
 
+def _listing(folder: Path) -> list[str]:
+    return sorted(p.name for p in folder.iterdir())
+
+
+def _write_run(out: Path, files: dict[str, object]) -> None:
+    with ResultWriter(out) as w:
+        for name, data in files.items():
+            w.json(name, data)
+        w.json("manifest.json", {"what": "test"})
+        w.commit()
+
+
 def test_failed_run_leaves_nothing(tmp_path):
     out = tmp_path / "out"
 
@@ -66,26 +79,117 @@ def test_failed_run_leaves_nothing(tmp_path):
 
     with pytest.raises(RuntimeError):
         fail_midway()
-    assert list(out.iterdir()) == []
+    assert _listing(tmp_path) == []  # no folder, no hidden partial one
 
 
-def test_summary_is_moved_last(tmp_path, monkeypatch):
-    moved = []
-    real = os.replace
+def test_failed_rerun_keeps_the_old_run_whole(tmp_path):
+    out = tmp_path / "out"
+    _write_run(out, {"summary.json": {"run": 1}, "a.json": {}})
+    before = {n: (out / n).read_bytes() for n in _listing(out)}
 
-    def spy(src, dst):
-        moved.append(Path(dst).name)
-        real(src, dst)
+    def fail_midway():
+        with ResultWriter(out) as w:
+            w.json("summary.json", {"run": 2})
+            raise RuntimeError("plotting failed")
 
-    monkeypatch.setattr(res.os, "replace", spy)
-    with ResultWriter(tmp_path) as w:
-        w.json("summary.json", {})
-        w.json("manifest.json", {})
-        w.json("a.json", {})
-        w.commit()
-    assert moved == ["a.json", "manifest.json", "summary.json"]
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["a.json", "manifest.json",
-                                                          "summary.json"]
+    with pytest.raises(RuntimeError):
+        fail_midway()
+    assert {n: (out / n).read_bytes() for n in _listing(out)} == before
+    assert _listing(tmp_path) == ["out"]
+
+
+def test_manifest_lists_every_file_with_its_hash(tmp_path):
+    out = tmp_path / "out"
+    _write_run(out, {"summary.json": {"ok": True}, "a.json": [1, 2]})
+    man = json.loads((out / "manifest.json").read_text())
+    assert man["what"] == "test"
+    assert man["files"] == _listing(out) == ["a.json", "manifest.json", "summary.json"]
+    assert man["sha256"] == {n: hashlib.sha256((out / n).read_bytes()).hexdigest()
+                             for n in ("a.json", "summary.json")}
+
+
+def test_rerun_with_fewer_files_leaves_no_stale_file(tmp_path):
+    out = tmp_path / "out"
+    _write_run(out, {"summary.json": {}, "timeseries_native.csv": [], "timeseries_jsbsim.csv": []})
+    _write_run(out, {"summary.json": {}, "timeseries.csv": []})
+    assert _listing(out) == ["manifest.json", "summary.json", "timeseries.csv"]
+    assert _listing(tmp_path) == ["out"]
+
+
+@pytest.mark.parametrize("exchange", [True, False], ids=["renameat2", "two-renames"])
+def test_commit_replaces_the_folder_in_one_step(tmp_path, monkeypatch, exchange):
+    """The old folder is swapped out whole (inode changes) by one exchange or two renames."""
+    if not exchange:
+        monkeypatch.setattr(folder, "RENAMEAT2", None)
+    elif folder.RENAMEAT2 is None:
+        pytest.skip("no renameat2 on this system")
+    renames = []
+    real = folder.os.rename
+    monkeypatch.setattr(folder.os, "rename", lambda a, b: (renames.append(b), real(a, b)))
+    out = tmp_path / "out"
+    _write_run(out, {"summary.json": {"run": 1}})
+    old_inode = out.stat().st_ino
+    renames.clear()
+    _write_run(out, {"summary.json": {"run": 2}})
+    assert out.stat().st_ino != old_inode
+    assert json.loads((out / "summary.json").read_text()) == {"run": 2}
+    assert len(renames) == (0 if exchange else 2)
+    assert _listing(tmp_path) == ["out"]
+
+
+def test_kill_between_the_two_renames_is_repaired_by_the_next_run(tmp_path, monkeypatch):
+    out = tmp_path / "out"
+    _write_run(out, {"summary.json": {"run": 1}})
+    old = {n: (out / n).read_bytes() for n in _listing(out)}
+    aside = tmp_path / ".out.old-999999999-x"  # a pid that cannot be running
+    os.rename(out, aside)  # what a kill after the first fallback rename leaves
+    assert folder.clean_leftovers(out) == []
+    assert {n: (out / n).read_bytes() for n in _listing(out)} == old
+    assert _listing(tmp_path) == ["out"]
+
+
+def test_leftovers_of_dead_writers_are_removed_live_ones_kept(tmp_path):
+    out = tmp_path / "out"
+    _write_run(out, {"summary.json": {}})
+    dead = tmp_path / ".out.partial-999999999-abc"
+    live = tmp_path / f".out.partial-{os.getppid()}-abc"
+    other = tmp_path / ".other.partial-999999999-abc"
+    for p in (dead, live, other):
+        p.mkdir()
+        (p / "timeseries.csv").write_text("x\n")
+    (out / ".partial-legacy").mkdir()  # left inside by the writer of earlier versions
+    _write_run(out, {"summary.json": {"run": 2}})
+    assert not dead.exists() and live.exists() and other.exists()
+    assert _listing(out) == ["manifest.json", "summary.json"]
+
+
+@pytest.mark.parametrize("content", [
+    {"notes.txt": "mine"},
+    {"manifest.json": '{"files": ["manifest.json"]}', "results.csv": "a,b\n"},
+    {"manifest.json": "not json"},
+])
+def test_a_folder_that_is_not_a_run_is_never_replaced(tmp_path, content):
+    out = tmp_path / "out"
+    out.mkdir()
+    for name, text in content.items():
+        (out / name).write_text(text)
+    with pytest.raises(ResultsError, match="choose another --out"):
+        ResultWriter(out)
+    assert sorted(content) == _listing(out)
+    assert _listing(tmp_path) == ["out"]
+
+
+def test_run_into_a_campaign_folder_is_refused(tmp_path, capsys):
+    out = tmp_path / "campaign"
+    out.mkdir()
+    (out / "results.csv").write_text("variant_id,status\n")
+    (out / "manifest.json").write_text('{"campaign": "x"}')
+    code = main(["run", str(SCENARIOS / "paper_fig7_link_loss.toml"), "--plant", "linear",
+                 "--out", str(out), "--set", "duration_s=10.0", "--quiet"])
+    assert code == 2
+    assert (out / "results.csv").read_text() == "variant_id,status\n"
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "choose another --out" in err[0]
 
 
 def test_json_writes_non_finite_as_null(tmp_path):
@@ -132,4 +236,4 @@ def test_run_that_fails_leaves_no_summary(tmp_path, monkeypatch):
     with pytest.raises(RuntimeError):
         main(["run", str(SCENARIOS / "paper_fig7_link_loss.toml"), "--plant", "linear",
               "--out", str(out), "--set", "duration_s=10.0", "--quiet"])
-    assert list(out.iterdir()) == []
+    assert not out.exists() and _listing(tmp_path) == []

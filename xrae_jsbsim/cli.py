@@ -4,20 +4,23 @@ Each subcommand lives in its own module under :mod:`xrae_jsbsim.commands`
 and exposes ``register(subparsers)``, which adds its parser and sets
 ``func`` (called with the parsed arguments, returning the exit code).
 Errors of this package (:class:`~xrae_jsbsim.errors.XraeError`) become a
-one-line message on stderr and exit code 2, never a traceback.
+one-line message on stderr and exit code 2, never a traceback; Ctrl-C is
+exit code 130. ``--version`` prints the installed distribution's version;
+every subcommand's ``--help`` ends with examples (:data:`EXAMPLES`).
 """
 
 from __future__ import annotations
 
 import argparse
 import importlib
+import importlib.metadata
 import sys
 from collections.abc import Sequence
 from typing import NoReturn
 
 from xrae_jsbsim.errors import XraeError
 
-__all__ = ["COMMAND_MODULES", "build_parser", "main"]
+__all__ = ["COMMAND_MODULES", "EXAMPLES", "build_parser", "main", "version"]
 
 #: Subcommand modules, in the order ``--help`` lists them.
 COMMAND_MODULES: tuple[str, ...] = (
@@ -30,6 +33,31 @@ COMMAND_MODULES: tuple[str, ...] = (
     "paper",
     "campaign",
 )
+
+
+#: Examples shown at the end of each subcommand's ``--help``.
+EXAMPLES: dict[str, tuple[str, ...]] = {
+    "identify": ("xrae-jsbsim identify", "xrae-jsbsim identify --json"),
+    "trim": ("xrae-jsbsim trim", "xrae-jsbsim trim --plant jsbsim --airspeed 25 --altitude 500"),
+    "linearize": ("xrae-jsbsim linearize", "xrae-jsbsim linearize --plant jsbsim --json"),
+    "design": ("xrae-jsbsim design", "xrae-jsbsim design --graph ring:8 --integral",
+               "xrae-jsbsim design --graph complete:300 --allow-large-runs"),
+    "crosscheck": ("xrae-jsbsim crosscheck", "xrae-jsbsim crosscheck --json"),
+    "run": ("xrae-jsbsim run scenarios/paper_fig7_link_loss.toml --plant linear",
+            "xrae-jsbsim run scenarios/gust_field.toml --set duration_s=10 --out results/gust10",
+            "xrae-jsbsim run scenarios/grid_100_native.toml --transport direct --realtime 2"),
+    "paper": ("xrae-jsbsim paper", "xrae-jsbsim paper --plants linear,native --out results/p"),
+    "campaign": ("xrae-jsbsim campaign scenarios/campaigns/link_recovery.toml",
+                 "xrae-jsbsim campaign scenarios/campaigns/impulse_margin.toml --report-only"),
+}
+
+
+def version() -> str:
+    """The installed ``xrae-jsbsim`` distribution's version (``unknown`` when not installed)."""
+    try:
+        return importlib.metadata.version("xrae-jsbsim")
+    except importlib.metadata.PackageNotFoundError:
+        return "unknown"
 
 
 class _Parser(argparse.ArgumentParser):
@@ -46,6 +74,7 @@ def build_parser() -> argparse.ArgumentParser:
         description="X-RAE1 formation testbed: plants, trim, linearization, "
         "distributed LQR, MAVLink scenarios.",
     )
+    parser.add_argument("--version", action="version", version=f"%(prog)s {version()}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for name in COMMAND_MODULES:
         try:
@@ -55,6 +84,11 @@ def build_parser() -> argparse.ArgumentParser:
                 continue  # not built yet
             raise
         module.register(sub)
+    for name, examples in EXAMPLES.items():
+        command = sub.choices.get(name)
+        if command is not None:
+            command.formatter_class = argparse.RawDescriptionHelpFormatter
+            command.epilog = "examples:\n" + "\n".join(f"  {e}" for e in examples)
     return parser
 
 

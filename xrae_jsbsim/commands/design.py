@@ -31,6 +31,7 @@ from controllers import (
 from controllers.graph import GRAPH_SPEC_FORMS
 from controllers.paper import A_PAPER, AIRSPEED_TRIM_MPS, B_PAPER, INPUTS, R_PAPER, STATES
 from xrae_jsbsim.errors import XraeError
+from xrae_jsbsim.sim.scenario_checks import LARGE_DESIGN_AGENTS, design_size_problem
 
 __all__ = ["MODELS", "DesignError", "design_report", "register", "run"]
 
@@ -75,6 +76,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         help="agent model: the paper's (3) or a plant linearized about trim (default: paper)",
     )
     parser.add_argument("--json", action="store_true", help="print one JSON object")
+    parser.add_argument("--allow-large-runs", action="store_true",
+                        help=f"design for more than {LARGE_DESIGN_AGENTS} agents (slow: the "
+                        "certificate's cost grows as N^3)")
     parser.set_defaults(func=run)
 
 
@@ -215,6 +219,9 @@ def _text(report: dict[str, object]) -> str:
 
 def run(args: argparse.Namespace) -> int:
     """Run the subcommand; returns the exit code (0)."""
+    problem = design_size_problem(args.graph, args.allow_large_runs)
+    if problem is not None:
+        raise DesignError(problem)
     outputs = None
     if args.integral:
         outputs = tuple(o.strip() for o in str(args.outputs).split(",") if o.strip())

@@ -15,6 +15,7 @@ import argparse
 import sys
 from pathlib import Path
 
+from xrae_jsbsim.commands._common import finite_float
 from xrae_jsbsim.sim.plots import write_figures
 from xrae_jsbsim.sim.results import ResultWriter, add_runs, manifest
 from xrae_jsbsim.sim.runner import RunResult, run_scenario
@@ -26,8 +27,9 @@ from xrae_jsbsim.sim.scenario import (
     expand_variants,
     load_scenario,
 )
+from xrae_jsbsim.sim.scenario_checks import MAX_REALTIME_FACTOR, MIN_REALTIME_FACTOR
 
-__all__ = ["register", "run", "transport_overrides"]
+__all__ = ["realtime_factor", "register", "run", "transport_overrides"]
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -51,9 +53,13 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                         "127.0.0.1), direct (laws called without MAVLink)")
     parser.add_argument("--gcs-port", type=int, default=None, metavar="N",
                         help="udp: ground-station port on 127.0.0.1 (default 14550)")
-    parser.add_argument("--realtime", nargs="?", type=float, const=1.0, default=None,
+    parser.add_argument("--realtime", nargs="?", type=realtime_factor, const=1.0, default=None,
                         metavar="FACTOR",
-                        help="pace the run at FACTOR x real time (default 1 when given)")
+                        help=f"pace the run at FACTOR x real time, {MIN_REALTIME_FACTOR:g} to "
+                        f"{MAX_REALTIME_FACTOR:g} (default 1 when given)")
+    parser.add_argument("--allow-large-runs", action="store_true",
+                        help="run past the size limits of docs/scenarios.md (sets "
+                        "allow_large_runs = true)")
     parser.set_defaults(func=run)
 
 
@@ -66,7 +72,18 @@ def transport_overrides(args: argparse.Namespace) -> list[str]:
         out.append(f"transport.gcs_port={int(args.gcs_port)}")
     if args.realtime is not None:
         out.append(f"transport.realtime_factor={float(args.realtime)!r}")
+    if getattr(args, "allow_large_runs", False):
+        out.append("allow_large_runs=true")
     return out
+
+
+def realtime_factor(text: str) -> float:
+    """argparse type of ``--realtime``: a factor within the scenario's bounds."""
+    value = finite_float(text)
+    if not MIN_REALTIME_FACTOR <= value <= MAX_REALTIME_FACTOR:
+        raise argparse.ArgumentTypeError(f"{value:g} is outside {MIN_REALTIME_FACTOR:g}.."
+                                         f"{MAX_REALTIME_FACTOR:g} x real time")
+    return value
 
 
 def _line(r: RunResult) -> str:
@@ -92,8 +109,8 @@ def run(args: argparse.Namespace) -> int:
     plants = [args.plant] if args.plant else list(scenario.plants)
     out = args.out if args.out is not None else Path("results") / scenario.name
     progress = not args.quiet and sys.stderr.isatty()
-    results = [run_scenario(v, p, progress=progress) for v in variants for p in plants]
-    with ResultWriter(out) as writer:
+    with ResultWriter(out) as writer:  # refuses an --out that is not a run's before running
+        results = [run_scenario(v, p, progress=progress) for v in variants for p in plants]
         runs = add_runs(writer, results)
         figures = write_figures(results, writer.path)
         seeds = {"seed": scenario.seed, "comms.seed": scenario.comms.seed,

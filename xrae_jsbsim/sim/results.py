@@ -1,11 +1,12 @@
-"""Write a run's results: timeseries.csv, summary.json, manifest.json, atomically.
+"""Write a run's results: timeseries.csv, summary.json, manifest.json, as one whole folder.
 
-Every file is first written into a hidden temporary folder inside the output
-folder, then moved into place with :func:`os.replace` (atomic on one file
-system), ``manifest.json`` last but one and ``summary.json`` last. A run that
-fails before :meth:`ResultWriter.commit` leaves no new file behind (the
-temporary folder is removed), so a ``summary.json`` in a folder always goes
-with a complete set of the files it lists.
+Every file is first written into a hidden sibling of the output folder;
+:meth:`ResultWriter.commit` writes ``manifest.json`` (the list of every file
+and the SHA-256 of each other one) and replaces the previous folder in one
+rename (:mod:`xrae_jsbsim.sim.result_folder`). A reader sees the old run or
+the new one, never a mix; a run that fails or is killed before the rename
+leaves the old folder as it was; the folder holds exactly the files its
+manifest lists.
 
 timeseries.csv has one row per sample and one column per agent and quantity,
 with the unit in the header: ``time_s, a1.height_m, a1.airspeed_mps,
@@ -23,7 +24,6 @@ import os
 import platform
 import shutil
 import sys
-import tempfile
 from collections.abc import Callable, Sequence
 from datetime import UTC, datetime
 from pathlib import Path
@@ -32,7 +32,8 @@ from typing import Any
 
 import numpy as np
 
-from xrae_jsbsim.errors import XraeError
+from xrae_jsbsim.sim import result_folder as folder
+from xrae_jsbsim.sim.result_folder import MANIFEST, ResultsError
 
 __all__ = [
     "PACKAGES",
@@ -68,10 +69,6 @@ PACKAGES: tuple[str, ...] = (
     "xrae-jsbsim", "numpy", "scipy", "control", "networkx", "numba", "pymavlink",
     "jsbsim", "matplotlib",
 )
-
-
-class ResultsError(XraeError):
-    """The output folder cannot be written."""
 
 
 def timeseries_columns(agent_ids: Sequence[int]) -> list[str]:
@@ -151,10 +148,19 @@ def manifest(
 
 
 class ResultWriter:
-    """Collect output files in a temporary folder; move them into ``out_dir`` on commit.
+    """Collect a run's files in a hidden folder; make it ``out_dir`` on commit, whole.
 
-    Use as a context manager: leaving the block with an exception discards
-    everything; :meth:`commit` moves the files (summary last).
+    Use as a context manager: leaving the block without :meth:`commit`
+    (an exception) discards everything and leaves ``out_dir`` as it was.
+    ``manifest.json`` is written by :meth:`commit`, from what :meth:`json`
+    was given for it plus ``files`` (every file of the folder) and
+    ``sha256`` (of each other file).
+
+    Raises
+    ------
+    ResultsError
+        ``out_dir`` cannot be written, or holds files that are not a run's
+        (it is never deleted then).
 
     Examples
     --------
@@ -164,24 +170,21 @@ class ResultWriter:
     ...     w.json("summary.json", {"ok": True})
     ...     _ = w.commit()
     >>> sorted(p.name for p in out.iterdir())
-    ['summary.json']
+    ['manifest.json', 'summary.json']
     """
 
-    #: Files moved last, in this order (everything else first).
-    LAST: tuple[str, ...] = ("manifest.json", "summary.json")
-
     def __init__(self, out_dir: Path) -> None:
-        self.out_dir = Path(out_dir)
-        try:
-            self.out_dir.mkdir(parents=True, exist_ok=True)
-            self._tmp = Path(tempfile.mkdtemp(prefix=".partial-", dir=self.out_dir))
-        except OSError as exc:
-            raise ResultsError(f"{self.out_dir}: cannot write results ({exc.strerror})") from None
+        self.out_dir = Path(os.path.realpath(out_dir))
+        self._tmp = folder.prepare_target(self.out_dir)
         self._names: list[str] = []
+        self._manifest: dict[str, Any] = {}
         self._done = False
 
     def path(self, name: str) -> Path:
-        """Where to write ``name`` now (inside the temporary folder); registers it."""
+        """Where to write ``name`` now (inside the hidden folder); registers it."""
+        if not name or "/" in name or name.startswith(".") or name == MANIFEST:
+            raise ResultsError(f"{self.out_dir}: {name!r} cannot be a file of a run")
+        folder.fault_point()
         if name not in self._names:
             self._names.append(name)
         return self._tmp / name
@@ -191,6 +194,10 @@ class ResultWriter:
         fn(self.path(name))
 
     def json(self, name: str, data: Any) -> None:
+        """Write ``data`` as JSON; for ``manifest.json`` keep it until :meth:`commit`."""
+        if name == MANIFEST:
+            self._manifest = dict(data)
+            return
         write_json(self.path(name), data)
 
     def csv(self, name: str, header: Sequence[str], table: np.ndarray) -> None:
@@ -198,32 +205,28 @@ class ResultWriter:
         path = self.path(name)
         with path.open("w", newline="") as f:
             f.write(",".join(header) + "\n")
+            f.flush()
+            folder.fault_point()
             np.savetxt(f, table, fmt="%.9g", delimiter=",")
 
     @property
     def names(self) -> list[str]:
+        """Files written so far (manifest.json, written at commit, not among them)."""
         return list(self._names)
 
     def commit(self) -> list[Path]:
-        """Move every file into ``out_dir`` (summary.json last); return their final paths."""
-        order = [n for n in self._names if n not in self.LAST]
-        order += [n for n in self.LAST if n in self._names]
-        final = []
-        try:
-            for name in order:
-                dst = self.out_dir / name
-                os.replace(self._tmp / name, dst)
-                final.append(dst)
-        except OSError as exc:
-            raise ResultsError(f"{self.out_dir}: cannot move results into place "
-                               f"({exc.strerror})") from None
-        finally:
-            self._discard()
+        """Write the manifest and put the whole folder in place; return the final paths."""
+        files = sorted({*self._names, MANIFEST})
+        digests = {n: sha256_file(self._tmp / n) for n in sorted(self._names)}
+        write_json(self._tmp / MANIFEST, {**self._manifest, "files": files, "sha256": digests})
+        folder.fault_point()
+        folder.commit_folder(self._tmp, self.out_dir)
         self._done = True
-        return final
+        return [self.out_dir / n for n in files]
 
     def _discard(self) -> None:
-        shutil.rmtree(self._tmp, ignore_errors=True)
+        if not self._done:
+            shutil.rmtree(self._tmp, ignore_errors=True)
 
     def __enter__(self) -> ResultWriter:
         return self
