@@ -121,7 +121,7 @@ def test_ten_thousand_hostile_frames_during_a_run():
         assert c[i]["parse_unknown_msgid"] > 500
         assert c[i]["parse_truncated"] > 500
         assert c[i]["parse_bad_flags"] > 500
-        assert c[i]["commands_bad_value"] > 50  # NaN, inf, out-of-range channels
+        assert c[i]["commands_wrong_link"] > 500  # actuator frames on the ground link
         assert c[i]["handler_errors"] == 0
     assert loop.records().states.shape == (400, 4, 12)
     assert np.isfinite(loop.records().states).all()

@@ -67,11 +67,14 @@ def test_forged_unsigned_command_has_no_effect(signed_reference):
     c = loop.counters()["vehicles"]["1"]
     assert c["signing_unsigned_rejected"] == 100  # one per forged frame
     assert c["commands_accepted"] == 400  # only its agent's 400 commands
-    # Without signing the same forgery takes over the aircraft: the test can see an effect.
+    # Without signing the same forgery still changes nothing: actuator commands are
+    # taken only on the onboard link, never from the ground link.
     open_loop = make_loop(None)
     rec_open = run(open_loop, forge=forged_actuators)
-    assert open_loop.counters()["vehicles"]["1"]["commands_out_of_order"] > 0
-    assert np.abs(rec_open.states - signed_reference.states).max() > 1.0  # [m, m/s]
+    np.testing.assert_array_equal(rec_open.states, signed_reference.states)
+    c_open = open_loop.counters()["vehicles"]["1"]
+    assert c_open["commands_wrong_link"] == 100
+    assert c_open["commands_accepted"] == 400
 
 
 def test_wrong_key_is_rejected(signed_reference):

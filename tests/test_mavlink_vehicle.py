@@ -119,7 +119,9 @@ def test_out_of_order_command_is_ignored(vehicle, companion):
          100.0, 30.0),
         (M.MAV_CMD_DO_CHANGE_SPEED, (M.SPEED_TYPE_GROUNDSPEED, 28.0), M.MAV_RESULT_UNSUPPORTED,
          100.0, 30.0),
-        (M.MAV_CMD_COMPONENT_ARM_DISARM, (0.0,), M.MAV_RESULT_UNSUPPORTED, 100.0, 30.0),
+        (M.MAV_CMD_COMPONENT_ARM_DISARM, (0.0,), M.MAV_RESULT_DENIED, 100.0, 30.0),
+        (M.MAV_CMD_COMPONENT_ARM_DISARM, (1.0,), M.MAV_RESULT_ACCEPTED, 100.0, 30.0),
+        (M.MAV_CMD_NAV_RETURN_TO_LAUNCH, (), M.MAV_RESULT_UNSUPPORTED, 100.0, 30.0),
     ],
 )
 def test_command_long_is_acked(vehicle, gcs, cmd, params, result, height, airspeed):
@@ -132,8 +134,10 @@ def test_command_long_is_acked(vehicle, gcs, cmd, params, result, height, airspe
     assert (vehicle.height_ref_m, vehicle.airspeed_ref_mps) == (height, airspeed)
     forwarded = [(k, m) for (k, _), m in zip(replies, msgs, strict=True)
                  if m.get_type() == "COMMAND_LONG"]
-    # An accepted command is forwarded to the agent on the onboard link, nothing else is.
-    assert len(forwarded) == (1 if result == M.MAV_RESULT_ACCEPTED else 0)
+    # An accepted reference change is forwarded to the agent on the onboard link,
+    # nothing else is.
+    changes = (M.MAV_CMD_DO_CHANGE_ALTITUDE, M.MAV_CMD_DO_CHANGE_SPEED)
+    assert len(forwarded) == (1 if result == M.MAV_RESULT_ACCEPTED and cmd in changes else 0)
     if forwarded:
         assert forwarded[0][0] == "onboard"
         assert forwarded[0][1].target_component == AGENT_COMPID
@@ -149,9 +153,9 @@ def test_command_for_another_vehicle_is_ignored(vehicle, gcs):
 def test_param_request_list_is_answered(vehicle, gcs):
     req = gcs.encode(M.MAVLink_param_request_list_message(0, 0), 0.0)  # broadcast
     msgs = decode(vehicle.receive(0.0, req, "gcs"))
-    assert [m.get_type() for m in msgs] == ["PARAM_VALUE"] * 5
-    assert [m.param_index for m in msgs] == [0, 1, 2, 3, 4]
-    assert all(m.param_count == 5 for m in msgs)
+    assert [m.get_type() for m in msgs] == ["PARAM_VALUE"] * 8
+    assert [m.param_index for m in msgs] == list(range(8))
+    assert all(m.param_count == 8 for m in msgs)
     values = {m.param_id: m.param_value for m in msgs}
     assert values["XRAE_CTRL_HZ"] == 50.0
     assert values["XRAE_FS_TOUT"] == pytest.approx(0.5)
@@ -174,15 +178,20 @@ def test_telemetry_fields_and_units(vehicle):
     assert h.airspeed == pytest.approx(30.1, rel=1e-6)
     assert h.alt == pytest.approx(150.0)
     assert h.heading == 28  # 0.5 rad = 28.6 deg, truncated [deg]
-    frames = vehicle.gcs_telemetry(2.5, x, hud)
+    frames = vehicle.gcs_telemetry(2.5)
     msgs = decode([("gcs", f) for f in frames])
     kinds = [m.get_type() for m in msgs]
-    assert kinds == ["HEARTBEAT", "SYS_STATUS", "ATTITUDE", "GLOBAL_POSITION_INT", "VFR_HUD"]
-    hb, gpi = msgs[0], msgs[3]
+    assert kinds == ["HEARTBEAT", "SYS_STATUS", "EXTENDED_SYS_STATE", "SYSTEM_TIME", "ATTITUDE",
+                     "GLOBAL_POSITION_INT", "VFR_HUD"]
+    # The GCS link has its own sequence: 0, 1, 2, ... whatever went to the agent.
+    assert [m.get_seq() for m in msgs] == list(range(7))
+    assert msgs[6].airspeed == pytest.approx(30.1, rel=1e-6)
+    assert msgs[6].heading == 28
+    hb, gpi = msgs[0], msgs[5]
     assert (hb.type, hb.autopilot, hb.system_status) == (
         M.MAV_TYPE_FIXED_WING, M.MAV_AUTOPILOT_GENERIC, M.MAV_STATE_ACTIVE)
     assert hb.base_mode & M.MAV_MODE_FLAG_SAFETY_ARMED
     assert gpi.alt == 150_000  # [mm]
     assert gpi.lat == pytest.approx(47.397742e7 + 100.0 / 6378137.0 * 180 / math.pi * 1e7, abs=1)
     # Next tick: nothing (HEARTBEAT at 1 Hz, the rest at 10 Hz = every 5th tick at 50 Hz).
-    assert vehicle.gcs_telemetry(2.52, x, hud) == []
+    assert vehicle.gcs_telemetry(2.52) == []

@@ -130,7 +130,7 @@ class AgentController:
         self.law = law
         self.sysid = int(law.agent_id)
         self.channels = channels
-        self.endpoint = Endpoint(self.sysid, AGENT_COMPID, signing_key)
+        self.endpoint = Endpoint(self.sysid, AGENT_COMPID, signing_key)  # primary: onboard
         self.stats = AgentStats()
         self.last_command: Command | None = None
         self._n = len(law.gains.states)
@@ -288,4 +288,4 @@ class AgentController:
                                         *self.law.shared_vector().tolist())
         ep = self.endpoint
         self.stats.commands_sent += 1
-        return ep.frame_pair(SACT, command, DFA, shared, t_s)
+        return ep.frame_pair(SACT, command, DFA, shared, t_s, "neighbour")

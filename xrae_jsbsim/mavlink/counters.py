@@ -1,8 +1,10 @@
-"""Base of the endpoints' counter bags (signing, parsing, vehicle, agent)."""
+"""Base of the endpoints' counter bags, and the rejected frames of a run by kind."""
 
 from __future__ import annotations
 
-__all__ = ["Counters"]
+from collections.abc import Mapping
+
+__all__ = ["REJECTION_KINDS", "Counters", "rejections"]
 
 
 class Counters:
@@ -11,3 +13,46 @@ class Counters:
     def as_dict(self) -> dict[str, int]:
         """Counters by name (JSON-ready)."""
         return dict(self.__dict__)
+
+
+#: Kind of rejection -> the endpoint counters (vehicle, "parse_", "signing_") it sums.
+REJECTION_KINDS: dict[str, tuple[str, ...]] = {
+    "unsigned": ("signing_unsigned_rejected",),
+    "bad_signature": ("signing_bad_signature",),
+    "replay": ("signing_replayed",),
+    "wrong_link": ("commands_wrong_link",),
+    "wrong_source": ("commands_wrong_source", "own_source"),
+    "future_time": ("commands_future",),
+    "out_of_order": ("commands_out_of_order",),
+    "stale": ("commands_stale",),
+    "bad_value": ("commands_bad_value", "commands_wrong_group"),
+    "wrong_target": ("wrong_target",),
+    "malformed": ("parse_bad_prefix", "parse_bad_crc", "parse_bad_length", "parse_bad_flags",
+                  "parse_truncated", "parse_unknown_msgid", "parse_other_errors"),
+    "unsupported": ("unsupported", "setup_signing_refused"),
+    "refused_parameter_write": ("param_set_refused",),
+}
+
+
+def rejections(
+    vehicles: Mapping[str, Mapping[str, int]], ground: Mapping[str, Mapping[str, int]]
+) -> dict[str, int]:
+    """Frames the vehicles (and the UDP ground link) rejected in a run, by kind [counts].
+
+    ``vehicles`` are the vehicles' counters by system id (as
+    ``SimulationLoop.counters()["vehicles"]``), ``ground`` the UDP links'
+    counters; a datagram from an address other than the ground station's is
+    ``wrong_source_address``. ``total`` is the sum of all kinds.
+
+    Examples
+    --------
+    >>> r = rejections({"1": {"signing_replayed": 2, "commands_future": 1}},
+    ...                {"udp": {"refused_source": 3}})
+    >>> r["replay"], r["future_time"], r["wrong_source_address"], r["total"]
+    (2, 1, 3, 6)
+    """
+    out = {kind: sum(int(c.get(name, 0)) for c in vehicles.values() for name in names)
+           for kind, names in REJECTION_KINDS.items()}
+    out["wrong_source_address"] = sum(int(g.get("refused_source", 0)) for g in ground.values())
+    out["total"] = sum(out.values())
+    return out

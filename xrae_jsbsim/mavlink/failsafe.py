@@ -2,7 +2,10 @@
 
 A command carries the timestamp of the state it was computed from. The
 vehicle accepts it when that stamp is at most ``staleness_s`` older than the
-vehicle's clock and not older than the command it already holds. With no
+vehicle's clock, not newer than the vehicle's clock plus ``future_tolerance_s``
+(a stamp from the future is never adopted: it would make every genuine
+command after it "out of order") and not older than the command it already
+holds. With no
 accepted command for longer than ``timeout_s`` the vehicle holds its trim
 controls until commands return. Times are simulation time [s].
 """
@@ -26,16 +29,22 @@ class FailsafeSettings:
         Oldest state stamp a command may carry, relative to the vehicle's clock [s].
     timeout_s
         Time without an accepted command after which the vehicle holds trim [s].
+    future_tolerance_s
+        Newest state stamp a command may carry beyond the vehicle's clock [s]
+        (a command is computed from a state the vehicle sent, so its stamp is
+        never later; the tolerance only absorbs rounding to whole microseconds).
     """
 
     staleness_s: float = 0.2
     timeout_s: float = 0.5
+    future_tolerance_s: float = 0.001
 
     def __post_init__(self) -> None:
-        if not (self.staleness_s > 0.0 and self.timeout_s > 0.0):
+        if not (self.staleness_s > 0.0 and self.timeout_s > 0.0
+                and self.future_tolerance_s >= 0.0):
             raise ValueError(
-                f"staleness_s and timeout_s must be positive, got {self.staleness_s}, "
-                f"{self.timeout_s}"
+                f"staleness_s and timeout_s must be positive and future_tolerance_s >= 0, "
+                f"got {self.staleness_s}, {self.timeout_s}, {self.future_tolerance_s}"
             )
 
 
@@ -44,6 +53,7 @@ class Verdict(Enum):
 
     ACCEPTED = "accepted"
     STALE = "stale"
+    FUTURE = "future"
     OUT_OF_ORDER = "out_of_order"
 
 
@@ -57,6 +67,8 @@ class CommandWatchdog:
     'accepted'
     >>> dog.offer(stamp_s=0.8, now_s=1.04).value
     'stale'
+    >>> dog.offer(stamp_s=1e9, now_s=1.04).value
+    'future'
     >>> dog.update(now_s=1.4), dog.update(now_s=1.6)
     (None, True)
     """
@@ -70,6 +82,8 @@ class CommandWatchdog:
 
     def offer(self, stamp_s: float, now_s: float) -> Verdict:
         """Judge a command computed from the state at ``stamp_s``, received at ``now_s``."""
+        if stamp_s - now_s > self.settings.future_tolerance_s:
+            return Verdict.FUTURE
         if not now_s - stamp_s <= self.settings.staleness_s:  # also rejects NaN stamps
             return Verdict.STALE
         if stamp_s < self.last_stamp_s:

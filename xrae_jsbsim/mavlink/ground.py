@@ -11,7 +11,11 @@ filter on their target system and component, as on a shared radio channel.
   (COMMAND_LONG) and tests read what it received.
 - :class:`UdpGroundLink`: one UDP socket on 127.0.0.1 that sends all vehicles'
   telemetry to ``127.0.0.1:<gcs_port>`` (where MAVProxy or QGroundControl
-  listens) and hands back whatever comes back to that socket.
+  listens) and hands back what the ground station sends to that socket.
+  Datagrams from any other address are dropped and counted
+  (``refused_source``) unless the link is built with ``accept_any_source``.
+  A source address is no proof of identity (any local process may bind the
+  ground-station port while the ground station is not running): signing is.
 """
 
 from __future__ import annotations
@@ -22,6 +26,7 @@ from dataclasses import dataclass, field
 from typing import Protocol
 
 from xrae_jsbsim.errors import XraeError
+from xrae_jsbsim.mavlink.counters import Counters
 from xrae_jsbsim.mavlink.protocol import (
     GCS_COMPID,
     GCS_SYSID,
@@ -30,7 +35,7 @@ from xrae_jsbsim.mavlink.protocol import (
     mavlink2,
 )
 
-__all__ = ["GroundSide", "GroundStation", "TransportError", "UdpGroundLink"]
+__all__ = ["GroundSide", "GroundStation", "TransportError", "UdpGroundLink", "UdpStats"]
 
 _M = mavlink2
 _MAX_DATAGRAM = 65535
@@ -118,6 +123,16 @@ class GroundStation:
         return None
 
 
+@dataclass
+class UdpStats(Counters):
+    """Datagrams of a :class:`UdpGroundLink` [counts]."""
+
+    sent: int = 0
+    received: int = 0
+    send_errors: int = 0
+    refused_source: int = 0
+
+
 class UdpGroundLink:
     """Vehicles' GCS link over UDP on loopback (see module docstring).
 
@@ -127,12 +142,18 @@ class UdpGroundLink:
         Port on 127.0.0.1 the ground station listens on (MAVProxy ``--master=udpin:...``).
     bind_port
         Local port of the vehicles' socket; 0 picks a free one.
+    accept_any_source
+        Take datagrams from any address, not only from ``127.0.0.1:<gcs_port>``
+        (e.g. a ground station that sends from another port than it listens on).
     """
 
-    def __init__(self, gcs_port: int = 14550, bind_port: int = 0) -> None:
+    def __init__(
+        self, gcs_port: int = 14550, bind_port: int = 0, accept_any_source: bool = False
+    ) -> None:
         if not 0 < gcs_port < 65536:
             raise TransportError(f"--gcs-port must be 1..65535, got {gcs_port}")
         self.gcs_address = ("127.0.0.1", int(gcs_port))
+        self.accept_any_source = bool(accept_any_source)
         self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         try:
             self.sock.bind(("127.0.0.1", int(bind_port)))
@@ -142,9 +163,17 @@ class UdpGroundLink:
                 f"cannot bind UDP 127.0.0.1:{bind_port}: {exc.strerror}; choose another port"
             ) from None
         self.sock.setblocking(False)
-        self.sent = 0
-        self.received = 0
-        self.send_errors = 0
+        self.stats = UdpStats()
+
+    @property
+    def sent(self) -> int:
+        """Datagrams sent to the ground station."""
+        return self.stats.sent
+
+    @property
+    def received(self) -> int:
+        """Datagrams taken from the ground station."""
+        return self.stats.received
 
     @property
     def local_port(self) -> int:
@@ -154,23 +183,26 @@ class UdpGroundLink:
     def deliver(self, t_s: float, frame: bytes) -> None:
         try:
             self.sock.sendto(frame, self.gcs_address)
-            self.sent += 1
+            self.stats.sent += 1
         except OSError:
             # Nobody listening yet (ECONNREFUSED on loopback) or buffer full: drop, count.
-            self.send_errors += 1
+            self.stats.send_errors += 1
 
     def poll(self, t_s: float) -> list[bytes]:
         out: list[bytes] = []
         for _ in range(_MAX_DATAGRAMS_PER_POLL):
             try:
-                data, _addr = self.sock.recvfrom(_MAX_DATAGRAM)
+                data, addr = self.sock.recvfrom(_MAX_DATAGRAM)
             except BlockingIOError:
                 break
             except OSError as exc:
                 if exc.errno in (errno.ECONNREFUSED, errno.ECONNRESET):
                     continue
                 break
-            self.received += 1
+            if addr != self.gcs_address and not self.accept_any_source:
+                self.stats.refused_source += 1
+                continue
+            self.stats.received += 1
             out.append(data)
         return out
 

@@ -176,13 +176,22 @@ class Endpoint:
     Frames arrive as datagrams (whole packets, the unit the network and UDP
     carry). Bytes left over at the end of a datagram (a truncated frame) are
     discarded and counted, so a broken frame never swallows the next packet.
+
+    Sequence numbers are kept per link (channel), as autopilots keep one per
+    channel: a receiver on one link sees 0, 1, 2, ... without gaps left by the
+    frames sent on other links. ``mav.seq`` is the sequence of ``primary_link``
+    (the hot path's); the others live in :attr:`link_seq` and are swapped in
+    for the frames of their link.
     """
 
     sysid: int
     compid: int
     signing_key: bytes | None = None
+    primary_link: str = "onboard"
     parse_stats: ParseStats = field(default_factory=ParseStats)
     mav: SigningMAVLink = field(init=False)
+    #: Next sequence number of every link but the primary one.
+    link_seq: dict[str, int] = field(default_factory=dict, init=False)
 
     def __post_init__(self) -> None:
         self.mav = SigningMAVLink(None, self.sysid, self.compid)
@@ -195,9 +204,17 @@ class Endpoint:
         """Signature counters (all zero without a key)."""
         return self.mav.stats
 
-    def frame(self, encoder: FrameEncoder, payload: bytes, t_s: float) -> bytes:
-        """Frame of a payload packed in wire order (hot messages), at ``t_s`` [s]."""
+    def frame(
+        self, encoder: FrameEncoder, payload: bytes, t_s: float, link: str | None = None
+    ) -> bytes:
+        """Frame of a payload packed in wire order (hot messages), at ``t_s`` [s], on ``link``."""
         mav = self.mav
+        if link is not None and link != self.primary_link:
+            own = mav.seq
+            mav.seq = self.link_seq.get(link, 0)
+            buf = self.frame(encoder, payload, t_s)
+            self.link_seq[link], mav.seq = mav.seq, own
+            return buf
         if mav.signing.sign_outgoing:
             mav.advance_signing_clock(t_s)
             return encoder.frame(mav, payload)
@@ -205,9 +222,12 @@ class Endpoint:
 
     def frame_pair(
         self, first: FrameEncoder, first_payload: bytes, second: FrameEncoder,
-        second_payload: bytes, t_s: float,
+        second_payload: bytes, t_s: float, second_link: str | None = None,
     ) -> tuple[bytes, bytes]:
-        """Two frames, as two calls of :meth:`frame` (one signing check for both)."""
+        """Two frames, as two calls of :meth:`frame`; the first on the primary link."""
+        if second_link is not None and second_link != self.primary_link:
+            return (self.frame(first, first_payload, t_s),
+                    self.frame(second, second_payload, t_s, second_link))
         mav = self.mav
         if mav.signing.sign_outgoing:
             mav.advance_signing_clock(t_s)
@@ -223,11 +243,17 @@ class Endpoint:
         """
         return HOT_DECODER.decode(self.mav, data, self.parse_stats)
 
-    def encode(self, msg: mavlink2.MAVLink_message, t_s: float) -> bytes:
-        """Pack ``msg`` as the next frame of this endpoint at simulation time ``t_s`` [s]."""
+    def encode(self, msg: mavlink2.MAVLink_message, t_s: float, link: str | None = None) -> bytes:
+        """Pack ``msg`` as the next frame of this endpoint on ``link`` (default: primary)."""
         mav = self.mav
         if mav.signing.sign_outgoing:
             mav.advance_signing_clock(t_s)
+        if link is not None and link != self.primary_link:
+            own = mav.seq
+            mav.seq = self.link_seq.get(link, 0)
+            buf = msg.pack(mav)
+            self.link_seq[link], mav.seq = (mav.seq + 1) & 0xFF, own
+            return buf
         buf = msg.pack(mav)
         mav.seq = (mav.seq + 1) & 0xFF
         return buf

@@ -3,13 +3,15 @@
 Vehicle i is system i, component 1 (MAV_COMP_ID_AUTOPILOT1). It
 
 - sends its controller ODOMETRY and VFR_HUD at every control tick,
-- sends ground stations HEARTBEAT and SYS_STATUS at 1 Hz and ATTITUDE,
-  GLOBAL_POSITION_INT and VFR_HUD at ``gcs_telemetry_hz``,
-- accepts SET_ACTUATOR_CONTROL_TARGET (group 0) from any link and applies it
-  from its next physics step, when fresh (see :mod:`.failsafe`),
-- accepts COMMAND_LONG MAV_CMD_DO_CHANGE_ALTITUDE / MAV_CMD_DO_CHANGE_SPEED,
-  answers COMMAND_ACK, and forwards the new reference to its agent,
-- answers PARAM_REQUEST_LIST / PARAM_REQUEST_READ with its read-only parameters,
+- sends ground stations HEARTBEAT, SYS_STATUS, EXTENDED_SYS_STATE and
+  SYSTEM_TIME at 1 Hz and ATTITUDE, GLOBAL_POSITION_INT and VFR_HUD at
+  ``gcs_telemetry_hz`` (rates a ground station can change with
+  MAV_CMD_SET_MESSAGE_INTERVAL), one sequence number per link,
+- accepts SET_ACTUATOR_CONTROL_TARGET (group 0) only on the onboard link,
+  only from its agent, and applies it from its next physics step, when fresh
+  and not from the future (see :mod:`.failsafe`),
+- answers ground stations as :mod:`.services` describes (commands, parameters,
+  missions, PING, TIMESYNC), and forwards accepted reference changes to its agent,
 - holds trim controls and says so in a STATUSTEXT when commands stop.
 
 It never raises on input and never commands a surface past its limits;
@@ -19,17 +21,21 @@ the contract.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import struct
+import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from xrae_jsbsim import states as st
+from xrae_jsbsim.mavlink import messages as mm
 from xrae_jsbsim.mavlink.codec import wire_index
 from xrae_jsbsim.mavlink.counters import Counters
 from xrae_jsbsim.mavlink.failsafe import CommandWatchdog, FailsafeSettings, Verdict
+from xrae_jsbsim.mavlink.params import Parameter, ParameterTable
 from xrae_jsbsim.mavlink.protocol import (
     AGENT_COMPID,
     HOT_DECODER,
@@ -43,16 +49,11 @@ from xrae_jsbsim.mavlink.protocol import (
     mavlink2,
     usec_to_seconds,
 )
+from xrae_jsbsim.mavlink.services import GroundServices
 
 __all__ = ["Reply", "Vehicle", "VehicleSettings", "VehicleStats"]
 
 _M = mavlink2
-_EARTH_RADIUS_M = 6_378_137.0
-_DEG_E7 = 1e7  # latitude/longitude unit of GLOBAL_POSITION_INT [1e-7 deg]
-_MM_PER_M = 1000.0
-_CM_PER_M = 100.0
-_CDEG_PER_RAD = 18000.0 / math.pi
-_MS_PER_S = 1000.0
 _CHANNEL_TOLERANCE = 1e-6  # float32 slack on the normalized channel ranges
 _NAN21 = [math.nan] + [0.0] * 20  # "covariance unknown" (first element NaN, MAVLink spec)
 # ODOMETRY payload = head (time_usec, x, y, z, q[4], vx, vy, vz, rates[3]) + constant tail.
@@ -69,6 +70,19 @@ _SACT_CONTROLS = wire_index(_SACT_CLS, "controls")
 _SACT_GROUP = wire_index(_SACT_CLS, "group_mlx")
 _SACT_TARGET_SYS = wire_index(_SACT_CLS, "target_system")
 _SACT_TARGET_COMP = wire_index(_SACT_CLS, "target_component")
+_US_PER_S = 1_000_000
+_VERSION = (0, 1, 0)  # flight_sw_version of AUTOPILOT_VERSION (the package's major.minor.patch)
+# Ground-station streams: message id -> default rate [Hz]; None = gcs_telemetry_hz.
+_STREAMS: dict[int, float | None] = {
+    _M.MAVLINK_MSG_ID_HEARTBEAT: 1.0,
+    _M.MAVLINK_MSG_ID_SYS_STATUS: 1.0,
+    _M.MAVLINK_MSG_ID_EXTENDED_SYS_STATE: 1.0,
+    _M.MAVLINK_MSG_ID_SYSTEM_TIME: 1.0,
+    _M.MAVLINK_MSG_ID_ATTITUDE: None,
+    _M.MAVLINK_MSG_ID_GLOBAL_POSITION_INT: None,
+    _M.MAVLINK_MSG_ID_VFR_HUD: None,
+    _M.MAVLINK_MSG_ID_HOME_POSITION: 0.0,
+}
 
 #: (link kind, frame): a frame to send back on the kind of link a request came from.
 Reply = tuple[str, bytes]
@@ -108,18 +122,32 @@ class VehicleSettings:
 
 @dataclass
 class VehicleStats(Counters):
-    """What a vehicle did with its input [counts]."""
+    """What a vehicle did with its input [counts].
+
+    ``command_long_*`` count COMMAND_LONG and COMMAND_INT alike.
+    """
 
     commands_accepted: int = 0
     commands_stale: int = 0
     commands_out_of_order: int = 0
+    commands_future: int = 0
     commands_bad_value: int = 0
     commands_wrong_group: int = 0
+    commands_wrong_link: int = 0
+    commands_wrong_source: int = 0
     wrong_target: int = 0
+    own_source: int = 0
     command_long_accepted: int = 0
     command_long_denied: int = 0
     command_long_unsupported: int = 0
+    reference_changes: int = 0
     param_requests: int = 0
+    param_changes: int = 0
+    param_set_refused: int = 0
+    param_unknown: int = 0
+    mission_requests: int = 0
+    setup_signing_refused: int = 0
+    unsupported: int = 0
     ignored_messages: int = 0
     handler_errors: int = 0
     failsafe_activations: int = 0
@@ -133,7 +161,7 @@ class Vehicle:
     Parameters
     ----------
     sysid
-        System id, 1..N.
+        System id, 1..255.
     trim_controls
         Controls (4,) held in failsafe, ``CONTROL_NAMES`` order.
     channels
@@ -141,7 +169,7 @@ class Vehicle:
     settings
         Rates, ranges, failsafe.
     height_ref_m, airspeed_ref_mps
-        Initial references [m, m/s] (reported in parameters; changed by COMMAND_LONG).
+        Initial references [m, m/s] (reported in parameters; changed by commands).
     signing_key
         32-byte MAVLink 2 signing key, or None for no signing.
     tracked
@@ -171,12 +199,20 @@ class Vehicle:
         self.airspeed_ref_mps = float(airspeed_ref_mps)
         self.watchdog = CommandWatchdog(settings.failsafe)
         self.stats = VehicleStats()
+        #: Unsupported requests by name ("CMD_<id>", "MSG_<type>", "MISSION_<type>").
+        self.unsupported: dict[str, int] = {}
         self.controls_changed = True
-        self._gcs_every = max(1, round(settings.control_hz / settings.gcs_telemetry_hz))
-        self._hb_every = max(1, round(settings.control_hz))
+        self.geodesy = mm.Geodesy(settings.origin_lat_deg, settings.origin_lon_deg,
+                                  settings.home_height_m)
+        self._unix_start_s = time.time()
         self._tick = 0
-        self._cos_lat0 = math.cos(math.radians(settings.origin_lat_deg))
-        self._params = self._parameters()
+        self._x: list[float] | None = None  # newest state row sent to the agent
+        self._airspeed_mps = math.nan
+        self._every: dict[int, int] = {}  # stream message id -> ticks between sends (0 = off)
+        for mid in _STREAMS:
+            self.set_interval(mid, 0.0)
+        self.params = self._parameters()
+        self.services = GroundServices(self)
 
     # -- telemetry -----------------------------------------------------------
 
@@ -185,12 +221,14 @@ class Vehicle:
     ) -> tuple[bytes, bytes]:
         """ODOMETRY and VFR_HUD frames of ``state`` (12,) at ``t_s`` [s] for the agent."""
         x = state.tolist()
+        self._x = x
+        self._airspeed_mps = airspeed_mps
         q = euler_to_quaternion(x[st.PHI], x[st.THETA], x[st.PSI])
         odometry = _ODOMETRY_HEAD.pack(
             round(t_s * 1e6), x[st.NORTH], x[st.EAST], -x[st.HEIGHT], *q,
             x[st.U], x[st.V], x[st.W], x[st.P], x[st.Q], x[st.R],
         ) + _ODOMETRY_TAIL
-        vn, ve, vd = _body_to_ned(x)
+        vn, ve, vd = mm.body_to_ned(x)
         hud = VFR_HUD.unpacker.pack(
             airspeed_mps, math.hypot(vn, ve), x[st.HEIGHT], -vd,
             int(math.degrees(x[st.PSI]) % 360.0),
@@ -200,62 +238,84 @@ class Vehicle:
         self.stats.frames_sent += 2
         return ep.frame_pair(ODOMETRY, odometry, VFR_HUD, hud, t_s)
 
-    def gcs_telemetry(
-        self, t_s: float, state: np.ndarray, hud_frame: bytes
-    ) -> list[bytes]:
-        """Ground-station frames due at this control tick (call once per tick)."""
+    def gcs_telemetry(self, t_s: float) -> list[bytes]:
+        """Ground-station frames due at this control tick (call once per tick, after
+        :meth:`controller_telemetry`), on the GCS link's own sequence."""
         tick = self._tick
         self._tick += 1
         out: list[bytes] = []
         ep = self.endpoint
-        if tick % self._hb_every == 0:
-            out.append(ep.encode(self._heartbeat(), t_s))
-            out.append(ep.encode(self._sys_status(), t_s))
-        if tick % self._gcs_every == 0:
-            x = state.tolist()
-            boot_ms = int(t_s * _MS_PER_S) & 0xFFFFFFFF
-            out.append(ep.encode(_M.MAVLink_attitude_message(
-                boot_ms, x[st.PHI], x[st.THETA], x[st.PSI], x[st.P], x[st.Q], x[st.R]), t_s))
-            out.append(ep.encode(self._global_position(boot_ms, x), t_s))
-            out.append(hud_frame)
+        for mid, every in self._every.items():
+            if every and tick % every == 0:
+                msg = self.message(mid, t_s)
+                if msg is not None:
+                    out.append(ep.encode(msg, t_s, "gcs"))
         self.stats.frames_sent += len(out)
         return out
 
-    def _heartbeat(self) -> mavlink2.MAVLink_heartbeat_message:
-        status = _M.MAV_STATE_CRITICAL if self.watchdog.active else _M.MAV_STATE_ACTIVE
-        return _M.MAVLink_heartbeat_message(
-            _M.MAV_TYPE_FIXED_WING, _M.MAV_AUTOPILOT_GENERIC,
-            _M.MAV_MODE_FLAG_SAFETY_ARMED | _M.MAV_MODE_FLAG_AUTO_ENABLED, 0, status, 3,
-        )
+    def message(self, msg_id: int, t_s: float) -> mavlink2.MAVLink_message | None:
+        """The message ``msg_id`` now (periodic or on MAV_CMD_REQUEST_MESSAGE); None if
+        the vehicle does not send it (or has no state yet)."""
+        failsafe = self.watchdog.active
+        if msg_id == _M.MAVLINK_MSG_ID_HEARTBEAT:
+            return mm.heartbeat(failsafe)
+        if msg_id == _M.MAVLINK_MSG_ID_SYS_STATUS:
+            ps, vs = self.endpoint.parse_stats, self.stats
+            errors = (ps.bad_prefix + ps.bad_crc + ps.bad_length + ps.bad_signature
+                      + ps.truncated + ps.other_errors)
+            return mm.sys_status(failsafe, errors, (vs.commands_stale, vs.commands_bad_value,
+                                                    vs.wrong_target, self.watchdog.activations))
+        if msg_id == _M.MAVLINK_MSG_ID_EXTENDED_SYS_STATE:
+            return mm.extended_sys_state()
+        if msg_id == _M.MAVLINK_MSG_ID_SYSTEM_TIME:
+            return mm.system_time(t_s, self._unix_start_s)
+        if msg_id == _M.MAVLINK_MSG_ID_HOME_POSITION:
+            return mm.home_position(t_s, self.geodesy)
+        if msg_id == _M.MAVLINK_MSG_ID_AUTOPILOT_VERSION:
+            return mm.autopilot_version(self.sysid, _VERSION)
+        x = self._x
+        if x is None:
+            return None
+        if msg_id == _M.MAVLINK_MSG_ID_ATTITUDE:
+            return mm.attitude(t_s, x)
+        if msg_id == _M.MAVLINK_MSG_ID_GLOBAL_POSITION_INT:
+            return mm.global_position_int(t_s, x, self.geodesy)
+        if msg_id == _M.MAVLINK_MSG_ID_VFR_HUD:
+            return mm.vfr_hud(x, self._airspeed_mps, float(self.applied_controls()[st.THROTTLE]))
+        return None
 
-    def _sys_status(self) -> mavlink2.MAVLink_sys_status_message:
-        ps = self.endpoint.parse_stats
-        errors = (ps.bad_prefix + ps.bad_crc + ps.bad_length + ps.bad_signature
-                  + ps.truncated + ps.other_errors)
-        return _M.MAVLink_sys_status_message(
-            0, 0, 0, 0, 0xFFFF, -1, -1, 0, min(errors, 0xFFFF),
-            min(self.stats.commands_stale, 0xFFFF),
-            min(self.stats.commands_bad_value, 0xFFFF),
-            min(self.stats.wrong_target, 0xFFFF),
-            min(self.watchdog.activations, 0xFFFF),
-        )
+    def set_interval(self, msg_id: int, interval_us: float) -> int:
+        """MAV_CMD_SET_MESSAGE_INTERVAL: ``interval_us`` > 0 [us], 0 default, -1 off.
 
-    def _global_position(self, boot_ms: int, x: list[float]) -> mavlink2.MAVLink_message:
-        s = self.settings
-        lat = s.origin_lat_deg + math.degrees(x[st.NORTH] / _EARTH_RADIUS_M)
-        lon = s.origin_lon_deg + math.degrees(x[st.EAST] / (_EARTH_RADIUS_M * self._cos_lat0))
-        vn, ve, vd = _body_to_ned(x)
-        return _M.MAVLink_global_position_int_message(
-            boot_ms,
-            _clamp_i32(lat * _DEG_E7),
-            _clamp_i32(lon * _DEG_E7),
-            _clamp_i32(x[st.HEIGHT] * _MM_PER_M),
-            _clamp_i32((x[st.HEIGHT] - s.home_height_m) * _MM_PER_M),
-            _clamp_i16(vn * _CM_PER_M),
-            _clamp_i16(ve * _CM_PER_M),
-            _clamp_i16(vd * _CM_PER_M),
-            int(x[st.PSI] * _CDEG_PER_RAD) % 36000,
-        )
+        The interval is rounded to whole control ticks (at least one: a faster
+        rate than ``control_hz`` is sent at ``control_hz``). Returns the MAV_RESULT.
+        """
+        if msg_id not in _STREAMS:
+            return _M.MAV_RESULT_UNSUPPORTED
+        hz = self.settings.control_hz
+        if interval_us == 0.0:
+            rate = _STREAMS[msg_id]
+            rate_hz = self.settings.gcs_telemetry_hz if rate is None else rate
+            every = max(1, round(hz / rate_hz)) if rate_hz > 0.0 else 0
+        elif interval_us == -1.0:
+            every = 0
+        elif interval_us > 0.0 and math.isfinite(interval_us):
+            every = max(1, round(interval_us / _US_PER_S * hz))
+        else:
+            return _M.MAV_RESULT_DENIED
+        self._every[msg_id] = every
+        return _M.MAV_RESULT_ACCEPTED
+
+    def interval_us(self, msg_id: int) -> int | None:
+        """MAV_CMD_GET_MESSAGE_INTERVAL: interval [us], -1 when off; None if never sent."""
+        if msg_id not in _STREAMS:
+            return None
+        every = self._every[msg_id]
+        return round(every * _US_PER_S / self.settings.control_hz) if every else -1
+
+    def custom_mode(self) -> int:
+        """HEARTBEAT custom_mode now (OFFBOARD, or MANUAL in failsafe; see :mod:`.messages`)."""
+        return mm.CUSTOM_MODE_FAILSAFE if self.watchdog.active else mm.CUSTOM_MODE_NORMAL
 
     # -- input ---------------------------------------------------------------
 
@@ -270,36 +330,56 @@ class Vehicle:
         hot = HOT_DECODER.decode(ep.mav, frame, ep.parse_stats)  # ep.parse_hot, inlined
         if hot is not None:
             if hot is not False:
-                msg_id, _, _, v = hot
+                msg_id, src, comp, v = hot
                 if msg_id == _SACT_ID:
-                    self._on_actuators(t_s, v[_SACT_TARGET_SYS], v[_SACT_TARGET_COMP],
-                                       v[_SACT_GROUP], v[_SACT_CONTROLS:_SACT_CONTROLS + 4],
-                                       v[_SACT_TIME])
+                    if link != "onboard":
+                        self.stats.commands_wrong_link += 1
+                    elif src != self.sysid or comp != AGENT_COMPID:
+                        self.stats.commands_wrong_source += 1
+                    else:
+                        self._on_actuators(t_s, v[_SACT_TARGET_SYS], v[_SACT_TARGET_COMP],
+                                           v[_SACT_GROUP], v[_SACT_CONTROLS:_SACT_CONTROLS + 4],
+                                           v[_SACT_TIME])
+                elif src == self.sysid and comp == VEHICLE_COMPID:
+                    self.stats.own_source += 1
                 else:
                     self.stats.ignored_messages += 1
             return replies
-        for msg in self.endpoint.parse(frame):
-            mtype = msg._type
+        for msg in ep.parse(frame):
             try:
-                if mtype == "SET_ACTUATOR_CONTROL_TARGET":
-                    self._on_actuators(t_s, msg.target_system, msg.target_component,
-                                       msg.group_mlx, msg.controls[:4], msg.time_usec)
-                elif mtype == "COMMAND_LONG":
-                    self._on_command(t_s, msg, link, replies)
-                elif mtype in ("PARAM_REQUEST_LIST", "PARAM_REQUEST_READ", "PARAM_SET"):
-                    self._on_param(t_s, msg, link, replies)
-                else:
-                    self.stats.ignored_messages += 1
+                self._dispatch(t_s, msg, link, replies)
             except Exception:  # a handler bug must not take the aircraft down
                 self.stats.handler_errors += 1
         self.stats.frames_sent += len(replies)
         return replies
 
-    def _for_me(self, target_system: int, target_component: int) -> bool:
+    def _dispatch(self, t_s: float, msg: mavlink2.MAVLink_message, link: str,
+                  replies: list[Reply]) -> None:
+        src, comp = msg.get_srcSystem(), msg.get_srcComponent()
+        if src == self.sysid and comp == VEHICLE_COMPID:
+            self.stats.own_source += 1  # an echo or a forgery of this vehicle's own frames
+        elif msg._type == "SET_ACTUATOR_CONTROL_TARGET":
+            if link != "onboard":
+                self.stats.commands_wrong_link += 1
+            elif src != self.sysid or comp != AGENT_COMPID:
+                self.stats.commands_wrong_source += 1
+            else:
+                self._on_actuators(t_s, msg.target_system, msg.target_component,
+                                   msg.group_mlx, msg.controls[:4], msg.time_usec)
+        else:
+            self.services.handle(t_s, msg, link, replies)
+
+    def for_me(self, target_system: int, target_component: int) -> bool:
+        """True for a message to this vehicle or broadcast; counts ``wrong_target`` otherwise."""
         if target_system in (0, self.sysid) and target_component in (0, VEHICLE_COMPID):
             return True
         self.stats.wrong_target += 1
         return False
+
+    def count_unsupported(self, what: str) -> None:
+        """Count a request the vehicle does not support (by name in :attr:`unsupported`)."""
+        self.stats.unsupported += 1
+        self.unsupported[what] = self.unsupported.get(what, 0) + 1
 
     def _on_actuators(
         self, t_s: float, target_system: int, target_component: int, group: int,
@@ -307,7 +387,7 @@ class Vehicle:
     ) -> None:
         if ((target_system != self.sysid and target_system != 0)
                 or (target_component != VEHICLE_COMPID and target_component != 0)):
-            self.stats.wrong_target += 1  # self._for_me, inlined
+            self.stats.wrong_target += 1  # self.for_me, inlined
             return
         if group != 0:
             self.stats.commands_wrong_group += 1
@@ -320,11 +400,13 @@ class Vehicle:
             self.stats.commands_bad_value += 1
             return
         verdict = self.watchdog.offer(usec_to_seconds(time_usec), t_s)
-        if verdict is Verdict.STALE:
-            self.stats.commands_stale += 1
-            return
-        if verdict is Verdict.OUT_OF_ORDER:
-            self.stats.commands_out_of_order += 1
+        if verdict is not Verdict.ACCEPTED:
+            if verdict is Verdict.STALE:
+                self.stats.commands_stale += 1
+            elif verdict is Verdict.FUTURE:
+                self.stats.commands_future += 1
+            else:
+                self.stats.commands_out_of_order += 1
             return
         self.stats.commands_accepted += 1
         e, a, r, thr = self.channels.to_surfaces(roll, pitch, yaw, throttle)
@@ -332,79 +414,63 @@ class Vehicle:
         c[st.ELEVATOR], c[st.AILERON], c[st.RUDDER], c[st.THROTTLE] = e, a, r, thr
         self.controls_changed = True
 
-    def _on_command(
-        self, t_s: float, msg: mavlink2.MAVLink_message, link: str, replies: list[Reply]
-    ) -> None:
-        if not self._for_me(msg.target_system, msg.target_component):
-            return
-        result = self._execute(msg)
-        if result == _M.MAV_RESULT_ACCEPTED:
-            self.stats.command_long_accepted += 1
-            forward = _M.MAVLink_command_long_message(
-                self.sysid, AGENT_COMPID, msg.command, 0, msg.param1, msg.param2,
-                msg.param3, msg.param4, msg.param5, msg.param6, msg.param7,
-            )
-            replies.append(("onboard", self.endpoint.encode(forward, t_s)))
-        elif result == _M.MAV_RESULT_UNSUPPORTED:
-            self.stats.command_long_unsupported += 1
-        else:
-            self.stats.command_long_denied += 1
-        ack = _M.MAVLink_command_ack_message(
-            msg.command, result, 0, 0, msg.get_srcSystem(), msg.get_srcComponent()
-        )
-        replies.append((link, self.endpoint.encode(ack, t_s)))
+    # -- references and parameters ----------------------------------------------
 
-    def _execute(self, msg: mavlink2.MAVLink_message) -> int:
-        """Apply a COMMAND_LONG; return its MAV_RESULT."""
-        if msg.command == _M.MAV_CMD_DO_CHANGE_ALTITUDE:
-            if msg.param2 != _M.MAV_FRAME_GLOBAL:
-                return _M.MAV_RESULT_UNSUPPORTED
-            lo, hi = self.settings.height_range_m
-            if "height" not in self.tracked or not lo <= msg.param1 <= hi:  # NaN fails
-                return _M.MAV_RESULT_DENIED
-            self.height_ref_m = float(msg.param1)
-            return _M.MAV_RESULT_ACCEPTED
-        if msg.command == _M.MAV_CMD_DO_CHANGE_SPEED:
-            if msg.param1 != _M.SPEED_TYPE_AIRSPEED:
-                return _M.MAV_RESULT_UNSUPPORTED
-            if msg.param2 == -1.0:  # "no change" in the MAVLink spec
-                return _M.MAV_RESULT_ACCEPTED
-            lo, hi = self.settings.airspeed_range_mps
-            if "airspeed" not in self.tracked or not lo <= msg.param2 <= hi:
-                return _M.MAV_RESULT_DENIED
-            self.airspeed_ref_mps = float(msg.param2)
-            return _M.MAV_RESULT_ACCEPTED
-        return _M.MAV_RESULT_UNSUPPORTED
+    def change_altitude(self, height_m: float, frame: float) -> int:
+        """MAV_CMD_DO_CHANGE_ALTITUDE: height [m] MSL in MAV_FRAME_GLOBAL; the MAV_RESULT."""
+        if frame != _M.MAV_FRAME_GLOBAL:
+            return _M.MAV_RESULT_UNSUPPORTED
+        lo, hi = self.settings.height_range_m
+        if "height" not in self.tracked or not lo <= height_m <= hi:  # NaN fails
+            return _M.MAV_RESULT_DENIED
+        self.height_ref_m = float(height_m)
+        self.params.update("XRAE_HREF", height_m)
+        self.stats.reference_changes += 1
+        return _M.MAV_RESULT_ACCEPTED
 
-    def _parameters(self) -> list[tuple[str, float]]:
+    def change_speed(self, speed_type: float, airspeed_mps: float) -> int:
+        """MAV_CMD_DO_CHANGE_SPEED: SPEED_TYPE_AIRSPEED, airspeed [m/s] (-1: no change)."""
+        if speed_type != _M.SPEED_TYPE_AIRSPEED:
+            return _M.MAV_RESULT_UNSUPPORTED
+        if airspeed_mps == -1.0:  # "no change" in the MAVLink spec
+            return _M.MAV_RESULT_ACCEPTED
+        lo, hi = self.settings.airspeed_range_mps
+        if "airspeed" not in self.tracked or not lo <= airspeed_mps <= hi:
+            return _M.MAV_RESULT_DENIED
+        self.airspeed_ref_mps = float(airspeed_mps)
+        self.params.update("XRAE_VREF", airspeed_mps)
+        self.stats.reference_changes += 1
+        return _M.MAV_RESULT_ACCEPTED
+
+    def _parameters(self) -> ParameterTable:
         s = self.settings
-        return [
-            ("XRAE_CTRL_HZ", s.control_hz),
-            ("XRAE_FS_TOUT", s.failsafe.timeout_s),
-            ("XRAE_FS_STALE", s.failsafe.staleness_s),
-            ("XRAE_ELEV_MIN", self.channels.elevator_rad[0]),
-            ("XRAE_ELEV_MAX", self.channels.elevator_rad[1]),
-        ]
+        fs = s.failsafe
+        return ParameterTable([
+            Parameter("XRAE_CTRL_HZ", s.control_hz, description="control rate [Hz]"),
+            Parameter("XRAE_FS_TOUT", fs.timeout_s, True, 0.05, 60.0,
+                      "command-loss timeout before holding trim [s]"),
+            Parameter("XRAE_FS_STALE", fs.staleness_s, True, 0.001, 10.0,
+                      "oldest state stamp a command may carry [s]"),
+            Parameter("XRAE_FS_FUTURE", fs.future_tolerance_s,
+                      description="newest state stamp beyond the vehicle clock [s]"),
+            Parameter("XRAE_ELEV_MIN", self.channels.elevator_rad[0],
+                      description="elevator travel, lower limit [rad]"),
+            Parameter("XRAE_ELEV_MAX", self.channels.elevator_rad[1],
+                      description="elevator travel, upper limit [rad]"),
+            Parameter("XRAE_HREF", self.height_ref_m,
+                      description="height reference in force [m] (DO_CHANGE_ALTITUDE)"),
+            Parameter("XRAE_VREF", self.airspeed_ref_mps,
+                      description="airspeed reference in force [m/s] (DO_CHANGE_SPEED)"),
+        ], self._on_param_set)
 
-    def _on_param(
-        self, t_s: float, msg: mavlink2.MAVLink_message, link: str, replies: list[Reply]
-    ) -> None:
-        if not self._for_me(msg.target_system, msg.target_component):
-            return
-        self.stats.param_requests += 1
-        params = self._params
-        if msg._type == "PARAM_REQUEST_LIST":
-            wanted = list(range(len(params)))
-        else:  # READ by index or name; SET is refused by echoing the current value
-            name = msg.param_id  # pymavlink decodes char[16] as str
-            index = getattr(msg, "param_index", -1)  # PARAM_SET has none
-            wanted = [k for k, (pid, _) in enumerate(params) if pid == name or k == index]
-        for k in wanted:
-            pid, value = params[k]
-            pv = _M.MAVLink_param_value_message(
-                pid.encode("ascii"), value, _M.MAV_PARAM_TYPE_REAL32, len(params), k
-            )
-            replies.append((link, self.endpoint.encode(pv, t_s)))
+    def _on_param_set(self, name: str, value: float) -> None:
+        fs = self.watchdog.settings
+        if name == "XRAE_FS_TOUT":
+            fs = dataclasses.replace(fs, timeout_s=value)
+        elif name == "XRAE_FS_STALE":
+            fs = dataclasses.replace(fs, staleness_s=value)
+        self.watchdog.settings = fs
+        self.settings = dataclasses.replace(self.settings, failsafe=fs)
 
     # -- control output --------------------------------------------------------
 
@@ -421,38 +487,16 @@ class Vehicle:
         if change:
             self.stats.failsafe_activations += 1
             text = (f"XRAE{self.sysid}: no valid command for "
-                    f"{self.settings.failsafe.timeout_s:.2f} s, holding trim")
+                    f"{self.watchdog.settings.timeout_s:.2f} s, holding trim")
             severity = _M.MAV_SEVERITY_WARNING
         else:
             text = f"XRAE{self.sysid}: commands resumed"
             severity = _M.MAV_SEVERITY_NOTICE
+        return [self.status_text(t_s, severity, text)]
+
+    def status_text(self, t_s: float, severity: int, text: str) -> bytes:
+        """A STATUSTEXT frame for the ground station (at most 50 ASCII characters)."""
         self.stats.statustext_sent += 1
         self.stats.frames_sent += 1
         msg = _M.MAVLink_statustext_message(severity, text.encode("ascii")[:50], 0, 0)
-        return [self.endpoint.encode(msg, t_s)]
-
-
-def _body_to_ned(x: list[float]) -> tuple[float, float, float]:
-    """NED velocity [m/s] from the body velocity and 3-2-1 Euler angles of a state row."""
-    cphi, sphi = math.cos(x[st.PHI]), math.sin(x[st.PHI])
-    cth, sth = math.cos(x[st.THETA]), math.sin(x[st.THETA])
-    cpsi, spsi = math.cos(x[st.PSI]), math.sin(x[st.PSI])
-    u, v, w = x[st.U], x[st.V], x[st.W]
-    vn = (cth * cpsi * u + (sphi * sth * cpsi - cphi * spsi) * v
-          + (cphi * sth * cpsi + sphi * spsi) * w)
-    ve = (cth * spsi * u + (sphi * sth * spsi + cphi * cpsi) * v
-          + (cphi * sth * spsi - sphi * cpsi) * w)
-    vd = -sth * u + sphi * cth * v + cphi * cth * w
-    return vn, ve, vd
-
-
-def _clamp_i32(value: float) -> int:
-    if not math.isfinite(value):
-        return 0
-    return max(-(2**31), min(2**31 - 1, int(value)))
-
-
-def _clamp_i16(value: float) -> int:
-    if not math.isfinite(value):
-        return 0
-    return max(-32768, min(32767, int(value)))
+        return self.endpoint.encode(msg, t_s, "gcs")

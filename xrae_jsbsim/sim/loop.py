@@ -40,6 +40,7 @@ import time
 from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import partial
+from typing import Any
 
 import numpy as np
 
@@ -47,8 +48,9 @@ from controllers.law import AgentLaw, NeighbourSample, OwnMeasurement
 from xrae_jsbsim import states as st
 from xrae_jsbsim.errors import XraeError
 from xrae_jsbsim.mavlink.agent import AgentController
+from xrae_jsbsim.mavlink.counters import rejections
 from xrae_jsbsim.mavlink.failsafe import FailsafeSettings
-from xrae_jsbsim.mavlink.ground import GroundSide, GroundStation
+from xrae_jsbsim.mavlink.ground import GroundSide, GroundStation, UdpGroundLink
 from xrae_jsbsim.mavlink.network import LinkKind, Network, NodeKind, agent, gcs, vehicle
 from xrae_jsbsim.mavlink.protocol import ChannelMap, mavlink2
 from xrae_jsbsim.mavlink.vehicle import Vehicle, VehicleSettings
@@ -295,12 +297,19 @@ class SimulationLoop:
             failsafe=np.stack([x.failsafe for x in s]),
         )
 
-    def counters(self) -> dict[str, dict[str, dict[str, int]]]:
-        """Counters of every vehicle, agent and link (JSON-ready)."""
+    def counters(self) -> dict[str, Any]:
+        """Counters of every vehicle, agent, link and UDP ground link, and the frames
+        the vehicles rejected by kind (``"rejected"``, :func:`~xrae_jsbsim.mavlink.counters.
+        rejections`) (JSON-ready)."""
+        vehicles = {str(v.sysid): _endpoint_counters(v) for v in self.vehicles}
+        ground = {f"udp{k}": side.stats.as_dict() for k, side in enumerate(
+            s for s in self._ground if isinstance(s, UdpGroundLink))}
         return {
-            "vehicles": {str(v.sysid): _endpoint_counters(v) for v in self.vehicles},
+            "vehicles": vehicles,
             "agents": {str(a.sysid): _endpoint_counters(a) for a in self.agents},
             "links": self.network.counters(),
+            "ground": ground,
+            "rejected": rejections(vehicles, ground),
         }
 
     def close(self) -> None:
@@ -321,7 +330,7 @@ class SimulationLoop:
             send_on(self._onboard_out[k], od, t)
             send_on(self._onboard_out[k], hud, t)
             if self.gcs_telemetry:
-                for frame in v.gcs_telemetry(t, x, hud):
+                for frame in v.gcs_telemetry(t):
                     send_on(self._gcs_out[k], frame, t)
         for side in self._ground:
             for frame in side.poll(t):
