@@ -13,7 +13,7 @@ from xrae_jsbsim.plants.linear_plant import LinearPlant, paper_operating_point
 from xrae_jsbsim.sim.loop import SimulationLoop
 
 LIMITS_RAD = (-0.349, 0.349)
-KEY = key_from_passphrase("xrae formation")
+KEY = key_from_passphrase("xrae-formation")
 CONTROL_HZ = 50.0
 FORGE_FROM_S, FORGE_TO_S = 3.0, 5.0  # forged frames every tick over [3, 5) s: 100 frames
 
@@ -79,7 +79,7 @@ def test_forged_unsigned_command_has_no_effect(signed_reference):
 
 def test_wrong_key_is_rejected(signed_reference):
     loop = make_loop(KEY)
-    other = key_from_passphrase("not the key")
+    other = key_from_passphrase("not-the-key")
     rec = run(loop, forge=lambda t: forged_actuators(t, other))
     np.testing.assert_array_equal(rec.states, signed_reference.states)
     assert loop.counters()["vehicles"]["1"]["signing_bad_signature"] == 100

@@ -15,6 +15,7 @@ import argparse
 import sys
 from pathlib import Path
 
+from xrae_jsbsim.mavlink.signing import key_from_passphrase
 from xrae_jsbsim.sim.plots import write_figures
 from xrae_jsbsim.sim.results import ResultWriter, add_runs, manifest
 from xrae_jsbsim.sim.runner import RunResult, run_scenario
@@ -27,7 +28,8 @@ from xrae_jsbsim.sim.scenario import (
     load_scenario,
 )
 
-__all__ = ["register", "run", "transport_overrides"]
+__all__ = ["add_signing_arguments", "redacted_argv", "register", "run", "signing_key",
+           "transport_overrides"]
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -54,7 +56,44 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--realtime", nargs="?", type=float, const=1.0, default=None,
                         metavar="FACTOR",
                         help="pace the run at FACTOR x real time (default 1 when given)")
+    add_signing_arguments(parser)
     parser.set_defaults(func=run)
+
+
+def add_signing_arguments(parser: argparse.ArgumentParser) -> None:
+    """``--signing-passphrase`` and ``--signing-key-file`` (MAVLink 2 signing)."""
+    group = parser.add_mutually_exclusive_group()
+    group.add_argument("--signing-passphrase", default=None, metavar="TEXT",
+                       help="sign every MAVLink frame with the key of TEXT (SHA-256, as "
+                       "MAVProxy's `signing setup TEXT`); recommended with --transport udp")
+    group.add_argument("--signing-key-file", type=Path, default=None, metavar="FILE",
+                       help="as --signing-passphrase, with the passphrase on FILE's first "
+                       "line (keeps it out of the process list)")
+
+
+def signing_key(args: argparse.Namespace) -> bytes | None:
+    """The key of ``--signing-passphrase`` (None without it; a key file goes in the scenario)."""
+    if args.signing_passphrase is None:
+        return None
+    return key_from_passphrase(args.signing_passphrase)
+
+
+def redacted_argv(argv: list[str]) -> list[str]:
+    """The command line with the value of ``--signing-passphrase`` replaced by ``***``."""
+    out: list[str] = []
+    hide = False
+    for a in argv:
+        if hide:
+            out.append("***")
+            hide = False
+        elif a == "--signing-passphrase":
+            out.append(a)
+            hide = True
+        elif a.startswith("--signing-passphrase="):
+            out.append("--signing-passphrase=***")
+        else:
+            out.append(a)
+    return out
 
 
 def transport_overrides(args: argparse.Namespace) -> list[str]:
@@ -66,6 +105,9 @@ def transport_overrides(args: argparse.Namespace) -> list[str]:
         out.append(f"transport.gcs_port={int(args.gcs_port)}")
     if args.realtime is not None:
         out.append(f"transport.realtime_factor={float(args.realtime)!r}")
+    if getattr(args, "signing_key_file", None) is not None:
+        path = str(Path(args.signing_key_file).resolve()).replace("\\", "\\\\")
+        out.append(f'transport.signing_key_file="{path}"')
     return out
 
 
@@ -92,13 +134,15 @@ def run(args: argparse.Namespace) -> int:
     plants = [args.plant] if args.plant else list(scenario.plants)
     out = args.out if args.out is not None else Path("results") / scenario.name
     progress = not args.quiet and sys.stderr.isatty()
-    results = [run_scenario(v, p, progress=progress) for v in variants for p in plants]
+    key = signing_key(args)
+    results = [run_scenario(v, p, progress=progress, signing_key=key)
+               for v in variants for p in plants]
     with ResultWriter(out) as writer:
         runs = add_runs(writer, results)
         figures = write_figures(results, writer.path)
         seeds = {"seed": scenario.seed, "comms.seed": scenario.comms.seed,
                  "disturbances.turbulence.seed": scenario.disturbances.turbulence.seed}
-        writer.json("manifest.json", manifest([args.scenario], seeds, extra={
+        writer.json("manifest.json", manifest([args.scenario], seeds, redacted_argv(sys.argv), {
             "overrides": list(args.overrides), "plants": plants,
             "files": sorted({*writer.names, "manifest.json", "summary.json"})}))
         writer.json("summary.json", {"scenario": scenario.name, "source": str(args.scenario),

@@ -21,13 +21,16 @@ from __future__ import annotations
 import hashlib
 import time
 from dataclasses import dataclass
+from pathlib import Path
 
 from pymavlink.dialects.v20 import common as mavlink2
 
+from xrae_jsbsim.errors import XraeError
 from xrae_jsbsim.mavlink import codec
 from xrae_jsbsim.mavlink.counters import Counters
 
-__all__ = ["SigningMAVLink", "SigningStats", "key_from_passphrase"]
+__all__ = ["SigningError", "SigningMAVLink", "SigningStats", "key_from_file",
+           "key_from_passphrase"]
 
 #: 2015-01-01T00:00:00Z as a Unix time [s]: the epoch of MAVLink signing timestamps.
 _SIGNING_EPOCH_UNIX_S = 1_420_070_400
@@ -35,15 +38,42 @@ _TICKS_PER_S = 100_000  # signing timestamps count 10 us
 _MAX_NEW_STREAM_AGE_TICKS = 60 * _TICKS_PER_S  # one minute, as in the MAVLink spec
 
 
+class SigningError(XraeError):
+    """A signing passphrase or key file that cannot be used."""
+
+
 def key_from_passphrase(passphrase: str) -> bytes:
     """Return the 32-byte secret key for a passphrase (SHA-256, as MAVProxy's ``signing setup``).
 
+    MAVProxy encodes the passphrase as ASCII, so only ASCII passphrases are
+    accepted (any other would give a key MAVProxy cannot reproduce).
+
     Examples
     --------
-    >>> len(key_from_passphrase("xrae"))
-    32
+    >>> key_from_passphrase("xrae").hex()[:16]
+    '54df859be99446b1'
     """
-    return hashlib.sha256(passphrase.encode("utf-8")).digest()
+    if not passphrase:
+        raise SigningError("the signing passphrase is empty: give at least one character")
+    if not passphrase.isascii() or any(c.isspace() for c in passphrase):
+        raise SigningError("the signing passphrase must be ASCII without spaces "
+                           "(MAVProxy's `signing setup PASSPHRASE` takes one such word)")
+    return hashlib.sha256(passphrase.encode("ascii")).digest()
+
+
+def key_from_file(path: Path) -> bytes:
+    """The key of the passphrase on the first line of ``path`` (:func:`key_from_passphrase`)."""
+    try:
+        text = Path(path).read_text(encoding="ascii")
+    except (OSError, UnicodeDecodeError) as exc:
+        reason = exc.strerror if isinstance(exc, OSError) else "not ASCII text"
+        raise SigningError(f"{path}: cannot read the signing key file ({reason}); write the "
+                           f"passphrase on its first line") from None
+    lines = text.splitlines()
+    try:
+        return key_from_passphrase(lines[0].strip() if lines else "")
+    except SigningError as exc:
+        raise SigningError(f"{path}: {exc}") from None
 
 
 @dataclass

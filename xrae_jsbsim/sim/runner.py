@@ -34,6 +34,7 @@ import sys
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -69,6 +70,7 @@ __all__ = [
     "build_controller",
     "operating_point",
     "run_scenario",
+    "signing_key",
     "summarize",
 ]
 
@@ -365,20 +367,39 @@ def _progress(done: float, label: str) -> None:
     sys.stderr.flush()
 
 
+def signing_key(scenario: Scenario) -> bytes | None:
+    """The MAVLink signing key of ``transport.signing_key_file`` (None when not set).
+
+    A relative path is taken from the scenario file's folder.
+    """
+    from xrae_jsbsim.mavlink.signing import key_from_file
+
+    name = scenario.transport.signing_key_file
+    if not name:
+        return None
+    path = Path(name).expanduser()
+    source = Path(scenario.source)
+    if not path.is_absolute() and source.is_file():
+        path = source.parent / path
+    return key_from_file(path)
+
+
 def _simulate(
     scenario: Scenario, plant: Plant, controller: Controller, op: OperatingPoint,
-    progress: bool, label: str,
+    progress: bool, label: str, key: bytes | None = None,
 ) -> tuple[Any, dict[str, Any], str]:
     """Drive the MAVLink simulation loop (the seam between runner and mavlink/)."""
     from xrae_jsbsim.mavlink.ground import UdpGroundLink
     from xrae_jsbsim.sim.loop import SimulationLoop
 
     tp = scenario.transport
+    key = key if key is not None else signing_key(scenario)
     ground = [UdpGroundLink(tp.gcs_port)] if tp.kind == "udp" else []
     loop = SimulationLoop(
         plant, controller.laws, float(scenario.control_hz),
         path="direct" if tp.kind == "direct" else "mavlink",
         network=_build_network(scenario),
+        signing_key=key,
         gcs_telemetry=tp.kind == "udp",
         ground=ground,
         realtime_factor=tp.realtime_factor or None,
@@ -423,8 +444,11 @@ def _simulate(
 
 
 def run_scenario(scenario: Scenario, plant: str | None = None,
-                 progress: bool = False) -> RunResult:
+                 progress: bool = False, signing_key: bytes | None = None) -> RunResult:
     """Run ``scenario`` on ``plant`` (default: its first plant) and return the result.
+
+    ``signing_key`` (32 bytes) signs every MAVLink endpoint; None takes the
+    key of ``transport.signing_key_file`` (no signing when that is empty too).
 
     Raises
     ------
@@ -439,7 +463,8 @@ def run_scenario(scenario: Scenario, plant: str | None = None,
     sim_plant = _build_plant(scenario, name, op)
     wall0 = time.perf_counter()
     records, counters, transport = _simulate(
-        scenario, sim_plant, controller, op, progress, f"{scenario.label} on {name}")
+        scenario, sim_plant, controller, op, progress, f"{scenario.label} on {name}",
+        signing_key)
     wall = time.perf_counter() - wall0
     every = scenario.control_hz // scenario.record_hz if scenario.record_hz else 1
     sl = slice(None, None, every)

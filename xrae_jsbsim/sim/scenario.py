@@ -278,6 +278,9 @@ class TransportSpec:
     gcs_port: int = _f(14550, "udp: ground-station port on 127.0.0.1", ge=1, le=65535)
     realtime_factor: float = _f(0.0, "pace simulated time at this multiple of wall time; "
                                 "0 = as fast as possible", ge=0.0)
+    signing_key_file: str = _f("", "MAVLink 2 signing: file whose first line is the passphrase "
+                               "(key = SHA-256, as MAVProxy's signing setup); relative to the "
+                               "scenario file; \"\" = no signing")
 
 
 @dataclass(frozen=True)
