@@ -1,19 +1,26 @@
-"""A stock MAVProxy (from PyPI) as the ground station over UDP on loopback."""
+"""A stock MAVProxy (from PyPI) as the ground station over UDP on loopback.
+
+Each test starts MAVProxy on an ephemeral port, flies four vehicles at 4x
+real time and types MAVProxy console commands, as a user would.
+"""
 
 from __future__ import annotations
 
 import os
 import queue
+import re
 import shutil
 import socket
 import subprocess
 import sys
 import threading
 import time
+from collections.abc import Callable
 
 import pytest
 
 from xrae_jsbsim.mavlink import UdpGroundLink
+from xrae_jsbsim.mavlink.signing import key_from_passphrase
 from xrae_jsbsim.plants.linear_plant import LinearPlant, paper_operating_point
 from xrae_jsbsim.sim.laws import paper_laws
 from xrae_jsbsim.sim.loop import SimulationLoop
@@ -21,8 +28,10 @@ from xrae_jsbsim.sim.loop import SimulationLoop
 pytestmark = [pytest.mark.network, pytest.mark.slow]
 
 LIMITS_RAD = (-0.349, 0.349)
-WALL_LIMIT_S = 40.0  # the whole exchange must finish within this wall time
+WAIT_S = 10.0  # longest wall time one expected answer may take
 REALTIME_FACTOR = 4.0  # simulated seconds per wall second (HEARTBEAT at 4 Hz wall)
+PASSPHRASE = "xrae-formation"
+MODULES = "cmdlong,link,param,signing,wp,fence,rally"
 
 
 def free_udp_port() -> int:
@@ -36,25 +45,68 @@ def reader(stream, lines: queue.Queue) -> None:
         lines.put(line.rstrip("\n"))
 
 
+class Session:
+    """MAVProxy's console and the simulation loop, stepped while waiting."""
+
+    def __init__(self, proc: subprocess.Popen, lines: queue.Queue, loop: SimulationLoop):
+        self.proc, self.lines, self.loop = proc, lines, loop
+        self.seen: list[str] = []
+
+    def type(self, command: str) -> None:
+        self.proc.stdin.write(command + "\n")
+        self.proc.stdin.flush()
+
+    def wait(self, done: Callable[[str], bool], timeout_s: float = WAIT_S) -> str | None:
+        """Step the loop until a console line satisfies ``done``; that line, or None."""
+        end = time.monotonic() + timeout_s
+        while time.monotonic() < end:
+            self.loop.step()
+            while not self.lines.empty():
+                line = self.lines.get()
+                self.seen.append(line)
+                if done(line):
+                    return line
+        return None
+
+    def run_for(self, wall_s: float) -> None:
+        self.wait(lambda _line: False, wall_s)
+
+    def log(self) -> str:
+        return "\n".join(self.seen[-30:])
+
+
 @pytest.fixture
-def mavproxy(tmp_path):
+def session(tmp_path, request):
+    """A MAVProxy session; ``request.param`` = (vehicles' key, MAVProxy's passphrase)."""
     exe = shutil.which("mavproxy.py")
     if exe is None:
         pytest.skip("mavproxy.py not installed (pip install mavproxy)")
+    vehicle_key, mavproxy_passphrase = getattr(request, "param", (None, None))
     port = free_udp_port()
     env = {**os.environ, "HOME": str(tmp_path), "PYTHONUNBUFFERED": "1"}
     proc = subprocess.Popen(
         [sys.executable, exe, f"--master=udpin:127.0.0.1:{port}", "--no-state",
-         "--default-modules=cmdlong", "--source-system=255"],
+         f"--default-modules={MODULES}", "--source-system=255"],
         stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
         text=True, cwd=tmp_path, env=env,
     )
     lines: queue.Queue = queue.Queue()
     thread = threading.Thread(target=reader, args=(proc.stdout, lines), daemon=True)
     thread.start()
+    op = paper_operating_point(height_m=100.0)
+    plant = LinearPlant(op, 4, 100.0, elevator_limits_rad=LIMITS_RAD)
+    udp = UdpGroundLink(gcs_port=port)
+    loop = SimulationLoop(plant, paper_laws(op, LIMITS_RAD), 50.0, gcs_telemetry=True,
+                          ground=[udp], realtime_factor=REALTIME_FACTOR,
+                          signing_key=vehicle_key)
+    s = Session(proc, lines, loop)
+    if mavproxy_passphrase is not None:
+        s.type(f"signing key {mavproxy_passphrase}")
     try:
-        yield port, proc, lines
+        assert s.wait(lambda line: "Detected vehicle 4:1" in line), s.log()
+        yield s
     finally:
+        loop.close()
         proc.stdin.close()  # EOF on its console: MAVProxy shuts down by itself
         try:
             proc.wait(timeout=5)
@@ -65,43 +117,91 @@ def mavproxy(tmp_path):
         proc.stdout.close()
 
 
-def test_mavproxy_sees_four_vehicles_and_commands_one(mavproxy):
-    port, proc, lines = mavproxy
-    op = paper_operating_point(height_m=100.0)
-    plant = LinearPlant(op, 4, 100.0, elevator_limits_rad=LIMITS_RAD)
-    udp = UdpGroundLink(gcs_port=port)
-    loop = SimulationLoop(plant, paper_laws(op, LIMITS_RAD), 50.0, gcs_telemetry=True,
-                          ground=[udp], realtime_factor=REALTIME_FACTOR)
-    seen: list[str] = []
-    detected: set[int] = set()
-    sent_command = False
-    acked = False
-    start = time.monotonic()
-    try:
-        while time.monotonic() - start < WALL_LIMIT_S:
-            loop.step()
-            while not lines.empty():
-                line = lines.get()
-                seen.append(line)
-                if "Detected vehicle" in line:
-                    detected.add(int(line.split("Detected vehicle ")[1].split(":")[0]))
-                if "Got COMMAND_ACK: DO_CHANGE_ALTITUDE: ACCEPTED" in line:
-                    acked = True
-            if detected >= {1, 2, 3, 4} and not sent_command:
-                proc.stdin.write("vehicle 3\nlong DO_CHANGE_ALTITUDE 120 0\n")
-                proc.stdin.flush()
-                sent_command = True
-            if acked and loop.laws[2].references[0] == 120.0:
-                break
-    finally:
-        loop.close()
-    log = "\n".join(seen[-30:])
-    assert detected == {1, 2, 3, 4}, log  # system ids 1-4, component 1
-    assert acked, log
-    # Only agent 3's height reference changed, and only vehicle 3 accepted a command.
+def link_report(s: Session) -> tuple[int, int, float]:
+    """(packets, lost, loss %) of MAVProxy's ``link`` command."""
+    s.type("link")
+    line = s.wait(lambda line: "% loss" in line)
+    assert line is not None, s.log()
+    m = re.search(r"\((\d+) packets, .*?, (\d+) lost, ([\d.]+)% loss", line)
+    assert m is not None, line
+    return int(m[1]), int(m[2]), float(m[3])
+
+
+def test_lossless_run_shows_no_loss(session):
+    # One sequence number per link: the ground station sees 0, 1, 2, ... of each vehicle
+    # (a counter shared with the onboard link showed 98.8 % loss).
+    session.run_for(2.0)
+    packets, lost, loss_pct = link_report(session)
+    assert packets > 500  # 4 vehicles x ~27 frames per simulated second, 8 s simulated
+    assert (lost, loss_pct) == (0, 0.0)
+
+
+def test_mavproxy_commands_one_vehicle(session):
+    session.type("vehicle 3")
+    session.type("long DO_CHANGE_ALTITUDE 120 0")
+    assert session.wait(lambda line: "DO_CHANGE_ALTITUDE: ACCEPTED" in line), session.log()
+    session.run_for(0.5)
+    loop = session.loop
     assert [law.references[0] for law in loop.laws] == [100.0, 100.0, 120.0, 100.0]
     counters = loop.counters()["vehicles"]
     assert [counters[i]["command_long_accepted"] for i in "1234"] == [0, 0, 1, 0]
     assert counters["1"]["wrong_target"] >= 1  # vehicle 1 saw the command and filtered it
-    assert udp.received >= 1
-    assert udp.sent > 0
+    assert loop.counters()["ground"]["udp0"]["received"] >= 1
+
+
+def test_param_set_of_a_writable_parameter_takes_effect(session):
+    assert session.wait(lambda line: "Received 8 parameters" in line), session.log()
+    session.type("param set XRAE_FS_TOUT 0.8")
+    session.run_for(1.0)
+    session.type("param show XRAE_FS_TOUT")
+    line = session.wait(lambda line: line.rstrip().endswith(tuple("0123456789"))
+                        and "XRAE_FS_TOUT" in line)
+    assert line is not None, session.log()
+    assert float(line.split()[-1]) == pytest.approx(0.8, abs=1e-6)  # float32 on the wire
+    # The watchdog of vehicle 1 (MAVProxy's target) uses it; the others keep 0.5 s.
+    timeouts = [v.watchdog.settings.timeout_s for v in session.loop.vehicles]
+    assert timeouts == [pytest.approx(0.8, abs=1e-6), 0.5, 0.5, 0.5]
+    assert "invalid returned value" not in "\n".join(session.seen)
+    # A read-only parameter answers with its unchanged value.
+    session.type("param set XRAE_CTRL_HZ 10")
+    session.run_for(1.0)
+    assert session.loop.vehicles[0].params.get("XRAE_CTRL_HZ").value == 50.0
+    assert session.loop.vehicles[0].stats.param_set_refused == 1
+
+
+def test_empty_mission_fence_and_rally_are_answered(session):
+    for kind, word in (("wp", "waypoints"), ("fence", "fence items"), ("rally", "rally items")):
+        session.type(f"{kind} list")
+        line = session.wait(lambda line, word=word: f"Requesting 0 {word}" in line)
+        assert line is not None, session.log()
+    assert "fence breach" not in "\n".join(session.seen)
+
+
+KEY = key_from_passphrase(PASSPHRASE)
+
+
+@pytest.mark.parametrize("session", [(KEY, PASSPHRASE)], indirect=True)
+def test_signed_mavproxy_with_the_same_passphrase_commands(session):
+    packets, lost, _ = link_report(session)
+    assert packets > 0 and lost == 0
+    session.type("vehicle 2")
+    session.type("long DO_CHANGE_ALTITUDE 130 0")
+    assert session.wait(lambda line: "DO_CHANGE_ALTITUDE: ACCEPTED" in line), session.log()
+    session.run_for(0.5)
+    assert session.loop.laws[1].references[0] == 130.0
+    c = session.loop.counters()["vehicles"]["2"]
+    assert c["signing_good"] > 0
+    assert c["signing_bad_signature"] == 0
+
+
+@pytest.mark.parametrize("session", [(KEY, None)], indirect=True)
+def test_unsigned_mavproxy_is_refused(session):
+    session.type("vehicle 2")
+    session.type("long DO_CHANGE_ALTITUDE 130 0")
+    session.run_for(3.0)
+    assert not any("COMMAND_ACK" in line for line in session.seen), session.log()
+    assert session.loop.laws[1].references[0] == 100.0
+    c = session.loop.counters()
+    assert c["vehicles"]["2"]["signing_unsigned_rejected"] >= 1
+    assert c["vehicles"]["2"]["command_long_accepted"] == 0
+    assert c["rejected"]["unsigned"] >= 4  # every vehicle hears and refuses it

@@ -15,7 +15,10 @@ class Counters:
         return dict(self.__dict__)
 
 
-#: Kind of rejection -> the endpoint counters (vehicle, "parse_", "signing_") it sums.
+#: Kind of refused frame -> the endpoint counters (vehicle, "parse_", "signing_") it sums.
+#: Not refusals: frames for another vehicle on the shared ground channel
+#: (``wrong_target``) and requests the vehicle does not support (``unsupported``,
+#: answered with COMMAND_ACK UNSUPPORTED and counted by name in ``Vehicle.unsupported``).
 REJECTION_KINDS: dict[str, tuple[str, ...]] = {
     "unsigned": ("signing_unsigned_rejected",),
     "bad_signature": ("signing_bad_signature",),
@@ -26,13 +29,11 @@ REJECTION_KINDS: dict[str, tuple[str, ...]] = {
     "out_of_order": ("commands_out_of_order",),
     "stale": ("commands_stale",),
     "bad_value": ("commands_bad_value", "commands_wrong_group"),
-    "wrong_target": ("wrong_target",),
     "malformed": ("parse_bad_prefix", "parse_bad_crc", "parse_bad_length", "parse_bad_flags",
                   "parse_truncated", "parse_unknown_msgid", "parse_other_errors"),
-    "unsupported": ("unsupported", "setup_signing_refused"),
-    "refused_parameter_write": ("param_set_refused",),
+    "setup_signing": ("setup_signing_refused",),
+    "parameter_write": ("param_set_refused",),
 }
-
 
 def rejections(
     vehicles: Mapping[str, Mapping[str, int]], ground: Mapping[str, Mapping[str, int]]

@@ -111,7 +111,9 @@ def sys_status(
 ) -> mavlink2.MAVLink_sys_status_message:
     """SYS_STATUS: sensor bits, ``errors_comm`` and ``errors_count1..4`` [counts]."""
     present = SENSORS | _CONTROL
-    healthy = SENSORS if failsafe else present
+    # GEOFENCE healthy: no fence, so no breach (ArduPilot's convention; MAVProxy
+    # otherwise reports "fence breach"); neither present nor enabled.
+    healthy = (SENSORS if failsafe else present) | _M.MAV_SYS_STATUS_GEOFENCE
     c = [min(e, 0xFFFF) for e in errors]
     return _M.MAVLink_sys_status_message(
         present, present, healthy, 0, 0xFFFF, -1, -1, 0, min(comm_errors, 0xFFFF), *c,

@@ -4,7 +4,7 @@ Every request a ground station may send gets the answer its MAVLink
 microservice specifies, or a clean refusal that is counted:
 
 - commands (COMMAND_LONG and COMMAND_INT, the same set): DO_CHANGE_ALTITUDE,
-  DO_CHANGE_SPEED, REQUEST_MESSAGE, REQUEST_AUTOPILOT_CAPABILITIES,
+  DO_CHANGE_SPEED, REQUEST_MESSAGE, REQUEST_AUTOPILOT_CAPABILITIES, GET_HOME_POSITION,
   SET_MESSAGE_INTERVAL, GET_MESSAGE_INTERVAL, COMPONENT_ARM_DISARM, DO_SET_MODE;
   any other: COMMAND_ACK MAV_RESULT_UNSUPPORTED;
 - the parameter protocol (:mod:`.params`);
@@ -131,6 +131,8 @@ class GroundServices:
             m = v.message(_msg_id(p[0]), t_s)
             return (_M.MAV_RESULT_ACCEPTED, m) if m is not None else (
                 _M.MAV_RESULT_UNSUPPORTED, None)
+        if command == _M.MAV_CMD_GET_HOME_POSITION:  # deprecated for REQUEST_MESSAGE 242
+            return _M.MAV_RESULT_ACCEPTED, v.message(_M.MAVLINK_MSG_ID_HOME_POSITION, t_s)
         if command == _M.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES:
             return _M.MAV_RESULT_ACCEPTED, v.message(_M.MAVLINK_MSG_ID_AUTOPILOT_VERSION, t_s)
         if command == _M.MAV_CMD_SET_MESSAGE_INTERVAL:
