@@ -328,6 +328,9 @@ class TransportSpec:
     realtime_factor: float = _f(0.0, "pace simulated time at this multiple of wall time; "
                                 "0 = as fast as possible", ge=0.0,
                                 le=MAX_REALTIME_FACTOR)
+    signing_key_file: str = _f("", "MAVLink 2 signing: file whose first line is the passphrase "
+                               "(key = SHA-256, as MAVProxy's signing setup); relative to the "
+                               "scenario file; \"\" = no signing")
 
 
 @dataclass(frozen=True)
