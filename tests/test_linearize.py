@@ -55,13 +55,15 @@ def test_height_row_is_level_flight_kinematics(lin: Linearization,
 
 def test_lateral_modes_are_stable_and_plausible(lin: Linearization) -> None:
     ev = lin.lateral.eigenvalues()
-    assert np.all(ev.real < 0)
+    assert np.all(ev.real[:-1] < 0)  # all but the spiral
     roll = ev[np.argmin(ev.real)]
     assert roll.imag == 0 and -30 < roll.real < -5  # roll subsidence, time constant 0.03-0.2 s
     dutch = ev[np.abs(ev.imag) > 0.5]
     assert len(dutch) == 2 and 5 < abs(dutch[0].imag) < 15  # Dutch roll near 1.6 Hz
     spiral = ev[np.argmax(ev.real)]
-    assert -0.5 < spiral.real < 0  # slow, stable spiral
+    # Slow spiral, mildly divergent as in the template: time to double > 20 s
+    # (MIL-F-8785C Level 1 for this class), here ln 2 / 0.0123 = 56 s.
+    assert spiral.imag == 0 and -0.5 < spiral.real < math.log(2) / 20.0
 
 
 def test_names_and_units_carried(lin: Linearization) -> None:

@@ -190,21 +190,37 @@
     <property value="-30.77910793"> xrae1/aero/Cm_wdot </property>            <!-- [derived] per wdot c/(2V^2) -->
     <property value="98.42519685"> xrae1/aero/V_ref-fps </property>     <!-- [paper] VT0 = 30 m/s, in ft/s -->
 
+    <!-- Lateral-directional set: [template] the Aerosonde of Beard & McLain,
+         "Small Unmanned Aircraft" (2012), supplement / companion simulator
+         (mavsim, parameters/aerosonde_parameters.py, the revised set that
+         replaced the book's first-printing appendix E values). Not rescaled:
+         the X-RAE1 uses the template's S, b and inertias unchanged, and
+         the coefficients are per radian and per p b/2V, r b/2V. Conventions: aileron
+         positive rolls right (Cl_da > 0), rudder positive yaws the nose left
+         (Cn_dr < 0). Consistency of this set (checked in tests/test_lateral_data.py):
+         adverse aileron yaw (Cn_da / Cl_da < 0); aileron roll authority
+         |Cl_da| = 71 |Cl_dr|; a fin above and behind the CG pushed to the right
+         by positive rudder (CY_dr > 0) yaws the nose left (Cn_dr < 0) with a
+         tail arm -Cn_dr/CY_dr b = 1.05 m and rolls right (Cl_dr > 0) with a
+         fin height Cl_dr/CY_dr b = 0.04 m. The first-printing set had Cl_dr 0.105 >
+         Cl_da 0.08, proverse Cn_da +0.06 and CY_dr -0.17 against Cl_dr, Cn_dr.
+         Cn_p: copies of the set differ in sign; -0.069 is taken (wing-dominated
+         yaw due to roll rate, about -CL/8 at trim). Modes: docs/aircraft.md. -->
     <property value="-0.98"> xrae1/aero/CY_beta </property>            <!-- [template] -->
     <property value="0.0"> xrae1/aero/CY_p </property>                 <!-- [template] -->
     <property value="0.0"> xrae1/aero/CY_r </property>                 <!-- [template] -->
-    <property value="0.0"> xrae1/aero/CY_da </property>                <!-- [template] -->
-    <property value="-0.17"> xrae1/aero/CY_dr </property>              <!-- [template] -->
-    <property value="-0.12"> xrae1/aero/Cl_beta </property>            <!-- [template] -->
-    <property value="-0.26"> xrae1/aero/Cl_p </property>               <!-- [template] -->
-    <property value="0.14"> xrae1/aero/Cl_r </property>                <!-- [template] -->
-    <property value="0.08"> xrae1/aero/Cl_da </property>               <!-- [template] -->
-    <property value="0.105"> xrae1/aero/Cl_dr </property>              <!-- [template] -->
-    <property value="0.25"> xrae1/aero/Cn_beta </property>             <!-- [template] -->
-    <property value="0.022"> xrae1/aero/Cn_p </property>               <!-- [template] -->
-    <property value="-0.35"> xrae1/aero/Cn_r </property>               <!-- [template] -->
-    <property value="0.06"> xrae1/aero/Cn_da </property>               <!-- [template] -->
-    <property value="-0.032"> xrae1/aero/Cn_dr </property>             <!-- [template] -->
+    <property value="0.075"> xrae1/aero/CY_da </property>              <!-- [template] -->
+    <property value="0.19"> xrae1/aero/CY_dr </property>               <!-- [template] -->
+    <property value="-0.13"> xrae1/aero/Cl_beta </property>            <!-- [template] -->
+    <property value="-0.51"> xrae1/aero/Cl_p </property>               <!-- [template] -->
+    <property value="0.25"> xrae1/aero/Cl_r </property>                <!-- [template] -->
+    <property value="0.17"> xrae1/aero/Cl_da </property>               <!-- [template] -->
+    <property value="0.0024"> xrae1/aero/Cl_dr </property>             <!-- [template] -->
+    <property value="0.073"> xrae1/aero/Cn_beta </property>            <!-- [template] -->
+    <property value="-0.069"> xrae1/aero/Cn_p </property>              <!-- [template] -->
+    <property value="-0.095"> xrae1/aero/Cn_r </property>              <!-- [template] -->
+    <property value="-0.011"> xrae1/aero/Cn_da </property>             <!-- [template] -->
+    <property value="-0.069"> xrae1/aero/Cn_dr </property>             <!-- [template] -->
 
     <axis name="DRAG">
       <function name="aero/force/drag">

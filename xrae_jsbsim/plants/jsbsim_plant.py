@@ -99,8 +99,8 @@ JSBSIM_DEFAULT_INTEGRATORS: Mapping[str, str] = {
 }
 #: What the plant sets: third-order Adams-Bashforth for all four, the choice
 #: that follows the native RK4 most closely at 120 Hz (as closely as AB4, with
-#: a larger stability region: the X-RAE1 stays stable with AB3 from 30 Hz up,
-#: with AB4 only from 50 Hz up; the roll mode is -13.8 1/s).
+#: a larger stability region: the X-RAE1 stays stable with AB3 from 50 Hz up,
+#: with AB4 only from 90 Hz up; the roll mode is -25.6 1/s).
 #: Measured by ``xrae-jsbsim crosscheck``; see docs/aircraft.md ("JSBSim vs native").
 DEFAULT_INTEGRATORS: Mapping[str, str] = {
     "rate/rotational": "ab3",
@@ -110,7 +110,7 @@ DEFAULT_INTEGRATORS: Mapping[str, str] = {
 }
 
 #: Lowest physics rate at which :data:`DEFAULT_INTEGRATORS` keep the X-RAE1 stable [Hz].
-MIN_PHYSICS_HZ_DEFAULT_INTEGRATORS = 30.0
+MIN_PHYSICS_HZ_DEFAULT_INTEGRATORS = 50.0
 
 # Zero-time-step runs that refresh the derivatives and the multistep history
 # (JSBSim keeps five past derivatives) after the state is set.
