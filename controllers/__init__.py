@@ -58,13 +58,17 @@ from controllers.integral import (
     design_paper_integral,
     trim_pitch_from_model,
 )
-from controllers.law import (
+from controllers.lateral import (
     LATERAL_INPUTS,
     LATERAL_STATES,
+    LateralRegulator,
+    LoopTiming,
+    sampled_lateral_model,
+)
+from controllers.law import (
     AgentLaw,
     Command,
     ControlLimits,
-    LateralRegulator,
     NeighbourPolicy,
     NeighbourSample,
     OwnMeasurement,
@@ -106,6 +110,7 @@ __all__ = [
     "LateralRegulator",
     "LawError",
     "LocalGains",
+    "LoopTiming",
     "LqrResult",
     "NeighbourPolicy",
     "NeighbourSample",
@@ -146,6 +151,7 @@ __all__ = [
     "path",
     "random_geometric",
     "ring",
+    "sampled_lateral_model",
     "spectral_abscissa",
     "star",
     "trim_pitch_from_model",

@@ -34,9 +34,11 @@ formed with the integrators held; an input beyond a limit freezes every
 integrator whose step would push that input further out. The command can
 therefore pass a limit by at most one step's worth of integration.
 
-An optional :class:`LateralRegulator` (single-agent LQR on a lateral model
-``v, p, r, phi`` -> ``aileron, rudder`` the caller passes in) holds wings level
-on nonlinear plants; without it aileron and rudder stay at trim.
+An optional :class:`~controllers.lateral.LateralRegulator` (sampled-data LQR
+on a lateral model ``v, p, r, phi`` -> ``aileron, rudder`` the caller passes
+in, designed for the loop's rate, delay and servos) holds wings level on
+nonlinear plants; each law carries its own copy of the regulator's loop
+states; without it aileron and rudder stay at trim.
 """
 
 from __future__ import annotations
@@ -52,7 +54,7 @@ from controllers.distributed import LocalGains
 from controllers.distributed import closed_loop_matrix as link_loss_closed_loop
 from controllers.errors import LawError
 from controllers.integral import IntegralSpec, conditional_integration
-from controllers.lqr import lqr
+from controllers.lateral import LATERAL_INPUTS, LATERAL_STATES, LateralRegulator
 from controllers.paper import INPUTS, STATES
 
 __all__ = [
@@ -69,11 +71,6 @@ __all__ = [
     "TrimPoint",
     "link_loss_closed_loop",
 ]
-
-#: Lateral states and inputs of :class:`LateralRegulator`, in order.
-LATERAL_STATES: tuple[str, ...] = ("v", "p", "r", "phi")
-LATERAL_INPUTS: tuple[str, ...] = ("aileron", "rudder")
-
 
 @dataclass(frozen=True)
 class TrimPoint:
@@ -244,41 +241,6 @@ class Command:
     neighbours_dropped: tuple[int, ...]
 
 
-@dataclass(frozen=True)
-class LateralRegulator:
-    """Wings-level LQR: ``[aileron, rudder] = -K [v, p, r, phi]`` (deviations from trim)."""
-
-    K: np.ndarray
-
-    @classmethod
-    def design(
-        cls,
-        A_lat: np.ndarray,
-        B_lat: np.ndarray,
-        Q: np.ndarray | None = None,
-        R: np.ndarray | None = None,
-    ) -> LateralRegulator:
-        """LQR on a lateral model with states (v, p, r, phi) and inputs (aileron, rudder).
-
-        Q and R default to identity (unit weights).
-        """
-        A_lat = np.asarray(A_lat, dtype=float)
-        B_lat = np.asarray(B_lat, dtype=float)
-        if A_lat.shape != (4, 4) or B_lat.shape != (4, 2):
-            raise LawError(
-                f"lateral model must be 4x4 / 4x2 with states {LATERAL_STATES} and "
-                f"inputs {LATERAL_INPUTS}, got {A_lat.shape} / {B_lat.shape}"
-            )
-        Q = np.eye(4) if Q is None else Q
-        R = np.eye(2) if R is None else R
-        return cls(K=lqr(A_lat, B_lat, Q, R).K)
-
-    def control(self, own: OwnMeasurement) -> np.ndarray:
-        """Deviation ``[aileron, rudder]`` [rad] for the measured lateral state (trim: 0)."""
-        x = np.array([own.v_mps, own.p_rps, own.r_rps, own.phi_rad])
-        return -self.K @ x
-
-
 def _clip(value: float, low: float, high: float) -> tuple[float, bool]:
     clipped = min(max(value, low), high)
     return clipped, clipped != value
@@ -339,6 +301,7 @@ class AgentLaw:
         self.policy = neighbour_policy
         self.integral = integral
         self.lateral = lateral
+        self._lat_z = None if lateral is None else lateral.initial_loop_state()
         self._n = len(expected)
         self._p = 0 if integral is None else len(integral.outputs)
         self._own_integrator_gain = gains.own[:, self._n - self._p :]
@@ -489,13 +452,16 @@ class AgentLaw:
         x, elev, thr = command(z)
         elev_sat, elev_clip = _clip(elev, lim.elevator_min_rad, lim.elevator_max_rad)
         thr_sat, thr_clip = _clip(thr, lim.throttle_min, lim.throttle_max)
-        lat = np.zeros(2) if self.lateral is None else self.lateral.control(own)
+        lat = np.zeros(2) if self.lateral is None else self.lateral.control(own, self._lat_z)
         ail, ail_clip = _clip(
             self.trim.aileron0_rad + float(lat[0]), lim.aileron_min_rad, lim.aileron_max_rad
         )
         rud, rud_clip = _clip(
             self.trim.rudder0_rad + float(lat[1]), lim.rudder_min_rad, lim.rudder_max_rad
         )
+        if self.lateral is not None and self._lat_z is not None:
+            self._lat_z = self.lateral.advance(self._lat_z, np.array(
+                [ail - self.trim.aileron0_rad, rud - self.trim.rudder0_rad]))
         self._z = z
         self._shared = x
         self._t_last = t_s

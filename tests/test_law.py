@@ -12,6 +12,7 @@ from controllers import (
     IntegralSpec,
     LateralRegulator,
     LawError,
+    LoopTiming,
     NeighbourPolicy,
     NeighbourSample,
     OwnMeasurement,
@@ -245,8 +246,8 @@ def _lateral_model() -> tuple[np.ndarray, np.ndarray]:
 
 def test_lateral_regulator_holds_wings_level(paper):
     A, B = _lateral_model()
-    lat = LateralRegulator.design(A, B)
-    assert np.max(np.linalg.eigvals(A - B @ lat.K).real) < 0.0
+    lat = LateralRegulator.design(A, B, LoopTiming(40.0, 120.0))
+    assert lat.spectral_radius < 1.0
     law = AgentLaw(1, paper.local_gains(1), TRIM, LIMITS, DROP, lateral=lat)
     banked = OwnMeasurement(TRIM.u0_mps, TRIM.w0_mps, 0.0, THETA0, 100.0, V0, phi_rad=0.1)
     cmd = law.update(0.0, banked, {})
@@ -279,7 +280,7 @@ def test_law_input_errors(paper):
     with pytest.raises(LawError, match="min < max"):
         ControlLimits(elevator_min_rad=0.1, elevator_max_rad=-0.1)
     with pytest.raises(LawError, match="4x4 / 4x2"):
-        LateralRegulator.design(np.eye(3), np.ones((3, 2)))
+        LateralRegulator.design(np.eye(3), np.ones((3, 2)), LoopTiming(40.0, 120.0))
 
 
 def test_samples_from_non_neighbours_are_ignored(paper):

@@ -14,7 +14,8 @@ What is read:
 - ``Engines/<engine>.xml``: the electric "power" that, through JSBSim's
   direct thruster, sets the maximum thrust;
 - ``<property value=...>`` declarations in ``<flight_control>`` (surface
-  limits) and ``<aerodynamics>`` (coefficients, ``xrae1/aero/NAME``).
+  limits, actuator lags and rate limits, ``xrae1/actuators/NAME``) and
+  ``<aerodynamics>`` (coefficients, ``xrae1/aero/NAME``).
 """
 
 from __future__ import annotations
@@ -36,6 +37,7 @@ __all__ = [
     "FT",
     "LBF",
     "SLUG",
+    "ActuatorData",
     "AircraftData",
     "aircraft_root",
     "engine_file",
@@ -76,6 +78,7 @@ _UNIT_TO_SI: dict[str, float] = {
 
 _AERO_PREFIX = "xrae1/aero/"
 _LIMIT_PREFIX = "xrae1/limits/"
+_ACTUATOR_PREFIX = "xrae1/actuators/"
 
 
 def aircraft_root() -> Path:
@@ -111,6 +114,35 @@ def engine_file(root: Path | None = None) -> Path:
 
 
 @dataclass(frozen=True)
+class ActuatorData:
+    """Servo and motor dynamics of the aircraft file's ``<actuator>`` components.
+
+    Attributes
+    ----------
+    surface_lag_rps
+        First-order lag w of the elevator, aileron and rudder servos, w / (s + w) [1/s].
+    surface_rate_limit_rps
+        Surface rate limit [rad/s].
+    motor_lag_rps
+        First-order lag of the motor/ESC thrust response to the throttle [1/s].
+    """
+
+    surface_lag_rps: float = math.inf
+    surface_rate_limit_rps: float = math.inf
+    motor_lag_rps: float = math.inf
+
+    def lags_rps(self) -> tuple[float, float, float, float]:
+        """Lags (elevator, aileron, rudder, throttle) [1/s]."""
+        w = self.surface_lag_rps
+        return (w, w, w, self.motor_lag_rps)
+
+    def rate_limits(self) -> tuple[float, float, float, float]:
+        """Rate limits (elevator, aileron, rudder [rad/s], throttle [1/s], inf = none)."""
+        r = self.surface_rate_limit_rps
+        return (r, r, r, math.inf)
+
+
+@dataclass(frozen=True)
 class AircraftData:
     """The X-RAE1's numbers in SI units.
 
@@ -136,6 +168,8 @@ class AircraftData:
         Reference airspeed of the Cm_u term [m/s].
     source
         The aircraft file these numbers were read from.
+    actuators
+        Servo and motor dynamics (used when a plant runs ``actuators="realistic"``).
     """
 
     mass_kg: float
@@ -155,6 +189,7 @@ class AircraftData:
     aero: Mapping[str, float]
     v_ref_mps: float
     source: Path
+    actuators: ActuatorData = ActuatorData()
 
     def gravity_mps2(self, height_m: float) -> float:
         """Gravity at ``height_m`` above the test planet's surface [m/s^2]."""
@@ -216,10 +251,16 @@ def _load_cached(path: Path, mtime_ns: int, engine_mtime_ns: int) -> AircraftDat
     aero = {k[len(_AERO_PREFIX):]: v for k, v in aero_props.items() if k.startswith(_AERO_PREFIX)}
     try:
         v_ref_mps = aero.pop("V_ref-fps") * FT
-        lim = {k[len(_LIMIT_PREFIX):]: v for k, v in limits.items()}
+        lim = {k[len(_LIMIT_PREFIX):]: v for k, v in limits.items()
+               if k.startswith(_LIMIT_PREFIX)}
         elevator_max = lim["elevator-max-rad"]
         aileron_max = lim["aileron-max-rad"]
         rudder_max = lim["rudder-max-rad"]
+        actuators = ActuatorData(
+            surface_lag_rps=limits[_ACTUATOR_PREFIX + "surface-lag-rps"],
+            surface_rate_limit_rps=limits[_ACTUATOR_PREFIX + "surface-rate-limit-rps"],
+            motor_lag_rps=limits[_ACTUATOR_PREFIX + "motor-lag-rps"],
+        )
     except KeyError as exc:
         raise AircraftDataError(f"{path}: missing declared property {exc}") from exc
     a = _value_si(planet.find("semimajor_axis"), "semimajor_axis", path)
@@ -248,6 +289,7 @@ def _load_cached(path: Path, mtime_ns: int, engine_mtime_ns: int) -> AircraftDat
         aero=MappingProxyType(aero),
         v_ref_mps=v_ref_mps,
         source=path,
+        actuators=actuators,
     )
 
 

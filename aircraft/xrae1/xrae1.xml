@@ -109,17 +109,52 @@
     <property value="0.0"> xrae1/fcs/throttle-norm-min </property>  <!-- [assumed] -->
     <property value="1.0"> xrae1/fcs/throttle-norm-max </property>  <!-- [assumed] -->
 
+    <!--
+      Actuators. Each surface command (normalized, clipped) is scaled to
+      radians (fcs/<surface>-cmd-rad, the ideal position) and also drives a
+      servo, an <actuator> with a first-order lag and a rate limit
+      (fcs/<surface>-servo-rad); the throttle drives a motor/ESC lag
+      (fcs/throttle-motor-norm). xrae1/fcs/actuators-realistic selects what
+      the aerodynamics and the engine see: 0 the ideal positions (the
+      paper's model (3) has no actuators; the default, aircraft.actuators =
+      "ideal"), 1 the actuators ("realistic"). The native plant runs the
+      same filters (xrae_jsbsim/plants/actuators.py): JSBSim's lag is the
+      Tustin discretisation of w / (s + w) at the FCS step, then the rate limit.
+
+      [assumed] surface servos: standard-size digital hobby servos of the
+      class flown on 10-15 kg UAVs (datasheet speeds 0.10-0.20 s per 60 deg at
+      no load): lag 30 1/s (time constant 0.033 s) and 300 deg/s, the loaded
+      speed of a 0.2 s/60 deg servo.
+      [assumed] motor/ESC: a brushless outrunner and ESC turning a propeller of
+      about 0.5 m diameter (the Aerosonde template's 20 in): lag 10 1/s (thrust
+      time constant 0.1 s), no rate limit.
+    -->
+    <property value="30.0"> xrae1/actuators/surface-lag-rps </property>            <!-- [assumed] 1/s -->
+    <property value="5.235987756"> xrae1/actuators/surface-rate-limit-rps </property> <!-- [assumed] 300 deg/s -->
+    <property value="10.0"> xrae1/actuators/motor-lag-rps </property>              <!-- [assumed] 1/s -->
+    <property value="0.0"> xrae1/fcs/actuators-realistic </property>  <!-- [assumed] ideal; set by the plants: 0 ideal, 1 realistic -->
+
     <channel name="Pitch">
       <summer name="fcs/pitch-sum">
         <input>fcs/elevator-cmd-norm</input>
         <input>fcs/pitch-trim-cmd-norm</input>
         <clipto> <min>xrae1/fcs/cmd-norm-min</min> <max>xrae1/fcs/cmd-norm-max</max> </clipto>
       </summer>
-      <pure_gain name="fcs/elevator-pos-rad">
+      <pure_gain name="fcs/elevator-cmd-rad">
         <input>fcs/pitch-sum</input>
         <gain>xrae1/limits/elevator-max-rad</gain>
-        <output>fcs/elevator-pos-rad</output>
       </pure_gain>
+      <actuator name="fcs/elevator-servo-rad">
+        <input>fcs/elevator-cmd-rad</input>
+        <lag>xrae1/actuators/surface-lag-rps</lag>
+        <rate_limit>xrae1/actuators/surface-rate-limit-rps</rate_limit>
+        <clipto> <min>-xrae1/limits/elevator-max-rad</min> <max>xrae1/limits/elevator-max-rad</max> </clipto>
+      </actuator>
+      <switch name="fcs/elevator-pos-rad">
+        <default value="fcs/elevator-cmd-rad"/>
+        <test value="fcs/elevator-servo-rad"> xrae1/fcs/actuators-realistic GE 0.5 </test>
+        <output>fcs/elevator-pos-rad</output>
+      </switch>
     </channel>
 
     <channel name="Roll">
@@ -128,11 +163,21 @@
         <input>fcs/roll-trim-cmd-norm</input>
         <clipto> <min>xrae1/fcs/cmd-norm-min</min> <max>xrae1/fcs/cmd-norm-max</max> </clipto>
       </summer>
-      <pure_gain name="fcs/aileron-pos-rad">
+      <pure_gain name="fcs/aileron-cmd-rad">
         <input>fcs/roll-sum</input>
         <gain>xrae1/limits/aileron-max-rad</gain>
-        <output>fcs/left-aileron-pos-rad</output>
       </pure_gain>
+      <actuator name="fcs/aileron-servo-rad">
+        <input>fcs/aileron-cmd-rad</input>
+        <lag>xrae1/actuators/surface-lag-rps</lag>
+        <rate_limit>xrae1/actuators/surface-rate-limit-rps</rate_limit>
+        <clipto> <min>-xrae1/limits/aileron-max-rad</min> <max>xrae1/limits/aileron-max-rad</max> </clipto>
+      </actuator>
+      <switch name="fcs/aileron-pos-rad">
+        <default value="fcs/aileron-cmd-rad"/>
+        <test value="fcs/aileron-servo-rad"> xrae1/fcs/actuators-realistic GE 0.5 </test>
+        <output>fcs/left-aileron-pos-rad</output>
+      </switch>
     </channel>
 
     <channel name="Yaw">
@@ -141,11 +186,21 @@
         <input>fcs/yaw-trim-cmd-norm</input>
         <clipto> <min>xrae1/fcs/cmd-norm-min</min> <max>xrae1/fcs/cmd-norm-max</max> </clipto>
       </summer>
-      <pure_gain name="fcs/rudder-pos-rad">
+      <pure_gain name="fcs/rudder-cmd-rad">
         <input>fcs/yaw-sum</input>
         <gain>xrae1/limits/rudder-max-rad</gain>
-        <output>fcs/rudder-pos-rad</output>
       </pure_gain>
+      <actuator name="fcs/rudder-servo-rad">
+        <input>fcs/rudder-cmd-rad</input>
+        <lag>xrae1/actuators/surface-lag-rps</lag>
+        <rate_limit>xrae1/actuators/surface-rate-limit-rps</rate_limit>
+        <clipto> <min>-xrae1/limits/rudder-max-rad</min> <max>xrae1/limits/rudder-max-rad</max> </clipto>
+      </actuator>
+      <switch name="fcs/rudder-pos-rad">
+        <default value="fcs/rudder-cmd-rad"/>
+        <test value="fcs/rudder-servo-rad"> xrae1/fcs/actuators-realistic GE 0.5 </test>
+        <output>fcs/rudder-pos-rad</output>
+      </switch>
     </channel>
 
     <channel name="Throttle">
@@ -153,8 +208,16 @@
         <input>fcs/throttle-cmd-norm</input>
         <gain>1.0</gain>
         <clipto> <min>xrae1/fcs/throttle-norm-min</min> <max>xrae1/fcs/throttle-norm-max</max> </clipto>
-        <output>fcs/throttle-pos-norm</output>
       </pure_gain>
+      <actuator name="fcs/throttle-motor-norm">
+        <input>fcs/throttle-clipped</input>
+        <lag>xrae1/actuators/motor-lag-rps</lag>
+      </actuator>
+      <switch name="fcs/throttle-applied-norm">
+        <default value="fcs/throttle-clipped"/>
+        <test value="fcs/throttle-motor-norm"> xrae1/fcs/actuators-realistic GE 0.5 </test>
+        <output>fcs/throttle-pos-norm</output>
+      </switch>
     </channel>
   </flight_control>
 

@@ -104,6 +104,13 @@ def _finite(value: float | None) -> float | None:
     return None if value is None or not math.isfinite(value) else float(value)
 
 
+def lateral_report(plants: tuple[str, ...]) -> dict[str, object]:
+    """Sampled-data wings-level designs (:mod:`xrae_jsbsim.analysis.lateral_design`)."""
+    from xrae_jsbsim.analysis.lateral_design import lateral_report as report
+
+    return report(plants)
+
+
 def design_report(
     graph_spec: str,
     integral_outputs: tuple[str, ...] | None = None,
@@ -177,6 +184,9 @@ def design_report(
         "cost_centralized": _finite(cert.cost_centralized),
         "cost_ratio_to_centralized": _finite(cert.cost_ratio),
         "integral": integral_part,
+        # The wings-level loop (issue 15): the paper's (3) has no lateral model,
+        # so it is designed on the aircraft's (native) linearization.
+        "lateral": lateral_report(("jsbsim",) if model == "jsbsim" else ("native",)),
     }
 
 

@@ -26,6 +26,15 @@ native plant in docs/aircraft.md ("JSBSim vs native")):
   ``fcs/throttle-cmd-norm``. The plant saturates the commands at the
   limits itself (and reports it, as the native plant); the derivative model
   widens the FCS's clip bounds so that it sees the controls unsaturated.
+- **Actuators.** ``actuators="realistic"`` sets ``xrae1/fcs/actuators-realistic``
+  so that the aerodynamics and the engine see the FCS's ``<actuator>``
+  servos and motor lag (aircraft/xrae1/xrae1.xml) instead of the commands;
+  "ideal" (the default, and always in :class:`JSBSimModel`) the commands.
+  The actuators run at the physics step (``set_dt`` comes before the model
+  is loaded, because an FCS component keeps the step it was built with).
+  ``run_ic()`` runs the FCS twice per call, so an impulse on w (which goes
+  through ``run_ic()``) moves realistic servos a few steps' worth at that
+  instant.
 - **Wind.** ``atmosphere/wind-north-fps``, ``-east-fps``, ``-down-fps``: the
   velocity of the air mass in NED, positive down = sinking air, as the
   native plant.
@@ -65,6 +74,7 @@ from xrae_jsbsim.aircraft_data import (
 from xrae_jsbsim.errors import JSBSimLoadError, XraeError
 from xrae_jsbsim.frames import ned_to_body
 from xrae_jsbsim.operating_point import OperatingPoint
+from xrae_jsbsim.plants.actuators import check_mode
 from xrae_jsbsim.plants.protocol import DEFAULT_PHYSICS_HZ, control_limits
 from xrae_jsbsim.plants.protocol import initial_states as plant_initial_states
 
@@ -151,6 +161,10 @@ _LIMIT_PROPS = ("xrae1/limits/elevator-max-rad", "xrae1/limits/aileron-max-rad",
 # The trim commands are held at zero: every control goes through the *-cmd-norm.
 _TRIM_PROPS = ("fcs/pitch-trim-cmd-norm", "fcs/roll-trim-cmd-norm", "fcs/yaw-trim-cmd-norm")
 _OTHER_PROPS = ("velocities/vt-fps", "fcs/elevator-pos-rad")
+_ACTUATOR_SWITCH = "xrae1/fcs/actuators-realistic"
+# Positions the aircraft flies with (after the actuators, when realistic).
+_POSITION_PROPS = ("fcs/elevator-pos-rad", "fcs/left-aileron-pos-rad", "fcs/rudder-pos-rad",
+                   "fcs/throttle-pos-norm")
 # Clip bounds of the FCS's normalized commands (+/-1, throttle 0..1 in flight).
 _CLIP_PROPS = ("xrae1/fcs/cmd-norm-min", "xrae1/fcs/cmd-norm-max",
                "xrae1/fcs/throttle-norm-min", "xrae1/fcs/throttle-norm-max")
@@ -160,6 +174,7 @@ _INTEGRATOR_PREFIX = "simulation/integrator/"
 #: Every property the module reads or writes; checked when an FDM is built.
 _ALL_PROPS = (_IC_STATE + _STATE_PROPS + _RATE_PROPS + _CONTROL_PROPS + _WIND_PROPS
               + _LIMIT_PROPS + _TRIM_PROPS + _OTHER_PROPS + _CLIP_PROPS
+              + (_ACTUATOR_SWITCH,) + _POSITION_PROPS
               + tuple(_INTEGRATOR_PREFIX + k for k in JSBSIM_DEFAULT_INTEGRATORS))
 
 
@@ -200,6 +215,8 @@ def new_fdm(physics_hz: float = DEFAULT_PHYSICS_HZ, root: Path | None = None,
     jsbsim.FGJSBBase().debug_lvl = 0
     fdm = jsbsim.FGFDMExec(str(base), None)
     fdm.set_debug_level(0)
+    # Before loading: FCS components (the actuators' lag filters) take the step then.
+    fdm.set_dt(1.0 / float(physics_hz))
     engines = base / AIRCRAFT_NAME / "Engines"
     systems = base / AIRCRAFT_NAME / "Systems"
     if not fdm.load_model_with_paths(AIRCRAFT_NAME, str(base), str(engines), str(systems)):
@@ -252,13 +269,19 @@ class JSBSimAircraft:
         Integration rate [Hz].
     integrators
         See :func:`new_fdm`.
+    actuators
+        "ideal" or "realistic" (module docstring).
     """
 
     def __init__(self, data: AircraftData, physics_hz: float = DEFAULT_PHYSICS_HZ,
-                 integrators: Mapping[str, str] | None = None) -> None:
+                 integrators: Mapping[str, str] | None = None,
+                 actuators: str = "ideal") -> None:
         self.data = data
         self.fdm = new_fdm(physics_hz, data.source.parent.parent, integrators)
         pm = self.fdm.get_property_manager()
+        _node(pm, _ACTUATOR_SWITCH).set_double_value(
+            1.0 if check_mode(actuators) == "realistic" else 0.0)
+        self._get_positions = [_node(pm, n).get_double_value for n in _POSITION_PROPS]
 
         def nodes(names: tuple[str, ...]) -> list[jsbsim.FGPropertyNode]:
             return [_node(pm, n) for n in names]
@@ -316,6 +339,10 @@ class JSBSimAircraft:
             psi -= 2.0 * math.pi
         return [(lat - ORIGIN_LAT_RAD) * rad, (lon - ORIGIN_LON_RAD) * rad * math.cos(lat), h,
                 u * FT, v * FT, w * FT, p, q, r, phi, theta, psi]
+
+    def read_positions(self) -> list[float]:
+        """Surface positions [rad] and throttle the aerodynamics and engine last used."""
+        return [g() for g in self._get_positions]
 
     def read_airspeed(self) -> float:
         """True airspeed [m/s] as JSBSim computed it in its last run."""
@@ -465,6 +492,8 @@ class JSBSimPlant:
     integrators
         JSBSim integrator choice (see :func:`new_fdm`); default
         :data:`DEFAULT_INTEGRATORS`.
+    actuators
+        "ideal" (commands act at once) or "realistic" (the FCS's servos and motor lag).
     """
 
     name = "jsbsim"
@@ -477,7 +506,9 @@ class JSBSimPlant:
         initial_states: np.ndarray | None = None,
         data: AircraftData | None = None,
         integrators: Mapping[str, str] | None = None,
+        actuators: str = "ideal",
     ) -> None:
+        self.actuators = check_mode(actuators)
         x0 = plant_initial_states(operating_point, n_aircraft, physics_hz, initial_states)
         self.data = load_aircraft() if data is None else data
         self.n_aircraft = int(n_aircraft)
@@ -489,7 +520,7 @@ class JSBSimPlant:
         self._cmd_rows: list[list[float]] = cmd0.tolist()
         self._u_rows: list[list[float]] = np.clip(cmd0, self._lo, self._hi).tolist()
         self._wind = np.zeros((self.n_aircraft, 3))
-        self._aircraft = [JSBSimAircraft(self.data, self.physics_hz, integrators)
+        self._aircraft = [JSBSimAircraft(self.data, self.physics_hz, integrators, actuators)
                           for _ in range(self.n_aircraft)]
         for ac, x, u in zip(self._aircraft, x0, self._u_rows, strict=True):
             ac.write_ic(x)
@@ -553,6 +584,10 @@ class JSBSimPlant:
     def applied_controls(self) -> np.ndarray:
         """Controls applied after saturation (N, 4)."""
         return np.array(self._u_rows)
+
+    def surface_positions(self) -> np.ndarray:
+        """Positions of the surfaces and throttle the aircraft flies with (N, 4)."""
+        return np.array([ac.read_positions() for ac in self._aircraft])
 
     def saturated(self) -> np.ndarray:
         """Which commanded controls hit a limit (N, 4), boolean."""

@@ -5,6 +5,11 @@ Fixed-step RK4 at ``physics_hz`` on the compiled equations of
 :meth:`NativePlant.set_controls` (the control ticks). Commanded controls are
 saturated at the aircraft's limits (surfaces symmetric about zero, throttle
 0..1) and the saturation is reported.
+
+With ``actuators="realistic"`` the saturated commands drive the servo and
+motor filters of :mod:`xrae_jsbsim.plants.actuators` (JSBSim's
+``<actuator>`` discretisation), updated once per physics step before the
+step is integrated; "ideal" (the default) applies the commands at once.
 """
 
 from __future__ import annotations
@@ -16,6 +21,7 @@ from xrae_jsbsim.aircraft_data import AircraftData, load_aircraft
 from xrae_jsbsim.errors import XraeError
 from xrae_jsbsim.frames import ned_to_body
 from xrae_jsbsim.operating_point import OperatingPoint
+from xrae_jsbsim.plants.actuators import Actuators, check_mode
 from xrae_jsbsim.plants.native_model import pack_params, rk4_steps
 from xrae_jsbsim.plants.protocol import DEFAULT_PHYSICS_HZ, control_limits
 from xrae_jsbsim.plants.protocol import initial_states as plant_initial_states
@@ -37,6 +43,8 @@ class NativePlant:
         Full states (N, 12) to start from; default every aircraft at trim.
     data
         Aircraft numbers; read from aircraft/xrae1/ when omitted.
+    actuators
+        "ideal" (commands act at once) or "realistic" (servo and motor dynamics).
     """
 
     name = "native"
@@ -48,7 +56,9 @@ class NativePlant:
         physics_hz: float = DEFAULT_PHYSICS_HZ,
         initial_states: np.ndarray | None = None,
         data: AircraftData | None = None,
+        actuators: str = "ideal",
     ) -> None:
+        self.actuators = check_mode(actuators)
         self._x = plant_initial_states(operating_point, n_aircraft, physics_hz, initial_states)
         self.data = load_aircraft() if data is None else data
         self.n_aircraft = int(n_aircraft)
@@ -58,6 +68,8 @@ class NativePlant:
         self._lo, self._hi = control_limits(self.data)
         self._cmd = np.tile(operating_point.controls, (self.n_aircraft, 1)).astype(float)
         self._u = self._cmd.copy()
+        self._servos = (Actuators(self.data.actuators, self._dt, self._u, self._lo, self._hi)
+                        if self.actuators == "realistic" else None)
         self._wind = np.zeros((self.n_aircraft, 3))
         self._steps = 0
 
@@ -91,8 +103,12 @@ class NativePlant:
             np.clip(self._cmd, self._lo, self._hi, out=self._u)
 
     def applied_controls(self) -> np.ndarray:
-        """Controls applied after saturation (N, 4)."""
+        """Controls applied after saturation (N, 4) (the actuators' commands)."""
         return self._u.copy()
+
+    def surface_positions(self) -> np.ndarray:
+        """Positions of the surfaces and throttle the aircraft flies with (N, 4)."""
+        return self._u.copy() if self._servos is None else self._servos.positions.copy()
 
     def saturated(self) -> np.ndarray:
         """Which commanded controls hit a limit (N, 4), boolean."""
@@ -100,7 +116,12 @@ class NativePlant:
 
     def step(self, n_steps: int = 1) -> None:
         """Advance ``n_steps`` RK4 steps of 1 / physics_hz."""
-        rk4_steps(self._x, self._u, self._wind, self._dt, self._params, int(n_steps))
+        if self._servos is None:
+            rk4_steps(self._x, self._u, self._wind, self._dt, self._params, int(n_steps))
+        else:
+            for _ in range(int(n_steps)):
+                rk4_steps(self._x, self._servos.update(self._u), self._wind, self._dt,
+                          self._params, 1)
         self._steps += int(n_steps)
 
     def apply_w_impulse(self, index: int, delta_w_mps: float) -> None:

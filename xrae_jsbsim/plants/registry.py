@@ -44,20 +44,24 @@ def make_plant(
     n_aircraft: int,
     physics_hz: float,
     initial_states: np.ndarray | None = None,
+    actuators: str = "ideal",
 ) -> Plant:
     """Build N aircraft of plant ``name`` starting at ``operating_point``.
 
     ``initial_states`` (N, 12) are full states; default every aircraft at trim.
-    For "linear", the model is (3) about ``operating_point``.
+    For "linear", the model is (3) about ``operating_point`` (it has no
+    actuators; ``actuators`` applies to the nonlinear plants).
     """
     if name == "native":
         from xrae_jsbsim.plants.native_plant import NativePlant
 
-        return NativePlant(operating_point, n_aircraft, physics_hz, initial_states)
+        return NativePlant(operating_point, n_aircraft, physics_hz, initial_states,
+                           actuators=actuators)
     if name == "jsbsim":
         from xrae_jsbsim.plants.jsbsim_plant import JSBSimPlant
 
-        return JSBSimPlant(operating_point, n_aircraft, physics_hz, initial_states)
+        return JSBSimPlant(operating_point, n_aircraft, physics_hz, initial_states,
+                           actuators=actuators)
     if name == "linear":
         from xrae_jsbsim.plants.linear_plant import LinearPlant
 

@@ -48,6 +48,7 @@ from controllers import (
     IntegralSpec,
     LateralRegulator,
     LocalGains,
+    LoopTiming,
     NeighbourPolicy,
     design_distributed,
     design_integral,
@@ -67,6 +68,7 @@ __all__ = [
     "RunError",
     "RunResult",
     "build_controller",
+    "lateral_timing",
     "operating_point",
     "run_scenario",
     "summarize",
@@ -203,6 +205,15 @@ class Controller:
     Q_own: np.ndarray
     W: np.ndarray
     R: np.ndarray
+    lateral: LateralRegulator | None = None
+
+
+def lateral_timing(scenario: Scenario, plant: str) -> LoopTiming:
+    """The wings-level loop of ``plant``: rates, command delay and servos (if realistic)."""
+    from xrae_jsbsim.analysis.lateral_design import loop_timing
+
+    return loop_timing(plant, scenario.control_hz, scenario.physics_hz,
+                       scenario.aircraft.actuators)
 
 
 def _weights(scenario: Scenario, graph: Graph) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -240,7 +251,7 @@ def build_controller(scenario: Scenario, plant: str, op: OperatingPoint) -> Cont
         lateral = None
         if c.lateral and plant != "linear":
             lat = _linearization(plant, op).lateral
-            lateral = LateralRegulator.design(lat.A, lat.B)
+            lateral = LateralRegulator.design(lat.A, lat.B, lateral_timing(scenario, plant))
         spec = None
         design: DistributedDesign | None = None
         if c.kind == "lqr":
@@ -271,7 +282,7 @@ def build_controller(scenario: Scenario, plant: str, op: OperatingPoint) -> Cont
     except ControllersError as exc:
         raise RunError(f"{scenario.source}: controller: {exc}") from None
     r_cost = c.rho * np.eye(len(INPUTS)) if c.kind == "distributed_integral" else R
-    return Controller(laws, design, abscissa_fn, q_own, -q_ij, r_cost)
+    return Controller(laws, design, abscissa_fn, q_own, -q_ij, r_cost, lateral)
 
 
 # ------------------------------------------------------------------ plant
@@ -292,7 +303,7 @@ def _build_plant(scenario: Scenario, plant: str, op: OperatingPoint) -> Plant:
     from xrae_jsbsim.plants.registry import make_plant
 
     return make_plant(plant, op, scenario.n_agents, float(scenario.physics_hz),
-                      _initial_states(scenario, op))
+                      _initial_states(scenario, op), actuators=scenario.aircraft.actuators)
 
 
 def _build_network(scenario: Scenario) -> Any:
@@ -516,6 +527,9 @@ def summarize(result: RunResult, controller: Controller) -> dict[str, Any]:
     Formation: spectral abscissa before and after the link faults [1/s], the
     measured quadratic cost of the design weights (eqs. (5)/(6)) over the run,
     final height spread [m], whether the formation settled, link counters.
+    Lateral: the wings-level loop's timing, gain and sampled-data poles
+    (spectral radius, ln|z| control_hz) and the fraction of samples with a
+    surface at a limit.
     """
     s = result.scenario
     op = result.operating_point
@@ -600,7 +614,18 @@ def summarize(result: RunResult, controller: Controller) -> dict[str, Any]:
         if result.wall_time_s > 0 else None,
         "agents": agents,
         "formation": formation,
+        "lateral": _lateral_summary(result, controller),
     }
+
+
+def _lateral_summary(result: RunResult, controller: Controller) -> dict[str, Any] | None:
+    """The wings-level loop's sampled-data design and how long a surface sat at a limit."""
+    if controller.lateral is None:
+        return None
+    out = controller.lateral.summary()
+    sat = result.saturated[:, :, [st.ELEVATOR, st.AILERON, st.RUDDER]]
+    out["surface_at_limit_fraction"] = float(np.mean(sat.any(axis=(0, 2))))
+    return out
 
 
 def _measured_cost(result: RunResult, controller: Controller, dt: float) -> float:

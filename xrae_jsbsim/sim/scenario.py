@@ -139,6 +139,9 @@ class AircraftSpec:
     name: str = _f("xrae1", "JSBSim aircraft folder under aircraft/ (the native plant is xrae1)")
     airspeed_mps: float = _f(30.0, "trim true airspeed [m/s]", gt=0.0)
     height_m: float = _f(300.0, "trim height above mean sea level [m]", ge=0.0)
+    actuators: str = _f("ideal", "ideal (commands act at once, as model (3)) | realistic "
+                        "(servo lag and rate limit, motor lag; nonlinear plants)",
+                        choices=("ideal", "realistic"))
 
 
 @dataclass(frozen=True)

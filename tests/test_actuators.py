@@ -1,0 +1,103 @@
+"""Servo and motor dynamics: native (plants/actuators.py) step for step as JSBSim's <actuator>."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from xrae_jsbsim import states as st
+from xrae_jsbsim.aircraft_data import ActuatorData, load_aircraft
+from xrae_jsbsim.analysis.trim import trim
+from xrae_jsbsim.errors import XraeError
+from xrae_jsbsim.operating_point import OperatingPoint
+from xrae_jsbsim.plants.actuators import Actuators
+from xrae_jsbsim.plants.jsbsim_plant import JSBSimModel, JSBSimPlant
+from xrae_jsbsim.plants.native_model import NativeModel
+from xrae_jsbsim.plants.native_plant import NativePlant
+from xrae_jsbsim.plants.protocol import control_limits
+
+H = 1.0 / 120.0
+
+
+@pytest.fixture(scope="module")
+def trims() -> dict[str, OperatingPoint]:
+    return {"native": trim(NativeModel()), "jsbsim": trim(JSBSimModel())}
+
+
+def test_values_come_from_the_aircraft_file() -> None:
+    act = load_aircraft().actuators
+    assert act.lags_rps() == (30.0, 30.0, 30.0, 10.0)  # [1/s] [assumed] in xrae1.xml
+    assert act.rate_limits()[1] == pytest.approx(math.radians(300.0), rel=1e-9)  # [rad/s]
+    assert math.isinf(act.rate_limits()[3])  # the motor has no rate limit
+
+
+def test_tustin_lag_first_steps_closed_form() -> None:
+    data = ActuatorData(30.0, math.inf, 10.0)
+    lo, hi = np.full(4, -1.0), np.full(4, 1.0)
+    act = Actuators(data, H, np.zeros((1, 4)), lo, hi)
+    y1 = act.update(np.full((1, 4), 0.1)).copy()
+    ca = H * 30.0 / (2 + H * 30.0)
+    cb = (2 - H * 30.0) / (2 + H * 30.0)
+    assert y1[0, 0] == pytest.approx(ca * 0.1, abs=1e-15)
+    y2 = act.update(np.full((1, 4), 0.1))
+    assert y2[0, 0] == pytest.approx(ca * 0.2 + cb * ca * 0.1, abs=1e-15)
+    for _ in range(600):
+        act.update(np.full((1, 4), 0.1))
+    np.testing.assert_allclose(act.positions, 0.1, atol=1e-12)  # DC gain 1
+
+
+def test_rate_limit_and_clip() -> None:
+    data = load_aircraft().actuators
+    lo, hi = control_limits(load_aircraft())
+    act = Actuators(data, H, np.zeros((1, 4)), lo, hi)
+    prev = 0.0
+    for _ in range(10):
+        pos = act.update(np.array([[0.0, 0.349, 0.0, 0.0]]))[0, 1]
+        assert pos - prev <= data.surface_rate_limit_rps * H + 1e-15  # [rad] per step
+        prev = pos
+    assert prev < 0.349
+
+
+@pytest.mark.parametrize("actuators", ["ideal", "realistic"])
+def test_native_and_jsbsim_surfaces_agree_step_for_step(trims: dict[str, OperatingPoint],
+                                                        actuators: str) -> None:
+    """An elevator, aileron (rate-limited) and throttle step: the same positions each step."""
+    plants = {"native": NativePlant(trims["native"], 1, 120.0, actuators=actuators),
+              "jsbsim": JSBSimPlant(trims["jsbsim"], 1, 120.0, actuators=actuators)}
+    positions: dict[str, list[np.ndarray]] = {p: [] for p in plants}
+    for name, plant in plants.items():
+        u = trims[name].controls.copy()
+        u[st.ELEVATOR] += 0.05
+        u[st.AILERON] += 0.3  # 0.3 rad: the 300 deg/s limit acts for the first steps
+        u[st.THROTTLE] = 1.0
+        plant.set_controls(u[None])
+        for _ in range(30):
+            plant.step(1)
+            positions[name].append(plant.surface_positions()[0])
+    nat, js = np.array(positions["native"]), np.array(positions["jsbsim"])
+    # Deviations from each plant's trim (trim elevators differ by 1.4e-9 rad).
+    nat -= trims["native"].controls
+    js -= trims["jsbsim"].controls
+    np.testing.assert_allclose(js, nat, atol=1e-8)
+    if actuators == "ideal":
+        assert nat[0, st.AILERON] == pytest.approx(0.3, abs=1e-12)
+    else:
+        assert nat[0, st.AILERON] < 0.3 and nat[-1, st.AILERON] == pytest.approx(0.3, abs=0.01)
+        assert nat[9, st.THROTTLE] < 0.7 * nat[-1, st.THROTTLE]  # motor lag 0.1 s
+
+
+@pytest.mark.parametrize("plant_cls", [NativePlant, JSBSimPlant])
+def test_realistic_trimmed_flight_stays_trimmed(trims: dict[str, OperatingPoint],
+                                                plant_cls: type) -> None:
+    op = trims[plant_cls.name]
+    plant = plant_cls(op, 1, 120.0, actuators="realistic")
+    plant.step(240)
+    assert plant.airspeeds_mps()[0] == pytest.approx(30.0, abs=1e-3)  # [m/s] after 2 s
+    np.testing.assert_allclose(plant.surface_positions()[0], op.controls, atol=1e-9)
+
+
+def test_unknown_mode_is_an_error(trims: dict[str, OperatingPoint]) -> None:
+    with pytest.raises(XraeError, match="choose one of ideal, realistic"):
+        NativePlant(trims["native"], 1, 120.0, actuators="fast")

@@ -1,0 +1,54 @@
+"""The wings-level loop of each plant, designed on that plant's own linearization.
+
+:func:`loop_timing` says what lies between a command and the surfaces of a
+plant (:class:`controllers.LoopTiming`): the control and physics rates, the
+plant's command delay (:data:`~xrae_jsbsim.plants.actuators.COMMAND_DELAY_STEPS`)
+and, with ``actuators="realistic"``, the servo lag of the aircraft file.
+:func:`lateral_report` designs :class:`controllers.LateralRegulator` for each
+plant with and without actuators and reports its sampled-data closed loop
+(``design --json``, ``crosscheck``).
+"""
+
+from __future__ import annotations
+
+from controllers import LateralRegulator, LoopTiming
+from xrae_jsbsim.aircraft_data import load_aircraft
+from xrae_jsbsim.analysis.linearize import linearize
+from xrae_jsbsim.analysis.trim import DEFAULT_AIRSPEED_MPS, DEFAULT_HEIGHT_M, trim
+from xrae_jsbsim.plants.actuators import ACTUATOR_MODES, COMMAND_DELAY_STEPS, check_mode
+from xrae_jsbsim.plants.protocol import DEFAULT_PHYSICS_HZ
+from xrae_jsbsim.plants.registry import derivative_model
+
+__all__ = ["DEFAULT_CONTROL_HZ", "design_for_plant", "lateral_report", "loop_timing"]
+
+#: Control rate of the scenarios [Hz].
+DEFAULT_CONTROL_HZ = 40.0
+
+
+def loop_timing(plant: str, control_hz: float = DEFAULT_CONTROL_HZ,
+                physics_hz: float = DEFAULT_PHYSICS_HZ, actuators: str = "ideal") -> LoopTiming:
+    """The wings-level loop of ``plant`` ("native", "jsbsim") at these rates."""
+    lag = load_aircraft().actuators.surface_lag_rps
+    return LoopTiming(float(control_hz), float(physics_hz), COMMAND_DELAY_STEPS[plant],
+                      (lag, lag) if check_mode(actuators) == "realistic" else None)
+
+
+def design_for_plant(plant: str, airspeed_mps: float = DEFAULT_AIRSPEED_MPS,
+                     height_m: float = DEFAULT_HEIGHT_M, control_hz: float = DEFAULT_CONTROL_HZ,
+                     physics_hz: float = DEFAULT_PHYSICS_HZ,
+                     actuators: str = "ideal") -> LateralRegulator:
+    """Trim and linearize ``plant`` and design its wings-level loop."""
+    model = derivative_model(plant)
+    lat = linearize(model, trim(model, airspeed_mps, height_m)).lateral
+    return LateralRegulator.design(lat.A, lat.B,
+                                   loop_timing(plant, control_hz, physics_hz, actuators))
+
+
+def lateral_report(plants: tuple[str, ...] = ("native",),
+                   control_hz: float = DEFAULT_CONTROL_HZ,
+                   physics_hz: float = DEFAULT_PHYSICS_HZ) -> dict[str, object]:
+    """``{plant: {actuators: LateralRegulator.summary()}}`` at 30 m/s, 300 m."""
+    return {p: {mode: design_for_plant(p, control_hz=control_hz, physics_hz=physics_hz,
+                                       actuators=mode).summary()
+                for mode in ACTUATOR_MODES}
+            for p in plants}

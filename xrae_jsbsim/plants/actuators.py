@@ -1,0 +1,93 @@
+"""Servo and motor dynamics of the native plant, step for step as JSBSim's ``<actuator>``.
+
+The aircraft file gives every control an ``<actuator>`` (aircraft/xrae1/xrae1.xml,
+numbers in :class:`~xrae_jsbsim.aircraft_data.ActuatorData`); JSBSim runs it
+once per physics step (``FGActuator::Run``) as
+
+1. lag: ``y = ca (u + u_prev) + cb y_prev`` with ``ca = h w / (2 + h w)``,
+   ``cb = (2 - h w) / (2 + h w)`` (Tustin discretisation of w / (s + w) at the
+   step h), its state the unlimited lag output;
+2. rate limit: the output moves at most ``rate h`` from the previous
+   rate-limited output;
+3. clip at the surface limits (the state is not clipped).
+
+:class:`Actuators` does exactly this for N aircraft and 4 controls. The
+native plant updates the actuators and then integrates the step with the
+new positions; JSBSim integrates first (``FGPropagate`` runs before the
+flight controls), so it sees every position one step later:
+:data:`COMMAND_DELAY_STEPS`.
+
+The first update starts the filters at the command, as JSBSim's first run
+does; a plant starts them at its trim controls.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from xrae_jsbsim.aircraft_data import ActuatorData
+from xrae_jsbsim.errors import XraeError
+
+__all__ = ["ACTUATOR_MODES", "COMMAND_DELAY_STEPS", "Actuators", "check_mode"]
+
+#: Values of the scenario key ``aircraft.actuators``.
+ACTUATOR_MODES: tuple[str, ...] = ("ideal", "realistic")
+#: Physics steps between a command written to a plant and its first effect on
+#: the motion (native: none; JSBSim: its FCS runs after its integrator).
+COMMAND_DELAY_STEPS: dict[str, int] = {"native": 0, "jsbsim": 1, "linear": 0}
+
+
+def check_mode(actuators: str) -> str:
+    """Return ``actuators`` if it is one of :data:`ACTUATOR_MODES`, else raise XraeError."""
+    if actuators not in ACTUATOR_MODES:
+        raise XraeError(f"unknown actuators {actuators!r}; choose one of "
+                        f"{', '.join(ACTUATOR_MODES)}")
+    return actuators
+
+
+class Actuators:
+    """First-order lag, rate limit and clip of N x 4 controls, JSBSim's discretisation.
+
+    Parameters
+    ----------
+    data
+        Lags [1/s] and rate limits [rad/s] per control.
+    dt_s
+        Physics step [s].
+    initial
+        Controls (N, 4) the filters start at (their steady state).
+    lo, hi
+        Clip bounds (4,) [rad, rad, rad, 1].
+    """
+
+    def __init__(self, data: ActuatorData, dt_s: float, initial: np.ndarray,
+                 lo: np.ndarray, hi: np.ndarray) -> None:
+        lags = np.array(data.lags_rps())
+        if not np.all(np.isfinite(lags) & (lags > 0)):
+            raise XraeError(f"actuator lags must be positive and finite [1/s], got {lags}")
+        denom = 2.0 + dt_s * lags
+        self._ca = dt_s * lags / denom
+        self._cb = (2.0 - dt_s * lags) / denom
+        self._step = np.array([r * dt_s if math.isfinite(r) else np.inf
+                               for r in data.rate_limits()])
+        self._lo, self._hi = np.asarray(lo, dtype=float), np.asarray(hi, dtype=float)
+        u0 = np.asarray(initial, dtype=float)
+        self._lag_in = u0.copy()
+        self._lag_out = u0.copy()
+        self._rate_out = u0.copy()
+        self.positions = np.clip(u0, self._lo, self._hi)
+
+    def update(self, command: np.ndarray) -> np.ndarray:
+        """One physics step with ``command`` (N, 4) at the input; return the positions (N, 4)."""
+        y = self._ca * (command + self._lag_in) + self._cb * self._lag_out
+        self._lag_in[:] = command
+        self._lag_out[:] = y
+        prev = self._rate_out
+        delta = y - prev
+        r = np.where(delta > self._step, prev + self._step,
+                     np.where(delta < -self._step, prev - self._step, y))
+        self._rate_out[:] = r
+        np.clip(r, self._lo, self._hi, out=self.positions)
+        return self.positions
