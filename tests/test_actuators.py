@@ -101,3 +101,21 @@ def test_realistic_trimmed_flight_stays_trimmed(trims: dict[str, OperatingPoint]
 def test_unknown_mode_is_an_error(trims: dict[str, OperatingPoint]) -> None:
     with pytest.raises(XraeError, match="choose one of ideal, realistic"):
         NativePlant(trims["native"], 1, 120.0, actuators="fast")
+
+
+def test_linear_model_with_actuator_states() -> None:
+    """(3) with servo and motor lags: the rigid-body poles plus -30 and -10 1/s, same DC gain."""
+    from xrae_jsbsim.analysis.actuated import with_actuators
+    from xrae_jsbsim.analysis.linearize import linearize
+
+    model = NativeModel()
+    lon = linearize(model, trim(model)).longitudinal
+    act = with_actuators(lon, load_aircraft().actuators)
+    assert act.states == ("u", "w", "q", "theta", "elevator", "throttle")
+    assert act.state_units[-2:] == ("rad", "1")
+    ev = np.sort_complex(act.eigenvalues())
+    expected = np.sort_complex(np.concatenate([lon.eigenvalues(), [-30.0, -10.0]]))
+    np.testing.assert_allclose(ev, expected, atol=1e-9)  # block triangular: exact
+    dc_rigid = -np.linalg.solve(lon.A, lon.B)
+    dc_act = -np.linalg.solve(act.A, act.B)[:4]
+    np.testing.assert_allclose(dc_act, dc_rigid, rtol=1e-9, atol=1e-12)  # q row is 0
