@@ -285,6 +285,16 @@
     <property value="-0.011"> xrae1/aero/Cn_da </property>             <!-- [template] -->
     <property value="-0.069"> xrae1/aero/Cn_dr </property>             <!-- [template] -->
 
+    <!-- Angle-of-attack range of JSBSim's trimmer (FGTrimAxis searches alpha
+         between these; without them it uses -5..20 deg and fails wherever trim
+         alpha is below -5 deg, i.e. above about 28 m/s at sea level). Not a
+         stall model: the lift axis below has that. [assumed] -20..15 deg,
+         around the trims of 18-40 m/s at 0-3000 m (-12.6..+6.1 deg). -->
+    <alphalimits unit="DEG">
+      <min> -20.0 </min>
+      <max> 15.0 </max>
+    </alphalimits>
+
     <axis name="DRAG">
       <function name="aero/force/drag">
         <description>Drag: CD0 + CD_alpha a + CD_alpha2 a^2 + CD_q qc/2V + CD_de de</description>

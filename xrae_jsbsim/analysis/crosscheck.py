@@ -215,23 +215,34 @@ def _write_trim_state(model: JSBSimModel, op: OperatingPoint) -> None:
 
 
 def jsbsim_trimmer(model: JSBSimModel, airspeed_mps: float = DEFAULT_AIRSPEED_MPS,
-                   height_m: float = DEFAULT_HEIGHT_M) -> tuple[float, float, float]:
-    """Trim with JSBSim's own trimmer (``do_trim``, longitudinal mode).
+                   height_m: float = DEFAULT_HEIGHT_M, mode: int = 1) -> tuple[float, float, float]:
+    """Trim with JSBSim's own trimmer, ``do_trim(mode)``.
+
+    ``mode`` 1 is JSBSim's full trim (all six accelerations, with alpha,
+    throttle, pitch trim, beta, phi, aileron and rudder), 0 the longitudinal
+    one. Both need the aircraft file's ``<alphalimits>`` wherever trim alpha
+    is below -5 deg (JSBSim's default range is -5..20 deg).
 
     Returns
     -------
     alpha_rad, elevator_rad, throttle
         The elevator is ``fcs/elevator-pos-rad``: JSBSim's trimmer moves
         ``fcs/pitch-trim-cmd-norm``, not the elevator command.
+
+    Raises
+    ------
+    TrimError
+        JSBSim's trimmer did not converge.
     """
     fdm = model.fdm
     # Start from level flight at zero alpha, elevator and half throttle.
     _write_trim_state(model, OperatingPoint(airspeed_mps, height_m, 0.0, 0.0, 0.5, 0.0,
                                             model.name))
     try:
-        fdm.do_trim(0)
+        fdm.do_trim(int(mode))
     except jsbsim.TrimFailureError as exc:
-        raise TrimError(f"JSBSim's trimmer failed at {airspeed_mps:g} m/s: {exc}") from exc
+        raise TrimError(f"JSBSim's trimmer (mode {mode}) failed at {airspeed_mps:g} m/s, "
+                        f"{height_m:g} m: {exc}") from exc
     return (float(fdm["aero/alpha-rad"]), float(fdm["fcs/elevator-pos-rad"]),
             float(fdm["fcs/throttle-cmd-norm"]))
 

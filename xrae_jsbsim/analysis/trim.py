@@ -110,6 +110,13 @@ def trim(
     alpha, elevator, throttle = (float(v) for v in sol.x)
     residual = float(np.max(np.abs(_accelerations(model, airspeed_mps, height_m, sol.x))))
     if not sol.success and residual > 1e-6:
+        cl_reached = a["CL0"] + a["CL_alpha"] * alpha
+        if cl_reached >= cl_max:
+            raise TrimError(
+                f"no trim at {condition}: the wing stalls before it carries the weight "
+                f"(CL {cl_reached:.2f} at alpha {math.degrees(alpha):.1f} deg reaches CL_max "
+                f"{cl_max:.2f} with the elevator the pitch balance needs); fly faster"
+            )
         raise TrimError(f"no trim at {condition}: solver did not converge ({sol.message})")
     if throttle > 1.0:
         raise TrimError(
