@@ -175,6 +175,9 @@ class AircraftSpec:
                                 le=MAX_SPEED_MPS)
     height_m: float = _f(300.0, "trim height above mean sea level [m]", ge=0.0,
                             le=MAX_TRIM_HEIGHT_M)
+    actuators: str = _f("ideal", "ideal (commands act at once, as model (3)) | realistic "
+                        "(servo lag and rate limit, motor lag; nonlinear plants)",
+                        choices=("ideal", "realistic"))
 
 
 @dataclass(frozen=True)
