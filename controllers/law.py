@@ -52,6 +52,15 @@ from controllers.distributed import LocalGains
 from controllers.distributed import closed_loop_matrix as link_loss_closed_loop
 from controllers.errors import LawError
 from controllers.integral import IntegralSpec, conditional_integration
+from controllers.interface import (
+    ControlCommand,
+    ControlLimits,
+    ControlOutput,
+    NeighbourSample,
+    OwnMeasurement,
+    Tick,
+    TrimPoint,
+)
 from controllers.lqr import lqr
 from controllers.paper import INPUTS, STATES
 
@@ -73,59 +82,6 @@ __all__ = [
 #: Lateral states and inputs of :class:`LateralRegulator`, in order.
 LATERAL_STATES: tuple[str, ...] = ("v", "p", "r", "phi")
 LATERAL_INPUTS: tuple[str, ...] = ("aileron", "rudder")
-
-
-@dataclass(frozen=True)
-class TrimPoint:
-    """Absolute trim values the law's deviations are taken from.
-
-    Attributes
-    ----------
-    u0_mps, w0_mps
-        Body velocities [m/s] (paper trim: 29.89, -2.56).
-    theta0_rad
-        Pitch [rad].
-    height0_m
-        Height [m] (also the default height reference).
-    airspeed0_mps
-        Airspeed [m/s] (also the default airspeed reference).
-    elevator0_rad, throttle0
-        Trim elevator [rad] and throttle [0..1].
-    aileron0_rad, rudder0_rad
-        Trim aileron and rudder [rad] (0 for a symmetric aircraft).
-    """
-
-    u0_mps: float
-    w0_mps: float
-    theta0_rad: float
-    height0_m: float
-    airspeed0_mps: float
-    elevator0_rad: float
-    throttle0: float
-    aileron0_rad: float = 0.0
-    rudder0_rad: float = 0.0
-
-
-@dataclass(frozen=True)
-class ControlLimits:
-    """Actuator limits (absolute). Aileron/rudder defaults of +-0.35 rad are assumptions."""
-
-    elevator_min_rad: float
-    elevator_max_rad: float
-    throttle_min: float = 0.0
-    throttle_max: float = 1.0
-    aileron_min_rad: float = -0.35
-    aileron_max_rad: float = 0.35
-    rudder_min_rad: float = -0.35
-    rudder_max_rad: float = 0.35
-
-    def __post_init__(self) -> None:
-        for name in ("elevator", "throttle", "aileron", "rudder"):
-            unit = "" if name == "throttle" else "_rad"
-            low = getattr(self, f"{name}_min{unit}")
-            high = getattr(self, f"{name}_max{unit}")
-            if not low < high:
-                raise LawError(f"{name} limits must satisfy min < max, got {low} .. {high}")
 
 
 class PolicyKind(enum.Enum):
@@ -171,46 +127,6 @@ class NeighbourPolicy:
     def hold_then_drop(cls, hold_s: float, stale_after_s: float = 0.25) -> NeighbourPolicy:
         """HOLD_THEN_DROP(hold_s): use the last value up to ``hold_s`` old, then drop."""
         return cls(PolicyKind.HOLD_THEN_DROP, stale_after_s, hold_s)
-
-
-@dataclass(frozen=True)
-class OwnMeasurement:
-    """The agent's own absolute state at the call.
-
-    Attributes
-    ----------
-    u_mps, w_mps
-        Body velocities [m/s] (w positive down).
-    q_rps
-        Pitch rate [rad/s].
-    theta_rad
-        Pitch [rad].
-    height_m
-        Height [m] (up).
-    airspeed_mps
-        True airspeed [m/s].
-    v_mps, p_rps, r_rps, phi_rad
-        Lateral state [m/s, rad/s, rad/s, rad]; used only by a :class:`LateralRegulator`.
-    """
-
-    u_mps: float
-    w_mps: float
-    q_rps: float
-    theta_rad: float
-    height_m: float
-    airspeed_mps: float
-    v_mps: float = 0.0
-    p_rps: float = 0.0
-    r_rps: float = 0.0
-    phi_rad: float = 0.0
-
-
-@dataclass(frozen=True)
-class NeighbourSample:
-    """A neighbour's shared vector and the time [s] of the state it carries."""
-
-    stamp_s: float
-    vector: np.ndarray
 
 
 @dataclass(frozen=True)
@@ -287,6 +203,9 @@ def _clip(value: float, low: float, high: float) -> tuple[float, bool]:
 class AgentLaw:
     """One agent's distributed LQR law (module docstring).
 
+    Implements :class:`controllers.interface.AgentControl`: :meth:`step` is the
+    interface call; :meth:`update` is the same law with the references held here.
+
     Parameters
     ----------
     agent_id
@@ -352,6 +271,16 @@ class AgentLaw:
     @property
     def neighbours(self) -> tuple[int, ...]:
         return self.gains.neighbours
+
+    @property
+    def shared_size(self) -> int:
+        """Length of the shared vector: the number of gain states."""
+        return self._n
+
+    @property
+    def tracked(self) -> frozenset[str]:
+        """References the law integrates ("height", "airspeed"); empty without integral action."""
+        return frozenset(() if self.integral is None else self.integral.outputs)
 
     @property
     def integrators(self) -> np.ndarray:
@@ -427,6 +356,21 @@ class AgentLaw:
         return total, tuple(used), tuple(held), tuple(dropped)
 
     # --------------------------------------------------------------- update
+    def step(self, tick: Tick) -> ControlOutput:
+        """The interface call: :meth:`update` with the tick's references.
+
+        The references of outputs the law does not integrate are ignored. The
+        output's ``detail`` is the :class:`Command` (saturation, neighbour use).
+        """
+        refs = self._refs
+        if self._p:
+            for name in self.integral.outputs:  # type: ignore[union-attr]
+                refs[name] = float(tick.references[0 if name == "height" else 1])
+        cmd = self.update(tick.t_s, tick.own, tick.neighbours)
+        return ControlOutput(
+            ControlCommand(cmd.elevator_rad, cmd.throttle, cmd.aileron_rad, cmd.rudder_rad),
+            self._shared, cmd)
+
     def _state(self, own: OwnMeasurement, z: np.ndarray) -> np.ndarray:
         tr = self.trim
         x = [own.u_mps - tr.u0_mps, own.w_mps - tr.w0_mps, own.q_rps, own.theta_rad - tr.theta0_rad]

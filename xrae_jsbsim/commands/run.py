@@ -72,12 +72,15 @@ def transport_overrides(args: argparse.Namespace) -> list[str]:
 def _line(r: RunResult) -> str:
     f = r.summary["formation"]
     ratio = r.summary["sim_to_wall_ratio"]
+    sa = f["spectral_abscissa_after_faults"]
     return (f"  {r.plant:7s} {r.scenario.variant or '-':18s} "
             f"max |height error| {f['max_abs_final_height_error_m']:9.2e} m  "
             f"max |airspeed error| {f['max_abs_final_airspeed_error_mps']:9.2e} m/s  "
-            f"abscissa {f['spectral_abscissa_after_faults']:+.3f} 1/s  "
+            f"abscissa {'n/a' if sa is None else format(sa, '+.3f')} 1/s  "
             f"{'settled' if f['settled'] else 'NOT settled'}  "
-            f"{ratio:6.1f}x real time")
+            f"{ratio:6.1f}x real time"
+            + (f"  {faults} CONTROLLER FAULTS" if (faults := f["controller_faults"]["total"])
+               else ""))
 
 
 def run(args: argparse.Namespace) -> int:
@@ -108,4 +111,8 @@ def run(args: argparse.Namespace) -> int:
         print(f"{scenario.name}: {len(results)} run(s) -> {out}")
         for r in results:
             print(_line(r))
+    for r in results:  # faults are warnings even with --quiet: the run did not go as designed
+        for line in r.summary["formation"]["controller_faults"].get("last", []):
+            print(f"warning: {r.scenario.label} on {r.plant}: controller fault, {line}",
+                  file=sys.stderr)
     return 0

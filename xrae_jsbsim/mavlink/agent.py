@@ -7,12 +7,16 @@ its neighbours only from their DEBUG_FLOAT_ARRAY frames. At each control tick
 
 1. forms an :class:`~controllers.law.OwnMeasurement` from the newest ODOMETRY
    (u, w, q, theta, height) and VFR_HUD (airspeed),
-2. runs :meth:`controllers.law.AgentLaw.update` with the newest sample of
-   every neighbour (the law's neighbour policy decides what is stale),
-3. returns a SET_ACTUATOR_CONTROL_TARGET for its vehicle, stamped with the
+2. calls its controller's :meth:`~controllers.interface.AgentControl.step`
+   with a :class:`~controllers.interface.Tick`: that time, the measurement,
+   the newest sample of every neighbour (the controller decides what is
+   stale) and its references,
+3. checks the output (:func:`controllers.interface.check_output`) and
+   returns a SET_ACTUATOR_CONTROL_TARGET for its vehicle, stamped with the
    ODOMETRY time (the time of the state it was computed from), and a
-   DEBUG_FLOAT_ARRAY with :meth:`AgentLaw.shared_vector` for its neighbours,
-   stamped the same way.
+   DEBUG_FLOAT_ARRAY with the shared vector for its neighbours, stamped the
+   same way. A controller that raises or returns a NaN or a wrong shape sends
+   nothing that tick (``controller_faults``; the vehicle's failsafe applies).
 
 Shared-vector message (common dialect, id 350): DEBUG_FLOAT_ARRAY with
 ``name = "XRAE_X"``, ``array_id`` = number of entries n, ``data[:n]`` the
@@ -22,7 +26,8 @@ it was formed (the law at tick k uses the vectors of tick k-1), in both the
 MAVLink and the direct loop.
 
 Reference changes arrive as COMMAND_LONG DO_CHANGE_ALTITUDE / DO_CHANGE_SPEED
-forwarded by the own vehicle after it accepted them.
+forwarded by the own vehicle after it accepted them; the agent keeps them
+(:attr:`AgentController.references`) and hands them to the controller each tick.
 """
 
 from __future__ import annotations
@@ -36,7 +41,16 @@ from typing import Any
 import numpy as np
 
 from controllers.errors import LawError
-from controllers.law import AgentLaw, Command, NeighbourSample, OwnMeasurement
+from controllers.interface import (
+    AgentControl,
+    ControlLimits,
+    NeighbourSample,
+    OwnMeasurement,
+    References,
+    Tick,
+    check_output,
+    fault_line,
+)
 from xrae_jsbsim.mavlink.codec import wire_index
 from xrae_jsbsim.mavlink.counters import Counters
 from xrae_jsbsim.mavlink.protocol import (
@@ -103,6 +117,8 @@ class AgentStats(Counters):
     bad_measurements: int = 0
     old_measurements: int = 0
     law_errors: int = 0
+    controller_faults: int = 0
+    commands_clipped: int = 0
     neighbour_vectors: int = 0
     bad_vectors: int = 0
     reference_changes: int = 0
@@ -117,23 +133,37 @@ class AgentController:
     Parameters
     ----------
     law
-        The agent's control law; its ``agent_id`` is the MAVLink system id.
+        The agent's controller (:class:`~controllers.interface.AgentControl`);
+        its ``agent_id`` is the MAVLink system id.
     channels
         Surface travel of the normalized actuator channels (the vehicle's).
     signing_key
         32-byte MAVLink 2 signing key, or None.
+    references
+        Initial (height [m], airspeed [m/s]) demands; default the controller's
+        own ``references`` attribute (the built-in law has one: its trim).
+    limits
+        Actuator limits commands are clipped to; default the channels' travel.
     """
 
     def __init__(
-        self, law: AgentLaw, channels: ChannelMap, signing_key: bytes | None = None
+        self, law: AgentControl, channels: ChannelMap, signing_key: bytes | None = None,
+        references: tuple[float, float] | None = None, limits: ControlLimits | None = None,
     ) -> None:
         self.law = law
         self.sysid = int(law.agent_id)
         self.channels = channels
         self.endpoint = Endpoint(self.sysid, AGENT_COMPID, signing_key)
         self.stats = AgentStats()
-        self.last_command: Command | None = None
-        self._n = len(law.gains.states)
+        #: The controller's ``detail`` of its last good output (the law's Command), or its command.
+        self.last_command: Any = None
+        #: The last controller fault, one line, or None.
+        self.last_fault: str | None = None
+        refs = references if references is not None else law.references  # type: ignore[attr-defined]
+        self.references = References(float(refs[0]), float(refs[1]))
+        self.limits = limits if limits is not None else _limits_of(channels)
+        self._tracked = frozenset(law.tracked)
+        self._n = int(law.shared_size)
         self._neighbours = frozenset(law.neighbours)
         self._samples: dict[int, NeighbourSample] = {}
         # Newest ODOMETRY values: time_usec, x, y, z, q[4], vx, vy, vz, p, q, r.
@@ -238,16 +268,17 @@ class AgentController:
         self.stats.neighbour_vectors += 1
 
     def _on_reference(self, msg: mavlink2.MAVLink_message) -> None:
-        try:
-            if msg.command == _M.MAV_CMD_DO_CHANGE_ALTITUDE:
-                self.law.set_reference(height_m=msg.param1)
-            elif msg.command == _M.MAV_CMD_DO_CHANGE_SPEED and msg.param2 != -1.0:
-                self.law.set_reference(airspeed_mps=msg.param2)
-            else:
-                return
-        except LawError:
+        if msg.command == _M.MAV_CMD_DO_CHANGE_ALTITUDE:
+            name, value = "height", float(msg.param1)
+        elif msg.command == _M.MAV_CMD_DO_CHANGE_SPEED and msg.param2 != -1.0:
+            name, value = "airspeed", float(msg.param2)
+        else:
+            return
+        if name not in self._tracked or not math.isfinite(value):
             self.stats.reference_errors += 1
             return
+        h, v = self.references
+        self.references = References(value, v) if name == "height" else References(h, value)
         self.stats.reference_changes += 1
 
     # -- control tick ----------------------------------------------------------
@@ -274,18 +305,30 @@ class AgentController:
             airspeed_mps=self._airspeed_mps, v_mps=vy, p_rps=p, r_rps=r, phi_rad=phi,
         )
         try:
-            cmd = self.law.update(t_s, own, self._samples)
+            output = self.law.step(Tick(t_s, own, self._samples, self.references))
+            cmd, vector, clipped = check_output(output, self._n, self.limits)
         except LawError:  # e.g. a measurement the law refuses: no command this tick
             self.stats.law_errors += 1
             return None
-        self.last_command = cmd
+        except Exception as exc:  # any controller bug: counted, the failsafe applies
+            self.stats.controller_faults += 1
+            self.last_fault = fault_line(self.sysid, t_s, exc)
+            return None
+        self.stats.commands_clipped += clipped
+        self.last_command = output.detail if output.detail is not None else cmd
         roll, pitch, yaw, thr = self.channels.to_channels(
             cmd.elevator_rad, cmd.aileron_rad, cmd.rudder_rad, cmd.throttle
         )
         command = SACT.unpacker.pack(t_us, roll, pitch, yaw, thr, 0.0, 0.0, 0.0, 0.0,
                                      0, self.sysid, VEHICLE_COMPID)
-        shared = self._shared_head.pack(t_us, self._n, self._name_raw,
-                                        *self.law.shared_vector().tolist())
+        shared = self._shared_head.pack(t_us, self._n, self._name_raw, *vector.tolist())
         ep = self.endpoint
         self.stats.commands_sent += 1
         return ep.frame_pair(SACT, command, DFA, shared, t_s)
+
+
+def _limits_of(channels: ChannelMap) -> ControlLimits:
+    """The actuator limits of a channel map (throttle 0..1)."""
+    (e_lo, e_hi), (a_lo, a_hi), (r_lo, r_hi) = (
+        channels.elevator_rad, channels.aileron_rad, channels.rudder_rad)
+    return ControlLimits(e_lo, e_hi, 0.0, 1.0, a_lo, a_hi, r_lo, r_hi)

@@ -1,22 +1,74 @@
-"""Build the per-agent laws of a formation from an operating point and a design.
+"""Build the per-agent laws of a formation: from a design, or from a plug-in controller.
 
-The bridge between :mod:`xrae_jsbsim` (operating points, plants) and
-:mod:`controllers` (designs, laws): the simulation loop, the benchmark and
-the tests build their laws here; the scenario runner can too.
+The bridge between :mod:`xrae_jsbsim` (operating points, plants, scenarios)
+and :mod:`controllers` (designs, laws, the public interface
+:mod:`controllers.interface`): the simulation loop, the benchmark and the
+tests build their laws here, and so does the scenario runner.
+
+Plug-ins. ``controller.kind`` of a scenario names a factory
+``factory(context: DesignContext) -> AgentControl``:
+
+- ``"package.module:factory"`` (the attribute may be dotted: ``"pkg.mod:Class.build"``),
+  imported from ``sys.path`` (an installed package, or the current folder);
+- or a short name that an installed package registers in the
+  ``xrae_jsbsim.controllers`` entry-point group, e.g. in its pyproject.toml::
+
+      [project.entry-points."xrae_jsbsim.controllers"]
+      consensus_pi = "mypkg.consensus:factory"
+
+:func:`plugin_laws` calls the factory once per agent and checks what it
+returns (:func:`controllers.interface.check_controller`). Every failure
+(module not found, import error, no such attribute, factory raising, wrong
+return type) is one :class:`ControllerLoadError` line naming the controller:
+the CLI prints it and exits with code 2.
 """
 
 from __future__ import annotations
 
+import importlib
+import sys
+from collections.abc import Callable, Mapping, Sequence
+from importlib.metadata import entry_points
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
 from controllers.distributed import DistributedDesign, design_paper
 from controllers.graph import Graph, paper_graph
 from controllers.integral import IntegralDesign, design_paper_integral
+from controllers.interface import (
+    AgentControl,
+    ControllerFaultError,
+    DesignContext,
+    LinearModel,
+    check_controller,
+)
 from controllers.law import AgentLaw, ControlLimits, NeighbourPolicy, TrimPoint
 from xrae_jsbsim import states as st
 from xrae_jsbsim.aircraft_data import load_aircraft
+from xrae_jsbsim.errors import XraeError
 from xrae_jsbsim.operating_point import OperatingPoint
 from xrae_jsbsim.plants.protocol import control_limits
 
-__all__ = ["aircraft_law_limits", "laws_from_design", "paper_laws", "trim_point"]
+__all__ = [
+    "ControllerLoadError",
+    "aircraft_law_limits",
+    "design_contexts",
+    "laws_from_design",
+    "linear_model",
+    "load_factory",
+    "paper_laws",
+    "plugin_laws",
+    "trim_point",
+]
+
+#: Entry-point group of installed controller plug-ins (same as the scenario module's).
+ENTRY_POINT_GROUP = "xrae_jsbsim.controllers"
+
+
+class ControllerLoadError(XraeError):
+    """A plug-in controller could not be loaded or built: one line naming it and why."""
 
 
 def aircraft_law_limits(elevator_limits_rad: tuple[float, float] | None = None) -> ControlLimits:
@@ -78,3 +130,113 @@ def paper_laws(
     )
     limits = aircraft_law_limits(elevator_limits_rad)
     return laws_from_design(design, op, limits, policy or NeighbourPolicy.drop())
+
+
+# ------------------------------------------------------------------ plug-ins
+def load_factory(kind: str, near: Path | None = None) -> Callable[[DesignContext], Any]:
+    """The factory ``kind`` names (``"package.module:factory"`` or an entry-point name).
+
+    ``near``: a folder searched first for the module (the scenario file's folder),
+    so a plug-in module can sit next to its scenario.
+
+    Raises
+    ------
+    ControllerLoadError
+        Module missing or failing to import, no such attribute, not callable,
+        or a name no installed package registers.
+    """
+    if ":" in kind:
+        module_name, _, attr = kind.partition(":")
+        try:
+            obj: Any = _import_near(module_name, near)
+        except ModuleNotFoundError as exc:
+            raise ControllerLoadError(
+                f"controller {kind!r}: no module named {exc.name!r} (is the package installed, "
+                "or its folder on PYTHONPATH?)") from None
+        except Exception as exc:
+            raise ControllerLoadError(f"controller {kind!r}: importing {module_name!r} raised "
+                                      f"{type(exc).__name__}: {exc}") from None
+        for part in attr.split("."):
+            if not hasattr(obj, part):
+                raise ControllerLoadError(f"controller {kind!r}: {module_name!r} has no "
+                                          f"attribute {attr!r}")
+            obj = getattr(obj, part)
+    else:
+        found = [ep for ep in entry_points(group=ENTRY_POINT_GROUP) if ep.name == kind]
+        if not found:
+            raise ControllerLoadError(f"controller {kind!r}: no installed package registers it "
+                                      f"in the {ENTRY_POINT_GROUP!r} entry-point group")
+        try:
+            obj = found[0].load()
+        except Exception as exc:
+            raise ControllerLoadError(f"controller {kind!r}: loading {found[0].value!r} raised "
+                                      f"{type(exc).__name__}: {exc}") from None
+    if not callable(obj):
+        raise ControllerLoadError(f"controller {kind!r}: {type(obj).__name__} is not callable; "
+                                  "name a factory(context) -> AgentControl")
+    return obj
+
+
+def design_contexts(
+    graph: Graph,
+    op: OperatingPoint,
+    limits: ControlLimits,
+    model: LinearModel,
+    lateral_model: LinearModel | None,
+    control_hz: float,
+    options: Mapping[str, Any],
+) -> list[DesignContext]:
+    """One :class:`~controllers.interface.DesignContext` per agent of ``graph``, in order."""
+    trim = trim_point(op)
+    frozen = dict(options)
+    return [DesignContext(agent_id=i, neighbours=graph.neighbours(i), graph=graph, trim=trim,
+                          limits=limits, model=model, lateral_model=lateral_model,
+                          control_hz=float(control_hz), options=frozen)
+            for i in graph.agents]
+
+
+def _import_near(module_name: str, near: Path | None) -> Any:
+    """Import ``module_name``, with ``near`` on sys.path while it is imported."""
+    if near is None or not near.is_dir():
+        return importlib.import_module(module_name)
+    folder = str(near.resolve())
+    added = folder not in sys.path
+    if added:
+        sys.path.insert(0, folder)
+    try:
+        return importlib.import_module(module_name)
+    finally:
+        if added and folder in sys.path:
+            sys.path.remove(folder)
+
+
+def plugin_laws(kind: str, contexts: Sequence[DesignContext],
+                near: Path | None = None) -> list[AgentControl]:
+    """Build one controller per context with the factory ``kind`` names, and check each.
+
+    Raises
+    ------
+    ControllerLoadError
+        :func:`load_factory`'s errors, a factory that raises, or an object that
+        is not an :class:`~controllers.interface.AgentControl` for its agent.
+    """
+    factory = load_factory(kind, near)
+    out: list[AgentControl] = []
+    for ctx in contexts:
+        try:
+            obj = factory(ctx)
+        except Exception as exc:
+            raise ControllerLoadError(f"controller {kind!r}: the factory raised for agent "
+                                      f"{ctx.agent_id}: {type(exc).__name__}: {exc}") from None
+        try:
+            out.append(check_controller(obj, ctx, kind))
+        except ControllerFaultError as exc:
+            raise ControllerLoadError(str(exc)) from None
+    return out
+
+
+def linear_model(A: np.ndarray, B: np.ndarray, states: Sequence[str],
+                 inputs: Sequence[str]) -> LinearModel:
+    """A :class:`~controllers.interface.LinearModel` with copies of A and B."""
+    return LinearModel(np.array(A, dtype=float), np.array(B, dtype=float),
+                       tuple(states), tuple(inputs))

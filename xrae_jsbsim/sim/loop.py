@@ -9,9 +9,9 @@ control paths that share everything else:
   VFR_HUD to its agent, agent DEBUG_FLOAT_ARRAY to its neighbours, agent
   SET_ACTUATOR_CONTROL_TARGET to its vehicle; reference changes are
   COMMAND_LONGs from the ground station.
-- ``"direct"``: the same :class:`~controllers.law.AgentLaw` objects called
-  with float64 measurements, neighbour vectors passed in memory with the same
-  one-tick delay, and link cuts of the network applied at law level (a sample
+- ``"direct"``: the same controllers called with float64 measurements,
+  neighbour vectors passed in memory with the same one-tick delay, and link
+  cuts of the network applied at law level (a sample
   sent while its link is cut never arrives). Loss, latency and jitter exist
   only on the MAVLink path.
 
@@ -43,7 +43,16 @@ from functools import partial
 
 import numpy as np
 
-from controllers.law import AgentLaw, NeighbourSample, OwnMeasurement
+from controllers.interface import (
+    AgentControl,
+    ControlLimits,
+    NeighbourSample,
+    OwnMeasurement,
+    References,
+    Tick,
+    check_output,
+    fault_line,
+)
 from xrae_jsbsim import states as st
 from xrae_jsbsim.errors import XraeError
 from xrae_jsbsim.mavlink.agent import AgentController
@@ -126,7 +135,8 @@ class SimulationLoop:
     plant
         Any :class:`~xrae_jsbsim.plants.protocol.Plant`, with ``n_aircraft == len(laws)``.
     laws
-        One law per aircraft; ``laws[i].agent_id`` must be ``i + 1``.
+        One controller per aircraft (:class:`~controllers.interface.AgentControl`, e.g.
+        :class:`~controllers.law.AgentLaw`); ``laws[i].agent_id`` must be ``i + 1``.
     control_hz
         Control rate [Hz]; ``plant.physics_hz`` must be a multiple of it.
     path
@@ -145,12 +155,19 @@ class SimulationLoop:
         the in-process :attr:`ground_station` is always attached.
     realtime_factor
         Pace simulated time at this multiple of wall time; None runs as fast as possible.
+    limits
+        Actuator limits of the vehicles (channel travel; commands are clipped to them);
+        default the controllers' own ``limits`` attribute if they have one, else the
+        aircraft file's.
+    references
+        Initial (height [m], airspeed [m/s]) demands of every agent; default the
+        controllers' own ``references`` attribute (the built-in law's trim).
     """
 
     def __init__(
         self,
         plant: Plant,
-        laws: Sequence[AgentLaw],
+        laws: Sequence[AgentControl],
         control_hz: float,
         path: str = "mavlink",
         network: Network | None = None,
@@ -159,6 +176,8 @@ class SimulationLoop:
         gcs_telemetry: bool = False,
         ground: Sequence[GroundSide] = (),
         realtime_factor: float | None = None,
+        limits: ControlLimits | None = None,
+        references: tuple[float, float] | None = None,
     ) -> None:
         if path not in CONTROL_PATHS:
             raise LoopError(f"unknown control path {path!r}; choose one of {CONTROL_PATHS}")
@@ -192,21 +211,32 @@ class SimulationLoop:
         self.ground_station = GroundStation(signing_key)
         self._ground: list[GroundSide] = [self.ground_station, *ground]
         trim = plant.applied_controls()
+        self._trim_controls = trim.copy()
         self.vehicles: list[Vehicle] = []
         self.agents: list[AgentController] = []
         settings = VehicleSettings(control_hz=self.control_hz,
                                    failsafe=failsafe or FailsafeSettings())
+        self.limits = _default_limits(laws) if limits is None else limits
+        refs = references if references is not None else getattr(laws[0], "references", None)
+        if refs is None:
+            raise LoopError("pass references=(height_m, airspeed_mps): the controllers "
+                            "do not say their initial references")
+        refs = References(float(refs[0]), float(refs[1]))
+        channels = ChannelMap.from_limits(self.limits)
         for i, law in enumerate(self.laws, start=1):
-            channels = ChannelMap.from_limits(law.limits)
-            h_ref, v_ref = law.references
-            tracked = frozenset(() if law.integral is None else law.integral.outputs)
-            self.vehicles.append(Vehicle(i, trim[i - 1], channels, settings, h_ref, v_ref,
-                                         signing_key, tracked))
-            self.agents.append(AgentController(law, channels, signing_key))
+            self.vehicles.append(Vehicle(i, trim[i - 1], channels, settings, refs.height_m,
+                                         refs.airspeed_mps, signing_key,
+                                         frozenset(law.tracked)))
+            self.agents.append(AgentController(law, channels, signing_key, refs, self.limits))
         self._wire()
         self._k = 0
         self._samples: list[Sample] = []
         self._direct_inbox: list[dict[int, NeighbourSample]] = [{} for _ in range(n)]
+        self._direct_refs = [refs] * n
+        #: Direct path: controller faults per agent (the tick then flies trim) [counts].
+        self.direct_faults = [0] * n
+        #: Direct path: the last controller fault, one line, per agent (None: none yet).
+        self.direct_last_fault: list[str | None] = [None] * n
         self._wall_start: float | None = None
 
     def _check_network(self, edges: list[tuple[int, int]]) -> None:
@@ -241,7 +271,10 @@ class SimulationLoop:
         if not 1 <= agent_id <= self.n:
             raise LoopError(f"agent {agent_id} does not exist; agents are 1..{self.n}")
         if self.path == "direct":
-            self.laws[agent_id - 1].set_reference(height_m=height_m, airspeed_mps=airspeed_mps)
+            h, v = self._direct_refs[agent_id - 1]
+            self._direct_refs[agent_id - 1] = References(
+                h if height_m is None else float(height_m),
+                v if airspeed_mps is None else float(airspeed_mps))
             return
         t = self.time_s
         if height_m is not None:
@@ -266,7 +299,8 @@ class SimulationLoop:
         sample = Sample(
             t_s=t, states=states, airspeed_mps=airspeeds,
             controls=self.plant.applied_controls(), saturated=self.plant.saturated(),
-            references=np.array([law.references for law in self.laws]), failsafe=failsafe,
+            references=np.array(self._direct_refs if self.path == "direct"
+                                else [a.references for a in self.agents]), failsafe=failsafe,
         )
         self._samples.append(sample)
         self._advance(t)
@@ -398,7 +432,9 @@ class SimulationLoop:
     # -- direct path -----------------------------------------------------------
 
     def _direct_tick(self, t: float, states: np.ndarray, airspeeds: np.ndarray) -> np.ndarray:
-        controls = np.empty((self.n, st.N_CONTROLS))
+        controls = self.plant.applied_controls().copy()
+        trim = self._trim_controls
+        shared: list[np.ndarray | None] = []
         for i, (law, x, va) in enumerate(zip(self.laws, states.tolist(), airspeeds.tolist(),
                                              strict=True)):
             own = OwnMeasurement(
@@ -406,16 +442,27 @@ class SimulationLoop:
                 height_m=x[st.HEIGHT], airspeed_mps=va, v_mps=x[st.V], p_rps=x[st.P],
                 r_rps=x[st.R], phi_rad=x[st.PHI],
             )
-            cmd = law.update(t, own, self._direct_inbox[i])
             row = controls[i]
+            try:
+                out = law.step(Tick(t, own, self._direct_inbox[i], self._direct_refs[i]))
+                cmd, vector, _ = check_output(out, law.shared_size, self.limits)
+            except Exception as exc:  # a controller fault: counted, this aircraft flies trim
+                self.direct_faults[i] += 1
+                self.direct_last_fault[i] = fault_line(i + 1, t, exc)
+                row[:] = trim[i]
+                shared.append(None)
+                continue
             row[st.ELEVATOR] = cmd.elevator_rad
             row[st.AILERON] = cmd.aileron_rad
             row[st.RUDDER] = cmd.rudder_rad
             row[st.THROTTLE] = cmd.throttle
+            shared.append(vector)
         net = self.network
-        for law in self.laws:
+        for law, vec in zip(self.laws, shared, strict=True):
+            if vec is None:
+                continue
             j = law.agent_id
-            sample = NeighbourSample(t, law.shared_vector())
+            sample = NeighbourSample(t, vec)
             for i in law.neighbours:
                 if net.is_up(agent(j), agent(i), t):
                     self._direct_inbox[i - 1][j] = sample
@@ -431,6 +478,16 @@ class SimulationLoop:
         ahead = self.time_s / self.realtime_factor - (now - self._wall_start)
         if ahead > 0:
             time.sleep(ahead)
+
+
+def _default_limits(laws: Sequence[AgentControl]) -> ControlLimits:
+    """The controllers' own ``limits`` when they have them, else the aircraft file's."""
+    own = getattr(laws[0], "limits", None)
+    if isinstance(own, ControlLimits):
+        return own
+    from xrae_jsbsim.sim.laws import aircraft_law_limits
+
+    return aircraft_law_limits()
 
 
 def _endpoint_counters(node: Vehicle | AgentController) -> dict[str, int]:

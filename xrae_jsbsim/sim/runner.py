@@ -34,6 +34,7 @@ import sys
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -60,8 +61,14 @@ from xrae_jsbsim import states as st
 from xrae_jsbsim.errors import XraeError
 from xrae_jsbsim.operating_point import OperatingPoint
 from xrae_jsbsim.plants.protocol import Plant
-from xrae_jsbsim.sim.laws import aircraft_law_limits, trim_point
-from xrae_jsbsim.sim.scenario import Scenario
+from xrae_jsbsim.sim.laws import (
+    aircraft_law_limits,
+    design_contexts,
+    linear_model,
+    plugin_laws,
+    trim_point,
+)
+from xrae_jsbsim.sim.scenario import CONTROLLER_KINDS, Scenario
 
 __all__ = [
     "RunError",
@@ -186,7 +193,7 @@ class Controller:
     Attributes
     ----------
     laws
-        One law per agent, agents 1..N.
+        One controller per agent, agents 1..N (any :class:`~controllers.interface.AgentControl`).
     design
         The distributed design (augmented with integrators for integral action);
         None for plain LQR.
@@ -197,12 +204,13 @@ class Controller:
         states u, w, q, theta, and the input weight (rho I with integral action).
     """
 
-    laws: list[AgentLaw]
+    laws: list[Any]
     design: DistributedDesign | None
     abscissa_fn: Callable[[list[tuple[int, int]]], float]
     Q_own: np.ndarray
     W: np.ndarray
     R: np.ndarray
+    limits: ControlLimits | None = None
 
 
 def _weights(scenario: Scenario, graph: Graph) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -233,6 +241,8 @@ def build_controller(scenario: Scenario, plant: str, op: OperatingPoint) -> Cont
     n_min = graph.d_max + 1
     q_own = q_ii + (n_min - 1) * q_ij
     limits = aircraft_law_limits()
+    if c.kind not in CONTROLLER_KINDS:
+        return _plugin_controller(scenario, plant, op, A, B, limits, (q_own, -q_ij, R))
     policy = (NeighbourPolicy.drop(c.stale_after_s) if c.neighbour_policy == "drop"
               else NeighbourPolicy.hold_then_drop(c.hold_s, c.stale_after_s))
     trim = trim_point(op)
@@ -271,7 +281,30 @@ def build_controller(scenario: Scenario, plant: str, op: OperatingPoint) -> Cont
     except ControllersError as exc:
         raise RunError(f"{scenario.source}: controller: {exc}") from None
     r_cost = c.rho * np.eye(len(INPUTS)) if c.kind == "distributed_integral" else R
-    return Controller(laws, design, abscissa_fn, q_own, -q_ij, r_cost)
+    return Controller(laws, design, abscissa_fn, q_own, -q_ij, r_cost, limits=limits)
+
+
+def _plugin_controller(
+    scenario: Scenario, plant: str, op: OperatingPoint, A: np.ndarray, B: np.ndarray,
+    limits: ControlLimits, weights: tuple[np.ndarray, np.ndarray, np.ndarray],
+) -> Controller:
+    """Controllers built by the plug-in factory ``controller.kind`` names (sim/laws.py).
+
+    The summary's cost uses the scenario's design weights; the spectral
+    abscissa of a plug-in is unknown (NaN, reported as null).
+    """
+    c = scenario.controller
+    lateral = None
+    if plant != "linear":
+        lat = _linearization(plant, op).lateral
+        lateral = linear_model(lat.A, lat.B, lat.states, lat.inputs)
+    options = {f.name: getattr(c, f.name) for f in dataclasses.fields(c)}
+    contexts = design_contexts(scenario.graph(), op, limits,
+                               linear_model(A, B, STATES, INPUTS), lateral,
+                               float(scenario.control_hz), options)
+    source = Path(scenario.source)
+    laws = plugin_laws(c.kind, contexts, source.parent if source.is_file() else None)
+    return Controller(laws, None, lambda lost: math.nan, *weights, limits=limits)
 
 
 # ------------------------------------------------------------------ plant
@@ -382,6 +415,8 @@ def _simulate(
         gcs_telemetry=tp.kind == "udp",
         ground=ground,
         realtime_factor=tp.realtime_factor or None,
+        limits=controller.limits,
+        references=(op.height_m, op.airspeed_mps),
     )
     tick = 1.0 / scenario.control_hz
     eps = 1e-9
@@ -389,8 +424,7 @@ def _simulate(
     references = sorted(scenario.references, key=lambda e: e.time_s)
     wind = _Wind(scenario, tick)
     n_ticks = round(scenario.duration_s * scenario.control_hz) + 1
-    tracked = set(scenario.controller.tracked_outputs) if (
-        scenario.controller.kind == "distributed_integral") else set()
+    tracked = set().union(*(law.tracked for law in controller.laws))
     ii = ir = 0
     report_every = max(1, n_ticks // 100)
     try:
@@ -417,9 +451,22 @@ def _simulate(
         records = loop.records()
         counters = loop.counters() if loop.path == "mavlink" else {
             "links": loop.network.counters()}
+        counters["controller_faults"] = _fault_report(loop)
     finally:
         loop.close()
     return records, counters, tp.kind
+
+
+def _fault_report(loop: Any) -> dict[str, Any]:
+    """Controller faults of the run: total, per agent, and the last one-line message of each."""
+    if loop.path == "mavlink":
+        counts = [a.stats.controller_faults for a in loop.agents]
+        lines = [a.last_fault for a in loop.agents]
+    else:
+        counts, lines = list(loop.direct_faults), list(loop.direct_last_fault)
+    return {"total": int(sum(counts)),
+            "by_agent": {str(i): int(c) for i, c in enumerate(counts, start=1) if c},
+            "last": [line for line in lines if line]}
 
 
 def run_scenario(scenario: Scenario, plant: str | None = None,
@@ -454,7 +501,7 @@ def run_scenario(scenario: Scenario, plant: str | None = None,
         theta_rad=x[:, :, st.THETA].copy(),
         controls=np.transpose(records.controls[sl], (1, 0, 2)).copy(),
         saturated=_at_limits(np.transpose(records.controls[sl], (1, 0, 2)),
-                             controller.laws[0].limits),
+                             controller.limits or aircraft_law_limits()),
         height_ref_m=h_ref, airspeed_ref_mps=v_ref, operating_point=op,
         summary={}, counters=counters, wall_time_s=wall,
     )
@@ -572,11 +619,11 @@ def summarize(result: RunResult, controller: Controller) -> dict[str, Any]:
     final_dev = h[:, -1] - op.height_m
     formation = {
         "n_agents": len(result.agent_ids),
-        "spectral_abscissa": sa_before,
-        "spectral_abscissa_before_faults": sa_before,
-        "spectral_abscissa_after_faults": sa_after,
+        "spectral_abscissa": _none_if_nan(sa_before),
+        "spectral_abscissa_before_faults": _none_if_nan(sa_before),
+        "spectral_abscissa_after_faults": _none_if_nan(sa_after),
         "lost_links": [list(e) for e in lost],
-        "stable": bool(sa_before < 0.0 and sa_after < 0.0),
+        "stable": bool(sa_before < 0.0 and sa_after < 0.0) if math.isfinite(sa_before) else None,
         "cost": _none_if_nan(_measured_cost(result, controller, dt)),
         "final_height_spread_m": float(final_dev.max() - final_dev.min()),
         "max_abs_final_height_error_m": float(np.max(np.abs(h[:, -1] - href[:, -1]))),
@@ -585,6 +632,7 @@ def summarize(result: RunResult, controller: Controller) -> dict[str, Any]:
         "settled": bool(rate.max() < SETTLED_RATE_MPS),
         "saturation_time_s": float(np.sum(sat.any(axis=0)) * dt),
         "links": links,
+        "controller_faults": result.counters.get("controller_faults", {"total": 0}),
     }
     return {
         "scenario": s.name,

@@ -57,8 +57,10 @@ from typing import Any
 from xrae_jsbsim.errors import XraeError
 
 __all__ = [
+    "CONTROLLER_ENTRY_POINTS",
     "CONTROLLER_KINDS",
     "PLANT_NAMES",
+    "PLUGIN_KIND_PATTERN",
     "TRANSPORT_KINDS",
     "AircraftSpec",
     "CommsSpec",
@@ -79,6 +81,7 @@ __all__ = [
     "apply_overrides",
     "expand_variants",
     "load_scenario",
+    "registered_controllers",
     "scenario_from_dict",
 ]
 
@@ -168,8 +171,9 @@ class FormationSpec:
 class ControllerSpec:
     """Control law and its design weights (defaults: the paper's Section V)."""
 
-    kind: str = _f("distributed_integral", "lqr | distributed | distributed_integral",
-                   choices=CONTROLLER_KINDS)
+    kind: str = _f("distributed_integral", "lqr | distributed | distributed_integral | "
+                   "package.module:factory (a plug-in) | a name registered in the "
+                   "xrae_jsbsim.controllers entry-point group")
     Q_ii: tuple[float, ...] = _f((), "diagonal of Q~_ii over (u, w, q, theta); "
                                  "empty = paper weights for the graph's d_max", length=4,
                                  empty_ok=True)
@@ -189,6 +193,8 @@ class ControllerSpec:
     stale_after_s: float = _f(0.25, "neighbour sample older than this is stale [s]", ge=0.0)
     hold_s: float = _f(0.25, "hold_then_drop: use the last sample up to this age [s]", ge=0.0)
     lateral: bool = _f(True, "wings-level lateral LQR on the nonlinear plants")
+    params: dict[str, Any] = field(default_factory=dict, hash=False, metadata=_meta(
+        "a plug-in controller's own parameters (any keys; passed to its factory)"))
 
 
 @dataclass(frozen=True)
@@ -420,6 +426,10 @@ def _convert(tp: Any, value: Any, path: str, meta: Mapping[str, Any], ctx: _Ctx)
             _convert(a, v, _join(path, k), {}, ctx)
             for k, (a, v) in enumerate(zip(args, value, strict=True))
         )
+    if tp is dict or origin is dict:
+        if not isinstance(value, Mapping):
+            raise ctx.fail(path, f"expected a table, got {_type_name(value)} {value!r}")
+        return copy.deepcopy(dict(value))
     if tp is bool:
         if not isinstance(value, bool):
             raise ctx.fail(path, f"expected true or false, got {_type_name(value)} {value!r}")
@@ -622,6 +632,7 @@ def _check(s: Scenario, ctx: _Ctx) -> None:
     if s.controller.kind == "distributed_integral" and (not outs or len(set(outs)) != len(outs)):
         raise ctx.fail("controller.tracked_outputs", "list distinct outputs: height, airspeed")
     ctl = s.controller
+    _check_controller_kind(ctl.kind, ctx)
     if ctl.a is not None and ctl.a < ctl.b * graph.d_max:
         raise ctx.fail("controller.a", f"a = {ctl.a:g} < b d_max = {ctl.b * graph.d_max:g}: "
                        f"M = aI - bA(G) needs a - b d_max >= 0 (did you mean "
@@ -635,6 +646,31 @@ def _check(s: Scenario, ctx: _Ctx) -> None:
         raise ctx.fail("controller.R", "R must be positive definite (every entry > 0)")
     if s.transport.kind == "udp" and s.n_agents > 250:
         raise ctx.fail("transport.kind", "udp supports at most 250 vehicles (system ids)")
+
+
+#: ``controller.kind`` of a plug-in: ``package.module:factory`` (dotted attribute allowed).
+PLUGIN_KIND_PATTERN = re.compile(r"^[A-Za-z_]\w*(\.[A-Za-z_]\w*)*:[A-Za-z_]\w*(\.[A-Za-z_]\w*)*$")
+#: Entry-point group in which an installed package registers controller names.
+CONTROLLER_ENTRY_POINTS = "xrae_jsbsim.controllers"
+
+
+def registered_controllers() -> tuple[str, ...]:
+    """Names registered in the ``xrae_jsbsim.controllers`` entry-point group, sorted."""
+    from importlib.metadata import entry_points
+
+    return tuple(sorted({ep.name for ep in entry_points(group=CONTROLLER_ENTRY_POINTS)}))
+
+
+def _check_controller_kind(kind: str, ctx: _Ctx) -> None:
+    if kind in CONTROLLER_KINDS or PLUGIN_KIND_PATTERN.match(kind):
+        return
+    names = (*CONTROLLER_KINDS, *registered_controllers())
+    if kind in names:
+        return
+    close = difflib.get_close_matches(kind, names, n=1, cutoff=0.4)
+    hint = f"did you mean {close[0]!r}?" if close else "choose one of " + ", ".join(names)
+    raise ctx.fail("controller.kind", f"{kind!r} is neither a controller name "
+                   f"({', '.join(names)}) nor package.module:factory ({hint})")
 
 
 # ------------------------------------------------------------------ public API

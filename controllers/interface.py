@@ -1,0 +1,398 @@
+"""The public per-agent controller interface: what any controller of one aircraft sees and returns.
+
+A formation controller is one object per agent. The testbed builds them
+through a *factory* from a :class:`DesignContext` (design time), then calls
+:meth:`AgentControl.step` once per control tick with a :class:`Tick`
+(run time); the controller returns a :class:`ControlOutput`: the
+:class:`ControlCommand` for its aircraft and the vector it shares with its
+neighbours. That is the whole contract; the built-in laws
+(:class:`controllers.law.AgentLaw`) implement it like any other controller,
+and the simulation loop, the MAVLink agent and the external-agent runtime
+only ever call this interface.
+
+Run time, at the tick of time ``t_s`` [s] (k / control_hz)::
+
+    tick.t_s          time of the state in tick.own [s]
+    tick.own          the agent's own absolute state (OwnMeasurement, SI units)
+    tick.neighbours   {neighbour id: NeighbourSample(stamp_s, vector)}: the newest
+                      vector received from each neighbour so far, with the time of
+                      the state it carries; a neighbour that never got through is
+                      absent; age = t_s - stamp_s (a lost link shows as a growing age)
+    tick.references   References(height_m, airspeed_mps), absolute demands
+
+The controller returns ``ControlOutput(command, shared)``: absolute controls
+[rad, 0..1, rad, rad] and a float vector of ``shared_size`` entries that its
+neighbours receive, one control tick later, as their ``tick.neighbours[i]``.
+Over MAVLink it travels as float32 (DEBUG_FLOAT_ARRAY, at most
+:data:`MAX_SHARED_SIZE` entries).
+
+Faults. The runtime checks every output with :func:`check_output`: a command
+or shared vector with a NaN, an infinity or the wrong shape, or a step that
+raises, is a *controller fault*: it is counted, no command is sent that tick
+and the vehicle's failsafe applies (it keeps the last good command, then holds
+trim). A finite command beyond a limit is clipped to the limit and counted as
+saturated; no surface ever goes past its limit.
+
+Design time, a factory is any callable ``factory(context) -> AgentControl``
+called once per agent; the :class:`DesignContext` holds the agent id, its
+neighbour ids, the trim point, the actuator limits, the plant's linear model
+at trim (longitudinal, and lateral when the plant has one), the graph, the
+control rate and the scenario's ``[controller]`` table (``options``; a
+plug-in's own keys are in ``options["params"]``).
+
+This module depends on numpy only; docs/controllers.md is the tutorial.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field, fields
+from typing import TYPE_CHECKING, Any, NamedTuple, Protocol, runtime_checkable
+
+import numpy as np
+
+from controllers.errors import ControllersError, LawError
+
+if TYPE_CHECKING:
+    from controllers.graph import Graph
+
+__all__ = [
+    "MAX_SHARED_SIZE",
+    "AgentControl",
+    "ControlCommand",
+    "ControlLimits",
+    "ControlOutput",
+    "ControllerFactory",
+    "ControllerFaultError",
+    "DesignContext",
+    "LinearModel",
+    "NeighbourSample",
+    "OwnMeasurement",
+    "References",
+    "Tick",
+    "TrimPoint",
+    "check_controller",
+    "check_output",
+    "fault_line",
+]
+
+#: Most entries a shared vector may have (DEBUG_FLOAT_ARRAY carries 58 floats).
+MAX_SHARED_SIZE: int = 58
+
+
+class ControllerFaultError(ControllersError):
+    """A controller broke the interface (bad object, NaN command, wrong shape, raised)."""
+
+
+@dataclass(frozen=True)
+class TrimPoint:
+    """Absolute trim values the law's deviations are taken from.
+
+    Attributes
+    ----------
+    u0_mps, w0_mps
+        Body velocities [m/s] (paper trim: 29.89, -2.56).
+    theta0_rad
+        Pitch [rad].
+    height0_m
+        Height [m] (also the default height reference).
+    airspeed0_mps
+        Airspeed [m/s] (also the default airspeed reference).
+    elevator0_rad, throttle0
+        Trim elevator [rad] and throttle [0..1].
+    aileron0_rad, rudder0_rad
+        Trim aileron and rudder [rad] (0 for a symmetric aircraft).
+    """
+
+    u0_mps: float
+    w0_mps: float
+    theta0_rad: float
+    height0_m: float
+    airspeed0_mps: float
+    elevator0_rad: float
+    throttle0: float
+    aileron0_rad: float = 0.0
+    rudder0_rad: float = 0.0
+
+
+@dataclass(frozen=True)
+class ControlLimits:
+    """Actuator limits (absolute). Aileron/rudder defaults of +-0.35 rad are assumptions."""
+
+    elevator_min_rad: float
+    elevator_max_rad: float
+    throttle_min: float = 0.0
+    throttle_max: float = 1.0
+    aileron_min_rad: float = -0.35
+    aileron_max_rad: float = 0.35
+    rudder_min_rad: float = -0.35
+    rudder_max_rad: float = 0.35
+
+    def __post_init__(self) -> None:
+        for name in ("elevator", "throttle", "aileron", "rudder"):
+            unit = "" if name == "throttle" else "_rad"
+            low = getattr(self, f"{name}_min{unit}")
+            high = getattr(self, f"{name}_max{unit}")
+            if not low < high:
+                raise LawError(f"{name} limits must satisfy min < max, got {low} .. {high}")
+
+
+@dataclass(frozen=True)
+class OwnMeasurement:
+    """The agent's own absolute state at the call.
+
+    Attributes
+    ----------
+    u_mps, w_mps
+        Body velocities [m/s] (w positive down).
+    q_rps
+        Pitch rate [rad/s].
+    theta_rad
+        Pitch [rad].
+    height_m
+        Height [m] (up).
+    airspeed_mps
+        True airspeed [m/s].
+    v_mps, p_rps, r_rps, phi_rad
+        Lateral state [m/s, rad/s, rad/s, rad].
+    """
+
+    u_mps: float
+    w_mps: float
+    q_rps: float
+    theta_rad: float
+    height_m: float
+    airspeed_mps: float
+    v_mps: float = 0.0
+    p_rps: float = 0.0
+    r_rps: float = 0.0
+    phi_rad: float = 0.0
+
+
+@dataclass(frozen=True)
+class NeighbourSample:
+    """A neighbour's shared vector and the time [s] of the state it carries."""
+
+    stamp_s: float
+    vector: np.ndarray
+
+
+class References(NamedTuple):
+    """Absolute demands of one agent: height [m] and true airspeed [m/s]."""
+
+    height_m: float
+    airspeed_mps: float
+
+
+@dataclass(frozen=True, slots=True)
+class Tick:
+    """What an agent receives at one control tick (module docstring)."""
+
+    t_s: float
+    own: OwnMeasurement
+    neighbours: Mapping[int, NeighbourSample]
+    references: References
+
+
+@dataclass(frozen=True, slots=True)
+class ControlCommand:
+    """Absolute controls for the aircraft: elevator [rad], throttle [0..1], aileron, rudder [rad].
+
+    Positive elevator is trailing edge down (nose down).
+    """
+
+    elevator_rad: float
+    throttle: float
+    aileron_rad: float
+    rudder_rad: float
+
+
+@dataclass(frozen=True, slots=True)
+class ControlOutput:
+    """What :meth:`AgentControl.step` returns.
+
+    Attributes
+    ----------
+    command
+        Controls to apply from this tick on.
+    shared
+        Vector (shared_size,) for the neighbours (float; float32 over MAVLink).
+    detail
+        Anything the controller wants the caller to see (the built-in law puts its
+        :class:`~controllers.law.Command` with saturation and neighbour use here).
+    """
+
+    command: ControlCommand
+    shared: np.ndarray
+    detail: Any = None
+
+
+@dataclass(frozen=True)
+class LinearModel:
+    """Linear model ``x_dot = A x + B u`` of deviations from trim, states and inputs named."""
+
+    A: np.ndarray
+    B: np.ndarray
+    states: tuple[str, ...]
+    inputs: tuple[str, ...]
+
+
+@dataclass(frozen=True)
+class DesignContext:
+    """What a controller factory gets for one agent (module docstring).
+
+    Attributes
+    ----------
+    agent_id
+        This agent's id (also its MAVLink system id), 1..N.
+    neighbours
+        Ids of the agents it exchanges shared vectors with (graph order).
+    graph
+        The formation's :class:`~controllers.graph.Graph`.
+    trim
+        Absolute trim values.
+    limits
+        Actuator limits the aircraft applies.
+    model
+        Longitudinal model at trim: states (u, w, q, theta), inputs (elevator, throttle).
+    lateral_model
+        Lateral model at trim (v, p, r, phi; aileron, rudder), or None (linear plant).
+    control_hz
+        Control rate [Hz]: ``step`` is called every 1 / control_hz s.
+    options
+        The scenario's ``[controller]`` table (every key, defaults filled in); a
+        plug-in's own parameters are the table ``options["params"]``.
+    """
+
+    agent_id: int
+    neighbours: tuple[int, ...]
+    graph: Graph
+    trim: TrimPoint
+    limits: ControlLimits
+    model: LinearModel
+    lateral_model: LinearModel | None = None
+    control_hz: float = 40.0
+    options: Mapping[str, Any] = field(default_factory=dict)
+
+    @property
+    def params(self) -> Mapping[str, Any]:
+        """The plug-in's own parameters (``[controller.params]``), empty when none."""
+        params = self.options.get("params", {})
+        return params if isinstance(params, Mapping) else {}
+
+
+@runtime_checkable
+class AgentControl(Protocol):
+    """One agent's controller (module docstring).
+
+    Attributes
+    ----------
+    agent_id
+        The agent it flies.
+    neighbours
+        Ids whose shared vectors it uses (usually ``context.neighbours``).
+    shared_size
+        Length of the vector it shares (1..MAX_SHARED_SIZE).
+    tracked
+        References it follows ("height", "airspeed"); the vehicle refuses a
+        demand for any other.
+    """
+
+    agent_id: int
+    neighbours: tuple[int, ...]
+    shared_size: int
+    tracked: frozenset[str]
+
+    def step(self, tick: Tick) -> ControlOutput:
+        """Command and shared vector at this tick."""
+        ...
+
+
+#: A factory: one controller per agent from its design context.
+ControllerFactory = Callable[[DesignContext], AgentControl]
+
+
+_Fault = ControllerFaultError
+
+
+def check_controller(obj: object, context: DesignContext, name: str) -> AgentControl:
+    """``obj`` if it is a valid controller for ``context``'s agent, else ControllerFaultError.
+
+    ``name`` names the controller in the message (e.g. ``"mypkg.law:factory"``).
+    """
+    missing = [a for a in ("agent_id", "neighbours", "shared_size", "tracked", "step")
+               if not hasattr(obj, a)]
+    if missing:
+        raise _Fault(f"controller {name!r}: the factory returned {type(obj).__name__}, "
+                           f"which lacks {', '.join(missing)} (see controllers.interface."
+                           "AgentControl)")
+    ctrl: Any = obj
+    if not callable(ctrl.step):
+        raise _Fault(f"controller {name!r}: step is not callable")
+    if ctrl.agent_id != context.agent_id:
+        raise _Fault(f"controller {name!r}: built for agent {ctrl.agent_id}, "
+                           f"asked for agent {context.agent_id}")
+    size = ctrl.shared_size
+    if isinstance(size, bool) or not isinstance(size, int) or not 1 <= size <= MAX_SHARED_SIZE:
+        raise _Fault(f"controller {name!r}: shared_size must be an integer in "
+                           f"1..{MAX_SHARED_SIZE}, got {size!r}")
+    unknown = set(ctrl.neighbours) - set(context.neighbours)
+    if unknown:
+        raise _Fault(f"controller {name!r}: agent {context.agent_id} has no link to "
+                           f"{sorted(unknown)} (its neighbours are {list(context.neighbours)})")
+    bad = set(ctrl.tracked) - {"height", "airspeed"}
+    if bad:
+        raise _Fault(f"controller {name!r}: tracked may hold 'height' and 'airspeed' "
+                           f"only, got {sorted(bad)}")
+    return ctrl
+
+
+_COMMAND_FIELDS = tuple(f.name for f in fields(ControlCommand))
+
+
+def check_output(
+    output: object, shared_size: int, limits: ControlLimits
+) -> tuple[ControlCommand, np.ndarray, bool]:
+    """Validate one step's output: (command clipped to ``limits``, shared vector, clipped?).
+
+    Raises
+    ------
+    ControllerFaultError
+        Not a ControlOutput, a non-finite command, or a shared vector of the wrong
+        shape or with a non-finite entry. The message says which.
+    """
+    if not isinstance(output, ControlOutput) or not isinstance(output.command, ControlCommand):
+        raise _Fault(f"step returned {type(output).__name__}, not a ControlOutput("
+                           "command=ControlCommand(...), shared=...)")
+    cmd = output.command
+    values = [getattr(cmd, f) for f in _COMMAND_FIELDS]
+    try:
+        finite = all(math.isfinite(v) for v in values)
+    except TypeError:
+        finite = False
+    if not finite:
+        named = dict(zip(_COMMAND_FIELDS, values, strict=True))
+        raise _Fault(f"non-finite command {named}")
+    try:
+        shared = np.array(output.shared, dtype=float)  # a copy: neighbours keep it
+    except (TypeError, ValueError):
+        raise _Fault(f"shared vector is not numeric: {output.shared!r:.60}") from None
+    if shared.shape != (shared_size,):
+        raise _Fault(f"shared vector has shape {shared.shape}, expected ({shared_size},)")
+    if not np.isfinite(shared).all():
+        raise _Fault("shared vector has a non-finite entry")
+    lim = limits
+    e = min(max(float(cmd.elevator_rad), lim.elevator_min_rad), lim.elevator_max_rad)
+    t = min(max(float(cmd.throttle), lim.throttle_min), lim.throttle_max)
+    a = min(max(float(cmd.aileron_rad), lim.aileron_min_rad), lim.aileron_max_rad)
+    r = min(max(float(cmd.rudder_rad), lim.rudder_min_rad), lim.rudder_max_rad)
+    clipped = (e, t, a, r) != tuple(values)
+    return (ControlCommand(e, t, a, r) if clipped else cmd), shared, clipped
+
+
+def fault_line(agent_id: int, t_s: float, exc: Exception) -> str:
+    """One line naming a controller fault of agent ``agent_id`` at ``t_s`` [s] (no traceback)."""
+    what = str(exc) if isinstance(exc, ControllerFaultError) else (
+        f"step raised {type(exc).__name__}: {exc}")
+    return f"agent {agent_id} at t = {t_s:.3f} s: {what}"
