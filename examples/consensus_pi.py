@@ -1,0 +1,116 @@
+"""A consensus PI height-and-airspeed law, written only against ``controllers.interface``.
+
+Not an LQR: each aircraft i closes classic loops on its own errors and adds a
+consensus term on its neighbours' height errors::
+
+    e_h = h - h_ref,  e_V = V - V_ref,  z_h' = e_h,  z_V' = e_V
+    elevator = elevator0 + k_h e_h + k_zh z_h + k_q q + k_theta (theta - theta0)
+               + k_c sum_{j fresh} (e_h - e_h,j)
+    throttle = throttle0 - k_V e_V - k_zV z_V
+
+(positive elevator is nose down, so a height above the demand pitches the
+nose down). The vector it shares is ``[e_h, e_V]`` [m, m/s]; a neighbour
+sample older than ``stale_after_s`` is dropped (a lost link). Integrators
+freeze while their control sits at a limit (conditional anti-windup). With
+a lateral model at hand (the nonlinear plants) a wings-level LQR holds
+aileron and rudder; on the linear plant they stay at trim.
+
+Gains are ``[controller.params]`` of the scenario, defaults below. On the
+paper's model (3) the single-aircraft loop's slowest pole is at -0.38 1/s
+and with k_c = 0.005 the formation's stays left of -0.17 1/s up to a
+Laplacian eigenvalue of 6 (checked in tests/test_examples.py).
+
+Use it from a scenario: ``controller.kind = "consensus_pi:factory"`` (the
+module is found next to the scenario file), see examples/consensus_pi.toml.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+
+from controllers import LateralRegulator
+from controllers.interface import (
+    ControlCommand,
+    ControlOutput,
+    DesignContext,
+    Tick,
+)
+
+__all__ = ["DEFAULT_GAINS", "ConsensusPI", "factory"]
+
+#: Default gains [rad/m, rad/(m s), rad s/rad, rad/rad, 1/(m/s), 1/m, rad/m] and staleness [s].
+DEFAULT_GAINS: dict[str, float] = {
+    "k_h": 0.02, "k_zh": 0.009, "k_q": 0.05, "k_theta": 1.0,
+    "k_V": 0.3, "k_zV": 0.05, "k_c": 0.005, "stale_after_s": 0.25,
+}
+
+
+class ConsensusPI:
+    """One aircraft's consensus PI law (module docstring); implements AgentControl."""
+
+    shared_size = 2
+    tracked = frozenset({"height", "airspeed"})
+
+    def __init__(self, context: DesignContext, gains: Mapping[str, float]) -> None:
+        unknown = set(gains) - set(DEFAULT_GAINS)
+        if unknown:
+            raise ValueError(f"unknown consensus_pi parameters {sorted(unknown)}; "
+                             f"known: {sorted(DEFAULT_GAINS)}")
+        self.g = {**DEFAULT_GAINS, **{k: float(v) for k, v in gains.items()}}
+        self.agent_id = context.agent_id
+        self.neighbours = context.neighbours
+        self.trim = context.trim
+        self.limits = context.limits
+        self.lateral = (None if context.lateral_model is None else LateralRegulator.design(
+            context.lateral_model.A, context.lateral_model.B))
+        self.z_h = 0.0
+        self.z_v = 0.0
+        self.t_last: float | None = None
+
+    def step(self, tick: Tick) -> ControlOutput:
+        g, tr, lim, own = self.g, self.trim, self.limits, tick.own
+        e_h = own.height_m - tick.references.height_m
+        e_v = own.airspeed_mps - tick.references.airspeed_mps
+        dt = 0.0 if self.t_last is None else tick.t_s - self.t_last
+        self.t_last = tick.t_s
+        consensus = 0.0
+        for j in self.neighbours:
+            sample = tick.neighbours.get(j)
+            if sample is not None and tick.t_s - sample.stamp_s <= g["stale_after_s"]:
+                consensus += e_h - float(sample.vector[0])
+
+        def elevator(z_h: float) -> float:
+            return (tr.elevator0_rad + g["k_h"] * e_h + g["k_zh"] * z_h + g["k_q"] * own.q_rps
+                    + g["k_theta"] * (own.theta_rad - tr.theta0_rad) + g["k_c"] * consensus)
+
+        def throttle(z_v: float) -> float:
+            return tr.throttle0 - g["k_V"] * e_v - g["k_zV"] * z_v
+
+        e_held, t_held = elevator(self.z_h), throttle(self.z_v)
+        # Conditional integration: no step that drives a saturated control further out.
+        if not ((e_held >= lim.elevator_max_rad and e_h > 0)
+                or (e_held <= lim.elevator_min_rad and e_h < 0)):
+            self.z_h += e_h * dt
+        if not ((t_held >= lim.throttle_max and e_v < 0)
+                or (t_held <= lim.throttle_min and e_v > 0)):
+            self.z_v += e_v * dt
+        aileron, rudder = tr.aileron0_rad, tr.rudder0_rad
+        if self.lateral is not None:
+            lat = self.lateral.control(own)
+            aileron, rudder = aileron + float(lat[0]), rudder + float(lat[1])
+        command = ControlCommand(
+            elevator_rad=min(max(elevator(self.z_h), lim.elevator_min_rad), lim.elevator_max_rad),
+            throttle=min(max(throttle(self.z_v), lim.throttle_min), lim.throttle_max),
+            aileron_rad=min(max(aileron, lim.aileron_min_rad), lim.aileron_max_rad),
+            rudder_rad=min(max(rudder, lim.rudder_min_rad), lim.rudder_max_rad),
+        )
+        return ControlOutput(command, np.array([e_h, e_v]))
+
+
+def factory(context: DesignContext) -> ConsensusPI:
+    """The controller of ``context.agent_id``, gains from ``[controller.params]``."""
+    params: Mapping[str, Any] = context.params
+    return ConsensusPI(context, params)
