@@ -54,7 +54,6 @@ from controllers.distributed import LocalGains
 from controllers.distributed import closed_loop_matrix as link_loss_closed_loop
 from controllers.errors import LawError
 from controllers.integral import IntegralSpec, conditional_integration
-from controllers.lateral import LATERAL_INPUTS, LATERAL_STATES, LateralRegulator
 from controllers.interface import (
     ControlCommand,
     ControlLimits,
@@ -64,7 +63,7 @@ from controllers.interface import (
     Tick,
     TrimPoint,
 )
-from controllers.lqr import lqr
+from controllers.lateral import LATERAL_INPUTS, LATERAL_STATES, LateralRegulator
 from controllers.paper import INPUTS, STATES
 
 __all__ = [
