@@ -103,3 +103,47 @@ def test_bad_arguments_exit_2_with_one_line(capsys, args, message):
     assert err.count("\n") == 1
     assert err.startswith("xrae-jsbsim design: ")
     assert message in err
+
+
+#: PAPER-NOTES.md section 7 at 40 Hz [ms]: (fresh, one tick old); tolerance 0.2 ms.
+PAPER_MARGINS_MS = {False: (9.7, 6.8), True: (9.1, 6.3)}
+
+
+@pytest.mark.parametrize("integral", [False, True])
+def test_json_delay_margins_of_the_paper_design(capsys, integral):
+    args = ["--margins-on", "paper,native", *(["--integral"] if integral else [])]
+    sampled = run_json(capsys, *args)["sampled_data"]
+    assert sampled["control_hz"] == 40.0 and sampled["command_delay_s"] == 0.0
+    fresh, old = PAPER_MARGINS_MS[integral]
+    for model in ("paper", "native"):  # same gains on (3) and on the native linearization
+        m = sampled[model]
+        assert m["neighbour_timing"] == "one_tick_old"
+        assert 1e3 * m["delay_margin_fresh_s"] == pytest.approx(fresh, abs=0.2)
+        assert 1e3 * m["delay_margin_one_tick_old_s"] == pytest.approx(old, abs=0.2)
+        assert m["spectral_radius"] < 1.0 and m["spectral_radius_fresh"] < 1.0
+        assert m["lost_links"] == [[1, 2]]
+    assert "jsbsim" not in sampled
+
+
+def test_json_spectral_radius_with_a_delay_beyond_the_margin(capsys):
+    sampled = run_json(capsys, "--margins-on", "paper", "--delay-ms", "8.3")["sampled_data"]
+    m = sampled["paper"]
+    assert m["command_delay_s"] == pytest.approx(8.3e-3, abs=1e-15)
+    assert m["spectral_radius"] > 1.0 and not m["stable"]  # beyond 6.8 ms, one tick old
+    assert m["spectral_radius_fresh"] < 1.0 and m["stable_fresh"]  # inside 9.7 ms, fresh
+
+
+def test_text_report_gives_the_margins(capsys):
+    assert main(["design", "--margins-on", "paper"]) == 0
+    out = capsys.readouterr().out
+    assert "delay margin 6.76 ms (one tick old), 9.69 ms (fresh)" in out
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [(["--margins-on", "wind"], "unknown model"), (["--actuator-lag-ms", "a,b"], "E,T"),
+     (["--delay-ms", "-1"], ">= 0")],
+)
+def test_bad_sampled_data_arguments_exit_2(capsys, args, message):
+    assert main(["design", *args]) == 2
+    assert message in capsys.readouterr().err

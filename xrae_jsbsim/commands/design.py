@@ -7,13 +7,24 @@ centralized LQR. ``--json`` prints the same as one JSON object. The model is
 the paper's (3) (:mod:`controllers.paper`) or, with ``--model native|jsbsim``,
 that plant's finite-difference linearization about trim at 30 m/s; the
 weights are those of Section V (:func:`controllers.paper_weights`).
+
+Sampled-data stability (``sampled_data`` in the JSON): the design flown by a
+digital loop at ``--control-hz`` with a command delay ``--delay-ms`` and, with
+``--actuator-lag-ms``, first-order actuators. For each model of ``--margins-on``
+(the paper's (3) and each plant's own linearization, the same gains on each)
+it gives the spectral radius at that delay (neighbour vectors one tick old, as
+the simulation loop has them; and fresh) with the graph whole and without link
+1-2, and the delay margins with fresh and with one-tick-old neighbour vectors
+(:func:`controllers.margins.loop_margins`).
 """
 
 from __future__ import annotations
 
 import argparse
+import functools
 import json
 import math
+from typing import Any
 
 import numpy as np
 
@@ -28,11 +39,14 @@ from controllers import (
     parse_graph_spec,
     spectral_abscissa,
 )
-from controllers.graph import GRAPH_SPEC_FORMS
+from controllers.graph import GRAPH_SPEC_FORMS, Graph
+from controllers.integral import IntegralDesign
+from controllers.margins import loop_margins, spectral_radii
 from controllers.paper import A_PAPER, AIRSPEED_TRIM_MPS, B_PAPER, INPUTS, R_PAPER, STATES
+from controllers.sampled import LoopTiming
 from xrae_jsbsim.errors import XraeError
 
-__all__ = ["MODELS", "DesignError", "design_report", "register", "run"]
+__all__ = ["MODELS", "DesignError", "design_report", "register", "run", "sampled_data"]
 
 #: The link whose loss the paper studies (Fig. 7).
 LINK_1_2 = (1, 2)
@@ -74,16 +88,23 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         default="paper",
         help="agent model: the paper's (3) or a plant linearized about trim (default: paper)",
     )
+    parser.add_argument("--control-hz", type=float, default=40.0,
+                        help="control rate of the sampled-data figures [Hz] (default 40)")
+    parser.add_argument("--delay-ms", type=float, default=0.0,
+                        help="command delay of the sampled-data figures [ms] (default 0)")
+    parser.add_argument("--actuator-lag-ms", default=None,
+                        help="first-order lag of elevator and throttle [ms], 'E,T' or one "
+                             "value for both (default: ideal actuators)")
+    parser.add_argument("--margins-on", default=",".join(MODELS),
+                        help="models the sampled-data figures are computed on, comma "
+                             f"separated from {', '.join(MODELS)} (default: all)")
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     parser.set_defaults(func=run)
 
 
-def agent_model(model: str) -> tuple[np.ndarray, np.ndarray, float]:
-    """(A, B, trim airspeed [m/s]) of the longitudinal model named ``model`` (see MODELS)."""
-    if model == "paper":
-        return A_PAPER.copy(), B_PAPER.copy(), AIRSPEED_TRIM_MPS
-    if model not in MODELS:
-        raise DesignError(f"unknown model {model!r}; valid: {', '.join(MODELS)}")
+@functools.lru_cache(maxsize=8)
+def _linearized(model: str) -> tuple[np.ndarray, np.ndarray, float]:
+    """(A, B, trim airspeed) of a plant's longitudinal linearization (cached: read-only)."""
     # imported here: only these models need a plant (JSBSim loads an aircraft)
     from xrae_jsbsim.analysis.linearize import linearize
     from xrae_jsbsim.analysis.trim import trim
@@ -100,62 +121,58 @@ def agent_model(model: str) -> tuple[np.ndarray, np.ndarray, float]:
     return np.asarray(lon.A, dtype=float), np.asarray(lon.B, dtype=float), op.airspeed_mps
 
 
+def agent_model(model: str) -> tuple[np.ndarray, np.ndarray, float]:
+    """(A, B, trim airspeed [m/s]) of the longitudinal model named ``model`` (see MODELS)."""
+    if model == "paper":
+        return A_PAPER.copy(), B_PAPER.copy(), AIRSPEED_TRIM_MPS
+    if model not in MODELS:
+        raise DesignError(f"unknown model {model!r}; valid: {', '.join(MODELS)}")
+    A, B, airspeed_mps = _linearized(model)
+    return A.copy(), B.copy(), airspeed_mps
+
+
 def _finite(value: float | None) -> float | None:
     return None if value is None or not math.isfinite(value) else float(value)
 
 
-def design_report(
-    graph_spec: str,
-    integral_outputs: tuple[str, ...] | None = None,
-    a: float | None = None,
-    b: float = 1.0,
-    model: str = "paper",
-) -> dict[str, object]:
-    """Design on ``graph_spec`` and return the report as plain JSON-ready data.
+def _design(
+    A: np.ndarray, B: np.ndarray, graph: Graph, integral_outputs: tuple[str, ...] | None,
+    a: float | None, b: float, airspeed0_mps: float,
+) -> DistributedDesign | IntegralDesign:
+    q_ii, q_ij = paper_weights(graph.d_max)
+    if integral_outputs is None:
+        return design_distributed(A, B, q_ii, q_ij, R_PAPER, graph, a, b,
+                                  states=STATES, inputs=INPUTS)
+    spec = IntegralSpec(outputs=integral_outputs, airspeed0_mps=airspeed0_mps)
+    return design_integral(A, B, q_ii, q_ij, graph, spec, a, b)
 
-    Raises
-    ------
-    DesignError
-        Any :class:`controllers.ControllersError`, as a one-line message.
-    """
-    A, B, airspeed0_mps = agent_model(model)
-    try:
-        graph = parse_graph_spec(graph_spec)
-        q_ii, q_ij = paper_weights(graph.d_max)
-        integral_part: dict[str, object] | None = None
-        if integral_outputs is None:
-            design: DistributedDesign = design_distributed(
-                A, B, q_ii, q_ij, R_PAPER, graph, a, b, states=STATES, inputs=INPUTS
-            )
-        else:
-            spec = IntegralSpec(outputs=integral_outputs, airspeed0_mps=airspeed0_mps)
-            idesign = design_integral(A, B, q_ii, q_ij, graph, spec, a, b)
-            design = idesign.distributed
-            integral_part = {
-                "outputs": list(spec.outputs),
-                "gamma": spec.gamma,
-                "rho": spec.rho,
-                "theta0_rad": idesign.model.theta0_rad,
-                "K_P": idesign.K_P.tolist(),
-                "K_I": idesign.K_I.tolist(),
-                "K12_P": idesign.K12_P.tolist(),
-                "K12_I": idesign.K12_I.tolist(),
-            }
-        cert = certify(design)
-        lost = spectral_abscissa(design, [LINK_1_2]) if graph.has_link(*LINK_1_2) else None
-    except ControllersError as exc:
-        raise DesignError(str(exc)) from exc
+
+def _integral_part(idesign: IntegralDesign) -> dict[str, object]:
+    spec = idesign.spec
     return {
-        "model": model,
-        "A": A.tolist(),
-        "B": B.tolist(),
-        "graph": {
-            "name": graph.name,
-            "agents": list(graph.agents),
-            "edges": [list(e) for e in graph.edges],
-            "d_max": graph.d_max,
-            "connected": graph.is_connected,
-        },
+        "outputs": list(spec.outputs),
+        "gamma": spec.gamma,
+        "rho": spec.rho,
+        "theta0_rad": idesign.model.theta0_rad,
+        "K_P": idesign.K_P.tolist(),
+        "K_I": idesign.K_I.tolist(),
+        "K12_P": idesign.K12_P.tolist(),
+        "K12_I": idesign.K12_I.tolist(),
+    }
+
+
+def _graph_part(graph: Graph) -> dict[str, object]:
+    return {
+        "name": graph.name,
+        "agents": list(graph.agents),
+        "edges": [list(e) for e in graph.edges],
+        "d_max": graph.d_max,
+        "connected": graph.is_connected,
+    }
+
+
+def _gains_part(design: DistributedDesign) -> dict[str, object]:
+    return {
         "a": design.a,
         "b": design.b,
         "n_min": design.n_min,
@@ -168,6 +185,81 @@ def design_report(
         "P_a12": design.P_a12.tolist(),
         "own_gain": design.own_gain.tolist(),
         "neighbour_gain": design.neighbour_gain.tolist(),
+    }
+
+
+def sampled_data(
+    design: DistributedDesign | IntegralDesign,
+    timing: LoopTiming,
+    actuator_lags_s: tuple[float, ...] | None = None,
+    margins_on: tuple[str, ...] = MODELS,
+) -> dict[str, Any]:
+    """Spectral radii and delay margins of ``design`` on each model of ``margins_on``.
+
+    The same gains are evaluated on the paper's (3) and on each plant's own
+    linearization; link 1-2 (when the graph has it) is the lost link.
+    """
+    graph = design.distributed.graph if isinstance(design, IntegralDesign) else design.graph
+    lost = [LINK_1_2] if graph.has_link(*LINK_1_2) else []
+    out: dict[str, Any] = {
+        "control_hz": timing.control_hz,
+        "command_delay_s": timing.delay_s,
+        "actuator_time_constants_s": None if actuator_lags_s is None else list(actuator_lags_s),
+        "timing": "ZOH at control_hz; the command of t_k acts over [t_k + d, t_{k+1} + d); "
+                  "spectral radii with neighbour vectors one tick old (as the loop has "
+                  "them) and, under *_fresh, fresh; delay margins for both",
+        "integrators": "integrated by the law at the ticks (rectangle rule)",
+    }
+    for model in margins_on:
+        A, B, _ = agent_model(model)
+        kwargs: dict[str, Any] = {"A": A, "B": B, "actuator_time_constants_s": actuator_lags_s,
+                                  "lost_links": lost}
+        entry = loop_margins(design, timing, **kwargs).as_dict()
+        fresh = spectral_radii(design, LoopTiming(timing.control_hz, timing.delay_s, "fresh"),
+                               **kwargs)
+        entry["spectral_radius_fresh"], entry["spectral_radius_after_faults_fresh"] = fresh
+        entry["stable_fresh"] = bool(max(fresh) < 1.0)
+        out[model] = entry
+    return out
+
+
+def design_report(
+    graph_spec: str,
+    integral_outputs: tuple[str, ...] | None = None,
+    a: float | None = None,
+    b: float = 1.0,
+    model: str = "paper",
+    timing: LoopTiming | None = None,
+    actuator_lags_s: tuple[float, ...] | None = None,
+    margins_on: tuple[str, ...] = (),
+) -> dict[str, object]:
+    """Design on ``graph_spec`` and return the report as plain JSON-ready data.
+
+    ``sampled_data`` is filled for the models of ``margins_on`` at ``timing``
+    (default 40 Hz, no delay); it is None when ``margins_on`` is empty.
+
+    Raises
+    ------
+    DesignError
+        Any :class:`controllers.ControllersError`, as a one-line message.
+    """
+    A, B, airspeed0_mps = agent_model(model)
+    timing = LoopTiming(40.0) if timing is None else timing
+    try:
+        graph = parse_graph_spec(graph_spec)
+        made = _design(A, B, graph, integral_outputs, a, b, airspeed0_mps)
+        design = made.distributed if isinstance(made, IntegralDesign) else made
+        cert = certify(design)
+        lost = spectral_abscissa(design, [LINK_1_2]) if graph.has_link(*LINK_1_2) else None
+        sampled = sampled_data(made, timing, actuator_lags_s, margins_on) if margins_on else None
+    except ControllersError as exc:
+        raise DesignError(str(exc)) from exc
+    return {
+        "model": model,
+        "A": A.tolist(),
+        "B": B.tolist(),
+        "graph": _graph_part(graph),
+        **_gains_part(design),
         "identity_relative_error": cert.identity_relative_error,
         "spectral_abscissa": cert.spectral_abscissa,
         "stable": cert.stable,
@@ -176,7 +268,8 @@ def design_report(
         "cost_distributed": _finite(cert.cost_distributed),
         "cost_centralized": _finite(cert.cost_centralized),
         "cost_ratio_to_centralized": _finite(cert.cost_ratio),
-        "integral": integral_part,
+        "integral": _integral_part(made) if isinstance(made, IntegralDesign) else None,
+        "sampled_data": sampled,
     }
 
 
@@ -210,7 +303,43 @@ def _text(report: dict[str, object]) -> str:
         f"spectral abscissa, link 1-2 lost: {_fmt(report['spectral_abscissa_link_1_2_lost'])} 1/s",
         f"cost ratio to centralized LQR: {_fmt(report['cost_ratio_to_centralized'], '.6f')}",
     ]
+    sampled = report.get("sampled_data")
+    if isinstance(sampled, dict):
+        lines.append(f"sampled at {sampled['control_hz']:g} Hz, command delay "
+                     f"{1e3 * sampled['command_delay_s']:.2f} ms:")
+        for model in MODELS:
+            m = sampled.get(model)
+            if m is None:
+                continue
+            lines.append(
+                f"  on {model}: spectral radius {m['spectral_radius']:.6f} (neighbours one tick "
+                f"old), {m['spectral_radius_fresh']:.6f} (fresh); delay margin "
+                f"{1e3 * m['delay_margin_one_tick_old_s']:.2f} ms (one tick old), "
+                f"{1e3 * m['delay_margin_fresh_s']:.2f} ms (fresh)")
     return "\n".join(lines)
+
+
+def _lags(text: str | None) -> tuple[float, ...] | None:
+    if text is None:
+        return None
+    try:
+        values = [float(v) * 1e-3 for v in str(text).split(",") if v.strip()]
+    except ValueError:
+        raise DesignError(f"--actuator-lag-ms takes 'E,T' or one value in ms, got {text!r}"
+                          ) from None
+    if len(values) == 1:
+        values *= len(INPUTS)
+    if len(values) != len(INPUTS):
+        raise DesignError(f"--actuator-lag-ms takes 'E,T' or one value in ms, got {text!r}")
+    return tuple(values)
+
+
+def _models(text: str) -> tuple[str, ...]:
+    names = tuple(v.strip() for v in str(text).split(",") if v.strip())
+    bad = [n for n in names if n not in MODELS]
+    if bad:
+        raise DesignError(f"--margins-on: unknown model(s) {bad}; valid: {', '.join(MODELS)}")
+    return names
 
 
 def run(args: argparse.Namespace) -> int:
@@ -218,6 +347,11 @@ def run(args: argparse.Namespace) -> int:
     outputs = None
     if args.integral:
         outputs = tuple(o.strip() for o in str(args.outputs).split(",") if o.strip())
-    report = design_report(args.graph, outputs, args.a, args.b, args.model)
+    try:
+        timing = LoopTiming(args.control_hz, args.delay_ms * 1e-3, "one_tick_old")
+    except ControllersError as exc:
+        raise DesignError(str(exc)) from exc
+    report = design_report(args.graph, outputs, args.a, args.b, args.model, timing,
+                           _lags(args.actuator_lag_ms), _models(args.margins_on))
     print(json.dumps(report, indent=2) if args.json else _text(report))
     return 0
