@@ -90,7 +90,7 @@ class SampledLaw:
 
 
 def sampled_law(
-    design: DistributedDesign | IntegralDesign | _HasSampledLaw,
+    design: DistributedDesign | IntegralDesign | SampledLaw | _HasSampledLaw,
     A: np.ndarray | None = None,
     B: np.ndarray | None = None,
     actuator_time_constants_s: Sequence[float] | None = None,
@@ -99,12 +99,15 @@ def sampled_law(
     """The loop of ``design``'s law on the aircraft (A, B) (default: the design's model).
 
     A, B are the 4-state longitudinal model ``u, w, q, theta`` (for integral
-    action it is augmented with h as the design was).
+    action it is augmented with h as the design was). A :class:`SampledLaw`
+    is returned as it is (a law built by hand, e.g. a decentralized LQR).
     """
     if integrators not in INTEGRATOR_MODES:
         raise DesignParameterError(
             f"unknown integrator model {integrators!r}; choose one of {INTEGRATOR_MODES}"
         )
+    if isinstance(design, SampledLaw):
+        return design
     if not isinstance(design, (DistributedDesign, IntegralDesign)):
         return design.sampled_law(A, B, actuator_time_constants_s)
     if isinstance(design, IntegralDesign):
@@ -199,7 +202,7 @@ def _radii(law: SampledLaw, timing: LoopTiming, mu: np.ndarray, mu_lost: np.ndar
 
 
 def spectral_radii(
-    design: DistributedDesign | IntegralDesign | _HasSampledLaw,
+    design: DistributedDesign | IntegralDesign | SampledLaw | _HasSampledLaw,
     timing: LoopTiming,
     A: np.ndarray | None = None,
     B: np.ndarray | None = None,
@@ -216,7 +219,7 @@ def spectral_radii(
 
 
 def loop_margins(
-    design: DistributedDesign | IntegralDesign | _HasSampledLaw,
+    design: DistributedDesign | IntegralDesign | SampledLaw | _HasSampledLaw,
     timing: LoopTiming,
     A: np.ndarray | None = None,
     B: np.ndarray | None = None,

@@ -195,6 +195,10 @@ class Controller:
     Q_own, W, R
         Weights of the measured cost: own and pairwise weights on the plant
         states u, w, q, theta, and the input weight (rho I with integral action).
+    flown
+        What :func:`~xrae_jsbsim.sim.stability.flown_loop_margins` evaluates:
+        the integral design (with its integrator split) or the design; None
+        for plain LQR (its own gain is read from the laws).
     """
 
     laws: list[AgentLaw]
@@ -203,6 +207,7 @@ class Controller:
     Q_own: np.ndarray
     W: np.ndarray
     R: np.ndarray
+    flown: Any = None
 
 
 def _weights(scenario: Scenario, graph: Graph) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -243,6 +248,7 @@ def build_controller(scenario: Scenario, plant: str, op: OperatingPoint) -> Cont
             lateral = LateralRegulator.design(lat.A, lat.B)
         spec = None
         design: DistributedDesign | None = None
+        flown: Any = None
         if c.kind == "lqr":
             K = lqr(A, B, q_own, R).K
             gains = [LocalGains(i, K, np.zeros_like(K), (), STATES, INPUTS)
@@ -261,8 +267,10 @@ def build_controller(scenario: Scenario, plant: str, op: OperatingPoint) -> Cont
                 idesign: IntegralDesign = design_integral(A, B, q_ii, q_ij, graph, spec,
                                                           c.a, c.b)
                 design = idesign.distributed
+                flown = idesign
             gains = [design.local_gains(i) for i in graph.agents]
             d = design
+            flown = flown or design
 
             def abscissa_fn(lost: list[tuple[int, int]]) -> float:
                 return spectral_abscissa(d, lost)
@@ -271,7 +279,7 @@ def build_controller(scenario: Scenario, plant: str, op: OperatingPoint) -> Cont
     except ControllersError as exc:
         raise RunError(f"{scenario.source}: controller: {exc}") from None
     r_cost = c.rho * np.eye(len(INPUTS)) if c.kind == "distributed_integral" else R
-    return Controller(laws, design, abscissa_fn, q_own, -q_ij, r_cost)
+    return Controller(laws, design, abscissa_fn, q_own, -q_ij, r_cost, flown)
 
 
 # ------------------------------------------------------------------ plant
@@ -585,6 +593,7 @@ def summarize(result: RunResult, controller: Controller) -> dict[str, Any]:
         "settled": bool(rate.max() < SETTLED_RATE_MPS),
         "saturation_time_s": float(np.sum(sat.any(axis=0)) * dt),
         "links": links,
+        "sampled_data": _sampled_data(result, controller, [(int(i), int(j)) for i, j in lost]),
     }
     return {
         "scenario": s.name,
@@ -601,6 +610,26 @@ def summarize(result: RunResult, controller: Controller) -> dict[str, Any]:
         "agents": agents,
         "formation": formation,
     }
+
+
+def _sampled_data(result: RunResult, controller: Controller,
+                  lost: list[tuple[int, int]]) -> dict[str, Any]:
+    """Spectral radius and delay margins of the loop flown, on the plant's linearization."""
+    from controllers.margins import SampledLaw
+    from xrae_jsbsim.sim.stability import flown_loop_margins
+
+    s = result.scenario
+    if result.plant == "linear":
+        A, B = A_PAPER, B_PAPER
+    else:
+        lon = _linearization(result.plant, result.operating_point).longitudinal
+        A, B = np.asarray(lon.A, dtype=float), np.asarray(lon.B, dtype=float)
+    flown = controller.flown
+    if flown is None:  # plain LQR: no neighbour term
+        own = controller.laws[0].gains.own
+        flown = SampledLaw(A, B, A.shape[0], None, own, np.zeros_like(own), s.graph())
+    return flown_loop_margins(flown, result.plant, float(s.physics_hz), float(s.control_hz),
+                              A, B, lost)
 
 
 def _measured_cost(result: RunResult, controller: Controller, dt: float) -> float:

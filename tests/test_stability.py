@@ -1,0 +1,54 @@
+"""sim.stability and the run summary's ``formation.sampled_data`` (the loop actually flown)."""
+
+from __future__ import annotations
+
+import pytest
+
+from controllers import design_paper_integral, paper_graph
+from controllers.margins import loop_margins
+from controllers.paper import A_PAPER, B_PAPER
+from controllers.sampled import LoopTiming
+from xrae_jsbsim.sim.runner import run_scenario
+from xrae_jsbsim.sim.scenario import scenario_from_dict
+from xrae_jsbsim.sim.stability import flown_loop_margins, plant_command_delay_s
+
+
+def test_command_delay_of_each_plant():
+    assert plant_command_delay_s("native", 120.0) == 0.0
+    assert plant_command_delay_s("linear", 40.0) == 0.0
+    assert plant_command_delay_s("jsbsim", 40.0) == pytest.approx(12.5e-3, abs=1e-15)
+    assert plant_command_delay_s("jsbsim", 120.0) == pytest.approx(0.5 / 120.0, abs=1e-15)
+
+
+@pytest.mark.parametrize(("physics_hz", "stable"), [(120.0, True), (80.0, True), (40.0, False)])
+def test_paper_design_on_jsbsim_by_physics_rate(physics_hz, stable):
+    # 0.5 physics step of delay against 6.3 ms of margin (integral action, one tick old):
+    # 4.2 and 6.25 ms stay inside, 12.5 ms (physics_hz = 40) does not
+    d = design_paper_integral(paper_graph())
+    m = flown_loop_margins(d, "jsbsim", physics_hz, 40.0, A_PAPER, B_PAPER, [(1, 2)])
+    assert m["command_delay_s"] == pytest.approx(0.5 / physics_hz, abs=1e-15)
+    assert m["stable"] is stable
+    assert (m["spectral_radius"] < 1.0) is stable
+    assert 1e3 * m["delay_margin_s"] == pytest.approx(6.3, abs=0.2)
+
+
+def test_run_summary_gives_the_loop_flown():
+    s = scenario_from_dict({"name": "q", "duration_s": 2.0, "transport": {"kind": "direct"}})
+    r = run_scenario(s, "linear")
+    sd = r.summary["formation"]["sampled_data"]
+    ref = loop_margins(design_paper_integral(paper_graph()), LoopTiming(40.0))
+    assert sd["neighbour_timing"] == "one_tick_old" and sd["command_delay_s"] == 0.0
+    assert sd["spectral_radius"] == pytest.approx(ref.spectral_radius, abs=1e-9)
+    assert sd["delay_margin_s"] == pytest.approx(ref.delay_margin_s, abs=1e-9)
+    assert sd["model"] == "model (3)"
+    assert sd["stable"]
+
+
+def test_run_summary_of_plain_lqr_has_no_neighbour_timing_effect():
+    s = scenario_from_dict({"name": "q", "duration_s": 1.0, "controller": {"kind": "lqr"},
+                            "transport": {"kind": "direct"}})
+    sd = run_scenario(s, "linear").summary["formation"]["sampled_data"]
+    # no neighbour term: the two timings give the same margin (within the bisection, 25 ns)
+    assert sd["delay_margin_fresh_s"] == pytest.approx(sd["delay_margin_one_tick_old_s"],
+                                                       abs=1e-7)
+    assert sd["spectral_radius"] < 1.0

@@ -1,0 +1,65 @@
+"""Sampled-data stability of the loop a run actually flies (summary ``formation.sampled_data``).
+
+The loop: control at ``control_hz``, commands held (ZOH), neighbour vectors
+one tick old (the loop delivers the vectors of ``t_{k-1}`` at tick k), and a
+command delay that depends on the plant (:func:`plant_command_delay_s`):
+
+- ``linear`` and ``native`` apply a command from the tick it was computed: 0.
+- ``jsbsim``: JSBSim's ``Propagate`` runs before the flight controls, so a
+  command first enters the state derivative one physics step later; the
+  third-order Adams-Bashforth integration then takes it in with weights
+  23/12, -16/12, 5/12, which puts the response on average half a step
+  behind a continuous one. A fit of JSBSim's pitch-rate response to an
+  elevator step against the native plant integrated at 2400 Hz gives
+  0.40, 0.41 and 0.45 physics steps at 120, 80 and 40 Hz; the model takes
+  :data:`JSBSIM_INPUT_DELAY_STEPS` = 0.5 step.
+
+The figures are those of :func:`controllers.margins.loop_margins` for the
+gains flown, on the plant's own linearization (model (3) for the linear plant).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+from controllers.margins import loop_margins
+from controllers.sampled import LoopTiming
+
+__all__ = ["JSBSIM_INPUT_DELAY_STEPS", "flown_loop_margins", "plant_command_delay_s"]
+
+#: Effective delay of a command on the JSBSim plant [physics steps] (module docstring).
+JSBSIM_INPUT_DELAY_STEPS: float = 0.5
+
+
+def plant_command_delay_s(plant: str, physics_hz: float) -> float:
+    """Effective delay [s] between a command set on ``plant`` and its effect."""
+    return JSBSIM_INPUT_DELAY_STEPS / float(physics_hz) if plant == "jsbsim" else 0.0
+
+
+def flown_loop_margins(
+    design: Any,
+    plant: str,
+    physics_hz: float,
+    control_hz: float,
+    A: np.ndarray,
+    B: np.ndarray,
+    lost_links: Sequence[tuple[int, int]] = (),
+    actuator_time_constants_s: Sequence[float] | None = None,
+    extra_delay_s: float = 0.0,
+) -> dict[str, Any]:
+    """JSON-ready spectral radius and delay margins of ``design`` in the run's loop.
+
+    ``design`` is anything :func:`controllers.margins.loop_margins` takes; A, B
+    the plant's longitudinal linearization; ``extra_delay_s`` a command delay
+    the run adds on top of the plant's own.
+    """
+    delay = plant_command_delay_s(plant, physics_hz) + float(extra_delay_s)
+    timing = LoopTiming(float(control_hz), delay, "one_tick_old")
+    m = loop_margins(design, timing, A, B, actuator_time_constants_s, lost_links)
+    out = m.as_dict()
+    out["model"] = f"{plant} linearization" if plant != "linear" else "model (3)"
+    out["plant_command_delay_s"] = plant_command_delay_s(plant, physics_hz)
+    return out
