@@ -5,7 +5,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from controllers import design_paper, design_paper_integral, paper_graph
+from controllers import (
+    design_distributed,
+    design_paper,
+    design_paper_integral,
+    paper_graph,
+    paper_weights,
+)
 from controllers.margins import loop_margins, spectral_radii
 from controllers.paper import A_PAPER, B_PAPER
 from controllers.sampled import LoopTiming
@@ -84,3 +90,26 @@ def test_same_gains_on_another_model():
         loop_margins(d, LoopTiming(40.0)).delay_margin_fresh_s, abs=1e-12)
     assert weak.delay_margin_fresh_s > base.delay_margin_fresh_s
     assert np.isfinite(weak.spectral_radius)
+
+
+@pytest.mark.parametrize(
+    ("scale", "redesigned_ms", "same_gains_ms"),
+    # docs/aircraft.md, "How much rides on B[2][0]": LQR (fresh, one tick old) [ms], to 0.05 ms;
+    # None: unstable with no delay
+    [(0.5, (19.6, 16.4), (19.1, 15.6)), (1.5, (6.1, 3.3), None)],
+)
+def test_b20_sensitivity(scale, redesigned_ms, same_gains_ms):
+    g = paper_graph()
+    q_ii, q_ij = paper_weights(g.d_max)
+    B = B_PAPER.copy()
+    B[2, 0] *= scale
+    red = loop_margins(design_distributed(A_PAPER, B, q_ii, q_ij, 10.0 * np.eye(2), g),
+                       LoopTiming(40.0))
+    same = loop_margins(design_paper(g), LoopTiming(40.0), A_PAPER, B)
+    got = (1e3 * red.delay_margin_fresh_s, 1e3 * red.delay_margin_one_tick_old_s)
+    assert got == pytest.approx(redesigned_ms, abs=0.05)
+    if same_gains_ms is None:
+        assert same.spectral_radius > 1.0 and same.delay_margin_s == 0.0
+    else:
+        got = (1e3 * same.delay_margin_fresh_s, 1e3 * same.delay_margin_one_tick_old_s)
+        assert got == pytest.approx(same_gains_ms, abs=0.05)
