@@ -53,6 +53,7 @@ from typing import TYPE_CHECKING, Any, NamedTuple, Protocol, runtime_checkable
 import numpy as np
 
 from controllers.errors import ControllersError, LawError
+from controllers.lateral import LoopTiming
 
 if TYPE_CHECKING:
     from controllers.graph import Graph
@@ -260,6 +261,10 @@ class DesignContext:
         Lateral model at trim (v, p, r, phi; aileron, rudder), or None (linear plant).
     control_hz
         Control rate [Hz]: ``step`` is called every 1 / control_hz s.
+    timing
+        The loop the controller runs in (:class:`~controllers.lateral.LoopTiming`:
+        control and physics rates, command delay, servo lags), for a design in
+        discrete time; None when not known.
     options
         The scenario's ``[controller]`` table (every key, defaults filled in); a
         plug-in's own parameters are the table ``options["params"]``.
@@ -274,6 +279,7 @@ class DesignContext:
     lateral_model: LinearModel | None = None
     control_hz: float = 40.0
     options: Mapping[str, Any] = field(default_factory=dict)
+    timing: LoopTiming | None = None
 
     @property
     def params(self) -> Mapping[str, Any]:

@@ -64,8 +64,9 @@ class ConsensusPI:
         self.neighbours = context.neighbours
         self.trim = context.trim
         self.limits = context.limits
-        self.lateral = (None if context.lateral_model is None else LateralRegulator.design(
-            context.lateral_model.A, context.lateral_model.B))
+        self.lateral = (None if context.lateral_model is None or context.timing is None
+                        else LateralRegulator.design(context.lateral_model.A,
+                                                     context.lateral_model.B, context.timing))
         self.z_h = 0.0
         self.z_v = 0.0
         self.t_last: float | None = None

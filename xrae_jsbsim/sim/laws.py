@@ -44,6 +44,7 @@ from controllers.interface import (
     LinearModel,
     check_controller,
 )
+from controllers.lateral import LoopTiming
 from controllers.law import AgentLaw, ControlLimits, NeighbourPolicy, TrimPoint
 from xrae_jsbsim import states as st
 from xrae_jsbsim.aircraft_data import load_aircraft
@@ -185,13 +186,14 @@ def design_contexts(
     lateral_model: LinearModel | None,
     control_hz: float,
     options: Mapping[str, Any],
+    timing: LoopTiming | None = None,
 ) -> list[DesignContext]:
     """One :class:`~controllers.interface.DesignContext` per agent of ``graph``, in order."""
     trim = trim_point(op)
     frozen = dict(options)
     return [DesignContext(agent_id=i, neighbours=graph.neighbours(i), graph=graph, trim=trim,
                           limits=limits, model=model, lateral_model=lateral_model,
-                          control_hz=float(control_hz), options=frozen)
+                          control_hz=float(control_hz), options=frozen, timing=timing)
             for i in graph.agents]
 
 

@@ -319,9 +319,11 @@ def _plugin_controller(
         lat = _linearization(plant, op).lateral
         lateral = linear_model(lat.A, lat.B, lat.states, lat.inputs)
     options = {f.name: getattr(c, f.name) for f in dataclasses.fields(c)}
+    timing = (lateral_timing(scenario, plant) if plant != "linear"
+              else LoopTiming(float(scenario.control_hz), float(scenario.physics_hz)))
     contexts = design_contexts(scenario.graph(), op, limits,
                                linear_model(A, B, STATES, INPUTS), lateral,
-                               float(scenario.control_hz), options)
+                               float(scenario.control_hz), options, timing)
     source = Path(scenario.source)
     laws = plugin_laws(c.kind, contexts, source.parent if source.is_file() else None)
     return Controller(laws, None, lambda lost: math.nan, *weights, limits=limits)
@@ -710,12 +712,17 @@ def _lateral_summary(result: RunResult, controller: Controller) -> dict[str, Any
 
 
 def _sampled_data(result: RunResult, controller: Controller,
-                  lost: list[tuple[int, int]]) -> dict[str, Any]:
-    """Spectral radius and delay margins of the loop flown, on the plant's linearization."""
+                  lost: list[tuple[int, int]]) -> dict[str, Any] | None:
+    """Spectral radius and delay margins of the loop flown, on the plant's linearization.
+
+    None for a plug-in controller: its law is not a linear gain this can certify.
+    """
     from controllers.margins import SampledLaw
     from xrae_jsbsim.sim.stability import flown_loop_margins
 
     s = result.scenario
+    if controller.flown is None and s.controller.kind != "lqr":
+        return None
     if result.plant == "linear":
         A, B = A_PAPER, B_PAPER
     else:
