@@ -61,11 +61,11 @@ def test_tracked_height_step_is_held_by_the_law_from_its_tick():
 
 
 # ---------------------------------------------------------------- divergence
-def test_impulse_of_500_mps_on_native_is_a_clean_divergence():
-    s = _quick(disturbances={"impulses": [{"agent": 2, "time_s": 1.0, "delta_w_mps": 500.0}]})
+def test_impulse_of_60_mps_on_native_is_a_clean_divergence():
+    s = _quick(disturbances={"impulses": [{"agent": 2, "time_s": 1.0, "delta_w_mps": 60.0}]})
     r = run_scenario(s, "native")
     assert r.divergence is not None and r.divergence.agent_id == 2
-    # Found at the impulse's own tick: w = 500 m/s puts alpha near 1.5 rad.
+    # Found at the impulse's own tick: w = 57 m/s at u = 30 m/s puts alpha at 1.1 rad.
     assert r.divergence.t_s == pytest.approx(1.0, abs=1e-9)
     assert r.summary["outcome"].startswith("diverged: alpha")
     assert r.summary["agents"]["2"]["outcome"].endswith("at t=1.000 s")
@@ -95,7 +95,7 @@ def test_non_finite_state_ends_the_loop_and_is_recorded():
 def test_run_command_exits_3_on_divergence_with_one_line(tmp_path, capsys):
     out = tmp_path / "out"
     code = main(["run", str(FIG7), "--plant", "native", "--out", str(out), "--quiet",
-                 "--set", "disturbances.impulses.0.delta_w_mps=500.0"])
+                 "--set", "disturbances.impulses.0.delta_w_mps=60.0"])
     assert code == 3
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "agent 1 diverged: alpha" in err[0]
@@ -105,7 +105,7 @@ def test_run_command_exits_3_on_divergence_with_one_line(tmp_path, capsys):
 
 def test_campaign_task_records_a_diverged_run_as_a_row(tmp_path):
     task = ScenarioTask(str(FIG7), ("summary.formation.stable",))
-    row = task({"plant": "native", "disturbances.impulses.0.delta_w_mps": 600.0,
+    row = task({"plant": "native", "disturbances.impulses.0.delta_w_mps": 80.0,
                 "duration_s": 12.0})
     assert row["outcome"].startswith("diverged: alpha") and row["diverged"] is True
     assert row["summary.formation.stable"] is False

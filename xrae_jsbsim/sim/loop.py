@@ -9,9 +9,9 @@ control paths that share everything else:
   VFR_HUD to its agent, agent DEBUG_FLOAT_ARRAY to its neighbours, agent
   SET_ACTUATOR_CONTROL_TARGET to its vehicle; reference changes are
   COMMAND_LONGs from the ground station.
-- ``"direct"``: the same :class:`~controllers.law.AgentLaw` objects called
-  with float64 measurements, neighbour vectors passed in memory with the same
-  one-tick delay, and link cuts of the network applied at law level (a sample
+- ``"direct"``: the same controllers called with float64 measurements,
+  neighbour vectors passed in memory with the same one-tick delay, and link
+  cuts of the network applied at law level (a sample
   sent while its link is cut never arrives). Loss, latency and jitter exist
   only on the MAVLink path.
 
@@ -25,7 +25,7 @@ One control tick at t_k = k / control_hz, in order:
    command timeout;
 5. the applied controls are set on the plant and the tick is recorded
    (:class:`~xrae_jsbsim.sim.record.Recorder`: states, applied controls,
-   saturation, the references the laws hold, failsafe, neighbours used and
+   saturation, the references the agents hold, failsafe, neighbours used and
    dropped);
 6. the plant advances one control period, frames with latency being
    delivered at the physics step they fall due.
@@ -47,15 +47,27 @@ from __future__ import annotations
 import time
 from collections.abc import Sequence
 from functools import partial
+from typing import Any
 
 import numpy as np
 
-from controllers.law import AgentLaw, Command, NeighbourSample, OwnMeasurement
+from controllers.interface import (
+    AgentControl,
+    ControlLimits,
+    NeighbourSample,
+    OwnMeasurement,
+    References,
+    Tick,
+    check_output,
+    fault_line,
+)
+from controllers.law import Command
 from xrae_jsbsim import states as st
 from xrae_jsbsim.errors import XraeError
 from xrae_jsbsim.mavlink.agent import AgentController
+from xrae_jsbsim.mavlink.counters import rejections
 from xrae_jsbsim.mavlink.failsafe import FailsafeSettings
-from xrae_jsbsim.mavlink.ground import GroundSide, GroundStation
+from xrae_jsbsim.mavlink.ground import GroundSide, GroundStation, UdpGroundLink
 from xrae_jsbsim.mavlink.network import LinkKind, Network, NodeKind, agent, gcs, vehicle
 from xrae_jsbsim.mavlink.protocol import ChannelMap, mavlink2
 from xrae_jsbsim.mavlink.vehicle import Vehicle, VehicleSettings
@@ -81,7 +93,8 @@ class SimulationLoop:
     plant
         Any :class:`~xrae_jsbsim.plants.protocol.Plant`, with ``n_aircraft == len(laws)``.
     laws
-        One law per aircraft; ``laws[i].agent_id`` must be ``i + 1``.
+        One controller per aircraft (:class:`~controllers.interface.AgentControl`, e.g.
+        :class:`~controllers.law.AgentLaw`); ``laws[i].agent_id`` must be ``i + 1``.
     control_hz
         Control rate [Hz]; ``plant.physics_hz`` must be a multiple of it.
     path
@@ -100,6 +113,13 @@ class SimulationLoop:
         the in-process :attr:`ground_station` is always attached.
     realtime_factor
         Pace simulated time at this multiple of wall time; None runs as fast as possible.
+    limits
+        Actuator limits of the vehicles (channel travel; commands are clipped to them);
+        default the controllers' own ``limits`` attribute if they have one, else the
+        aircraft file's.
+    references
+        Initial (height [m], airspeed [m/s]) demands of every agent; default the
+        controllers' own ``references`` attribute (the built-in law's trim).
     record_every
         Record every this many control ticks (1: every tick); a divergence is
         always recorded.
@@ -108,7 +128,7 @@ class SimulationLoop:
     def __init__(
         self,
         plant: Plant,
-        laws: Sequence[AgentLaw],
+        laws: Sequence[AgentControl],
         control_hz: float,
         path: str = "mavlink",
         network: Network | None = None,
@@ -117,6 +137,8 @@ class SimulationLoop:
         gcs_telemetry: bool = False,
         ground: Sequence[GroundSide] = (),
         realtime_factor: float | None = None,
+        limits: ControlLimits | None = None,
+        references: tuple[float, float] | None = None,
         record_every: int = 1,
     ) -> None:
         self._check_config(plant, laws, control_hz, path, realtime_factor, record_every)
@@ -136,22 +158,27 @@ class SimulationLoop:
         self.gcs_telemetry = gcs_telemetry
         self.ground_station = GroundStation(signing_key)
         self._ground: list[GroundSide] = [self.ground_station, *ground]
-        self._build_endpoints(signing_key, failsafe)
+        self.limits = _default_limits(laws) if limits is None else limits
+        refs = self._build_endpoints(signing_key, failsafe, references)
         self._wire()
         self._k = 0
-        tracked = [() if law.integral is None else law.integral.outputs for law in self.laws]
-        self._recorder = Recorder(n, tuple("height" in o for o in tracked),
-                                  tuple("airspeed" in o for o in tracked))
+        self._recorder = Recorder(n, tuple("height" in law.tracked for law in self.laws),
+                                  tuple("airspeed" in law.tracked for law in self.laws))
         self._direct_inbox: list[dict[int, NeighbourSample]] = [{} for _ in range(n)]
-        self._direct_commands: list[Command | None] = [None] * n
+        self._direct_refs = [refs] * n
+        self._direct_details: list[Any] = [None] * n
         self._n_neighbours = np.array([len(law.neighbours) for law in self.laws], np.int32)
+        #: Direct path: controller faults per agent (the tick then flies trim) [counts].
+        self.direct_faults = [0] * n
+        #: Direct path: the last controller fault, one line, per agent (None: none yet).
+        self.direct_last_fault: list[str | None] = [None] * n
         self._wall_start: float | None = None
         #: Set when an aircraft left the flight envelope (the run is over).
         self.divergence: Divergence | None = None
 
     @staticmethod
-    def _check_config(plant: Plant, laws: Sequence[AgentLaw], control_hz: float, path: str,
-                      realtime_factor: float | None, record_every: int) -> None:
+    def _check_config(plant: Plant, laws: Sequence[AgentControl], control_hz: float,
+                      path: str, realtime_factor: float | None, record_every: int) -> None:
         if path not in CONTROL_PATHS:
             raise LoopError(f"unknown control path {path!r}; choose one of {CONTROL_PATHS}")
         n = plant.n_aircraft
@@ -172,20 +199,28 @@ class SimulationLoop:
         if not (isinstance(record_every, int) and record_every >= 1):
             raise LoopError(f"record_every must be a positive integer, got {record_every!r}")
 
-    def _build_endpoints(self, signing_key: bytes | None,
-                         failsafe: FailsafeSettings | None) -> None:
+    def _build_endpoints(self, signing_key: bytes | None, failsafe: FailsafeSettings | None,
+                         references: tuple[float, float] | None) -> References:
+        """Vehicles and agent controllers, one per aircraft; returns the initial references."""
         trim = self.plant.applied_controls()
+        self._trim_controls = trim.copy()
         self.vehicles: list[Vehicle] = []
         self.agents: list[AgentController] = []
         settings = VehicleSettings(control_hz=self.control_hz,
                                    failsafe=failsafe or FailsafeSettings())
+        refs = (references if references is not None
+                else getattr(self.laws[0], "references", None))
+        if refs is None:
+            raise LoopError("pass references=(height_m, airspeed_mps): the controllers "
+                            "do not say their initial references")
+        refs = References(float(refs[0]), float(refs[1]))
+        channels = ChannelMap.from_limits(self.limits)
         for i, law in enumerate(self.laws, start=1):
-            channels = ChannelMap.from_limits(law.limits)
-            h_ref, v_ref = law.references
-            tracked = frozenset(() if law.integral is None else law.integral.outputs)
-            self.vehicles.append(Vehicle(i, trim[i - 1], channels, settings, h_ref, v_ref,
-                                         signing_key, tracked))
-            self.agents.append(AgentController(law, channels, signing_key))
+            self.vehicles.append(Vehicle(i, trim[i - 1], channels, settings, refs.height_m,
+                                         refs.airspeed_mps, signing_key,
+                                         frozenset(law.tracked)))
+            self.agents.append(AgentController(law, channels, signing_key, refs, self.limits))
+        return refs
 
     def _check_network(self, edges: list[tuple[int, int]]) -> None:
         net = self.network
@@ -219,7 +254,10 @@ class SimulationLoop:
         if not 1 <= agent_id <= self.n:
             raise LoopError(f"agent {agent_id} does not exist; agents are 1..{self.n}")
         if self.path == "direct":
-            self.laws[agent_id - 1].set_reference(height_m=height_m, airspeed_mps=airspeed_mps)
+            h, v = self._direct_refs[agent_id - 1]
+            self._direct_refs[agent_id - 1] = References(
+                h if height_m is None else float(height_m),
+                v if airspeed_mps is None else float(airspeed_mps))
             return
         t = self.time_s
         if height_m is not None:
@@ -257,7 +295,7 @@ class SimulationLoop:
         if self.path == "mavlink":
             controls, ran = self._mavlink_tick(t, states, airspeeds)
         else:
-            controls, ran = self._direct_tick(t, states, airspeeds), np.ones(self.n, bool)
+            controls, ran = self._direct_tick(t, states, airspeeds)
         self.plant.set_controls(controls)
         if self._k % self.record_every == 0:
             self._record(t, states, airspeeds, self._failsafe(), ran)
@@ -286,39 +324,64 @@ class SimulationLoop:
             return np.zeros(self.n, bool)
         return np.array([v.watchdog.active for v in self.vehicles])
 
-    def _commands(self) -> list[Command | None]:
+    def _references(self) -> list[References]:
+        """The references in force, as the agents hold them (and hand them to their laws)."""
         if self.path == "direct":
-            return self._direct_commands
+            return self._direct_refs
+        return [a.references for a in self.agents]
+
+    def _details(self) -> list[Any]:
+        if self.path == "direct":
+            return self._direct_details
         return [a.last_command for a in self.agents]
 
     def _record(self, t: float, states: np.ndarray, airspeeds: np.ndarray,
                 failsafe: np.ndarray, ran: np.ndarray) -> None:
-        """Record the tick: what the plant applies, what the laws held and did."""
+        """Record the tick: what the plant applies, what the laws held and did.
+
+        Saturation: the plant's clipping, or-ed with the law's own (the built-in
+        law's :class:`~controllers.law.Command`) or, for a controller that does
+        not say, the applied control at a limit the loop clips to. Neighbour
+        counts: the law's own; -1 for a controller that does not report them.
+        """
         saturated = self.plant.saturated()
+        applied = self.plant.applied_controls()
         used = np.zeros(self.n, np.int32)
         dropped = self._n_neighbours.copy()
-        cmds = self._commands()
-        live = [i for i in range(self.n) if ran[i] and cmds[i] is not None]
-        if live:
-            got = [c for c in (cmds[i] for i in live) if c is not None]
-            rows = np.array(live)
-            used[rows] = [len(c.neighbours_used) + len(c.neighbours_held) for c in got]
-            dropped[rows] = [len(c.neighbours_dropped) for c in got]
-            # CONTROL_NAMES order: elevator, aileron, rudder, throttle.
-            law_sat = np.array([(c.elevator_saturated, c.aileron_saturated,
-                                 c.rudder_saturated, c.throttle_saturated) for c in got])
-            flying = ~failsafe[rows]  # a vehicle in failsafe applies trim, not the command
-            saturated[rows[flying]] |= law_sat[flying]
-        refs = np.array([law.references for law in self.laws])
-        self._recorder.add(t, states, airspeeds, self.plant.applied_controls(), saturated,
-                           refs, failsafe, used, dropped)
+        details = self._details()
+        lim = self.limits
+        lo = np.array([lim.elevator_min_rad, lim.aileron_min_rad, lim.rudder_min_rad,
+                       lim.throttle_min])
+        hi = np.array([lim.elevator_max_rad, lim.aileron_max_rad, lim.rudder_max_rad,
+                       lim.throttle_max])
+        for i in np.nonzero(ran)[0]:
+            c = details[i]
+            if isinstance(c, Command):
+                used[i] = len(c.neighbours_used) + len(c.neighbours_held)
+                dropped[i] = len(c.neighbours_dropped)
+                law_sat = (c.elevator_saturated, c.aileron_saturated, c.rudder_saturated,
+                           c.throttle_saturated)  # CONTROL_NAMES order
+            else:
+                used[i] = dropped[i] = -1
+                law_sat = (applied[i] <= lo) | (applied[i] >= hi)
+            if not failsafe[i]:  # a vehicle in failsafe applies trim, not the command
+                saturated[i] |= np.asarray(law_sat, bool)
+        self._recorder.add(t, states, airspeeds, applied, saturated,
+                           np.array(self._references()), failsafe, used, dropped)
 
-    def counters(self) -> dict[str, dict[str, dict[str, int]]]:
-        """Counters of every vehicle, agent and link (JSON-ready)."""
+    def counters(self) -> dict[str, Any]:
+        """Counters of every vehicle, agent, link and UDP ground link, and the frames
+        the vehicles rejected by kind (``"rejected"``, :func:`~xrae_jsbsim.mavlink.counters.
+        rejections`) (JSON-ready)."""
+        vehicles = {str(v.sysid): _endpoint_counters(v) for v in self.vehicles}
+        ground = {f"udp{k}": side.stats.as_dict() for k, side in enumerate(
+            s for s in self._ground if isinstance(s, UdpGroundLink))}
         return {
-            "vehicles": {str(v.sysid): _endpoint_counters(v) for v in self.vehicles},
+            "vehicles": vehicles,
             "agents": {str(a.sysid): _endpoint_counters(a) for a in self.agents},
             "links": self.network.counters(),
+            "ground": ground,
+            "rejected": rejections(vehicles, ground),
         }
 
     def close(self) -> None:
@@ -339,7 +402,7 @@ class SimulationLoop:
             send_on(self._onboard_out[k], od, t)
             send_on(self._onboard_out[k], hud, t)
             if self.gcs_telemetry:
-                for frame in v.gcs_telemetry(t, x, hud):
+                for frame in v.gcs_telemetry(t):
                     send_on(self._gcs_out[k], frame, t)
         for side in self._ground:
             for frame in side.poll(t):
@@ -417,8 +480,13 @@ class SimulationLoop:
 
     # -- direct path -----------------------------------------------------------
 
-    def _direct_tick(self, t: float, states: np.ndarray, airspeeds: np.ndarray) -> np.ndarray:
-        controls = np.empty((self.n, st.N_CONTROLS))
+    def _direct_tick(self, t: float, states: np.ndarray, airspeeds: np.ndarray
+                     ) -> tuple[np.ndarray, np.ndarray]:
+        """Controls (N, 4) of every law called directly, and which laws ran (N,)."""
+        controls = self.plant.applied_controls().copy()
+        ran = np.zeros(self.n, bool)
+        trim = self._trim_controls
+        shared: list[np.ndarray | None] = []
         for i, (law, x, va) in enumerate(zip(self.laws, states.tolist(), airspeeds.tolist(),
                                              strict=True)):
             own = OwnMeasurement(
@@ -426,21 +494,33 @@ class SimulationLoop:
                 height_m=x[st.HEIGHT], airspeed_mps=va, v_mps=x[st.V], p_rps=x[st.P],
                 r_rps=x[st.R], phi_rad=x[st.PHI],
             )
-            cmd = law.update(t, own, self._direct_inbox[i])
-            self._direct_commands[i] = cmd
             row = controls[i]
+            try:
+                out = law.step(Tick(t, own, self._direct_inbox[i], self._direct_refs[i]))
+                cmd, vector, _ = check_output(out, law.shared_size, self.limits)
+            except Exception as exc:  # a controller fault: counted, this aircraft flies trim
+                self.direct_faults[i] += 1
+                self.direct_last_fault[i] = fault_line(i + 1, t, exc)
+                row[:] = trim[i]
+                shared.append(None)
+                continue
+            ran[i] = True
+            self._direct_details[i] = out.detail if out.detail is not None else cmd
             row[st.ELEVATOR] = cmd.elevator_rad
             row[st.AILERON] = cmd.aileron_rad
             row[st.RUDDER] = cmd.rudder_rad
             row[st.THROTTLE] = cmd.throttle
+            shared.append(vector)
         net = self.network
-        for law in self.laws:
+        for law, vec in zip(self.laws, shared, strict=True):
+            if vec is None:
+                continue
             j = law.agent_id
-            sample = NeighbourSample(t, law.shared_vector())
+            sample = NeighbourSample(t, vec)
             for i in law.neighbours:
                 if net.is_up(agent(j), agent(i), t):
                     self._direct_inbox[i - 1][j] = sample
-        return controls
+        return controls, ran
 
     def _pace(self) -> None:
         if self.realtime_factor is None:
@@ -452,6 +532,16 @@ class SimulationLoop:
         ahead = self.time_s / self.realtime_factor - (now - self._wall_start)
         if ahead > 0:
             time.sleep(ahead)
+
+
+def _default_limits(laws: Sequence[AgentControl]) -> ControlLimits:
+    """The controllers' own ``limits`` when they have them, else the aircraft file's."""
+    own = getattr(laws[0], "limits", None)
+    if isinstance(own, ControlLimits):
+        return own
+    from xrae_jsbsim.sim.laws import aircraft_law_limits
+
+    return aircraft_law_limits()
 
 
 def _endpoint_counters(node: Vehicle | AgentController) -> dict[str, int]:

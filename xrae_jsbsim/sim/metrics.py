@@ -2,7 +2,7 @@
 
 Every function takes the recorded series (agent-major: agent first, sample
 second) and returns plain floats, ints or booleans; the runner's
-:func:`~xrae_jsbsim.sim.runner.summarize` only composes them. Nothing here
+:func:`~xrae_jsbsim.sim.summary.summarize` only composes them. Nothing here
 recomputes what the loop recorded: references, saturation and failsafe are
 read as the loop saw them.
 
@@ -49,6 +49,7 @@ __all__ = [
     "last_event_s",
     "link_totals",
     "longitudinal_saturation",
+    "lost_links",
     "measured_cost",
     "none_if_nan",
     "overshoot",
@@ -83,6 +84,11 @@ def last_event_s(scenario: Scenario) -> float:
     times += [c.at_s for c in scenario.comms.cuts]
     times += [c.restore_s for c in scenario.comms.cuts if math.isfinite(c.restore_s)]
     return min(max(times), scenario.duration_s)
+
+
+def lost_links(scenario: Scenario) -> list[tuple[int, int]]:
+    """Links the scenario cuts (lower agent first), each once, sorted."""
+    return sorted({(min(c.link), max(c.link)) for c in scenario.comms.cuts})
 
 
 def expects_settling(scenario: Scenario) -> bool:

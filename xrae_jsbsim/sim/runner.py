@@ -34,6 +34,7 @@ import sys
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -41,12 +42,14 @@ import numpy as np
 from controllers import (
     AgentLaw,
     ControllersError,
+    ControlLimits,
     DistributedDesign,
     Graph,
     IntegralDesign,
     IntegralSpec,
     LateralRegulator,
     LocalGains,
+    LoopTiming,
     NeighbourPolicy,
     design_distributed,
     design_integral,
@@ -60,41 +63,29 @@ from xrae_jsbsim.errors import XraeError
 from xrae_jsbsim.operating_point import OperatingPoint
 from xrae_jsbsim.plants.protocol import Plant
 from xrae_jsbsim.sim.envelope import Divergence
-from xrae_jsbsim.sim.laws import aircraft_law_limits, trim_point
-from xrae_jsbsim.sim.loop import SimulationLoop
-from xrae_jsbsim.sim.metrics import (
-    SETTLED_RATE_MPS,
-    control_effort,
-    expects_settling,
-    failsafe_activations,
-    failsafe_time_s,
-    final_error,
-    final_height_rates_mps,
-    final_height_spread_m,
-    flight_checks,
-    last_event_s,
-    link_totals,
-    longitudinal_saturation,
-    measured_cost,
-    none_if_nan,
-    overshoot,
-    peak_deviation,
-    saturation_fraction,
-    settling_time_s,
+from xrae_jsbsim.sim.laws import (
+    aircraft_law_limits,
+    design_contexts,
+    linear_model,
+    plugin_laws,
+    trim_point,
 )
+from xrae_jsbsim.sim.loop import SimulationLoop
+from xrae_jsbsim.sim.metrics import lost_links
 from xrae_jsbsim.sim.record import RunRecord
-from xrae_jsbsim.sim.scenario import ReferenceStep, Scenario
+from xrae_jsbsim.sim.scenario import CONTROLLER_KINDS, ReferenceStep, Scenario
+from xrae_jsbsim.sim.summary import summarize
 
 __all__ = [
     "RunError",
     "RunResult",
     "build_controller",
+    "lateral_timing",
     "operating_point",
     "reference_demand",
     "run_scenario",
+    "signing_key",
     "summarize",
-    "tracked_outputs",
-    "untracked_steps",
 ]
 
 class RunError(XraeError):
@@ -119,7 +110,7 @@ class RunResult:
     operating_point
         The trim the run started from.
     summary
-        JSON-ready metrics (:func:`summarize`).
+        JSON-ready metrics (:func:`~xrae_jsbsim.sim.summary.summarize`).
     counters
         MAVLink counters of vehicles, agents and links (links only in direct mode).
     wall_time_s
@@ -248,7 +239,7 @@ class Controller:
     Attributes
     ----------
     laws
-        One law per agent, agents 1..N.
+        One controller per agent, agents 1..N (any :class:`~controllers.interface.AgentControl`).
     design
         The distributed design (augmented with integrators for integral action);
         None for plain LQR.
@@ -257,14 +248,29 @@ class Controller:
     Q_own, W, R
         Weights of the measured cost: own and pairwise weights on the plant
         states u, w, q, theta, and the input weight (rho I with integral action).
+    flown
+        What :func:`~xrae_jsbsim.sim.stability.flown_loop_margins` evaluates:
+        the integral design (with its integrator split) or the design; None
+        for plain LQR (its own gain is read from the laws).
     """
 
-    laws: list[AgentLaw]
+    laws: list[Any]
     design: DistributedDesign | None
     abscissa_fn: Callable[[list[tuple[int, int]]], float]
     Q_own: np.ndarray
     W: np.ndarray
     R: np.ndarray
+    lateral: LateralRegulator | None = None
+    limits: ControlLimits | None = None
+    flown: Any = None
+
+
+def lateral_timing(scenario: Scenario, plant: str) -> LoopTiming:
+    """The wings-level loop of ``plant``: rates, command delay and servos (if realistic)."""
+    from xrae_jsbsim.analysis.lateral_design import loop_timing
+
+    return loop_timing(plant, scenario.control_hz, scenario.physics_hz,
+                       scenario.aircraft.actuators)
 
 
 def _weights(scenario: Scenario, graph: Graph) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -295,6 +301,8 @@ def build_controller(scenario: Scenario, plant: str, op: OperatingPoint) -> Cont
     n_min = graph.d_max + 1
     q_own = q_ii + (n_min - 1) * q_ij
     limits = aircraft_law_limits()
+    if c.kind not in CONTROLLER_KINDS:
+        return _plugin_controller(scenario, plant, op, A, B, limits, (q_own, -q_ij, R))
     policy = (NeighbourPolicy.drop(c.stale_after_s) if c.neighbour_policy == "drop"
               else NeighbourPolicy.hold_then_drop(c.hold_s, c.stale_after_s))
     trim = trim_point(op)
@@ -302,9 +310,10 @@ def build_controller(scenario: Scenario, plant: str, op: OperatingPoint) -> Cont
         lateral = None
         if c.lateral and plant != "linear":
             lat = _linearization(plant, op).lateral
-            lateral = LateralRegulator.design(lat.A, lat.B)
+            lateral = LateralRegulator.design(lat.A, lat.B, lateral_timing(scenario, plant))
         spec = None
         design: DistributedDesign | None = None
+        flown: Any = None
         if c.kind == "lqr":
             K = lqr(A, B, q_own, R).K
             gains = [LocalGains(i, K, np.zeros_like(K), (), STATES, INPUTS)
@@ -323,8 +332,10 @@ def build_controller(scenario: Scenario, plant: str, op: OperatingPoint) -> Cont
                 idesign: IntegralDesign = design_integral(A, B, q_ii, q_ij, graph, spec,
                                                           c.a, c.b)
                 design = idesign.distributed
+                flown = idesign
             gains = [design.local_gains(i) for i in graph.agents]
             d = design
+            flown = flown or design
 
             def abscissa_fn(lost: list[tuple[int, int]]) -> float:
                 return spectral_abscissa(d, lost)
@@ -333,7 +344,32 @@ def build_controller(scenario: Scenario, plant: str, op: OperatingPoint) -> Cont
     except ControllersError as exc:
         raise RunError(f"{scenario.source}: controller: {exc}") from None
     r_cost = c.rho * np.eye(len(INPUTS)) if c.kind == "distributed_integral" else R
-    return Controller(laws, design, abscissa_fn, q_own, -q_ij, r_cost)
+    return Controller(laws, design, abscissa_fn, q_own, -q_ij, r_cost, lateral, limits, flown)
+
+
+def _plugin_controller(
+    scenario: Scenario, plant: str, op: OperatingPoint, A: np.ndarray, B: np.ndarray,
+    limits: ControlLimits, weights: tuple[np.ndarray, np.ndarray, np.ndarray],
+) -> Controller:
+    """Controllers built by the plug-in factory ``controller.kind`` names (sim/laws.py).
+
+    The summary's cost uses the scenario's design weights; the spectral
+    abscissa of a plug-in is unknown (NaN, reported as null).
+    """
+    c = scenario.controller
+    lateral = None
+    if plant != "linear":
+        lat = _linearization(plant, op).lateral
+        lateral = linear_model(lat.A, lat.B, lat.states, lat.inputs)
+    options = {f.name: getattr(c, f.name) for f in dataclasses.fields(c)}
+    timing = (lateral_timing(scenario, plant) if plant != "linear"
+              else LoopTiming(float(scenario.control_hz), float(scenario.physics_hz)))
+    contexts = design_contexts(scenario.graph(), op, limits,
+                               linear_model(A, B, STATES, INPUTS), lateral,
+                               float(scenario.control_hz), options, timing)
+    source = Path(scenario.source)
+    laws = plugin_laws(c.kind, contexts, source.parent if source.is_file() else None)
+    return Controller(laws, None, lambda lost: math.nan, *weights, limits=limits)
 
 
 # ------------------------------------------------------------------ plant
@@ -354,7 +390,7 @@ def _build_plant(scenario: Scenario, plant: str, op: OperatingPoint) -> Plant:
     from xrae_jsbsim.plants.registry import make_plant
 
     return make_plant(plant, op, scenario.n_agents, float(scenario.physics_hz),
-                      _initial_states(scenario, op))
+                      _initial_states(scenario, op), actuators=scenario.aircraft.actuators)
 
 
 def _build_network(scenario: Scenario) -> Any:
@@ -403,15 +439,9 @@ class _Wind:
 
 
 # ------------------------------------------------------------- references
-def tracked_outputs(scenario: Scenario) -> frozenset[str]:
-    """Outputs the scenario's laws integrate (and so can track a step of)."""
-    c = scenario.controller
-    return frozenset(c.tracked_outputs) if c.kind == "distributed_integral" else frozenset()
-
-
 def reference_demand(step: ReferenceStep, op: OperatingPoint, tracked: frozenset[str]
                      ) -> tuple[float | None, float | None]:
-    """What a reference step asks of the law: absolute (height [m], airspeed [m/s]).
+    """Absolute (height [m], airspeed [m/s]) a reference step asks of a law tracking ``tracked``.
 
     The one meaning of a step: trim plus the step, for an output the law
     integrates; None for an output it cannot track (no integral action on it)
@@ -424,19 +454,6 @@ def reference_demand(step: ReferenceStep, op: OperatingPoint, tracked: frozenset
     return h, v
 
 
-def untracked_steps(scenario: Scenario) -> list[str]:
-    """One line per reference step the laws cannot track (reported, never applied)."""
-    tracked = tracked_outputs(scenario)
-    notes = []
-    for r in sorted(scenario.references, key=lambda e: e.time_s):
-        for name, value, unit in (("height", r.height_step_m, "m"),
-                                  ("airspeed", r.airspeed_step_mps, "m/s")):
-            if value is not None and name not in tracked:
-                notes.append(f"agent {r.agent}: {name} step of {value:+g} {unit} at "
-                             f"{r.time_s:g} s not tracked (the law has no {name} integrator)")
-    return notes
-
-
 # ------------------------------------------------------------------ loop
 def _progress(done: float, label: str) -> None:
     width = 30
@@ -447,7 +464,25 @@ def _progress(done: float, label: str) -> None:
     sys.stderr.flush()
 
 
-def _make_loop(scenario: Scenario, plant: Plant, controller: Controller) -> SimulationLoop:
+def signing_key(scenario: Scenario) -> bytes | None:
+    """The MAVLink signing key of ``transport.signing_key_file`` (None when not set).
+
+    A relative path is taken from the scenario file's folder.
+    """
+    from xrae_jsbsim.mavlink.signing import key_from_file
+
+    name = scenario.transport.signing_key_file
+    if not name:
+        return None
+    path = Path(name).expanduser()
+    source = Path(scenario.source)
+    if not path.is_absolute() and source.is_file():
+        path = source.parent / path
+    return key_from_file(path)
+
+
+def _make_loop(scenario: Scenario, plant: Plant, controller: Controller, op: OperatingPoint,
+               key: bytes | None) -> SimulationLoop:
     from xrae_jsbsim.mavlink.ground import UdpGroundLink
 
     tp = scenario.transport
@@ -457,9 +492,12 @@ def _make_loop(scenario: Scenario, plant: Plant, controller: Controller) -> Simu
         plant, controller.laws, float(scenario.control_hz),
         path="direct" if tp.kind == "direct" else "mavlink",
         network=_build_network(scenario),
+        signing_key=key if key is not None else signing_key(scenario),
         gcs_telemetry=tp.kind == "udp",
         ground=ground,
         realtime_factor=tp.realtime_factor or None,
+        limits=controller.limits,
+        references=(op.height_m, op.airspeed_mps),
         record_every=int(every),
     )
 
@@ -472,7 +510,7 @@ def _apply_events(scenario: Scenario, loop: SimulationLoop, op: OperatingPoint
     impulses = sorted(scenario.disturbances.impulses, key=lambda e: e.time_s)
     references = sorted(scenario.references, key=lambda e: e.time_s)
     wind = _Wind(scenario, 1.0 / scenario.control_hz)
-    tracked = tracked_outputs(scenario)
+    tracked = [frozenset(law.tracked) for law in loop.laws]
     at = {"impulse": 0, "reference": 0}
 
     def apply(t: float) -> None:
@@ -482,7 +520,7 @@ def _apply_events(scenario: Scenario, loop: SimulationLoop, op: OperatingPoint
             at["impulse"] += 1
         while at["reference"] < len(references) and references[at["reference"]].time_s <= t + eps:
             r = references[at["reference"]]
-            h, v = reference_demand(r, op, tracked)
+            h, v = reference_demand(r, op, tracked[r.agent - 1])
             if h is not None or v is not None:
                 loop.set_reference(r.agent, height_m=h, airspeed_mps=v)
             at["reference"] += 1
@@ -494,10 +532,10 @@ def _apply_events(scenario: Scenario, loop: SimulationLoop, op: OperatingPoint
 
 def _simulate(
     scenario: Scenario, plant: Plant, controller: Controller, op: OperatingPoint,
-    progress: bool, label: str,
+    progress: bool, label: str, key: bytes | None = None,
 ) -> tuple[RunRecord, dict[str, Any], Divergence | None]:
     """Drive the simulation loop, events before each tick, until the end or a divergence."""
-    loop = _make_loop(scenario, plant, controller)
+    loop = _make_loop(scenario, plant, controller, op, key)
     tick = 1.0 / scenario.control_hz
     apply = _apply_events(scenario, loop, op)
     n_ticks = round(scenario.duration_s * scenario.control_hz) + 1
@@ -512,15 +550,30 @@ def _simulate(
         record = loop.record()
         counters = loop.counters() if loop.path == "mavlink" else {
             "links": loop.network.counters()}
+        counters["controller_faults"] = _fault_report(loop)
     finally:
         loop.close()
     return record, counters, loop.divergence
 
 
+def _fault_report(loop: SimulationLoop) -> dict[str, Any]:
+    """Controller faults of the run: total, per agent, and the last one-line message of each."""
+    if loop.path == "mavlink":
+        counts = [a.stats.controller_faults for a in loop.agents]
+        lines = [a.last_fault for a in loop.agents]
+    else:
+        counts, lines = list(loop.direct_faults), list(loop.direct_last_fault)
+    return {"total": int(sum(counts)),
+            "by_agent": {str(i): int(c) for i, c in enumerate(counts, start=1) if c},
+            "last": [line for line in lines if line]}
+
+
 def run_scenario(scenario: Scenario, plant: str | None = None,
-                 progress: bool = False) -> RunResult:
+                 progress: bool = False, signing_key: bytes | None = None) -> RunResult:
     """Run ``scenario`` on ``plant`` (default: its first plant) and return the result.
 
+    ``signing_key`` (32 bytes) signs every MAVLink endpoint; None takes the
+    key of ``transport.signing_key_file`` (no signing when that is empty too).
     A run whose state leaves the flight envelope ends there and returns
     normally, with ``result.divergence`` and ``summary["outcome"]`` saying so.
 
@@ -539,142 +592,39 @@ def run_scenario(scenario: Scenario, plant: str | None = None,
     sim_plant = _build_plant(scenario, name, op)
     wall0 = time.perf_counter()
     record, counters, divergence = _simulate(
-        scenario, sim_plant, controller, op, progress, f"{scenario.label} on {name}")
+        scenario, sim_plant, controller, op, progress, f"{scenario.label} on {name}",
+        signing_key)
     wall = time.perf_counter() - wall0
     result = RunResult(
         scenario=scenario, plant=name, transport=scenario.transport.kind, record=record,
         operating_point=op, summary={}, counters=counters, wall_time_s=wall,
         divergence=divergence,
     )
-    result.summary.update(summarize(result, controller))
+    lost = lost_links(scenario)
+    result.summary.update(summarize(result, controller, _sampled_data(result, controller, lost)))
     return result
 
 
-# ------------------------------------------------------------------ summary
-def _agent_outcome(result: RunResult, agent_id: int) -> str:
-    d = result.divergence
-    if d is None:
-        return "completed"
-    if d.agent_id == agent_id:
-        return d.outcome
-    return f"stopped: agent {d.agent_id} diverged at t={d.t_s:.3f} s"
+def _sampled_data(result: RunResult, controller: Controller,
+                  lost: list[tuple[int, int]]) -> dict[str, Any] | None:
+    """Spectral radius and delay margins of the loop flown, on the plant's linearization.
 
-
-def _agent_summary(result: RunResult, k: int, t_event: float, dt: float) -> dict[str, Any]:
-    """The metrics of agent row ``k``."""
-    rec, op, t = result.record, result.operating_point, result.time_s
-    h, href = rec.height_m[k], rec.height_ref_m[k]
-    v, vref = rec.airspeed_mps[k], rec.airspeed_ref_mps[k]
-    tracked = rec.height_tracked[k]
-    over_m, over_pct = overshoot(t, h, href) if tracked else (None, None)
-    effort_el = control_effort(rec.controls[k, :, st.ELEVATOR], op.elevator_rad, dt)
-    effort_thr = control_effort(rec.controls[k, :, st.THROTTLE], op.throttle, dt)
-    sat = longitudinal_saturation(rec)[k]
-    out: dict[str, Any] = {
-        "outcome": _agent_outcome(result, result.agent_ids[k]),
-        "height_tracked": tracked,
-        "airspeed_tracked": rec.airspeed_tracked[k],
-        "final_height_m": float(h[-1]),
-        "final_height_deviation_m": float(h[-1] - op.height_m),
-    }
-    if tracked:
-        out["final_height_error_m"] = final_error(h, href)
-    out.update({
-        "settling_time_2pct_s": settling_time_s(t, h, t_event),
-        "overshoot_m": over_m,
-        "overshoot_pct": over_pct,
-        "peak_height_deviation_m": peak_deviation(h, href),
-        "peak_airspeed_deviation_mps": peak_deviation(v, vref),
-        "final_airspeed_error_mps": final_error(v, vref),
-        "control_effort_elevator_rad2s": effort_el,
-        "control_effort_throttle_s": effort_thr,
-        "control_effort": effort_el + effort_thr,
-        "saturation_time_s": float(np.sum(sat) * dt),
-        "saturation_fraction": saturation_fraction(sat),
-        "failsafe_activations": failsafe_activations(rec.failsafe[k]),
-        "failsafe_time_s": failsafe_time_s(rec.failsafe[k], dt),
-        "neighbour_vectors_dropped": int(np.sum(rec.neighbours_dropped[k])),
-    })
-    return out
-
-
-def _abscissae(scenario: Scenario, controller: Controller
-               ) -> tuple[float, float, list[tuple[int, int]]]:
-    lost = sorted({tuple(sorted(c.link)) for c in scenario.comms.cuts})
-    edges = [(int(i), int(j)) for i, j in lost]
-    before = controller.abscissa_fn([])
-    return before, (controller.abscissa_fn(edges) if edges else before), edges
-
-
-def _formation_summary(result: RunResult, controller: Controller, dt: float
-                       ) -> dict[str, Any]:
-    s, rec, op = result.scenario, result.record, result.operating_point
-    sa_before, sa_after, lost = _abscissae(s, controller)
-    rate = float(final_height_rates_mps(result.time_s, rec.height_m).max())
-    settled = bool(rate < SETTLED_RATE_MPS)
-    stable_design = bool(sa_before < 0.0 and sa_after < 0.0)
-    flight = flight_checks(rec, result.divergence is not None, settled, expects_settling(s))
-    tracked = [k for k, on in enumerate(rec.height_tracked) if on]
-    h, v = rec.height_m, rec.airspeed_mps
-    return {
-        "n_agents": len(result.agent_ids),
-        "spectral_abscissa": sa_before,
-        "spectral_abscissa_before_faults": sa_before,
-        "spectral_abscissa_after_faults": sa_after,
-        "lost_links": [list(e) for e in lost],
-        "stable": stable_design and flight["ok"],
-        "stable_design": stable_design,
-        "stable_flight": flight["ok"],
-        "flight_checks": flight,
-        "cost": none_if_nan(measured_cost(rec, op, s.edges, controller.Q_own, controller.W,
-                                          controller.R, dt)),
-        "final_height_spread_m": final_height_spread_m(h),
-        "max_abs_final_height_error_m": (
-            float(np.max(np.abs(h[tracked, -1] - rec.height_ref_m[tracked, -1])))
-            if tracked else None),
-        "max_abs_final_airspeed_error_mps": float(np.max(np.abs(v[:, -1]
-                                                                - rec.airspeed_ref_mps[:, -1]))),
-        "max_final_height_rate_mps": rate,
-        "settled": settled,
-        "saturation_time_s": float(np.sum(longitudinal_saturation(rec).any(axis=0)) * dt),
-        "failsafe_time_s": failsafe_time_s(np.asarray(rec.failsafe.any(axis=0)), dt),
-        "failsafe_activations": int(sum(failsafe_activations(f) for f in rec.failsafe)),
-        "links": link_totals(result.counters),
-    }
-
-
-def summarize(result: RunResult, controller: Controller) -> dict[str, Any]:
-    """Per-agent and formation metrics of ``result`` (JSON-ready; :mod:`.metrics`).
-
-    Per agent: outcome, whether height and airspeed are tracked, final
-    height error [m] (tracked height only), 2 % settling time after the last
-    event [s], overshoot beyond a height-reference change [m and %], peak
-    height and airspeed deviation from the references held [m, m/s], final
-    airspeed error [m/s], control effort, saturation and failsafe time [s].
-    Formation: spectral abscissa before and after the link faults [1/s],
-    ``stable`` (design and flight, :func:`~.metrics.flight_checks`), the
-    measured cost of eqs. (5)/(6), final height spread [m], settled, links.
+    None for a plug-in controller: its law is not a linear gain this can certify.
     """
-    s, op = result.scenario, result.operating_point
-    dt = 1.0 / (s.record_hz or s.control_hz)
-    t_event = last_event_s(s)
-    agents = {str(a): _agent_summary(result, k, t_event, dt)
-              for k, a in enumerate(result.agent_ids)}
-    return {
-        "scenario": s.name,
-        "variant": s.variant,
-        "plant": result.plant,
-        "transport": result.transport,
-        "outcome": result.outcome,
-        "duration_s": float(s.duration_s),
-        "simulated_s": float(result.time_s[-1]),
-        "control_hz": s.control_hz,
-        "physics_hz": s.physics_hz,
-        "trim": op.as_dict(),
-        "wall_time_s": result.wall_time_s,
-        "sim_to_wall_ratio": float(s.duration_s / result.wall_time_s)
-        if result.wall_time_s > 0 else None,
-        "untracked_reference_steps": untracked_steps(s),
-        "agents": agents,
-        "formation": _formation_summary(result, controller, dt),
-    }
+    from controllers.margins import SampledLaw
+    from xrae_jsbsim.sim.stability import flown_loop_margins
+
+    s = result.scenario
+    if controller.flown is None and s.controller.kind != "lqr":
+        return None
+    if result.plant == "linear":
+        A, B = A_PAPER, B_PAPER
+    else:
+        lon = _linearization(result.plant, result.operating_point).longitudinal
+        A, B = np.asarray(lon.A, dtype=float), np.asarray(lon.B, dtype=float)
+    flown = controller.flown
+    if flown is None:  # plain LQR: no neighbour term
+        own = controller.laws[0].gains.own
+        flown = SampledLaw(A, B, A.shape[0], None, own, np.zeros_like(own), s.graph())
+    return flown_loop_margins(flown, result.plant, float(s.physics_hz), float(s.control_hz),
+                              A, B, lost)
