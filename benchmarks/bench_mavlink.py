@@ -11,8 +11,9 @@ real-time factors and the frames per second through the network.
 
 It also prints the MAVLink path's extra cost per agent-tick (one agent's
 share of one control tick) next to what the target allows (0.3 of the direct
-cost per agent-tick). benchmarks/bench_mavlink_floor.py measures how low that
-extra cost can go in Python.
+cost per agent-tick). How low that extra cost can go in Python was measured
+once by two experiments, since removed; their findings are in
+docs/performance.md.
 
 BLAS runs single-threaded here: OpenBLAS worker threads spin after each call
 and add CPU time (not wall time) to whichever path calls BLAS more, which made
