@@ -34,9 +34,11 @@ formed with the integrators held; an input beyond a limit freezes every
 integrator whose step would push that input further out. The command can
 therefore pass a limit by at most one step's worth of integration.
 
-An optional :class:`LateralRegulator` (single-agent LQR on a lateral model
-``v, p, r, phi`` -> ``aileron, rudder`` the caller passes in) holds wings level
-on nonlinear plants; without it aileron and rudder stay at trim.
+An optional :class:`~controllers.lateral.LateralRegulator` (sampled-data LQR
+on a lateral model ``v, p, r, phi`` -> ``aileron, rudder`` the caller passes
+in, designed for the loop's rate, delay and servos) holds wings level on
+nonlinear plants; each law carries its own copy of the regulator's loop
+states; without it aileron and rudder stay at trim.
 """
 
 from __future__ import annotations
@@ -52,7 +54,16 @@ from controllers.distributed import LocalGains
 from controllers.distributed import closed_loop_matrix as link_loss_closed_loop
 from controllers.errors import LawError
 from controllers.integral import IntegralSpec, conditional_integration
-from controllers.lqr import lqr
+from controllers.interface import (
+    ControlCommand,
+    ControlLimits,
+    ControlOutput,
+    NeighbourSample,
+    OwnMeasurement,
+    Tick,
+    TrimPoint,
+)
+from controllers.lateral import LATERAL_INPUTS, LATERAL_STATES, LateralRegulator
 from controllers.paper import INPUTS, STATES
 
 __all__ = [
@@ -70,62 +81,6 @@ __all__ = [
     "link_loss_closed_loop",
 ]
 
-#: Lateral states and inputs of :class:`LateralRegulator`, in order.
-LATERAL_STATES: tuple[str, ...] = ("v", "p", "r", "phi")
-LATERAL_INPUTS: tuple[str, ...] = ("aileron", "rudder")
-
-
-@dataclass(frozen=True)
-class TrimPoint:
-    """Absolute trim values the law's deviations are taken from.
-
-    Attributes
-    ----------
-    u0_mps, w0_mps
-        Body velocities [m/s] (paper trim: 29.89, -2.56).
-    theta0_rad
-        Pitch [rad].
-    height0_m
-        Height [m] (also the default height reference).
-    airspeed0_mps
-        Airspeed [m/s] (also the default airspeed reference).
-    elevator0_rad, throttle0
-        Trim elevator [rad] and throttle [0..1].
-    aileron0_rad, rudder0_rad
-        Trim aileron and rudder [rad] (0 for a symmetric aircraft).
-    """
-
-    u0_mps: float
-    w0_mps: float
-    theta0_rad: float
-    height0_m: float
-    airspeed0_mps: float
-    elevator0_rad: float
-    throttle0: float
-    aileron0_rad: float = 0.0
-    rudder0_rad: float = 0.0
-
-
-@dataclass(frozen=True)
-class ControlLimits:
-    """Actuator limits (absolute). Aileron/rudder defaults of +-0.35 rad are assumptions."""
-
-    elevator_min_rad: float
-    elevator_max_rad: float
-    throttle_min: float = 0.0
-    throttle_max: float = 1.0
-    aileron_min_rad: float = -0.35
-    aileron_max_rad: float = 0.35
-    rudder_min_rad: float = -0.35
-    rudder_max_rad: float = 0.35
-
-    def __post_init__(self) -> None:
-        for name in ("elevator", "throttle", "aileron", "rudder"):
-            unit = "" if name == "throttle" else "_rad"
-            low = getattr(self, f"{name}_min{unit}")
-            high = getattr(self, f"{name}_max{unit}")
-            if not low < high:
-                raise LawError(f"{name} limits must satisfy min < max, got {low} .. {high}")
 
 
 class PolicyKind(enum.Enum):
@@ -174,46 +129,6 @@ class NeighbourPolicy:
 
 
 @dataclass(frozen=True)
-class OwnMeasurement:
-    """The agent's own absolute state at the call.
-
-    Attributes
-    ----------
-    u_mps, w_mps
-        Body velocities [m/s] (w positive down).
-    q_rps
-        Pitch rate [rad/s].
-    theta_rad
-        Pitch [rad].
-    height_m
-        Height [m] (up).
-    airspeed_mps
-        True airspeed [m/s].
-    v_mps, p_rps, r_rps, phi_rad
-        Lateral state [m/s, rad/s, rad/s, rad]; used only by a :class:`LateralRegulator`.
-    """
-
-    u_mps: float
-    w_mps: float
-    q_rps: float
-    theta_rad: float
-    height_m: float
-    airspeed_mps: float
-    v_mps: float = 0.0
-    p_rps: float = 0.0
-    r_rps: float = 0.0
-    phi_rad: float = 0.0
-
-
-@dataclass(frozen=True)
-class NeighbourSample:
-    """A neighbour's shared vector and the time [s] of the state it carries."""
-
-    stamp_s: float
-    vector: np.ndarray
-
-
-@dataclass(frozen=True)
 class Command:
     """Absolute controls from one :meth:`AgentLaw.update`.
 
@@ -244,41 +159,6 @@ class Command:
     neighbours_dropped: tuple[int, ...]
 
 
-@dataclass(frozen=True)
-class LateralRegulator:
-    """Wings-level LQR: ``[aileron, rudder] = -K [v, p, r, phi]`` (deviations from trim)."""
-
-    K: np.ndarray
-
-    @classmethod
-    def design(
-        cls,
-        A_lat: np.ndarray,
-        B_lat: np.ndarray,
-        Q: np.ndarray | None = None,
-        R: np.ndarray | None = None,
-    ) -> LateralRegulator:
-        """LQR on a lateral model with states (v, p, r, phi) and inputs (aileron, rudder).
-
-        Q and R default to identity (unit weights).
-        """
-        A_lat = np.asarray(A_lat, dtype=float)
-        B_lat = np.asarray(B_lat, dtype=float)
-        if A_lat.shape != (4, 4) or B_lat.shape != (4, 2):
-            raise LawError(
-                f"lateral model must be 4x4 / 4x2 with states {LATERAL_STATES} and "
-                f"inputs {LATERAL_INPUTS}, got {A_lat.shape} / {B_lat.shape}"
-            )
-        Q = np.eye(4) if Q is None else Q
-        R = np.eye(2) if R is None else R
-        return cls(K=lqr(A_lat, B_lat, Q, R).K)
-
-    def control(self, own: OwnMeasurement) -> np.ndarray:
-        """Deviation ``[aileron, rudder]`` [rad] for the measured lateral state (trim: 0)."""
-        x = np.array([own.v_mps, own.p_rps, own.r_rps, own.phi_rad])
-        return -self.K @ x
-
-
 def _clip(value: float, low: float, high: float) -> tuple[float, bool]:
     clipped = min(max(value, low), high)
     return clipped, clipped != value
@@ -286,6 +166,9 @@ def _clip(value: float, low: float, high: float) -> tuple[float, bool]:
 
 class AgentLaw:
     """One agent's distributed LQR law (module docstring).
+
+    Implements :class:`controllers.interface.AgentControl`: :meth:`step` is the
+    interface call; :meth:`update` is the same law with the references held here.
 
     Parameters
     ----------
@@ -339,6 +222,7 @@ class AgentLaw:
         self.policy = neighbour_policy
         self.integral = integral
         self.lateral = lateral
+        self._lat_z = None if lateral is None else lateral.initial_loop_state()
         self._n = len(expected)
         self._p = 0 if integral is None else len(integral.outputs)
         self._own_integrator_gain = gains.own[:, self._n - self._p :]
@@ -352,6 +236,16 @@ class AgentLaw:
     @property
     def neighbours(self) -> tuple[int, ...]:
         return self.gains.neighbours
+
+    @property
+    def shared_size(self) -> int:
+        """Length of the shared vector: the number of gain states."""
+        return self._n
+
+    @property
+    def tracked(self) -> frozenset[str]:
+        """References the law integrates ("height", "airspeed"); empty without integral action."""
+        return frozenset(() if self.integral is None else self.integral.outputs)
 
     @property
     def integrators(self) -> np.ndarray:
@@ -427,6 +321,21 @@ class AgentLaw:
         return total, tuple(used), tuple(held), tuple(dropped)
 
     # --------------------------------------------------------------- update
+    def step(self, tick: Tick) -> ControlOutput:
+        """The interface call: :meth:`update` with the tick's references.
+
+        The references of outputs the law does not integrate are ignored. The
+        output's ``detail`` is the :class:`Command` (saturation, neighbour use).
+        """
+        refs = self._refs
+        if self._p:
+            for name in self.integral.outputs:  # type: ignore[union-attr]
+                refs[name] = float(tick.references[0 if name == "height" else 1])
+        cmd = self.update(tick.t_s, tick.own, tick.neighbours)
+        return ControlOutput(
+            ControlCommand(cmd.elevator_rad, cmd.throttle, cmd.aileron_rad, cmd.rudder_rad),
+            self._shared, cmd)
+
     def _state(self, own: OwnMeasurement, z: np.ndarray) -> np.ndarray:
         tr = self.trim
         x = [own.u_mps - tr.u0_mps, own.w_mps - tr.w0_mps, own.q_rps, own.theta_rad - tr.theta0_rad]
@@ -489,13 +398,16 @@ class AgentLaw:
         x, elev, thr = command(z)
         elev_sat, elev_clip = _clip(elev, lim.elevator_min_rad, lim.elevator_max_rad)
         thr_sat, thr_clip = _clip(thr, lim.throttle_min, lim.throttle_max)
-        lat = np.zeros(2) if self.lateral is None else self.lateral.control(own)
+        lat = np.zeros(2) if self.lateral is None else self.lateral.control(own, self._lat_z)
         ail, ail_clip = _clip(
             self.trim.aileron0_rad + float(lat[0]), lim.aileron_min_rad, lim.aileron_max_rad
         )
         rud, rud_clip = _clip(
             self.trim.rudder0_rad + float(lat[1]), lim.rudder_min_rad, lim.rudder_max_rad
         )
+        if self.lateral is not None and self._lat_z is not None:
+            self._lat_z = self.lateral.advance(self._lat_z, np.array(
+                [ail - self.trim.aileron0_rad, rud - self.trim.rudder0_rad]))
         self._z = z
         self._shared = x
         self._t_last = t_s

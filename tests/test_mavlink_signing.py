@@ -13,7 +13,7 @@ from xrae_jsbsim.plants.linear_plant import LinearPlant, paper_operating_point
 from xrae_jsbsim.sim.loop import SimulationLoop
 
 LIMITS_RAD = (-0.349, 0.349)
-KEY = key_from_passphrase("xrae formation")
+KEY = key_from_passphrase("xrae-formation")
 CONTROL_HZ = 50.0
 FORGE_FROM_S, FORGE_TO_S = 3.0, 5.0  # forged frames every tick over [3, 5) s: 100 frames
 
@@ -67,16 +67,19 @@ def test_forged_unsigned_command_has_no_effect(signed_reference):
     c = loop.counters()["vehicles"]["1"]
     assert c["signing_unsigned_rejected"] == 100  # one per forged frame
     assert c["commands_accepted"] == 400  # only its agent's 400 commands
-    # Without signing the same forgery takes over the aircraft: the test can see an effect.
+    # Without signing the same forgery still changes nothing: actuator commands are
+    # taken only on the onboard link, never from the ground link.
     open_loop = make_loop(None)
     rec_open = run(open_loop, forge=forged_actuators)
-    assert open_loop.counters()["vehicles"]["1"]["commands_out_of_order"] > 0
-    assert np.abs(rec_open.states - signed_reference.states).max() > 1.0  # [m, m/s]
+    np.testing.assert_array_equal(rec_open.states, signed_reference.states)
+    c_open = open_loop.counters()["vehicles"]["1"]
+    assert c_open["commands_wrong_link"] == 100
+    assert c_open["commands_accepted"] == 400
 
 
 def test_wrong_key_is_rejected(signed_reference):
     loop = make_loop(KEY)
-    other = key_from_passphrase("not the key")
+    other = key_from_passphrase("not-the-key")
     rec = run(loop, forge=lambda t: forged_actuators(t, other))
     np.testing.assert_array_equal(rec.states, signed_reference.states)
     assert loop.counters()["vehicles"]["1"]["signing_bad_signature"] == 100
