@@ -17,6 +17,7 @@ from pathlib import Path
 from xrae_jsbsim.campaigns.campaign import load_campaign
 from xrae_jsbsim.campaigns.report import write_report
 from xrae_jsbsim.campaigns.run import check_overrides, default_task, open_client, run_campaign
+from xrae_jsbsim.commands._common import bounded_int
 
 __all__ = ["register", "run"]
 
@@ -30,7 +31,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     )
     parser.add_argument("file", type=Path, help="campaign file (TOML)")
     where = parser.add_mutually_exclusive_group()
-    where.add_argument("--workers", type=int, default=None,
+    where.add_argument("--workers", type=bounded_int(1, 256), default=None,
                        help="worker processes of the local cluster (default: one per core)")
     where.add_argument("--scheduler", default=None, metavar="tcp://HOST:PORT",
                        help="address of a running Dask scheduler to use instead")

@@ -5,9 +5,13 @@ from __future__ import annotations
 import argparse
 
 from xrae_jsbsim.analysis.crosscheck import RESPONSE_DURATION_S, SAMPLE_HZ, crosscheck
-from xrae_jsbsim.commands._common import finite_float, print_json
+from xrae_jsbsim.commands._common import bounded_float, print_json
 from xrae_jsbsim.errors import XraeError
 from xrae_jsbsim.plants.protocol import DEFAULT_PHYSICS_HZ
+from xrae_jsbsim.sim.scenario_checks import MAX_PHYSICS_HZ
+
+#: Longest open-loop response the command accepts [s].
+MAX_RESPONSE_S = 600.0
 
 __all__ = ["register", "run"]
 
@@ -18,11 +22,13 @@ def register(sub: argparse._SubParsersAction) -> None:
         "crosscheck",
         help="cross-validate the JSBSim plant against the native plant "
              "(trim, linear models, open-loop responses); exit 1 if a figure fails")
-    p.add_argument("--physics-hz", type=finite_float, default=DEFAULT_PHYSICS_HZ,
+    p.add_argument("--physics-hz", type=bounded_float(0.0, MAX_PHYSICS_HZ, low_open=True),
+                   default=DEFAULT_PHYSICS_HZ,
                    metavar="HZ", help=f"physics rate of both plants [Hz] "
                                       f"(default {DEFAULT_PHYSICS_HZ:g}; a multiple of "
                                       f"{SAMPLE_HZ:g})")
-    p.add_argument("--duration", type=finite_float, default=RESPONSE_DURATION_S,
+    p.add_argument("--duration", type=bounded_float(0.0, MAX_RESPONSE_S, low_open=True),
+                   default=RESPONSE_DURATION_S,
                    metavar="S", help=f"length of each open-loop response [s] "
                                      f"(default {RESPONSE_DURATION_S:g})")
     p.add_argument("--json", action="store_true", help="print JSON")

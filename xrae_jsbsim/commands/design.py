@@ -30,6 +30,7 @@ from controllers import (
 )
 from controllers.graph import GRAPH_SPEC_FORMS
 from controllers.paper import A_PAPER, AIRSPEED_TRIM_MPS, B_PAPER, INPUTS, R_PAPER, STATES
+from xrae_jsbsim.commands._common import bounded_float
 from xrae_jsbsim.errors import XraeError
 from xrae_jsbsim.sim.scenario_checks import LARGE_DESIGN_AGENTS, design_size_problem
 
@@ -37,6 +38,8 @@ __all__ = ["MODELS", "DesignError", "design_report", "register", "run"]
 
 #: The link whose loss the paper studies (Fig. 7).
 LINK_1_2 = (1, 2)
+#: Largest a or b the command accepts (past it the Riccati equation overflows).
+MAX_GAIN = 1.0e6
 #: Where the agent model comes from: the paper's (3) or a plant's linearization.
 MODELS: tuple[str, ...] = ("paper", "native", "jsbsim")
 
@@ -66,9 +69,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         help="with --integral: integrated outputs, comma separated (default: height,airspeed)",
     )
     parser.add_argument(
-        "--a", type=float, default=None, help="a of M = aI - bA(G) (default b d_max)"
+        "--a", type=bounded_float(0.0, MAX_GAIN), default=None,
+        help="a of M = aI - bA(G) (default b d_max)",
     )
-    parser.add_argument("--b", type=float, default=1.0, help="b of M = aI - bA(G) (default 1)")
+    parser.add_argument("--b", type=bounded_float(0.0, MAX_GAIN), default=1.0,
+                        help="b of M = aI - bA(G) (default 1)")
     parser.add_argument(
         "--model",
         choices=MODELS,

@@ -37,6 +37,7 @@ from typing import Any
 
 import numpy as np
 
+from xrae_jsbsim.commands._common import bounded_int
 from xrae_jsbsim.sim.plots import plot_integral_comparison, plot_link_loss, plot_plant_overlay
 from xrae_jsbsim.sim.results import ResultWriter, manifest
 from xrae_jsbsim.sim.runner import RunResult, run_scenario
@@ -258,7 +259,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                         help="comma-separated plants to run (default linear,native,jsbsim)")
     parser.add_argument("--transport", choices=TRANSPORT_KINDS, default=None,
                         help="override the scenarios' transport (default inprocess MAVLink)")
-    parser.add_argument("--jobs", type=int, default=min(2, os.cpu_count() or 1),
+    parser.add_argument("--jobs", type=bounded_int(1, 64), default=min(2, os.cpu_count() or 1),
                         help="runs in parallel processes (default: 2 or the CPU count)")
     parser.add_argument("--scenarios", type=Path, default=None,
                         help="folder with the paper's scenario files (default: the checkout's)")

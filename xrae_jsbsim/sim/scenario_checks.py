@@ -181,27 +181,38 @@ def graph_size(spec: str) -> tuple[int, int] | None:
     >>> graph_size("complete:5000"), graph_size("grid:10x10"), graph_size("paper")
     ((5000, 12497500), (100, 180), (4, 4))
     """
-    kind, _, rest = spec.strip().lower().partition(":")
-    if kind == "paper" and not rest:
+    kind, *args = spec.strip().lower().split(":")  # as controllers.parse_graph_spec reads it
+    if kind == "paper" and not args:
         return 4, 4
     families = {"ring": lambda n: n, "path": lambda n: n - 1, "star": lambda n: n - 1,
                 "complete": lambda n: n * (n - 1) // 2}
-    if kind in families and re.fullmatch(r"\d{1,12}", rest):
-        n = int(rest)
+    if kind in families and len(args) == 1 and (n := _count(args[0])) is not None:
         return n, max(0, families[kind](n))
-    grid = re.fullmatch(r"(\d{1,12})x(\d{1,12})", rest)
-    if kind == "grid" and grid:
-        r, c = int(grid[1]), int(grid[2])
-        return r * c, r * max(0, c - 1) + c * max(0, r - 1)
-    rgg = re.fullmatch(r"(\d{1,12}):([0-9.eE+-]{1,30}):\d{1,20}", rest)
-    if kind == "rgg" and rgg:
-        n = int(rgg[1])
+    if kind == "grid" and len(args) == 1 and len(rc := args[0].split("x")) == 2:
+        r, c = _count(rc[0]), _count(rc[1])
+        if r is not None and c is not None:
+            return r * c, r * max(0, c - 1) + c * max(0, r - 1)
+    if kind == "rgg" and len(args) == 3 and (n := _count(args[0])) is not None:
         try:
-            area = min(1.0, math.pi * float(rgg[2]) ** 2)
+            area = min(1.0, math.pi * float(args[1]) ** 2)
         except (ValueError, OverflowError):
             return None
         return n, int(n * (n - 1) / 2 * area) if math.isfinite(area) else 0
     return None
+
+
+def _count(text: str) -> int | None:
+    """A count as ``int()`` reads it (``+5``, ``5_000``); None when it is not one.
+
+    Absurdly long ones stay absurd without building a 4300-digit int.
+    """
+    text = text.strip()
+    if len(text) > 30:
+        return 10**18 if text.lstrip("+-").replace("_", "").isdigit() else None
+    try:
+        return max(0, int(text))
+    except ValueError:
+        return None
 
 
 def _size_problem(agents: int, links: int) -> str | None:
