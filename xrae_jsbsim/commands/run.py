@@ -16,6 +16,7 @@ import sys
 from pathlib import Path
 
 from xrae_jsbsim.commands._common import finite_float
+from xrae_jsbsim.mavlink.signing import key_from_passphrase
 from xrae_jsbsim.sim.plots import write_figures
 from xrae_jsbsim.sim.results import ResultWriter, add_runs, manifest
 from xrae_jsbsim.sim.runner import RunResult, run_scenario
@@ -29,7 +30,8 @@ from xrae_jsbsim.sim.scenario import (
 )
 from xrae_jsbsim.sim.scenario_checks import MAX_REALTIME_FACTOR, MIN_REALTIME_FACTOR
 
-__all__ = ["realtime_factor", "register", "run", "transport_overrides"]
+__all__ = ["add_signing_arguments", "realtime_factor", "redacted_argv", "register", "run",
+           "signing_key", "transport_overrides"]
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -60,7 +62,44 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--allow-large-runs", action="store_true",
                         help="run past the size limits of docs/scenarios.md (sets "
                         "allow_large_runs = true)")
+    add_signing_arguments(parser)
     parser.set_defaults(func=run)
+
+
+def add_signing_arguments(parser: argparse.ArgumentParser) -> None:
+    """``--signing-passphrase`` and ``--signing-key-file`` (MAVLink 2 signing)."""
+    group = parser.add_mutually_exclusive_group()
+    group.add_argument("--signing-passphrase", default=None, metavar="TEXT",
+                       help="sign every MAVLink frame with the key of TEXT (SHA-256, as "
+                       "MAVProxy's `signing setup TEXT`); recommended with --transport udp")
+    group.add_argument("--signing-key-file", type=Path, default=None, metavar="FILE",
+                       help="as --signing-passphrase, with the passphrase on FILE's first "
+                       "line (keeps it out of the process list)")
+
+
+def signing_key(args: argparse.Namespace) -> bytes | None:
+    """The key of ``--signing-passphrase`` (None without it; a key file goes in the scenario)."""
+    if args.signing_passphrase is None:
+        return None
+    return key_from_passphrase(args.signing_passphrase)
+
+
+def redacted_argv(argv: list[str]) -> list[str]:
+    """The command line with the value of ``--signing-passphrase`` replaced by ``***``."""
+    out: list[str] = []
+    hide = False
+    for a in argv:
+        if hide:
+            out.append("***")
+            hide = False
+        elif a == "--signing-passphrase":
+            out.append(a)
+            hide = True
+        elif a.startswith("--signing-passphrase="):
+            out.append("--signing-passphrase=***")
+        else:
+            out.append(a)
+    return out
 
 
 def transport_overrides(args: argparse.Namespace) -> list[str]:
@@ -74,6 +113,9 @@ def transport_overrides(args: argparse.Namespace) -> list[str]:
         out.append(f"transport.realtime_factor={float(args.realtime)!r}")
     if getattr(args, "allow_large_runs", False):
         out.append("allow_large_runs=true")
+    if getattr(args, "signing_key_file", None) is not None:
+        path = str(Path(args.signing_key_file).resolve()).replace("\\", "\\\\")
+        out.append(f'transport.signing_key_file="{path}"')
     return out
 
 
@@ -89,12 +131,15 @@ def realtime_factor(text: str) -> float:
 def _line(r: RunResult) -> str:
     f = r.summary["formation"]
     ratio = r.summary["sim_to_wall_ratio"]
+    sa = f["spectral_abscissa_after_faults"]
     return (f"  {r.plant:7s} {r.scenario.variant or '-':18s} "
             f"max |height error| {f['max_abs_final_height_error_m']:9.2e} m  "
             f"max |airspeed error| {f['max_abs_final_airspeed_error_mps']:9.2e} m/s  "
-            f"abscissa {f['spectral_abscissa_after_faults']:+.3f} 1/s  "
+            f"abscissa {'n/a' if sa is None else format(sa, '+.3f')} 1/s  "
             f"{'settled' if f['settled'] else 'NOT settled'}  "
-            f"{ratio:6.1f}x real time")
+            f"{ratio:6.1f}x real time"
+            + (f"  {faults} CONTROLLER FAULTS" if (faults := f["controller_faults"]["total"])
+               else ""))
 
 
 def run(args: argparse.Namespace) -> int:
@@ -109,13 +154,15 @@ def run(args: argparse.Namespace) -> int:
     plants = [args.plant] if args.plant else list(scenario.plants)
     out = args.out if args.out is not None else Path("results") / scenario.name
     progress = not args.quiet and sys.stderr.isatty()
+    key = signing_key(args)
     with ResultWriter(out) as writer:  # refuses an --out that is not a run's before running
-        results = [run_scenario(v, p, progress=progress) for v in variants for p in plants]
+        results = [run_scenario(v, p, progress=progress, signing_key=key)
+                   for v in variants for p in plants]
         runs = add_runs(writer, results)
         figures = write_figures(results, writer.path)
         seeds = {"seed": scenario.seed, "comms.seed": scenario.comms.seed,
                  "disturbances.turbulence.seed": scenario.disturbances.turbulence.seed}
-        writer.json("manifest.json", manifest([args.scenario], seeds, extra={
+        writer.json("manifest.json", manifest([args.scenario], seeds, redacted_argv(sys.argv), {
             "overrides": list(args.overrides), "plants": plants,
             "files": sorted({*writer.names, "manifest.json", "summary.json"})}))
         writer.json("summary.json", {"scenario": scenario.name, "source": str(args.scenario),
@@ -125,4 +172,8 @@ def run(args: argparse.Namespace) -> int:
         print(f"{scenario.name}: {len(results)} run(s) -> {out}")
         for r in results:
             print(_line(r))
+    for r in results:  # faults are warnings even with --quiet: the run did not go as designed
+        for line in r.summary["formation"]["controller_faults"].get("last", []):
+            print(f"warning: {r.scenario.label} on {r.plant}: controller fault, {line}",
+                  file=sys.stderr)
     return 0
