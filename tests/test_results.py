@@ -237,3 +237,49 @@ def test_run_that_fails_leaves_no_summary(tmp_path, monkeypatch):
         main(["run", str(SCENARIOS / "paper_fig7_link_loss.toml"), "--plant", "linear",
               "--out", str(out), "--set", "duration_s=10.0", "--quiet"])
     assert not out.exists() and _listing(tmp_path) == []
+
+
+def _fake_figures(results, path_for):
+    path_for("fig.png").write_bytes(b"\x89PNG fake")
+    return ["fig.png"]
+
+
+def test_runs_are_byte_for_byte_deterministic(tmp_path, monkeypatch):
+    """Two runs of one scenario: identical CSV bytes and summaries but for the wall time."""
+    import xrae_jsbsim.commands.run as run_cmd
+
+    monkeypatch.setattr(run_cmd, "write_figures", _fake_figures)
+    outs = [tmp_path / "one", tmp_path / "two"]
+    for out in outs:
+        assert main(["run", str(SCENARIOS / "paper_fig7_link_loss.toml"), "--plant", "linear",
+                     "--out", str(out), "--set", "duration_s=10.0", "--quiet"]) == 0
+    one, two = ({n: (o / n).read_bytes() for n in _listing(o)} for o in outs)
+    assert one["timeseries.csv"] == two["timeseries.csv"]
+    man = [json.loads(d["manifest.json"]) for d in (one, two)]
+    assert man[0]["sha256"]["timeseries.csv"] == man[1]["sha256"]["timeseries.csv"]
+
+    def timeless(summary: bytes) -> dict:
+        doc = json.loads(summary)
+        for run in doc["runs"].values():
+            run.pop("wall_time_s"), run.pop("sim_to_wall_ratio")
+        return doc
+
+    assert timeless(one["summary.json"]) == timeless(two["summary.json"])
+
+
+def test_ctrl_c_exits_130_and_leaves_the_old_run(tmp_path, monkeypatch, capsys):
+    import xrae_jsbsim.commands.run as run_cmd
+
+    out = tmp_path / "out"
+    _write_run(out, {"summary.json": {"run": 1}})
+    before = {n: (out / n).read_bytes() for n in _listing(out)}
+
+    def interrupted(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(run_cmd, "run_scenario", interrupted)
+    assert main(["run", str(SCENARIOS / "paper_fig7_link_loss.toml"), "--out", str(out),
+                 "--quiet"]) == 130
+    assert capsys.readouterr().err.strip() == "xrae-jsbsim: interrupted"
+    assert {n: (out / n).read_bytes() for n in _listing(out)} == before
+    assert _listing(tmp_path) == ["out"]
