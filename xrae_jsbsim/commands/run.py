@@ -15,6 +15,7 @@ import argparse
 import sys
 from pathlib import Path
 
+from xrae_jsbsim.commands._common import finite_float
 from xrae_jsbsim.mavlink.signing import key_from_passphrase
 from xrae_jsbsim.sim.plots import write_figures
 from xrae_jsbsim.sim.results import ResultWriter, add_runs, manifest
@@ -27,9 +28,10 @@ from xrae_jsbsim.sim.scenario import (
     expand_variants,
     load_scenario,
 )
+from xrae_jsbsim.sim.scenario_checks import MAX_REALTIME_FACTOR, MIN_REALTIME_FACTOR
 
-__all__ = ["add_signing_arguments", "redacted_argv", "register", "run", "signing_key",
-           "transport_overrides"]
+__all__ = ["add_signing_arguments", "realtime_factor", "redacted_argv", "register", "run",
+           "signing_key", "transport_overrides"]
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -53,9 +55,13 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                         "127.0.0.1), direct (laws called without MAVLink)")
     parser.add_argument("--gcs-port", type=int, default=None, metavar="N",
                         help="udp: ground-station port on 127.0.0.1 (default 14550)")
-    parser.add_argument("--realtime", nargs="?", type=float, const=1.0, default=None,
+    parser.add_argument("--realtime", nargs="?", type=realtime_factor, const=1.0, default=None,
                         metavar="FACTOR",
-                        help="pace the run at FACTOR x real time (default 1 when given)")
+                        help=f"pace the run at FACTOR x real time, {MIN_REALTIME_FACTOR:g} to "
+                        f"{MAX_REALTIME_FACTOR:g} (default 1 when given)")
+    parser.add_argument("--allow-large-runs", action="store_true",
+                        help="run past the size limits of docs/scenarios.md (sets "
+                        "allow_large_runs = true)")
     add_signing_arguments(parser)
     parser.set_defaults(func=run)
 
@@ -105,21 +111,35 @@ def transport_overrides(args: argparse.Namespace) -> list[str]:
         out.append(f"transport.gcs_port={int(args.gcs_port)}")
     if args.realtime is not None:
         out.append(f"transport.realtime_factor={float(args.realtime)!r}")
+    if getattr(args, "allow_large_runs", False):
+        out.append("allow_large_runs=true")
     if getattr(args, "signing_key_file", None) is not None:
         path = str(Path(args.signing_key_file).resolve()).replace("\\", "\\\\")
         out.append(f'transport.signing_key_file="{path}"')
     return out
 
 
+def realtime_factor(text: str) -> float:
+    """argparse type of ``--realtime``: a factor within the scenario's bounds."""
+    value = finite_float(text)
+    if not MIN_REALTIME_FACTOR <= value <= MAX_REALTIME_FACTOR:
+        raise argparse.ArgumentTypeError(f"{value:g} is outside {MIN_REALTIME_FACTOR:g}.."
+                                         f"{MAX_REALTIME_FACTOR:g} x real time")
+    return value
+
+
 def _line(r: RunResult) -> str:
     f = r.summary["formation"]
     ratio = r.summary["sim_to_wall_ratio"]
+    sa = f["spectral_abscissa_after_faults"]
     return (f"  {r.plant:7s} {r.scenario.variant or '-':18s} "
             f"max |height error| {f['max_abs_final_height_error_m']:9.2e} m  "
             f"max |airspeed error| {f['max_abs_final_airspeed_error_mps']:9.2e} m/s  "
-            f"abscissa {f['spectral_abscissa_after_faults']:+.3f} 1/s  "
+            f"abscissa {'n/a' if sa is None else format(sa, '+.3f')} 1/s  "
             f"{'settled' if f['settled'] else 'NOT settled'}  "
-            f"{ratio:6.1f}x real time")
+            f"{ratio:6.1f}x real time"
+            + (f"  {faults} CONTROLLER FAULTS" if (faults := f["controller_faults"]["total"])
+               else ""))
 
 
 def run(args: argparse.Namespace) -> int:
@@ -135,9 +155,9 @@ def run(args: argparse.Namespace) -> int:
     out = args.out if args.out is not None else Path("results") / scenario.name
     progress = not args.quiet and sys.stderr.isatty()
     key = signing_key(args)
-    results = [run_scenario(v, p, progress=progress, signing_key=key)
-               for v in variants for p in plants]
-    with ResultWriter(out) as writer:
+    with ResultWriter(out) as writer:  # refuses an --out that is not a run's before running
+        results = [run_scenario(v, p, progress=progress, signing_key=key)
+                   for v in variants for p in plants]
         runs = add_runs(writer, results)
         figures = write_figures(results, writer.path)
         seeds = {"seed": scenario.seed, "comms.seed": scenario.comms.seed,
@@ -152,4 +172,8 @@ def run(args: argparse.Namespace) -> int:
         print(f"{scenario.name}: {len(results)} run(s) -> {out}")
         for r in results:
             print(_line(r))
+    for r in results:  # faults are warnings even with --quiet: the run did not go as designed
+        for line in r.summary["formation"]["controller_faults"].get("last", []):
+            print(f"warning: {r.scenario.label} on {r.plant}: controller fault, {line}",
+                  file=sys.stderr)
     return 0
