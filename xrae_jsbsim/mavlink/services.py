@@ -22,6 +22,7 @@ from __future__ import annotations
 import math
 from typing import TYPE_CHECKING
 
+from xrae_jsbsim.mavlink.params import ParamAnswer
 from xrae_jsbsim.mavlink.protocol import AGENT_COMPID, mavlink2
 
 if TYPE_CHECKING:
@@ -166,18 +167,21 @@ class GroundServices:
             for k in range(len(table)):
                 self._reply(replies, link, t_s, table.message(k))
             return
+        answer: ParamAnswer
         if msg._type == "PARAM_REQUEST_READ":
-            what, k = table.read(msg.param_id, msg.param_index)
+            answer = table.read(msg.param_id, msg.param_index)
         else:
-            what, k = table.set(msg.param_id, msg.param_value)
+            answer = table.set(msg.param_id, msg.param_value)
+            what = answer[0]
             if what == "set":
                 v.stats.param_changes += 1
             elif what in ("read_only", "bad_value"):
                 v.stats.param_set_refused += 1
-        if k is None:
+        index = answer[1]
+        if index is None:
             v.stats.param_unknown += 1  # the spec: no answer for a parameter that does not exist
             return
-        self._reply(replies, link, t_s, table.message(k))
+        self._reply(replies, link, t_s, table.message(index))
 
     # -- ping, timesync ---------------------------------------------------------
 
