@@ -225,15 +225,20 @@ class Endpoint:
         second_payload: bytes, t_s: float, second_link: str | None = None,
     ) -> tuple[bytes, bytes]:
         """Two frames, as two calls of :meth:`frame`; the first on the primary link."""
-        if second_link is not None and second_link != self.primary_link:
-            return (self.frame(first, first_payload, t_s),
-                    self.frame(second, second_payload, t_s, second_link))
         mav = self.mav
-        if mav.signing.sign_outgoing:
+        signed = mav.signing.sign_outgoing
+        if signed:
             mav.advance_signing_clock(t_s)
-            return first.frame(mav, first_payload), second.frame(mav, second_payload)
-        return (first.frame_unsigned(mav, first_payload),
-                second.frame_unsigned(mav, second_payload))
+        a = first.frame(mav, first_payload) if signed else first.frame_unsigned(mav, first_payload)
+        if second_link is None or second_link == self.primary_link:
+            return a, (second.frame(mav, second_payload) if signed
+                       else second.frame_unsigned(mav, second_payload))
+        own = mav.seq
+        mav.seq = self.link_seq.get(second_link, 0)
+        b = second.frame(mav, second_payload) if signed else second.frame_unsigned(
+            mav, second_payload)
+        self.link_seq[second_link], mav.seq = mav.seq, own
+        return a, b
 
     def parse_hot(self, data: bytes) -> HotFrame | Literal[False] | None:
         """Decode a hot message to (id, src system, src component, values) without objects.
