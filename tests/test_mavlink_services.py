@@ -215,3 +215,20 @@ def test_one_sequence_number_per_link(vehicle, gcs):
     ground += [m.get_seq() for _, m in ask(vehicle, gcs, M.MAVLink_ping_message(1, 1, 0, 0))]
     assert onboard == list(range(2, 22))  # the fixture sent seq 0 and 1
     assert ground == list(range(len(ground)))
+
+
+def test_the_contract_names_every_counter_parameter_and_refusal(vehicle):
+    import dataclasses
+    from pathlib import Path
+
+    from xrae_jsbsim.mavlink.agent import AgentStats
+    from xrae_jsbsim.mavlink.counters import REJECTION_KINDS
+    from xrae_jsbsim.mavlink.ground import UdpStats
+    from xrae_jsbsim.mavlink.vehicle import VehicleStats
+
+    text = (Path(__file__).resolve().parents[1] / "docs" / "mavlink.md").read_text()
+    names = [f.name for cls in (VehicleStats, AgentStats, UdpStats)
+             for f in dataclasses.fields(cls)]
+    names += [p.name for p in vehicle.params.params]
+    names += [*REJECTION_KINDS, "wrong_source_address"]
+    assert [n for n in names if f"`{n}`" not in text] == []
