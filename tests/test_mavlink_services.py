@@ -177,12 +177,14 @@ def test_unsupported_and_refused_requests_are_counted(vehicle, gcs):
     assert out[0][1].result == M.MAV_RESULT_UNSUPPORTED
     assert ask(vehicle, gcs, long(M.MAV_CMD_DO_SET_MODE, 1.0, 6.0))[0][1].result == (
         M.MAV_RESULT_ACCEPTED)  # the mode it is in
+    (ack,) = ask(vehicle, gcs, M.MAVLink_set_mode_message(3, 1, 11))  # ArduPlane RTL: no
+    assert (ack[1].command, ack[1].result) == (M.MAV_CMD_DO_SET_MODE, M.MAV_RESULT_UNSUPPORTED)
     key_msg = M.MAVLink_setup_signing_message(3, 1, [1] * 32, 0)
     assert ask(vehicle, gcs, key_msg) == []
     assert vehicle.endpoint.mav.signing.secret_key is None  # never keyed over its own link
     assert vehicle.stats.setup_signing_refused == 1
     assert vehicle.unsupported == {"MSG_REQUEST_DATA_STREAM": 1,
-                                   f"CMD_{M.MAV_CMD_DO_SET_MODE}": 1}
+                                   f"CMD_{M.MAV_CMD_DO_SET_MODE}": 1, "MSG_SET_MODE": 1}
 
 
 def test_actuator_frames_only_on_the_onboard_link_from_the_agent(vehicle):

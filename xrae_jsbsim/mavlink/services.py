@@ -5,8 +5,9 @@ microservice specifies, or a clean refusal that is counted:
 
 - commands (COMMAND_LONG and COMMAND_INT, the same set): DO_CHANGE_ALTITUDE,
   DO_CHANGE_SPEED, REQUEST_MESSAGE, REQUEST_AUTOPILOT_CAPABILITIES, GET_HOME_POSITION,
-  SET_MESSAGE_INTERVAL, GET_MESSAGE_INTERVAL, COMPONENT_ARM_DISARM, DO_SET_MODE;
-  any other: COMMAND_ACK MAV_RESULT_UNSUPPORTED;
+  SET_MESSAGE_INTERVAL, GET_MESSAGE_INTERVAL, COMPONENT_ARM_DISARM, DO_SET_MODE
+  (and the SET_MODE message that stands for it); any other: COMMAND_ACK
+  MAV_RESULT_UNSUPPORTED;
 - the parameter protocol (:mod:`.params`);
 - the mission protocol for missions, fences and rally points: the vehicle
   holds none (MISSION_REQUEST_LIST -> MISSION_COUNT 0; an upload of items ->
@@ -23,7 +24,7 @@ import math
 from typing import TYPE_CHECKING
 
 from xrae_jsbsim.mavlink.params import ParamAnswer
-from xrae_jsbsim.mavlink.protocol import AGENT_COMPID, mavlink2
+from xrae_jsbsim.mavlink.protocol import AGENT_COMPID, VEHICLE_COMPID, mavlink2
 
 if TYPE_CHECKING:
     from xrae_jsbsim.mavlink.vehicle import Reply, Vehicle
@@ -59,6 +60,7 @@ class GroundServices:
             "MISSION_ITEM_INT": self._on_mission,
             "MISSION_ITEM": self._on_mission,
             "MISSION_SET_CURRENT": self._on_mission,
+            "SET_MODE": self._on_set_mode,
         }
 
     def handle(self, t_s: float, msg: mavlink2.MAVLink_message, link: str,
@@ -153,6 +155,24 @@ class GroundServices:
                     and v.custom_mode() == (int(p[1]) & 0xFF) << 16)
             return (_M.MAV_RESULT_ACCEPTED if same else _M.MAV_RESULT_UNSUPPORTED), None
         return _M.MAV_RESULT_UNSUPPORTED, None
+
+    def _on_set_mode(self, t_s: float, msg: mavlink2.MAVLink_message, link: str,
+                     replies: list[Reply]) -> None:
+        """SET_MODE (deprecated for DO_SET_MODE): answered as ArduPilot and PX4 do, with
+        the COMMAND_ACK of MAV_CMD_DO_SET_MODE."""
+        v = self.v
+        if not v.for_me(msg.target_system, VEHICLE_COMPID):
+            return
+        same = (msg.base_mode & _M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
+                and msg.custom_mode == v.custom_mode())
+        result = _M.MAV_RESULT_ACCEPTED if same else _M.MAV_RESULT_UNSUPPORTED
+        if same:
+            v.stats.command_long_accepted += 1
+        else:
+            v.stats.command_long_unsupported += 1
+            v.count_unsupported("MSG_SET_MODE")
+        self._reply(replies, link, t_s, _M.MAVLink_command_ack_message(
+            _M.MAV_CMD_DO_SET_MODE, result, 0, 0, msg.get_srcSystem(), msg.get_srcComponent()))
 
     # -- parameters ------------------------------------------------------------
 
