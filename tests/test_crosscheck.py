@@ -25,20 +25,38 @@ def report() -> cc.CrosscheckReport:
 def test_every_figure_passes(report: cc.CrosscheckReport) -> None:
     failed = [f.name for f in report.figures if not f.passed]
     assert failed == []
-    assert len(report.figures) == 12 + 10 + 6  # trims, linear models, responses
+    # trims, linear models, responses (3 x 2 longitudinal + 3 lateral gust), envelope
+    assert len(report.figures) == 12 + 10 + 9 + 12
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize("case", cc.RESPONSE_CASES)
-@pytest.mark.parametrize("which", ["height", "airspeed"])
-def test_responses_agree_within_5_percent_of_peak(report: cc.CrosscheckReport, case: str,
-                                                  which: str) -> None:
+def test_responses_agree_within_5_percent_of_peak(report: cc.CrosscheckReport,
+                                                  case: str) -> None:
     r = next(r for r in report.responses if r.case == case)
     assert len(r.time_s) == 601  # 30 s at 20 Hz, both ends
-    peak = r.peak_deviation(which)
-    assert peak > {"height": 1.0, "airspeed": 0.3}[which]  # a real response [m, m/s]
-    # RMS(JSBSim - native) <= 5 % of the native peak deviation; measured <= 0.55 %
-    assert r.rms_difference(which) <= 0.05 * peak
+    for which in r.quantities:
+        peak = r.peak_deviation(which)
+        # a real response [m, m/s, rad]: the lateral gust rolls 1.2 deg, turns 5.9 deg
+        assert peak > {"height": 1.0, "airspeed": 0.1, "roll": 0.01, "heading": 0.05}[which]
+        # RMS(JSBSim - native) <= 5 % of the native peak deviation; measured <= 0.55 %
+        assert r.rms_difference(which) <= 0.05 * peak
+
+
+@pytest.mark.slow
+def test_envelope_covers_18_to_35_mps_and_0_to_3000_m(report: cc.CrosscheckReport) -> None:
+    points = report.envelope
+    assert {(p.airspeed_mps, p.height_m) for p in points} == {
+        (v, h) for v in cc.ENVELOPE_SPEEDS_MPS for h in cc.ENVELOPE_HEIGHTS_M}
+    missing = [p.label for p in points if p.no_trim]
+    assert missing == ["18 m/s, 3000 m"]  # the wing stalls there (no trim on either plant)
+    for p in points:
+        if p.no_trim:
+            continue
+        assert p.values["JSBSim ours vs do_trim(1): |d alpha| [deg]"] <= 0.01  # [deg]
+        assert p.values["JSBSim ours vs do_trim(1): |d throttle|"] <= 0.001
+        assert p.values["lateral A JSBSim vs native FD"] <= 1.0
+        assert p.values["wings-level spectral radius (jsbsim)"] < 1.0
 
 
 @pytest.mark.slow
@@ -97,6 +115,9 @@ def test_cli_json_is_the_report(capsys: pytest.CaptureFixture[str]) -> None:
     assert doc["physics_hz"] == 120.0
     assert all(f["value"] <= f["tolerance"] for f in doc["figures"])
     assert [r["case"] for r in doc["responses"]] == list(cc.RESPONSE_CASES)
+    gust = doc["responses"][-1]
+    assert gust["case"] == "lateral-gust" and gust["peak_roll_deviation_rad"] > 0.0
+    assert len(doc["envelope"]) == len(cc.ENVELOPE_SPEEDS_MPS) * len(cc.ENVELOPE_HEIGHTS_M)
 
 
 def test_cli_exit_code_says_a_figure_failed(capsys: pytest.CaptureFixture[str],
@@ -111,3 +132,10 @@ def test_cli_bad_rate_is_a_one_line_error(capsys: pytest.CaptureFixture[str]) ->
     err = capsys.readouterr().err
     assert "must divide" in err
     assert "Traceback" not in err
+
+
+def test_cli_can_skip_the_envelope(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["crosscheck", "--json", "--duration", "2", "--no-envelope"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["envelope"] == []
+    assert not any(f["name"].startswith("envelope") for f in doc["figures"])

@@ -16,9 +16,16 @@ Every check is a :class:`Figure`: a measured number beside its tolerance.
   (Vt, alpha, theta, q) -> (u, w, q, theta) and (beta, phi, p, r) -> (v, phi, p, r).
   A figure is the worst entry's |difference| / tolerance (pass <= 1).
 - **Open-loop responses.** Both plants from their trim, 30 s each, to an
-  elevator doublet, the impulse on w and a step of vertical wind, sampled
-  at :data:`SAMPLE_HZ`: the RMS difference of height and of airspeed must be
-  at most 5 % of the native response's peak deviation from trim.
+  elevator doublet, the impulse on w, a step of vertical wind and a lateral
+  1-cos gust, sampled at :data:`SAMPLE_HZ`: the RMS difference of each
+  quantity of :data:`RESPONSE_QUANTITIES` (height and airspeed; airspeed,
+  roll and heading for the gust) must be at most 5 % of the native
+  response's peak deviation from trim.
+- **Envelope.** :mod:`xrae_jsbsim.analysis.envelope` at 18-35 m/s and
+  0-3000 m: trims of both plants, JSBSim's full trimmer ``do_trim(1)``
+  against ours (0.01 deg, 0.001 throttle), both linear models, and the
+  wings-level loop on each plant's own linearization; one figure per
+  quantity, its worst point.
 """
 
 from __future__ import annotations
@@ -27,15 +34,19 @@ import math
 from collections.abc import Callable
 from dataclasses import dataclass
 
-import jsbsim
 import numpy as np
 
 from controllers.paper import A_PAPER, B_PAPER
 from xrae_jsbsim import states as st
-from xrae_jsbsim.aircraft_data import FT
+from xrae_jsbsim.analysis.envelope import (
+    ENVELOPE_HEIGHTS_M,
+    ENVELOPE_SPEEDS_MPS,
+    EnvelopePoint,
+    entry_ratio,
+    envelope_points,
+)
+from xrae_jsbsim.analysis.jsbsim_tools import jsbsim_linearization, jsbsim_trimmer
 from xrae_jsbsim.analysis.linearize import (
-    LATERAL_INPUTS,
-    LATERAL_STATES,
     LONGITUDINAL_INPUTS,
     LONGITUDINAL_STATES,
     Linearization,
@@ -43,7 +54,7 @@ from xrae_jsbsim.analysis.linearize import (
     linearize,
 )
 from xrae_jsbsim.analysis.trim import DEFAULT_AIRSPEED_MPS, DEFAULT_HEIGHT_M, trim
-from xrae_jsbsim.errors import TrimError, XraeError
+from xrae_jsbsim.errors import XraeError
 from xrae_jsbsim.operating_point import OperatingPoint
 from xrae_jsbsim.plants.jsbsim_plant import JSBSimModel, JSBSimPlant
 from xrae_jsbsim.plants.native_model import NativeModel
@@ -52,11 +63,16 @@ from xrae_jsbsim.plants.protocol import DEFAULT_PHYSICS_HZ, Plant
 
 __all__ = [
     "DOUBLET_ELEVATOR_RAD",
+    "ENVELOPE_HEIGHTS_M",
+    "ENVELOPE_SPEEDS_MPS",
     "IMPULSE_W_MPS",
     "INPUT_TIME_S",
+    "LATERAL_GUST_EAST_MPS",
+    "LATERAL_GUST_S",
     "OFF_DESIGN_AIRSPEED_MPS",
     "RESPONSE_CASES",
     "RESPONSE_DURATION_S",
+    "RESPONSE_QUANTITIES",
     "RESPONSE_RMS_FRACTION",
     "SAMPLE_HZ",
     "WIND_STEP_DOWN_MPS",
@@ -68,10 +84,23 @@ __all__ = [
     "jsbsim_linearization",
     "jsbsim_trimmer",
     "open_loop_response",
+    "open_loop_series",
 ]
 
 #: Open-loop inputs, all starting at INPUT_TIME_S [s] after trim.
-RESPONSE_CASES: tuple[str, ...] = ("elevator-doublet", "w-impulse", "vertical-wind-step")
+RESPONSE_CASES: tuple[str, ...] = ("elevator-doublet", "w-impulse", "vertical-wind-step",
+                                   "lateral-gust")
+#: Quantities each case compares (RMS difference / native peak deviation from trim).
+RESPONSE_QUANTITIES: dict[str, tuple[str, ...]] = {
+    "elevator-doublet": ("height", "airspeed"),
+    "w-impulse": ("height", "airspeed"),
+    "vertical-wind-step": ("height", "airspeed"),
+    "lateral-gust": ("airspeed", "roll", "heading"),
+    # A stall entry (issue 15 item 3) adds its case here and in _inputs.
+}
+#: Lateral 1-cos gust: peak wind from the west (east component) [m/s] and length [s].
+LATERAL_GUST_EAST_MPS = 3.0
+LATERAL_GUST_S = 2.0
 INPUT_TIME_S = 1.0
 #: Doublet: +2 deg elevator (nose down) for 1 s, then -2 deg for 1 s [rad].
 DOUBLET_ELEVATOR_RAD = math.radians(2.0)
@@ -87,6 +116,10 @@ SAMPLE_HZ = 20.0
 RESPONSE_RMS_FRACTION = 0.05
 #: A second trim speed at which the trim elevator is not zero [m/s].
 OFF_DESIGN_AIRSPEED_MPS = 25.0
+
+#: Units of the response quantities (JSON key suffix and report text).
+_UNIT_KEY = {"height": "m", "airspeed": "mps", "roll": "rad", "heading": "rad"}
+_UNIT = {"height": "m", "airspeed": "m/s", "roll": "rad", "heading": "rad"}
 
 _TRIM_ANGLE_TOL_DEG = 0.05
 _TRIM_THROTTLE_TOL = 0.005
@@ -116,33 +149,45 @@ class Figure:
 class Response:
     """Sampled open-loop response of both plants to one input.
 
-    ``height_m`` and ``airspeed_mps`` map a plant name ("native", "jsbsim")
-    to its samples at ``time_s`` [s]; heights [m], airspeeds [m/s].
+    ``series[quantity][plant]`` are the samples at ``time_s`` [s] of a
+    quantity ("height" [m], "airspeed" [m/s], "roll" and "heading" [rad])
+    for a plant ("native", "jsbsim"); ``trim[quantity]`` its trim value.
     """
 
     case: str
     time_s: np.ndarray
-    height_m: dict[str, np.ndarray]
-    airspeed_mps: dict[str, np.ndarray]
-    trim_height_m: float
-    trim_airspeed_mps: float
+    series: dict[str, dict[str, np.ndarray]]
+    trim: dict[str, float]
+
+    @property
+    def quantities(self) -> tuple[str, ...]:
+        """The quantities this case compares (:data:`RESPONSE_QUANTITIES`)."""
+        return RESPONSE_QUANTITIES[self.case]
+
+    @property
+    def height_m(self) -> dict[str, np.ndarray]:
+        """Heights [m] by plant."""
+        return self.series["height"]
+
+    @property
+    def airspeed_mps(self) -> dict[str, np.ndarray]:
+        """Airspeeds [m/s] by plant."""
+        return self.series["airspeed"]
 
     def peak_deviation(self, which: str, plant: str = "native") -> float:
-        """Largest |deviation from trim| of ``which`` ("height" or "airspeed")."""
-        series, trim_value = self._series(which)
-        return float(np.max(np.abs(series[plant] - trim_value)))
+        """Largest |deviation from trim| of ``which``."""
+        return float(np.max(np.abs(self._series(which)[plant] - self.trim[which])))
 
     def rms_difference(self, which: str) -> float:
         """RMS of (JSBSim - native) over the samples."""
-        series, _ = self._series(which)
+        series = self._series(which)
         return float(np.sqrt(np.mean((series["jsbsim"] - series["native"]) ** 2)))
 
-    def _series(self, which: str) -> tuple[dict[str, np.ndarray], float]:
-        if which == "height":
-            return self.height_m, self.trim_height_m
-        if which == "airspeed":
-            return self.airspeed_mps, self.trim_airspeed_mps
-        raise XraeError(f"unknown response quantity {which!r}; use 'height' or 'airspeed'")
+    def _series(self, which: str) -> dict[str, np.ndarray]:
+        if which not in self.series:
+            raise XraeError(f"unknown response quantity {which!r}; use one of "
+                            f"{', '.join(self.series)}")
+        return self.series[which]
 
 
 @dataclass(frozen=True)
@@ -152,6 +197,7 @@ class CrosscheckReport:
     figures: tuple[Figure, ...]
     responses: tuple[Response, ...]
     physics_hz: float
+    envelope: tuple[EnvelopePoint, ...] = ()
 
     @property
     def passed(self) -> bool:
@@ -171,15 +217,17 @@ class CrosscheckReport:
             "physics_hz": self.physics_hz,
             "passed": self.passed,
             "figures": [f.as_dict() for f in self.figures],
+            "envelope": [{"airspeed_mps": p.airspeed_mps, "height_m": p.height_m,
+                          "no_trim": p.no_trim or None, **p.values} for p in self.envelope],
             "responses": [
                 {
                     "case": r.case,
                     "duration_s": float(r.time_s[-1]),
                     "samples": len(r.time_s),
-                    "peak_height_deviation_m": r.peak_deviation("height"),
-                    "peak_airspeed_deviation_mps": r.peak_deviation("airspeed"),
-                    "rms_height_difference_m": r.rms_difference("height"),
-                    "rms_airspeed_difference_mps": r.rms_difference("airspeed"),
+                    **{f"peak_{q}_deviation_{_UNIT_KEY[q]}": r.peak_deviation(q)
+                       for q in r.quantities},
+                    **{f"rms_{q}_difference_{_UNIT_KEY[q]}": r.rms_difference(q)
+                       for q in r.quantities},
                 }
                 for r in self.responses
             ],
@@ -197,117 +245,6 @@ class CrosscheckReport:
         lines.append("all figures pass" if self.passed else
                      f"{sum(not f.passed for f in self.figures)} figure(s) FAIL")
         return "\n".join(lines)
-
-
-def entry_ratio(ours: np.ndarray, reference: np.ndarray, rel: float, abs_tol: float) -> float:
-    """Worst |ours - reference| / max(rel |reference|, abs_tol) over the entries."""
-    ref = np.asarray(reference, dtype=float)
-    tol = np.maximum(rel * np.abs(ref), abs_tol)
-    return float(np.max(np.abs(np.asarray(ours, dtype=float) - ref) / tol))
-
-
-# ----------------------------------------------------------------------- JSBSim's own tools
-def _write_trim_state(model: JSBSimModel, op: OperatingPoint) -> None:
-    ac = model.aircraft
-    ac.write_ic(op.state)
-    ac.write_controls(op.controls, force=True)
-    ac.settle_ic()
-
-
-def jsbsim_trimmer(model: JSBSimModel, airspeed_mps: float = DEFAULT_AIRSPEED_MPS,
-                   height_m: float = DEFAULT_HEIGHT_M, mode: int = 1) -> tuple[float, float, float]:
-    """Trim with JSBSim's own trimmer, ``do_trim(mode)``.
-
-    ``mode`` 1 is JSBSim's full trim (all six accelerations, with alpha,
-    throttle, pitch trim, beta, phi, aileron and rudder), 0 the longitudinal
-    one. Both need the aircraft file's ``<alphalimits>`` wherever trim alpha
-    is below -5 deg (JSBSim's default range is -5..20 deg).
-
-    Returns
-    -------
-    alpha_rad, elevator_rad, throttle
-        The elevator is ``fcs/elevator-pos-rad``: JSBSim's trimmer moves
-        ``fcs/pitch-trim-cmd-norm``, not the elevator command.
-
-    Raises
-    ------
-    TrimError
-        JSBSim's trimmer did not converge.
-    """
-    fdm = model.fdm
-    # Start from level flight at zero alpha, elevator and half throttle.
-    _write_trim_state(model, OperatingPoint(airspeed_mps, height_m, 0.0, 0.0, 0.5, 0.0,
-                                            model.name))
-    try:
-        fdm.do_trim(int(mode))
-    except jsbsim.TrimFailureError as exc:
-        raise TrimError(f"JSBSim's trimmer (mode {mode}) failed at {airspeed_mps:g} m/s, "
-                        f"{height_m:g} m: {exc}") from exc
-    return (float(fdm["aero/alpha-rad"]), float(fdm["fcs/elevator-pos-rad"]),
-            float(fdm["fcs/throttle-cmd-norm"]))
-
-
-def _jsbsim_matrices(model: JSBSimModel, op: OperatingPoint) -> tuple[
-        np.ndarray, np.ndarray, tuple[str, ...], tuple[str, ...]]:
-    _write_trim_state(model, op)
-    fdm = model.fdm
-    # FGLinearization re-initializes the FDM for each perturbation; with
-    # integration suspended those initializations do not advance the state.
-    fdm.suspend_integration()
-    try:
-        lin = jsbsim.FGLinearization(fdm)
-        A, B = np.array(lin.system_matrix), np.array(lin.input_matrix)
-        x_names, u_names = tuple(lin.x_names), tuple(lin.u_names)
-    finally:
-        fdm.resume_integration()
-    return A, B, x_names, u_names
-
-
-def jsbsim_linearization(model: JSBSimModel, op: OperatingPoint) -> tuple[LinearModel,
-                                                                            LinearModel]:
-    """JSBSim's own ``FGLinearization`` about ``op``, in the project's variables.
-
-    JSBSim's states are Vt [ft/s], alpha, theta, q, beta, phi, p, psi, r, ...
-    and its inputs normalized commands. With no wind, u = Vt cos(alpha),
-    w = Vt sin(alpha) and (beta = 0 at trim) v = Vt beta to first order, so
-    with S = d(u, w, q, theta)/d(Vt, alpha, theta, q): A = S A_J S^-1 and
-    B = S B_J N, N the command-per-radian scaling.
-
-    Returns
-    -------
-    longitudinal, lateral
-        (u, w, q, theta; elevator, throttle) and (v, p, r, phi; aileron, rudder).
-    """
-    A_J, B_J, x_names, u_names = _jsbsim_matrices(model, op)
-    xi = {n: i for i, n in enumerate(x_names)}
-    ui = {n: i for i, n in enumerate(u_names)}
-    vt = op.airspeed_mps
-    a = op.alpha_rad
-    lim = model.data
-
-    # Longitudinal: JSBSim (Vt [m/s], alpha, theta, q) -> (u, w, q, theta).
-    lon_j = [xi["Vt"], xi["Alpha"], xi["Theta"], xi["Q"]]
-    unit = np.diag([FT, 1.0, 1.0, 1.0])  # Vt in m/s
-    A_lon = unit @ A_J[np.ix_(lon_j, lon_j)] @ np.linalg.inv(unit)
-    B_lon = unit @ B_J[np.ix_(lon_j, [ui["DeCmd"], ui["ThtlCmd"]])]
-    B_lon = B_lon @ np.diag([1.0 / lim.elevator_max_rad, 1.0])
-    S = np.array([
-        [math.cos(a), -vt * math.sin(a), 0.0, 0.0],
-        [math.sin(a), vt * math.cos(a), 0.0, 0.0],
-        [0.0, 0.0, 0.0, 1.0],
-        [0.0, 0.0, 1.0, 0.0],
-    ])
-    lon = LinearModel(A=S @ A_lon @ np.linalg.inv(S), B=S @ B_lon,
-                      states=LONGITUDINAL_STATES, inputs=LONGITUDINAL_INPUTS)
-
-    # Lateral: JSBSim (beta, p, r, phi) -> (v, p, r, phi), v = Vt beta.
-    lat_j = [xi["Beta"], xi["P"], xi["R"], xi["Phi"]]
-    T = np.diag([vt, 1.0, 1.0, 1.0])
-    B_lat = B_J[np.ix_(lat_j, [ui["DaCmd"], ui["DrCmd"]])]
-    B_lat = B_lat @ np.diag([1.0 / lim.aileron_max_rad, 1.0 / lim.rudder_max_rad])
-    lat = LinearModel(A=T @ A_J[np.ix_(lat_j, lat_j)] @ np.linalg.inv(T), B=T @ B_lat,
-                      states=LATERAL_STATES, inputs=LATERAL_INPUTS)
-    return lon, lat
 
 
 # ------------------------------------------------------------------------- responses
@@ -332,12 +269,19 @@ def _inputs(case: str, op: OperatingPoint) -> Callable[[Plant, float], None]:
                 plant.set_wind_ned(np.tile([0.0, 0.0, WIND_STEP_DOWN_MPS],
                                            (plant.n_aircraft, 1)))
         return wind
+    if case == "lateral-gust":
+        def gust(plant: Plant, t: float) -> None:
+            tau = (t - INPUT_TIME_S) / LATERAL_GUST_S
+            east = (0.5 * (1.0 - math.cos(2.0 * math.pi * tau)) * LATERAL_GUST_EAST_MPS
+                    if 0.0 <= tau <= 1.0 else 0.0)
+            plant.set_wind_ned(np.tile([0.0, east, 0.0], (plant.n_aircraft, 1)))
+        return gust
     raise XraeError(f"unknown response case {case!r}; use one of {', '.join(RESPONSE_CASES)}")
 
 
-def open_loop_response(plant: Plant, op: OperatingPoint, case: str,
-                       duration_s: float = RESPONSE_DURATION_S,
-                       sample_hz: float = SAMPLE_HZ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def open_loop_series(plant: Plant, op: OperatingPoint, case: str,
+                     duration_s: float = RESPONSE_DURATION_S,
+                     sample_hz: float = SAMPLE_HZ) -> tuple[np.ndarray, dict[str, np.ndarray]]:
     """Fly aircraft 0 of ``plant`` open loop from trim through one input.
 
     Inputs are applied at the sample ticks, before the physics steps of
@@ -345,8 +289,9 @@ def open_loop_response(plant: Plant, op: OperatingPoint, case: str,
 
     Returns
     -------
-    time_s, height_m, airspeed_mps
-        Samples at 0, 1/sample_hz, ..., duration_s.
+    time_s, series
+        Samples at 0, 1/sample_hz, ..., duration_s of "height" [m],
+        "airspeed" [m/s], "roll" and "heading" [rad].
     """
     ratio = plant.physics_hz / sample_hz
     if not (ratio >= 1 and math.isclose(ratio, round(ratio))):
@@ -356,16 +301,26 @@ def open_loop_response(plant: Plant, op: OperatingPoint, case: str,
     apply = _inputs(case, op)
     n = round(duration_s * sample_hz)
     t = np.arange(n + 1) / sample_hz
-    h = np.empty(n + 1)
-    v = np.empty(n + 1)
+    out = {q: np.empty(n + 1) for q in _UNIT}
     for k, tk in enumerate(t):
-        h[k] = plant.states()[0, st.HEIGHT]
-        v[k] = plant.airspeeds_mps()[0]
+        x = plant.states()[0]
+        out["height"][k] = x[st.HEIGHT]
+        out["airspeed"][k] = plant.airspeeds_mps()[0]
+        out["roll"][k] = x[st.PHI]
+        out["heading"][k] = x[st.PSI]
         if k == n:
             break
         apply(plant, float(tk))
         plant.step(steps)
-    return t, h, v
+    return t, out
+
+
+def open_loop_response(plant: Plant, op: OperatingPoint, case: str,
+                       duration_s: float = RESPONSE_DURATION_S,
+                       sample_hz: float = SAMPLE_HZ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`open_loop_series`, height [m] and airspeed [m/s]: ``time_s, height, airspeed``."""
+    t, out = open_loop_series(plant, op, case, duration_s, sample_hz)
+    return t, out["height"], out["airspeed"]
 
 
 # ------------------------------------------------------------------------- the report
@@ -402,12 +357,40 @@ def _linear_figures(lin_n: Linearization, lin_j: Linearization, own_lon: LinearM
     return out
 
 
+#: Tolerance of each envelope value, by the start of its name.
+_ENVELOPE_TOLERANCES: tuple[tuple[str, float, str], ...] = (
+    ("trim native vs JSBSim: |d alpha|", _TRIM_ANGLE_TOL_DEG, "deg"),
+    ("trim native vs JSBSim: |d elevator|", _TRIM_ANGLE_TOL_DEG, "deg"),
+    ("trim native vs JSBSim: |d throttle|", _TRIM_THROTTLE_TOL, "1"),
+    ("JSBSim ours vs do_trim(1): |d alpha|", 0.01, "deg"),  # issue 15: 0.01 deg
+    ("JSBSim ours vs do_trim(1): |d elevator|", 0.01, "deg"),
+    ("JSBSim ours vs do_trim(1): |d throttle|", 0.001, "1"),
+    ("longitudinal", 1.0, "worst |diff|/tol"),  # max(1 %, 0.005)
+    ("lateral", 1.0, "worst |diff|/tol"),  # max(2 %, 0.01)
+    ("wings-level spectral radius", 1.0, "|z|"),  # sampled-data loop stable below 1
+)
+
+
+def _envelope_figures(points: list[EnvelopePoint]) -> list[Figure]:
+    """Worst value of each quantity over the trimmed points, with where it occurred."""
+    trimmed = [p for p in points if not p.no_trim]
+    if not trimmed:
+        return []
+    out = []
+    for name in trimmed[0].values:
+        tol, unit = next((t, u) for start, t, u in _ENVELOPE_TOLERANCES if name.startswith(start))
+        worst = max(trimmed, key=lambda p: p.values[name])
+        out.append(Figure(f"envelope ({len(trimmed)} of {len(points)} points trimmed) "
+                          f"{name}, worst at {worst.label}", worst.values[name], tol, unit))
+    return out
+
+
 def _response_figures(r: Response) -> list[Figure]:
     out = []
-    for which, unit in (("height", "m"), ("airspeed", "m/s")):
+    for which in r.quantities:
         peak = r.peak_deviation(which)
         out.append(Figure(f"{r.case}: RMS {which} difference / peak deviation "
-                          f"({peak:.3g} {unit})",
+                          f"({peak:.3g} {_UNIT[which]})",
                           r.rms_difference(which) / peak, RESPONSE_RMS_FRACTION, "fraction"))
     return out
 
@@ -415,12 +398,15 @@ def _response_figures(r: Response) -> list[Figure]:
 def crosscheck(airspeed_mps: float = DEFAULT_AIRSPEED_MPS, height_m: float = DEFAULT_HEIGHT_M,
                physics_hz: float = DEFAULT_PHYSICS_HZ,
                duration_s: float = RESPONSE_DURATION_S,
-               sample_hz: float = SAMPLE_HZ) -> CrosscheckReport:
+               sample_hz: float = SAMPLE_HZ, envelope: bool = True) -> CrosscheckReport:
     """Run every cross-check of the JSBSim plant against the native plant.
+
+    ``envelope`` adds the figures of :mod:`xrae_jsbsim.analysis.envelope`
+    over :data:`ENVELOPE_SPEEDS_MPS` x :data:`ENVELOPE_HEIGHTS_M`.
 
     Examples
     --------
-    >>> report = crosscheck(duration_s=2.0)
+    >>> report = crosscheck(duration_s=2.0, envelope=False)
     >>> report.passed
     True
     """
@@ -448,18 +434,22 @@ def crosscheck(airspeed_mps: float = DEFAULT_AIRSPEED_MPS, height_m: float = DEF
 
     responses = []
     for case in RESPONSE_CASES:
-        heights, speeds = {}, {}
+        series: dict[str, dict[str, np.ndarray]] = {q: {} for q in _UNIT}
         t = np.empty(0)
         plants: dict[str, Plant] = {
             "native": NativePlant(ops["native"], 1, physics_hz),
             "jsbsim": JSBSimPlant(ops["jsbsim"], 1, physics_hz),
         }
         for name, plant in plants.items():
-            t, heights[name], speeds[name] = open_loop_response(
-                plant, ops[name], case, duration_s, sample_hz)
-        r = Response(case=case, time_s=t, height_m=heights, airspeed_mps=speeds,
-                     trim_height_m=height_m, trim_airspeed_mps=airspeed_mps)
+            t, got = open_loop_series(plant, ops[name], case, duration_s, sample_hz)
+            for q, samples in got.items():
+                series[q][name] = samples
+        r = Response(case=case, time_s=t, series=series,
+                     trim={"height": height_m, "airspeed": airspeed_mps, "roll": 0.0,
+                           "heading": 0.0})
         responses.append(r)
         figures += _response_figures(r)
+    points = envelope_points() if envelope else []
+    figures += _envelope_figures(points)
     return CrosscheckReport(figures=tuple(figures), responses=tuple(responses),
-                            physics_hz=float(physics_hz))
+                            physics_hz=float(physics_hz), envelope=tuple(points))

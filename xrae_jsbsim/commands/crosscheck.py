@@ -17,7 +17,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "crosscheck",
         help="cross-validate the JSBSim plant against the native plant "
-             "(trim, linear models, open-loop responses); exit 1 if a figure fails")
+             "(trim, linear models, open-loop responses, the envelope 18-35 m/s x "
+             "0-3000 m); exit 1 if a figure fails")
     p.add_argument("--physics-hz", type=finite_float, default=DEFAULT_PHYSICS_HZ,
                    metavar="HZ", help=f"physics rate of both plants [Hz] "
                                       f"(default {DEFAULT_PHYSICS_HZ:g}; a multiple of "
@@ -25,6 +26,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--duration", type=finite_float, default=RESPONSE_DURATION_S,
                    metavar="S", help=f"length of each open-loop response [s] "
                                      f"(default {RESPONSE_DURATION_S:g})")
+    p.add_argument("--no-envelope", action="store_true",
+                   help="skip the envelope (trims, do_trim(1), linear models and the "
+                        "wings-level loop at 18-35 m/s x 0-3000 m)")
     p.add_argument("--json", action="store_true", help="print JSON")
     p.set_defaults(func=run)
 
@@ -35,7 +39,8 @@ def run(args: argparse.Namespace) -> int:
         raise XraeError(f"--physics-hz must be positive, got {args.physics_hz:g}")
     if not args.duration > 0:
         raise XraeError(f"--duration must be positive, got {args.duration:g}")
-    report = crosscheck(physics_hz=args.physics_hz, duration_s=args.duration)
+    report = crosscheck(physics_hz=args.physics_hz, duration_s=args.duration,
+                        envelope=not args.no_envelope)
     if args.json:
         print_json(report.as_dict())
     else:
