@@ -69,8 +69,10 @@ LATERAL_INPUTS: tuple[str, ...] = ("aileron", "rudder")
 #: v 5 m/s (weak: the Earth-relative v of a crosswind is no error), p 2 rad/s,
 #: r 1 rad/s, phi 0.2 rad (11.5 deg).
 DEFAULT_MAX_STATE: tuple[float, float, float, float] = (5.0, 2.0, 1.0, 0.2)
-#: Bryson-rule input excursions of R = diag(1 / c_max^2): the surface limits, 20 deg [rad].
-DEFAULT_MAX_INPUT_RAD: tuple[float, float] = (0.3490659, 0.3490659)
+#: Bryson-rule input excursions of R = diag(1 / c_max^2) when no R is given [rad]:
+#: 20 deg. The testbed passes the aircraft's surface limits instead
+#: (xrae_jsbsim.analysis.lateral_design.design).
+DEFAULT_MAX_INPUT_RAD: tuple[float, float] = (math.radians(20.0), math.radians(20.0))
 
 
 def tustin_lag_coefficients(lag_rps: float, dt_s: float) -> tuple[float, float]:

@@ -22,9 +22,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from controllers import LateralRegulator
 from xrae_jsbsim.analysis.jsbsim_tools import jsbsim_trimmer
-from xrae_jsbsim.analysis.lateral_design import loop_timing
+from xrae_jsbsim.analysis.lateral_design import design, loop_timing
 from xrae_jsbsim.analysis.linearize import linearize
 from xrae_jsbsim.analysis.trim import trim
 from xrae_jsbsim.errors import TrimError
@@ -97,7 +96,7 @@ def _point(native: NativeModel, js: JSBSimModel, v: float, h: float) -> Envelope
                 getattr(getattr(lin_j, axis), matrix), getattr(getattr(lin_n, axis), matrix),
                 rel, abs_tol)
     for name, lin in (("native", lin_n), ("jsbsim", lin_j)):
-        reg = LateralRegulator.design(lin.lateral.A, lin.lateral.B, loop_timing(name))
+        reg = design(lin.lateral, loop_timing(name))
         values[f"wings-level spectral radius ({name})"] = reg.spectral_radius
     return EnvelopePoint(v, h, values)
 

@@ -11,15 +11,17 @@ plant with and without actuators and reports its sampled-data closed loop
 
 from __future__ import annotations
 
+import numpy as np
+
 from controllers import LateralRegulator, LoopTiming
 from xrae_jsbsim.aircraft_data import load_aircraft
-from xrae_jsbsim.analysis.linearize import linearize
+from xrae_jsbsim.analysis.linearize import LinearModel, linearize
 from xrae_jsbsim.analysis.trim import DEFAULT_AIRSPEED_MPS, DEFAULT_HEIGHT_M, trim
 from xrae_jsbsim.plants.actuators import ACTUATOR_MODES, COMMAND_DELAY_STEPS, check_mode
 from xrae_jsbsim.plants.protocol import DEFAULT_PHYSICS_HZ
 from xrae_jsbsim.plants.registry import derivative_model
 
-__all__ = ["DEFAULT_CONTROL_HZ", "design_for_plant", "lateral_report", "loop_timing"]
+__all__ = ["DEFAULT_CONTROL_HZ", "design", "design_for_plant", "lateral_report", "loop_timing"]
 
 #: Control rate of the scenarios [Hz].
 DEFAULT_CONTROL_HZ = 40.0
@@ -33,6 +35,17 @@ def loop_timing(plant: str, control_hz: float = DEFAULT_CONTROL_HZ,
                       (lag, lag) if check_mode(actuators) == "realistic" else None)
 
 
+def design(lateral: LinearModel, timing: LoopTiming) -> LateralRegulator:
+    """The regulator on a lateral model, its command weight from the aircraft's surface limits.
+
+    Bryson's rule: R = diag(1 / limit^2) over (aileron, rudder); the state
+    weights are the controller's (:data:`controllers.lateral.DEFAULT_MAX_STATE`).
+    """
+    data = load_aircraft()
+    R = np.diag([data.aileron_max_rad**-2, data.rudder_max_rad**-2])
+    return LateralRegulator.design(lateral.A, lateral.B, timing, R=R)
+
+
 def design_for_plant(plant: str, airspeed_mps: float = DEFAULT_AIRSPEED_MPS,
                      height_m: float = DEFAULT_HEIGHT_M, control_hz: float = DEFAULT_CONTROL_HZ,
                      physics_hz: float = DEFAULT_PHYSICS_HZ,
@@ -40,8 +53,7 @@ def design_for_plant(plant: str, airspeed_mps: float = DEFAULT_AIRSPEED_MPS,
     """Trim and linearize ``plant`` and design its wings-level loop."""
     model = derivative_model(plant)
     lat = linearize(model, trim(model, airspeed_mps, height_m)).lateral
-    return LateralRegulator.design(lat.A, lat.B,
-                                   loop_timing(plant, control_hz, physics_hz, actuators))
+    return design(lat, loop_timing(plant, control_hz, physics_hz, actuators))
 
 
 def lateral_report(plants: tuple[str, ...] = ("native",),

@@ -208,6 +208,12 @@ class Controller:
     lateral: LateralRegulator | None = None
 
 
+def _design_lateral(lat: Any, timing: LoopTiming) -> LateralRegulator:
+    from xrae_jsbsim.analysis.lateral_design import design
+
+    return design(lat, timing)
+
+
 def lateral_timing(scenario: Scenario, plant: str) -> LoopTiming:
     """The wings-level loop of ``plant``: rates, command delay and servos (if realistic)."""
     from xrae_jsbsim.analysis.lateral_design import loop_timing
@@ -251,7 +257,7 @@ def build_controller(scenario: Scenario, plant: str, op: OperatingPoint) -> Cont
         lateral = None
         if c.lateral and plant != "linear":
             lat = _linearization(plant, op).lateral
-            lateral = LateralRegulator.design(lat.A, lat.B, lateral_timing(scenario, plant))
+            lateral = _design_lateral(lat, lateral_timing(scenario, plant))
         spec = None
         design: DistributedDesign | None = None
         if c.kind == "lqr":
