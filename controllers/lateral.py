@@ -44,6 +44,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import Protocol
 
 import control as ct
 import numpy as np
@@ -55,6 +56,7 @@ __all__ = [
     "DEFAULT_MAX_STATE",
     "LATERAL_INPUTS",
     "LATERAL_STATES",
+    "LateralMeasurement",
     "LateralRegulator",
     "LoopTiming",
     "sampled_lateral_model",
@@ -73,6 +75,19 @@ DEFAULT_MAX_STATE: tuple[float, float, float, float] = (5.0, 2.0, 1.0, 0.2)
 #: 20 deg. The testbed passes the aircraft's surface limits instead
 #: (xrae_jsbsim.analysis.lateral_design.design).
 DEFAULT_MAX_INPUT_RAD: tuple[float, float] = (math.radians(20.0), math.radians(20.0))
+
+
+class LateralMeasurement(Protocol):
+    """What the regulator reads of a measurement (:class:`controllers.law.OwnMeasurement`)."""
+
+    @property
+    def v_mps(self) -> float: ...
+    @property
+    def p_rps(self) -> float: ...
+    @property
+    def r_rps(self) -> float: ...
+    @property
+    def phi_rad(self) -> float: ...
 
 
 def tustin_lag_coefficients(lag_rps: float, dt_s: float) -> tuple[float, float]:
@@ -269,13 +284,14 @@ class LateralRegulator:
         """Loop states at trim (zeros), for one agent."""
         return np.zeros(len(self.loop_states))
 
-    def control(self, own: object, loop_state: np.ndarray | None = None) -> np.ndarray:
+    def control(self, own: LateralMeasurement,
+                loop_state: np.ndarray | None = None) -> np.ndarray:
         """Deviation ``[aileron, rudder]`` [rad] for the measured lateral state (trim: 0).
 
         ``own`` has ``v_mps, p_rps, r_rps, phi_rad``; ``loop_state`` is the
         agent's ``z`` (:meth:`advance`), zeros when omitted.
         """
-        x = np.array([own.v_mps, own.p_rps, own.r_rps, own.phi_rad])  # type: ignore[attr-defined]
+        x = np.array([own.v_mps, own.p_rps, own.r_rps, own.phi_rad])
         if self.loop_states:
             z = self.initial_loop_state() if loop_state is None else loop_state
             x = np.concatenate([x, z])
