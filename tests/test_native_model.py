@@ -23,7 +23,6 @@ def _inert(gravity: bool = True, principal: bool = False) -> NativeModel:
     """
     d = load_aircraft()
     aero = dict.fromkeys(d.aero, 0.0)
-    aero["CL_max"], aero["CL_min"] = 10.0, -10.0
     return NativeModel(dataclasses.replace(
         d, aero=MappingProxyType(aero), thrust_max_n=0.0,
         planet_gm_m3ps2=d.planet_gm_m3ps2 if gravity else 0.0,

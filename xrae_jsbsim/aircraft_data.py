@@ -14,7 +14,8 @@ What is read:
 - ``Engines/<engine>.xml``: the electric "power" that, through JSBSim's
   direct thruster, sets the maximum thrust;
 - ``<property value=...>`` declarations in ``<flight_control>`` (surface
-  limits) and ``<aerodynamics>`` (coefficients, ``xrae1/aero/NAME``).
+  limits) and ``<aerodynamics>`` (coefficients, ``xrae1/aero/NAME``, and
+  the model's range of validity, ``xrae1/validity/*``).
 """
 
 from __future__ import annotations
@@ -41,6 +42,8 @@ __all__ = [
     "engine_file",
     "load_aircraft",
     "model_file",
+    "planet_axes_m",
+    "planet_file",
     "write_aero_coefficients",
     "write_max_thrust",
 ]
@@ -76,6 +79,7 @@ _UNIT_TO_SI: dict[str, float] = {
 
 _AERO_PREFIX = "xrae1/aero/"
 _LIMIT_PREFIX = "xrae1/limits/"
+_VALIDITY_PREFIX = "xrae1/validity/"
 
 
 def aircraft_root() -> Path:
@@ -110,6 +114,21 @@ def engine_file(root: Path | None = None) -> Path:
     return path.parent / "Engines" / f"{engine.get('file')}.xml"
 
 
+def planet_file(name: str, root: Path | None = None) -> Path:
+    """Path of a planet definition ``Planets/<name>.xml`` beside the aircraft file."""
+    path = model_file(root).parent / "Planets" / f"{name}.xml"
+    if not path.is_file():
+        raise AircraftDataError(f"planet definition not found: {path}")
+    return path
+
+
+def planet_axes_m(path: Path) -> tuple[float, float]:
+    """Semi-major and semi-minor axes [m] of a ``<planet>`` file."""
+    planet = _parse(path)
+    return (_value_si(planet.find("semimajor_axis"), "semimajor_axis", path),
+            _value_si(planet.find("semiminor_axis"), "semiminor_axis", path))
+
+
 @dataclass(frozen=True)
 class AircraftData:
     """The X-RAE1's numbers in SI units.
@@ -136,6 +155,11 @@ class AircraftData:
         Reference airspeed of the Cm_u term [m/s].
     source
         The aircraft file these numbers were read from.
+    alpha_valid_rad
+        (lowest, highest) angle of attack [rad] where the aerodynamic model
+        is meant to hold (attached flow, the stall, early separated flow).
+    beta_valid_rad
+        Largest sideslip magnitude [rad] of the model's range of validity.
     """
 
     mass_kg: float
@@ -155,6 +179,8 @@ class AircraftData:
     aero: Mapping[str, float]
     v_ref_mps: float
     source: Path
+    alpha_valid_rad: tuple[float, float] = (-math.pi, math.pi)
+    beta_valid_rad: float = math.pi / 2
 
     def gravity_mps2(self, height_m: float) -> float:
         """Gravity at ``height_m`` above the test planet's surface [m/s^2]."""
@@ -214,7 +240,11 @@ def _load_cached(path: Path, mtime_ns: int, engine_mtime_ns: int) -> AircraftDat
     limits = _declared_properties(root.find("flight_control"))
     aero_props = _declared_properties(root.find("aerodynamics"))
     aero = {k[len(_AERO_PREFIX):]: v for k, v in aero_props.items() if k.startswith(_AERO_PREFIX)}
+    valid = {k[len(_VALIDITY_PREFIX):]: v for k, v in aero_props.items()
+             if k.startswith(_VALIDITY_PREFIX)}
     try:
+        alpha_valid = (valid["alpha-min-rad"], valid["alpha-max-rad"])
+        beta_valid = valid["beta-max-rad"]
         v_ref_mps = aero.pop("V_ref-fps") * FT
         lim = {k[len(_LIMIT_PREFIX):]: v for k, v in limits.items()}
         elevator_max = lim["elevator-max-rad"]
@@ -248,6 +278,8 @@ def _load_cached(path: Path, mtime_ns: int, engine_mtime_ns: int) -> AircraftDat
         aero=MappingProxyType(aero),
         v_ref_mps=v_ref_mps,
         source=path,
+        alpha_valid_rad=alpha_valid,
+        beta_valid_rad=beta_valid,
     )
 
 

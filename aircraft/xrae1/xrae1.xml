@@ -171,24 +171,41 @@
     of the model).
   -->
   <aerodynamics>
-    <property value="0.8020184811"> xrae1/aero/CL0 </property>             <!-- [derived] -->
-    <property value="5.062696341"> xrae1/aero/CL_alpha </property>          <!-- [derived] per rad -->
+    <property value="0.8020206452"> xrae1/aero/CL0 </property>             <!-- [derived] -->
+    <property value="5.062715044"> xrae1/aero/CL_alpha </property>          <!-- [derived] per rad -->
     <property value="14.77809788"> xrae1/aero/CL_q </property>              <!-- [derived] per c/(2V) rad -->
     <property value="0.4895617099"> xrae1/aero/CL_de </property>            <!-- [derived] per rad -->
-    <property value="1.4"> xrae1/aero/CL_max </property>               <!-- [assumed] stall: lift saturates -->
-    <property value="-0.8"> xrae1/aero/CL_min </property>              <!-- [assumed] -->
-    <property value="0.05848316076"> xrae1/aero/CD0 </property>               <!-- [derived] -->
-    <property value="0.3021193016"> xrae1/aero/CD_alpha </property>           <!-- [derived] per rad -->
-    <property value="0.5946438478"> xrae1/aero/CD_alpha2 </property>          <!-- [template] CL_alpha^2/(pi e AR), e = 0.9 -->
+    <!-- Stall (docs/aircraft.md, "Stall"): the attached-flow coefficients above
+         are blended into a separated-flow flat plate by the sigmoid of Beard &
+         McLain (2012) eqs. (4.9)-(4.10), written with one stall angle per sign. -->
+    <property value="1.4"> xrae1/aero/CL_max </property>               <!-- [assumed] peak of the lift curve (checked) -->
+    <property value="-0.8"> xrae1/aero/CL_min </property>              <!-- [assumed] trough of the lift curve (checked) -->
+    <property value="50.0"> xrae1/aero/stall_M </property>             <!-- [template] sigmoid sharpness M, per rad -->
+    <property value="0.1833"> xrae1/aero/alpha_stall_pos </property>   <!-- [assumed] 10.5 deg: the curve peaks at CL_max -->
+    <property value="-0.3705"> xrae1/aero/alpha_stall_neg </property>  <!-- [assumed] -21.2 deg: the curve dips to CL_min -->
+    <property value="1.384"> xrae1/aero/CN_sep_max </property>         <!-- [derived] flat plate normal force at 90 deg,
+                                    1.11 + 0.018 AR (Viterna and Corrigan 1982), AR = b^2/S [template] -->
+    <property value="-2.0"> xrae1/aero/Cm_sep </property>              <!-- [assumed] nose-down moment of the separated flow per unit CN_sep (docs/aircraft.md, "Stall") -->
+    <property value="0.05848303185"> xrae1/aero/CD0 </property>               <!-- [derived] -->
+    <property value="0.3021188787"> xrae1/aero/CD_alpha </property>           <!-- [derived] per rad -->
+    <property value="0.5946482416"> xrae1/aero/CD_alpha2 </property>          <!-- [template] CL_alpha^2/(pi e AR), e = 0.9 -->
     <property value="-0.467045009"> xrae1/aero/CD_q </property>              <!-- [derived] -->
     <property value="0.0006421722887"> xrae1/aero/CD_de </property>            <!-- [derived] -->
-    <property value="-0.1802427431"> xrae1/aero/Cm0 </property>              <!-- [derived] (trim elevator 0 [assumed]) -->
-    <property value="-2.109260663"> xrae1/aero/Cm_alpha </property>          <!-- [derived] -->
+    <property value="-0.1802411205"> xrae1/aero/Cm0 </property>              <!-- [derived] (trim elevator 0 [assumed]) -->
+    <property value="-2.109246647"> xrae1/aero/Cm_alpha </property>          <!-- [derived] -->
     <property value="-68.99254534"> xrae1/aero/Cm_q </property>               <!-- [derived] -->
     <property value="-2.279245379"> xrae1/aero/Cm_de </property>             <!-- [derived] from B[2][0] = -110.26 [assumed] -->
-    <property value="0.05359673766"> xrae1/aero/Cm_u </property>              <!-- [derived] per unit V/V_ref - 1 -->
+    <property value="0.05359673752"> xrae1/aero/Cm_u </property>              <!-- [derived] per unit V/V_ref - 1 -->
     <property value="-30.77910793"> xrae1/aero/Cm_wdot </property>            <!-- [derived] per wdot c/(2V^2) -->
     <property value="98.42519685"> xrae1/aero/V_ref-fps </property>     <!-- [paper] VT0 = 30 m/s, in ft/s -->
+
+    <!-- Range of validity of this aerodynamic model: attached flow, the stall and
+         the start of the separated-flow plateau in alpha; the linear
+         lateral-directional derivatives in beta. A plant reports each aircraft
+         outside it (xrae_jsbsim/plants/validity.py). [assumed] -->
+    <property value="-0.4363323"> xrae1/validity/alpha-min-rad </property>  <!-- [assumed] -25 deg -->
+    <property value="0.5235988"> xrae1/validity/alpha-max-rad </property>   <!-- [assumed] +30 deg -->
+    <property value="0.3490659"> xrae1/validity/beta-max-rad </property>    <!-- [assumed] +/-20 deg -->
 
     <property value="-0.98"> xrae1/aero/CY_beta </property>            <!-- [template] -->
     <property value="0.0"> xrae1/aero/CY_p </property>                 <!-- [template] -->
@@ -206,16 +223,66 @@
     <property value="0.06"> xrae1/aero/Cn_da </property>               <!-- [template] -->
     <property value="-0.032"> xrae1/aero/Cn_dr </property>             <!-- [template] -->
 
+    <!-- Stall blending, evaluated before the axes (JSBSim runs an aerodynamics
+         section's own functions first). a_w = alpha + CL0/CL_alpha: the angle from
+         the zero-lift line, the flat plate's angle. Attached-flow fraction
+           f = 1 / ((1 + exp(M (a - a_pos))) (1 + exp(-M (a - a_neg))))
+         (Beard and McLain's sigma is 1 - f with a_neg = -a_pos); separated-flow
+         normal force CN_sep = CN_sep_max sin(a_w), lift CN_sep cos(a_w), drag
+         CN_sep sin(a_w). The native plant evaluates the same expressions. -->
+    <function name="xrae1/aero/alpha-w-rad">
+      <sum>
+        <property>aero/alpha-rad</property>
+        <quotient> <property>xrae1/aero/CL0</property> <property>xrae1/aero/CL_alpha</property> </quotient>
+      </sum>
+    </function>
+    <function name="xrae1/aero/attached">
+      <quotient>
+        <value>1.0</value>
+        <product>
+          <sum>
+            <value>1.0</value>
+            <exp> <product> <property>xrae1/aero/stall_M</property>
+              <difference> <property>aero/alpha-rad</property> <property>xrae1/aero/alpha_stall_pos</property> </difference>
+            </product> </exp>
+          </sum>
+          <sum>
+            <value>1.0</value>
+            <exp> <product> <value>-1.0</value> <property>xrae1/aero/stall_M</property>
+              <difference> <property>aero/alpha-rad</property> <property>xrae1/aero/alpha_stall_neg</property> </difference>
+            </product> </exp>
+          </sum>
+        </product>
+      </quotient>
+    </function>
+    <function name="xrae1/aero/separated">
+      <difference> <value>1.0</value> <property>xrae1/aero/attached</property> </difference>
+    </function>
+    <function name="xrae1/aero/CN-sep">
+      <product> <property>xrae1/aero/CN_sep_max</property> <sin> <property>xrae1/aero/alpha-w-rad</property> </sin> </product>
+    </function>
+
     <axis name="DRAG">
       <function name="aero/force/drag">
-        <description>Drag: CD0 + CD_alpha a + CD_alpha2 a^2 + CD_q qc/2V + CD_de de</description>
+        <description>Drag: CD0 + f (CD_alpha a + CD_alpha2 a^2) + (1 - f) CN_sep sin(a_w)
+          + CD_q qc/2V + CD_de de, f the attached-flow fraction</description>
         <product>
           <property>aero/qbar-psf</property>
           <property>metrics/Sw-sqft</property>
           <sum>
             <property>xrae1/aero/CD0</property>
-            <product> <property>xrae1/aero/CD_alpha</property> <property>aero/alpha-rad</property> </product>
-            <product> <property>xrae1/aero/CD_alpha2</property> <property>aero/alpha-rad</property> <property>aero/alpha-rad</property> </product>
+            <product>
+              <property>xrae1/aero/attached</property>
+              <sum>
+                <product> <property>xrae1/aero/CD_alpha</property> <property>aero/alpha-rad</property> </product>
+                <product> <property>xrae1/aero/CD_alpha2</property> <property>aero/alpha-rad</property> <property>aero/alpha-rad</property> </product>
+              </sum>
+            </product>
+            <product>
+              <property>xrae1/aero/separated</property>
+              <property>xrae1/aero/CN-sep</property>
+              <sin> <property>xrae1/aero/alpha-w-rad</property> </sin>
+            </product>
             <product> <property>xrae1/aero/CD_q</property> <property>aero/ci2vel</property> <property>velocities/q-aero-rad_sec</property> </product>
             <product> <property>xrae1/aero/CD_de</property> <property>fcs/elevator-pos-rad</property> </product>
           </sum>
@@ -242,21 +309,24 @@
 
     <axis name="LIFT">
       <function name="aero/force/lift">
-        <description>Lift: clip(CL0 + CL_alpha a, CL_min, CL_max) + CL_q qc/2V + CL_de de</description>
+        <description>Lift: f CL_att + (1 - f) CN_sep cos(a_w) + CL_q qc/2V + CL_de de,
+          CL_att = CL0 + CL_alpha a, f the attached-flow fraction</description>
         <product>
           <property>aero/qbar-psf</property>
           <property>metrics/Sw-sqft</property>
           <sum>
-            <max>
-              <property>xrae1/aero/CL_min</property>
-              <min>
-                <property>xrae1/aero/CL_max</property>
-                <sum>
-                  <property>xrae1/aero/CL0</property>
-                  <product> <property>xrae1/aero/CL_alpha</property> <property>aero/alpha-rad</property> </product>
-                </sum>
-              </min>
-            </max>
+            <product>
+              <property>xrae1/aero/attached</property>
+              <sum>
+                <property>xrae1/aero/CL0</property>
+                <product> <property>xrae1/aero/CL_alpha</property> <property>aero/alpha-rad</property> </product>
+              </sum>
+            </product>
+            <product>
+              <property>xrae1/aero/separated</property>
+              <property>xrae1/aero/CN-sep</property>
+              <cos> <property>xrae1/aero/alpha-w-rad</property> </cos>
+            </product>
             <product> <property>xrae1/aero/CL_q</property> <property>aero/ci2vel</property> <property>velocities/q-aero-rad_sec</property> </product>
             <product> <property>xrae1/aero/CL_de</property> <property>fcs/elevator-pos-rad</property> </product>
           </sum>
@@ -284,7 +354,7 @@
 
     <axis name="PITCH">
       <function name="aero/moment/pitch">
-        <description>Pitching moment: Cm0 + Cm_alpha a + Cm_q qc/2V + Cm_de de
+        <description>Pitching moment: Cm0 + Cm_alpha a + Cm_sep (1 - f) CN_sep + Cm_q qc/2V + Cm_de de
           + Cm_u (V/V_ref - 1) + Cm_wdot wdot c/(2V^2)</description>
         <product>
           <property>aero/qbar-psf</property>
@@ -293,6 +363,7 @@
           <sum>
             <property>xrae1/aero/Cm0</property>
             <product> <property>xrae1/aero/Cm_alpha</property> <property>aero/alpha-rad</property> </product>
+            <product> <property>xrae1/aero/Cm_sep</property> <property>xrae1/aero/separated</property> <property>xrae1/aero/CN-sep</property> </product>
             <product> <property>xrae1/aero/Cm_q</property> <property>aero/ci2vel</property> <property>velocities/q-aero-rad_sec</property> </product>
             <product> <property>xrae1/aero/Cm_de</property> <property>fcs/elevator-pos-rad</property> </product>
             <product>

@@ -36,6 +36,14 @@ native plant in docs/aircraft.md ("JSBSim vs native")):
   derivatives and the multistep integrator history with a few
   zero-time-step runs (integration suspended).
 
+- **Planet.** ``planet="test_sphere"`` (default) flies the aircraft file's
+  non-rotating sphere, whose gravity field is the native model's;
+  ``planet="wgs84"`` loads ``Planets/wgs84.xml`` (JSBSim's rotating WGS84
+  Earth) over it, with geodetic latitude and the local radii of curvature
+  at the start point in the north/east mapping.
+- **Ground.** Flat terrain at ``terrain_height_m``; an aircraft whose height
+  drops below it has crashed: it is no longer run and its state is held
+  with the height on the terrain (:mod:`xrae_jsbsim.plants.validity`).
 - **Integration.** ``fdm.run()`` at ``physics_hz`` with JSBSim's
   third-order Adams-Bashforth for all four ``simulation/integrator/*``
   (:data:`DEFAULT_INTEGRATORS`).
@@ -61,12 +69,20 @@ from xrae_jsbsim.aircraft_data import (
     AircraftData,
     aircraft_root,
     load_aircraft,
+    planet_axes_m,
+    planet_file,
 )
 from xrae_jsbsim.errors import JSBSimLoadError, XraeError
 from xrae_jsbsim.frames import ned_to_body
 from xrae_jsbsim.operating_point import OperatingPoint
 from xrae_jsbsim.plants.protocol import DEFAULT_PHYSICS_HZ, control_limits
 from xrae_jsbsim.plants.protocol import initial_states as plant_initial_states
+from xrae_jsbsim.plants.validity import (
+    DEFAULT_TERRAIN_HEIGHT_M,
+    aero_angles_rad,
+    check_above_terrain,
+    outside_validity,
+)
 
 __all__ = [
     "DEFAULT_INTEGRATORS",
@@ -75,6 +91,7 @@ __all__ = [
     "MIN_PHYSICS_HZ_DEFAULT_INTEGRATORS",
     "ORIGIN_LAT_RAD",
     "ORIGIN_LON_RAD",
+    "PLANETS",
     "JSBSimAircraft",
     "JSBSimModel",
     "JSBSimPlant",
@@ -84,6 +101,10 @@ __all__ = [
 #: Latitude and longitude of the start point on the test planet [rad].
 ORIGIN_LAT_RAD = 0.0
 ORIGIN_LON_RAD = 0.0
+
+#: Planets the JSBSim plant can fly: the aircraft file's test sphere, or
+#: JSBSim's rotating WGS84 Earth (``Planets/wgs84.xml``).
+PLANETS: tuple[str, ...] = ("test_sphere", "wgs84")
 
 #: Values of JSBSim's ``simulation/integrator/*`` properties (FGPropagate::eIntegrateType).
 INTEGRATOR_CODES: Mapping[str, int] = {
@@ -150,7 +171,8 @@ _LIMIT_PROPS = ("xrae1/limits/elevator-max-rad", "xrae1/limits/aileron-max-rad",
                 "xrae1/limits/rudder-max-rad")
 # The trim commands are held at zero: every control goes through the *-cmd-norm.
 _TRIM_PROPS = ("fcs/pitch-trim-cmd-norm", "fcs/roll-trim-cmd-norm", "fcs/yaw-trim-cmd-norm")
-_OTHER_PROPS = ("velocities/vt-fps", "fcs/elevator-pos-rad")
+_OTHER_PROPS = ("velocities/vt-fps", "fcs/elevator-pos-rad", "ic/lat-geod-rad",
+                "position/lat-geod-rad")
 # Clip bounds of the FCS's normalized commands (+/-1, throttle 0..1 in flight).
 _CLIP_PROPS = ("xrae1/fcs/cmd-norm-min", "xrae1/fcs/cmd-norm-max",
                "xrae1/fcs/throttle-norm-min", "xrae1/fcs/throttle-norm-max")
@@ -172,7 +194,8 @@ def _node(pm: jsbsim.FGPropertyManager, name: str) -> jsbsim.FGPropertyNode:
 
 
 def new_fdm(physics_hz: float = DEFAULT_PHYSICS_HZ, root: Path | None = None,
-            integrators: Mapping[str, str] | None = None) -> jsbsim.FGFDMExec:
+            integrators: Mapping[str, str] | None = None,
+            planet: str = "test_sphere") -> jsbsim.FGFDMExec:
     """Build a silent ``FGFDMExec`` with the X-RAE1 loaded and its properties checked.
 
     Parameters
@@ -185,15 +208,19 @@ def new_fdm(physics_hz: float = DEFAULT_PHYSICS_HZ, root: Path | None = None,
     integrators
         ``simulation/integrator/<key>`` choices by name (:data:`INTEGRATOR_CODES`);
         default :data:`DEFAULT_INTEGRATORS`.
+    planet
+        One of :data:`PLANETS`.
 
     Raises
     ------
     JSBSimLoadError
-        ``load_model`` returned False (the message names the files searched),
-        or a property this module relies on is missing from the model.
+        ``load_model`` (or ``load_planet``) returned False (the message names
+        the files searched), or a property this module relies on is missing.
     """
     if not physics_hz > 0:
         raise XraeError(f"physics_hz must be positive, got {physics_hz}")
+    if planet not in PLANETS:
+        raise XraeError(f"unknown planet {planet!r}; use one of {', '.join(PLANETS)}")
     base = aircraft_root() if root is None else Path(root)
     # Silence JSBSim before construction: the banner and load report are
     # printed by the constructor and load_model when debug_lvl > 0.
@@ -210,6 +237,10 @@ def new_fdm(physics_hz: float = DEFAULT_PHYSICS_HZ, root: Path | None = None,
             "(set XRAE_AIRCRAFT_DIR to the folder that holds xrae1/)"
         )
     fdm.disable_output()
+    if planet != "test_sphere":
+        path = planet_file(planet, base)
+        if not fdm.load_planet(str(path), False):
+            raise JSBSimLoadError(f"JSBSim could not load the planet {path}")
     pm = fdm.get_property_manager()
     missing = [name for name in _ALL_PROPS if not pm.hasNode(name)]
     if missing:
@@ -252,20 +283,37 @@ class JSBSimAircraft:
         Integration rate [Hz].
     integrators
         See :func:`new_fdm`.
+    planet
+        One of :data:`PLANETS`.
     """
 
     def __init__(self, data: AircraftData, physics_hz: float = DEFAULT_PHYSICS_HZ,
-                 integrators: Mapping[str, str] | None = None) -> None:
+                 integrators: Mapping[str, str] | None = None,
+                 planet: str = "test_sphere") -> None:
         self.data = data
-        self.fdm = new_fdm(physics_hz, data.source.parent.parent, integrators)
+        self.planet = planet
+        root = data.source.parent.parent
+        self.fdm = new_fdm(physics_hz, root, integrators, planet)
         pm = self.fdm.get_property_manager()
 
         def nodes(names: tuple[str, ...]) -> list[jsbsim.FGPropertyNode]:
             return [_node(pm, n) for n in names]
 
-        self._ic = nodes(_IC_STATE)
+        ic_names, state_names = list(_IC_STATE), list(_STATE_PROPS)
+        if planet == "test_sphere":
+            # Radii of curvature of the north and east arcs at the start point [m].
+            self._r_north_m = self._r_east_m = data.planet_radius_m
+        else:  # an ellipsoid: geodetic latitude, local radii at the start latitude
+            ic_names[0], state_names[0] = "ic/lat-geod-rad", "position/lat-geod-rad"
+            a, b = planet_axes_m(planet_file(planet, root))
+            e2 = 1.0 - (b / a) ** 2
+            w = 1.0 - e2 * math.sin(ORIGIN_LAT_RAD) ** 2
+            self._r_north_m = a * (1.0 - e2) / w**1.5
+            self._r_east_m = a / math.sqrt(w)
+        self._ic = nodes(tuple(ic_names))
         # Bound getters and setters: the hot paths call them without attribute lookups.
-        self._get_state = [n.get_double_value for n in nodes(_STATE_PROPS)]
+        self._get_state = [n.get_double_value for n in nodes(tuple(state_names))]
+        self._get_height_ft = self._get_state[2]
         self._get_rates = [n.get_double_value for n in nodes(_RATE_PROPS)]
         self._set_controls = [n.set_double_value for n in nodes(_CONTROL_PROPS)]
         self._trims = nodes(_TRIM_PROPS)
@@ -282,7 +330,6 @@ class JSBSimAircraft:
         self._to_norm = [1.0 / limits[0], 1.0 / limits[1], 1.0 / limits[2], 1.0]
         self._written = [math.nan] * st.N_CONTROLS
         self._wind_fps = np.zeros(3)
-        self.radius_m = data.planet_radius_m
         #: run_ic() calls the last :meth:`settle_ic` needed.
         self.ic_iterations = 0
 
@@ -291,9 +338,8 @@ class JSBSimAircraft:
         """Write a full SI state (12,) into the initial condition (not applied until run_ic)."""
         x = state
         h = float(x[st.HEIGHT])
-        rad = self.radius_m + h
-        lat = ORIGIN_LAT_RAD + float(x[st.NORTH]) / rad
-        lon = ORIGIN_LON_RAD + float(x[st.EAST]) / (rad * math.cos(lat))
+        lat = ORIGIN_LAT_RAD + float(x[st.NORTH]) / (self._r_north_m + h)
+        lon = ORIGIN_LON_RAD + float(x[st.EAST]) / ((self._r_east_m + h) * math.cos(lat))
         values = (lat, lon, h / FT,
                   x[st.PHI], x[st.THETA], x[st.PSI],
                   x[st.U] / FT, x[st.V] / FT, x[st.W] / FT,
@@ -311,11 +357,15 @@ class JSBSimAircraft:
         """The current full SI state as a list of 12 floats (the plant's hot path)."""
         lat, lon, h_ft, u, v, w, p, q, r, phi, theta, psi = [g() for g in self._get_state]
         h = h_ft * FT
-        rad = self.radius_m + h
         if psi > math.pi:  # JSBSim reports psi in [0, 2 pi)
             psi -= 2.0 * math.pi
-        return [(lat - ORIGIN_LAT_RAD) * rad, (lon - ORIGIN_LON_RAD) * rad * math.cos(lat), h,
+        return [(lat - ORIGIN_LAT_RAD) * (self._r_north_m + h),
+                (lon - ORIGIN_LON_RAD) * (self._r_east_m + h) * math.cos(lat), h,
                 u * FT, v * FT, w * FT, p, q, r, phi, theta, psi]
+
+    def read_height_m(self) -> float:
+        """Height above mean sea level [m] (the ground check's one read per step)."""
+        return self._get_height_ft() * FT
 
     def read_airspeed(self) -> float:
         """True airspeed [m/s] as JSBSim computed it in its last run."""
@@ -411,6 +461,8 @@ class JSBSimModel:
     ----------
     data
         Aircraft numbers; read from aircraft/xrae1/ when omitted.
+    planet
+        One of :data:`PLANETS`.
 
     Examples
     --------
@@ -422,9 +474,9 @@ class JSBSimModel:
 
     name = "jsbsim"
 
-    def __init__(self, data: AircraftData | None = None) -> None:
+    def __init__(self, data: AircraftData | None = None, planet: str = "test_sphere") -> None:
         self.data = load_aircraft() if data is None else data
-        self.aircraft = JSBSimAircraft(self.data)
+        self.aircraft = JSBSimAircraft(self.data, planet=planet)
         for name, sign in zip(_CLIP_PROPS, (-1.0, 1.0, -1.0, 1.0), strict=True):
             self.fdm[name] = sign * _UNCLIPPED
 
@@ -465,6 +517,11 @@ class JSBSimPlant:
     integrators
         JSBSim integrator choice (see :func:`new_fdm`); default
         :data:`DEFAULT_INTEGRATORS`.
+    planet
+        One of :data:`PLANETS`.
+    terrain_height_m
+        Flat terrain height above mean sea level [m]; an aircraft that
+        reaches it has crashed and is no longer run (:meth:`crashed`).
     """
 
     name = "jsbsim"
@@ -477,8 +534,14 @@ class JSBSimPlant:
         initial_states: np.ndarray | None = None,
         data: AircraftData | None = None,
         integrators: Mapping[str, str] | None = None,
+        planet: str = "test_sphere",
+        terrain_height_m: float = DEFAULT_TERRAIN_HEIGHT_M,
     ) -> None:
         x0 = plant_initial_states(operating_point, n_aircraft, physics_hz, initial_states)
+        self.planet = planet
+        self.terrain_height_m = check_above_terrain(x0, terrain_height_m)
+        #: Held state of each crashed aircraft (height on the terrain), else None.
+        self._crashed_states: list[list[float] | None] = [None] * int(n_aircraft)
         self.data = load_aircraft() if data is None else data
         self.n_aircraft = int(n_aircraft)
         self.physics_hz = float(physics_hz)
@@ -489,7 +552,7 @@ class JSBSimPlant:
         self._cmd_rows: list[list[float]] = cmd0.tolist()
         self._u_rows: list[list[float]] = np.clip(cmd0, self._lo, self._hi).tolist()
         self._wind = np.zeros((self.n_aircraft, 3))
-        self._aircraft = [JSBSimAircraft(self.data, self.physics_hz, integrators)
+        self._aircraft = [JSBSimAircraft(self.data, self.physics_hz, integrators, planet)
                           for _ in range(self.n_aircraft)]
         for ac, x, u in zip(self._aircraft, x0, self._u_rows, strict=True):
             ac.write_ic(x)
@@ -516,7 +579,9 @@ class JSBSimPlant:
     def states(self) -> np.ndarray:
         """Copy of the full states (N, 12), SI (read from JSBSim once per step)."""
         if self._state_cache is None:
-            self._state_cache = np.array([ac.read_state_list() for ac in self._aircraft])
+            self._state_cache = np.array([
+                ac.read_state_list() if held is None else held
+                for ac, held in zip(self._aircraft, self._crashed_states, strict=True)])
         return self._state_cache.copy()
 
     def airspeeds_mps(self) -> np.ndarray:
@@ -568,11 +633,18 @@ class JSBSimPlant:
         n = int(n_steps)
         if n <= 0:
             return
-        for run in self._runs:
-            for _ in range(n - 1):
-                run()
-            if not run():
-                raise XraeError("JSBSim stopped the simulation (run() returned False)")
+        terrain_m = self.terrain_height_m
+        for i, (run, ac) in enumerate(zip(self._runs, self._aircraft, strict=True)):
+            if self._crashed_states[i] is not None:
+                continue
+            for _ in range(n):
+                if not run():
+                    raise XraeError("JSBSim stopped the simulation (run() returned False)")
+                if ac.read_height_m() < terrain_m:
+                    held = ac.read_state_list()
+                    held[st.HEIGHT] = terrain_m
+                    self._crashed_states[i] = held
+                    break
         self._steps += n
         self._state_cache = None
         self._wind_changed = False
@@ -582,8 +654,10 @@ class JSBSimPlant:
 
         The rest of the state is kept: it is read back and rewritten through
         JSBSim's initial condition with ``run_ic()``; the wind is restored and
-        the derivatives refreshed at zero time step.
+        the derivatives refreshed at zero time step. A crashed aircraft stays put.
         """
+        if self._crashed_states[index] is not None:
+            return
         ac = self._aircraft[index]
         x = ac.read_state()
         x[st.W] += float(delta_w_mps)
@@ -604,3 +678,15 @@ class JSBSimPlant:
                 self._wind_changed = True
         self._wind[:] = w
 
+    # ------------------------------------------ model limits (plants/validity.py)
+    def crashed(self) -> np.ndarray:
+        """Which aircraft have reached the terrain (N,), boolean; they stay where they hit."""
+        return np.array([held is not None for held in self._crashed_states])
+
+    def aero_angles_rad(self) -> np.ndarray:
+        """Angle of attack and sideslip of each aircraft (N, 2) [rad], with the current wind."""
+        return aero_angles_rad(self.states(), self._wind)
+
+    def outside_validity(self) -> np.ndarray:
+        """Which aircraft are outside the aerodynamic model's range of validity (N,)."""
+        return outside_validity(self.aero_angles_rad(), self.data)

@@ -10,12 +10,17 @@ as JSBSim evaluates it:
 - forces in wind axes (drag, side, lift) rotated to body axes by the same
   wind-to-body matrix as JSBSim (alpha, beta from the air-relative velocity);
 - moments in body axes about the CG (aerodynamic reference point = CG);
-- lift ``clip(CL0 + CL_alpha a, CL_min, CL_max) + CL_q qc/2V + CL_de de``;
+- static lift, drag and pitching moment blended from attached flow into a
+  separated-flow flat plate past the stall (:func:`static_coefficients`,
+  the same expressions as the file's ``xrae1/aero/attached`` functions),
+  plus ``CL_q qc/2V + CL_de de`` and the like;
 - pitching moment with a speed term ``Cm_u (V/V_ref - 1)`` and a body-axis
   w-dot term ``Cm_wdot wdot c/(2V^2)``; here ``wdot`` is the current body
   w-dot of the Earth-relative velocity (it does not depend on q-dot, so no
   iteration is needed);
-- thrust = throttle * thrust_max along body x through the CG.
+- thrust = throttle * thrust_max along body x through the CG;
+- flat terrain: :func:`rk4_steps` stops an aircraft where its height
+  reaches the terrain (crashed).
 
 The kernels are compiled with numba: a plant step costs about a microsecond
 per aircraft, which is what lets 1000-aircraft formations run faster than
@@ -40,13 +45,15 @@ __all__ = [
     "derivatives_into",
     "pack_params",
     "rk4_steps",
+    "static_coefficients",
 ]
 
 #: Order of the flat parameter vector of the compiled kernels.
 PARAM_NAMES: tuple[str, ...] = (
     "mass_kg", "S_m2", "b_m", "c_m", "jx", "jy", "jz", "jxz", "thrust_max_n",
     "planet_radius_m", "planet_gm",
-    "CL0", "CL_alpha", "CL_q", "CL_de", "CL_max", "CL_min",
+    "CL0", "CL_alpha", "CL_q", "CL_de",
+    "stall_M", "alpha_stall_pos", "alpha_stall_neg", "CN_sep_max", "Cm_sep",
     "CD0", "CD_alpha", "CD_alpha2", "CD_q", "CD_de",
     "Cm0", "Cm_alpha", "Cm_q", "Cm_de", "Cm_u", "Cm_wdot", "v_ref_mps",
     "CY_beta", "CY_p", "CY_r", "CY_da", "CY_dr",
@@ -56,7 +63,8 @@ PARAM_NAMES: tuple[str, ...] = (
 _I = {name: i for i, name in enumerate(PARAM_NAMES)}
 (
     _MASS, _S, _B, _C, _JX, _JY, _JZ, _JXZ, _TMAX, _RP, _GM,
-    _CL0, _CLA, _CLQ, _CLDE, _CLMAX, _CLMIN,
+    _CL0, _CLA, _CLQ, _CLDE,
+    _STALL_M, _A_POS, _A_NEG, _CN_SEP, _CM_SEP,
     _CD0, _CDA, _CDA2, _CDQ, _CDDE,
     _CM0, _CMA, _CMQ, _CMDE, _CMU, _CMWD, _VREF,
     _CYB, _CYP, _CYR, _CYDA, _CYDR,
@@ -91,6 +99,32 @@ def _isa_density(height_m: float) -> float:
     t = T0_K + _ISA_LAPSE * hg
     p = P0_PA * (t / T0_K) ** _ISA_EXP
     return p / (R_AIR_JKGK * t)
+
+
+@njit(cache=True, fastmath=False)
+def static_coefficients(alpha: float, p: np.ndarray) -> tuple[float, float, float]:
+    """(CL, CD, Cm) at ``alpha`` [rad] without the rate and control terms.
+
+    Attached flow (``CL0 + CL_alpha a``, ``CD_alpha a + CD_alpha2 a^2``,
+    ``Cm0 + Cm_alpha a``) blended by the attached-flow fraction
+    ``f = 1 / ((1 + exp(M (a - a_pos))) (1 + exp(-M (a - a_neg))))``
+    (Beard & McLain eqs. 4.9-4.10, one stall angle per sign) into a flat
+    plate at ``a_w = a + CL0 / CL_alpha`` whose normal force
+    ``CN = CN_sep_max sin(a_w)`` gives lift ``CN cos(a_w)``, drag
+    ``CN sin(a_w)`` and the moment ``Cm_sep CN``. CD0 acts throughout.
+    """
+    m = p[_STALL_M]
+    attached = 1.0 / ((1.0 + math.exp(m * (alpha - p[_A_POS])))
+                      * (1.0 + math.exp(-m * (alpha - p[_A_NEG]))))
+    separated = 1.0 - attached
+    # Angle from the zero-lift line (a lift-free test aircraft, CL_alpha = 0: alpha).
+    alpha_w = alpha + p[_CL0] / p[_CLA] if p[_CLA] != 0.0 else alpha
+    cn = p[_CN_SEP] * math.sin(alpha_w)
+    cl = attached * (p[_CL0] + p[_CLA] * alpha) + separated * cn * math.cos(alpha_w)
+    cd = (p[_CD0] + attached * (p[_CDA] * alpha + p[_CDA2] * alpha * alpha)
+          + separated * cn * math.sin(alpha_w))
+    cm = p[_CM0] + p[_CMA] * alpha + p[_CM_SEP] * separated * cn
+    return cl, cd, cm
 
 
 @njit(cache=True, fastmath=False)
@@ -157,11 +191,9 @@ def derivatives_into(x: np.ndarray, u: np.ndarray, wind_ned: np.ndarray,
     ci2v = p[_C] / (2.0 * vt)
     bi2v = p[_B] / (2.0 * vt)
 
-    cl_static = p[_CL0] + p[_CLA] * alpha
-    cl_static = max(p[_CLMIN], min(p[_CLMAX], cl_static))
+    cl_static, cd_static, cm_static = static_coefficients(alpha, p)
     cl = cl_static + p[_CLQ] * ci2v * qr + p[_CLDE] * de
-    cd = (p[_CD0] + p[_CDA] * alpha + p[_CDA2] * alpha * alpha
-          + p[_CDQ] * ci2v * qr + p[_CDDE] * de)
+    cd = cd_static + p[_CDQ] * ci2v * qr + p[_CDDE] * de
     cy = (p[_CYB] * beta + p[_CYP] * bi2v * pr + p[_CYR] * bi2v * rr
           + p[_CYDA] * da + p[_CYDR] * dr)
     drag = qs * cd
@@ -182,7 +214,7 @@ def derivatives_into(x: np.ndarray, u: np.ndarray, wind_ned: np.ndarray,
 
     cl_roll = (p[_CLB] * beta + p[_CLP] * bi2v * pr + p[_CLR] * bi2v * rr
                + p[_CLDA] * da + p[_CLDR] * dr)
-    cm = (p[_CM0] + p[_CMA] * alpha + p[_CMQ] * ci2v * qr + p[_CMDE] * de
+    cm = (cm_static + p[_CMQ] * ci2v * qr + p[_CMDE] * de
           + p[_CMU] * (vt / p[_VREF] - 1.0) + p[_CMWD] * ci2v * wdot / vt)
     cn = (p[_CNB] * beta + p[_CNP] * bi2v * pr + p[_CNR] * bi2v * rr
           + p[_CNDA] * da + p[_CNDR] * dr)
@@ -217,10 +249,14 @@ def derivatives_into(x: np.ndarray, u: np.ndarray, wind_ned: np.ndarray,
 
 @njit(cache=True, fastmath=False)
 def rk4_steps(X: np.ndarray, U: np.ndarray, W: np.ndarray, dt: float,
-              p: np.ndarray, n_steps: int) -> None:  # pragma: no cover - compiled
+              p: np.ndarray, n_steps: int, terrain_m: float,
+              crashed: np.ndarray) -> None:  # pragma: no cover - compiled
     """Advance every row of ``X`` (N, 12) in place by ``n_steps`` RK4 steps of ``dt`` [s].
 
     Controls ``U`` (N, 4) and wind ``W`` (N, 3) are held over the steps.
+    Ground: a row whose height reaches ``terrain_m`` [m] is set on the
+    terrain, flagged in ``crashed`` (N,) bool, and no longer integrated;
+    rows already flagged are skipped.
     """
     n = X.shape[0]
     k1 = np.empty(12)
@@ -229,6 +265,8 @@ def rk4_steps(X: np.ndarray, U: np.ndarray, W: np.ndarray, dt: float,
     k4 = np.empty(12)
     xt = np.empty(12)
     for i in range(n):
+        if crashed[i]:
+            continue
         x = X[i]
         u = U[i]
         w = W[i]
@@ -245,6 +283,10 @@ def rk4_steps(X: np.ndarray, U: np.ndarray, W: np.ndarray, dt: float,
             derivatives_into(xt, u, w, p, k4)
             for j in range(12):
                 x[j] += dt / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
+            if x[2] < terrain_m:
+                x[2] = terrain_m
+                crashed[i] = True
+                break
 
 
 class NativeModel:

@@ -19,6 +19,12 @@ from xrae_jsbsim.operating_point import OperatingPoint
 from xrae_jsbsim.plants.native_model import pack_params, rk4_steps
 from xrae_jsbsim.plants.protocol import DEFAULT_PHYSICS_HZ, control_limits
 from xrae_jsbsim.plants.protocol import initial_states as plant_initial_states
+from xrae_jsbsim.plants.validity import (
+    DEFAULT_TERRAIN_HEIGHT_M,
+    aero_angles_rad,
+    check_above_terrain,
+    outside_validity,
+)
 
 __all__ = ["NativePlant"]
 
@@ -37,6 +43,9 @@ class NativePlant:
         Full states (N, 12) to start from; default every aircraft at trim.
     data
         Aircraft numbers; read from aircraft/xrae1/ when omitted.
+    terrain_height_m
+        Flat terrain height above mean sea level [m]; an aircraft that
+        reaches it has crashed and is no longer integrated (:meth:`crashed`).
     """
 
     name = "native"
@@ -48,8 +57,11 @@ class NativePlant:
         physics_hz: float = DEFAULT_PHYSICS_HZ,
         initial_states: np.ndarray | None = None,
         data: AircraftData | None = None,
+        terrain_height_m: float = DEFAULT_TERRAIN_HEIGHT_M,
     ) -> None:
         self._x = plant_initial_states(operating_point, n_aircraft, physics_hz, initial_states)
+        self.terrain_height_m = check_above_terrain(self._x, terrain_height_m)
+        self._crashed = np.zeros(int(n_aircraft), dtype=np.bool_)
         self.data = load_aircraft() if data is None else data
         self.n_aircraft = int(n_aircraft)
         self.physics_hz = float(physics_hz)
@@ -100,11 +112,14 @@ class NativePlant:
 
     def step(self, n_steps: int = 1) -> None:
         """Advance ``n_steps`` RK4 steps of 1 / physics_hz."""
-        rk4_steps(self._x, self._u, self._wind, self._dt, self._params, int(n_steps))
+        rk4_steps(self._x, self._u, self._wind, self._dt, self._params, int(n_steps),
+                  self.terrain_height_m, self._crashed)
         self._steps += int(n_steps)
 
     def apply_w_impulse(self, index: int, delta_w_mps: float) -> None:
-        """Add ``delta_w_mps`` to aircraft ``index``'s body w (momentum kick)."""
+        """Add ``delta_w_mps`` to aircraft ``index``'s body w (momentum kick); not if crashed."""
+        if self._crashed[index]:
+            return
         self._x[index, st.W] += float(delta_w_mps)
 
     def set_wind_ned(self, wind_ned_mps: np.ndarray) -> None:
@@ -113,3 +128,16 @@ class NativePlant:
         if w.shape != self._wind.shape:
             raise XraeError(f"wind must have shape {self._wind.shape}, got {w.shape}")
         self._wind[:] = w
+
+    # ------------------------------------------ model limits (plants/validity.py)
+    def crashed(self) -> np.ndarray:
+        """Which aircraft have reached the terrain (N,), boolean; they stay where they hit."""
+        return self._crashed.copy()
+
+    def aero_angles_rad(self) -> np.ndarray:
+        """Angle of attack and sideslip of each aircraft (N, 2) [rad], with the current wind."""
+        return aero_angles_rad(self._x, self._wind)
+
+    def outside_validity(self) -> np.ndarray:
+        """Which aircraft are outside the aerodynamic model's range of validity (N,)."""
+        return outside_validity(self.aero_angles_rad(), self.data)
