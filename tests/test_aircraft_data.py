@@ -14,8 +14,9 @@ from xrae_jsbsim.aircraft_data import (
     load_aircraft,
     model_file,
     write_aero_coefficients,
-    write_max_thrust,
+    write_prop_speed,
 )
+from xrae_jsbsim.atmosphere import density_kgm3
 from xrae_jsbsim.errors import AircraftDataError
 
 
@@ -32,8 +33,9 @@ def test_template_geometry_and_inertia_in_si() -> None:
 
 def test_max_thrust_follows_x_dt() -> None:
     d = load_aircraft()
-    # X_dT = thrust_max / m, to 1e-9 relative (written by identify)
-    assert d.thrust_max_n / d.mass_kg == pytest.approx(B_PAPER[0, 1], rel=1e-9)
+    # X_dT = full-throttle thrust at 30 m/s, 300 m over m, to 1e-9 relative (written by identify)
+    rho = float(density_kgm3(300.0))
+    assert d.thrust_n(1.0, 30.0, rho) / d.mass_kg == pytest.approx(B_PAPER[0, 1], rel=1e-9)
 
 
 def test_gravity_at_trim_height_is_standard() -> None:
@@ -57,11 +59,11 @@ def test_rewrite_round_trip(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> 
     shutil.copytree(aircraft_root(), tmp_path / "aircraft")
     monkeypatch.setenv("XRAE_AIRCRAFT_DIR", str(tmp_path / "aircraft"))
     write_aero_coefficients({"Cm_q": -12.5, "CL0": 0.75})
-    write_max_thrust(20.0)
+    write_prop_speed(150.0)
     d = load_aircraft()
     assert d.aero["Cm_q"] == -12.5
     assert d.aero["CL0"] == 0.75
-    assert d.thrust_max_n == pytest.approx(20.0, rel=1e-9)
+    assert d.prop_speed_max_rps == 150.0
     with pytest.raises(AircraftDataError, match="declared 0 times"):
         write_aero_coefficients({"CL_nonexistent": 1.0})
 

@@ -50,8 +50,8 @@ def test_a_glide_ends_on_the_ground_as_crashed(plant_cls: type, op: OperatingPoi
     assert plant.crashed().tolist() == [True, False]
     assert lowest >= TERRAIN_M  # never underground (the issue saw -49 m)
     assert plant.states()[0, st.HEIGHT] == TERRAIN_M
-    # 20 m lost in the motor-off phugoid dive: contact after 7.7 s, and it stays put
-    assert t_contact == pytest.approx(7.725, abs=0.1)
+    # 20 m lost in the motor-off phugoid dive: contact after 12.2 s, and it stays put
+    assert t_contact == pytest.approx(12.2, abs=0.1)
     assert max(held) - min(held) == 0.0
     assert plant.states()[1, st.HEIGHT] == pytest.approx(300.0, abs=0.05)  # the other flies on
 

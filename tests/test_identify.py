@@ -8,6 +8,7 @@ import pytest
 
 from xrae_jsbsim.aircraft_data import load_aircraft
 from xrae_jsbsim.analysis.identify import IdentificationResult, identify
+from xrae_jsbsim.atmosphere import density_kgm3
 
 
 @pytest.fixture(scope="module")
@@ -20,11 +21,11 @@ def test_aircraft_file_holds_the_identified_numbers(result: IdentificationResult
     for name, value in result.coefficients.items():
         # written with 10 significant digits
         assert data.aero[name] == pytest.approx(value, rel=1e-8), name
-    assert data.thrust_max_n == pytest.approx(result.thrust_max_n, rel=1e-8)
+    assert data.prop_speed_max_rps == pytest.approx(result.prop_speed_max_rps, rel=1e-8)
 
 
 def test_fitted_entries_land_on_3(result: IdentificationResult) -> None:
-    structural = {"A[0][3]", "A[1][3]", "A[1][0]", "B[0][1]"}  # set by g, alpha0, the mass
+    structural = {"A[0][3]", "A[1][3]", "A[1][0]"}  # set by g and alpha0
     for row in result.errors():
         assert row["ok"], row
         if row["entry"] not in structural:
@@ -50,3 +51,16 @@ def test_coefficients_are_physically_plausible(result: IdentificationResult) -> 
     assert c["Cm_q"] < 0  # pitch damping
     assert c["Cm_de"] < 0  # trailing edge down pitches nose down
     assert c["CD0"] > 0
+
+
+def test_thrust_falls_with_airspeed_and_x_u_still_holds(result: IdentificationResult) -> None:
+    # the propeller's airspeed derivative is part of X_u = -0.142, met to 1e-12 above
+    data = load_aircraft()
+    rho = float(density_kgm3(300.0))
+    # J = 0.481..0.497: one segment of the C_T(J) table, so the difference is exact
+    t_lo, t_hi = (data.thrust_n(result.throttle_trim, v, rho) for v in (29.5, 30.5))
+    assert (t_hi - t_lo) / data.mass_kg == pytest.approx(-0.03386, abs=1e-5)  # [1/s], 24 % of X_u
+    # full-throttle thrust at the trim condition is m X_dT; static thrust is larger
+    assert data.thrust_n(1.0, 30.0, rho) == pytest.approx(result.thrust_max_n, rel=1e-9)
+    assert data.thrust_max_n > 2.0 * result.thrust_max_n
+    assert 0.2 < result.throttle_trim < 0.5  # strictly inside (0, 1): measured 0.337

@@ -59,7 +59,7 @@ def test_trim_matches_jsbsim_trimmer(jsbsim_model: JSBSimModel, airspeed: float)
     assert abs(throttle - ours.throttle) <= THROTTLE_TOL
 
 
-@pytest.mark.parametrize(("airspeed", "limit"), [(12.0, "CL_max"), (40.0, "throttle 1.02")])
+@pytest.mark.parametrize(("airspeed", "limit"), [(12.0, "CL_max"), (40.0, "throttle 1.81")])
 def test_untrimmable_speed_is_the_native_typed_error(jsbsim_model: JSBSimModel,
                                                     airspeed: float, limit: str) -> None:
     """The derivative model sees the controls unclipped, so trim names the limit hit."""
@@ -120,7 +120,7 @@ def test_cli_trim_jsbsim(capsys: pytest.CaptureFixture[str]) -> None:
     doc = _cli_json(capsys, ["trim", "--plant", "jsbsim", "--json"])
     assert doc["plant"] == "jsbsim"
     assert doc["alpha_rad"] == pytest.approx(-0.08545, abs=1e-4)  # [rad], (3)'s Theta0
-    assert doc["throttle"] == pytest.approx(0.6888, abs=1e-3)
+    assert doc["throttle"] == pytest.approx(0.3370, abs=1e-3)
 
 
 def test_cli_linearize_jsbsim(capsys: pytest.CaptureFixture[str]) -> None:

@@ -24,7 +24,7 @@ def _inert(gravity: bool = True, principal: bool = False) -> NativeModel:
     d = load_aircraft()
     aero = dict.fromkeys(d.aero, 0.0)
     return NativeModel(dataclasses.replace(
-        d, aero=MappingProxyType(aero), thrust_max_n=0.0,
+        d, aero=MappingProxyType(aero), prop_speed_max_rps=0.0,
         planet_gm_m3ps2=d.planet_gm_m3ps2 if gravity else 0.0,
         jxz_kgm2=0.0 if principal else d.jxz_kgm2))
 

@@ -21,7 +21,7 @@ def test_trim_reproduces_the_condition_of_3(native_trim: OperatingPoint) -> None
     assert math.degrees(native_trim.alpha_rad) == pytest.approx(math.degrees(alpha_paper), abs=0.01)
     assert math.degrees(native_trim.alpha_rad) == pytest.approx(-4.9, abs=0.05)
     assert 0.0 < native_trim.throttle < 1.0
-    assert native_trim.throttle == pytest.approx(0.6888, abs=1e-3)
+    assert native_trim.throttle == pytest.approx(0.3370, abs=1e-3)
     assert native_trim.elevator_rad == pytest.approx(0.0, abs=1e-6)  # assumed rigging
     assert native_trim.residual < 1e-9
     assert native_trim.u_mps == pytest.approx(29.89, abs=0.01)
@@ -46,7 +46,15 @@ def test_slow_flight_hits_cl_max(native_model: NativeModel) -> None:
 
 
 def test_fast_flight_hits_the_throttle_limit(native_model: NativeModel) -> None:
-    with pytest.raises(TrimError, match=r"60 m/s.*throttle 2\.\d+ exceeds the maximum 1\.0"):
+    # the propeller's thrust falls with airspeed: full throttle holds 38 m/s, not 40
+    with pytest.raises(TrimError, match=r"40 m/s.*throttle 1\.81 exceeds the maximum 1\.0 "
+                       r"\(drag exceeds the full-throttle thrust 3\.4 N"):
+        trim(native_model, 40.0)
+    assert 0.9 < trim(native_model, 38.0).throttle < 1.0
+
+
+def test_beyond_the_propeller_pitch_speed_there_is_no_thrust(native_model: NativeModel) -> None:
+    with pytest.raises(TrimError, match=r"60 m/s.*propeller gives no thrust.*windmills"):
         trim(native_model, 60.0)
 
 

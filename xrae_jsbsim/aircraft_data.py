@@ -11,8 +11,8 @@ What is read:
 - ``<mass_balance>``: mass and inertias (JSBSim's file convention for the
   product of inertia is the negative of the textbook Jxz, see the file);
 - ``<planet>``: radius and GM of the spherical, non-rotating test planet;
-- ``Engines/<engine>.xml``: the electric "power" that, through JSBSim's
-  direct thruster, sets the maximum thrust;
+- ``<external_reactions>``: the propeller (diameter, full speed n_max and
+  the thrust-coefficient table C_T(J) of its thrust force);
 - ``<property value=...>`` declarations in ``<flight_control>`` (surface
   limits) and ``<aerodynamics>`` (coefficients, ``xrae1/aero/NAME``, and
   the model's range of validity, ``xrae1/validity/*``).
@@ -20,6 +20,7 @@ What is read:
 
 from __future__ import annotations
 
+import itertools
 import math
 import os
 import re
@@ -44,8 +45,9 @@ __all__ = [
     "model_file",
     "planet_axes_m",
     "planet_file",
+    "table_lookup",
     "write_aero_coefficients",
-    "write_max_thrust",
+    "write_prop_speed",
 ]
 
 #: Metres per foot (exact).
@@ -54,9 +56,8 @@ FT = 0.3048
 LBF = 4.4482216152605
 #: Kilograms per slug.
 SLUG = LBF / FT
-#: JSBSim's conversion constants used by FGElectric: W per hp, ft lbf/s per hp.
-_WATTS_PER_HP = 745.7
-_FTLBS_PER_HP = 550.0
+#: ISA sea-level density [kg/m^3], for the static thrust figure.
+_RHO_SEA_LEVEL_KGM3 = 1.225
 
 #: Name of the aircraft folder and file under the aircraft root.
 AIRCRAFT_NAME = "xrae1"
@@ -80,6 +81,7 @@ _UNIT_TO_SI: dict[str, float] = {
 _AERO_PREFIX = "xrae1/aero/"
 _LIMIT_PREFIX = "xrae1/limits/"
 _VALIDITY_PREFIX = "xrae1/validity/"
+_PROP_PREFIX = "xrae1/prop/"
 
 
 def aircraft_root() -> Path:
@@ -143,7 +145,8 @@ class AircraftData:
         Inertias about the body axes through the CG [kg m^2]; ``jxz_kgm2``
         in the textbook convention J = [[Jx, 0, -Jxz], [0, Jy, 0], [-Jxz, 0, Jz]].
     thrust_max_n
-        Thrust at full throttle [N], along body x through the CG.
+        Static thrust at full throttle at sea level (ISA) [N]; the thrust
+        falls with airspeed (:meth:`thrust_n`), along body x through the CG.
     elevator_max_rad, aileron_max_rad, rudder_max_rad
         Symmetric surface limits [rad].
     planet_radius_m, planet_gm_m3ps2
@@ -160,6 +163,10 @@ class AircraftData:
         is meant to hold (attached flow, the stall, early separated flow).
     beta_valid_rad
         Largest sideslip magnitude [rad] of the model's range of validity.
+    prop_diameter_m, prop_speed_max_rps
+        Propeller diameter [m] and full-throttle speed n_max [rev/s].
+    prop_ct_table
+        (advance ratio J, thrust coefficient C_T) points, J increasing.
     """
 
     mass_kg: float
@@ -181,15 +188,58 @@ class AircraftData:
     source: Path
     alpha_valid_rad: tuple[float, float] = (-math.pi, math.pi)
     beta_valid_rad: float = math.pi / 2
+    prop_diameter_m: float = 0.0
+    prop_speed_max_rps: float = 0.0
+    prop_ct_table: tuple[tuple[float, float], ...] = ((0.0, 0.0),)
 
     def gravity_mps2(self, height_m: float) -> float:
         """Gravity at ``height_m`` above the test planet's surface [m/s^2]."""
         r = self.planet_radius_m + height_m
         return self.planet_gm_m3ps2 / (r * r)
 
+    def thrust_n(self, throttle: float, airspeed_mps: float, density_kgm3: float) -> float:
+        """Propeller thrust [N]: throttle rho n_max^2 D^4 C_T(V / (n_max D)).
+
+        C_T is interpolated linearly in the table and held constant beyond
+        its ends, as JSBSim's table lookup (and the native kernel) do.
+        """
+        n, d = self.prop_speed_max_rps, self.prop_diameter_m
+        if n * d <= 0.0:
+            return 0.0
+        return throttle * density_kgm3 * n * n * d**4 * table_lookup(
+            self.prop_ct_table, airspeed_mps / (n * d))
+
     def surface_limits_rad(self) -> tuple[float, float, float]:
         """(elevator, aileron, rudder) limits [rad], symmetric about zero."""
         return (self.elevator_max_rad, self.aileron_max_rad, self.rudder_max_rad)
+
+
+def table_lookup(table: tuple[tuple[float, float], ...], key: float) -> float:
+    """Value of a 1-D table at ``key``: linear between points, the end values beyond.
+
+    JSBSim's FGTable::GetValue, the rule both plants follow.
+    """
+    if key <= table[0][0]:
+        return table[0][1]
+    if key >= table[-1][0]:
+        return table[-1][1]
+    r = 1
+    while table[r][0] < key:
+        r += 1
+    (x0, y0), (x1, y1) = table[r - 1], table[r]
+    return (key - x0) / (x1 - x0) * (y1 - y0) + y0
+
+
+def _prop_table(section: ET.Element, path: Path) -> tuple[tuple[float, float], ...]:
+    data = section.find("function[@name='xrae1/prop/thrust-coefficient']/table/tableData")
+    if data is None or not data.text:
+        raise AircraftDataError(f"{path}: <external_reactions> lacks the function "
+                                "xrae1/prop/thrust-coefficient with a <tableData>")
+    values = [float(v) for v in data.text.split()]
+    rows = tuple(zip(values[0::2], values[1::2], strict=True))
+    if len(rows) < 2 or any(b[0] <= a[0] for a, b in itertools.pairwise(rows)):
+        raise AircraftDataError(f"{path}: the C_T(J) table needs two or more rows, J increasing")
+    return rows
 
 
 def _parse(path: Path) -> ET.Element:
@@ -232,10 +282,12 @@ def _load_cached(path: Path, mtime_ns: int, engine_mtime_ns: int) -> AircraftDat
     planet = root.find("planet")
     if metrics is None or mass is None or planet is None:
         raise AircraftDataError(f"{path}: needs <metrics>, <mass_balance> and <planet>")
-    eng_path = engine_file(path.parent.parent)
-    eng = _parse(eng_path)
-    power_w = _value_si(eng.find("power"), "power", eng_path)
-    thrust_max_n = power_w / _WATTS_PER_HP * _FTLBS_PER_HP * LBF
+    reactions = root.find("external_reactions")
+    if reactions is None:
+        raise AircraftDataError(f"{path}: needs <external_reactions> (the propeller)")
+    prop = {k[len(_PROP_PREFIX):]: v for k, v in _declared_properties(reactions).items()
+            if k.startswith(_PROP_PREFIX)}
+    ct_table = _prop_table(reactions, path)
 
     limits = _declared_properties(root.find("flight_control"))
     aero_props = _declared_properties(root.find("aerodynamics"))
@@ -244,6 +296,7 @@ def _load_cached(path: Path, mtime_ns: int, engine_mtime_ns: int) -> AircraftDat
              if k.startswith(_VALIDITY_PREFIX)}
     try:
         alpha_valid = (valid["alpha-min-rad"], valid["alpha-max-rad"])
+        prop_d, prop_n = prop["diameter-m"], prop["speed-max-rps"]
         beta_valid = valid["beta-max-rad"]
         v_ref_mps = aero.pop("V_ref-fps") * FT
         lim = {k[len(_LIMIT_PREFIX):]: v for k, v in limits.items()}
@@ -269,7 +322,7 @@ def _load_cached(path: Path, mtime_ns: int, engine_mtime_ns: int) -> AircraftDat
         jy_kgm2=_value_si(mass.find("iyy"), "iyy", path),
         jz_kgm2=_value_si(mass.find("izz"), "izz", path),
         jxz_kgm2=-_value_si(mass.find("ixz"), "ixz", path),
-        thrust_max_n=thrust_max_n,
+        thrust_max_n=_RHO_SEA_LEVEL_KGM3 * prop_n**2 * prop_d**4 * ct_table[0][1],
         elevator_max_rad=elevator_max,
         aileron_max_rad=aileron_max,
         rudder_max_rad=rudder_max,
@@ -280,6 +333,9 @@ def _load_cached(path: Path, mtime_ns: int, engine_mtime_ns: int) -> AircraftDat
         source=path,
         alpha_valid_rad=alpha_valid,
         beta_valid_rad=beta_valid,
+        prop_diameter_m=prop_d,
+        prop_speed_max_rps=prop_n,
+        prop_ct_table=ct_table,
     )
 
 
@@ -317,15 +373,16 @@ def write_aero_coefficients(values: Mapping[str, float], root: Path | None = Non
     path.write_text(text)
 
 
-def write_max_thrust(thrust_max_n: float, root: Path | None = None) -> None:
-    """Rewrite the engine file's power so that full throttle gives ``thrust_max_n`` [N]."""
-    path = engine_file(root)
-    power_w = thrust_max_n / LBF / _FTLBS_PER_HP * _WATTS_PER_HP
+def write_prop_speed(speed_max_rps: float, root: Path | None = None) -> None:
+    """Rewrite the propeller's full-throttle speed ``xrae1/prop/speed-max-rps`` [rev/s]."""
+    path = model_file(root)
     text, n = re.subn(
-        r'(<power unit="WATTS">\s*)([^<\s]+)(\s*</power>)',
-        lambda m: m.group(1) + _format(power_w) + m.group(3),
+        r'(<property value=")([^"]*)("\s*>\s*' + re.escape(_PROP_PREFIX + "speed-max-rps")
+        + r"\s*</property>)",
+        lambda m: m.group(1) + _format(speed_max_rps) + m.group(3),
         path.read_text(),
     )
     if n != 1:
-        raise AircraftDataError(f"{path}: expected one <power unit=\"WATTS\">, found {n}")
+        raise AircraftDataError(f"{path}: {_PROP_PREFIX}speed-max-rps declared {n} times, "
+                                "expected once")
     path.write_text(text)

@@ -81,8 +81,10 @@
   </ground_reactions>
 
   <propulsion>
-    <!-- Thrust along the body x axis through the CG; its law lives in
-         Engines/xrae1_motor.xml (thrust = throttle * maximum thrust). -->
+    <!-- The electric engine carries the throttle (JSBSim's throttle properties
+         and its trimmer need an engine) but delivers no thrust of its own
+         (Engines/xrae1_motor.xml, power 0): the propeller's thrust is the
+         force of <external_reactions> below. -->
     <engine file="xrae1_motor">
       <thruster file="direct">
         <location unit="M"> <x> 0.0 </x> <y> 0.0 </y> <z> 0.0 </z> </location>
@@ -90,6 +92,67 @@
       </thruster>
     </engine>
   </propulsion>
+
+  <!--
+    Propeller thrust (docs/aircraft.md, "Propeller"): along body x through the CG,
+      T = throttle * rho n_max^2 D^4 C_T(J),   J = V / (n_max D),
+    the full-speed thrust of a fixed-pitch propeller turning at n_max, falling
+    with airspeed through C_T(J), scaled by the throttle. C_T(J) is linear
+    between the table's points and constant beyond its ends (JSBSim's table
+    lookup; the native plant interpolates the same table the same way).
+  -->
+  <external_reactions>
+    <property value="0.3048"> xrae1/prop/diameter-m </property>            <!-- [assumed] 12 in -->
+    <property value="201.2812037"> xrae1/prop/speed-max-rps </property>         <!-- [derived] n_max, from X_dT by `identify` -->
+    <function name="xrae1/prop/advance-ratio">
+      <description>J = V / (n_max D) at full propeller speed</description>
+      <quotient>
+        <product> <property>velocities/vt-fps</property> <value>0.3048</value> </product>
+        <product> <property>xrae1/prop/speed-max-rps</property> <property>xrae1/prop/diameter-m</property> </product>
+      </quotient>
+    </function>
+    <function name="xrae1/prop/thrust-coefficient">
+      <description>C_T(J) [template]: Beard and McLain's fit to the Aerosonde's propeller
+        data (uavbook, updated ch. 4: C_T = 0.09357 - 0.06044 J - 0.1079 J^2), sampled</description>
+      <table>
+        <independentVar lookup="row">xrae1/prop/advance-ratio</independentVar>
+        <tableData>
+            0.00   0.093570
+            0.05   0.090278
+            0.10   0.086447
+            0.15   0.082076
+            0.20   0.077166
+            0.25   0.071716
+            0.30   0.065727
+            0.35   0.059198
+            0.40   0.052130
+            0.45   0.044522
+            0.50   0.036375
+            0.55   0.027688
+            0.60   0.018462
+            0.65   0.008696
+            0.70  -0.001609
+            0.75  -0.012454
+            0.80  -0.023838
+        </tableData>
+      </table>
+    </function>
+    <force name="propeller" frame="BODY">
+      <function>
+        <description>Thrust [lbf]: throttle rho n_max^2 D^4 C_T(J)</description>
+        <product>
+          <property>fcs/throttle-pos-norm</property>
+          <property>atmosphere/rho-slugs_ft3</property>
+          <property>xrae1/prop/speed-max-rps</property>
+          <property>xrae1/prop/speed-max-rps</property>
+          <pow> <quotient> <property>xrae1/prop/diameter-m</property> <value>0.3048</value> </quotient> <value>4.0</value> </pow>
+          <property>xrae1/prop/thrust-coefficient</property>
+        </product>
+      </function>
+      <location unit="M"> <x> 0.0 </x> <y> 0.0 </y> <z> 0.0 </z> </location>
+      <direction> <x> 1.0 </x> <y> 0.0 </y> <z> 0.0 </z> </direction>
+    </force>
+  </external_reactions>
 
   <!--
     Flight controls: normalized commands (-1..1, throttle 0..1) to surface
@@ -171,8 +234,8 @@
     of the model).
   -->
   <aerodynamics>
-    <property value="0.8020206452"> xrae1/aero/CL0 </property>             <!-- [derived] -->
-    <property value="5.062715044"> xrae1/aero/CL_alpha </property>          <!-- [derived] per rad -->
+    <property value="0.8020167013"> xrae1/aero/CL0 </property>             <!-- [derived] -->
+    <property value="5.081615356"> xrae1/aero/CL_alpha </property>          <!-- [derived] per rad -->
     <property value="14.77809788"> xrae1/aero/CL_q </property>              <!-- [derived] per c/(2V) rad -->
     <property value="0.4895617099"> xrae1/aero/CL_de </property>            <!-- [derived] per rad -->
     <!-- Stall (docs/aircraft.md, "Stall"): the attached-flow coefficients above
@@ -186,13 +249,13 @@
     <property value="1.384"> xrae1/aero/CN_sep_max </property>         <!-- [derived] flat plate normal force at 90 deg,
                                     1.11 + 0.018 AR (Viterna and Corrigan 1982), AR = b^2/S [template] -->
     <property value="-2.0"> xrae1/aero/Cm_sep </property>              <!-- [assumed] nose-down moment of the separated flow per unit CN_sep (docs/aircraft.md, "Stall") -->
-    <property value="0.05848303185"> xrae1/aero/CD0 </property>               <!-- [derived] -->
-    <property value="0.3021188787"> xrae1/aero/CD_alpha </property>           <!-- [derived] per rad -->
-    <property value="0.5946482416"> xrae1/aero/CD_alpha2 </property>          <!-- [template] CL_alpha^2/(pi e AR), e = 0.9 -->
+    <property value="0.03947685851"> xrae1/aero/CD0 </property>               <!-- [derived] -->
+    <property value="0.3012600828"> xrae1/aero/CD_alpha </property>           <!-- [derived] per rad -->
+    <property value="0.599096454"> xrae1/aero/CD_alpha2 </property>          <!-- [template] CL_alpha^2/(pi e AR), e = 0.9 -->
     <property value="-0.467045009"> xrae1/aero/CD_q </property>              <!-- [derived] -->
     <property value="0.0006421722887"> xrae1/aero/CD_de </property>            <!-- [derived] -->
-    <property value="-0.1802411205"> xrae1/aero/Cm0 </property>              <!-- [derived] (trim elevator 0 [assumed]) -->
-    <property value="-2.109246647"> xrae1/aero/Cm_alpha </property>          <!-- [derived] -->
+    <property value="-0.1802411296"> xrae1/aero/Cm0 </property>              <!-- [derived] (trim elevator 0 [assumed]) -->
+    <property value="-2.109246713"> xrae1/aero/Cm_alpha </property>          <!-- [derived] -->
     <property value="-68.99254534"> xrae1/aero/Cm_q </property>               <!-- [derived] -->
     <property value="-2.279245379"> xrae1/aero/Cm_de </property>             <!-- [derived] from B[2][0] = -110.26 [assumed] -->
     <property value="0.05359673752"> xrae1/aero/Cm_u </property>              <!-- [derived] per unit V/V_ref - 1 -->

@@ -5,9 +5,13 @@ routine finds the aerodynamic coefficients of the model in
 aircraft/xrae1/xrae1.xml (with the template's geometry and inertia) whose
 finite-difference linearization about trim at 30 m/s reproduces (3).
 
-Unknowns (15): CL0, CL_alpha, CL_q, CL_de, CD0, CD_alpha, CD_alpha2, CD_q,
-CD_de, Cm0, Cm_alpha, Cm_q, Cm_de, Cm_u, Cm_wdot and the trim throttle;
-the maximum thrust is fixed beforehand by X_dT: thrust_max = B[0][1] * m.
+Unknowns (17): CL0, CL_alpha, CL_q, CL_de, CD0, CD_alpha, CD_alpha2, CD_q,
+CD_de, Cm0, Cm_alpha, Cm_q, Cm_de, Cm_u, Cm_wdot, the trim throttle and the
+propeller's full-throttle speed n_max (the propeller's diameter and C_T(J)
+table are given). The thrust is throttle * T_full(V), so X_dT sets the
+full-throttle thrust at the trim condition, T_full(30 m/s) = B[0][1] * m,
+and with it n_max; the thrust's fall with airspeed enters X_u, which the
+drag coefficients then meet.
 
 Equations (15 + 1):
 
@@ -15,14 +19,14 @@ Equations (15 + 1):
   alpha0 = theta0 = atan2(-A[1][3], -A[0][3]) (the gravity column of (3))
   and the elevator at 0 [assumed: the tailplane is rigged for cruise];
 - the entries of (3) the coefficients can set: X_u, X_w, X_q, Z_w, Z_q,
-  M_u, M_w, M_q, M_theta (the M_wdot signature), X_eta, Z_eta and
+  M_u, M_w, M_q, M_theta (the M_wdot signature), X_eta, Z_eta, X_dT and
   B[2][0] = -110.26 [assumed];
 - the induced-drag curvature CD_alpha2 = CL_alpha^2 / (pi e AR), e = 0.9
   [template].
 
-Four entries follow from the structure and are *not* fitted: X_theta and
-Z_theta (gravity and alpha0), X_dT (the thrust scale) and Z_u, which in
-body axes tilted by alpha0 is tied to Z_w and g (PAPER-NOTES.md section 2).
+Three entries follow from the structure and are *not* fitted: X_theta and
+Z_theta (gravity and alpha0) and Z_u, which in body axes tilted by alpha0 is
+tied to Z_w and g (PAPER-NOTES.md section 2).
 The report states how far each lands from (3).
 
 The system is square and solved by Gauss-Newton (scipy least_squares) on
@@ -39,7 +43,7 @@ from types import MappingProxyType
 from typing import TypedDict
 
 import numpy as np
-from scipy.optimize import least_squares
+from scipy.optimize import brentq, least_squares
 
 from controllers.paper import A_PAPER, AIRSPEED_TRIM_MPS, B_PAPER
 from xrae_jsbsim import states as st
@@ -48,10 +52,11 @@ from xrae_jsbsim.aircraft_data import (
     AircraftData,
     load_aircraft,
     write_aero_coefficients,
-    write_max_thrust,
+    write_prop_speed,
 )
 from xrae_jsbsim.analysis.linearize import jacobians
 from xrae_jsbsim.analysis.trim import DEFAULT_HEIGHT_M, level_flight_state
+from xrae_jsbsim.atmosphere import density_kgm3
 from xrae_jsbsim.errors import XraeError
 from xrae_jsbsim.plants.native_model import NativeModel
 
@@ -79,7 +84,7 @@ TRIM_ELEVATOR_RAD = 0.0
 
 # (row, column) of A and B that the coefficients set; rows/cols in (u, w, q, theta).
 _A_FITTED = ((0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 0), (2, 1), (2, 2), (2, 3))
-_B_FITTED = ((0, 0), (1, 0), (2, 0))
+_B_FITTED = ((0, 0), (1, 0), (2, 0), (0, 1))
 _LON = (st.U, st.W, st.Q, st.THETA)
 _LON_IN = (st.ELEVATOR, st.THROTTLE)
 
@@ -107,10 +112,16 @@ class EntryCheck(TypedDict):
 
 @dataclass(frozen=True)
 class IdentificationResult:
-    """Identified coefficients and how well the model then matches (3)."""
+    """Identified coefficients and how well the model then matches (3).
+
+    ``thrust_max_n`` is the full-throttle thrust at the identification's
+    condition [N] (m X_dT); ``prop_speed_max_rps`` the propeller speed that
+    gives it [rev/s].
+    """
 
     coefficients: MappingProxyType
     thrust_max_n: float
+    prop_speed_max_rps: float
     throttle_trim: float
     alpha_trim_rad: float
     A: np.ndarray
@@ -131,11 +142,33 @@ class IdentificationResult:
         return rows
 
 
-def _model_with(data: AircraftData, values: np.ndarray, thrust_max_n: float) -> NativeModel:
+def _model_with(data: AircraftData, values: np.ndarray, prop_speed_max_rps: float) -> NativeModel:
     aero = dict(data.aero)
     aero.update(zip(FITTED, (float(v) for v in values), strict=True))
     return NativeModel(dataclasses.replace(data, aero=MappingProxyType(aero),
-                                           thrust_max_n=thrust_max_n))
+                                           prop_speed_max_rps=float(prop_speed_max_rps)))
+
+
+def _prop_speed_for(data: AircraftData, thrust_n: float, airspeed_mps: float,
+                    height_m: float) -> float:
+    """The n_max [rev/s] whose full-throttle thrust at this condition is ``thrust_n`` [N].
+
+    Searched where the thrust grows with n (advance ratio between 0.05 and
+    the table's last point with positive C_T).
+    """
+    rho = float(density_kgm3(height_m))
+    d = data.prop_diameter_m
+    j_max = max(j for j, ct in data.prop_ct_table if ct > 0.0)
+
+    def excess(n: float) -> float:
+        return dataclasses.replace(data, prop_speed_max_rps=n).thrust_n(
+            1.0, airspeed_mps, rho) - thrust_n
+
+    lo, hi = airspeed_mps / (j_max * d), airspeed_mps / (0.05 * d)
+    if not excess(lo) < 0.0 < excess(hi):
+        raise XraeError(f"no propeller speed gives {thrust_n:.2f} N at {airspeed_mps:g} m/s "
+                        f"with a {d:g} m propeller; change xrae1/prop/diameter-m")
+    return float(brentq(excess, lo, hi, xtol=1e-13, rtol=1e-15))
 
 
 def _lon_jacobians(model: NativeModel, x: np.ndarray, u: np.ndarray):
@@ -156,6 +189,7 @@ def identify(data: AircraftData | None = None, height_m: float = DEFAULT_HEIGHT_
     """
     ac = load_aircraft() if data is None else data
     thrust_max_n = float(B_PAPER[0, 1]) * ac.mass_kg
+    n0 = _prop_speed_for(ac, thrust_max_n, airspeed_mps, height_m)
     alpha0 = trim_alpha_from_paper()
     x0 = level_flight_state(airspeed_mps, height_m, alpha0)
     aspect_ratio = ac.span_m**2 / ac.wing_area_m2
@@ -169,8 +203,8 @@ def identify(data: AircraftData | None = None, height_m: float = DEFAULT_HEIGHT_
         return u
 
     def residual(z: np.ndarray) -> np.ndarray:
-        coeffs, throttle = z[:-1], z[-1]
-        model = _model_with(ac, coeffs, thrust_max_n)
+        coeffs, throttle, n_max = z[:-2], z[-2], z[-1]
+        model = _model_with(ac, coeffs, n_max)
         u = controls(throttle)
         xdot = model.derivatives(x0, u)
         A, B = _lon_jacobians(model, x0, u)
@@ -183,20 +217,21 @@ def identify(data: AircraftData | None = None, height_m: float = DEFAULT_HEIGHT_
         res.append(coeffs[i_cda2] - induced)
         return np.array(res)
 
-    z0 = np.array([ac.aero[name] for name in FITTED] + [0.6])
+    z0 = np.array([ac.aero[name] for name in FITTED] + [0.5, n0])
     sol = least_squares(residual, z0, method="lm", xtol=1e-15, ftol=1e-15, gtol=1e-15,
                         x_scale=np.maximum(np.abs(z0), 1e-2))
     if not sol.success or float(np.max(np.abs(sol.fun))) > 1e-6:
         raise XraeError(f"identification did not converge: {sol.message}; "
                         f"largest scaled residual {float(np.max(np.abs(sol.fun))):.3g}")
-    coeffs, throttle = sol.x[:-1], float(sol.x[-1])
-    model = _model_with(ac, coeffs, thrust_max_n)
+    coeffs, throttle, n_max = sol.x[:-2], float(sol.x[-2]), float(sol.x[-1])
+    model = _model_with(ac, coeffs, n_max)
     u = controls(throttle)
     A, B = _lon_jacobians(model, x0, u)
     xdot = model.derivatives(x0, u)
     return IdentificationResult(
         coefficients=MappingProxyType(dict(zip(FITTED, (float(c) for c in coeffs), strict=True))),
         thrust_max_n=thrust_max_n,
+        prop_speed_max_rps=n_max,
         throttle_trim=throttle,
         alpha_trim_rad=alpha0,
         A=A,
@@ -210,4 +245,4 @@ def write_identification(result: IdentificationResult) -> None:
     values = dict(result.coefficients)
     values["V_ref-fps"] = AIRSPEED_TRIM_MPS / FT
     write_aero_coefficients(values)
-    write_max_thrust(result.thrust_max_n)
+    write_prop_speed(result.prop_speed_max_rps)

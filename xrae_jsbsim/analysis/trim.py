@@ -111,10 +111,16 @@ def trim(
     residual = float(np.max(np.abs(_accelerations(model, airspeed_mps, height_m, sol.x))))
     if not sol.success and residual > 1e-6:
         raise TrimError(f"no trim at {condition}: solver did not converge ({sol.message})")
+    thrust_full_n = ac.thrust_n(1.0, airspeed_mps, rho)
+    if thrust_full_n <= 0.0:
+        raise TrimError(
+            f"no trim at {condition}: the propeller gives no thrust at this airspeed "
+            f"(full-throttle thrust {thrust_full_n:.1f} N: it windmills); fly slower"
+        )
     if throttle > 1.0:
         raise TrimError(
             f"no trim at {condition}: required throttle {throttle:.2f} exceeds the maximum 1.0 "
-            f"(drag exceeds the maximum thrust {ac.thrust_max_n:.1f} N)"
+            f"(drag exceeds the full-throttle thrust {thrust_full_n:.1f} N at this airspeed)"
         )
     if throttle < 0.0:
         raise TrimError(

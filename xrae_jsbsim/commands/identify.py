@@ -27,12 +27,15 @@ def run(args: argparse.Namespace) -> int:
     errors = result.errors()
     stored = {k: data.aero[k] for k in result.coefficients}
     drift = max(abs(stored[k] - v) / max(abs(v), 1e-9) for k, v in result.coefficients.items())
+    n_max = result.prop_speed_max_rps
+    drift = max(drift, abs(data.prop_speed_max_rps - n_max) / n_max)
     if args.write:
         write_identification(result)
     if args.json:
         print_json({
             "coefficients": dict(result.coefficients),
             "thrust_max_n": result.thrust_max_n,
+            "prop_speed_max_rps": result.prop_speed_max_rps,
             "throttle_trim": result.throttle_trim,
             "alpha_trim_rad": result.alpha_trim_rad,
             "trim_residual": result.trim_residual,
@@ -42,7 +45,8 @@ def run(args: argparse.Namespace) -> int:
         })
         return 0
     print(f"identified from (3): trim alpha {result.alpha_trim_rad:+.6f} rad, "
-          f"throttle {result.throttle_trim:.6f}, thrust_max {result.thrust_max_n:.4f} N")
+          f"throttle {result.throttle_trim:.6f}, full-throttle thrust {result.thrust_max_n:.4f} N "
+          f"(propeller at {result.prop_speed_max_rps * 60.0:.1f} rpm)")
     for name, value in result.coefficients.items():
         print(f"  {name:<10} {value:+.8g}   (file: {stored[name]:+.8g})")
     print("entries of (3): ours, paper, |error| / tolerance")

@@ -453,9 +453,9 @@ class JSBSimModel:
     derivatives back in SI. The FCS's clip bounds are widened in this
     model's FDM, so the controls act unsaturated as in the native model
     (finite differences may straddle a limit, and the trim finds the
-    throttle or elevator a condition needs even beyond its limit). One
-    exception: JSBSim's engine gives no negative thrust, so throttle below 0
-    acts as 0.
+    throttle or elevator a condition needs even beyond its limit); the
+    propeller force of the aircraft file scales with the throttle on both
+    sides of 0, as the native model's.
 
     Parameters
     ----------
@@ -469,7 +469,7 @@ class JSBSimModel:
     >>> from xrae_jsbsim.analysis.trim import trim
     >>> op = trim(JSBSimModel())
     >>> round(op.throttle, 3)
-    0.689
+    0.337
     """
 
     name = "jsbsim"

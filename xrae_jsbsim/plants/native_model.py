@@ -18,7 +18,9 @@ as JSBSim evaluates it:
   w-dot term ``Cm_wdot wdot c/(2V^2)``; here ``wdot`` is the current body
   w-dot of the Earth-relative velocity (it does not depend on q-dot, so no
   iteration is needed);
-- thrust = throttle * thrust_max along body x through the CG;
+- propeller thrust ``throttle rho n_max^2 D^4 C_T(V / (n_max D))`` along
+  body x through the CG, C_T interpolated in the aircraft file's table
+  exactly as JSBSim's table lookup does (:func:`thrust_coefficient`);
 - flat terrain: :func:`rk4_steps` stops an aircraft where its height
   reaches the terrain (crashed).
 
@@ -46,11 +48,12 @@ __all__ = [
     "pack_params",
     "rk4_steps",
     "static_coefficients",
+    "thrust_coefficient",
 ]
 
 #: Order of the flat parameter vector of the compiled kernels.
 PARAM_NAMES: tuple[str, ...] = (
-    "mass_kg", "S_m2", "b_m", "c_m", "jx", "jy", "jz", "jxz", "thrust_max_n",
+    "mass_kg", "S_m2", "b_m", "c_m", "jx", "jy", "jz", "jxz", "prop_d_m", "prop_n_max_rps",
     "planet_radius_m", "planet_gm",
     "CL0", "CL_alpha", "CL_q", "CL_de",
     "stall_M", "alpha_stall_pos", "alpha_stall_neg", "CN_sep_max", "Cm_sep",
@@ -61,8 +64,10 @@ PARAM_NAMES: tuple[str, ...] = (
     "Cn_beta", "Cn_p", "Cn_r", "Cn_da", "Cn_dr",
 )
 _I = {name: i for i, name in enumerate(PARAM_NAMES)}
+#: Index of the C_T(J) table's row count in the parameter vector (the table follows).
+_TABLE = len(PARAM_NAMES)
 (
-    _MASS, _S, _B, _C, _JX, _JY, _JZ, _JXZ, _TMAX, _RP, _GM,
+    _MASS, _S, _B, _C, _JX, _JY, _JZ, _JXZ, _PROP_D, _PROP_N, _RP, _GM,
     _CL0, _CLA, _CLQ, _CLDE,
     _STALL_M, _A_POS, _A_NEG, _CN_SEP, _CM_SEP,
     _CD0, _CDA, _CDA2, _CDQ, _CDDE,
@@ -83,13 +88,18 @@ def pack_params(data: AircraftData) -> np.ndarray:
     values = {
         "mass_kg": data.mass_kg, "S_m2": data.wing_area_m2, "b_m": data.span_m,
         "c_m": data.chord_m, "jx": data.jx_kgm2, "jy": data.jy_kgm2, "jz": data.jz_kgm2,
-        "jxz": data.jxz_kgm2, "thrust_max_n": data.thrust_max_n,
+        "jxz": data.jxz_kgm2, "prop_d_m": data.prop_diameter_m,
+        "prop_n_max_rps": data.prop_speed_max_rps,
         "planet_radius_m": data.planet_radius_m, "planet_gm": data.planet_gm_m3ps2,
         "v_ref_mps": data.v_ref_mps,
     }
-    p = np.empty(len(PARAM_NAMES))
+    table = np.asarray(data.prop_ct_table, dtype=float)
+    p = np.empty(len(PARAM_NAMES) + 1 + table.size)
     for name, i in _I.items():
         p[i] = values[name] if name in values else data.aero[name]
+    # The C_T(J) table follows the named entries: its row count, the J column, the C_T column.
+    p[_TABLE] = table.shape[0]
+    p[_TABLE + 1:] = np.concatenate((table[:, 0], table[:, 1]))
     return p
 
 
@@ -99,6 +109,27 @@ def _isa_density(height_m: float) -> float:
     t = T0_K + _ISA_LAPSE * hg
     p = P0_PA * (t / T0_K) ** _ISA_EXP
     return p / (R_AIR_JKGK * t)
+
+
+@njit(cache=True, fastmath=False)
+def thrust_coefficient(j: float, p: np.ndarray) -> float:
+    """C_T at advance ratio ``j``: JSBSim's FGTable::GetValue on the packed table.
+
+    Linear between the table's points, the end values beyond its ends.
+    """
+    n = int(p[_TABLE])
+    xs = _TABLE + 1
+    ys = xs + n
+    if j <= p[xs]:
+        return p[ys]
+    if j >= p[xs + n - 1]:
+        return p[ys + n - 1]
+    r = 1
+    while p[xs + r] < j:
+        r += 1
+    x0 = p[xs + r - 1]
+    y0 = p[ys + r - 1]
+    return (j - x0) / (p[xs + r] - x0) * (p[ys + r] - y0) + y0
 
 
 @njit(cache=True, fastmath=False)
@@ -203,7 +234,10 @@ def derivatives_into(x: np.ndarray, u: np.ndarray, wind_ned: np.ndarray,
     fx = ca * cb * (-drag) - ca * sb * side - sa * (-lift)
     fy = sb * (-drag) + cb * side
     fz = sa * cb * (-drag) - sa * sb * side + ca * (-lift)
-    fx += dt * p[_TMAX]
+    nd = p[_PROP_N] * p[_PROP_D]
+    if nd > 0.0:
+        fx += (dt * rho * p[_PROP_N] * p[_PROP_N] * p[_PROP_D] ** 4
+               * thrust_coefficient(vt / nd, p))
 
     rad = p[_RP] + h
     g = p[_GM] / (rad * rad)

@@ -1,17 +1,13 @@
 <?xml version="1.0"?>
 <!--
-  X-RAE1 propulsion, as JSBSim sees it.
+  X-RAE1 motor, as JSBSim sees it: it carries the throttle and nothing else.
 
-  JSBSim's electric engine driving a direct thruster delivers a thrust force
-  (lbf) equal to power-hp * 550 * throttle-pos: so "power" below is a scale
-  for thrust, not a shaft power. It is chosen so that full throttle gives the
-  thrust the X-RAE1 data asks for:
-      thrust [N] = throttle * power-W / 745.7 * 550 * 4.4482216152605
-  independent of airspeed, as identified from model (3) (see docs/aircraft.md).
-  This is the one home of the X-RAE1's maximum thrust: the native plant reads
-  it from here. Origin: derived from (3), X_dT = 1.444 m/s^2 per unit throttle
-  times the mass. Written by `xrae-jsbsim identify`; do not edit by hand.
+  JSBSim's throttle properties (fcs/throttle-cmd-norm, fcs/throttle-pos-norm)
+  and its trimmer need an engine, so the aircraft keeps one; its power is 0,
+  so it gives no thrust. The X-RAE1's thrust is the propeller force of the
+  aircraft file's <external_reactions> (a C_T(J) table, docs/aircraft.md,
+  "Propeller"), which both plants evaluate. [assumed]
 -->
 <electric_engine name="xrae1_motor">
-  <power unit="WATTS"> 4.841444034 </power>
+  <power unit="WATTS"> 0.0 </power>
 </electric_engine>
