@@ -14,8 +14,9 @@ What is read:
 - ``<external_reactions>``: the propeller (diameter, full speed n_max and
   the thrust-coefficient table C_T(J) of its thrust force);
 - ``<property value=...>`` declarations in ``<flight_control>`` (surface
-  limits) and ``<aerodynamics>`` (coefficients, ``xrae1/aero/NAME``, and
-  the model's range of validity, ``xrae1/validity/*``).
+  limits, actuator lags and rate limits, ``xrae1/actuators/NAME``) and
+  ``<aerodynamics>`` (coefficients, ``xrae1/aero/NAME``, and the model's
+  range of validity, ``xrae1/validity/*``).
 """
 
 from __future__ import annotations
@@ -38,6 +39,7 @@ __all__ = [
     "FT",
     "LBF",
     "SLUG",
+    "ActuatorData",
     "AircraftData",
     "aircraft_root",
     "engine_file",
@@ -82,6 +84,7 @@ _AERO_PREFIX = "xrae1/aero/"
 _LIMIT_PREFIX = "xrae1/limits/"
 _VALIDITY_PREFIX = "xrae1/validity/"
 _PROP_PREFIX = "xrae1/prop/"
+_ACTUATOR_PREFIX = "xrae1/actuators/"
 
 
 def aircraft_root() -> Path:
@@ -132,6 +135,35 @@ def planet_axes_m(path: Path) -> tuple[float, float]:
 
 
 @dataclass(frozen=True)
+class ActuatorData:
+    """Servo and motor dynamics of the aircraft file's ``<actuator>`` components.
+
+    Attributes
+    ----------
+    surface_lag_rps
+        First-order lag w of the elevator, aileron and rudder servos, w / (s + w) [1/s].
+    surface_rate_limit_rps
+        Surface rate limit [rad/s].
+    motor_lag_rps
+        First-order lag of the motor/ESC thrust response to the throttle [1/s].
+    """
+
+    surface_lag_rps: float = math.inf
+    surface_rate_limit_rps: float = math.inf
+    motor_lag_rps: float = math.inf
+
+    def lags_rps(self) -> tuple[float, float, float, float]:
+        """Lags (elevator, aileron, rudder, throttle) [1/s]."""
+        w = self.surface_lag_rps
+        return (w, w, w, self.motor_lag_rps)
+
+    def rate_limits(self) -> tuple[float, float, float, float]:
+        """Rate limits (elevator, aileron, rudder [rad/s], throttle [1/s], inf = none)."""
+        r = self.surface_rate_limit_rps
+        return (r, r, r, math.inf)
+
+
+@dataclass(frozen=True)
 class AircraftData:
     """The X-RAE1's numbers in SI units.
 
@@ -167,6 +199,8 @@ class AircraftData:
         Propeller diameter [m] and full-throttle speed n_max [rev/s].
     prop_ct_table
         (advance ratio J, thrust coefficient C_T) points, J increasing.
+    actuators
+        Servo and motor dynamics (used when a plant runs ``actuators="realistic"``).
     """
 
     mass_kg: float
@@ -191,6 +225,7 @@ class AircraftData:
     prop_diameter_m: float = 0.0
     prop_speed_max_rps: float = 0.0
     prop_ct_table: tuple[tuple[float, float], ...] = ((0.0, 0.0),)
+    actuators: ActuatorData = ActuatorData()
 
     def gravity_mps2(self, height_m: float) -> float:
         """Gravity at ``height_m`` above the test planet's surface [m/s^2]."""
@@ -299,10 +334,16 @@ def _load_cached(path: Path, mtime_ns: int, engine_mtime_ns: int) -> AircraftDat
         prop_d, prop_n = prop["diameter-m"], prop["speed-max-rps"]
         beta_valid = valid["beta-max-rad"]
         v_ref_mps = aero.pop("V_ref-fps") * FT
-        lim = {k[len(_LIMIT_PREFIX):]: v for k, v in limits.items()}
+        lim = {k[len(_LIMIT_PREFIX):]: v for k, v in limits.items()
+               if k.startswith(_LIMIT_PREFIX)}
         elevator_max = lim["elevator-max-rad"]
         aileron_max = lim["aileron-max-rad"]
         rudder_max = lim["rudder-max-rad"]
+        actuators = ActuatorData(
+            surface_lag_rps=limits[_ACTUATOR_PREFIX + "surface-lag-rps"],
+            surface_rate_limit_rps=limits[_ACTUATOR_PREFIX + "surface-rate-limit-rps"],
+            motor_lag_rps=limits[_ACTUATOR_PREFIX + "motor-lag-rps"],
+        )
     except KeyError as exc:
         raise AircraftDataError(f"{path}: missing declared property {exc}") from exc
     a = _value_si(planet.find("semimajor_axis"), "semimajor_axis", path)
@@ -336,6 +377,7 @@ def _load_cached(path: Path, mtime_ns: int, engine_mtime_ns: int) -> AircraftDat
         prop_diameter_m=prop_d,
         prop_speed_max_rps=prop_n,
         prop_ct_table=ct_table,
+        actuators=actuators,
     )
 
 

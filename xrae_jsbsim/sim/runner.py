@@ -34,6 +34,7 @@ import sys
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -48,6 +49,7 @@ from controllers import (
     IntegralSpec,
     LateralRegulator,
     LocalGains,
+    LoopTiming,
     NeighbourPolicy,
     design_distributed,
     design_integral,
@@ -60,15 +62,23 @@ from xrae_jsbsim import states as st
 from xrae_jsbsim.errors import XraeError
 from xrae_jsbsim.operating_point import OperatingPoint
 from xrae_jsbsim.plants.protocol import Plant
-from xrae_jsbsim.sim.laws import aircraft_law_limits, trim_point
-from xrae_jsbsim.sim.scenario import Scenario
+from xrae_jsbsim.sim.laws import (
+    aircraft_law_limits,
+    design_contexts,
+    linear_model,
+    plugin_laws,
+    trim_point,
+)
+from xrae_jsbsim.sim.scenario import CONTROLLER_KINDS, Scenario
 
 __all__ = [
     "RunError",
     "RunResult",
     "build_controller",
+    "lateral_timing",
     "operating_point",
     "run_scenario",
+    "signing_key",
     "summarize",
 ]
 
@@ -186,7 +196,7 @@ class Controller:
     Attributes
     ----------
     laws
-        One law per agent, agents 1..N.
+        One controller per agent, agents 1..N (any :class:`~controllers.interface.AgentControl`).
     design
         The distributed design (augmented with integrators for integral action);
         None for plain LQR.
@@ -195,14 +205,29 @@ class Controller:
     Q_own, W, R
         Weights of the measured cost: own and pairwise weights on the plant
         states u, w, q, theta, and the input weight (rho I with integral action).
+    flown
+        What :func:`~xrae_jsbsim.sim.stability.flown_loop_margins` evaluates:
+        the integral design (with its integrator split) or the design; None
+        for plain LQR (its own gain is read from the laws).
     """
 
-    laws: list[AgentLaw]
+    laws: list[Any]
     design: DistributedDesign | None
     abscissa_fn: Callable[[list[tuple[int, int]]], float]
     Q_own: np.ndarray
     W: np.ndarray
     R: np.ndarray
+    lateral: LateralRegulator | None = None
+    limits: ControlLimits | None = None
+    flown: Any = None
+
+
+def lateral_timing(scenario: Scenario, plant: str) -> LoopTiming:
+    """The wings-level loop of ``plant``: rates, command delay and servos (if realistic)."""
+    from xrae_jsbsim.analysis.lateral_design import loop_timing
+
+    return loop_timing(plant, scenario.control_hz, scenario.physics_hz,
+                       scenario.aircraft.actuators)
 
 
 def _weights(scenario: Scenario, graph: Graph) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -233,6 +258,8 @@ def build_controller(scenario: Scenario, plant: str, op: OperatingPoint) -> Cont
     n_min = graph.d_max + 1
     q_own = q_ii + (n_min - 1) * q_ij
     limits = aircraft_law_limits()
+    if c.kind not in CONTROLLER_KINDS:
+        return _plugin_controller(scenario, plant, op, A, B, limits, (q_own, -q_ij, R))
     policy = (NeighbourPolicy.drop(c.stale_after_s) if c.neighbour_policy == "drop"
               else NeighbourPolicy.hold_then_drop(c.hold_s, c.stale_after_s))
     trim = trim_point(op)
@@ -240,9 +267,10 @@ def build_controller(scenario: Scenario, plant: str, op: OperatingPoint) -> Cont
         lateral = None
         if c.lateral and plant != "linear":
             lat = _linearization(plant, op).lateral
-            lateral = LateralRegulator.design(lat.A, lat.B)
+            lateral = LateralRegulator.design(lat.A, lat.B, lateral_timing(scenario, plant))
         spec = None
         design: DistributedDesign | None = None
+        flown: Any = None
         if c.kind == "lqr":
             K = lqr(A, B, q_own, R).K
             gains = [LocalGains(i, K, np.zeros_like(K), (), STATES, INPUTS)
@@ -261,8 +289,10 @@ def build_controller(scenario: Scenario, plant: str, op: OperatingPoint) -> Cont
                 idesign: IntegralDesign = design_integral(A, B, q_ii, q_ij, graph, spec,
                                                           c.a, c.b)
                 design = idesign.distributed
+                flown = idesign
             gains = [design.local_gains(i) for i in graph.agents]
             d = design
+            flown = flown or design
 
             def abscissa_fn(lost: list[tuple[int, int]]) -> float:
                 return spectral_abscissa(d, lost)
@@ -271,7 +301,32 @@ def build_controller(scenario: Scenario, plant: str, op: OperatingPoint) -> Cont
     except ControllersError as exc:
         raise RunError(f"{scenario.source}: controller: {exc}") from None
     r_cost = c.rho * np.eye(len(INPUTS)) if c.kind == "distributed_integral" else R
-    return Controller(laws, design, abscissa_fn, q_own, -q_ij, r_cost)
+    return Controller(laws, design, abscissa_fn, q_own, -q_ij, r_cost, lateral, limits, flown)
+
+
+def _plugin_controller(
+    scenario: Scenario, plant: str, op: OperatingPoint, A: np.ndarray, B: np.ndarray,
+    limits: ControlLimits, weights: tuple[np.ndarray, np.ndarray, np.ndarray],
+) -> Controller:
+    """Controllers built by the plug-in factory ``controller.kind`` names (sim/laws.py).
+
+    The summary's cost uses the scenario's design weights; the spectral
+    abscissa of a plug-in is unknown (NaN, reported as null).
+    """
+    c = scenario.controller
+    lateral = None
+    if plant != "linear":
+        lat = _linearization(plant, op).lateral
+        lateral = linear_model(lat.A, lat.B, lat.states, lat.inputs)
+    options = {f.name: getattr(c, f.name) for f in dataclasses.fields(c)}
+    timing = (lateral_timing(scenario, plant) if plant != "linear"
+              else LoopTiming(float(scenario.control_hz), float(scenario.physics_hz)))
+    contexts = design_contexts(scenario.graph(), op, limits,
+                               linear_model(A, B, STATES, INPUTS), lateral,
+                               float(scenario.control_hz), options, timing)
+    source = Path(scenario.source)
+    laws = plugin_laws(c.kind, contexts, source.parent if source.is_file() else None)
+    return Controller(laws, None, lambda lost: math.nan, *weights, limits=limits)
 
 
 # ------------------------------------------------------------------ plant
@@ -292,7 +347,7 @@ def _build_plant(scenario: Scenario, plant: str, op: OperatingPoint) -> Plant:
     from xrae_jsbsim.plants.registry import make_plant
 
     return make_plant(plant, op, scenario.n_agents, float(scenario.physics_hz),
-                      _initial_states(scenario, op))
+                      _initial_states(scenario, op), actuators=scenario.aircraft.actuators)
 
 
 def _build_network(scenario: Scenario) -> Any:
@@ -365,23 +420,44 @@ def _progress(done: float, label: str) -> None:
     sys.stderr.flush()
 
 
+def signing_key(scenario: Scenario) -> bytes | None:
+    """The MAVLink signing key of ``transport.signing_key_file`` (None when not set).
+
+    A relative path is taken from the scenario file's folder.
+    """
+    from xrae_jsbsim.mavlink.signing import key_from_file
+
+    name = scenario.transport.signing_key_file
+    if not name:
+        return None
+    path = Path(name).expanduser()
+    source = Path(scenario.source)
+    if not path.is_absolute() and source.is_file():
+        path = source.parent / path
+    return key_from_file(path)
+
+
 def _simulate(
     scenario: Scenario, plant: Plant, controller: Controller, op: OperatingPoint,
-    progress: bool, label: str,
+    progress: bool, label: str, key: bytes | None = None,
 ) -> tuple[Any, dict[str, Any], str]:
     """Drive the MAVLink simulation loop (the seam between runner and mavlink/)."""
     from xrae_jsbsim.mavlink.ground import UdpGroundLink
     from xrae_jsbsim.sim.loop import SimulationLoop
 
     tp = scenario.transport
+    key = key if key is not None else signing_key(scenario)
     ground = [UdpGroundLink(tp.gcs_port)] if tp.kind == "udp" else []
     loop = SimulationLoop(
         plant, controller.laws, float(scenario.control_hz),
         path="direct" if tp.kind == "direct" else "mavlink",
         network=_build_network(scenario),
+        signing_key=key,
         gcs_telemetry=tp.kind == "udp",
         ground=ground,
         realtime_factor=tp.realtime_factor or None,
+        limits=controller.limits,
+        references=(op.height_m, op.airspeed_mps),
     )
     tick = 1.0 / scenario.control_hz
     eps = 1e-9
@@ -389,8 +465,7 @@ def _simulate(
     references = sorted(scenario.references, key=lambda e: e.time_s)
     wind = _Wind(scenario, tick)
     n_ticks = round(scenario.duration_s * scenario.control_hz) + 1
-    tracked = set(scenario.controller.tracked_outputs) if (
-        scenario.controller.kind == "distributed_integral") else set()
+    tracked = set().union(*(law.tracked for law in controller.laws))
     ii = ir = 0
     report_every = max(1, n_ticks // 100)
     try:
@@ -417,14 +492,30 @@ def _simulate(
         records = loop.records()
         counters = loop.counters() if loop.path == "mavlink" else {
             "links": loop.network.counters()}
+        counters["controller_faults"] = _fault_report(loop)
     finally:
         loop.close()
     return records, counters, tp.kind
 
 
+def _fault_report(loop: Any) -> dict[str, Any]:
+    """Controller faults of the run: total, per agent, and the last one-line message of each."""
+    if loop.path == "mavlink":
+        counts = [a.stats.controller_faults for a in loop.agents]
+        lines = [a.last_fault for a in loop.agents]
+    else:
+        counts, lines = list(loop.direct_faults), list(loop.direct_last_fault)
+    return {"total": int(sum(counts)),
+            "by_agent": {str(i): int(c) for i, c in enumerate(counts, start=1) if c},
+            "last": [line for line in lines if line]}
+
+
 def run_scenario(scenario: Scenario, plant: str | None = None,
-                 progress: bool = False) -> RunResult:
+                 progress: bool = False, signing_key: bytes | None = None) -> RunResult:
     """Run ``scenario`` on ``plant`` (default: its first plant) and return the result.
+
+    ``signing_key`` (32 bytes) signs every MAVLink endpoint; None takes the
+    key of ``transport.signing_key_file`` (no signing when that is empty too).
 
     Raises
     ------
@@ -439,7 +530,8 @@ def run_scenario(scenario: Scenario, plant: str | None = None,
     sim_plant = _build_plant(scenario, name, op)
     wall0 = time.perf_counter()
     records, counters, transport = _simulate(
-        scenario, sim_plant, controller, op, progress, f"{scenario.label} on {name}")
+        scenario, sim_plant, controller, op, progress, f"{scenario.label} on {name}",
+        signing_key)
     wall = time.perf_counter() - wall0
     every = scenario.control_hz // scenario.record_hz if scenario.record_hz else 1
     sl = slice(None, None, every)
@@ -454,7 +546,7 @@ def run_scenario(scenario: Scenario, plant: str | None = None,
         theta_rad=x[:, :, st.THETA].copy(),
         controls=np.transpose(records.controls[sl], (1, 0, 2)).copy(),
         saturated=_at_limits(np.transpose(records.controls[sl], (1, 0, 2)),
-                             controller.laws[0].limits),
+                             controller.limits or aircraft_law_limits()),
         height_ref_m=h_ref, airspeed_ref_mps=v_ref, operating_point=op,
         summary={}, counters=counters, wall_time_s=wall,
     )
@@ -516,6 +608,9 @@ def summarize(result: RunResult, controller: Controller) -> dict[str, Any]:
     Formation: spectral abscissa before and after the link faults [1/s], the
     measured quadratic cost of the design weights (eqs. (5)/(6)) over the run,
     final height spread [m], whether the formation settled, link counters.
+    Lateral: the wings-level loop's timing, gain and sampled-data poles
+    (spectral radius, ln|z| control_hz) and the fraction of samples with a
+    surface at a limit.
     """
     s = result.scenario
     op = result.operating_point
@@ -572,11 +667,11 @@ def summarize(result: RunResult, controller: Controller) -> dict[str, Any]:
     final_dev = h[:, -1] - op.height_m
     formation = {
         "n_agents": len(result.agent_ids),
-        "spectral_abscissa": sa_before,
-        "spectral_abscissa_before_faults": sa_before,
-        "spectral_abscissa_after_faults": sa_after,
+        "spectral_abscissa": _none_if_nan(sa_before),
+        "spectral_abscissa_before_faults": _none_if_nan(sa_before),
+        "spectral_abscissa_after_faults": _none_if_nan(sa_after),
         "lost_links": [list(e) for e in lost],
-        "stable": bool(sa_before < 0.0 and sa_after < 0.0),
+        "stable": bool(sa_before < 0.0 and sa_after < 0.0) if math.isfinite(sa_before) else None,
         "cost": _none_if_nan(_measured_cost(result, controller, dt)),
         "final_height_spread_m": float(final_dev.max() - final_dev.min()),
         "max_abs_final_height_error_m": float(np.max(np.abs(h[:, -1] - href[:, -1]))),
@@ -585,6 +680,8 @@ def summarize(result: RunResult, controller: Controller) -> dict[str, Any]:
         "settled": bool(rate.max() < SETTLED_RATE_MPS),
         "saturation_time_s": float(np.sum(sat.any(axis=0)) * dt),
         "links": links,
+        "controller_faults": result.counters.get("controller_faults", {"total": 0}),
+        "sampled_data": _sampled_data(result, controller, [(int(i), int(j)) for i, j in lost]),
     }
     return {
         "scenario": s.name,
@@ -600,7 +697,43 @@ def summarize(result: RunResult, controller: Controller) -> dict[str, Any]:
         if result.wall_time_s > 0 else None,
         "agents": agents,
         "formation": formation,
+        "lateral": _lateral_summary(result, controller),
     }
+
+
+def _lateral_summary(result: RunResult, controller: Controller) -> dict[str, Any] | None:
+    """The wings-level loop's sampled-data design and how long a surface sat at a limit."""
+    if controller.lateral is None:
+        return None
+    out = controller.lateral.summary()
+    sat = result.saturated[:, :, [st.ELEVATOR, st.AILERON, st.RUDDER]]
+    out["surface_at_limit_fraction"] = float(np.mean(sat.any(axis=(0, 2))))
+    return out
+
+
+def _sampled_data(result: RunResult, controller: Controller,
+                  lost: list[tuple[int, int]]) -> dict[str, Any] | None:
+    """Spectral radius and delay margins of the loop flown, on the plant's linearization.
+
+    None for a plug-in controller: its law is not a linear gain this can certify.
+    """
+    from controllers.margins import SampledLaw
+    from xrae_jsbsim.sim.stability import flown_loop_margins
+
+    s = result.scenario
+    if controller.flown is None and s.controller.kind != "lqr":
+        return None
+    if result.plant == "linear":
+        A, B = A_PAPER, B_PAPER
+    else:
+        lon = _linearization(result.plant, result.operating_point).longitudinal
+        A, B = np.asarray(lon.A, dtype=float), np.asarray(lon.B, dtype=float)
+    flown = controller.flown
+    if flown is None:  # plain LQR: no neighbour term
+        own = controller.laws[0].gains.own
+        flown = SampledLaw(A, B, A.shape[0], None, own, np.zeros_like(own), s.graph())
+    return flown_loop_margins(flown, result.plant, float(s.physics_hz), float(s.control_hz),
+                              A, B, lost)
 
 
 def _measured_cost(result: RunResult, controller: Controller, dt: float) -> float:
