@@ -66,8 +66,8 @@ def test_modes_of_the_set(lin: Linearization) -> None:
     roll = ev[0]
     assert roll.imag == 0 and roll.real == pytest.approx(-25.57, abs=0.02)  # [1/s]
     dutch = ev[np.abs(ev.imag) > 0.5]
-    assert dutch[0].real == pytest.approx(-1.347, abs=0.005)  # [1/s]
-    assert abs(dutch[0].imag) == pytest.approx(6.870, abs=0.005)  # [rad/s]
+    assert dutch[0].real == pytest.approx(-1.339, abs=0.005)  # [1/s] (the trim drag sets Y_v)
+    assert abs(dutch[0].imag) == pytest.approx(6.868, abs=0.005)  # [rad/s]
     spiral = ev[-1]
     assert spiral.real == pytest.approx(0.0123, abs=0.0005)  # [1/s], time to double 56 s
     assert math.log(2) / spiral.real > 20.0  # [s]
