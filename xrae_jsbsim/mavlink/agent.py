@@ -153,7 +153,7 @@ class AgentController:
         self.law = law
         self.sysid = int(law.agent_id)
         self.channels = channels
-        self.endpoint = Endpoint(self.sysid, AGENT_COMPID, signing_key)
+        self.endpoint = Endpoint(self.sysid, AGENT_COMPID, signing_key)  # primary: onboard
         self.stats = AgentStats()
         #: The controller's ``detail`` of its last good output (the law's Command), or its command.
         self.last_command: Any = None
@@ -324,7 +324,7 @@ class AgentController:
         shared = self._shared_head.pack(t_us, self._n, self._name_raw, *vector.tolist())
         ep = self.endpoint
         self.stats.commands_sent += 1
-        return ep.frame_pair(SACT, command, DFA, shared, t_s)
+        return ep.frame_pair(SACT, command, DFA, shared, t_s, "neighbour")
 
 
 def _limits_of(channels: ChannelMap) -> ControlLimits:
