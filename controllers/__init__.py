@@ -1,4 +1,4 @@
-"""Control design for X-RAE1 formations: graphs, LQR, distributed LQR, integral action.
+"""Control design for X-RAE1 formations: graphs, LQR, distributed LQR, integral action, margins.
 
 This package depends on numpy, scipy, python-control and networkx only; it
 never imports :mod:`xrae_jsbsim`. Sign convention throughout: ``u = -K x``.
@@ -64,27 +64,31 @@ from controllers.interface import (
     ControlCommand,
     ControllerFactory,
     ControllerFaultError,
+    ControlLimits,
     ControlOutput,
     DesignContext,
     LinearModel,
+    NeighbourSample,
+    OwnMeasurement,
     References,
     Tick,
+    TrimPoint,
     check_controller,
     check_output,
     fault_line,
 )
-from controllers.law import (
+from controllers.lateral import (
     LATERAL_INPUTS,
     LATERAL_STATES,
+    LateralRegulator,
+    LoopTiming,
+    sampled_lateral_model,
+)
+from controllers.law import (
     AgentLaw,
     Command,
-    ControlLimits,
-    LateralRegulator,
     NeighbourPolicy,
-    NeighbourSample,
-    OwnMeasurement,
     PolicyKind,
-    TrimPoint,
     link_loss_closed_loop,
 )
 from controllers.lqr import (
@@ -98,13 +102,30 @@ from controllers.lqr import (
     uncontrollable_modes,
     unobservable_modes,
 )
+from controllers.margins import LoopMargins, SampledLaw, loop_margins, sampled_law, spectral_radii
+from controllers.sampled import (
+    INTEGRATOR_MODES,
+    NEIGHBOUR_TIMINGS,
+    DelayedZoh,
+    DelayMargin,
+    SampledAgent,
+    delay_margin,
+    delayed_zoh,
+    formation_transition,
+    sampled_agent,
+    simulate_delayed_formation,
+    spectral_radius,
+    with_actuators,
+)
 
 __all__ = [
     "GRAPH_SPEC_FORMS",
     "INTEGRAL_OUTPUTS",
+    "INTEGRATOR_MODES",
     "LATERAL_INPUTS",
     "LATERAL_STATES",
     "MAX_SHARED_SIZE",
+    "NEIGHBOUR_TIMINGS",
     "AgentControl",
     "AgentLaw",
     "AugmentedModel",
@@ -116,6 +137,8 @@ __all__ = [
     "ControllerFactory",
     "ControllerFaultError",
     "ControllersError",
+    "DelayMargin",
+    "DelayedZoh",
     "DesignContext",
     "DesignParameterError",
     "DistributedDesign",
@@ -129,6 +152,8 @@ __all__ = [
     "LawError",
     "LinearModel",
     "LocalGains",
+    "LoopMargins",
+    "LoopTiming",
     "LqrResult",
     "NeighbourPolicy",
     "NeighbourSample",
@@ -137,6 +162,8 @@ __all__ = [
     "OwnMeasurement",
     "PolicyKind",
     "References",
+    "SampledAgent",
+    "SampledLaw",
     "Tick",
     "TrimPoint",
     "WeightError",
@@ -154,6 +181,8 @@ __all__ = [
     "complete",
     "conditional_integration",
     "cost_ratio",
+    "delay_margin",
+    "delayed_zoh",
     "design_distributed",
     "design_integral",
     "design_paper",
@@ -162,11 +191,13 @@ __all__ = [
     "distributed_cost",
     "eigenvalue_set_distance",
     "fault_line",
+    "formation_transition",
     "global_weight",
     "grid",
     "is_detectable",
     "is_stabilizable",
     "link_loss_closed_loop",
+    "loop_margins",
     "lqr",
     "paper_graph",
     "paper_weights",
@@ -174,9 +205,16 @@ __all__ = [
     "path",
     "random_geometric",
     "ring",
+    "sampled_agent",
+    "sampled_lateral_model",
+    "sampled_law",
+    "simulate_delayed_formation",
     "spectral_abscissa",
+    "spectral_radii",
+    "spectral_radius",
     "star",
     "trim_pitch_from_model",
     "uncontrollable_modes",
     "unobservable_modes",
+    "with_actuators",
 ]

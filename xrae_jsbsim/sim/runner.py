@@ -49,6 +49,7 @@ from controllers import (
     IntegralSpec,
     LateralRegulator,
     LocalGains,
+    LoopTiming,
     NeighbourPolicy,
     design_distributed,
     design_integral,
@@ -74,6 +75,7 @@ __all__ = [
     "RunError",
     "RunResult",
     "build_controller",
+    "lateral_timing",
     "operating_point",
     "run_scenario",
     "signing_key",
@@ -203,6 +205,10 @@ class Controller:
     Q_own, W, R
         Weights of the measured cost: own and pairwise weights on the plant
         states u, w, q, theta, and the input weight (rho I with integral action).
+    flown
+        What :func:`~xrae_jsbsim.sim.stability.flown_loop_margins` evaluates:
+        the integral design (with its integrator split) or the design; None
+        for plain LQR (its own gain is read from the laws).
     """
 
     laws: list[Any]
@@ -211,7 +217,17 @@ class Controller:
     Q_own: np.ndarray
     W: np.ndarray
     R: np.ndarray
+    lateral: LateralRegulator | None = None
     limits: ControlLimits | None = None
+    flown: Any = None
+
+
+def lateral_timing(scenario: Scenario, plant: str) -> LoopTiming:
+    """The wings-level loop of ``plant``: rates, command delay and servos (if realistic)."""
+    from xrae_jsbsim.analysis.lateral_design import loop_timing
+
+    return loop_timing(plant, scenario.control_hz, scenario.physics_hz,
+                       scenario.aircraft.actuators)
 
 
 def _weights(scenario: Scenario, graph: Graph) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -251,9 +267,10 @@ def build_controller(scenario: Scenario, plant: str, op: OperatingPoint) -> Cont
         lateral = None
         if c.lateral and plant != "linear":
             lat = _linearization(plant, op).lateral
-            lateral = LateralRegulator.design(lat.A, lat.B)
+            lateral = LateralRegulator.design(lat.A, lat.B, lateral_timing(scenario, plant))
         spec = None
         design: DistributedDesign | None = None
+        flown: Any = None
         if c.kind == "lqr":
             K = lqr(A, B, q_own, R).K
             gains = [LocalGains(i, K, np.zeros_like(K), (), STATES, INPUTS)
@@ -272,8 +289,10 @@ def build_controller(scenario: Scenario, plant: str, op: OperatingPoint) -> Cont
                 idesign: IntegralDesign = design_integral(A, B, q_ii, q_ij, graph, spec,
                                                           c.a, c.b)
                 design = idesign.distributed
+                flown = idesign
             gains = [design.local_gains(i) for i in graph.agents]
             d = design
+            flown = flown or design
 
             def abscissa_fn(lost: list[tuple[int, int]]) -> float:
                 return spectral_abscissa(d, lost)
@@ -282,7 +301,7 @@ def build_controller(scenario: Scenario, plant: str, op: OperatingPoint) -> Cont
     except ControllersError as exc:
         raise RunError(f"{scenario.source}: controller: {exc}") from None
     r_cost = c.rho * np.eye(len(INPUTS)) if c.kind == "distributed_integral" else R
-    return Controller(laws, design, abscissa_fn, q_own, -q_ij, r_cost, limits=limits)
+    return Controller(laws, design, abscissa_fn, q_own, -q_ij, r_cost, lateral, limits, flown)
 
 
 def _plugin_controller(
@@ -326,7 +345,7 @@ def _build_plant(scenario: Scenario, plant: str, op: OperatingPoint) -> Plant:
     from xrae_jsbsim.plants.registry import make_plant
 
     return make_plant(plant, op, scenario.n_agents, float(scenario.physics_hz),
-                      _initial_states(scenario, op))
+                      _initial_states(scenario, op), actuators=scenario.aircraft.actuators)
 
 
 def _build_network(scenario: Scenario) -> Any:
@@ -587,6 +606,9 @@ def summarize(result: RunResult, controller: Controller) -> dict[str, Any]:
     Formation: spectral abscissa before and after the link faults [1/s], the
     measured quadratic cost of the design weights (eqs. (5)/(6)) over the run,
     final height spread [m], whether the formation settled, link counters.
+    Lateral: the wings-level loop's timing, gain and sampled-data poles
+    (spectral radius, ln|z| control_hz) and the fraction of samples with a
+    surface at a limit.
     """
     s = result.scenario
     op = result.operating_point
@@ -657,6 +679,7 @@ def summarize(result: RunResult, controller: Controller) -> dict[str, Any]:
         "saturation_time_s": float(np.sum(sat.any(axis=0)) * dt),
         "links": links,
         "controller_faults": result.counters.get("controller_faults", {"total": 0}),
+        "sampled_data": _sampled_data(result, controller, [(int(i), int(j)) for i, j in lost]),
     }
     return {
         "scenario": s.name,
@@ -672,7 +695,38 @@ def summarize(result: RunResult, controller: Controller) -> dict[str, Any]:
         if result.wall_time_s > 0 else None,
         "agents": agents,
         "formation": formation,
+        "lateral": _lateral_summary(result, controller),
     }
+
+
+def _lateral_summary(result: RunResult, controller: Controller) -> dict[str, Any] | None:
+    """The wings-level loop's sampled-data design and how long a surface sat at a limit."""
+    if controller.lateral is None:
+        return None
+    out = controller.lateral.summary()
+    sat = result.saturated[:, :, [st.ELEVATOR, st.AILERON, st.RUDDER]]
+    out["surface_at_limit_fraction"] = float(np.mean(sat.any(axis=(0, 2))))
+    return out
+
+
+def _sampled_data(result: RunResult, controller: Controller,
+                  lost: list[tuple[int, int]]) -> dict[str, Any]:
+    """Spectral radius and delay margins of the loop flown, on the plant's linearization."""
+    from controllers.margins import SampledLaw
+    from xrae_jsbsim.sim.stability import flown_loop_margins
+
+    s = result.scenario
+    if result.plant == "linear":
+        A, B = A_PAPER, B_PAPER
+    else:
+        lon = _linearization(result.plant, result.operating_point).longitudinal
+        A, B = np.asarray(lon.A, dtype=float), np.asarray(lon.B, dtype=float)
+    flown = controller.flown
+    if flown is None:  # plain LQR: no neighbour term
+        own = controller.laws[0].gains.own
+        flown = SampledLaw(A, B, A.shape[0], None, own, np.zeros_like(own), s.graph())
+    return flown_loop_margins(flown, result.plant, float(s.physics_hz), float(s.control_hz),
+                              A, B, lost)
 
 
 def _measured_cost(result: RunResult, controller: Controller, dt: float) -> float:

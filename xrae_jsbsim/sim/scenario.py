@@ -178,6 +178,9 @@ class AircraftSpec:
                                 le=MAX_SPEED_MPS)
     height_m: float = _f(300.0, "trim height above mean sea level [m]", ge=0.0,
                             le=MAX_TRIM_HEIGHT_M)
+    actuators: str = _f("ideal", "ideal (commands act at once, as model (3)) | realistic "
+                        "(servo lag and rate limit, motor lag; nonlinear plants)",
+                        choices=("ideal", "realistic"))
 
 
 @dataclass(frozen=True)
@@ -602,6 +605,7 @@ def _check_controller_kind(kind: str, ctx: _Ctx) -> None:
 # ------------------------------------------------------------------ public API
 def _finalize(data: Mapping[str, Any], ctx: _Ctx) -> Scenario:
     scenario = _build(Scenario, data, "", ctx)
+    _check_controller_kind(scenario.controller.kind, ctx)
     check_scenario(scenario, ctx)
     _check_controller_kind(scenario.controller.kind, ctx)
     return dataclasses.replace(scenario, source=ctx.source, raw=copy.deepcopy(dict(data)))
