@@ -31,13 +31,13 @@ from typing import Any
 
 import numpy as np
 
-from controllers import LateralRegulator
 from controllers.interface import (
     ControlCommand,
     ControlOutput,
     DesignContext,
     Tick,
 )
+from controllers.lqr import lqr
 
 __all__ = ["DEFAULT_GAINS", "ConsensusPI", "factory"]
 
@@ -64,8 +64,8 @@ class ConsensusPI:
         self.neighbours = context.neighbours
         self.trim = context.trim
         self.limits = context.limits
-        self.lateral = (None if context.lateral_model is None else LateralRegulator.design(
-            context.lateral_model.A, context.lateral_model.B))
+        lat = context.lateral_model  # wings level: LQR on (v, p, r, phi), unit weights
+        self.k_lat = None if lat is None else lqr(lat.A, lat.B, np.eye(4), np.eye(2)).K
         self.z_h = 0.0
         self.z_v = 0.0
         self.t_last: float | None = None
@@ -98,8 +98,8 @@ class ConsensusPI:
                 or (t_held <= lim.throttle_min and e_v > 0)):
             self.z_v += e_v * dt
         aileron, rudder = tr.aileron0_rad, tr.rudder0_rad
-        if self.lateral is not None:
-            lat = self.lateral.control(own)
+        if self.k_lat is not None:
+            lat = -self.k_lat @ np.array([own.v_mps, own.p_rps, own.r_rps, own.phi_rad])
             aileron, rudder = aileron + float(lat[0]), rudder + float(lat[1])
         command = ControlCommand(
             elevator_rad=min(max(elevator(self.z_h), lim.elevator_min_rad), lim.elevator_max_rad),

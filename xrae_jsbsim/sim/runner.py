@@ -710,8 +710,13 @@ def _lateral_summary(result: RunResult, controller: Controller) -> dict[str, Any
 
 
 def _sampled_data(result: RunResult, controller: Controller,
-                  lost: list[tuple[int, int]]) -> dict[str, Any]:
-    """Spectral radius and delay margins of the loop flown, on the plant's linearization."""
+                  lost: list[tuple[int, int]]) -> dict[str, Any] | None:
+    """Spectral radius and delay margins of the loop flown, on the plant's linearization.
+
+    None for a plug-in controller (its gains are not known here).
+    """
+    if controller.flown is None and not isinstance(controller.laws[0], AgentLaw):
+        return None
     from controllers.margins import SampledLaw
     from xrae_jsbsim.sim.stability import flown_loop_margins
 
