@@ -32,6 +32,7 @@ COMMAND_MODULES: tuple[str, ...] = (
     "run",
     "paper",
     "campaign",
+    "agent",
 )
 
 

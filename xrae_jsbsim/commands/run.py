@@ -63,7 +63,42 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                         help="run past the size limits of docs/scenarios.md (sets "
                         "allow_large_runs = true)")
     add_signing_arguments(parser)
+    add_external_arguments(parser)
     parser.set_defaults(func=run)
+
+
+def add_external_arguments(parser: argparse.ArgumentParser) -> None:
+    """``--agents external`` and its options (docs/controllers.md, "External agents")."""
+    from xrae_jsbsim.sim.external import DEFAULT_PORT_BASE
+
+    parser.add_argument("--agents", choices=("inprocess", "external"), default="inprocess",
+                        help="external: run the vehicles and the network only; each agent is "
+                        "a separate process on UDP port BASE + i (xrae-jsbsim agent, or yours)")
+    parser.add_argument("--lockstep", action="store_true",
+                        help="external: advance a tick when every agent's command arrived "
+                        "(the default unless --realtime)")
+    parser.add_argument("--agent-port-base", type=int, default=DEFAULT_PORT_BASE, metavar="N",
+                        help=f"external: vehicle i's agent port is N + i (default "
+                        f"{DEFAULT_PORT_BASE}; 0 = ephemeral ports, printed)")
+    parser.add_argument("--tick-timeout", type=float, default=1.0, metavar="S",
+                        help="external lockstep: wall time to wait for a tick's command [s]")
+    parser.add_argument("--connect-timeout", type=float, default=60.0, metavar="S",
+                        help="external: wall time to wait for every agent to identify [s]")
+
+
+def external_settings(args: argparse.Namespace) -> object | None:
+    """The :class:`~xrae_jsbsim.sim.external.ExternalSettings` of the arguments, or None."""
+    if args.agents != "external":
+        if args.lockstep:
+            raise ScenarioError("--lockstep", "", "--lockstep needs --agents external")
+        return None
+    from xrae_jsbsim.sim.external import ExternalSettings
+
+    if args.lockstep and args.realtime is not None:
+        raise ScenarioError("--lockstep", "", "choose --lockstep or --realtime, not both")
+    return ExternalSettings(port_base=args.agent_port_base, lockstep=args.realtime is None,
+                            tick_timeout_s=args.tick_timeout,
+                            connect_timeout_s=args.connect_timeout)
 
 
 def add_signing_arguments(parser: argparse.ArgumentParser) -> None:
@@ -128,6 +163,10 @@ def realtime_factor(text: str) -> float:
     return value
 
 
+def _announce(line: str) -> None:
+    print(line, flush=True)
+
+
 def _line(r: RunResult) -> str:
     f = r.summary["formation"]
     ratio = r.summary["sim_to_wall_ratio"]
@@ -155,8 +194,14 @@ def run(args: argparse.Namespace) -> int:
     out = args.out if args.out is not None else Path("results") / scenario.name
     progress = not args.quiet and sys.stderr.isatty()
     key = signing_key(args)
+    try:
+        external = external_settings(args)
+    except ScenarioError as exc:
+        print(str(exc), file=sys.stderr)
+        return 2
     with ResultWriter(out) as writer:  # refuses an --out that is not a run's before running
-        results = [run_scenario(v, p, progress=progress, signing_key=key)
+        results = [run_scenario(v, p, progress=progress, signing_key=key, external=external,
+                                announce=_announce)
                    for v in variants for p in plants]
         runs = add_runs(writer, results)
         figures = write_figures(results, writer.path)
@@ -172,7 +217,10 @@ def run(args: argparse.Namespace) -> int:
         print(f"{scenario.name}: {len(results)} run(s) -> {out}")
         for r in results:
             print(_line(r))
-    for r in results:  # faults are warnings even with --quiet: the run did not go as designed
+    for r in results:  # lost external agents and faults are warnings even with --quiet
+        ext = r.summary["formation"].get("external_agents") or {}
+        for line in ext.get("events", []):
+            print(f"warning: {r.scenario.label} on {r.plant}: {line}", file=sys.stderr)
         for line in r.summary["formation"]["controller_faults"].get("last", []):
             print(f"warning: {r.scenario.label} on {r.plant}: controller fault, {line}",
                   file=sys.stderr)

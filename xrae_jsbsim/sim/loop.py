@@ -37,7 +37,7 @@ and :meth:`SimulationLoop.counters`.
 from __future__ import annotations
 
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from functools import partial
 from typing import Any
@@ -164,6 +164,12 @@ class SimulationLoop:
     references
         Initial (height [m], airspeed [m/s]) demands of every agent; default the
         controllers' own ``references`` attribute (the built-in law's trim).
+    agent_side
+        Builds each agent's MAVLink side, ``agent_side(law, channels, signing_key,
+        references, limits)``; default the in-process
+        :class:`~xrae_jsbsim.mavlink.agent.AgentController`. The external-agent ports
+        (:mod:`xrae_jsbsim.sim.external`) are the other one; ``laws`` then only
+        describe the agents (ids, neighbours, tracked references).
     """
 
     def __init__(
@@ -180,6 +186,7 @@ class SimulationLoop:
         realtime_factor: float | None = None,
         limits: ControlLimits | None = None,
         references: tuple[float, float] | None = None,
+        agent_side: Callable[..., Any] | None = None,
     ) -> None:
         if path not in CONTROL_PATHS:
             raise LoopError(f"unknown control path {path!r}; choose one of {CONTROL_PATHS}")
@@ -215,7 +222,7 @@ class SimulationLoop:
         trim = plant.applied_controls()
         self._trim_controls = trim.copy()
         self.vehicles: list[Vehicle] = []
-        self.agents: list[AgentController] = []
+        self.agents: list[Any] = []  # AgentController, or what agent_side builds
         settings = VehicleSettings(control_hz=self.control_hz,
                                    failsafe=failsafe or FailsafeSettings())
         self.limits = _default_limits(laws) if limits is None else limits
@@ -225,11 +232,12 @@ class SimulationLoop:
                             "do not say their initial references")
         refs = References(float(refs[0]), float(refs[1]))
         channels = ChannelMap.from_limits(self.limits)
+        side = AgentController if agent_side is None else agent_side
         for i, law in enumerate(self.laws, start=1):
             self.vehicles.append(Vehicle(i, trim[i - 1], channels, settings, refs.height_m,
                                          refs.airspeed_mps, signing_key,
                                          frozenset(law.tracked)))
-            self.agents.append(AgentController(law, channels, signing_key, refs, self.limits))
+            self.agents.append(side(law, channels, signing_key, refs, self.limits))
         self._wire()
         self._k = 0
         self._samples: list[Sample] = []

@@ -438,6 +438,7 @@ def signing_key(scenario: Scenario) -> bytes | None:
 def _simulate(
     scenario: Scenario, plant: Plant, controller: Controller, op: OperatingPoint,
     progress: bool, label: str, key: bytes | None = None,
+    external: Any = None, announce: Callable[[str], None] | None = None,
 ) -> tuple[Any, dict[str, Any], str]:
     """Drive the MAVLink simulation loop (the seam between runner and mavlink/)."""
     from xrae_jsbsim.mavlink.ground import UdpGroundLink
@@ -446,16 +447,20 @@ def _simulate(
     tp = scenario.transport
     key = key if key is not None else signing_key(scenario)
     ground = [UdpGroundLink(tp.gcs_port)] if tp.kind == "udp" else []
+    network = _build_network(scenario)
+    ports = None if external is None else _external_ports(
+        scenario, op, network, external, key, announce)
     loop = SimulationLoop(
         plant, controller.laws, float(scenario.control_hz),
         path="direct" if tp.kind == "direct" else "mavlink",
-        network=_build_network(scenario),
+        network=network,
         signing_key=key,
         gcs_telemetry=tp.kind == "udp",
         ground=ground,
         realtime_factor=tp.realtime_factor or None,
         limits=controller.limits,
         references=(op.height_m, op.airspeed_mps),
+        agent_side=None if ports is None else ports.factory,
     )
     tick = 1.0 / scenario.control_hz
     eps = 1e-9
@@ -467,6 +472,10 @@ def _simulate(
     ii = ir = 0
     report_every = max(1, n_ticks // 100)
     try:
+        if ports is not None:
+            from xrae_jsbsim.sim.external import wait_for_agents
+
+            wait_for_agents(ports.ports, external.connect_timeout_s)
         for k in range(n_ticks):
             t = k * tick
             while ii < len(impulses) and impulses[ii].time_s <= t + eps:
@@ -491,16 +500,35 @@ def _simulate(
         counters = loop.counters() if loop.path == "mavlink" else {
             "links": loop.network.counters()}
         counters["controller_faults"] = _fault_report(loop)
+        if ports is not None:
+            counters["external_agents"] = ports.summary()
     finally:
         loop.close()
-    return records, counters, tp.kind
+        if ports is not None:
+            ports.close()
+    return records, counters, tp.kind if ports is None else "external"
+
+
+def _external_ports(scenario: Scenario, op: OperatingPoint, network: Any, settings: Any,
+                    key: bytes | None, announce: Callable[[str], None] | None) -> Any:
+    """The agent ports of ``--agents external`` (sim/external.py)."""
+    from xrae_jsbsim.mavlink.failsafe import FailsafeSettings
+    from xrae_jsbsim.sim.external import ExternalAgents
+
+    if scenario.transport.kind == "direct":
+        raise RunError("external agents talk MAVLink: use transport inprocess or udp, "
+                       "not direct")
+    fs = FailsafeSettings()
+    return ExternalAgents(settings, network, scenario.n_agents, float(scenario.control_hz),
+                          (fs.timeout_s, fs.staleness_s),
+                          (op.elevator_rad, op.throttle, op.theta_rad), key, announce=announce)
 
 
 def _fault_report(loop: Any) -> dict[str, Any]:
     """Controller faults of the run: total, per agent, and the last one-line message of each."""
-    if loop.path == "mavlink":
-        counts = [a.stats.controller_faults for a in loop.agents]
-        lines = [a.last_fault for a in loop.agents]
+    if loop.path == "mavlink":  # external agent ports have no controller: 0
+        counts = [getattr(a.stats, "controller_faults", 0) for a in loop.agents]
+        lines = [getattr(a, "last_fault", None) for a in loop.agents]
     else:
         counts, lines = list(loop.direct_faults), list(loop.direct_last_fault)
     return {"total": int(sum(counts)),
@@ -509,11 +537,16 @@ def _fault_report(loop: Any) -> dict[str, Any]:
 
 
 def run_scenario(scenario: Scenario, plant: str | None = None,
-                 progress: bool = False, signing_key: bytes | None = None) -> RunResult:
+                 progress: bool = False, signing_key: bytes | None = None,
+                 external: Any = None,
+                 announce: Callable[[str], None] | None = None) -> RunResult:
     """Run ``scenario`` on ``plant`` (default: its first plant) and return the result.
 
     ``signing_key`` (32 bytes) signs every MAVLink endpoint; None takes the
     key of ``transport.signing_key_file`` (no signing when that is empty too).
+    ``external`` (:class:`~xrae_jsbsim.sim.external.ExternalSettings`): the agents
+    are separate processes on UDP agent ports (``announce`` gets one line per port);
+    the scenario's controller then only describes them (ids, neighbours, tracked).
 
     Raises
     ------
@@ -529,7 +562,7 @@ def run_scenario(scenario: Scenario, plant: str | None = None,
     wall0 = time.perf_counter()
     records, counters, transport = _simulate(
         scenario, sim_plant, controller, op, progress, f"{scenario.label} on {name}",
-        signing_key)
+        signing_key, external, announce)
     wall = time.perf_counter() - wall0
     every = scenario.control_hz // scenario.record_hz if scenario.record_hz else 1
     sl = slice(None, None, every)
@@ -679,6 +712,7 @@ def summarize(result: RunResult, controller: Controller) -> dict[str, Any]:
         "saturation_time_s": float(np.sum(sat.any(axis=0)) * dt),
         "links": links,
         "controller_faults": result.counters.get("controller_faults", {"total": 0}),
+        "external_agents": result.counters.get("external_agents"),
         "sampled_data": _sampled_data(result, controller, [(int(i), int(j)) for i, j in lost]),
     }
     return {

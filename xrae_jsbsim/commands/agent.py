@@ -1,0 +1,121 @@
+"""``xrae-jsbsim agent --id N SCENARIO --port PORT``: one external agent, the protocol's reference.
+
+It designs agent N's controller from the scenario exactly as an in-process
+run does (same trim, same design, same plug-in), and flies it as a separate
+process over MAVLink 2 on UDP: it sends HEARTBEATs to its vehicle's agent
+port (127.0.0.1:PORT, printed by ``xrae-jsbsim run SCENARIO --agents
+external``), and on each VFR_HUD that closes a tick it answers with its
+shared vector (DEBUG_FLOAT_ARRAY) and its SET_ACTUATOR_CONTROL_TARGET, the
+in-process :class:`~xrae_jsbsim.mavlink.agent.AgentController` doing the
+work. It exits when its vehicle has been silent for ``--idle-exit`` seconds
+after the first frame, or after ``--max-wall`` seconds.
+"""
+
+from __future__ import annotations
+
+import argparse
+import select
+import socket
+import sys
+import time
+from pathlib import Path
+
+from xrae_jsbsim.commands.run import add_signing_arguments, signing_key
+from xrae_jsbsim.mavlink.agent import AgentController
+from xrae_jsbsim.mavlink.protocol import ChannelMap, mavlink2
+from xrae_jsbsim.plants.registry import PLANT_NAMES
+from xrae_jsbsim.sim.external import frame_msgid
+from xrae_jsbsim.sim.scenario import ScenarioError, load_scenario
+
+__all__ = ["register", "run"]
+
+_VFR_HUD = 74
+_HEARTBEAT_PERIOD_S = 1.0
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    """Add the ``agent`` subcommand."""
+    parser = subparsers.add_parser(
+        "agent", help="run one external agent (the reference MAVLink agent) against a vehicle "
+        "of `run --agents external`", description=__doc__.split("\n\n")[0])
+    parser.add_argument("scenario", type=Path, metavar="SCENARIO", help="scenario TOML file")
+    parser.add_argument("--id", dest="agent_id", type=int, required=True, metavar="N",
+                        help="agent (and MAVLink system) id, 1..N")
+    parser.add_argument("--port", type=int, required=True, metavar="PORT",
+                        help="the vehicle's agent port on 127.0.0.1")
+    parser.add_argument("--plant", choices=PLANT_NAMES, default=None,
+                        help="the plant the run flies (trim and design; default: the "
+                        "scenario's first)")
+    parser.add_argument("--set", dest="overrides", action="append", default=[],
+                        metavar="KEY.PATH=VALUE", help="the same overrides as the run")
+    parser.add_argument("--idle-exit", type=float, default=10.0, metavar="S",
+                        help="exit after S s without a frame from the vehicle (default 10)")
+    parser.add_argument("--max-wall", type=float, default=3600.0, metavar="S",
+                        help="exit after S s of wall time in any case (default 3600)")
+    add_signing_arguments(parser)
+    parser.set_defaults(func=run)
+
+
+def _build(args: argparse.Namespace) -> AgentController:
+    from xrae_jsbsim.sim.runner import build_controller, operating_point
+
+    scenario = load_scenario(args.scenario, args.overrides)
+    plant = args.plant or scenario.plants[0]
+    if not 1 <= args.agent_id <= scenario.n_agents:
+        raise ScenarioError(str(args.scenario), "", f"agent {args.agent_id} is not in the "
+                            f"formation (agents 1..{scenario.n_agents})")
+    op = operating_point(scenario, plant)
+    controller = build_controller(scenario, plant, op)
+    law = controller.laws[args.agent_id - 1]
+    limits = controller.limits
+    assert limits is not None
+    from xrae_jsbsim.sim.runner import signing_key as scenario_key
+
+    key = signing_key(args) or scenario_key(scenario)
+    return AgentController(law, ChannelMap.from_limits(limits), key,
+                           (op.height_m, op.airspeed_mps), limits)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run the subcommand; returns the exit code."""
+    try:
+        ctrl = _build(args)
+    except ScenarioError as exc:
+        print(str(exc), file=sys.stderr)
+        return 2
+    vehicle = ("127.0.0.1", int(args.port))
+    sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    sock.bind(("127.0.0.1", 0))
+    hb = mavlink2.MAVLink_heartbeat_message(mavlink2.MAV_TYPE_ONBOARD_CONTROLLER,
+                                            mavlink2.MAV_AUTOPILOT_INVALID, 0, 0,
+                                            mavlink2.MAV_STATE_ACTIVE, 3)
+    start = last_hb = last_rx = time.monotonic()
+    heard = False
+    try:
+        sock.sendto(ctrl.endpoint.encode(hb, 0.0), vehicle)
+        while True:
+            now = time.monotonic()
+            if now - start > args.max_wall or (heard and now - last_rx > args.idle_exit):
+                break
+            if now - last_hb >= _HEARTBEAT_PERIOD_S:
+                sock.sendto(ctrl.endpoint.encode(hb, 0.0), vehicle)
+                last_hb = now
+            ready, _, _ = select.select([sock], [], [], 0.2)
+            if not ready:
+                continue
+            frame, addr = sock.recvfrom(2048)
+            if addr != vehicle:
+                continue
+            heard, last_rx = True, time.monotonic()
+            ctrl.receive(frame)
+            if frame_msgid(frame) != _VFR_HUD:
+                continue
+            out = ctrl.step()
+            if out is not None:
+                sock.sendto(out[1], vehicle)  # the shared vector first, then the command
+                sock.sendto(out[0], vehicle)
+    except KeyboardInterrupt:
+        return 130
+    finally:
+        sock.close()
+    return 0

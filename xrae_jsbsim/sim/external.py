@@ -1,0 +1,448 @@
+"""External agents: each agent a separate process talking MAVLink 2 to its own vehicle over UDP.
+
+With ``xrae-jsbsim run SCENARIO --agents external`` the simulation runs the
+plant, the vehicles and the network only. The agent side of each vehicle is
+an :class:`ExternalAgent`: one UDP socket on 127.0.0.1, the vehicle's *agent
+port*, standing where the in-process
+:class:`~xrae_jsbsim.mavlink.agent.AgentController` stands, so every frame
+between the agent and its vehicle or its neighbours still crosses the
+:class:`~xrae_jsbsim.mavlink.network.Network`: cuts, loss, latency and their
+counters apply to external agents exactly as to in-process ones.
+
+The protocol (docs/controllers.md, "External agents"):
+
+- Ports: vehicle i's agent port is ``port_base + i`` (default 14600 + i);
+  with ``port_base = 0`` each port is ephemeral. The run prints one line per
+  agent, ``agent I: udp 127.0.0.1:PORT (system I, component 191)``, before it
+  waits for the agents.
+- Identity: agent i is MAVLink system i, component 191 (onboard computer).
+  The port takes frames only from its own agent: the first address that
+  sends a frame from (i, 191), or, when signing is on, any sender whose frame
+  carries a valid signature of the run's key. An agent silent for
+  ``absent_after_ticks`` ticks is *lost*: its address is released, and the
+  next address that identifies as agent i takes over (a restarted agent).
+- What an agent learns from its port: PARAM_REQUEST_LIST / PARAM_REQUEST_READ
+  are answered with :func:`agent_parameters` (its id, the neighbour ids as a
+  bit mask, rates, failsafe times, channel travel, trim, initial references).
+- Each control tick the agent receives, in this order, whatever else came
+  for it (neighbour DEBUG_FLOAT_ARRAY "XRAE_X", reference COMMAND_LONGs its
+  vehicle forwards), then its vehicle's ODOMETRY and VFR_HUD of the tick: the
+  VFR_HUD closes the tick's inputs. It answers with its shared vector
+  (DEBUG_FLOAT_ARRAY "XRAE_X", which the port sends to its neighbours) and
+  then its SET_ACTUATOR_CONTROL_TARGET, both stamped with the ODOMETRY's
+  ``time_usec``.
+- Lockstep: the tick does not end before the command with the tick's
+  ``time_usec`` arrived from every present agent, or ``tick_timeout_s`` of
+  wall time passed (then the vehicle's failsafe rules apply). Without
+  lockstep (``--realtime``) the port forwards whatever arrived, without
+  waiting. Given the same agents, a lockstep run is deterministic.
+"""
+
+from __future__ import annotations
+
+import select
+import socket
+import struct
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+
+from controllers.interface import AgentControl, ControlLimits, References
+from xrae_jsbsim.errors import XraeError
+from xrae_jsbsim.mavlink.counters import Counters
+from xrae_jsbsim.mavlink.network import LinkKind, Network, agent
+from xrae_jsbsim.mavlink.protocol import (
+    AGENT_COMPID,
+    VEHICLE_COMPID,
+    ChannelMap,
+    Endpoint,
+    mavlink2,
+)
+
+__all__ = [
+    "DEFAULT_PORT_BASE",
+    "ExternalAgent",
+    "ExternalAgents",
+    "ExternalError",
+    "ExternalSettings",
+    "ExternalStats",
+    "agent_parameters",
+    "frame_msgid",
+    "wait_for_agents",
+]
+
+#: Vehicle i's agent port is DEFAULT_PORT_BASE + i unless told otherwise.
+DEFAULT_PORT_BASE = 14600
+_M = mavlink2
+_MARKER_V2 = 0xFD
+_ODOMETRY = 331
+_VFR_HUD = 74
+_SACT = 139
+_DFA = 350
+_HEARTBEAT = 0
+_COMMAND_LONG = 76
+_PARAM_READ = 20
+_PARAM_LIST = 21
+_TIME = struct.Struct("<Q")
+_MAX_DATAGRAM = 2048
+_MAX_NEIGHBOURS_IN_MASK = 24  # a float32 holds integers exactly up to 2**24
+
+
+class ExternalError(XraeError):
+    """External agents could not be set up (port taken, agents that never connected)."""
+
+
+@dataclass(frozen=True)
+class ExternalSettings:
+    """How the agent ports behave.
+
+    Attributes
+    ----------
+    port_base
+        Vehicle i's agent port is port_base + i; 0 = an ephemeral port each.
+    lockstep
+        Wait each tick for every present agent's command (else forward what arrived).
+    tick_timeout_s
+        Lockstep: wall time to wait for one tick's command [s].
+    connect_timeout_s
+        Wall time to wait for every agent to identify before the first tick [s].
+    absent_after_ticks
+        Ticks without a command after which an agent counts as lost.
+    """
+
+    port_base: int = DEFAULT_PORT_BASE
+    lockstep: bool = True
+    tick_timeout_s: float = 1.0
+    connect_timeout_s: float = 60.0
+    absent_after_ticks: int = 3
+
+    def __post_init__(self) -> None:
+        if not 0 <= self.port_base <= 65535 - 250:
+            raise ExternalError(f"agent port base {self.port_base} must be 0 or leave room "
+                                "for 250 vehicles below 65536")
+        if not (self.tick_timeout_s > 0 and self.connect_timeout_s > 0
+                and self.absent_after_ticks >= 1):
+            raise ExternalError("tick and connect timeouts must be positive and "
+                                "absent_after_ticks at least 1")
+
+
+@dataclass
+class ExternalStats(Counters):
+    """What an agent port did [counts]."""
+
+    frames_from_agent: int = 0
+    frames_to_agent: int = 0
+    to_agent_unbound: int = 0
+    rejected_senders: int = 0
+    commands: int = 0
+    shared_vectors: int = 0
+    param_requests: int = 0
+    ignored_messages: int = 0
+    tick_timeouts: int = 0
+    ticks_absent: int = 0
+    connects: int = 0
+    losses: int = 0
+
+
+def frame_msgid(frame: bytes) -> int:
+    """Message id of a MAVLink 2 frame, -1 if it is not one."""
+    if len(frame) < 12 or frame[0] != _MARKER_V2:
+        return -1
+    return frame[7] | (frame[8] << 8) | (frame[9] << 16)
+
+
+def _time_usec(frame: bytes) -> int:
+    """``time_usec`` of a message whose first field it is (ODOMETRY, SACT, DFA); -1 if short."""
+    if len(frame) < 18:
+        return -1
+    return int(_TIME.unpack_from(frame, 10)[0])
+
+
+def agent_parameters(
+    agent_id: int, n_agents: int, neighbours: Sequence[int], control_hz: float,
+    timeout_s: float, staleness_s: float, channels: ChannelMap, trim: Sequence[float],
+    references: References,
+) -> list[tuple[str, float]]:
+    """The parameters an agent port serves, (name, value) in index order.
+
+    ``trim`` is (elevator [rad], throttle, theta [rad]). XRAE_NBR_MASK has bit
+    j - 1 set for each neighbour j (agents 1..24; above that only XRAE_NBR_1..).
+    """
+    mask = sum(1 << (j - 1) for j in neighbours if j <= _MAX_NEIGHBOURS_IN_MASK)
+    out = [
+        ("XRAE_AGENT_ID", float(agent_id)),
+        ("XRAE_N_AGENTS", float(n_agents)),
+        ("XRAE_NBR_MASK", float(mask)),
+        ("XRAE_NBR_COUNT", float(len(neighbours))),
+        ("XRAE_CTRL_HZ", float(control_hz)),
+        ("XRAE_FS_TOUT", float(timeout_s)),
+        ("XRAE_FS_STALE", float(staleness_s)),
+        ("XRAE_ELEV_MIN", channels.elevator_rad[0]),
+        ("XRAE_ELEV_MAX", channels.elevator_rad[1]),
+        ("XRAE_TRIM_ELEV", float(trim[0])),
+        ("XRAE_TRIM_THR", float(trim[1])),
+        ("XRAE_TRIM_THETA", float(trim[2])),
+        ("XRAE_H_REF", float(references.height_m)),
+        ("XRAE_V_REF", float(references.airspeed_mps)),
+    ]
+    out += [(f"XRAE_NBR_{k}", float(j)) for k, j in enumerate(neighbours, start=1)][:8]
+    return out
+
+
+class ExternalAgent:
+    """Vehicle ``sysid``'s agent port: the stand-in for the in-process agent (module docstring).
+
+    It has the agent side's shape for :class:`~xrae_jsbsim.sim.loop.SimulationLoop`:
+    ``on_frame(t_s, frame)`` receives what the network delivers to agent i and
+    ``step()`` runs the tick (it sends what the agent answered into the network
+    itself and returns None).
+    """
+
+    def __init__(self, sysid: int, network: Network, settings: ExternalSettings,
+                 params: list[tuple[str, float]], references: References,
+                 tracked: frozenset[str], signing_key: bytes | None = None) -> None:
+        self.sysid = int(sysid)
+        self.settings = settings
+        self.stats = ExternalStats()
+        self.references = references
+        self._tracked = tracked
+        self.endpoint = Endpoint(self.sysid, VEHICLE_COMPID, signing_key)  # parses, answers
+        self._signed = signing_key is not None
+        self._params = params
+        self._net = network
+        self._onboard = network.outgoing(agent(self.sysid), LinkKind.ONBOARD)
+        self._radio = network.outgoing(agent(self.sysid), LinkKind.NEIGHBOUR)
+        self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        port = settings.port_base + self.sysid if settings.port_base else 0
+        try:
+            self.sock.bind(("127.0.0.1", port))
+        except OSError as exc:
+            self.sock.close()
+            raise ExternalError(f"agent port {port} of vehicle {self.sysid} is not free "
+                                f"({exc.strerror}); choose another --agent-port-base") from None
+        self.sock.setblocking(False)
+        self.port = int(self.sock.getsockname()[1])
+        self.peer: tuple[str, int] | None = None
+        self.present = False
+        #: What happened to the agent, one line each ("agent 2 lost at 10.250 s").
+        self.events: list[str] = []
+        self._inbox: list[bytes] = []
+        self._telemetry: list[bytes] = []
+        self._t_us = 0
+        self._misses = 0
+
+    # -- network side ----------------------------------------------------------
+    def on_frame(self, _t_s: float, frame: bytes) -> None:
+        """A frame the network delivers to agent i: held until the tick's step."""
+        msgid = frame_msgid(frame)
+        if msgid in (_ODOMETRY, _VFR_HUD):
+            if msgid == _ODOMETRY:
+                self._t_us = _time_usec(frame)
+            self._telemetry.append(frame)
+            return
+        if msgid == _COMMAND_LONG:
+            self._note_reference(frame)
+        self._inbox.append(frame)
+
+    def _note_reference(self, frame: bytes) -> None:
+        parser = Endpoint(self.sysid, AGENT_COMPID)  # the vehicle's own forward, not verified
+        for msg in _lenient_parse(parser, frame):
+            if msg.get_type() != "COMMAND_LONG" or msg.target_component != AGENT_COMPID:
+                continue
+            h, v = self.references
+            if msg.command == _M.MAV_CMD_DO_CHANGE_ALTITUDE and "height" in self._tracked:
+                self.references = References(float(msg.param1), v)
+            elif (msg.command == _M.MAV_CMD_DO_CHANGE_SPEED and msg.param2 != -1.0
+                  and "airspeed" in self._tracked):
+                self.references = References(h, float(msg.param2))
+
+    def _flush(self) -> None:
+        out = self._inbox + self._telemetry  # the tick's telemetry closes its inputs
+        self._inbox, self._telemetry = [], []
+        for frame in out:
+            self._send(frame)
+
+    def _send(self, frame: bytes) -> None:
+        if self.peer is None:
+            self.stats.to_agent_unbound += 1
+            return
+        try:
+            self.sock.sendto(frame, self.peer)
+            self.stats.frames_to_agent += 1
+        except OSError:  # the agent's socket is gone: it will show as missing commands
+            self.stats.to_agent_unbound += 1
+
+    # -- the tick --------------------------------------------------------------
+    def step(self) -> None:
+        """Hand the agent the tick's frames, then take its answer (lockstep: wait for it)."""
+        self._flush()
+        t_us = self._t_us
+        t_s = t_us * 1e-6
+        wait = self.settings.lockstep and self.present
+        deadline = time.monotonic() + self.settings.tick_timeout_s
+        got = self._drain(t_us, t_s)
+        while wait and not got:
+            remaining = deadline - time.monotonic()
+            if remaining <= 0.0:
+                break
+            ready, _, _ = select.select([self.sock], [], [], remaining)
+            if ready:
+                got = self._drain(t_us, t_s)
+        if got:
+            self._misses = 0
+            self._drain(t_us, t_s)  # whatever came right behind the command
+            return
+        if not self.present:
+            self.stats.ticks_absent += 1
+            return
+        self._misses += 1
+        if wait:
+            self.stats.tick_timeouts += 1
+        if self._misses >= self.settings.absent_after_ticks:
+            self.present = False
+            self.peer = None  # released: a restarted agent may identify again
+            self.stats.losses += 1
+            self.events.append(f"agent {self.sysid} lost at {t_s:.3f} s "
+                               f"(no command for {self._misses} ticks)")
+
+    def _drain(self, t_us: int, t_s: float) -> bool:
+        """Read every waiting datagram; True once the command stamped ``t_us`` went out."""
+        got = False
+        for _ in range(10_000):  # bounded: a flooding sender cannot hold the tick
+            try:
+                frame, addr = self.sock.recvfrom(_MAX_DATAGRAM)
+            except (BlockingIOError, InterruptedError):
+                break
+            except OSError:
+                break
+            if not self._accept(frame, addr, t_s):
+                continue
+            self.stats.frames_from_agent += 1
+            msgid = frame_msgid(frame)
+            if msgid == _SACT:
+                self._net.send_on(self._onboard, frame, t_s)
+                self.stats.commands += 1
+                got = got or _time_usec(frame) == t_us
+            elif msgid == _DFA:
+                self._net.send_on(self._radio, frame, t_s)
+                self.stats.shared_vectors += 1
+            elif msgid in (_PARAM_LIST, _PARAM_READ):
+                self._answer_params(frame, t_s)
+            elif msgid == _HEARTBEAT:
+                pass
+            else:
+                self.stats.ignored_messages += 1
+        return got
+
+    def _accept(self, frame: bytes, addr: tuple[str, int], t_s: float) -> bool:
+        """Whether ``frame`` from ``addr`` comes from this vehicle's agent (binds a new one)."""
+        if self._signed:
+            if not self.endpoint.parse(frame):  # unsigned, bad signature or replay
+                self.stats.rejected_senders += 1
+                return False
+        elif addr != self.peer and (self.peer is not None or len(frame) < 12
+                                    or (frame[5], frame[6]) != (self.sysid, AGENT_COMPID)):
+            self.stats.rejected_senders += 1
+            return False
+        if addr != self.peer or not self.present:
+            self.peer = addr
+            if not self.present:
+                self.present = True
+                self.stats.connects += 1
+                if self.stats.connects > 1:
+                    self.events.append(f"agent {self.sysid} back at {t_s:.3f} s")
+        return True
+
+    def _answer_params(self, frame: bytes, t_s: float) -> None:
+        self.stats.param_requests += 1
+        msgs = _lenient_parse(Endpoint(self.sysid, VEHICLE_COMPID), frame)
+        params = self._params
+        for msg in msgs:
+            if msg.get_type() == "PARAM_REQUEST_LIST":
+                wanted = list(range(len(params)))
+            elif msg.get_type() == "PARAM_REQUEST_READ":
+                wanted = [k for k, (name, _) in enumerate(params)
+                          if name == msg.param_id or k == msg.param_index]
+            else:
+                continue
+            for k in wanted:
+                name, value = params[k]
+                pv = _M.MAVLink_param_value_message(name.encode("ascii"), value,
+                                                    _M.MAV_PARAM_TYPE_REAL32, len(params), k)
+                self._send(self.endpoint.encode(pv, t_s))
+
+    def close(self) -> None:
+        """Close the port."""
+        self.sock.close()
+
+
+def _lenient_parse(ep: Endpoint, frame: bytes) -> list[mavlink2.MAVLink_message]:
+    """Messages of one datagram, signature not checked (the port already accepted it)."""
+    try:
+        m = ep.mav.decode(bytearray(frame))
+    except Exception:
+        return []
+    return [m] if m is not None else []
+
+
+def wait_for_agents(ports: Sequence[ExternalAgent], timeout_s: float) -> None:
+    """Block until every port has heard its agent identify, or raise :class:`ExternalError`."""
+    deadline = time.monotonic() + timeout_s
+    while True:
+        missing = [p for p in ports if not p.present]
+        if not missing:
+            return
+        remaining = deadline - time.monotonic()
+        if remaining <= 0.0:
+            raise ExternalError(
+                "agents " + ", ".join(f"{p.sysid} (port {p.port})" for p in missing)
+                + f" did not identify within {timeout_s:g} s: start them with "
+                "xrae-jsbsim agent --id N SCENARIO --port PORT (or your own agent)")
+        ready, _, _ = select.select([p.sock for p in missing], [], [], min(remaining, 0.5))
+        for p in missing:
+            if p.sock in ready:
+                p._drain(-1, 0.0)
+
+
+@dataclass
+class ExternalAgents:
+    """The agent ports of one run, built by :meth:`factory` for the simulation loop."""
+
+    settings: ExternalSettings
+    network: Network
+    n_agents: int
+    control_hz: float
+    failsafe: tuple[float, float]  # (timeout_s, staleness_s)
+    trim: tuple[float, float, float]  # elevator [rad], throttle, theta [rad]
+    signing_key: bytes | None = None
+    ports: list[ExternalAgent] = field(default_factory=list)
+    announce: Callable[[str], None] | None = None
+
+    def factory(self, law: AgentControl, channels: ChannelMap, signing_key: bytes | None,
+                references: References, limits: ControlLimits) -> ExternalAgent:
+        """The loop's agent side: a port for ``law.agent_id`` (``law`` only describes it)."""
+        params = agent_parameters(law.agent_id, self.n_agents, law.neighbours, self.control_hz,
+                                  self.failsafe[0], self.failsafe[1], channels, self.trim,
+                                  references)
+        port = ExternalAgent(law.agent_id, self.network, self.settings, params, references,
+                             frozenset(law.tracked), signing_key)
+        self.ports.append(port)
+        if self.announce is not None:
+            self.announce(f"agent {port.sysid}: udp 127.0.0.1:{port.port} "
+                          f"(system {port.sysid}, component {AGENT_COMPID})")
+        return port
+
+    def summary(self) -> dict[str, object]:
+        """JSON-ready: who was lost, who came back, and every event line."""
+        return {
+            "lockstep": self.settings.lockstep,
+            "lost": [p.sysid for p in self.ports if p.stats.losses],
+            "absent_at_end": [p.sysid for p in self.ports if not p.present],
+            "events": [e for p in self.ports for e in p.events],
+            "tick_timeouts": int(sum(p.stats.tick_timeouts for p in self.ports)),
+        }
+
+    def close(self) -> None:
+        """Close every port."""
+        for p in self.ports:
+            p.close()
