@@ -86,6 +86,7 @@ _PARAM_LIST = 21
 _TIME = struct.Struct("<Q")
 _MAX_DATAGRAM = 2048
 _MAX_NEIGHBOURS_IN_MASK = 24  # a float32 holds integers exactly up to 2**24
+_SETTLE_S = 0.3  # before the first tick: this long without a datagram from any agent
 
 
 class ExternalError(XraeError):
@@ -348,6 +349,7 @@ class ExternalAgent:
             self.peer = addr
             if not self.present:
                 self.present = True
+                self._misses = 0
                 self.stats.connects += 1
                 if self.stats.connects > 1:
                     self.events.append(f"agent {self.sysid} back at {t_s:.3f} s")
@@ -385,23 +387,34 @@ def _lenient_parse(ep: Endpoint, frame: bytes) -> list[mavlink2.MAVLink_message]
     return [m] if m is not None else []
 
 
-def wait_for_agents(ports: Sequence[ExternalAgent], timeout_s: float) -> None:
-    """Block until every port has heard its agent identify, or raise :class:`ExternalError`."""
-    deadline = time.monotonic() + timeout_s
+def wait_for_agents(ports: Sequence[ExternalAgent], timeout_s: float) -> float:
+    """Block until every port has heard its agent identify, or raise :class:`ExternalError`.
+
+    Returns the wall time waited [s].
+    """
+    start = time.monotonic()
+    deadline = start + timeout_s
+    quiet_since: float | None = None
     while True:
+        now = time.monotonic()
         missing = [p for p in ports if not p.present]
-        if not missing:
-            return
-        remaining = deadline - time.monotonic()
-        if remaining <= 0.0:
+        if not missing and quiet_since is not None and now - quiet_since >= _SETTLE_S:
+            return now - start  # everyone is here and has had its parameters
+        if now >= deadline:
+            if not missing:
+                return now - start
             raise ExternalError(
                 "agents " + ", ".join(f"{p.sysid} (port {p.port})" for p in missing)
                 + f" did not identify within {timeout_s:g} s: start them with "
                 "xrae-jsbsim agent --id N SCENARIO --port PORT (or your own agent)")
-        ready, _, _ = select.select([p.sock for p in missing], [], [], min(remaining, 0.5))
-        for p in missing:
+        ready, _, _ = select.select([p.sock for p in ports], [], [], min(deadline - now, 0.1))
+        for p in ports:
             if p.sock in ready:
                 p._drain(-1, 0.0)
+        if ready or missing:
+            quiet_since = None if missing else time.monotonic()
+        elif quiet_since is None:
+            quiet_since = time.monotonic()
 
 
 @dataclass
@@ -417,6 +430,8 @@ class ExternalAgents:
     signing_key: bytes | None = None
     ports: list[ExternalAgent] = field(default_factory=list)
     announce: Callable[[str], None] | None = None
+    connect_wall_s: float = 0.0
+    _flight_start: float = field(default_factory=time.monotonic)
 
     def factory(self, law: AgentControl, channels: ChannelMap, signing_key: bytes | None,
                 references: References, limits: ControlLimits) -> ExternalAgent:
@@ -432,9 +447,22 @@ class ExternalAgents:
                           f"(system {port.sysid}, component {AGENT_COMPID})")
         return port
 
-    def summary(self) -> dict[str, object]:
-        """JSON-ready: who was lost, who came back, and every event line."""
+    def connect(self) -> None:
+        """Wait for every agent (:func:`wait_for_agents`); the flight's wall clock starts after."""
+        self.connect_wall_s = wait_for_agents(self.ports, self.settings.connect_timeout_s)
+        self._flight_start = time.monotonic()
+
+    def summary(self, sim_s: float) -> dict[str, object]:
+        """JSON-ready: who was lost, who came back, every event line, the flight's pace.
+
+        ``sim_s``: simulated time flown [s]; ``sim_to_wall_ratio`` leaves out the
+        wall time spent waiting for the agents to connect.
+        """
+        flight_wall_s = time.monotonic() - self._flight_start
         return {
+            "connect_wall_s": self.connect_wall_s,
+            "flight_wall_s": flight_wall_s,
+            "sim_to_wall_ratio": sim_s / flight_wall_s if flight_wall_s > 0 else None,
             "lockstep": self.settings.lockstep,
             "lost": [p.sysid for p in self.ports if p.stats.losses],
             "absent_at_end": [p.sysid for p in self.ports if not p.present],

@@ -473,9 +473,7 @@ def _simulate(
     report_every = max(1, n_ticks // 100)
     try:
         if ports is not None:
-            from xrae_jsbsim.sim.external import wait_for_agents
-
-            wait_for_agents(ports.ports, external.connect_timeout_s)
+            ports.connect()
         for k in range(n_ticks):
             t = k * tick
             while ii < len(impulses) and impulses[ii].time_s <= t + eps:
@@ -501,7 +499,7 @@ def _simulate(
             "links": loop.network.counters()}
         counters["controller_faults"] = _fault_report(loop)
         if ports is not None:
-            counters["external_agents"] = ports.summary()
+            counters["external_agents"] = ports.summary(n_ticks * tick)
     finally:
         loop.close()
         if ports is not None:

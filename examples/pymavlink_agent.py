@@ -1,0 +1,111 @@
+"""An external agent in plain pymavlink: imports nothing of xrae-jsbsim (docs/controllers.md).
+
+    xrae-jsbsim run examples/consensus_pi.toml --agents external    # prints the ports
+    python examples/pymavlink_agent.py --id 1 --port 14601          # one per aircraft
+
+It identifies as system ID, component 191, reads its parameters from the
+port (trim, neighbours, channel travel, references), then flies a consensus
+PI height-and-airspeed law (the one of examples/consensus_pi.py, without the
+lateral loop): at each VFR_HUD that closes a tick it sends its shared vector
+[height error, airspeed error] and then its actuator command.
+"""
+
+import argparse
+import math
+import socket
+import time
+
+from pymavlink.dialects.v20 import common as mavlink
+
+K_H, K_ZH, K_Q, K_THETA, K_V, K_ZV, K_C, STALE_S = 0.02, 0.009, 0.05, 1.0, 0.3, 0.05, 0.005, 0.25
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--id", type=int, required=True)
+    ap.add_argument("--port", type=int, required=True)
+    ap.add_argument("--idle-exit", type=float, default=10.0)
+    args = ap.parse_args()
+    vehicle = ("127.0.0.1", args.port)
+    sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    sock.bind(("127.0.0.1", 0))
+    mav = mavlink.MAVLink(None, srcSystem=args.id, srcComponent=191)
+
+    def send(msg):
+        sock.sendto(msg.pack(mav), vehicle)
+
+    def receive(timeout_s):
+        sock.settimeout(timeout_s)
+        try:
+            data = sock.recvfrom(2048)[0]
+        except TimeoutError:
+            return None
+        try:
+            return mav.decode(bytearray(data))
+        except mavlink.MAVError:
+            return None
+
+    # 1. Identify, then read the parameters the port serves.
+    params, count = {}, None
+    for _ in range(60):
+        send(mavlink.MAVLink_heartbeat_message(18, 8, 0, 0, 4, 3))  # onboard controller
+        send(mavlink.MAVLink_param_request_list_message(args.id, 1))
+        t_end = time.monotonic() + 1.0
+        while time.monotonic() < t_end and (count is None or len(params) < count):
+            msg = receive(0.2)
+            if msg is not None and msg.get_type() == "PARAM_VALUE":
+                params[msg.param_id] = msg.param_value
+                count = msg.param_count
+        if count is not None and len(params) >= count:
+            break
+    p = params
+    mask = int(p["XRAE_NBR_MASK"])
+    neighbours = [j for j in range(1, 25) if mask >> (j - 1) & 1]
+    e_min, e_max = p["XRAE_ELEV_MIN"], p["XRAE_ELEV_MAX"]
+    h_ref, v_ref = p["XRAE_H_REF"], p["XRAE_V_REF"]
+    shared, odo = {}, None
+    z_h = z_v = 0.0
+    t_last, last_rx = None, time.monotonic()
+
+    # 2. Fly: one command per tick, on the VFR_HUD that closes it.
+    while time.monotonic() - last_rx < args.idle_exit:
+        msg = receive(0.5)
+        if msg is None:
+            continue
+        last_rx = time.monotonic()
+        kind = msg.get_type()
+        if kind == "DEBUG_FLOAT_ARRAY" and msg.get_srcSystem() in neighbours:
+            shared[msg.get_srcSystem()] = (msg.time_usec * 1e-6, msg.data[0])
+        elif kind == "COMMAND_LONG" and msg.command == mavlink.MAV_CMD_DO_CHANGE_ALTITUDE:
+            h_ref = msg.param1
+        elif kind == "COMMAND_LONG" and msg.command == mavlink.MAV_CMD_DO_CHANGE_SPEED:
+            v_ref = msg.param2 if msg.param2 != -1.0 else v_ref
+        elif kind == "ODOMETRY":
+            odo = msg
+        elif kind == "VFR_HUD" and odo is not None:
+            t = odo.time_usec * 1e-6
+            w, x, y, z = odo.q
+            theta = math.asin(max(-1.0, min(1.0, 2.0 * (w * y - z * x))))
+            e_h, e_v = -odo.z - h_ref, msg.airspeed - v_ref
+            dt = 0.0 if t_last is None else t - t_last
+            t_last = t
+            consensus = sum(e_h - s for stamp, s in
+                            (shared[j] for j in neighbours if j in shared) if t - stamp <= STALE_S)
+            elevator = (p["XRAE_TRIM_ELEV"] + K_H * e_h + K_ZH * z_h + K_Q * odo.pitchspeed
+                        + K_THETA * (theta - p["XRAE_TRIM_THETA"]) + K_C * consensus)
+            throttle = p["XRAE_TRIM_THR"] - K_V * e_v - K_ZV * z_v
+            if e_min < elevator < e_max:  # conditional integration (anti-windup)
+                z_h += e_h * dt
+            if 0.0 < throttle < 1.0:
+                z_v += e_v * dt
+            elevator, throttle = min(max(elevator, e_min), e_max), min(max(throttle, 0.0), 1.0)
+            pitch = -elevator / e_max if elevator > 0 else elevator / e_min  # nose up > 0
+            send(mavlink.MAVLink_debug_float_array_message(
+                odo.time_usec, b"XRAE_X", 2, [e_h, e_v] + [0.0] * 56))
+            send(mavlink.MAVLink_set_actuator_control_target_message(
+                odo.time_usec, 0, args.id, 1, [0.0, pitch, 0.0, throttle, 0, 0, 0, 0]))
+            odo = None
+
+
+if __name__ == "__main__":
+    main()
