@@ -607,6 +607,7 @@ def _finalize(data: Mapping[str, Any], ctx: _Ctx) -> Scenario:
     scenario = _build(Scenario, data, "", ctx)
     _check_controller_kind(scenario.controller.kind, ctx)
     check_scenario(scenario, ctx)
+    _check_controller_kind(scenario.controller.kind, ctx)
     return dataclasses.replace(scenario, source=ctx.source, raw=copy.deepcopy(dict(data)))
 
 
