@@ -41,6 +41,8 @@ from controllers.graph import Graph
 from controllers.integral import IntegralDesign, augment
 from controllers.sampled import (
     INTEGRATOR_MODES,
+    DelayMargin,
+    InternalModel,
     LoopTiming,
     delay_margin,
     sampled_agent,
@@ -78,6 +80,12 @@ class SampledLaw:
         The law's gains on its vector.
     graph
         Communication graph of the design.
+    internal
+        States the law propagates itself (actuator estimates, commands in flight).
+    actuator_time_constants_s
+        Lags of the loop's actuators [s] (None: ideal).
+    design_delay_s
+        Command delay the design assumed [s]; the stable interval is searched around it.
     """
 
     A: np.ndarray
@@ -87,6 +95,9 @@ class SampledLaw:
     own_gain: np.ndarray
     neighbour_gain: np.ndarray
     graph: Graph
+    internal: InternalModel | None = None
+    actuator_time_constants_s: tuple[float, ...] | None = None
+    design_delay_s: float = 0.0
 
 
 def sampled_law(
@@ -130,7 +141,9 @@ def sampled_law(
     A_a, B_a = with_actuators(A_s, B_s, actuator_time_constants_s)
     if rows is not None:
         rows = np.hstack([rows, np.zeros((rows.shape[0], A_a.shape[0] - A_s.shape[0]))])
-    return SampledLaw(A_a, B_a, n_law, rows, d.own_gain, d.neighbour_gain, d.graph)
+    taus = None if actuator_time_constants_s is None else tuple(
+        float(t) for t in actuator_time_constants_s)
+    return SampledLaw(A_a, B_a, n_law, rows, d.own_gain, d.neighbour_gain, d.graph, None, taus)
 
 
 @dataclass(frozen=True)
@@ -156,7 +169,12 @@ class LoopMargins:
     stable
         Both radii < 1.
     delay_margin_s
-        Delay margin at the loop's neighbour timing, graph whole [s].
+        Delay margin at the loop's neighbour timing, graph whole [s]: the largest
+        command delay of the interval of stable delays around ``design_delay_s``.
+    min_stable_delay_s
+        Lower end of that interval [s] (0 for a design that assumed no delay).
+    design_delay_s
+        The delay the design assumed (0 for the continuous-time designs) [s].
     delay_margin_fresh_s, delay_margin_one_tick_old_s
         Delay margins with fresh / one-tick-old neighbour vectors, graph whole [s].
     delay_margin_after_faults_s
@@ -174,6 +192,8 @@ class LoopMargins:
     lost_links: tuple[Link, ...]
     stable: bool
     delay_margin_s: float
+    min_stable_delay_s: float
+    design_delay_s: float
     delay_margin_fresh_s: float
     delay_margin_one_tick_old_s: float
     delay_margin_after_faults_s: float
@@ -195,7 +215,7 @@ def _links(lost_links: Iterable[Link]) -> tuple[Link, ...]:
 def _radii(law: SampledLaw, timing: LoopTiming, mu: np.ndarray, mu_lost: np.ndarray
            ) -> tuple[float, float]:
     agent = sampled_agent(law.A, law.B, timing, law_states=law.law_states,
-                          integrator_rows=law.integrator_rows)
+                          integrator_rows=law.integrator_rows, internal=law.internal)
     r = spectral_radius(agent, law.own_gain, law.neighbour_gain, mu)
     same = mu_lost is mu
     return r, r if same else spectral_radius(agent, law.own_gain, law.neighbour_gain, mu_lost)
@@ -233,31 +253,30 @@ def loop_margins(
     mu = law.graph.adjacency_eigenvalues()
     mu_lost = law.graph.remove_links(lost).adjacency_eigenvalues() if lost else mu
 
-    def margin(eigs: np.ndarray, neighbours: str) -> tuple[float, bool]:
-        m = delay_margin(law.A, law.B, law.own_gain, law.neighbour_gain, eigs,
-                         LoopTiming(timing.control_hz, 0.0, neighbours),
-                         law_states=law.law_states, integrator_rows=law.integrator_rows)
-        return m.delay_margin_s, m.found
+    def margin(eigs: np.ndarray, neighbours: str) -> DelayMargin:
+        return delay_margin(law.A, law.B, law.own_gain, law.neighbour_gain, eigs,
+                            LoopTiming(timing.control_hz, 0.0, neighbours),
+                            law_states=law.law_states, integrator_rows=law.integrator_rows,
+                            internal=law.internal, reference_delay_s=law.design_delay_s)
 
-    fresh, found_f = margin(mu, "fresh")
-    old, found_o = margin(mu, "one_tick_old")
-    after, found_a = margin(mu_lost, timing.neighbours) if lost else (
-        fresh if timing.neighbours == "fresh" else old, True)
+    fresh, old = margin(mu, "fresh"), margin(mu, "one_tick_old")
+    own = fresh if timing.neighbours == "fresh" else old
+    after = margin(mu_lost, timing.neighbours) if lost else own
     r, r_lost = _radii(law, timing, mu, mu_lost)
-    taus = None if actuator_time_constants_s is None else tuple(
-        float(t) for t in actuator_time_constants_s)
     return LoopMargins(
         control_hz=float(timing.control_hz),
         command_delay_s=float(timing.delay_s),
         neighbour_timing=timing.neighbours,
-        actuator_time_constants_s=taus,
+        actuator_time_constants_s=law.actuator_time_constants_s,
         spectral_radius=r,
         spectral_radius_after_faults=r_lost,
         lost_links=lost,
         stable=bool(r < 1.0 and r_lost < 1.0),
-        delay_margin_s=fresh if timing.neighbours == "fresh" else old,
-        delay_margin_fresh_s=fresh,
-        delay_margin_one_tick_old_s=old,
-        delay_margin_after_faults_s=after,
-        delay_margin_found=found_f and found_o and found_a,
+        delay_margin_s=own.delay_margin_s,
+        min_stable_delay_s=own.min_stable_delay_s,
+        design_delay_s=law.design_delay_s,
+        delay_margin_fresh_s=fresh.delay_margin_s,
+        delay_margin_one_tick_old_s=old.delay_margin_s,
+        delay_margin_after_faults_s=after.delay_margin_s,
+        delay_margin_found=fresh.found and old.found and after.found,
     )

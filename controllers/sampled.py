@@ -33,9 +33,11 @@ so its spectral radius is the largest over the distinct mu
 (:func:`spectral_radius`); :func:`formation_transition` builds the dense
 formation matrix to check that.
 
-The delay margin (:func:`delay_margin`) is the smallest command delay at which
-the spectral radius reaches 1 (searched from 0 up, then bisected): the loop
-is stable for every delay below it.
+The delay margin (:func:`delay_margin`) is the smallest command delay above
+the design's own (0 for a continuous-time design) at which the spectral
+radius reaches 1 (scanned, then bisected): the loop is stable for every delay
+between that and the lower end of the interval (0 unless the design assumed
+a delay).
 
 Examples
 --------
@@ -47,7 +49,7 @@ Examples
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -60,6 +62,7 @@ __all__ = [
     "NEIGHBOUR_TIMINGS",
     "DelayMargin",
     "DelayedZoh",
+    "InternalModel",
     "LoopTiming",
     "SampledAgent",
     "block_transition",
@@ -232,15 +235,50 @@ def delayed_zoh(A: np.ndarray, B: np.ndarray, period_s: float, delay_s: float) -
 
 
 @dataclass(frozen=True)
+class InternalModel:
+    """States a law propagates itself from its own commands: ``eta_{k+1} = Phi eta_k + Gamma du_k``.
+
+    For a design on a model with actuator lags and a command delay, eta holds
+    the law's estimate of the actuator positions and the commands still in
+    flight (they are not measured); ``du_k`` is the command deviation the law
+    sent at tick k. The law appends eta to its vector (after its integrators).
+
+    Attributes
+    ----------
+    Phi, Gamma
+        Transition (q x q) and input (q x m) matrices, per control period.
+    states
+        Names of the q states.
+    """
+
+    Phi: np.ndarray
+    Gamma: np.ndarray
+    states: tuple[str, ...]
+
+    def __post_init__(self) -> None:
+        q = len(self.states)
+        if np.shape(self.Phi) != (q, q) or np.shape(self.Gamma)[0] != q:
+            raise DesignParameterError(
+                f"internal model needs Phi {q}x{q} and Gamma {q}xm for states {self.states}, "
+                f"got {np.shape(self.Phi)} and {np.shape(self.Gamma)}"
+            )
+
+    @property
+    def n_states(self) -> int:
+        return len(self.states)
+
+
+@dataclass(frozen=True)
 class SampledAgent:
     """One agent's lifted discrete model ``xi_{k+1} = Phi xi_k + Gamma u_k``.
 
     Attributes
     ----------
     Phi, Gamma
-        Lifted transition and input matrices; ``xi = [s; zeta; u_{k-1}; ...; u_{k-L}]``.
+        Lifted transition and input matrices;
+        ``xi = [s; zeta; eta; u_{k-1}; ...; u_{k-L}]`` (eta: the law's :class:`InternalModel`).
     S
-        The law's vector from the lifted state, ``v_k = S xi_k``.
+        The law's vector from the lifted state, ``v_k = S xi_k = [s_law; z; eta]``.
     n_plant
         Continuous states s (plant, h, continuous integrators, actuator lags).
     n_integrators
@@ -275,6 +313,7 @@ def sampled_agent(
     *,
     law_states: int | None = None,
     integrator_rows: np.ndarray | None = None,
+    internal: InternalModel | None = None,
 ) -> SampledAgent:
     """Lift the continuous agent (A, B) into the loop of ``timing``.
 
@@ -289,6 +328,8 @@ def sampled_agent(
     integrator_rows
         C (p x n_s): the law integrates ``z_k = z_{k-1} + T C s_k`` and appends z
         to its vector (None: no law integrators).
+    internal
+        States the law propagates from its own commands (appended after z).
     """
     A = np.asarray(A, dtype=float)
     B = np.asarray(B, dtype=float)
@@ -297,34 +338,39 @@ def sampled_agent(
     zoh = delayed_zoh(A, B, T, timing.delay_s)
     C = np.zeros((0, n)) if integrator_rows is None else np.atleast_2d(integrator_rows)
     p = C.shape[0]
+    q = 0 if internal is None else internal.n_states
     L = zoh.whole_ticks + (1 if zoh.fraction_s > 0.0 else 0)
-    size = n + p + L * m
+    buf = n + p + q  # first column of the commands in flight
+    size = buf + L * m
     Phi = np.zeros((size, size))
     Gamma = np.zeros((size, m))
     Phi[:n, :n] = zoh.Phi
     Phi[n : n + p, :n] = T * C
     Phi[n : n + p, n : n + p] = np.eye(p)
+    if internal is not None:
+        Phi[n + p : buf, n + p : buf] = internal.Phi
+        Gamma[n + p : buf] = internal.Gamma
     l = zoh.whole_ticks  # noqa: E741 (the delay's whole ticks, as in the docstring)
 
     def put(lag: int, gamma: np.ndarray) -> None:  # gamma multiplies u_{k-lag}
         if lag == 0:
             Gamma[:n] += gamma
         else:
-            Phi[:n, n + p + (lag - 1) * m : n + p + lag * m] += gamma
+            Phi[:n, buf + (lag - 1) * m : buf + lag * m] += gamma
 
     put(l, zoh.Gamma_after)
     if zoh.fraction_s > 0.0:
         put(l + 1, zoh.Gamma_before)
     if L:
-        Gamma[n + p : n + p + m] = np.eye(m)
+        Gamma[buf : buf + m] = np.eye(m)
         for j in range(1, L):
-            rows = slice(n + p + j * m, n + p + (j + 1) * m)
-            Phi[rows, n + p + (j - 1) * m : n + p + j * m] = np.eye(m)
+            Phi[buf + j * m : buf + (j + 1) * m, buf + (j - 1) * m : buf + j * m] = np.eye(m)
     n_law = n if law_states is None else int(law_states)
-    S = np.zeros((n_law + p, size))
+    S = np.zeros((n_law + p + q, size))
     S[:n_law, :n_law] = np.eye(n_law)
-    S[n_law:, :n] = T * C  # z_k = zeta_k + T C s_k
-    S[n_law:, n : n + p] = np.eye(p)
+    S[n_law : n_law + p, :n] = T * C  # z_k = zeta_k + T C s_k
+    S[n_law : n_law + p, n : n + p] = np.eye(p)
+    S[n_law + p :, n + p : buf] = np.eye(q)
     return SampledAgent(Phi, Gamma, S, n, p, L, timing)
 
 
@@ -398,17 +444,40 @@ class DelayMargin:
     Attributes
     ----------
     delay_margin_s
-        Smallest command delay with spectral radius >= 1 [s]; 0 if unstable
-        already at d = 0; ``max_delay_s`` if none was found below it.
+        Upper end of the interval of stable delays around the reference delay
+        [s]: the smallest delay above it with spectral radius >= 1. 0 when the
+        loop is unstable at the reference delay; ``max_delay_s`` when no loss
+        of stability was found below it.
+    min_stable_delay_s
+        Lower end of that interval [s] (0 when the loop is stable down to no delay).
     found
-        Whether a loss of stability was found below ``max_delay_s``.
-    spectral_radius_zero_delay
-        Spectral radius at d = 0.
+        Whether the upper end is a loss of stability (not the search limit).
+    spectral_radius_reference
+        Spectral radius at the reference delay.
     """
 
     delay_margin_s: float
+    min_stable_delay_s: float
     found: bool
-    spectral_radius_zero_delay: float
+    spectral_radius_reference: float
+
+
+def _crossing(rho: Callable[[float], float], start: float, stop: float, step: float,
+              tol: float) -> float | None:
+    """First delay from ``start`` towards ``stop`` with rho >= 1, bisected; None if none."""
+    direction = 1.0 if stop > start else -1.0
+    inside = start
+    n_steps = int(np.ceil(abs(stop - start) / step - 1e-9))
+    for k in range(1, n_steps + 1):
+        probe = start + direction * min(k * step, abs(stop - start))
+        if rho(probe) >= 1.0:
+            outside = probe
+            while abs(outside - inside) > tol:
+                mid = 0.5 * (inside + outside)
+                inside, outside = (mid, outside) if rho(mid) < 1.0 else (inside, mid)
+            return inside
+        inside = probe
+    return None
 
 
 def delay_margin(
@@ -421,36 +490,37 @@ def delay_margin(
     *,
     law_states: int | None = None,
     integrator_rows: np.ndarray | None = None,
+    internal: InternalModel | None = None,
+    reference_delay_s: float = 0.0,
     max_delay_s: float | None = None,
     scan_step_s: float | None = None,
 ) -> DelayMargin:
-    """Largest command delay [s] below which the sampled formation stays stable.
+    """Interval of command delays around ``reference_delay_s`` that keep the formation stable.
 
-    ``timing.delay_s`` is ignored (the delay is what is searched). The scan
-    runs from 0 up to ``max_delay_s`` (default 4 T) in steps of
-    ``scan_step_s`` (default T / 50) and bisects the first crossing of 1.
+    ``timing.delay_s`` is ignored (the delay is what is searched). The
+    reference is the delay a design assumed (0 for a continuous-time design).
+    The scan runs up to ``reference + max_delay_s`` (default 4 T) and down to 0
+    in steps of ``scan_step_s`` (default T / 50), and bisects each first crossing
+    of 1 to 1e-6 T.
     """
     T = timing.period_s
-    top = 4.0 * T if max_delay_s is None else float(max_delay_s)
+    top = float(reference_delay_s) + (4.0 * T if max_delay_s is None else float(max_delay_s))
     step = T / 50.0 if scan_step_s is None else float(scan_step_s)
 
     def rho(d: float) -> float:
         agent = sampled_agent(A, B, timing.with_delay(d), law_states=law_states,
-                              integrator_rows=integrator_rows)
+                              integrator_rows=integrator_rows, internal=internal)
         return spectral_radius(agent, own_gain, neighbour_gain, adjacency_eigenvalues)
 
-    rho0 = rho(0.0)
-    if rho0 >= 1.0:
-        return DelayMargin(0.0, True, rho0)
-    lo = 0.0
-    for hi in np.arange(step, top + 0.5 * step, step):
-        if rho(float(hi)) >= 1.0:
-            while hi - lo > _MARGIN_RTOL * T:
-                mid = 0.5 * (lo + hi)
-                lo, hi = (mid, hi) if rho(mid) < 1.0 else (lo, mid)
-            return DelayMargin(float(lo), True, rho0)
-        lo = float(hi)
-    return DelayMargin(top, False, rho0)
+    ref = float(reference_delay_s)
+    rho_ref = rho(ref)
+    if rho_ref >= 1.0:
+        return DelayMargin(0.0, ref, True, rho_ref)
+    tol = _MARGIN_RTOL * T
+    upper = _crossing(rho, ref, top, step, tol)
+    lower = _crossing(rho, ref, 0.0, step, tol) if ref > 0.0 else None
+    return DelayMargin(top if upper is None else upper, 0.0 if lower is None else lower,
+                       upper is not None, rho_ref)
 
 
 def simulate_delayed_formation(
