@@ -64,7 +64,7 @@ from controllers.graph import Graph
 from controllers.integral import IntegralSpec, augment
 from controllers.margins import SampledLaw
 from controllers.paper import A_PAPER, B_PAPER, B_WEIGHT, INPUTS, STATES
-from controllers.sampled import InternalModel, LoopTiming, sampled_agent, with_actuators
+from controllers.sampled import FormationTiming, InternalModel, sampled_agent, with_actuators
 
 __all__ = [
     "REALISTIC_GAMMA",
@@ -104,9 +104,9 @@ class DiscreteSpec:
     actuator_time_constants_s: tuple[float, ...] = (0.04, 0.04)
 
     @property
-    def timing(self) -> LoopTiming:
+    def timing(self) -> FormationTiming:
         """The loop, with fresh neighbour vectors (what Theorem 4.1 assumes)."""
-        return LoopTiming(self.control_hz, self.delay_s, "fresh")
+        return FormationTiming(self.control_hz, self.delay_s, "fresh")
 
 
 def dare(A: np.ndarray, B: np.ndarray, Q: np.ndarray, R: np.ndarray) -> np.ndarray:

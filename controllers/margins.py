@@ -21,8 +21,8 @@ Examples
 --------
 >>> from controllers.distributed import design_paper
 >>> from controllers.graph import paper_graph
->>> from controllers.sampled import LoopTiming
->>> m = loop_margins(design_paper(paper_graph()), LoopTiming(40.0, 0.0, "fresh"))
+>>> from controllers.sampled import FormationTiming
+>>> m = loop_margins(design_paper(paper_graph()), FormationTiming(40.0, 0.0, "fresh"))
 >>> round(m.delay_margin_fresh_s * 1e3, 1), round(m.delay_margin_one_tick_old_s * 1e3, 1)
 (9.7, 6.8)
 """
@@ -42,8 +42,8 @@ from controllers.integral import IntegralDesign, augment
 from controllers.sampled import (
     INTEGRATOR_MODES,
     DelayMargin,
+    FormationTiming,
     InternalModel,
-    LoopTiming,
     delay_margin,
     sampled_agent,
     spectral_radius,
@@ -212,7 +212,7 @@ def _links(lost_links: Iterable[Link]) -> tuple[Link, ...]:
     return tuple(sorted({(min(i, j), max(i, j)) for i, j in lost_links}))
 
 
-def _radii(law: SampledLaw, timing: LoopTiming, mu: np.ndarray, mu_lost: np.ndarray
+def _radii(law: SampledLaw, timing: FormationTiming, mu: np.ndarray, mu_lost: np.ndarray
            ) -> tuple[float, float]:
     agent = sampled_agent(law.A, law.B, timing, law_states=law.law_states,
                           integrator_rows=law.integrator_rows, internal=law.internal)
@@ -223,7 +223,7 @@ def _radii(law: SampledLaw, timing: LoopTiming, mu: np.ndarray, mu_lost: np.ndar
 
 def spectral_radii(
     design: DistributedDesign | IntegralDesign | SampledLaw | _HasSampledLaw,
-    timing: LoopTiming,
+    timing: FormationTiming,
     A: np.ndarray | None = None,
     B: np.ndarray | None = None,
     actuator_time_constants_s: Sequence[float] | None = None,
@@ -240,7 +240,7 @@ def spectral_radii(
 
 def loop_margins(
     design: DistributedDesign | IntegralDesign | SampledLaw | _HasSampledLaw,
-    timing: LoopTiming,
+    timing: FormationTiming,
     A: np.ndarray | None = None,
     B: np.ndarray | None = None,
     actuator_time_constants_s: Sequence[float] | None = None,
@@ -255,7 +255,7 @@ def loop_margins(
 
     def margin(eigs: np.ndarray, neighbours: str) -> DelayMargin:
         return delay_margin(law.A, law.B, law.own_gain, law.neighbour_gain, eigs,
-                            LoopTiming(timing.control_hz, 0.0, neighbours),
+                            FormationTiming(timing.control_hz, 0.0, neighbours),
                             law_states=law.law_states, integrator_rows=law.integrator_rows,
                             internal=law.internal, reference_delay_s=law.design_delay_s)
 

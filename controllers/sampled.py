@@ -62,8 +62,8 @@ __all__ = [
     "NEIGHBOUR_TIMINGS",
     "DelayMargin",
     "DelayedZoh",
+    "FormationTiming",
     "InternalModel",
-    "LoopTiming",
     "SampledAgent",
     "block_transition",
     "delay_margin",
@@ -86,7 +86,7 @@ _MARGIN_RTOL = 1e-6
 
 
 @dataclass(frozen=True)
-class LoopTiming:
+class FormationTiming:
     """Rate, command delay and neighbour timing of a digital formation loop.
 
     Attributes
@@ -120,8 +120,8 @@ class LoopTiming:
         """Control period T [s]."""
         return 1.0 / float(self.control_hz)
 
-    def with_delay(self, delay_s: float) -> LoopTiming:
-        return LoopTiming(self.control_hz, float(delay_s), self.neighbours)
+    def with_delay(self, delay_s: float) -> FormationTiming:
+        return FormationTiming(self.control_hz, float(delay_s), self.neighbours)
 
 
 def with_actuators(
@@ -295,7 +295,7 @@ class SampledAgent:
     n_plant: int
     n_integrators: int
     n_buffer: int
-    timing: LoopTiming
+    timing: FormationTiming
 
     @property
     def n_states(self) -> int:
@@ -309,7 +309,7 @@ class SampledAgent:
 def sampled_agent(
     A: np.ndarray,
     B: np.ndarray,
-    timing: LoopTiming,
+    timing: FormationTiming,
     *,
     law_states: int | None = None,
     integrator_rows: np.ndarray | None = None,
@@ -486,7 +486,7 @@ def delay_margin(
     own_gain: np.ndarray,
     neighbour_gain: np.ndarray,
     adjacency_eigenvalues: np.ndarray,
-    timing: LoopTiming,
+    timing: FormationTiming,
     *,
     law_states: int | None = None,
     integrator_rows: np.ndarray | None = None,
@@ -529,7 +529,7 @@ def simulate_delayed_formation(
     own_gain: np.ndarray,
     neighbour_gain: np.ndarray,
     adjacency: np.ndarray,
-    timing: LoopTiming,
+    timing: FormationTiming,
     x0: np.ndarray,
     duration_s: float,
 ) -> tuple[np.ndarray, np.ndarray]:

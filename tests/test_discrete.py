@@ -17,7 +17,7 @@ from controllers.discrete import (
 from controllers.errors import NotStabilizableError
 from controllers.margins import loop_margins
 from controllers.paper import A_PAPER, B_PAPER, R_PAPER
-from controllers.sampled import LoopTiming
+from controllers.sampled import FormationTiming
 
 INTEGRAL = ("height", "airspeed")
 
@@ -56,7 +56,7 @@ def test_delay_margin_of_at_least_one_tick(realistic):
     # flown with 40 ms servos and one tick of delay, neighbour vectors one tick old:
     # stable from 0 to at least 25 ms beyond the tick it was designed for
     for taus in ((0.03, 0.03), (0.05, 0.05)):
-        m = loop_margins(realistic, LoopTiming(40.0, 0.025, "one_tick_old"),
+        m = loop_margins(realistic, FormationTiming(40.0, 0.025, "one_tick_old"),
                          actuator_time_constants_s=taus, lost_links=[(1, 2)])
         assert m.stable
         assert m.min_stable_delay_s == 0.0
@@ -93,7 +93,7 @@ def test_no_delay_no_lag_is_the_zoh_model():
 def test_paper_design_cannot_stand_the_realistic_loop():
     # what the realistic design answers: the continuous paper gains with 40 ms servos
     # and one tick of delay are unstable
-    m = loop_margins(design_paper(paper_graph()), LoopTiming(40.0, 0.025, "one_tick_old"),
+    m = loop_margins(design_paper(paper_graph()), FormationTiming(40.0, 0.025, "one_tick_old"),
                      actuator_time_constants_s=(0.04, 0.04))
     assert m.spectral_radius > 1.0 and not m.stable
 

@@ -7,7 +7,7 @@ import pytest
 from controllers import design_paper_integral, paper_graph
 from controllers.margins import loop_margins
 from controllers.paper import A_PAPER, B_PAPER
-from controllers.sampled import LoopTiming
+from controllers.sampled import FormationTiming
 from xrae_jsbsim.sim.runner import run_scenario
 from xrae_jsbsim.sim.scenario import scenario_from_dict
 from xrae_jsbsim.sim.stability import flown_loop_margins, plant_command_delay_s
@@ -36,7 +36,7 @@ def test_run_summary_gives_the_loop_flown():
     s = scenario_from_dict({"name": "q", "duration_s": 2.0, "transport": {"kind": "direct"}})
     r = run_scenario(s, "linear")
     sd = r.summary["formation"]["sampled_data"]
-    ref = loop_margins(design_paper_integral(paper_graph()), LoopTiming(40.0))
+    ref = loop_margins(design_paper_integral(paper_graph()), FormationTiming(40.0))
     assert sd["neighbour_timing"] == "one_tick_old" and sd["command_delay_s"] == 0.0
     assert sd["spectral_radius"] == pytest.approx(ref.spectral_radius, abs=1e-9)
     assert sd["delay_margin_s"] == pytest.approx(ref.delay_margin_s, abs=1e-9)

@@ -43,8 +43,9 @@ from controllers.graph import GRAPH_SPEC_FORMS, Graph
 from controllers.integral import IntegralDesign
 from controllers.margins import loop_margins, spectral_radii
 from controllers.paper import A_PAPER, AIRSPEED_TRIM_MPS, B_PAPER, INPUTS, R_PAPER, STATES
-from controllers.sampled import LoopTiming
+from controllers.sampled import FormationTiming
 from xrae_jsbsim.errors import XraeError
+from xrae_jsbsim.sim.scenario_checks import LARGE_DESIGN_AGENTS, design_size_problem
 
 __all__ = ["MODELS", "DesignError", "design_report", "register", "run", "sampled_data"]
 
@@ -99,6 +100,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                         help="models the sampled-data figures are computed on, comma "
                              f"separated from {', '.join(MODELS)} (default: all)")
     parser.add_argument("--json", action="store_true", help="print one JSON object")
+    parser.add_argument("--allow-large-runs", action="store_true",
+                        help=f"design for more than {LARGE_DESIGN_AGENTS} agents (slow: the "
+                        "certificate's cost grows as N^3)")
     parser.set_defaults(func=run)
 
 
@@ -133,6 +137,13 @@ def agent_model(model: str) -> tuple[np.ndarray, np.ndarray, float]:
 
 def _finite(value: float | None) -> float | None:
     return None if value is None or not math.isfinite(value) else float(value)
+
+
+def lateral_report(plants: tuple[str, ...]) -> dict[str, object]:
+    """Sampled-data wings-level designs (:mod:`xrae_jsbsim.analysis.lateral_design`)."""
+    from xrae_jsbsim.analysis.lateral_design import lateral_report as report
+
+    return report(plants)
 
 
 def _design(
@@ -190,7 +201,7 @@ def _gains_part(design: DistributedDesign) -> dict[str, object]:
 
 def sampled_data(
     design: DistributedDesign | IntegralDesign,
-    timing: LoopTiming,
+    timing: FormationTiming,
     actuator_lags_s: tuple[float, ...] | None = None,
     margins_on: tuple[str, ...] = MODELS,
 ) -> dict[str, Any]:
@@ -215,7 +226,7 @@ def sampled_data(
         kwargs: dict[str, Any] = {"A": A, "B": B, "actuator_time_constants_s": actuator_lags_s,
                                   "lost_links": lost}
         entry = loop_margins(design, timing, **kwargs).as_dict()
-        fresh = spectral_radii(design, LoopTiming(timing.control_hz, timing.delay_s, "fresh"),
+        fresh = spectral_radii(design, FormationTiming(timing.control_hz, timing.delay_s, "fresh"),
                                **kwargs)
         entry["spectral_radius_fresh"], entry["spectral_radius_after_faults_fresh"] = fresh
         entry["stable_fresh"] = bool(max(fresh) < 1.0)
@@ -229,7 +240,7 @@ def design_report(
     a: float | None = None,
     b: float = 1.0,
     model: str = "paper",
-    timing: LoopTiming | None = None,
+    timing: FormationTiming | None = None,
     actuator_lags_s: tuple[float, ...] | None = None,
     margins_on: tuple[str, ...] = (),
 ) -> dict[str, object]:
@@ -244,7 +255,7 @@ def design_report(
         Any :class:`controllers.ControllersError`, as a one-line message.
     """
     A, B, airspeed0_mps = agent_model(model)
-    timing = LoopTiming(40.0) if timing is None else timing
+    timing = FormationTiming(40.0) if timing is None else timing
     try:
         graph = parse_graph_spec(graph_spec)
         made = _design(A, B, graph, integral_outputs, a, b, airspeed0_mps)
@@ -270,6 +281,9 @@ def design_report(
         "cost_ratio_to_centralized": _finite(cert.cost_ratio),
         "integral": _integral_part(made) if isinstance(made, IntegralDesign) else None,
         "sampled_data": sampled,
+        # The wings-level loop (issue 15): the paper's (3) has no lateral model,
+        # so it is designed on the aircraft's (native) linearization.
+        "lateral": lateral_report(("jsbsim",) if model == "jsbsim" else ("native",)),
     }
 
 
@@ -344,11 +358,14 @@ def _models(text: str) -> tuple[str, ...]:
 
 def run(args: argparse.Namespace) -> int:
     """Run the subcommand; returns the exit code (0)."""
+    problem = design_size_problem(args.graph, args.allow_large_runs)
+    if problem is not None:
+        raise DesignError(problem)
     outputs = None
     if args.integral:
         outputs = tuple(o.strip() for o in str(args.outputs).split(",") if o.strip())
     try:
-        timing = LoopTiming(args.control_hz, args.delay_ms * 1e-3, "one_tick_old")
+        timing = FormationTiming(args.control_hz, args.delay_ms * 1e-3, "one_tick_old")
     except ControllersError as exc:
         raise DesignError(str(exc)) from exc
     report = design_report(args.graph, outputs, args.a, args.b, args.model, timing,

@@ -26,7 +26,7 @@ from typing import Any
 import numpy as np
 
 from controllers.margins import loop_margins
-from controllers.sampled import LoopTiming
+from controllers.sampled import FormationTiming
 
 __all__ = ["JSBSIM_INPUT_DELAY_STEPS", "flown_loop_margins", "plant_command_delay_s"]
 
@@ -57,7 +57,7 @@ def flown_loop_margins(
     the run adds on top of the plant's own.
     """
     delay = plant_command_delay_s(plant, physics_hz) + float(extra_delay_s)
-    timing = LoopTiming(float(control_hz), delay, "one_tick_old")
+    timing = FormationTiming(float(control_hz), delay, "one_tick_old")
     m = loop_margins(design, timing, A, B, actuator_time_constants_s, lost_links)
     out = m.as_dict()
     out["model"] = f"{plant} linearization" if plant != "linear" else "model (3)"
