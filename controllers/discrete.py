@@ -80,6 +80,7 @@ __all__ = [
     "design_discrete",
     "design_realistic",
     "realistic_weights",
+    "spectral_radius_discrete",
 ]
 
 Link = tuple[int, int]
@@ -410,6 +411,13 @@ def _union(design: DistributedDesign, lost: Sequence[Link]) -> np.ndarray:
     counts = np.unique(np.round(lam, 12), return_counts=True)[1]
     return np.concatenate([np.repeat(np.linalg.eigvals(blk), c) for blk, c in
                            zip(blocks, counts, strict=True)])
+
+
+def spectral_radius_discrete(design: DiscreteDesign, lost_links: Iterable[Link] = ()) -> float:
+    """Spectral radius of the design's own loop (fresh neighbour vectors), O(N) blocks."""
+    d = design.distributed
+    lost = [e for e in lost_links if d.graph.has_link(*e)]
+    return float(np.max(np.abs(_union(d, lost))))
 
 
 def _global_weight(design: DistributedDesign) -> np.ndarray:

@@ -65,6 +65,7 @@ from controllers.interface import (
 )
 from controllers.lateral import LATERAL_INPUTS, LATERAL_STATES, LateralRegulator
 from controllers.paper import INPUTS, STATES
+from controllers.sampled import InternalModel
 
 __all__ = [
     "LATERAL_INPUTS",
@@ -187,6 +188,11 @@ class AgentLaw:
         The :class:`~controllers.integral.IntegralSpec` the gains were designed with, or None.
     lateral
         Optional wings-level regulator.
+    internal
+        States the law propagates itself from the commands it sends (the
+        actuator positions and commands in flight of a design made for a
+        lagged, delayed loop, :class:`controllers.discrete.DiscreteDesign`),
+        appended to its vector after the integrators; None for the paper's laws.
     """
 
     def __init__(
@@ -198,6 +204,7 @@ class AgentLaw:
         neighbour_policy: NeighbourPolicy,
         integral: IntegralSpec | None = None,
         lateral: LateralRegulator | None = None,
+        internal: InternalModel | None = None,
     ) -> None:
         if gains.agent_id != agent_id:
             raise LawError(f"gains are for agent {gains.agent_id}, not agent {agent_id}")
@@ -210,10 +217,12 @@ class AgentLaw:
                 *(("h",) if integral.tracks_height else ()),
                 *integral.integrator_names,
             )
+        if internal is not None:
+            expected = (*expected, *internal.states)
         if tuple(gains.states) != expected:
             raise LawError(
-                f"gains are for states {gains.states} but the integral spec implies "
-                f"{expected}: design the gains with the same IntegralSpec"
+                f"gains are for states {gains.states} but the integral spec and internal "
+                f"model imply {expected}: design the gains with the same IntegralSpec"
             )
         self.agent_id = agent_id
         self.gains = gains
@@ -225,7 +234,10 @@ class AgentLaw:
         self._lat_z = None if lateral is None else lateral.initial_loop_state()
         self._n = len(expected)
         self._p = 0 if integral is None else len(integral.outputs)
-        self._own_integrator_gain = gains.own[:, self._n - self._p :]
+        self.internal = internal
+        self._eta = np.zeros(0 if internal is None else internal.n_states)
+        end = self._n - self._eta.size  # integrators sit just before the internal states
+        self._own_integrator_gain = gains.own[:, end - self._p : end]
         self._z = np.zeros(self._p)
         self._refs = {"height": trim.height0_m, "airspeed": trim.airspeed0_mps}
         self._t_last: float | None = None
@@ -341,7 +353,7 @@ class AgentLaw:
         x = [own.u_mps - tr.u0_mps, own.w_mps - tr.w0_mps, own.q_rps, own.theta_rad - tr.theta0_rad]
         if self.integral is not None and self.integral.tracks_height:
             x.append(own.height_m - tr.height0_m)
-        return np.concatenate([np.array(x, dtype=float), z])
+        return np.concatenate([np.array(x, dtype=float), z, self._eta])
 
     def _errors(self, own: OwnMeasurement) -> np.ndarray:
         if self.integral is None:
@@ -411,6 +423,9 @@ class AgentLaw:
         self._z = z
         self._shared = x
         self._t_last = t_s
+        if self.internal is not None:  # what the actuators were sent, as deviations
+            sent = np.array([elev_sat - self.trim.elevator0_rad, thr_sat - self.trim.throttle0])
+            self._eta = self.internal.Phi @ self._eta + self.internal.Gamma @ sent
         return Command(
             elevator_rad=elev_sat,
             throttle=thr_sat,

@@ -271,7 +271,12 @@ def build_controller(scenario: Scenario, plant: str, op: OperatingPoint) -> Cont
         spec = None
         design: DistributedDesign | None = None
         flown: Any = None
-        if c.kind == "lqr":
+        internal = None
+        if c.design == "discrete":
+            flown, abscissa_fn, spec = _discrete(scenario, plant, op, A, B, q_ii, q_ij, R, graph)
+            design, internal = flown.distributed, flown.internal
+            gains = [flown.local_gains(i) for i in graph.agents]
+        elif c.kind == "lqr":
             K = lqr(A, B, q_own, R).K
             gains = [LocalGains(i, K, np.zeros_like(K), (), STATES, INPUTS)
                      for i in graph.agents]
@@ -296,12 +301,28 @@ def build_controller(scenario: Scenario, plant: str, op: OperatingPoint) -> Cont
 
             def abscissa_fn(lost: list[tuple[int, int]]) -> float:
                 return spectral_abscissa(d, lost)
-        laws = [AgentLaw(i, g, trim, limits, policy, spec, lateral)
+        laws = [AgentLaw(i, g, trim, limits, policy, spec, lateral, internal)
                 for i, g in zip(graph.agents, gains, strict=True)]
     except ControllersError as exc:
         raise RunError(f"{scenario.source}: controller: {exc}") from None
     r_cost = c.rho * np.eye(len(INPUTS)) if c.kind == "distributed_integral" else R
     return Controller(laws, design, abscissa_fn, q_own, -q_ij, r_cost, lateral, limits, flown)
+
+
+def _discrete(scenario: Scenario, plant: str, op: OperatingPoint, A: np.ndarray, B: np.ndarray,
+              q_ii: np.ndarray, q_ij: np.ndarray, R: np.ndarray, graph: Graph) -> Any:
+    """(discrete design, its abscissa function, integral spec) for ``controller.design``."""
+    from xrae_jsbsim.sim.discrete_design import discrete_design, equivalent_abscissa
+
+    c = scenario.controller
+    if c.kind == "lqr":
+        raise ControllersError("design = \"discrete\" needs kind distributed or "
+                               "distributed_integral (lqr has no neighbour terms to design)")
+    spec = (IntegralSpec(outputs=c.tracked_outputs, gamma=c.gamma, rho=c.rho,
+                         airspeed0_mps=op.airspeed_mps, theta0_rad=op.theta_rad)
+            if c.kind == "distributed_integral" else None)
+    flown = discrete_design(scenario, plant, A, B, q_ii, q_ij, R, graph, spec)
+    return flown, functools.partial(equivalent_abscissa, flown), spec
 
 
 def _plugin_controller(
@@ -718,6 +739,8 @@ def _sampled_data(result: RunResult, controller: Controller,
     None for a plug-in controller: its law is not a linear gain this can certify.
     """
     from controllers.margins import SampledLaw
+    from controllers.sampled import with_actuators
+    from xrae_jsbsim.sim.discrete_design import actuator_time_constants_s
     from xrae_jsbsim.sim.stability import flown_loop_margins
 
     s = result.scenario
@@ -728,12 +751,13 @@ def _sampled_data(result: RunResult, controller: Controller,
     else:
         lon = _linearization(result.plant, result.operating_point).longitudinal
         A, B = np.asarray(lon.A, dtype=float), np.asarray(lon.B, dtype=float)
-    flown = controller.flown
+    flown, taus = controller.flown, actuator_time_constants_s(s.aircraft.actuators)
     if flown is None:  # plain LQR: no neighbour term
         own = controller.laws[0].gains.own
-        flown = SampledLaw(A, B, A.shape[0], None, own, np.zeros_like(own), s.graph())
+        flown = SampledLaw(*with_actuators(A, B, taus), A.shape[0], None, own,
+                           np.zeros_like(own), s.graph(), None, taus)
     return flown_loop_margins(flown, result.plant, float(s.physics_hz), float(s.control_hz),
-                              A, B, lost)
+                              A, B, lost, taus)
 
 
 def _measured_cost(result: RunResult, controller: Controller, dt: float) -> float:

@@ -82,6 +82,7 @@ if TYPE_CHECKING:
 __all__ = [
     "CONTROLLER_ENTRY_POINTS",
     "CONTROLLER_KINDS",
+    "DESIGNS",
     "PLANT_NAMES",
     "PLUGIN_KIND_PATTERN",
     "TRANSPORT_KINDS",
@@ -110,6 +111,8 @@ __all__ = [
 
 #: Controller kinds: plain single-agent LQR, distributed LQR (Theorem 4.1), with integral action.
 CONTROLLER_KINDS: tuple[str, ...] = ("lqr", "distributed", "distributed_integral")
+#: Values of ``controller.design``: the paper's continuous-time design or the discrete one.
+DESIGNS: tuple[str, ...] = ("paper", "discrete")
 #: Plant names a scenario may list (see :mod:`xrae_jsbsim.plants.registry`).
 PLANT_NAMES: tuple[str, ...] = ("linear", "native", "jsbsim")
 #: Transports: MAVLink in-process lockstep, MAVLink over UDP, or the law called directly.
@@ -238,6 +241,12 @@ class ControllerSpec:
     hold_s: float = _f(0.25, "hold_then_drop: use the last sample up to this age [s]", ge=0.0,
                        le=MAX_DURATION_S)
     lateral: bool = _f(True, "wings-level lateral LQR on the nonlinear plants")
+    design: str = _f("paper", "paper = Theorem 4.1 in continuous time (the paper's) | discrete "
+                     "= Theorem 4.1 in discrete time on the agent with its actuators and "
+                     "command delay (distributed kinds only)", choices=DESIGNS)
+    design_delay_s: float | None = _f(None, "discrete design: command delay designed for [s]; "
+                                      "omitted = the plant's own (0; JSBSim half a physics "
+                                      "step)", ge=0.0, le=1.0)
     params: dict[str, Any] = field(default_factory=dict, hash=False, metadata=_meta(
         "a plug-in controller's own parameters (any keys; passed to its factory)"))
 

@@ -1,0 +1,67 @@
+"""The discrete-time design of a scenario (``controller.design = "discrete"``).
+
+:func:`controllers.discrete.design_discrete` needs the loop it will fly in: the
+control rate, the command delay and the actuators' lags. A scenario gives
+them as follows:
+
+- the lags are the aircraft's when ``aircraft.actuators = "realistic"``
+  (elevator servo ``1 / surface_lag_rps``, throttle motor ``1 / motor_lag_rps``
+  from the aircraft file, :func:`actuator_time_constants_s`), none when ideal;
+- the delay is ``controller.design_delay_s``, or else the plant's own
+  (:func:`~xrae_jsbsim.sim.stability.plant_command_delay_s`).
+
+The weights are the scenario's (Q~_ii, Q~_ij, R, gamma, rho); the
+realistic-aircraft scenarios set the ``controllers.discrete`` choice
+(R = 50 I, rho = 50).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from controllers.discrete import (
+    DiscreteDesign,
+    DiscreteSpec,
+    design_discrete,
+    spectral_radius_discrete,
+)
+from controllers.graph import Graph
+from controllers.integral import IntegralSpec
+from xrae_jsbsim.aircraft_data import load_aircraft
+from xrae_jsbsim.sim.scenario import Scenario
+from xrae_jsbsim.sim.stability import plant_command_delay_s
+
+__all__ = ["actuator_time_constants_s", "discrete_design", "equivalent_abscissa"]
+
+
+def actuator_time_constants_s(actuators: str) -> tuple[float, float]:
+    """(elevator, throttle) first-order lags [s] of the aircraft; 0 for ideal actuators."""
+    if actuators != "realistic":
+        return (0.0, 0.0)
+    data = load_aircraft().actuators
+    return (1.0 / data.surface_lag_rps if math.isfinite(data.surface_lag_rps) else 0.0,
+            1.0 / data.motor_lag_rps if math.isfinite(data.motor_lag_rps) else 0.0)
+
+
+def discrete_design(
+    scenario: Scenario, plant: str, A: np.ndarray, B: np.ndarray, Q_ii: np.ndarray,
+    Q_ij: np.ndarray, R: np.ndarray, graph: Graph, integral: IntegralSpec | None,
+) -> DiscreteDesign:
+    """The discrete design of ``scenario`` on ``plant`` (module docstring)."""
+    c = scenario.controller
+    delay = (plant_command_delay_s(plant, float(scenario.physics_hz))
+             if c.design_delay_s is None else float(c.design_delay_s))
+    spec = DiscreteSpec(float(scenario.control_hz), delay,
+                        actuator_time_constants_s(scenario.aircraft.actuators))
+    return design_discrete(A, B, Q_ii, Q_ij, R, graph, spec, integral, c.a, c.b)
+
+
+def equivalent_abscissa(design: DiscreteDesign, lost: list[tuple[int, int]]) -> float:
+    """``ln(spectral radius) * control_hz`` [1/s]: the discrete loop's slowest decay rate.
+
+    Negative exactly when the design's own loop (fresh neighbour vectors) is stable.
+    """
+    rho = spectral_radius_discrete(design, lost)
+    return math.log(rho) * design.spec.control_hz if rho > 0.0 else -math.inf
