@@ -147,3 +147,23 @@ def test_text_report_gives_the_margins(capsys):
 def test_bad_sampled_data_arguments_exit_2(capsys, args, message):
     assert main(["design", *args]) == 2
     assert message in capsys.readouterr().err
+
+
+def test_json_discrete_design_for_the_realistic_loop(capsys):
+    report = run_json(capsys, "--design", "discrete", "--integral", "--delay-ms", "25",
+                      "--actuator-lag-ms", "40", "--margins-on", "paper")
+    disc = report["discrete"]
+    assert report["design"] == "discrete"
+    assert disc["delay_s"] == pytest.approx(0.025, abs=1e-15)
+    assert disc["actuator_time_constants_s"] == pytest.approx([0.04, 0.04], abs=1e-15)
+    assert disc["internal_states"] == ["elevator_actuator", "throttle_actuator",
+                                       "elevator_sent_1", "throttle_sent_1"]
+    # certificates in discrete time (measured 2e-12, 3e-12, 7e-15, 1.0007)
+    assert report["identity_relative_error"] < 1e-10
+    assert disc["gain_identity_relative_error"] < 1e-10
+    assert disc["eigenvalue_match_error"] < 1e-10
+    assert 1.0 <= report["cost_ratio_to_centralized"] < 1.005
+    assert disc["spectral_radius"] < 1.0 and disc["spectral_radius_link_1_2_lost"] < 1.0
+    m = report["sampled_data"]["paper"]
+    assert m["stable"] and m["design_delay_s"] == pytest.approx(0.025, abs=1e-15)
+    assert m["delay_margin_one_tick_old_s"] >= 0.05  # one tick beyond the tick designed for

@@ -39,6 +39,13 @@ from controllers import (
     parse_graph_spec,
     spectral_abscissa,
 )
+from controllers.discrete import (
+    DiscreteDesign,
+    DiscreteSpec,
+    certify_discrete,
+    design_realistic,
+    spectral_radius_discrete,
+)
 from controllers.graph import GRAPH_SPEC_FORMS, Graph
 from controllers.integral import IntegralDesign
 from controllers.margins import loop_margins, spectral_radii
@@ -47,10 +54,21 @@ from controllers.sampled import FormationTiming
 from xrae_jsbsim.errors import XraeError
 from xrae_jsbsim.sim.scenario_checks import LARGE_DESIGN_AGENTS, design_size_problem
 
-__all__ = ["MODELS", "DesignError", "design_report", "register", "run", "sampled_data"]
+__all__ = [
+    "DESIGNS",
+    "MODELS",
+    "DesignError",
+    "design_report",
+    "discrete_report",
+    "register",
+    "run",
+    "sampled_data",
+]
 
 #: The link whose loss the paper studies (Fig. 7).
 LINK_1_2 = (1, 2)
+#: The designs: the paper's continuous-time one, or Theorem 4.1 in discrete time.
+DESIGNS: tuple[str, ...] = ("paper", "discrete")
 #: Where the agent model comes from: the paper's (3) or a plant's linearization.
 MODELS: tuple[str, ...] = ("paper", "native", "jsbsim")
 
@@ -89,6 +107,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         default="paper",
         help="agent model: the paper's (3) or a plant linearized about trim (default: paper)",
     )
+    parser.add_argument("--design", choices=DESIGNS, default="paper",
+                        help="paper: continuous-time Theorem 4.1 (Section V weights); discrete: "
+                             "Theorem 4.1 in discrete time for --control-hz, --delay-ms and "
+                             "--actuator-lag-ms, realistic weights (R = 50 I)")
     parser.add_argument("--control-hz", type=float, default=40.0,
                         help="control rate of the sampled-data figures [Hz] (default 40)")
     parser.add_argument("--delay-ms", type=float, default=0.0,
@@ -200,7 +222,7 @@ def _gains_part(design: DistributedDesign) -> dict[str, object]:
 
 
 def sampled_data(
-    design: DistributedDesign | IntegralDesign,
+    design: DistributedDesign | IntegralDesign | DiscreteDesign,
     timing: FormationTiming,
     actuator_lags_s: tuple[float, ...] | None = None,
     margins_on: tuple[str, ...] = MODELS,
@@ -287,6 +309,58 @@ def design_report(
     }
 
 
+def discrete_report(
+    graph_spec: str,
+    integral_outputs: tuple[str, ...] | None = None,
+    a: float | None = None,
+    b: float = 1.0,
+    model: str = "paper",
+    timing: FormationTiming | None = None,
+    actuator_lags_s: tuple[float, ...] | None = None,
+    margins_on: tuple[str, ...] = (),
+) -> dict[str, object]:
+    """The discrete design (:func:`controllers.discrete.design_realistic`) and its certificates.
+
+    Designed for ``timing`` (rate and command delay) and ``actuator_lags_s``;
+    ``spectral_abscissa`` is the equivalent ``ln(spectral radius) * control_hz``.
+    """
+    A, B, _ = agent_model(model)
+    timing = FormationTiming(40.0) if timing is None else timing
+    try:
+        graph = parse_graph_spec(graph_spec)
+        spec = DiscreteSpec(timing.control_hz, timing.delay_s,
+                            (0.0, 0.0) if actuator_lags_s is None else actuator_lags_s)
+        made = design_realistic(graph, spec, integral_outputs, A, B, a, b)
+        cert = certify_discrete(made, [LINK_1_2])
+        sampled = sampled_data(made, timing, None, margins_on) if margins_on else None
+    except ControllersError as exc:
+        raise DesignError(str(exc)) from exc
+    d = made.distributed
+    lost = (math.log(spectral_radius_discrete(made, [LINK_1_2])) * timing.control_hz
+            if graph.has_link(*LINK_1_2) else None)
+    return {
+        "model": model, "design": "discrete", "A": A.tolist(), "B": B.tolist(),
+        "graph": _graph_part(graph), **_gains_part(d),
+        "identity_relative_error": cert.identity_relative_error,
+        "spectral_abscissa": math.log(cert.spectral_radius) * timing.control_hz,
+        "stable": cert.stable,
+        "spectral_abscissa_link_1_2_lost": lost,
+        "cost_ratio_to_centralized": _finite(cert.cost_ratio),
+        "discrete": {
+            "control_hz": spec.control_hz, "delay_s": spec.delay_s,
+            "actuator_time_constants_s": list(spec.actuator_time_constants_s),
+            "R": d.R.tolist(), "internal_states": list(made.internal.states),
+            "gain_identity_relative_error": cert.gain_identity_relative_error,
+            "eigenvalue_match_error": cert.eigenvalue_match_error,
+            "spectral_radius": cert.spectral_radius,
+            "spectral_radius_link_1_2_lost": cert.spectral_radius_after_faults,
+            "cost_distributed": _finite(cert.cost_distributed),
+            "cost_centralized": _finite(cert.cost_centralized),
+        },
+        "sampled_data": sampled,
+    }
+
+
 def _matrix(name: str, rows: object, states: list[str]) -> str:
     mat = np.asarray(rows, dtype=float)
     head = f"{name} (columns {', '.join(states)}):"
@@ -368,7 +442,8 @@ def run(args: argparse.Namespace) -> int:
         timing = FormationTiming(args.control_hz, args.delay_ms * 1e-3, "one_tick_old")
     except ControllersError as exc:
         raise DesignError(str(exc)) from exc
-    report = design_report(args.graph, outputs, args.a, args.b, args.model, timing,
-                           _lags(args.actuator_lag_ms), _models(args.margins_on))
+    make = discrete_report if args.design == "discrete" else design_report
+    report = make(args.graph, outputs, args.a, args.b, args.model, timing,
+                  _lags(args.actuator_lag_ms), _models(args.margins_on))
     print(json.dumps(report, indent=2) if args.json else _text(report))
     return 0
