@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -12,7 +14,7 @@ from xrae_jsbsim.errors import XraeError
 from xrae_jsbsim.sim.discrete_design import actuator_time_constants_s
 from xrae_jsbsim.sim.laws import aircraft_law_limits, trim_point
 from xrae_jsbsim.sim.runner import RunError, operating_point, run_scenario
-from xrae_jsbsim.sim.scenario import scenario_from_dict
+from xrae_jsbsim.sim.scenario import expand_variants, load_scenario, scenario_from_dict
 
 
 def _scenario(design: str, actuators: str, **controller):
@@ -33,7 +35,7 @@ def test_actuator_lags_come_from_the_aircraft():
 
 
 def test_unknown_design_is_refused():
-    with pytest.raises(XraeError, match="controller.design"):
+    with pytest.raises(XraeError, match=r"controller\.design"):
         scenario_from_dict({"name": "q", "duration_s": 1.0, "controller": {"design": "hybrid"}})
 
 
@@ -84,3 +86,33 @@ def test_paper_design_does_not_stand_the_realistic_aircraft(realistic_runs):
     # flight sits at the control limits most of the run (measured 18.7 of 20 s)
     assert sd["spectral_radius"] > 1.0 and not sd["stable"]
     assert r.summary["formation"]["saturation_time_s"] > 10.0
+
+
+REALISTIC = Path(__file__).resolve().parents[1] / "scenarios" / "realistic"
+
+
+def test_realistic_scenarios_fly_both_designs():
+    variants = {}
+    for path in sorted(REALISTIC.glob("*.toml")):
+        for v in expand_variants(load_scenario(path)):
+            variants[(v.name, v.variant)] = v
+            assert v.aircraft.actuators == "realistic"
+            # the discrete design with the realistic weights, the paper's with its own
+            expected = ((50.0, 50.0), 50.0) if v.controller.design == "discrete" else (
+                (10.0, 10.0), 10.0 if v.controller.kind == "distributed_integral" else 50.0)
+            assert (v.controller.R, v.controller.rho) == expected
+    designs = {(name, v.controller.design) for (name, _), v in variants.items()}
+    assert designs == {(n, d) for n in ("realistic_fig5_6", "realistic_fig7_link_loss")
+                       for d in ("paper", "discrete")}
+
+
+@pytest.mark.slow
+def test_realistic_fig7_claim_iv_with_the_discrete_design():
+    s = load_scenario(REALISTIC / "fig7_link_loss_realistic.toml")
+    r = run_scenario(next(v for v in expand_variants(s) if v.variant == "discrete"), "native")
+    f = r.summary["formation"]
+    # stable before and after the loss of link 1-2 (sampled-data, one tick old) and settled:
+    # agent 1 back to 300 m within 1 cm (measured 0.0), no control at a limit
+    assert f["sampled_data"]["stable"] and f["settled"]
+    assert abs(r.summary["agents"]["1"]["final_height_error_m"]) < 0.01
+    assert f["saturation_time_s"] == 0.0
