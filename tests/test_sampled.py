@@ -9,7 +9,7 @@ import scipy.linalg as sla
 from controllers import design_paper, paper_graph
 from controllers.errors import DesignParameterError
 from controllers.sampled import (
-    LoopTiming,
+    FormationTiming,
     block_transition,
     delay_margin,
     delayed_zoh,
@@ -56,7 +56,7 @@ def test_delayed_zoh_without_delay_is_c2d():
 def test_scalar_integrator_with_one_tick_delay_has_radius_sqrt_kT():
     # x_{k+1} = x_k - kT x_{k-1}: roots of z^2 - z + kT, complex for kT > 1/4 with |z| = sqrt(kT)
     for kT in (0.5, 0.9, 1.2):
-        timing = LoopTiming(10.0, 0.1, "fresh")
+        timing = FormationTiming(10.0, 0.1, "fresh")
         agent = sampled_agent(ZERO, ONE, timing)
         rho = spectral_radius(agent, np.array([[kT / 0.1]]), ZERO, np.zeros(1))
         assert rho == pytest.approx(np.sqrt(kT), rel=1e-12)
@@ -66,7 +66,7 @@ def test_scalar_integrator_delay_margin_closed_form():
     # d = tau < T: z^2 - (1 - k (T - tau)) z + k tau; |z| = 1 first at k tau = 1 (complex pair)
     # when k T = 1.5: tau = 1/k = T / 1.5
     T, k = 0.1, 15.0
-    m = delay_margin(ZERO, ONE, np.array([[k]]), ZERO, np.zeros(1), LoopTiming(10.0))
+    m = delay_margin(ZERO, ONE, np.array([[k]]), ZERO, np.zeros(1), FormationTiming(10.0))
     assert m.found
     assert m.delay_margin_s == pytest.approx(1.0 / k, abs=1e-6 * T)
 
@@ -88,7 +88,7 @@ def test_actuator_lag_keeps_dc_gain_and_adds_its_pole():
 def test_blocks_reproduce_the_dense_formation(neighbours, delay_s):
     d = design_paper(paper_graph())
     graph = d.graph.remove_links([(1, 2)])
-    agent = sampled_agent(d.A, d.B, LoopTiming(40.0, delay_s, neighbours))
+    agent = sampled_agent(d.A, d.B, FormationTiming(40.0, delay_s, neighbours))
     dense = np.linalg.eigvals(formation_transition(agent, d.own_gain, d.neighbour_gain,
                                                    graph.adjacency()))
     blocks = np.concatenate([
@@ -103,24 +103,24 @@ def test_blocks_reproduce_the_dense_formation(neighbours, delay_s):
 
 def test_timing_is_validated():
     with pytest.raises(DesignParameterError, match="neighbour timing"):
-        LoopTiming(40.0, 0.0, "stale")
+        FormationTiming(40.0, 0.0, "stale")
     with pytest.raises(DesignParameterError, match=">= 0"):
-        LoopTiming(40.0, -1e-3)
+        FormationTiming(40.0, -1e-3)
 
 
 def _kick_growth(delay_s: float, neighbours: str, duration_s: float = 8.0) -> float:
     d = design_paper(paper_graph())
     x0 = np.zeros((4, 4))
     x0[0, 1] = 1.0  # unit kick on agent 1's w [m/s]
+    timing = FormationTiming(40.0, delay_s, neighbours)
     _, x = simulate_delayed_formation(d.A, d.B, d.own_gain, d.neighbour_gain,
-                                      d.graph.adjacency(), LoopTiming(40.0, delay_s, neighbours),
-                                      x0, duration_s)
+                                      d.graph.adjacency(), timing, x0, duration_s)
     norms = np.linalg.norm(x.reshape(x.shape[0], -1), axis=1)
     return float(norms[-40:].max() / norms[0])  # largest over the last second
 
 
 def test_time_domain_agrees_with_the_margin_fresh():
-    m = delay_margin(*_paper_args(), LoopTiming(40.0, 0.0, "fresh"))
+    m = delay_margin(*_paper_args(), FormationTiming(40.0, 0.0, "fresh"))
     assert _kick_growth(m.delay_margin_s - 0.3e-3, "fresh") < 0.1  # decays: stable below
     assert _kick_growth(m.delay_margin_s + 0.3e-3, "fresh") > 5.0  # grows: unstable above
     assert _kick_growth(10.5e-3, "fresh") > 1000.0  # the issue's figure: > 1000x in 8 s
@@ -128,7 +128,7 @@ def test_time_domain_agrees_with_the_margin_fresh():
 
 @pytest.mark.slow
 def test_time_domain_agrees_with_the_margin_one_tick_old():
-    m = delay_margin(*_paper_args(), LoopTiming(40.0, 0.0, "one_tick_old"))
+    m = delay_margin(*_paper_args(), FormationTiming(40.0, 0.0, "one_tick_old"))
     assert _kick_growth(m.delay_margin_s - 0.3e-3, "one_tick_old") < 0.1
     assert _kick_growth(m.delay_margin_s + 0.3e-3, "one_tick_old") > 5.0
 
