@@ -33,7 +33,8 @@ def test_alphalimits_cover_the_envelopes_trims() -> None:
     lim = aero.find("alphalimits")
     assert lim is not None and lim.get("unit") == "DEG"
     lo, hi = (float(lim.findtext(k, "nan")) for k in ("min", "max"))
-    assert lo <= -15.0 and hi >= 10.0  # [deg] trims of 18-40 m/s, 0-3000 m: -12.6..+6.1
+    # [deg] trims of 18-38 m/s, 0-3000 m: -12.6..+6.1; the top below the lift peak (7.9 deg)
+    assert lo <= -15.0 and 6.1 < hi < 7.9
 
 
 @pytest.mark.parametrize("height_m", HEIGHTS_M)

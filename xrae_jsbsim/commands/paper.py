@@ -22,6 +22,7 @@ from collections.abc import Sequence
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
+from xrae_jsbsim.commands._common import bounded_int
 from xrae_jsbsim.plants.registry import PLANT_NAMES
 from xrae_jsbsim.sim.claims import (
     CLAIM_TEXT,
@@ -61,7 +62,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                         metavar="KEY.PATH=VALUE",
                         help="override a key of every paper scenario, e.g. physics_hz=40 "
                         "(VALUE is parsed as TOML; repeatable)")
-    parser.add_argument("--jobs", type=int, default=min(2, os.cpu_count() or 1),
+    parser.add_argument("--jobs", type=bounded_int(1, 64), default=min(2, os.cpu_count() or 1),
                         help="runs in parallel processes (default: 2 or the CPU count)")
     parser.add_argument("--scenarios", type=Path, default=None,
                         help="folder with the paper's scenario files (default: the checkout's)")

@@ -45,7 +45,7 @@ says who, when and why, and :meth:`SimulationLoop.step` returns False.
 from __future__ import annotations
 
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from functools import partial
 from typing import Any
 
@@ -123,6 +123,12 @@ class SimulationLoop:
     record_every
         Record every this many control ticks (1: every tick); a divergence is
         always recorded.
+    agent_side
+        Builds each agent's MAVLink side, ``agent_side(law, channels, signing_key,
+        references, limits)``; default the in-process
+        :class:`~xrae_jsbsim.mavlink.agent.AgentController`. The external-agent ports
+        (:mod:`xrae_jsbsim.sim.external`) are the other one; ``laws`` then only
+        describe the agents (ids, neighbours, tracked references).
     """
 
     def __init__(
@@ -140,6 +146,7 @@ class SimulationLoop:
         limits: ControlLimits | None = None,
         references: tuple[float, float] | None = None,
         record_every: int = 1,
+        agent_side: Callable[..., Any] | None = None,
     ) -> None:
         self._check_config(plant, laws, control_hz, path, realtime_factor, record_every)
         n = plant.n_aircraft
@@ -159,7 +166,7 @@ class SimulationLoop:
         self.ground_station = GroundStation(signing_key)
         self._ground: list[GroundSide] = [self.ground_station, *ground]
         self.limits = _default_limits(laws) if limits is None else limits
-        refs = self._build_endpoints(signing_key, failsafe, references)
+        refs = self._build_endpoints(signing_key, failsafe, references, agent_side)
         self._wire()
         self._k = 0
         self._recorder = Recorder(n, tuple("height" in law.tracked for law in self.laws),
@@ -200,12 +207,13 @@ class SimulationLoop:
             raise LoopError(f"record_every must be a positive integer, got {record_every!r}")
 
     def _build_endpoints(self, signing_key: bytes | None, failsafe: FailsafeSettings | None,
-                         references: tuple[float, float] | None) -> References:
+                         references: tuple[float, float] | None,
+                         agent_side: Callable[..., Any] | None) -> References:
         """Vehicles and agent controllers, one per aircraft; returns the initial references."""
         trim = self.plant.applied_controls()
         self._trim_controls = trim.copy()
         self.vehicles: list[Vehicle] = []
-        self.agents: list[AgentController] = []
+        self.agents: list[Any] = []  # AgentController, or what agent_side builds
         settings = VehicleSettings(control_hz=self.control_hz,
                                    failsafe=failsafe or FailsafeSettings())
         refs = (references if references is not None
@@ -215,11 +223,12 @@ class SimulationLoop:
                             "do not say their initial references")
         refs = References(float(refs[0]), float(refs[1]))
         channels = ChannelMap.from_limits(self.limits)
+        side = AgentController if agent_side is None else agent_side
         for i, law in enumerate(self.laws, start=1):
             self.vehicles.append(Vehicle(i, trim[i - 1], channels, settings, refs.height_m,
                                          refs.airspeed_mps, signing_key,
                                          frozenset(law.tracked)))
-            self.agents.append(AgentController(law, channels, signing_key, refs, self.limits))
+            self.agents.append(side(law, channels, signing_key, refs, self.limits))
         return refs
 
     def _check_network(self, edges: list[tuple[int, int]]) -> None:
@@ -333,7 +342,7 @@ class SimulationLoop:
     def _details(self) -> list[Any]:
         if self.path == "direct":
             return self._direct_details
-        return [a.last_command for a in self.agents]
+        return [getattr(a, "last_command", None) for a in self.agents]  # external ports: none
 
     def _record(self, t: float, states: np.ndarray, airspeeds: np.ndarray,
                 failsafe: np.ndarray, ran: np.ndarray) -> None:

@@ -149,6 +149,7 @@ def _formation_summary(result: RunResult, controller: Controller, dt: float,
         "failsafe_activations": int(sum(failsafe_activations(f) for f in rec.failsafe)),
         "links": link_totals(result.counters),
         "controller_faults": result.counters.get("controller_faults", {"total": 0}),
+        "external_agents": result.counters.get("external_agents"),
         "sampled_data": sampled_data,
     }
 
