@@ -146,12 +146,25 @@ def test_paper_runs_are_stable_from_the_flight_too():
 
 
 @pytest.mark.slow
-def test_fig7_on_jsbsim_at_40_hz_physics_is_not_stable():
-    """Issue 16: JSBSim's inputs act a tick late at physics_hz = 40; the loop sits at limits."""
+def test_fig7_on_jsbsim_at_40_hz_physics_is_not_stable(monkeypatch):
+    """Issue 16: JSBSim's inputs act a tick late at physics_hz = 40; the loop sits at limits.
+
+    The JSBSim plant refuses 40 Hz with its default AB3 integrators (unstable below
+    50 Hz); JSBSim's own integrators fly it, as the issue's run did.
+    """
+    from xrae_jsbsim.plants.jsbsim_plant import JSBSIM_DEFAULT_INTEGRATORS, JSBSimPlant
+
+    def jsbsim_own_integrators(scenario, plant, op):
+        return JSBSimPlant(op, scenario.n_agents, float(scenario.physics_hz),
+                           runner._initial_states(scenario, op),
+                           integrators=JSBSIM_DEFAULT_INTEGRATORS)
+
+    monkeypatch.setattr(runner, "_build_plant", jsbsim_own_integrators)
     r = run_scenario(load_scenario(FIG7, ["physics_hz=40"]), "jsbsim")
     f = r.summary["formation"]
     assert f["stable_design"] is True and f["stable"] is False
-    # Measured: elevator/throttle at a limit ~97 % of the run (29.2 of 30 s on main).
+    # Measured: elevator/throttle at a limit 82 % of the run (25.5 of 30 s) with JSBSim's
+    # own integrators (96 %, 29.2 s, with the AB3 ones before they were refused at 40 Hz).
     assert f["flight_checks"]["max_saturation_fraction"] > SATURATION_FRACTION_MAX
     assert f["settled"] is False
     (claim,) = evaluate_claims([("link_loss", r)])

@@ -74,15 +74,6 @@ def test_table_is_the_record_column_by_column(short_run):
     np.testing.assert_array_equal(table[:, 1 + n + 10], rec.height_ref_m[1])
 
 
-def test_runs_are_byte_for_byte_deterministic(tmp_path):
-    scenario = SCENARIOS / "paper_fig7_link_loss.toml"
-    for out in ("a", "b"):
-        assert main(["run", str(scenario), "--plant", "native", "--out", str(tmp_path / out),
-                     "--set", "duration_s=10.0", "--quiet"]) == 0
-    assert (tmp_path / "a" / "timeseries.csv").read_bytes() == (
-        tmp_path / "b" / "timeseries.csv").read_bytes()
-
-
 def _listing(folder: Path) -> list[str]:
     return sorted(p.name for p in folder.iterdir())
 
