@@ -109,8 +109,9 @@ def metrics_from_result(
     metrics: dict[str, Any] = dict(recovery_metrics(t, err, sat, height_tolerance_m,
                                                     divergence_m, height_reference))
     summary = result.summary
-    metrics["outcome"] = result.outcome
-    metrics["diverged"] = bool(metrics["diverged"]) or result.divergence is not None
+    outcome = str(summary.get("outcome", "completed"))
+    metrics["outcome"] = outcome
+    metrics["diverged"] = bool(metrics["diverged"]) or outcome.startswith("diverged")
     for name in record:
         if name.startswith("summary."):
             metrics[name] = lookup_summary(summary, name.removeprefix("summary."))
