@@ -42,12 +42,8 @@ FUNCTION_LIMIT = 60
 #: ``"path::qualified.name": body lines when listed``. Remove an entry once its
 #: function is split; never add one for new code.
 ALLOWED_LONG: dict[str, int] = {
-    # sim: the runner's metrics, one per quantity (loop/runner rework)
-    "xrae_jsbsim/sim/runner.py::summarize": 87,
     # sim: scenario value conversion (scenario validation; new since _check was split)
     "xrae_jsbsim/sim/scenario.py::_convert": 63,
-    # commands: the paper's claims move beside the runner (loop/runner/claims rework)
-    "xrae_jsbsim/commands/paper.py::evaluate_claims": 70,
     # mavlink: the hand-rolled decoder (MAVLink work)
     "xrae_jsbsim/mavlink/codec.py::decode": 93,
     # plants: the numba equations of motion (aircraft physics)
