@@ -73,10 +73,10 @@ _SIMULATED: dict[tuple[str, float, str], object] = {}
 _REAL_RUN = run_cmd.run_scenario
 
 
-def _run_once(scenario, plant, progress=False):
+def _run_once(scenario, plant, **options):
     key = (scenario.label, scenario.duration_s, plant)
     if key not in _SIMULATED:
-        _SIMULATED[key] = _REAL_RUN(scenario, plant, progress=progress)
+        _SIMULATED[key] = _REAL_RUN(scenario, plant, **options)
     return _SIMULATED[key]
 
 

@@ -759,6 +759,10 @@ def load_scenario(path: Path, overrides: Sequence[str] = ()) -> Scenario:
         raise ScenarioError(source, "", f"not a scenario: arrays or inline tables nested "
                             f"more than {MAX_DEPTH} levels deep") from None
     _check_depth(data, _Ctx(source))
+    if "name" not in data and name_problem(path.stem) is not None:
+        raise ScenarioError(source, "name", f"the file's stem {show(path.stem)} is not a plain "
+                            "name (letters, digits, '.', '_', '-'): set name = \"...\" in the "
+                            "file or rename it")
     data.setdefault("name", path.stem)
     data = apply_overrides(data, overrides)
     return scenario_from_dict(data, source)
