@@ -2,9 +2,10 @@
 
 The layers, top to bottom (docs/architecture.md): cli > commands > campaigns >
 sim > analysis | mavlink (independent of each other) > plants > the ground
-floor (errors, states, frames, atmosphere, operating_point, aircraft_data);
-and controllers imports nothing of xrae_jsbsim. The contract is exhaustive:
-a new module of xrae_jsbsim fails here until it is given a layer.
+floor (errors, states, frames, atmosphere, turbulence, operating_point,
+aircraft_data); and controllers imports nothing of xrae_jsbsim. The contract
+is exhaustive: a new module of xrae_jsbsim fails here until it is given a
+layer.
 """
 
 from __future__ import annotations
