@@ -14,11 +14,11 @@ The rules, as this file checks them:
   attributes or nested such literals) are taken off the body's count; its
   first line still counts. Tables that are data belong at module level anyway.
 
-Checked over the packages, the tests and the benchmarks. Known offenders in
-files being split by other engineers sit in :data:`ALLOWED_LONG`, each with
-the length it had when listed: it may not grow, and an entry that is back
-within the limit (or gone) fails :func:`test_allowlist_is_not_stale`, so the
-list only shrinks.
+Checked over the packages, the tests, the benchmarks and the examples.
+Known offenders in files being split by other engineers sit in
+:data:`ALLOWED_LONG`, each with the length it had when listed: it may not
+grow, and an entry that is back within the limit (or gone) fails
+:func:`test_allowlist_is_not_stale`, so the list only shrinks.
 """
 
 from __future__ import annotations
@@ -30,7 +30,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 
 #: Folders whose ``*.py`` files are checked.
-CHECKED = ("xrae_jsbsim", "controllers", "tests", "benchmarks")
+CHECKED = ("xrae_jsbsim", "controllers", "tests", "benchmarks", "examples")
 
 #: Most lines a module may have.
 MODULE_LIMIT = 800

@@ -16,8 +16,8 @@ import pytest
 
 ROOT = Path(__file__).resolve().parent.parent
 
-#: What ruff checks: the packages, the tests and the benchmarks.
-RUFF_PATHS = ("xrae_jsbsim", "controllers", "tests", "benchmarks")
+#: What ruff checks: the packages, the tests, the benchmarks and the examples.
+RUFF_PATHS = ("xrae_jsbsim", "controllers", "tests", "benchmarks", "examples")
 
 
 def _run(args: list[str], timeout_s: float) -> subprocess.CompletedProcess[str]:
