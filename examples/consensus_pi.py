@@ -29,9 +29,9 @@ from __future__ import annotations
 from collections.abc import Mapping
 from typing import Any
 
+import control as ct
 import numpy as np
 
-from controllers import LateralRegulator
 from controllers.interface import (
     ControlCommand,
     ControlOutput,
@@ -47,6 +47,15 @@ DEFAULT_GAINS: dict[str, float] = {
     "k_V": 0.3, "k_zV": 0.05, "k_c": 0.005, "stale_after_s": 0.25,
 }
 
+
+
+def _dlqr(A: np.ndarray, B: np.ndarray, dt_s: float, Q: np.ndarray, R: np.ndarray
+          ) -> np.ndarray:
+    """Discrete LQR gain of (A, B) sampled with zero-order hold at ``dt_s``."""
+    sampled = ct.c2d(ct.ss(A, B, np.eye(A.shape[0]), np.zeros((A.shape[0], B.shape[1]))),
+                     dt_s, "zoh")
+    K, _, _ = ct.dlqr(sampled.A, sampled.B, Q, R)
+    return np.asarray(K)
 
 class ConsensusPI:
     """One aircraft's consensus PI law (module docstring); implements AgentControl."""
@@ -64,9 +73,13 @@ class ConsensusPI:
         self.neighbours = context.neighbours
         self.trim = context.trim
         self.limits = context.limits
-        self.lateral = (None if context.lateral_model is None or context.timing is None
-                        else LateralRegulator.design(context.lateral_model.A,
-                                                     context.lateral_model.B, context.timing))
+        lat = context.lateral_model
+        # Wings level: a discrete LQR at the control rate (a continuous design on
+        # this fast roll mode would be unstable once sampled at 40 Hz), Bryson
+        # weights: v 2 m/s, p and r 0.5 rad/s, phi 0.2 rad; surfaces 0.35 rad.
+        self.k_lat = None if lat is None else _dlqr(
+            lat.A, lat.B, 1.0 / context.control_hz,
+            np.diag([0.25, 4.0, 4.0, 25.0]), np.diag([8.0, 8.0]))
         self.z_h = 0.0
         self.z_v = 0.0
         self.t_last: float | None = None
@@ -99,8 +112,8 @@ class ConsensusPI:
                 or (t_held <= lim.throttle_min and e_v > 0)):
             self.z_v += e_v * dt
         aileron, rudder = tr.aileron0_rad, tr.rudder0_rad
-        if self.lateral is not None:
-            lat = self.lateral.control(own)
+        if self.k_lat is not None:
+            lat = -self.k_lat @ np.array([own.v_mps, own.p_rps, own.r_rps, own.phi_rad])
             aileron, rudder = aileron + float(lat[0]), rudder + float(lat[1])
         command = ControlCommand(
             elevator_rad=min(max(elevator(self.z_h), lim.elevator_min_rad), lim.elevator_max_rad),

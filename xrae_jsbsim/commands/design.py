@@ -39,18 +39,45 @@ from controllers import (
     parse_graph_spec,
     spectral_abscissa,
 )
+from controllers.discrete import (
+    DiscreteDesign,
+    DiscreteSpec,
+    certify_discrete,
+    design_realistic,
+    spectral_radius_discrete,
+)
 from controllers.graph import GRAPH_SPEC_FORMS, Graph
 from controllers.integral import IntegralDesign
 from controllers.margins import loop_margins, spectral_radii
 from controllers.paper import A_PAPER, AIRSPEED_TRIM_MPS, B_PAPER, INPUTS, R_PAPER, STATES
-from controllers.sampled import LoopTiming
+from controllers.sampled import FormationTiming
+from xrae_jsbsim.commands._common import bounded_float
 from xrae_jsbsim.errors import XraeError
-from xrae_jsbsim.sim.scenario_checks import LARGE_DESIGN_AGENTS, design_size_problem
+from xrae_jsbsim.sim.scenario_checks import (
+    LARGE_DESIGN_AGENTS,
+    MAX_CONTROL_HZ,
+    design_size_problem,
+)
 
-__all__ = ["MODELS", "DesignError", "design_report", "register", "run", "sampled_data"]
+__all__ = [
+    "DESIGNS",
+    "MODELS",
+    "DesignError",
+    "design_report",
+    "discrete_report",
+    "register",
+    "run",
+    "sampled_data",
+]
 
 #: The link whose loss the paper studies (Fig. 7).
 LINK_1_2 = (1, 2)
+#: Largest |command delay| the command accepts (the sign is checked with the design) [ms].
+MAX_DELAY_MS = 10_000.0
+#: Largest |a| or |b| the command accepts (past it the Riccati equation overflows).
+MAX_GAIN = 1.0e6
+#: The designs: the paper's continuous-time one, or Theorem 4.1 in discrete time.
+DESIGNS: tuple[str, ...] = ("paper", "discrete")
 #: Where the agent model comes from: the paper's (3) or a plant's linearization.
 MODELS: tuple[str, ...] = ("paper", "native", "jsbsim")
 
@@ -80,18 +107,25 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         help="with --integral: integrated outputs, comma separated (default: height,airspeed)",
     )
     parser.add_argument(
-        "--a", type=float, default=None, help="a of M = aI - bA(G) (default b d_max)"
+        "--a", type=bounded_float(-MAX_GAIN, MAX_GAIN), default=None,
+        help="a of M = aI - bA(G) (default b d_max)",
     )
-    parser.add_argument("--b", type=float, default=1.0, help="b of M = aI - bA(G) (default 1)")
+    parser.add_argument("--b", type=bounded_float(-MAX_GAIN, MAX_GAIN), default=1.0,
+                        help="b of M = aI - bA(G) (default 1)")
     parser.add_argument(
         "--model",
         choices=MODELS,
         default="paper",
         help="agent model: the paper's (3) or a plant linearized about trim (default: paper)",
     )
-    parser.add_argument("--control-hz", type=float, default=40.0,
+    parser.add_argument("--design", choices=DESIGNS, default="paper",
+                        help="paper: continuous-time Theorem 4.1 (Section V weights); discrete: "
+                             "Theorem 4.1 in discrete time for --control-hz, --delay-ms and "
+                             "--actuator-lag-ms, realistic weights (R = 50 I)")
+    parser.add_argument("--control-hz", type=bounded_float(-MAX_CONTROL_HZ, MAX_CONTROL_HZ),
+                        default=40.0,
                         help="control rate of the sampled-data figures [Hz] (default 40)")
-    parser.add_argument("--delay-ms", type=float, default=0.0,
+    parser.add_argument("--delay-ms", type=bounded_float(-MAX_DELAY_MS, MAX_DELAY_MS), default=0.0,
                         help="command delay of the sampled-data figures [ms] (default 0)")
     parser.add_argument("--actuator-lag-ms", default=None,
                         help="first-order lag of elevator and throttle [ms], 'E,T' or one "
@@ -200,8 +234,8 @@ def _gains_part(design: DistributedDesign) -> dict[str, object]:
 
 
 def sampled_data(
-    design: DistributedDesign | IntegralDesign,
-    timing: LoopTiming,
+    design: DistributedDesign | IntegralDesign | DiscreteDesign,
+    timing: FormationTiming,
     actuator_lags_s: tuple[float, ...] | None = None,
     margins_on: tuple[str, ...] = MODELS,
 ) -> dict[str, Any]:
@@ -226,7 +260,7 @@ def sampled_data(
         kwargs: dict[str, Any] = {"A": A, "B": B, "actuator_time_constants_s": actuator_lags_s,
                                   "lost_links": lost}
         entry = loop_margins(design, timing, **kwargs).as_dict()
-        fresh = spectral_radii(design, LoopTiming(timing.control_hz, timing.delay_s, "fresh"),
+        fresh = spectral_radii(design, FormationTiming(timing.control_hz, timing.delay_s, "fresh"),
                                **kwargs)
         entry["spectral_radius_fresh"], entry["spectral_radius_after_faults_fresh"] = fresh
         entry["stable_fresh"] = bool(max(fresh) < 1.0)
@@ -240,7 +274,7 @@ def design_report(
     a: float | None = None,
     b: float = 1.0,
     model: str = "paper",
-    timing: LoopTiming | None = None,
+    timing: FormationTiming | None = None,
     actuator_lags_s: tuple[float, ...] | None = None,
     margins_on: tuple[str, ...] = (),
 ) -> dict[str, object]:
@@ -255,7 +289,7 @@ def design_report(
         Any :class:`controllers.ControllersError`, as a one-line message.
     """
     A, B, airspeed0_mps = agent_model(model)
-    timing = LoopTiming(40.0) if timing is None else timing
+    timing = FormationTiming(40.0) if timing is None else timing
     try:
         graph = parse_graph_spec(graph_spec)
         made = _design(A, B, graph, integral_outputs, a, b, airspeed0_mps)
@@ -284,6 +318,58 @@ def design_report(
         # The wings-level loop (issue 15): the paper's (3) has no lateral model,
         # so it is designed on the aircraft's (native) linearization.
         "lateral": lateral_report(("jsbsim",) if model == "jsbsim" else ("native",)),
+    }
+
+
+def discrete_report(
+    graph_spec: str,
+    integral_outputs: tuple[str, ...] | None = None,
+    a: float | None = None,
+    b: float = 1.0,
+    model: str = "paper",
+    timing: FormationTiming | None = None,
+    actuator_lags_s: tuple[float, ...] | None = None,
+    margins_on: tuple[str, ...] = (),
+) -> dict[str, object]:
+    """The discrete design (:func:`controllers.discrete.design_realistic`) and its certificates.
+
+    Designed for ``timing`` (rate and command delay) and ``actuator_lags_s``;
+    ``spectral_abscissa`` is the equivalent ``ln(spectral radius) * control_hz``.
+    """
+    A, B, _ = agent_model(model)
+    timing = FormationTiming(40.0) if timing is None else timing
+    try:
+        graph = parse_graph_spec(graph_spec)
+        spec = DiscreteSpec(timing.control_hz, timing.delay_s,
+                            (0.0, 0.0) if actuator_lags_s is None else actuator_lags_s)
+        made = design_realistic(graph, spec, integral_outputs, A, B, a, b)
+        cert = certify_discrete(made, [LINK_1_2])
+        sampled = sampled_data(made, timing, None, margins_on) if margins_on else None
+    except ControllersError as exc:
+        raise DesignError(str(exc)) from exc
+    d = made.distributed
+    lost = (math.log(spectral_radius_discrete(made, [LINK_1_2])) * timing.control_hz
+            if graph.has_link(*LINK_1_2) else None)
+    return {
+        "model": model, "design": "discrete", "A": A.tolist(), "B": B.tolist(),
+        "graph": _graph_part(graph), **_gains_part(d),
+        "identity_relative_error": cert.identity_relative_error,
+        "spectral_abscissa": math.log(cert.spectral_radius) * timing.control_hz,
+        "stable": cert.stable,
+        "spectral_abscissa_link_1_2_lost": lost,
+        "cost_ratio_to_centralized": _finite(cert.cost_ratio),
+        "discrete": {
+            "control_hz": spec.control_hz, "delay_s": spec.delay_s,
+            "actuator_time_constants_s": list(spec.actuator_time_constants_s),
+            "R": d.R.tolist(), "internal_states": list(made.internal.states),
+            "gain_identity_relative_error": cert.gain_identity_relative_error,
+            "eigenvalue_match_error": cert.eigenvalue_match_error,
+            "spectral_radius": cert.spectral_radius,
+            "spectral_radius_link_1_2_lost": cert.spectral_radius_after_faults,
+            "cost_distributed": _finite(cert.cost_distributed),
+            "cost_centralized": _finite(cert.cost_centralized),
+        },
+        "sampled_data": sampled,
     }
 
 
@@ -365,10 +451,11 @@ def run(args: argparse.Namespace) -> int:
     if args.integral:
         outputs = tuple(o.strip() for o in str(args.outputs).split(",") if o.strip())
     try:
-        timing = LoopTiming(args.control_hz, args.delay_ms * 1e-3, "one_tick_old")
+        timing = FormationTiming(args.control_hz, args.delay_ms * 1e-3, "one_tick_old")
     except ControllersError as exc:
         raise DesignError(str(exc)) from exc
-    report = design_report(args.graph, outputs, args.a, args.b, args.model, timing,
-                           _lags(args.actuator_lag_ms), _models(args.margins_on))
+    make = discrete_report if args.design == "discrete" else design_report
+    report = make(args.graph, outputs, args.a, args.b, args.model, timing,
+                  _lags(args.actuator_lag_ms), _models(args.margins_on))
     print(json.dumps(report, indent=2) if args.json else _text(report))
     return 0
