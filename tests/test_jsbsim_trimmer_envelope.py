@@ -2,7 +2,7 @@
 
 With the aircraft file's <alphalimits> it converges wherever our trim
 (xrae_jsbsim.analysis.trim) exists and agrees with it to 0.01 deg in alpha
-and elevator and 0.001 in throttle (measured worst: 3.4e-4 deg, 1.4e-5).
+and elevator and 0.001 in throttle (measured worst: 4.0e-4 deg, 1.6e-5).
 """
 
 from __future__ import annotations
