@@ -84,3 +84,16 @@ def test_lateral_gust_on_both_plants() -> None:
 def test_gust_field_on_both_plants() -> None:
     ratios = _both_plants(load_scenario(SCENARIOS / "gust_field.toml"))
     assert max(ratios.values()) <= 0.05  # measured worst: aileron 4.2 %, rudder 3.4 %
+
+
+def test_design_json_reports_the_wings_level_loop(capsys: pytest.CaptureFixture[str]) -> None:
+    import json
+
+    from xrae_jsbsim.cli import main
+
+    assert main(["design", "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    loops = doc["lateral"]["native"]  # the paper's (3) has no lateral model: the aircraft's
+    for mode in ("ideal", "realistic"):
+        assert loops[mode]["spectral_radius"] < 1.0
+        assert loops[mode]["equivalent_abscissa_1ps"] <= -0.1  # [1/s]
