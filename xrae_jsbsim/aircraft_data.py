@@ -38,6 +38,7 @@ __all__ = [
     "AIRCRAFT_NAME",
     "FT",
     "LBF",
+    "PLANETS",
     "SLUG",
     "ActuatorData",
     "AircraftData",
@@ -60,6 +61,10 @@ LBF = 4.4482216152605
 SLUG = LBF / FT
 #: ISA sea-level density [kg/m^3], for the static thrust figure.
 _RHO_SEA_LEVEL_KGM3 = 1.225
+
+#: Planets a plant can fly: the aircraft file's own non-rotating test sphere,
+#: or a definition ``Planets/<name>.xml`` beside it (JSBSim's rotating WGS84 Earth).
+PLANETS: tuple[str, ...] = ("test_sphere", "wgs84")
 
 #: Name of the aircraft folder and file under the aircraft root.
 AIRCRAFT_NAME = "xrae1"

@@ -75,6 +75,7 @@ from xrae_jsbsim import states as st
 from xrae_jsbsim.aircraft_data import (
     AIRCRAFT_NAME,
     FT,
+    PLANETS,
     AircraftData,
     aircraft_root,
     load_aircraft,
@@ -112,9 +113,6 @@ __all__ = [
 ORIGIN_LAT_RAD = 0.0
 ORIGIN_LON_RAD = 0.0
 
-#: Planets the JSBSim plant can fly: the aircraft file's test sphere, or
-#: JSBSim's rotating WGS84 Earth (``Planets/wgs84.xml``).
-PLANETS: tuple[str, ...] = ("test_sphere", "wgs84")
 
 #: Values of JSBSim's ``simulation/integrator/*`` properties (FGPropagate::eIntegrateType).
 INTEGRATOR_CODES: Mapping[str, int] = {

@@ -9,9 +9,11 @@ from __future__ import annotations
 
 import numpy as np
 
+from xrae_jsbsim.aircraft_data import PLANETS
 from xrae_jsbsim.errors import XraeError
 from xrae_jsbsim.operating_point import OperatingPoint
 from xrae_jsbsim.plants.protocol import DerivativeModel, Plant
+from xrae_jsbsim.plants.validity import DEFAULT_TERRAIN_HEIGHT_M
 
 __all__ = ["NONLINEAR_PLANTS", "PLANT_NAMES", "derivative_model", "make_plant"]
 
@@ -25,8 +27,21 @@ def _unknown(name: str, valid: tuple[str, ...]) -> XraeError:
     return XraeError(f"unknown plant {name!r}; choose one of {', '.join(valid)}")
 
 
-def derivative_model(name: str) -> DerivativeModel:
-    """The single-aircraft derivative model of a nonlinear plant, for trim and linearize."""
+def _check_planet(name: str, planet: str) -> None:
+    if planet not in PLANETS:
+        raise XraeError(f"unknown planet {planet!r}; choose one of {', '.join(PLANETS)}")
+    if planet != "test_sphere" and name != "jsbsim":
+        raise XraeError(f"planet {planet!r} needs the jsbsim plant: the {name} plant flies a "
+                        "flat Earth with the test planet's gravity (planet = \"test_sphere\")")
+
+
+def derivative_model(name: str, planet: str = "test_sphere") -> DerivativeModel:
+    """The single-aircraft derivative model of a nonlinear plant, for trim and linearize.
+
+    ``planet`` (:data:`~xrae_jsbsim.aircraft_data.PLANETS`) other than the
+    test sphere needs the JSBSim plant.
+    """
+    _check_planet(name, planet)
     if name == "native":
         from xrae_jsbsim.plants.native_model import NativeModel
 
@@ -34,7 +49,7 @@ def derivative_model(name: str) -> DerivativeModel:
     if name == "jsbsim":
         from xrae_jsbsim.plants.jsbsim_plant import JSBSimModel
 
-        return JSBSimModel()
+        return JSBSimModel(planet=planet)
     raise _unknown(name, NONLINEAR_PLANTS)
 
 
@@ -45,23 +60,29 @@ def make_plant(
     physics_hz: float,
     initial_states: np.ndarray | None = None,
     actuators: str = "ideal",
+    planet: str = "test_sphere",
+    terrain_height_m: float = DEFAULT_TERRAIN_HEIGHT_M,
 ) -> Plant:
     """Build N aircraft of plant ``name`` starting at ``operating_point``.
 
     ``initial_states`` (N, 12) are full states; default every aircraft at trim.
     For "linear", the model is (3) about ``operating_point`` (it has no
-    actuators; ``actuators`` applies to the nonlinear plants).
+    actuators; ``actuators`` applies to the nonlinear plants). ``planet``
+    other than the test sphere needs the JSBSim plant; the linear plant has
+    no ground (``terrain_height_m`` applies to the nonlinear plants).
     """
+    _check_planet(name, planet)
     if name == "native":
         from xrae_jsbsim.plants.native_plant import NativePlant
 
         return NativePlant(operating_point, n_aircraft, physics_hz, initial_states,
-                           actuators=actuators)
+                           actuators=actuators, terrain_height_m=terrain_height_m)
     if name == "jsbsim":
         from xrae_jsbsim.plants.jsbsim_plant import JSBSimPlant
 
         return JSBSimPlant(operating_point, n_aircraft, physics_hz, initial_states,
-                           actuators=actuators)
+                           actuators=actuators, planet=planet,
+                           terrain_height_m=terrain_height_m)
     if name == "linear":
         from xrae_jsbsim.plants.linear_plant import LinearPlant
 

@@ -159,7 +159,8 @@ class RunResult:
 
 # -------------------------------------------------------------------- trim
 @functools.lru_cache(maxsize=32)
-def _trim_cached(plant: str, airspeed_mps: float, height_m: float) -> OperatingPoint:
+def _trim_cached(plant: str, airspeed_mps: float, height_m: float,
+                 planet: str = "test_sphere") -> OperatingPoint:
     from xrae_jsbsim.analysis.trim import trim
     from xrae_jsbsim.plants.registry import derivative_model
 
@@ -172,12 +173,13 @@ def _trim_cached(plant: str, airspeed_mps: float, height_m: float) -> OperatingP
         # identified aircraft), so absolute controls and limits agree.
         return dataclasses.replace(trim(derivative_model("native"), airspeed_mps, height_m),
                                    plant="linear")
-    return trim(derivative_model(plant), airspeed_mps, height_m)
+    return trim(derivative_model(plant, planet), airspeed_mps, height_m)
 
 
 def operating_point(scenario: Scenario, plant: str) -> OperatingPoint:
     """Trim of ``plant`` at the scenario's airspeed and height (cached per condition)."""
-    return _trim_cached(plant, scenario.aircraft.airspeed_mps, scenario.aircraft.height_m)
+    return _trim_cached(plant, scenario.aircraft.airspeed_mps, scenario.aircraft.height_m,
+                        scenario.aircraft.planet)
 
 
 @functools.lru_cache(maxsize=32)
@@ -347,7 +349,9 @@ def _build_plant(scenario: Scenario, plant: str, op: OperatingPoint) -> Plant:
     from xrae_jsbsim.plants.registry import make_plant
 
     return make_plant(plant, op, scenario.n_agents, float(scenario.physics_hz),
-                      _initial_states(scenario, op), actuators=scenario.aircraft.actuators)
+                      _initial_states(scenario, op), actuators=scenario.aircraft.actuators,
+                      planet=scenario.aircraft.planet,
+                      terrain_height_m=scenario.aircraft.terrain_height_m)
 
 
 def _build_network(scenario: Scenario) -> Any:

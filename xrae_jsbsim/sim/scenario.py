@@ -181,6 +181,11 @@ class AircraftSpec:
     actuators: str = _f("ideal", "ideal (commands act at once, as model (3)) | realistic "
                         "(servo lag and rate limit, motor lag; nonlinear plants)",
                         choices=("ideal", "realistic"))
+    planet: str = _f("test_sphere", "test_sphere (non-rotating sphere, the native plant's gravity) "
+                     "| wgs84 (JSBSim's rotating WGS84 Earth; jsbsim plant only)",
+                     choices=("test_sphere", "wgs84"))
+    terrain_height_m: float = _f(0.0, "flat terrain height above mean sea level [m]; an "
+                                 "aircraft that reaches it has crashed")
 
 
 @dataclass(frozen=True)
