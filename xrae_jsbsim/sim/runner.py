@@ -224,6 +224,12 @@ class Controller:
     flown: Any = None
 
 
+def _design_lateral(lat: Any, timing: LoopTiming) -> LateralRegulator:
+    from xrae_jsbsim.analysis.lateral_design import design
+
+    return design(lat, timing)
+
+
 def lateral_timing(scenario: Scenario, plant: str) -> LoopTiming:
     """The wings-level loop of ``plant``: rates, command delay and servos (if realistic)."""
     from xrae_jsbsim.analysis.lateral_design import loop_timing
@@ -269,11 +275,16 @@ def build_controller(scenario: Scenario, plant: str, op: OperatingPoint) -> Cont
         lateral = None
         if c.lateral and plant != "linear":
             lat = _linearization(plant, op).lateral
-            lateral = LateralRegulator.design(lat.A, lat.B, lateral_timing(scenario, plant))
+            lateral = _design_lateral(lat, lateral_timing(scenario, plant))
         spec = None
         design: DistributedDesign | None = None
         flown: Any = None
-        if c.kind == "lqr":
+        internal = None
+        if c.design == "discrete":
+            flown, abscissa_fn, spec = _discrete(scenario, plant, op, A, B, q_ii, q_ij, R, graph)
+            design, internal = flown.distributed, flown.internal
+            gains = [flown.local_gains(i) for i in graph.agents]
+        elif c.kind == "lqr":
             K = lqr(A, B, q_own, R).K
             gains = [LocalGains(i, K, np.zeros_like(K), (), STATES, INPUTS)
                      for i in graph.agents]
@@ -298,12 +309,28 @@ def build_controller(scenario: Scenario, plant: str, op: OperatingPoint) -> Cont
 
             def abscissa_fn(lost: list[tuple[int, int]]) -> float:
                 return spectral_abscissa(d, lost)
-        laws = [AgentLaw(i, g, trim, limits, policy, spec, lateral)
+        laws = [AgentLaw(i, g, trim, limits, policy, spec, lateral, internal)
                 for i, g in zip(graph.agents, gains, strict=True)]
     except ControllersError as exc:
         raise RunError(f"{scenario.source}: controller: {exc}") from None
     r_cost = c.rho * np.eye(len(INPUTS)) if c.kind == "distributed_integral" else R
     return Controller(laws, design, abscissa_fn, q_own, -q_ij, r_cost, lateral, limits, flown)
+
+
+def _discrete(scenario: Scenario, plant: str, op: OperatingPoint, A: np.ndarray, B: np.ndarray,
+              q_ii: np.ndarray, q_ij: np.ndarray, R: np.ndarray, graph: Graph) -> Any:
+    """(discrete design, its abscissa function, integral spec) for ``controller.design``."""
+    from xrae_jsbsim.sim.discrete_design import discrete_design, equivalent_abscissa
+
+    c = scenario.controller
+    if c.kind == "lqr":
+        raise ControllersError("design = \"discrete\" needs kind distributed or "
+                               "distributed_integral (lqr has no neighbour terms to design)")
+    spec = (IntegralSpec(outputs=c.tracked_outputs, gamma=c.gamma, rho=c.rho,
+                         airspeed0_mps=op.airspeed_mps, theta0_rad=op.theta_rad)
+            if c.kind == "distributed_integral" else None)
+    flown = discrete_design(scenario, plant, A, B, q_ii, q_ij, R, graph, spec)
+    return flown, functools.partial(equivalent_abscissa, flown), spec
 
 
 def _plugin_controller(
@@ -444,6 +471,7 @@ def signing_key(scenario: Scenario) -> bytes | None:
 def _simulate(
     scenario: Scenario, plant: Plant, controller: Controller, op: OperatingPoint,
     progress: bool, label: str, key: bytes | None = None,
+    external: Any = None, announce: Callable[[str], None] | None = None,
 ) -> tuple[Any, dict[str, Any], str]:
     """Drive the MAVLink simulation loop (the seam between runner and mavlink/)."""
     from xrae_jsbsim.mavlink.ground import UdpGroundLink
@@ -452,16 +480,20 @@ def _simulate(
     tp = scenario.transport
     key = key if key is not None else signing_key(scenario)
     ground = [UdpGroundLink(tp.gcs_port)] if tp.kind == "udp" else []
+    network = _build_network(scenario)
+    ports = None if external is None else _external_ports(
+        scenario, op, network, external, key, announce)
     loop = SimulationLoop(
         plant, controller.laws, float(scenario.control_hz),
         path="direct" if tp.kind == "direct" else "mavlink",
-        network=_build_network(scenario),
+        network=network,
         signing_key=key,
         gcs_telemetry=tp.kind == "udp",
         ground=ground,
         realtime_factor=tp.realtime_factor or None,
         limits=controller.limits,
         references=(op.height_m, op.airspeed_mps),
+        agent_side=None if ports is None else ports.factory,
     )
     tick = 1.0 / scenario.control_hz
     eps = 1e-9
@@ -473,6 +505,8 @@ def _simulate(
     ii = ir = 0
     report_every = max(1, n_ticks // 100)
     try:
+        if ports is not None:
+            ports.connect()
         for k in range(n_ticks):
             t = k * tick
             while ii < len(impulses) and impulses[ii].time_s <= t + eps:
@@ -497,16 +531,35 @@ def _simulate(
         counters = loop.counters() if loop.path == "mavlink" else {
             "links": loop.network.counters()}
         counters["controller_faults"] = _fault_report(loop)
+        if ports is not None:
+            counters["external_agents"] = ports.summary(n_ticks * tick)
     finally:
         loop.close()
-    return records, counters, tp.kind
+        if ports is not None:
+            ports.close()
+    return records, counters, tp.kind if ports is None else "external"
+
+
+def _external_ports(scenario: Scenario, op: OperatingPoint, network: Any, settings: Any,
+                    key: bytes | None, announce: Callable[[str], None] | None) -> Any:
+    """The agent ports of ``--agents external`` (sim/external.py)."""
+    from xrae_jsbsim.mavlink.failsafe import FailsafeSettings
+    from xrae_jsbsim.sim.external import ExternalAgents
+
+    if scenario.transport.kind == "direct":
+        raise RunError("external agents talk MAVLink: use transport inprocess or udp, "
+                       "not direct")
+    fs = FailsafeSettings()
+    return ExternalAgents(settings, network, scenario.n_agents, float(scenario.control_hz),
+                          (fs.timeout_s, fs.staleness_s),
+                          (op.elevator_rad, op.throttle, op.theta_rad), key, announce=announce)
 
 
 def _fault_report(loop: Any) -> dict[str, Any]:
     """Controller faults of the run: total, per agent, and the last one-line message of each."""
-    if loop.path == "mavlink":
-        counts = [a.stats.controller_faults for a in loop.agents]
-        lines = [a.last_fault for a in loop.agents]
+    if loop.path == "mavlink":  # external agent ports have no controller: 0
+        counts = [getattr(a.stats, "controller_faults", 0) for a in loop.agents]
+        lines = [getattr(a, "last_fault", None) for a in loop.agents]
     else:
         counts, lines = list(loop.direct_faults), list(loop.direct_last_fault)
     return {"total": int(sum(counts)),
@@ -515,11 +568,16 @@ def _fault_report(loop: Any) -> dict[str, Any]:
 
 
 def run_scenario(scenario: Scenario, plant: str | None = None,
-                 progress: bool = False, signing_key: bytes | None = None) -> RunResult:
+                 progress: bool = False, signing_key: bytes | None = None,
+                 external: Any = None,
+                 announce: Callable[[str], None] | None = None) -> RunResult:
     """Run ``scenario`` on ``plant`` (default: its first plant) and return the result.
 
     ``signing_key`` (32 bytes) signs every MAVLink endpoint; None takes the
     key of ``transport.signing_key_file`` (no signing when that is empty too).
+    ``external`` (:class:`~xrae_jsbsim.sim.external.ExternalSettings`): the agents
+    are separate processes on UDP agent ports (``announce`` gets one line per port);
+    the scenario's controller then only describes them (ids, neighbours, tracked).
 
     Raises
     ------
@@ -535,7 +593,7 @@ def run_scenario(scenario: Scenario, plant: str | None = None,
     wall0 = time.perf_counter()
     records, counters, transport = _simulate(
         scenario, sim_plant, controller, op, progress, f"{scenario.label} on {name}",
-        signing_key)
+        signing_key, external, announce)
     wall = time.perf_counter() - wall0
     every = scenario.control_hz // scenario.record_hz if scenario.record_hz else 1
     sl = slice(None, None, every)
@@ -685,6 +743,7 @@ def summarize(result: RunResult, controller: Controller) -> dict[str, Any]:
         "saturation_time_s": float(np.sum(sat.any(axis=0)) * dt),
         "links": links,
         "controller_faults": result.counters.get("controller_faults", {"total": 0}),
+        "external_agents": result.counters.get("external_agents"),
         "sampled_data": _sampled_data(result, controller, [(int(i), int(j)) for i, j in lost]),
     }
     return {
@@ -719,25 +778,28 @@ def _sampled_data(result: RunResult, controller: Controller,
                   lost: list[tuple[int, int]]) -> dict[str, Any] | None:
     """Spectral radius and delay margins of the loop flown, on the plant's linearization.
 
-    None for a plug-in controller: its law is not a linear gain this can certify.
+    None for a plug-in controller (its gains are not known here).
     """
+    if controller.flown is None and not isinstance(controller.laws[0], AgentLaw):
+        return None
     from controllers.margins import SampledLaw
+    from controllers.sampled import with_actuators
+    from xrae_jsbsim.sim.discrete_design import actuator_time_constants_s
     from xrae_jsbsim.sim.stability import flown_loop_margins
 
     s = result.scenario
-    if controller.flown is None and s.controller.kind != "lqr":
-        return None
     if result.plant == "linear":
         A, B = A_PAPER, B_PAPER
     else:
         lon = _linearization(result.plant, result.operating_point).longitudinal
         A, B = np.asarray(lon.A, dtype=float), np.asarray(lon.B, dtype=float)
-    flown = controller.flown
+    flown, taus = controller.flown, actuator_time_constants_s(s.aircraft.actuators)
     if flown is None:  # plain LQR: no neighbour term
         own = controller.laws[0].gains.own
-        flown = SampledLaw(A, B, A.shape[0], None, own, np.zeros_like(own), s.graph())
+        flown = SampledLaw(*with_actuators(A, B, taus), A.shape[0], None, own,
+                           np.zeros_like(own), s.graph(), None, taus)
     return flown_loop_margins(flown, result.plant, float(s.physics_hz), float(s.control_hz),
-                              A, B, lost)
+                              A, B, lost, taus)
 
 
 def _measured_cost(result: RunResult, controller: Controller, dt: float) -> float:
