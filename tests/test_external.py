@@ -177,12 +177,12 @@ class _Run:
 
     def join(self, agents: list[subprocess.Popen[str]]) -> Any:
         self.thread.join(RUN_TIMEOUT_S)
-        for a in agents:
+        for a in agents:  # communicate: reads and closes their stderr pipes
             try:
-                a.wait(timeout=60)
+                a.communicate(timeout=60)
             except subprocess.TimeoutExpired:
                 a.kill()
-                a.wait()
+                a.communicate()
         assert not self.thread.is_alive(), "the external run did not finish in time"
         if self.error is not None:
             raise self.error
@@ -238,7 +238,7 @@ def test_a_killed_agent_is_held_at_trim_dropped_by_its_neighbours_and_can_come_b
     agents = [_agent("ours", i, p, FIG7, "native") for i, p in run.ports.items()]
     time.sleep(15.0)  # let the formation fly a while
     agents[1].kill()
-    agents[1].wait()
+    agents[1].communicate()
     time.sleep(3.0)
     agents.append(_agent("ours", 2, run.ports[2], FIG7, "native"))  # restarted
     r = run.join(agents)

@@ -161,3 +161,20 @@ def test_faults_are_reported_by_run_without_a_traceback(tmp_path, capsys):
     assert "controller fault, agent 2 at t = " in err and "non-finite command" in err
     summary = json.loads((tmp_path / "out" / "summary.json").read_text())
     assert summary["runs"]["linear"]["formation"]["controller_faults"]["total"] == 61
+
+
+def test_an_entry_point_name_flies_like_a_module_path(tmp_path, monkeypatch):
+    """An installed package registering ``xrae_jsbsim.controllers`` (a dist-info on sys.path)."""
+    (tmp_path / "ep_plug.py").write_text(PLUGIN.format(mode="ok"))
+    info = tmp_path / "ep_plug-0.1.dist-info"
+    info.mkdir()
+    (info / "METADATA").write_text("Metadata-Version: 2.1\nName: ep-plug\nVersion: 0.1\n")
+    (info / "entry_points.txt").write_text(
+        "[xrae_jsbsim.controllers]\nhold_trim = ep_plug:factory\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    s = scenario_from_dict({"name": "ep", "duration_s": 0.5, "plants": ["linear"],
+                            "controller": {"kind": "hold_trim"}})
+    r = run_scenario(s)
+    # The trim-holding plug-in keeps the linear plant exactly at trim (no disturbance).
+    assert np.abs(r.height_m - r.operating_point.height_m).max() < 1e-9
+    assert r.summary["formation"]["controller_faults"]["total"] == 0

@@ -178,7 +178,9 @@ def _line(r: RunResult) -> str:
             f"{'settled' if f['settled'] else 'NOT settled'}  "
             f"{ratio:6.1f}x real time"
             + (f"  {faults} CONTROLLER FAULTS" if (faults := f["controller_faults"]["total"])
-               else ""))
+               else "")
+            + (f"  AGENTS LOST: {', '.join(map(str, lost))}"
+               if (lost := (f.get("external_agents") or {}).get("lost")) else ""))
 
 
 def run(args: argparse.Namespace) -> int:
