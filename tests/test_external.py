@@ -154,7 +154,12 @@ class _Run:
         settings = ExternalSettings(port_base=0, tick_timeout_s=tick_timeout_s,
                                     connect_timeout_s=300.0)
 
+        self.flying = threading.Event()
+
         def announce(line: str) -> None:
+            if " agents connected after " in line:
+                self.flying.set()
+                return
             m = re.match(r"agent (\d+): udp 127\.0\.0\.1:(\d+) \(system \1, component 191\)",
                          line)
             assert m, line
@@ -189,10 +194,12 @@ class _Run:
         return self.result
 
 
-def _agent(kind: str, i: int, port: int, scenario: Path, plant: str) -> subprocess.Popen[str]:
+def _agent(kind: str, i: int, port: int, scenario: Path, plant: str,
+           overrides: Sequence[str] = ()) -> subprocess.Popen[str]:
     if kind == "ours":
         cmd = [sys.executable, "-m", "xrae_jsbsim.cli", "agent", "--id", str(i), "--port",
-               str(port), str(scenario), "--plant", plant, "--idle-exit", "5"]
+               str(port), str(scenario), "--plant", plant, "--idle-exit", "5",
+               *[a for o in overrides for a in ("--set", o)]]
     else:
         cmd = [sys.executable, str(ROOT / "examples" / "pymavlink_agent.py"), "--id", str(i),
                "--port", str(port), "--idle-exit", "5"]
@@ -234,13 +241,17 @@ def test_the_plain_pymavlink_agent_flies_the_formation_to_its_height_demands():
 @pytest.mark.slow
 @pytest.mark.network
 def test_a_killed_agent_is_held_at_trim_dropped_by_its_neighbours_and_can_come_back():
-    run = _Run(FIG7, "native", ["duration_s=90.0"])
-    agents = [_agent("ours", i, p, FIG7, "native") for i, p in run.ports.items()]
-    time.sleep(15.0)  # let the formation fly a while
+    # Paced at real time (and lockstep): 120 s of flight leave the restarted agent
+    # time to start (trim and design, tens of seconds on a loaded machine).
+    overrides = ["duration_s=120.0", "transport.realtime_factor=1.0"]
+    run = _Run(FIG7, "native", overrides)
+    agents = [_agent("ours", i, p, FIG7, "native", overrides) for i, p in run.ports.items()]
+    assert run.flying.wait(300.0)
+    time.sleep(10.0)  # about 10 s of flight
     agents[1].kill()
     agents[1].communicate()
-    time.sleep(3.0)
-    agents.append(_agent("ours", 2, run.ports[2], FIG7, "native"))  # restarted
+    time.sleep(2.0)
+    agents.append(_agent("ours", 2, run.ports[2], FIG7, "native", overrides))  # restarted
     r = run.join(agents)
     e = r.summary["formation"]["external_agents"]
     assert e["lost"] == [2] and e["absent_at_end"] == []

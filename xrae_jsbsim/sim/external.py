@@ -451,6 +451,9 @@ class ExternalAgents:
         """Wait for every agent (:func:`wait_for_agents`); the flight's wall clock starts after."""
         self.connect_wall_s = wait_for_agents(self.ports, self.settings.connect_timeout_s)
         self._flight_start = time.monotonic()
+        if self.announce is not None:
+            self.announce(f"all {len(self.ports)} agents connected after "
+                          f"{self.connect_wall_s:.1f} s: flying")
 
     def summary(self, sim_s: float) -> dict[str, object]:
         """JSON-ready: who was lost, who came back, every event line, the flight's pace.
