@@ -81,8 +81,10 @@
   </ground_reactions>
 
   <propulsion>
-    <!-- Thrust along the body x axis through the CG; its law lives in
-         Engines/xrae1_motor.xml (thrust = throttle * maximum thrust). -->
+    <!-- The electric engine carries the throttle (JSBSim's throttle properties
+         and its trimmer need an engine) but delivers no thrust of its own
+         (Engines/xrae1_motor.xml, power 0): the propeller's thrust is the
+         force of <external_reactions> below. -->
     <engine file="xrae1_motor">
       <thruster file="direct">
         <location unit="M"> <x> 0.0 </x> <y> 0.0 </y> <z> 0.0 </z> </location>
@@ -90,6 +92,67 @@
       </thruster>
     </engine>
   </propulsion>
+
+  <!--
+    Propeller thrust (docs/aircraft.md, "Propeller"): along body x through the CG,
+      T = throttle * rho n_max^2 D^4 C_T(J),   J = V / (n_max D),
+    the full-speed thrust of a fixed-pitch propeller turning at n_max, falling
+    with airspeed through C_T(J), scaled by the throttle. C_T(J) is linear
+    between the table's points and constant beyond its ends (JSBSim's table
+    lookup; the native plant interpolates the same table the same way).
+  -->
+  <external_reactions>
+    <property value="0.3048"> xrae1/prop/diameter-m </property>            <!-- [assumed] 12 in -->
+    <property value="201.2812037"> xrae1/prop/speed-max-rps </property>         <!-- [derived] n_max, from X_dT by `identify` -->
+    <function name="xrae1/prop/advance-ratio">
+      <description>J = V / (n_max D) at full propeller speed</description>
+      <quotient>
+        <product> <property>velocities/vt-fps</property> <value>0.3048</value> </product>
+        <product> <property>xrae1/prop/speed-max-rps</property> <property>xrae1/prop/diameter-m</property> </product>
+      </quotient>
+    </function>
+    <function name="xrae1/prop/thrust-coefficient">
+      <description>C_T(J) [template]: Beard and McLain's fit to the Aerosonde's propeller
+        data (uavbook, updated ch. 4: C_T = 0.09357 - 0.06044 J - 0.1079 J^2), sampled</description>
+      <table>
+        <independentVar lookup="row">xrae1/prop/advance-ratio</independentVar>
+        <tableData>
+            0.00   0.093570
+            0.05   0.090278
+            0.10   0.086447
+            0.15   0.082076
+            0.20   0.077166
+            0.25   0.071716
+            0.30   0.065727
+            0.35   0.059198
+            0.40   0.052130
+            0.45   0.044522
+            0.50   0.036375
+            0.55   0.027688
+            0.60   0.018462
+            0.65   0.008696
+            0.70  -0.001609
+            0.75  -0.012454
+            0.80  -0.023838
+        </tableData>
+      </table>
+    </function>
+    <force name="propeller" frame="BODY">
+      <function>
+        <description>Thrust [lbf]: throttle rho n_max^2 D^4 C_T(J)</description>
+        <product>
+          <property>fcs/throttle-pos-norm</property>
+          <property>atmosphere/rho-slugs_ft3</property>
+          <property>xrae1/prop/speed-max-rps</property>
+          <property>xrae1/prop/speed-max-rps</property>
+          <pow> <quotient> <property>xrae1/prop/diameter-m</property> <value>0.3048</value> </quotient> <value>4.0</value> </pow>
+          <property>xrae1/prop/thrust-coefficient</property>
+        </product>
+      </function>
+      <location unit="M"> <x> 0.0 </x> <y> 0.0 </y> <z> 0.0 </z> </location>
+      <direction> <x> 1.0 </x> <y> 0.0 </y> <z> 0.0 </z> </direction>
+    </force>
+  </external_reactions>
 
   <!--
     Flight controls: normalized commands (-1..1, throttle 0..1) to surface
@@ -234,24 +297,41 @@
     of the model).
   -->
   <aerodynamics>
-    <property value="0.8020184811"> xrae1/aero/CL0 </property>             <!-- [derived] -->
-    <property value="5.062696341"> xrae1/aero/CL_alpha </property>          <!-- [derived] per rad -->
+    <property value="0.8020167013"> xrae1/aero/CL0 </property>             <!-- [derived] -->
+    <property value="5.081615356"> xrae1/aero/CL_alpha </property>          <!-- [derived] per rad -->
     <property value="14.77809788"> xrae1/aero/CL_q </property>              <!-- [derived] per c/(2V) rad -->
     <property value="0.4895617099"> xrae1/aero/CL_de </property>            <!-- [derived] per rad -->
-    <property value="1.4"> xrae1/aero/CL_max </property>               <!-- [assumed] stall: lift saturates -->
-    <property value="-0.8"> xrae1/aero/CL_min </property>              <!-- [assumed] -->
-    <property value="0.05848316076"> xrae1/aero/CD0 </property>               <!-- [derived] -->
-    <property value="0.3021193016"> xrae1/aero/CD_alpha </property>           <!-- [derived] per rad -->
-    <property value="0.5946438478"> xrae1/aero/CD_alpha2 </property>          <!-- [template] CL_alpha^2/(pi e AR), e = 0.9 -->
+    <!-- Stall (docs/aircraft.md, "Stall"): the attached-flow coefficients above
+         are blended into a separated-flow flat plate by the sigmoid of Beard &
+         McLain (2012) eqs. (4.9)-(4.10), written with one stall angle per sign. -->
+    <property value="1.4"> xrae1/aero/CL_max </property>               <!-- [assumed] peak of the lift curve (checked) -->
+    <property value="-0.8"> xrae1/aero/CL_min </property>              <!-- [assumed] trough of the lift curve (checked) -->
+    <property value="50.0"> xrae1/aero/stall_M </property>             <!-- [template] sigmoid sharpness M, per rad -->
+    <property value="0.1833"> xrae1/aero/alpha_stall_pos </property>   <!-- [assumed] 10.5 deg: the curve peaks at CL_max -->
+    <property value="-0.3705"> xrae1/aero/alpha_stall_neg </property>  <!-- [assumed] -21.2 deg: the curve dips to CL_min -->
+    <property value="1.384"> xrae1/aero/CN_sep_max </property>         <!-- [derived] flat plate normal force at 90 deg,
+                                    1.11 + 0.018 AR (Viterna and Corrigan 1982), AR = b^2/S [template] -->
+    <property value="-2.0"> xrae1/aero/Cm_sep </property>              <!-- [assumed] nose-down moment of the separated flow per unit CN_sep (docs/aircraft.md, "Stall") -->
+    <property value="0.03947685851"> xrae1/aero/CD0 </property>               <!-- [derived] -->
+    <property value="0.3012600828"> xrae1/aero/CD_alpha </property>           <!-- [derived] per rad -->
+    <property value="0.599096454"> xrae1/aero/CD_alpha2 </property>          <!-- [template] CL_alpha^2/(pi e AR), e = 0.9 -->
     <property value="-0.467045009"> xrae1/aero/CD_q </property>              <!-- [derived] -->
     <property value="0.0006421722887"> xrae1/aero/CD_de </property>            <!-- [derived] -->
-    <property value="-0.1802427431"> xrae1/aero/Cm0 </property>              <!-- [derived] (trim elevator 0 [assumed]) -->
-    <property value="-2.109260663"> xrae1/aero/Cm_alpha </property>          <!-- [derived] -->
+    <property value="-0.1802411296"> xrae1/aero/Cm0 </property>              <!-- [derived] (trim elevator 0 [assumed]) -->
+    <property value="-2.109246713"> xrae1/aero/Cm_alpha </property>          <!-- [derived] -->
     <property value="-68.99254534"> xrae1/aero/Cm_q </property>               <!-- [derived] -->
     <property value="-2.279245379"> xrae1/aero/Cm_de </property>             <!-- [derived] from B[2][0] = -110.26 [assumed] -->
-    <property value="0.05359673766"> xrae1/aero/Cm_u </property>              <!-- [derived] per unit V/V_ref - 1 -->
+    <property value="0.05359673752"> xrae1/aero/Cm_u </property>              <!-- [derived] per unit V/V_ref - 1 -->
     <property value="-30.77910793"> xrae1/aero/Cm_wdot </property>            <!-- [derived] per wdot c/(2V^2) -->
     <property value="98.42519685"> xrae1/aero/V_ref-fps </property>     <!-- [paper] VT0 = 30 m/s, in ft/s -->
+
+    <!-- Range of validity of this aerodynamic model: attached flow, the stall and
+         the start of the separated-flow plateau in alpha; the linear
+         lateral-directional derivatives in beta. A plant reports each aircraft
+         outside it (xrae_jsbsim/plants/validity.py). [assumed] -->
+    <property value="-0.4363323"> xrae1/validity/alpha-min-rad </property>  <!-- [assumed] -25 deg -->
+    <property value="0.5235988"> xrae1/validity/alpha-max-rad </property>   <!-- [assumed] +30 deg -->
+    <property value="0.3490659"> xrae1/validity/beta-max-rad </property>    <!-- [assumed] +/-20 deg -->
 
     <!-- Lateral-directional set: [template] the Aerosonde of Beard & McLain,
          "Small Unmanned Aircraft" (2012), supplement / companion simulator
@@ -288,23 +368,76 @@
     <!-- Angle-of-attack range of JSBSim's trimmer (FGTrimAxis searches alpha
          between these; without them it uses -5..20 deg and fails wherever trim
          alpha is below -5 deg, i.e. above about 28 m/s at sea level). Not a
-         stall model: the lift axis below has that. [assumed] -20..15 deg,
-         around the trims of 18-40 m/s at 0-3000 m (-12.6..+6.1 deg). -->
+         stall model: the lift axis below has that. [assumed] -20..7.5 deg,
+         around the trims of 18-38 m/s at 0-3000 m (-12.6..+6.1 deg); the top
+         stays below the peak of the lift curve (7.9 deg), because past it the
+         lift falls (post-stall) and the trimmer, which needs w-dot to change
+         sign between the limits, finds "wdot not trimmable" at low speed. -->
     <alphalimits unit="DEG">
       <min> -20.0 </min>
-      <max> 15.0 </max>
+      <max> 7.5 </max>
     </alphalimits>
+
+    <!-- Stall blending, evaluated before the axes (JSBSim runs an aerodynamics
+         section's own functions first). a_w = alpha + CL0/CL_alpha: the angle from
+         the zero-lift line, the flat plate's angle. Attached-flow fraction
+           f = 1 / ((1 + exp(M (a - a_pos))) (1 + exp(-M (a - a_neg))))
+         (Beard and McLain's sigma is 1 - f with a_neg = -a_pos); separated-flow
+         normal force CN_sep = CN_sep_max sin(a_w), lift CN_sep cos(a_w), drag
+         CN_sep sin(a_w). The native plant evaluates the same expressions. -->
+    <function name="xrae1/aero/alpha-w-rad">
+      <sum>
+        <property>aero/alpha-rad</property>
+        <quotient> <property>xrae1/aero/CL0</property> <property>xrae1/aero/CL_alpha</property> </quotient>
+      </sum>
+    </function>
+    <function name="xrae1/aero/attached">
+      <quotient>
+        <value>1.0</value>
+        <product>
+          <sum>
+            <value>1.0</value>
+            <exp> <product> <property>xrae1/aero/stall_M</property>
+              <difference> <property>aero/alpha-rad</property> <property>xrae1/aero/alpha_stall_pos</property> </difference>
+            </product> </exp>
+          </sum>
+          <sum>
+            <value>1.0</value>
+            <exp> <product> <value>-1.0</value> <property>xrae1/aero/stall_M</property>
+              <difference> <property>aero/alpha-rad</property> <property>xrae1/aero/alpha_stall_neg</property> </difference>
+            </product> </exp>
+          </sum>
+        </product>
+      </quotient>
+    </function>
+    <function name="xrae1/aero/separated">
+      <difference> <value>1.0</value> <property>xrae1/aero/attached</property> </difference>
+    </function>
+    <function name="xrae1/aero/CN-sep">
+      <product> <property>xrae1/aero/CN_sep_max</property> <sin> <property>xrae1/aero/alpha-w-rad</property> </sin> </product>
+    </function>
 
     <axis name="DRAG">
       <function name="aero/force/drag">
-        <description>Drag: CD0 + CD_alpha a + CD_alpha2 a^2 + CD_q qc/2V + CD_de de</description>
+        <description>Drag: CD0 + f (CD_alpha a + CD_alpha2 a^2) + (1 - f) CN_sep sin(a_w)
+          + CD_q qc/2V + CD_de de, f the attached-flow fraction</description>
         <product>
           <property>aero/qbar-psf</property>
           <property>metrics/Sw-sqft</property>
           <sum>
             <property>xrae1/aero/CD0</property>
-            <product> <property>xrae1/aero/CD_alpha</property> <property>aero/alpha-rad</property> </product>
-            <product> <property>xrae1/aero/CD_alpha2</property> <property>aero/alpha-rad</property> <property>aero/alpha-rad</property> </product>
+            <product>
+              <property>xrae1/aero/attached</property>
+              <sum>
+                <product> <property>xrae1/aero/CD_alpha</property> <property>aero/alpha-rad</property> </product>
+                <product> <property>xrae1/aero/CD_alpha2</property> <property>aero/alpha-rad</property> <property>aero/alpha-rad</property> </product>
+              </sum>
+            </product>
+            <product>
+              <property>xrae1/aero/separated</property>
+              <property>xrae1/aero/CN-sep</property>
+              <sin> <property>xrae1/aero/alpha-w-rad</property> </sin>
+            </product>
             <product> <property>xrae1/aero/CD_q</property> <property>aero/ci2vel</property> <property>velocities/q-aero-rad_sec</property> </product>
             <product> <property>xrae1/aero/CD_de</property> <property>fcs/elevator-pos-rad</property> </product>
           </sum>
@@ -331,21 +464,24 @@
 
     <axis name="LIFT">
       <function name="aero/force/lift">
-        <description>Lift: clip(CL0 + CL_alpha a, CL_min, CL_max) + CL_q qc/2V + CL_de de</description>
+        <description>Lift: f CL_att + (1 - f) CN_sep cos(a_w) + CL_q qc/2V + CL_de de,
+          CL_att = CL0 + CL_alpha a, f the attached-flow fraction</description>
         <product>
           <property>aero/qbar-psf</property>
           <property>metrics/Sw-sqft</property>
           <sum>
-            <max>
-              <property>xrae1/aero/CL_min</property>
-              <min>
-                <property>xrae1/aero/CL_max</property>
-                <sum>
-                  <property>xrae1/aero/CL0</property>
-                  <product> <property>xrae1/aero/CL_alpha</property> <property>aero/alpha-rad</property> </product>
-                </sum>
-              </min>
-            </max>
+            <product>
+              <property>xrae1/aero/attached</property>
+              <sum>
+                <property>xrae1/aero/CL0</property>
+                <product> <property>xrae1/aero/CL_alpha</property> <property>aero/alpha-rad</property> </product>
+              </sum>
+            </product>
+            <product>
+              <property>xrae1/aero/separated</property>
+              <property>xrae1/aero/CN-sep</property>
+              <cos> <property>xrae1/aero/alpha-w-rad</property> </cos>
+            </product>
             <product> <property>xrae1/aero/CL_q</property> <property>aero/ci2vel</property> <property>velocities/q-aero-rad_sec</property> </product>
             <product> <property>xrae1/aero/CL_de</property> <property>fcs/elevator-pos-rad</property> </product>
           </sum>
@@ -373,7 +509,7 @@
 
     <axis name="PITCH">
       <function name="aero/moment/pitch">
-        <description>Pitching moment: Cm0 + Cm_alpha a + Cm_q qc/2V + Cm_de de
+        <description>Pitching moment: Cm0 + Cm_alpha a + Cm_sep (1 - f) CN_sep + Cm_q qc/2V + Cm_de de
           + Cm_u (V/V_ref - 1) + Cm_wdot wdot c/(2V^2)</description>
         <product>
           <property>aero/qbar-psf</property>
@@ -382,6 +518,7 @@
           <sum>
             <property>xrae1/aero/Cm0</property>
             <product> <property>xrae1/aero/Cm_alpha</property> <property>aero/alpha-rad</property> </product>
+            <product> <property>xrae1/aero/Cm_sep</property> <property>xrae1/aero/separated</property> <property>xrae1/aero/CN-sep</property> </product>
             <product> <property>xrae1/aero/Cm_q</property> <property>aero/ci2vel</property> <property>velocities/q-aero-rad_sec</property> </product>
             <product> <property>xrae1/aero/Cm_de</property> <property>fcs/elevator-pos-rad</property> </product>
             <product>

@@ -222,6 +222,12 @@ class Controller:
     flown: Any = None
 
 
+def _design_lateral(lat: Any, timing: LoopTiming) -> LateralRegulator:
+    from xrae_jsbsim.analysis.lateral_design import design
+
+    return design(lat, timing)
+
+
 def lateral_timing(scenario: Scenario, plant: str) -> LoopTiming:
     """The wings-level loop of ``plant``: rates, command delay and servos (if realistic)."""
     from xrae_jsbsim.analysis.lateral_design import loop_timing
@@ -267,11 +273,16 @@ def build_controller(scenario: Scenario, plant: str, op: OperatingPoint) -> Cont
         lateral = None
         if c.lateral and plant != "linear":
             lat = _linearization(plant, op).lateral
-            lateral = LateralRegulator.design(lat.A, lat.B, lateral_timing(scenario, plant))
+            lateral = _design_lateral(lat, lateral_timing(scenario, plant))
         spec = None
         design: DistributedDesign | None = None
         flown: Any = None
-        if c.kind == "lqr":
+        internal = None
+        if c.design == "discrete":
+            flown, abscissa_fn, spec = _discrete(scenario, plant, op, A, B, q_ii, q_ij, R, graph)
+            design, internal = flown.distributed, flown.internal
+            gains = [flown.local_gains(i) for i in graph.agents]
+        elif c.kind == "lqr":
             K = lqr(A, B, q_own, R).K
             gains = [LocalGains(i, K, np.zeros_like(K), (), STATES, INPUTS)
                      for i in graph.agents]
@@ -296,12 +307,28 @@ def build_controller(scenario: Scenario, plant: str, op: OperatingPoint) -> Cont
 
             def abscissa_fn(lost: list[tuple[int, int]]) -> float:
                 return spectral_abscissa(d, lost)
-        laws = [AgentLaw(i, g, trim, limits, policy, spec, lateral)
+        laws = [AgentLaw(i, g, trim, limits, policy, spec, lateral, internal)
                 for i, g in zip(graph.agents, gains, strict=True)]
     except ControllersError as exc:
         raise RunError(f"{scenario.source}: controller: {exc}") from None
     r_cost = c.rho * np.eye(len(INPUTS)) if c.kind == "distributed_integral" else R
     return Controller(laws, design, abscissa_fn, q_own, -q_ij, r_cost, lateral, limits, flown)
+
+
+def _discrete(scenario: Scenario, plant: str, op: OperatingPoint, A: np.ndarray, B: np.ndarray,
+              q_ii: np.ndarray, q_ij: np.ndarray, R: np.ndarray, graph: Graph) -> Any:
+    """(discrete design, its abscissa function, integral spec) for ``controller.design``."""
+    from xrae_jsbsim.sim.discrete_design import discrete_design, equivalent_abscissa
+
+    c = scenario.controller
+    if c.kind == "lqr":
+        raise ControllersError("design = \"discrete\" needs kind distributed or "
+                               "distributed_integral (lqr has no neighbour terms to design)")
+    spec = (IntegralSpec(outputs=c.tracked_outputs, gamma=c.gamma, rho=c.rho,
+                         airspeed0_mps=op.airspeed_mps, theta0_rad=op.theta_rad)
+            if c.kind == "distributed_integral" else None)
+    flown = discrete_design(scenario, plant, A, B, q_ii, q_ij, R, graph, spec)
+    return flown, functools.partial(equivalent_abscissa, flown), spec
 
 
 def _plugin_controller(
@@ -319,9 +346,11 @@ def _plugin_controller(
         lat = _linearization(plant, op).lateral
         lateral = linear_model(lat.A, lat.B, lat.states, lat.inputs)
     options = {f.name: getattr(c, f.name) for f in dataclasses.fields(c)}
+    timing = (lateral_timing(scenario, plant) if plant != "linear"
+              else LoopTiming(float(scenario.control_hz), float(scenario.physics_hz)))
     contexts = design_contexts(scenario.graph(), op, limits,
                                linear_model(A, B, STATES, INPUTS), lateral,
-                               float(scenario.control_hz), options)
+                               float(scenario.control_hz), options, timing)
     source = Path(scenario.source)
     laws = plugin_laws(c.kind, contexts, source.parent if source.is_file() else None)
     return Controller(laws, None, lambda lost: math.nan, *weights, limits=limits)
@@ -750,6 +779,8 @@ def _sampled_data(result: RunResult, controller: Controller,
     if controller.flown is None and not isinstance(controller.laws[0], AgentLaw):
         return None
     from controllers.margins import SampledLaw
+    from controllers.sampled import with_actuators
+    from xrae_jsbsim.sim.discrete_design import actuator_time_constants_s
     from xrae_jsbsim.sim.stability import flown_loop_margins
 
     s = result.scenario
@@ -758,12 +789,13 @@ def _sampled_data(result: RunResult, controller: Controller,
     else:
         lon = _linearization(result.plant, result.operating_point).longitudinal
         A, B = np.asarray(lon.A, dtype=float), np.asarray(lon.B, dtype=float)
-    flown = controller.flown
+    flown, taus = controller.flown, actuator_time_constants_s(s.aircraft.actuators)
     if flown is None:  # plain LQR: no neighbour term
         own = controller.laws[0].gains.own
-        flown = SampledLaw(A, B, A.shape[0], None, own, np.zeros_like(own), s.graph())
+        flown = SampledLaw(*with_actuators(A, B, taus), A.shape[0], None, own,
+                           np.zeros_like(own), s.graph(), None, taus)
     return flown_loop_margins(flown, result.plant, float(s.physics_hz), float(s.control_hz),
-                              A, B, lost)
+                              A, B, lost, taus)
 
 
 def _measured_cost(result: RunResult, controller: Controller, dt: float) -> float:
