@@ -192,7 +192,9 @@ def _line(r: RunResult) -> str:
             f"max |airspeed error| {_sci(f['max_abs_final_airspeed_error_mps'])} m/s  "
             f"abscissa {'n/a' if sa is None else format(sa, '+.3f')} 1/s  "
             f"{state}  {ratio:6.1f}x real time"
-            + (f"  {faults} CONTROLLER FAULTS" if faults else ""))
+            + (f"  {faults} CONTROLLER FAULTS" if faults else "")
+            + (f"  AGENTS LOST: {', '.join(map(str, lost))}"
+               if (lost := (f.get("external_agents") or {}).get("lost")) else ""))
     reasons = f["flight_checks"]["reasons"]
     if r.divergence is not None:
         text += f"\n    {r.outcome} (agent {r.divergence.agent_id})"
