@@ -25,7 +25,7 @@ EXPECTED_LAYERS = [
     "sim",
     "analysis | mavlink",
     "plants",
-    "errors : states : frames : atmosphere : turbulence : operating_point : aircraft_data",
+    "errors : states : frames : atmosphere : turbulence : operating_point : aircraft_data : sensing",
 ]
 
 

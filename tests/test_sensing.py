@@ -1,0 +1,122 @@
+"""Sensors and the onboard EKF: sensor statistics, and the estimate inside its covariance.
+
+Truth is an analytic weaving, climbing turn at about 30 m/s (position
+integrated from velocity, attitude from smooth Euler angles), so every sensor
+sample and every error is known exactly.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from scipy.stats import chi2
+
+from xrae_jsbsim import sensing as sn
+from xrae_jsbsim.frames import body_to_ned
+
+DT_S = 1.0 / 40.0
+SPEC = sn.load_sensor_spec()
+
+
+def _trajectory(duration_s: float) -> tuple[np.ndarray, np.ndarray]:
+    n = int(duration_s / DT_S) + 1
+    t = np.arange(n) * DT_S
+    x = np.zeros((n, 12))
+    p = np.array([0.0, 0.0, -300.0])
+    v_prev = None
+    for k, tk in enumerate(t):
+        phi, theta = 0.3 * math.sin(0.2 * tk), -0.05 + 0.05 * math.sin(0.13 * tk)
+        psi = 0.1 * tk + 0.2 * math.sin(0.05 * tk)
+        speed = 30.0 + 2.0 * math.sin(0.1 * tk)
+        v = np.array([speed * math.cos(psi), speed * math.sin(psi), -math.sin(0.07 * tk)])
+        if v_prev is not None:
+            p = p + 0.5 * (v_prev + v) * DT_S
+        v_prev = v
+        vb = np.asarray(body_to_ned(phi, theta, psi)).T @ v
+        x[k] = [p[0], p[1], -p[2], *vb, 0.0, 0.0, 0.0, phi, theta, psi]
+    return t, x
+
+
+def test_the_sensor_file_is_read_and_checked(tmp_path) -> None:
+    assert SPEC.gps_rate_hz == 5.0 and SPEC.gps_latency_s == pytest.approx(0.1)
+    bad = tmp_path / "sensors.toml"
+    bad.write_text("[imu]\ngyro_noise_density_rps_rthz = -1\n")
+    with pytest.raises(sn.SensingError, match="missing"):
+        sn.load_sensor_spec(bad)
+    bad.write_text("not toml [")
+    with pytest.raises(sn.SensingError, match="cannot read"):
+        sn.load_sensor_spec(bad)
+
+
+def test_quaternion_round_trip() -> None:
+    rng = np.random.default_rng(0)
+    for _ in range(100):
+        e = rng.uniform([-3.0, -1.5, -3.0], [3.0, 1.5, 3.0])
+        np.testing.assert_allclose(sn.quat_to_euler(sn.quat_from_euler(*e)), e, atol=1e-12)
+
+
+def test_imu_is_exact_without_noise_and_bias() -> None:
+    # delta angle and velocity of the IMU integrate back to the true motion (tolerance 1e-9)
+    quiet = sn.SensorSpec(**{**SPEC.__dict__, "gyro_noise_density_rps_rthz": 0.0,
+                             "gyro_bias_initial_rps": 0.0, "gyro_bias_random_walk_rps2_rthz": 0.0,
+                             "accel_noise_density_mps2_rthz": 0.0, "accel_bias_initial_mps2": 0.0,
+                             "accel_bias_random_walk_mps3_rthz": 0.0})
+    t, x = _trajectory(5.0)
+    sens = sn.Sensors(quiet, 1, DT_S, 0)
+    _, v, q = sn.true_kinematics(x[0])
+    sens.sample(t[0], x[:1], np.array([30.0]))
+    for k in range(1, t.size):
+        m = sens.sample(t[k], x[k:k + 1], np.array([30.0]))[0]
+        v = v + sn._rot(q) @ m.imu.dvel_mps + sn.G_NED_MPS2 * DT_S
+        q = sn._qmul(q, sn._qexp(m.imu.dtheta_rad))
+    _, v_true, q_true = sn.true_kinematics(x[-1])
+    np.testing.assert_allclose(v, v_true, atol=1e-9)
+    np.testing.assert_allclose(abs(q @ q_true), 1.0, atol=1e-12)
+
+
+def test_sensors_sample_at_their_rates_with_their_latency() -> None:
+    t, x = _trajectory(4.0)
+    sens = sn.Sensors(SPEC, 1, DT_S, 1)
+    gps, baro, mag = [], 0, 0
+    for k, tk in enumerate(t):
+        out = sens.sample(tk, x[k:k + 1], np.array([30.0]))
+        if out is None:
+            continue
+        m = out[0]
+        if m.gps is not None:
+            gps.append((tk, m.gps[0]))
+        baro += m.baro_height_m is not None
+        mag += m.heading_rad is not None
+    assert len(gps) == pytest.approx(4.0 * SPEC.gps_rate_hz, abs=1)
+    assert all(t_rx - t_fix == pytest.approx(SPEC.gps_latency_s, abs=1e-9) for t_rx, t_fix in gps)
+    assert baro == pytest.approx(4.0 * SPEC.baro_rate_hz, abs=1)
+    assert mag == pytest.approx(4.0 * SPEC.magnetometer_rate_hz, abs=1)
+
+
+@pytest.mark.slow
+def test_ekf_errors_stay_inside_its_covariance() -> None:
+    # normalized estimation error squared (15 error states): its mean over a run
+    # is 15 for a consistent filter; time-correlated samples, so the bounds are
+    # 0.75..1.25 of 15 and at most 3 % of samples above chi2(15)'s 99 % point.
+    t, x = _trajectory(40.0)
+    nees = []
+    for seed in range(3):
+        rng = np.random.default_rng(100 + seed)
+        sens = sn.Sensors(SPEC, 1, DT_S, seed)
+        ekf = sn.InsEkf.initialised(SPEC, DT_S, x[0], rng)
+        for k, tk in enumerate(t):
+            out = sens.sample(tk, x[k:k + 1], np.array([30.0]))
+            if out is None:
+                continue
+            ekf.update(tk, out[0])
+            e = ekf.error(x[k], sens.gyro_bias_rps[0], sens.accel_bias_mps2[0])
+            nees.append(float(e @ np.linalg.solve(ekf.output[1], e)))
+    nees_a = np.array(nees)
+    assert 0.75 * 15 < nees_a.mean() < 1.25 * 15, nees_a.mean()
+    assert np.mean(nees_a > chi2.ppf(0.99, 15)) < 0.03
+    est = ekf.estimate()
+    assert abs(est[2] - x[-1, 2]) < 3.0 and abs(est[10] - x[-1, 10]) < 0.02  # height, pitch
+    pose, vel = ekf.odometry_covariance()
+    assert np.all(np.linalg.eigvalsh(pose) > 0) and np.all(np.linalg.eigvalsh(vel) > 0)
