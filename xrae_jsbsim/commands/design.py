@@ -51,8 +51,13 @@ from controllers.integral import IntegralDesign
 from controllers.margins import loop_margins, spectral_radii
 from controllers.paper import A_PAPER, AIRSPEED_TRIM_MPS, B_PAPER, INPUTS, R_PAPER, STATES
 from controllers.sampled import FormationTiming
+from xrae_jsbsim.commands._common import bounded_float
 from xrae_jsbsim.errors import XraeError
-from xrae_jsbsim.sim.scenario_checks import LARGE_DESIGN_AGENTS, design_size_problem
+from xrae_jsbsim.sim.scenario_checks import (
+    LARGE_DESIGN_AGENTS,
+    MAX_CONTROL_HZ,
+    design_size_problem,
+)
 
 __all__ = [
     "DESIGNS",
@@ -69,6 +74,10 @@ __all__ = [
 LINK_1_2 = (1, 2)
 #: The designs: the paper's continuous-time one, or Theorem 4.1 in discrete time.
 DESIGNS: tuple[str, ...] = ("paper", "discrete")
+#: Largest |command delay| the command accepts (the sign is checked with the design) [ms].
+MAX_DELAY_MS = 10_000.0
+#: Largest |a| or |b| the command accepts (past it the Riccati equation overflows).
+MAX_GAIN = 1.0e6
 #: Where the agent model comes from: the paper's (3) or a plant's linearization.
 MODELS: tuple[str, ...] = ("paper", "native", "jsbsim")
 
@@ -98,9 +107,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         help="with --integral: integrated outputs, comma separated (default: height,airspeed)",
     )
     parser.add_argument(
-        "--a", type=float, default=None, help="a of M = aI - bA(G) (default b d_max)"
+        "--a", type=bounded_float(-MAX_GAIN, MAX_GAIN), default=None,
+        help="a of M = aI - bA(G) (default b d_max)",
     )
-    parser.add_argument("--b", type=float, default=1.0, help="b of M = aI - bA(G) (default 1)")
+    parser.add_argument("--b", type=bounded_float(-MAX_GAIN, MAX_GAIN), default=1.0,
+                        help="b of M = aI - bA(G) (default 1)")
     parser.add_argument(
         "--model",
         choices=MODELS,
@@ -111,9 +122,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                         help="paper: continuous-time Theorem 4.1 (Section V weights); discrete: "
                              "Theorem 4.1 in discrete time for --control-hz, --delay-ms and "
                              "--actuator-lag-ms, realistic weights (R = 50 I)")
-    parser.add_argument("--control-hz", type=float, default=40.0,
+    parser.add_argument("--control-hz", type=bounded_float(-MAX_CONTROL_HZ, MAX_CONTROL_HZ),
+                        default=40.0,
                         help="control rate of the sampled-data figures [Hz] (default 40)")
-    parser.add_argument("--delay-ms", type=float, default=0.0,
+    parser.add_argument("--delay-ms", type=bounded_float(-MAX_DELAY_MS, MAX_DELAY_MS), default=0.0,
                         help="command delay of the sampled-data figures [ms] (default 0)")
     parser.add_argument("--actuator-lag-ms", default=None,
                         help="first-order lag of elevator and throttle [ms], 'E,T' or one "
