@@ -57,11 +57,13 @@ from controllers.distributed import (
     DistributedDesign,
     LocalGains,
     _check_ab,
+    check_agent_weights,
     eigenvalue_set_distance,
 )
-from controllers.errors import DesignParameterError, NotStabilizableError, WeightError
+from controllers.errors import DesignParameterError, NotStabilizableError
 from controllers.graph import Graph
 from controllers.integral import IntegralSpec, augment
+from controllers.lqr import check_weight
 from controllers.margins import SampledLaw
 from controllers.paper import A_PAPER, B_PAPER, B_WEIGHT, INPUTS, STATES
 from controllers.sampled import FormationTiming, InternalModel, sampled_agent, with_actuators
@@ -291,18 +293,16 @@ def design_discrete(
     _check_ab(a, b, graph)
     Phi, Gamma, n_meas, p, q = _law_coordinates(A, B, spec, integral)
     size, m = Gamma.shape
+    n_min = graph.d_max + 1
     own = np.zeros((size, size))
     cross = np.zeros((size, size))
-    own[:4, :4], cross[:4, :4] = np.asarray(Q_ii, dtype=float), np.asarray(Q_ij, dtype=float)
+    own[:4, :4], cross[:4, :4] = check_agent_weights(Q_ii, Q_ij, 4, n_min)
     if integral is not None:
         own[n_meas : n_meas + p, n_meas : n_meas + p] = integral.gamma * np.eye(p)
         R = integral.rho * np.eye(m)
-    R = np.asarray(R, dtype=float)
-    n_min = graph.d_max + 1
+    R = check_weight(R, "R", definite=True)
     eye = np.eye(n_min)
     q_tilde = np.kron(eye, own) + np.kron(np.ones((n_min, n_min)) - eye, cross)
-    if float(np.min(np.linalg.eigvalsh(q_tilde))) < -1e-9 * max(1.0, float(np.abs(q_tilde).max())):
-        raise WeightError(f"the {n_min}-agent weight Q~ is not PSD: see paper_weights")
     big_phi, big_gamma, big_r = np.kron(eye, Phi), np.kron(eye, Gamma), np.kron(eye, R)
     P_a = dare(big_phi, big_gamma, q_tilde, big_r)
     K_a = _gain(big_phi, big_gamma, P_a, big_r)

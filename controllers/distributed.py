@@ -65,6 +65,7 @@ __all__ = [
     "LocalGains",
     "centralized_cost",
     "certify",
+    "check_agent_weights",
     "closed_loop_eigenvalues",
     "closed_loop_matrix",
     "cost_ratio",
@@ -241,6 +242,40 @@ def _check_ab(a: float, b: float, graph: Graph) -> None:
         )
 
 
+def check_agent_weights(
+    Q_ii: np.ndarray, Q_ij: np.ndarray, n: int, n_min: int
+) -> tuple[np.ndarray, np.ndarray]:
+    """Float copies of the N_min-agent weight blocks after checking them.
+
+    Both must be n x n and symmetric, and Q~ of N_min agents PSD: its
+    eigenvalues are those of ``Q_ii + (N_min - 1) Q_ij`` and ``Q_ii - Q_ij``.
+
+    Raises
+    ------
+    WeightError
+        A block of the wrong shape, not symmetric, or Q~ indefinite (with what to do).
+    """
+    Q_ii = np.array(Q_ii, dtype=float)
+    Q_ij = np.array(Q_ij, dtype=float)
+    for name, W in (("Q_ii", Q_ii), ("Q_ij", Q_ij)):
+        if W.shape != (n, n):
+            raise WeightError(f"{name} must be {n}x{n} like A, got shape {W.shape}")
+        if np.max(np.abs(W - W.T), initial=0.0) > 1e-9 * max(1.0, float(np.max(np.abs(W)))):
+            raise WeightError(f"{name} is not symmetric: use ({name} + {name}^T) / 2")
+    blocks = [("Q_ii + (N_min - 1) Q_ij", Q_ii + (n_min - 1) * Q_ij)]
+    if n_min > 1:
+        blocks.append(("Q_ii - Q_ij", Q_ii - Q_ij))
+    for name, W in blocks:
+        low = float(np.min(np.linalg.eigvalsh((W + W.T) / 2.0)))
+        if low < -1e-9 * max(1.0, float(np.max(np.abs(W)))):
+            raise WeightError(
+                f"the {n_min}-agent weight Q~ is not PSD: {name} has eigenvalue {low:.3g} < 0 "
+                f"(N_min = d_max + 1 = {n_min}); Q_ii is the own block for N_min agents: "
+                "build it as Q_own + d_max W with Q_ij = -W (see paper_weights)"
+            )
+    return Q_ii, Q_ij
+
+
 def design_distributed(
     A: np.ndarray,
     B: np.ndarray,
@@ -283,28 +318,11 @@ def design_distributed(
     A = np.array(A, dtype=float)
     B = np.array(B, dtype=float)
     n, m = A.shape[0], B.shape[1]
-    Q_ii = np.array(Q_ii, dtype=float)
-    Q_ij = np.array(Q_ij, dtype=float)
-    for name, W in (("Q_ii", Q_ii), ("Q_ij", Q_ij)):
-        if W.shape != (n, n):
-            raise WeightError(f"{name} must be {n}x{n} like A, got shape {W.shape}")
-        if np.max(np.abs(W - W.T), initial=0.0) > 1e-9 * max(1.0, float(np.max(np.abs(W)))):
-            raise WeightError(f"{name} is not symmetric: use ({name} + {name}^T) / 2")
     b = float(b)
     a = float(b * graph.d_max if a is None else a)
     _check_ab(a, b, graph)
     n_min = graph.d_max + 1
-    blocks = [("Q_ii + (N_min - 1) Q_ij", Q_ii + (n_min - 1) * Q_ij)]
-    if n_min > 1:
-        blocks.append(("Q_ii - Q_ij", Q_ii - Q_ij))
-    for name, W in blocks:
-        low = float(np.min(np.linalg.eigvalsh((W + W.T) / 2.0)))
-        if low < -1e-9 * max(1.0, float(np.max(np.abs(W)))):
-            raise WeightError(
-                f"the {n_min}-agent weight Q~ is not PSD: {name} has eigenvalue {low:.3g} < 0 "
-                f"(N_min = d_max + 1 = {n_min}); Q_ii is the own block for N_min agents: "
-                "build it as Q_own + d_max W with Q_ij = -W (see paper_weights)"
-            )
+    Q_ii, Q_ij = check_agent_weights(Q_ii, Q_ij, n, n_min)
     eye = np.eye(n_min)
     q_tilde = np.kron(eye, Q_ii) + np.kron(np.ones((n_min, n_min)) - eye, Q_ij)
     P_a = care(np.kron(eye, A), np.kron(eye, B), q_tilde, np.kron(eye, R))
