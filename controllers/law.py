@@ -364,6 +364,22 @@ class AgentLaw:
     def _absolute(self, delta: np.ndarray) -> tuple[float, float]:
         return self.trim.elevator0_rad + float(delta[0]), self.trim.throttle0 + float(delta[1])
 
+    def _checked_time(self, t_s: float, own: OwnMeasurement) -> float:
+        """``t_s`` as a float after checking the clock and the measurement (LawError)."""
+        t_s = float(t_s)
+        if self._t_last is not None and t_s < self._t_last:
+            raise LawError(
+                f"time went back from {self._t_last} s to {t_s} s: "
+                "pass a monotonic clock to update()"
+            )
+        bad = [f.name for f in fields(own) if not math.isfinite(getattr(own, f.name))]
+        if bad or not math.isfinite(t_s):
+            raise LawError(
+                f"non-finite input to agent {self.agent_id}'s law ({', '.join(bad) or 't_s'}): "
+                "check the state estimate before calling update()"
+            )
+        return t_s
+
     def update(
         self, t_s: float, own: OwnMeasurement, neighbours: Mapping[int, NeighbourSample]
     ) -> Command:
@@ -377,18 +393,7 @@ class AgentLaw:
             ``t_s`` earlier than the previous call, a non-finite measurement,
             or a neighbour vector of the wrong size.
         """
-        t_s = float(t_s)
-        if self._t_last is not None and t_s < self._t_last:
-            raise LawError(
-                f"time went back from {self._t_last} s to {t_s} s: "
-                "pass a monotonic clock to update()"
-            )
-        bad = [f.name for f in fields(own) if not math.isfinite(getattr(own, f.name))]
-        if bad or not math.isfinite(t_s):
-            raise LawError(
-                f"non-finite input to agent {self.agent_id}'s law ({', '.join(bad) or 't_s'}): "
-                "check the state estimate before calling update()"
-            )
+        t_s = self._checked_time(t_s, own)
         dt = 0.0 if self._t_last is None else t_s - self._t_last
         total, used, held, dropped = self._neighbour_sum(t_s, neighbours)
         lim = self.limits

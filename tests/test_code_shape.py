@@ -54,8 +54,6 @@ ALLOWED_LONG: dict[str, int] = {
     "xrae_jsbsim/plants/native_model.py::derivatives_into": 111,
     # analysis: straight and level trim (aircraft physics)
     "xrae_jsbsim/analysis/trim.py::trim": 64,
-    # controllers: the per-agent law's update (controller interface)
-    "controllers/law.py::AgentLaw.update": 61,
 }
 
 _LEAF = (ast.Constant, ast.Name, ast.Attribute)
