@@ -56,8 +56,6 @@ ALLOWED_LONG: dict[str, int] = {
     "xrae_jsbsim/plants/native_model.py::derivatives_into": 112,
     "xrae_jsbsim/analysis/trim.py::trim": 70,
     "xrae_jsbsim/aircraft_data.py::_load_cached": 68,
-    # controllers: the per-agent law's update (controller interface)
-    "controllers/law.py::AgentLaw.update": 64,
     # examples: the plain-pymavlink external agent (MAVLink work)
     "examples/pymavlink_agent.py::main": 84,
 }
