@@ -43,13 +43,8 @@ FUNCTION_LIMIT = 60
 #: ``"path::qualified.name": body lines when listed``. Remove an entry once its
 #: function is split; never add one for new code.
 ALLOWED_LONG: dict[str, int] = {
-    # sim: the runner's metrics, one per quantity, and its loop driver (loop/runner rework)
-    "xrae_jsbsim/sim/runner.py::summarize": 88,
-    "xrae_jsbsim/sim/runner.py::_simulate": 64,
     # sim: scenario value conversion (scenario validation; new since _check was split)
     "xrae_jsbsim/sim/scenario.py::_convert": 63,
-    # commands: the paper's claims move beside the runner (loop/runner/claims rework)
-    "xrae_jsbsim/commands/paper.py::evaluate_claims": 70,
     # mavlink: the hand-rolled decoder (MAVLink work)
     "xrae_jsbsim/mavlink/codec.py::decode": 93,
     # plants, analysis, ground floor: equations of motion, trim, aircraft file (aircraft physics)
@@ -63,8 +58,6 @@ ALLOWED_LONG: dict[str, int] = {
 #: Modules over the limit that are being split in other branches, with their
 #: line counts when listed (same rules as :data:`ALLOWED_LONG`).
 ALLOWED_LONG_MODULES: dict[str, int] = {
-    # sim: the runner (loop/runner rework: metrics and claims move out)
-    "xrae_jsbsim/sim/runner.py": 828,
 }
 
 _LEAF = (ast.Constant, ast.Name, ast.Attribute)

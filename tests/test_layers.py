@@ -26,7 +26,8 @@ EXPECTED_LAYERS = [
     "sim",
     "analysis | mavlink",
     "plants",
-    "errors : states : frames : atmosphere : turbulence : operating_point : aircraft_data : sensing",
+    "errors : states : frames : atmosphere : turbulence : operating_point : aircraft_data"
+    " : sensing",
 ]
 
 
