@@ -183,6 +183,11 @@ class AircraftSpec:
     actuators: str = _f("ideal", "ideal (commands act at once, as model (3)) | realistic "
                         "(servo lag and rate limit, motor lag; nonlinear plants)",
                         choices=("ideal", "realistic"))
+    planet: str = _f("test_sphere", "test_sphere (non-rotating sphere, the native plant's gravity) "
+                     "| wgs84 (JSBSim's rotating WGS84 Earth; jsbsim plant only)",
+                     choices=("test_sphere", "wgs84"))
+    terrain_height_m: float = _f(0.0, "flat terrain height above mean sea level [m]; an "
+                                 "aircraft that reaches it has crashed")
 
 
 @dataclass(frozen=True)
@@ -768,6 +773,10 @@ def load_scenario(path: Path, overrides: Sequence[str] = ()) -> Scenario:
         raise ScenarioError(source, "", f"not a scenario: arrays or inline tables nested "
                             f"more than {MAX_DEPTH} levels deep") from None
     _check_depth(data, _Ctx(source))
+    if "name" not in data and name_problem(path.stem) is not None:
+        raise ScenarioError(source, "name", f"the file's stem {show(path.stem)} is not a plain "
+                            "name (letters, digits, '.', '_', '-'): set name = \"...\" in the "
+                            "file or rename it")
     data.setdefault("name", path.stem)
     data = apply_overrides(data, overrides)
     return scenario_from_dict(data, source)
