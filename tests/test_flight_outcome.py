@@ -92,6 +92,23 @@ def test_non_finite_state_ends_the_loop_and_is_recorded():
     assert rec.time_s.size == 21 and np.isnan(rec.w_mps[2, -1])
 
 
+def test_an_aircraft_the_plant_holds_on_the_terrain_ends_the_run():
+    op = paper_operating_point(height_m=100.0)
+
+    class Crashing(LinearPlant):
+        terrain_height_m = 12.0
+
+        def crashed(self):
+            hit = np.zeros(self.n_aircraft, bool)
+            hit[3] = self._steps >= 3 * 40  # agent 4 "hits" at 1 s (3 physics steps a tick)
+            return hit
+
+    loop = SimulationLoop(Crashing(op, 4, 120.0), paper_laws(op, (-0.349, 0.349)), 40.0)
+    loop.run_until(2.0)
+    assert loop.divergence is not None and loop.divergence.agent_id == 4
+    assert loop.divergence.outcome == "diverged: flew into the terrain (12 m) at t=1.000 s"
+
+
 def test_run_command_exits_3_on_divergence_with_one_line(tmp_path, capsys):
     out = tmp_path / "out"
     code = main(["run", str(FIG7), "--plant", "native", "--out", str(out), "--quiet",

@@ -19,7 +19,9 @@ The bounds, and why:
 - true airspeed within [:data:`AIRSPEED_MIN_MPS`, :data:`AIRSPEED_MAX_MPS`]:
   a third of the X-RAE1's stall speed (about 15 m/s) to over three times
   its 30 m/s cruise;
-- height above :data:`HEIGHT_MIN_M` (the ground of the flat test planet).
+- height above the ground: the plant's ``terrain_height_m`` (default
+  :data:`HEIGHT_MIN_M`); an aircraft a plant holds on the terrain
+  (``plant.crashed()``) has flown into it.
 """
 
 from __future__ import annotations
@@ -77,7 +79,7 @@ class Divergence:
         return f"diverged: {self.reason} at t={self.t_s:.3f} s"
 
 
-def _reason(x: np.ndarray, airspeed_mps: float) -> str | None:
+def _reason(x: np.ndarray, airspeed_mps: float, ground_m: float) -> str | None:
     if not (np.all(np.isfinite(x)) and math.isfinite(airspeed_mps)):
         bad = [n for n, v in zip(st.STATE_NAMES, x.tolist(), strict=True)
                if not math.isfinite(v)]
@@ -94,14 +96,16 @@ def _reason(x: np.ndarray, airspeed_mps: float) -> str | None:
         return (f"airspeed {airspeed_mps:.3g} m/s outside {AIRSPEED_MIN_MPS:g}.."
                 f"{AIRSPEED_MAX_MPS:g} m/s")
     height = float(x[st.HEIGHT])
-    if height < HEIGHT_MIN_M:
-        return f"height {height:.3g} m below the ground ({HEIGHT_MIN_M:g} m)"
+    if height < ground_m:
+        return f"height {height:.3g} m below the ground ({ground_m:g} m)"
     return None
 
 
-def check_envelope(t_s: float, states: np.ndarray, airspeeds_mps: np.ndarray
-                   ) -> Divergence | None:
+def check_envelope(t_s: float, states: np.ndarray, airspeeds_mps: np.ndarray,
+                   ground_m: float = HEIGHT_MIN_M) -> Divergence | None:
     """The first aircraft of ``states`` (N, 12) outside the envelope at ``t_s``, or None.
+
+    ``ground_m``: height of the terrain [m] (the plant's, default :data:`HEIGHT_MIN_M`).
 
     >>> x = np.zeros((1, 12)); x[0, st.U] = 30.0; x[0, st.HEIGHT] = 100.0
     >>> check_envelope(0.0, x, np.array([30.0])) is None
@@ -117,9 +121,9 @@ def check_envelope(t_s: float, states: np.ndarray, airspeeds_mps: np.ndarray
               & (np.abs(np.arctan2(w, u)) <= ALPHA_MAX_RAD)
               & (np.abs(v) <= np.sin(BETA_MAX_RAD) * speed)
               & (airspeeds_mps >= AIRSPEED_MIN_MPS) & (airspeeds_mps <= AIRSPEED_MAX_MPS)
-              & (states[:, st.HEIGHT] >= HEIGHT_MIN_M))
+              & (states[:, st.HEIGHT] >= ground_m))
     if ok.all():
         return None
     i = int(np.argmin(ok))
-    why = _reason(states[i], float(airspeeds_mps[i])) or "state outside the envelope"
+    why = _reason(states[i], float(airspeeds_mps[i]), ground_m) or "state outside the envelope"
     return Divergence(i + 1, float(t_s), why)

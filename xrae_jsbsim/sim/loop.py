@@ -72,7 +72,7 @@ from xrae_jsbsim.mavlink.network import LinkKind, Network, NodeKind, agent, gcs,
 from xrae_jsbsim.mavlink.protocol import ChannelMap, mavlink2
 from xrae_jsbsim.mavlink.vehicle import Vehicle, VehicleSettings
 from xrae_jsbsim.plants.protocol import Plant
-from xrae_jsbsim.sim.envelope import Divergence, check_envelope
+from xrae_jsbsim.sim.envelope import HEIGHT_MIN_M, Divergence, check_envelope
 from xrae_jsbsim.sim.record import Recorder, RunRecord
 
 __all__ = ["CONTROL_PATHS", "LoopError", "SimulationLoop"]
@@ -182,6 +182,7 @@ class SimulationLoop:
         self._wall_start: float | None = None
         #: Set when an aircraft left the flight envelope (the run is over).
         self.divergence: Divergence | None = None
+        self._ground_m = float(getattr(plant, "terrain_height_m", HEIGHT_MIN_M))
 
     @staticmethod
     def _check_config(plant: Plant, laws: Sequence[AgentControl], control_hz: float,
@@ -297,7 +298,7 @@ class SimulationLoop:
         t = self.time_s
         states = self.plant.states()
         airspeeds = self.plant.airspeeds_mps()
-        self.divergence = check_envelope(t, states, airspeeds)
+        self.divergence = check_envelope(t, states, airspeeds, self._ground_m) or self._crash(t)
         if self.divergence is not None:
             self._record(t, states, airspeeds, self._failsafe(), ran=np.zeros(self.n, bool))
             return False
@@ -325,6 +326,16 @@ class SimulationLoop:
         if not len(self._recorder):
             raise LoopError("nothing recorded yet: call step() or run_until() first")
         return self._recorder.record()
+
+    def _crash(self, t: float) -> Divergence | None:
+        """The first aircraft the plant holds on the terrain (plants that model it)."""
+        crashed = getattr(self.plant, "crashed", None)
+        if crashed is None:
+            return None
+        hit = np.nonzero(crashed())[0]
+        if not hit.size:
+            return None
+        return Divergence(int(hit[0]) + 1, t, f"flew into the terrain ({self._ground_m:g} m)")
 
     # -- recording -------------------------------------------------------------
 

@@ -100,7 +100,7 @@ def expects_settling(scenario: Scenario) -> bool:
 def settling_time_s(t: np.ndarray, y: np.ndarray, t0: float) -> float:
     """2 % settling time of ``y`` (T,) about its final value, from ``t0`` [s].
 
-    >>> t = np.linspace(0.0, 10.0, 1001)
+    >>> t = np.linspace(0.0, 10.0, 10001)
     >>> round(settling_time_s(t, np.exp(-t), 0.0), 2)  # ln(50) = 3.91
     3.91
     """
