@@ -41,6 +41,7 @@ __all__ = [
     "ImuSample",
     "InsEkf",
     "Measurements",
+    "OnboardEstimation",
     "SensingError",
     "SensorSpec",
     "Sensors",
@@ -516,3 +517,50 @@ def _state_of(x: _Nominal, rate_rps: np.ndarray) -> np.ndarray:
     out[st.P], out[st.Q], out[st.R] = rate_rps
     out[st.PHI], out[st.THETA], out[st.PSI] = quat_to_euler(x.q)
     return out
+
+
+class OnboardEstimation:
+    """Sensors and one EKF per aircraft: what each vehicle reports instead of the truth.
+
+    Parameters
+    ----------
+    spec
+        Sensor and estimator parameters.
+    initial_states
+        True states at t = 0 (N, 12); each EKF starts from them plus an error
+        drawn from its initial covariance.
+    dt_s
+        Control period [s] (IMU, estimator and ODOMETRY rate).
+    seed
+        Seed of the sensors and initial errors (each vehicle its own stream).
+    """
+
+    def __init__(self, spec: SensorSpec, initial_states: np.ndarray, dt_s: float,
+                 seed: int) -> None:
+        x0 = np.asarray(initial_states, dtype=float)
+        self.sensors = Sensors(spec, x0.shape[0], dt_s, seed)
+        self.filters = [InsEkf.initialised(spec, dt_s, row, np.random.default_rng([seed, i, 7]))
+                        for i, row in enumerate(x0)]
+        self._airspeed: np.ndarray | None = None
+
+    def measure(self, t_s: float, states: np.ndarray, airspeeds_mps: np.ndarray
+                ) -> tuple[np.ndarray, np.ndarray]:
+        """Estimated states (N, 12) and airspeeds (N,) [m/s] at ``t_s`` (call once a tick).
+
+        The airspeed is the last pitot sample (held between samples; the true
+        airspeed only before the first one).
+        """
+        out = self.sensors.sample(t_s, states, airspeeds_mps)
+        if self._airspeed is None:
+            self._airspeed = np.array(airspeeds_mps, dtype=float)
+        if out is not None:
+            for f, m in zip(self.filters, out, strict=True):
+                f.update(t_s, m)
+            for i, m in enumerate(out):
+                if m.airspeed_mps is not None:
+                    self._airspeed[i] = m.airspeed_mps
+        return np.array([f.estimate() for f in self.filters]), self._airspeed.copy()
+
+    def covariances(self, i: int) -> tuple[np.ndarray, np.ndarray]:
+        """Aircraft ``i``'s ODOMETRY pose and velocity covariances (6x6 each)."""
+        return self.filters[i].odometry_covariance()

@@ -228,7 +228,8 @@ def run(args: argparse.Namespace) -> int:
         runs = add_runs(writer, results)
         figures = write_figures(results, writer.path)
         seeds = {"seed": scenario.seed, "comms.seed": scenario.comms.seed,
-                 "disturbances.turbulence.seed": scenario.disturbances.turbulence.seed}
+                 "disturbances.turbulence.seed": scenario.disturbances.turbulence.seed,
+                 "sensing.seed": scenario.sensing.seed}
         writer.json("manifest.json", manifest([args.scenario], seeds, redacted_argv(sys.argv), {
             "overrides": list(args.overrides), "plants": plants,
             "files": sorted({*writer.names, "manifest.json", "summary.json"})}))

@@ -53,6 +53,7 @@ from xrae_jsbsim.mavlink.services import GroundServices
 
 __all__ = [
     "AIRSPEED_RANGE_MPS", "HEIGHT_RANGE_M", "Reply", "Vehicle", "VehicleSettings", "VehicleStats",
+    "odometry_tail",
 ]
 
 _M = mavlink2
@@ -60,10 +61,25 @@ _CHANNEL_TOLERANCE = 1e-6  # float32 slack on the normalized channel ranges
 _NAN21 = [math.nan] + [0.0] * 20  # "covariance unknown" (first element NaN, MAVLink spec)
 # ODOMETRY payload = head (time_usec, x, y, z, q[4], vx, vy, vz, rates[3]) + constant tail.
 _ODOMETRY_HEAD = struct.Struct("<Q13f")
-_ODOMETRY_TAIL = struct.Struct("<21f21fBBBBb").pack(
+_ODOMETRY_TAIL_STRUCT = struct.Struct("<21f21fBBBBb")
+_ODOMETRY_TAIL = _ODOMETRY_TAIL_STRUCT.pack(
     *_NAN21, *_NAN21, _M.MAV_FRAME_LOCAL_NED, _M.MAV_FRAME_BODY_FRD, 0,
     _M.MAV_ESTIMATOR_TYPE_NAIVE, 100,
 )
+_UPPER6 = np.triu_indices(6)
+
+
+def odometry_tail(pose_cov: np.ndarray, velocity_cov: np.ndarray, estimator_type: int) -> bytes:
+    """ODOMETRY's fields after the rates for an estimate with its covariances.
+
+    ``pose_cov`` over (x, y, z, roll, pitch, yaw) in NED and ``velocity_cov``
+    over (vx, vy, vz, rollspeed, pitchspeed, yawspeed) in body FRD, 6x6 each,
+    sent as their upper triangles row by row (the MAVLink field order);
+    quality 0 (not rated).
+    """
+    return _ODOMETRY_TAIL_STRUCT.pack(
+        *np.asarray(pose_cov)[_UPPER6].tolist(), *np.asarray(velocity_cov)[_UPPER6].tolist(),
+        _M.MAV_FRAME_LOCAL_NED, _M.MAV_FRAME_BODY_FRD, 0, int(estimator_type), 0)
 assert _ODOMETRY_HEAD.size + len(_ODOMETRY_TAIL) == ODOMETRY.unpacker.size
 _SACT_CLS = _M.MAVLink_set_actuator_control_target_message
 _SACT_ID = SACT.msg_id
@@ -225,9 +241,14 @@ class Vehicle:
     # -- telemetry -----------------------------------------------------------
 
     def controller_telemetry(
-        self, t_s: float, state: np.ndarray, airspeed_mps: float
+        self, t_s: float, state: np.ndarray, airspeed_mps: float,
+        estimate_tail: bytes | None = None,
     ) -> tuple[bytes, bytes]:
-        """ODOMETRY and VFR_HUD frames of ``state`` (12,) at ``t_s`` [s] for the agent."""
+        """ODOMETRY and VFR_HUD frames of ``state`` (12,) at ``t_s`` [s] for the agent.
+
+        ``state`` is the true state (covariance unknown, estimator type naive) or,
+        with ``estimate_tail`` (:func:`odometry_tail`), the onboard estimate.
+        """
         x = state.tolist()
         self._x = x
         self._airspeed_mps = airspeed_mps
@@ -235,7 +256,7 @@ class Vehicle:
         odometry = _ODOMETRY_HEAD.pack(
             round(t_s * 1e6), x[st.NORTH], x[st.EAST], -x[st.HEIGHT], *q,
             x[st.U], x[st.V], x[st.W], x[st.P], x[st.Q], x[st.R],
-        ) + _ODOMETRY_TAIL
+        ) + (_ODOMETRY_TAIL if estimate_tail is None else estimate_tail)
         vn, ve, vd = mm.body_to_ned(x)
         hud = VFR_HUD.unpacker.pack(
             airspeed_mps, math.hypot(vn, ve), x[st.HEIGHT], -vd,

@@ -70,8 +70,9 @@ from xrae_jsbsim.mavlink.failsafe import FailsafeSettings
 from xrae_jsbsim.mavlink.ground import GroundSide, GroundStation, UdpGroundLink
 from xrae_jsbsim.mavlink.network import LinkKind, Network, NodeKind, agent, gcs, vehicle
 from xrae_jsbsim.mavlink.protocol import ChannelMap, mavlink2
-from xrae_jsbsim.mavlink.vehicle import Vehicle, VehicleSettings
+from xrae_jsbsim.mavlink.vehicle import Vehicle, VehicleSettings, odometry_tail
 from xrae_jsbsim.plants.protocol import Plant
+from xrae_jsbsim.sensing import InsEkf, OnboardEstimation
 from xrae_jsbsim.sim.envelope import Divergence, check_envelope
 from xrae_jsbsim.sim.record import Recorder, RunRecord
 
@@ -147,6 +148,7 @@ class SimulationLoop:
         references: tuple[float, float] | None = None,
         record_every: int = 1,
         agent_side: Callable[..., Any] | None = None,
+        sensing: OnboardEstimation | None = None,
     ) -> None:
         self._check_config(plant, laws, control_hz, path, realtime_factor, record_every)
         n = plant.n_aircraft
@@ -182,6 +184,8 @@ class SimulationLoop:
         self._wall_start: float | None = None
         #: Set when an aircraft left the flight envelope (the run is over).
         self.divergence: Divergence | None = None
+        #: Sensors and onboard estimators: the agents then read estimates, not the truth.
+        self.sensing = sensing
 
     @staticmethod
     def _check_config(plant: Plant, laws: Sequence[AgentControl], control_hz: float,
@@ -301,10 +305,12 @@ class SimulationLoop:
         if self.divergence is not None:
             self._record(t, states, airspeeds, self._failsafe(), ran=np.zeros(self.n, bool))
             return False
+        seen, seen_air = (states, airspeeds) if self.sensing is None else self.sensing.measure(
+            t, states, airspeeds)
         if self.path == "mavlink":
-            controls, ran = self._mavlink_tick(t, states, airspeeds)
+            controls, ran = self._mavlink_tick(t, seen, seen_air)
         else:
-            controls, ran = self._direct_tick(t, states, airspeeds)
+            controls, ran = self._direct_tick(t, seen, seen_air)
         self.plant.set_controls(controls)
         if self._k % self.record_every == 0:
             self._record(t, states, airspeeds, self._failsafe(), ran)
@@ -407,7 +413,7 @@ class SimulationLoop:
         send_on = net.send_on
         for k, (v, x, va) in enumerate(zip(self.vehicles, states, airspeeds.tolist(),
                                            strict=True)):
-            od, hud = v.controller_telemetry(t, x, va)
+            od, hud = v.controller_telemetry(t, x, va, self._estimate_tail(k))
             send_on(self._onboard_out[k], od, t)
             send_on(self._onboard_out[k], hud, t)
             if self.gcs_telemetry:
@@ -430,6 +436,13 @@ class SimulationLoop:
                 send_on(self._gcs_out[k], frame, t)
         net.deliver_due(t)
         return self._vehicle_controls(), ran
+
+    def _estimate_tail(self, k: int) -> bytes | None:
+        """ODOMETRY's covariance fields of vehicle k's estimate (None: the truth is sent)."""
+        if self.sensing is None:
+            return None
+        pose, velocity = self.sensing.covariances(k)
+        return odometry_tail(pose, velocity, InsEkf.ESTIMATOR_TYPE)
 
     def _vehicle_controls(self) -> np.ndarray:
         for v in self.vehicles:

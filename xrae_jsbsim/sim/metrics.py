@@ -93,7 +93,7 @@ def lost_links(scenario: Scenario) -> list[tuple[int, int]]:
 
 def expects_settling(scenario: Scenario) -> bool:
     """No turbulence, and the last event before the final settled window starts."""
-    return (scenario.disturbances.turbulence.sigma_mps == 0.0
+    return (not scenario.disturbances.turbulence.active
             and last_event_s(scenario) <= scenario.duration_s - SETTLED_WINDOW_S)
 
 

@@ -62,7 +62,9 @@ from xrae_jsbsim import states as st
 from xrae_jsbsim.errors import XraeError
 from xrae_jsbsim.operating_point import OperatingPoint
 from xrae_jsbsim.plants.protocol import Plant
+from xrae_jsbsim.sensing import OnboardEstimation, load_sensor_spec
 from xrae_jsbsim.sim.envelope import Divergence
+from xrae_jsbsim.sim.environment import Environment, air_relative_start
 from xrae_jsbsim.sim.laws import (
     aircraft_law_limits,
     design_contexts,
@@ -418,8 +420,11 @@ def _initial_states(scenario: Scenario, op: OperatingPoint) -> np.ndarray:
 def _build_plant(scenario: Scenario, plant: str, op: OperatingPoint) -> Plant:
     from xrae_jsbsim.plants.registry import make_plant
 
+    x0 = _initial_states(scenario, op)
+    if scenario.disturbances.wind.speed_20ft_mps > 0.0:
+        x0 = air_relative_start(scenario, x0, scenario.aircraft.terrain_height_m)
     return make_plant(plant, op, scenario.n_agents, float(scenario.physics_hz),
-                      _initial_states(scenario, op), actuators=scenario.aircraft.actuators,
+                      x0, actuators=scenario.aircraft.actuators,
                       planet=scenario.aircraft.planet,
                       terrain_height_m=scenario.aircraft.terrain_height_m)
 
@@ -441,35 +446,6 @@ def _build_network(scenario: Scenario) -> Any:
     return net
 
 
-# ------------------------------------------------------------------ wind
-class _Wind:
-    """Gusts and turbulence at each agent, NED [m/s]."""
-
-    def __init__(self, scenario: Scenario, dt_s: float) -> None:
-        self.n = scenario.n_agents
-        self.gusts = scenario.disturbances.gusts
-        turb = scenario.disturbances.turbulence
-        self.sigma = turb.sigma_mps
-        tau = turb.length_scale_m / scenario.aircraft.airspeed_mps
-        self.phi = math.exp(-dt_s / tau)
-        self.rng = np.random.default_rng(turb.seed)
-        self.state = np.zeros((self.n, 3))  # calm at t = 0: the trim is still exact
-        self.active = bool(self.gusts) or self.sigma > 0
-
-    def at(self, t_s: float) -> np.ndarray:
-        wind = self.state.copy()
-        for g in self.gusts:
-            tau = (t_s - g.start_s) / g.duration_s
-            if 0.0 <= tau <= 1.0:
-                wind[g.agent - 1] += 0.5 * (1.0 - math.cos(2.0 * math.pi * tau)) * np.asarray(
-                    g.amplitude_ned_mps)
-        if self.sigma:
-            noise = self.rng.standard_normal((self.n, 3))
-            self.state = self.phi * self.state + self.sigma * math.sqrt(1 - self.phi**2) * noise
-        return wind
-
-
-# ------------------------------------------------------------- references
 def reference_demand(step: ReferenceStep, op: OperatingPoint, tracked: frozenset[str]
                      ) -> tuple[float | None, float | None]:
     """Absolute (height [m], airspeed [m/s]) a reference step asks of a law tracking ``tracked``.
@@ -531,7 +507,17 @@ def _make_loop(scenario: Scenario, plant: Plant, controller: Controller, op: Ope
         references=(op.height_m, op.airspeed_mps),
         record_every=int(every),
         agent_side=None if ports is None else ports.factory,
+        sensing=_sensing(scenario, plant),
     )
+
+
+def _sensing(scenario: Scenario, plant: Plant) -> OnboardEstimation | None:
+    """The vehicles' sensors and estimators (None: the agents read the true state)."""
+    s = scenario.sensing
+    if s.model == "ideal":
+        return None
+    return OnboardEstimation(load_sensor_spec(), plant.states(), 1.0 / scenario.control_hz,
+                             s.seed)
 
 
 def _apply_events(scenario: Scenario, loop: SimulationLoop, op: OperatingPoint
@@ -541,7 +527,7 @@ def _apply_events(scenario: Scenario, loop: SimulationLoop, op: OperatingPoint
     eps = 1e-9
     impulses = sorted(scenario.disturbances.impulses, key=lambda e: e.time_s)
     references = sorted(scenario.references, key=lambda e: e.time_s)
-    wind = _Wind(scenario, 1.0 / scenario.control_hz)
+    wind = Environment(scenario, plant.states(), scenario.aircraft.terrain_height_m)
     tracked = [frozenset(law.tracked) for law in loop.laws]
     at = {"impulse": 0, "reference": 0}
 
@@ -557,7 +543,7 @@ def _apply_events(scenario: Scenario, loop: SimulationLoop, op: OperatingPoint
                 loop.set_reference(r.agent, height_m=h, airspeed_mps=v)
             at["reference"] += 1
         if wind.active:
-            plant.set_wind_ned(wind.at(t))
+            plant.set_wind_ned(wind.at(t, plant.states()))
 
     return apply
 

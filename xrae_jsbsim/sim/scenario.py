@@ -56,6 +56,8 @@ from typing import TYPE_CHECKING, Any
 from xrae_jsbsim.errors import XraeError
 from xrae_jsbsim.plants.registry import PLANT_NAMES
 from xrae_jsbsim.sim.scenario_checks import (
+    CONTROLLER_ENTRY_POINTS,
+    CONTROLLER_KINDS,
     MAX_AGENTS,
     MAX_CONTROL_HZ,
     MAX_DEPTH,
@@ -69,13 +71,17 @@ from xrae_jsbsim.sim.scenario_checks import (
     MAX_SEED,
     MAX_SPEED_MPS,
     MAX_TRIM_HEIGHT_M,
+    PLUGIN_KIND_PATTERN,
+    check_controller_kind,
     check_scenario,
     depth_problem,
     formation_graph,
     name_problem,
+    registered_controllers,
     show,
     suggest,
 )
+from xrae_jsbsim.turbulence import SEVERITIES
 
 if TYPE_CHECKING:
     from controllers import Graph
@@ -100,6 +106,8 @@ __all__ = [
     "ReferenceStep",
     "Scenario",
     "ScenarioError",
+    "SensingSpec",
+    "SteadyWind",
     "TransportSpec",
     "Turbulence",
     "Variant",
@@ -111,7 +119,6 @@ __all__ = [
 ]
 
 #: Controller kinds: plain single-agent LQR, distributed LQR (Theorem 4.1), with integral action.
-CONTROLLER_KINDS: tuple[str, ...] = ("lqr", "distributed", "distributed_integral")
 #: Values of ``controller.design``: the paper's continuous-time design or the discrete one.
 DESIGNS: tuple[str, ...] = ("paper", "discrete")
 #: Transports: MAVLink in-process lockstep, MAVLink over UDP, or the law called directly.
@@ -278,13 +285,44 @@ class Gust:
 
 @dataclass(frozen=True)
 class Turbulence:
-    """First-order Gauss-Markov turbulence, independent per agent and NED component."""
+    """MIL-F-8785C turbulence (one frozen field) or a first-order process per aircraft."""
 
-    sigma_mps: float = _f(0.0, "standard deviation of each component [m/s]; 0 = off", ge=0.0,
-                           le=MAX_SPEED_MPS)
-    length_scale_m: float = _f(200.0, "correlation length L [m]; time constant L / V", gt=0.0,
+    model: str = _f("gauss_markov", "dryden | von_karman | gauss_markov",
+                    choices=("gauss_markov", "dryden", "von_karman"))
+    severity: str = _f("light", "light | moderate | severe", choices=tuple(SEVERITIES))
+    wind_20ft_mps: float = _f(0.0, "wind at 20 ft setting the intensity [m/s]; 0 = severity's",
+                              ge=0.0, le=MAX_SPEED_MPS)
+    sigma_mps: float = _f(0.0, "gauss_markov: sigma of each component [m/s]; 0 = off", ge=0.0,
+                          le=MAX_SPEED_MPS)
+    length_scale_m: float = _f(200.0, "gauss_markov: correlation length L [m]", gt=0.0,
                                le=MAX_DISTANCE_M)
     seed: int = _f(0, "random seed", ge=0, le=MAX_SEED)
+
+    @property
+    def active(self) -> bool:
+        """Whether any turbulence blows."""
+        return self.model != "gauss_markov" or self.sigma_mps > 0.0
+
+
+@dataclass(frozen=True)
+class SteadyWind:
+    """Mean wind and its shear with height (MIL-F-8785C log profile, a power law, uniform)."""
+
+    speed_20ft_mps: float = _f(0.0, "mean wind at 20 ft above the terrain [m/s]", ge=0.0,
+                               le=MAX_SPEED_MPS)
+    from_deg: float = _f(0.0, "blows from [deg from north]", ge=-360.0, le=360.0)
+    profile: str = _f("log", "log | power | uniform", choices=("log", "power", "uniform"))
+    roughness_m: float = _f(0.0457, "log profile: roughness z0 [m]", gt=0.0, le=10.0)
+    power_exponent: float = _f(1.0 / 7.0, "power profile: exponent n", gt=0.0, le=1.0)
+
+
+@dataclass(frozen=True)
+class SensingSpec:
+    """What the agents read: the true state, or an onboard estimate from noisy sensors."""
+
+    model: str = _f("ideal", "ideal | realistic (sensors and onboard EKF)",
+                    choices=("ideal", "realistic"))
+    seed: int = _f(0, "random seed of the sensors", ge=0, le=MAX_SEED)
 
 
 @dataclass(frozen=True)
@@ -294,6 +332,7 @@ class DisturbanceSpec:
     impulses: tuple[Impulse, ...] = _f((), "impulses on w", max_items=MAX_EVENTS)
     gusts: tuple[Gust, ...] = _f((), "1-cos gusts", max_items=MAX_EVENTS)
     turbulence: Turbulence = field(default_factory=Turbulence, metadata=_meta("turbulence"))
+    wind: SteadyWind = field(default_factory=SteadyWind, metadata=_meta("steady wind and shear"))
 
 
 @dataclass(frozen=True)
@@ -386,6 +425,7 @@ class Scenario:
         default_factory=DisturbanceSpec, metadata=_meta("disturbances")
     )
     comms: CommsSpec = field(default_factory=CommsSpec, metadata=_meta("communication faults"))
+    sensing: SensingSpec = field(default_factory=SensingSpec, metadata=_meta("sensing"))
     references: tuple[ReferenceStep, ...] = _f((), "reference steps", max_items=MAX_EVENTS)
     transport: TransportSpec = field(default_factory=TransportSpec, metadata=_meta("transport"))
     variants: tuple[Variant, ...] = _f((), "named override sets")
@@ -590,37 +630,12 @@ def _graph_of(s: Scenario) -> Graph:
     return formation_graph(s.formation)
 
 
-#: ``controller.kind`` of a plug-in: ``package.module:factory`` (dotted attribute allowed).
-PLUGIN_KIND_PATTERN = re.compile(r"^[A-Za-z_]\w*(\.[A-Za-z_]\w*)*:[A-Za-z_]\w*(\.[A-Za-z_]\w*)*$")
-#: Entry-point group in which an installed package registers controller names.
-CONTROLLER_ENTRY_POINTS = "xrae_jsbsim.controllers"
-
-
-def registered_controllers() -> tuple[str, ...]:
-    """Names registered in the ``xrae_jsbsim.controllers`` entry-point group, sorted."""
-    from importlib.metadata import entry_points
-
-    return tuple(sorted({ep.name for ep in entry_points(group=CONTROLLER_ENTRY_POINTS)}))
-
-
-def _check_controller_kind(kind: str, ctx: _Ctx) -> None:
-    if kind in CONTROLLER_KINDS or PLUGIN_KIND_PATTERN.match(kind):
-        return
-    names = (*CONTROLLER_KINDS, *registered_controllers())
-    if kind in names:
-        return
-    close = difflib.get_close_matches(kind, names, n=1, cutoff=0.4)
-    hint = f"did you mean {close[0]!r}?" if close else "choose one of " + ", ".join(names)
-    raise ctx.fail("controller.kind", f"{kind!r} is neither a controller name "
-                   f"({', '.join(names)}) nor package.module:factory ({hint})")
-
-
 # ------------------------------------------------------------------ public API
 def _finalize(data: Mapping[str, Any], ctx: _Ctx) -> Scenario:
     scenario = _build(Scenario, data, "", ctx)
-    _check_controller_kind(scenario.controller.kind, ctx)
+    check_controller_kind(scenario.controller.kind, ctx)
     check_scenario(scenario, ctx)
-    _check_controller_kind(scenario.controller.kind, ctx)
+    check_controller_kind(scenario.controller.kind, ctx)
     return dataclasses.replace(scenario, source=ctx.source, raw=copy.deepcopy(dict(data)))
 
 

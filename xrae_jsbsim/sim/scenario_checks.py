@@ -41,6 +41,8 @@ if TYPE_CHECKING:
     from xrae_jsbsim.sim.scenario import FormationSpec, Scenario
 
 __all__ = [
+    "CONTROLLER_ENTRY_POINTS",
+    "CONTROLLER_KINDS",
     "LARGE_AGENTS",
     "LARGE_AGENT_SAMPLES",
     "LARGE_AGENT_STEPS",
@@ -62,12 +64,15 @@ __all__ = [
     "MAX_SPEED_MPS",
     "MAX_TRIM_HEIGHT_M",
     "MIN_REALTIME_FACTOR",
+    "PLUGIN_KIND_PATTERN",
+    "check_controller_kind",
     "check_scenario",
     "depth_problem",
     "design_size_problem",
     "formation_graph",
     "graph_size",
     "name_problem",
+    "registered_controllers",
     "show",
     "suggest",
 ]
@@ -483,3 +488,31 @@ def check_scenario(s: Scenario, ctx: _Ctx) -> None:
     _check_comms(s, graph, ctx)
     _check_controller(s, graph, ctx)
     _check_work(s, graph, ctx)
+
+
+#: The built-in control laws (``controller.kind``).
+CONTROLLER_KINDS: tuple[str, ...] = ("lqr", "distributed", "distributed_integral")
+#: ``controller.kind`` of a plug-in: ``package.module:factory`` (dotted attribute allowed).
+PLUGIN_KIND_PATTERN = re.compile(r"^[A-Za-z_]\w*(\.[A-Za-z_]\w*)*:[A-Za-z_]\w*(\.[A-Za-z_]\w*)*$")
+#: Entry-point group in which an installed package registers controller names.
+CONTROLLER_ENTRY_POINTS = "xrae_jsbsim.controllers"
+
+
+def registered_controllers() -> tuple[str, ...]:
+    """Names registered in the ``xrae_jsbsim.controllers`` entry-point group, sorted."""
+    from importlib.metadata import entry_points
+
+    return tuple(sorted({ep.name for ep in entry_points(group=CONTROLLER_ENTRY_POINTS)}))
+
+
+def check_controller_kind(kind: str, ctx: _Ctx) -> None:
+    """``controller.kind`` names a built-in law, an entry-point name or a plug-in factory."""
+    if kind in CONTROLLER_KINDS or PLUGIN_KIND_PATTERN.match(kind):
+        return
+    names = (*CONTROLLER_KINDS, *registered_controllers())
+    if kind in names:
+        return
+    close = difflib.get_close_matches(kind, names, n=1, cutoff=0.4)
+    hint = f"did you mean {close[0]!r}?" if close else "choose one of " + ", ".join(names)
+    raise ctx.fail("controller.kind", f"{kind!r} is neither a controller name "
+                   f"({', '.join(names)}) nor package.module:factory ({hint})")

@@ -1,0 +1,101 @@
+"""The air of a run (steady wind, shear, MIL-F-8785C turbulence) and sensing in the loop."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from pymavlink.dialects.v20 import common as mavlink2
+
+from xrae_jsbsim.mavlink.vehicle import odometry_tail
+from xrae_jsbsim.sim.environment import FT20_M, mean_wind_ned
+from xrae_jsbsim.sim.runner import run_scenario
+from xrae_jsbsim.sim.scenario import SteadyWind, scenario_from_dict
+
+
+def _scenario(**sections: object) -> object:
+    base: dict[str, object] = {"name": "env", "duration_s": 10.0, "plants": ["native"],
+                               "controller": {"kind": "distributed_integral"}}
+    base.update(sections)
+    return scenario_from_dict(base)
+
+
+def test_log_profile_meets_its_reference_and_blows_from_where_it_says() -> None:
+    spec = SteadyWind(speed_20ft_mps=5.0, from_deg=270.0)  # from the west: blows east
+    w = mean_wind_ned(spec, np.array([FT20_M, 300.0]))
+    assert w[0] == pytest.approx([0.0, 5.0, 0.0], abs=1e-12)
+    # MIL-F-8785C: W(h) = W20 ln(h/z0) / ln(20 ft/z0), z0 = 0.15 ft (tolerance: rounding)
+    z0 = spec.roughness_m
+    assert w[1, 1] == pytest.approx(5.0 * math.log(300.0 / z0) / math.log(FT20_M / z0), rel=1e-12)
+    power = SteadyWind(speed_20ft_mps=5.0, from_deg=0.0, profile="power")
+    assert mean_wind_ned(power, np.array([300.0]))[0, 0] == pytest.approx(
+        -5.0 * (300.0 / FT20_M) ** (1.0 / 7.0), rel=1e-12)
+
+
+def test_a_run_in_steady_wind_starts_at_the_trim_airspeed() -> None:
+    # the aircraft is started at its trim relative to the air, ground speed = air + wind
+    s = _scenario(disturbances={"wind": {"speed_20ft_mps": 4.0, "from_deg": 0.0}})
+    r = run_scenario(s, "native")
+    assert r.airspeed_mps[:, 0] == pytest.approx(r.operating_point.airspeed_mps, abs=1e-9)
+    # a headwind of W(300 m) slows the ground speed by W: u over ground at t = 0
+    w300 = float(-mean_wind_ned(s.disturbances.wind, np.array([300.0]))[0, 0])
+    op = r.operating_point
+    ground_u = op.u_mps - w300 * math.cos(op.theta_rad)
+    assert r.u_mps[0, 0] == pytest.approx(ground_u, abs=1e-9)
+
+
+@pytest.mark.slow
+def test_same_turbulence_seed_same_gusts_on_native_and_jsbsim() -> None:
+    # one frozen Dryden field, seed 3: both plants fly the same air; responses agree
+    # within 5 % RMS of peak (measured 0.1-0.3 % on states, 2.3 % on the elevator)
+    s = _scenario(plants=["native", "jsbsim"], duration_s=15.0,
+                  disturbances={"turbulence": {"model": "dryden", "severity": "light",
+                                               "seed": 3}})
+    a, b = run_scenario(s, "native"), run_scenario(s, "jsbsim")
+    for name in ("height_m", "airspeed_mps", "w_mps", "theta_rad"):
+        da = getattr(a, name) - getattr(a, name)[:, :1]
+        db = getattr(b, name) - getattr(b, name)[:, :1]
+        peak = max(np.abs(da).max(), np.abs(db).max())
+        assert peak > 0.0
+        assert np.sqrt(np.mean((da - db) ** 2)) / peak < 0.05, name
+    for k in (0, 3):  # elevator, throttle
+        da, db = a.controls[:, :, k], b.controls[:, :, k]
+        peak = max(np.abs(da - da[:, :1]).max(), np.abs(db - db[:, :1]).max())
+        assert np.sqrt(np.mean((da - db) ** 2)) / peak < 0.05
+
+
+def test_turbulence_correlates_neighbours_of_the_formation() -> None:
+    # agents 30 m apart feel correlated vertical gusts (one frozen field)
+    s = _scenario(plants=["linear"], duration_s=20.0, formation={"spacing_m": 30.0},
+                  disturbances={"turbulence": {"model": "von_karman", "severity": "moderate",
+                                               "seed": 5}})
+    r = run_scenario(s, "linear")
+    w = r.w_mps - r.w_mps[:, :1]
+    assert np.corrcoef(w[0], w[1])[0, 1] > 0.5
+
+
+def test_odometry_carries_the_estimate_and_its_covariance() -> None:
+    pose = np.diag([4.0, 4.0, 6.0, 1e-4, 1e-4, 4e-4])
+    pose[0, 1] = pose[1, 0] = 0.5
+    vel = np.diag([0.01, 0.01, 0.02, 1e-6, 1e-6, 1e-6])
+    tail = odometry_tail(pose, vel, mavlink2.MAV_ESTIMATOR_TYPE_GPS_INS)
+    head = bytes(8 + 13 * 4)
+    msg = mavlink2.MAVLink_odometry_message.unpacker.unpack(head + tail)
+    pose_cov = msg[14:35]
+    assert pose_cov[0] == pytest.approx(4.0) and pose_cov[1] == pytest.approx(0.5)
+    assert pose_cov[6] == pytest.approx(4.0)  # (1, 1): row 0 has 6 entries
+    assert msg[-2] == mavlink2.MAV_ESTIMATOR_TYPE_GPS_INS
+
+
+@pytest.mark.slow
+def test_agents_fly_on_the_onboard_estimate() -> None:
+    # sensors and EKF on: the formation still reaches its demand, and the agents'
+    # view is not the truth (its errors are the estimator's)
+    s = _scenario(sensing={"model": "realistic", "seed": 2}, duration_s=20.0,
+                  references=[{"agent": 2, "time_s": 2.0, "height_step_m": 5.0}])
+    r = run_scenario(s, "native")
+    final = r.height_m[1, -40:].mean() - r.operating_point.height_m
+    assert final == pytest.approx(5.0, abs=1.0)  # GPS/baro-grade height: within 1 m
+    again = run_scenario(s, "native")
+    np.testing.assert_array_equal(r.height_m, again.height_m)  # seeded: deterministic

@@ -1,0 +1,131 @@
+"""The air a run's aircraft fly through: steady wind with shear, turbulence and 1-cos gusts.
+
+:class:`Environment` gives, once per control tick, the wind at each aircraft
+(NED [m/s]), from the scenario's ``[disturbances]``:
+
+- ``wind``: a mean wind from ``from_deg`` whose speed grows with height above
+  the terrain (MIL-F-8785C's log profile, a power law, or uniform);
+- ``turbulence``: the standard's Dryden or von Karman turbulence as one frozen
+  field for the formation (:class:`~xrae_jsbsim.turbulence.FrozenTurbulence`,
+  carried by the mean wind at the trim height), or the first-order process
+  per aircraft of earlier versions;
+- ``gusts``: 1-cos gusts at single agents.
+
+Angular gusts (p_g, q_g, r_g) of the standard's field are generated and
+recorded (:attr:`Environment.angular_rps`), but the plants' aerodynamics do not
+take them yet: they feel the linear gusts only.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from xrae_jsbsim import states as st
+from xrae_jsbsim.aircraft_data import load_aircraft
+from xrae_jsbsim.frames import body_to_ned
+from xrae_jsbsim.sim.scenario import Scenario, SteadyWind
+from xrae_jsbsim.turbulence import FrozenTurbulence, mil_f_8785c
+
+__all__ = ["FT20_M", "Environment", "air_relative_start", "mean_wind_ned"]
+
+#: The standard's reference height for the wind, 20 ft [m].
+FT20_M = 20.0 * 0.3048
+
+
+def mean_wind_ned(spec: SteadyWind, height_agl_m: np.ndarray) -> np.ndarray:
+    """Mean wind (N, 3) NED [m/s] at heights above the terrain (N,) [m]."""
+    h = np.maximum(np.asarray(height_agl_m, dtype=float), spec.roughness_m * 1.0001)
+    if spec.speed_20ft_mps == 0.0:
+        return np.zeros((h.size, 3))
+    if spec.profile == "log":
+        speed = spec.speed_20ft_mps * np.log(h / spec.roughness_m) / math.log(
+            FT20_M / spec.roughness_m)
+    elif spec.profile == "power":
+        speed = spec.speed_20ft_mps * (h / FT20_M) ** spec.power_exponent
+    else:
+        speed = np.full(h.size, spec.speed_20ft_mps)
+    towards = math.radians(spec.from_deg) + math.pi
+    return np.column_stack([speed * math.cos(towards), speed * math.sin(towards),
+                            np.zeros(h.size)])
+
+
+def air_relative_start(scenario: Scenario, states: np.ndarray, terrain_m: float) -> np.ndarray:
+    """Initial states that fly the trim relative to the air: ground velocity + mean wind."""
+    out = np.array(states, dtype=float)
+    wind = mean_wind_ned(scenario.disturbances.wind, out[:, st.HEIGHT] - terrain_m)
+    for row, w in zip(out, wind, strict=True):
+        c = np.asarray(body_to_ned(row[st.PHI], row[st.THETA], row[st.PSI]))
+        row[[st.U, st.V, st.W]] += c.T @ w
+    return out
+
+
+class Environment:
+    """The wind at each aircraft of one run (module docstring).
+
+    Parameters
+    ----------
+    scenario
+        The run's scenario.
+    initial_states
+        The aircraft's states at t = 0 (N, 12): the turbulence field's lines
+        are their lateral and vertical offsets.
+    terrain_m
+        Terrain height [m] (heights above it drive the wind profile).
+    """
+
+    def __init__(self, scenario: Scenario, initial_states: np.ndarray,
+                 terrain_m: float = 0.0) -> None:
+        self.dt_s = 1.0 / scenario.control_hz
+        self.n = scenario.n_agents
+        self.gusts = scenario.disturbances.gusts
+        self.wind_spec = scenario.disturbances.wind
+        self.terrain_m = float(terrain_m)
+        turb = scenario.disturbances.turbulence
+        self.model = turb.model
+        self.angular_rps = np.zeros((self.n, 3))
+        self._field: FrozenTurbulence | None = None
+        self._gm_sigma = turb.sigma_mps if turb.model == "gauss_markov" else 0.0
+        if turb.model != "gauss_markov":
+            self._field = self._frozen_field(scenario, np.asarray(initial_states), turb)
+        elif self._gm_sigma:
+            tau = turb.length_scale_m / scenario.aircraft.airspeed_mps
+            self._gm_phi = math.exp(-self.dt_s / tau)
+            self._gm_rng = np.random.default_rng(turb.seed)
+            self._gm_state = np.zeros((self.n, 3))  # calm at t = 0: the trim is still exact
+        self.active = (bool(self.gusts) or turb.active or self.wind_spec.speed_20ft_mps > 0.0)
+
+    def _frozen_field(self, scenario: Scenario, x0: np.ndarray, turb: object) -> FrozenTurbulence:
+        h_ref = scenario.aircraft.height_m - self.terrain_m
+        intensity = mil_f_8785c(h_ref, turb.severity,  # type: ignore[attr-defined]
+                                turb.wind_20ft_mps or None,  # type: ignore[attr-defined]
+                                form=turb.model)  # type: ignore[attr-defined]
+        offsets = np.column_stack([x0[:, st.EAST], -(x0[:, st.HEIGHT] - x0[:, st.HEIGHT].mean())])
+        mean = mean_wind_ned(self.wind_spec, np.array([h_ref]))[0]
+        v = scenario.aircraft.airspeed_mps
+        extent = float(np.ptp(x0[:, st.NORTH])) + 2.0 * float(np.linalg.norm(mean)) * (
+            scenario.duration_s)
+        return FrozenTurbulence(intensity, v, load_aircraft().span_m, self.dt_s,
+                                turb.seed, offsets,  # type: ignore[attr-defined]
+                                v * scenario.duration_s + extent + 100.0,
+                                mean_wind_ned_mps=tuple(mean))  # type: ignore[arg-type]
+
+    def at(self, t_s: float, states: np.ndarray) -> np.ndarray:
+        """Wind at each aircraft (N, 3) NED [m/s] for the tick at ``t_s``; call once a tick."""
+        wind = mean_wind_ned(self.wind_spec, states[:, st.HEIGHT] - self.terrain_m)
+        if self._field is not None:
+            pos = np.column_stack([states[:, st.NORTH], states[:, st.EAST], -states[:, st.HEIGHT]])
+            linear, self.angular_rps = self._field.sample(pos, t_s)
+            wind += linear
+        elif self._gm_sigma:
+            wind += self._gm_state
+            noise = self._gm_rng.standard_normal((self.n, 3))
+            self._gm_state = (self._gm_phi * self._gm_state
+                              + self._gm_sigma * math.sqrt(1 - self._gm_phi**2) * noise)
+        for g in self.gusts:
+            tau = (t_s - g.start_s) / g.duration_s
+            if 0.0 <= tau <= 1.0:
+                wind[g.agent - 1] += 0.5 * (1.0 - math.cos(2.0 * math.pi * tau)) * np.asarray(
+                    g.amplitude_ned_mps)
+        return wind
