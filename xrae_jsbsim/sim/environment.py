@@ -25,7 +25,7 @@ import numpy as np
 from xrae_jsbsim import states as st
 from xrae_jsbsim.aircraft_data import load_aircraft
 from xrae_jsbsim.frames import body_to_ned
-from xrae_jsbsim.sim.scenario import Scenario, SteadyWind
+from xrae_jsbsim.sim.scenario import Scenario, SteadyWind, Turbulence
 from xrae_jsbsim.turbulence import FrozenTurbulence, mil_f_8785c
 
 __all__ = ["FT20_M", "Environment", "air_relative_start", "mean_wind_ned"]
@@ -96,20 +96,20 @@ class Environment:
             self._gm_state = np.zeros((self.n, 3))  # calm at t = 0: the trim is still exact
         self.active = (bool(self.gusts) or turb.active or self.wind_spec.speed_20ft_mps > 0.0)
 
-    def _frozen_field(self, scenario: Scenario, x0: np.ndarray, turb: object) -> FrozenTurbulence:
+    def _frozen_field(self, scenario: Scenario, x0: np.ndarray, turb: Turbulence
+                      ) -> FrozenTurbulence:
         h_ref = scenario.aircraft.height_m - self.terrain_m
-        intensity = mil_f_8785c(h_ref, turb.severity,  # type: ignore[attr-defined]
-                                turb.wind_20ft_mps or None,  # type: ignore[attr-defined]
-                                form=turb.model)  # type: ignore[attr-defined]
+        intensity = mil_f_8785c(h_ref, turb.severity, turb.wind_20ft_mps or None,
+                                form=turb.model)
         offsets = np.column_stack([x0[:, st.EAST], -(x0[:, st.HEIGHT] - x0[:, st.HEIGHT].mean())])
         mean = mean_wind_ned(self.wind_spec, np.array([h_ref]))[0]
         v = scenario.aircraft.airspeed_mps
         extent = float(np.ptp(x0[:, st.NORTH])) + 2.0 * float(np.linalg.norm(mean)) * (
             scenario.duration_s)
-        return FrozenTurbulence(intensity, v, load_aircraft().span_m, self.dt_s,
-                                turb.seed, offsets,  # type: ignore[attr-defined]
-                                v * scenario.duration_s + extent + 100.0,
-                                mean_wind_ned_mps=tuple(mean))  # type: ignore[arg-type]
+        wind_ned = (float(mean[0]), float(mean[1]), float(mean[2]))
+        return FrozenTurbulence(intensity, v, load_aircraft().span_m, self.dt_s, turb.seed,
+                                offsets, v * scenario.duration_s + extent + 100.0,
+                                mean_wind_ned_mps=wind_ned)
 
     def at(self, t_s: float, states: np.ndarray) -> np.ndarray:
         """Wind at each aircraft (N, 3) NED [m/s] for the tick at ``t_s``; call once a tick."""
