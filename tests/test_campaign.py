@@ -248,7 +248,7 @@ def test_metrics_from_a_run_result() -> None:
     summary = {"agents": {"1": {"overshoot_m": None}, "2": {"overshoot_m": 0.3}},
                "formation": {"spectral_abscissa": -0.4, "lost_links": [[1, 2]]}}
     result = SimpleNamespace(time_s=t, height_m=height, height_ref_m=ref, saturated=saturated,
-                             summary=summary)
+                             summary=summary, outcome="completed", divergence=None)
     m = metrics_from_result(result, ("summary.formation.spectral_abscissa",
                                      "summary.agents.*.overshoot_m"), 0.1, 100.0)
     assert m["worst_height_error_m"] == pytest.approx(1.0)
@@ -256,5 +256,6 @@ def test_metrics_from_a_run_result() -> None:
     assert m["max_saturation_s"] == pytest.approx(0.5, abs=1e-9)
     assert m["summary.formation.spectral_abscissa"] == -0.4
     assert m["summary.agents.*.overshoot_m"] == 0.3  # the worst agent, None skipped
+    assert m["outcome"] == "completed"
     with pytest.raises(KeyError, match=r"summary has no 'formation\.cost'"):
         lookup_summary(summary, "formation.cost")

@@ -140,8 +140,8 @@ def undisturbed(secure: bool, n_ticks: int) -> SimulationLoop:
 @pytest.mark.slow
 def test_hostile_process_changes_nothing_with_the_secure_settings():
     loop, sent = attacked_run(secure=True)
-    rec = loop.records()
-    ref = undisturbed(True, rec.t_s.size).records()
+    rec = loop.record()
+    ref = undisturbed(True, rec.time_s.size).record()
     assert np.max(np.abs(rec.height_m - ref.height_m)) <= HEIGHT_TOL_M
     np.testing.assert_array_equal(rec.controls, ref.controls)
     assert not rec.failsafe.any()
@@ -157,7 +157,7 @@ def test_hostile_process_changes_nothing_with_the_secure_settings():
     assert r["replay"] >= n * sent["replays"] // 2
     assert r["wrong_source"] > 0  # a vehicle's own frames sent back to it
     for i in "1234":
-        assert c["vehicles"][i]["commands_accepted"] == rec.t_s.size  # only its agent's
+        assert c["vehicles"][i]["commands_accepted"] == rec.time_s.size  # only its agent's
         assert c["vehicles"][i]["command_long_accepted"] == 0
 
 
@@ -165,8 +165,8 @@ def test_hostile_process_changes_nothing_with_the_secure_settings():
 @pytest.mark.slow
 def test_without_signing_actuator_frames_on_the_ground_link_have_no_effect():
     loop, sent = attacked_run(secure=False)
-    rec = loop.records()
-    ref = undisturbed(False, rec.t_s.size).records()
+    rec = loop.record()
+    ref = undisturbed(False, rec.time_s.size).record()
     assert np.max(np.abs(rec.height_m - ref.height_m)) <= HEIGHT_TOL_M
     assert not rec.failsafe.any()
     r = loop.counters()["rejected"]
@@ -176,7 +176,7 @@ def test_without_signing_actuator_frames_on_the_ground_link_have_no_effect():
 
 def test_a_future_time_usec_on_the_onboard_link_is_never_adopted():
     """One frame stamped 1e15 us put a vehicle in failsafe for the rest of a run."""
-    ref = undisturbed(False, 200).records()
+    ref = undisturbed(False, 200).record()
     loop = make_loop(None, [])
     companion = Endpoint(3, AGENT_COMPID)  # a buggy or forged companion on vehicle 3's bus
     for k in range(200):
@@ -185,7 +185,7 @@ def test_a_future_time_usec_on_the_onboard_link_is_never_adopted():
                 10**15, 0, 3, 1, [0.0, 1.0, 0.0, 1.0, 0, 0, 0, 0]), loop.time_s)
             loop.network.send_to(agent(3), vehicle(3), frame, loop.time_s)
         loop.step()
-    rec = loop.records()
+    rec = loop.record()
     np.testing.assert_array_equal(rec.height_m, ref.height_m)
     assert not rec.failsafe.any()
     c = loop.counters()

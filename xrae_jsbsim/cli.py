@@ -50,6 +50,9 @@ EXAMPLES: dict[str, tuple[str, ...]] = {
     "paper": ("xrae-jsbsim paper", "xrae-jsbsim paper --plants linear,native --out results/p"),
     "campaign": ("xrae-jsbsim campaign scenarios/campaigns/link_recovery.toml",
                  "xrae-jsbsim campaign scenarios/campaigns/impulse_margin.toml --report-only"),
+    "agent": ("xrae-jsbsim agent --id 1 --port 14601 examples/consensus_pi.toml",
+              "xrae-jsbsim agent --id 2 --port 14602 scenarios/paper_fig7_link_loss.toml "
+              "--plant native"),
 }
 
 
@@ -78,18 +81,13 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"%(prog)s {version()}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for name in COMMAND_MODULES:
-        try:
-            module = importlib.import_module(f"xrae_jsbsim.commands.{name}")
-        except ModuleNotFoundError as exc:
-            if exc.name == f"xrae_jsbsim.commands.{name}":
-                continue  # not built yet
-            raise
-        module.register(sub)
+        importlib.import_module(f"xrae_jsbsim.commands.{name}").register(sub)
     for name, examples in EXAMPLES.items():
         command = sub.choices.get(name)
         if command is not None:
             command.formatter_class = argparse.RawDescriptionHelpFormatter
-            command.epilog = "examples:\n" + "\n".join(f"  {e}" for e in examples)
+            before = f"{command.epilog}\n\n" if command.epilog else ""
+            command.epilog = before + "examples:\n" + "\n".join(f"  {e}" for e in examples)
     return parser
 
 

@@ -46,8 +46,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         help="run a scenario file (MAVLink in-process by default) and write its results",
         description=__doc__.split("\n\n")[0],
         epilog="exit codes: 0 every run completed, 2 bad scenario or override, "
-        f"{EXIT_DIVERGED} a run diverged (see its outcome in summary.json). "
-        "Example: xrae-jsbsim run scenarios/paper_fig7_link_loss.toml --plant native",
+        f"{EXIT_DIVERGED} a run diverged (see its outcome in summary.json).",
     )
     parser.add_argument("scenario", type=Path, metavar="SCENARIO", help="scenario TOML file")
     parser.add_argument("--plant", choices=PLANT_NAMES, default=None,

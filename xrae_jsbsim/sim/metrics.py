@@ -100,9 +100,12 @@ def expects_settling(scenario: Scenario) -> bool:
 def settling_time_s(t: np.ndarray, y: np.ndarray, t0: float) -> float:
     """2 % settling time of ``y`` (T,) about its final value, from ``t0`` [s].
 
+    The time of the last sample still outside the band (2 % of the largest
+    excursion), so it is at most one sample early.
+
     >>> t = np.linspace(0.0, 10.0, 1001)
-    >>> round(settling_time_s(t, np.exp(-t), 0.0), 2)  # ln(50) = 3.91
-    3.91
+    >>> round(settling_time_s(t, np.exp(-t), 0.0), 2)  # ln(50) = 3.912, sampled every 0.01 s
+    3.9
     """
     after = t >= t0 - 1e-9
     e = np.abs(y[after] - y[-1])
