@@ -99,3 +99,16 @@ def test_agents_fly_on_the_onboard_estimate() -> None:
     assert final == pytest.approx(5.0, abs=1.0)  # GPS/baro-grade height: within 1 m
     again = run_scenario(s, "native")
     np.testing.assert_array_equal(r.height_m, again.height_m)  # seeded: deterministic
+
+
+def test_a_reference_changed_from_outside_is_no_evidence_for_the_claims() -> None:
+    # the scenario's own steps are not "outside"; one more DO_CHANGE_ALTITUDE is
+    from xrae_jsbsim.sim import claims
+
+    s = _scenario(plants=["linear"], duration_s=3.0,
+                  references=[{"agent": 1, "time_s": 0.5, "height_step_m": 2.0}])
+    r = run_scenario(s, "linear")
+    assert r.summary["formation"]["outside_changes"] == {"references": 0, "parameters": 0}
+    assert claims._stable(r) == bool(r.summary["formation"]["stable"])
+    r.summary["formation"]["outside_changes"]["references"] = 1
+    assert claims._stable(r) is False

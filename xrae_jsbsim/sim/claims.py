@@ -141,7 +141,14 @@ def _fmt(x: float | None) -> str:
 
 
 def _stable(r: RunResult) -> bool:
-    return bool(r.summary["formation"]["stable"])
+    """Stable in design and flight, and flown on the scenario's own references only.
+
+    A reference changed from outside the scenario (a ground station or a
+    script on the UDP port) makes the run no evidence for the paper's claims.
+    """
+    f = r.summary["formation"]
+    outside = f.get("outside_changes") or {}
+    return bool(f["stable"]) and not outside.get("references")
 
 
 class _Runs:

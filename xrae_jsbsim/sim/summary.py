@@ -150,8 +150,26 @@ def _formation_summary(result: RunResult, controller: Controller, dt: float,
         "links": link_totals(result.counters),
         "controller_faults": result.counters.get("controller_faults", {"total": 0}),
         "external_agents": result.counters.get("external_agents"),
+        "mavlink_rejected": result.counters.get("rejected"),
+        "outside_changes": outside_changes(result),
         "sampled_data": sampled_data,
     }
+
+
+def outside_changes(result: RunResult) -> dict[str, int] | None:
+    """Reference and parameter changes the vehicles took beyond the scenario's own.
+
+    The scenario's reference steps reach the vehicles as ground-station
+    commands too; anything more came from outside (a ground station or a
+    script on the UDP port). None on the direct path (no vehicles).
+    """
+    vehicles = result.counters.get("vehicles")
+    if not vehicles:
+        return None
+    scheduled = sum(1 for r in result.scenario.references if r.time_s <= result.time_s[-1])
+    taken = sum(int(v.get("reference_changes", 0)) for v in vehicles.values())
+    return {"references": max(0, taken - scheduled),
+            "parameters": sum(int(v.get("param_changes", 0)) for v in vehicles.values())}
 
 
 def summarize(result: RunResult, controller: Controller,
@@ -195,8 +213,25 @@ def summarize(result: RunResult, controller: Controller,
         "untracked_reference_steps": untracked_steps(s, result.record),
         "agents": agents,
         "formation": _formation_summary(result, controller, dt, sampled_data),
+        "environment": _environment(s),
         "lateral": _lateral_summary(result, controller),
     }
+
+
+def _environment(s: Scenario) -> dict[str, Any]:
+    """The air and the sensing the run flew with (turbulence intensities of the standard)."""
+    turb, wind = s.disturbances.turbulence, s.disturbances.wind
+    out: dict[str, Any] = {"turbulence": turb.model if turb.active else "none",
+                           "wind_20ft_mps": wind.speed_20ft_mps, "wind_from_deg": wind.from_deg,
+                           "wind_profile": wind.profile, "sensing": s.sensing.model}
+    if turb.model in ("dryden", "von_karman"):
+        from xrae_jsbsim.turbulence import mil_f_8785c
+
+        it = mil_f_8785c(s.aircraft.height_m - s.aircraft.terrain_height_m, turb.severity,
+                         turb.wind_20ft_mps or None, form=turb.model)
+        out.update(severity=turb.severity, sigma_uvw_mps=list(it.sigma_mps),
+                   length_uvw_m=list(it.length_m))
+    return out
 
 
 def _lateral_summary(result: RunResult, controller: Controller) -> dict[str, Any] | None:
