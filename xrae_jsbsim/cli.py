@@ -50,6 +50,8 @@ EXAMPLES: dict[str, tuple[str, ...]] = {
     "paper": ("xrae-jsbsim paper", "xrae-jsbsim paper --plants linear,native --out results/p"),
     "campaign": ("xrae-jsbsim campaign scenarios/campaigns/link_recovery.toml",
                  "xrae-jsbsim campaign scenarios/campaigns/impulse_margin.toml --report-only"),
+    "agent": ("xrae-jsbsim agent scenarios/paper_fig7_link_loss.toml --id 1 --port 15001 "
+              "--plant linear  # port printed by: xrae-jsbsim run ... --agents external",),
 }
 
 

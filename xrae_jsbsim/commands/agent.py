@@ -20,6 +20,7 @@ import sys
 import time
 from pathlib import Path
 
+from xrae_jsbsim.commands._common import bounded_float, bounded_int
 from xrae_jsbsim.commands.run import add_signing_arguments, signing_key
 from xrae_jsbsim.mavlink.agent import AgentController
 from xrae_jsbsim.mavlink.protocol import ChannelMap, mavlink2
@@ -28,6 +29,9 @@ from xrae_jsbsim.sim.external import frame_msgid
 from xrae_jsbsim.sim.scenario import ScenarioError, load_scenario
 
 __all__ = ["register", "run"]
+
+#: Longest --idle-exit or --max-wall the command accepts [s] (one day).
+MAX_WALL_S = 86_400.0
 
 _VFR_HUD = 74
 _HEARTBEAT_PERIOD_S = 1.0
@@ -41,16 +45,18 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("scenario", type=Path, metavar="SCENARIO", help="scenario TOML file")
     parser.add_argument("--id", dest="agent_id", type=int, required=True, metavar="N",
                         help="agent (and MAVLink system) id, 1..N")
-    parser.add_argument("--port", type=int, required=True, metavar="PORT",
+    parser.add_argument("--port", type=bounded_int(1, 65535), required=True, metavar="PORT",
                         help="the vehicle's agent port on 127.0.0.1")
     parser.add_argument("--plant", choices=PLANT_NAMES, default=None,
                         help="the plant the run flies (trim and design; default: the "
                         "scenario's first)")
     parser.add_argument("--set", dest="overrides", action="append", default=[],
                         metavar="KEY.PATH=VALUE", help="the same overrides as the run")
-    parser.add_argument("--idle-exit", type=float, default=10.0, metavar="S",
+    parser.add_argument("--idle-exit", type=bounded_float(0.0, MAX_WALL_S), default=10.0,
+                        metavar="S",
                         help="exit after S s without a frame from the vehicle (default 10)")
-    parser.add_argument("--max-wall", type=float, default=3600.0, metavar="S",
+    parser.add_argument("--max-wall", type=bounded_float(0.0, MAX_WALL_S), default=3600.0,
+                        metavar="S",
                         help="exit after S s of wall time in any case (default 3600)")
     add_signing_arguments(parser)
     parser.set_defaults(func=run)
