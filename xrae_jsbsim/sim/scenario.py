@@ -187,7 +187,8 @@ class AircraftSpec:
                      "| wgs84 (JSBSim's rotating WGS84 Earth; jsbsim plant only)",
                      choices=("test_sphere", "wgs84"))
     terrain_height_m: float = _f(0.0, "flat terrain height above mean sea level [m]; an "
-                                 "aircraft that reaches it has crashed")
+                                 "aircraft that reaches it has crashed",
+                                 ge=-MAX_DISTANCE_M, le=MAX_TRIM_HEIGHT_M)
 
 
 @dataclass(frozen=True)
