@@ -314,6 +314,15 @@ def _declared_properties(section: ET.Element | None) -> dict[str, float]:
     return out
 
 
+def _actuator_data(declared: Mapping[str, float]) -> ActuatorData:
+    """The ``xrae1/actuators/*`` of ``<flight_control>`` (KeyError when one is missing)."""
+    return ActuatorData(
+        surface_lag_rps=declared[_ACTUATOR_PREFIX + "surface-lag-rps"],
+        surface_rate_limit_rps=declared[_ACTUATOR_PREFIX + "surface-rate-limit-rps"],
+        motor_lag_rps=declared[_ACTUATOR_PREFIX + "motor-lag-rps"],
+    )
+
+
 @lru_cache(maxsize=8)
 def _load_cached(path: Path, mtime_ns: int, engine_mtime_ns: int) -> AircraftData:
     root = _parse(path)
@@ -344,11 +353,7 @@ def _load_cached(path: Path, mtime_ns: int, engine_mtime_ns: int) -> AircraftDat
         elevator_max = lim["elevator-max-rad"]
         aileron_max = lim["aileron-max-rad"]
         rudder_max = lim["rudder-max-rad"]
-        actuators = ActuatorData(
-            surface_lag_rps=limits[_ACTUATOR_PREFIX + "surface-lag-rps"],
-            surface_rate_limit_rps=limits[_ACTUATOR_PREFIX + "surface-rate-limit-rps"],
-            motor_lag_rps=limits[_ACTUATOR_PREFIX + "motor-lag-rps"],
-        )
+        actuators = _actuator_data(limits)
     except KeyError as exc:
         raise AircraftDataError(f"{path}: missing declared property {exc}") from exc
     a = _value_si(planet.find("semimajor_axis"), "semimajor_axis", path)

@@ -13,6 +13,7 @@ naming the limit that was hit (lift coefficient, throttle, elevator).
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 
 import numpy as np
 from scipy.optimize import root
@@ -57,6 +58,19 @@ def _accelerations(model: DerivativeModel, airspeed_mps: float, height_m: float,
     u[st.THROTTLE] = throttle
     xdot = model.derivatives(level_flight_state(airspeed_mps, height_m, alpha), u)
     return np.array([xdot[st.U], xdot[st.W], xdot[st.Q]])
+
+
+def _not_converged(condition: str, alpha_rad: float, aero: Mapping[str, float],
+                   message: str) -> TrimError:
+    """Why the solver found no trim: the stall when the static lift reached CL_max."""
+    cl_reached = aero["CL0"] + aero["CL_alpha"] * alpha_rad
+    if cl_reached >= aero["CL_max"]:
+        return TrimError(
+            f"no trim at {condition}: the wing stalls before it carries the weight "
+            f"(CL {cl_reached:.2f} at alpha {math.degrees(alpha_rad):.1f} deg reaches CL_max "
+            f"{aero['CL_max']:.2f} with the elevator the pitch balance needs); fly faster"
+        )
+    return TrimError(f"no trim at {condition}: solver did not converge ({message})")
 
 
 def trim(
@@ -110,14 +124,7 @@ def trim(
     alpha, elevator, throttle = (float(v) for v in sol.x)
     residual = float(np.max(np.abs(_accelerations(model, airspeed_mps, height_m, sol.x))))
     if not sol.success and residual > 1e-6:
-        cl_reached = a["CL0"] + a["CL_alpha"] * alpha
-        if cl_reached >= cl_max:
-            raise TrimError(
-                f"no trim at {condition}: the wing stalls before it carries the weight "
-                f"(CL {cl_reached:.2f} at alpha {math.degrees(alpha):.1f} deg reaches CL_max "
-                f"{cl_max:.2f} with the elevator the pitch balance needs); fly faster"
-            )
-        raise TrimError(f"no trim at {condition}: solver did not converge ({sol.message})")
+        raise _not_converged(condition, alpha, a, str(sol.message))
     thrust_full_n = ac.thrust_n(1.0, airspeed_mps, rho)
     if thrust_full_n <= 0.0:
         raise TrimError(
