@@ -55,7 +55,6 @@ ALLOWED_LONG: dict[str, int] = {
     # plants, analysis, ground floor: equations of motion, trim, aircraft file (aircraft physics)
     "xrae_jsbsim/plants/native_model.py::derivatives_into": 112,
     "xrae_jsbsim/analysis/trim.py::trim": 70,
-    "xrae_jsbsim/aircraft_data.py::_load_cached": 68,
     # examples: the plain-pymavlink external agent (MAVLink work)
     "examples/pymavlink_agent.py::main": 84,
 }

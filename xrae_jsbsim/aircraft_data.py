@@ -31,6 +31,7 @@ from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
 from types import MappingProxyType
+from typing import Any
 
 from xrae_jsbsim.errors import AircraftDataError
 
@@ -315,6 +316,35 @@ def _declared_properties(section: ET.Element | None) -> dict[str, float]:
 
 
 @lru_cache(maxsize=8)
+def _propeller_fields(root: ET.Element, path: Path) -> dict[str, Any]:
+    """The propeller's :class:`AircraftData` fields, from ``<external_reactions>``."""
+    reactions = root.find("external_reactions")
+    if reactions is None:
+        raise AircraftDataError(f"{path}: needs <external_reactions> (the propeller)")
+    prop = {k[len(_PROP_PREFIX):]: v for k, v in _declared_properties(reactions).items()
+            if k.startswith(_PROP_PREFIX)}
+    table = _prop_table(reactions, path)
+    try:
+        d, n = prop["diameter-m"], prop["speed-max-rps"]
+    except KeyError as exc:
+        raise AircraftDataError(f"{path}: missing declared property {_PROP_PREFIX}{exc.args[0]}"
+                                ) from exc
+    return {"prop_diameter_m": d, "prop_speed_max_rps": n, "prop_ct_table": table,
+            "thrust_max_n": _RHO_SEA_LEVEL_KGM3 * n**2 * d**4 * table[0][1]}
+
+
+def _validity_fields(aero_props: Mapping[str, float], path: Path) -> dict[str, Any]:
+    """The range of validity's :class:`AircraftData` fields, from ``xrae1/validity/*``."""
+    valid = {k[len(_VALIDITY_PREFIX):]: v for k, v in aero_props.items()
+             if k.startswith(_VALIDITY_PREFIX)}
+    try:
+        return {"alpha_valid_rad": (valid["alpha-min-rad"], valid["alpha-max-rad"]),
+                "beta_valid_rad": valid["beta-max-rad"]}
+    except KeyError as exc:
+        raise AircraftDataError(
+            f"{path}: missing declared property {_VALIDITY_PREFIX}{exc.args[0]}") from exc
+
+
 def _load_cached(path: Path, mtime_ns: int, engine_mtime_ns: int) -> AircraftData:
     root = _parse(path)
     metrics = root.find("metrics")
@@ -322,22 +352,10 @@ def _load_cached(path: Path, mtime_ns: int, engine_mtime_ns: int) -> AircraftDat
     planet = root.find("planet")
     if metrics is None or mass is None or planet is None:
         raise AircraftDataError(f"{path}: needs <metrics>, <mass_balance> and <planet>")
-    reactions = root.find("external_reactions")
-    if reactions is None:
-        raise AircraftDataError(f"{path}: needs <external_reactions> (the propeller)")
-    prop = {k[len(_PROP_PREFIX):]: v for k, v in _declared_properties(reactions).items()
-            if k.startswith(_PROP_PREFIX)}
-    ct_table = _prop_table(reactions, path)
-
     limits = _declared_properties(root.find("flight_control"))
     aero_props = _declared_properties(root.find("aerodynamics"))
     aero = {k[len(_AERO_PREFIX):]: v for k, v in aero_props.items() if k.startswith(_AERO_PREFIX)}
-    valid = {k[len(_VALIDITY_PREFIX):]: v for k, v in aero_props.items()
-             if k.startswith(_VALIDITY_PREFIX)}
     try:
-        alpha_valid = (valid["alpha-min-rad"], valid["alpha-max-rad"])
-        prop_d, prop_n = prop["diameter-m"], prop["speed-max-rps"]
-        beta_valid = valid["beta-max-rad"]
         v_ref_mps = aero.pop("V_ref-fps") * FT
         lim = {k[len(_LIMIT_PREFIX):]: v for k, v in limits.items()
                if k.startswith(_LIMIT_PREFIX)}
@@ -368,7 +386,6 @@ def _load_cached(path: Path, mtime_ns: int, engine_mtime_ns: int) -> AircraftDat
         jy_kgm2=_value_si(mass.find("iyy"), "iyy", path),
         jz_kgm2=_value_si(mass.find("izz"), "izz", path),
         jxz_kgm2=-_value_si(mass.find("ixz"), "ixz", path),
-        thrust_max_n=_RHO_SEA_LEVEL_KGM3 * prop_n**2 * prop_d**4 * ct_table[0][1],
         elevator_max_rad=elevator_max,
         aileron_max_rad=aileron_max,
         rudder_max_rad=rudder_max,
@@ -377,12 +394,9 @@ def _load_cached(path: Path, mtime_ns: int, engine_mtime_ns: int) -> AircraftDat
         aero=MappingProxyType(aero),
         v_ref_mps=v_ref_mps,
         source=path,
-        alpha_valid_rad=alpha_valid,
-        beta_valid_rad=beta_valid,
-        prop_diameter_m=prop_d,
-        prop_speed_max_rps=prop_n,
-        prop_ct_table=ct_table,
         actuators=actuators,
+        **_validity_fields(aero_props, path),
+        **_propeller_fields(root, path),
     )
 
 
