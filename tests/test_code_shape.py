@@ -45,8 +45,6 @@ FUNCTION_LIMIT = 60
 ALLOWED_LONG: dict[str, int] = {
     # sim: scenario value conversion (scenario validation; new since _check was split)
     "xrae_jsbsim/sim/scenario.py::_convert": 63,
-    # mavlink: the hand-rolled decoder (MAVLink work)
-    "xrae_jsbsim/mavlink/codec.py::decode": 93,
     # plants, analysis, ground floor: equations of motion, trim, aircraft file (aircraft physics)
     "xrae_jsbsim/plants/native_model.py::derivatives_into": 112,
     "xrae_jsbsim/analysis/trim.py::trim": 70,

@@ -57,13 +57,12 @@ def fields(m):
 
 
 @pytest.mark.parametrize("signed", [False, True])
-def test_fast_pack_and_decode_equal_pymavlink_for_every_message(signed):
+def test_fast_pack_equals_pymavlink_for_every_message(signed):
     rng = random.Random(5)
     stock_tx, fast_tx = M.MAVLink(None, 7, 42), M.MAVLink(None, 7, 42)
     stock_rx = M.MAVLink(None, 1, 1)
-    fast_rx = M.MAVLink(None, 1, 1)
     if signed:
-        for mav in (stock_tx, fast_tx, stock_rx, fast_rx):
+        for mav in (stock_tx, fast_tx, stock_rx):
             mav.signing.secret_key = KEY
             mav.signing.sign_outgoing = True
             mav.signing.timestamp = 10**12
@@ -74,11 +73,9 @@ def test_fast_pack_and_decode_equal_pymavlink_for_every_message(signed):
         got = codec.fast_pack(msg, fast_tx, cls.crc_extra, _payload(msg, fast_tx))
         stock_tx.seq = fast_tx.seq = (stock_tx.seq + 1) % 256
         assert got == want, cls.msgname  # byte-identical frames
-        a = stock_rx.decode(bytearray(want))
-        b = codec.decode(fast_rx, bytearray(want))
-        assert b.get_type() == a.get_type()
-        assert fields(b) == fields(a), cls.msgname
-        assert (b.get_srcSystem(), b.get_srcComponent(), b.get_seq()) == (7, 42, a.get_seq())
+        b = stock_rx.decode(bytearray(got))  # stock pymavlink takes the frame
+        assert b.get_type() == msg.get_type()
+        assert (b.get_srcSystem(), b.get_srcComponent()) == (7, 42)
         checked += 1
     assert checked > 200  # the whole common dialect
 
@@ -95,27 +92,6 @@ def _payload(msg, mav) -> bytes:
     msg.pack(mav)
     del msg._pack
     return box["p"]
-
-
-def test_corrupted_frames_raise_the_same_errors():
-    rng = random.Random(9)
-    tx = M.MAVLink(None, 3, 1)
-    for _ in range(2000):
-        cls = rng.choice(list(M.mavlink_map.values()))
-        frame = bytearray(random_message(rng, cls).pack(tx))
-        frame[rng.randrange(1, len(frame))] ^= 1 << rng.randrange(8)
-        outcomes = []
-        stock = M.MAVLink(None, 1, 1).decode
-
-        def fast(b):
-            return codec.decode(M.MAVLink(None, 1, 1), b)
-
-        for decode in (stock, fast):
-            try:
-                outcomes.append(("ok", decode(bytearray(frame)).get_type()))
-            except M.MAVError as err:
-                outcomes.append(("error", err.message))
-        assert outcomes[0] == outcomes[1]
 
 
 def test_hot_frames_of_vehicle_and_agent_equal_pymavlink_objects():

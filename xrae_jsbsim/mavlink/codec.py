@@ -1,4 +1,4 @@
-"""Faster twins of pymavlink's frame packer and decoder, byte-for-byte the same.
+"""Faster twins of pymavlink's frame packer and hot-frame decoder, byte-for-byte the same.
 
 pymavlink (2.4.x, pure Python) spends most of a frame's cost on bookkeeping:
 the decoder recomputes array offsets with ``sum(lengths[:k])`` for every
@@ -11,9 +11,8 @@ constructors) and replaces only those two routines:
 - :func:`fast_pack`: the body of ``MAVLink_message._pack`` (trailing-zero
   truncation, header, CRC-16/MCRF4XX with crc_extra, optional signature) with
   precompiled structs; install it on a reused message with :func:`speed_up`.
-- :func:`decode`: ``MAVLink.decode`` with per-message-type field offsets
-  computed once; same checks in the same order (prefix, length, CRC,
-  signature), same exceptions, same message objects.
+- :class:`FrameDecoder`: the four control-loop messages checked and unpacked
+  to value tuples; every other frame goes through pymavlink's own ``decode``.
 
 tests/test_mavlink_codec.py checks both against stock pymavlink on random
 frames of every message of the common dialect, valid and corrupted.
@@ -35,7 +34,6 @@ __all__ = [
     "FrameEncoder",
     "HotFrame",
     "build_frame",
-    "decode",
     "fast_pack",
     "speed_up",
     "wire_index",
@@ -116,128 +114,6 @@ def speed_up(msg: mavlink2.MAVLink_message) -> mavlink2.MAVLink_message:
     """Make ``msg.pack`` use :func:`fast_pack` (for a message object reused every tick)."""
     msg._pack = types.MethodType(fast_pack, msg)
     return msg
-
-
-# -- decoding --------------------------------------------------------------------
-
-# Per message id: (class, crc_extra, payload size, unpacker, fields) where fields
-# lists, in constructor order, (offset into the unpacked tuple, count, is_string).
-_Layout = tuple[type, int, int, struct.Struct, tuple[tuple[int, int, bool], ...], bool]
-_layouts: dict[int, _Layout] = {}
-
-
-def _layout(msg_id: int) -> _Layout:
-    lay = _layouts.get(msg_id)
-    if lay is None:
-        cls = _M.mavlink_map[msg_id]
-        lengths = cls.lengths
-        offsets = [sum(lengths[:k]) for k in range(len(lengths))]
-        no_arrays = sum(lengths) == len(lengths)
-        fields = []
-        for i in range(len(cls.orders)):
-            order = cls.orders[i]
-            is_string = cls.fieldtypes[i] == "char"
-            fields.append((offsets[order], lengths[order], is_string))
-        lay = (cls, cls.crc_extra, cls.unpacker.size, cls.unpacker, tuple(fields), no_arrays)
-        _layouts[msg_id] = lay
-    return lay
-
-
-def decode(mav: mavlink2.MAVLink, msgbuf: bytearray) -> mavlink2.MAVLink_message:
-    """Same as ``mav.decode(msgbuf)`` of pymavlink, faster; raises the same MAVError."""
-    MAVError = _M.MAVError
-    if msgbuf[0] != _MARKER_V1:
-        headerlen = 10
-        try:
-            magic, mlen, incompat_flags, compat_flags, seq, src_system, src_component, lo, hi = (
-                mav.mav20_unpacker.unpack(msgbuf[:headerlen]))
-        except struct.error as emsg:
-            raise MAVError(f"Unable to unpack MAVLink header: {emsg}") from None
-        msg_id = lo | (hi << 16)
-    else:
-        headerlen = 6
-        try:
-            magic, mlen, seq, src_system, src_component, msg_id = mav.mav10_unpacker.unpack(
-                msgbuf[:headerlen])
-        except struct.error as emsg:
-            raise MAVError(f"Unable to unpack MAVLink header: {emsg}") from None
-        incompat_flags = 0
-        compat_flags = 0
-    signature_len = _SIG_LEN if incompat_flags & _SIGNED else 0
-    if ord(magic) not in (_MARKER_V1, _MARKER_V2):
-        raise MAVError(f"invalid MAVLink prefix '{hex(ord(magic))}'")
-    if mlen != len(msgbuf) - (headerlen + 2 + signature_len):
-        got = len(msgbuf) - (headerlen + 2 + signature_len)
-        raise MAVError(f"invalid MAVLink message length. Got {got} expected {mlen}, "
-                       f"msgId={msg_id} headerlen={headerlen}")
-    if msg_id not in _M.mavlink_map:
-        return _M.MAVLink_unknown(msg_id, msgbuf)
-    cls, crc_extra, csize, unpacker, fields, no_arrays = _layout(msg_id)
-    end = len(msgbuf) - signature_len
-    try:
-        (crc,) = _CRC.unpack(msgbuf[end - 2:end])
-    except struct.error as emsg:
-        raise MAVError(f"Unable to unpack MAVLink CRC: {emsg}") from None
-    crcbuf = msgbuf[1:end - 2]
-    crcbuf.append(crc_extra)
-    crc2 = _crc(crcbuf)
-    if crc != crc2 and not _M.MAVLINK_IGNORE_CRC:
-        raise MAVError(f"invalid MAVLink CRC in msgID {msg_id} 0x{crc:04x} should be "
-                       f"0x{crc2:04x}")
-    sig_ok = False
-    signing = mav.signing
-    if signature_len:
-        signing.sig_count += 1
-    if signing.secret_key is not None:
-        accept = False
-        if signature_len:
-            sig_ok = mav.check_signature(msgbuf, src_system, src_component)
-            accept = sig_ok
-            if sig_ok:
-                signing.goodsig_count += 1
-            else:
-                signing.badsig_count += 1
-            if not accept and signing.allow_unsigned_callback is not None:
-                accept = signing.allow_unsigned_callback(mav, msg_id)
-                if accept:
-                    signing.unsigned_count += 1
-                else:
-                    signing.reject_count += 1
-        elif signing.allow_unsigned_callback is not None:
-            accept = signing.allow_unsigned_callback(mav, msg_id)
-            if accept:
-                signing.unsigned_count += 1
-            else:
-                signing.reject_count += 1
-        if not accept:
-            raise MAVError("Invalid signature")
-    mbuf = msgbuf[headerlen:end - 2]
-    if len(mbuf) < csize:
-        mbuf.extend(bytes(csize - len(mbuf)))
-    try:
-        t = unpacker.unpack(mbuf[:csize])
-    except struct.error as emsg:  # pragma: no cover - sizes are checked above
-        raise MAVError(f"Unable to unpack MAVLink payload type={cls}: {emsg}") from None
-    args: list[Any] = []
-    for offset, count, is_string in fields:
-        value = t[offset]
-        if count == 1 or is_string or isinstance(value, bytes) or no_arrays:
-            args.append(value.rstrip(b"\x00") if isinstance(value, bytes) else value)
-        else:
-            args.append(list(t[offset:offset + count]))
-    try:
-        m = cls(*args)
-    except Exception as emsg:
-        raise MAVError(f"Unable to instantiate MAVLink message of type {cls} : {emsg}") from None
-    m._signed = sig_ok
-    if sig_ok:
-        m._link_id = msgbuf[-13]
-    m._msgbuf = msgbuf
-    m._payload = msgbuf[6:end - 2]
-    m._crc = crc
-    m._header = _M.MAVLink_header(msg_id, incompat_flags, compat_flags, mlen, seq,
-                                  src_system, src_component)
-    return m
 
 
 # -- hot path: payload tuples, no message objects -------------------------------

@@ -26,7 +26,6 @@ from pathlib import Path
 from pymavlink.dialects.v20 import common as mavlink2
 
 from xrae_jsbsim.errors import XraeError
-from xrae_jsbsim.mavlink import codec
 from xrae_jsbsim.mavlink.counters import Counters
 
 __all__ = ["SigningError", "SigningMAVLink", "SigningStats", "key_from_file",
@@ -111,10 +110,6 @@ class SigningMAVLink(mavlink2.MAVLink):
         ticks = self._clock_base_ticks + int(t_s * _TICKS_PER_S)
         if ticks > self.signing.timestamp:
             self.signing.timestamp = ticks
-
-    def decode(self, msgbuf: bytearray) -> mavlink2.MAVLink_message:
-        """pymavlink's decode, with field offsets cached (:func:`.codec.decode`)."""
-        return codec.decode(self, msgbuf)
 
     def _reject_unsigned(self, _mav: object, _msg_id: int) -> bool:
         # pymavlink calls this for unsigned frames and after a failed signature check.
