@@ -43,8 +43,6 @@ FUNCTION_LIMIT = 60
 #: ``"path::qualified.name": body lines when listed``. Remove an entry once its
 #: function is split; never add one for new code.
 ALLOWED_LONG: dict[str, int] = {
-    # sim: scenario value conversion (scenario validation; new since _check was split)
-    "xrae_jsbsim/sim/scenario.py::_convert": 63,
     # plants, analysis, ground floor: equations of motion, trim, aircraft file (aircraft physics)
     "xrae_jsbsim/plants/native_model.py::derivatives_into": 112,
     "xrae_jsbsim/analysis/trim.py::trim": 70,

@@ -53,8 +53,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from xrae_jsbsim.errors import XraeError
 from xrae_jsbsim.plants.registry import PLANT_NAMES
+from xrae_jsbsim.sim.overrides import apply_overrides, set_path
 from xrae_jsbsim.sim.scenario_checks import (
     CONTROLLER_ENTRY_POINTS,
     CONTROLLER_KINDS,
@@ -72,6 +72,7 @@ from xrae_jsbsim.sim.scenario_checks import (
     MAX_SPEED_MPS,
     MAX_TRIM_HEIGHT_M,
     PLUGIN_KIND_PATTERN,
+    ScenarioError,
     check_controller_kind,
     check_scenario,
     depth_problem,
@@ -124,24 +125,6 @@ DESIGNS: tuple[str, ...] = ("paper", "discrete")
 #: Transports: MAVLink in-process lockstep, MAVLink over UDP, or the law called directly.
 TRANSPORT_KINDS: tuple[str, ...] = ("inprocess", "udp", "direct")
 _DIRECTIONS: tuple[str, ...] = ("both", "forward", "reverse")
-
-
-class ScenarioError(XraeError):
-    """A scenario file or override is wrong: ``FILE: key.path: what is wrong``."""
-
-    def __init__(self, source: str, key_path: str, problem: str) -> None:
-        self.source = source
-        self.key_path = key_path
-        self.problem = problem
-        where = f"{source}: {key_path}: " if key_path else f"{source}: "
-        super().__init__(_one_line(where + problem))
-
-
-def _one_line(text: str) -> str:
-    """``text`` with control characters escaped: a message is always one printable line."""
-    if text.isprintable():
-        return text
-    return "".join(c if c.isprintable() else repr(c)[1:-1] for c in text)
 
 
 def _meta(
@@ -520,6 +503,7 @@ def _check_number(value: float, meta: Mapping[str, Any], path: str, ctx: _Ctx) -
 
 
 def _convert(tp: Any, value: Any, path: str, meta: Mapping[str, Any], ctx: _Ctx) -> Any:
+    """``value`` of a scenario file as the field type ``tp``, checked against ``meta``."""
     origin = typing.get_origin(tp)
     if origin in (types.UnionType, typing.Union):
         inner = [a for a in typing.get_args(tp) if a is not type(None)]
@@ -527,27 +511,7 @@ def _convert(tp: Any, value: Any, path: str, meta: Mapping[str, Any], ctx: _Ctx)
     if dataclasses.is_dataclass(tp):
         return _build(tp, value, path, ctx)  # type: ignore[arg-type]
     if origin is tuple:
-        args = typing.get_args(tp)
-        if not isinstance(value, list):
-            raise ctx.fail(path, f"expected an array, got {_type_name(value)} {show(value)}")
-        most = meta.get("max_items")
-        if most is not None and len(value) > most:
-            raise ctx.fail(path, f"{len(value)} entries; at most {most} are supported")
-        if args[-1] is Ellipsis:
-            items = [
-                _convert(args[0], v, _join(path, k), {**meta, "length": None}, ctx)
-                for k, v in enumerate(value)
-            ]
-            length = meta.get("length")
-            if length is not None and len(items) != length and (items or not meta.get("empty_ok")):
-                raise ctx.fail(path, f"expected {length} values, got {len(items)}")
-            return tuple(items)
-        if len(value) != len(args):
-            raise ctx.fail(path, f"expected {len(args)} values, got {len(value)}")
-        return tuple(
-            _convert(a, v, _join(path, k), {}, ctx)
-            for k, (a, v) in enumerate(zip(args, value, strict=True))
-        )
+        return _convert_tuple(typing.get_args(tp), value, path, meta, ctx)
     if tp is dict or origin is dict:
         if not isinstance(value, Mapping):
             raise ctx.fail(path, f"expected a table, got {_type_name(value)} {value!r}")
@@ -570,19 +534,47 @@ def _convert(tp: Any, value: Any, path: str, meta: Mapping[str, Any], ctx: _Ctx)
         _check_number(number, meta, path, ctx)
         return number
     if tp is str:
-        if not isinstance(value, str):
-            raise ctx.fail(path, f"expected a string, got {_type_name(value)} {show(value)}")
-        if meta.get("name") and (value or not meta.get("empty_ok")):
-            problem = name_problem(value)
-            if problem is not None:
-                raise ctx.fail(path, problem)
-        choices = meta.get("choices")
-        if choices and value not in choices:
-            close = difflib.get_close_matches(value, choices, n=1, cutoff=0.4)
-            hint = f"did you mean {close[0]!r}?" if close else "choose one of " + ", ".join(choices)
-            raise ctx.fail(path, f"{show(value)} is not one of {', '.join(choices)} ({hint})")
-        return value
+        return _convert_str(value, path, meta, ctx)
     raise ctx.fail(path, f"unsupported field type {tp!r}")  # pragma: no cover
+
+
+def _convert_tuple(args: tuple[Any, ...], value: Any, path: str, meta: Mapping[str, Any],
+                   ctx: _Ctx) -> tuple[Any, ...]:
+    if not isinstance(value, list):
+        raise ctx.fail(path, f"expected an array, got {_type_name(value)} {show(value)}")
+    most = meta.get("max_items")
+    if most is not None and len(value) > most:
+        raise ctx.fail(path, f"{len(value)} entries; at most {most} are supported")
+    if args[-1] is Ellipsis:
+        items = [
+            _convert(args[0], v, _join(path, k), {**meta, "length": None}, ctx)
+            for k, v in enumerate(value)
+        ]
+        length = meta.get("length")
+        if length is not None and len(items) != length and (items or not meta.get("empty_ok")):
+            raise ctx.fail(path, f"expected {length} values, got {len(items)}")
+        return tuple(items)
+    if len(value) != len(args):
+        raise ctx.fail(path, f"expected {len(args)} values, got {len(value)}")
+    return tuple(
+        _convert(a, v, _join(path, k), {}, ctx)
+        for k, (a, v) in enumerate(zip(args, value, strict=True))
+    )
+
+
+def _convert_str(value: Any, path: str, meta: Mapping[str, Any], ctx: _Ctx) -> str:
+    if not isinstance(value, str):
+        raise ctx.fail(path, f"expected a string, got {_type_name(value)} {show(value)}")
+    if meta.get("name") and (value or not meta.get("empty_ok")):
+        problem = name_problem(value)
+        if problem is not None:
+            raise ctx.fail(path, problem)
+    choices = meta.get("choices")
+    if choices and value not in choices:
+        close = difflib.get_close_matches(value, choices, n=1, cutoff=0.4)
+        hint = f"did you mean {close[0]!r}?" if close else "choose one of " + ", ".join(choices)
+        raise ctx.fail(path, f"{show(value)} is not one of {', '.join(choices)} ({hint})")
+    return value
 
 
 def _build(cls: type, data: Any, path: str, ctx: _Ctx) -> Any:
@@ -671,7 +663,7 @@ def _variant(base: Scenario, v: Variant) -> Scenario:
     data = copy.deepcopy(dict(base.raw))
     data.pop("variants", None)
     for path, value in v.overrides:
-        _set_path(data, path, value, f"variants.{v.name}")
+        set_path(data, path, value, f"variants.{v.name}")
     data["variant"] = v.name
     return _finalize(data, _Ctx(base.source))
 
@@ -681,72 +673,6 @@ def expand_variants(scenario: Scenario) -> list[Scenario]:
     if not scenario.variants:
         return [scenario]
     return [_variant(scenario, v) for v in scenario.variants]
-
-
-def _parse_value(text: str, source: str, key: str) -> Any:
-    try:
-        return tomllib.loads(f"v = {text}")["v"]
-    except tomllib.TOMLDecodeError:
-        return text
-    except RecursionError:
-        raise ScenarioError(source, key, f"value nested more than {MAX_DEPTH} levels "
-                            "deep") from None
-
-
-def _set_path(data: dict[str, Any], path: str, value: Any, source: str) -> None:
-    parts = path.split(".")
-    if not path or any(not p for p in parts):
-        raise ScenarioError(source, path, "empty key path element")
-    node: Any = data
-    for k, part in enumerate(parts):
-        last = k == len(parts) - 1
-        where = ".".join(parts[: k + 1])
-        if isinstance(node, list):
-            if not part.isdigit():
-                raise ScenarioError(source, where, f"{'.'.join(parts[:k])} is an array: "
-                                    "index it with a number (key.0.field)")
-            index = int(part)
-            if index >= len(node):
-                raise ScenarioError(source, where, f"index {index} is out of range "
-                                    f"({len(node)} entries)")
-            if last:
-                node[index] = value
-            else:
-                node = node[index]
-            continue
-        if not isinstance(node, dict):
-            raise ScenarioError(source, where, f"{'.'.join(parts[:k])} is not a table")
-        if last:
-            node[part] = value
-        else:
-            node = node.setdefault(part, {})
-
-
-def apply_overrides(data: dict[str, Any], overrides: Sequence[str]) -> dict[str, Any]:
-    """Return a deep copy of ``data`` with each ``key.path=value`` override applied.
-
-    Raises
-    ------
-    ScenarioError
-        An override without ``=`` or whose path runs through a value that is not a table.
-
-    Examples
-    --------
-    >>> apply_overrides({"controller": {"a": 2.0}}, ["controller.a=3", "plants=['native']"])
-    {'controller': {'a': 3}, 'plants': ['native']}
-    """
-    out = copy.deepcopy(data)
-    for text in overrides:
-        source = f"--set {text!r}"
-        key, sep, value = str(text).partition("=")
-        key = key.strip()
-        if not sep or not key:
-            raise ScenarioError(source, "", "expected key.path=value")
-        parts = key.split(".")
-        if len(parts) > MAX_DEPTH:
-            raise ScenarioError(source, show(key), f"key path deeper than {MAX_DEPTH} levels")
-        _set_path(out, key, _parse_value(value.strip(), source, key), source)
-    return out
 
 
 def _read_text(path: Path, source: str) -> str:

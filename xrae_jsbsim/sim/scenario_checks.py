@@ -65,6 +65,7 @@ __all__ = [
     "MAX_TRIM_HEIGHT_M",
     "MIN_REALTIME_FACTOR",
     "PLUGIN_KIND_PATTERN",
+    "ScenarioError",
     "check_controller_kind",
     "check_scenario",
     "depth_problem",
@@ -122,6 +123,24 @@ LARGE_AGENTS = 1_000
 LARGE_PACED_WALL_S = 86_400.0
 #: Agents of ``xrae-jsbsim design`` (its certificate solves the 4N-state centralized LQR).
 LARGE_DESIGN_AGENTS = 200
+
+
+class ScenarioError(XraeError):
+    """A scenario file or override is wrong: ``FILE: key.path: what is wrong``."""
+
+    def __init__(self, source: str, key_path: str, problem: str) -> None:
+        self.source = source
+        self.key_path = key_path
+        self.problem = problem
+        where = f"{source}: {key_path}: " if key_path else f"{source}: "
+        super().__init__(_one_line(where + problem))
+
+
+def _one_line(text: str) -> str:
+    """``text`` with control characters escaped: a message is always one printable line."""
+    if text.isprintable():
+        return text
+    return "".join(c if c.isprintable() else repr(c)[1:-1] for c in text)
 
 
 class _Ctx(Protocol):
