@@ -159,6 +159,104 @@ def static_coefficients(alpha: float, p: np.ndarray) -> tuple[float, float, floa
 
 
 @njit(cache=True, fastmath=False)
+def _body_to_ned(phi: float, theta: float, psi: float) -> tuple[float, ...]:  # pragma: no cover
+    """Body-to-NED direction cosines (3-2-1), row by row; columns are body axes in NED."""
+    cph = math.cos(phi)
+    sph = math.sin(phi)
+    cth = math.cos(theta)
+    sth = math.sin(theta)
+    cps = math.cos(psi)
+    sps = math.sin(psi)
+    return (cth * cps, sph * sth * cps - cph * sps, cph * sth * cps + sph * sps,
+            cth * sps, sph * sth * sps + cph * cps, cph * sth * sps - sph * cps,
+            -sth, sph * cth, cph * cth)
+
+
+@njit(cache=True, fastmath=False)
+def _air_data(ub: float, vb: float, wb: float, c: tuple[float, ...],
+              wind_ned: np.ndarray) -> tuple[float, float, float]:  # pragma: no cover
+    """True airspeed [m/s], alpha and beta [rad] of the air-relative body velocity v - C_bn wind."""
+    wn = wind_ned[0]
+    we = wind_ned[1]
+    wd = wind_ned[2]
+    ua = ub - (c[0] * wn + c[3] * we + c[6] * wd)
+    va = vb - (c[1] * wn + c[4] * we + c[7] * wd)
+    wa = wb - (c[2] * wn + c[5] * we + c[8] * wd)
+    vt = math.sqrt(ua * ua + va * va + wa * wa)
+    if vt < 1e-6:
+        vt = 1e-6
+    return vt, math.atan2(wa, ua), math.atan2(va, math.sqrt(ua * ua + wa * wa))
+
+
+@njit(cache=True, fastmath=False)
+def _body_forces(vt: float, alpha: float, beta: float, rho: float, pr: float, qr: float,
+                 rr: float, cl_static: float, cd_static: float, u: np.ndarray, p: np.ndarray
+                 ) -> tuple[float, float, float]:  # pragma: no cover
+    """Aerodynamic and propeller force in body axes [N]."""
+    de = u[0]
+    da = u[1]
+    dr = u[2]
+    dt = u[3]
+    ca = math.cos(alpha)
+    sa = math.sin(alpha)
+    cb = math.cos(beta)
+    sb = math.sin(beta)
+    qs = 0.5 * rho * vt * vt * p[_S]
+    ci2v = p[_C] / (2.0 * vt)
+    bi2v = p[_B] / (2.0 * vt)
+    cl = cl_static + p[_CLQ] * ci2v * qr + p[_CLDE] * de
+    cd = cd_static + p[_CDQ] * ci2v * qr + p[_CDDE] * de
+    cy = (p[_CYB] * beta + p[_CYP] * bi2v * pr + p[_CYR] * bi2v * rr
+          + p[_CYDA] * da + p[_CYDR] * dr)
+    drag = qs * cd
+    side = qs * cy
+    lift = qs * cl
+    # Wind-to-body rotation, as JSBSim's Tw2b, applied to (-D, Y, -L).
+    fx = ca * cb * (-drag) - ca * sb * side - sa * (-lift)
+    fy = sb * (-drag) + cb * side
+    fz = sa * cb * (-drag) - sa * sb * side + ca * (-lift)
+    nd = p[_PROP_N] * p[_PROP_D]
+    if nd > 0.0:
+        fx += (dt * rho * p[_PROP_N] * p[_PROP_N] * p[_PROP_D] ** 4
+               * thrust_coefficient(vt / nd, p))
+    return fx, fy, fz
+
+
+@njit(cache=True, fastmath=False)
+def _body_moments(vt: float, beta: float, rho: float, pr: float, qr: float, rr: float,
+                  wdot: float, cm_static: float, u: np.ndarray, p: np.ndarray
+                  ) -> tuple[float, float, float]:  # pragma: no cover
+    """Aerodynamic roll, pitch and yaw moments [N m]; pitch with the body-w_dot term."""
+    qs = 0.5 * rho * vt * vt * p[_S]
+    ci2v = p[_C] / (2.0 * vt)
+    bi2v = p[_B] / (2.0 * vt)
+    cl_roll = (p[_CLB] * beta + p[_CLP] * bi2v * pr + p[_CLR] * bi2v * rr
+               + p[_CLDA] * u[1] + p[_CLDR] * u[2])
+    cm = (cm_static + p[_CMQ] * ci2v * qr + p[_CMDE] * u[0]
+          + p[_CMU] * (vt / p[_VREF] - 1.0) + p[_CMWD] * ci2v * wdot / vt)
+    cn = (p[_CNB] * beta + p[_CNP] * bi2v * pr + p[_CNR] * bi2v * rr
+          + p[_CNDA] * u[1] + p[_CNDR] * u[2])
+    return qs * p[_B] * cl_roll, qs * p[_C] * cm, qs * p[_B] * cn
+
+
+@njit(cache=True, fastmath=False)
+def _rate_derivatives(l_mom: float, m_mom: float, n_mom: float, pr: float, qr: float,
+                      rr: float, p: np.ndarray) -> tuple[float, float, float]:  # pragma: no cover
+    """Euler's equations with the Jxz product of inertia: p_dot, q_dot, r_dot [rad/s^2]."""
+    jx = p[_JX]
+    jy = p[_JY]
+    jz = p[_JZ]
+    jxz = p[_JXZ]
+    gam = jx * jz - jxz * jxz
+    pdot = (jz * l_mom + jxz * n_mom + jxz * (jx - jy + jz) * pr * qr
+            - (jz * (jz - jy) + jxz * jxz) * qr * rr) / gam
+    qdot = (m_mom + (jz - jx) * pr * rr - jxz * (pr * pr - rr * rr)) / jy
+    rdot = (jxz * l_mom + jx * n_mom + (jx * (jx - jy) + jxz * jxz) * pr * qr
+            - jxz * (jx - jy + jz) * qr * rr) / gam
+    return pdot, qdot, rdot
+
+
+@njit(cache=True, fastmath=False)
 def derivatives_into(x: np.ndarray, u: np.ndarray, wind_ned: np.ndarray,
                      p: np.ndarray, out: np.ndarray) -> None:  # pragma: no cover - compiled
     """Write d(state)/dt of one aircraft into ``out`` (all arrays float64).
@@ -176,100 +274,28 @@ def derivatives_into(x: np.ndarray, u: np.ndarray, wind_ned: np.ndarray,
     rr = x[8]
     phi = x[9]
     theta = x[10]
-    psi = x[11]
-    de = u[0]
-    da = u[1]
-    dr = u[2]
-    dt = u[3]
-
-    cph = math.cos(phi)
-    sph = math.sin(phi)
-    cth = math.cos(theta)
-    sth = math.sin(theta)
-    cps = math.cos(psi)
-    sps = math.sin(psi)
-    # Body-to-NED direction cosines (3-2-1); columns are body axes in NED.
-    c11 = cth * cps
-    c12 = sph * sth * cps - cph * sps
-    c13 = cph * sth * cps + sph * sps
-    c21 = cth * sps
-    c22 = sph * sth * sps + cph * cps
-    c23 = cph * sth * sps - sph * cps
-    c31 = -sth
-    c32 = sph * cth
-    c33 = cph * cth
-
-    # Air-relative body velocity: v_air = v - C_bn wind.
-    wn = wind_ned[0]
-    we = wind_ned[1]
-    wd = wind_ned[2]
-    ua = ub - (c11 * wn + c21 * we + c31 * wd)
-    va = vb - (c12 * wn + c22 * we + c32 * wd)
-    wa = wb - (c13 * wn + c23 * we + c33 * wd)
-    vt = math.sqrt(ua * ua + va * va + wa * wa)
-    if vt < 1e-6:
-        vt = 1e-6
-    alpha = math.atan2(wa, ua)
-    beta = math.atan2(va, math.sqrt(ua * ua + wa * wa))
-    ca = math.cos(alpha)
-    sa = math.sin(alpha)
-    cb = math.cos(beta)
-    sb = math.sin(beta)
-
+    c = _body_to_ned(phi, theta, x[11])
+    vt, alpha, beta = _air_data(ub, vb, wb, c, wind_ned)
     rho = _isa_density(h)
-    qbar = 0.5 * rho * vt * vt
-    qs = qbar * p[_S]
-    ci2v = p[_C] / (2.0 * vt)
-    bi2v = p[_B] / (2.0 * vt)
-
     cl_static, cd_static, cm_static = static_coefficients(alpha, p)
-    cl = cl_static + p[_CLQ] * ci2v * qr + p[_CLDE] * de
-    cd = cd_static + p[_CDQ] * ci2v * qr + p[_CDDE] * de
-    cy = (p[_CYB] * beta + p[_CYP] * bi2v * pr + p[_CYR] * bi2v * rr
-          + p[_CYDA] * da + p[_CYDR] * dr)
-    drag = qs * cd
-    side = qs * cy
-    lift = qs * cl
-    # Wind-to-body rotation, as JSBSim's Tw2b, applied to (-D, Y, -L).
-    fx = ca * cb * (-drag) - ca * sb * side - sa * (-lift)
-    fy = sb * (-drag) + cb * side
-    fz = sa * cb * (-drag) - sa * sb * side + ca * (-lift)
-    nd = p[_PROP_N] * p[_PROP_D]
-    if nd > 0.0:
-        fx += (dt * rho * p[_PROP_N] * p[_PROP_N] * p[_PROP_D] ** 4
-               * thrust_coefficient(vt / nd, p))
+    fx, fy, fz = _body_forces(vt, alpha, beta, rho, pr, qr, rr, cl_static, cd_static, u, p)
 
     rad = p[_RP] + h
     g = p[_GM] / (rad * rad)
     m = p[_MASS]
+    sph = math.sin(phi)
+    cph = math.cos(phi)
+    sth = math.sin(theta)
+    cth = math.cos(theta)
     udot = rr * vb - qr * wb + fx / m - g * sth
     vdot = pr * wb - rr * ub + fy / m + g * sph * cth
     wdot = qr * ub - pr * vb + fz / m + g * cph * cth
+    l_mom, m_mom, n_mom = _body_moments(vt, beta, rho, pr, qr, rr, wdot, cm_static, u, p)
+    pdot, qdot, rdot = _rate_derivatives(l_mom, m_mom, n_mom, pr, qr, rr, p)
 
-    cl_roll = (p[_CLB] * beta + p[_CLP] * bi2v * pr + p[_CLR] * bi2v * rr
-               + p[_CLDA] * da + p[_CLDR] * dr)
-    cm = (cm_static + p[_CMQ] * ci2v * qr + p[_CMDE] * de
-          + p[_CMU] * (vt / p[_VREF] - 1.0) + p[_CMWD] * ci2v * wdot / vt)
-    cn = (p[_CNB] * beta + p[_CNP] * bi2v * pr + p[_CNR] * bi2v * rr
-          + p[_CNDA] * da + p[_CNDR] * dr)
-    l_mom = qs * p[_B] * cl_roll
-    m_mom = qs * p[_C] * cm
-    n_mom = qs * p[_B] * cn
-
-    jx = p[_JX]
-    jy = p[_JY]
-    jz = p[_JZ]
-    jxz = p[_JXZ]
-    gam = jx * jz - jxz * jxz
-    pdot = (jz * l_mom + jxz * n_mom + jxz * (jx - jy + jz) * pr * qr
-            - (jz * (jz - jy) + jxz * jxz) * qr * rr) / gam
-    qdot = (m_mom + (jz - jx) * pr * rr - jxz * (pr * pr - rr * rr)) / jy
-    rdot = (jxz * l_mom + jx * n_mom + (jx * (jx - jy) + jxz * jxz) * pr * qr
-            - jxz * (jx - jy + jz) * qr * rr) / gam
-
-    out[0] = c11 * ub + c12 * vb + c13 * wb
-    out[1] = c21 * ub + c22 * vb + c23 * wb
-    out[2] = -(c31 * ub + c32 * vb + c33 * wb)
+    out[0] = c[0] * ub + c[1] * vb + c[2] * wb
+    out[1] = c[3] * ub + c[4] * vb + c[5] * wb
+    out[2] = -(c[6] * ub + c[7] * vb + c[8] * wb)
     out[3] = udot
     out[4] = vdot
     out[5] = wdot
