@@ -50,6 +50,9 @@ EXAMPLES: dict[str, tuple[str, ...]] = {
     "paper": ("xrae-jsbsim paper", "xrae-jsbsim paper --plants linear,native --out results/p"),
     "campaign": ("xrae-jsbsim campaign scenarios/campaigns/link_recovery.toml",
                  "xrae-jsbsim campaign scenarios/campaigns/impulse_margin.toml --report-only"),
+    "agent": ("xrae-jsbsim agent --id 1 --port 14601 scenarios/paper_fig7_link_loss.toml "
+              "--plant native",
+              "xrae-jsbsim agent --id 2 --port 14602 examples/consensus_pi.toml"),
 }
 
 
