@@ -93,14 +93,14 @@ def lost_links(scenario: Scenario) -> list[tuple[int, int]]:
 
 def expects_settling(scenario: Scenario) -> bool:
     """No turbulence, and the last event before the final settled window starts."""
-    return (scenario.disturbances.turbulence.sigma_mps == 0.0
+    return (not scenario.disturbances.turbulence.active
             and last_event_s(scenario) <= scenario.duration_s - SETTLED_WINDOW_S)
 
 
 def settling_time_s(t: np.ndarray, y: np.ndarray, t0: float) -> float:
     """2 % settling time of ``y`` (T,) about its final value, from ``t0`` [s].
 
-    >>> t = np.linspace(0.0, 10.0, 1001)
+    >>> t = np.linspace(0.0, 10.0, 10001)
     >>> round(settling_time_s(t, np.exp(-t), 0.0), 2)  # ln(50) = 3.91
     3.91
     """

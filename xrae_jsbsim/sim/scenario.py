@@ -53,9 +53,11 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from xrae_jsbsim.errors import XraeError
 from xrae_jsbsim.plants.registry import PLANT_NAMES
+from xrae_jsbsim.sim.overrides import apply_overrides, set_path
 from xrae_jsbsim.sim.scenario_checks import (
+    CONTROLLER_ENTRY_POINTS,
+    CONTROLLER_KINDS,
     MAX_AGENTS,
     MAX_CONTROL_HZ,
     MAX_DEPTH,
@@ -69,13 +71,18 @@ from xrae_jsbsim.sim.scenario_checks import (
     MAX_SEED,
     MAX_SPEED_MPS,
     MAX_TRIM_HEIGHT_M,
+    PLUGIN_KIND_PATTERN,
+    ScenarioError,
+    check_controller_kind,
     check_scenario,
     depth_problem,
     formation_graph,
     name_problem,
+    registered_controllers,
     show,
     suggest,
 )
+from xrae_jsbsim.turbulence import SEVERITIES
 
 if TYPE_CHECKING:
     from controllers import Graph
@@ -100,6 +107,8 @@ __all__ = [
     "ReferenceStep",
     "Scenario",
     "ScenarioError",
+    "SensingSpec",
+    "SteadyWind",
     "TransportSpec",
     "Turbulence",
     "Variant",
@@ -111,30 +120,11 @@ __all__ = [
 ]
 
 #: Controller kinds: plain single-agent LQR, distributed LQR (Theorem 4.1), with integral action.
-CONTROLLER_KINDS: tuple[str, ...] = ("lqr", "distributed", "distributed_integral")
 #: Values of ``controller.design``: the paper's continuous-time design or the discrete one.
 DESIGNS: tuple[str, ...] = ("paper", "discrete")
 #: Transports: MAVLink in-process lockstep, MAVLink over UDP, or the law called directly.
 TRANSPORT_KINDS: tuple[str, ...] = ("inprocess", "udp", "direct")
 _DIRECTIONS: tuple[str, ...] = ("both", "forward", "reverse")
-
-
-class ScenarioError(XraeError):
-    """A scenario file or override is wrong: ``FILE: key.path: what is wrong``."""
-
-    def __init__(self, source: str, key_path: str, problem: str) -> None:
-        self.source = source
-        self.key_path = key_path
-        self.problem = problem
-        where = f"{source}: {key_path}: " if key_path else f"{source}: "
-        super().__init__(_one_line(where + problem))
-
-
-def _one_line(text: str) -> str:
-    """``text`` with control characters escaped: a message is always one printable line."""
-    if text.isprintable():
-        return text
-    return "".join(c if c.isprintable() else repr(c)[1:-1] for c in text)
 
 
 def _meta(
@@ -187,7 +177,8 @@ class AircraftSpec:
                      "| wgs84 (JSBSim's rotating WGS84 Earth; jsbsim plant only)",
                      choices=("test_sphere", "wgs84"))
     terrain_height_m: float = _f(0.0, "flat terrain height above mean sea level [m]; an "
-                                 "aircraft that reaches it has crashed")
+                                 "aircraft that reaches it has crashed",
+                                 ge=-MAX_DISTANCE_M, le=MAX_TRIM_HEIGHT_M)
 
 
 @dataclass(frozen=True)
@@ -278,13 +269,44 @@ class Gust:
 
 @dataclass(frozen=True)
 class Turbulence:
-    """First-order Gauss-Markov turbulence, independent per agent and NED component."""
+    """MIL-F-8785C turbulence (one frozen field) or a first-order process per aircraft."""
 
-    sigma_mps: float = _f(0.0, "standard deviation of each component [m/s]; 0 = off", ge=0.0,
-                           le=MAX_SPEED_MPS)
-    length_scale_m: float = _f(200.0, "correlation length L [m]; time constant L / V", gt=0.0,
+    model: str = _f("gauss_markov", "dryden | von_karman | gauss_markov",
+                    choices=("gauss_markov", "dryden", "von_karman"))
+    severity: str = _f("light", "light | moderate | severe", choices=tuple(SEVERITIES))
+    wind_20ft_mps: float = _f(0.0, "wind at 20 ft setting the intensity [m/s]; 0 = severity's",
+                              ge=0.0, le=MAX_SPEED_MPS)
+    sigma_mps: float = _f(0.0, "gauss_markov: sigma of each component [m/s]; 0 = off", ge=0.0,
+                          le=MAX_SPEED_MPS)
+    length_scale_m: float = _f(200.0, "gauss_markov: correlation length L [m]", gt=0.0,
                                le=MAX_DISTANCE_M)
     seed: int = _f(0, "random seed", ge=0, le=MAX_SEED)
+
+    @property
+    def active(self) -> bool:
+        """Whether any turbulence blows."""
+        return self.model != "gauss_markov" or self.sigma_mps > 0.0
+
+
+@dataclass(frozen=True)
+class SteadyWind:
+    """Mean wind and its shear with height (MIL-F-8785C log profile, a power law, uniform)."""
+
+    speed_20ft_mps: float = _f(0.0, "mean wind at 20 ft above the terrain [m/s]", ge=0.0,
+                               le=MAX_SPEED_MPS)
+    from_deg: float = _f(0.0, "blows from [deg from north]", ge=-360.0, le=360.0)
+    profile: str = _f("log", "log | power | uniform", choices=("log", "power", "uniform"))
+    roughness_m: float = _f(0.0457, "log profile: roughness z0 [m]", gt=0.0, le=10.0)
+    power_exponent: float = _f(1.0 / 7.0, "power profile: exponent n", gt=0.0, le=1.0)
+
+
+@dataclass(frozen=True)
+class SensingSpec:
+    """What the agents read: the true state, or an onboard estimate from noisy sensors."""
+
+    model: str = _f("ideal", "ideal | realistic (sensors and onboard EKF)",
+                    choices=("ideal", "realistic"))
+    seed: int = _f(0, "random seed of the sensors", ge=0, le=MAX_SEED)
 
 
 @dataclass(frozen=True)
@@ -294,6 +316,7 @@ class DisturbanceSpec:
     impulses: tuple[Impulse, ...] = _f((), "impulses on w", max_items=MAX_EVENTS)
     gusts: tuple[Gust, ...] = _f((), "1-cos gusts", max_items=MAX_EVENTS)
     turbulence: Turbulence = field(default_factory=Turbulence, metadata=_meta("turbulence"))
+    wind: SteadyWind = field(default_factory=SteadyWind, metadata=_meta("steady wind and shear"))
 
 
 @dataclass(frozen=True)
@@ -386,6 +409,7 @@ class Scenario:
         default_factory=DisturbanceSpec, metadata=_meta("disturbances")
     )
     comms: CommsSpec = field(default_factory=CommsSpec, metadata=_meta("communication faults"))
+    sensing: SensingSpec = field(default_factory=SensingSpec, metadata=_meta("sensing"))
     references: tuple[ReferenceStep, ...] = _f((), "reference steps", max_items=MAX_EVENTS)
     transport: TransportSpec = field(default_factory=TransportSpec, metadata=_meta("transport"))
     variants: tuple[Variant, ...] = _f((), "named override sets")
@@ -479,6 +503,7 @@ def _check_number(value: float, meta: Mapping[str, Any], path: str, ctx: _Ctx) -
 
 
 def _convert(tp: Any, value: Any, path: str, meta: Mapping[str, Any], ctx: _Ctx) -> Any:
+    """``value`` of a scenario file as the field type ``tp``, checked against ``meta``."""
     origin = typing.get_origin(tp)
     if origin in (types.UnionType, typing.Union):
         inner = [a for a in typing.get_args(tp) if a is not type(None)]
@@ -486,27 +511,7 @@ def _convert(tp: Any, value: Any, path: str, meta: Mapping[str, Any], ctx: _Ctx)
     if dataclasses.is_dataclass(tp):
         return _build(tp, value, path, ctx)  # type: ignore[arg-type]
     if origin is tuple:
-        args = typing.get_args(tp)
-        if not isinstance(value, list):
-            raise ctx.fail(path, f"expected an array, got {_type_name(value)} {show(value)}")
-        most = meta.get("max_items")
-        if most is not None and len(value) > most:
-            raise ctx.fail(path, f"{len(value)} entries; at most {most} are supported")
-        if args[-1] is Ellipsis:
-            items = [
-                _convert(args[0], v, _join(path, k), {**meta, "length": None}, ctx)
-                for k, v in enumerate(value)
-            ]
-            length = meta.get("length")
-            if length is not None and len(items) != length and (items or not meta.get("empty_ok")):
-                raise ctx.fail(path, f"expected {length} values, got {len(items)}")
-            return tuple(items)
-        if len(value) != len(args):
-            raise ctx.fail(path, f"expected {len(args)} values, got {len(value)}")
-        return tuple(
-            _convert(a, v, _join(path, k), {}, ctx)
-            for k, (a, v) in enumerate(zip(args, value, strict=True))
-        )
+        return _convert_tuple(typing.get_args(tp), value, path, meta, ctx)
     if tp is dict or origin is dict:
         if not isinstance(value, Mapping):
             raise ctx.fail(path, f"expected a table, got {_type_name(value)} {value!r}")
@@ -529,19 +534,47 @@ def _convert(tp: Any, value: Any, path: str, meta: Mapping[str, Any], ctx: _Ctx)
         _check_number(number, meta, path, ctx)
         return number
     if tp is str:
-        if not isinstance(value, str):
-            raise ctx.fail(path, f"expected a string, got {_type_name(value)} {show(value)}")
-        if meta.get("name") and (value or not meta.get("empty_ok")):
-            problem = name_problem(value)
-            if problem is not None:
-                raise ctx.fail(path, problem)
-        choices = meta.get("choices")
-        if choices and value not in choices:
-            close = difflib.get_close_matches(value, choices, n=1, cutoff=0.4)
-            hint = f"did you mean {close[0]!r}?" if close else "choose one of " + ", ".join(choices)
-            raise ctx.fail(path, f"{show(value)} is not one of {', '.join(choices)} ({hint})")
-        return value
+        return _convert_str(value, path, meta, ctx)
     raise ctx.fail(path, f"unsupported field type {tp!r}")  # pragma: no cover
+
+
+def _convert_tuple(args: tuple[Any, ...], value: Any, path: str, meta: Mapping[str, Any],
+                   ctx: _Ctx) -> tuple[Any, ...]:
+    if not isinstance(value, list):
+        raise ctx.fail(path, f"expected an array, got {_type_name(value)} {show(value)}")
+    most = meta.get("max_items")
+    if most is not None and len(value) > most:
+        raise ctx.fail(path, f"{len(value)} entries; at most {most} are supported")
+    if args[-1] is Ellipsis:
+        items = [
+            _convert(args[0], v, _join(path, k), {**meta, "length": None}, ctx)
+            for k, v in enumerate(value)
+        ]
+        length = meta.get("length")
+        if length is not None and len(items) != length and (items or not meta.get("empty_ok")):
+            raise ctx.fail(path, f"expected {length} values, got {len(items)}")
+        return tuple(items)
+    if len(value) != len(args):
+        raise ctx.fail(path, f"expected {len(args)} values, got {len(value)}")
+    return tuple(
+        _convert(a, v, _join(path, k), {}, ctx)
+        for k, (a, v) in enumerate(zip(args, value, strict=True))
+    )
+
+
+def _convert_str(value: Any, path: str, meta: Mapping[str, Any], ctx: _Ctx) -> str:
+    if not isinstance(value, str):
+        raise ctx.fail(path, f"expected a string, got {_type_name(value)} {show(value)}")
+    if meta.get("name") and (value or not meta.get("empty_ok")):
+        problem = name_problem(value)
+        if problem is not None:
+            raise ctx.fail(path, problem)
+    choices = meta.get("choices")
+    if choices and value not in choices:
+        close = difflib.get_close_matches(value, choices, n=1, cutoff=0.4)
+        hint = f"did you mean {close[0]!r}?" if close else "choose one of " + ", ".join(choices)
+        raise ctx.fail(path, f"{show(value)} is not one of {', '.join(choices)} ({hint})")
+    return value
 
 
 def _build(cls: type, data: Any, path: str, ctx: _Ctx) -> Any:
@@ -590,37 +623,12 @@ def _graph_of(s: Scenario) -> Graph:
     return formation_graph(s.formation)
 
 
-#: ``controller.kind`` of a plug-in: ``package.module:factory`` (dotted attribute allowed).
-PLUGIN_KIND_PATTERN = re.compile(r"^[A-Za-z_]\w*(\.[A-Za-z_]\w*)*:[A-Za-z_]\w*(\.[A-Za-z_]\w*)*$")
-#: Entry-point group in which an installed package registers controller names.
-CONTROLLER_ENTRY_POINTS = "xrae_jsbsim.controllers"
-
-
-def registered_controllers() -> tuple[str, ...]:
-    """Names registered in the ``xrae_jsbsim.controllers`` entry-point group, sorted."""
-    from importlib.metadata import entry_points
-
-    return tuple(sorted({ep.name for ep in entry_points(group=CONTROLLER_ENTRY_POINTS)}))
-
-
-def _check_controller_kind(kind: str, ctx: _Ctx) -> None:
-    if kind in CONTROLLER_KINDS or PLUGIN_KIND_PATTERN.match(kind):
-        return
-    names = (*CONTROLLER_KINDS, *registered_controllers())
-    if kind in names:
-        return
-    close = difflib.get_close_matches(kind, names, n=1, cutoff=0.4)
-    hint = f"did you mean {close[0]!r}?" if close else "choose one of " + ", ".join(names)
-    raise ctx.fail("controller.kind", f"{kind!r} is neither a controller name "
-                   f"({', '.join(names)}) nor package.module:factory ({hint})")
-
-
 # ------------------------------------------------------------------ public API
 def _finalize(data: Mapping[str, Any], ctx: _Ctx) -> Scenario:
     scenario = _build(Scenario, data, "", ctx)
-    _check_controller_kind(scenario.controller.kind, ctx)
+    check_controller_kind(scenario.controller.kind, ctx)
     check_scenario(scenario, ctx)
-    _check_controller_kind(scenario.controller.kind, ctx)
+    check_controller_kind(scenario.controller.kind, ctx)
     return dataclasses.replace(scenario, source=ctx.source, raw=copy.deepcopy(dict(data)))
 
 
@@ -655,7 +663,7 @@ def _variant(base: Scenario, v: Variant) -> Scenario:
     data = copy.deepcopy(dict(base.raw))
     data.pop("variants", None)
     for path, value in v.overrides:
-        _set_path(data, path, value, f"variants.{v.name}")
+        set_path(data, path, value, f"variants.{v.name}")
     data["variant"] = v.name
     return _finalize(data, _Ctx(base.source))
 
@@ -665,72 +673,6 @@ def expand_variants(scenario: Scenario) -> list[Scenario]:
     if not scenario.variants:
         return [scenario]
     return [_variant(scenario, v) for v in scenario.variants]
-
-
-def _parse_value(text: str, source: str, key: str) -> Any:
-    try:
-        return tomllib.loads(f"v = {text}")["v"]
-    except tomllib.TOMLDecodeError:
-        return text
-    except RecursionError:
-        raise ScenarioError(source, key, f"value nested more than {MAX_DEPTH} levels "
-                            "deep") from None
-
-
-def _set_path(data: dict[str, Any], path: str, value: Any, source: str) -> None:
-    parts = path.split(".")
-    if not path or any(not p for p in parts):
-        raise ScenarioError(source, path, "empty key path element")
-    node: Any = data
-    for k, part in enumerate(parts):
-        last = k == len(parts) - 1
-        where = ".".join(parts[: k + 1])
-        if isinstance(node, list):
-            if not part.isdigit():
-                raise ScenarioError(source, where, f"{'.'.join(parts[:k])} is an array: "
-                                    "index it with a number (key.0.field)")
-            index = int(part)
-            if index >= len(node):
-                raise ScenarioError(source, where, f"index {index} is out of range "
-                                    f"({len(node)} entries)")
-            if last:
-                node[index] = value
-            else:
-                node = node[index]
-            continue
-        if not isinstance(node, dict):
-            raise ScenarioError(source, where, f"{'.'.join(parts[:k])} is not a table")
-        if last:
-            node[part] = value
-        else:
-            node = node.setdefault(part, {})
-
-
-def apply_overrides(data: dict[str, Any], overrides: Sequence[str]) -> dict[str, Any]:
-    """Return a deep copy of ``data`` with each ``key.path=value`` override applied.
-
-    Raises
-    ------
-    ScenarioError
-        An override without ``=`` or whose path runs through a value that is not a table.
-
-    Examples
-    --------
-    >>> apply_overrides({"controller": {"a": 2.0}}, ["controller.a=3", "plants=['native']"])
-    {'controller': {'a': 3}, 'plants': ['native']}
-    """
-    out = copy.deepcopy(data)
-    for text in overrides:
-        source = f"--set {text!r}"
-        key, sep, value = str(text).partition("=")
-        key = key.strip()
-        if not sep or not key:
-            raise ScenarioError(source, "", "expected key.path=value")
-        parts = key.split(".")
-        if len(parts) > MAX_DEPTH:
-            raise ScenarioError(source, show(key), f"key path deeper than {MAX_DEPTH} levels")
-        _set_path(out, key, _parse_value(value.strip(), source, key), source)
-    return out
 
 
 def _read_text(path: Path, source: str) -> str:
