@@ -44,7 +44,6 @@ FUNCTION_LIMIT = 60
 #: function is split; never add one for new code.
 ALLOWED_LONG: dict[str, int] = {
     # plants, analysis, ground floor: equations of motion, trim, aircraft file (aircraft physics)
-    "xrae_jsbsim/analysis/trim.py::trim": 70,
     # examples: the plain-pymavlink external agent (MAVLink work)
     "examples/pymavlink_agent.py::main": 84,
 }

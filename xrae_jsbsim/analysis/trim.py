@@ -125,6 +125,23 @@ def trim(
     residual = float(np.max(np.abs(_accelerations(model, airspeed_mps, height_m, sol.x))))
     if not sol.success and residual > 1e-6:
         raise _not_converged(condition, alpha, a, str(sol.message))
+    _check_limits(ac, condition, airspeed_mps, rho, alpha, elevator, throttle)
+    return OperatingPoint(
+        airspeed_mps=float(airspeed_mps),
+        height_m=float(height_m),
+        alpha_rad=alpha,
+        elevator_rad=elevator,
+        throttle=throttle,
+        residual=residual,
+        plant=model.name,
+    )
+
+
+def _check_limits(ac: AircraftData, condition: str, airspeed_mps: float, rho: float,
+                  alpha: float, elevator: float, throttle: float) -> None:
+    """Raise TrimError when the trim found needs more than the aircraft has."""
+    a = ac.aero
+    cl_max = a["CL_max"]
     thrust_full_n = ac.thrust_n(1.0, airspeed_mps, rho)
     if thrust_full_n <= 0.0:
         raise TrimError(
@@ -152,12 +169,3 @@ def trim(
             f"no trim at {condition}: the wing would be stalled "
             f"(CL {cl_static:.2f} > CL_max {cl_max:.2f})"
         )
-    return OperatingPoint(
-        airspeed_mps=float(airspeed_mps),
-        height_m=float(height_m),
-        alpha_rad=alpha,
-        elevator_rad=elevator,
-        throttle=throttle,
-        residual=residual,
-        plant=model.name,
-    )

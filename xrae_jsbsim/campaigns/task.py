@@ -143,7 +143,7 @@ class ScenarioTask:
 
         Raises
         ------
-        xrae_jsbsim.sim.scenario.ScenarioError
+        xrae_jsbsim.sim.scenario_checks.ScenarioError (also importable from sim.scenario)
             An override names no key of the scenario, or gives a bad value.
         """
         from xrae_jsbsim.sim.scenario import ScenarioError, load_scenario

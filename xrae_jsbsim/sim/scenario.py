@@ -35,7 +35,7 @@ Examples
 >>> scenario_from_dict({"name": "demo", "duration_s": 10.0, "duraton_s": 3})
 Traceback (most recent call last):
 ...
-xrae_jsbsim.sim.scenario.ScenarioError: <dict>: duraton_s: unknown key (did you mean 'duration_s'?)
+xrae_jsbsim.sim.scenario_checks.ScenarioError: <dict>: duraton_s: unknown key (did you mean 'duration_s'?)
 """
 
 from __future__ import annotations
