@@ -103,6 +103,7 @@ __all__ = [
     "ORIGIN_LAT_RAD",
     "ORIGIN_LON_RAD",
     "PLANETS",
+    "TURBULENCE_TYPES",
     "JSBSimAircraft",
     "JSBSimModel",
     "JSBSimPlant",
@@ -175,6 +176,14 @@ _CONTROL_PROPS = (
 )
 _WIND_PROPS = ("atmosphere/wind-north-fps", "atmosphere/wind-east-fps",
                "atmosphere/wind-down-fps")
+#: JSBSim's own turbulence (FGWinds): type, milspec wind at 20 ft, severity row, seed.
+_TURB_PROPS = ("atmosphere/turb-type", "atmosphere/turbulence/milspec/windspeed_at_20ft_AGL-fps",
+               "atmosphere/turbulence/milspec/severity", "simulation/randomseed")
+#: Mean wind + gusts + JSBSim's turbulence, as JSBSim flies it.
+_TOTAL_WIND_PROPS = ("atmosphere/total-wind-north-fps", "atmosphere/total-wind-east-fps",
+                     "atmosphere/total-wind-down-fps")
+#: JSBSim's turbulence models by name -> ``atmosphere/turb-type`` (FGWinds::tType).
+TURBULENCE_TYPES: dict[str, int] = {"milspec": 3, "tustin": 4}
 _LIMIT_PROPS = ("xrae1/limits/elevator-max-rad", "xrae1/limits/aileron-max-rad",
                 "xrae1/limits/rudder-max-rad")
 # The trim commands are held at zero: every control goes through the *-cmd-norm.
@@ -193,6 +202,7 @@ _UNCLIPPED = 1e6
 _INTEGRATOR_PREFIX = "simulation/integrator/"
 #: Every property the module reads or writes; checked when an FDM is built.
 _ALL_PROPS = (_IC_STATE + _STATE_PROPS + _RATE_PROPS + _CONTROL_PROPS + _WIND_PROPS
+              + _TURB_PROPS + _TOTAL_WIND_PROPS
               + _LIMIT_PROPS + _TRIM_PROPS + _OTHER_PROPS + _CLIP_PROPS
               + (_ACTUATOR_SWITCH,) + _POSITION_PROPS
               + tuple(_INTEGRATOR_PREFIX + k for k in JSBSIM_DEFAULT_INTEGRATORS))
@@ -462,6 +472,26 @@ class JSBSimAircraft:
             node.set_double_value(float(value))
         self._wind_fps[:] = fps
 
+    def set_turbulence(self, kind: str, wind_20ft_mps: float, poe_row: int, seed: int) -> None:
+        """Switch on JSBSim's own turbulence (``kind`` in :data:`TURBULENCE_TYPES`).
+
+        ``wind_20ft_mps`` [m/s] sets the low-altitude intensity, ``poe_row``
+        (1..7, MIL-F-8785C Fig. 7) the one above 2000 ft; ``seed`` (0..2^31 - 2)
+        reseeds the FDM's random generator (``simulation/randomseed``).
+        """
+        if kind not in TURBULENCE_TYPES:
+            raise XraeError(f"unknown JSBSim turbulence {kind!r}; use one of "
+                            f"{', '.join(TURBULENCE_TYPES)}")
+        pm = self.fdm.get_property_manager()
+        values = (TURBULENCE_TYPES[kind], wind_20ft_mps / FT, poe_row, seed)
+        for name, value in zip(_TURB_PROPS, values, strict=True):
+            _node(pm, name).set_double_value(float(value))
+
+    def total_wind_ned(self) -> np.ndarray:
+        """The wind JSBSim flies in, NED [m/s]: ours plus JSBSim's gusts and turbulence."""
+        pm = self.fdm.get_property_manager()
+        return np.array([_node(pm, n).get_double_value() for n in _TOTAL_WIND_PROPS]) * FT
+
     def restore_wind(self) -> None:
         """Write back the last wind set (``run_ic()`` resets JSBSim's wind to the IC's)."""
         for node, value in zip(self._wind, self._wind_fps, strict=True):
@@ -698,6 +728,20 @@ class JSBSimPlant:
         ac.restore_wind()
         ac.refresh()
         self._state_cache = None
+
+    def set_turbulence(self, kind: str, wind_20ft_mps: float, poe_row: int, seed: int) -> None:
+        """Fly every aircraft in JSBSim's own turbulence (:meth:`JSBSimAircraft.set_turbulence`).
+
+        JSBSim's model is a random process per FDM, not a shared field:
+        aircraft ``i`` is seeded with ``seed + i`` (modulo 2^31 - 1), so the
+        aircraft feel independent turbulence of the same statistics.
+        """
+        for i, ac in enumerate(self._aircraft):
+            ac.set_turbulence(kind, wind_20ft_mps, poe_row, (int(seed) + i) % (2**31 - 1))
+
+    def total_wind_ned(self) -> np.ndarray:
+        """The wind (N, 3) NED [m/s] JSBSim flies each aircraft in, its turbulence included."""
+        return np.array([ac.total_wind_ned() for ac in self._aircraft])
 
     def set_wind_ned(self, wind_ned_mps: np.ndarray) -> None:
         """Set the wind (N, 3) NED [m/s] at each aircraft; held until changed."""

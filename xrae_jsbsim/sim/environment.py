@@ -8,7 +8,9 @@
 - ``turbulence``: the standard's Dryden or von Karman turbulence as one frozen
   field for the formation (:class:`~xrae_jsbsim.turbulence.FrozenTurbulence`,
   carried by the mean wind at the trim height), or the first-order process
-  per aircraft of earlier versions;
+  per aircraft of earlier versions, or JSBSim's own turbulence
+  (``jsbsim_milspec``, ``jsbsim_tustin``: the JSBSim plant's FGWinds, set once
+  by :meth:`Environment.configure`; the environment then adds none of ours);
 - ``gusts``: 1-cos gusts at single agents.
 
 Angular gusts (p_g, q_g, r_g) of the standard's field are generated and
@@ -19,14 +21,16 @@ take them yet: they feel the linear gusts only.
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 
 from xrae_jsbsim import states as st
 from xrae_jsbsim.aircraft_data import load_aircraft
+from xrae_jsbsim.errors import XraeError
 from xrae_jsbsim.frames import body_to_ned
 from xrae_jsbsim.sim.scenario import Scenario, SteadyWind, Turbulence
-from xrae_jsbsim.turbulence import FrozenTurbulence, mil_f_8785c
+from xrae_jsbsim.turbulence import FORMS, SEVERITIES, FrozenTurbulence, mil_f_8785c
 
 __all__ = ["FT20_M", "Environment", "air_relative_start", "mean_wind_ned"]
 
@@ -87,14 +91,33 @@ class Environment:
         self.angular_rps = np.zeros((self.n, 3))
         self._field: FrozenTurbulence | None = None
         self._gm_sigma = turb.sigma_mps if turb.model == "gauss_markov" else 0.0
-        if turb.model != "gauss_markov":
+        self._engine = turb if turb.model.startswith("jsbsim_") else None
+        if turb.model in FORMS:
             self._field = self._frozen_field(scenario, np.asarray(initial_states), turb)
         elif self._gm_sigma:
             tau = turb.length_scale_m / scenario.aircraft.airspeed_mps
             self._gm_phi = math.exp(-self.dt_s / tau)
             self._gm_rng = np.random.default_rng(turb.seed)
             self._gm_state = np.zeros((self.n, 3))  # calm at t = 0: the trim is still exact
-        self.active = (bool(self.gusts) or turb.active or self.wind_spec.speed_20ft_mps > 0.0)
+        ours = turb.active and self._engine is None
+        self.active = bool(self.gusts) or ours or self.wind_spec.speed_20ft_mps > 0.0
+
+    def configure(self, plant: Any) -> None:
+        """Switch on the plant's own turbulence when the scenario asks for JSBSim's.
+
+        Raises :class:`~xrae_jsbsim.errors.XraeError` if the plant has none
+        (the scenario checks refuse such a run at load already).
+        """
+        turb = self._engine
+        if turb is None:
+            return
+        set_turbulence = getattr(plant, "set_turbulence", None)
+        if set_turbulence is None:
+            raise XraeError(f"turbulence model {turb.model!r} is JSBSim's own; the "
+                            f"{type(plant).__name__} has none: use the jsbsim plant")
+        w20, row = SEVERITIES[turb.severity]
+        set_turbulence(turb.model.removeprefix("jsbsim_"), turb.wind_20ft_mps or w20, row,
+                       turb.seed)
 
     def _frozen_field(self, scenario: Scenario, x0: np.ndarray, turb: Turbulence
                       ) -> FrozenTurbulence:

@@ -528,6 +528,7 @@ def _apply_events(scenario: Scenario, loop: SimulationLoop, op: OperatingPoint
     impulses = sorted(scenario.disturbances.impulses, key=lambda e: e.time_s)
     references = sorted(scenario.references, key=lambda e: e.time_s)
     wind = Environment(scenario, plant.states(), scenario.aircraft.terrain_height_m)
+    wind.configure(plant)
     tracked = [frozenset(law.tracked) for law in loop.laws]
     at = {"impulse": 0, "reference": 0}
 

@@ -287,8 +287,9 @@ class Gust:
 class Turbulence:
     """MIL-F-8785C turbulence (one frozen field) or a first-order process per aircraft."""
 
-    model: str = _f("gauss_markov", "dryden | von_karman | gauss_markov",
-                    choices=("gauss_markov", "dryden", "von_karman"))
+    model: str = _f("gauss_markov", "dryden | von_karman | gauss_markov | jsbsim_milspec | "
+                    "jsbsim_tustin", choices=("gauss_markov", "dryden", "von_karman",
+                                              "jsbsim_milspec", "jsbsim_tustin"))
     severity: str = _f("light", "light | moderate | severe", choices=tuple(SEVERITIES))
     wind_20ft_mps: float = _f(0.0, "wind at 20 ft setting the intensity [m/s]; 0 = severity's",
                               ge=0.0, le=MAX_SPEED_MPS)

@@ -377,6 +377,13 @@ def _check_disturbances(s: Scenario, graph: Graph, ctx: _Ctx) -> None:
     for k, g in enumerate(s.disturbances.gusts):
         _agent_ok(graph, ctx, f"disturbances.gusts[{k}].agent", g.agent)
         _time_ok(s, ctx, f"disturbances.gusts[{k}].start_s", g.start_s)
+    model = s.disturbances.turbulence.model
+    others = [p for p in s.plants if p != "jsbsim"]
+    if model.startswith("jsbsim_") and others:
+        raise ctx.fail("disturbances.turbulence.model",
+                       f"{model!r} is JSBSim's own turbulence: only the jsbsim plant flies it, "
+                       f"not {', '.join(others)} (use dryden or von_karman, or plants = "
+                       "[\"jsbsim\"])")
 
 
 def _in_range(ctx: _Ctx, path: str, step: float, trim: float, bounds: tuple[float, float],

@@ -1,0 +1,116 @@
+"""JSBSim's own turbulence (``jsbsim_milspec`` / ``jsbsim_tustin``) against ours.
+
+The JSBSim plant flies open loop (trimmed at 150 m, 30 m/s) through FGWinds'
+milspec turbulence; the gusts are JSBSim's total wind minus the mean wind we
+set (zero). Ours are the :class:`~xrae_jsbsim.turbulence.FrozenTurbulence`
+Dryden field at the same severity and height. Both are compared with
+:func:`~xrae_jsbsim.turbulence.mil_f_8785c`'s sigmas.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from xrae_jsbsim import states as st
+from xrae_jsbsim.aircraft_data import load_aircraft
+from xrae_jsbsim.analysis.trim import trim
+from xrae_jsbsim.errors import XraeError
+from xrae_jsbsim.plants.jsbsim_plant import JSBSimPlant
+from xrae_jsbsim.plants.native_model import NativeModel
+from xrae_jsbsim.sim.environment import Environment
+from xrae_jsbsim.sim.scenario import Scenario, scenario_from_dict
+from xrae_jsbsim.turbulence import SEVERITIES, FrozenTurbulence, mil_f_8785c
+
+HEIGHT_M = 150.0  # low enough that open-loop drift stays below 1000 ft (the low-altitude model)
+SAMPLE_S = 0.1
+WARMUP_S = 30.0  # > 3 time constants L_u / V = 9.6 s: JSBSim's filters start at zero
+
+
+def _jsbsim_gusts(kind: str, n_aircraft: int, duration_s: float, seed: int
+                  ) -> tuple[np.ndarray, np.ndarray]:
+    """JSBSim's gusts (samples, aircraft, 3) NED [m/s] and heights (samples, aircraft) [m]."""
+    op = trim(NativeModel(), height_m=HEIGHT_M)
+    plant = JSBSimPlant(op, n_aircraft, 120.0)
+    plant.set_turbulence(kind, *SEVERITIES["light"], seed)
+    steps = round(SAMPLE_S * plant.physics_hz)
+    gusts, heights = [], []
+    for _ in range(round(duration_s / SAMPLE_S)):
+        plant.step(steps)
+        gusts.append(plant.total_wind_ned())  # the mean wind we set is zero
+        heights.append(plant.states()[:, st.HEIGHT])
+    skip = round(WARMUP_S / SAMPLE_S)
+    return np.array(gusts)[skip:], np.array(heights)[skip:]
+
+
+def _rms(x: np.ndarray) -> np.ndarray:
+    return np.sqrt(np.mean(x.reshape(-1, 3) ** 2, axis=0))
+
+
+@pytest.mark.slow
+def test_jsbsim_milspec_and_our_dryden_have_the_standards_sigmas() -> None:
+    # 128 aircraft x 60 s after warm-up (~10 s of wall time).
+    gusts, heights = _jsbsim_gusts("milspec", 128, 90.0, seed=7)
+    assert heights.min() > 20.0 and heights.max() < 0.3048 * 1000.0  # low-altitude model throughout
+    # JSBSim's sigmas follow each aircraft's drifting height: the reference is
+    # the standard's sigma at every sample's height, RMS-averaged.
+    ref = np.sqrt(np.mean([np.square(mil_f_8785c(h, "light").sigma_mps)
+                           for h in heights.ravel()], axis=0))
+    theirs = _rms(gusts)
+    # Measured (seed 7): JSBSim u, v, w = 0.970, 0.985, 0.778 m/s against the
+    # standard's 0.988, 0.988, 0.772 m/s (ratios 0.982, 0.998, 1.008); tolerance
+    # 6 %, two standard errors of u's sigma (time constant 9.6 s, 128 x 60 s).
+    np.testing.assert_allclose(theirs, ref, rtol=0.06)
+    inten = mil_f_8785c(HEIGHT_M, "light")
+    ours = np.concatenate([
+        FrozenTurbulence(inten, 30.0, load_aircraft().span_m, SAMPLE_S, seed,
+                         np.zeros((1, 2)), 30.0 * 3000.0)._series[:3, 0, :]
+        for seed in range(8)], axis=1)
+    ours_rms = np.sqrt(np.mean(ours**2, axis=1))
+    # Measured: ours 0.931, 0.955, 0.764 m/s against 0.958, 0.958, 0.772 m/s at
+    # 150 m (ratios 0.972, 0.996, 0.990); tolerance 5 %, the standard's.
+    np.testing.assert_allclose(ours_rms, inten.sigma_mps, rtol=0.05)
+    # The two against each other, each as a ratio to the standard (the heights
+    # flown differ): measured 1.010, 1.002, 1.018; tolerance 6 %.
+    np.testing.assert_allclose(theirs / ref, ours_rms / np.array(inten.sigma_mps), rtol=0.06)
+
+
+def test_jsbsim_turbulence_is_seeded_and_felt() -> None:
+    a, _ = _jsbsim_gusts("tustin", 1, 31.0, seed=3)
+    b, _ = _jsbsim_gusts("tustin", 1, 31.0, seed=3)
+    c, _ = _jsbsim_gusts("tustin", 1, 31.0, seed=4)
+    np.testing.assert_array_equal(a, b)  # same seed: bit-identical gusts
+    assert not np.allclose(a, c)
+    assert np.all(np.std(a.reshape(-1, 3), axis=0) > 0.1)  # [m/s]: the turbulence is felt
+
+
+def _scenario(*plants: str) -> Scenario:
+    turbulence = {"model": "jsbsim_milspec", "severity": "moderate", "seed": 5}
+    return scenario_from_dict({"name": "jsbsim_turb", "duration_s": 10.0, "plants": list(plants),
+                               "disturbances": {"turbulence": turbulence}})
+
+
+def test_other_plants_refuse_jsbsims_turbulence() -> None:
+    with pytest.raises(XraeError, match="only the jsbsim plant"):
+        _scenario("native", "jsbsim")
+
+
+def test_environment_hands_jsbsims_turbulence_to_the_plant() -> None:
+    scenario = _scenario("jsbsim")
+    op = trim(NativeModel(), height_m=scenario.aircraft.height_m)
+    plant = JSBSimPlant(op, 2, 120.0)
+    env = Environment(scenario, plant.states())
+    assert not env.active  # adds no turbulence of ours
+    env.configure(plant)
+    fdm = plant.fdms[1]
+    w20, row = SEVERITIES["moderate"]
+    assert fdm["atmosphere/turb-type"] == 3
+    assert fdm["atmosphere/turbulence/milspec/severity"] == row
+    assert fdm["atmosphere/turbulence/milspec/windspeed_at_20ft_AGL-fps"] == pytest.approx(
+        w20 / 0.3048, rel=1e-12)
+    assert fdm["simulation/randomseed"] == 6  # seed + aircraft index
+    with pytest.raises(XraeError, match="use the jsbsim plant"):
+        env.configure(object())
+    assert math.isfinite(plant.total_wind_ned().sum())
