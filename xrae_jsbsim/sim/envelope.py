@@ -15,11 +15,14 @@ The bounds, and why:
   is linear in alpha and beta with the lift clipped at CL_max (alpha about
   +7 deg) and CL_min (about -18 deg); it says nothing meaningful far past
   the stall, and 0.5 rad (28.6 deg) is well past it either way. The angles
-  are taken from the body velocity over ground (the wind is not subtracted);
+  are the plant's own, relative to the air (``plant.aero_angles_rad()``), or,
+  for a plant without wind (the linear one), from the body velocity;
 - true airspeed within [:data:`AIRSPEED_MIN_MPS`, :data:`AIRSPEED_MAX_MPS`]:
   a third of the X-RAE1's stall speed (about 15 m/s) to over three times
   its 30 m/s cruise;
-- height above :data:`HEIGHT_MIN_M` (the ground of the flat test planet).
+- height above the ground: the plant's ``terrain_height_m`` (default
+  :data:`HEIGHT_MIN_M`); an aircraft a plant holds on the terrain
+  (``plant.crashed()``) has flown into it.
 """
 
 from __future__ import annotations
@@ -77,31 +80,43 @@ class Divergence:
         return f"diverged: {self.reason} at t={self.t_s:.3f} s"
 
 
-def _reason(x: np.ndarray, airspeed_mps: float) -> str | None:
+def _angles(states: np.ndarray) -> np.ndarray:
+    """Alpha and beta (N, 2) [rad] from the body velocity over ground (no wind known)."""
+    u, v, w = states[:, st.U], states[:, st.V], states[:, st.W]
+    with np.errstate(invalid="ignore", divide="ignore"):
+        speed = np.sqrt(u * u + v * v + w * w)
+        beta = np.arcsin(np.clip(np.where(speed > 0, v / speed, 0.0), -1.0, 1.0))
+    return np.column_stack([np.arctan2(w, u), beta])
+
+
+def _reason(x: np.ndarray, airspeed_mps: float, angles: np.ndarray, ground_m: float
+            ) -> str | None:
     if not (np.all(np.isfinite(x)) and math.isfinite(airspeed_mps)):
         bad = [n for n, v in zip(st.STATE_NAMES, x.tolist(), strict=True)
                if not math.isfinite(v)]
         return f"non-finite state ({', '.join(bad) or 'airspeed'})"
-    u, v, w = float(x[st.U]), float(x[st.V]), float(x[st.W])
-    alpha = math.atan2(w, u)
-    if abs(alpha) > ALPHA_MAX_RAD:
+    alpha, beta = float(angles[0]), float(angles[1])
+    if not abs(alpha) <= ALPHA_MAX_RAD:
         return f"alpha {alpha:.3g} rad beyond +-{ALPHA_MAX_RAD:g} rad"
-    speed = math.sqrt(u * u + v * v + w * w)
-    beta = math.asin(max(-1.0, min(1.0, v / speed))) if speed > 0 else 0.0
-    if abs(beta) > BETA_MAX_RAD:
+    if not abs(beta) <= BETA_MAX_RAD:
         return f"sideslip {beta:.3g} rad beyond +-{BETA_MAX_RAD:g} rad"
     if not AIRSPEED_MIN_MPS <= airspeed_mps <= AIRSPEED_MAX_MPS:
         return (f"airspeed {airspeed_mps:.3g} m/s outside {AIRSPEED_MIN_MPS:g}.."
                 f"{AIRSPEED_MAX_MPS:g} m/s")
     height = float(x[st.HEIGHT])
-    if height < HEIGHT_MIN_M:
-        return f"height {height:.3g} m below the ground ({HEIGHT_MIN_M:g} m)"
+    if height < ground_m:
+        return f"height {height:.3g} m below the ground ({ground_m:g} m)"
     return None
 
 
-def check_envelope(t_s: float, states: np.ndarray, airspeeds_mps: np.ndarray
+def check_envelope(t_s: float, states: np.ndarray, airspeeds_mps: np.ndarray,
+                   ground_m: float = HEIGHT_MIN_M, angles_rad: np.ndarray | None = None
                    ) -> Divergence | None:
     """The first aircraft of ``states`` (N, 12) outside the envelope at ``t_s``, or None.
+
+    ``ground_m``: height of the terrain [m] (the plant's, default :data:`HEIGHT_MIN_M`);
+    ``angles_rad``: alpha and beta (N, 2) [rad] relative to the air when the plant
+    knows them (its wind), else they are taken from the body velocity over ground.
 
     >>> x = np.zeros((1, 12)); x[0, st.U] = 30.0; x[0, st.HEIGHT] = 100.0
     >>> check_envelope(0.0, x, np.array([30.0])) is None
@@ -110,16 +125,15 @@ def check_envelope(t_s: float, states: np.ndarray, airspeeds_mps: np.ndarray
     >>> check_envelope(1.5, x, np.array([30.0])).outcome
     'diverged: non-finite state (w) at t=1.500 s'
     """
-    u, v, w = states[:, st.U], states[:, st.V], states[:, st.W]
-    with np.errstate(invalid="ignore", divide="ignore"):
-        speed = np.sqrt(u * u + v * v + w * w)
+    ang = _angles(states) if angles_rad is None else np.asarray(angles_rad, dtype=float)
+    with np.errstate(invalid="ignore"):
         ok = (np.isfinite(states).all(axis=1) & np.isfinite(airspeeds_mps)
-              & (np.abs(np.arctan2(w, u)) <= ALPHA_MAX_RAD)
-              & (np.abs(v) <= np.sin(BETA_MAX_RAD) * speed)
+              & (np.abs(ang[:, 0]) <= ALPHA_MAX_RAD) & (np.abs(ang[:, 1]) <= BETA_MAX_RAD)
               & (airspeeds_mps >= AIRSPEED_MIN_MPS) & (airspeeds_mps <= AIRSPEED_MAX_MPS)
-              & (states[:, st.HEIGHT] >= HEIGHT_MIN_M))
+              & (states[:, st.HEIGHT] >= ground_m))
     if ok.all():
         return None
     i = int(np.argmin(ok))
-    why = _reason(states[i], float(airspeeds_mps[i])) or "state outside the envelope"
+    why = (_reason(states[i], float(airspeeds_mps[i]), ang[i], ground_m)
+           or "state outside the envelope")
     return Divergence(i + 1, float(t_s), why)
