@@ -32,10 +32,11 @@ Examples
 ('paper', 'distributed_integral', ('linear',))
 >>> s.agents
 (1, 2, 3, 4)
->>> scenario_from_dict({"name": "demo", "duration_s": 10.0, "duraton_s": 3})
-Traceback (most recent call last):
-...
-xrae_jsbsim.sim.scenario_checks.ScenarioError: <dict>: duraton_s: unknown key (did you mean 'duration_s'?)
+>>> try:
+...     scenario_from_dict({"name": "demo", "duration_s": 10.0, "duraton_s": 3})
+... except ScenarioError as exc:
+...     print(exc)
+<dict>: duraton_s: unknown key (did you mean 'duration_s'?)
 """
 
 from __future__ import annotations
