@@ -61,7 +61,7 @@ from controllers.distributed import (
     eigenvalue_set_distance,
 )
 from controllers.errors import DesignParameterError, NotStabilizableError
-from controllers.graph import Graph
+from controllers.graph import Graph, Link
 from controllers.integral import IntegralSpec, augment
 from controllers.lqr import check_weight
 from controllers.margins import SampledLaw
@@ -85,7 +85,6 @@ __all__ = [
     "spectral_radius_discrete",
 ]
 
-Link = tuple[int, int]
 
 
 @dataclass(frozen=True)

@@ -46,7 +46,7 @@ import scipy.linalg as sla
 import scipy.sparse as sp
 
 from controllers.errors import DesignParameterError, WeightError
-from controllers.graph import Graph
+from controllers.graph import Graph, Link
 from controllers.lqr import care, check_weight
 from controllers.paper import (
     A_PAPER,
@@ -79,7 +79,6 @@ __all__ = [
     "spectral_abscissa",
 ]
 
-Link = tuple[int, int]
 
 
 @dataclass(frozen=True)

@@ -39,6 +39,7 @@ from controllers.paper import PAPER_EDGES
 
 __all__ = [
     "GRAPH_SPEC_FORMS",
+    "Link",
     "Graph",
     "complete",
     "grid",

@@ -37,7 +37,7 @@ import numpy as np
 
 from controllers.distributed import DistributedDesign
 from controllers.errors import DesignParameterError
-from controllers.graph import Graph
+from controllers.graph import Graph, Link
 from controllers.integral import IntegralDesign, augment
 from controllers.sampled import (
     INTEGRATOR_MODES,
@@ -52,7 +52,6 @@ from controllers.sampled import (
 
 __all__ = ["LoopMargins", "SampledLaw", "loop_margins", "sampled_law", "spectral_radii"]
 
-Link = tuple[int, int]
 
 
 class _HasSampledLaw(Protocol):
