@@ -39,8 +39,8 @@ from controllers.paper import PAPER_EDGES
 
 __all__ = [
     "GRAPH_SPEC_FORMS",
-    "Link",
     "Graph",
+    "Link",
     "complete",
     "grid",
     "paper_graph",
