@@ -20,45 +20,55 @@ from pymavlink.dialects.v20 import common as mavlink
 K_H, K_ZH, K_Q, K_THETA, K_V, K_ZV, K_C, STALE_S = 0.02, 0.009, 0.05, 1.0, 0.3, 0.05, 0.005, 0.25
 
 
+class Port:
+    """This agent's UDP link to its vehicle's agent port."""
+
+    def __init__(self, agent_id, port):
+        self.vehicle = ("127.0.0.1", port)
+        self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        self.sock.bind(("127.0.0.1", 0))
+        self.mav = mavlink.MAVLink(None, srcSystem=agent_id, srcComponent=191)
+
+    def send(self, msg):
+        self.sock.sendto(msg.pack(self.mav), self.vehicle)
+
+    def receive(self, timeout_s):
+        self.sock.settimeout(timeout_s)
+        try:
+            data = self.sock.recvfrom(2048)[0]
+        except TimeoutError:
+            return None
+        try:
+            return self.mav.decode(bytearray(data))
+        except mavlink.MAVError:
+            return None
+
+
+def read_parameters(port, agent_id):
+    """Identify as the onboard controller, then read every parameter the port serves."""
+    params, count = {}, None
+    for _ in range(60):
+        port.send(mavlink.MAVLink_heartbeat_message(18, 8, 0, 0, 4, 3))  # onboard controller
+        port.send(mavlink.MAVLink_param_request_list_message(agent_id, 1))
+        t_end = time.monotonic() + 1.0
+        while time.monotonic() < t_end and (count is None or len(params) < count):
+            msg = port.receive(0.2)
+            if msg is not None and msg.get_type() == "PARAM_VALUE":
+                params[msg.param_id] = msg.param_value
+                count = msg.param_count
+        if count is not None and len(params) >= count:
+            return params
+    return params
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--id", type=int, required=True)
     ap.add_argument("--port", type=int, required=True)
     ap.add_argument("--idle-exit", type=float, default=10.0)
     args = ap.parse_args()
-    vehicle = ("127.0.0.1", args.port)
-    sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-    sock.bind(("127.0.0.1", 0))
-    mav = mavlink.MAVLink(None, srcSystem=args.id, srcComponent=191)
-
-    def send(msg):
-        sock.sendto(msg.pack(mav), vehicle)
-
-    def receive(timeout_s):
-        sock.settimeout(timeout_s)
-        try:
-            data = sock.recvfrom(2048)[0]
-        except TimeoutError:
-            return None
-        try:
-            return mav.decode(bytearray(data))
-        except mavlink.MAVError:
-            return None
-
-    # 1. Identify, then read the parameters the port serves.
-    params, count = {}, None
-    for _ in range(60):
-        send(mavlink.MAVLink_heartbeat_message(18, 8, 0, 0, 4, 3))  # onboard controller
-        send(mavlink.MAVLink_param_request_list_message(args.id, 1))
-        t_end = time.monotonic() + 1.0
-        while time.monotonic() < t_end and (count is None or len(params) < count):
-            msg = receive(0.2)
-            if msg is not None and msg.get_type() == "PARAM_VALUE":
-                params[msg.param_id] = msg.param_value
-                count = msg.param_count
-        if count is not None and len(params) >= count:
-            break
-    p = params
+    port = Port(args.id, args.port)
+    p = read_parameters(port, args.id)
     mask = int(p["XRAE_NBR_MASK"])
     neighbours = [j for j in range(1, 25) if mask >> (j - 1) & 1]
     e_min, e_max = p["XRAE_ELEV_MIN"], p["XRAE_ELEV_MAX"]
@@ -67,9 +77,9 @@ def main() -> None:
     z_h = z_v = 0.0
     t_last, last_rx = None, time.monotonic()
 
-    # 2. Fly: one command per tick, on the VFR_HUD that closes it.
+    # Fly: one command per tick, on the VFR_HUD that closes it.
     while time.monotonic() - last_rx < args.idle_exit:
-        msg = receive(0.5)
+        msg = port.receive(0.5)
         if msg is None:
             continue
         last_rx = time.monotonic()
@@ -100,9 +110,9 @@ def main() -> None:
                 z_v += e_v * dt
             elevator, throttle = min(max(elevator, e_min), e_max), min(max(throttle, 0.0), 1.0)
             pitch = -elevator / e_max if elevator > 0 else elevator / e_min  # nose up > 0
-            send(mavlink.MAVLink_debug_float_array_message(
+            port.send(mavlink.MAVLink_debug_float_array_message(
                 odo.time_usec, b"XRAE_X", 2, [e_h, e_v] + [0.0] * 56))
-            send(mavlink.MAVLink_set_actuator_control_target_message(
+            port.send(mavlink.MAVLink_set_actuator_control_target_message(
                 odo.time_usec, 0, args.id, 1, [0.0, pitch, 0.0, throttle, 0, 0, 0, 0]))
             odo = None
 

@@ -43,9 +43,6 @@ FUNCTION_LIMIT = 60
 #: ``"path::qualified.name": body lines when listed``. Remove an entry once its
 #: function is split; never add one for new code.
 ALLOWED_LONG: dict[str, int] = {
-    # plants, analysis, ground floor: equations of motion, trim, aircraft file (aircraft physics)
-    # examples: the plain-pymavlink external agent (MAVLink work)
-    "examples/pymavlink_agent.py::main": 84,
 }
 
 #: Modules over the limit that are being split in other branches, with their
