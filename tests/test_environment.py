@@ -112,3 +112,14 @@ def test_a_reference_changed_from_outside_is_no_evidence_for_the_claims() -> Non
     assert claims._stable(r) == bool(r.summary["formation"]["stable"])
     r.summary["formation"]["outside_changes"]["references"] = 1
     assert claims._stable(r) is False
+
+
+def test_a_step_of_height_and_airspeed_is_the_scenario_own_not_outside() -> None:
+    # one step with both demands is two ground commands of the run's own
+    s = _scenario(plants=["linear"], duration_s=3.0, controller={
+        "kind": "distributed_integral", "tracked_outputs": ["height", "airspeed"]},
+        references=[{"agent": 1, "time_s": 0.5, "height_step_m": 2.0,
+                     "airspeed_step_mps": 1.0}])
+    r = run_scenario(s, "linear")
+    assert r.counters["reference_commands_sent"] == 2
+    assert r.summary["formation"]["outside_changes"] == {"references": 0, "parameters": 0}

@@ -187,6 +187,8 @@ class SimulationLoop:
         self._ground_m = float(getattr(plant, "terrain_height_m", HEIGHT_MIN_M))
         #: Sensors and onboard estimators: the agents then read estimates, not the truth.
         self.sensing = sensing
+        #: Reference commands this loop's own ground station sent (the scenario's steps).
+        self.reference_commands_sent = 0
 
     @staticmethod
     def _check_config(plant: Plant, laws: Sequence[AgentControl], control_hz: float,
@@ -274,6 +276,7 @@ class SimulationLoop:
                 v if airspeed_mps is None else float(airspeed_mps))
             return
         t = self.time_s
+        self.reference_commands_sent += (height_m is not None) + (airspeed_mps is not None)
         if height_m is not None:
             self.ground_station.command_long(
                 t, agent_id, mavlink2.MAV_CMD_DO_CHANGE_ALTITUDE,
@@ -411,6 +414,7 @@ class SimulationLoop:
             "links": self.network.counters(),
             "ground": ground,
             "rejected": rejections(vehicles, ground),
+            "reference_commands_sent": self.reference_commands_sent,
         }
 
     def close(self) -> None:

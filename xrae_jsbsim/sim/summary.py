@@ -159,16 +159,17 @@ def _formation_summary(result: RunResult, controller: Controller, dt: float,
 def outside_changes(result: RunResult) -> dict[str, int] | None:
     """Reference and parameter changes the vehicles took beyond the scenario's own.
 
-    The scenario's reference steps reach the vehicles as ground-station
-    commands too; anything more came from outside (a ground station or a
+    The scenario's reference steps reach the vehicles as the run's own
+    ground-station commands (one per height or airspeed demand, counted by the
+    loop); every further change came from outside (a ground station or a
     script on the UDP port). None on the direct path (no vehicles).
     """
     vehicles = result.counters.get("vehicles")
     if not vehicles:
         return None
-    scheduled = sum(1 for r in result.scenario.references if r.time_s <= result.time_s[-1])
+    own = int(result.counters.get("reference_commands_sent", 0))
     taken = sum(int(v.get("reference_changes", 0)) for v in vehicles.values())
-    return {"references": max(0, taken - scheduled),
+    return {"references": max(0, taken - own),
             "parameters": sum(int(v.get("param_changes", 0)) for v in vehicles.values())}
 
 
