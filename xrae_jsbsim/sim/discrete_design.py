@@ -7,8 +7,10 @@ them as follows:
 - the lags are the aircraft's when ``aircraft.actuators = "realistic"``
   (elevator servo ``1 / surface_lag_rps``, throttle motor ``1 / motor_lag_rps``
   from the aircraft file, :func:`actuator_time_constants_s`), none when ideal;
-- the delay is ``controller.design_delay_s``, or else the plant's own
-  (:func:`~xrae_jsbsim.sim.stability.plant_command_delay_s`).
+- the delay is ``controller.design_delay_s``, or else the delay the loop
+  flies (:func:`flown_delay_s`): the plant's own
+  (:func:`~xrae_jsbsim.sim.stability.plant_command_delay_s`) plus the
+  scenario's ``controller.command_delay_s`` as flown (whole physics steps).
 
 The weights are the scenario's (Q~_ii, Q~_ij, R, gamma, rho); the
 realistic-aircraft scenarios set the ``controllers.discrete`` choice
@@ -30,10 +32,12 @@ from controllers.discrete import (
 from controllers.graph import Graph
 from controllers.integral import IntegralSpec
 from xrae_jsbsim.aircraft_data import load_aircraft
+from xrae_jsbsim.sim.command_delay import flown_command_delay_s
 from xrae_jsbsim.sim.scenario import Scenario
 from xrae_jsbsim.sim.stability import plant_command_delay_s
 
-__all__ = ["actuator_time_constants_s", "discrete_design", "equivalent_abscissa"]
+__all__ = ["actuator_time_constants_s", "discrete_design", "equivalent_abscissa",
+           "flown_delay_s"]
 
 
 def actuator_time_constants_s(actuators: str) -> tuple[float, float]:
@@ -45,14 +49,21 @@ def actuator_time_constants_s(actuators: str) -> tuple[float, float]:
             1.0 / data.motor_lag_rps if math.isfinite(data.motor_lag_rps) else 0.0)
 
 
+def flown_delay_s(scenario: Scenario, plant: str) -> float:
+    """The command delay [s] a run of ``scenario`` on ``plant`` flies: plant's own + loop's."""
+    physics_hz = float(scenario.physics_hz)
+    return (plant_command_delay_s(plant, physics_hz)
+            + flown_command_delay_s(scenario.controller.command_delay_s, physics_hz))
+
+
 def discrete_design(
     scenario: Scenario, plant: str, A: np.ndarray, B: np.ndarray, Q_ii: np.ndarray,
     Q_ij: np.ndarray, R: np.ndarray, graph: Graph, integral: IntegralSpec | None,
 ) -> DiscreteDesign:
     """The discrete design of ``scenario`` on ``plant`` (module docstring)."""
     c = scenario.controller
-    delay = (plant_command_delay_s(plant, float(scenario.physics_hz))
-             if c.design_delay_s is None else float(c.design_delay_s))
+    delay = (flown_delay_s(scenario, plant) if c.design_delay_s is None
+             else float(c.design_delay_s))
     spec = DiscreteSpec(float(scenario.control_hz), delay,
                         actuator_time_constants_s(scenario.aircraft.actuators))
     return design_discrete(A, B, Q_ii, Q_ij, R, graph, spec, integral, c.a, c.b)

@@ -30,6 +30,15 @@ One control tick at t_k = k / control_hz, in order:
 6. the plant advances one control period, frames with latency being
    delivered at the physics step they fall due.
 
+With a command delay (``command_delay_steps`` > 0, the scenario's
+``controller.command_delay_s``; :mod:`xrae_jsbsim.sim.command_delay`), step 5
+hands the controls to a FIFO instead of the plant, and the plant receives
+each command that many physics steps after it was sent, on every path (the
+vehicles' commands, in-process or external agents, failsafe trim included).
+Until the first one falls due the plant holds trim. The record then holds
+what the plant applies (the delayed command); the saturation flags of a law
+that reports them are those of the command it computed at the tick.
+
 The scenario runner drives the loop with :meth:`SimulationLoop.step` or
 :meth:`SimulationLoop.run_until`, applies disturbances to
 :attr:`SimulationLoop.plant` between ticks, changes references with
@@ -73,6 +82,7 @@ from xrae_jsbsim.mavlink.protocol import ChannelMap, mavlink2
 from xrae_jsbsim.mavlink.vehicle import Vehicle, VehicleSettings, odometry_tail
 from xrae_jsbsim.plants.protocol import Plant
 from xrae_jsbsim.sensing import InsEkf, OnboardEstimation
+from xrae_jsbsim.sim.command_delay import CommandPipe
 from xrae_jsbsim.sim.envelope import HEIGHT_MIN_M, Divergence, check_envelope
 from xrae_jsbsim.sim.record import Recorder, RunRecord
 
@@ -124,6 +134,9 @@ class SimulationLoop:
     record_every
         Record every this many control ticks (1: every tick); a divergence is
         always recorded.
+    command_delay_steps
+        Physics steps between a command leaving the vehicle and the plant receiving it
+        (module docstring); 0: at once.
     agent_side
         Builds each agent's MAVLink side, ``agent_side(law, channels, signing_key,
         references, limits)``; default the in-process
@@ -149,8 +162,14 @@ class SimulationLoop:
         record_every: int = 1,
         agent_side: Callable[..., Any] | None = None,
         sensing: OnboardEstimation | None = None,
+        command_delay_steps: int = 0,
     ) -> None:
         self._check_config(plant, laws, control_hz, path, realtime_factor, record_every)
+        if not (isinstance(command_delay_steps, int) and command_delay_steps >= 0):
+            raise LoopError(f"command_delay_steps must be an integer >= 0, "
+                            f"got {command_delay_steps!r}")
+        #: The commands on their way to the plant (None: no command delay).
+        self._pipe = CommandPipe(command_delay_steps) if command_delay_steps else None
         n = plant.n_aircraft
         self.plant = plant
         self.laws = tuple(laws)
@@ -318,7 +337,9 @@ class SimulationLoop:
             controls, ran = self._mavlink_tick(t, seen, seen_air)
         else:
             controls, ran = self._direct_tick(t, seen, seen_air)
-        self.plant.set_controls(controls)
+        g = self._k * self.steps_per_tick
+        self._hand(g, controls)
+        self._receive(g)
         if self._k % self.record_every == 0:
             self._record(t, states, airspeeds, self._failsafe(), ran)
         self._advance(t)
@@ -502,20 +523,40 @@ class SimulationLoop:
         for side in self._ground:
             side.deliver(t, frame)
 
+    def _hand(self, step: int, controls: np.ndarray) -> None:
+        """Controls sent at physics step ``step``: to the plant, or into the command delay."""
+        if self._pipe is None:
+            self.plant.set_controls(controls)
+        else:
+            self._pipe.push(step, controls)
+
+    def _receive(self, step: int) -> None:
+        """Set on the plant the newest delayed command due at physics step ``step``."""
+        if self._pipe is not None:
+            due = self._pipe.pop_due(step)
+            if due is not None:
+                self.plant.set_controls(due)
+
     def _advance(self, t: float) -> None:
-        """Step the plant one control period, delivering delayed frames at their physics step."""
+        """Step the plant one control period, delivering delayed frames and delayed
+        commands at their physics step."""
         plant = self.plant
         net = self.network
         n_steps = self.steps_per_tick
-        if self.path == "direct" or net.in_flight == 0:
+        g0 = self._k * n_steps
+        pipe = self._pipe
+        frames = self.path == "mavlink" and net.in_flight > 0
+        if not frames and (pipe is None or not pipe.due_between(g0 + 1, g0 + n_steps - 1)):
             plant.step(n_steps)
             return
         dt = 1.0 / plant.physics_hz
         for s in range(n_steps):
-            if s > 0 and net.in_flight:
+            if s > 0 and frames and net.in_flight:
                 self._pump(t + s * dt)
                 if any(v.controls_changed for v in self.vehicles):
-                    plant.set_controls(self._vehicle_controls())
+                    self._hand(g0 + s, self._vehicle_controls())
+            if s > 0:
+                self._receive(g0 + s)
             plant.step(1)
 
     # -- direct path -----------------------------------------------------------

@@ -63,6 +63,7 @@ from xrae_jsbsim.errors import XraeError
 from xrae_jsbsim.operating_point import OperatingPoint
 from xrae_jsbsim.plants.protocol import Plant
 from xrae_jsbsim.sensing import OnboardEstimation, load_sensor_spec
+from xrae_jsbsim.sim.command_delay import command_delay_steps, flown_command_delay_s
 from xrae_jsbsim.sim.envelope import Divergence
 from xrae_jsbsim.sim.environment import Environment, air_relative_start
 from xrae_jsbsim.sim.laws import (
@@ -508,6 +509,8 @@ def _make_loop(scenario: Scenario, plant: Plant, controller: Controller, op: Ope
         record_every=int(every),
         agent_side=None if ports is None else ports.factory,
         sensing=_sensing(scenario, plant),
+        command_delay_steps=command_delay_steps(scenario.controller.command_delay_s,
+                                                float(scenario.physics_hz)),
     )
 
 
@@ -684,4 +687,6 @@ def _sampled_data(result: RunResult, controller: Controller,
         flown = SampledLaw(*with_actuators(A, B, taus), A.shape[0], None, own,
                            np.zeros_like(own), s.graph(), None, taus)
     return flown_loop_margins(flown, result.plant, float(s.physics_hz), float(s.control_hz),
-                              A, B, lost, taus)
+                              A, B, lost, taus,
+                              flown_command_delay_s(s.controller.command_delay_s,
+                                                    float(s.physics_hz)))

@@ -241,8 +241,11 @@ class ControllerSpec:
                      "= Theorem 4.1 in discrete time on the agent with its actuators and "
                      "command delay (distributed kinds only)", choices=DESIGNS)
     design_delay_s: float | None = _f(None, "discrete design: command delay designed for [s]; "
-                                      "omitted = the plant's own (0; JSBSim half a physics "
-                                      "step)", ge=0.0, le=1.0)
+                                      "omitted = the plant's own plus command_delay_s",
+                                      ge=0.0, le=1.0)
+    command_delay_s: float = _f(0.0, "delay between the state a command is computed from and "
+                                "the plant receiving it (autopilot, servo bus) [s]; flown in "
+                                "whole physics steps (rounded to the nearest)", ge=0.0, le=1.0)
     params: dict[str, Any] = field(default_factory=dict, hash=False, metadata=_meta(
         "a plug-in controller's own parameters (any keys; passed to its factory)"))
 

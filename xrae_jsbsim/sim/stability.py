@@ -53,8 +53,11 @@ def flown_loop_margins(
     """JSON-ready spectral radius and delay margins of ``design`` in the run's loop.
 
     ``design`` is anything :func:`controllers.margins.loop_margins` takes; A, B
-    the plant's longitudinal linearization; ``extra_delay_s`` a command delay
-    the run adds on top of the plant's own.
+    the plant's longitudinal linearization; ``extra_delay_s`` the command delay
+    the run's loop adds on top of the plant's own (the flown
+    ``controller.command_delay_s``, :func:`~xrae_jsbsim.sim.command_delay.
+    flown_command_delay_s`). ``command_delay_s`` of the result is their sum,
+    ``plant_command_delay_s`` and ``loop_command_delay_s`` the two parts.
     """
     delay = plant_command_delay_s(plant, physics_hz) + float(extra_delay_s)
     timing = FormationTiming(float(control_hz), delay, "one_tick_old")
@@ -62,4 +65,5 @@ def flown_loop_margins(
     out = m.as_dict()
     out["model"] = f"{plant} linearization" if plant != "linear" else "model (3)"
     out["plant_command_delay_s"] = plant_command_delay_s(plant, physics_hz)
+    out["loop_command_delay_s"] = float(extra_delay_s)
     return out
