@@ -14,6 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from controllers import interface
 from xrae_jsbsim import states as st
 from xrae_jsbsim.operating_point import OperatingPoint
 from xrae_jsbsim.plants.protocol import DerivativeModel
@@ -49,13 +50,14 @@ _UNITS = dict(zip(st.STATE_NAMES + st.CONTROL_NAMES, st.STATE_UNITS + st.CONTROL
 
 
 @dataclass(frozen=True)
-class LinearModel:
-    """x_dot = A x + B u with named states and inputs (deviations from trim)."""
+class LinearModel(interface.LinearModel):
+    """x_dot = A x + B u with named states and inputs (deviations from trim).
 
-    A: np.ndarray
-    B: np.ndarray
-    states: tuple[str, ...]
-    inputs: tuple[str, ...]
+    The controllers' :class:`controllers.interface.LinearModel` (what a
+    controller factory is given) with the units of its variables, its
+    eigenvalues and a JSON form: one model type, so a linearization can be
+    handed to a controller as it is.
+    """
 
     @property
     def state_units(self) -> tuple[str, ...]:
