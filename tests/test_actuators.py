@@ -102,6 +102,40 @@ def test_realistic_trimmed_flight_stays_trimmed(trims: dict[str, OperatingPoint]
     np.testing.assert_allclose(plant.surface_positions()[0], op.controls, atol=1e-9)
 
 
+@pytest.mark.parametrize("plant_cls", [NativePlant, JSBSimPlant])
+def test_impulse_while_servos_move_leaves_them_alone(trims: dict[str, OperatingPoint],
+                                                     plant_cls: type) -> None:
+    """A kick on w while the servos and the motor move: they go on as without the kick.
+
+    JSBSim used to advance its servos in the impulse's zero-time run_ic() calls
+    (0.0087 of a 0.01 rad elevator step), and w-dot then never settled.
+    """
+    op = trims[plant_cls.name]
+    u = op.controls.copy()
+    u[st.ELEVATOR] += 0.01
+    u[st.THROTTLE] += 0.1
+    tracks = []
+    for kick in (0.0, 0.8):
+        plant = plant_cls(op, 1, 120.0, actuators="realistic")
+        plant.set_controls(u[None])
+        plant.step(2)  # the servos are on their way
+        w0 = plant.states()[0, st.W]
+        before = plant.surface_positions()[0]
+        plant.apply_w_impulse(0, kick)
+        assert plant.states()[0, st.W] - w0 == pytest.approx(kick, abs=1e-9)  # [m/s]
+        # Zero time: not a rounding error's worth of servo or motor travel.
+        np.testing.assert_array_equal(plant.surface_positions()[0], before)
+        track = []
+        for _ in range(12):
+            plant.step(1)
+            track.append(plant.surface_positions()[0])
+        tracks.append(np.array(track))
+    # The servos follow their command whatever w does: the same path with and without the
+    # kick (filter states kept), to rounding (1e-15 rad), and they did move (> 1 mrad).
+    np.testing.assert_allclose(tracks[1], tracks[0], rtol=0, atol=1e-15)
+    assert tracks[0][-1, st.ELEVATOR] - tracks[0][0, st.ELEVATOR] > 1e-3
+
+
 def test_unknown_mode_is_an_error(trims: dict[str, OperatingPoint]) -> None:
     with pytest.raises(XraeError, match="choose one of ideal, realistic"):
         NativePlant(trims["native"], 1, 120.0, actuators="fast")

@@ -196,6 +196,19 @@
     <property value="5.235987756"> xrae1/actuators/surface-rate-limit-rps </property> <!-- [assumed] 300 deg/s -->
     <property value="10.0"> xrae1/actuators/motor-lag-rps </property>              <!-- [assumed] 1/s -->
     <property value="0.0"> xrae1/fcs/actuators-realistic </property>  <!-- [assumed] ideal; set by the plants: 0 ideal, 1 realistic -->
+    <!--
+      xrae1/fcs/actuators-running: the channel "Actuators" (the servos and the
+      motor) runs only while it is 1, the default. The JSBSim plant sets it to 0
+      while it re-initialises an aircraft in flight (an impulse on w goes
+      through run_ic() and a few zero-time-step runs): an FCS component steps
+      its filter with the step it was built with even when the integration is
+      suspended, so without the hold the servos and the motor would move in
+      zero time. The commands and the positions the aerodynamics and the
+      engine see are computed in the other channels, which always run (JSBSim
+      resets the throttle position to the command at every FCS run, and the
+      "Positions" channel writes it back).
+    -->
+    <property value="1.0"> xrae1/fcs/actuators-running </property>  <!-- set by the JSBSim plant -->
 
     <channel name="Pitch">
       <summer name="fcs/pitch-sum">
@@ -207,17 +220,6 @@
         <input>fcs/pitch-sum</input>
         <gain>xrae1/limits/elevator-max-rad</gain>
       </pure_gain>
-      <actuator name="fcs/elevator-servo-rad">
-        <input>fcs/elevator-cmd-rad</input>
-        <lag>xrae1/actuators/surface-lag-rps</lag>
-        <rate_limit>xrae1/actuators/surface-rate-limit-rps</rate_limit>
-        <clipto> <min>-xrae1/limits/elevator-max-rad</min> <max>xrae1/limits/elevator-max-rad</max> </clipto>
-      </actuator>
-      <switch name="fcs/elevator-pos-rad">
-        <default value="fcs/elevator-cmd-rad"/>
-        <test value="fcs/elevator-servo-rad"> xrae1/fcs/actuators-realistic GE 0.5 </test>
-        <output>fcs/elevator-pos-rad</output>
-      </switch>
     </channel>
 
     <channel name="Roll">
@@ -230,17 +232,6 @@
         <input>fcs/roll-sum</input>
         <gain>xrae1/limits/aileron-max-rad</gain>
       </pure_gain>
-      <actuator name="fcs/aileron-servo-rad">
-        <input>fcs/aileron-cmd-rad</input>
-        <lag>xrae1/actuators/surface-lag-rps</lag>
-        <rate_limit>xrae1/actuators/surface-rate-limit-rps</rate_limit>
-        <clipto> <min>-xrae1/limits/aileron-max-rad</min> <max>xrae1/limits/aileron-max-rad</max> </clipto>
-      </actuator>
-      <switch name="fcs/aileron-pos-rad">
-        <default value="fcs/aileron-cmd-rad"/>
-        <test value="fcs/aileron-servo-rad"> xrae1/fcs/actuators-realistic GE 0.5 </test>
-        <output>fcs/left-aileron-pos-rad</output>
-      </switch>
     </channel>
 
     <channel name="Yaw">
@@ -253,17 +244,6 @@
         <input>fcs/yaw-sum</input>
         <gain>xrae1/limits/rudder-max-rad</gain>
       </pure_gain>
-      <actuator name="fcs/rudder-servo-rad">
-        <input>fcs/rudder-cmd-rad</input>
-        <lag>xrae1/actuators/surface-lag-rps</lag>
-        <rate_limit>xrae1/actuators/surface-rate-limit-rps</rate_limit>
-        <clipto> <min>-xrae1/limits/rudder-max-rad</min> <max>xrae1/limits/rudder-max-rad</max> </clipto>
-      </actuator>
-      <switch name="fcs/rudder-pos-rad">
-        <default value="fcs/rudder-cmd-rad"/>
-        <test value="fcs/rudder-servo-rad"> xrae1/fcs/actuators-realistic GE 0.5 </test>
-        <output>fcs/rudder-pos-rad</output>
-      </switch>
     </channel>
 
     <channel name="Throttle">
@@ -272,10 +252,49 @@
         <gain>1.0</gain>
         <clipto> <min>xrae1/fcs/throttle-norm-min</min> <max>xrae1/fcs/throttle-norm-max</max> </clipto>
       </pure_gain>
+    </channel>
+
+    <channel name="Actuators" execute="xrae1/fcs/actuators-running">
+      <actuator name="fcs/elevator-servo-rad">
+        <input>fcs/elevator-cmd-rad</input>
+        <lag>xrae1/actuators/surface-lag-rps</lag>
+        <rate_limit>xrae1/actuators/surface-rate-limit-rps</rate_limit>
+        <clipto> <min>-xrae1/limits/elevator-max-rad</min> <max>xrae1/limits/elevator-max-rad</max> </clipto>
+      </actuator>
+      <actuator name="fcs/aileron-servo-rad">
+        <input>fcs/aileron-cmd-rad</input>
+        <lag>xrae1/actuators/surface-lag-rps</lag>
+        <rate_limit>xrae1/actuators/surface-rate-limit-rps</rate_limit>
+        <clipto> <min>-xrae1/limits/aileron-max-rad</min> <max>xrae1/limits/aileron-max-rad</max> </clipto>
+      </actuator>
+      <actuator name="fcs/rudder-servo-rad">
+        <input>fcs/rudder-cmd-rad</input>
+        <lag>xrae1/actuators/surface-lag-rps</lag>
+        <rate_limit>xrae1/actuators/surface-rate-limit-rps</rate_limit>
+        <clipto> <min>-xrae1/limits/rudder-max-rad</min> <max>xrae1/limits/rudder-max-rad</max> </clipto>
+      </actuator>
       <actuator name="fcs/throttle-motor-norm">
         <input>fcs/throttle-clipped</input>
         <lag>xrae1/actuators/motor-lag-rps</lag>
       </actuator>
+    </channel>
+
+    <channel name="Positions">
+      <switch name="fcs/elevator-pos-rad">
+        <default value="fcs/elevator-cmd-rad"/>
+        <test value="fcs/elevator-servo-rad"> xrae1/fcs/actuators-realistic GE 0.5 </test>
+        <output>fcs/elevator-pos-rad</output>
+      </switch>
+      <switch name="fcs/aileron-pos-rad">
+        <default value="fcs/aileron-cmd-rad"/>
+        <test value="fcs/aileron-servo-rad"> xrae1/fcs/actuators-realistic GE 0.5 </test>
+        <output>fcs/left-aileron-pos-rad</output>
+      </switch>
+      <switch name="fcs/rudder-pos-rad">
+        <default value="fcs/rudder-cmd-rad"/>
+        <test value="fcs/rudder-servo-rad"> xrae1/fcs/actuators-realistic GE 0.5 </test>
+        <output>fcs/rudder-pos-rad</output>
+      </switch>
       <switch name="fcs/throttle-applied-norm">
         <default value="fcs/throttle-clipped"/>
         <test value="fcs/throttle-motor-norm"> xrae1/fcs/actuators-realistic GE 0.5 </test>

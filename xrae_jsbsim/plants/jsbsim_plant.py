@@ -32,9 +32,12 @@ native plant in docs/aircraft.md ("JSBSim vs native")):
   "ideal" (the default, and always in :class:`JSBSimModel`) the commands.
   The actuators run at the physics step (``set_dt`` comes before the model
   is loaded, because an FCS component keeps the step it was built with).
-  ``run_ic()`` runs the FCS twice per call, so an impulse on w (which goes
-  through ``run_ic()``) moves realistic servos a few steps' worth at that
-  instant.
+  For the same reason an FCS component steps its filter at every ``run()``,
+  also with the integration suspended: ``run_ic()`` runs the FCS twice per
+  call, and a zero-time-step run once. An impulse on w (which goes through
+  both) therefore holds the aircraft file's "Actuators" channel
+  (``xrae1/fcs/actuators-running`` = 0), so that
+  the servos and the motor stay where they were at that instant.
 - **Wind.** ``atmosphere/wind-north-fps``, ``-east-fps``, ``-down-fps``: the
   velocity of the air mass in NED, positive down = sinking air, as the
   native plant.
@@ -191,6 +194,8 @@ _TRIM_PROPS = ("fcs/pitch-trim-cmd-norm", "fcs/roll-trim-cmd-norm", "fcs/yaw-tri
 _OTHER_PROPS = ("velocities/vt-fps", "fcs/elevator-pos-rad", "ic/lat-geod-rad",
                 "position/lat-geod-rad")
 _ACTUATOR_SWITCH = "xrae1/fcs/actuators-realistic"
+# 1: the FCS channels run; 0: they hold their outputs (an impulse, :meth:`JSBSimAircraft.kick_w`).
+_FCS_RUNNING = "xrae1/fcs/actuators-running"
 # Positions the aircraft flies with (after the actuators, when realistic).
 _POSITION_PROPS = ("fcs/elevator-pos-rad", "fcs/left-aileron-pos-rad", "fcs/rudder-pos-rad",
                    "fcs/throttle-pos-norm")
@@ -204,7 +209,7 @@ _INTEGRATOR_PREFIX = "simulation/integrator/"
 _ALL_PROPS = (_IC_STATE + _STATE_PROPS + _RATE_PROPS + _CONTROL_PROPS + _WIND_PROPS
               + _TURB_PROPS + _TOTAL_WIND_PROPS
               + _LIMIT_PROPS + _TRIM_PROPS + _OTHER_PROPS + _CLIP_PROPS
-              + (_ACTUATOR_SWITCH,) + _POSITION_PROPS
+              + (_ACTUATOR_SWITCH, _FCS_RUNNING) + _POSITION_PROPS
               + tuple(_INTEGRATOR_PREFIX + k for k in JSBSIM_DEFAULT_INTEGRATORS))
 
 
@@ -325,6 +330,7 @@ class JSBSimAircraft:
         _node(pm, _ACTUATOR_SWITCH).set_double_value(
             1.0 if check_mode(actuators) == "realistic" else 0.0)
         self._get_positions = [_node(pm, n).get_double_value for n in _POSITION_PROPS]
+        self._fcs_running = _node(pm, _FCS_RUNNING)
 
         def nodes(names: tuple[str, ...]) -> list[jsbsim.FGPropertyNode]:
             return [_node(pm, n) for n in names]
@@ -429,6 +435,27 @@ class JSBSimAircraft:
                 return
             previous = wdot
         raise XraeError(f"JSBSim w-dot did not settle in {_MAX_IC_ITERATIONS} run_ic() calls")
+
+    def kick_w(self, delta_w_mps: float) -> None:
+        """Add ``delta_w_mps`` [m/s] to body w in zero time, the rest of the state kept.
+
+        The state goes back in through the initial condition (``run_ic()``,
+        :meth:`settle_ic`), the wind is restored and the derivatives refreshed,
+        with the actuators' channel held: the servos and the motor neither move nor
+        lose their filter states in the zero-time runs (module docstring).
+        Without the hold, a moving servo advanced some 20 physics steps at a
+        kick, and the pitching moment it changed kept w-dot from settling.
+        """
+        x = self.read_state()
+        x[st.W] += delta_w_mps
+        self.write_ic(x)
+        self._fcs_running.set_double_value(0.0)
+        try:
+            self.settle_ic()
+            self.restore_wind()
+            self.refresh()
+        finally:
+            self._fcs_running.set_double_value(1.0)
 
     def refresh(self) -> None:
         """Recompute the derivatives at the current state without advancing time.
@@ -720,13 +747,7 @@ class JSBSimPlant:
         """
         if self._crashed_states[index] is not None:
             return
-        ac = self._aircraft[index]
-        x = ac.read_state()
-        x[st.W] += float(delta_w_mps)
-        ac.write_ic(x)
-        ac.settle_ic()
-        ac.restore_wind()
-        ac.refresh()
+        self._aircraft[index].kick_w(float(delta_w_mps))
         self._state_cache = None
 
     def set_turbulence(self, kind: str, wind_20ft_mps: float, poe_row: int, seed: int) -> None:
