@@ -106,13 +106,5 @@ def test_realistic_scenarios_fly_both_designs():
                        for d in ("paper", "discrete")}
 
 
-@pytest.mark.slow
-def test_realistic_fig7_claim_iv_with_the_discrete_design():
-    s = load_scenario(REALISTIC / "fig7_link_loss_realistic.toml")
-    r = run_scenario(next(v for v in expand_variants(s) if v.variant == "discrete"), "native")
-    f = r.summary["formation"]
-    # stable before and after the loss of link 1-2 (sampled-data, one tick old) and settled:
-    # agent 1 back to 300 m within 1 cm (measured 0.0), no control at a limit
-    assert f["sampled_data"]["stable"] and f["settled"]
-    assert abs(r.summary["agents"]["1"]["final_height_error_m"]) < 0.01
-    assert f["saturation_time_s"] == 0.0
+# Claim (iv) and the others on the realistic scenarios, both plants, both designs:
+# tests/test_realistic_claims.py (paper --realistic).

@@ -9,7 +9,15 @@ The claims, their thresholds and how they are measured are in
 :mod:`xrae_jsbsim.sim.claims`; a claim holds only on runs that are stable in
 flight as well as by design.
 
-Exit code 0 when every claim evaluated holds, 1 when one fails, 2 on bad input.
+``--realistic`` flies the same experiments on the realistic aircraft instead
+(scenarios/realistic/: servos, motor and a command delay of one control
+tick), each with the paper's design and the discrete one, and reports claims
+(i), (ii) and (iv) per design and plant; the figures' names then start with
+the design.
+
+Exit code 0 when every claim evaluated holds, 1 when one fails (with
+``--realistic``: the paper's design fails there, docs/controllers.md), 2 on
+bad input.
 """
 
 from __future__ import annotations
@@ -27,8 +35,10 @@ from xrae_jsbsim.plants.registry import PLANT_NAMES
 from xrae_jsbsim.sim.claims import (
     CLAIM_TEXT,
     PAPER_SCENARIOS,
+    REALISTIC_SCENARIOS,
     Claim,
     evaluate_claims,
+    evaluate_claims_by_design,
     paper_runs,
     paper_seeds,
     scenarios_dir,
@@ -66,6 +76,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                         help="runs in parallel processes (default: 2 or the CPU count)")
     parser.add_argument("--scenarios", type=Path, default=None,
                         help="folder with the paper's scenario files (default: the checkout's)")
+    parser.add_argument("--realistic", action="store_true",
+                        help="the experiments on the realistic aircraft (scenarios/realistic/: "
+                        "actuators, one tick of command delay), paper and discrete designs, "
+                        "claims per design")
     parser.set_defaults(func=run)
 
 
@@ -76,13 +90,27 @@ def _run_all(items: Sequence[tuple[str, Scenario, str]], jobs: int) -> list[RunR
     return [_task(item) for item in items]
 
 
+def _figures(results: Sequence[tuple[str, RunResult]], writer: ResultWriter,
+             by_design: bool) -> list[str]:
+    """The paper's figures; with ``by_design`` one set per design, named ``DESIGN_...``."""
+    if not by_design:
+        return paper_figures(results, writer.path)
+    names: list[str] = []
+    for design in dict.fromkeys(r.scenario.controller.design for _, r in results):
+        mine = [(role, r) for role, r in results if r.scenario.controller.design == design]
+        names += [f"{design}_{n}" for n in paper_figures(
+            mine, lambda name, d=design: writer.path(f"{d}_{name}"))]
+    return names
+
+
 def _write(out: Path, directory: Path, plants: Sequence[str],
            items: Sequence[tuple[str, Scenario, str]], results: Sequence[tuple[str, RunResult]],
-           claims: Sequence[Claim], t0: float) -> None:
+           claims: Sequence[Claim], t0: float, realistic: bool = False) -> None:
+    files = REALISTIC_SCENARIOS if realistic else PAPER_SCENARIOS
     with ResultWriter(out) as writer:
-        figures = paper_figures(results, writer.path)
+        figures = _figures(results, writer, realistic)
         writer.json("manifest.json", manifest(
-            [directory / n for n in PAPER_SCENARIOS.values()],
+            [directory / n for n in files.values()],
             paper_seeds([s for _, s, _ in items]), extra={
                 "plants": list(plants),
                 "files": sorted({*writer.names, "manifest.json", "summary.json"})}))
@@ -98,12 +126,14 @@ def _write(out: Path, directory: Path, plants: Sequence[str],
 
 
 def _print(claims: Sequence[Claim], results: Sequence[tuple[str, RunResult]], out: Path,
-           wall_s: float) -> None:
+           wall_s: float, by_design: bool = False) -> None:
     ok = all(c.holds for c in claims)
-    print(f"{'claim':5s} {'plant':7s} {'holds':6s} measured")
+    print(f"{'claim':5s} {'plant':7s} " + ("design   " if by_design else "")
+          + f"{'holds':6s} measured")
     for c in claims:
         print(f"({c.claim}){' ' * (4 - len(c.claim))}{c.plant:7s} "
-              f"{'holds' if c.holds else 'FAILS':6s} {CLAIM_TEXT[c.claim]}: {c.measured}")
+              + (f"{c.design:8s} " if by_design else "")
+              + f"{'holds' if c.holds else 'FAILS':6s} {CLAIM_TEXT[c.claim]}: {c.measured}")
     for _, r in results:
         if r.divergence is not None or not r.summary["formation"]["stable"]:
             why = r.summary["formation"]["flight_checks"]["reasons"]
@@ -129,14 +159,16 @@ def run(args: argparse.Namespace) -> int:
     overrides = list(getattr(args, "overrides", []) or [])
     if args.transport:
         overrides.append(f'transport.kind="{args.transport}"')
+    realistic = bool(getattr(args, "realistic", False))
     try:
-        items = paper_runs(directory, plants, overrides)
+        items = paper_runs(directory, plants, overrides,
+                           REALISTIC_SCENARIOS if realistic else PAPER_SCENARIOS)
     except ScenarioError as exc:
         print(str(exc), file=sys.stderr)
         return 2
     done = _run_all(items, max(1, int(args.jobs)))
     results = [(role, r) for (role, _, _), r in zip(items, done, strict=True)]
-    claims = evaluate_claims(results)
-    _write(args.out, directory, plants, items, results, claims, t0)
-    _print(claims, results, args.out, time.perf_counter() - t0)
+    claims = evaluate_claims_by_design(results) if realistic else evaluate_claims(results)
+    _write(args.out, directory, plants, items, results, claims, t0, realistic)
+    _print(claims, results, args.out, time.perf_counter() - t0, realistic)
     return 0 if all(c.holds for c in claims) else 1

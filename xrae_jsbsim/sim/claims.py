@@ -17,6 +17,12 @@ checks, on every plant that has the runs a claim needs:
       stable (spectral abscissa with the link lost < 0, settled, frames on the
       link actually dropped) and the impulsed agent recovers (errors as (ii)).
 
+The realistic-aircraft set (:data:`REALISTIC_SCENARIOS`, ``xrae-jsbsim paper
+--realistic``) flies the same experiments on the aircraft with its servos,
+its motor and a command delay, each with the paper's and the discrete
+design: :func:`evaluate_claims_by_design` checks (i), (ii) and (iv) for each
+design on its own runs ((iii) needs linear runs, which that set has not).
+
 "Stable" is the run's ``formation.stable``: the design model's spectral
 abscissa below zero *and* the flight's own checks (:func:`~xrae_jsbsim.sim.
 metrics.flight_checks`: finite and in the envelope, no vehicle in failsafe,
@@ -26,6 +32,7 @@ be stable.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -45,9 +52,11 @@ __all__ = [
     "HEIGHT_ERROR_MAX_M",
     "NRMS_MAX",
     "PAPER_SCENARIOS",
+    "REALISTIC_SCENARIOS",
     "SPREAD_MIN_M",
     "Claim",
     "evaluate_claims",
+    "evaluate_claims_by_design",
     "height_nrms",
     "link_loss_events",
     "paper_runs",
@@ -60,6 +69,12 @@ PAPER_SCENARIOS: dict[str, str] = {
     "linear": "paper_fig3_4_linear.toml",
     "nonlinear": "paper_fig5_6_nonlinear.toml",
     "link_loss": "paper_fig7_link_loss.toml",
+}
+#: The paper's experiments on the realistic aircraft (actuators, command delay), by role:
+#: each file's variants fly the paper's design and the discrete one.
+REALISTIC_SCENARIOS: dict[str, str] = {
+    "nonlinear": "realistic/fig5_6_realistic.toml",
+    "link_loss": "realistic/fig7_link_loss_realistic.toml",
 }
 #: (i): smallest final height spread that counts as "different heights" [m]
 #: (the paper's Figs. 3 and 5 show spreads of about 0.8 m).
@@ -92,17 +107,23 @@ class Claim:
     holds: bool
     measured: str
     values: dict[str, Any]
+    #: The design the runs flew (``controller.design``: "paper" or "discrete").
+    design: str = "paper"
 
     def as_dict(self) -> dict[str, Any]:
         return {"claim": self.claim, "text": CLAIM_TEXT[self.claim], "plant": self.plant,
-                "holds": self.holds, "measured": self.measured, "values": self.values}
+                "design": self.design, "holds": self.holds, "measured": self.measured,
+                "values": self.values}
 
 
-def paper_runs(directory: Path, plants: Sequence[str], overrides: Sequence[str] = ()
-               ) -> list[tuple[str, Scenario, str]]:
-    """(role, scenario variant, plant) of every run ``paper`` makes, restricted to ``plants``."""
+def paper_runs(directory: Path, plants: Sequence[str], overrides: Sequence[str] = (),
+               scenarios: dict[str, str] = PAPER_SCENARIOS) -> list[tuple[str, Scenario, str]]:
+    """(role, scenario variant, plant) of every run ``paper`` makes, restricted to ``plants``.
+
+    ``scenarios``: the files by role (:data:`PAPER_SCENARIOS` or :data:`REALISTIC_SCENARIOS`).
+    """
     runs: list[tuple[str, Scenario, str]] = []
-    for role, name in PAPER_SCENARIOS.items():
+    for role, name in scenarios.items():
         scenario = load_scenario(directory / name, overrides)
         for variant in expand_variants(scenario):
             runs.extend((role, variant, p) for p in variant.plants if p in plants)
@@ -138,6 +159,14 @@ def height_nrms(nonlinear: RunResult, linear: RunResult) -> float:
 
 def _fmt(x: float | None) -> str:
     return "n/a" if x is None else f"{x:.3g}"
+
+
+def _flown(r: RunResult) -> str:
+    """", sampled-data radius R (d = D ms)": the loop flown (none for a plug-in); NOT stable."""
+    sd = r.summary["formation"].get("sampled_data")
+    text = "" if not sd else (f", sampled-data radius {sd['spectral_radius']:.4f} "
+                              f"(d = {1e3 * sd['command_delay_s']:.1f} ms)")
+    return text + ("" if _stable(r) else ", NOT stable in flight")
 
 
 def _stable(r: RunResult) -> bool:
@@ -178,7 +207,7 @@ def _claim_i(r: RunResult, p: str) -> Claim:
                  f"spread {_fmt(f['final_height_spread_m'])} m (>= {SPREAD_MIN_M}),"
                  f" max |dh/dt| {_fmt(f['max_final_height_rate_mps'])} m/s "
                  f"(< {SETTLED_RATE_MPS}), abscissa {f['spectral_abscissa']:.3f} 1/s"
-                 + ("" if _stable(r) else ", NOT stable in flight"),
+                 + _flown(r),
                  {"final_height_spread_m": f["final_height_spread_m"],
                   "max_final_height_rate_mps": f["max_final_height_rate_mps"],
                   "spectral_abscissa": f["spectral_abscissa"], "stable": _stable(r)})
@@ -192,7 +221,7 @@ def _claim_ii(r: RunResult, p: str) -> Claim:
     return Claim("ii", p, ok,
                  f"max |height error| {_fmt(eh)} m (< {HEIGHT_ERROR_MAX_M}), "
                  f"max |airspeed - 30| {_fmt(ev)} m/s (<= {AIRSPEED_ERROR_MAX_MPS})"
-                 + ("" if _stable(r) else ", NOT stable in flight"),
+                 + _flown(r),
                  {"max_abs_final_height_error_m": eh, "max_abs_final_airspeed_error_mps": ev,
                   "stable": _stable(r)})
 
@@ -233,7 +262,7 @@ def _claim_iv(r: RunResult, p: str) -> Claim:
                  f"1/s, {cut}, agent {impulsed} |height error| {_fmt(eh)} m, "
                  f"|airspeed error| {_fmt(ev)} m/s, peak "
                  f"{_fmt(a['peak_height_deviation_m'])} m"
-                 + ("" if _stable(r) else ", NOT stable in flight"),
+                 + _flown(r),
                  {"spectral_abscissa_after_faults": f["spectral_abscissa_after_faults"],
                   "frames_cut": dropped, "agent1_final_height_error_m": eh,
                   "agent1_final_airspeed_error_mps": ev,
@@ -261,3 +290,10 @@ def evaluate_claims(results: Sequence[tuple[str, RunResult]]) -> list[Claim]:
         if r is not None:
             claims.append(_claim_iv(r, p))
     return claims
+
+
+def evaluate_claims_by_design(results: Sequence[tuple[str, RunResult]]) -> list[Claim]:
+    """:func:`evaluate_claims` on the runs of each ``controller.design`` apart, in order met."""
+    designs = list(dict.fromkeys(r.scenario.controller.design for _, r in results))
+    return [dataclasses.replace(c, design=d) for d in designs for c in evaluate_claims(
+        [(role, r) for role, r in results if r.scenario.controller.design == d])]
