@@ -10,24 +10,29 @@ aircraft (:class:`LoopTiming`):
 - the command is computed from the state sampled at ``t_k`` and held (ZOH)
   over the control period ``T = 1 / control_hz``, which the plant integrates
   in ``N = physics_hz / control_hz`` physics steps of ``h = T / N``;
-- a command can reach the surfaces ``delay_steps`` physics steps late (0 on
-  the native plant; 1 on JSBSim, whose flight controls run after its
-  integrator in each step);
+- the loop can hold a command ``command_delay_steps`` whole physics steps
+  before the plant receives it (the scenario's ``controller.command_delay_s``);
+- the plant can take a received command in a fraction ``delay_steps`` of a
+  physics step late (0 on the native plant; on JSBSim, whose flight controls
+  run after its integrator, half a step: the plant's effective delay,
+  ``xrae_jsbsim.plants.actuators.COMMAND_DELAY_STEPS``): over each physics
+  step the first ``delay_steps h`` are integrated with the previous step's
+  surfaces, the rest with the new ones (exact zero-order-hold pieces);
 - the surfaces can follow the command through first-order servos discretised
   as JSBSim's ``<actuator><lag>`` filter does (Tustin):
   ``a_n+1 = ca (c_n+1 + c_n) + cb a_n``, ``ca = h w / (2 + h w)``,
   ``cb = (2 - h w) / (2 + h w)`` for a lag of ``w`` [1/s].
 
 The physics-step model (``c2d`` with zero-order hold at ``h``, python-control)
-is composed over the N steps of a period into
-``s_k+1 = Ad s_k + Bd c_k`` with ``s = (x, z)``: ``z`` are the loop's own
-states (the surfaces' positions and the servos' last inputs, or the command
-still in flight). They depend only on the commands, so the regulator
-carries them itself (:meth:`LateralRegulator.advance`), exactly in the linear
-range. The gain comes from ``dlqr(Ad, Bd, Q, R)``, ``c = -K s``, with
-Bryson-rule weights (:data:`DEFAULT_MAX_STATE`, :data:`DEFAULT_MAX_INPUT_RAD`)
-that give a bank loop of about 7 1/s for the X-RAE1 at 30 m/s: slower than
-its open-loop roll mode (-25.6 1/s), fast against the 40 Hz control rate.
+is composed over the N steps of a period into ``s_k+1 = Ad s_k + Bd c_k`` with
+``s = (x, z)``: ``z`` are the loop's own states (the surfaces' positions and
+the servos' last inputs, or the previous step's command, and the commands still
+in flight). They depend only on the commands, so the regulator carries them
+itself (:meth:`LateralRegulator.advance`), exactly in the linear range. The
+gain comes from ``dlqr(Ad, Bd, Q, R)``, ``c = -K s``, with Bryson-rule weights
+(:data:`DEFAULT_MAX_STATE`, :data:`DEFAULT_MAX_INPUT_RAD`) that give a bank
+loop of about 7 1/s for the X-RAE1 at 30 m/s: slower than its open-loop roll
+mode (-25.6 1/s), fast against the 40 Hz control rate.
 
 Examples
 --------
@@ -35,7 +40,7 @@ Examples
 >>> A = np.array([[-0.9, -2.6, -29.9, 9.77], [-4.35, -26.0, 12.3, 0.0],
 ...               [0.88, -3.39, -1.38, 0.0], [0.0, 1.0, -0.086, 0.0]])
 >>> B = np.array([[2.0, 5.1], [177.0, -2.4], [6.8, -33.6], [0.0, 0.0]])
->>> reg = LateralRegulator.design(A, B, LoopTiming(40.0, 120.0, delay_steps=1))
+>>> reg = LateralRegulator.design(A, B, LoopTiming(40.0, 120.0, delay_steps=0.5))
 >>> bool(reg.spectral_radius < 1.0), reg.loop_states
 (True, ('aileron_cmd_prev', 'rudder_cmd_prev'))
 """
@@ -107,23 +112,30 @@ class LoopTiming:
     physics_hz
         Integration rate of the plant [Hz], a multiple of ``control_hz``.
     delay_steps
-        Physics steps before a command reaches the surfaces: 0 (native) or 1 (JSBSim).
+        The plant's own delay in taking a command [physics steps], 0 to 1: 0 (native)
+        or 0.5 (JSBSim).
     servo_lag_rps
         First-order lag of the aileron and rudder servos [1/s]; None = ideal surfaces.
+    command_delay_steps
+        Whole physics steps the loop holds a command before the plant receives it.
     """
 
     control_hz: float
     physics_hz: float
-    delay_steps: int = 0
+    delay_steps: float = 0.0
     servo_lag_rps: tuple[float, float] | None = None
+    command_delay_steps: int = 0
 
     def __post_init__(self) -> None:
         ratio = self.physics_hz / self.control_hz if self.control_hz > 0 else math.nan
         if not (ratio >= 1 and math.isclose(ratio, round(ratio))):
             raise LawError(f"physics rate {self.physics_hz:g} Hz must be a multiple of the "
                            f"control rate {self.control_hz:g} Hz")
-        if self.delay_steps not in (0, 1):
-            raise LawError(f"delay_steps must be 0 or 1 physics step, got {self.delay_steps}")
+        if not 0.0 <= self.delay_steps <= 1.0:
+            raise LawError(f"delay_steps must be 0 to 1 physics step, got {self.delay_steps}")
+        if not (isinstance(self.command_delay_steps, int) and self.command_delay_steps >= 0):
+            raise LawError(f"command_delay_steps must be an integer >= 0, "
+                           f"got {self.command_delay_steps!r}")
         if self.servo_lag_rps is not None and not all(w > 0 for w in self.servo_lag_rps):
             raise LawError(f"servo lags must be positive [1/s], got {self.servo_lag_rps}")
 
@@ -136,36 +148,70 @@ class LoopTiming:
         """JSON-ready form."""
         return {"control_hz": self.control_hz, "physics_hz": self.physics_hz,
                 "delay_steps": self.delay_steps,
+                "command_delay_steps": self.command_delay_steps,
                 "servo_lag_rps": None if self.servo_lag_rps is None else list(self.servo_lag_rps)}
+
+
+def _zoh(A: np.ndarray, B: np.ndarray, dt_s: float) -> tuple[np.ndarray, np.ndarray]:
+    """Exact zero-order hold (Phi, Gamma) over ``dt_s`` [s] (python-control ``c2d``)."""
+    if dt_s <= 0.0:
+        return np.eye(A.shape[0]), np.zeros_like(B)
+    sysd = ct.c2d(ct.ss(A, B, np.eye(A.shape[0]), np.zeros_like(B)), dt_s, "zoh")
+    return np.asarray(sysd.A), np.asarray(sysd.B)
+
+
+def _surfaces(timing: LoopTiming, h: float) -> tuple[np.ndarray, ...]:
+    """Surface path of one physics step from the received command y.
+
+    Returns (F, G, C, D, P, names): states za' = F za + G y, this step's
+    surfaces a = C za + D y, the previous step's surfaces P za.
+    """
+    I2, Z2 = np.eye(2), np.zeros((2, 2))
+    if timing.servo_lag_rps is None:
+        if timing.delay_steps == 0.0:
+            e = np.zeros((2, 0))
+            return np.zeros((0, 0)), e.T, e, I2, e, ()
+        return Z2, I2, Z2, I2, I2, ("aileron_cmd_prev", "rudder_cmd_prev")
+    coef = [tustin_lag_coefficients(w, h) for w in timing.servo_lag_rps]
+    ca, cb = np.diag([c[0] for c in coef]), np.diag([c[1] for c in coef])
+    # Servo: a' = cb a + ca (y + y_prev); y_prev' = y. States (a, y_prev).
+    return (np.block([[cb, ca], [Z2, Z2]]), np.vstack([ca, I2]), np.hstack([cb, ca]), ca,
+            np.hstack([I2, Z2]),
+            ("aileron_pos", "rudder_pos", "aileron_servo_in", "rudder_servo_in"))
 
 
 def _physics_step(A: np.ndarray, B: np.ndarray, timing: LoopTiming
                   ) -> tuple[np.ndarray, np.ndarray, tuple[str, ...]]:
-    """One physics step ``s' = M s + E c`` and the names of the loop states."""
+    """One physics step ``s' = M s + E c`` and the names of the loop states.
+
+    ``s = (x, za, r)``: the surface path (:func:`_surfaces`) and the commands in
+    flight ``r`` (``command_delay_steps`` of them, newest first). Over the step
+    the first ``delay_steps h`` fly the previous surfaces, the rest the new ones.
+    """
     h = 1.0 / timing.physics_hz
-    sysd = ct.c2d(ct.ss(A, B, np.eye(4), np.zeros((4, 2))), h, "zoh")
-    Phi, Gam = np.asarray(sysd.A), np.asarray(sysd.B)
-    Z2, I2, Z42 = np.zeros((2, 2)), np.eye(2), np.zeros((4, 2))
-    if timing.servo_lag_rps is None:
-        if timing.delay_steps == 0:
-            return Phi, Gam, ()
-        # x' = Phi x + Gam c_prev; c_prev' = c
-        M = np.block([[Phi, Gam], [Z42.T, Z2]])
-        return M, np.vstack([Z42, I2]), ("aileron_cmd_prev", "rudder_cmd_prev")
-    coef = [tustin_lag_coefficients(w, h) for w in timing.servo_lag_rps]
-    ca, cb = np.diag([c[0] for c in coef]), np.diag([c[1] for c in coef])
-    # Servo: a' = cb a + ca (c + c_in_prev); c_in_prev' = c.
-    act = np.block([[cb, ca], [Z2, Z2]])
-    act_in = np.vstack([ca, I2])
-    if timing.delay_steps == 0:  # the surfaces move, then the step is integrated with them
-        top = np.hstack([Phi, Gam @ act[:2]])
-        top_in = Gam @ act_in[:2]
-    else:  # the step is integrated with the surfaces of the previous step
-        top = np.hstack([Phi, Gam, np.zeros((4, 2))])
-        top_in = np.zeros((4, 2))
-    M = np.vstack([top, np.hstack([np.zeros((4, 4)), act])])
-    E = np.vstack([top_in, act_in])
-    return M, E, ("aileron_pos", "rudder_pos", "aileron_servo_in", "rudder_servo_in")
+    frac, m = float(timing.delay_steps), timing.command_delay_steps
+    Phi = _zoh(A, B, h)[0]
+    Phi_late, Gam_late = _zoh(A, B, (1.0 - frac) * h)
+    Gam_before = Phi_late @ _zoh(A, B, frac * h)[1]
+    F, G, C, D, P, names = _surfaces(timing, h)
+    # The commands in flight: r = (c_n-1, ..., c_n-m); the plant receives y = c_n-m.
+    nr = 2 * m
+    S, Er = np.eye(nr, k=-2), np.zeros((nr, 2))
+    Cr, Dr = np.zeros((2, nr)), np.eye(2)
+    if m:
+        Er[:2], Cr[:, -2:], Dr = np.eye(2), np.eye(2), np.zeros((2, 2))
+    na = F.shape[0]
+    # x' = Phi x + Gam_before a_prev + Gam_late a;  a = C za + D (Cr r + Dr c)
+    M = np.zeros((4 + na + nr, 4 + na + nr))
+    M[:4, :4] = Phi
+    M[:4, 4:4 + na] = Gam_before @ P + Gam_late @ C
+    M[:4, 4 + na:] = Gam_late @ D @ Cr
+    M[4:4 + na, 4:4 + na] = F
+    M[4:4 + na, 4 + na:] = G @ Cr
+    M[4 + na:, 4 + na:] = S
+    E = np.vstack([Gam_late @ D @ Dr, G @ Dr, Er])
+    sent = tuple(f"{s}_sent_{k}" for k in range(1, m + 1) for s in ("aileron", "rudder"))
+    return M, E, names + sent
 
 
 def sampled_lateral_model(A: np.ndarray, B: np.ndarray, timing: LoopTiming

@@ -29,9 +29,10 @@ A_LAT = np.array([[-0.908, -2.561, -29.89, 9.771], [-4.354, -25.96, 12.28, 0.0],
 B_LAT = np.array([[2.008, 5.088], [176.9, -2.428], [6.773, -33.62], [0.0, 0.0]])
 TIMINGS = {
     "native ideal": LoopTiming(40.0, 120.0, 0),
-    "jsbsim ideal": LoopTiming(40.0, 120.0, 1),
+    "jsbsim ideal": LoopTiming(40.0, 120.0, 0.5),
     "native servos": LoopTiming(40.0, 120.0, 0, (30.0, 30.0)),
-    "jsbsim servos": LoopTiming(40.0, 120.0, 1, (30.0, 30.0)),
+    "jsbsim servos": LoopTiming(40.0, 120.0, 0.5, (30.0, 30.0)),
+    "jsbsim servos, one tick of command delay": LoopTiming(40.0, 120.0, 0.5, (30.0, 30.0), 3),
 }
 
 
@@ -45,6 +46,31 @@ def test_zoh_of_an_integrator_with_one_step_delay() -> None:
     np.testing.assert_allclose(Ad[:4, 4:], h * B, atol=1e-15)
     np.testing.assert_allclose(Bd[:4], 2 * h * B, atol=1e-15)
     np.testing.assert_allclose(Bd[4:], np.eye(2), atol=0.0)  # z' = c
+
+
+@pytest.mark.parametrize(("frac", "m"), [(0.5, 0), (0.0, 3), (0.5, 3), (0.25, 4)])
+def test_zoh_of_an_integrator_with_fractional_and_command_delay(frac: float, m: int) -> None:
+    """x' = B c: the command c_j acts over [t_j + d, t_j+1 + d), d = (m + frac) h, T = 3 h."""
+    B = np.array([[1.0, 0.0], [0.0, 2.0], [0.5, 0.5], [0.0, 0.0]])
+    Ad, Bd, names = sampled_lateral_model(np.zeros((4, 4)), B,
+                                          LoopTiming(40.0, 120.0, frac, None, m))
+    sent = tuple(f"{s}_sent_{k}" for k in range(1, m + 1) for s in ("aileron", "rudder"))
+    assert names == ("aileron_cmd_prev", "rudder_cmd_prev") * (frac > 0) + sent
+    h, T = 1.0 / 120.0, 1.0 / 40.0
+    d = (m + frac) * h
+    rng = np.random.default_rng(0)
+    cmds = rng.normal(size=(12, 2))
+    s = np.zeros(Ad.shape[0])
+    x_hand = np.zeros(4)
+    for k, c in enumerate(cmds):
+        s = Ad @ s + Bd @ c
+        # over [t_k, t_k+1): c_j acts on the overlap of [t_j + d, t_j+1 + d) with it
+        for j in range(k + 1):
+            lo, hi = max(k * T, j * T + d), min((k + 1) * T, (j + 1) * T + d)
+            if hi > lo:
+                x_hand = x_hand + (hi - lo) * B @ cmds[j]
+        # exact: piecewise-constant commands on an integrator (1e-15 on values of order 0.1)
+        np.testing.assert_allclose(s[:4], x_hand, rtol=0, atol=1e-14)
 
 
 def test_servo_filter_reaches_the_command() -> None:
@@ -83,6 +109,8 @@ def test_timing_errors() -> None:
         LoopTiming(40.0, 100.0)
     with pytest.raises(LawError, match="delay_steps"):
         LoopTiming(40.0, 120.0, 2)
+    with pytest.raises(LawError, match="command_delay_steps"):
+        LoopTiming(40.0, 120.0, 0.5, None, -1)
     with pytest.raises(LawError, match="positive"):
         LoopTiming(40.0, 120.0, 0, (0.0, 30.0))
 

@@ -28,7 +28,7 @@ SCENARIOS = Path(__file__).resolve().parents[1] / "scenarios"
 def test_sampled_loop_is_stable_on_the_plants_own_linearization(plant: str,
                                                                actuators: str) -> None:
     reg = design_for_plant(plant, actuators=actuators)
-    assert reg.timing.delay_steps == {"native": 0, "jsbsim": 1}[plant]
+    assert reg.timing.delay_steps == {"native": 0.0, "jsbsim": 0.5}[plant]
     assert reg.spectral_radius < 1.0
     assert reg.equivalent_abscissa <= -0.1  # [1/s]; measured -7.36 (native), -7.35 (JSBSim)
     assert reg.equivalent_abscissa == pytest.approx(-7.4, abs=0.3)  # [1/s] bank loop
@@ -36,7 +36,7 @@ def test_sampled_loop_is_stable_on_the_plants_own_linearization(plant: str,
 
 def test_timing_follows_the_plant_and_the_aircraft_file() -> None:
     t = loop_timing("jsbsim", 40.0, 120.0, "realistic")
-    assert (t.delay_steps, t.steps_per_period, t.servo_lag_rps) == (1, 3, (30.0, 30.0))
+    assert (t.delay_steps, t.steps_per_period, t.servo_lag_rps) == (0.5, 3, (30.0, 30.0))
     assert loop_timing("native").servo_lag_rps is None
 
 

@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 
 from controllers import design_paper_integral, paper_graph
 from controllers.margins import loop_margins
 from controllers.paper import A_PAPER, B_PAPER
 from controllers.sampled import FormationTiming
+from xrae_jsbsim import states as st
 from xrae_jsbsim.sim.runner import run_scenario
 from xrae_jsbsim.sim.scenario import scenario_from_dict
 from xrae_jsbsim.sim.stability import flown_loop_margins, plant_command_delay_s
@@ -52,3 +54,43 @@ def test_run_summary_of_plain_lqr_has_no_neighbour_timing_effect():
     assert sd["delay_margin_fresh_s"] == pytest.approx(sd["delay_margin_one_tick_old_s"],
                                                        abs=1e-7)
     assert sd["spectral_radius"] < 1.0
+
+
+def _step_response(plant, op, hz: float, delay_fine: int = 0) -> np.ndarray:
+    """Pitch rate [rad/s] at each physics step of 0.5 s after a 0.01 rad elevator step."""
+    u = op.controls.copy()
+    u[st.ELEVATOR] += 0.01
+    plant.step(delay_fine)
+    plant.set_controls(u[None])
+    out = []
+    for _ in range(round(0.5 * hz)):
+        plant.step(1)
+        out.append(plant.states()[0, st.Q])
+    return np.array(out)
+
+
+def test_jsbsim_takes_a_command_half_a_physics_step_late():
+    """The one value (plants.actuators.COMMAND_DELAY_STEPS) against a fit of JSBSim itself."""
+    from xrae_jsbsim.analysis.lateral_design import loop_timing
+    from xrae_jsbsim.analysis.trim import trim
+    from xrae_jsbsim.plants.actuators import COMMAND_DELAY_STEPS
+    from xrae_jsbsim.plants.jsbsim_plant import JSBSimModel, JSBSimPlant
+    from xrae_jsbsim.plants.native_model import NativeModel
+    from xrae_jsbsim.plants.native_plant import NativePlant
+
+    assert COMMAND_DELAY_STEPS["jsbsim"] == 0.5
+    assert plant_command_delay_s("jsbsim", 120.0) * 120.0 == loop_timing("jsbsim").delay_steps
+    hz, fine = 120.0, 2400.0
+    ratio = round(fine / hz)
+    op_j, op_n = trim(JSBSimModel()), trim(NativeModel())
+    q_j = _step_response(JSBSimPlant(op_j, 1, hz), op_j, hz)
+    misfit = {}
+    for j in range(0, ratio + 1, 2):  # delays 0 to 1 step in tenths of a step
+        q_n = _step_response(NativePlant(op_n, 1, fine), op_n, fine, j)
+        idx = np.arange(1, len(q_j) + 1) * ratio - j - 1  # native sample at JSBSim's times
+        q_at = np.where(idx >= 0, q_n[np.maximum(idx, 0)], 0.0)  # before the step: trim, q = 0
+        misfit[j / ratio] = float(np.sqrt(np.mean((q_j - q_at) ** 2) / np.mean(q_j**2)))
+    best = min(misfit, key=misfit.__getitem__)
+    # measured: best 0.40 step (misfit 2.4 %), 2.5 % at 0.5, 4.3 % at 1 step
+    assert best == pytest.approx(0.4, abs=0.11)
+    assert misfit[0.5] - misfit[best] < 0.002 < misfit[1.0] - misfit[0.5]

@@ -2,8 +2,9 @@
 
 :func:`loop_timing` says what lies between a command and the surfaces of a
 plant (:class:`controllers.LoopTiming`): the control and physics rates, the
-plant's command delay (:data:`~xrae_jsbsim.plants.actuators.COMMAND_DELAY_STEPS`)
-and, with ``actuators="realistic"``, the servo lag of the aircraft file.
+plant's command delay (:data:`~xrae_jsbsim.plants.actuators.COMMAND_DELAY_STEPS`),
+the loop's own (a scenario's ``controller.command_delay_s``) and, with
+``actuators="realistic"``, the servo lag of the aircraft file.
 :func:`lateral_report` designs :class:`controllers.LateralRegulator` for each
 plant with and without actuators and reports its sampled-data closed loop
 (``design --json``, ``crosscheck``).
@@ -28,11 +29,17 @@ DEFAULT_CONTROL_HZ = 40.0
 
 
 def loop_timing(plant: str, control_hz: float = DEFAULT_CONTROL_HZ,
-                physics_hz: float = DEFAULT_PHYSICS_HZ, actuators: str = "ideal") -> LoopTiming:
-    """The wings-level loop of ``plant`` ("native", "jsbsim") at these rates."""
+                physics_hz: float = DEFAULT_PHYSICS_HZ, actuators: str = "ideal",
+                command_delay_steps: int = 0) -> LoopTiming:
+    """The wings-level loop of ``plant`` ("native", "jsbsim") at these rates.
+
+    ``command_delay_steps``: whole physics steps the loop holds each command
+    (the scenario's ``controller.command_delay_s``).
+    """
     lag = load_aircraft().actuators.surface_lag_rps
     return LoopTiming(float(control_hz), float(physics_hz), COMMAND_DELAY_STEPS[plant],
-                      (lag, lag) if check_mode(actuators) == "realistic" else None)
+                      (lag, lag) if check_mode(actuators) == "realistic" else None,
+                      int(command_delay_steps))
 
 
 def design(lateral: LinearModel, timing: LoopTiming) -> LateralRegulator:

@@ -13,9 +13,22 @@ once per physics step (``FGActuator::Run``) as
 
 :class:`Actuators` does exactly this for N aircraft and 4 controls. The
 native plant updates the actuators and then integrates the step with the
-new positions; JSBSim integrates first (``FGPropagate`` runs before the
-flight controls), so it sees every position one step later:
-:data:`COMMAND_DELAY_STEPS`.
+new positions. JSBSim integrates first (``FGPropagate`` runs before the
+flight controls), so a command first enters its state derivative one step
+later; its third-order Adams-Bashforth integrator (weights 23/12, -16/12,
+5/12 on the newest three derivatives) extrapolates that derivative half a
+step forward, so the response lags a continuous one by half a physics step
+on average. :data:`COMMAND_DELAY_STEPS` is that effective delay, the one
+value every model of the loop uses (the sampled-data margins of
+``xrae_jsbsim.sim.stability``, the wings-level design of
+``xrae_jsbsim.analysis.lateral_design``, the discrete design's default
+delay). Measured (JSBSim's response to a surface step against the native
+plant integrated at 2400 Hz with the step delayed, best fit over 0.5 s):
+pitch rate after an elevator step 0.40 step at 120 and 80 Hz, roll rate
+after an aileron step 0.55 step at 120 Hz and 0.57 at 80 Hz. The misfit
+(RMS of the difference over RMS of the response) at half a step is within
+0.1 % of the best fit's for both (pitch at 120 Hz: 2.5 % against 2.4 %); at
+one step, the integrator's order of operations alone, it is 4.3 %.
 
 The first update starts the filters at the command, as JSBSim's first run
 does; a plant starts them at its trim controls.
@@ -34,9 +47,9 @@ __all__ = ["ACTUATOR_MODES", "COMMAND_DELAY_STEPS", "Actuators", "check_mode"]
 
 #: Values of the scenario key ``aircraft.actuators``.
 ACTUATOR_MODES: tuple[str, ...] = ("ideal", "realistic")
-#: Physics steps between a command written to a plant and its first effect on
-#: the motion (native: none; JSBSim: its FCS runs after its integrator).
-COMMAND_DELAY_STEPS: dict[str, int] = {"native": 0, "jsbsim": 1, "linear": 0}
+#: Effective delay between a command written to a plant and its effect on the
+#: motion [physics steps] (module docstring): native and linear none, JSBSim half a step.
+COMMAND_DELAY_STEPS: dict[str, float] = {"native": 0.0, "jsbsim": 0.5, "linear": 0.0}
 
 
 def check_mode(actuators: str) -> str:

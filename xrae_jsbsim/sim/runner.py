@@ -277,11 +277,13 @@ def _design_lateral(lat: Any, timing: LoopTiming) -> LateralRegulator:
 
 
 def lateral_timing(scenario: Scenario, plant: str) -> LoopTiming:
-    """The wings-level loop of ``plant``: rates, command delay and servos (if realistic)."""
+    """The wings-level loop of ``plant``: rates, command delays and servos (if realistic)."""
     from xrae_jsbsim.analysis.lateral_design import loop_timing
 
     return loop_timing(plant, scenario.control_hz, scenario.physics_hz,
-                       scenario.aircraft.actuators)
+                       scenario.aircraft.actuators,
+                       command_delay_steps(scenario.controller.command_delay_s,
+                                           float(scenario.physics_hz)))
 
 
 def _weights(scenario: Scenario, graph: Graph) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

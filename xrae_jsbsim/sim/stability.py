@@ -5,14 +5,11 @@ one tick old (the loop delivers the vectors of ``t_{k-1}`` at tick k), and a
 command delay that depends on the plant (:func:`plant_command_delay_s`):
 
 - ``linear`` and ``native`` apply a command from the tick it was computed: 0.
-- ``jsbsim``: JSBSim's ``Propagate`` runs before the flight controls, so a
-  command first enters the state derivative one physics step later; the
-  third-order Adams-Bashforth integration then takes it in with weights
-  23/12, -16/12, 5/12, which puts the response on average half a step
-  behind a continuous one. A fit of JSBSim's pitch-rate response to an
-  elevator step against the native plant integrated at 2400 Hz gives
-  0.40, 0.41 and 0.45 physics steps at 120, 80 and 40 Hz; the model takes
-  :data:`JSBSIM_INPUT_DELAY_STEPS` = 0.5 step.
+- ``jsbsim``: half a physics step, :data:`JSBSIM_INPUT_DELAY_STEPS`, the
+  one value of :data:`xrae_jsbsim.plants.actuators.COMMAND_DELAY_STEPS`
+  (why and how it was measured is written there);
+
+plus the run's own ``controller.command_delay_s`` (``extra_delay_s``).
 
 The figures are those of :func:`controllers.margins.loop_margins` for the
 gains flown, on the plant's own linearization (model (3) for the linear plant).
@@ -27,16 +24,17 @@ import numpy as np
 
 from controllers.margins import loop_margins
 from controllers.sampled import FormationTiming
+from xrae_jsbsim.plants.actuators import COMMAND_DELAY_STEPS
 
 __all__ = ["JSBSIM_INPUT_DELAY_STEPS", "flown_loop_margins", "plant_command_delay_s"]
 
 #: Effective delay of a command on the JSBSim plant [physics steps] (module docstring).
-JSBSIM_INPUT_DELAY_STEPS: float = 0.5
+JSBSIM_INPUT_DELAY_STEPS: float = COMMAND_DELAY_STEPS["jsbsim"]
 
 
 def plant_command_delay_s(plant: str, physics_hz: float) -> float:
     """Effective delay [s] between a command set on ``plant`` and its effect."""
-    return JSBSIM_INPUT_DELAY_STEPS / float(physics_hz) if plant == "jsbsim" else 0.0
+    return COMMAND_DELAY_STEPS.get(plant, 0.0) / float(physics_hz)
 
 
 def flown_loop_margins(
