@@ -160,7 +160,10 @@ def _zoh(A: np.ndarray, B: np.ndarray, dt_s: float) -> tuple[np.ndarray, np.ndar
     return np.asarray(sysd.A), np.asarray(sysd.B)
 
 
-def _surfaces(timing: LoopTiming, h: float) -> tuple[np.ndarray, ...]:
+_Surfaces = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, tuple[str, ...]]
+
+
+def _surfaces(timing: LoopTiming, h: float) -> _Surfaces:
     """Surface path of one physics step from the received command y.
 
     Returns (F, G, C, D, P, names): states za' = F za + G y, this step's
