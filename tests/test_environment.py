@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 from pymavlink.dialects.v20 import common as mavlink2
 
+from xrae_jsbsim import states as st
 from xrae_jsbsim.mavlink.vehicle import odometry_tail
 from xrae_jsbsim.sim.environment import FT20_M, mean_wind_ned
 from xrae_jsbsim.sim.runner import run_scenario
@@ -47,22 +48,27 @@ def test_a_run_in_steady_wind_starts_at_the_trim_airspeed() -> None:
 
 @pytest.mark.slow
 def test_same_turbulence_seed_same_gusts_on_native_and_jsbsim() -> None:
-    # one frozen Dryden field, seed 3: both plants fly the same air; responses agree
-    # within 5 % RMS of peak (measured 0.1-0.3 % on states, 2.3 % on the elevator)
+    # one frozen Dryden field, seed 3, linear and angular gusts: both plants fly the
+    # same air; every state and control agrees within 5 % RMS of its peak deviation.
+    # Measured (15 s, 4 aircraft, light): height, u, w, theta 0.10-0.13 %, q 2.2 %,
+    # v 3.4 %, p 3.7 %, r 3.1 %, phi 2.9 %, psi 3.5 %; elevator 1.5 %, aileron 2.9 %,
+    # rudder 4.3 %, throttle 0.2 % (the lateral residue: JSBSim's one-step FCS
+    # delay and AB3 against RK4 on the fast roll mode)
     s = _scenario(plants=["native", "jsbsim"], duration_s=15.0,
                   disturbances={"turbulence": {"model": "dryden", "severity": "light",
                                                "seed": 3}})
     a, b = run_scenario(s, "native"), run_scenario(s, "jsbsim")
-    for name in ("height_m", "airspeed_mps", "w_mps", "theta_rad"):
-        da = getattr(a, name) - getattr(a, name)[:, :1]
-        db = getattr(b, name) - getattr(b, name)[:, :1]
+    for name in ("height", "u", "v", "w", "p", "q", "r", "phi", "theta", "psi"):
+        i = st.STATE_NAMES.index(name)
+        da = a.record.states[:, :, i] - a.record.states[:, :1, i]
+        db = b.record.states[:, :, i] - b.record.states[:, :1, i]
         peak = max(np.abs(da).max(), np.abs(db).max())
         assert peak > 0.0
         assert np.sqrt(np.mean((da - db) ** 2)) / peak < 0.05, name
-    for k in (0, 3):  # elevator, throttle
+    for k in range(st.N_CONTROLS):
         da, db = a.controls[:, :, k], b.controls[:, :, k]
         peak = max(np.abs(da - da[:, :1]).max(), np.abs(db - db[:, :1]).max())
-        assert np.sqrt(np.mean((da - db) ** 2)) / peak < 0.05
+        assert np.sqrt(np.mean((da - db) ** 2)) / peak < 0.05, st.CONTROL_NAMES[k]
 
 
 def test_turbulence_correlates_neighbours_of_the_formation() -> None:

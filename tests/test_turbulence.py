@@ -93,11 +93,11 @@ def test_generated_gusts_have_the_standard_sigma_and_spectra(form: str) -> None:
     inten = tb.mil_f_8785c(300.0, "moderate", form=form)
     n, seeds = 2**14, 16
     spectra: dict[str, list[np.ndarray]] = {k: [] for k in "uvwqr"}
-    power = dict.fromkeys("uvw", 0.0)
+    power = dict.fromkeys("uvwqr", 0.0)
     for seed in range(seeds):
         field = _flight(form, seed, np.zeros((1, 2)), n)
         x = field._series[:, 0, :]  # one whole period of the frozen line
-        for j, k in enumerate("uvw"):
+        for j, k in enumerate("uvwqr"):
             power[k] += float(np.mean(x[j] ** 2)) / seeds
         s = _series(field, n)
         for j, k in enumerate("uvwqr"):
@@ -105,6 +105,13 @@ def test_generated_gusts_have_the_standard_sigma_and_spectra(form: str) -> None:
             spectra[k].append(p / (2.0 * math.pi))
     for j, k in enumerate("uvw"):  # standard deviations within 5 %
         assert math.sqrt(power[k]) == pytest.approx(inten.sigma_mps[j], rel=0.05), k
+    # angular gusts: sigma^2 = the integral of the standard's form over 0..inf;
+    # measured (16 seeds) Dryden q, r 0.0564, 0.0650 rad/s against 0.0564, 0.0651,
+    # von Karman 0.0938, 0.1134 against 0.0938, 0.1137; tolerance 5 %
+    w_all = np.concatenate([[0.0], np.geomspace(1e-6, 1e5, 400001)])
+    for k in "qr":
+        sigma = math.sqrt(np.trapezoid(tb.angular_psd(w_all, k, inten, V_MPS, SPAN_M), w_all))
+        assert math.sqrt(power[k]) == pytest.approx(sigma, rel=0.05), k
     omega = 2.0 * math.pi * freq
     band = (omega > 0.3) & (omega < 30.0)
     for j, k in enumerate("uvwqr"):
@@ -133,6 +140,11 @@ def test_roll_gust_is_yeagers_first_order_process() -> None:
     db = 10.0 * np.log10(np.mean(psd, axis=1)[band] / (2.0 * math.pi) / ref[band])
     assert np.max(np.abs(db)) < 1.5  # within 1.5 dB
     assert abs(np.corrcoef(p[:, 0], p[:, 1])[0, 1]) < 0.1  # independent per aircraft
+    # Yeager's sigma_p = 1.9 sigma_w / sqrt(L_w b) = 0.0995 rad/s, measured 0.1000;
+    # within 5 % (standard error ~1 %:
+    # 24 x 8192 samples, correlation time 0.38 s)
+    sigma_p = 1.9 * inten.sigma_mps[2] / math.sqrt(inten.length_m[2] * SPAN_M)
+    assert float(np.sqrt(np.mean(p**2))) == pytest.approx(sigma_p, rel=0.05)
 
 
 @pytest.mark.slow

@@ -343,6 +343,11 @@ class FrozenTurbulence:
         self._p_rng = np.random.default_rng([seed, 1])
         self._p = sigma_p * self._p_rng.standard_normal(n)  # stationary start
 
+    @property
+    def track_axes_ned(self) -> np.ndarray:
+        """Rows: the track axes (along, right, down) in NED; ``v_ned = v_track @ this``."""
+        return self._track_ned.copy()
+
     def _synthesise(self, rng: np.random.Generator, c: int, lines: np.ndarray,
                     angular: tuple[int, float, float] | None
                     ) -> tuple[np.ndarray, np.ndarray | None]:

@@ -385,6 +385,25 @@
          (Beard and McLain's sigma is 1 - f with a_neg = -a_pos); separated-flow
          normal force CN_sep = CN_sep_max sin(a_w), lift CN_sep cos(a_w), drag
          CN_sep sin(a_w). The native plant evaluates the same expressions. -->
+    <!-- Angular gusts of xrae_jsbsim's turbulence field (p_g, q_g, r_g, body
+         axes): set by the JSBSim plant each control tick, zero otherwise. The
+         damping terms below read the air-relative rates
+         velocities/*-aero-rad_sec - xrae1/gust/*-rad_sec: JSBSim's *-aero rates
+         already subtract its own turbulence's rates (FGAuxiliary, vPQR -
+         TurbPQR), so with atmosphere/turb-type set the engine's gust rates act,
+         with ours those; the native plant subtracts the same gusts. -->
+    <property value="0.0"> xrae1/gust/p-rad_sec </property>  <!-- set by the plant -->
+    <property value="0.0"> xrae1/gust/q-rad_sec </property>  <!-- set by the plant -->
+    <property value="0.0"> xrae1/gust/r-rad_sec </property>  <!-- set by the plant -->
+    <function name="xrae1/aero/p-air-rad_sec">
+      <difference> <property>velocities/p-aero-rad_sec</property> <property>xrae1/gust/p-rad_sec</property> </difference>
+    </function>
+    <function name="xrae1/aero/q-air-rad_sec">
+      <difference> <property>velocities/q-aero-rad_sec</property> <property>xrae1/gust/q-rad_sec</property> </difference>
+    </function>
+    <function name="xrae1/aero/r-air-rad_sec">
+      <difference> <property>velocities/r-aero-rad_sec</property> <property>xrae1/gust/r-rad_sec</property> </difference>
+    </function>
     <function name="xrae1/aero/alpha-w-rad">
       <sum>
         <property>aero/alpha-rad</property>
@@ -438,7 +457,7 @@
               <property>xrae1/aero/CN-sep</property>
               <sin> <property>xrae1/aero/alpha-w-rad</property> </sin>
             </product>
-            <product> <property>xrae1/aero/CD_q</property> <property>aero/ci2vel</property> <property>velocities/q-aero-rad_sec</property> </product>
+            <product> <property>xrae1/aero/CD_q</property> <property>aero/ci2vel</property> <property>xrae1/aero/q-air-rad_sec</property> </product>
             <product> <property>xrae1/aero/CD_de</property> <property>fcs/elevator-pos-rad</property> </product>
           </sum>
         </product>
@@ -453,8 +472,8 @@
           <property>metrics/Sw-sqft</property>
           <sum>
             <product> <property>xrae1/aero/CY_beta</property> <property>aero/beta-rad</property> </product>
-            <product> <property>xrae1/aero/CY_p</property> <property>aero/bi2vel</property> <property>velocities/p-aero-rad_sec</property> </product>
-            <product> <property>xrae1/aero/CY_r</property> <property>aero/bi2vel</property> <property>velocities/r-aero-rad_sec</property> </product>
+            <product> <property>xrae1/aero/CY_p</property> <property>aero/bi2vel</property> <property>xrae1/aero/p-air-rad_sec</property> </product>
+            <product> <property>xrae1/aero/CY_r</property> <property>aero/bi2vel</property> <property>xrae1/aero/r-air-rad_sec</property> </product>
             <product> <property>xrae1/aero/CY_da</property> <property>fcs/left-aileron-pos-rad</property> </product>
             <product> <property>xrae1/aero/CY_dr</property> <property>fcs/rudder-pos-rad</property> </product>
           </sum>
@@ -482,7 +501,7 @@
               <property>xrae1/aero/CN-sep</property>
               <cos> <property>xrae1/aero/alpha-w-rad</property> </cos>
             </product>
-            <product> <property>xrae1/aero/CL_q</property> <property>aero/ci2vel</property> <property>velocities/q-aero-rad_sec</property> </product>
+            <product> <property>xrae1/aero/CL_q</property> <property>aero/ci2vel</property> <property>xrae1/aero/q-air-rad_sec</property> </product>
             <product> <property>xrae1/aero/CL_de</property> <property>fcs/elevator-pos-rad</property> </product>
           </sum>
         </product>
@@ -498,8 +517,8 @@
           <property>metrics/bw-ft</property>
           <sum>
             <product> <property>xrae1/aero/Cl_beta</property> <property>aero/beta-rad</property> </product>
-            <product> <property>xrae1/aero/Cl_p</property> <property>aero/bi2vel</property> <property>velocities/p-aero-rad_sec</property> </product>
-            <product> <property>xrae1/aero/Cl_r</property> <property>aero/bi2vel</property> <property>velocities/r-aero-rad_sec</property> </product>
+            <product> <property>xrae1/aero/Cl_p</property> <property>aero/bi2vel</property> <property>xrae1/aero/p-air-rad_sec</property> </product>
+            <product> <property>xrae1/aero/Cl_r</property> <property>aero/bi2vel</property> <property>xrae1/aero/r-air-rad_sec</property> </product>
             <product> <property>xrae1/aero/Cl_da</property> <property>fcs/left-aileron-pos-rad</property> </product>
             <product> <property>xrae1/aero/Cl_dr</property> <property>fcs/rudder-pos-rad</property> </product>
           </sum>
@@ -519,7 +538,7 @@
             <property>xrae1/aero/Cm0</property>
             <product> <property>xrae1/aero/Cm_alpha</property> <property>aero/alpha-rad</property> </product>
             <product> <property>xrae1/aero/Cm_sep</property> <property>xrae1/aero/separated</property> <property>xrae1/aero/CN-sep</property> </product>
-            <product> <property>xrae1/aero/Cm_q</property> <property>aero/ci2vel</property> <property>velocities/q-aero-rad_sec</property> </product>
+            <product> <property>xrae1/aero/Cm_q</property> <property>aero/ci2vel</property> <property>xrae1/aero/q-air-rad_sec</property> </product>
             <product> <property>xrae1/aero/Cm_de</property> <property>fcs/elevator-pos-rad</property> </product>
             <product>
               <property>xrae1/aero/Cm_u</property>
@@ -547,8 +566,8 @@
           <property>metrics/bw-ft</property>
           <sum>
             <product> <property>xrae1/aero/Cn_beta</property> <property>aero/beta-rad</property> </product>
-            <product> <property>xrae1/aero/Cn_p</property> <property>aero/bi2vel</property> <property>velocities/p-aero-rad_sec</property> </product>
-            <product> <property>xrae1/aero/Cn_r</property> <property>aero/bi2vel</property> <property>velocities/r-aero-rad_sec</property> </product>
+            <product> <property>xrae1/aero/Cn_p</property> <property>aero/bi2vel</property> <property>xrae1/aero/p-air-rad_sec</property> </product>
+            <product> <property>xrae1/aero/Cn_r</property> <property>aero/bi2vel</property> <property>xrae1/aero/r-air-rad_sec</property> </product>
             <product> <property>xrae1/aero/Cn_da</property> <property>fcs/left-aileron-pos-rad</property> </product>
             <product> <property>xrae1/aero/Cn_dr</property> <property>fcs/rudder-pos-rad</property> </product>
           </sum>

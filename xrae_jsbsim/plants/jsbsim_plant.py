@@ -182,6 +182,8 @@ _TURB_PROPS = ("atmosphere/turb-type", "atmosphere/turbulence/milspec/windspeed_
 #: Mean wind + gusts + JSBSim's turbulence, as JSBSim flies it.
 _TOTAL_WIND_PROPS = ("atmosphere/total-wind-north-fps", "atmosphere/total-wind-east-fps",
                      "atmosphere/total-wind-down-fps")
+#: Angular gusts of our turbulence field (body axes) the aerodynamics subtract (xrae1.xml).
+_GUST_RATE_PROPS = ("xrae1/gust/p-rad_sec", "xrae1/gust/q-rad_sec", "xrae1/gust/r-rad_sec")
 #: JSBSim's turbulence models by name -> ``atmosphere/turb-type`` (FGWinds::tType).
 TURBULENCE_TYPES: dict[str, int] = {"milspec": 3, "tustin": 4}
 _LIMIT_PROPS = ("xrae1/limits/elevator-max-rad", "xrae1/limits/aileron-max-rad",
@@ -202,7 +204,7 @@ _UNCLIPPED = 1e6
 _INTEGRATOR_PREFIX = "simulation/integrator/"
 #: Every property the module reads or writes; checked when an FDM is built.
 _ALL_PROPS = (_IC_STATE + _STATE_PROPS + _RATE_PROPS + _CONTROL_PROPS + _WIND_PROPS
-              + _TURB_PROPS + _TOTAL_WIND_PROPS
+              + _TURB_PROPS + _TOTAL_WIND_PROPS + _GUST_RATE_PROPS
               + _LIMIT_PROPS + _TRIM_PROPS + _OTHER_PROPS + _CLIP_PROPS
               + (_ACTUATOR_SWITCH,) + _POSITION_PROPS
               + tuple(_INTEGRATOR_PREFIX + k for k in JSBSIM_DEFAULT_INTEGRATORS))
@@ -348,6 +350,8 @@ class JSBSimAircraft:
         self._set_controls = [n.set_double_value for n in nodes(_CONTROL_PROPS)]
         self._trims = nodes(_TRIM_PROPS)
         self._wind = nodes(_WIND_PROPS)
+        self._gust_rates = [n.set_double_value for n in nodes(_GUST_RATE_PROPS)]
+        self._get_total_wind = [n.get_double_value for n in nodes(_TOTAL_WIND_PROPS)]
         self._wdot = _node(pm, "accelerations/wdot-ft_sec2")
         self._get_vt = _node(pm, "velocities/vt-fps").get_double_value
         limits = np.array([n.get_double_value() for n in nodes(_LIMIT_PROPS)])
@@ -487,10 +491,14 @@ class JSBSimAircraft:
         for name, value in zip(_TURB_PROPS, values, strict=True):
             _node(pm, name).set_double_value(float(value))
 
-    def total_wind_ned(self) -> np.ndarray:
+    def total_wind_ned(self) -> list[float]:
         """The wind JSBSim flies in, NED [m/s]: ours plus JSBSim's gusts and turbulence."""
-        pm = self.fdm.get_property_manager()
-        return np.array([_node(pm, n).get_double_value() for n in _TOTAL_WIND_PROPS]) * FT
+        return [g() * FT for g in self._get_total_wind]
+
+    def write_gust_rates(self, gust_rates_b_rps: list[float]) -> None:
+        """Set the angular gusts (p_g, q_g, r_g) body axes [rad/s] the damping terms subtract."""
+        for setter, value in zip(self._gust_rates, gust_rates_b_rps, strict=True):
+            setter(value)
 
     def restore_wind(self) -> None:
         """Write back the last wind set (``run_ic()`` resets JSBSim's wind to the IC's)."""
@@ -609,6 +617,7 @@ class JSBSimPlant:
         self._cmd_rows: list[list[float]] = cmd0.tolist()
         self._u_rows: list[list[float]] = np.clip(cmd0, self._lo, self._hi).tolist()
         self._wind = np.zeros((self.n_aircraft, 3))
+        self._engine_turbulence = False
         self._aircraft = [JSBSimAircraft(self.data, self.physics_hz, integrators, actuators,
                                          planet)
                           for _ in range(self.n_aircraft)]
@@ -738,10 +747,32 @@ class JSBSimPlant:
         """
         for i, ac in enumerate(self._aircraft):
             ac.set_turbulence(kind, wind_20ft_mps, poe_row, (int(seed) + i) % (2**31 - 1))
+        self._engine_turbulence = True
 
     def total_wind_ned(self) -> np.ndarray:
         """The wind (N, 3) NED [m/s] JSBSim flies each aircraft in, its turbulence included."""
         return np.array([ac.total_wind_ned() for ac in self._aircraft])
+
+    def wind_ned(self) -> np.ndarray:
+        """The wind (N, 3) NED [m/s] each aircraft flies in.
+
+        With JSBSim's own turbulence on (:meth:`set_turbulence`), JSBSim's
+        total wind (``atmosphere/total-wind-*-fps``: ours plus its
+        turbulence); otherwise the wind as last set.
+        """
+        return self.total_wind_ned() if self._engine_turbulence else self._wind.copy()
+
+    def set_gust_rates_b(self, gust_rates_b_rps: np.ndarray) -> None:
+        """Set the angular gusts (N, 3) (p_g, q_g, r_g) body axes [rad/s]; held until changed.
+
+        Written to ``xrae1/gust/*-rad_sec``: the aircraft file's damping terms
+        then see ``velocities/*-aero-rad_sec`` minus them, as the native plant.
+        """
+        g = np.asarray(gust_rates_b_rps, dtype=float)
+        if g.shape != self._wind.shape:
+            raise XraeError(f"gust rates must have shape {self._wind.shape}, got {g.shape}")
+        for ac, row in zip(self._aircraft, g.tolist(), strict=True):
+            ac.write_gust_rates(row)
 
     def set_wind_ned(self, wind_ned_mps: np.ndarray) -> None:
         """Set the wind (N, 3) NED [m/s] at each aircraft; held until changed."""

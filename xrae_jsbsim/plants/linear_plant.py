@@ -331,3 +331,7 @@ class LinearPlant:
         uw, ww = self._wind_body(wind)
         self._v[:, 2] = uw
         self._v[:, 3] = ww
+
+    def wind_ned(self) -> np.ndarray:
+        """The wind (N, 3) NED [m/s] as last set."""
+        return self._wind_ned.copy()

@@ -9,6 +9,11 @@ as JSBSim evaluates it:
 
 - forces in wind axes (drag, side, lift) rotated to body axes by the same
   wind-to-body matrix as JSBSim (alpha, beta from the air-relative velocity);
+- rate-damping terms (CL_q, CD_q, Cm_q, CY_p, CY_r, Cl_p, Cl_r, Cn_p, Cn_r) on
+  the air-relative rates p - p_g, q - q_g, r - r_g: the angular gusts of the
+  turbulence field (body axes [rad/s], held per aircraft as the wind is;
+  zero without turbulence, and subtracting zero leaves every bit as it was),
+  as the aircraft file's ``xrae1/aero/*-air-rad_sec``;
 - moments in body axes about the CG (aerodynamic reference point = CG);
 - static lift, drag and pitching moment blended from attached flow into a
   separated-flow flat plate past the stall (:func:`static_coefficients`,
@@ -258,12 +263,15 @@ def _rate_derivatives(l_mom: float, m_mom: float, n_mom: float, pr: float, qr: f
 
 @njit(cache=True, fastmath=False)
 def derivatives_into(x: np.ndarray, u: np.ndarray, wind_ned: np.ndarray,
-                     p: np.ndarray, out: np.ndarray) -> None:  # pragma: no cover - compiled
+                     gust_rates_b: np.ndarray, p: np.ndarray,
+                     out: np.ndarray) -> None:  # pragma: no cover - compiled
     """Write d(state)/dt of one aircraft into ``out`` (all arrays float64).
 
     ``x`` (12,) follows :data:`~xrae_jsbsim.states.STATE_NAMES`, ``u`` (4,)
     :data:`~xrae_jsbsim.states.CONTROL_NAMES` (used as given, unsaturated),
-    ``wind_ned`` (3,) [m/s], ``p`` from :func:`pack_params`.
+    ``wind_ned`` (3,) [m/s], ``gust_rates_b`` (3,) the angular gusts
+    (p_g, q_g, r_g) in body axes [rad/s] (the aerodynamics see p - p_g ...),
+    ``p`` from :func:`pack_params`.
     """
     h = x[2]
     ub = x[3]
@@ -278,7 +286,11 @@ def derivatives_into(x: np.ndarray, u: np.ndarray, wind_ned: np.ndarray,
     vt, alpha, beta = _air_data(ub, vb, wb, c, wind_ned)
     rho = _isa_density(h)
     cl_static, cd_static, cm_static = static_coefficients(alpha, p)
-    fx, fy, fz = _body_forces(vt, alpha, beta, rho, pr, qr, rr, cl_static, cd_static, u, p)
+    # Air-relative rates for the damping terms (the angular gusts subtracted).
+    pa = pr - gust_rates_b[0]
+    qa = qr - gust_rates_b[1]
+    ra = rr - gust_rates_b[2]
+    fx, fy, fz = _body_forces(vt, alpha, beta, rho, pa, qa, ra, cl_static, cd_static, u, p)
 
     rad = p[_RP] + h
     g = p[_GM] / (rad * rad)
@@ -290,7 +302,7 @@ def derivatives_into(x: np.ndarray, u: np.ndarray, wind_ned: np.ndarray,
     udot = rr * vb - qr * wb + fx / m - g * sth
     vdot = pr * wb - rr * ub + fy / m + g * sph * cth
     wdot = qr * ub - pr * vb + fz / m + g * cph * cth
-    l_mom, m_mom, n_mom = _body_moments(vt, beta, rho, pr, qr, rr, wdot, cm_static, u, p)
+    l_mom, m_mom, n_mom = _body_moments(vt, beta, rho, pa, qa, ra, wdot, cm_static, u, p)
     pdot, qdot, rdot = _rate_derivatives(l_mom, m_mom, n_mom, pr, qr, rr, p)
 
     out[0] = c[0] * ub + c[1] * vb + c[2] * wb
@@ -308,12 +320,13 @@ def derivatives_into(x: np.ndarray, u: np.ndarray, wind_ned: np.ndarray,
 
 
 @njit(cache=True, fastmath=False)
-def rk4_steps(X: np.ndarray, U: np.ndarray, W: np.ndarray, dt: float,
+def rk4_steps(X: np.ndarray, U: np.ndarray, W: np.ndarray, G: np.ndarray, dt: float,
               p: np.ndarray, n_steps: int, terrain_m: float,
               crashed: np.ndarray) -> None:  # pragma: no cover - compiled
     """Advance every row of ``X`` (N, 12) in place by ``n_steps`` RK4 steps of ``dt`` [s].
 
-    Controls ``U`` (N, 4) and wind ``W`` (N, 3) are held over the steps.
+    Controls ``U`` (N, 4), wind ``W`` (N, 3) NED [m/s] and angular gusts
+    ``G`` (N, 3) body axes [rad/s] are held over the steps.
     Ground: a row whose height reaches ``terrain_m`` [m] is set on the
     terrain, flagged in ``crashed`` (N,) bool, and no longer integrated;
     rows already flagged are skipped.
@@ -330,17 +343,18 @@ def rk4_steps(X: np.ndarray, U: np.ndarray, W: np.ndarray, dt: float,
         x = X[i]
         u = U[i]
         w = W[i]
+        g = G[i]
         for _ in range(n_steps):
-            derivatives_into(x, u, w, p, k1)
+            derivatives_into(x, u, w, g, p, k1)
             for j in range(12):
                 xt[j] = x[j] + 0.5 * dt * k1[j]
-            derivatives_into(xt, u, w, p, k2)
+            derivatives_into(xt, u, w, g, p, k2)
             for j in range(12):
                 xt[j] = x[j] + 0.5 * dt * k2[j]
-            derivatives_into(xt, u, w, p, k3)
+            derivatives_into(xt, u, w, g, p, k3)
             for j in range(12):
                 xt[j] = x[j] + dt * k3[j]
-            derivatives_into(xt, u, w, p, k4)
+            derivatives_into(xt, u, w, g, p, k4)
             for j in range(12):
                 x[j] += dt / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
             if x[2] < terrain_m:
@@ -370,13 +384,19 @@ class NativeModel:
         return self.derivatives_with_wind(state, controls, self._zero_wind)
 
     def derivatives_with_wind(self, state: np.ndarray, controls: np.ndarray,
-                              wind_ned_mps: np.ndarray) -> np.ndarray:
-        """d(state)/dt (12,) with an Earth-frame wind [m/s] at the aircraft."""
+                              wind_ned_mps: np.ndarray,
+                              gust_rates_b_rps: np.ndarray | None = None) -> np.ndarray:
+        """d(state)/dt (12,) with an Earth-frame wind [m/s] and angular gusts at the aircraft.
+
+        ``gust_rates_b_rps`` (3,): (p_g, q_g, r_g) in body axes [rad/s]; none by default.
+        """
         out = np.empty(st.N_STATES)
+        gusts = self._zero_wind if gust_rates_b_rps is None else gust_rates_b_rps
         derivatives_into(
             np.ascontiguousarray(state, dtype=float),
             np.ascontiguousarray(controls, dtype=float),
             np.ascontiguousarray(wind_ned_mps, dtype=float),
+            np.ascontiguousarray(gusts, dtype=float),
             self.params,
             out,
         )

@@ -83,6 +83,7 @@ class NativePlant:
         self._servos = (Actuators(self.data.actuators, self._dt, self._u, self._lo, self._hi)
                         if self.actuators == "realistic" else None)
         self._wind = np.zeros((self.n_aircraft, 3))
+        self._gust_rates = np.zeros((self.n_aircraft, 3))
         self._steps = 0
 
     @property
@@ -129,12 +130,12 @@ class NativePlant:
     def step(self, n_steps: int = 1) -> None:
         """Advance ``n_steps`` RK4 steps of 1 / physics_hz."""
         if self._servos is None:
-            rk4_steps(self._x, self._u, self._wind, self._dt, self._params, int(n_steps),
-                      self.terrain_height_m, self._crashed)
+            rk4_steps(self._x, self._u, self._wind, self._gust_rates, self._dt, self._params,
+                      int(n_steps), self.terrain_height_m, self._crashed)
         else:
             for _ in range(int(n_steps)):
-                rk4_steps(self._x, self._servos.update(self._u), self._wind, self._dt,
-                          self._params, 1, self.terrain_height_m, self._crashed)
+                rk4_steps(self._x, self._servos.update(self._u), self._wind, self._gust_rates,
+                          self._dt, self._params, 1, self.terrain_height_m, self._crashed)
         self._steps += int(n_steps)
 
     def apply_w_impulse(self, index: int, delta_w_mps: float) -> None:
@@ -149,6 +150,20 @@ class NativePlant:
         if w.shape != self._wind.shape:
             raise XraeError(f"wind must have shape {self._wind.shape}, got {w.shape}")
         self._wind[:] = w
+
+    def set_gust_rates_b(self, gust_rates_b_rps: np.ndarray) -> None:
+        """Set the angular gusts (N, 3) (p_g, q_g, r_g) body axes [rad/s]; held until changed.
+
+        The aerodynamic damping terms then see p - p_g, q - q_g, r - r_g.
+        """
+        g = np.asarray(gust_rates_b_rps, dtype=float)
+        if g.shape != self._gust_rates.shape:
+            raise XraeError(f"gust rates must have shape {self._gust_rates.shape}, got {g.shape}")
+        self._gust_rates[:] = g
+
+    def wind_ned(self) -> np.ndarray:
+        """The wind (N, 3) NED [m/s] each aircraft flies in (as last set)."""
+        return self._wind.copy()
 
     # ------------------------------------------ model limits (plants/validity.py)
     def crashed(self) -> np.ndarray:

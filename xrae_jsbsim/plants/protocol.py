@@ -105,6 +105,14 @@ class Plant(Protocol):
         """
         ...
 
+    def wind_ned(self) -> np.ndarray:
+        """Return the wind each aircraft flies in, NED [m/s], shape (N, 3).
+
+        What the plant's aerodynamics see: the wind last set, plus any
+        turbulence of the plant's own (JSBSim's).
+        """
+        ...
+
 
 def initial_states(operating_point: OperatingPoint, n_aircraft: int, physics_hz: float,
                    given: np.ndarray | None = None) -> np.ndarray:

@@ -13,9 +13,15 @@
   by :meth:`Environment.configure`; the environment then adds none of ours);
 - ``gusts``: 1-cos gusts at single agents.
 
-Angular gusts (p_g, q_g, r_g) of the standard's field are generated and
-recorded (:attr:`Environment.angular_rps`), but the plants' aerodynamics do not
-take them yet: they feel the linear gusts only.
+Angular gusts (p_g, q_g, r_g) of the standard's field come about the track
+axes (:attr:`Environment.angular_rps`); :meth:`Environment.apply` rotates them
+into each aircraft's body axes (:attr:`Environment.gust_rates_b_rps`, through
+NED with the aircraft's attitude, as the linear gusts go through NED) and hands
+them to the plants that take them (native and JSBSim: their damping terms see
+p - p_g, q - q_g, r - r_g). At the formation's attitudes (theta a few degrees,
+psi along the track) the rotation changes p_g and r_g by a few per cent of each
+other; it is applied rather than argued away. The linear plant (model (3))
+takes the linear gusts only.
 """
 
 from __future__ import annotations
@@ -28,7 +34,7 @@ import numpy as np
 from xrae_jsbsim import states as st
 from xrae_jsbsim.aircraft_data import load_aircraft
 from xrae_jsbsim.errors import XraeError
-from xrae_jsbsim.frames import body_to_ned
+from xrae_jsbsim.frames import body_to_ned, ned_to_body
 from xrae_jsbsim.sim.scenario import Scenario, SteadyWind, Turbulence
 from xrae_jsbsim.turbulence import FORMS, SEVERITIES, FrozenTurbulence, mil_f_8785c
 
@@ -89,6 +95,8 @@ class Environment:
         turb = scenario.disturbances.turbulence
         self.model = turb.model
         self.angular_rps = np.zeros((self.n, 3))
+        #: Angular gusts in each aircraft's body axes (N, 3) [rad/s], as last applied.
+        self.gust_rates_b_rps = np.zeros((self.n, 3))
         self._field: FrozenTurbulence | None = None
         self._gm_sigma = turb.sigma_mps if turb.model == "gauss_markov" else 0.0
         self._engine = turb if turb.model.startswith("jsbsim_") else None
@@ -118,6 +126,21 @@ class Environment:
         w20, row = SEVERITIES[turb.severity]
         set_turbulence(turb.model.removeprefix("jsbsim_"), turb.wind_20ft_mps or w20, row,
                        turb.seed)
+
+    def apply(self, t_s: float, plant: Any) -> None:
+        """Set the wind (and the field's angular gusts, if the plant takes them) for ``t_s``.
+
+        Call once a tick, before the plant advances.
+        """
+        x = plant.states()
+        plant.set_wind_ned(self.at(t_s, x))
+        set_rates = getattr(plant, "set_gust_rates_b", None)
+        if self._field is None or set_rates is None:
+            return
+        angular_ned = self.angular_rps @ self._field.track_axes_ned
+        c_bn = ned_to_body(x[:, st.PHI], x[:, st.THETA], x[:, st.PSI])
+        self.gust_rates_b_rps = np.einsum("nij,nj->ni", c_bn, angular_ned)
+        set_rates(self.gust_rates_b_rps)
 
     def _frozen_field(self, scenario: Scenario, x0: np.ndarray, turb: Turbulence
                       ) -> FrozenTurbulence:

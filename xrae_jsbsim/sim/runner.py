@@ -544,7 +544,7 @@ def _apply_events(scenario: Scenario, loop: SimulationLoop, op: OperatingPoint
                 loop.set_reference(r.agent, height_m=h, airspeed_mps=v)
             at["reference"] += 1
         if wind.active:
-            plant.set_wind_ned(wind.at(t, plant.states()))
+            wind.apply(t, plant)
 
     return apply
 
