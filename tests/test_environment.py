@@ -44,6 +44,10 @@ def test_a_run_in_steady_wind_starts_at_the_trim_airspeed() -> None:
     op = r.operating_point
     ground_u = op.u_mps - w300 * math.cos(op.theta_rad)
     assert r.u_mps[0, 0] == pytest.approx(ground_u, abs=1e-9)
+    # the record carries the wind each aircraft flew in: the profile at its height
+    heights = r.height_m[:, -1] - s.aircraft.terrain_height_m
+    np.testing.assert_array_equal(r.record.wind_ned_mps[:, -1],
+                                  mean_wind_ned(s.disturbances.wind, heights))
 
 
 @pytest.mark.slow

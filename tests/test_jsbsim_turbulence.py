@@ -21,6 +21,7 @@ from xrae_jsbsim.errors import XraeError
 from xrae_jsbsim.plants.jsbsim_plant import JSBSimPlant
 from xrae_jsbsim.plants.native_model import NativeModel
 from xrae_jsbsim.sim.environment import Environment
+from xrae_jsbsim.sim.runner import run_scenario
 from xrae_jsbsim.sim.scenario import Scenario, scenario_from_dict
 from xrae_jsbsim.turbulence import SEVERITIES, FrozenTurbulence, mil_f_8785c
 
@@ -114,3 +115,39 @@ def test_environment_hands_jsbsims_turbulence_to_the_plant() -> None:
     with pytest.raises(XraeError, match="use the jsbsim plant"):
         env.configure(object())
     assert math.isfinite(plant.total_wind_ned().sum())
+
+
+def test_plant_wind_is_jsbsims_total_wind_once_its_turbulence_is_on() -> None:
+    op = trim(NativeModel(), height_m=HEIGHT_M)
+    plant = JSBSimPlant(op, 2, 120.0)
+    plant.set_wind_ned(np.array([[1.0, -2.0, 0.5], [0.0, 3.0, 0.0]]))
+    np.testing.assert_array_equal(plant.wind_ned(), [[1.0, -2.0, 0.5], [0.0, 3.0, 0.0]])
+    plant.set_turbulence("milspec", *SEVERITIES["moderate"], 9)
+    plant.step(600)
+    np.testing.assert_array_equal(plant.wind_ned(), plant.total_wind_ned())
+    gust = plant.wind_ned() - np.array([[1.0, -2.0, 0.5], [0.0, 3.0, 0.0]])
+    assert np.abs(gust).min() > 1e-4  # [m/s]: JSBSim's turbulence on every axis
+
+
+@pytest.mark.slow
+def test_run_record_holds_the_wind_jsbsims_turbulence_made() -> None:
+    # 16 aircraft, 60 s, wings-level loop and height hold on, milspec moderate at
+    # 300 m (984 ft, the low-altitude model: sigma_w = 0.1 W20 = 1.54 m/s,
+    # sigma_u = sigma_v = 1.55 m/s). Statistics over the last 30 s (JSBSim's
+    # filters start at zero; > 3 time constants L / V = 10 s).
+    s = scenario_from_dict({
+        "name": "jsbsim_turb_record", "duration_s": 60.0, "plants": ["jsbsim"],
+        "transport": {"kind": "direct"}, "formation": {"graph": "ring:16"},
+        "disturbances": {"turbulence": {"model": "jsbsim_milspec", "severity": "moderate",
+                                        "seed": 5}}})
+    r = run_scenario(s, "jsbsim")
+    assert r.divergence is None
+    wind = r.record.wind_ned_mps[:, r.time_s >= 30.0]
+    sigma = mil_f_8785c(s.aircraft.height_m, "moderate").sigma_mps
+    rms = np.sqrt(np.mean(wind.reshape(-1, 3) ** 2, axis=0))
+    # Measured (seed 5): north, east, down 1.592, 1.572, 1.539 m/s against the
+    # standard's 1.551, 1.551, 1.543 (ratios 1.026, 1.013, 0.997); tolerance 35 %: about two
+    # standard errors of a sigma from ~25 independent samples (16 x 30 s over 2 L/V).
+    np.testing.assert_allclose(rms, sigma, rtol=0.35)
+    # Each aircraft its own process: the record differs between aircraft
+    assert not np.allclose(wind[0], wind[1])

@@ -36,10 +36,11 @@ def short_run():
 
 def test_header_names_agent_quantity_and_unit():
     cols = timeseries_columns((1, 2))
-    assert cols[0] == "time_s" and len(cols) == 1 + 2 * 15
+    assert cols[0] == "time_s" and len(cols) == 1 + 2 * 18
     assert cols[1:4] == ["a1.height_m", "a1.airspeed_mps", "a1.u_mps"]
     assert "a2.throttle_frac" in cols and "a2.height_ref_m" in cols
     assert cols[13:16] == ["a1.failsafe_flag", "a1.neighbours_used", "a1.neighbours_dropped"]
+    assert cols[16:19] == ["a1.wind_north_mps", "a1.wind_east_mps", "a1.wind_down_mps"]
     assert all("_" in c for c in cols)  # every column carries a unit
 
 

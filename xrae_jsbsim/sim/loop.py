@@ -399,7 +399,8 @@ class SimulationLoop:
             if not failsafe[i]:  # a vehicle in failsafe applies trim, not the command
                 saturated[i] |= np.asarray(law_sat, bool)
         self._recorder.add(t, states, airspeeds, applied, saturated,
-                           np.array(self._references()), failsafe, used, dropped)
+                           np.array(self._references()), failsafe, used, dropped,
+                           self.plant.wind_ned())
 
     def counters(self) -> dict[str, Any]:
         """Counters of every vehicle, agent, link and UDP ground link, and the frames

@@ -11,6 +11,10 @@ What is recorded at a tick t_k, after the laws ran and the vehicles took
 their commands:
 
 - the plant's states and true airspeeds at t_k (before the plant advances);
+- the wind each aircraft flies in from t_k, NED, as the plant has it
+  (:meth:`~xrae_jsbsim.plants.protocol.Plant.wind_ned`): the environment's
+  mean wind, shear, gusts and turbulence, or, with JSBSim's own turbulence,
+  JSBSim's total wind, its turbulence included;
 - the controls applied from t_k to the next tick;
 - saturation as the loop saw it: a control the law clipped at its limit (and
   the vehicle applied) or one the plant clipped;
@@ -58,6 +62,9 @@ class RunRecord:
         Neighbour vectors the law used (fresh or held) and dropped at the tick (N, T).
     height_tracked, airspeed_tracked
         Whether each agent's law integrates the height / airspeed error (N,).
+    wind_ned_mps
+        Wind at each aircraft (N, T, 3) NED [m/s] (velocity of the air mass,
+        positive down = sinking).
     """
 
     time_s: np.ndarray
@@ -72,6 +79,7 @@ class RunRecord:
     neighbours_dropped: np.ndarray
     height_tracked: tuple[bool, ...]
     airspeed_tracked: tuple[bool, ...]
+    wind_ned_mps: np.ndarray
 
     @property
     def n_agents(self) -> int:
@@ -101,6 +109,21 @@ class RunRecord:
     def theta_rad(self) -> np.ndarray:
         """Pitch angles (N, T) [rad]."""
         return self.states[:, :, st.THETA]
+
+    @property
+    def wind_north_mps(self) -> np.ndarray:
+        """North wind (N, T) [m/s]."""
+        return self.wind_ned_mps[:, :, 0]
+
+    @property
+    def wind_east_mps(self) -> np.ndarray:
+        """East wind (N, T) [m/s]."""
+        return self.wind_ned_mps[:, :, 1]
+
+    @property
+    def wind_down_mps(self) -> np.ndarray:
+        """Down wind (N, T) [m/s] (positive: sinking air)."""
+        return self.wind_ned_mps[:, :, 2]
 
 
 class Recorder:
@@ -145,6 +168,7 @@ class Recorder:
             "failsafe": np.empty((n, cap), bool),
             "neighbours_used": np.empty((n, cap), np.int32),
             "neighbours_dropped": np.empty((n, cap), np.int32),
+            "wind_ned_mps": np.empty((n, cap, 3)),
         }
         old = getattr(self, "_buf", None)
         if old is not None:
@@ -163,8 +187,8 @@ class Recorder:
     def add(self, t_s: float, states: np.ndarray, airspeed_mps: np.ndarray,
             controls: np.ndarray, saturated: np.ndarray, references: np.ndarray,
             failsafe: np.ndarray, neighbours_used: np.ndarray,
-            neighbours_dropped: np.ndarray) -> None:
-        """Append one tick: per-agent rows (N, ...) as the loop holds them."""
+            neighbours_dropped: np.ndarray, wind_ned_mps: np.ndarray | None = None) -> None:
+        """Append one tick: per-agent rows (N, ...) as the loop holds them (no wind: calm)."""
         if self._k == self._cap:
             self._alloc(2 * self._cap)
         b, k = self._buf, self._k
@@ -177,6 +201,7 @@ class Recorder:
         b["failsafe"][:, k] = failsafe
         b["neighbours_used"][:, k] = neighbours_used
         b["neighbours_dropped"][:, k] = neighbours_dropped
+        b["wind_ned_mps"][:, k] = 0.0 if wind_ned_mps is None else wind_ned_mps
         self._k = k + 1
 
     def record(self) -> RunRecord:
@@ -196,4 +221,5 @@ class Recorder:
             neighbours_dropped=b["neighbours_dropped"][:, :k].copy(),
             height_tracked=self._tracked[0],
             airspeed_tracked=self._tracked[1],
+            wind_ned_mps=b["wind_ned_mps"][:, :k].copy(),
         )

@@ -73,6 +73,9 @@ TIMESERIES_QUANTITIES: tuple[tuple[str, str | int], ...] = (
     ("failsafe_flag", "failsafe"),
     ("neighbours_used", "neighbours_used"),
     ("neighbours_dropped", "neighbours_dropped"),
+    ("wind_north_mps", "wind_north_mps"),
+    ("wind_east_mps", "wind_east_mps"),
+    ("wind_down_mps", "wind_down_mps"),
 )
 #: Distributions whose versions go into the manifest.
 PACKAGES: tuple[str, ...] = (
@@ -87,7 +90,7 @@ def timeseries_columns(agent_ids: Sequence[int]) -> list[str]:
 
 
 def timeseries_table(result: RunResult) -> np.ndarray:
-    """The (T, 1 + 15 N) table of a run, read from its record as the loop left it."""
+    """The (T, 1 + 18 N) table of a run, read from its record as the loop left it."""
     rec = result.record
     cols = [rec.time_s]
     for k in range(rec.n_agents):
