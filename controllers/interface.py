@@ -156,7 +156,11 @@ class OwnMeasurement:
     airspeed_mps
         True airspeed [m/s].
     v_mps, p_rps, r_rps, phi_rad
-        Lateral state [m/s, rad/s, rad/s, rad].
+        Lateral state [m/s, rad/s, rad/s, rad] (v over ground, as u and w).
+    v_air_mps
+        Air-relative lateral body velocity, V sin(beta) [m/s] (the autopilot's
+        sideslip: body v minus the wind's body-y component); None when not
+        measured. :attr:`lateral_v_mps` is what a wings-level loop regulates.
     """
 
     u_mps: float
@@ -169,6 +173,17 @@ class OwnMeasurement:
     p_rps: float = 0.0
     r_rps: float = 0.0
     phi_rad: float = 0.0
+    v_air_mps: float | None = None
+
+    @property
+    def lateral_v_mps(self) -> float:
+        """The sideslip velocity a wings-level loop holds at zero [m/s].
+
+        Air-relative (:attr:`v_air_mps`) when measured, so that in a steady
+        crosswind the aircraft crabs into the wind instead of fighting it;
+        else the body v over ground (the same in still air).
+        """
+        return self.v_mps if self.v_air_mps is None else self.v_air_mps
 
 
 @dataclass(frozen=True)

@@ -1,7 +1,9 @@
 """Wings-level regulator designed for the sampled loop it runs in.
 
 The regulator holds the aircraft's lateral state ``x = (v, p, r, phi)``
-(deviations from trim [m/s, rad/s, rad/s, rad]) at zero with the aileron
+(deviations from trim [m/s, rad/s, rad/s, rad]; ``v`` the air-relative
+lateral velocity V sin(beta) when the measurement has it, so that in a steady
+crosswind the aircraft crabs with zero sideslip) at zero with the aileron
 and rudder (``c``, deviations from trim [rad]). It is designed in discrete
 time at the control rate on the lateral model ``x_dot = A x + B delta`` the
 caller passes in, with what really lies between a command and the
@@ -68,7 +70,7 @@ LATERAL_STATES: tuple[str, ...] = ("v", "p", "r", "phi")
 LATERAL_INPUTS: tuple[str, ...] = ("aileron", "rudder")
 
 #: Bryson-rule state excursions of the default weights Q = diag(1 / x_max^2):
-#: v 5 m/s (weak: the Earth-relative v of a crosswind is no error), p 2 rad/s,
+#: v 5 m/s (sideslip velocity: weak, the yaw damping and bank carry the loop), p 2 rad/s,
 #: r 1 rad/s, phi 0.2 rad (11.5 deg).
 DEFAULT_MAX_STATE: tuple[float, float, float, float] = (5.0, 2.0, 1.0, 0.2)
 #: Bryson-rule input excursions of R = diag(1 / c_max^2) when no R is given [rad]:
@@ -81,7 +83,7 @@ class LateralMeasurement(Protocol):
     """What the regulator reads of a measurement (:class:`controllers.law.OwnMeasurement`)."""
 
     @property
-    def v_mps(self) -> float: ...
+    def lateral_v_mps(self) -> float: ...
     @property
     def p_rps(self) -> float: ...
     @property
@@ -288,10 +290,12 @@ class LateralRegulator:
                 loop_state: np.ndarray | None = None) -> np.ndarray:
         """Deviation ``[aileron, rudder]`` [rad] for the measured lateral state (trim: 0).
 
-        ``own`` has ``v_mps, p_rps, r_rps, phi_rad``; ``loop_state`` is the
+        ``own`` has ``lateral_v_mps`` (air-relative when measured: the loop
+        holds sideslip, not the velocity over ground), ``p_rps, r_rps,
+        phi_rad``; ``loop_state`` is the
         agent's ``z`` (:meth:`advance`), zeros when omitted.
         """
-        x = np.array([own.v_mps, own.p_rps, own.r_rps, own.phi_rad])
+        x = np.array([own.lateral_v_mps, own.p_rps, own.r_rps, own.phi_rad])
         if self.loop_states:
             z = self.initial_loop_state() if loop_state is None else loop_state
             x = np.concatenate([x, z])

@@ -372,7 +372,8 @@ class AgentLaw:
                 f"time went back from {self._t_last} s to {t_s} s: "
                 "pass a monotonic clock to update()"
             )
-        bad = [f.name for f in fields(own) if not math.isfinite(getattr(own, f.name))]
+        values = ((f.name, getattr(own, f.name)) for f in fields(own))
+        bad = [name for name, v in values if v is not None and not math.isfinite(v)]
         if bad or not math.isfinite(t_s):
             raise LawError(
                 f"non-finite input to agent {self.agent_id}'s law ({', '.join(bad) or 't_s'}): "

@@ -113,7 +113,7 @@ class ConsensusPI:
             self.z_v += e_v * dt
         aileron, rudder = tr.aileron0_rad, tr.rudder0_rad
         if self.k_lat is not None:
-            lat = -self.k_lat @ np.array([own.v_mps, own.p_rps, own.r_rps, own.phi_rad])
+            lat = -self.k_lat @ np.array([own.lateral_v_mps, own.p_rps, own.r_rps, own.phi_rad])
             aileron, rudder = aileron + float(lat[0]), rudder + float(lat[1])
         command = ControlCommand(
             elevator_rad=min(max(elevator(self.z_h), lim.elevator_min_rad), lim.elevator_max_rad),

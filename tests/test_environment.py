@@ -54,10 +54,11 @@ def test_a_run_in_steady_wind_starts_at_the_trim_airspeed() -> None:
 def test_same_turbulence_seed_same_gusts_on_native_and_jsbsim() -> None:
     # one frozen Dryden field, seed 3, linear and angular gusts: both plants fly the
     # same air; every state and control agrees within 5 % RMS of its peak deviation.
-    # Measured (15 s, 4 aircraft, light): height, u, w, theta 0.10-0.13 %, q 2.2 %,
-    # v 3.4 %, p 3.7 %, r 3.1 %, phi 2.9 %, psi 3.5 %; elevator 1.5 %, aileron 2.9 %,
-    # rudder 4.3 %, throttle 0.2 % (the lateral residue: JSBSim's one-step FCS
-    # delay and AB3 against RK4 on the fast roll mode)
+    # Measured (15 s, 4 aircraft, light, the wings-level loop on sideslip): height
+    # 0.35 %, u, w, theta 0.10-0.17 %, q 2.5 %, v 0.5 %, p 3.7 %, r 2.1 %, phi 2.7 %,
+    # psi 1.0 %; elevator 1.8 %, aileron 1.0 %, rudder 1.0 %, throttle 0.2 % (the
+    # lateral residue: JSBSim's one-step FCS delay and AB3 against RK4 on the fast
+    # roll mode)
     s = _scenario(plants=["native", "jsbsim"], duration_s=15.0,
                   disturbances={"turbulence": {"model": "dryden", "severity": "light",
                                                "seed": 3}})

@@ -15,6 +15,7 @@ import math
 import numpy as np
 
 __all__ = [
+    "air_relative_v_mps",
     "body_to_ned",
     "euler_from_quaternion",
     "euler_to_quaternion",
@@ -55,6 +56,24 @@ def ned_to_body(phi: np.ndarray | float, theta: np.ndarray | float,
                 psi: np.ndarray | float) -> np.ndarray:
     """C_bn = C_nb^T, shape (..., 3, 3): v_b = C_bn @ v_ned."""
     return np.swapaxes(body_to_ned(phi, theta, psi), -1, -2)
+
+
+def air_relative_v_mps(v_mps: np.ndarray | float, phi: np.ndarray | float,
+                       theta: np.ndarray | float, psi: np.ndarray | float,
+                       wind_ned_mps: np.ndarray) -> np.ndarray | float:
+    """Air-relative lateral body velocity v - (C_bn wind)_y [m/s] (V sin(beta)).
+
+    ``v_mps`` the body v over ground, ``wind_ned_mps`` (..., 3) the air mass's
+    velocity; scalars in, a float out.
+
+    Examples
+    --------
+    >>> round(air_relative_v_mps(0.0, 0.0, 0.0, 0.0, np.array([0.0, 3.0, 0.0])), 12)
+    -3.0
+    """
+    y_axis_ned = body_to_ned(phi, theta, psi)[..., :, 1]  # body y in NED
+    out = np.asarray(v_mps) - np.sum(y_axis_ned * np.asarray(wind_ned_mps), axis=-1)
+    return float(out) if out.ndim == 0 else out
 
 
 def quaternion_from_euler(phi: np.ndarray | float, theta: np.ndarray | float,

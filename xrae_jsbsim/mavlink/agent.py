@@ -51,6 +51,7 @@ from controllers.interface import (
     check_output,
     fault_line,
 )
+from xrae_jsbsim.frames import air_relative_v_mps
 from xrae_jsbsim.mavlink.codec import wire_index
 from xrae_jsbsim.mavlink.counters import Counters
 from xrae_jsbsim.mavlink.protocol import (
@@ -62,6 +63,7 @@ from xrae_jsbsim.mavlink.protocol import (
     SHARED_VECTOR_NAME,
     VEHICLE_COMPID,
     VFR_HUD,
+    WIND_COV,
     ChannelMap,
     Endpoint,
     mavlink2,
@@ -77,6 +79,8 @@ _DFA_ARRAY_ID = wire_index(DFA.cls, "array_id")
 _DFA_NAME = wire_index(DFA.cls, "name")
 _DFA_DATA = wire_index(DFA.cls, "data")
 _ODOMETRY_ID = ODOMETRY.msg_id
+_WIND_COV_ID = WIND_COV.msg_id
+_WIND = slice(wire_index(WIND_COV.cls, "wind_x"), wire_index(WIND_COV.cls, "wind_z") + 1)
 _VFR_HUD_ID = VFR_HUD.msg_id
 _HUD_AIRSPEED = wire_index(VFR_HUD.cls, "airspeed")
 # _finite_f32: every value of a MAVLink float field is a float32, so a sum of finite
@@ -169,6 +173,8 @@ class AgentController:
         # Newest ODOMETRY values: time_usec, x, y, z, q[4], vx, vy, vz, p, q, r.
         self._odometry: tuple[float, ...] | None = None
         self._airspeed_mps = math.nan
+        #: Newest wind estimate of the vehicle (WIND_COV, NED [m/s]); None: none received.
+        self._wind_ned: np.ndarray | None = None
         self._fresh = False
         self._last_stamp_us = -1
         self._shared_head = struct.Struct(f"<QH10s{self._n}f")
@@ -205,6 +211,8 @@ class AgentController:
                 self._on_odometry(v)  # decoded up to yawspeed (HOT_DECODER's head)
             elif msg_id == _VFR_HUD_ID:
                 self._on_airspeed(v[_HUD_AIRSPEED])
+            elif msg_id == _WIND_COV_ID:
+                self._on_wind(v[_WIND])
             else:
                 self.stats.ignored_messages += 1
         except Exception:  # a handler bug must not stop the controller
@@ -224,6 +232,8 @@ class AgentController:
                                msg.vz, msg.rollspeed, msg.pitchspeed, msg.yawspeed))
         elif mtype == "VFR_HUD":
             self._on_airspeed(msg.airspeed)
+        elif mtype == "WIND_COV":
+            self._on_wind((msg.wind_x, msg.wind_y, msg.wind_z))
         elif mtype == "COMMAND_LONG" and msg.target_component == AGENT_COMPID:
             self._on_reference(msg)
         else:
@@ -244,6 +254,12 @@ class AgentController:
             self.stats.bad_measurements += 1
             return
         self._airspeed_mps = airspeed_mps
+
+    def _on_wind(self, wind_ned_mps: Sequence[float]) -> None:
+        if not all(map(math.isfinite, wind_ned_mps)):
+            self.stats.bad_measurements += 1
+            return
+        self._wind_ned = np.array(wind_ned_mps, dtype=float)
 
     def _on_vector(
         self, src: int, name: str, array_id: int, time_usec: int, data: Sequence[float]
@@ -299,10 +315,12 @@ class AgentController:
         t_us = int(t_us)
         self._last_stamp_us = t_us
         t_s = t_us * 1e-6
-        phi, theta, _ = quaternion_to_euler((q0, q1, q2, q3))
+        phi, theta, psi = quaternion_to_euler((q0, q1, q2, q3))
+        wind = self._wind_ned
         own = OwnMeasurement(
             u_mps=vx, w_mps=vz, q_rps=q, theta_rad=theta, height_m=-z,
             airspeed_mps=self._airspeed_mps, v_mps=vy, p_rps=p, r_rps=r, phi_rad=phi,
+            v_air_mps=None if wind is None else air_relative_v_mps(vy, phi, theta, psi, wind),
         )
         try:
             output = self.law.step(Tick(t_s, own, self._samples, self.references))

@@ -31,6 +31,7 @@ __all__ = [
     "SHARED_VECTOR_NAME",
     "VEHICLE_COMPID",
     "VFR_HUD",
+    "WIND_COV",
     "ChannelMap",
     "Endpoint",
     "ParseStats",
@@ -53,7 +54,7 @@ SHARED_VECTOR_NAME: str = "XRAE_X"
 
 _US_PER_S = 1_000_000
 
-# The four messages of the control loop, encoded from and decoded to wire-order
+# The five messages of the control loop, encoded from and decoded to wire-order
 # tuples (:mod:`.codec`); every other message goes through pymavlink objects.
 #: ODOMETRY encoder; wire order time_usec, x, y, z, q[4], vx, vy, vz, rates[3], covariances...
 ODOMETRY = FrameEncoder(mavlink2.MAVLink_odometry_message)
@@ -63,9 +64,12 @@ VFR_HUD = FrameEncoder(mavlink2.MAVLink_vfr_hud_message)
 SACT = FrameEncoder(mavlink2.MAVLink_set_actuator_control_target_message)
 #: DEBUG_FLOAT_ARRAY encoder; wire order time_usec, array_id, name[10], data[58].
 DFA = FrameEncoder(mavlink2.MAVLink_debug_float_array_message)
-#: Decoder of those four to value tuples.
+#: WIND_COV encoder (the vehicle's wind estimate for its agent, in wind); wire order
+#: time_usec, wind_x, wind_y, wind_z, var_horiz, var_vert, wind_alt, accuracies.
+WIND_COV = FrameEncoder(mavlink2.MAVLink_wind_cov_message)
+#: Decoder of those five to value tuples.
 #: ODOMETRY is decoded up to yawspeed (what an agent uses), the covariances are not.
-HOT_DECODER = FrameDecoder(tuple(e.cls for e in (ODOMETRY, VFR_HUD, SACT, DFA)),
+HOT_DECODER = FrameDecoder(tuple(e.cls for e in (ODOMETRY, VFR_HUD, SACT, DFA, WIND_COV)),
                            heads={ODOMETRY.msg_id: "pose_covariance"})
 _MARKER_V2 = mavlink2.PROTOCOL_MARKER_V2
 _SIG_LEN = mavlink2.MAVLINK_SIGNATURE_BLOCK_LEN

@@ -43,6 +43,7 @@ from xrae_jsbsim.mavlink.protocol import (
     SACT,
     VEHICLE_COMPID,
     VFR_HUD,
+    WIND_COV,
     ChannelMap,
     Endpoint,
     euler_to_quaternion,
@@ -232,6 +233,7 @@ class Vehicle:
         self._tick = 0
         self._x: list[float] | None = None  # newest state row sent to the agent
         self._airspeed_mps = math.nan
+        self._wind_sent = (0.0, 0.0, 0.0)
         self._every: dict[int, int] = {}  # stream message id -> ticks between sends (0 = off)
         for mid in _STREAMS:
             self.set_interval(mid, 0.0)
@@ -266,6 +268,24 @@ class Vehicle:
         ep = self.endpoint
         self.stats.frames_sent += 2
         return ep.frame_pair(ODOMETRY, odometry, VFR_HUD, hud, t_s)
+
+    def wind_telemetry(self, t_s: float, wind_ned_mps: np.ndarray,
+                       height_m: float) -> bytes | None:
+        """WIND_COV of the wind at the aircraft (NED [m/s], at ``height_m``) for the agent, or None.
+
+        Sent (before ODOMETRY) only when the wind differs from the one last
+        sent, calm air at the start: a run in still air sends none. The
+        wind is the vehicle's air-data estimate; here the truth (variances and
+        accuracies 0), with ideal and realistic sensing alike.
+        """
+        w = (float(wind_ned_mps[0]), float(wind_ned_mps[1]), float(wind_ned_mps[2]))
+        if w == self._wind_sent:
+            return None
+        self._wind_sent = w
+        payload = WIND_COV.unpacker.pack(round(t_s * 1e6), *w, 0.0, 0.0, float(height_m),
+                                         0.0, 0.0)
+        self.stats.frames_sent += 1
+        return self.endpoint.frame(WIND_COV, payload, t_s)
 
     def gcs_telemetry(self, t_s: float) -> list[bytes]:
         """Ground-station frames due at this control tick (call once per tick, after

@@ -73,6 +73,7 @@ from controllers.interface import (
 from controllers.law import Command
 from xrae_jsbsim import states as st
 from xrae_jsbsim.errors import XraeError
+from xrae_jsbsim.frames import air_relative_v_mps
 from xrae_jsbsim.mavlink.agent import AgentController
 from xrae_jsbsim.mavlink.counters import rejections
 from xrae_jsbsim.mavlink.failsafe import FailsafeSettings
@@ -451,8 +452,12 @@ class SimulationLoop:
     ) -> tuple[np.ndarray, np.ndarray]:
         net = self.network
         send_on = net.send_on
+        wind = self.plant.wind_ned()
         for k, (v, x, va) in enumerate(zip(self.vehicles, states, airspeeds.tolist(),
                                            strict=True)):
+            wind_frame = v.wind_telemetry(t, wind[k], x[st.HEIGHT])  # None in still air
+            if wind_frame is not None:
+                send_on(self._onboard_out[k], wind_frame, t)
             od, hud = v.controller_telemetry(t, x, va, self._estimate_tail(k))
             send_on(self._onboard_out[k], od, t)
             send_on(self._onboard_out[k], hud, t)
@@ -569,12 +574,13 @@ class SimulationLoop:
         ran = np.zeros(self.n, bool)
         trim = self._trim_controls
         shared: list[np.ndarray | None] = []
+        v_air = self._air_relative_v(states)
         for i, (law, x, va) in enumerate(zip(self.laws, states.tolist(), airspeeds.tolist(),
                                              strict=True)):
             own = OwnMeasurement(
                 u_mps=x[st.U], w_mps=x[st.W], q_rps=x[st.Q], theta_rad=x[st.THETA],
                 height_m=x[st.HEIGHT], airspeed_mps=va, v_mps=x[st.V], p_rps=x[st.P],
-                r_rps=x[st.R], phi_rad=x[st.PHI],
+                r_rps=x[st.R], phi_rad=x[st.PHI], v_air_mps=v_air[i],
             )
             row = controls[i]
             try:
@@ -603,6 +609,16 @@ class SimulationLoop:
                 if net.is_up(agent(j), agent(i), t):
                     self._direct_inbox[i - 1][j] = sample
         return controls, ran
+
+    def _air_relative_v(self, states: np.ndarray) -> list[float | None]:
+        """Each aircraft's air-relative lateral velocity [m/s], as the MAVLink agent forms it
+        from WIND_COV: None while the air is still (no wind frame sent)."""
+        wind = self.plant.wind_ned()
+        if not wind.any():
+            return [None] * self.n
+        v = air_relative_v_mps(states[:, st.V], states[:, st.PHI], states[:, st.THETA],
+                               states[:, st.PSI], wind)
+        return list(np.asarray(v).tolist())
 
     def _pace(self) -> None:
         if self.realtime_factor is None:
