@@ -39,7 +39,8 @@ def _jsbsim_rates(x: np.ndarray, u: np.ndarray, gusts: np.ndarray) -> np.ndarray
     ac = JSBSimAircraft(load_aircraft())
     ac.write_ic(x)
     ac.write_controls(u, force=True)
-    ac.write_gust_rates(gusts.tolist())
+    for setter, value in zip(ac.gust_rate_setters, gusts.tolist(), strict=True):
+        setter(value)
     ac.settle_ic()
     return ac.read_rates()
 

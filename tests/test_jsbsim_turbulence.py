@@ -40,7 +40,7 @@ def _jsbsim_gusts(kind: str, n_aircraft: int, duration_s: float, seed: int
     gusts, heights = [], []
     for _ in range(round(duration_s / SAMPLE_S)):
         plant.step(steps)
-        gusts.append(plant.total_wind_ned())  # the mean wind we set is zero
+        gusts.append(plant.wind_ned())  # JSBSim's total wind; the mean wind we set is zero
         heights.append(plant.states()[:, st.HEIGHT])
     skip = round(WARMUP_S / SAMPLE_S)
     return np.array(gusts)[skip:], np.array(heights)[skip:]
@@ -114,7 +114,7 @@ def test_environment_hands_jsbsims_turbulence_to_the_plant() -> None:
     assert fdm["simulation/randomseed"] == 6  # seed + aircraft index
     with pytest.raises(XraeError, match="use the jsbsim plant"):
         env.configure(object())
-    assert math.isfinite(plant.total_wind_ned().sum())
+    assert math.isfinite(plant.wind_ned().sum())
 
 
 def test_plant_wind_is_jsbsims_total_wind_once_its_turbulence_is_on() -> None:
@@ -124,7 +124,9 @@ def test_plant_wind_is_jsbsims_total_wind_once_its_turbulence_is_on() -> None:
     np.testing.assert_array_equal(plant.wind_ned(), [[1.0, -2.0, 0.5], [0.0, 3.0, 0.0]])
     plant.set_turbulence("milspec", *SEVERITIES["moderate"], 9)
     plant.step(600)
-    np.testing.assert_array_equal(plant.wind_ned(), plant.total_wind_ned())
+    total = [[fdm[f"atmosphere/total-wind-{c}-fps"] * 0.3048 for c in ("north", "east", "down")]
+             for fdm in plant.fdms]
+    np.testing.assert_array_equal(plant.wind_ned(), total)
     gust = plant.wind_ned() - np.array([[1.0, -2.0, 0.5], [0.0, 3.0, 0.0]])
     assert np.abs(gust).min() > 1e-4  # [m/s]: JSBSim's turbulence on every axis
 

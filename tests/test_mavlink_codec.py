@@ -144,7 +144,7 @@ def test_wire_index_matches_unpacked_tuples():
 
 HOT_CLASSES = (M.MAVLink_odometry_message, M.MAVLink_vfr_hud_message,
                M.MAVLink_set_actuator_control_target_message,
-               M.MAVLink_debug_float_array_message)
+               M.MAVLink_debug_float_array_message, M.MAVLink_wind_cov_message)
 
 
 def _wire_values(cls, frame: bytes) -> tuple:

@@ -317,10 +317,11 @@ class AgentController:
         t_s = t_us * 1e-6
         phi, theta, psi = quaternion_to_euler((q0, q1, q2, q3))
         wind = self._wind_ned
+        v_air = None if wind is None else float(air_relative_v_mps(vy, phi, theta, psi, wind))
         own = OwnMeasurement(
             u_mps=vx, w_mps=vz, q_rps=q, theta_rad=theta, height_m=-z,
             airspeed_mps=self._airspeed_mps, v_mps=vy, p_rps=p, r_rps=r, phi_rad=phi,
-            v_air_mps=None if wind is None else air_relative_v_mps(vy, phi, theta, psi, wind),
+            v_air_mps=v_air,
         )
         try:
             output = self.law.step(Tick(t_s, own, self._samples, self.references))

@@ -47,7 +47,6 @@ native plant in docs/aircraft.md ("JSBSim vs native")):
   else), restores the wind that ``run_ic()`` resets, and refreshes the
   derivatives and the multistep integrator history with a few
   zero-time-step runs (integration suspended).
-
 - **Planet.** ``planet="test_sphere"`` (default) flies the aircraft file's
   non-rotating sphere, whose gravity field is the native model's;
   ``planet="wgs84"`` loads ``Planets/wgs84.xml`` (JSBSim's rotating WGS84
@@ -185,7 +184,6 @@ _TURB_PROPS = ("atmosphere/turb-type", "atmosphere/turbulence/milspec/windspeed_
 #: Mean wind + gusts + JSBSim's turbulence, as JSBSim flies it.
 _TOTAL_WIND_PROPS = ("atmosphere/total-wind-north-fps", "atmosphere/total-wind-east-fps",
                      "atmosphere/total-wind-down-fps")
-#: Angular gusts of our turbulence field (body axes) the aerodynamics subtract (xrae1.xml).
 _GUST_RATE_PROPS = ("xrae1/gust/p-rad_sec", "xrae1/gust/q-rad_sec", "xrae1/gust/r-rad_sec")
 #: JSBSim's turbulence models by name -> ``atmosphere/turb-type`` (FGWinds::tType).
 TURBULENCE_TYPES: dict[str, int] = {"milspec": 3, "tustin": 4}
@@ -356,7 +354,8 @@ class JSBSimAircraft:
         self._set_controls = [n.set_double_value for n in nodes(_CONTROL_PROPS)]
         self._trims = nodes(_TRIM_PROPS)
         self._wind = nodes(_WIND_PROPS)
-        self._gust_rates = [n.set_double_value for n in nodes(_GUST_RATE_PROPS)]
+        #: Setters of the angular gusts (p_g, q_g, r_g), body axes [rad/s] (``xrae1/gust/*``).
+        self.gust_rate_setters = [n.set_double_value for n in nodes(_GUST_RATE_PROPS)]
         self._get_total_wind = [n.get_double_value for n in nodes(_TOTAL_WIND_PROPS)]
         self._wdot = _node(pm, "accelerations/wdot-ft_sec2")
         self._get_vt = _node(pm, "velocities/vt-fps").get_double_value
@@ -504,12 +503,9 @@ class JSBSimAircraft:
         self._wind_fps[:] = fps
 
     def set_turbulence(self, kind: str, wind_20ft_mps: float, poe_row: int, seed: int) -> None:
-        """Switch on JSBSim's own turbulence (``kind`` in :data:`TURBULENCE_TYPES`).
-
-        ``wind_20ft_mps`` [m/s] sets the low-altitude intensity, ``poe_row``
-        (1..7, MIL-F-8785C Fig. 7) the one above 2000 ft; ``seed`` (0..2^31 - 2)
-        reseeds the FDM's random generator (``simulation/randomseed``).
-        """
+        """Switch on JSBSim's own turbulence (``kind`` in :data:`TURBULENCE_TYPES`):
+        ``wind_20ft_mps`` [m/s] sets the low-altitude intensity, ``poe_row`` (1..7, MIL-F-8785C
+        Fig. 7) the one above 2000 ft; ``seed`` (0..2^31 - 2) ``simulation/randomseed``."""
         if kind not in TURBULENCE_TYPES:
             raise XraeError(f"unknown JSBSim turbulence {kind!r}; use one of "
                             f"{', '.join(TURBULENCE_TYPES)}")
@@ -521,11 +517,6 @@ class JSBSimAircraft:
     def total_wind_ned(self) -> list[float]:
         """The wind JSBSim flies in, NED [m/s]: ours plus JSBSim's gusts and turbulence."""
         return [g() * FT for g in self._get_total_wind]
-
-    def write_gust_rates(self, gust_rates_b_rps: list[float]) -> None:
-        """Set the angular gusts (p_g, q_g, r_g) body axes [rad/s] the damping terms subtract."""
-        for setter, value in zip(self._gust_rates, gust_rates_b_rps, strict=True):
-            setter(value)
 
     def restore_wind(self) -> None:
         """Write back the last wind set (``run_ic()`` resets JSBSim's wind to the IC's)."""
@@ -760,40 +751,28 @@ class JSBSimPlant:
         self._state_cache = None
 
     def set_turbulence(self, kind: str, wind_20ft_mps: float, poe_row: int, seed: int) -> None:
-        """Fly every aircraft in JSBSim's own turbulence (:meth:`JSBSimAircraft.set_turbulence`).
-
-        JSBSim's model is a random process per FDM, not a shared field:
-        aircraft ``i`` is seeded with ``seed + i`` (modulo 2^31 - 1), so the
-        aircraft feel independent turbulence of the same statistics.
-        """
+        """Fly every aircraft in JSBSim's own turbulence (:meth:`JSBSimAircraft.set_turbulence`):
+        a random process per FDM, not a shared field, aircraft ``i`` seeded with ``seed + i``
+        (modulo 2^31 - 1), so the aircraft feel independent turbulence of the same statistics."""
         for i, ac in enumerate(self._aircraft):
             ac.set_turbulence(kind, wind_20ft_mps, poe_row, (int(seed) + i) % (2**31 - 1))
         self._engine_turbulence = True
 
-    def total_wind_ned(self) -> np.ndarray:
-        """The wind (N, 3) NED [m/s] JSBSim flies each aircraft in, its turbulence included."""
+    def wind_ned(self) -> np.ndarray:
+        """The wind (N, 3) NED [m/s] each aircraft flies in: JSBSim's total wind (ours plus
+        its turbulence) once :meth:`set_turbulence` is on, else the wind as last set."""
+        if not self._engine_turbulence:
+            return self._wind.copy()
         return np.array([ac.total_wind_ned() for ac in self._aircraft])
 
-    def wind_ned(self) -> np.ndarray:
-        """The wind (N, 3) NED [m/s] each aircraft flies in.
-
-        With JSBSim's own turbulence on (:meth:`set_turbulence`), JSBSim's
-        total wind (``atmosphere/total-wind-*-fps``: ours plus its
-        turbulence); otherwise the wind as last set.
-        """
-        return self.total_wind_ned() if self._engine_turbulence else self._wind.copy()
-
     def set_gust_rates_b(self, gust_rates_b_rps: np.ndarray) -> None:
-        """Set the angular gusts (N, 3) (p_g, q_g, r_g) body axes [rad/s]; held until changed.
-
-        Written to ``xrae1/gust/*-rad_sec``: the aircraft file's damping terms
-        then see ``velocities/*-aero-rad_sec`` minus them, as the native plant.
-        """
+        """Set the angular gusts (N, 3) (p_g, q_g, r_g) body axes [rad/s] (``xrae1/gust/*``)."""
         g = np.asarray(gust_rates_b_rps, dtype=float)
         if g.shape != self._wind.shape:
             raise XraeError(f"gust rates must have shape {self._wind.shape}, got {g.shape}")
         for ac, row in zip(self._aircraft, g.tolist(), strict=True):
-            ac.write_gust_rates(row)
+            for setter, value in zip(ac.gust_rate_setters, row, strict=True):
+                setter(value)
 
     def set_wind_ned(self, wind_ned_mps: np.ndarray) -> None:
         """Set the wind (N, 3) NED [m/s] at each aircraft; held until changed."""
