@@ -13,6 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from xrae_jsbsim import states as st
 from xrae_jsbsim.campaigns.task import ScenarioTask
 from xrae_jsbsim.cli import main
 from xrae_jsbsim.mavlink.network import agent, vehicle
@@ -22,7 +23,8 @@ from xrae_jsbsim.sim.claims import evaluate_claims
 from xrae_jsbsim.sim.envelope import ALPHA_MAX_RAD
 from xrae_jsbsim.sim.laws import paper_laws
 from xrae_jsbsim.sim.loop import LoopError, SimulationLoop
-from xrae_jsbsim.sim.metrics import SATURATION_FRACTION_MAX
+from xrae_jsbsim.sim.metrics import SATURATION_FRACTION_MAX, SETTLED_WINDOW_S, flight_checks
+from xrae_jsbsim.sim.record import RunRecord
 from xrae_jsbsim.sim.results import write_json
 from xrae_jsbsim.sim.runner import run_scenario
 from xrae_jsbsim.sim.scenario import load_scenario, scenario_from_dict
@@ -183,6 +185,96 @@ def test_fig7_on_jsbsim_at_40_hz_physics_is_not_stable(monkeypatch):
     # Measured: elevator/throttle at a limit 82 % of the run (25.5 of 30 s) with JSBSim's
     # own integrators (96 %, 29.2 s, with the AB3 ones before they were refused at 40 Hz).
     assert f["flight_checks"]["max_saturation_fraction"] > SATURATION_FRACTION_MAX
-    assert f["settled"] is False
+    assert f["settled"] is False and f["saturation_limited"] is True
+    # No disturbance acts at the end, and a control is still at a limit: a limit cycle.
+    assert any(x.startswith("limit cycle") for x in f["flight_checks"]["reasons"])
+    assert f["flight_checks"]["final_window_saturation_fraction"] > 0.0
+    assert f["flight_checks"]["linear_loop_stable"] is False  # the certificate agrees
     (claim,) = evaluate_claims([("link_loss", r)])
     assert claim.holds is False
+
+
+# --------------------------------------- saturation is not instability (issue 18)
+def _record(saturated: np.ndarray, dt_s: float = 0.025) -> RunRecord:
+    """A record of N agents whose elevator is at a limit where ``saturated`` (N, T) is set."""
+    n, t = saturated.shape
+    sat = np.zeros((n, t, 4), bool)
+    sat[:, :, st.ELEVATOR] = saturated
+    zeros, ints = np.zeros((n, t)), np.zeros((n, t), int)
+    return RunRecord(np.arange(t) * dt_s, np.zeros((n, t, 12)), zeros + 30.0,
+                     np.zeros((n, t, 4)), sat, zeros, zeros + 30.0, np.zeros((n, t), bool),
+                     ints, ints, (True,) * n, (True,) * n)
+
+
+def _saturated(t: int, ranges: list[tuple[int, int]]) -> np.ndarray:
+    out = np.zeros((1, t), bool)
+    for a, b in ranges:
+        out[0, a:b] = True
+    return out
+
+
+def test_saturation_in_a_transient_that_settles_is_stable_but_saturation_limited():
+    # 30 % of a 20 s run at a limit during a transient, then settled: bounded and convergent
+    rec = _record(_saturated(800, [(40, 280)]))
+    c = flight_checks(rec, diverged=False, settled=True, settling_expected=True,
+                      linear_loop_stable=True)
+    assert c["ok"] and c["reasons"] == []
+    assert c["saturation_limited"] and c["max_saturation_fraction"] == pytest.approx(0.3, abs=1e-12)
+    assert c["final_window_saturation_fraction"] == 0.0
+
+
+def test_a_control_at_a_limit_at_the_end_with_nothing_acting_is_a_limit_cycle():
+    # bang-bang every other 5 ticks to the end: never settles, at a limit in the final window
+    sat = _saturated(800, [(k, k + 5) for k in range(0, 800, 10)])
+    c = flight_checks(_record(sat), diverged=False, settled=False, settling_expected=True)
+    assert not c["ok"]
+    # final 2 s = 81 samples (t >= 17.975 s), 40 or 41 of them at a limit (tolerance 1 sample)
+    window = 1 + round(SETTLED_WINDOW_S / 0.025)
+    assert c["final_window_saturation_fraction"] == pytest.approx(0.5, abs=1.0 / window)
+    assert c["reasons"][0].startswith("limit cycle: elevator/throttle at a limit")
+    # not settled without any control at a limit: named as such
+    c = flight_checks(_record(_saturated(800, [])), False, False, True)
+    assert c["reasons"] == ["not settled at the end"]
+
+
+@pytest.mark.parametrize(("certificate", "ok"), [(True, True), (None, True), (False, False)])
+def test_saturation_under_excitation_is_judged_with_the_flown_loops_certificate(certificate,
+                                                                                ok):
+    # turbulence or sensor noise: no settling expected; 40 % of the run at a limit
+    sat = _saturated(800, [(k, k + 4) for k in range(0, 800, 10)])
+    c = flight_checks(_record(sat), diverged=False, settled=False, settling_expected=False,
+                      linear_loop_stable=certificate)
+    assert c["saturation_limited"] and c["ok"] is ok
+    assert (c["reasons"] == []) is ok
+    # the same loop not pinned at a limit is stable whatever its certificate says
+    light = _saturated(800, [(0, 40)])
+    assert flight_checks(_record(light), False, False, False, certificate)["ok"]
+
+
+def test_a_diverged_run_is_never_stable_whatever_the_saturation():
+    c = flight_checks(_record(_saturated(10, [])), diverged=True, settled=True,
+                      settling_expected=False, linear_loop_stable=True)
+    assert not c["ok"] and c["reasons"] == ["a state left the flight envelope"]
+
+
+def test_severe_turbulence_saturates_the_throttle_but_the_formation_is_stable():
+    """MIL-F-8785C severe Dryden gusts exceed the throttle's authority; the loop stays bounded."""
+    pins = ['transport.kind="direct"', 'controller.design="paper"', 'aircraft.actuators="ideal"',
+            "duration_s=20.0"]
+    turbulence = ['disturbances.turbulence.model="dryden"',
+                  'disturbances.turbulence.severity="severe"', "disturbances.turbulence.seed=1"]
+    r = run_scenario(load_scenario(FIG7, pins + turbulence), "native")
+    f = r.summary["formation"]
+    checks = f["flight_checks"]
+    assert r.divergence is None and f["stable"] is True and f["stable_flight"] is True
+    assert checks["reasons"] == [] and checks["settling_expected"] is False
+    # Measured 71 % of the run with elevator or throttle at a limit: saturation-limited.
+    assert f["saturation_limited"] is True and checks["max_saturation_fraction"] > 0.5
+    assert checks["linear_loop_stable"] is True
+    sat = r.record.saturated
+    assert sat[:, :, st.THROTTLE].mean() > sat[:, :, st.ELEVATOR].mean()  # gusts on u
+    # The same formation in calm air settles with no control at a limit: the
+    # saturation is the gusts', not the loop's.
+    calm = run_scenario(load_scenario(FIG7, pins), "native").summary["formation"]
+    assert calm["stable"] and calm["settled"]
+    assert calm["flight_checks"]["max_saturation_fraction"] == 0.0

@@ -38,6 +38,7 @@ from xrae_jsbsim.frames import body_to_ned
 
 __all__ = [
     "G_NED_MPS2",
+    "N_ERR",
     "ImuSample",
     "InsEkf",
     "Measurements",
@@ -542,25 +543,38 @@ class OnboardEstimation:
         self.filters = [InsEkf.initialised(spec, dt_s, row, np.random.default_rng([seed, i, 7]))
                         for i, row in enumerate(x0)]
         self._airspeed: np.ndarray | None = None
+        self._nees: list[list[float]] = [[] for _ in self.filters]
 
     def measure(self, t_s: float, states: np.ndarray, airspeeds_mps: np.ndarray
                 ) -> tuple[np.ndarray, np.ndarray]:
         """Estimated states (N, 12) and airspeeds (N,) [m/s] at ``t_s`` (call once a tick).
 
         The airspeed is the last pitot sample (held between samples; the true
-        airspeed only before the first one).
+        airspeed only before the first one). Each filter's normalized
+        estimation error squared against ``states`` is kept (:meth:`nees`).
         """
         out = self.sensors.sample(t_s, states, airspeeds_mps)
         if self._airspeed is None:
             self._airspeed = np.array(airspeeds_mps, dtype=float)
         if out is not None:
-            for f, m in zip(self.filters, out, strict=True):
+            sens = self.sensors
+            for i, (f, m) in enumerate(zip(self.filters, out, strict=True)):
                 f.update(t_s, m)
-            for i, m in enumerate(out):
                 if m.airspeed_mps is not None:
                     self._airspeed[i] = m.airspeed_mps
+                e = f.error(states[i], sens.gyro_bias_rps[i], sens.accel_bias_mps2[i])
+                self._nees[i].append(float(e @ np.linalg.solve(f.output[1], e)))
         return np.array([f.estimate() for f in self.filters]), self._airspeed.copy()
 
     def covariances(self, i: int) -> tuple[np.ndarray, np.ndarray]:
         """Aircraft ``i``'s ODOMETRY pose and velocity covariances (6x6 each)."""
         return self.filters[i].odometry_covariance()
+
+    def nees(self) -> np.ndarray:
+        """Normalized estimation error squared (N, K) of every estimate so far.
+
+        ``e' P^-1 e`` of the 15-state error of each filter's output against the
+        true state and the sensors' true biases, one column per sample; a
+        consistent filter averages :data:`N_ERR` (15).
+        """
+        return np.array(self._nees, dtype=float).reshape(len(self._nees), -1)

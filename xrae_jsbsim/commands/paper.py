@@ -9,6 +9,16 @@ The claims, their thresholds and how they are measured are in
 :mod:`xrae_jsbsim.sim.claims`; a claim holds only on runs that are stable in
 flight as well as by design.
 
+``--set KEY=VALUE`` overrides a key of every paper run (the same overrides
+as ``run --set``), so the claims can be checked under other conditions:
+``--set sensing.model=realistic`` has every agent read its vehicle's onboard
+EKF instead of the truth (the table then also gives each run's estimator
+consistency), ``--set disturbances.turbulence.model=dryden --set
+disturbances.turbulence.severity=moderate`` flies the runs through the
+standard's turbulence. A claim that fails is printed FAILS with what was
+measured; runs that are not stable or saturation-limited are named below
+the table. The overrides are kept in ``manifest.json``.
+
 Exit code 0 when every claim evaluated holds, 1 when one fails, 2 on bad input.
 """
 
@@ -60,7 +70,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                         help="override the scenarios' transport (default inprocess MAVLink)")
     parser.add_argument("--set", dest="overrides", action="append", default=[],
                         metavar="KEY.PATH=VALUE",
-                        help="override a key of every paper scenario, e.g. physics_hz=40 "
+                        help="override a key of every paper scenario, e.g. physics_hz=40, "
+                        "sensing.model=realistic, disturbances.turbulence.model=dryden "
                         "(VALUE is parsed as TOML; repeatable)")
     parser.add_argument("--jobs", type=bounded_int(1, 64), default=min(2, os.cpu_count() or 1),
                         help="runs in parallel processes (default: 2 or the CPU count)")
@@ -76,7 +87,7 @@ def _run_all(items: Sequence[tuple[str, Scenario, str]], jobs: int) -> list[RunR
     return [_task(item) for item in items]
 
 
-def _write(out: Path, directory: Path, plants: Sequence[str],
+def _write(out: Path, directory: Path, plants: Sequence[str], overrides: Sequence[str],
            items: Sequence[tuple[str, Scenario, str]], results: Sequence[tuple[str, RunResult]],
            claims: Sequence[Claim], t0: float) -> None:
     with ResultWriter(out) as writer:
@@ -84,7 +95,7 @@ def _write(out: Path, directory: Path, plants: Sequence[str],
         writer.json("manifest.json", manifest(
             [directory / n for n in PAPER_SCENARIOS.values()],
             paper_seeds([s for _, s, _ in items]), extra={
-                "plants": list(plants),
+                "plants": list(plants), "overrides": list(overrides),
                 "files": sorted({*writer.names, "manifest.json", "summary.json"})}))
         writer.json("summary.json", {
             "all_claims_hold": all(c.holds for c in claims),
@@ -105,15 +116,31 @@ def _print(claims: Sequence[Claim], results: Sequence[tuple[str, RunResult]], ou
         print(f"({c.claim}){' ' * (4 - len(c.claim))}{c.plant:7s} "
               f"{'holds' if c.holds else 'FAILS':6s} {CLAIM_TEXT[c.claim]}: {c.measured}")
     for _, r in results:
-        if r.divergence is not None or not r.summary["formation"]["stable"]:
-            why = r.summary["formation"]["flight_checks"]["reasons"]
-            print(f"NOT stable: {r.scenario.name}/{r.scenario.variant or '-'}/{r.plant}: "
-                  f"{r.outcome}; {'; '.join(why) or 'design unstable'}")
+        f, name = r.summary["formation"], f"{r.scenario.name}/{r.scenario.variant or '-'}/{r.plant}"
+        if r.divergence is not None or not f["stable"]:
+            why = f["flight_checks"]["reasons"]
+            print(f"NOT stable: {name}: {r.outcome}; {'; '.join(why) or 'design unstable'}")
+        if f["saturation_limited"]:
+            print(f"saturation-limited: {name}: elevator/throttle at a limit "
+                  f"{100 * f['flight_checks']['max_saturation_fraction']:.0f} % of the run")
+        if (est := f.get("estimator_consistency")) is not None:
+            print(f"estimator: {name}: {_nees_line(est['formation'], est['error_states'])}")
     sims = " ".join(f"{r.scenario.name.removeprefix('paper_')}/{r.scenario.variant or '-'}/"
                     f"{r.plant} {r.summary['sim_to_wall_ratio']:.0f}x" for _, r in results)
     print(f"{len(results)} runs, {len(claims)} claims, "
           f"{'all hold' if ok else 'SOME FAIL'}; {wall_s:.1f} s wall -> {out}")
     print(f"sim/wall per run: {sims}")
+
+
+def _nees_line(e: dict, n_states: int) -> str:
+    """Mean NEES of the formation's estimates against its intervals (sim.metrics)."""
+    lo, hi = e["effective_interval"]
+    verdict = ("consistent" if e["consistent_effective"] else
+               "OPTIMISTIC: errors outside the reported covariance" if e["optimistic"]
+               else "conservative: errors well inside the reported covariance")
+    return (f"mean NEES {e['mean_nees']:.2f} of {n_states} ({lo:.2f}-{hi:.2f} for "
+            f"{e['effective_samples']:.0f} effective samples), "
+            f"{100 * e['fraction_above_95']:.1f} % of samples above the 95 % point: {verdict}")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -137,6 +164,6 @@ def run(args: argparse.Namespace) -> int:
     done = _run_all(items, max(1, int(args.jobs)))
     results = [(role, r) for (role, _, _), r in zip(items, done, strict=True)]
     claims = evaluate_claims(results)
-    _write(args.out, directory, plants, items, results, claims, t0)
+    _write(args.out, directory, plants, overrides, items, results, claims, t0)
     _print(claims, results, args.out, time.perf_counter() - t0)
     return 0 if all(c.holds for c in claims) else 1

@@ -20,8 +20,12 @@ checks, on every plant that has the runs a claim needs:
 "Stable" is the run's ``formation.stable``: the design model's spectral
 abscissa below zero *and* the flight's own checks (:func:`~xrae_jsbsim.sim.
 metrics.flight_checks`: finite and in the envelope, no vehicle in failsafe,
-not pinned at the limits, settled). Every claim needs every run it reads to
-be stable.
+no limit cycle, settled when nothing excites the formation). Every claim
+needs every run it reads to be stable. Claim (iii) compares the nonlinear
+responses with the linear ones, so it also needs every run it reads to fly
+its linear design: not ``formation.saturation_limited`` (elevator or
+throttle at a limit more than 10 % of the run). Every claim's ``measured``
+names a run that is not stable or is saturation-limited.
 """
 
 from __future__ import annotations
@@ -151,6 +155,21 @@ def _stable(r: RunResult) -> bool:
     return bool(f["stable"]) and not outside.get("references")
 
 
+def _linear(r: RunResult) -> bool:
+    """The run flew its linear design: no control at a limit over 10 % of the run."""
+    return not r.summary["formation"]["saturation_limited"]
+
+
+def _caveats(*runs: RunResult) -> str:
+    """", NOT stable in flight" and / or ", saturation-limited" for the runs a claim read."""
+    text = "" if all(_stable(r) for r in runs) else ", NOT stable in flight"
+    limited = [r.summary["formation"]["flight_checks"]["max_saturation_fraction"]
+               for r in runs if not _linear(r)]
+    if limited:
+        text += f", saturation-limited ({100 * max(limited):.0f} % of the run at a limit)"
+    return text
+
+
 class _Runs:
     """The runs of one ``paper`` call, found by role, controller kind and plant."""
 
@@ -178,7 +197,7 @@ def _claim_i(r: RunResult, p: str) -> Claim:
                  f"spread {_fmt(f['final_height_spread_m'])} m (>= {SPREAD_MIN_M}),"
                  f" max |dh/dt| {_fmt(f['max_final_height_rate_mps'])} m/s "
                  f"(< {SETTLED_RATE_MPS}), abscissa {f['spectral_abscissa']:.3f} 1/s"
-                 + ("" if _stable(r) else ", NOT stable in flight"),
+                 + _caveats(r),
                  {"final_height_spread_m": f["final_height_spread_m"],
                   "max_final_height_rate_mps": f["max_final_height_rate_mps"],
                   "spectral_abscissa": f["spectral_abscissa"], "stable": _stable(r)})
@@ -192,26 +211,27 @@ def _claim_ii(r: RunResult, p: str) -> Claim:
     return Claim("ii", p, ok,
                  f"max |height error| {_fmt(eh)} m (< {HEIGHT_ERROR_MAX_M}), "
                  f"max |airspeed - 30| {_fmt(ev)} m/s (<= {AIRSPEED_ERROR_MAX_MPS})"
-                 + ("" if _stable(r) else ", NOT stable in flight"),
+                 + _caveats(r),
                  {"max_abs_final_height_error_m": eh, "max_abs_final_airspeed_error_mps": ev,
                   "stable": _stable(r)})
 
 
 def _claim_iii(runs: _Runs, p: str) -> Claim | None:
     values: dict[str, Any] = {}
-    stable = True
+    read: list[RunResult] = []
     for kind, label in (("distributed", "without"), ("distributed_integral", "with")):
         nl, lin = runs.find("experiment", kind, p), runs.find("experiment", kind, "linear")
         if nl is not None and lin is not None:
             values[f"height_nrms_{label}_integral"] = height_nrms(nl, lin)
-            stable = stable and _stable(nl) and _stable(lin)
+            read += [nl, lin]
     if not values:
         return None
     worst = max(values.values())
+    ok = all(_stable(r) and _linear(r) for r in read) and worst <= NRMS_MAX
     measured = (", ".join(f"{k.split('_')[2]} integral {100 * v:.2f} %"
                           for k, v in values.items()) + f" (<= {100 * NRMS_MAX:g} %)"
-                + ("" if stable else ", NOT stable in flight"))
-    return Claim("iii", p, stable and worst <= NRMS_MAX, measured, values)
+                + _caveats(*read))
+    return Claim("iii", p, ok, measured, values)
 
 
 def _claim_iv(r: RunResult, p: str) -> Claim:
@@ -233,7 +253,7 @@ def _claim_iv(r: RunResult, p: str) -> Claim:
                  f"1/s, {cut}, agent {impulsed} |height error| {_fmt(eh)} m, "
                  f"|airspeed error| {_fmt(ev)} m/s, peak "
                  f"{_fmt(a['peak_height_deviation_m'])} m"
-                 + ("" if _stable(r) else ", NOT stable in flight"),
+                 + _caveats(r),
                  {"spectral_abscissa_after_faults": f["spectral_abscissa_after_faults"],
                   "frames_cut": dropped, "agent1_final_height_error_m": eh,
                   "agent1_final_airspeed_error_mps": ev,

@@ -14,10 +14,31 @@ Definitions and constants (the paper's claims use the same ones):
 - settled: every |height rate| under :data:`SETTLED_RATE_MPS` over the last
   :data:`SETTLED_WINDOW_S` of the run;
 - saturation: elevator or throttle at a limit (the longitudinal loop);
-- stable from the flight (:func:`flight_checks`): every state finite and in
-  the envelope, no vehicle in failsafe, no agent with elevator or throttle
-  at a limit for more than :data:`SATURATION_FRACTION_MAX` of its samples,
-  and settled at the end when the scenario expects settling.
+- excited: something keeps exciting the formation to the end of the run
+  (turbulence, or sensors with noise: ``sensing.model`` other than ideal),
+  so a stable formation does not settle; settling is expected only when
+  nothing excites it and its last event comes before the final settled window;
+- saturation-limited (:func:`flight_checks`): an agent had elevator or
+  throttle at a limit for more than :data:`SATURATION_FRACTION_MAX` of its
+  samples. The run then did not fly its linear design: claims about linear
+  behaviour (the paper's (iii)) do not hold on it. It is a figure of the
+  disturbance against the control authority, not a verdict on stability;
+- stable from the flight (:func:`flight_checks`, ``stable_flight``):
+  bounded and, where nothing excites it, convergent. Every state finite and
+  in the envelope (:mod:`~xrae_jsbsim.sim.envelope`: the run's bound), no
+  vehicle in failsafe, and no limit cycle:
+
+  - when settling is expected, settled at the end (a bang-bang limit cycle
+    with no disturbance acting never settles; it is named a limit cycle when
+    a control is still at a limit in the final window);
+  - when the run is excited, a run that is saturation-limited on a loop
+    whose linear sampled-data certificate is unstable (``sampled_data``
+    spectral radius >= 1: the physics_hz = 40 JSBSim loop) is a limit cycle
+    held by the limits; saturation on a loop whose certificate is stable is
+    the disturbance exceeding the control authority (throttle at idle in a
+    gust, released when the gust passes), which a bounded run survives.
+    With no certificate (a plug-in controller) the flight alone cannot tell
+    the two apart under excitation, and saturation does not count against it.
 """
 
 from __future__ import annotations
@@ -34,11 +55,13 @@ from xrae_jsbsim.sim.record import RunRecord
 from xrae_jsbsim.sim.scenario import Scenario
 
 __all__ = [
+    "NEES_CONFIDENCE",
     "SATURATION_FRACTION_MAX",
     "SETTLED_RATE_MPS",
     "SETTLED_WINDOW_S",
     "SETTLING_FRACTION",
     "control_effort",
+    "excited",
     "expects_settling",
     "failsafe_activations",
     "failsafe_time_s",
@@ -46,11 +69,13 @@ __all__ = [
     "final_height_rates_mps",
     "final_height_spread_m",
     "flight_checks",
+    "integrated_autocorrelation",
     "last_event_s",
     "link_totals",
     "longitudinal_saturation",
     "lost_links",
     "measured_cost",
+    "nees_consistency",
     "none_if_nan",
     "overshoot",
     "peak_deviation",
@@ -65,8 +90,92 @@ SETTLED_WINDOW_S = 2.0
 #: Largest |height rate| over that window for a settled formation [m/s].
 SETTLED_RATE_MPS = 0.01
 #: Largest fraction of an agent's samples with elevator or throttle at a limit for a run
-#: to count as flying its (linear) design: beyond it the loop is a bang-bang limit cycle.
+#: to count as flying its (linear) design; beyond it the run is saturation-limited.
 SATURATION_FRACTION_MAX = 0.10
+
+
+#: Two-sided confidence of the estimator's NEES consistency intervals.
+NEES_CONFIDENCE = 0.95
+
+
+def integrated_autocorrelation(x: np.ndarray, window_c: float = 5.0) -> float:
+    """Integrated autocorrelation time of the series ``x`` (K,) [samples].
+
+    ``1 + 2 sum_{m=1..M} rho_m`` with Sokal's automatic window (the first M
+    with ``M >= window_c`` times the estimate); 1 for a white series.
+
+    >>> round(integrated_autocorrelation(np.random.default_rng(0).standard_normal(4000)), 1)
+    1.0
+    """
+    x = np.asarray(x, dtype=float) - float(np.mean(x))
+    k = x.size
+    var = float(x @ x)
+    if k < 2 or var == 0.0:
+        return 1.0
+    spectrum = np.fft.rfft(x, 2 * k)
+    rho = np.fft.irfft(spectrum * np.conj(spectrum))[:k] / var
+    tau = np.cumsum(2.0 * rho) - 1.0  # tau[m] = 1 + 2 sum_{1..m} rho
+    m = np.nonzero(np.arange(k) >= window_c * tau)[0]
+    return float(max(1.0, tau[m[0]] if m.size else tau[-1]))
+
+
+def _chi2_interval(n_states: int, samples: float) -> list[float]:
+    """Where the mean NEES of ``samples`` independent samples lies at :data:`NEES_CONFIDENCE`."""
+    from scipy.stats import chi2
+
+    dof, tail = n_states * samples, 0.5 * (1.0 - NEES_CONFIDENCE)
+    return [float(chi2.ppf(tail, dof) / samples), float(chi2.ppf(1.0 - tail, dof) / samples)]
+
+
+def _nees_figures(series: Sequence[np.ndarray], n_states: int, above: float) -> dict[str, Any]:
+    """Mean NEES of independent series with both intervals (:func:`nees_consistency`)."""
+    flat = np.concatenate(series)
+    mean, k = float(flat.mean()), int(flat.size)
+    k_eff = float(sum(row.size / integrated_autocorrelation(row) for row in series))
+    strict, effective = _chi2_interval(n_states, k), _chi2_interval(n_states, k_eff)
+    return {"mean_nees": mean, "ratio": mean / n_states, "samples": k, "dof": n_states * k,
+            "interval": strict, "consistent": bool(strict[0] <= mean <= strict[1]),
+            "effective_samples": k_eff, "effective_dof": n_states * k_eff,
+            "effective_interval": effective,
+            "consistent_effective": bool(effective[0] <= mean <= effective[1]),
+            "optimistic": bool(mean > effective[1]),
+            "fraction_above_95": float(np.mean(flat > above))}
+
+
+def nees_consistency(nees: np.ndarray, n_states: int) -> dict[str, Any] | None:
+    """Consistency of the onboard estimates: mean NEES against chi-square intervals.
+
+    ``nees`` (N, K) is the normalized estimation error squared ``e' P^-1 e``
+    of each agent's estimate (``n_states`` error states) at K samples. For a
+    consistent filter and independent samples, K times the mean is chi-square
+    with ``n_states * K`` degrees of freedom: ``interval`` is its two-sided
+    95 % range of the mean, ``[chi2.ppf(0.025, nK), chi2.ppf(0.975, nK)] / K``,
+    and ``consistent`` says whether the mean lies in it. One run's errors are
+    correlated over seconds, so that strict test fails far more often than
+    5 %; ``effective_interval`` is the same range for the run's effective
+    samples ``K / tau`` (``tau``: the integrated autocorrelation time of the
+    NEES series, :func:`integrated_autocorrelation`; this matches the mean's
+    variance, ``2 n tau / K``), ``consistent_effective`` the verdict on it,
+    and ``optimistic`` a mean above it: errors larger than the covariance
+    the estimator reports. The formation pools the N agents (independent
+    sensors: samples and effective samples add). ``fraction_above_95`` is the
+    fraction of samples above ``chi2.ppf(0.95, n_states)`` (0.05 when
+    consistent). None without samples.
+
+    >>> out = nees_consistency(np.full((2, 100), 15.0), 15)["formation"]
+    >>> out["consistent"], [round(x, 2) for x in out["interval"]]
+    (True, [14.25, 15.77])
+    """
+    from scipy.stats import chi2
+
+    nees = np.asarray(nees, dtype=float)
+    if nees.ndim != 2 or nees.shape[1] == 0:
+        return None
+    above = float(chi2.ppf(NEES_CONFIDENCE, n_states))
+    return {"error_states": n_states, "confidence": NEES_CONFIDENCE,
+            "formation": _nees_figures(list(nees), n_states, above),
+            "agents": {str(i + 1): _nees_figures([row], n_states, above)
+                       for i, row in enumerate(nees)}}
 
 
 def none_if_nan(x: float) -> float | None:
@@ -91,9 +200,14 @@ def lost_links(scenario: Scenario) -> list[tuple[int, int]]:
     return sorted({(min(c.link), max(c.link)) for c in scenario.comms.cuts})
 
 
+def excited(scenario: Scenario) -> bool:
+    """Turbulence or noisy sensors excite the formation to the end of the run."""
+    return scenario.disturbances.turbulence.active or scenario.sensing.model != "ideal"
+
+
 def expects_settling(scenario: Scenario) -> bool:
-    """No turbulence, and the last event before the final settled window starts."""
-    return (not scenario.disturbances.turbulence.active
+    """Nothing excites the formation, and its last event comes before the final window."""
+    return (not excited(scenario)
             and last_event_s(scenario) <= scenario.duration_s - SETTLED_WINDOW_S)
 
 
@@ -221,32 +335,52 @@ def link_totals(counters: Mapping[str, Any]) -> dict[str, Any]:
     return {"neighbour": total, "with_drops": faulted}
 
 
-def flight_checks(record: RunRecord, diverged: bool, settled: bool,
-                  settling_expected: bool) -> dict[str, Any]:
+def _final_window_saturation(record: RunRecord) -> float:
+    """Largest fraction of an agent's samples at a limit over the final settled window."""
+    t = record.time_s
+    if t.size == 0:
+        return 0.0
+    window = t >= t[-1] - SETTLED_WINDOW_S
+    sat = longitudinal_saturation(record)[:, window]
+    return float(sat.mean(axis=1).max()) if sat.size else 0.0
+
+
+def flight_checks(record: RunRecord, diverged: bool, settled: bool, settling_expected: bool,
+                  linear_loop_stable: bool | None = None) -> dict[str, Any]:
     """What the flight says about stability (module docstring); ``ok`` is the verdict.
 
-    Returns the checks with their measured figures and ``reasons``, one line
-    per failed check.
+    ``linear_loop_stable`` is the flown loop's sampled-data certificate
+    (``formation.sampled_data.stable``; None when unknown). Returns the checks
+    with their measured figures, ``saturation_limited``, and ``reasons``, one
+    line per failed check.
     """
     fractions = [saturation_fraction(s) for s in longitudinal_saturation(record)]
     worst = max(fractions, default=0.0)
+    final = _final_window_saturation(record)
+    limited = worst > SATURATION_FRACTION_MAX
     in_failsafe = [int(i + 1) for i, fs in enumerate(record.failsafe) if fs.any()]
     reasons = []
     if diverged:
         reasons.append("a state left the flight envelope")
     if in_failsafe:
         reasons.append(f"vehicle(s) {in_failsafe} in failsafe")
-    if worst > SATURATION_FRACTION_MAX:
-        reasons.append(f"elevator/throttle at a limit {100 * worst:.0f} % of the run "
-                       f"(> {100 * SATURATION_FRACTION_MAX:g} %)")
     if settling_expected and not settled:
-        reasons.append("not settled at the end")
+        reasons.append(
+            f"limit cycle: elevator/throttle at a limit {100 * final:.0f} % of the final "
+            f"{SETTLED_WINDOW_S:g} s with no disturbance acting" if final > 0.0
+            else "not settled at the end")
+    elif not settling_expected and limited and linear_loop_stable is False:
+        reasons.append(f"limit cycle: elevator/throttle at a limit {100 * worst:.0f} % of "
+                       "the run on a loop whose linear sampled-data certificate is unstable")
     return {
         "ok": not reasons,
         "finite_and_in_envelope": not diverged,
         "vehicles_in_failsafe": in_failsafe,
         "max_saturation_fraction": worst,
         "saturation_fraction_max": SATURATION_FRACTION_MAX,
+        "saturation_limited": limited,
+        "final_window_saturation_fraction": final,
+        "linear_loop_stable": linear_loop_stable,
         "settling_expected": settling_expected,
         "settled": settled,
         "reasons": reasons,

@@ -580,6 +580,8 @@ def _simulate(
         counters = loop.counters() if loop.path == "mavlink" else {
             "links": loop.network.counters()}
         counters["controller_faults"] = _fault_report(loop)
+        if loop.sensing is not None:
+            counters["estimator_nees"] = loop.sensing.nees()
         if ports is not None:
             counters["external_agents"] = ports.summary(n_ticks * tick)
     finally:

@@ -29,6 +29,7 @@ from xrae_jsbsim.sim.metrics import (
     longitudinal_saturation,
     lost_links,
     measured_cost,
+    nees_consistency,
     none_if_nan,
     overshoot,
     peak_deviation,
@@ -120,7 +121,9 @@ def _formation_summary(result: RunResult, controller: Controller, dt: float,
     rate = float(final_height_rates_mps(result.time_s, rec.height_m).max())
     settled = bool(rate < SETTLED_RATE_MPS)
     stable_design = bool(sa_before < 0.0 and sa_after < 0.0) if known else None
-    flight = flight_checks(rec, result.divergence is not None, settled, expects_settling(s))
+    certificate = None if sampled_data is None else sampled_data.get("stable")
+    flight = flight_checks(rec, result.divergence is not None, settled, expects_settling(s),
+                           None if certificate is None else bool(certificate))
     tracked = [k for k, on in enumerate(rec.height_tracked) if on]
     h, v = rec.height_m, rec.airspeed_mps
     return {
@@ -133,6 +136,7 @@ def _formation_summary(result: RunResult, controller: Controller, dt: float,
                                                                   else None),
         "stable_design": stable_design,
         "stable_flight": flight["ok"],
+        "saturation_limited": flight["saturation_limited"],
         "flight_checks": flight,
         "cost": none_if_nan(measured_cost(rec, op, s.edges, controller.Q_own, controller.W,
                                           controller.R, dt)),
@@ -153,7 +157,18 @@ def _formation_summary(result: RunResult, controller: Controller, dt: float,
         "mavlink_rejected": result.counters.get("rejected"),
         "outside_changes": outside_changes(result),
         "sampled_data": sampled_data,
+        "estimator_consistency": _estimator(result),
     }
+
+
+def _estimator(result: RunResult) -> dict[str, Any] | None:
+    """NEES of the onboard estimates against the truth (None: the agents read the truth)."""
+    nees = result.counters.get("estimator_nees")
+    if nees is None:
+        return None
+    from xrae_jsbsim.sensing import N_ERR
+
+    return nees_consistency(nees, N_ERR)
 
 
 def outside_changes(result: RunResult) -> dict[str, int] | None:
