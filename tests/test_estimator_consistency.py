@@ -1,0 +1,149 @@
+"""The onboard estimates' consistency in a run's summary, and the paper's claims under sensing.
+
+Issue 18's must-show: with sensors and estimator on, the estimate's errors stay
+inside its reported covariance (NEES over a run against its chi-square
+interval), the paper's scenarios still run, and the claims table says which
+claims hold.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+from scipy.stats import chi2
+
+from xrae_jsbsim.cli import main
+from xrae_jsbsim.sensing import N_ERR
+from xrae_jsbsim.sim.claims import (
+    AIRSPEED_ERROR_MAX_MPS,
+    HEIGHT_ERROR_MAX_M,
+    NRMS_MAX,
+    SPREAD_MIN_M,
+)
+from xrae_jsbsim.sim.metrics import SETTLED_RATE_MPS, integrated_autocorrelation, nees_consistency
+from xrae_jsbsim.sim.runner import run_scenario
+from xrae_jsbsim.sim.scenario import load_scenario
+
+FIG7 = Path(__file__).resolve().parents[1] / "scenarios" / "paper_fig7_link_loss.toml"
+
+
+def test_integrated_autocorrelation_of_an_ar1_series():
+    # AR(1) x_k = a x_{k-1} + e_k: tau = (1 + a) / (1 - a) = 9 for a = 0.8 (10 % tolerance:
+    # the estimate's own scatter over 200 000 samples is about 2 %)
+    rng = np.random.default_rng(3)
+    e = rng.standard_normal(200_000)
+    x = np.empty_like(e)
+    x[0] = e[0]
+    for k in range(1, e.size):
+        x[k] = 0.8 * x[k - 1] + e[k]
+    assert integrated_autocorrelation(x) == pytest.approx(9.0, rel=0.10)
+
+
+def test_nees_of_a_consistent_and_an_optimistic_filter():
+    rng = np.random.default_rng(4)
+    white = rng.chisquare(N_ERR, size=(4, 1000))  # what a consistent filter gives
+    out = nees_consistency(white, N_ERR)
+    f = out["formation"]
+    k = 4000
+    assert f["samples"] == k and f["dof"] == N_ERR * k
+    assert f["interval"] == pytest.approx([chi2.ppf(0.025, N_ERR * k) / k,
+                                           chi2.ppf(0.975, N_ERR * k) / k], rel=1e-12)
+    assert f["mean_nees"] == pytest.approx(white.mean(), rel=1e-12)
+    assert f["consistent"] and f["consistent_effective"] and not f["optimistic"]
+    # white samples: effective samples within 10 % of the count
+    assert f["effective_samples"] == pytest.approx(k, rel=0.10)
+    assert f["fraction_above_95"] == pytest.approx(0.05, abs=0.01)  # binomial sd 0.0034
+    # errors 1.5 x larger than the covariance says: NEES 2.25 x, outside on the high side
+    over = nees_consistency(2.25 * white, N_ERR)
+    assert over["formation"]["optimistic"] and not over["formation"]["consistent_effective"]
+    assert all(a["optimistic"] for a in over["agents"].values())
+    assert nees_consistency(np.zeros((4, 0)), N_ERR) is None
+
+
+def test_realistic_sensing_run_reports_its_nees_and_an_ideal_run_none():
+    pins = ['transport.kind="direct"', 'controller.design="paper"', 'aircraft.actuators="ideal"',
+            "duration_s=15.0"]
+    r = run_scenario(load_scenario(FIG7, [*pins, 'sensing.model="realistic"']), "linear")
+    nees = r.counters["estimator_nees"]
+    # one sample a tick but the first (it only primes the IMU): 15 s at 40 Hz
+    assert nees.shape == (4, 600)
+    est = r.summary["formation"]["estimator_consistency"]
+    assert est["error_states"] == N_ERR and set(est["agents"]) == {"1", "2", "3", "4"}
+    f = est["formation"]
+    assert f["mean_nees"] == pytest.approx(nees.mean(), rel=1e-12)
+    lo, hi = f["effective_interval"]
+    assert lo == pytest.approx(chi2.ppf(0.025, f["effective_dof"]) / f["effective_samples"],
+                               rel=1e-12)
+    assert lo < N_ERR < hi
+    # Measured (seed 0): formation mean 0.8-0.9 of 15, under 5 % of the samples above
+    # chi2(15)'s 95 % point: the errors stay inside the reported covariance, on the
+    # conservative side (module docs, docs/campaigns.md).
+    assert not f["optimistic"] and f["fraction_above_95"] < 0.05
+    assert 0.6 * N_ERR < f["mean_nees"] < hi
+    assert r.summary["environment"]["sensing"] == "realistic"
+    ideal = run_scenario(load_scenario(FIG7, pins), "linear")
+    assert "estimator_nees" not in ideal.counters
+    assert ideal.summary["formation"]["estimator_consistency"] is None
+
+
+def _claim_holds_from_summaries(c: dict, runs: dict) -> bool:
+    """Claim ``c`` recomputed from the run summaries of ``paper``'s summary.json."""
+    plant = c["plant"]
+
+    def f(scenario: str, variant: str, p: str = plant) -> dict:
+        return runs[f"{scenario}/{variant}/{p}"]["formation"]
+
+    exp = "paper_fig3_4_linear" if plant == "linear" else "paper_fig5_6_nonlinear"
+    if c["claim"] == "i":
+        g = f(exp, "without_integral")
+        return bool(g["stable"] and g["max_final_height_rate_mps"] < SETTLED_RATE_MPS
+                    and g["final_height_spread_m"] >= SPREAD_MIN_M)
+    if c["claim"] == "ii":
+        g = f(exp, "with_integral")
+        return bool(g["stable"] and g["max_abs_final_height_error_m"] < HEIGHT_ERROR_MAX_M
+                    and g["max_abs_final_airspeed_error_mps"] <= AIRSPEED_ERROR_MAX_MPS)
+    if c["claim"] == "iii":
+        read = [f(e, v, p) for v in ("without_integral", "with_integral")
+                for e, p in ((exp, plant), ("paper_fig3_4_linear", "linear"))]
+        return (all(g["stable"] and not g["saturation_limited"] for g in read)
+                and max(c["values"].values()) <= NRMS_MAX)
+    g = f("paper_fig7_link_loss", "-")
+    a1 = runs[f"paper_fig7_link_loss/-/{plant}"]["agents"]["1"]
+    return bool(g["stable"] and g["settled"] and g["spectral_abscissa_after_faults"] < 0
+                and abs(a1["final_height_error_m"]) < HEIGHT_ERROR_MAX_M
+                and abs(a1["final_airspeed_error_mps"]) <= AIRSPEED_ERROR_MAX_MPS)
+
+
+@pytest.mark.slow
+def test_paper_under_realistic_sensing_prints_which_claims_hold(tmp_path, capsys):
+    out = tmp_path / "paper"
+    code = main(["paper", "--out", str(out), "--plants", "linear,native",
+                 "--set", "sensing.model=realistic", "--jobs", "1"])
+    text = capsys.readouterr().out
+    summary = json.loads((out / "summary.json").read_text())
+    claims, runs = summary["claims"], summary["runs"]
+    assert code == (0 if summary["all_claims_hold"] else 1)
+    lines = [line for line in text.splitlines() if line.startswith("(")]
+    assert len(lines) == len(claims) == 7  # (i), (ii), (iv) on both plants, (iii) on native
+    for line, c in zip(lines, claims, strict=True):
+        # the table, the summary and the runs' own figures agree; a failing claim shows
+        assert line.startswith(f"({c['claim']})") and f" {c['plant']} " in line
+        assert (" holds " in line) is c["holds"] and (" FAILS " in line) is (not c["holds"])
+        assert c["holds"] is _claim_holds_from_summaries(c, runs), c
+    assert all(r["environment"]["sensing"] == "realistic" for r in runs.values())
+    for name, r in runs.items():
+        f = r["formation"]
+        assert r["outcome"] == "completed", name  # the paper's scenarios still run
+        e = f["estimator_consistency"]["formation"]
+        assert not e["optimistic"], name  # errors inside the reported covariance
+        assert f"estimator: {name}: mean NEES {e['mean_nees']:.2f}" in text
+        if f["saturation_limited"]:
+            assert f"saturation-limited: {name}:" in text
+    manifest = json.loads((out / "manifest.json").read_text())
+    assert manifest["overrides"] == ["sensing.model=realistic"]
+    # Measured: the paper's gains on the EKF's noisy estimates hold the elevator at a
+    # limit 54-62 % of every run: no claim holds (docs/campaigns.md).
+    assert not any(c["holds"] for c in claims)
