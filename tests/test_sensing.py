@@ -120,3 +120,24 @@ def test_ekf_errors_stay_inside_its_covariance() -> None:
     assert abs(est[2] - x[-1, 2]) < 3.0 and abs(est[10] - x[-1, 10]) < 0.02  # height, pitch
     pose, vel = ekf.odometry_covariance()
     assert np.all(np.linalg.eigvalsh(pose) > 0) and np.all(np.linalg.eigvalsh(vel) > 0)
+
+
+def test_odometry_jacobian_is_the_derivative_of_pose_and_body_velocity() -> None:
+    # analytic Jacobian against central differences over the error-state injection
+    # (step 1e-6: truncation ~1e-12, rounding ~1e-16 * 300 m / 1e-6 = 3e-8; tolerance 1e-6)
+    rng = np.random.default_rng(8)
+    for _ in range(20):
+        euler = rng.uniform([-1.0, -1.2, -3.0], [1.0, 1.2, 3.0])
+        x = sn._Nominal(rng.normal(0.0, 300.0, 3), rng.normal(0.0, 20.0, 3),
+                        sn.quat_from_euler(*euler), rng.normal(0.0, 0.01, 3),
+                        rng.normal(0.0, 0.1, 3))
+
+        def y(xx: sn._Nominal) -> np.ndarray:
+            return np.concatenate([xx.p, sn.quat_to_euler(xx.q), sn._rot(xx.q).T @ xx.v])
+
+        numeric = np.empty((9, 15))
+        for j in range(15):
+            d = np.zeros(15)
+            d[j] = 1e-6
+            numeric[:, j] = (y(x.inject(d)) - y(x.inject(-d))) / 2e-6
+        np.testing.assert_allclose(sn._odometry_jacobian(x), numeric, atol=1e-6)

@@ -140,8 +140,13 @@ def _qmul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
                      aw * by - ax * bz + ay * bw + az * bx, aw * bz + ax * by - ay * bx + az * bw])
 
 
+def _norm(v: np.ndarray) -> float:
+    """Euclidean norm of a vector (what ``np.linalg.norm`` computes, without its overhead)."""
+    return math.sqrt(v.dot(v))
+
+
 def _qexp(v: np.ndarray) -> np.ndarray:
-    angle = float(np.linalg.norm(v))
+    angle = _norm(v)
     if angle < 1e-12:
         return np.array([1.0, *(0.5 * v)]) / math.sqrt(1.0 + 0.25 * angle**2)
     return np.array([math.cos(angle / 2), *(math.sin(angle / 2) * v / angle)])
@@ -149,7 +154,7 @@ def _qexp(v: np.ndarray) -> np.ndarray:
 
 def _qlog(q: np.ndarray) -> np.ndarray:
     q = q if q[0] >= 0 else -q
-    s = float(np.linalg.norm(q[1:]))
+    s = _norm(q[1:])
     if s < 1e-12:
         return 2.0 * q[1:]
     return 2.0 * math.atan2(s, q[0]) * q[1:] / s
@@ -306,7 +311,7 @@ class _Nominal:
 
     def inject(self, dx: np.ndarray) -> _Nominal:
         q = _qmul(self.q, _qexp(dx[6:9]))
-        return _Nominal(self.p + dx[0:3], self.v + dx[3:6], q / np.linalg.norm(q),
+        return _Nominal(self.p + dx[0:3], self.v + dx[3:6], q / _norm(q),
                         self.bg + dx[9:12], self.ba + dx[12:15])
 
 
@@ -344,6 +349,7 @@ class InsEkf:
         self._t_horizon: float | None = None
         self.last_rate_rps = np.zeros(3)
         self._q_cache: tuple[float, np.ndarray] | None = None
+        self._f_cache: tuple[float, np.ndarray, np.ndarray] | None = None
         self.output: tuple[_Nominal, np.ndarray] = (self.x.copy(), self.P.copy())
 
     @classmethod
@@ -365,16 +371,24 @@ class InsEkf:
         R = _rot(x.q)
         v_new = x.v + R @ dv + G_NED_MPS2 * dt
         p_new = x.p + 0.5 * (x.v + v_new) * dt
-        q_new = _qmul(x.q, _qexp(dth))
-        F = np.eye(N_ERR)
-        F[0:3, 3:6] = np.eye(3) * dt
+        e_dth = _qexp(dth)
+        q_new = _qmul(x.q, e_dth)
+        F, q_diag = self._transition_template(dt)
         F[3:6, 6:9] = -R @ _skew(dv)
         F[3:6, 12:15] = -R * dt
-        F[6:9, 6:9] = _rot(_qexp(dth)).T
-        F[6:9, 9:12] = -np.eye(3) * dt
+        F[6:9, 6:9] = _rot(e_dth).T
         # the accelerometer's noise is isotropic, so rotating it to NED changes nothing
-        P = F @ P @ F.T + np.diag(self._q_diag(dt))
-        return _Nominal(p_new, v_new, q_new / np.linalg.norm(q_new), x.bg, x.ba), 0.5 * (P + P.T)
+        P = F @ P @ F.T + q_diag
+        return _Nominal(p_new, v_new, q_new / _norm(q_new), x.bg, x.ba), 0.5 * (P + P.T)
+
+    def _transition_template(self, dt: float) -> tuple[np.ndarray, np.ndarray]:
+        """A fresh F with its constant blocks for a period ``dt``, and diag(Q)."""
+        if self._f_cache is None or self._f_cache[0] != dt:
+            F = np.eye(N_ERR)
+            F[0:3, 3:6] = np.eye(3) * dt
+            F[6:9, 9:12] = -np.eye(3) * dt
+            self._f_cache = (dt, F, np.diag(self._q_diag(dt)))
+        return self._f_cache[1].copy(), self._f_cache[2]
 
     def _q_diag(self, dt: float) -> np.ndarray:
         """Process noise per sample (diagonal of Q) for a period ``dt``."""
@@ -469,23 +483,7 @@ class InsEkf:
         """
         x, P = self.output
         s, dt = self.spec, self.dt_s
-        eps = 1e-6
-
-        def pose(xx: _Nominal) -> np.ndarray:
-            return np.concatenate([xx.p, quat_to_euler(xx.q)])
-
-        def vel(xx: _Nominal) -> np.ndarray:
-            return _rot(xx.q).T @ xx.v
-
-        J = np.zeros((9, N_ERR))  # x y z roll pitch yaw vx vy vz
-        y0 = np.concatenate([pose(x), vel(x)])
-        for j in range(N_ERR):
-            d = np.zeros(N_ERR)
-            d[j] = eps
-            xx = x.inject(d)
-            dy = np.concatenate([pose(xx), vel(xx)]) - y0
-            dy[3:6] = (dy[3:6] + math.pi) % (2 * math.pi) - math.pi
-            J[:, j] = dy / eps
+        J = _odometry_jacobian(x)
         C = J @ P @ J.T
         rate = P[9:12, 9:12] + np.eye(3) * s.gyro_noise_density_rps_rthz**2 / dt
         velocity = np.zeros((6, 6))
@@ -500,6 +498,25 @@ class InsEkf:
         p, v, q = true_kinematics(true_state)
         return np.concatenate([p - x.p, v - x.v, _qlog(_qmul(_qconj(x.q), q)),
                                gyro_bias - x.bg, accel_bias - x.ba])
+
+
+def _odometry_jacobian(x: _Nominal) -> np.ndarray:
+    """Jacobian (9, 15) of ODOMETRY's x y z, roll pitch yaw, vx vy vz on the error state.
+
+    Position: the identity on dp. Euler angles: ``T(phi, theta)`` on dtheta, the
+    matrix that turns body rates into Euler-angle rates (``q (x) Exp(dtheta)``
+    turns the body by dtheta). Body velocity ``R' v``: ``R'`` on dv and
+    ``[v_body]x`` on dtheta (``Exp(dtheta)' R' v = v_body + v_body x dtheta``).
+    """
+    phi, theta, _ = quat_to_euler(x.q)
+    sp, cp, ct, tt = math.sin(phi), math.cos(phi), math.cos(theta), math.tan(theta)
+    r_t = _rot(x.q).T
+    J = np.zeros((9, N_ERR))
+    J[0:3, 0:3] = np.eye(3)
+    J[3:6, 6:9] = [[1.0, sp * tt, cp * tt], [0.0, cp, -sp], [0.0, sp / ct, cp / ct]]
+    J[6:9, 3:6] = r_t
+    J[6:9, 6:9] = _skew(r_t @ x.v)
+    return J
 
 
 #: Jacobians of the linear measurements: GPS (position, velocity) and barometric height.
