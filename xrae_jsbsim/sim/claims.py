@@ -26,8 +26,12 @@ design on its own runs ((iii) needs linear runs, which that set has not).
 "Stable" is the run's ``formation.stable``: the design model's spectral
 abscissa below zero *and* the flight's own checks (:func:`~xrae_jsbsim.sim.
 metrics.flight_checks`: finite and in the envelope, no vehicle in failsafe,
-not pinned at the limits, settled). Every claim needs every run it reads to
-be stable.
+no limit cycle, settled when nothing excites the formation). Every claim
+needs every run it reads to be stable. Claim (iii) compares the nonlinear
+responses with the linear ones, so it also needs every run it reads to fly
+its linear design: not ``formation.saturation_limited`` (elevator or
+throttle at a limit more than 10 % of the run). Every claim's ``measured``
+names a run that is not stable or is saturation-limited.
 """
 
 from __future__ import annotations
@@ -162,11 +166,11 @@ def _fmt(x: float | None) -> str:
 
 
 def _flown(r: RunResult) -> str:
-    """", sampled-data radius R (d = D ms)": the loop flown (none for a plug-in); NOT stable."""
+    """", sampled-data radius R (d = D ms)": the loop flown (none for a plug-in), and the caveats."""
     sd = r.summary["formation"].get("sampled_data")
     text = "" if not sd else (f", sampled-data radius {sd['spectral_radius']:.4f} "
                               f"(d = {1e3 * sd['command_delay_s']:.1f} ms)")
-    return text + ("" if _stable(r) else ", NOT stable in flight")
+    return text + _caveats(r)
 
 
 def _stable(r: RunResult) -> bool:
@@ -178,6 +182,21 @@ def _stable(r: RunResult) -> bool:
     f = r.summary["formation"]
     outside = f.get("outside_changes") or {}
     return bool(f["stable"]) and not outside.get("references")
+
+
+def _linear(r: RunResult) -> bool:
+    """The run flew its linear design: no control at a limit over 10 % of the run."""
+    return not r.summary["formation"]["saturation_limited"]
+
+
+def _caveats(*runs: RunResult) -> str:
+    """", NOT stable in flight" and / or ", saturation-limited" for the runs a claim read."""
+    text = "" if all(_stable(r) for r in runs) else ", NOT stable in flight"
+    limited = [r.summary["formation"]["flight_checks"]["max_saturation_fraction"]
+               for r in runs if not _linear(r)]
+    if limited:
+        text += f", saturation-limited ({100 * max(limited):.0f} % of the run at a limit)"
+    return text
 
 
 class _Runs:
@@ -228,19 +247,20 @@ def _claim_ii(r: RunResult, p: str) -> Claim:
 
 def _claim_iii(runs: _Runs, p: str) -> Claim | None:
     values: dict[str, Any] = {}
-    stable = True
+    read: list[RunResult] = []
     for kind, label in (("distributed", "without"), ("distributed_integral", "with")):
         nl, lin = runs.find("experiment", kind, p), runs.find("experiment", kind, "linear")
         if nl is not None and lin is not None:
             values[f"height_nrms_{label}_integral"] = height_nrms(nl, lin)
-            stable = stable and _stable(nl) and _stable(lin)
+            read += [nl, lin]
     if not values:
         return None
     worst = max(values.values())
+    ok = all(_stable(r) and _linear(r) for r in read) and worst <= NRMS_MAX
     measured = (", ".join(f"{k.split('_')[2]} integral {100 * v:.2f} %"
                           for k, v in values.items()) + f" (<= {100 * NRMS_MAX:g} %)"
-                + ("" if stable else ", NOT stable in flight"))
-    return Claim("iii", p, stable and worst <= NRMS_MAX, measured, values)
+                + _caveats(*read))
+    return Claim("iii", p, ok, measured, values)
 
 
 def _claim_iv(r: RunResult, p: str) -> Claim:
