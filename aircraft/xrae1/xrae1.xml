@@ -208,7 +208,7 @@
       resets the throttle position to the command at every FCS run, and the
       "Positions" channel writes it back).
     -->
-    <property value="1.0"> xrae1/fcs/actuators-running </property>  <!-- set by the JSBSim plant -->
+    <property value="1.0"> xrae1/fcs/actuators-running </property>  <!-- [assumed] running; set by the JSBSim plant: 0 while it applies an impulse -->
 
     <channel name="Pitch">
       <summer name="fcs/pitch-sum">
