@@ -121,3 +121,31 @@ def test_still_air_leaves_the_laws_as_they_were() -> None:
     r = run_scenario(s, "native")
     assert r.counters["controller_faults"]["total"] == 0
     assert not r.record.wind_ned_mps.any()
+
+
+def test_vehicle_sends_wind_cov_on_change_and_the_agent_keeps_it() -> None:
+    from xrae_jsbsim.mavlink import AGENT_COMPID, ChannelMap, Endpoint
+    from xrae_jsbsim.mavlink.agent import AgentController
+    from xrae_jsbsim.mavlink.vehicle import Vehicle, VehicleSettings
+    from xrae_jsbsim.plants.linear_plant import paper_operating_point
+    from xrae_jsbsim.sim.laws import paper_laws
+
+    op = paper_operating_point(height_m=100.0)
+    law = paper_laws(op, (-0.349, 0.349))[0]
+    channels = ChannelMap.from_limits(law.limits)
+    v = Vehicle(1, op.controls, channels, VehicleSettings(50.0), 100.0, 30.0)
+    assert v.wind_telemetry(0.0, np.zeros(3), 100.0) is None  # still air: nothing sent
+    frame = v.wind_telemetry(0.5, np.array([0.5, 3.0, -0.25]), 100.0)
+    assert frame is not None
+    assert v.wind_telemetry(0.525, np.array([0.5, 3.0, -0.25]), 100.0) is None  # unchanged
+    (msg,) = Endpoint(1, AGENT_COMPID).parse(frame)
+    assert msg.get_type() == "WIND_COV" and msg.time_usec == 500_000
+    assert (msg.wind_x, msg.wind_y, msg.wind_z, msg.wind_alt) == (0.5, 3.0, -0.25, 100.0)
+    agent = AgentController(law, channels)
+    agent.receive(frame)
+    np.testing.assert_array_equal(agent._wind_ned, [0.5, 3.0, -0.25])
+    bad = v.wind_telemetry(0.55, np.array([math.nan, 0.0, 0.0]), 100.0)
+    assert bad is not None
+    agent.receive(bad)
+    assert agent.stats.bad_measurements == 1  # refused, the last good wind kept
+    np.testing.assert_array_equal(agent._wind_ned, [0.5, 3.0, -0.25])

@@ -208,7 +208,7 @@
       resets the throttle position to the command at every FCS run, and the
       "Positions" channel writes it back).
     -->
-    <property value="1.0"> xrae1/fcs/actuators-running </property>  <!-- set by the JSBSim plant -->
+    <property value="1.0"> xrae1/fcs/actuators-running </property>  <!-- [assumed] running; set by the JSBSim plant -->
 
     <channel name="Pitch">
       <summer name="fcs/pitch-sum">
@@ -411,9 +411,9 @@
          already subtract its own turbulence's rates (FGAuxiliary, vPQR -
          TurbPQR), so with atmosphere/turb-type set the engine's gust rates act,
          with ours those; the native plant subtracts the same gusts. -->
-    <property value="0.0"> xrae1/gust/p-rad_sec </property>  <!-- set by the plant -->
-    <property value="0.0"> xrae1/gust/q-rad_sec </property>  <!-- set by the plant -->
-    <property value="0.0"> xrae1/gust/r-rad_sec </property>  <!-- set by the plant -->
+    <property value="0.0"> xrae1/gust/p-rad_sec </property>  <!-- [assumed] still air; set by the plant -->
+    <property value="0.0"> xrae1/gust/q-rad_sec </property>  <!-- [assumed] still air; set by the plant -->
+    <property value="0.0"> xrae1/gust/r-rad_sec </property>  <!-- [assumed] still air; set by the plant -->
     <function name="xrae1/aero/p-air-rad_sec">
       <difference> <property>velocities/p-aero-rad_sec</property> <property>xrae1/gust/p-rad_sec</property> </difference>
     </function>
