@@ -185,7 +185,8 @@ def _line(r: RunResult) -> str:
     sa = f["spectral_abscissa_after_faults"]
     stable = f["stable"]
     state = ("settled" if f["settled"] else "NOT settled") + (
-        ", NOT stable" if stable is False else "")
+        ", NOT stable" if stable is False else "") + (
+        ", saturation-limited" if f.get("saturation_limited") else "")
     faults = f["controller_faults"]["total"]
     text = (f"  {r.plant:7s} {r.scenario.variant or '-':18s} "
             f"max |height error| {_sci(f['max_abs_final_height_error_m'])} m  "

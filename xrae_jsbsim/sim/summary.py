@@ -200,6 +200,12 @@ def summarize(result: RunResult, controller: Controller,
     Formation: spectral abscissa before and after the link faults [1/s],
     ``stable`` (design and flight, :func:`~.metrics.flight_checks`; None when
     the design's abscissa is unknown and the flight gave no reason against),
+    ``stable_flight`` (bounded, no limit cycle, settled when nothing excites
+    the formation), ``saturation_limited`` (a control at a limit more than
+    10 % of the run: not flying the linear design),
+    ``estimator_consistency`` (the onboard estimates' NEES against its
+    chi-square intervals, :func:`~.metrics.nees_consistency`; None with ideal
+    sensing),
     the measured cost of eqs. (5)/(6), final height spread [m], settled,
     links, controller faults, ``sampled_data`` (the certificate of the loop
     flown, :func:`~xrae_jsbsim.sim.stability.flown_loop_margins`, from the runner).
