@@ -580,7 +580,7 @@ def _simulate(
             if progress and (k % report_every == 0 or k == n_ticks - 1):
                 _progress((k + 1) / n_ticks, label)
         record = loop.record()
-        counters = loop.counters() if loop.path == "mavlink" else {
+        counters: dict[str, Any] = loop.counters() if loop.path == "mavlink" else {
             "links": loop.network.counters()}
         counters["controller_faults"] = _fault_report(loop)
         if loop.sensing is not None:
