@@ -14,7 +14,12 @@ from xrae_jsbsim.errors import XraeError
 from xrae_jsbsim.sim.discrete_design import actuator_time_constants_s
 from xrae_jsbsim.sim.laws import aircraft_law_limits, trim_point
 from xrae_jsbsim.sim.runner import RunError, operating_point, run_scenario
-from xrae_jsbsim.sim.scenario import expand_variants, load_scenario, scenario_from_dict
+from xrae_jsbsim.sim.scenario import (
+    AircraftSpec,
+    expand_variants,
+    load_scenario,
+    scenario_from_dict,
+)
 
 
 def _scenario(design: str, actuators: str, **controller):
@@ -28,8 +33,8 @@ def _scenario(design: str, actuators: str, **controller):
 
 
 def test_actuator_lags_come_from_the_aircraft():
-    assert actuator_time_constants_s("ideal") == (0.0, 0.0)
-    servo, motor = actuator_time_constants_s("realistic")
+    assert actuator_time_constants_s(AircraftSpec(actuators="ideal")) == (0.0, 0.0)
+    servo, motor = actuator_time_constants_s(AircraftSpec(actuators="realistic"))
     assert servo == pytest.approx(1.0 / 30.0, rel=1e-12)  # aircraft file: 30 1/s servo lag
     assert motor == pytest.approx(0.1, rel=1e-12)  # 10 1/s motor lag
 

@@ -27,7 +27,7 @@ import os
 import re
 import xml.etree.ElementTree as ET
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from functools import lru_cache
 from pathlib import Path
 from types import MappingProxyType
@@ -167,6 +167,39 @@ class ActuatorData:
         """Rate limits (elevator, aileron, rudder [rad/s], throttle [1/s], inf = none)."""
         r = self.surface_rate_limit_rps
         return (r, r, r, math.inf)
+
+    def time_constants_s(self) -> tuple[float, float]:
+        """(servo, motor) first-order time constants 1 / lag [s]; 0 for an instant one.
+
+        >>> ActuatorData(30.0, 5.0, 10.0).time_constants_s() == (1 / 30.0, 0.1)
+        True
+        """
+        return (1.0 / self.surface_lag_rps if math.isfinite(self.surface_lag_rps) else 0.0,
+                1.0 / self.motor_lag_rps if math.isfinite(self.motor_lag_rps) else 0.0)
+
+    def replaced(self, servo_time_constant_s: float | None = None,
+                 motor_time_constant_s: float | None = None,
+                 servo_rate_limit_rps: float | None = None) -> ActuatorData:
+        """A copy with the servo and motor time constants [s] and the servo rate limit
+        [rad/s] replaced where given (None: kept).
+
+        >>> ActuatorData(30.0, 5.0, 10.0).replaced(servo_time_constant_s=0.05).surface_lag_rps
+        20.0
+        """
+        given = (("servo time constant [s]", servo_time_constant_s),
+                 ("motor time constant [s]", motor_time_constant_s),
+                 ("servo rate limit [rad/s]", servo_rate_limit_rps))
+        for name, value in given:
+            if value is not None and not (math.isfinite(value) and value > 0.0):
+                raise AircraftDataError(f"{name} must be positive and finite, got {value!r}")
+        return replace(
+            self,
+            surface_lag_rps=(self.surface_lag_rps if servo_time_constant_s is None
+                             else 1.0 / servo_time_constant_s),
+            motor_lag_rps=(self.motor_lag_rps if motor_time_constant_s is None
+                           else 1.0 / motor_time_constant_s),
+            surface_rate_limit_rps=(self.surface_rate_limit_rps if servo_rate_limit_rps is None
+                                    else float(servo_rate_limit_rps)))
 
 
 @dataclass(frozen=True)

@@ -28,9 +28,14 @@ DEFAULT_CONTROL_HZ = 40.0
 
 
 def loop_timing(plant: str, control_hz: float = DEFAULT_CONTROL_HZ,
-                physics_hz: float = DEFAULT_PHYSICS_HZ, actuators: str = "ideal") -> LoopTiming:
-    """The wings-level loop of ``plant`` ("native", "jsbsim") at these rates."""
-    lag = load_aircraft().actuators.surface_lag_rps
+                physics_hz: float = DEFAULT_PHYSICS_HZ, actuators: str = "ideal",
+                surface_lag_rps: float | None = None) -> LoopTiming:
+    """The wings-level loop of ``plant`` ("native", "jsbsim") at these rates.
+
+    ``surface_lag_rps``: the servos' lag [1/s] when realistic; None = the aircraft file's.
+    """
+    lag = load_aircraft().actuators.surface_lag_rps if surface_lag_rps is None \
+        else float(surface_lag_rps)
     return LoopTiming(float(control_hz), float(physics_hz), COMMAND_DELAY_STEPS[plant],
                       (lag, lag) if check_mode(actuators) == "realistic" else None)
 

@@ -419,13 +419,16 @@ def _parse_criterion(root: _Reader) -> Criterion | None:
         return None
     r = root.sub("criterion")
     r.check_keys(["height_tolerance_m", "recover_within_s", "after_s", "max_saturation_s",
-                  "max_height_error_m", "divergence_m", "height_reference"])
+                  "max_height_error_m", "divergence_m", "height_reference", "claims",
+                  "sampled_data_stable"])
     after = r.get("after_s", (int, float, str), 0.0)
     reference = r.get("height_reference", str, "demand")
     if reference not in HEIGHT_REFERENCES:
         raise r.error(_unknown_name(reference, HEIGHT_REFERENCES, "height reference"),
                       "height_reference")
     return Criterion(
+        claims=_parse_claims(r),
+        sampled_data_stable=r.get("sampled_data_stable", (bool, str), False),
         height_tolerance_m=r.number("height_tolerance_m", 0.1, positive=True),
         recover_within_s=r.number("recover_within_s", None, minimum=0.0),
         after_s=float(after) if not isinstance(after, str) else after,
@@ -434,6 +437,23 @@ def _parse_criterion(root: _Reader) -> Criterion | None:
         divergence_m=r.number("divergence_m", 100.0, positive=True),
         height_reference=reference,
     )
+
+
+def _parse_claims(r: _Reader) -> tuple[str, ...]:
+    """``criterion.claims``: distinct claims of ``sim.claims.SINGLE_RUN_CLAIMS``."""
+    from xrae_jsbsim.sim.claims import SINGLE_RUN_CLAIMS
+
+    claims = r.get("claims", list, [])
+    for k, c in enumerate(claims):
+        if c == "iii":
+            raise r.error("claim iii compares a nonlinear run with a linear one: it cannot "
+                          f"be judged on one run (choose from {', '.join(SINGLE_RUN_CLAIMS)})",
+                          f"claims[{k}]")
+        if not isinstance(c, str) or c not in SINGLE_RUN_CLAIMS:
+            raise r.error(_unknown_name(str(c), SINGLE_RUN_CLAIMS, "claim"), f"claims[{k}]")
+        if c in claims[:k]:
+            raise r.error(f"{c!r} is listed twice", f"claims[{k}]")
+    return tuple(claims)
 
 
 def _parse_report(root: _Reader, params: Sequence[str], record: Sequence[str],
@@ -515,6 +535,8 @@ def campaign_from_dict(
         raise root.error("a search bisects on the recovery criterion: add [criterion]",
                          "criterion")
     record = _parse_record(root)
+    if criterion is not None:  # what the criterion reads is recorded too
+        record += tuple(m for m in criterion.required_metrics() if m not in record)
     params = [a.name for a in sweep.axes] + ([search.variable] if search else [])
     campaign = Campaign(
         name=name, source=source, scenario_path=scenario, description=description,
@@ -606,10 +628,11 @@ def _check_expansion(campaign: Campaign, root: _Reader) -> None:
         except ExpressionError as exc:
             raise root.error(str(exc), "sweep") from None
         if campaign.criterion is not None:
-            try:
-                render_template(campaign.criterion.after_s, params)
-            except ExpressionError as exc:
-                raise root.error(str(exc), "criterion.after_s") from None
+            for key in ("after_s", "sampled_data_stable"):
+                try:
+                    render_template(getattr(campaign.criterion, key), params)
+                except ExpressionError as exc:
+                    raise root.error(str(exc), f"criterion.{key}") from None
     plant = campaign.fixed.get(PLANT_KEY)
     if plant is not None and not isinstance(plant, str):
         raise root.error("must be a plant name string", f"sweep.set.{PLANT_KEY}")

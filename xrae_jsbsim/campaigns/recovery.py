@@ -18,7 +18,16 @@ The criterion (every part optional except the tolerance):
 - the height error (from the demand) never exceeds ``max_height_error_m``,
   the formation's vertical envelope;
 - no control is saturated for longer than ``max_saturation_s`` in one stretch;
-- no divergence: every sample finite and no height error beyond ``divergence_m``.
+- no divergence: every sample finite and no height error beyond ``divergence_m``;
+- the paper's claims ``claims`` (any of "i", "ii", "iv"), judged on the run by
+  :func:`xrae_jsbsim.sim.claims.single_run_claims` exactly as ``paper`` judges
+  them (metrics ``claim_<c>`` and ``claim_<c>_measured`` from the task);
+- ``sampled_data_stable``: the sampled-data loop the run flew (its control
+  rate, command delay, actuators; ``summary.formation.sampled_data.stable``)
+  has every pole inside the unit circle, with and without the lost links: a
+  run beyond its delay margin never passes, however slowly it diverges
+  (true, false, or a ``${expression}`` of the parameters, so that one
+  campaign can judge lines with and without it).
 
 Examples
 --------
@@ -42,6 +51,7 @@ from xrae_jsbsim.campaigns.sweep import render_template
 
 __all__ = [
     "RECOVERY_METRICS",
+    "SAMPLED_DATA_STABLE",
     "Criterion",
     "longest_run_s",
     "recovery_metrics",
@@ -56,6 +66,9 @@ RECOVERY_METRICS: tuple[str, ...] = (
     "max_saturation_s",
     "diverged",
 )
+
+#: The summary entry ``sampled_data_stable`` reads.
+SAMPLED_DATA_STABLE = "summary.formation.sampled_data.stable"
 
 
 def settled_at_s(time_s: np.ndarray, error: np.ndarray, tolerance: float) -> float:
@@ -182,6 +195,11 @@ class Criterion:
         Height error beyond which the run counts as diverged [m].
     height_reference
         "demand" or "final" (see the module docstring).
+    claims
+        The paper's claims the run must meet (of "i", "ii", "iv"); () none.
+    sampled_data_stable
+        Whether the run's own sampled-data loop must be stable: a boolean or
+        ``"${expr}"`` over the variant's parameters.
     """
 
     height_tolerance_m: float = 0.1
@@ -191,6 +209,17 @@ class Criterion:
     max_height_error_m: float | None = None
     divergence_m: float = 100.0
     height_reference: str = "demand"
+    claims: tuple[str, ...] = ()
+    sampled_data_stable: bool | str = False
+
+    def required_metrics(self) -> tuple[str, ...]:
+        """Metrics the task must record for :meth:`evaluate` (beyond :data:`RECOVERY_METRICS`)."""
+        needed = [f"claim_{c}" for c in self.claims]
+        return tuple(needed + ([SAMPLED_DATA_STABLE] if self.sampled_data_stable else []))
+
+    def needs_sampled_data_stable(self, params: Mapping[str, Any]) -> bool:
+        """``sampled_data_stable`` for the variant with ``params``."""
+        return _truthy(render_template(self.sampled_data_stable, params))
 
     def start_s(self, params: Mapping[str, Any]) -> float:
         """``after_s`` for the variant with ``params`` [s]."""
@@ -207,6 +236,9 @@ class Criterion:
                 if worst > self.max_height_error_m:
                     return False, (f"height error reached {worst:.3g} m > "
                                    f"{self.max_height_error_m:g} m")
+            failed = self._model_and_claims(metrics, params)
+            if failed is not None:
+                return False, failed
             settled = _number(metrics, "settled_at_s")
             tol = self.height_tolerance_m
             if not math.isfinite(settled):
@@ -226,6 +258,21 @@ class Criterion:
         except KeyError as exc:
             return False, f"metric {exc.args[0]} missing: cannot judge recovery"
         return True, "recovered"
+
+    def _model_and_claims(self, metrics: Mapping[str, Any],
+                          params: Mapping[str, Any]) -> str | None:
+        """The first failed part of ``sampled_data_stable`` and ``claims``, or None."""
+        if self.needs_sampled_data_stable(params):
+            if metrics.get(SAMPLED_DATA_STABLE) in (None, ""):
+                raise KeyError(SAMPLED_DATA_STABLE)
+            if not _truthy(metrics[SAMPLED_DATA_STABLE]):
+                return "sampled-data loop flown not stable (a pole on or outside the unit circle)"
+        for c in self.claims:
+            if metrics.get(f"claim_{c}") in (None, ""):
+                raise KeyError(f"claim_{c}")
+            if not _truthy(metrics[f"claim_{c}"]):
+                return f"claim ({c}) not met: {metrics.get(f'claim_{c}_measured', '')}"
+        return None
 
 
 def _truthy(value: Any) -> bool:

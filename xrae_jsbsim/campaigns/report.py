@@ -63,6 +63,15 @@ def criterion_text(campaign: Campaign) -> str:
     if c.max_saturation_s is not None:
         parts.append(f"no control saturated for more than {c.max_saturation_s:g} s at a stretch")
     parts.append(f"no divergence (height error below {c.divergence_m:g} m, all samples finite)")
+    if c.sampled_data_stable:
+        when = "" if c.sampled_data_stable is True else f" (where {c.sampled_data_stable})"
+        parts.append("the sampled-data loop the run flew stable (its control rate, command "
+                     f"delay and actuators, with and without the lost links){when}")
+    if c.claims:
+        from xrae_jsbsim.sim.claims import CLAIM_TEXT
+
+        parts.append("the paper's claims met as `xrae-jsbsim paper` judges them: "
+                     + "; ".join(f"({k}) {CLAIM_TEXT[k]}" for k in c.claims))
     return "; ".join(parts) + "."
 
 

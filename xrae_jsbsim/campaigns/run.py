@@ -63,6 +63,7 @@ def default_task(campaign: Campaign) -> ScenarioTask:
         height_tolerance_m=crit.height_tolerance_m if crit else 0.1,
         divergence_m=crit.divergence_m if crit else 100.0,
         height_reference=crit.height_reference if crit else "demand",
+        claims=crit.claims if crit else (),
     )
 
 
@@ -316,6 +317,7 @@ def _fingerprint(campaign: Campaign, task: Task) -> dict[str, Any]:
         "height_tolerance_m": crit.height_tolerance_m if crit else None,
         "divergence_m": crit.divergence_m if crit else None,
         "height_reference": crit.height_reference if crit else None,
+        **({"claims": list(crit.claims)} if crit and crit.claims else {}),
     }
 
 

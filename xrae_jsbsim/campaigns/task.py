@@ -99,11 +99,15 @@ def metrics_from_result(
     height_tolerance_m: float,
     divergence_m: float,
     height_reference: str = "demand",
+    claims: Sequence[str] = (),
 ) -> dict[str, Any]:
     """The recorded metrics of one run (recovery scalars and ``summary.*`` paths).
 
     Always includes ``outcome``: "completed", or the divergence that ended the
     run ("diverged: ... at t=... s"), so a diverged run is a row like any other.
+    Each of the paper's ``claims`` adds ``claim_<c>`` (met or not, as ``paper``
+    judges it: :func:`~xrae_jsbsim.sim.claims.single_run_claims`) and
+    ``claim_<c>_measured`` (its figures in one line).
     """
     t, err, sat = height_error_series(result)
     metrics: dict[str, Any] = dict(recovery_metrics(t, err, sat, height_tolerance_m,
@@ -115,6 +119,12 @@ def metrics_from_result(
     for name in record:
         if name.startswith("summary."):
             metrics[name] = lookup_summary(summary, name.removeprefix("summary."))
+    if claims:
+        from xrae_jsbsim.sim.claims import single_run_claims
+
+        for claim in single_run_claims(result, claims):
+            metrics[f"claim_{claim.claim}"] = bool(claim.holds)
+            metrics[f"claim_{claim.claim}_measured"] = claim.measured
     return metrics
 
 
@@ -130,6 +140,8 @@ class ScenarioTask:
         Of the criterion (settling band, divergence bound) [m].
     height_reference
         Of the criterion: "demand" or "final".
+    claims
+        Of the criterion: the paper's claims judged on each run.
     """
 
     scenario_path: str
@@ -137,6 +149,7 @@ class ScenarioTask:
     height_tolerance_m: float = 0.1
     divergence_m: float = 100.0
     height_reference: str = "demand"
+    claims: tuple[str, ...] = ()
 
     def scenario(self, overrides: Mapping[str, Any]) -> Scenario:
         """The validated scenario of ``overrides`` (without running it).
@@ -164,5 +177,5 @@ class ScenarioTask:
         result = run_scenario(scenario, plant=None if plant is None else str(plant),
                               progress=False)
         metrics = metrics_from_result(result, self.record, self.height_tolerance_m,
-                                      self.divergence_m, self.height_reference)
+                                      self.divergence_m, self.height_reference, self.claims)
         return {k: (v.item() if isinstance(v, np.generic) else v) for k, v in metrics.items()}

@@ -28,7 +28,9 @@ native plant in docs/aircraft.md ("JSBSim vs native")):
   widens the FCS's clip bounds so that it sees the controls unsaturated.
 - **Actuators.** ``actuators="realistic"`` sets ``xrae1/fcs/actuators-realistic``
   so that the aerodynamics and the engine see the FCS's ``<actuator>``
-  servos and motor lag (aircraft/xrae1/xrae1.xml) instead of the commands;
+  servos and motor lag (aircraft/xrae1/xrae1.xml) instead of the commands,
+  with the lags and rate limit of the plant's ``data.actuators`` (the
+  file's unless a scenario replaced them; JSBSim reads them every step);
   "ideal" (the default, and always in :class:`JSBSimModel`) the commands.
   The actuators run at the physics step (``set_dt`` comes before the model
   is loaded, because an FCS component keeps the step it was built with).
@@ -191,6 +193,9 @@ _TRIM_PROPS = ("fcs/pitch-trim-cmd-norm", "fcs/roll-trim-cmd-norm", "fcs/yaw-tri
 _OTHER_PROPS = ("velocities/vt-fps", "fcs/elevator-pos-rad", "ic/lat-geod-rad",
                 "position/lat-geod-rad")
 _ACTUATOR_SWITCH = "xrae1/fcs/actuators-realistic"
+# The lags and rate limit the FCS's <actuator>s read every step (set from AircraftData.actuators).
+_ACTUATOR_PROPS = ("xrae1/actuators/surface-lag-rps", "xrae1/actuators/surface-rate-limit-rps",
+                   "xrae1/actuators/motor-lag-rps")
 # Positions the aircraft flies with (after the actuators, when realistic).
 _POSITION_PROPS = ("fcs/elevator-pos-rad", "fcs/left-aileron-pos-rad", "fcs/rudder-pos-rad",
                    "fcs/throttle-pos-norm")
@@ -204,7 +209,7 @@ _INTEGRATOR_PREFIX = "simulation/integrator/"
 _ALL_PROPS = (_IC_STATE + _STATE_PROPS + _RATE_PROPS + _CONTROL_PROPS + _WIND_PROPS
               + _TURB_PROPS + _TOTAL_WIND_PROPS
               + _LIMIT_PROPS + _TRIM_PROPS + _OTHER_PROPS + _CLIP_PROPS
-              + (_ACTUATOR_SWITCH,) + _POSITION_PROPS
+              + (_ACTUATOR_SWITCH,) + _ACTUATOR_PROPS + _POSITION_PROPS
               + tuple(_INTEGRATOR_PREFIX + k for k in JSBSIM_DEFAULT_INTEGRATORS))
 
 
@@ -324,6 +329,11 @@ class JSBSimAircraft:
         pm = self.fdm.get_property_manager()
         _node(pm, _ACTUATOR_SWITCH).set_double_value(
             1.0 if check_mode(actuators) == "realistic" else 0.0)
+        act = data.actuators
+        for name, value in zip(_ACTUATOR_PROPS, (act.surface_lag_rps, act.surface_rate_limit_rps,
+                                                 act.motor_lag_rps), strict=True):
+            if math.isfinite(value):  # the file's; a scenario's time constants replace them
+                _node(pm, name).set_double_value(float(value))
         self._get_positions = [_node(pm, n).get_double_value for n in _POSITION_PROPS]
 
         def nodes(names: tuple[str, ...]) -> list[jsbsim.FGPropertyNode]:

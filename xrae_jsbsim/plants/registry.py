@@ -7,9 +7,11 @@ directly. JSBSim is imported only when asked for.
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 
-from xrae_jsbsim.aircraft_data import PLANETS
+from xrae_jsbsim.aircraft_data import PLANETS, ActuatorData, AircraftData, load_aircraft
 from xrae_jsbsim.errors import XraeError
 from xrae_jsbsim.operating_point import OperatingPoint
 from xrae_jsbsim.plants.protocol import DerivativeModel, Plant
@@ -33,6 +35,13 @@ def _check_planet(name: str, planet: str) -> None:
     if planet != "test_sphere" and name != "jsbsim":
         raise XraeError(f"planet {planet!r} needs the jsbsim plant: the {name} plant flies a "
                         "flat Earth with the test planet's gravity (planet = \"test_sphere\")")
+
+
+def _with_actuators(actuator_data: ActuatorData | None) -> AircraftData | None:
+    """The aircraft file's data with ``actuator_data`` in place of its own (None: unchanged)."""
+    if actuator_data is None:
+        return None
+    return replace(load_aircraft(), actuators=actuator_data)
 
 
 def derivative_model(name: str, planet: str = "test_sphere") -> DerivativeModel:
@@ -62,6 +71,7 @@ def make_plant(
     actuators: str = "ideal",
     planet: str = "test_sphere",
     terrain_height_m: float = DEFAULT_TERRAIN_HEIGHT_M,
+    actuator_data: ActuatorData | None = None,
 ) -> Plant:
     """Build N aircraft of plant ``name`` starting at ``operating_point``.
 
@@ -70,17 +80,21 @@ def make_plant(
     actuators; ``actuators`` applies to the nonlinear plants). ``planet``
     other than the test sphere needs the JSBSim plant; the linear plant has
     no ground (``terrain_height_m`` applies to the nonlinear plants).
+    ``actuator_data``: the servo and motor dynamics the nonlinear plants fly
+    with ``actuators="realistic"``; default the aircraft file's.
     """
     _check_planet(name, planet)
     if name == "native":
         from xrae_jsbsim.plants.native_plant import NativePlant
 
         return NativePlant(operating_point, n_aircraft, physics_hz, initial_states,
+                           data=_with_actuators(actuator_data),
                            actuators=actuators, terrain_height_m=terrain_height_m)
     if name == "jsbsim":
         from xrae_jsbsim.plants.jsbsim_plant import JSBSimPlant
 
         return JSBSimPlant(operating_point, n_aircraft, physics_hz, initial_states,
+                           data=_with_actuators(actuator_data),
                            actuators=actuators, planet=planet,
                            terrain_height_m=terrain_height_m)
     if name == "linear":

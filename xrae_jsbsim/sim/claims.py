@@ -34,6 +34,7 @@ from typing import Any
 
 import numpy as np
 
+from xrae_jsbsim.errors import XraeError
 from xrae_jsbsim.plants.registry import PLANT_NAMES
 from xrae_jsbsim.sim.metrics import SETTLED_RATE_MPS
 from xrae_jsbsim.sim.runner import RunResult
@@ -45,6 +46,7 @@ __all__ = [
     "HEIGHT_ERROR_MAX_M",
     "NRMS_MAX",
     "PAPER_SCENARIOS",
+    "SINGLE_RUN_CLAIMS",
     "SPREAD_MIN_M",
     "Claim",
     "evaluate_claims",
@@ -53,8 +55,11 @@ __all__ = [
     "paper_runs",
     "paper_seeds",
     "scenarios_dir",
+    "single_run_claims",
 ]
 
+#: The claims one run can show on its own (:func:`single_run_claims`).
+SINGLE_RUN_CLAIMS: tuple[str, ...] = ("i", "ii", "iv")
 #: The paper's scenario files, by role.
 PAPER_SCENARIOS: dict[str, str] = {
     "linear": "paper_fig3_4_linear.toml",
@@ -240,6 +245,28 @@ def _claim_iv(r: RunResult, p: str) -> Claim:
                   "agent1_peak_height_deviation_m": a["peak_height_deviation_m"],
                   "settled": f["settled"], "stable": _stable(r), "impulsed_agent": impulsed,
                   "events": [{"time_s": t, "event": e} for t, e in events]})
+
+
+def single_run_claims(result: RunResult, which: Sequence[str]) -> list[Claim]:
+    """Claims ``which`` (of :data:`SINGLE_RUN_CLAIMS`) checked on one run, as ``paper`` does.
+
+    (i) on a run without integral action (stable, settled, agents at different
+    heights); (ii) on a run with integral action (stable, every demand reached,
+    airspeed back); (iv) on a run with an impulse and a link loss (stable, the
+    abscissa with the link lost negative, settled, the impulsed agent recovered).
+    Claim (iii) compares two runs and cannot be judged on one.
+
+    Raises
+    ------
+    XraeError
+        A claim not in :data:`SINGLE_RUN_CLAIMS`.
+    """
+    judges = {"i": _claim_i, "ii": _claim_ii, "iv": _claim_iv}
+    unknown = [c for c in which if c not in judges]
+    if unknown:
+        raise XraeError(f"claim(s) {', '.join(map(repr, unknown))} cannot be judged on one "
+                        f"run; choose from {', '.join(SINGLE_RUN_CLAIMS)}")
+    return [judges[c](result, result.plant) for c in which]
 
 
 def evaluate_claims(results: Sequence[tuple[str, RunResult]]) -> list[Claim]:

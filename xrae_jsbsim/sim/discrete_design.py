@@ -6,7 +6,9 @@ them as follows:
 
 - the lags are the aircraft's when ``aircraft.actuators = "realistic"``
   (elevator servo ``1 / surface_lag_rps``, throttle motor ``1 / motor_lag_rps``
-  from the aircraft file, :func:`actuator_time_constants_s`), none when ideal;
+  from the aircraft file, or the scenario's ``aircraft.servo_time_constant_s``
+  and ``aircraft.motor_time_constant_s`` where given: :func:`scenario_actuators`,
+  :func:`actuator_time_constants_s`), none when ideal;
 - the delay is ``controller.design_delay_s``, or else the plant's own
   (:func:`~xrae_jsbsim.sim.stability.plant_command_delay_s`).
 
@@ -29,20 +31,32 @@ from controllers.discrete import (
 )
 from controllers.graph import Graph
 from controllers.integral import IntegralSpec
-from xrae_jsbsim.aircraft_data import load_aircraft
-from xrae_jsbsim.sim.scenario import Scenario
+from xrae_jsbsim.aircraft_data import ActuatorData, load_aircraft
+from xrae_jsbsim.sim.scenario import AircraftSpec, Scenario
 from xrae_jsbsim.sim.stability import plant_command_delay_s
 
-__all__ = ["actuator_time_constants_s", "discrete_design", "equivalent_abscissa"]
+__all__ = ["actuator_time_constants_s", "discrete_design", "equivalent_abscissa",
+           "scenario_actuators"]
 
 
-def actuator_time_constants_s(actuators: str) -> tuple[float, float]:
-    """(elevator, throttle) first-order lags [s] of the aircraft; 0 for ideal actuators."""
-    if actuators != "realistic":
+def scenario_actuators(aircraft: AircraftSpec) -> ActuatorData:
+    """The servo and motor dynamics the scenario's aircraft flies with (when realistic).
+
+    The aircraft file's, with the scenario's ``servo_time_constant_s``,
+    ``motor_time_constant_s`` and ``servo_rate_limit_rps`` in place of its own
+    where given. Both plants
+    and every design and certificate of a run take them from here.
+    """
+    return load_aircraft().actuators.replaced(
+        aircraft.servo_time_constant_s, aircraft.motor_time_constant_s,
+        aircraft.servo_rate_limit_rps)
+
+
+def actuator_time_constants_s(aircraft: AircraftSpec) -> tuple[float, float]:
+    """(elevator, throttle) first-order lags [s] of the scenario's aircraft; 0 when ideal."""
+    if aircraft.actuators != "realistic":
         return (0.0, 0.0)
-    data = load_aircraft().actuators
-    return (1.0 / data.surface_lag_rps if math.isfinite(data.surface_lag_rps) else 0.0,
-            1.0 / data.motor_lag_rps if math.isfinite(data.motor_lag_rps) else 0.0)
+    return scenario_actuators(aircraft).time_constants_s()
 
 
 def discrete_design(
@@ -54,7 +68,7 @@ def discrete_design(
     delay = (plant_command_delay_s(plant, float(scenario.physics_hz))
              if c.design_delay_s is None else float(c.design_delay_s))
     spec = DiscreteSpec(float(scenario.control_hz), delay,
-                        actuator_time_constants_s(scenario.aircraft.actuators))
+                        actuator_time_constants_s(scenario.aircraft))
     return design_discrete(A, B, Q_ii, Q_ij, R, graph, spec, integral, c.a, c.b)
 
 

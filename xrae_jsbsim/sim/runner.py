@@ -278,9 +278,11 @@ def _design_lateral(lat: Any, timing: LoopTiming) -> LateralRegulator:
 def lateral_timing(scenario: Scenario, plant: str) -> LoopTiming:
     """The wings-level loop of ``plant``: rates, command delay and servos (if realistic)."""
     from xrae_jsbsim.analysis.lateral_design import loop_timing
+    from xrae_jsbsim.sim.discrete_design import scenario_actuators
 
     return loop_timing(plant, scenario.control_hz, scenario.physics_hz,
-                       scenario.aircraft.actuators)
+                       scenario.aircraft.actuators,
+                       scenario_actuators(scenario.aircraft).surface_lag_rps)
 
 
 def _weights(scenario: Scenario, graph: Graph) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -419,12 +421,14 @@ def _initial_states(scenario: Scenario, op: OperatingPoint) -> np.ndarray:
 
 def _build_plant(scenario: Scenario, plant: str, op: OperatingPoint) -> Plant:
     from xrae_jsbsim.plants.registry import make_plant
+    from xrae_jsbsim.sim.discrete_design import scenario_actuators
 
     x0 = _initial_states(scenario, op)
     if scenario.disturbances.wind.speed_20ft_mps > 0.0:
         x0 = air_relative_start(scenario, x0, scenario.aircraft.terrain_height_m)
     return make_plant(plant, op, scenario.n_agents, float(scenario.physics_hz),
                       x0, actuators=scenario.aircraft.actuators,
+                      actuator_data=scenario_actuators(scenario.aircraft),
                       planet=scenario.aircraft.planet,
                       terrain_height_m=scenario.aircraft.terrain_height_m)
 
@@ -678,7 +682,7 @@ def _sampled_data(result: RunResult, controller: Controller,
     else:
         lon = _linearization(result.plant, result.operating_point).longitudinal
         A, B = np.asarray(lon.A, dtype=float), np.asarray(lon.B, dtype=float)
-    flown, taus = controller.flown, actuator_time_constants_s(s.aircraft.actuators)
+    flown, taus = controller.flown, actuator_time_constants_s(s.aircraft)
     if flown is None:  # plain LQR: no neighbour term
         own = controller.laws[0].gains.own
         flown = SampledLaw(*with_actuators(A, B, taus), A.shape[0], None, own,

@@ -59,6 +59,7 @@ from xrae_jsbsim.sim.overrides import apply_overrides, set_path
 from xrae_jsbsim.sim.scenario_checks import (
     CONTROLLER_ENTRY_POINTS,
     CONTROLLER_KINDS,
+    MAX_ACTUATOR_TIME_CONSTANT_S,
     MAX_AGENTS,
     MAX_CONTROL_HZ,
     MAX_DEPTH,
@@ -70,6 +71,7 @@ from xrae_jsbsim.sim.scenario_checks import (
     MAX_PHYSICS_HZ,
     MAX_REALTIME_FACTOR,
     MAX_SEED,
+    MAX_SERVO_RATE_LIMIT_RPS,
     MAX_SPEED_MPS,
     MAX_TRIM_HEIGHT_M,
     PLUGIN_KIND_PATTERN,
@@ -174,6 +176,18 @@ class AircraftSpec:
     actuators: str = _f("ideal", "ideal (commands act at once, as model (3)) | realistic "
                         "(servo lag and rate limit, motor lag; nonlinear plants)",
                         choices=("ideal", "realistic"))
+    servo_time_constant_s: float | None = _f(
+        None, "realistic actuators: time constant of the elevator, aileron and rudder servos "
+        "[s]; omitted = the aircraft file's (1 / xrae1/actuators/surface-lag-rps)",
+        gt=0.0, le=MAX_ACTUATOR_TIME_CONSTANT_S)
+    motor_time_constant_s: float | None = _f(
+        None, "realistic actuators: time constant of the motor's thrust response to the "
+        "throttle [s]; omitted = the aircraft file's (1 / xrae1/actuators/motor-lag-rps)",
+        gt=0.0, le=MAX_ACTUATOR_TIME_CONSTANT_S)
+    servo_rate_limit_rps: float | None = _f(
+        None, "realistic actuators: rate limit of the servos [rad/s]; omitted = the aircraft "
+        "file's (xrae1/actuators/surface-rate-limit-rps, 300 deg/s)", gt=0.0,
+        le=MAX_SERVO_RATE_LIMIT_RPS)
     planet: str = _f("test_sphere", "test_sphere (non-rotating sphere, the native plant's gravity) "
                      "| wgs84 (JSBSim's rotating WGS84 Earth; jsbsim plant only)",
                      choices=("test_sphere", "wgs84"))

@@ -48,6 +48,7 @@ __all__ = [
     "LARGE_AGENT_STEPS",
     "LARGE_DESIGN_AGENTS",
     "LARGE_PACED_WALL_S",
+    "MAX_ACTUATOR_TIME_CONSTANT_S",
     "MAX_AGENTS",
     "MAX_CONTROL_HZ",
     "MAX_DEPTH",
@@ -61,6 +62,7 @@ __all__ = [
     "MAX_PHYSICS_HZ",
     "MAX_REALTIME_FACTOR",
     "MAX_SEED",
+    "MAX_SERVO_RATE_LIMIT_RPS",
     "MAX_SPEED_MPS",
     "MAX_TRIM_HEIGHT_M",
     "MIN_REALTIME_FACTOR",
@@ -99,6 +101,10 @@ MAX_SPEED_MPS = 100.0
 MAX_DISTANCE_M = 100_000.0
 #: Highest trim height (top of the atmosphere model's stratosphere layer) [m].
 MAX_TRIM_HEIGHT_M = 20_000.0
+#: Largest servo or motor time constant a scenario may give [s] (a servo 30x the file's).
+MAX_ACTUATOR_TIME_CONSTANT_S = 1.0
+#: Largest servo rate limit a scenario may give [rad/s] (1e6: in effect none).
+MAX_SERVO_RATE_LIMIT_RPS = 1.0e6
 #: Deepest nesting of tables and arrays in a scenario file or ``--set`` value.
 MAX_DEPTH = 16
 #: Largest scenario file [bytes].
@@ -322,6 +328,10 @@ def _check_aircraft(s: Scenario, ctx: _Ctx) -> None:
     if name != "xrae1" and ("native" in s.plants or "linear" in s.plants):
         raise ctx.fail("aircraft.name", "the native and linear plants model only 'xrae1' "
                        "(did you mean 'xrae1'?)")
+    for key in ("servo_time_constant_s", "motor_time_constant_s", "servo_rate_limit_rps"):
+        if getattr(s.aircraft, key) is not None and s.aircraft.actuators != "realistic":
+            raise ctx.fail(f"aircraft.{key}", "applies to realistic actuators only "
+                           "(set aircraft.actuators = \"realistic\", or remove the key)")
 
 
 def _check_edges(s: Scenario, ctx: _Ctx) -> None:
