@@ -9,8 +9,10 @@ them as follows:
   from the aircraft file, or the scenario's ``aircraft.servo_time_constant_s``
   and ``aircraft.motor_time_constant_s`` where given: :func:`scenario_actuators`,
   :func:`actuator_time_constants_s`), none when ideal;
-- the delay is ``controller.design_delay_s``, or else the plant's own
-  (:func:`~xrae_jsbsim.sim.stability.plant_command_delay_s`).
+- the delay is ``controller.design_delay_s``, or else the delay the loop
+  flies (:func:`flown_delay_s`): the plant's own
+  (:func:`~xrae_jsbsim.sim.stability.plant_command_delay_s`) plus the
+  scenario's ``controller.command_delay_s`` as flown (whole physics steps).
 
 The weights are the scenario's (Q~_ii, Q~_ij, R, gamma, rho); the
 realistic-aircraft scenarios set the ``controllers.discrete`` choice
@@ -32,11 +34,12 @@ from controllers.discrete import (
 from controllers.graph import Graph
 from controllers.integral import IntegralSpec
 from xrae_jsbsim.aircraft_data import ActuatorData, load_aircraft
+from xrae_jsbsim.sim.command_delay import flown_command_delay_s
 from xrae_jsbsim.sim.scenario import AircraftSpec, Scenario
 from xrae_jsbsim.sim.stability import plant_command_delay_s
 
 __all__ = ["actuator_time_constants_s", "discrete_design", "equivalent_abscissa",
-           "scenario_actuators"]
+           "flown_delay_s", "scenario_actuators"]
 
 
 def scenario_actuators(aircraft: AircraftSpec) -> ActuatorData:
@@ -59,14 +62,21 @@ def actuator_time_constants_s(aircraft: AircraftSpec) -> tuple[float, float]:
     return scenario_actuators(aircraft).time_constants_s()
 
 
+def flown_delay_s(scenario: Scenario, plant: str) -> float:
+    """The command delay [s] a run of ``scenario`` on ``plant`` flies: plant's own + loop's."""
+    physics_hz = float(scenario.physics_hz)
+    return (plant_command_delay_s(plant, physics_hz)
+            + flown_command_delay_s(scenario.controller.command_delay_s, physics_hz))
+
+
 def discrete_design(
     scenario: Scenario, plant: str, A: np.ndarray, B: np.ndarray, Q_ii: np.ndarray,
     Q_ij: np.ndarray, R: np.ndarray, graph: Graph, integral: IntegralSpec | None,
 ) -> DiscreteDesign:
     """The discrete design of ``scenario`` on ``plant`` (module docstring)."""
     c = scenario.controller
-    delay = (plant_command_delay_s(plant, float(scenario.physics_hz))
-             if c.design_delay_s is None else float(c.design_delay_s))
+    delay = (flown_delay_s(scenario, plant) if c.design_delay_s is None
+             else float(c.design_delay_s))
     spec = DiscreteSpec(float(scenario.control_hz), delay,
                         actuator_time_constants_s(scenario.aircraft))
     return design_discrete(A, B, Q_ii, Q_ij, R, graph, spec, integral, c.a, c.b)
