@@ -104,3 +104,28 @@ def test_claims_of_one_run_of_the_base() -> None:
     assert "NOT stable in flight" in theirs["claim_ii_measured"]
     # The paper's gain with the 33 ms servo: its sampled-data loop is unstable too.
     assert theirs[SAMPLED_DATA_STABLE] is False
+
+
+def test_command_delay_campaign_flies_every_bisection_point_exactly() -> None:
+    from xrae_jsbsim.sim.command_delay import flown_command_delay_s
+
+    c = load_campaign(CAMPAIGNS / "command_delay.toml")
+    assert c.search is not None and c.search.key == "controller.command_delay_s"
+    points = c.points()
+    assert len(points) == 24  # plant x design (3) x actuators x judge
+    assert c.fixed["physics_hz"] == 1000
+    by = {(p["plant"], p["design"]): c.variant({**p, "command_delay_s": 0.01}).overrides
+          for p in points}
+    # The fixed discrete design is made for the plant's own delay only (JSBSim: half a step).
+    assert by[("jsbsim", "discrete")]["controller.design_delay_s"] == pytest.approx(0.0005)
+    assert by[("native", "discrete")]["controller.design_delay_s"] == 0.0
+    assert "controller.design_delay_s" not in by[("native", "discrete_for_delay")]
+    # Bisection of [0, 128] ms to 1 ms: every midpoint is a whole number of 1 ms steps.
+    lo, hi, mids = c.search.low, c.search.high, []
+    for _ in range(7):
+        mids.append(0.5 * (lo + hi))
+        lo = mids[-1]
+    assert hi - lo == pytest.approx(c.search.tolerance, abs=1e-12)
+    for d in [*mids, 0.001, 0.005, 0.025]:
+        assert flown_command_delay_s(d, 1000.0) == pytest.approx(d, abs=1e-12)  # [s]
+    check_overrides(c, default_task(c))
