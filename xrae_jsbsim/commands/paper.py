@@ -9,7 +9,25 @@ The claims, their thresholds and how they are measured are in
 :mod:`xrae_jsbsim.sim.claims`; a claim holds only on runs that are stable in
 flight as well as by design.
 
-Exit code 0 when every claim evaluated holds, 1 when one fails, 2 on bad input.
+``--realistic`` flies the same experiments on the realistic aircraft instead
+(scenarios/realistic/: servos, motor and a command delay of one control
+tick), each with the paper's design and the discrete one, and reports claims
+(i), (ii) and (iv) per design and plant; the figures' names then start with
+the design.
+
+``--set KEY=VALUE`` overrides a key of every paper run (the same overrides
+as ``run --set``), so the claims can be checked under other conditions:
+``--set sensing.model=realistic`` has every agent read its vehicle's onboard
+EKF instead of the truth (the table then also gives each run's estimator
+consistency), ``--set disturbances.turbulence.model=dryden --set
+disturbances.turbulence.severity=moderate`` flies the runs through the
+standard's turbulence. A claim that fails is printed FAILS with what was
+measured; runs that are not stable or saturation-limited are named below
+the table. The overrides are kept in ``manifest.json``.
+
+Exit code 0 when every claim evaluated holds, 1 when one fails (with
+``--realistic``: the paper's design fails there, docs/controllers.md), 2 on
+bad input.
 """
 
 from __future__ import annotations
@@ -27,8 +45,10 @@ from xrae_jsbsim.plants.registry import PLANT_NAMES
 from xrae_jsbsim.sim.claims import (
     CLAIM_TEXT,
     PAPER_SCENARIOS,
+    REALISTIC_SCENARIOS,
     Claim,
     evaluate_claims,
+    evaluate_claims_by_design,
     paper_runs,
     paper_seeds,
     scenarios_dir,
@@ -60,12 +80,17 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                         help="override the scenarios' transport (default inprocess MAVLink)")
     parser.add_argument("--set", dest="overrides", action="append", default=[],
                         metavar="KEY.PATH=VALUE",
-                        help="override a key of every paper scenario, e.g. physics_hz=40 "
+                        help="override a key of every paper scenario, e.g. physics_hz=40, "
+                        "sensing.model=realistic, disturbances.turbulence.model=dryden "
                         "(VALUE is parsed as TOML; repeatable)")
     parser.add_argument("--jobs", type=bounded_int(1, 64), default=min(2, os.cpu_count() or 1),
                         help="runs in parallel processes (default: 2 or the CPU count)")
     parser.add_argument("--scenarios", type=Path, default=None,
                         help="folder with the paper's scenario files (default: the checkout's)")
+    parser.add_argument("--realistic", action="store_true",
+                        help="the experiments on the realistic aircraft (scenarios/realistic/: "
+                        "actuators, one tick of command delay), paper and discrete designs, "
+                        "claims per design")
     parser.set_defaults(func=run)
 
 
@@ -76,15 +101,30 @@ def _run_all(items: Sequence[tuple[str, Scenario, str]], jobs: int) -> list[RunR
     return [_task(item) for item in items]
 
 
-def _write(out: Path, directory: Path, plants: Sequence[str],
+def _figures(results: Sequence[tuple[str, RunResult]], writer: ResultWriter,
+             by_design: bool) -> list[str]:
+    """The paper's figures; with ``by_design`` one set per design, named ``DESIGN_...``."""
+    if not by_design:
+        return paper_figures(results, writer.path)
+    names: list[str] = []
+    for design in dict.fromkeys(r.scenario.controller.design for _, r in results):
+        mine = [(role, r) for role, r in results if r.scenario.controller.design == design]
+        def path_for(name: str, prefix: str = design) -> Path:
+            return writer.path(f"{prefix}_{name}")
+        names += [f"{design}_{n}" for n in paper_figures(mine, path_for)]
+    return names
+
+
+def _write(out: Path, directory: Path, plants: Sequence[str], overrides: Sequence[str],
            items: Sequence[tuple[str, Scenario, str]], results: Sequence[tuple[str, RunResult]],
-           claims: Sequence[Claim], t0: float) -> None:
+           claims: Sequence[Claim], t0: float, realistic: bool = False) -> None:
+    files = REALISTIC_SCENARIOS if realistic else PAPER_SCENARIOS
     with ResultWriter(out) as writer:
-        figures = paper_figures(results, writer.path)
+        figures = _figures(results, writer, realistic)
         writer.json("manifest.json", manifest(
-            [directory / n for n in PAPER_SCENARIOS.values()],
+            [directory / n for n in files.values()],
             paper_seeds([s for _, s, _ in items]), extra={
-                "plants": list(plants),
+                "plants": list(plants), "overrides": list(overrides),
                 "files": sorted({*writer.names, "manifest.json", "summary.json"})}))
         writer.json("summary.json", {
             "all_claims_hold": all(c.holds for c in claims),
@@ -98,22 +138,40 @@ def _write(out: Path, directory: Path, plants: Sequence[str],
 
 
 def _print(claims: Sequence[Claim], results: Sequence[tuple[str, RunResult]], out: Path,
-           wall_s: float) -> None:
+           wall_s: float, by_design: bool = False) -> None:
     ok = all(c.holds for c in claims)
-    print(f"{'claim':5s} {'plant':7s} {'holds':6s} measured")
+    print(f"{'claim':5s} {'plant':7s} " + ("design   " if by_design else "")
+          + f"{'holds':6s} measured")
     for c in claims:
         print(f"({c.claim}){' ' * (4 - len(c.claim))}{c.plant:7s} "
-              f"{'holds' if c.holds else 'FAILS':6s} {CLAIM_TEXT[c.claim]}: {c.measured}")
+              + (f"{c.design:8s} " if by_design else "")
+              + f"{'holds' if c.holds else 'FAILS':6s} {CLAIM_TEXT[c.claim]}: {c.measured}")
     for _, r in results:
-        if r.divergence is not None or not r.summary["formation"]["stable"]:
-            why = r.summary["formation"]["flight_checks"]["reasons"]
-            print(f"NOT stable: {r.scenario.name}/{r.scenario.variant or '-'}/{r.plant}: "
-                  f"{r.outcome}; {'; '.join(why) or 'design unstable'}")
+        f, name = r.summary["formation"], f"{r.scenario.name}/{r.scenario.variant or '-'}/{r.plant}"
+        if r.divergence is not None or not f["stable"]:
+            why = f["flight_checks"]["reasons"]
+            print(f"NOT stable: {name}: {r.outcome}; {'; '.join(why) or 'design unstable'}")
+        if f["saturation_limited"]:
+            print(f"saturation-limited: {name}: elevator/throttle at a limit "
+                  f"{100 * f['flight_checks']['max_saturation_fraction']:.0f} % of the run")
+        if (est := f.get("estimator_consistency")) is not None:
+            print(f"estimator: {name}: {_nees_line(est['formation'], est['error_states'])}")
     sims = " ".join(f"{r.scenario.name.removeprefix('paper_')}/{r.scenario.variant or '-'}/"
                     f"{r.plant} {r.summary['sim_to_wall_ratio']:.0f}x" for _, r in results)
     print(f"{len(results)} runs, {len(claims)} claims, "
           f"{'all hold' if ok else 'SOME FAIL'}; {wall_s:.1f} s wall -> {out}")
     print(f"sim/wall per run: {sims}")
+
+
+def _nees_line(e: dict, n_states: int) -> str:
+    """Mean NEES of the formation's estimates against its intervals (sim.metrics)."""
+    lo, hi = e["effective_interval"]
+    verdict = ("consistent" if e["consistent_effective"] else
+               "OPTIMISTIC: errors outside the reported covariance" if e["optimistic"]
+               else "conservative: errors well inside the reported covariance")
+    return (f"mean NEES {e['mean_nees']:.2f} of {n_states} ({lo:.2f}-{hi:.2f} for "
+            f"{e['effective_samples']:.0f} effective samples), "
+            f"{100 * e['fraction_above_95']:.1f} % of samples above the 95 % point: {verdict}")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -129,14 +187,16 @@ def run(args: argparse.Namespace) -> int:
     overrides = list(getattr(args, "overrides", []) or [])
     if args.transport:
         overrides.append(f'transport.kind="{args.transport}"')
+    realistic = bool(getattr(args, "realistic", False))
     try:
-        items = paper_runs(directory, plants, overrides)
+        items = paper_runs(directory, plants, overrides,
+                           REALISTIC_SCENARIOS if realistic else PAPER_SCENARIOS)
     except ScenarioError as exc:
         print(str(exc), file=sys.stderr)
         return 2
     done = _run_all(items, max(1, int(args.jobs)))
     results = [(role, r) for (role, _, _), r in zip(items, done, strict=True)]
-    claims = evaluate_claims(results)
-    _write(args.out, directory, plants, items, results, claims, t0)
-    _print(claims, results, args.out, time.perf_counter() - t0)
+    claims = evaluate_claims_by_design(results) if realistic else evaluate_claims(results)
+    _write(args.out, directory, plants, overrides, items, results, claims, t0, realistic)
+    _print(claims, results, args.out, time.perf_counter() - t0, realistic)
     return 0 if all(c.holds for c in claims) else 1

@@ -17,15 +17,26 @@ checks, on every plant that has the runs a claim needs:
       stable (spectral abscissa with the link lost < 0, settled, frames on the
       link actually dropped) and the impulsed agent recovers (errors as (ii)).
 
+The realistic-aircraft set (:data:`REALISTIC_SCENARIOS`, ``xrae-jsbsim paper
+--realistic``) flies the same experiments on the aircraft with its servos,
+its motor and a command delay, each with the paper's and the discrete
+design: :func:`evaluate_claims_by_design` checks (i), (ii) and (iv) for each
+design on its own runs ((iii) needs linear runs, which that set has not).
+
 "Stable" is the run's ``formation.stable``: the design model's spectral
 abscissa below zero *and* the flight's own checks (:func:`~xrae_jsbsim.sim.
 metrics.flight_checks`: finite and in the envelope, no vehicle in failsafe,
-not pinned at the limits, settled). Every claim needs every run it reads to
-be stable.
+no limit cycle, settled when nothing excites the formation). Every claim
+needs every run it reads to be stable. Claim (iii) compares the nonlinear
+responses with the linear ones, so it also needs every run it reads to fly
+its linear design: not ``formation.saturation_limited`` (elevator or
+throttle at a limit more than 10 % of the run). Every claim's ``measured``
+names a run that is not stable or is saturation-limited.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -46,10 +57,12 @@ __all__ = [
     "HEIGHT_ERROR_MAX_M",
     "NRMS_MAX",
     "PAPER_SCENARIOS",
+    "REALISTIC_SCENARIOS",
     "SINGLE_RUN_CLAIMS",
     "SPREAD_MIN_M",
     "Claim",
     "evaluate_claims",
+    "evaluate_claims_by_design",
     "height_nrms",
     "link_loss_events",
     "paper_runs",
@@ -65,6 +78,12 @@ PAPER_SCENARIOS: dict[str, str] = {
     "linear": "paper_fig3_4_linear.toml",
     "nonlinear": "paper_fig5_6_nonlinear.toml",
     "link_loss": "paper_fig7_link_loss.toml",
+}
+#: The paper's experiments on the realistic aircraft (actuators, command delay), by role:
+#: each file's variants fly the paper's design and the discrete one.
+REALISTIC_SCENARIOS: dict[str, str] = {
+    "nonlinear": "realistic/fig5_6_realistic.toml",
+    "link_loss": "realistic/fig7_link_loss_realistic.toml",
 }
 #: (i): smallest final height spread that counts as "different heights" [m]
 #: (the paper's Figs. 3 and 5 show spreads of about 0.8 m).
@@ -97,17 +116,23 @@ class Claim:
     holds: bool
     measured: str
     values: dict[str, Any]
+    #: The design the runs flew (``controller.design``: "paper" or "discrete").
+    design: str = "paper"
 
     def as_dict(self) -> dict[str, Any]:
         return {"claim": self.claim, "text": CLAIM_TEXT[self.claim], "plant": self.plant,
-                "holds": self.holds, "measured": self.measured, "values": self.values}
+                "design": self.design, "holds": self.holds, "measured": self.measured,
+                "values": self.values}
 
 
-def paper_runs(directory: Path, plants: Sequence[str], overrides: Sequence[str] = ()
-               ) -> list[tuple[str, Scenario, str]]:
-    """(role, scenario variant, plant) of every run ``paper`` makes, restricted to ``plants``."""
+def paper_runs(directory: Path, plants: Sequence[str], overrides: Sequence[str] = (),
+               scenarios: dict[str, str] = PAPER_SCENARIOS) -> list[tuple[str, Scenario, str]]:
+    """(role, scenario variant, plant) of every run ``paper`` makes, restricted to ``plants``.
+
+    ``scenarios``: the files by role (:data:`PAPER_SCENARIOS` or :data:`REALISTIC_SCENARIOS`).
+    """
     runs: list[tuple[str, Scenario, str]] = []
-    for role, name in PAPER_SCENARIOS.items():
+    for role, name in scenarios.items():
         scenario = load_scenario(directory / name, overrides)
         for variant in expand_variants(scenario):
             runs.extend((role, variant, p) for p in variant.plants if p in plants)
@@ -145,6 +170,14 @@ def _fmt(x: float | None) -> str:
     return "n/a" if x is None else f"{x:.3g}"
 
 
+def _flown(r: RunResult) -> str:
+    """", sampled-data radius R (d = D ms)": the loop flown (none for a plug-in), caveats."""
+    sd = r.summary["formation"].get("sampled_data")
+    text = "" if not sd else (f", sampled-data radius {sd['spectral_radius']:.4f} "
+                              f"(d = {1e3 * sd['command_delay_s']:.1f} ms)")
+    return text + _caveats(r)
+
+
 def _stable(r: RunResult) -> bool:
     """Stable in design and flight, and flown on the scenario's own references only.
 
@@ -154,6 +187,21 @@ def _stable(r: RunResult) -> bool:
     f = r.summary["formation"]
     outside = f.get("outside_changes") or {}
     return bool(f["stable"]) and not outside.get("references")
+
+
+def _linear(r: RunResult) -> bool:
+    """The run flew its linear design: no control at a limit over 10 % of the run."""
+    return not r.summary["formation"]["saturation_limited"]
+
+
+def _caveats(*runs: RunResult) -> str:
+    """", NOT stable in flight" and / or ", saturation-limited" for the runs a claim read."""
+    text = "" if all(_stable(r) for r in runs) else ", NOT stable in flight"
+    limited = [r.summary["formation"]["flight_checks"]["max_saturation_fraction"]
+               for r in runs if not _linear(r)]
+    if limited:
+        text += f", saturation-limited ({100 * max(limited):.0f} % of the run at a limit)"
+    return text
 
 
 class _Runs:
@@ -183,7 +231,7 @@ def _claim_i(r: RunResult, p: str) -> Claim:
                  f"spread {_fmt(f['final_height_spread_m'])} m (>= {SPREAD_MIN_M}),"
                  f" max |dh/dt| {_fmt(f['max_final_height_rate_mps'])} m/s "
                  f"(< {SETTLED_RATE_MPS}), abscissa {f['spectral_abscissa']:.3f} 1/s"
-                 + ("" if _stable(r) else ", NOT stable in flight"),
+                 + _flown(r),
                  {"final_height_spread_m": f["final_height_spread_m"],
                   "max_final_height_rate_mps": f["max_final_height_rate_mps"],
                   "spectral_abscissa": f["spectral_abscissa"], "stable": _stable(r)})
@@ -197,26 +245,27 @@ def _claim_ii(r: RunResult, p: str) -> Claim:
     return Claim("ii", p, ok,
                  f"max |height error| {_fmt(eh)} m (< {HEIGHT_ERROR_MAX_M}), "
                  f"max |airspeed - 30| {_fmt(ev)} m/s (<= {AIRSPEED_ERROR_MAX_MPS})"
-                 + ("" if _stable(r) else ", NOT stable in flight"),
+                 + _flown(r),
                  {"max_abs_final_height_error_m": eh, "max_abs_final_airspeed_error_mps": ev,
                   "stable": _stable(r)})
 
 
 def _claim_iii(runs: _Runs, p: str) -> Claim | None:
     values: dict[str, Any] = {}
-    stable = True
+    read: list[RunResult] = []
     for kind, label in (("distributed", "without"), ("distributed_integral", "with")):
         nl, lin = runs.find("experiment", kind, p), runs.find("experiment", kind, "linear")
         if nl is not None and lin is not None:
             values[f"height_nrms_{label}_integral"] = height_nrms(nl, lin)
-            stable = stable and _stable(nl) and _stable(lin)
+            read += [nl, lin]
     if not values:
         return None
     worst = max(values.values())
+    ok = all(_stable(r) and _linear(r) for r in read) and worst <= NRMS_MAX
     measured = (", ".join(f"{k.split('_')[2]} integral {100 * v:.2f} %"
                           for k, v in values.items()) + f" (<= {100 * NRMS_MAX:g} %)"
-                + ("" if stable else ", NOT stable in flight"))
-    return Claim("iii", p, stable and worst <= NRMS_MAX, measured, values)
+                + _caveats(*read))
+    return Claim("iii", p, ok, measured, values)
 
 
 def _claim_iv(r: RunResult, p: str) -> Claim:
@@ -238,7 +287,7 @@ def _claim_iv(r: RunResult, p: str) -> Claim:
                  f"1/s, {cut}, agent {impulsed} |height error| {_fmt(eh)} m, "
                  f"|airspeed error| {_fmt(ev)} m/s, peak "
                  f"{_fmt(a['peak_height_deviation_m'])} m"
-                 + ("" if _stable(r) else ", NOT stable in flight"),
+                 + _flown(r),
                  {"spectral_abscissa_after_faults": f["spectral_abscissa_after_faults"],
                   "frames_cut": dropped, "agent1_final_height_error_m": eh,
                   "agent1_final_airspeed_error_mps": ev,
@@ -288,3 +337,10 @@ def evaluate_claims(results: Sequence[tuple[str, RunResult]]) -> list[Claim]:
         if r is not None:
             claims.append(_claim_iv(r, p))
     return claims
+
+
+def evaluate_claims_by_design(results: Sequence[tuple[str, RunResult]]) -> list[Claim]:
+    """:func:`evaluate_claims` on the runs of each ``controller.design`` apart, in order met."""
+    designs = list(dict.fromkeys(r.scenario.controller.design for _, r in results))
+    return [dataclasses.replace(c, design=d) for d in designs for c in evaluate_claims(
+        [(role, r) for role, r in results if r.scenario.controller.design == d])]

@@ -551,7 +551,7 @@ def _apply_events(scenario: Scenario, loop: SimulationLoop, op: OperatingPoint
                 loop.set_reference(r.agent, height_m=h, airspeed_mps=v)
             at["reference"] += 1
         if wind.active:
-            plant.set_wind_ned(wind.at(t, plant.states()))
+            wind.apply(t, plant)
 
     return apply
 
@@ -584,9 +584,11 @@ def _simulate(
             if progress and (k % report_every == 0 or k == n_ticks - 1):
                 _progress((k + 1) / n_ticks, label)
         record = loop.record()
-        counters = loop.counters() if loop.path == "mavlink" else {
+        counters: dict[str, Any] = loop.counters() if loop.path == "mavlink" else {
             "links": loop.network.counters()}
         counters["controller_faults"] = _fault_report(loop)
+        if loop.sensing is not None:
+            counters["estimator_nees"] = loop.sensing.nees()
         if ports is not None:
             counters["external_agents"] = ports.summary(n_ticks * tick)
     finally:
