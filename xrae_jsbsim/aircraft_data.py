@@ -168,6 +168,19 @@ class ActuatorData:
         r = self.surface_rate_limit_rps
         return (r, r, r, math.inf)
 
+    def properties(self) -> dict[str, float]:
+        """The ``xrae1/actuators/*`` JSBSim properties of these dynamics (finite ones only).
+
+        The inverse of reading them from the file: a plant writes them into its FDM.
+
+        >>> ActuatorData(20.0, 5.0, 10.0).properties()["xrae1/actuators/surface-lag-rps"]
+        20.0
+        """
+        values = {"surface-lag-rps": self.surface_lag_rps,
+                  "surface-rate-limit-rps": self.surface_rate_limit_rps,
+                  "motor-lag-rps": self.motor_lag_rps}
+        return {_ACTUATOR_PREFIX + k: float(v) for k, v in values.items() if math.isfinite(v)}
+
     def time_constants_s(self) -> tuple[float, float]:
         """(servo, motor) first-order time constants 1 / lag [s]; 0 for an instant one.
 

@@ -27,19 +27,16 @@ native plant in docs/aircraft.md ("JSBSim vs native")):
   limits itself (and reports it, as the native plant); the derivative model
   widens the FCS's clip bounds so that it sees the controls unsaturated.
 - **Actuators.** ``actuators="realistic"`` sets ``xrae1/fcs/actuators-realistic``
-  so that the aerodynamics and the engine see the FCS's ``<actuator>``
-  servos and motor lag (aircraft/xrae1/xrae1.xml) instead of the commands,
-  with the lags and rate limit of the plant's ``data.actuators`` (the
-  file's unless a scenario replaced them; JSBSim reads them every step);
-  "ideal" (the default, and always in :class:`JSBSimModel`) the commands.
-  The actuators run at the physics step (``set_dt`` comes before the model
-  is loaded, because an FCS component keeps the step it was built with).
-  For the same reason an FCS component steps its filter at every ``run()``,
-  also with the integration suspended: ``run_ic()`` runs the FCS twice per
-  call, and a zero-time-step run once. An impulse on w (which goes through
-  both) therefore holds the aircraft file's "Actuators" channel
-  (``xrae1/fcs/actuators-running`` = 0), so that
-  the servos and the motor stay where they were at that instant.
+  so that the aerodynamics and the engine see the FCS's ``<actuator>`` servos
+  and motor lag (the lags of ``data.actuators``, read every step) instead of
+  the commands; "ideal" (the default, and always in :class:`JSBSimModel`) the
+  commands. The actuators run at the physics step (``set_dt`` comes before the
+  model is loaded: an FCS component keeps the step it was built with). For the
+  same reason an FCS component steps its filter at every ``run()``, also with
+  the integration suspended: ``run_ic()`` runs the FCS twice per call, and a
+  zero-time-step run once. An impulse on w (which goes through both) therefore
+  holds the aircraft file's "Actuators" channel (``xrae1/fcs/actuators-running``
+  = 0), so that the servos and the motor stay where they were at that instant.
 - **Wind.** ``atmosphere/wind-north-fps``, ``-east-fps``, ``-down-fps``: the
   velocity of the air mass in NED, positive down = sinking air, as the
   native plant.
@@ -196,9 +193,6 @@ _TRIM_PROPS = ("fcs/pitch-trim-cmd-norm", "fcs/roll-trim-cmd-norm", "fcs/yaw-tri
 _OTHER_PROPS = ("velocities/vt-fps", "fcs/elevator-pos-rad", "ic/lat-geod-rad",
                 "position/lat-geod-rad")
 _ACTUATOR_SWITCH = "xrae1/fcs/actuators-realistic"
-# The lags and rate limit the FCS's <actuator>s read every step (set from AircraftData.actuators).
-_ACTUATOR_PROPS = ("xrae1/actuators/surface-lag-rps", "xrae1/actuators/surface-rate-limit-rps",
-                   "xrae1/actuators/motor-lag-rps")
 # 1: the FCS channels run; 0: they hold their outputs (an impulse, :meth:`JSBSimAircraft.kick_w`).
 _FCS_RUNNING = "xrae1/fcs/actuators-running"
 # Positions the aircraft flies with (after the actuators, when realistic).
@@ -214,7 +208,7 @@ _INTEGRATOR_PREFIX = "simulation/integrator/"
 _ALL_PROPS = (_IC_STATE + _STATE_PROPS + _RATE_PROPS + _CONTROL_PROPS + _WIND_PROPS
               + _TURB_PROPS + _TOTAL_WIND_PROPS + _GUST_RATE_PROPS
               + _LIMIT_PROPS + _TRIM_PROPS + _OTHER_PROPS + _CLIP_PROPS
-              + (_ACTUATOR_SWITCH, _FCS_RUNNING) + _ACTUATOR_PROPS + _POSITION_PROPS
+              + (_ACTUATOR_SWITCH, _FCS_RUNNING) + _POSITION_PROPS
               + tuple(_INTEGRATOR_PREFIX + k for k in JSBSIM_DEFAULT_INTEGRATORS))
 
 
@@ -334,11 +328,8 @@ class JSBSimAircraft:
         pm = self.fdm.get_property_manager()
         _node(pm, _ACTUATOR_SWITCH).set_double_value(
             1.0 if check_mode(actuators) == "realistic" else 0.0)
-        act = data.actuators
-        for name, value in zip(_ACTUATOR_PROPS, (act.surface_lag_rps, act.surface_rate_limit_rps,
-                                                 act.motor_lag_rps), strict=True):
-            if math.isfinite(value):  # the file's; a scenario's time constants replace them
-                _node(pm, name).set_double_value(float(value))
+        for name, value in data.actuators.properties().items():  # _node: they must exist
+            _node(pm, name).set_double_value(value)
         self._get_positions = [_node(pm, n).get_double_value for n in _POSITION_PROPS]
         self._fcs_running = _node(pm, _FCS_RUNNING)
 
