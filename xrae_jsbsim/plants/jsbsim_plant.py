@@ -27,17 +27,16 @@ native plant in docs/aircraft.md ("JSBSim vs native")):
   limits itself (and reports it, as the native plant); the derivative model
   widens the FCS's clip bounds so that it sees the controls unsaturated.
 - **Actuators.** ``actuators="realistic"`` sets ``xrae1/fcs/actuators-realistic``
-  so that the aerodynamics and the engine see the FCS's ``<actuator>``
-  servos and motor lag (aircraft/xrae1/xrae1.xml) instead of the commands;
-  "ideal" (the default, and always in :class:`JSBSimModel`) the commands.
-  The actuators run at the physics step (``set_dt`` comes before the model
-  is loaded, because an FCS component keeps the step it was built with).
-  For the same reason an FCS component steps its filter at every ``run()``,
-  also with the integration suspended: ``run_ic()`` runs the FCS twice per
-  call, and a zero-time-step run once. An impulse on w (which goes through
-  both) therefore holds the aircraft file's "Actuators" channel
-  (``xrae1/fcs/actuators-running`` = 0), so that
-  the servos and the motor stay where they were at that instant.
+  so that the aerodynamics and the engine see the FCS's ``<actuator>`` servos
+  and motor lag (the lags of ``data.actuators``, read every step) instead of
+  the commands; "ideal" (the default, and always in :class:`JSBSimModel`) the
+  commands. The actuators run at the physics step (``set_dt`` comes before the
+  model is loaded: an FCS component keeps the step it was built with). For the
+  same reason an FCS component steps its filter at every ``run()``, also with
+  the integration suspended: ``run_ic()`` runs the FCS twice per call, and a
+  zero-time-step run once. An impulse on w (which goes through both) therefore
+  holds the aircraft file's "Actuators" channel (``xrae1/fcs/actuators-running``
+  = 0), so that the servos and the motor stay where they were at that instant.
 - **Wind.** ``atmosphere/wind-north-fps``, ``-east-fps``, ``-down-fps``: the
   velocity of the air mass in NED, positive down = sinking air, as the
   native plant.
@@ -329,6 +328,8 @@ class JSBSimAircraft:
         pm = self.fdm.get_property_manager()
         _node(pm, _ACTUATOR_SWITCH).set_double_value(
             1.0 if check_mode(actuators) == "realistic" else 0.0)
+        for name, value in data.actuators.properties().items():  # _node: they must exist
+            _node(pm, name).set_double_value(value)
         self._get_positions = [_node(pm, n).get_double_value for n in _POSITION_PROPS]
         self._fcs_running = _node(pm, _FCS_RUNNING)
 
