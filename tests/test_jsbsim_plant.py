@@ -189,6 +189,21 @@ def test_impulse_changes_w_and_nothing_else(jsbsim_trim: OperatingPoint) -> None
     assert plant.fdms[0]["atmosphere/wind-down-fps"] * FT == pytest.approx(0.5, abs=1e-12)
 
 
+def test_impulse_with_servos_away_from_their_commands(jsbsim_trim: OperatingPoint) -> None:
+    """Realistic actuators in motion: the kick still lands on w alone (no settle error)."""
+    plant = JSBSimPlant(jsbsim_trim, 1, HZ, actuators="realistic")
+    controls = jsbsim_trim.controls[None, :].copy()
+    controls[0, st.ELEVATOR] += 0.02  # [rad]: the servo is still closing on it
+    plant.set_controls(controls)
+    plant.step(2)
+    before = plant.states()
+    plant.apply_w_impulse(0, 1.0)
+    want = before.copy()
+    want[0, st.W] += 1.0
+    np.testing.assert_allclose(plant.states(), want, rtol=0.0, atol=1e-9)
+    assert plant._aircraft[0].ic_iterations == 2  # the servos moved: two run_ic() calls
+
+
 def test_first_step_after_impulse_follows_native(jsbsim_trim: OperatingPoint) -> None:
     """The kick restarts JSBSim from the kicked state: the next 0.1 s match the native plant."""
     plants = [JSBSimPlant(jsbsim_trim, 1, HZ), NativePlant(jsbsim_trim, 1, HZ)]

@@ -33,8 +33,11 @@ native plant in docs/aircraft.md ("JSBSim vs native")):
   The actuators run at the physics step (``set_dt`` comes before the model
   is loaded, because an FCS component keeps the step it was built with).
   ``run_ic()`` runs the FCS twice per call, so an impulse on w (which goes
-  through ``run_ic()``) moves realistic servos a few steps' worth at that
-  instant.
+  through ``run_ic()``, twice when the servos are away from their commands:
+  :meth:`JSBSimAircraft.settle_ic`) and the refresh after it (five more
+  runs) move realistic servos nine FCS steps' worth towards their commands
+  at that instant (measured: the elevator closes 90 % of its gap to the
+  command, the motor 53 %; in a formation at rest the gap is ~1e-8 rad).
 - **Wind.** ``atmosphere/wind-north-fps``, ``-east-fps``, ``-down-fps``: the
   velocity of the air mass in NED, positive down = sinking air, as the
   native plant.
@@ -414,17 +417,27 @@ class JSBSimAircraft:
         JSBSim evaluates the aerodynamics before the accelerations, so the
         pitching moment reads the w-dot of the previous evaluation.
 
+        With realistic actuators away from their commands (an impulse in
+        flight), every ``run_ic()`` also moves the servos two FCS steps closer
+        to their commands, and w-dot follows them: it cannot settle, and each
+        further call would only move the servos further. There the second call
+        ends the loop (w-dot is then consistent with the positions flown;
+        module docstring, "Actuators").
+
         Raises
         ------
         XraeError
             ``run_ic()`` failed, or w-dot did not settle.
         """
         previous = math.nan
+        positions = self.read_positions()
         for k in range(1, _MAX_IC_ITERATIONS + 1):
             if not self.fdm.run_ic():
                 raise XraeError("JSBSim run_ic() failed")
             wdot = self._wdot.get_double_value()
-            if abs(wdot - previous) <= _WDOT_TOL_FPS2 * max(1.0, abs(wdot)):
+            moved, positions = self.read_positions() != positions, self.read_positions()
+            if (abs(wdot - previous) <= _WDOT_TOL_FPS2 * max(1.0, abs(wdot))
+                    or (moved and k >= 2)):
                 self.ic_iterations = k
                 return
             previous = wdot
