@@ -8,6 +8,7 @@ import scipy.linalg
 
 from controllers.paper import A_PAPER, B_PAPER
 from xrae_jsbsim import states as st
+from xrae_jsbsim.errors import XraeError
 from xrae_jsbsim.plants.linear_plant import LinearPlant, LinearPlantError, paper_operating_point
 from xrae_jsbsim.plants.protocol import DerivativeModel, Plant
 
@@ -139,3 +140,49 @@ def test_bad_model_is_a_typed_error(op):
         LinearPlant(op, 1, HZ, state_names=("w", "u", "q", "theta"))
     with pytest.raises(LinearPlantError, match="4x4"):
         LinearPlant(op, 1, HZ, A=np.eye(3))
+
+
+def test_realistic_actuators_are_model_3_with_the_aircraft_lags(op):
+    """The servo and motor lags of analysis.actuated in front of (3), exact under ZOH."""
+    from xrae_jsbsim.aircraft_data import ActuatorData, load_aircraft
+    from xrae_jsbsim.analysis.actuated import with_actuators
+    from xrae_jsbsim.analysis.linearize import LinearModel
+
+    data: ActuatorData = load_aircraft().actuators
+    plant = LinearPlant(op, 1, HZ, actuators="realistic")
+    controls = np.tile(op.controls, (1, 1))
+    controls[0, st.ELEVATOR] += 0.01  # [rad]
+    controls[0, st.THROTTLE] += 0.05
+    plant.set_controls(controls)
+    plant.step(1)
+    # one step of the lags: 1 - exp(-w h) of the command, closed form (1e-12)
+    pos = plant.surface_positions()[0] - op.controls
+    assert pos[st.ELEVATOR] == pytest.approx(0.01 * -np.expm1(-data.surface_lag_rps / HZ),
+                                             rel=1e-12)
+    assert pos[st.THROTTLE] == pytest.approx(0.05 * -np.expm1(-data.motor_lag_rps / HZ),
+                                             rel=1e-12)
+    np.testing.assert_array_equal(plant.applied_controls(), controls)  # the commands
+    plant.step(99)
+    # after 1 s: the step response of (3) with its actuator states (expm, 1e-9)
+    m = with_actuators(LinearModel(A_PAPER, B_PAPER, ("u", "w", "q", "theta"),
+                                   ("elevator", "throttle")), data)
+    n = m.A.shape[0]
+    big = np.zeros((n + 2, n + 2))
+    big[:n, :n], big[:n, n:] = m.A, m.B
+    want = (scipy.linalg.expm(big)[:n, n:] @ np.array([0.01, 0.05]))[:4]
+    got = plant.states()[0, [st.U, st.W, st.Q, st.THETA]] - op.state[[st.U, st.W, st.Q, st.THETA]]
+    np.testing.assert_allclose(got, want, rtol=1e-9, atol=1e-12)
+    ideal = LinearPlant(op, 1, HZ)
+    ideal.set_controls(controls)
+    ideal.step(100)
+    assert not np.allclose(ideal.states(), plant.states(), atol=1e-3)  # the lags matter
+
+
+def test_realistic_actuators_rest_at_trim(op):
+    plant = LinearPlant(op, 2, HZ, actuators="realistic")
+    plant.step(500)
+    np.testing.assert_allclose(plant.states()[:, st.HEIGHT], 100.0, atol=1e-9)  # [m]
+    np.testing.assert_allclose(plant.surface_positions(), np.tile(op.controls, (2, 1)),
+                               atol=1e-15)
+    with pytest.raises(XraeError, match="unknown actuators"):
+        LinearPlant(op, 1, HZ, actuators="sluggish")

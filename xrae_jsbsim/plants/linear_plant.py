@@ -11,10 +11,21 @@ position come from the linearized kinematics about level flight at pitch
     h_dot = sin(theta0) u - cos(theta0) w + V0 theta
     n_dot = V0 + cos(theta0) u + sin(theta0) w
 
-(the theta term of ``n_dot`` vanishes at level trim). Inputs are held
-between physics steps, so the six states are advanced exactly with the
-zero-order-hold transition matrix ``expm`` of the augmented system; the step
-costs one small matrix product for all aircraft together. Lateral states
+(the theta term of ``n_dot`` vanishes at level trim).
+
+With ``actuators="realistic"`` the elevator and throttle reach the aircraft
+through the aircraft file's first-order servo and motor lags, as in
+:mod:`xrae_jsbsim.analysis.actuated` (model (3) with its actuator states):
+``B`` acts on the positions ``delta``, and ``delta_dot = w (c - c0 - delta)``
+with ``w`` the lags of :class:`~xrae_jsbsim.aircraft_data.ActuatorData`
+(elevator 30 1/s, motor 10 1/s). The rate limit of the nonlinear plants'
+servos is left out (it is not linear; it binds only for elevator steps past
+``rate / w``, 10 deg). With ``"ideal"`` (the paper's model) the commands act at once.
+
+Inputs are held between physics steps, so the six states (eight with the
+actuators) are advanced exactly with the zero-order-hold transition matrix
+``expm`` of the augmented system; the step costs one small matrix product
+for all aircraft together. Lateral states
 (east, v, p, r, phi, psi) stay at zero. Full states are reported as
 ``trim + deviation`` in the layout of :mod:`xrae_jsbsim.states`.
 
@@ -35,6 +46,7 @@ from xrae_jsbsim import states as st
 from xrae_jsbsim.aircraft_data import load_aircraft
 from xrae_jsbsim.errors import XraeError
 from xrae_jsbsim.operating_point import OperatingPoint
+from xrae_jsbsim.plants.actuators import check_mode
 from xrae_jsbsim.plants.protocol import control_limits
 
 __all__ = [
@@ -43,8 +55,9 @@ __all__ = [
     "paper_operating_point",
 ]
 
-# Columns of the 6-state deviation vector z = [u, w, q, theta, height, north].
-_ZU, _ZW, _ZQ, _ZTH, _ZH, _ZN = range(6)
+# Columns of the deviation vector z = [u, w, q, theta, height, north, (d_elevator, d_throttle)]:
+# the last two, the actuator positions minus trim, only with realistic actuators.
+_ZU, _ZW, _ZQ, _ZTH, _ZH, _ZN, _ZE, _ZT = range(8)
 # Columns of the held input vector v = [d_elevator, d_throttle, u_wind, w_wind, 1].
 _N_INPUTS_AUG = 5
 
@@ -115,6 +128,9 @@ class LinearPlant:
     initial_states
         Full states (N, 12) to start from; default every aircraft at trim.
         Only north, height and the longitudinal columns are used.
+    actuators
+        "ideal" (commands act at once, model (3)) or "realistic" (the aircraft
+        file's elevator servo and motor lags in front of ``B``; module docstring).
 
     Examples
     --------
@@ -137,7 +153,9 @@ class LinearPlant:
         input_names: Sequence[str] = INPUTS,
         elevator_limits_rad: tuple[float, float] | None = None,
         initial_states: np.ndarray | None = None,
+        actuators: str = "ideal",
     ) -> None:
+        self.actuators = check_mode(actuators)
         _check_names(state_names, STATES, "states")
         _check_names(input_names, INPUTS, "inputs")
         A = np.asarray(A, dtype=float)
@@ -172,10 +190,11 @@ class LinearPlant:
         self._lower = air_lo.copy()
         self._upper = air_hi.copy()
         self._lower[st.ELEVATOR], self._upper[st.ELEVATOR] = lo, hi
-        self._Fc, self._Gc = self._continuous()
+        self._Fc, self._Gc = self._continuous(self.actuators == "realistic")
+        self._F_rigid, self._G_rigid = self._continuous(False)  # trim: lags at rest
         self._Phi_T, self._Gamma_T = self._discretize(1.0 / self.physics_hz)
         self._steps = 0
-        self._z = np.zeros((self.n_aircraft, 6))
+        self._z = np.zeros((self.n_aircraft, self._Fc.shape[0]))
         self._v = np.zeros((self.n_aircraft, _N_INPUTS_AUG))
         self._v[:, 4] = 1.0
         self._commanded = np.tile(self._trim_controls, (self.n_aircraft, 1))
@@ -186,15 +205,30 @@ class LinearPlant:
 
     # -- model ---------------------------------------------------------------
 
-    def _continuous(self) -> tuple[np.ndarray, np.ndarray]:
-        """Return (F, G) of z_dot = F z + G v for z = [u w q theta h n], v = [de dT uw ww 1]."""
+    def _continuous(self, lagged: bool) -> tuple[np.ndarray, np.ndarray]:
+        """Return (F, G) of z_dot = F z + G v, z = [u w q theta h n (de dT)], v = [de dT uw ww 1].
+
+        With ``lagged`` (realistic actuators) ``B`` acts on the lag states, which the
+        commands drive.
+        """
         s0, c0 = np.sin(self._theta0), np.cos(self._theta0)
-        F = np.zeros((6, 6))
+        n = 8 if lagged else 6
+        F = np.zeros((n, n))
         F[:4, :4] = self.A
         F[_ZH, [_ZU, _ZW, _ZTH]] = [s0, -c0, self._v0]
         F[_ZN, [_ZU, _ZW]] = [c0, s0]
-        G = np.zeros((6, _N_INPUTS_AUG))
-        G[:4, :2] = self.B
+        G = np.zeros((n, _N_INPUTS_AUG))
+        if lagged:
+            lags = load_aircraft().actuators.lags_rps()
+            w = np.array([lags[st.ELEVATOR], lags[st.THROTTLE]])
+            if not np.all(np.isfinite(w) & (w > 0.0)):
+                raise LinearPlantError(f"actuator lags must be positive and finite [1/s], "
+                                       f"got {w.tolist()}")
+            F[:4, [_ZE, _ZT]] = self.B
+            F[[_ZE, _ZT], [_ZE, _ZT]] = -w
+            G[[_ZE, _ZT], [0, 1]] = w
+        else:
+            G[:4, :2] = self.B
         G[:4, 2] = -self.A[:, 0]  # the aerodynamic u column acts on u - u_wind
         G[:4, 3] = -self.A[:, 1]  # the aerodynamic w column acts on w - w_wind
         G[_ZN, 4] = self._v0
@@ -202,7 +236,7 @@ class LinearPlant:
 
     def _discretize(self, dt_s: float) -> tuple[np.ndarray, np.ndarray]:
         """Zero-order-hold (Phi^T, Gamma^T) for row-vector states."""
-        n, m = 6, _N_INPUTS_AUG
+        n, m = self._Fc.shape[0], _N_INPUTS_AUG
         M = np.zeros((n + m, n + m))
         M[:n, :n] = self._Fc
         M[:n, n:] = self._Gc
@@ -232,7 +266,9 @@ class LinearPlant:
     def derivatives(self, state: np.ndarray, controls: np.ndarray) -> np.ndarray:
         """Return d(state)/dt (12,) of the linear model, without wind and without saturation.
 
-        Lateral rows are zero; the north row includes the trim ground speed.
+        Lateral rows are zero; the north row includes the trim ground speed. The
+        actuators, when realistic, are taken at rest (positions equal to the
+        commands), which is all trim needs.
         """
         x = np.asarray(state, dtype=float)
         c = np.asarray(controls, dtype=float)
@@ -249,7 +285,7 @@ class LinearPlant:
             c[st.THROTTLE] - self._trim_controls[st.THROTTLE],
             0.0, 0.0, 1.0,
         ])
-        zd = self._Fc @ z + self._Gc @ v
+        zd = self._F_rigid @ z + self._G_rigid @ v
         out = np.zeros(st.N_STATES)
         out[[st.U, st.W, st.Q, st.THETA, st.HEIGHT, st.NORTH]] = zd
         return out
@@ -299,8 +335,19 @@ class LinearPlant:
         self._v[:, 1] = self._applied[:, st.THROTTLE] - self._trim_controls[st.THROTTLE]
 
     def applied_controls(self) -> np.ndarray:
-        """Return the applied (saturated) controls (N, 4)."""
+        """Return the applied (saturated) controls (N, 4) (the actuators' commands)."""
         return self._applied.copy()
+
+    def surface_positions(self) -> np.ndarray:
+        """Positions the aircraft flies with (N, 4): the lags' outputs when realistic.
+
+        Aileron and rudder have no dynamics here (the linear plant has no lateral motion).
+        """
+        out = self._applied.copy()
+        if self.actuators == "realistic":
+            out[:, st.ELEVATOR] = self._trim_controls[st.ELEVATOR] + self._z[:, _ZE]
+            out[:, st.THROTTLE] = self._trim_controls[st.THROTTLE] + self._z[:, _ZT]
+        return out
 
     def saturated(self) -> np.ndarray:
         """Return which commanded controls were clipped (N, 4), boolean."""

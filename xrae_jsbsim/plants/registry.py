@@ -66,8 +66,9 @@ def make_plant(
     """Build N aircraft of plant ``name`` starting at ``operating_point``.
 
     ``initial_states`` (N, 12) are full states; default every aircraft at trim.
-    For "linear", the model is (3) about ``operating_point`` (it has no
-    actuators; ``actuators`` applies to the nonlinear plants). ``planet``
+    For "linear", the model is (3) about ``operating_point``, with the
+    aircraft's servo and motor lags in front of it when ``actuators`` is
+    "realistic" (no rate limits: a linear model). ``planet``
     other than the test sphere needs the JSBSim plant; the linear plant has
     no ground (``terrain_height_m`` applies to the nonlinear plants).
     """
@@ -87,5 +88,5 @@ def make_plant(
         from xrae_jsbsim.plants.linear_plant import LinearPlant
 
         return LinearPlant(operating_point, n_aircraft, physics_hz,
-                           initial_states=initial_states)
+                           initial_states=initial_states, actuators=actuators)
     raise _unknown(name, PLANT_NAMES)
