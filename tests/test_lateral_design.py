@@ -21,6 +21,9 @@ from xrae_jsbsim.sim.runner import RunResult, run_scenario
 from xrae_jsbsim.sim.scenario import Scenario, load_scenario, scenario_from_dict
 
 SCENARIOS = Path(__file__).resolve().parents[1] / "scenarios"
+#: The must-shows were measured with ideal actuators and the paper's design (the defaults
+#: then; now the realistic aircraft and the discrete design): pinned.
+IDEAL_PAPER = {"aircraft": {"actuators": "ideal"}, "controller": {"design": "paper"}}
 
 
 @pytest.mark.parametrize("actuators", ["ideal", "realistic"])
@@ -74,6 +77,7 @@ def test_lateral_gust_on_both_plants() -> None:
     """3 m/s 1-cos gust from the east on agent 1 of the paper's formation, 2 s long, 20 s run."""
     sc = scenario_from_dict({
         "name": "lateral_gust", "duration_s": 20.0, "transport": {"kind": "direct"},
+        **IDEAL_PAPER,
         "disturbances": {"gusts": [{"agent": 1, "start_s": 2.0, "duration_s": 2.0,
                                     "amplitude_ned_mps": [0.0, 3.0, 0.0]}]}})
     ratios = _both_plants(sc)
@@ -82,7 +86,8 @@ def test_lateral_gust_on_both_plants() -> None:
 
 @pytest.mark.slow
 def test_gust_field_on_both_plants() -> None:
-    ratios = _both_plants(load_scenario(SCENARIOS / "gust_field.toml"))
+    ratios = _both_plants(load_scenario(SCENARIOS / "gust_field.toml",
+                                        ["aircraft.actuators=ideal", "controller.design=paper"]))
     assert max(ratios.values()) <= 0.05  # measured worst: aileron 4.2 %, rudder 3.4 %
 
 

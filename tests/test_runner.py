@@ -213,8 +213,10 @@ def test_grid_of_100_agents_flies_and_tracks_through_mavlink():
     r = run_scenario(s, "native")
     f = r.summary["formation"]
     assert r.height_m.shape[0] == 100 and r.transport == "inprocess"
-    assert f["spectral_abscissa"] == pytest.approx(-0.148, abs=2e-3)
-    # The +2 m demand on agent 100 is met to 1 cm at 30 s (measured 4 mm); no saturation.
+    # the discrete design at 10 Hz with the default rho = 50: ln(0.9693) x 10 Hz
+    assert f["spectral_abscissa"] == pytest.approx(-0.313, abs=2e-3)
+    assert f["sampled_data"]["delay_margin_s"] > 0.1  # [s]; measured 0.126
+    # The +2 m demand on agent 100 is met to 1 cm at 30 s (measured 0.03 mm); no saturation.
     assert abs(r.summary["agents"]["100"]["final_height_error_m"]) < 0.01
     assert f["saturation_time_s"] == 0.0 and f["settled"]
     # Its speed (~10x real time on an idle 2-core machine) is measured by

@@ -56,6 +56,21 @@ def test_paper_variants_are_without_and_with_integral_action():
     assert s.n_agents == 4 and s.edges == ((1, 2), (1, 3), (2, 4), (3, 4))
 
 
+def test_the_papers_runs_pin_ideal_actuators_and_the_paper_design():
+    from xrae_jsbsim.plants.registry import PLANT_NAMES
+    from xrae_jsbsim.sim.claims import paper_runs
+
+    runs = paper_runs(SCENARIOS, PLANT_NAMES)
+    assert len(runs) == 9
+    for _, s, _ in runs:
+        # said in the file, not left to the defaults (which are the realistic aircraft)
+        assert (s.raw["aircraft"]["actuators"], s.raw["controller"]["design"]) == (
+            "ideal", "paper")
+        c = s.controller
+        assert (s.aircraft.actuators, c.design, c.R, c.rho) == (
+            "ideal", "paper", (10.0, 10.0), 10.0)
+
+
 def test_figs_5_6_repeat_figs_3_4_with_identical_parameters():
     lin = load_scenario(SCENARIOS / "paper_fig3_4_linear.toml")
     nl = load_scenario(SCENARIOS / "paper_fig5_6_nonlinear.toml")
@@ -79,12 +94,34 @@ def test_grid_scenario_has_at_least_100_agents_on_native():
     assert s.graph().d_max == 4
 
 
-def test_defaults_are_the_papers():
+def test_defaults_are_the_realistic_aircraft_and_the_discrete_design():
     s = scenario_from_dict({"name": "d", "duration_s": 1.0})
     c = s.controller
-    assert (c.kind, c.b, c.gamma, c.rho, c.tracked_outputs) == (
-        "distributed_integral", 1.0, 1.0, 10.0, ("height", "airspeed"))
+    assert (c.kind, c.b, c.gamma, c.tracked_outputs) == (
+        "distributed_integral", 1.0, 1.0, ("height", "airspeed"))
     assert (s.aircraft.airspeed_mps, s.transport.kind) == (30.0, "inprocess")
+    # issue 16 item 3: the realistic aircraft, flown with the discrete design and its weights
+    assert (s.aircraft.actuators, c.design, c.R, c.rho) == (
+        "realistic", "discrete", (50.0, 50.0), 50.0)
+
+
+@pytest.mark.parametrize(("controller", "expected"), [
+    ({"design": "paper"}, ("paper", (10.0, 10.0), 10.0)),       # Section V's weights
+    ({"kind": "distributed"}, ("discrete", (50.0, 50.0), 50.0)),
+    ({"kind": "lqr"}, ("paper", (10.0, 10.0), 10.0)),           # no discrete design for lqr
+    ({"design": "paper", "rho": 3.0}, ("paper", (10.0, 10.0), 3.0)),
+    ({"R": [7.0, 8.0]}, ("discrete", (7.0, 8.0), 50.0)),
+])
+def test_omitted_weights_are_the_designs(controller, expected):
+    c = scenario_from_dict({"name": "d", "duration_s": 1.0, "controller": controller}).controller
+    assert (c.design, c.R, c.rho) == expected
+
+
+def test_a_variant_that_changes_the_design_takes_that_designs_weights():
+    s = scenario_from_dict({"name": "d", "duration_s": 1.0, "variants": {
+        "paper": {"controller.design": "paper"}, "discrete": {"controller.design": "discrete"}}})
+    got = {v.variant: (v.controller.R, v.controller.rho) for v in expand_variants(s)}
+    assert got == {"paper": ((10.0, 10.0), 10.0), "discrete": ((50.0, 50.0), 50.0)}
 
 
 def _with(path: str, value):

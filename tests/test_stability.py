@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from controllers import design_paper_integral, paper_graph
+from controllers import DiscreteSpec, design_paper_integral, design_realistic, paper_graph
 from controllers.margins import loop_margins
 from controllers.paper import A_PAPER, B_PAPER
 from controllers.sampled import FormationTiming
@@ -33,7 +33,9 @@ def test_paper_design_on_jsbsim_by_physics_rate(physics_hz, stable):
 
 
 def test_run_summary_gives_the_loop_flown():
-    s = scenario_from_dict({"name": "q", "duration_s": 2.0, "transport": {"kind": "direct"}})
+    # the paper's loop (pinned: the defaults fly the discrete design on realistic actuators)
+    s = scenario_from_dict({"name": "q", "duration_s": 2.0, "transport": {"kind": "direct"},
+                            "aircraft": {"actuators": "ideal"}, "controller": {"design": "paper"}})
     r = run_scenario(s, "linear")
     sd = r.summary["formation"]["sampled_data"]
     ref = loop_margins(design_paper_integral(paper_graph()), FormationTiming(40.0))
@@ -42,6 +44,36 @@ def test_run_summary_gives_the_loop_flown():
     assert sd["delay_margin_s"] == pytest.approx(ref.delay_margin_s, abs=1e-9)
     assert sd["model"] == "model (3)"
     assert sd["stable"]
+
+
+def test_default_scenario_flies_the_discrete_design_on_the_realistic_aircraft():
+    # Defaults (docs/scenarios.md): realistic actuators, the discrete design, R = 50 I, rho = 50.
+    # On the linear plant (model (3) with the servo and motor lags) the loop flown is
+    # exactly the design's own.
+    s = scenario_from_dict({"name": "q", "duration_s": 2.0, "transport": {"kind": "direct"}})
+    assert (s.aircraft.actuators, s.controller.design) == ("realistic", "discrete")
+    sd = run_scenario(s, "linear").summary["formation"]["sampled_data"]
+    design = design_realistic(paper_graph(), DiscreteSpec(40.0, 0.0, (1 / 30, 0.1)),
+                              ("height", "airspeed"))
+    ref = loop_margins(design, FormationTiming(40.0))
+    assert sd["actuator_time_constants_s"] == pytest.approx([1 / 30, 0.1], rel=1e-12)
+    assert sd["spectral_radius"] == pytest.approx(ref.spectral_radius, abs=1e-9)  # 0.99221
+    assert sd["delay_margin_s"] == pytest.approx(ref.delay_margin_s, abs=1e-9)  # 50.7 ms
+    assert sd["stable"]
+
+
+@pytest.mark.parametrize("plant", ["native", "jsbsim"])
+def test_default_scenario_keeps_a_delay_margin_of_a_control_tick(plant):
+    # A scenario that names nothing: stable, and at least one 25 ms tick of delay margin
+    # beyond its own (measured 50.7 ms native, 58.7 ms JSBSim, one-tick-old neighbours).
+    s = scenario_from_dict({"name": "q", "duration_s": 2.0, "plants": [plant],
+                            "transport": {"kind": "direct"}})
+    r = run_scenario(s, plant)
+    sd = r.summary["formation"]["sampled_data"]
+    assert sd["model"] == f"{plant} linearization"
+    assert sd["stable"] and sd["spectral_radius"] < 0.993  # measured 0.99222
+    assert sd["delay_margin_s"] >= 1.0 / 40.0 + sd["plant_command_delay_s"]
+    assert r.summary["formation"]["stable"]
 
 
 def test_run_summary_of_plain_lqr_has_no_neighbour_timing_effect():

@@ -54,6 +54,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+import numpy as np
+
+from controllers.discrete import REALISTIC_R, REALISTIC_RHO
+from controllers.paper import R_PAPER, RHO_INTEGRAL_PAPER
 from xrae_jsbsim.plants.registry import PLANT_NAMES
 from xrae_jsbsim.sim.overrides import apply_overrides, set_path
 from xrae_jsbsim.sim.scenario_checks import (
@@ -114,6 +118,8 @@ __all__ = [
     "Turbulence",
     "Variant",
     "apply_overrides",
+    "default_design",
+    "design_defaults",
     "expand_variants",
     "load_scenario",
     "registered_controllers",
@@ -171,9 +177,9 @@ class AircraftSpec:
                                 le=MAX_SPEED_MPS)
     height_m: float = _f(300.0, "trim height above mean sea level [m]", ge=0.0,
                             le=MAX_TRIM_HEIGHT_M)
-    actuators: str = _f("ideal", "ideal (commands act at once, as model (3)) | realistic "
-                        "(servo lag and rate limit, motor lag; nonlinear plants)",
-                        choices=("ideal", "realistic"))
+    actuators: str = _f("realistic", "realistic (the aircraft file's servo and motor lags; "
+                        "rate limits on the nonlinear plants) | ideal (commands act at once, "
+                        "as model (3): the paper's)", choices=("ideal", "realistic"))
     planet: str = _f("test_sphere", "test_sphere (non-rotating sphere, the native plant's gravity) "
                      "| wgs84 (JSBSim's rotating WGS84 Earth; jsbsim plant only)",
                      choices=("test_sphere", "wgs84"))
@@ -211,7 +217,14 @@ class FormationSpec:
 
 @dataclass(frozen=True)
 class ControllerSpec:
-    """Control law and its design weights (defaults: the paper's Section V)."""
+    """Control law and its design weights.
+
+    Defaults (docs/scenarios.md, "Defaults"): the discrete design for the
+    distributed kinds, with its input weights R = 50 I, rho = 50; the paper's
+    Section V weights R = 10 I, rho = 10 with ``design = "paper"``; Q~ the
+    paper's for both. ``design``, ``R`` and ``rho`` left out (None) are filled
+    in at construction, so a scenario always holds concrete values.
+    """
 
     kind: str = _f("distributed_integral", "lqr | distributed | distributed_integral | "
                    "package.module:factory (a plug-in) | a name registered in the "
@@ -221,11 +234,13 @@ class ControllerSpec:
                                  empty_ok=True)
     Q_ij: tuple[float, ...] = _f((), "diagonal of Q~_ij (i != j); empty = paper", length=4,
                                  empty_ok=True)
-    R: tuple[float, ...] = _f((10.0, 10.0), "diagonal of R over (elevator, throttle)", length=2)
+    R: tuple[float, ...] = _f(None, "diagonal of R over (elevator, throttle); omitted = "
+                              "the design's (paper: [10, 10], discrete: [50, 50])", length=2)
     a: float | None = _f(None, "a of M = aI - bA(G); omitted = b d_max (paper: 2)", ge=0.0)
     b: float = _f(1.0, "b of M = aI - bA(G)", ge=0.0)
     gamma: float = _f(1.0, "integral action: weight on each integrator", gt=0.0)
-    rho: float = _f(10.0, "integral action: input weight R~_I = rho I (replaces R)", gt=0.0)
+    rho: float = _f(None, "integral action: input weight R~_I = rho I (replaces R); "
+                    "omitted = the design's (paper: 10, discrete: 50)", gt=0.0)
     tracked_outputs: tuple[str, ...] = _f(("height", "airspeed"),
                                           "integrated outputs, subset of height, airspeed")
     design_model: str = _f("paper", "paper = model (3); plant = FD linearization of the plant",
@@ -237,14 +252,56 @@ class ControllerSpec:
     hold_s: float = _f(0.25, "hold_then_drop: use the last sample up to this age [s]", ge=0.0,
                        le=MAX_DURATION_S)
     lateral: bool = _f(True, "wings-level lateral LQR on the nonlinear plants")
-    design: str = _f("paper", "paper = Theorem 4.1 in continuous time (the paper's) | discrete "
-                     "= Theorem 4.1 in discrete time on the agent with its actuators and "
-                     "command delay (distributed kinds only)", choices=DESIGNS)
+    design: str = _f(None, "paper = Theorem 4.1 in continuous time (the paper's) | discrete = "
+                     "Theorem 4.1 in discrete time on the agent with its actuators and command "
+                     "delay (distributed kinds only); omitted = discrete for the distributed "
+                     "kinds, paper for lqr and plug-ins", choices=DESIGNS)
     design_delay_s: float | None = _f(None, "discrete design: command delay designed for [s]; "
                                       "omitted = the plant's own (0; JSBSim half a physics "
                                       "step)", ge=0.0, le=1.0)
     params: dict[str, Any] = field(default_factory=dict, hash=False, metadata=_meta(
         "a plug-in controller's own parameters (any keys; passed to its factory)"))
+
+    def __post_init__(self) -> None:
+        """Fill ``design``, ``R`` and ``rho`` when omitted (None): see :func:`design_defaults`."""
+        design = self.design or default_design(self.kind)
+        R, rho = design_defaults(design)
+        object.__setattr__(self, "design", design)
+        if self.R is None:
+            object.__setattr__(self, "R", R)
+        if self.rho is None:
+            object.__setattr__(self, "rho", rho)
+
+
+def default_design(kind: str) -> str:
+    """``controller.design`` when a scenario names none: the discrete design for the
+    distributed kinds, the paper's (continuous-time) one for ``lqr`` and plug-ins.
+
+    ``lqr`` has no neighbour terms, so no discrete Theorem 4.1 design; a
+    plug-in designs itself (its ``design`` only picks the summary's input
+    weight, :func:`design_defaults`).
+
+    >>> default_design("distributed_integral"), default_design("lqr")
+    ('discrete', 'paper')
+    """
+    return "discrete" if kind in ("distributed", "distributed_integral") else "paper"
+
+
+def design_defaults(design: str) -> tuple[tuple[float, ...], float]:
+    """(R diagonal, rho) of ``design`` for a scenario that names no input weights.
+
+    ``paper``: Section V's R = 10 I, rho = 10. ``discrete``: the realistic
+    aircraft's R = 50 I, rho = 50 (:data:`controllers.discrete.REALISTIC_R`,
+    ``REALISTIC_RHO``), with which the discrete design keeps a delay margin of
+    more than one control tick (docs/controllers.md). Q~_ii and Q~_ij default
+    to the paper's for both (the realistic weights keep them).
+
+    >>> design_defaults("paper"), design_defaults("discrete")
+    (((10.0, 10.0), 10.0), ((50.0, 50.0), 50.0))
+    """
+    if design == "discrete":
+        return tuple(float(r) for r in REALISTIC_R), float(REALISTIC_RHO)
+    return (tuple(float(r) for r in np.diag(R_PAPER)), float(RHO_INTEGRAL_PAPER))
 
 
 @dataclass(frozen=True)
