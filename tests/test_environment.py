@@ -48,7 +48,8 @@ def test_a_run_in_steady_wind_starts_at_the_trim_airspeed() -> None:
 @pytest.mark.slow
 def test_same_turbulence_seed_same_gusts_on_native_and_jsbsim() -> None:
     # one frozen Dryden field, seed 3: both plants fly the same air; responses agree
-    # within 5 % RMS of peak (measured 0.1-0.3 % on states, 2.3 % on the elevator)
+    # within 5 % RMS of peak (measured on the defaults, realistic actuators and the discrete
+    # design: 0.1-0.5 % on states, 0.8 % on the elevator)
     s = _scenario(plants=["native", "jsbsim"], duration_s=15.0,
                   disturbances={"turbulence": {"model": "dryden", "severity": "light",
                                                "seed": 3}})
