@@ -196,6 +196,19 @@
     <property value="5.235987756"> xrae1/actuators/surface-rate-limit-rps </property> <!-- [assumed] 300 deg/s -->
     <property value="10.0"> xrae1/actuators/motor-lag-rps </property>              <!-- [assumed] 1/s -->
     <property value="0.0"> xrae1/fcs/actuators-realistic </property>  <!-- [assumed] ideal; set by the plants: 0 ideal, 1 realistic -->
+    <!--
+      xrae1/fcs/actuators-running: the channel "Actuators" (the servos and the
+      motor) runs only while it is 1, the default. The JSBSim plant sets it to 0
+      while it re-initialises an aircraft in flight (an impulse on w goes
+      through run_ic() and a few zero-time-step runs): an FCS component steps
+      its filter with the step it was built with even when the integration is
+      suspended, so without the hold the servos and the motor would move in
+      zero time. The commands and the positions the aerodynamics and the
+      engine see are computed in the other channels, which always run (JSBSim
+      resets the throttle position to the command at every FCS run, and the
+      "Positions" channel writes it back).
+    -->
+    <property value="1.0"> xrae1/fcs/actuators-running </property>  <!-- set by the JSBSim plant -->
 
     <channel name="Pitch">
       <summer name="fcs/pitch-sum">
@@ -207,17 +220,6 @@
         <input>fcs/pitch-sum</input>
         <gain>xrae1/limits/elevator-max-rad</gain>
       </pure_gain>
-      <actuator name="fcs/elevator-servo-rad">
-        <input>fcs/elevator-cmd-rad</input>
-        <lag>xrae1/actuators/surface-lag-rps</lag>
-        <rate_limit>xrae1/actuators/surface-rate-limit-rps</rate_limit>
-        <clipto> <min>-xrae1/limits/elevator-max-rad</min> <max>xrae1/limits/elevator-max-rad</max> </clipto>
-      </actuator>
-      <switch name="fcs/elevator-pos-rad">
-        <default value="fcs/elevator-cmd-rad"/>
-        <test value="fcs/elevator-servo-rad"> xrae1/fcs/actuators-realistic GE 0.5 </test>
-        <output>fcs/elevator-pos-rad</output>
-      </switch>
     </channel>
 
     <channel name="Roll">
@@ -230,17 +232,6 @@
         <input>fcs/roll-sum</input>
         <gain>xrae1/limits/aileron-max-rad</gain>
       </pure_gain>
-      <actuator name="fcs/aileron-servo-rad">
-        <input>fcs/aileron-cmd-rad</input>
-        <lag>xrae1/actuators/surface-lag-rps</lag>
-        <rate_limit>xrae1/actuators/surface-rate-limit-rps</rate_limit>
-        <clipto> <min>-xrae1/limits/aileron-max-rad</min> <max>xrae1/limits/aileron-max-rad</max> </clipto>
-      </actuator>
-      <switch name="fcs/aileron-pos-rad">
-        <default value="fcs/aileron-cmd-rad"/>
-        <test value="fcs/aileron-servo-rad"> xrae1/fcs/actuators-realistic GE 0.5 </test>
-        <output>fcs/left-aileron-pos-rad</output>
-      </switch>
     </channel>
 
     <channel name="Yaw">
@@ -253,17 +244,6 @@
         <input>fcs/yaw-sum</input>
         <gain>xrae1/limits/rudder-max-rad</gain>
       </pure_gain>
-      <actuator name="fcs/rudder-servo-rad">
-        <input>fcs/rudder-cmd-rad</input>
-        <lag>xrae1/actuators/surface-lag-rps</lag>
-        <rate_limit>xrae1/actuators/surface-rate-limit-rps</rate_limit>
-        <clipto> <min>-xrae1/limits/rudder-max-rad</min> <max>xrae1/limits/rudder-max-rad</max> </clipto>
-      </actuator>
-      <switch name="fcs/rudder-pos-rad">
-        <default value="fcs/rudder-cmd-rad"/>
-        <test value="fcs/rudder-servo-rad"> xrae1/fcs/actuators-realistic GE 0.5 </test>
-        <output>fcs/rudder-pos-rad</output>
-      </switch>
     </channel>
 
     <channel name="Throttle">
@@ -272,10 +252,49 @@
         <gain>1.0</gain>
         <clipto> <min>xrae1/fcs/throttle-norm-min</min> <max>xrae1/fcs/throttle-norm-max</max> </clipto>
       </pure_gain>
+    </channel>
+
+    <channel name="Actuators" execute="xrae1/fcs/actuators-running">
+      <actuator name="fcs/elevator-servo-rad">
+        <input>fcs/elevator-cmd-rad</input>
+        <lag>xrae1/actuators/surface-lag-rps</lag>
+        <rate_limit>xrae1/actuators/surface-rate-limit-rps</rate_limit>
+        <clipto> <min>-xrae1/limits/elevator-max-rad</min> <max>xrae1/limits/elevator-max-rad</max> </clipto>
+      </actuator>
+      <actuator name="fcs/aileron-servo-rad">
+        <input>fcs/aileron-cmd-rad</input>
+        <lag>xrae1/actuators/surface-lag-rps</lag>
+        <rate_limit>xrae1/actuators/surface-rate-limit-rps</rate_limit>
+        <clipto> <min>-xrae1/limits/aileron-max-rad</min> <max>xrae1/limits/aileron-max-rad</max> </clipto>
+      </actuator>
+      <actuator name="fcs/rudder-servo-rad">
+        <input>fcs/rudder-cmd-rad</input>
+        <lag>xrae1/actuators/surface-lag-rps</lag>
+        <rate_limit>xrae1/actuators/surface-rate-limit-rps</rate_limit>
+        <clipto> <min>-xrae1/limits/rudder-max-rad</min> <max>xrae1/limits/rudder-max-rad</max> </clipto>
+      </actuator>
       <actuator name="fcs/throttle-motor-norm">
         <input>fcs/throttle-clipped</input>
         <lag>xrae1/actuators/motor-lag-rps</lag>
       </actuator>
+    </channel>
+
+    <channel name="Positions">
+      <switch name="fcs/elevator-pos-rad">
+        <default value="fcs/elevator-cmd-rad"/>
+        <test value="fcs/elevator-servo-rad"> xrae1/fcs/actuators-realistic GE 0.5 </test>
+        <output>fcs/elevator-pos-rad</output>
+      </switch>
+      <switch name="fcs/aileron-pos-rad">
+        <default value="fcs/aileron-cmd-rad"/>
+        <test value="fcs/aileron-servo-rad"> xrae1/fcs/actuators-realistic GE 0.5 </test>
+        <output>fcs/left-aileron-pos-rad</output>
+      </switch>
+      <switch name="fcs/rudder-pos-rad">
+        <default value="fcs/rudder-cmd-rad"/>
+        <test value="fcs/rudder-servo-rad"> xrae1/fcs/actuators-realistic GE 0.5 </test>
+        <output>fcs/rudder-pos-rad</output>
+      </switch>
       <switch name="fcs/throttle-applied-norm">
         <default value="fcs/throttle-clipped"/>
         <test value="fcs/throttle-motor-norm"> xrae1/fcs/actuators-realistic GE 0.5 </test>
@@ -385,6 +404,25 @@
          (Beard and McLain's sigma is 1 - f with a_neg = -a_pos); separated-flow
          normal force CN_sep = CN_sep_max sin(a_w), lift CN_sep cos(a_w), drag
          CN_sep sin(a_w). The native plant evaluates the same expressions. -->
+    <!-- Angular gusts of xrae_jsbsim's turbulence field (p_g, q_g, r_g, body
+         axes): set by the JSBSim plant each control tick, zero otherwise. The
+         damping terms below read the air-relative rates
+         velocities/*-aero-rad_sec - xrae1/gust/*-rad_sec: JSBSim's *-aero rates
+         already subtract its own turbulence's rates (FGAuxiliary, vPQR -
+         TurbPQR), so with atmosphere/turb-type set the engine's gust rates act,
+         with ours those; the native plant subtracts the same gusts. -->
+    <property value="0.0"> xrae1/gust/p-rad_sec </property>  <!-- set by the plant -->
+    <property value="0.0"> xrae1/gust/q-rad_sec </property>  <!-- set by the plant -->
+    <property value="0.0"> xrae1/gust/r-rad_sec </property>  <!-- set by the plant -->
+    <function name="xrae1/aero/p-air-rad_sec">
+      <difference> <property>velocities/p-aero-rad_sec</property> <property>xrae1/gust/p-rad_sec</property> </difference>
+    </function>
+    <function name="xrae1/aero/q-air-rad_sec">
+      <difference> <property>velocities/q-aero-rad_sec</property> <property>xrae1/gust/q-rad_sec</property> </difference>
+    </function>
+    <function name="xrae1/aero/r-air-rad_sec">
+      <difference> <property>velocities/r-aero-rad_sec</property> <property>xrae1/gust/r-rad_sec</property> </difference>
+    </function>
     <function name="xrae1/aero/alpha-w-rad">
       <sum>
         <property>aero/alpha-rad</property>
@@ -438,7 +476,7 @@
               <property>xrae1/aero/CN-sep</property>
               <sin> <property>xrae1/aero/alpha-w-rad</property> </sin>
             </product>
-            <product> <property>xrae1/aero/CD_q</property> <property>aero/ci2vel</property> <property>velocities/q-aero-rad_sec</property> </product>
+            <product> <property>xrae1/aero/CD_q</property> <property>aero/ci2vel</property> <property>xrae1/aero/q-air-rad_sec</property> </product>
             <product> <property>xrae1/aero/CD_de</property> <property>fcs/elevator-pos-rad</property> </product>
           </sum>
         </product>
@@ -453,8 +491,8 @@
           <property>metrics/Sw-sqft</property>
           <sum>
             <product> <property>xrae1/aero/CY_beta</property> <property>aero/beta-rad</property> </product>
-            <product> <property>xrae1/aero/CY_p</property> <property>aero/bi2vel</property> <property>velocities/p-aero-rad_sec</property> </product>
-            <product> <property>xrae1/aero/CY_r</property> <property>aero/bi2vel</property> <property>velocities/r-aero-rad_sec</property> </product>
+            <product> <property>xrae1/aero/CY_p</property> <property>aero/bi2vel</property> <property>xrae1/aero/p-air-rad_sec</property> </product>
+            <product> <property>xrae1/aero/CY_r</property> <property>aero/bi2vel</property> <property>xrae1/aero/r-air-rad_sec</property> </product>
             <product> <property>xrae1/aero/CY_da</property> <property>fcs/left-aileron-pos-rad</property> </product>
             <product> <property>xrae1/aero/CY_dr</property> <property>fcs/rudder-pos-rad</property> </product>
           </sum>
@@ -482,7 +520,7 @@
               <property>xrae1/aero/CN-sep</property>
               <cos> <property>xrae1/aero/alpha-w-rad</property> </cos>
             </product>
-            <product> <property>xrae1/aero/CL_q</property> <property>aero/ci2vel</property> <property>velocities/q-aero-rad_sec</property> </product>
+            <product> <property>xrae1/aero/CL_q</property> <property>aero/ci2vel</property> <property>xrae1/aero/q-air-rad_sec</property> </product>
             <product> <property>xrae1/aero/CL_de</property> <property>fcs/elevator-pos-rad</property> </product>
           </sum>
         </product>
@@ -498,8 +536,8 @@
           <property>metrics/bw-ft</property>
           <sum>
             <product> <property>xrae1/aero/Cl_beta</property> <property>aero/beta-rad</property> </product>
-            <product> <property>xrae1/aero/Cl_p</property> <property>aero/bi2vel</property> <property>velocities/p-aero-rad_sec</property> </product>
-            <product> <property>xrae1/aero/Cl_r</property> <property>aero/bi2vel</property> <property>velocities/r-aero-rad_sec</property> </product>
+            <product> <property>xrae1/aero/Cl_p</property> <property>aero/bi2vel</property> <property>xrae1/aero/p-air-rad_sec</property> </product>
+            <product> <property>xrae1/aero/Cl_r</property> <property>aero/bi2vel</property> <property>xrae1/aero/r-air-rad_sec</property> </product>
             <product> <property>xrae1/aero/Cl_da</property> <property>fcs/left-aileron-pos-rad</property> </product>
             <product> <property>xrae1/aero/Cl_dr</property> <property>fcs/rudder-pos-rad</property> </product>
           </sum>
@@ -519,7 +557,7 @@
             <property>xrae1/aero/Cm0</property>
             <product> <property>xrae1/aero/Cm_alpha</property> <property>aero/alpha-rad</property> </product>
             <product> <property>xrae1/aero/Cm_sep</property> <property>xrae1/aero/separated</property> <property>xrae1/aero/CN-sep</property> </product>
-            <product> <property>xrae1/aero/Cm_q</property> <property>aero/ci2vel</property> <property>velocities/q-aero-rad_sec</property> </product>
+            <product> <property>xrae1/aero/Cm_q</property> <property>aero/ci2vel</property> <property>xrae1/aero/q-air-rad_sec</property> </product>
             <product> <property>xrae1/aero/Cm_de</property> <property>fcs/elevator-pos-rad</property> </product>
             <product>
               <property>xrae1/aero/Cm_u</property>
@@ -547,8 +585,8 @@
           <property>metrics/bw-ft</property>
           <sum>
             <product> <property>xrae1/aero/Cn_beta</property> <property>aero/beta-rad</property> </product>
-            <product> <property>xrae1/aero/Cn_p</property> <property>aero/bi2vel</property> <property>velocities/p-aero-rad_sec</property> </product>
-            <product> <property>xrae1/aero/Cn_r</property> <property>aero/bi2vel</property> <property>velocities/r-aero-rad_sec</property> </product>
+            <product> <property>xrae1/aero/Cn_p</property> <property>aero/bi2vel</property> <property>xrae1/aero/p-air-rad_sec</property> </product>
+            <product> <property>xrae1/aero/Cn_r</property> <property>aero/bi2vel</property> <property>xrae1/aero/r-air-rad_sec</property> </product>
             <product> <property>xrae1/aero/Cn_da</property> <property>fcs/left-aileron-pos-rad</property> </product>
             <product> <property>xrae1/aero/Cn_dr</property> <property>fcs/rudder-pos-rad</property> </product>
           </sum>

@@ -30,6 +30,15 @@ One control tick at t_k = k / control_hz, in order:
 6. the plant advances one control period, frames with latency being
    delivered at the physics step they fall due.
 
+With a command delay (``command_delay_steps`` > 0, the scenario's
+``controller.command_delay_s``; :mod:`xrae_jsbsim.sim.command_delay`), step 5
+hands the controls to a FIFO instead of the plant, and the plant receives
+each command that many physics steps after it was sent, on every path (the
+vehicles' commands, in-process or external agents, failsafe trim included).
+Until the first one falls due the plant holds trim. The record then holds
+what the plant applies (the delayed command); the saturation flags of a law
+that reports them are those of the command it computed at the tick.
+
 The scenario runner drives the loop with :meth:`SimulationLoop.step` or
 :meth:`SimulationLoop.run_until`, applies disturbances to
 :attr:`SimulationLoop.plant` between ticks, changes references with
@@ -64,6 +73,7 @@ from controllers.interface import (
 from controllers.law import Command
 from xrae_jsbsim import states as st
 from xrae_jsbsim.errors import XraeError
+from xrae_jsbsim.frames import air_relative_v_mps
 from xrae_jsbsim.mavlink.agent import AgentController
 from xrae_jsbsim.mavlink.counters import rejections
 from xrae_jsbsim.mavlink.failsafe import FailsafeSettings
@@ -73,6 +83,7 @@ from xrae_jsbsim.mavlink.protocol import ChannelMap, mavlink2
 from xrae_jsbsim.mavlink.vehicle import Vehicle, VehicleSettings, odometry_tail
 from xrae_jsbsim.plants.protocol import Plant
 from xrae_jsbsim.sensing import InsEkf, OnboardEstimation
+from xrae_jsbsim.sim.command_delay import CommandPipe
 from xrae_jsbsim.sim.envelope import HEIGHT_MIN_M, Divergence, check_envelope
 from xrae_jsbsim.sim.record import Recorder, RunRecord
 
@@ -124,6 +135,9 @@ class SimulationLoop:
     record_every
         Record every this many control ticks (1: every tick); a divergence is
         always recorded.
+    command_delay_steps
+        Physics steps between a command leaving the vehicle and the plant receiving it
+        (module docstring); 0: at once.
     agent_side
         Builds each agent's MAVLink side, ``agent_side(law, channels, signing_key,
         references, limits)``; default the in-process
@@ -149,8 +163,14 @@ class SimulationLoop:
         record_every: int = 1,
         agent_side: Callable[..., Any] | None = None,
         sensing: OnboardEstimation | None = None,
+        command_delay_steps: int = 0,
     ) -> None:
         self._check_config(plant, laws, control_hz, path, realtime_factor, record_every)
+        if not (isinstance(command_delay_steps, int) and command_delay_steps >= 0):
+            raise LoopError(f"command_delay_steps must be an integer >= 0, "
+                            f"got {command_delay_steps!r}")
+        #: The commands on their way to the plant (None: no command delay).
+        self._pipe = CommandPipe(command_delay_steps) if command_delay_steps else None
         n = plant.n_aircraft
         self.plant = plant
         self.laws = tuple(laws)
@@ -318,7 +338,9 @@ class SimulationLoop:
             controls, ran = self._mavlink_tick(t, seen, seen_air)
         else:
             controls, ran = self._direct_tick(t, seen, seen_air)
-        self.plant.set_controls(controls)
+        g = self._k * self.steps_per_tick
+        self._hand(g, controls)
+        self._receive(g)
         if self._k % self.record_every == 0:
             self._record(t, states, airspeeds, self._failsafe(), ran)
         self._advance(t)
@@ -399,7 +421,8 @@ class SimulationLoop:
             if not failsafe[i]:  # a vehicle in failsafe applies trim, not the command
                 saturated[i] |= np.asarray(law_sat, bool)
         self._recorder.add(t, states, airspeeds, applied, saturated,
-                           np.array(self._references()), failsafe, used, dropped)
+                           np.array(self._references()), failsafe, used, dropped,
+                           self.plant.wind_ned())
 
     def counters(self) -> dict[str, Any]:
         """Counters of every vehicle, agent, link and UDP ground link, and the frames
@@ -429,8 +452,12 @@ class SimulationLoop:
     ) -> tuple[np.ndarray, np.ndarray]:
         net = self.network
         send_on = net.send_on
+        wind = self.plant.wind_ned()
         for k, (v, x, va) in enumerate(zip(self.vehicles, states, airspeeds.tolist(),
                                            strict=True)):
+            wind_frame = v.wind_telemetry(t, wind[k], x[st.HEIGHT])  # None in still air
+            if wind_frame is not None:
+                send_on(self._onboard_out[k], wind_frame, t)
             od, hud = v.controller_telemetry(t, x, va, self._estimate_tail(k))
             send_on(self._onboard_out[k], od, t)
             send_on(self._onboard_out[k], hud, t)
@@ -502,20 +529,40 @@ class SimulationLoop:
         for side in self._ground:
             side.deliver(t, frame)
 
+    def _hand(self, step: int, controls: np.ndarray) -> None:
+        """Controls sent at physics step ``step``: to the plant, or into the command delay."""
+        if self._pipe is None:
+            self.plant.set_controls(controls)
+        else:
+            self._pipe.push(step, controls)
+
+    def _receive(self, step: int) -> None:
+        """Set on the plant the newest delayed command due at physics step ``step``."""
+        if self._pipe is not None:
+            due = self._pipe.pop_due(step)
+            if due is not None:
+                self.plant.set_controls(due)
+
     def _advance(self, t: float) -> None:
-        """Step the plant one control period, delivering delayed frames at their physics step."""
+        """Step the plant one control period, delivering delayed frames and delayed
+        commands at their physics step."""
         plant = self.plant
         net = self.network
         n_steps = self.steps_per_tick
-        if self.path == "direct" or net.in_flight == 0:
+        g0 = self._k * n_steps
+        pipe = self._pipe
+        frames = self.path == "mavlink" and net.in_flight > 0
+        if not frames and (pipe is None or not pipe.due_between(g0 + 1, g0 + n_steps - 1)):
             plant.step(n_steps)
             return
         dt = 1.0 / plant.physics_hz
         for s in range(n_steps):
-            if s > 0 and net.in_flight:
+            if s > 0 and frames and net.in_flight:
                 self._pump(t + s * dt)
                 if any(v.controls_changed for v in self.vehicles):
-                    plant.set_controls(self._vehicle_controls())
+                    self._hand(g0 + s, self._vehicle_controls())
+            if s > 0:
+                self._receive(g0 + s)
             plant.step(1)
 
     # -- direct path -----------------------------------------------------------
@@ -527,12 +574,13 @@ class SimulationLoop:
         ran = np.zeros(self.n, bool)
         trim = self._trim_controls
         shared: list[np.ndarray | None] = []
+        v_air = self._air_relative_v(states)
         for i, (law, x, va) in enumerate(zip(self.laws, states.tolist(), airspeeds.tolist(),
                                              strict=True)):
             own = OwnMeasurement(
                 u_mps=x[st.U], w_mps=x[st.W], q_rps=x[st.Q], theta_rad=x[st.THETA],
                 height_m=x[st.HEIGHT], airspeed_mps=va, v_mps=x[st.V], p_rps=x[st.P],
-                r_rps=x[st.R], phi_rad=x[st.PHI],
+                r_rps=x[st.R], phi_rad=x[st.PHI], v_air_mps=v_air[i],
             )
             row = controls[i]
             try:
@@ -561,6 +609,16 @@ class SimulationLoop:
                 if net.is_up(agent(j), agent(i), t):
                     self._direct_inbox[i - 1][j] = sample
         return controls, ran
+
+    def _air_relative_v(self, states: np.ndarray) -> list[float | None]:
+        """Each aircraft's air-relative lateral velocity [m/s], as the MAVLink agent forms it
+        from WIND_COV: None while the air is still (no wind frame sent)."""
+        wind = self.plant.wind_ned()
+        if not wind.any():
+            return [None] * self.n
+        v = air_relative_v_mps(states[:, st.V], states[:, st.PHI], states[:, st.THETA],
+                               states[:, st.PSI], wind)
+        return list(np.asarray(v).tolist())
 
     def _pace(self) -> None:
         if self.realtime_factor is None:

@@ -63,6 +63,7 @@ from xrae_jsbsim.errors import XraeError
 from xrae_jsbsim.operating_point import OperatingPoint
 from xrae_jsbsim.plants.protocol import Plant
 from xrae_jsbsim.sensing import OnboardEstimation, load_sensor_spec
+from xrae_jsbsim.sim.command_delay import command_delay_steps, flown_command_delay_s
 from xrae_jsbsim.sim.envelope import Divergence
 from xrae_jsbsim.sim.environment import Environment, air_relative_start
 from xrae_jsbsim.sim.laws import (
@@ -508,6 +509,8 @@ def _make_loop(scenario: Scenario, plant: Plant, controller: Controller, op: Ope
         record_every=int(every),
         agent_side=None if ports is None else ports.factory,
         sensing=_sensing(scenario, plant),
+        command_delay_steps=command_delay_steps(scenario.controller.command_delay_s,
+                                                float(scenario.physics_hz)),
     )
 
 
@@ -544,7 +547,7 @@ def _apply_events(scenario: Scenario, loop: SimulationLoop, op: OperatingPoint
                 loop.set_reference(r.agent, height_m=h, airspeed_mps=v)
             at["reference"] += 1
         if wind.active:
-            plant.set_wind_ned(wind.at(t, plant.states()))
+            wind.apply(t, plant)
 
     return apply
 
@@ -577,9 +580,11 @@ def _simulate(
             if progress and (k % report_every == 0 or k == n_ticks - 1):
                 _progress((k + 1) / n_ticks, label)
         record = loop.record()
-        counters = loop.counters() if loop.path == "mavlink" else {
+        counters: dict[str, Any] = loop.counters() if loop.path == "mavlink" else {
             "links": loop.network.counters()}
         counters["controller_faults"] = _fault_report(loop)
+        if loop.sensing is not None:
+            counters["estimator_nees"] = loop.sensing.nees()
         if ports is not None:
             counters["external_agents"] = ports.summary(n_ticks * tick)
     finally:
@@ -684,4 +689,6 @@ def _sampled_data(result: RunResult, controller: Controller,
         flown = SampledLaw(*with_actuators(A, B, taus), A.shape[0], None, own,
                            np.zeros_like(own), s.graph(), None, taus)
     return flown_loop_margins(flown, result.plant, float(s.physics_hz), float(s.control_hz),
-                              A, B, lost, taus)
+                              A, B, lost, taus,
+                              flown_command_delay_s(s.controller.command_delay_s,
+                                                    float(s.physics_hz)))
