@@ -169,7 +169,10 @@ def test_default_is_the_zero_delay_run():
 
 
 def test_summary_margins_are_those_of_the_delay_flown():
-    res = run_scenario(scenario_from_dict(_linear_scenario(command_delay_s=0.010)))
+    # the paper's loop, pinned (the defaults are the realistic aircraft and the discrete design)
+    data = {**_linear_scenario(command_delay_s=0.010, design="paper"),
+            "aircraft": {"actuators": "ideal"}}
+    res = run_scenario(scenario_from_dict(data))
     sd = res.summary["formation"]["sampled_data"]
     flown = 1.0 / 120.0  # 10 ms rounds to one 120 Hz physics step
     assert sd["loop_command_delay_s"] == pytest.approx(flown, abs=1e-15)

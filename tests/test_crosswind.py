@@ -60,9 +60,10 @@ def _check_crab(r: RunResult) -> None:
     beta, drift, expected = _crab(r)
     end = np.s_[:, -1]
     assert r.record.wind_ned_mps[0, -1, 1] == pytest.approx(CROSSWIND_MPS, rel=1e-9)
-    # Measured (native and JSBSim): |beta| <= 0.09 deg while the wind grows, 0.002 deg
-    # at its peak; drift 5.733 deg against atan2(W cos psi, V + W sin psi) = 5.735 deg;
-    # heading -4.9 deg (into the wind); bank 0.004 deg at most.
+    # Measured (native and JSBSim, the defaults: realistic actuators, discrete design):
+    # |beta| <= 0.09 deg while the wind grows, 0.002 deg at its peak; drift 5.728 deg
+    # against atan2(W cos psi, V + W sin psi) = 5.730 deg; heading -4.9 deg (into the
+    # wind); bank 0.01 deg at most (0.004 deg with ideal actuators and the paper's design).
     assert np.abs(np.degrees(beta)).max() < 0.2  # tolerance 0.2 deg while the wind grows
     assert np.abs(np.degrees(beta[end])).max() < 0.02  # 0.02 deg at the peak
     np.testing.assert_allclose(np.degrees(drift[end]), np.degrees(expected[end]),

@@ -58,8 +58,10 @@ def test_same_turbulence_seed_same_gusts_on_native_and_jsbsim() -> None:
     # 0.35 %, u, w, theta 0.10-0.17 %, q 2.5 %, v 0.5 %, p 3.7 %, r 2.1 %, phi 2.7 %,
     # psi 1.0 %; elevator 1.8 %, aileron 1.0 %, rudder 1.0 %, throttle 0.2 % (the
     # lateral residue: JSBSim's one-step FCS delay and AB3 against RK4 on the fast
-    # roll mode)
+    # roll mode). Measured with ideal actuators and the paper's design: pinned.
     s = _scenario(plants=["native", "jsbsim"], duration_s=15.0,
+                  aircraft={"actuators": "ideal"},
+                  controller={"kind": "distributed_integral", "design": "paper"},
                   disturbances={"turbulence": {"model": "dryden", "severity": "light",
                                                "seed": 3}})
     a, b = run_scenario(s, "native"), run_scenario(s, "jsbsim")
