@@ -42,7 +42,8 @@ def test_override_needs_realistic_actuators() -> None:
     with pytest.raises(XraeError, match=r"aircraft\.servo_time_constant_s: applies to "
                                         r"realistic actuators only") as err:
         scenario_from_dict({"name": "lag", "duration_s": 1.0,
-                            "aircraft": {"servo_time_constant_s": 0.05}})
+                            "aircraft": {"actuators": "ideal",
+                                         "servo_time_constant_s": 0.05}})
     assert "\n" not in str(err.value)
 
 
