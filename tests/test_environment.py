@@ -54,11 +54,12 @@ def test_a_run_in_steady_wind_starts_at_the_trim_airspeed() -> None:
 def test_same_turbulence_seed_same_gusts_on_native_and_jsbsim() -> None:
     # one frozen Dryden field, seed 3, linear and angular gusts: both plants fly the
     # same air; every state and control agrees within 5 % RMS of its peak deviation.
-    # Measured (15 s, 4 aircraft, light, the wings-level loop on sideslip): height
-    # 0.35 %, u, w, theta 0.10-0.17 %, q 2.5 %, v 0.5 %, p 3.7 %, r 2.1 %, phi 2.7 %,
-    # psi 1.0 %; elevator 1.8 %, aileron 1.0 %, rudder 1.0 %, throttle 0.2 % (the
-    # lateral residue: JSBSim's one-step FCS delay and AB3 against RK4 on the fast
-    # roll mode). Measured with ideal actuators and the paper's design: pinned.
+    # Measured (15 s, 4 aircraft, light, default realistic actuators and discrete
+    # design, the wings-level loop on sideslip): height 0.46 %, u, w, theta 0.1-0.2 %,
+    # q 0.6 %, v 0.3 %, p 2.7 %, r 1.3 %, phi 1.4 %, psi 0.5 %; elevator 0.9 %,
+    # aileron 0.6 %, rudder 0.7 %, throttle 0.1 % (the lateral residue: JSBSim's
+    # one-step FCS delay and AB3 against RK4 on the fast roll mode). With ideal
+    # actuators and the paper's design: p 3.7 % at most.. Measured with ideal actuators and the paper's design: pinned.
     s = _scenario(plants=["native", "jsbsim"], duration_s=15.0,
                   aircraft={"actuators": "ideal"},
                   controller={"kind": "distributed_integral", "design": "paper"},
