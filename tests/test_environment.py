@@ -59,10 +59,8 @@ def test_same_turbulence_seed_same_gusts_on_native_and_jsbsim() -> None:
     # q 0.6 %, v 0.3 %, p 2.7 %, r 1.3 %, phi 1.4 %, psi 0.5 %; elevator 0.9 %,
     # aileron 0.6 %, rudder 0.7 %, throttle 0.1 % (the lateral residue: JSBSim's
     # one-step FCS delay and AB3 against RK4 on the fast roll mode). With ideal
-    # actuators and the paper's design: p 3.7 % at most.. Measured with ideal actuators and the paper's design: pinned.
+    # actuators and the paper's design: p 3.7 % at most.
     s = _scenario(plants=["native", "jsbsim"], duration_s=15.0,
-                  aircraft={"actuators": "ideal"},
-                  controller={"kind": "distributed_integral", "design": "paper"},
                   disturbances={"turbulence": {"model": "dryden", "severity": "light",
                                                "seed": 3}})
     a, b = run_scenario(s, "native"), run_scenario(s, "jsbsim")
