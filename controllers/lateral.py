@@ -57,6 +57,7 @@ import control as ct
 import numpy as np
 
 from controllers.errors import LawError
+from controllers.sampled import FormationTiming
 
 __all__ = [
     "DEFAULT_MAX_INPUT_RAD",
@@ -145,6 +146,21 @@ class LoopTiming:
     def steps_per_period(self) -> int:
         """Physics steps per control period."""
         return round(self.physics_hz / self.control_hz)
+
+    @property
+    def delay_s(self) -> float:
+        """Command delay from the state to the plant's effective response [s]: both parts."""
+        return (self.command_delay_steps + self.delay_steps) / self.physics_hz
+
+    def formation(self, neighbours: str = "one_tick_old") -> FormationTiming:
+        """The same loop as :mod:`controllers.sampled` describes a formation's.
+
+        :class:`FormationTiming` is the control rate and the whole delay in
+        seconds, with the neighbour vectors' timing; this class adds what the
+        physics-step model needs (the physics rate, the delay split into the
+        loop's whole steps and the plant's fraction, the servos' Tustin lags).
+        """
+        return FormationTiming(self.control_hz, self.delay_s, neighbours)
 
     def as_dict(self) -> dict[str, object]:
         """JSON-ready form."""

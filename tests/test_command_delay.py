@@ -200,3 +200,22 @@ def test_discrete_design_is_made_for_the_delay_flown():
     s2 = scenario_from_dict(_linear_scenario(design="discrete", command_delay_s=0.025,
                                              design_delay_s=0.0))
     assert build_controller(s2, "linear", operating_point(s2, "linear")).flown.spec.delay_s == 0
+
+
+@pytest.mark.parametrize("plant", ["native", "jsbsim"])
+def test_one_delay_for_every_model_of_the_loop(plant):
+    """Wings-level timing, margins and discrete design see the same delay flown."""
+    from xrae_jsbsim.sim.discrete_design import flown_delay_s
+    from xrae_jsbsim.sim.runner import lateral_timing
+    from xrae_jsbsim.sim.stability import plant_command_delay_s
+
+    s = scenario_from_dict({**_linear_scenario(command_delay_s=0.025), "plants": [plant]})
+    timing = lateral_timing(s, plant)
+    want = 0.025 + plant_command_delay_s(plant, 120.0)  # JSBSim: + half a 120 Hz step
+    assert timing.command_delay_steps == 3
+    # sums of a few binary fractions: equal to rounding (1e-15 s)
+    assert timing.delay_s == pytest.approx(want, abs=1e-15)
+    assert flown_delay_s(s, plant) == pytest.approx(want, abs=1e-15)
+    f = timing.formation()
+    assert (f.control_hz, f.neighbours) == (40.0, "one_tick_old")
+    assert f.delay_s == pytest.approx(want, abs=1e-15)
