@@ -60,9 +60,10 @@ def _check_crab(r: RunResult) -> None:
     beta, drift, expected = _crab(r)
     end = np.s_[:, -1]
     assert r.record.wind_ned_mps[0, -1, 1] == pytest.approx(CROSSWIND_MPS, rel=1e-9)
-    # Measured (native and JSBSim): |beta| <= 0.09 deg while the wind grows, 0.002 deg
-    # at its peak; drift 5.733 deg against atan2(W cos psi, V + W sin psi) = 5.735 deg;
-    # heading -4.9 deg (into the wind); bank 0.004 deg at most.
+    # Measured (native and JSBSim, the defaults: realistic actuators, discrete design):
+    # |beta| <= 0.09 deg while the wind grows, 0.002 deg at its peak; drift 5.728 deg
+    # against atan2(W cos psi, V + W sin psi) = 5.730 deg; heading -4.9 deg (into the
+    # wind); bank 0.01 deg at most (0.004 deg with ideal actuators and the paper's design).
     assert np.abs(np.degrees(beta)).max() < 0.2  # tolerance 0.2 deg while the wind grows
     assert np.abs(np.degrees(beta[end])).max() < 0.02  # 0.02 deg at the peak
     np.testing.assert_allclose(np.degrees(drift[end]), np.degrees(expected[end]),
@@ -111,6 +112,8 @@ def test_air_relative_v_is_the_body_y_component_of_the_air_velocity() -> None:
     got = air_relative_v_mps(np.zeros(50), ang[:, 0], ang[:, 1], ang[:, 2], winds)
     want = -np.einsum("nij,nj->ni", ned_to_body(ang[:, 0], ang[:, 1], ang[:, 2]), winds)[:, 1]
     np.testing.assert_allclose(got, want, rtol=0.0, atol=1e-12)  # [m/s], rounding
+    scalar = [air_relative_v_mps(0.0, *map(float, a), w) for a, w in zip(ang, winds, strict=True)]
+    np.testing.assert_allclose(scalar, want, rtol=0.0, atol=1e-12)  # the scalar twin alike
 
 
 def test_still_air_leaves_the_laws_as_they_were() -> None:
@@ -119,3 +122,31 @@ def test_still_air_leaves_the_laws_as_they_were() -> None:
     r = run_scenario(s, "native")
     assert r.counters["controller_faults"]["total"] == 0
     assert not r.record.wind_ned_mps.any()
+
+
+def test_vehicle_sends_wind_cov_on_change_and_the_agent_keeps_it() -> None:
+    from xrae_jsbsim.mavlink import AGENT_COMPID, ChannelMap, Endpoint
+    from xrae_jsbsim.mavlink.agent import AgentController
+    from xrae_jsbsim.mavlink.vehicle import Vehicle, VehicleSettings
+    from xrae_jsbsim.plants.linear_plant import paper_operating_point
+    from xrae_jsbsim.sim.laws import paper_laws
+
+    op = paper_operating_point(height_m=100.0)
+    law = paper_laws(op, (-0.349, 0.349))[0]
+    channels = ChannelMap.from_limits(law.limits)
+    v = Vehicle(1, op.controls, channels, VehicleSettings(50.0), 100.0, 30.0)
+    assert v.wind_telemetry(0.0, np.zeros(3), 100.0) is None  # still air: nothing sent
+    frame = v.wind_telemetry(0.5, np.array([0.5, 3.0, -0.25]), 100.0)
+    assert frame is not None
+    assert v.wind_telemetry(0.525, np.array([0.5, 3.0, -0.25]), 100.0) is None  # unchanged
+    (msg,) = Endpoint(1, AGENT_COMPID).parse(frame)
+    assert msg.get_type() == "WIND_COV" and msg.time_usec == 500_000
+    assert (msg.wind_x, msg.wind_y, msg.wind_z, msg.wind_alt) == (0.5, 3.0, -0.25, 100.0)
+    agent = AgentController(law, channels)
+    agent.receive(frame)
+    np.testing.assert_array_equal(agent._wind_ned, [0.5, 3.0, -0.25])
+    bad = v.wind_telemetry(0.55, np.array([math.nan, 0.0, 0.0]), 100.0)
+    assert bad is not None
+    agent.receive(bad)
+    assert agent.stats.bad_measurements == 1  # refused, the last good wind kept
+    np.testing.assert_array_equal(agent._wind_ned, [0.5, 3.0, -0.25])

@@ -109,8 +109,10 @@ def _figures(results: Sequence[tuple[str, RunResult]], writer: ResultWriter,
     names: list[str] = []
     for design in dict.fromkeys(r.scenario.controller.design for _, r in results):
         mine = [(role, r) for role, r in results if r.scenario.controller.design == design]
+
         def path_for(name: str, prefix: str = design) -> Path:
             return writer.path(f"{prefix}_{name}")
+
         names += [f"{design}_{n}" for n in paper_figures(mine, path_for)]
     return names
 

@@ -277,12 +277,14 @@ def _design_lateral(lat: Any, timing: LoopTiming) -> LateralRegulator:
 
 
 def lateral_timing(scenario: Scenario, plant: str) -> LoopTiming:
-    """The wings-level loop of ``plant``: rates, command delay and servos (if realistic)."""
+    """The wings-level loop of ``plant``: rates, command delays and servos (if realistic)."""
     from xrae_jsbsim.analysis.lateral_design import loop_timing
     from xrae_jsbsim.sim.discrete_design import scenario_actuators
 
     return loop_timing(plant, scenario.control_hz, scenario.physics_hz,
                        scenario.aircraft.actuators,
+                       command_delay_steps(scenario.controller.command_delay_s,
+                                           float(scenario.physics_hz)),
                        scenario_actuators(scenario.aircraft).surface_lag_rps)
 
 
