@@ -42,8 +42,12 @@ def test_override_needs_realistic_actuators() -> None:
     with pytest.raises(XraeError, match=r"aircraft\.servo_time_constant_s: applies to "
                                         r"realistic actuators only") as err:
         scenario_from_dict({"name": "lag", "duration_s": 1.0,
-                            "aircraft": {"servo_time_constant_s": 0.05}})
+                            "aircraft": {"actuators": "ideal", "servo_time_constant_s": 0.05}})
     assert "\n" not in str(err.value)
+    # the default actuators are realistic: the override alone is accepted
+    s = scenario_from_dict({"name": "lag", "duration_s": 1.0,
+                            "aircraft": {"servo_time_constant_s": 0.05}})
+    assert scenario_actuators(s.aircraft).surface_lag_rps == pytest.approx(20.0, rel=1e-12)
 
 
 def test_overrides_replace_the_files_values() -> None:

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 
@@ -62,6 +64,36 @@ def test_default_scenario_flies_the_discrete_design_on_the_realistic_aircraft():
     assert sd["spectral_radius"] == pytest.approx(ref.spectral_radius, abs=1e-9)  # 0.99221
     assert sd["delay_margin_s"] == pytest.approx(ref.delay_margin_s, abs=1e-9)  # 50.7 ms
     assert sd["stable"]
+
+
+def test_linear_plant_flies_the_scenarios_servo_lag():
+    # aircraft.servo_time_constant_s reaches the linear plant as it reaches the design:
+    # the loop flown is the design's own, as with the aircraft file's lags
+    s = scenario_from_dict({"name": "q", "duration_s": 2.0, "transport": {"kind": "direct"},
+                            "aircraft": {"servo_time_constant_s": 0.06},
+                            "disturbances": {"impulses": [
+                                {"agent": 1, "time_s": 0.5, "delta_w_mps": 1.0}]}})
+    r = run_scenario(s, "linear")
+    design = design_realistic(paper_graph(), DiscreteSpec(40.0, 0.0, (0.06, 0.1)),
+                              ("height", "airspeed"))
+    ref = loop_margins(design, FormationTiming(40.0))
+    sd = r.summary["formation"]["sampled_data"]
+    assert sd["actuator_time_constants_s"] == pytest.approx([0.06, 0.1], rel=1e-12)
+    assert sd["spectral_radius"] == pytest.approx(ref.spectral_radius, abs=1e-9)
+    # the elevator position lags its command by the scenario's 60 ms, not the file's 33 ms
+    from xrae_jsbsim.plants.registry import make_plant
+    from xrae_jsbsim.sim.discrete_design import scenario_actuators
+    from xrae_jsbsim.sim.runner import operating_point
+
+    op = operating_point(s, "linear")
+    plant = make_plant("linear", op, 1, 120.0, actuators="realistic",
+                       actuator_data=scenario_actuators(s.aircraft))
+    c = op.controls[None, :].copy()
+    c[0, st.ELEVATOR] += 0.01  # [rad]
+    plant.set_controls(c)
+    plant.step(1)
+    step = plant.surface_positions()[0, st.ELEVATOR] - op.controls[st.ELEVATOR]
+    assert step == pytest.approx(-0.01 * math.expm1(-1.0 / (120.0 * 0.06)), rel=1e-12)
 
 
 @pytest.mark.parametrize("plant", ["native", "jsbsim"])

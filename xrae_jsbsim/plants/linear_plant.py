@@ -43,7 +43,7 @@ import scipy.linalg
 
 from controllers.paper import A_PAPER, B_PAPER, INPUTS, STATES
 from xrae_jsbsim import states as st
-from xrae_jsbsim.aircraft_data import load_aircraft
+from xrae_jsbsim.aircraft_data import ActuatorData, load_aircraft
 from xrae_jsbsim.errors import XraeError
 from xrae_jsbsim.operating_point import OperatingPoint
 from xrae_jsbsim.plants.actuators import check_mode
@@ -131,6 +131,9 @@ class LinearPlant:
     actuators
         "ideal" (commands act at once, model (3)) or "realistic" (the aircraft
         file's elevator servo and motor lags in front of ``B``; module docstring).
+    actuator_data
+        The servo and motor lags to fly with ``actuators="realistic"`` (a
+        scenario's ``aircraft.*_time_constant_s``); default the aircraft file's.
 
     Examples
     --------
@@ -154,8 +157,10 @@ class LinearPlant:
         elevator_limits_rad: tuple[float, float] | None = None,
         initial_states: np.ndarray | None = None,
         actuators: str = "ideal",
+        actuator_data: ActuatorData | None = None,
     ) -> None:
         self.actuators = check_mode(actuators)
+        self._actuator_data = load_aircraft().actuators if actuator_data is None else actuator_data
         _check_names(state_names, STATES, "states")
         _check_names(input_names, INPUTS, "inputs")
         A = np.asarray(A, dtype=float)
@@ -219,7 +224,7 @@ class LinearPlant:
         F[_ZN, [_ZU, _ZW]] = [c0, s0]
         G = np.zeros((n, _N_INPUTS_AUG))
         if lagged:
-            lags = load_aircraft().actuators.lags_rps()
+            lags = self._actuator_data.lags_rps()
             w = np.array([lags[st.ELEVATOR], lags[st.THROTTLE]])
             if not np.all(np.isfinite(w) & (w > 0.0)):
                 raise LinearPlantError(f"actuator lags must be positive and finite [1/s], "

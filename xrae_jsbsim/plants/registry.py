@@ -81,8 +81,9 @@ def make_plant(
     "realistic" (no rate limits: a linear model). ``planet``
     other than the test sphere needs the JSBSim plant; the linear plant has
     no ground (``terrain_height_m`` applies to the nonlinear plants).
-    ``actuator_data``: the servo and motor dynamics the nonlinear plants fly
-    with ``actuators="realistic"``; default the aircraft file's.
+    ``actuator_data``: the servo and motor dynamics the plants fly with
+    ``actuators="realistic"`` (the linear plant: the lags only); default the
+    aircraft file's.
     """
     _check_planet(name, planet)
     if name == "native":
@@ -102,5 +103,6 @@ def make_plant(
         from xrae_jsbsim.plants.linear_plant import LinearPlant
 
         return LinearPlant(operating_point, n_aircraft, physics_hz,
-                           initial_states=initial_states, actuators=actuators)
+                           initial_states=initial_states, actuators=actuators,
+                           actuator_data=actuator_data)
     raise _unknown(name, PLANT_NAMES)
