@@ -179,8 +179,9 @@
       (fcs/<surface>-servo-rad); the throttle drives a motor/ESC lag
       (fcs/throttle-motor-norm). xrae1/fcs/actuators-realistic selects what
       the aerodynamics and the engine see: 0 the ideal positions (the
-      paper's model (3) has no actuators; the default, aircraft.actuators =
-      "ideal"), 1 the actuators ("realistic"). The native plant runs the
+      paper's model (3) has no actuators; aircraft.actuators = "ideal", as
+      the paper's scenarios set it), 1 the actuators ("realistic", the
+      scenario default). The native plant runs the
       same filters (xrae_jsbsim/plants/actuators.py): JSBSim's lag is the
       Tustin discretisation of w / (s + w) at the FCS step, then the rate limit.
 
