@@ -203,7 +203,7 @@ def _record(saturated: np.ndarray, dt_s: float = 0.025) -> RunRecord:
     zeros, ints = np.zeros((n, t)), np.zeros((n, t), int)
     return RunRecord(np.arange(t) * dt_s, np.zeros((n, t, 12)), zeros + 30.0,
                      np.zeros((n, t, 4)), sat, zeros, zeros + 30.0, np.zeros((n, t), bool),
-                     ints, ints, (True,) * n, (True,) * n)
+                     ints, ints, (True,) * n, (True,) * n, np.zeros((n, t, 3)))
 
 
 def _saturated(t: int, ranges: list[tuple[int, int]]) -> np.ndarray:

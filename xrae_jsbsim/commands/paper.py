@@ -109,8 +109,11 @@ def _figures(results: Sequence[tuple[str, RunResult]], writer: ResultWriter,
     names: list[str] = []
     for design in dict.fromkeys(r.scenario.controller.design for _, r in results):
         mine = [(role, r) for role, r in results if r.scenario.controller.design == design]
-        names += [f"{design}_{n}" for n in paper_figures(
-            mine, lambda name, d=design: writer.path(f"{d}_{name}"))]
+
+        def path_for(name: str, d: str = design) -> Path:
+            return writer.path(f"{d}_{name}")
+
+        names += [f"{design}_{n}" for n in paper_figures(mine, path_for)]
     return names
 
 

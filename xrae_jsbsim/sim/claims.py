@@ -166,7 +166,7 @@ def _fmt(x: float | None) -> str:
 
 
 def _flown(r: RunResult) -> str:
-    """", sampled-data radius R (d = D ms)": the loop flown (none for a plug-in), and the caveats."""
+    """", sampled-data radius R (d = D ms)": the loop flown (none for a plug-in), and caveats."""
     sd = r.summary["formation"].get("sampled_data")
     text = "" if not sd else (f", sampled-data radius {sd['spectral_radius']:.4f} "
                               f"(d = {1e3 * sd['command_delay_s']:.1f} ms)")
