@@ -21,6 +21,9 @@ from xrae_jsbsim.sim.runner import RunResult, run_scenario
 from xrae_jsbsim.sim.scenario import Scenario, load_scenario, scenario_from_dict
 
 SCENARIOS = Path(__file__).resolve().parents[1] / "scenarios"
+#: The must-shows were measured with ideal actuators and the paper's design (the defaults
+#: then; now the realistic aircraft and the discrete design): pinned.
+IDEAL_PAPER = {"aircraft": {"actuators": "ideal"}, "controller": {"design": "paper"}}
 
 
 @pytest.mark.parametrize("actuators", ["ideal", "realistic"])
@@ -28,7 +31,7 @@ SCENARIOS = Path(__file__).resolve().parents[1] / "scenarios"
 def test_sampled_loop_is_stable_on_the_plants_own_linearization(plant: str,
                                                                actuators: str) -> None:
     reg = design_for_plant(plant, actuators=actuators)
-    assert reg.timing.delay_steps == {"native": 0, "jsbsim": 1}[plant]
+    assert reg.timing.delay_steps == {"native": 0.0, "jsbsim": 0.5}[plant]
     assert reg.spectral_radius < 1.0
     assert reg.equivalent_abscissa <= -0.1  # [1/s]; measured -7.36 (native), -7.35 (JSBSim)
     assert reg.equivalent_abscissa == pytest.approx(-7.4, abs=0.3)  # [1/s] bank loop
@@ -36,7 +39,7 @@ def test_sampled_loop_is_stable_on_the_plants_own_linearization(plant: str,
 
 def test_timing_follows_the_plant_and_the_aircraft_file() -> None:
     t = loop_timing("jsbsim", 40.0, 120.0, "realistic")
-    assert (t.delay_steps, t.steps_per_period, t.servo_lag_rps) == (1, 3, (30.0, 30.0))
+    assert (t.delay_steps, t.steps_per_period, t.servo_lag_rps) == (0.5, 3, (30.0, 30.0))
     assert loop_timing("native").servo_lag_rps is None
 
 
@@ -74,6 +77,7 @@ def test_lateral_gust_on_both_plants() -> None:
     """3 m/s 1-cos gust from the east on agent 1 of the paper's formation, 2 s long, 20 s run."""
     sc = scenario_from_dict({
         "name": "lateral_gust", "duration_s": 20.0, "transport": {"kind": "direct"},
+        **IDEAL_PAPER,
         "disturbances": {"gusts": [{"agent": 1, "start_s": 2.0, "duration_s": 2.0,
                                     "amplitude_ned_mps": [0.0, 3.0, 0.0]}]}})
     ratios = _both_plants(sc)
@@ -82,7 +86,8 @@ def test_lateral_gust_on_both_plants() -> None:
 
 @pytest.mark.slow
 def test_gust_field_on_both_plants() -> None:
-    ratios = _both_plants(load_scenario(SCENARIOS / "gust_field.toml"))
+    ratios = _both_plants(load_scenario(SCENARIOS / "gust_field.toml",
+                                        ["aircraft.actuators=ideal", "controller.design=paper"]))
     assert max(ratios.values()) <= 0.05  # measured worst: aileron 4.2 %, rudder 3.4 %
 
 
