@@ -23,7 +23,12 @@ from xrae_jsbsim.sim.claims import (
     NRMS_MAX,
     SPREAD_MIN_M,
 )
-from xrae_jsbsim.sim.metrics import SETTLED_RATE_MPS, integrated_autocorrelation, nees_consistency
+from xrae_jsbsim.sim.metrics import (
+    SETTLED_RATE_MPS,
+    integrated_autocorrelation,
+    nees_consistency,
+    nees_ensemble_consistency,
+)
 from xrae_jsbsim.sim.runner import run_scenario
 from xrae_jsbsim.sim.scenario import load_scenario
 
@@ -61,6 +66,29 @@ def test_nees_of_a_consistent_and_an_optimistic_filter():
     assert over["formation"]["optimistic"] and not over["formation"]["consistent_effective"]
     assert all(a["optimistic"] for a in over["agents"].values())
     assert nees_consistency(np.zeros((4, 0)), N_ERR) is None
+
+
+def test_ensemble_nees_of_a_consistent_and_an_optimistic_filter():
+    # 20 runs x 2000 independent times of a consistent filter: the average over the runs is
+    # chi2(300) / 20 at each time, inside its 95 % interval at 0.95 of the times (binomial
+    # sd 0.005 over 2000 times: tolerance 0.02), and the time average (15; sd of the mean of
+    # 40 000 chi2(15) samples 0.027: tolerance 0.5 %, about 3 sd)
+    rng = np.random.default_rng(5)
+    white = rng.chisquare(N_ERR, size=(20, 2000))
+    out = nees_ensemble_consistency(white, N_ERR)
+    assert out["runs"] == 20 and out["times"] == 2000 and out["dof"] == 300
+    assert out["interval"] == pytest.approx([chi2.ppf(0.025, 300) / 20, chi2.ppf(0.975, 300) / 20],
+                                            rel=1e-12)
+    assert out["fraction_inside"] == pytest.approx(0.95, abs=0.02)
+    assert out["fraction_above"] == pytest.approx(0.025, abs=0.015)
+    assert out["time_average"] == pytest.approx(15.0, rel=5e-3) and out["time_average_inside"]
+    np.testing.assert_allclose(out["ensemble_average"], white.mean(axis=0), rtol=1e-12)
+    # errors 1.2 x larger than the covariance says (NEES 1.44 x): above the interval nearly always
+    over = nees_ensemble_consistency(1.44 * white, N_ERR)
+    assert over["fraction_above"] > 0.99 and not over["time_average_inside"]
+    # 0.8 x (NEES 0.64 x): below it nearly always
+    under = nees_ensemble_consistency(0.64 * white, N_ERR)
+    assert under["fraction_below"] > 0.99 and not under["time_average_inside"]
 
 
 def test_realistic_sensing_run_reports_its_nees_and_an_ideal_run_none():

@@ -15,6 +15,7 @@ from scipy.stats import chi2
 
 from xrae_jsbsim import sensing as sn
 from xrae_jsbsim.frames import body_to_ned
+from xrae_jsbsim.sim.metrics import nees_ensemble_consistency
 
 DT_S = 1.0 / 40.0
 SPEC = sn.load_sensor_spec()
@@ -96,26 +97,35 @@ def test_sensors_sample_at_their_rates_with_their_latency() -> None:
 
 
 @pytest.mark.slow
-def test_ekf_errors_stay_inside_its_covariance() -> None:
-    # normalized estimation error squared (15 error states): its mean over a run
-    # is 15 for a consistent filter; time-correlated samples, so the bounds are
-    # 0.75..1.25 of 15 and at most 3 % of samples above chi2(15)'s 99 % point.
-    t, x = _trajectory(40.0)
-    nees = []
-    for seed in range(3):
-        rng = np.random.default_rng(100 + seed)
-        sens = sn.Sensors(SPEC, 1, DT_S, seed)
-        ekf = sn.InsEkf.initialised(SPEC, DT_S, x[0], rng)
-        for k, tk in enumerate(t):
-            out = sens.sample(tk, x[k:k + 1], np.array([30.0]))
-            if out is None:
-                continue
+def test_ekf_errors_stay_inside_its_covariance_over_an_ensemble() -> None:
+    # The textbook test (Bar-Shalom et al. 2001, sec. 5.4.2): M = 20 runs of 30 s on the
+    # weaving trajectory, seeds 0-19 fixed beforehand. At each time the average NEES over
+    # the runs lies in chi2(15 M) / M's two-sided 95 % interval (12.70-17.49) at >= 90 % of
+    # the times (0.95 expected; the times are correlated, so the fraction scatters from one
+    # set of seeds to another: measured 0.977), and so does its time average (15.56 measured).
+    runs, (t, x) = 20, _trajectory(30.0)
+    nees = sn.monte_carlo_nees(SPEC, x, DT_S, runs, seed=0)
+    assert nees.shape == (runs, t.size - 1)
+    out = nees_ensemble_consistency(nees, sn.N_ERR)
+    assert out["interval"] == pytest.approx([chi2.ppf(0.025, 15 * runs) / runs,
+                                             chi2.ppf(0.975, 15 * runs) / runs], rel=1e-12)
+    assert out["fraction_inside"] >= 0.90, out["fraction_inside"]
+    assert out["time_average_inside"], out["time_average"]
+    # one run alone says little: its mean NEES is dominated by its bias draws (measured
+    # 9.7-23.6 over these 20 runs, standard deviation 4.0)
+    assert nees.mean(axis=1).std() > 1.0
+
+
+def test_estimate_and_odometry_covariance_after_a_run() -> None:
+    # after 10 s of the weaving trajectory: height within 3 m, pitch within 0.02 rad
+    # (the bounds the single-run test had), covariances positive definite
+    t, x = _trajectory(10.0)
+    sens = sn.Sensors(SPEC, 1, DT_S, 0)
+    ekf = sn.InsEkf.initialised(SPEC, DT_S, x[0], np.random.default_rng(100))
+    for k, tk in enumerate(t):
+        out = sens.sample(tk, x[k:k + 1], np.array([30.0]))
+        if out is not None:
             ekf.update(tk, out[0])
-            e = ekf.error(x[k], sens.gyro_bias_rps[0], sens.accel_bias_mps2[0])
-            nees.append(float(e @ np.linalg.solve(ekf.output[1], e)))
-    nees_a = np.array(nees)
-    assert 0.75 * 15 < nees_a.mean() < 1.25 * 15, nees_a.mean()
-    assert np.mean(nees_a > chi2.ppf(0.99, 15)) < 0.03
     est = ekf.estimate()
     assert abs(est[2] - x[-1, 2]) < 3.0 and abs(est[10] - x[-1, 10]) < 0.02  # height, pitch
     pose, vel = ekf.odometry_covariance()

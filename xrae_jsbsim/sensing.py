@@ -47,6 +47,7 @@ __all__ = [
     "SensorSpec",
     "Sensors",
     "load_sensor_spec",
+    "monte_carlo_nees",
     "quat_from_euler",
     "quat_to_euler",
 ]
@@ -595,3 +596,21 @@ class OnboardEstimation:
         consistent filter averages :data:`N_ERR` (15).
         """
         return np.array(self._nees, dtype=float).reshape(len(self._nees), -1)
+
+
+def monte_carlo_nees(spec: SensorSpec, states: np.ndarray, dt_s: float, runs: int,
+                     seed: int = 0) -> np.ndarray:
+    """NEES (runs, K - 1) of ``runs`` independent estimators along one true trajectory.
+
+    ``states`` (K, 12) is the trajectory, one row a period ``dt_s`` [s]. Each
+    run has its own sensor noise, bias draws and initial error (the streams of
+    vehicle ``i`` of :class:`OnboardEstimation` with ``seed``); the first
+    sample only primes the IMU. The input of the ensemble test
+    :func:`xrae_jsbsim.sim.metrics.nees_ensemble_consistency`.
+    """
+    traj = np.asarray(states, dtype=float)
+    est = OnboardEstimation(spec, np.repeat(traj[:1], runs, axis=0), dt_s, seed)
+    air = np.zeros(runs)
+    for k, row in enumerate(traj):
+        est.measure(k * dt_s, np.repeat(row[None], runs, axis=0), air)
+    return est.nees()

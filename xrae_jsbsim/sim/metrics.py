@@ -76,6 +76,7 @@ __all__ = [
     "lost_links",
     "measured_cost",
     "nees_consistency",
+    "nees_ensemble_consistency",
     "none_if_nan",
     "overshoot",
     "peak_deviation",
@@ -176,6 +177,44 @@ def nees_consistency(nees: np.ndarray, n_states: int) -> dict[str, Any] | None:
             "formation": _nees_figures(list(nees), n_states, above),
             "agents": {str(i + 1): _nees_figures([row], n_states, above)
                        for i, row in enumerate(nees)}}
+
+
+def nees_ensemble_consistency(nees: np.ndarray, n_states: int) -> dict[str, Any]:
+    """The textbook consistency test: the NEES averaged over M Monte Carlo runs.
+
+    ``nees`` (M, K) is ``e' P^-1 e`` of M independent runs of one estimator
+    (``n_states`` error states, independent seeds, the same trajectory) at K
+    common times. At each time, M times the ensemble average is chi-square
+    with ``n_states * M`` degrees of freedom when the filter is consistent
+    (Bar-Shalom, Li and Kirubarajan, *Estimation with Applications to
+    Tracking and Navigation*, 2001, sec. 5.4.2): ``interval`` is its
+    two-sided 95 % range of the average, ``fraction_inside`` the fraction of
+    the K times whose average lies in it (0.95 expected), ``time_average``
+    the average over runs and times and ``time_average_inside`` whether it
+    lies in the same interval (an average of averages, each in the interval
+    with 95 %: the interval is wide enough for it). ``fraction_above`` and
+    ``fraction_below`` split the times outside: above is optimistic,
+    below conservative. Unlike one run's figures
+    (:func:`nees_consistency`), this needs no correlation model: each run's
+    slowly observable errors (the biases) are one draw per run, and the M
+    runs hold M draws.
+
+    >>> out = nees_ensemble_consistency(np.full((20, 10), 15.0), 15)
+    >>> out["fraction_inside"], [round(x, 2) for x in out["interval"]]
+    (1.0, [12.7, 17.49])
+    """
+    nees = np.asarray(nees, dtype=float)
+    runs = nees.shape[0]
+    average = nees.mean(axis=0)
+    lo, hi = _chi2_interval(n_states, runs)
+    time_average = float(average.mean())
+    return {"runs": runs, "times": int(average.size), "dof": n_states * runs,
+            "confidence": NEES_CONFIDENCE, "interval": [lo, hi],
+            "fraction_inside": float(np.mean((average >= lo) & (average <= hi))),
+            "fraction_above": float(np.mean(average > hi)),
+            "fraction_below": float(np.mean(average < lo)),
+            "time_average": time_average, "time_average_inside": bool(lo <= time_average <= hi),
+            "ensemble_average": average}
 
 
 def none_if_nan(x: float) -> float | None:
