@@ -111,6 +111,15 @@ def test_realistic_sensing_run_reports_its_nees_and_an_ideal_run_none():
     # conservative side (module docs, docs/campaigns.md).
     assert not f["optimistic"] and f["fraction_above_95"] < 0.05
     assert 0.6 * N_ERR < f["mean_nees"] < hi
+    # the valid test within a run: the 4 agents' average NEES at each time against
+    # chi2(60) / 4 (10.12-20.82); its time average is the formation's mean (measured: 13.02,
+    # inside at 93 % of the times)
+    a = est["across_agents"]
+    assert a["runs"] == 4 and a["dof"] == 4 * N_ERR and a["times"] == 600
+    assert a["interval"] == pytest.approx([chi2.ppf(0.025, 60) / 4, chi2.ppf(0.975, 60) / 4],
+                                          rel=1e-12)
+    assert a["time_average"] == pytest.approx(f["mean_nees"], rel=1e-12)
+    assert a["time_average_inside"]
     assert r.summary["environment"]["sensing"] == "realistic"
     ideal = run_scenario(load_scenario(FIG7, pins), "linear")
     assert "estimator_nees" not in ideal.counters
@@ -166,7 +175,8 @@ def test_paper_under_realistic_sensing_prints_which_claims_hold(tmp_path, capsys
         f = r["formation"]
         assert r["outcome"] == "completed", name  # the paper's scenarios still run
         e = f["estimator_consistency"]["formation"]
-        assert not e["optimistic"], name  # errors inside the reported covariance
+        a = f["estimator_consistency"]["across_agents"]
+        assert a["time_average_inside"], name  # errors inside the reported covariance
         assert f"estimator: {name}: mean NEES {e['mean_nees']:.2f}" in text
         if f["saturation_limited"]:
             assert f"saturation-limited: {name}:" in text

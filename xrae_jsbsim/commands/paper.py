@@ -157,7 +157,7 @@ def _print(claims: Sequence[Claim], results: Sequence[tuple[str, RunResult]], ou
             print(f"saturation-limited: {name}: elevator/throttle at a limit "
                   f"{100 * f['flight_checks']['max_saturation_fraction']:.0f} % of the run")
         if (est := f.get("estimator_consistency")) is not None:
-            print(f"estimator: {name}: {_nees_line(est['formation'], est['error_states'])}")
+            print(f"estimator: {name}: {_nees_line(est, est['error_states'])}")
     sims = " ".join(f"{r.scenario.name.removeprefix('paper_')}/{r.scenario.variant or '-'}/"
                     f"{r.plant} {r.summary['sim_to_wall_ratio']:.0f}x" for _, r in results)
     print(f"{len(results)} runs, {len(claims)} claims, "
@@ -165,14 +165,21 @@ def _print(claims: Sequence[Claim], results: Sequence[tuple[str, RunResult]], ou
     print(f"sim/wall per run: {sims}")
 
 
-def _nees_line(e: dict, n_states: int) -> str:
-    """Mean NEES of the formation's estimates against its intervals (sim.metrics)."""
-    lo, hi = e["effective_interval"]
-    verdict = ("consistent" if e["consistent_effective"] else
-               "OPTIMISTIC: errors outside the reported covariance" if e["optimistic"]
+def _nees_line(est: dict, n_states: int) -> str:
+    """Mean NEES of the formation's estimates against its intervals (sim.metrics).
+
+    The verdict is the one valid within a run: the agents' average NEES at each
+    time against chi2(n N) / N (N agents, N draws); one run cannot show more
+    (sim.metrics.nees_consistency).
+    """
+    e, a = est["formation"], est["across_agents"]
+    lo, hi = a["interval"]
+    verdict = ("consistent" if a["time_average_inside"] else
+               "OPTIMISTIC: errors outside the reported covariance" if a["time_average"] > hi
                else "conservative: errors well inside the reported covariance")
-    return (f"mean NEES {e['mean_nees']:.2f} of {n_states} ({lo:.2f}-{hi:.2f} for "
-            f"{e['effective_samples']:.0f} effective samples), "
+    return (f"mean NEES {e['mean_nees']:.2f} of {n_states}; the {a['runs']} agents' average "
+            f"inside {lo:.2f}-{hi:.2f} (chi2 of {a['dof']} dof / {a['runs']}) at "
+            f"{100 * a['fraction_inside']:.0f} % of the times; "
             f"{100 * e['fraction_above_95']:.1f} % of samples above the 95 % point: {verdict}")
 
 

@@ -161,7 +161,25 @@ def nees_consistency(nees: np.ndarray, n_states: int) -> dict[str, Any] | None:
     the estimator reports. The formation pools the N agents (independent
     sensors: samples and effective samples add). ``fraction_above_95`` is the
     fraction of samples above ``chi2.ppf(0.95, n_states)`` (0.05 when
-    consistent). None without samples.
+    consistent). ``across_agents`` is :func:`nees_ensemble_consistency`
+    over the N agents (N independent draws of sensors, biases and initial
+    errors: at each time their average NEES is chi-square with ``n_states N``
+    degrees of freedom over N when the estimators are consistent, whatever
+    each one flies), without the per-time series.
+
+    What one run can show: a mean far above ``effective_interval`` means
+    optimistic estimates. What it cannot: consistency. A run holds one draw
+    of each slowly observable error (the biases, and in straight flight the
+    roll / lateral accelerometer bias pair), which barely changes over a
+    run, so one run's mean scatters far more than its integrated
+    autocorrelation time says (measured over 40 seeds of a 30 s cruise:
+    standard deviation 3.1 about 15, about 3 effective samples per run
+    against the 16 Sokal's window gives; 15 of the 40 runs of a consistent
+    filter fall outside their effective interval, 7 above and 8 below).
+    ``across_agents`` is the valid test within one run, but on N draws only;
+    the ensemble over many seeds (:func:`nees_ensemble_consistency` on
+    :func:`xrae_jsbsim.sensing.monte_carlo_nees`) is the verdict. None
+    without samples.
 
     >>> out = nees_consistency(np.full((2, 100), 15.0), 15)["formation"]
     >>> out["consistent"], [round(x, 2) for x in out["interval"]]
@@ -176,7 +194,9 @@ def nees_consistency(nees: np.ndarray, n_states: int) -> dict[str, Any] | None:
     return {"error_states": n_states, "confidence": NEES_CONFIDENCE,
             "formation": _nees_figures(list(nees), n_states, above),
             "agents": {str(i + 1): _nees_figures([row], n_states, above)
-                       for i, row in enumerate(nees)}}
+                       for i, row in enumerate(nees)},
+            "across_agents": {k: v for k, v in nees_ensemble_consistency(nees, n_states).items()
+                              if k != "ensemble_average"}}
 
 
 def nees_ensemble_consistency(nees: np.ndarray, n_states: int) -> dict[str, Any]:
