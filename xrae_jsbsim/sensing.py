@@ -15,6 +15,13 @@ present with the buffered IMU samples, so a delayed GPS fix is fused at the
 time it was measured. Its output is a state in the layout of
 :mod:`xrae_jsbsim.states` and the covariance ODOMETRY carries.
 
+The filter is matched to the sensors: its Q and R are the sensors' own
+figures, per IMU sample (the sensors add their noise per sample, so
+``density**2 * dt`` is the exact discrete covariance, not an approximation
+of a continuous one). Its consistency is judged over an ensemble of seeds
+(:func:`monte_carlo_nees`, docs/aircraft.md): one run holds a single draw of
+each bias, which dominates that run's NEES.
+
 The true state is a row of :data:`~xrae_jsbsim.states.STATE_NAMES`: NED
 position with height up, body velocities over ground, body rates, Euler
 angles. The error state is ``(dp_ned, dv_ned, dtheta_body, db_gyro,
