@@ -96,14 +96,28 @@ def test_sensors_sample_at_their_rates_with_their_latency() -> None:
     assert mag == pytest.approx(4.0 * SPEC.magnetometer_rate_hz, abs=1)
 
 
+def _cruise(duration_s: float) -> tuple[np.ndarray, np.ndarray]:
+    """Straight level flight at 30 m/s, the paper's trim (alpha = theta = -0.0855 rad)."""
+    t = np.arange(int(duration_s / DT_S) + 1) * DT_S
+    theta = -0.0855
+    x = np.zeros((t.size, 12))
+    x[:, 0], x[:, 2] = 30.0 * t, 300.0
+    x[:, 3], x[:, 5], x[:, 10] = 30.0 * math.cos(theta), 30.0 * math.sin(theta), theta
+    return t, x
+
+
 @pytest.mark.slow
-def test_ekf_errors_stay_inside_its_covariance_over_an_ensemble() -> None:
-    # The textbook test (Bar-Shalom et al. 2001, sec. 5.4.2): M = 20 runs of 30 s on the
-    # weaving trajectory, seeds 0-19 fixed beforehand. At each time the average NEES over
-    # the runs lies in chi2(15 M) / M's two-sided 95 % interval (12.70-17.49) at >= 90 % of
-    # the times (0.95 expected; the times are correlated, so the fraction scatters from one
-    # set of seeds to another: measured 0.977), and so does its time average (15.56 measured).
-    runs, (t, x) = 20, _trajectory(30.0)
+@pytest.mark.parametrize(("trajectory", "measured"), [(_trajectory, "0.977, 15.56, 9.7-23.6"),
+                                                      (_cruise, "0.993, 15.47, 10.9-22.1")])
+def test_ekf_errors_stay_inside_its_covariance_over_an_ensemble(trajectory, measured) -> None:
+    # The textbook test (Bar-Shalom et al. 2001, sec. 5.4.2): M = 20 runs of 30 s, seeds
+    # (the vehicle streams of seed 0) fixed beforehand, on the weaving trajectory and on the
+    # paper's straight level cruise (where roll and the lateral accelerometer bias are one
+    # unobservable pair). At each time the average NEES over the runs lies in chi2(15 M) / M's
+    # two-sided 95 % interval (12.70-17.49) at >= 90 % of the times (0.95 expected; the times
+    # are correlated, so the fraction scatters from one set of seeds to another), and so does
+    # its time average. Measured: fraction, time average, range of one run's mean = `measured`.
+    runs, (t, x) = 20, trajectory(30.0)
     nees = sn.monte_carlo_nees(SPEC, x, DT_S, runs, seed=0)
     assert nees.shape == (runs, t.size - 1)
     out = nees_ensemble_consistency(nees, sn.N_ERR)
@@ -111,8 +125,8 @@ def test_ekf_errors_stay_inside_its_covariance_over_an_ensemble() -> None:
                                              chi2.ppf(0.975, 15 * runs) / runs], rel=1e-12)
     assert out["fraction_inside"] >= 0.90, out["fraction_inside"]
     assert out["time_average_inside"], out["time_average"]
-    # one run alone says little: its mean NEES is dominated by its bias draws (measured
-    # 9.7-23.6 over these 20 runs, standard deviation 4.0)
+    # one run alone says little: its mean NEES is dominated by its bias draws (standard
+    # deviation 3-4 over these 20 runs, against 0.16 for 1200 independent chi2(15) samples)
     assert nees.mean(axis=1).std() > 1.0
 
 
