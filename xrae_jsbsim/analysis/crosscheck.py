@@ -26,6 +26,9 @@ Every check is a :class:`Figure`: a measured number beside its tolerance.
   against ours (0.01 deg, 0.001 throttle), both linear models, and the
   wings-level loop on each plant's own linearization; one figure per
   quantity, its worst point.
+- **Turbulence** (``turbulence=`` a severity; ``crosscheck --turbulence``):
+  :mod:`xrae_jsbsim.analysis.turbulence_check`, JSBSim's milspec model and
+  our Dryden field, sigma and PSD per axis against MIL-F-8785C.
 """
 
 from __future__ import annotations
@@ -398,11 +401,15 @@ def _response_figures(r: Response) -> list[Figure]:
 def crosscheck(airspeed_mps: float = DEFAULT_AIRSPEED_MPS, height_m: float = DEFAULT_HEIGHT_M,
                physics_hz: float = DEFAULT_PHYSICS_HZ,
                duration_s: float = RESPONSE_DURATION_S,
-               sample_hz: float = SAMPLE_HZ, envelope: bool = True) -> CrosscheckReport:
+               sample_hz: float = SAMPLE_HZ, envelope: bool = True,
+               turbulence: str | None = None) -> CrosscheckReport:
     """Run every cross-check of the JSBSim plant against the native plant.
 
     ``envelope`` adds the figures of :mod:`xrae_jsbsim.analysis.envelope`
-    over :data:`ENVELOPE_SPEEDS_MPS` x :data:`ENVELOPE_HEIGHTS_M`.
+    over :data:`ENVELOPE_SPEEDS_MPS` x :data:`ENVELOPE_HEIGHTS_M`;
+    ``turbulence`` (a severity, e.g. "light") those of
+    :mod:`xrae_jsbsim.analysis.turbulence_check` (JSBSim's milspec
+    turbulence and our Dryden field against MIL-F-8785C, about 30 s).
 
     Examples
     --------
@@ -451,5 +458,9 @@ def crosscheck(airspeed_mps: float = DEFAULT_AIRSPEED_MPS, height_m: float = DEF
         figures += _response_figures(r)
     points = envelope_points() if envelope else []
     figures += _envelope_figures(points)
+    if turbulence is not None:
+        from xrae_jsbsim.analysis.turbulence_check import turbulence_figures  # imports Figure
+
+        figures += turbulence_figures(turbulence, physics_hz=physics_hz)
     return CrosscheckReport(figures=tuple(figures), responses=tuple(responses),
                             physics_hz=float(physics_hz), envelope=tuple(points))

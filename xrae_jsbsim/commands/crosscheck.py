@@ -5,10 +5,12 @@ from __future__ import annotations
 import argparse
 
 from xrae_jsbsim.analysis.crosscheck import RESPONSE_DURATION_S, SAMPLE_HZ, crosscheck
+from xrae_jsbsim.analysis.turbulence_check import TURBULENCE_SEVERITY
 from xrae_jsbsim.commands._common import bounded_float, print_json
 from xrae_jsbsim.errors import XraeError
 from xrae_jsbsim.plants.protocol import DEFAULT_PHYSICS_HZ
 from xrae_jsbsim.sim.scenario_checks import MAX_PHYSICS_HZ
+from xrae_jsbsim.turbulence import SEVERITIES
 
 #: Longest open-loop response the command accepts [s].
 MAX_RESPONSE_S = 600.0
@@ -22,7 +24,8 @@ def register(sub: argparse._SubParsersAction) -> None:
         "crosscheck",
         help="cross-validate the JSBSim plant against the native plant "
              "(trim, linear models, open-loop responses, the envelope 18-35 m/s x "
-             "0-3000 m); exit 1 if a figure fails")
+             "0-3000 m; --turbulence adds JSBSim's turbulence against ours); exit 1 if a "
+             "figure fails")
     p.add_argument("--physics-hz", type=bounded_float(0.0, MAX_PHYSICS_HZ, low_open=True),
                    default=DEFAULT_PHYSICS_HZ,
                    metavar="HZ", help=f"physics rate of both plants [Hz] "
@@ -35,6 +38,13 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--no-envelope", action="store_true",
                    help="skip the envelope (trims, do_trim(1), linear models and the "
                         "wings-level loop at 18-35 m/s x 0-3000 m)")
+    p.add_argument("--turbulence", nargs="?", const=TURBULENCE_SEVERITY, default=None,
+                   choices=tuple(SEVERITIES), metavar="SEVERITY",
+                   help="add the turbulence section: JSBSim's milspec turbulence and our "
+                        "Dryden field against MIL-F-8785C at 150 m, sigma and PSD per axis "
+                        f"(about 30 s; SEVERITY {', '.join(SEVERITIES)}, default "
+                        f"{TURBULENCE_SEVERITY}; at moderate and above open-loop aircraft "
+                        "may reach the ground)")
     p.add_argument("--json", action="store_true", help="print JSON")
     p.set_defaults(func=run)
 
@@ -46,7 +56,7 @@ def run(args: argparse.Namespace) -> int:
     if not args.duration > 0:
         raise XraeError(f"--duration must be positive, got {args.duration:g}")
     report = crosscheck(physics_hz=args.physics_hz, duration_s=args.duration,
-                        envelope=not args.no_envelope)
+                        envelope=not args.no_envelope, turbulence=args.turbulence)
     if args.json:
         print_json(report.as_dict())
     else:

@@ -1,0 +1,297 @@
+"""The turbulence section of the cross-check: JSBSim's MIL-F-8785C model against ours.
+
+Two generators of the same standard, one severity, at the trim height
+:data:`TURBULENCE_HEIGHT_M`:
+
+- **JSBSim's** ``milspec`` model (FGWinds, ``atmosphere/turb-type`` 3) flown
+  by :data:`N_AIRCRAFT` JSBSim aircraft open loop from trim, each its own
+  random process; the gusts are JSBSim's total wind (the mean wind is zero)
+  and its roll gust ``atmosphere/p-turb-rad_sec`` turned back from body to
+  local axes. FGWinds evaluates the filters at each aircraft's own height
+  and airspeed, so the references below are the standard's values at every
+  sample's height and airspeed (RMS- and time-averaged).
+- **Ours**: :class:`~xrae_jsbsim.turbulence.FrozenTurbulence`'s Dryden field
+  sampled along a straight track at the trim airspeed, over as many
+  aircraft-seconds as JSBSim's.
+
+For each of u, v, w (JSBSim: north, east, down, its mean-wind axes, which
+are the track axes here since the wind is zero and the aircraft fly north;
+ours: track axes) and p, two figures per generator:
+
+- |sigma / the standard's sigma - 1|, tolerance 3 standard errors of a
+  sample sigma over the record, sqrt(tau / (2 T)) with tau the component's
+  correlation time (L / V; p: L_p / V) and T the aircraft-seconds;
+- the largest |10 log10(Welch PSD / analytic PSD)| over the five octaves of
+  :data:`PSD_BAND_RPS`, tolerance :data:`PSD_TOLERANCE_DB` (the issue's
+  1.5 dB; one Hann segment per 60 s record, 128 records: about 0.2-0.4 dB
+  of scatter per octave). Ours is compared with Dryden; JSBSim's with the
+  form its milspec filters implement (MIL-HDBK-1797's first-order form, v
+  and w first-order with half the scale length, up to 1.25 dB from Dryden
+  in the band: above Dryden at high frequency, below it near V / L), the
+  gap named in the figure.
+
+and per axis JSBSim's sigma ratio to the standard over ours, tolerance 3
+combined standard errors plus the variance FGWinds' Euler filters add.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.signal import welch
+
+from xrae_jsbsim import states as st
+from xrae_jsbsim.aircraft_data import load_aircraft
+from xrae_jsbsim.analysis.crosscheck import Figure
+from xrae_jsbsim.analysis.trim import DEFAULT_AIRSPEED_MPS, trim
+from xrae_jsbsim.errors import XraeError
+from xrae_jsbsim.frames import body_to_ned
+from xrae_jsbsim.plants.jsbsim_plant import JSBSimPlant
+from xrae_jsbsim.plants.native_model import NativeModel
+from xrae_jsbsim.plants.protocol import DEFAULT_PHYSICS_HZ
+from xrae_jsbsim.turbulence import (
+    SEVERITIES,
+    FrozenTurbulence,
+    TurbulenceIntensity,
+    angular_psd,
+    longitudinal_psd,
+    mil_f_8785c,
+    transverse_psd,
+)
+
+__all__ = [
+    "AXES",
+    "N_AIRCRAFT",
+    "PSD_BAND_RPS",
+    "PSD_TOLERANCE_DB",
+    "RECORD_S",
+    "TURBULENCE_HEIGHT_M",
+    "TURBULENCE_SAMPLE_HZ",
+    "TURBULENCE_SEVERITY",
+    "WARMUP_S",
+    "turbulence_figures",
+]
+
+#: Trim height of the section [m]: inside the low-altitude model (below 1000 ft)
+#: with room for the open-loop aircraft to drift.
+TURBULENCE_HEIGHT_M = 150.0
+#: Default severity: at "moderate" some open-loop aircraft reach the ground within 90 s.
+TURBULENCE_SEVERITY = "light"
+N_AIRCRAFT = 128
+#: Warm-up (JSBSim's filters start at zero; > 3 L_u / V = 29 s) and record [s].
+WARMUP_S = 30.0
+RECORD_S = 60.0
+TURBULENCE_SAMPLE_HZ = 20.0
+#: Band the PSDs are compared over [rad/s]: five octaves.
+PSD_BAND_RPS = (0.3, 9.6)
+PSD_TOLERANCE_DB = 1.5
+#: Welch segment [s]: the whole record (Hann window), bins 0.105 rad/s apart; with
+#: 25.6 s segments the window's leakage from the steep spectrum below the band
+#: lifted the lowest octave by 1.4 dB.
+_SEGMENT_S = RECORD_S
+AXES: tuple[str, ...] = ("u", "v", "w", "p")
+#: Heights an aircraft must keep to stay in the low-altitude model [m].
+_LOW_ALTITUDE_M = (10.0 * 0.3048, 1000.0 * 0.3048)
+
+
+def _reference_psd(axis: str, omega: np.ndarray, inten: TurbulenceIntensity,
+                   airspeed_mps: float, span_m: float, form: str = "dryden") -> np.ndarray:
+    """Analytic one-sided temporal PSD of ``axis`` [(unit)^2 / (rad/s)].
+
+    ``form`` "dryden": MIL-F-8785C's Dryden spectra; "milspec": what FGWinds'
+    milspec filters implement (MIL-HDBK-1797's first-order form: u and p as
+    Dryden, v and w first-order with half the scale length).
+    """
+    if axis == "p":
+        return angular_psd(omega, "p", inten, airspeed_mps, span_m)
+    i = AXES.index(axis)
+    sigma, length, big_omega = inten.sigma_mps[i], inten.length_m[i], omega / airspeed_mps
+    if i == 0:
+        return longitudinal_psd(big_omega, sigma, length) / airspeed_mps
+    if form == "milspec":
+        return longitudinal_psd(big_omega, sigma, length / 2.0) / airspeed_mps
+    return transverse_psd(big_omega, sigma, length) / airspeed_mps
+
+
+def _sigma_p(inten: TurbulenceIntensity, span_m: float) -> float:
+    return 1.9 * inten.sigma_mps[2] / math.sqrt(inten.length_m[2] * span_m)
+
+
+def _references(heights: np.ndarray, speeds: np.ndarray, severity: str, omega: np.ndarray,
+                span_m: float, form: str = "dryden"
+                ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Standard sigmas (4,) RMS-averaged, PSDs (4, bins) and correlation times (4,) averaged
+    over the (height, airspeed) samples given."""
+    sig2, psd, tau = np.zeros(4), np.zeros((4, omega.size)), np.zeros(4)
+    for h, v in zip(heights, speeds, strict=True):
+        inten = mil_f_8785c(float(h), severity)
+        sig2 += np.square([*inten.sigma_mps, _sigma_p(inten, span_m)])
+        psd += [_reference_psd(a, omega, inten, float(v), span_m, form) for a in AXES]
+        l_p = math.sqrt(inten.length_m[2] * span_m) / 2.6
+        tau += np.array([*inten.length_m, l_p]) / v
+    n = len(heights)
+    return np.sqrt(sig2 / n), psd / n, tau / n
+
+
+def _jsbsim_record(severity: str, n_aircraft: int, seed: int, physics_hz: float
+                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """JSBSim milspec gusts (aircraft, samples, 4: u, v, w [m/s], p [rad/s]), heights [m]
+    and airspeeds [m/s] (aircraft, samples) of the aircraft that stayed in the
+    low-altitude model."""
+    op = trim(NativeModel(), DEFAULT_AIRSPEED_MPS, TURBULENCE_HEIGHT_M)
+    plant = JSBSimPlant(op, n_aircraft, physics_hz)
+    plant.set_turbulence("milspec", *SEVERITIES[severity], seed)
+    ratio = physics_hz / TURBULENCE_SAMPLE_HZ
+    if not math.isclose(ratio, round(ratio)) or ratio < 1:
+        raise XraeError(f"the turbulence section samples at {TURBULENCE_SAMPLE_HZ:g} Hz, which "
+                        f"must divide the physics rate {physics_hz:g} Hz")
+    skip = round(WARMUP_S * TURBULENCE_SAMPLE_HZ)
+    gusts, heights, speeds = [], [], []
+    for k in range(skip + round(RECORD_S * TURBULENCE_SAMPLE_HZ)):
+        plant.step(round(ratio))
+        if k < skip:
+            continue
+        x = plant.states()
+        pqr_b = np.array([[fdm[f"atmosphere/{c}-turb-rad_sec"] for c in "pqr"]
+                          for fdm in plant.fdms])
+        c_nb = body_to_ned(x[:, st.PHI], x[:, st.THETA], x[:, st.PSI])
+        p_local = np.einsum("nj,nj->n", c_nb[:, 0, :], pqr_b)  # FGWinds: body = Tl2b local
+        gusts.append(np.column_stack([plant.wind_ned(), p_local]))
+        heights.append(x[:, st.HEIGHT])
+        speeds.append(plant.airspeeds_mps())
+    g, h, v = (np.swapaxes(np.array(a), 0, 1) for a in (gusts, heights, speeds))
+    keep = ((h.min(axis=1) > _LOW_ALTITUDE_M[0]) & (h.max(axis=1) < _LOW_ALTITUDE_M[1])
+            & ~plant.crashed())
+    return g[keep], h[keep], v[keep]
+
+
+def _our_record(severity: str, aircraft_s: float, seed: int, span_m: float) -> np.ndarray:
+    """Our Dryden field along a straight track at the trim airspeed, (records, samples, 4)."""
+    inten = mil_f_8785c(TURBULENCE_HEIGHT_M, severity)
+    v, dt = DEFAULT_AIRSPEED_MPS, 1.0 / TURBULENCE_SAMPLE_HZ
+    n = round(RECORD_S * TURBULENCE_SAMPLE_HZ)
+    n_fields = 8
+    per_field = math.ceil(aircraft_s / RECORD_S / n_fields)
+    out = []
+    for f in range(n_fields):
+        field = FrozenTurbulence(inten, v, span_m, dt, seed + f, np.zeros((1, 2)),
+                                 v * RECORD_S * per_field)
+        x = np.arange(n * per_field) * v * dt
+        lin = field.field_at(np.column_stack([x, 0 * x, 0 * x]), 0.0)[:, :3]
+        p = np.array([field.sample(np.zeros((1, 3)), 0.0)[1][0, 0] for _ in x])
+        out.append(np.column_stack([lin, p]).reshape(per_field, n, 4))
+    return np.concatenate(out)
+
+
+@dataclass(frozen=True)
+class _Reference:
+    """What a record is compared with: sigmas (4,), PSDs (4, bins), correlation times (4,) [s],
+    the PSD's name per axis."""
+
+    sigma: np.ndarray
+    psd: np.ndarray
+    tau_s: np.ndarray
+    psd_names: tuple[str, ...]
+
+
+def _octaves(freqs_rps: np.ndarray) -> list[np.ndarray]:
+    """Indices of the Welch bins in each octave of :data:`PSD_BAND_RPS`."""
+    n = round(math.log2(PSD_BAND_RPS[1] / PSD_BAND_RPS[0]))
+    edges = PSD_BAND_RPS[0] * 2.0 ** np.arange(n + 1)
+    return [np.flatnonzero((freqs_rps >= a) & (freqs_rps < b))
+            for a, b in itertools.pairwise(edges)]
+
+
+def _figures(label: str, record: np.ndarray, ref: _Reference, freqs_rps: np.ndarray
+             ) -> tuple[list[Figure], np.ndarray, np.ndarray]:
+    """Sigma and PSD figures of one record; also its sigma ratios and their standard errors."""
+    n_rec = record.shape[0]
+    total_s = n_rec * RECORD_S
+    sigma = np.sqrt(np.mean(record.reshape(-1, 4) ** 2, axis=0))
+    _, psd_hz = welch(record, fs=TURBULENCE_SAMPLE_HZ, axis=1,
+                      nperseg=round(_SEGMENT_S * TURBULENCE_SAMPLE_HZ))
+    psd = psd_hz.mean(axis=0).T / (2.0 * math.pi)  # (4, bins), one-sided per rad/s
+    bands = _octaves(freqs_rps)
+    se = np.sqrt(ref.tau_s / (2.0 * total_s))
+    out = []
+    for i, axis in enumerate(AXES):
+        unit = "m/s" if axis != "p" else "rad/s"
+        out.append(Figure(
+            f"turbulence {label} {axis}: |sigma / standard - 1| ({sigma[i]:.4g} vs "
+            f"{ref.sigma[i]:.4g} {unit}, {n_rec} x {RECORD_S:g} s; tol 3 s.e.)",
+            abs(sigma[i] / ref.sigma[i] - 1.0), 3.0 * float(se[i]), "fraction"))
+        db = [abs(10.0 * math.log10(psd[i, b].mean() / ref.psd[i, b].mean())) for b in bands]
+        worst = int(np.argmax(db))
+        out.append(Figure(
+            f"turbulence {label} {axis}: PSD vs {ref.psd_names[i]}, worst octave of "
+            f"{PSD_BAND_RPS[0]:g}-{PSD_BAND_RPS[1]:g} rad/s "
+            f"(at {freqs_rps[bands[worst]].mean():.3g} rad/s)",
+            db[worst], PSD_TOLERANCE_DB, "dB"))
+    return out, sigma / ref.sigma, se
+
+
+def _form_gap_db(freqs_rps: np.ndarray, severity: str, span_m: float) -> np.ndarray:
+    """Largest |milspec form / Dryden| in the band at the trim point, per axis [dB]."""
+    sel = np.concatenate(_octaves(freqs_rps))
+    inten = mil_f_8785c(TURBULENCE_HEIGHT_M, severity)
+    gap = [10.0 * np.log10(_reference_psd(a, freqs_rps[sel], inten, DEFAULT_AIRSPEED_MPS,
+                                          span_m, "milspec")
+                           / _reference_psd(a, freqs_rps[sel], inten, DEFAULT_AIRSPEED_MPS,
+                                            span_m)) for a in AXES]
+    return np.array([float(np.max(np.abs(g))) for g in gap])
+
+
+def turbulence_figures(severity: str = TURBULENCE_SEVERITY, n_aircraft: int = N_AIRCRAFT,
+                       seed: int = 7, physics_hz: float = DEFAULT_PHYSICS_HZ
+                       ) -> list[Figure]:
+    """JSBSim's milspec turbulence and our Dryden field against MIL-F-8785C (module docstring).
+
+    Figures: how many JSBSim aircraft left the low-altitude model (10-1000
+    ft) or crashed (tolerance a quarter; those are left out); per axis each
+    generator's sigma and PSD (JSBSim's PSD against the form its filters
+    implement, the gap of that form to Dryden in the name; ours against
+    Dryden); and JSBSim's sigma ratio against ours (tolerance 3 combined
+    standard errors).
+    """
+    if severity not in SEVERITIES:
+        raise XraeError(f"unknown severity {severity!r}; use one of {', '.join(SEVERITIES)}")
+    span = load_aircraft().span_m
+    g, h, v = _jsbsim_record(severity, n_aircraft, seed, physics_hz)
+    lost = n_aircraft - g.shape[0]
+    out = [Figure(f"turbulence JSBSim {severity}: aircraft that left 10-1000 ft or "
+                            f"crashed ({lost} of {n_aircraft})", lost / n_aircraft, 0.25,
+                            "fraction")]
+    if g.shape[0] == 0:
+        return out
+    freqs = np.fft.rfftfreq(round(_SEGMENT_S * TURBULENCE_SAMPLE_HZ),
+                            1.0 / TURBULENCE_SAMPLE_HZ) * 2.0 * math.pi
+    gap = _form_gap_db(freqs, severity, span)
+    names = tuple("Dryden" if i in (0, 3) else f"FGWinds' first-order form ({gap[i]:.2f} dB "
+                  f"from Dryden at worst)" for i in range(4))
+    every = round(TURBULENCE_SAMPLE_HZ)  # the heights and airspeeds flown, one sample a second
+    s_ref, p_ref, tau = _references(h[:, ::every].ravel(), v[:, ::every].ravel(), severity,
+                                    freqs, span, "milspec")
+    figs, ratio_js, se_js = _figures("JSBSim milspec", g, _Reference(s_ref, p_ref, tau, names),
+                                     freqs)
+    out += figs
+    ours = _our_record(severity, g.shape[0] * RECORD_S, seed, span)
+    s_o, p_o, tau_o = _references(np.array([TURBULENCE_HEIGHT_M]),
+                                  np.array([DEFAULT_AIRSPEED_MPS]), severity, freqs, span)
+    figs, ratio_o, se_o = _figures("ours (Dryden)", ours, _Reference(s_o, p_o, tau_o,
+                                                                     ("Dryden",) * 4), freqs)
+    out += figs
+    # FGWinds' Euler filters (step T) inflate the variance by 1 / (1 - c T / tau),
+    # c = 1/2 for u and p, 1 for v and w (eqs. 30-33): p by 0.8 % at 120 Hz.
+    step = 1.0 / physics_hz
+    euler = 1.0 / np.sqrt(1.0 - np.array([0.5, 1.0, 1.0, 0.5]) * step / tau) - 1.0
+    for i, axis in enumerate(AXES):
+        out.append(Figure(
+            f"turbulence JSBSim vs ours {axis}: |sigma ratio to the standard, JSBSim / ours - 1| "
+            f"({ratio_js[i]:.4f} / {ratio_o[i]:.4f}; tol 3 combined s.e. + JSBSim's Euler "
+            f"bias {euler[i]:.2%})",
+            abs(ratio_js[i] / ratio_o[i] - 1.0),
+            3.0 * math.hypot(se_js[i], se_o[i]) + float(euler[i]), "fraction"))
+    return out
