@@ -31,7 +31,9 @@ ours: track axes) and p, two figures per generator:
   gap named in the figure.
 
 and per axis JSBSim's sigma ratio to the standard over ours, tolerance 3
-combined standard errors plus the variance FGWinds' Euler filters add.
+combined standard errors plus the variance FGWinds' Euler filters add
+(that excess is added to JSBSim's own sigma tolerances too: 0.8 % on p at
+120 Hz, below 0.1 % on u, v, w).
 """
 
 from __future__ import annotations
@@ -205,9 +207,13 @@ def _octaves(freqs_rps: np.ndarray) -> list[np.ndarray]:
             for a, b in itertools.pairwise(edges)]
 
 
-def _figures(label: str, record: np.ndarray, ref: _Reference, freqs_rps: np.ndarray
-             ) -> tuple[list[Figure], np.ndarray, np.ndarray]:
-    """Sigma and PSD figures of one record; also its sigma ratios and their standard errors."""
+def _figures(label: str, record: np.ndarray, ref: _Reference, freqs_rps: np.ndarray,
+             bias: np.ndarray | None = None) -> tuple[list[Figure], np.ndarray, np.ndarray]:
+    """Sigma and PSD figures of one record; also its sigma ratios and their standard errors.
+
+    ``bias`` (4,): a known relative excess of sigma the generator's
+    discretisation adds, added to the sigma tolerances and named.
+    """
     n_rec = record.shape[0]
     total_s = n_rec * RECORD_S
     sigma = np.sqrt(np.mean(record.reshape(-1, 4) ** 2, axis=0))
@@ -219,10 +225,12 @@ def _figures(label: str, record: np.ndarray, ref: _Reference, freqs_rps: np.ndar
     out = []
     for i, axis in enumerate(AXES):
         unit = "m/s" if axis != "p" else "rad/s"
+        extra = 0.0 if bias is None else float(bias[i])
+        named = "" if bias is None else f" + Euler bias {extra:.2%}"
         out.append(Figure(
             f"turbulence {label} {axis}: |sigma / standard - 1| ({sigma[i]:.4g} vs "
-            f"{ref.sigma[i]:.4g} {unit}, {n_rec} x {RECORD_S:g} s; tol 3 s.e.)",
-            abs(sigma[i] / ref.sigma[i] - 1.0), 3.0 * float(se[i]), "fraction"))
+            f"{ref.sigma[i]:.4g} {unit}, {n_rec} x {RECORD_S:g} s; tol 3 s.e.{named})",
+            abs(sigma[i] / ref.sigma[i] - 1.0), 3.0 * float(se[i]) + extra, "fraction"))
         db = [abs(10.0 * math.log10(psd[i, b].mean() / ref.psd[i, b].mean())) for b in bands]
         worst = int(np.argmax(db))
         out.append(Figure(
@@ -274,8 +282,11 @@ def turbulence_figures(severity: str = TURBULENCE_SEVERITY, n_aircraft: int = N_
     every = round(TURBULENCE_SAMPLE_HZ)  # the heights and airspeeds flown, one sample a second
     s_ref, p_ref, tau = _references(h[:, ::every].ravel(), v[:, ::every].ravel(), severity,
                                     freqs, span, "milspec")
+    # FGWinds' Euler filters (step T) inflate the variance by 1 / (1 - c T / tau),
+    # c = 1/2 for u and p, 1 for v and w (eqs. 30-33): sigma_p by 0.8 % at 120 Hz.
+    euler = 1.0 / np.sqrt(1.0 - np.array([0.5, 1.0, 1.0, 0.5]) / physics_hz / tau) - 1.0
     figs, ratio_js, se_js = _figures("JSBSim milspec", g, _Reference(s_ref, p_ref, tau, names),
-                                     freqs)
+                                     freqs, euler)
     out += figs
     ours = _our_record(severity, g.shape[0] * RECORD_S, seed, span)
     s_o, p_o, tau_o = _references(np.array([TURBULENCE_HEIGHT_M]),
@@ -283,10 +294,6 @@ def turbulence_figures(severity: str = TURBULENCE_SEVERITY, n_aircraft: int = N_
     figs, ratio_o, se_o = _figures("ours (Dryden)", ours, _Reference(s_o, p_o, tau_o,
                                                                      ("Dryden",) * 4), freqs)
     out += figs
-    # FGWinds' Euler filters (step T) inflate the variance by 1 / (1 - c T / tau),
-    # c = 1/2 for u and p, 1 for v and w (eqs. 30-33): p by 0.8 % at 120 Hz.
-    step = 1.0 / physics_hz
-    euler = 1.0 / np.sqrt(1.0 - np.array([0.5, 1.0, 1.0, 0.5]) * step / tau) - 1.0
     for i, axis in enumerate(AXES):
         out.append(Figure(
             f"turbulence JSBSim vs ours {axis}: |sigma ratio to the standard, JSBSim / ours - 1| "
