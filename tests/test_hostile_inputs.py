@@ -9,8 +9,8 @@ inside ``tmp_path`` without ``--out`` (so a name that is a path would write
 outside ``results/``), with the simulation and the design replaced by a
 function that fails the test: a case must be refused before any work
 starts. Afterwards nothing may have been written anywhere under
-``tmp_path``. benchmarks/bench_hostile_inputs.py times the same cases as
-separate processes.
+``tmp_path``. (As separate processes each case costs mostly the CLI's
+import; that was measured by hand, there is no benchmark of it.)
 """
 
 from __future__ import annotations
