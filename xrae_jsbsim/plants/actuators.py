@@ -39,6 +39,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numba import njit
 
 from xrae_jsbsim.aircraft_data import ActuatorData
 from xrae_jsbsim.errors import XraeError
@@ -94,13 +95,33 @@ class Actuators:
 
     def update(self, command: np.ndarray) -> np.ndarray:
         """One physics step with ``command`` (N, 4) at the input; return the positions (N, 4)."""
-        y = self._ca * (command + self._lag_in) + self._cb * self._lag_out
-        self._lag_in[:] = command
-        self._lag_out[:] = y
-        prev = self._rate_out
-        delta = y - prev
-        r = np.where(delta > self._step, prev + self._step,
-                     np.where(delta < -self._step, prev - self._step, y))
-        self._rate_out[:] = r
-        np.clip(r, self._lo, self._hi, out=self.positions)
+        _update(np.ascontiguousarray(command, dtype=float), self._ca, self._cb, self._step,
+                self._lo, self._hi, self._lag_in, self._lag_out, self._rate_out, self.positions)
         return self.positions
+
+
+@njit(cache=True, fastmath=False)
+def _update(command: np.ndarray, ca: np.ndarray, cb: np.ndarray, step: np.ndarray,
+            lo: np.ndarray, hi: np.ndarray, lag_in: np.ndarray, lag_out: np.ndarray,
+            rate_out: np.ndarray, positions: np.ndarray) -> None:  # pragma: no cover - compiled
+    """:meth:`Actuators.update` in place: lag, rate limit, clip (module docstring, 1-3).
+
+    Compiled because it runs every physics step: as ten numpy operations it
+    cost 2.4x the native plant's own step for 4 aircraft
+    (benchmarks/bench_actuators_delay.py).
+    """
+    for i in range(command.shape[0]):
+        for j in range(command.shape[1]):
+            y = ca[j] * (command[i, j] + lag_in[i, j]) + cb[j] * lag_out[i, j]
+            lag_in[i, j] = command[i, j]
+            lag_out[i, j] = y
+            prev = rate_out[i, j]
+            delta = y - prev
+            if delta > step[j]:
+                r = prev + step[j]
+            elif delta < -step[j]:
+                r = prev - step[j]
+            else:
+                r = y
+            rate_out[i, j] = r
+            positions[i, j] = min(max(r, lo[j]), hi[j])
