@@ -60,8 +60,13 @@ GRID_CASES: tuple[tuple[str, list[str]], ...] = (
 CASES = (("ideal", 0.0), ("realistic", 0.0), ("ideal", DELAY_S), ("realistic", DELAY_S))
 
 
-def plant_stepper(plant_kind: str, n_aircraft: int, actuators: str) -> Callable[[int], None]:
-    """A function running n ``set_controls`` + ``step(1)`` calls of an N-aircraft plant."""
+def plant_stepper(plant_kind: str, n_aircraft: int, actuators: str,
+                  elevator_offset_rad: float = 0.01) -> Callable[[int], None]:
+    """A function running n ``set_controls`` + ``step(1)`` calls of an N-aircraft plant.
+
+    The controls are trim plus ``elevator_offset_rad``, so that realistic
+    actuators have a lag to follow (also used by ``bench_native_plant.py``, at 0).
+    """
     if plant_kind == "native":
         op = trim(NativeModel())
         plant: NativePlant | JSBSimPlant = NativePlant(op, n_aircraft, PHYSICS_HZ,
@@ -70,7 +75,7 @@ def plant_stepper(plant_kind: str, n_aircraft: int, actuators: str) -> Callable[
         op = trim(JSBSimModel())
         plant = JSBSimPlant(op, n_aircraft, PHYSICS_HZ, actuators=actuators)
     u = np.tile(op.controls, (n_aircraft, 1))
-    u[:, 0] += 0.01  # an elevator offset, so that realistic actuators have a lag to follow
+    u[:, 0] += elevator_offset_rad
 
     def run(n: int) -> None:
         for _ in range(n):

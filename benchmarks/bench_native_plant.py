@@ -16,15 +16,10 @@ fastest block of each is kept, so both see the same machine.
 from __future__ import annotations
 
 import tempfile
-import time
 from collections.abc import Callable
 
 import jsbsim
-import numpy as np
-
-from xrae_jsbsim.analysis.trim import trim
-from xrae_jsbsim.plants.native_model import NativeModel
-from xrae_jsbsim.plants.native_plant import NativePlant
+from bench_actuators_delay import block_us, plant_stepper  # benchmarks/ is sys.path[0]
 
 PHYSICS_HZ = 120.0
 REPEATS = 7
@@ -52,38 +47,17 @@ def bare_jsbsim_stepper() -> Callable[[int], None]:
     return run
 
 
-def native_stepper(n_aircraft: int) -> Callable[[int], None]:
-    """A function running n control-and-step calls of an N-aircraft native plant."""
-    op = trim(NativeModel())
-    plant = NativePlant(op, n_aircraft, PHYSICS_HZ)
-    u = np.tile(op.controls, (n_aircraft, 1))
-
-    def run(n: int) -> None:
-        for _ in range(n):
-            plant.set_controls(u)
-            plant.step(1)
-
-    run(2)  # compile / warm up
-    return run
-
-
-def best_us(run: Callable[[int], None], steps: int) -> float:
-    t0 = time.perf_counter()
-    run(steps)
-    return (time.perf_counter() - t0) / steps * 1e6
-
-
 def main() -> None:
     bare = bare_jsbsim_stepper()
     print(f"{'N':>6} {'bare JSBSim us/step':>20} {'native us/aircraft-step':>24} "
           f"{'JSBSim / native':>16}")
     for n in (1, 4, 100, 1000):
-        native = native_stepper(n)
+        native = plant_stepper("native", n, "ideal", elevator_offset_rad=0.0)
         steps = max(20, int(2e4 / n))
         b, m = [], []
         for _ in range(REPEATS):
-            b.append(best_us(bare, 2000))
-            m.append(best_us(native, steps) / n)
+            b.append(block_us(bare, 2000))
+            m.append(block_us(native, steps) / n)
         print(f"{n:>6} {min(b):>20.2f} {min(m):>24.3f} {min(b) / min(m):>15.1f}x")
     print("targets: N=4 ratio >= 1 (no slower than bare JSBSim); N=1000 ratio >= 10")
 
