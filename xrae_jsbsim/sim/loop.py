@@ -325,24 +325,26 @@ class SimulationLoop:
         t = self.time_s
         states = self.plant.states()
         airspeeds = self.plant.airspeeds_mps()
+        wind = self.plant.wind_ned()  # read once: the telemetry, the laws and the record
         angles = getattr(self.plant, "aero_angles_rad", None)
         self.divergence = (check_envelope(t, states, airspeeds, self._ground_m,
                                           None if angles is None else angles())
                            or self._crash(t))
         if self.divergence is not None:
-            self._record(t, states, airspeeds, self._failsafe(), ran=np.zeros(self.n, bool))
+            self._record(t, states, airspeeds, wind, self._failsafe(),
+                         ran=np.zeros(self.n, bool))
             return False
         seen, seen_air = (states, airspeeds) if self.sensing is None else self.sensing.measure(
             t, states, airspeeds)
         if self.path == "mavlink":
-            controls, ran = self._mavlink_tick(t, seen, seen_air)
+            controls, ran = self._mavlink_tick(t, seen, seen_air, wind)
         else:
-            controls, ran = self._direct_tick(t, seen, seen_air)
+            controls, ran = self._direct_tick(t, seen, seen_air, wind)
         g = self._k * self.steps_per_tick
         self._hand(g, controls)
         self._receive(g)
         if self._k % self.record_every == 0:
-            self._record(t, states, airspeeds, self._failsafe(), ran)
+            self._record(t, states, airspeeds, wind, self._failsafe(), ran)
         self._advance(t)
         self._k += 1
         self._pace()
@@ -389,7 +391,7 @@ class SimulationLoop:
             return self._direct_details
         return [getattr(a, "last_command", None) for a in self.agents]  # external ports: none
 
-    def _record(self, t: float, states: np.ndarray, airspeeds: np.ndarray,
+    def _record(self, t: float, states: np.ndarray, airspeeds: np.ndarray, wind: np.ndarray,
                 failsafe: np.ndarray, ran: np.ndarray) -> None:
         """Record the tick: what the plant applies, what the laws held and did.
 
@@ -421,8 +423,7 @@ class SimulationLoop:
             if not failsafe[i]:  # a vehicle in failsafe applies trim, not the command
                 saturated[i] |= np.asarray(law_sat, bool)
         self._recorder.add(t, states, airspeeds, applied, saturated,
-                           np.array(self._references()), failsafe, used, dropped,
-                           self.plant.wind_ned())
+                           np.array(self._references()), failsafe, used, dropped, wind)
 
     def counters(self) -> dict[str, Any]:
         """Counters of every vehicle, agent, link and UDP ground link, and the frames
@@ -448,11 +449,10 @@ class SimulationLoop:
     # -- MAVLink path ----------------------------------------------------------
 
     def _mavlink_tick(
-        self, t: float, states: np.ndarray, airspeeds: np.ndarray
+        self, t: float, states: np.ndarray, airspeeds: np.ndarray, wind: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray]:
         net = self.network
         send_on = net.send_on
-        wind = self.plant.wind_ned()
         for k, (v, x, va) in enumerate(zip(self.vehicles, states, airspeeds.tolist(),
                                            strict=True)):
             wind_frame = v.wind_telemetry(t, wind[k], x[st.HEIGHT])  # None in still air
@@ -567,14 +567,14 @@ class SimulationLoop:
 
     # -- direct path -----------------------------------------------------------
 
-    def _direct_tick(self, t: float, states: np.ndarray, airspeeds: np.ndarray
-                     ) -> tuple[np.ndarray, np.ndarray]:
+    def _direct_tick(self, t: float, states: np.ndarray, airspeeds: np.ndarray,
+                     wind: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Controls (N, 4) of every law called directly, and which laws ran (N,)."""
         controls = self.plant.applied_controls().copy()
         ran = np.zeros(self.n, bool)
         trim = self._trim_controls
         shared: list[np.ndarray | None] = []
-        v_air = self._air_relative_v(states)
+        v_air = self._air_relative_v(states, wind)
         for i, (law, x, va) in enumerate(zip(self.laws, states.tolist(), airspeeds.tolist(),
                                              strict=True)):
             own = OwnMeasurement(
@@ -610,10 +610,9 @@ class SimulationLoop:
                     self._direct_inbox[i - 1][j] = sample
         return controls, ran
 
-    def _air_relative_v(self, states: np.ndarray) -> list[float | None]:
+    def _air_relative_v(self, states: np.ndarray, wind: np.ndarray) -> list[float | None]:
         """Each aircraft's air-relative lateral velocity [m/s], as the MAVLink agent forms it
         from WIND_COV: None while the air is still (no wind frame sent)."""
-        wind = self.plant.wind_ned()
         if not wind.any():
             return [None] * self.n
         v = air_relative_v_mps(states[:, st.V], states[:, st.PHI], states[:, st.THETA],
