@@ -113,7 +113,7 @@ def test_air_relative_v_is_the_body_y_component_of_the_air_velocity() -> None:
     want = -np.einsum("nij,nj->ni", ned_to_body(ang[:, 0], ang[:, 1], ang[:, 2]), winds)[:, 1]
     np.testing.assert_allclose(got, want, rtol=0.0, atol=1e-12)  # [m/s], rounding
     scalar = [air_relative_v_mps(0.0, *map(float, a), w) for a, w in zip(ang, winds, strict=True)]
-    np.testing.assert_allclose(scalar, want, rtol=0.0, atol=1e-12)  # the scalar twin alike
+    np.testing.assert_allclose(scalar, want, rtol=0.0, atol=1e-12)  # scalars in alike
 
 
 def test_still_air_leaves_the_laws_as_they_were() -> None:

@@ -71,13 +71,6 @@ def air_relative_v_mps(v_mps: np.ndarray | float, phi: np.ndarray | float,
     >>> round(air_relative_v_mps(0.0, 0.0, 0.0, 0.0, np.array([0.0, 3.0, 0.0])), 12)
     -3.0
     """
-    if isinstance(phi, float) and isinstance(theta, float) and isinstance(psi, float):
-        # scalar twin for the per-frame hot path: column 1 of body_to_ned's matrix
-        cph, sph, cth = math.cos(phi), math.sin(phi), math.cos(theta)
-        sth, cps, sps = math.sin(theta), math.cos(psi), math.sin(psi)
-        wn, we, wd = (float(w) for w in wind_ned_mps)
-        return float(v_mps) - ((sph * sth * cps - cph * sps) * wn
-                               + (sph * sth * sps + cph * cps) * we + sph * cth * wd)
     y_axis_ned = body_to_ned(phi, theta, psi)[..., :, 1]  # body y in NED
     out = np.asarray(v_mps) - np.sum(y_axis_ned * np.asarray(wind_ned_mps), axis=-1)
     return float(out) if out.ndim == 0 else out
