@@ -245,7 +245,7 @@ class Sensors:
                                          for r in self._rng]).reshape(self.n, 3)
         self._last: list[tuple[np.ndarray, np.ndarray, np.ndarray]] | None = None
         lag = max(0, round(spec.gps_latency_s / self.dt_s))
-        self._gps_queue: deque[tuple[float, list[Any]]] = deque()
+        self._gps_queue: deque[tuple[float, list[tuple[np.ndarray, np.ndarray]]]] = deque()
         self._gps_lag_ticks = lag
 
     def sample(self, t_s: float, states: np.ndarray, airspeed_mps: np.ndarray
@@ -256,7 +256,7 @@ class Sensors:
         last, self._last = self._last, kin
         if _due(t_s, s.gps_rate_hz, dt):  # a fix of now, delivered one latency later
             self._gps_queue.append((t_s, self._gps_noise(kin)))
-        gps_now = None
+        gps_now: tuple[float, list[tuple[np.ndarray, np.ndarray]]] | None = None
         if self._gps_queue and self._gps_queue[0][0] <= t_s - self._gps_lag_ticks * dt + 1e-9:
             gps_now = self._gps_queue.popleft()
         if last is None:
@@ -266,7 +266,7 @@ class Sensors:
             r = self._rng[i]
             out.append(Measurements(
                 self._imu(i, q0, q, v0, v, r),
-                None if gps_now is None else (gps_now[0], *gps_now[1][i]),
+                None if gps_now is None else (gps_now[0], gps_now[1][i][0], gps_now[1][i][1]),
                 (-p[2] + r.normal(0.0, s.baro_height_sigma_m)
                  if _due(t_s, s.baro_rate_hz, dt) else None),
                 (quat_to_euler(q)[2] + r.normal(0.0, s.magnetometer_heading_sigma_rad)
