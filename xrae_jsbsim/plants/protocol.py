@@ -13,6 +13,8 @@ plant they drive. Arrays follow :mod:`xrae_jsbsim.states`: a state is a row of
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from dataclasses import dataclass
 from typing import Protocol, runtime_checkable
 
 import numpy as np
@@ -21,7 +23,19 @@ from xrae_jsbsim.aircraft_data import AircraftData
 from xrae_jsbsim.errors import XraeError
 from xrae_jsbsim.operating_point import OperatingPoint
 
-__all__ = ["DEFAULT_PHYSICS_HZ", "DerivativeModel", "Plant", "control_limits", "initial_states"]
+__all__ = [
+    "DEFAULT_PHYSICS_HZ",
+    "DerivativeModel",
+    "HasAeroAngles",
+    "HasOwnTurbulence",
+    "HasTerrain",
+    "Plant",
+    "PlantCapabilities",
+    "TakesGustRates",
+    "capabilities",
+    "control_limits",
+    "initial_states",
+]
 
 #: Default physics rate of every plant [Hz] (JSBSim's default 120 Hz).
 DEFAULT_PHYSICS_HZ = 120.0
@@ -90,6 +104,14 @@ class Plant(Protocol):
         """Return which commanded controls hit a limit, boolean, shape (N, 4)."""
         ...
 
+    def surface_positions(self) -> np.ndarray:
+        """Return the positions the surfaces and throttle fly with, shape (N, 4).
+
+        Equal to :meth:`applied_controls` with ideal actuators; the actuator
+        states with realistic ones.
+        """
+        ...
+
     def step(self, n_steps: int = 1) -> None:
         """Advance ``n_steps`` physics steps of 1 / physics_hz each."""
         ...
@@ -112,6 +134,82 @@ class Plant(Protocol):
         turbulence of the plant's own (JSBSim's).
         """
         ...
+
+
+# Optional capabilities: what some plants offer beyond :class:`Plant`. Each is a
+# typed protocol; :func:`capabilities` resolves them once per plant, so that the
+# loop and the environment never probe a plant by attribute name.
+
+
+@runtime_checkable
+class HasTerrain(Protocol):
+    """A plant with flat terrain: an aircraft that reaches it has crashed and is held."""
+
+    #: Terrain height above mean sea level [m].
+    terrain_height_m: float
+
+    def crashed(self) -> np.ndarray:
+        """Return which aircraft are held on the terrain, boolean, shape (N,)."""
+        ...
+
+
+@runtime_checkable
+class HasAeroAngles(Protocol):
+    """A plant that knows each aircraft's air-relative angles and its model's range."""
+
+    def aero_angles_rad(self) -> np.ndarray:
+        """Return angle of attack and sideslip per aircraft [rad], shape (N, 2)."""
+        ...
+
+    def outside_validity(self) -> np.ndarray:
+        """Return which aircraft fly outside the aerodynamic model's range, shape (N,)."""
+        ...
+
+
+@runtime_checkable
+class TakesGustRates(Protocol):
+    """A plant whose aerodynamics take the turbulence's angular gusts."""
+
+    def set_gust_rates_b(self, gust_rates_b_rps: np.ndarray) -> None:
+        """Set the gust angular rates (p, q, r) per aircraft, body axes [rad/s], (N, 3)."""
+        ...
+
+
+@runtime_checkable
+class HasOwnTurbulence(Protocol):
+    """A plant with a turbulence model of its own (JSBSim's FGWinds)."""
+
+    def set_turbulence(self, kind: str, wind_20ft_mps: float, poe_row: int, seed: int) -> None:
+        """Switch the plant's own turbulence on: model, wind at 20 ft [m/s], POE row, seed."""
+        ...
+
+
+@dataclass(frozen=True)
+class PlantCapabilities:
+    """The optional capabilities of one plant, resolved once (None: the plant has none)."""
+
+    #: Terrain height [m] of a plant with ground, else None.
+    terrain_height_m: float | None
+    crashed: Callable[[], np.ndarray] | None
+    aero_angles_rad: Callable[[], np.ndarray] | None
+    outside_validity: Callable[[], np.ndarray] | None
+    set_gust_rates_b: Callable[[np.ndarray], None] | None
+    set_turbulence: Callable[[str, float, int, int], None] | None
+
+
+def capabilities(plant: object) -> PlantCapabilities:
+    """Resolve ``plant``'s optional capabilities against the protocols above."""
+    terrain = plant if isinstance(plant, HasTerrain) else None
+    aero = plant if isinstance(plant, HasAeroAngles) else None
+    return PlantCapabilities(
+        terrain_height_m=None if terrain is None else float(terrain.terrain_height_m),
+        crashed=None if terrain is None else terrain.crashed,
+        aero_angles_rad=None if aero is None else aero.aero_angles_rad,
+        outside_validity=None if aero is None else aero.outside_validity,
+        set_gust_rates_b=(plant.set_gust_rates_b if isinstance(plant, TakesGustRates)
+                          else None),
+        set_turbulence=plant.set_turbulence if isinstance(plant, HasOwnTurbulence) else None,
+    )
 
 
 def initial_states(operating_point: OperatingPoint, n_aircraft: int, physics_hz: float,

@@ -27,6 +27,7 @@ takes the linear gusts only.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -35,6 +36,7 @@ from xrae_jsbsim import states as st
 from xrae_jsbsim.aircraft_data import load_aircraft
 from xrae_jsbsim.errors import XraeError
 from xrae_jsbsim.frames import body_to_ned, ned_to_body
+from xrae_jsbsim.plants.protocol import capabilities
 from xrae_jsbsim.sim.scenario import Scenario, SteadyWind, Turbulence
 from xrae_jsbsim.turbulence import FORMS, SEVERITIES, FrozenTurbulence, mil_f_8785c
 
@@ -98,6 +100,8 @@ class Environment:
         #: Angular gusts in each aircraft's body axes (N, 3) [rad/s], as last applied.
         self.gust_rates_b_rps = np.zeros((self.n, 3))
         self._field: FrozenTurbulence | None = None
+        self._gust_plant: object = None
+        self._gust_sink: Callable[[np.ndarray], None] | None = None
         self._gm_sigma = turb.sigma_mps if turb.model == "gauss_markov" else 0.0
         self._engine = turb if turb.model.startswith("jsbsim_") else None
         if turb.model in FORMS:
@@ -119,7 +123,7 @@ class Environment:
         turb = self._engine
         if turb is None:
             return
-        set_turbulence = getattr(plant, "set_turbulence", None)
+        set_turbulence = capabilities(plant).set_turbulence
         if set_turbulence is None:
             raise XraeError(f"turbulence model {turb.model!r} is JSBSim's own; the "
                             f"{type(plant).__name__} has none: use the jsbsim plant")
@@ -134,7 +138,9 @@ class Environment:
         """
         x = plant.states()
         plant.set_wind_ned(self.at(t_s, x))
-        set_rates = getattr(plant, "set_gust_rates_b", None)
+        if self._gust_plant is not plant:  # resolved once per plant, not probed each tick
+            self._gust_plant, self._gust_sink = plant, capabilities(plant).set_gust_rates_b
+        set_rates = self._gust_sink
         if self._field is None or set_rates is None:
             return
         angular_ned = self.angular_rps @ self._field.track_axes_ned

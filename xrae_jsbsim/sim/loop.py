@@ -81,7 +81,7 @@ from xrae_jsbsim.mavlink.ground import GroundSide, GroundStation, UdpGroundLink
 from xrae_jsbsim.mavlink.network import LinkKind, Network, NodeKind, agent, gcs, vehicle
 from xrae_jsbsim.mavlink.protocol import ChannelMap, mavlink2
 from xrae_jsbsim.mavlink.vehicle import Vehicle, VehicleSettings, odometry_tail
-from xrae_jsbsim.plants.protocol import Plant
+from xrae_jsbsim.plants.protocol import Plant, capabilities
 from xrae_jsbsim.sensing import InsEkf, OnboardEstimation
 from xrae_jsbsim.sim.command_delay import CommandPipe
 from xrae_jsbsim.sim.envelope import HEIGHT_MIN_M, Divergence, check_envelope
@@ -204,7 +204,10 @@ class SimulationLoop:
         self._wall_start: float | None = None
         #: Set when an aircraft left the flight envelope (the run is over).
         self.divergence: Divergence | None = None
-        self._ground_m = float(getattr(plant, "terrain_height_m", HEIGHT_MIN_M))
+        #: The plant's optional capabilities (terrain, crash, air angles), resolved once.
+        self._caps = capabilities(plant)
+        self._ground_m = (HEIGHT_MIN_M if self._caps.terrain_height_m is None
+                          else self._caps.terrain_height_m)
         #: Sensors and onboard estimators: the agents then read estimates, not the truth.
         self.sensing = sensing
         #: Reference commands this loop's own ground station sent (the scenario's steps).
@@ -326,7 +329,7 @@ class SimulationLoop:
         states = self.plant.states()
         airspeeds = self.plant.airspeeds_mps()
         wind = self.plant.wind_ned()  # read once: the telemetry, the laws and the record
-        angles = getattr(self.plant, "aero_angles_rad", None)
+        angles = self._caps.aero_angles_rad
         self.divergence = (check_envelope(t, states, airspeeds, self._ground_m,
                                           None if angles is None else angles())
                            or self._crash(t))
@@ -365,7 +368,7 @@ class SimulationLoop:
 
     def _crash(self, t: float) -> Divergence | None:
         """The first aircraft the plant holds on the terrain (plants that model it)."""
-        crashed = getattr(self.plant, "crashed", None)
+        crashed = self._caps.crashed
         if crashed is None:
             return None
         hit = np.nonzero(crashed())[0]
