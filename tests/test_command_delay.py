@@ -188,24 +188,24 @@ def test_summary_margins_are_those_of_the_delay_flown():
 
 
 def test_discrete_design_is_made_for_the_delay_flown():
-    from xrae_jsbsim.sim.discrete_design import flown_delay_s
-    from xrae_jsbsim.sim.runner import build_controller, operating_point
+    from xrae_jsbsim.sim.command_delay import command_delay
+    from xrae_jsbsim.sim.runner import build_controller
 
     s = scenario_from_dict(_linear_scenario(design="discrete", command_delay_s=0.025))
-    c = build_controller(s, "linear", operating_point(s, "linear"))
+    c = build_controller(s, "linear")
     assert c.flown.spec.delay_s == pytest.approx(0.025, abs=1e-15)
     # JSBSim adds its own half physics step (sim.stability); 120 Hz: 4.17 ms.
-    assert flown_delay_s(s, "jsbsim") == pytest.approx(0.025 + 0.5 / 120.0, abs=1e-15)
+    assert command_delay(s, "jsbsim").flown_s == pytest.approx(0.025 + 0.5 / 120.0, abs=1e-15)
     # An explicit design delay wins over the flown one.
     s2 = scenario_from_dict(_linear_scenario(design="discrete", command_delay_s=0.025,
                                              design_delay_s=0.0))
-    assert build_controller(s2, "linear", operating_point(s2, "linear")).flown.spec.delay_s == 0
+    assert build_controller(s2, "linear").flown.spec.delay_s == 0
 
 
 @pytest.mark.parametrize("plant", ["native", "jsbsim"])
 def test_one_delay_for_every_model_of_the_loop(plant):
     """Wings-level timing, margins and discrete design see the same delay flown."""
-    from xrae_jsbsim.sim.discrete_design import flown_delay_s
+    from xrae_jsbsim.sim.command_delay import command_delay
     from xrae_jsbsim.sim.runner import lateral_timing
     from xrae_jsbsim.sim.stability import plant_command_delay_s
 
@@ -215,7 +215,9 @@ def test_one_delay_for_every_model_of_the_loop(plant):
     assert timing.command_delay_steps == 3
     # sums of a few binary fractions: equal to rounding (1e-15 s)
     assert timing.delay_s == pytest.approx(want, abs=1e-15)
-    assert flown_delay_s(s, plant) == pytest.approx(want, abs=1e-15)
+    delay = command_delay(s, plant)
+    assert delay.flown_s == pytest.approx(want, abs=1e-15)
+    assert (delay.loop_steps, delay.design_s) == (3, delay.flown_s)
     f = timing.formation()
     assert (f.control_hz, f.neighbours) == (40.0, "one_tick_old")
     assert f.delay_s == pytest.approx(want, abs=1e-15)

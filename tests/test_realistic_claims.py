@@ -18,7 +18,7 @@ from controllers.margins import loop_margins
 from controllers.sampled import FormationTiming
 from xrae_jsbsim.cli import main
 from xrae_jsbsim.sim.claims import REALISTIC_SCENARIOS, scenarios_dir
-from xrae_jsbsim.sim.runner import build_controller, operating_point
+from xrae_jsbsim.sim.runner import build_controller
 from xrae_jsbsim.sim.scenario import expand_variants, load_scenario
 
 TICK_S = 0.025
@@ -49,7 +49,7 @@ def test_discrete_certificates_at_the_delay_flown(plant):
         if v.controller.kind in seen:  # Fig. 7 flies the integral design of Figs. 5-6
             continue
         seen.add(v.controller.kind)
-        design = build_controller(v, plant, operating_point(v, plant)).flown
+        design = build_controller(v, plant).flown
         assert design.spec.delay_s == pytest.approx(TICK_S + PLANT_DELAY_S[plant], abs=1e-15)
         assert design.spec.actuator_time_constants_s == pytest.approx((1 / 30, 0.1), rel=1e-12)
         c = certify_discrete(design)

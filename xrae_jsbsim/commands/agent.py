@@ -71,7 +71,7 @@ def _build(args: argparse.Namespace) -> AgentController:
         raise ScenarioError(str(args.scenario), "", f"agent {args.agent_id} is not in the "
                             f"formation (agents 1..{scenario.n_agents})")
     op = operating_point(scenario, plant)
-    controller = build_controller(scenario, plant, op)
+    controller = build_controller(scenario, plant)
     law = controller.laws[args.agent_id - 1]
     limits = controller.limits
     assert limits is not None

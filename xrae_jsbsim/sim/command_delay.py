@@ -15,12 +15,29 @@ certifies the loop (the summary's ``formation.sampled_data``, the discrete
 design's default design delay) uses the delay flown,
 :func:`flown_command_delay_s`, which the summary also reports.
 
+The bookkeeping is :class:`CommandDelay` (:func:`command_delay` of a scenario
+on a plant), the one place that says what each part of a run takes:
+
+- the loop holds each command :attr:`CommandDelay.loop_steps` physics steps
+  (the pipe); on top of it the plant has its own effective delay
+  (:data:`~xrae_jsbsim.plants.actuators.COMMAND_DELAY_STEPS`: JSBSim half a step);
+- the plant flies :attr:`CommandDelay.flown_s`, their sum, which the
+  sampled-data certificates take (``command_delay_s`` of the summary, with its
+  two parts ``plant_command_delay_s`` and ``loop_command_delay_s``);
+- the discrete design assumes :attr:`CommandDelay.design_s`:
+  ``controller.design_delay_s`` where given, else the delay flown;
+- the wings-level loop takes the loop's whole steps and the plant's fraction
+  apart (:class:`controllers.LoopTiming`).
+
 Examples
 --------
 >>> command_delay_steps(0.025, 120.0), command_delay_steps(0.005, 120.0)
 (3, 1)
 >>> flown_command_delay_s(0.005, 120.0)
 0.008333333333333333
+>>> d = CommandDelay(0.025, 120.0, plant_steps=0.5)
+>>> d.loop_steps, round(d.flown_s, 12), d.design_s == d.flown_s
+(3, 0.029166666667, True)
 >>> pipe = CommandPipe(2)
 >>> pipe.push(0, np.array([1.0]))
 >>> pipe.pop_due(1) is None, pipe.pop_due(2)
@@ -31,10 +48,18 @@ from __future__ import annotations
 
 import math
 from collections import deque
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-__all__ = ["CommandPipe", "command_delay_steps", "flown_command_delay_s"]
+from xrae_jsbsim.plants.actuators import COMMAND_DELAY_STEPS
+
+if TYPE_CHECKING:
+    from xrae_jsbsim.sim.scenario import Scenario
+
+__all__ = ["CommandDelay", "CommandPipe", "command_delay", "command_delay_steps",
+           "flown_command_delay_s", "plant_command_delay_s"]
 
 
 def command_delay_steps(delay_s: float, physics_hz: float) -> int:
@@ -47,6 +72,65 @@ def command_delay_steps(delay_s: float, physics_hz: float) -> int:
 def flown_command_delay_s(delay_s: float, physics_hz: float) -> float:
     """The command delay the loop flies [s]: ``delay_s`` rounded to whole physics steps."""
     return command_delay_steps(delay_s, physics_hz) / float(physics_hz)
+
+
+def plant_command_delay_s(plant: str, physics_hz: float) -> float:
+    """Effective delay [s] between a command set on ``plant`` and its effect (its own)."""
+    return COMMAND_DELAY_STEPS.get(plant, 0.0) / float(physics_hz)
+
+
+@dataclass(frozen=True)
+class CommandDelay:
+    """The command delay of one run, part by part (module docstring).
+
+    Attributes
+    ----------
+    requested_s
+        ``controller.command_delay_s`` as the scenario gives it [s].
+    physics_hz
+        Physics rate [Hz]: the loop flies the delay in whole steps of it.
+    plant_steps
+        The plant's own effective delay [physics steps] (JSBSim 0.5, others 0).
+    design_delay_s
+        ``controller.design_delay_s`` [s]; None = design for the delay flown.
+    """
+
+    requested_s: float
+    physics_hz: float
+    plant_steps: float = 0.0
+    design_delay_s: float | None = None
+
+    @property
+    def loop_steps(self) -> int:
+        """Whole physics steps the loop holds each command (the pipe's length)."""
+        return command_delay_steps(self.requested_s, self.physics_hz)
+
+    @property
+    def loop_s(self) -> float:
+        """The loop's part of the delay flown [s]: :attr:`loop_steps` physics steps."""
+        return flown_command_delay_s(self.requested_s, self.physics_hz)
+
+    @property
+    def plant_s(self) -> float:
+        """The plant's own part of the delay flown [s]."""
+        return self.plant_steps / float(self.physics_hz)
+
+    @property
+    def flown_s(self) -> float:
+        """What the plant flies [s]: its own delay plus the loop's."""
+        return self.plant_s + self.loop_s
+
+    @property
+    def design_s(self) -> float:
+        """What the discrete design assumes [s]: ``design_delay_s``, else :attr:`flown_s`."""
+        return self.flown_s if self.design_delay_s is None else float(self.design_delay_s)
+
+
+def command_delay(scenario: Scenario, plant: str) -> CommandDelay:
+    """The :class:`CommandDelay` of a run of ``scenario`` on ``plant``."""
+    c = scenario.controller
+    return CommandDelay(float(c.command_delay_s), float(scenario.physics_hz),
+                        COMMAND_DELAY_STEPS.get(plant, 0.0), c.design_delay_s)
 
 
 class CommandPipe:

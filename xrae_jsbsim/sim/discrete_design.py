@@ -10,9 +10,10 @@ them as follows:
   and ``aircraft.motor_time_constant_s`` where given: :func:`scenario_actuators`,
   :func:`actuator_time_constants_s`), none when ideal;
 - the delay is ``controller.design_delay_s``, or else the delay the loop
-  flies (:func:`flown_delay_s`): the plant's own
-  (:func:`~xrae_jsbsim.sim.stability.plant_command_delay_s`) plus the
-  scenario's ``controller.command_delay_s`` as flown (whole physics steps).
+  flies: the plant's own plus the scenario's ``controller.command_delay_s``
+  as flown (whole physics steps); both read from
+  :attr:`~xrae_jsbsim.sim.command_delay.CommandDelay.design_s`, the one
+  bookkeeping of the delay.
 
 The weights are the scenario's (Q~_ii, Q~_ij, R, gamma, rho); the
 realistic-aircraft scenarios set the ``controllers.discrete`` choice
@@ -34,12 +35,11 @@ from controllers.discrete import (
 from controllers.graph import Graph
 from controllers.integral import IntegralSpec
 from xrae_jsbsim.aircraft_data import ActuatorData, load_aircraft
-from xrae_jsbsim.sim.command_delay import flown_command_delay_s
-from xrae_jsbsim.sim.scenario import AircraftSpec, Scenario
-from xrae_jsbsim.sim.stability import plant_command_delay_s
+from xrae_jsbsim.sim.command_delay import CommandDelay
+from xrae_jsbsim.sim.scenario import AircraftSpec
 
 __all__ = ["actuator_time_constants_s", "discrete_design", "equivalent_abscissa",
-           "flown_delay_s", "scenario_actuators"]
+           "scenario_actuators"]
 
 
 def scenario_actuators(aircraft: AircraftSpec) -> ActuatorData:
@@ -62,24 +62,18 @@ def actuator_time_constants_s(aircraft: AircraftSpec) -> tuple[float, float]:
     return scenario_actuators(aircraft).time_constants_s()
 
 
-def flown_delay_s(scenario: Scenario, plant: str) -> float:
-    """The command delay [s] a run of ``scenario`` on ``plant`` flies: plant's own + loop's."""
-    physics_hz = float(scenario.physics_hz)
-    return (plant_command_delay_s(plant, physics_hz)
-            + flown_command_delay_s(scenario.controller.command_delay_s, physics_hz))
-
-
 def discrete_design(
-    scenario: Scenario, plant: str, A: np.ndarray, B: np.ndarray, Q_ii: np.ndarray,
-    Q_ij: np.ndarray, R: np.ndarray, graph: Graph, integral: IntegralSpec | None,
+    control_hz: float, delay: CommandDelay, actuator_lags_s: tuple[float, float],
+    A: np.ndarray, B: np.ndarray, Q_ii: np.ndarray, Q_ij: np.ndarray, R: np.ndarray,
+    graph: Graph, integral: IntegralSpec | None, a: float | None, b: float,
 ) -> DiscreteDesign:
-    """The discrete design of ``scenario`` on ``plant`` (module docstring)."""
-    c = scenario.controller
-    delay = (flown_delay_s(scenario, plant) if c.design_delay_s is None
-             else float(c.design_delay_s))
-    spec = DiscreteSpec(float(scenario.control_hz), delay,
-                        actuator_time_constants_s(scenario.aircraft))
-    return design_discrete(A, B, Q_ii, Q_ij, R, graph, spec, integral, c.a, c.b)
+    """The discrete design for a loop at ``control_hz`` [Hz] (module docstring).
+
+    Designed for the delay :attr:`~xrae_jsbsim.sim.command_delay.CommandDelay.design_s`
+    and the (elevator, throttle) lags ``actuator_lags_s`` [s] (0 when ideal).
+    """
+    spec = DiscreteSpec(float(control_hz), delay.design_s, actuator_lags_s)
+    return design_discrete(A, B, Q_ii, Q_ij, R, graph, spec, integral, a, b)
 
 
 def equivalent_abscissa(design: DiscreteDesign, lost: list[tuple[int, int]]) -> float:

@@ -6,6 +6,8 @@
    model (3) about the native aircraft's trim, of which (3) is the linearization),
 2. designs the controller with :mod:`controllers` on model (3) (or on the
    plant's finite-difference linearization, ``controller.design_model = "plant"``),
+   both through the design service (:func:`xrae_jsbsim.sim.design.design`,
+   cached per design; fresh laws per run),
 3. builds N aircraft of the plant and one :class:`~controllers.law.AgentLaw`
    per agent, the :class:`~xrae_jsbsim.mavlink.network.Network` with the
    scenario's link faults, and the :class:`~xrae_jsbsim.sim.loop.SimulationLoop`
@@ -27,9 +29,6 @@ Per-agent arrays are agent-major: ``height_m[i]`` is agent ``i + 1``'s series.
 
 from __future__ import annotations
 
-import dataclasses
-import functools
-import math
 import sys
 import time
 from collections.abc import Callable
@@ -39,47 +38,27 @@ from typing import Any
 
 import numpy as np
 
-from controllers import (
-    AgentLaw,
-    ControllersError,
-    ControlLimits,
-    DistributedDesign,
-    Graph,
-    IntegralDesign,
-    IntegralSpec,
-    LateralRegulator,
-    LocalGains,
-    LoopTiming,
-    NeighbourPolicy,
-    design_distributed,
-    design_integral,
-    lqr,
-    paper_weights,
-    spectral_abscissa,
-)
-from controllers.paper import A_PAPER, B_PAPER, INPUTS, STATES
 from xrae_jsbsim import states as st
-from xrae_jsbsim.errors import XraeError
 from xrae_jsbsim.operating_point import OperatingPoint
 from xrae_jsbsim.plants.protocol import Plant
 from xrae_jsbsim.sensing import OnboardEstimation, load_sensor_spec
-from xrae_jsbsim.sim.command_delay import command_delay_steps, flown_command_delay_s
+from xrae_jsbsim.sim.design import (
+    Controller,
+    RunError,
+    design,
+    lateral_timing,
+    trim_operating_point,
+)
 from xrae_jsbsim.sim.envelope import Divergence
 from xrae_jsbsim.sim.environment import Environment, air_relative_start
-from xrae_jsbsim.sim.laws import (
-    aircraft_law_limits,
-    design_contexts,
-    linear_model,
-    plugin_laws,
-    trim_point,
-)
 from xrae_jsbsim.sim.loop import SimulationLoop
 from xrae_jsbsim.sim.metrics import lost_links
 from xrae_jsbsim.sim.record import RunRecord
-from xrae_jsbsim.sim.scenario import CONTROLLER_KINDS, ReferenceStep, Scenario
+from xrae_jsbsim.sim.scenario import ReferenceStep, Scenario
 from xrae_jsbsim.sim.summary import summarize
 
 __all__ = [
+    "Controller",
     "RunError",
     "RunResult",
     "build_controller",
@@ -90,10 +69,6 @@ __all__ = [
     "signing_key",
     "summarize",
 ]
-
-class RunError(XraeError):
-    """The scenario could not be run on this plant (no trim, design failed, bad plant)."""
-
 
 @dataclass(frozen=True)
 class RunResult:
@@ -203,209 +178,23 @@ class RunResult:
         return self.height_m - self.operating_point.height_m
 
 
-# -------------------------------------------------------------------- trim
-@functools.lru_cache(maxsize=32)
-def _trim_cached(plant: str, airspeed_mps: float, height_m: float,
-                 planet: str = "test_sphere") -> OperatingPoint:
-    from xrae_jsbsim.analysis.trim import trim
-    from xrae_jsbsim.plants.registry import derivative_model
-
-    if plant == "linear":
-        if not math.isclose(airspeed_mps, 30.0):
-            raise RunError(f"the linear plant is model (3) at 30 m/s; aircraft.airspeed_mps = "
-                           f"{airspeed_mps:g} needs a nonlinear plant (native, jsbsim)")
-        # Model (3) is the X-RAE1 linearized about its trim: the linear plant
-        # flies about that same trim (alpha, elevator, throttle of the
-        # identified aircraft), so absolute controls and limits agree.
-        return dataclasses.replace(trim(derivative_model("native"), airspeed_mps, height_m),
-                                   plant="linear")
-    return trim(derivative_model(plant, planet), airspeed_mps, height_m)
-
-
+# ------------------------------------------------------- trim and design
 def operating_point(scenario: Scenario, plant: str) -> OperatingPoint:
-    """Trim of ``plant`` at the scenario's airspeed and height (cached per condition)."""
-    return _trim_cached(plant, scenario.aircraft.airspeed_mps, scenario.aircraft.height_m,
-                        scenario.aircraft.planet)
+    """Trim of ``plant`` at the scenario's airspeed, height and planet (the design service's)."""
+    a = scenario.aircraft
+    return trim_operating_point(plant, a.airspeed_mps, a.height_m, a.planet)
 
 
-@functools.lru_cache(maxsize=32)
-def _linearization(plant: str, op: OperatingPoint) -> Any:
-    from xrae_jsbsim.analysis.linearize import linearize
-    from xrae_jsbsim.plants.registry import derivative_model
-
-    return linearize(derivative_model(plant), op)
-
-
-# ----------------------------------------------------------------- controller
-@dataclass(frozen=True)
-class Controller:
-    """The designed controller of a run.
-
-    Attributes
-    ----------
-    laws
-        One controller per agent, agents 1..N (any :class:`~controllers.interface.AgentControl`).
-    design
-        The distributed design (augmented with integrators for integral action);
-        None for plain LQR.
-    abscissa_fn
-        Spectral abscissa [1/s] of the closed loop with the given links lost.
-    Q_own, W, R
-        Weights of the measured cost: own and pairwise weights on the plant
-        states u, w, q, theta, and the input weight (rho I with integral action).
-    flown
-        What :func:`~xrae_jsbsim.sim.stability.flown_loop_margins` evaluates:
-        the integral design (with its integrator split) or the design; None
-        for plain LQR (its own gain is read from the laws).
-    """
-
-    laws: list[Any]
-    design: DistributedDesign | None
-    abscissa_fn: Callable[[list[tuple[int, int]]], float]
-    Q_own: np.ndarray
-    W: np.ndarray
-    R: np.ndarray
-    lateral: LateralRegulator | None = None
-    limits: ControlLimits | None = None
-    flown: Any = None
-
-
-def _design_lateral(lat: Any, timing: LoopTiming) -> LateralRegulator:
-    from xrae_jsbsim.analysis.lateral_design import design
-
-    return design(lat, timing)
-
-
-def lateral_timing(scenario: Scenario, plant: str) -> LoopTiming:
-    """The wings-level loop of ``plant``: rates, command delays and servos (if realistic)."""
-    from xrae_jsbsim.analysis.lateral_design import loop_timing
-    from xrae_jsbsim.sim.discrete_design import scenario_actuators
-
-    return loop_timing(plant, scenario.control_hz, scenario.physics_hz,
-                       scenario.aircraft.actuators,
-                       command_delay_steps(scenario.controller.command_delay_s,
-                                           float(scenario.physics_hz)),
-                       scenario_actuators(scenario.aircraft).surface_lag_rps)
-
-
-def _weights(scenario: Scenario, graph: Graph) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    c = scenario.controller
-    if c.Q_ii:
-        q_ii, q_ij = np.diag(c.Q_ii), np.diag(c.Q_ij)
-    else:
-        q_ii, q_ij = paper_weights(graph.d_max)
-    return q_ii, q_ij, np.diag(c.R)
-
-
-def build_controller(scenario: Scenario, plant: str, op: OperatingPoint) -> Controller:
-    """Design the scenario's controller about ``op`` and build one law per agent.
+def build_controller(scenario: Scenario, plant: str) -> Controller:
+    """The scenario's design on ``plant`` (:func:`~xrae_jsbsim.sim.design.design`), fresh laws.
 
     Raises
     ------
     RunError
         The design failed (weights, a and b, stabilizability); the message says why.
     """
-    c = scenario.controller
-    graph = scenario.graph()
-    if c.design_model == "plant" and plant != "linear":
-        lon = _linearization(plant, op).longitudinal
-        A, B = lon.A, lon.B
-    else:
-        A, B = A_PAPER, B_PAPER
-    q_ii, q_ij, R = _weights(scenario, graph)
-    n_min = graph.d_max + 1
-    q_own = q_ii + (n_min - 1) * q_ij
-    limits = aircraft_law_limits()
-    if c.kind not in CONTROLLER_KINDS:
-        return _plugin_controller(scenario, plant, op, A, B, limits, (q_own, -q_ij, R))
-    policy = (NeighbourPolicy.drop(c.stale_after_s) if c.neighbour_policy == "drop"
-              else NeighbourPolicy.hold_then_drop(c.hold_s, c.stale_after_s))
-    trim = trim_point(op)
-    try:
-        lateral = None
-        if c.lateral and plant != "linear":
-            lat = _linearization(plant, op).lateral
-            lateral = _design_lateral(lat, lateral_timing(scenario, plant))
-        spec = None
-        design: DistributedDesign | None = None
-        flown: Any = None
-        internal = None
-        if c.design == "discrete":
-            flown, abscissa_fn, spec = _discrete(scenario, plant, op, A, B, q_ii, q_ij, R, graph)
-            design, internal = flown.distributed, flown.internal
-            gains = [flown.local_gains(i) for i in graph.agents]
-        elif c.kind == "lqr":
-            K = lqr(A, B, q_own, R).K
-            gains = [LocalGains(i, K, np.zeros_like(K), (), STATES, INPUTS)
-                     for i in graph.agents]
-            abscissa = float(np.max(np.linalg.eigvals(A - B @ K).real))
-
-            def abscissa_fn(lost: list[tuple[int, int]]) -> float:
-                return abscissa
-        else:
-            if c.kind == "distributed":
-                design = design_distributed(A, B, q_ii, q_ij, R, graph, c.a, c.b,
-                                            states=STATES, inputs=INPUTS)
-            else:
-                spec = IntegralSpec(outputs=c.tracked_outputs, gamma=c.gamma, rho=c.rho,
-                                    airspeed0_mps=op.airspeed_mps, theta0_rad=op.theta_rad)
-                idesign: IntegralDesign = design_integral(A, B, q_ii, q_ij, graph, spec,
-                                                          c.a, c.b)
-                design = idesign.distributed
-                flown = idesign
-            gains = [design.local_gains(i) for i in graph.agents]
-            d = design
-            flown = flown or design
-
-            def abscissa_fn(lost: list[tuple[int, int]]) -> float:
-                return spectral_abscissa(d, lost)
-        laws = [AgentLaw(i, g, trim, limits, policy, spec, lateral, internal)
-                for i, g in zip(graph.agents, gains, strict=True)]
-    except ControllersError as exc:
-        raise RunError(f"{scenario.source}: controller: {exc}") from None
-    r_cost = c.rho * np.eye(len(INPUTS)) if c.kind == "distributed_integral" else R
-    return Controller(laws, design, abscissa_fn, q_own, -q_ij, r_cost, lateral, limits, flown)
-
-
-def _discrete(scenario: Scenario, plant: str, op: OperatingPoint, A: np.ndarray, B: np.ndarray,
-              q_ii: np.ndarray, q_ij: np.ndarray, R: np.ndarray, graph: Graph) -> Any:
-    """(discrete design, its abscissa function, integral spec) for ``controller.design``."""
-    from xrae_jsbsim.sim.discrete_design import discrete_design, equivalent_abscissa
-
-    c = scenario.controller
-    if c.kind == "lqr":
-        raise ControllersError("design = \"discrete\" needs kind distributed or "
-                               "distributed_integral (lqr has no neighbour terms to design)")
-    spec = (IntegralSpec(outputs=c.tracked_outputs, gamma=c.gamma, rho=c.rho,
-                         airspeed0_mps=op.airspeed_mps, theta0_rad=op.theta_rad)
-            if c.kind == "distributed_integral" else None)
-    flown = discrete_design(scenario, plant, A, B, q_ii, q_ij, R, graph, spec)
-    return flown, functools.partial(equivalent_abscissa, flown), spec
-
-
-def _plugin_controller(
-    scenario: Scenario, plant: str, op: OperatingPoint, A: np.ndarray, B: np.ndarray,
-    limits: ControlLimits, weights: tuple[np.ndarray, np.ndarray, np.ndarray],
-) -> Controller:
-    """Controllers built by the plug-in factory ``controller.kind`` names (sim/laws.py).
-
-    The summary's cost uses the scenario's design weights; the spectral
-    abscissa of a plug-in is unknown (NaN, reported as null).
-    """
-    c = scenario.controller
-    lateral = None
-    if plant != "linear":
-        lat = _linearization(plant, op).lateral
-        lateral = linear_model(lat.A, lat.B, lat.states, lat.inputs)
-    options = {f.name: getattr(c, f.name) for f in dataclasses.fields(c)}
-    timing = (lateral_timing(scenario, plant) if plant != "linear"
-              else LoopTiming(float(scenario.control_hz), float(scenario.physics_hz)))
-    contexts = design_contexts(scenario.graph(), op, limits,
-                               linear_model(A, B, STATES, INPUTS), lateral,
-                               float(scenario.control_hz), options, timing)
-    source = Path(scenario.source)
-    laws = plugin_laws(c.kind, contexts, source.parent if source.is_file() else None)
-    return Controller(laws, None, lambda lost: math.nan, *weights, limits=limits)
+    made = design(scenario, plant)
+    return Controller(made.laws(), made)
 
 
 # ------------------------------------------------------------------ plant
@@ -515,8 +304,7 @@ def _make_loop(scenario: Scenario, plant: Plant, controller: Controller, op: Ope
         record_every=int(every),
         agent_side=None if ports is None else ports.factory,
         sensing=_sensing(scenario, plant),
-        command_delay_steps=command_delay_steps(scenario.controller.command_delay_s,
-                                                float(scenario.physics_hz)),
+        command_delay_steps=controller.designed.delay.loop_steps,
     )
 
 
@@ -653,7 +441,7 @@ def run_scenario(scenario: Scenario, plant: str | None = None,
     if name not in PLANT_NAMES:
         raise RunError(f"unknown plant {name!r}; choose one of {', '.join(PLANT_NAMES)}")
     op = operating_point(scenario, name)
-    controller = build_controller(scenario, name, op)
+    controller = build_controller(scenario, name)
     sim_plant = _build_plant(scenario, name, op)
     wall0 = time.perf_counter()
     record, counters, divergence, transport = _simulate(
@@ -666,35 +454,6 @@ def run_scenario(scenario: Scenario, plant: str | None = None,
         divergence=divergence,
     )
     lost = lost_links(scenario)
-    result.summary.update(summarize(result, controller, _sampled_data(result, controller, lost)))
+    result.summary.update(summarize(result, controller,
+                                    controller.designed.sampled_data(lost)))
     return result
-
-
-def _sampled_data(result: RunResult, controller: Controller,
-                  lost: list[tuple[int, int]]) -> dict[str, Any] | None:
-    """Spectral radius and delay margins of the loop flown, on the plant's linearization.
-
-    None for a plug-in controller (its gains are not known here).
-    """
-    if controller.flown is None and not isinstance(controller.laws[0], AgentLaw):
-        return None
-    from controllers.margins import SampledLaw
-    from controllers.sampled import with_actuators
-    from xrae_jsbsim.sim.discrete_design import actuator_time_constants_s
-    from xrae_jsbsim.sim.stability import flown_loop_margins
-
-    s = result.scenario
-    if result.plant == "linear":
-        A, B = A_PAPER, B_PAPER
-    else:
-        lon = _linearization(result.plant, result.operating_point).longitudinal
-        A, B = np.asarray(lon.A, dtype=float), np.asarray(lon.B, dtype=float)
-    flown, taus = controller.flown, actuator_time_constants_s(s.aircraft)
-    if flown is None:  # plain LQR: no neighbour term
-        own = controller.laws[0].gains.own
-        flown = SampledLaw(*with_actuators(A, B, taus), A.shape[0], None, own,
-                           np.zeros_like(own), s.graph(), None, taus)
-    return flown_loop_margins(flown, result.plant, float(s.physics_hz), float(s.control_hz),
-                              A, B, lost, taus,
-                              flown_command_delay_s(s.controller.command_delay_s,
-                                                    float(s.physics_hz)))

@@ -25,16 +25,12 @@ import numpy as np
 from controllers.margins import loop_margins
 from controllers.sampled import FormationTiming
 from xrae_jsbsim.plants.actuators import COMMAND_DELAY_STEPS
+from xrae_jsbsim.sim.command_delay import plant_command_delay_s
 
 __all__ = ["JSBSIM_INPUT_DELAY_STEPS", "flown_loop_margins", "plant_command_delay_s"]
 
 #: Effective delay of a command on the JSBSim plant [physics steps] (module docstring).
 JSBSIM_INPUT_DELAY_STEPS: float = COMMAND_DELAY_STEPS["jsbsim"]
-
-
-def plant_command_delay_s(plant: str, physics_hz: float) -> float:
-    """Effective delay [s] between a command set on ``plant`` and its effect."""
-    return COMMAND_DELAY_STEPS.get(plant, 0.0) / float(physics_hz)
 
 
 def flown_loop_margins(

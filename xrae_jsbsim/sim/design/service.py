@@ -1,0 +1,434 @@
+"""One design service: a scenario's controller on one plant, designed once per key.
+
+:func:`design` ``(scenario, plant)`` returns a frozen :class:`Design`: the
+operating point, the linear models (longitudinal designed on and flown,
+lateral), the gains, what the laws are built from, and the certificates the
+run reports (spectral abscissa, sampled-data spectral radius and delay
+margins). ``run`` (:mod:`xrae_jsbsim.sim.runner`), campaigns (through the
+runner) and ``xrae-jsbsim agent`` take their design from here; the
+``design`` subcommand's reports (:mod:`xrae_jsbsim.sim.design.report`) use the
+same trim and linearization (:mod:`xrae_jsbsim.sim.design.models`).
+
+The cache is keyed on :class:`DesignKey`, everything that decides the design:
+plant, planet, trim airspeed and height, the actuators and their lags, the
+control and physics rates, the command delay (flown and designed for:
+:class:`~xrae_jsbsim.sim.command_delay.CommandDelay`), the whole
+``[controller]`` table (kind, design, weights, a and b, integral action,
+neighbour policy, lateral loop, plug-in parameters) and the graph. Two
+scenarios that differ only in what the design does not read (duration,
+events, links cut, wind, transport) share one design.
+
+A :class:`Design` is shared: the laws, which hold state, are built afresh by
+:meth:`Design.laws` for every run.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from controllers import (
+    AgentLaw,
+    ControllersError,
+    ControlLimits,
+    DistributedDesign,
+    Graph,
+    IntegralSpec,
+    LateralRegulator,
+    LocalGains,
+    LoopTiming,
+    NeighbourPolicy,
+    design_distributed,
+    design_integral,
+    lqr,
+    paper_weights,
+    spectral_abscissa,
+)
+from controllers.interface import LinearModel
+from controllers.paper import INPUTS, STATES
+from xrae_jsbsim.operating_point import OperatingPoint
+from xrae_jsbsim.sim.command_delay import CommandDelay, command_delay
+from xrae_jsbsim.sim.design.models import (
+    RunError,
+    longitudinal_model,
+    model_linearization,
+    trim_operating_point,
+)
+from xrae_jsbsim.sim.laws import (
+    aircraft_law_limits,
+    design_contexts,
+    linear_model,
+    plugin_laws,
+    trim_point,
+)
+from xrae_jsbsim.sim.scenario import CONTROLLER_KINDS, ControllerSpec, Scenario
+
+__all__ = ["Controller", "Design", "DesignKey", "design", "design_key", "lateral_timing"]
+
+
+@dataclass(frozen=True)
+class DesignKey:
+    """Everything that decides a scenario's design on one plant (the cache key).
+
+    Attributes
+    ----------
+    plant
+        Plant name.
+    planet
+        ``aircraft.planet``: the derivative model trimmed and linearized.
+    airspeed_mps, height_m
+        Trim condition [m/s, m].
+    actuators
+        ``aircraft.actuators`` ("ideal" or "realistic").
+    actuator_time_constants_s
+        (elevator, throttle) first-order lags [s] of the loop (0 when ideal).
+    surface_lag_rps
+        The servos' lag [1/s] the wings-level loop uses when realistic.
+    control_hz, physics_hz
+        Rates [Hz].
+    delay
+        The command delay: flown (plant's and loop's) and designed for.
+    controller
+        The scenario's ``[controller]`` table.
+    graph
+        The communication graph (agents and links).
+    plugin_folder
+        Where a plug-in factory is looked for first (the scenario's folder); None otherwise.
+    """
+
+    plant: str
+    planet: str
+    airspeed_mps: float
+    height_m: float
+    actuators: str
+    actuator_time_constants_s: tuple[float, float]
+    surface_lag_rps: float
+    control_hz: float
+    physics_hz: float
+    delay: CommandDelay
+    controller: ControllerSpec
+    graph: Graph
+    plugin_folder: str | None = None
+
+
+def design_key(scenario: Scenario, plant: str) -> DesignKey:
+    """The :class:`DesignKey` of ``scenario`` on ``plant``."""
+    from xrae_jsbsim.sim.discrete_design import actuator_time_constants_s, scenario_actuators
+
+    ac, c = scenario.aircraft, scenario.controller
+    folder = None
+    if c.kind not in CONTROLLER_KINDS:
+        source = Path(scenario.source)
+        folder = str(source.parent) if source.is_file() else None
+    return DesignKey(
+        plant, ac.planet, float(ac.airspeed_mps), float(ac.height_m), ac.actuators,
+        actuator_time_constants_s(ac), float(scenario_actuators(ac).surface_lag_rps),
+        scenario.control_hz, scenario.physics_hz, command_delay(scenario, plant),
+        c, scenario.graph(), folder)
+
+
+@dataclass(frozen=True, eq=False)
+class Design:
+    """A scenario's controller on one plant, and what certifies it.
+
+    Attributes
+    ----------
+    key
+        What decided it.
+    operating_point
+        The trim it is designed about.
+    model
+        The longitudinal model designed on: model (3) or the plant's linearization.
+    plant_model
+        The plant's own longitudinal model (model (3) for the linear plant):
+        what the sampled-data certificates evaluate the gains on.
+    lateral_model
+        The plant's lateral linearization (None on the linear plant).
+    timing
+        The wings-level loop (:class:`controllers.LoopTiming`).
+    limits
+        The aircraft's control limits as the laws see them.
+    gains
+        Local gains per agent, agents 1..N (empty for a plug-in).
+    distributed
+        The distributed design (augmented with integrators for integral action);
+        None for plain LQR and plug-ins.
+    flown
+        What the sampled-data certificates take: the integral or discrete design
+        (with its integrator split and internal states) or the distributed one;
+        None for plain LQR (its own gain is in :attr:`gains`) and plug-ins.
+    integral
+        The integral-action specification of the laws (None without).
+    lateral
+        The wings-level regulator (None when off or on the linear plant).
+    Q_own, W, R
+        Weights of the measured cost: own and pairwise weights on u, w, q,
+        theta, and the input weight (rho I with integral action).
+    source
+        The scenario file it was designed for (named in errors).
+    """
+
+    key: DesignKey
+    operating_point: OperatingPoint
+    model: LinearModel
+    plant_model: LinearModel
+    lateral_model: LinearModel | None
+    timing: LoopTiming
+    limits: ControlLimits
+    gains: tuple[LocalGains, ...]
+    distributed: DistributedDesign | None
+    flown: Any
+    integral: IntegralSpec | None
+    lateral: LateralRegulator | None
+    Q_own: np.ndarray
+    W: np.ndarray
+    R: np.ndarray
+    source: str = ""
+
+    @property
+    def delay(self) -> CommandDelay:
+        """The command delay: what the plant flies, what the design assumes."""
+        return self.key.delay
+
+    @property
+    def is_plugin(self) -> bool:
+        """Whether the laws come from a plug-in factory (gains unknown here)."""
+        return self.key.controller.kind not in CONTROLLER_KINDS
+
+    def laws(self) -> list[Any]:
+        """Fresh laws, one per agent 1..N (they hold state: one set per run).
+
+        Raises
+        ------
+        ControllerLoadError
+            A plug-in factory could not be loaded or built.
+        RunError
+            A built-in law refused its gains (the message says why).
+        """
+        c = self.key.controller
+        if self.is_plugin:
+            return _plugin_laws(self)
+        policy = (NeighbourPolicy.drop(c.stale_after_s) if c.neighbour_policy == "drop"
+                  else NeighbourPolicy.hold_then_drop(c.hold_s, c.stale_after_s))
+        trim = trim_point(self.operating_point)
+        internal = getattr(self.flown, "internal", None)
+        try:
+            return [AgentLaw(i, g, trim, self.limits, policy, self.integral, self.lateral,
+                             internal)
+                    for i, g in zip(self.key.graph.agents, self.gains, strict=True)]
+        except ControllersError as exc:
+            raise RunError(f"{self.source}: controller: {exc}") from None
+
+    def spectral_abscissa(self, lost: list[tuple[int, int]]) -> float:
+        """Closed-loop spectral abscissa [1/s] with the links ``lost`` (NaN for a plug-in).
+
+        The discrete design's is the equivalent ``ln(spectral radius) * control_hz``.
+        """
+        return _abscissa(self, tuple(tuple(e) for e in lost))
+
+    def sampled_data(self, lost: list[tuple[int, int]]) -> dict[str, Any] | None:
+        """Spectral radius and delay margins of the loop flown, on the plant's own model.
+
+        :func:`~xrae_jsbsim.sim.stability.flown_loop_margins` at the delay the
+        plant flies, with the links ``lost``; None for a plug-in.
+        """
+        return _sampled_data(self, tuple(tuple(e) for e in lost))
+
+
+@dataclass(frozen=True)
+class Controller:
+    """The controller of one run: its fresh laws and the shared design they come from."""
+
+    laws: list[Any]
+    designed: Design
+
+    @property
+    def design(self) -> DistributedDesign | None:
+        """The distributed design (None for plain LQR and plug-ins)."""
+        return self.designed.distributed
+
+    @property
+    def flown(self) -> Any:
+        """What the sampled-data certificates evaluate (:attr:`Design.flown`)."""
+        return self.designed.flown
+
+    @property
+    def lateral(self) -> LateralRegulator | None:
+        """The wings-level regulator, or None."""
+        return self.designed.lateral
+
+    @property
+    def limits(self) -> ControlLimits:
+        """The aircraft's control limits as the laws see them."""
+        return self.designed.limits
+
+    @property
+    def Q_own(self) -> np.ndarray:  # noqa: N802 (control notation)
+        """Own state weight of the measured cost."""
+        return self.designed.Q_own
+
+    @property
+    def W(self) -> np.ndarray:  # noqa: N802 (control notation)
+        """Pairwise state weight of the measured cost."""
+        return self.designed.W
+
+    @property
+    def R(self) -> np.ndarray:  # noqa: N802 (control notation)
+        """Input weight of the measured cost."""
+        return self.designed.R
+
+    def abscissa_fn(self, lost: list[tuple[int, int]]) -> float:
+        """Spectral abscissa [1/s] with the links ``lost`` (:meth:`Design.spectral_abscissa`)."""
+        return self.designed.spectral_abscissa(lost)
+
+
+def design(scenario: Scenario, plant: str) -> Design:
+    """The design of ``scenario`` on ``plant`` (cached on :func:`design_key`).
+
+    Raises
+    ------
+    RunError
+        No trim, or the design failed (weights, a and b, stabilizability); the
+        message says why.
+    """
+    return _design(design_key(scenario, plant), scenario.source)
+
+
+def lateral_timing(scenario: Scenario, plant: str) -> LoopTiming:
+    """The wings-level loop of ``plant``: rates, command delays and servos (if realistic)."""
+    return _timing(design_key(scenario, plant))
+
+
+def _timing(key: DesignKey) -> LoopTiming:
+    from xrae_jsbsim.analysis.lateral_design import loop_timing
+
+    if key.plant == "linear":
+        return LoopTiming(float(key.control_hz), float(key.physics_hz))
+    return loop_timing(key.plant, key.control_hz, key.physics_hz, key.actuators,
+                       key.delay.loop_steps, key.surface_lag_rps)
+
+
+def _weights(c: ControllerSpec, graph: Graph) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    if c.Q_ii:
+        q_ii, q_ij = np.diag(c.Q_ii), np.diag(c.Q_ij)
+    else:
+        q_ii, q_ij = paper_weights(graph.d_max)
+    return q_ii, q_ij, np.diag(c.R)
+
+
+@functools.lru_cache(maxsize=64)
+def _design(key: DesignKey, source: str) -> Design:
+    """The design of ``key``; ``source`` (the scenario file) only names it in errors."""
+    c = key.controller
+    op = trim_operating_point(key.plant, key.airspeed_mps, key.height_m, key.planet)
+    flown_A, flown_B = longitudinal_model(key.plant, key.airspeed_mps, key.height_m, key.planet)
+    A, B = (flown_A, flown_B) if c.design_model == "plant" else longitudinal_model(
+        "linear", key.airspeed_mps, key.height_m, key.planet)
+    lat = (None if key.plant == "linear" else
+           model_linearization(key.plant, key.airspeed_mps, key.height_m, key.planet).lateral)
+    timing = _timing(key)
+    q_ii, q_ij, R = _weights(c, key.graph)
+    q_own = q_ii + key.graph.d_max * q_ij
+    base = {"key": key, "operating_point": op, "model": linear_model(A, B, STATES, INPUTS),
+            "plant_model": linear_model(flown_A, flown_B, STATES, INPUTS), "timing": timing,
+            "limits": aircraft_law_limits(), "Q_own": q_own, "W": -q_ij, "source": source}
+    if c.kind not in CONTROLLER_KINDS:
+        return Design(**base, lateral_model=None if lat is None else linear_model(
+            lat.A, lat.B, lat.states, lat.inputs), gains=(), distributed=None, flown=None,
+            integral=None, lateral=None, R=R)
+    try:
+        lateral = None
+        if c.lateral and lat is not None:
+            from xrae_jsbsim.analysis.lateral_design import design as design_lateral
+
+            lateral = design_lateral(lat, timing)
+        made = _gains(key, op, A, B, q_ii, q_ij, R)
+    except ControllersError as exc:
+        raise RunError(f"{source}: controller: {exc}") from None
+    r_cost = c.rho * np.eye(len(INPUTS)) if c.kind == "distributed_integral" else R
+    return Design(**base, lateral_model=lat, lateral=lateral, R=r_cost, **made)
+
+
+def _gains(key: DesignKey, op: OperatingPoint, A: np.ndarray, B: np.ndarray,
+           q_ii: np.ndarray, q_ij: np.ndarray, R: np.ndarray) -> dict[str, Any]:
+    """gains, distributed, flown and integral of a built-in ``controller.kind``."""
+    c, graph = key.controller, key.graph
+    spec = (IntegralSpec(outputs=c.tracked_outputs, gamma=c.gamma, rho=c.rho,
+                         airspeed0_mps=op.airspeed_mps, theta0_rad=op.theta_rad)
+            if c.kind == "distributed_integral" else None)
+    if c.design == "discrete":
+        from xrae_jsbsim.sim.discrete_design import discrete_design
+
+        if c.kind == "lqr":
+            raise ControllersError("design = \"discrete\" needs kind distributed or "
+                                   "distributed_integral (lqr has no neighbour terms to design)")
+        flown: Any = discrete_design(float(key.control_hz), key.delay,
+                                     key.actuator_time_constants_s, A, B, q_ii, q_ij, R,
+                                     graph, spec, c.a, c.b)
+        return {"gains": tuple(flown.local_gains(i) for i in graph.agents),
+                "distributed": flown.distributed, "flown": flown, "integral": spec}
+    elif c.kind == "lqr":
+        K = lqr(A, B, q_ii + graph.d_max * q_ij, R).K
+        return {"gains": tuple(LocalGains(i, K, np.zeros_like(K), (), STATES, INPUTS)
+                               for i in graph.agents),
+                "distributed": None, "flown": None, "integral": None}
+    elif spec is None:
+        flown = distributed = design_distributed(A, B, q_ii, q_ij, R, graph, c.a, c.b,
+                                                 states=STATES, inputs=INPUTS)
+    else:
+        flown = design_integral(A, B, q_ii, q_ij, graph, spec, c.a, c.b)
+        distributed = flown.distributed
+    return {"gains": tuple(distributed.local_gains(i) for i in graph.agents),
+            "distributed": distributed, "flown": flown, "integral": spec}
+
+
+@functools.lru_cache(maxsize=256)
+def _abscissa(d: Design, lost: tuple[tuple[int, int], ...]) -> float:
+    c = d.key.controller
+    if d.is_plugin:
+        return math.nan
+    if c.kind == "lqr":
+        K = d.gains[0].own
+        return float(np.max(np.linalg.eigvals(d.model.A - d.model.B @ K).real))
+    if c.design == "discrete":
+        from xrae_jsbsim.sim.discrete_design import equivalent_abscissa
+
+        return equivalent_abscissa(d.flown, list(lost))
+    assert d.distributed is not None
+    return spectral_abscissa(d.distributed, list(lost))
+
+
+@functools.lru_cache(maxsize=256)
+def _sampled_data(d: Design, lost: tuple[tuple[int, int], ...]) -> dict[str, Any] | None:
+    if d.is_plugin:
+        return None
+    from controllers.margins import SampledLaw
+    from controllers.sampled import with_actuators
+    from xrae_jsbsim.sim.stability import flown_loop_margins
+
+    k = d.key
+    A, B, taus = d.plant_model.A, d.plant_model.B, k.actuator_time_constants_s
+    flown = d.flown
+    if flown is None:  # plain LQR: no neighbour term
+        own = d.gains[0].own
+        flown = SampledLaw(*with_actuators(A, B, taus), A.shape[0], None, own,
+                           np.zeros_like(own), k.graph, None, taus)
+    return flown_loop_margins(flown, k.plant, float(k.physics_hz), float(k.control_hz),
+                              A, B, list(lost), taus, k.delay.loop_s)
+
+
+def _plugin_laws(d: Design) -> list[Any]:
+    """The laws of the plug-in factory ``controller.kind`` names (sim/laws.py)."""
+    k = d.key
+    c = k.controller
+    options = {f.name: getattr(c, f.name) for f in dataclasses.fields(c)}
+    contexts = design_contexts(k.graph, d.operating_point, d.limits, d.model, d.lateral_model,
+                               float(k.control_hz), options, d.timing)
+    return plugin_laws(c.kind, contexts, None if k.plugin_folder is None
+                       else Path(k.plugin_folder))
