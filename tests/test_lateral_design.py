@@ -16,7 +16,9 @@ import numpy as np
 import pytest
 
 from xrae_jsbsim import states as st
-from xrae_jsbsim.analysis.lateral_design import design_for_plant, lateral_report, loop_timing
+from xrae_jsbsim.analysis.lateral_design import design, loop_timing
+from xrae_jsbsim.sim.design.models import model_linearization
+from xrae_jsbsim.sim.design.report import lateral_report
 from xrae_jsbsim.sim.runner import RunResult, run_scenario
 from xrae_jsbsim.sim.scenario import Scenario, load_scenario, scenario_from_dict
 
@@ -30,7 +32,8 @@ IDEAL_PAPER = {"aircraft": {"actuators": "ideal"}, "controller": {"design": "pap
 @pytest.mark.parametrize("plant", ["native", "jsbsim"])
 def test_sampled_loop_is_stable_on_the_plants_own_linearization(plant: str,
                                                                actuators: str) -> None:
-    reg = design_for_plant(plant, actuators=actuators)
+    lateral = model_linearization(plant, 30.0, 300.0, "test_sphere").lateral
+    reg = design(lateral, loop_timing(plant, actuators=actuators))
     assert reg.timing.delay_steps == {"native": 0.0, "jsbsim": 0.5}[plant]
     assert reg.spectral_radius < 1.0
     assert reg.equivalent_abscissa <= -0.1  # [1/s]; measured -7.36 (native), -7.35 (JSBSim)

@@ -5,9 +5,10 @@ plant (:class:`controllers.LoopTiming`): the control and physics rates, the
 plant's command delay (:data:`~xrae_jsbsim.plants.actuators.COMMAND_DELAY_STEPS`),
 the loop's own (a scenario's ``controller.command_delay_s``) and, with
 ``actuators="realistic"``, the servo lag of the aircraft file.
-:func:`lateral_report` designs :class:`controllers.LateralRegulator` for each
-plant with and without actuators and reports its sampled-data closed loop
-(``design --json``, ``crosscheck``).
+:func:`design` designs :class:`controllers.LateralRegulator` on a plant's
+lateral linearization; the trim and linearization it is given come from the
+design service (:mod:`xrae_jsbsim.sim.design`: a run's wings-level loop, and
+``design --json``'s ``lateral`` report).
 """
 
 from __future__ import annotations
@@ -16,13 +17,11 @@ import numpy as np
 
 from controllers import LateralRegulator, LoopTiming
 from xrae_jsbsim.aircraft_data import load_aircraft
-from xrae_jsbsim.analysis.linearize import LinearModel, linearize
-from xrae_jsbsim.analysis.trim import DEFAULT_AIRSPEED_MPS, DEFAULT_HEIGHT_M, trim
-from xrae_jsbsim.plants.actuators import ACTUATOR_MODES, COMMAND_DELAY_STEPS, check_mode
+from xrae_jsbsim.analysis.linearize import LinearModel
+from xrae_jsbsim.plants.actuators import COMMAND_DELAY_STEPS, check_mode
 from xrae_jsbsim.plants.protocol import DEFAULT_PHYSICS_HZ
-from xrae_jsbsim.plants.registry import derivative_model
 
-__all__ = ["DEFAULT_CONTROL_HZ", "design", "design_for_plant", "lateral_report", "loop_timing"]
+__all__ = ["DEFAULT_CONTROL_HZ", "design", "loop_timing"]
 
 #: Control rate of the scenarios [Hz].
 DEFAULT_CONTROL_HZ = 40.0
@@ -54,23 +53,3 @@ def design(lateral: LinearModel, timing: LoopTiming) -> LateralRegulator:
     data = load_aircraft()
     R = np.diag([data.aileron_max_rad**-2, data.rudder_max_rad**-2])
     return LateralRegulator.design(lateral.A, lateral.B, timing, R=R)
-
-
-def design_for_plant(plant: str, airspeed_mps: float = DEFAULT_AIRSPEED_MPS,
-                     height_m: float = DEFAULT_HEIGHT_M, control_hz: float = DEFAULT_CONTROL_HZ,
-                     physics_hz: float = DEFAULT_PHYSICS_HZ,
-                     actuators: str = "ideal") -> LateralRegulator:
-    """Trim and linearize ``plant`` and design its wings-level loop."""
-    model = derivative_model(plant)
-    lat = linearize(model, trim(model, airspeed_mps, height_m)).lateral
-    return design(lat, loop_timing(plant, control_hz, physics_hz, actuators))
-
-
-def lateral_report(plants: tuple[str, ...] = ("native",),
-                   control_hz: float = DEFAULT_CONTROL_HZ,
-                   physics_hz: float = DEFAULT_PHYSICS_HZ) -> dict[str, object]:
-    """``{plant: {actuators: LateralRegulator.summary()}}`` at 30 m/s, 300 m."""
-    return {p: {mode: design_for_plant(p, control_hz=control_hz, physics_hz=physics_hz,
-                                       actuators=mode).summary()
-                for mode in ACTUATOR_MODES}
-            for p in plants}
