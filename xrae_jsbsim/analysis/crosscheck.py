@@ -48,6 +48,7 @@ from xrae_jsbsim.analysis.envelope import (
     entry_ratio,
     envelope_points,
 )
+from xrae_jsbsim.analysis.figures import Figure
 from xrae_jsbsim.analysis.jsbsim_tools import jsbsim_linearization, jsbsim_trimmer
 from xrae_jsbsim.analysis.linearize import (
     LONGITUDINAL_INPUTS,
@@ -57,6 +58,7 @@ from xrae_jsbsim.analysis.linearize import (
     linearize,
 )
 from xrae_jsbsim.analysis.trim import DEFAULT_AIRSPEED_MPS, DEFAULT_HEIGHT_M, trim
+from xrae_jsbsim.analysis.turbulence_check import turbulence_figures
 from xrae_jsbsim.errors import XraeError
 from xrae_jsbsim.operating_point import OperatingPoint
 from xrae_jsbsim.plants.jsbsim_plant import JSBSimModel, JSBSimPlant
@@ -126,26 +128,6 @@ _UNIT = {"height": "m", "airspeed": "m/s", "roll": "rad", "heading": "rad"}
 
 _TRIM_ANGLE_TOL_DEG = 0.05
 _TRIM_THROTTLE_TOL = 0.005
-
-
-@dataclass(frozen=True)
-class Figure:
-    """One measured number and its tolerance; passes when ``value <= tolerance``."""
-
-    name: str
-    value: float
-    tolerance: float
-    unit: str
-
-    @property
-    def passed(self) -> bool:
-        """Whether the figure is within its tolerance."""
-        return bool(self.value <= self.tolerance)
-
-    def as_dict(self) -> dict[str, object]:
-        """JSON-ready form."""
-        return {"name": self.name, "value": self.value, "tolerance": self.tolerance,
-                "unit": self.unit, "passed": self.passed}
 
 
 @dataclass(frozen=True)
@@ -459,8 +441,6 @@ def crosscheck(airspeed_mps: float = DEFAULT_AIRSPEED_MPS, height_m: float = DEF
     points = envelope_points() if envelope else []
     figures += _envelope_figures(points)
     if turbulence is not None:
-        from xrae_jsbsim.analysis.turbulence_check import turbulence_figures  # imports Figure
-
         figures += turbulence_figures(turbulence, physics_hz=physics_hz)
     return CrosscheckReport(figures=tuple(figures), responses=tuple(responses),
                             physics_hz=float(physics_hz), envelope=tuple(points))

@@ -47,7 +47,7 @@ from scipy.signal import welch
 
 from xrae_jsbsim import states as st
 from xrae_jsbsim.aircraft_data import load_aircraft
-from xrae_jsbsim.analysis.crosscheck import Figure
+from xrae_jsbsim.analysis.figures import Figure
 from xrae_jsbsim.analysis.trim import DEFAULT_AIRSPEED_MPS, trim
 from xrae_jsbsim.errors import XraeError
 from xrae_jsbsim.frames import body_to_ned

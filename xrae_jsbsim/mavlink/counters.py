@@ -3,8 +3,9 @@
 from __future__ import annotations
 
 from collections.abc import Mapping
+from dataclasses import dataclass
 
-__all__ = ["REJECTION_KINDS", "Counters", "rejections"]
+__all__ = ["REJECTION_KINDS", "Counters", "VehicleStats", "rejections"]
 
 
 class Counters:
@@ -13,6 +14,41 @@ class Counters:
     def as_dict(self) -> dict[str, int]:
         """Counters by name (JSON-ready)."""
         return dict(self.__dict__)
+
+
+@dataclass
+class VehicleStats(Counters):
+    """What a vehicle did with its input [counts].
+
+    ``command_long_*`` count COMMAND_LONG and COMMAND_INT alike.
+    """
+
+    commands_accepted: int = 0
+    commands_stale: int = 0
+    commands_out_of_order: int = 0
+    commands_future: int = 0
+    commands_bad_value: int = 0
+    commands_wrong_group: int = 0
+    commands_wrong_link: int = 0
+    commands_wrong_source: int = 0
+    wrong_target: int = 0
+    own_source: int = 0
+    command_long_accepted: int = 0
+    command_long_denied: int = 0
+    command_long_unsupported: int = 0
+    reference_changes: int = 0
+    param_requests: int = 0
+    param_changes: int = 0
+    param_set_refused: int = 0
+    param_unknown: int = 0
+    mission_requests: int = 0
+    setup_signing_refused: int = 0
+    unsupported: int = 0
+    ignored_messages: int = 0
+    handler_errors: int = 0
+    failsafe_activations: int = 0
+    statustext_sent: int = 0
+    frames_sent: int = 0
 
 
 #: Kind of refused frame -> the endpoint counters (vehicle, "parse_", "signing_") it sums.

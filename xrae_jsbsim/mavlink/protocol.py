@@ -35,6 +35,7 @@ __all__ = [
     "ChannelMap",
     "Endpoint",
     "ParseStats",
+    "Reply",
     "euler_to_quaternion",
     "mavlink2",
     "quaternion_to_euler",
@@ -171,6 +172,10 @@ class ParseStats(Counters):
     truncated: int = 0
     other_errors: int = 0
     bytes_in: int = 0
+
+
+#: (link kind, frame): a frame to send back on the kind of link a request came from.
+Reply = tuple[str, bytes]
 
 
 @dataclass

@@ -21,15 +21,13 @@ docs/mavlink.md lists every message and command and what is refused and why.
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING
+from typing import Protocol
 
-from xrae_jsbsim.mavlink.params import ParamAnswer
-from xrae_jsbsim.mavlink.protocol import AGENT_COMPID, VEHICLE_COMPID, mavlink2
+from xrae_jsbsim.mavlink.counters import VehicleStats
+from xrae_jsbsim.mavlink.params import ParamAnswer, ParameterTable
+from xrae_jsbsim.mavlink.protocol import AGENT_COMPID, VEHICLE_COMPID, Endpoint, Reply, mavlink2
 
-if TYPE_CHECKING:
-    from xrae_jsbsim.mavlink.vehicle import Reply, Vehicle
-
-__all__ = ["GroundServices"]
+__all__ = ["GroundServices", "ServedVehicle"]
 
 _M = mavlink2
 _NS_PER_S = 1_000_000_000
@@ -39,10 +37,54 @@ _MISSION_TYPES = (_M.MAV_MISSION_TYPE_MISSION, _M.MAV_MISSION_TYPE_FENCE,
 _QUIET = frozenset({"HEARTBEAT", "SYSTEM_TIME", "MISSION_ACK", "COMMAND_ACK", "RADIO_STATUS"})
 
 
+class ServedVehicle(Protocol):
+    """What the services need of the vehicle they answer for (:class:`~.vehicle.Vehicle`).
+
+    Declared here so that this module does not import the vehicle that owns it.
+    """
+
+    sysid: int
+    endpoint: Endpoint
+    stats: VehicleStats
+    params: ParameterTable
+
+    def for_me(self, target_system: int, target_component: int) -> bool:
+        """Whether a request addresses this vehicle."""
+        ...
+
+    def count_unsupported(self, what: str) -> None:
+        """Count a request the vehicle does not support, by name."""
+        ...
+
+    def message(self, msg_id: int, t_s: float) -> mavlink2.MAVLink_message | None:
+        """The message ``msg_id`` as the vehicle would send it now (None: not one it sends)."""
+        ...
+
+    def set_interval(self, msg_id: int, interval_us: float) -> int:
+        """Set a stream's interval; returns a MAV_RESULT."""
+        ...
+
+    def interval_us(self, msg_id: int) -> int | None:
+        """A stream's interval [us] (None: not streamed)."""
+        ...
+
+    def custom_mode(self) -> int:
+        """The HEARTBEAT custom mode the vehicle reports."""
+        ...
+
+    def change_altitude(self, height_m: float, frame: float) -> int:
+        """Apply MAV_CMD_DO_CHANGE_ALTITUDE; returns a MAV_RESULT."""
+        ...
+
+    def change_speed(self, speed_type: float, airspeed_mps: float) -> int:
+        """Apply MAV_CMD_DO_CHANGE_SPEED; returns a MAV_RESULT."""
+        ...
+
+
 class GroundServices:
     """Request handlers of one vehicle (see the module docstring)."""
 
-    def __init__(self, vehicle: Vehicle) -> None:
+    def __init__(self, vehicle: ServedVehicle) -> None:
         self.v = vehicle
         self._handlers = {
             "COMMAND_LONG": self._on_command_long,

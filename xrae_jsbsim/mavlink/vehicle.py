@@ -33,7 +33,7 @@ import numpy as np
 from xrae_jsbsim import states as st
 from xrae_jsbsim.mavlink import messages as mm
 from xrae_jsbsim.mavlink.codec import wire_index
-from xrae_jsbsim.mavlink.counters import Counters
+from xrae_jsbsim.mavlink.counters import VehicleStats
 from xrae_jsbsim.mavlink.failsafe import CommandWatchdog, FailsafeSettings, Verdict
 from xrae_jsbsim.mavlink.params import Parameter, ParameterTable
 from xrae_jsbsim.mavlink.protocol import (
@@ -46,6 +46,7 @@ from xrae_jsbsim.mavlink.protocol import (
     WIND_COV,
     ChannelMap,
     Endpoint,
+    Reply,
     euler_to_quaternion,
     mavlink2,
     usec_to_seconds,
@@ -103,10 +104,6 @@ _STREAMS: dict[int, float | None] = {
     _M.MAVLINK_MSG_ID_HOME_POSITION: 0.0,
 }
 
-#: (link kind, frame): a frame to send back on the kind of link a request came from.
-Reply = tuple[str, bytes]
-
-
 #: Heights DO_CHANGE_ALTITUDE accepts by default (MSL) [m]; scenarios are checked against it.
 HEIGHT_RANGE_M: tuple[float, float] = (10.0, 3000.0)
 #: Airspeeds DO_CHANGE_SPEED accepts by default [m/s]; scenarios are checked against it.
@@ -143,41 +140,6 @@ class VehicleSettings:
     origin_lat_deg: float = 47.397742
     origin_lon_deg: float = 8.545594
     home_height_m: float = 0.0
-
-
-@dataclass
-class VehicleStats(Counters):
-    """What a vehicle did with its input [counts].
-
-    ``command_long_*`` count COMMAND_LONG and COMMAND_INT alike.
-    """
-
-    commands_accepted: int = 0
-    commands_stale: int = 0
-    commands_out_of_order: int = 0
-    commands_future: int = 0
-    commands_bad_value: int = 0
-    commands_wrong_group: int = 0
-    commands_wrong_link: int = 0
-    commands_wrong_source: int = 0
-    wrong_target: int = 0
-    own_source: int = 0
-    command_long_accepted: int = 0
-    command_long_denied: int = 0
-    command_long_unsupported: int = 0
-    reference_changes: int = 0
-    param_requests: int = 0
-    param_changes: int = 0
-    param_set_refused: int = 0
-    param_unknown: int = 0
-    mission_requests: int = 0
-    setup_signing_refused: int = 0
-    unsupported: int = 0
-    ignored_messages: int = 0
-    handler_errors: int = 0
-    failsafe_activations: int = 0
-    statustext_sent: int = 0
-    frames_sent: int = 0
 
 
 class Vehicle:
