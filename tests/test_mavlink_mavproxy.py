@@ -78,9 +78,12 @@ class Session:
 @pytest.fixture
 def session(tmp_path, request):
     """A MAVProxy session; ``request.param`` = (vehicles' key, MAVProxy's passphrase)."""
-    exe = shutil.which("mavproxy.py")
+    # The [test] extra installs MAVProxy beside this interpreter: look there first, so that
+    # a venv's python run without activating the venv still finds it (and never skips).
+    here = os.path.dirname(sys.executable)
+    exe = shutil.which("mavproxy.py", path=os.pathsep.join([here, os.environ.get("PATH", "")]))
     if exe is None:
-        pytest.skip("mavproxy.py not installed (pip install mavproxy)")
+        pytest.fail("mavproxy.py not found: pip install -e '.[test]' installs MAVProxy")
     vehicle_key, mavproxy_passphrase = getattr(request, "param", (None, None))
     port = free_udp_port()
     env = {**os.environ, "HOME": str(tmp_path), "PYTHONUNBUFFERED": "1"}
