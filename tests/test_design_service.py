@@ -111,3 +111,19 @@ def test_the_design_command_and_a_run_share_one_linearization() -> None:
     assert airspeed_mps == made.operating_point.airspeed_mps == 30.0
     assert np.array_equal(A, made.model.A) and np.array_equal(B, made.model.B)
     assert np.array_equal(A, made.plant_model.A)
+
+
+def test_the_actuated_model_is_the_plant_with_its_lags() -> None:
+    """Realistic: one lag state per input, 1 / tau on the diagonal; ideal: the plant itself."""
+    made = design(_scenario("linear"), "linear")
+    tau_e, tau_t = made.key.actuator_time_constants_s
+    assert (tau_e, tau_t) == pytest.approx((1 / 30, 0.1), rel=1e-12)  # the aircraft file's
+    act = made.actuated_plant_model
+    assert act.states == ("u", "w", "q", "theta", "elevator", "throttle")
+    assert np.array_equal(act.A[:4, :4], made.plant_model.A)
+    assert np.array_equal(act.A[:4, 4:], made.plant_model.B)  # positions drive the airframe
+    assert np.diag(act.A)[4:] == pytest.approx((-1 / tau_e, -1 / tau_t), rel=1e-12)
+    assert np.array_equal(act.B[:4], np.zeros((4, 2)))
+    ideal = design(_scenario("linear", aircraft={"actuators": "ideal"}), "linear")
+    assert ideal.actuated_plant_model.states == ideal.plant_model.states
+    assert np.array_equal(ideal.actuated_plant_model.A, ideal.plant_model.A)

@@ -147,7 +147,8 @@ class Design:
         The longitudinal model designed on: model (3) or the plant's linearization.
     plant_model
         The plant's own longitudinal model (model (3) for the linear plant):
-        what the sampled-data certificates evaluate the gains on.
+        what the sampled-data certificates evaluate the gains on (with the
+        actuators' lags: :attr:`actuated_plant_model`).
     lateral_model
         The plant's lateral linearization (None on the linear plant).
     timing
@@ -195,6 +196,22 @@ class Design:
     def delay(self) -> CommandDelay:
         """The command delay: what the plant flies, what the design assumes."""
         return self.key.delay
+
+    @property
+    def actuated_plant_model(self) -> LinearModel:
+        """:attr:`plant_model` with a lag state per lagged input, as the certificates fly it.
+
+        The states are ``(u, w, q, theta, *lagged inputs)``, each lag state
+        named as its input (its position) and driven by its command through
+        the first-order lag of :attr:`DesignKey.actuator_time_constants_s`; with
+        ideal actuators it is :attr:`plant_model` itself.
+        """
+        from controllers.sampled import with_actuators
+
+        taus = self.key.actuator_time_constants_s
+        A, B = with_actuators(self.plant_model.A, self.plant_model.B, taus)
+        lagged = tuple(u for u, tau in zip(INPUTS, taus, strict=True) if tau > 0.0)
+        return linear_model(A, B, (*STATES, *lagged), INPUTS)
 
     @property
     def is_plugin(self) -> bool:
@@ -409,15 +426,14 @@ def _sampled_data(d: Design, lost: tuple[tuple[int, int], ...]) -> dict[str, Any
     if d.is_plugin:
         return None
     from controllers.margins import SampledLaw
-    from controllers.sampled import with_actuators
     from xrae_jsbsim.sim.stability import flown_loop_margins
 
     k = d.key
     A, B, taus = d.plant_model.A, d.plant_model.B, k.actuator_time_constants_s
     flown = d.flown
     if flown is None:  # plain LQR: no neighbour term
-        own = d.gains[0].own
-        flown = SampledLaw(*with_actuators(A, B, taus), A.shape[0], None, own,
+        own, actuated = d.gains[0].own, d.actuated_plant_model
+        flown = SampledLaw(actuated.A, actuated.B, A.shape[0], None, own,
                            np.zeros_like(own), k.graph, None, taus)
     return flown_loop_margins(flown, k.plant, float(k.physics_hz), float(k.control_hz),
                               A, B, list(lost), taus, k.delay.loop_s)
