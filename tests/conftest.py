@@ -1,6 +1,15 @@
-"""Shared fixtures: the native and JSBSim models and their trims at the paper's condition."""
+"""Shared fixtures: the native and JSBSim models and their trims at the paper's condition.
+
+And one session-wide check: every ``summary.json`` a run or ``paper`` wrote
+under pytest's temporary folders validates against the shipped JSON Schema
+(docs/summary.schema.json); the terminal summary says how many were checked.
+"""
 
 from __future__ import annotations
+
+import json
+from collections.abc import Iterator
+from pathlib import Path
 
 import pytest
 
@@ -30,3 +39,51 @@ def jsbsim_model() -> JSBSimModel:
 def jsbsim_trim(jsbsim_model: JSBSimModel) -> OperatingPoint:
     """JSBSim's trim at 30 m/s, 300 m ISA, by the same routine as the native one."""
     return trim(jsbsim_model)
+
+
+SUMMARY_SCHEMA = Path(__file__).resolve().parents[1] / "docs" / "summary.schema.json"
+#: summary.json files validated this session (for the terminal summary).
+_VALIDATED: list[Path] = []
+
+
+def _written_by_a_run(summary: Path) -> bool:
+    """A run's or ``paper``'s summary.json: its manifest has the command line and versions.
+
+    The results writer's own tests write placeholder summaries beside a
+    manifest without them; those are not run summaries.
+    """
+    manifest = summary.parent / "manifest.json"
+    try:
+        data = json.loads(manifest.read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return False
+    return isinstance(data, dict) and "command_line" in data and "versions" in data
+
+
+@pytest.fixture(scope="session", autouse=True)
+def summaries_validate_against_the_schema(
+        tmp_path_factory: pytest.TempPathFactory) -> Iterator[None]:
+    """After the session: every run's summary.json under the tmp paths fits the schema."""
+    yield
+    import jsonschema
+
+    validator = jsonschema.Draft202012Validator(
+        json.loads(SUMMARY_SCHEMA.read_text(encoding="utf-8")))
+    bad = []
+    for path in sorted(tmp_path_factory.getbasetemp().rglob("summary.json")):
+        if not _written_by_a_run(path):
+            continue
+        _VALIDATED.append(path)
+        error = jsonschema.exceptions.best_match(
+            validator.iter_errors(json.loads(path.read_text(encoding="utf-8"))))
+        if error is not None:
+            bad.append(f"{path}: {error.json_path}: {error.message}")
+    if bad:
+        pytest.fail("summary.json not valid against docs/summary.schema.json:\n"
+                    + "\n".join(bad), pytrace=False)
+
+
+def pytest_terminal_summary(terminalreporter: pytest.TerminalReporter) -> None:
+    if _VALIDATED:
+        terminalreporter.write_line(f"{len(_VALIDATED)} summary.json file(s) validated "
+                                    "against docs/summary.schema.json")

@@ -66,5 +66,12 @@ def test_import_linter_contracts_are_kept() -> None:
     )
     report = done.stdout + done.stderr
     assert done.returncode == 0, report
-    # Both contracts were checked, none broken (not a vacuous pass on an empty config).
-    assert "Contracts: 2 kept, 0 broken." in report, report
+    # Every contract was checked, none broken (not a vacuous pass on an empty config).
+    assert f"Contracts: {len(_contracts())} kept, 0 broken." in report, report
+
+
+def test_the_evaluation_layer_never_imports_the_runner() -> None:
+    # The summary is built once from the record; the runner <-> summary cycle is gone.
+    contract = _contracts()["evaluation-reads-the-record"]
+    assert contract["source_modules"] == ["xrae_jsbsim.sim.evaluation"]
+    assert "xrae_jsbsim.sim.runner" in contract["forbidden_modules"]

@@ -28,7 +28,7 @@ from xrae_jsbsim.campaigns.sweep import PLANT_KEY, toml_literal
 from xrae_jsbsim.plants.registry import PLANT_NAMES
 
 if TYPE_CHECKING:
-    from xrae_jsbsim.sim.runner import RunResult
+    from xrae_jsbsim.sim.evaluation.result import RunResult
     from xrae_jsbsim.sim.scenario import Scenario
 
 __all__ = ["ScenarioTask", "lookup_summary", "metrics_from_result"]
@@ -83,7 +83,7 @@ def _is_number(value: Any) -> bool:
 def height_error_series(result: RunResult) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Time (T,), height error (N, T) and longitudinal-saturation flags (N, T) of a run.
 
-    Reads :class:`xrae_jsbsim.sim.runner.RunResult`: ``time_s``, ``height_m``,
+    Reads :class:`xrae_jsbsim.sim.evaluation.result.RunResult`: ``time_s``, ``height_m``,
     ``height_ref_m`` and ``saturated`` (N, T, 4), of which elevator and
     throttle count (as in the runner's summary).
     """

@@ -42,7 +42,7 @@ from pathlib import Path
 
 from xrae_jsbsim.commands._common import bounded_int
 from xrae_jsbsim.plants.registry import PLANT_NAMES
-from xrae_jsbsim.sim.claims import (
+from xrae_jsbsim.sim.evaluation.claims import (
     CLAIM_TEXT,
     PAPER_SCENARIOS,
     REALISTIC_SCENARIOS,
@@ -53,6 +53,7 @@ from xrae_jsbsim.sim.claims import (
     paper_seeds,
     scenarios_dir,
 )
+from xrae_jsbsim.sim.evaluation.summary_types import EstimatorConsistency
 from xrae_jsbsim.sim.plots import paper_figures
 from xrae_jsbsim.sim.results import ResultWriter, manifest
 from xrae_jsbsim.sim.runner import RunResult, run_scenario
@@ -149,38 +150,43 @@ def _print(claims: Sequence[Claim], results: Sequence[tuple[str, RunResult]], ou
               + (f"{c.design:8s} " if by_design else "")
               + f"{'holds' if c.holds else 'FAILS':6s} {CLAIM_TEXT[c.claim]}: {c.measured}")
     for _, r in results:
-        f, name = r.summary["formation"], f"{r.scenario.name}/{r.scenario.variant or '-'}/{r.plant}"
-        if r.divergence is not None or not f["stable"]:
-            why = f["flight_checks"]["reasons"]
+        f = r.run_summary.formation
+        name = f"{r.scenario.name}/{r.scenario.variant or '-'}/{r.plant}"
+        if r.divergence is not None or not f.stable:
+            why = f.flight_checks.reasons
             print(f"NOT stable: {name}: {r.outcome}; {'; '.join(why) or 'design unstable'}")
-        if f["saturation_limited"]:
+        if f.saturation_limited:
             print(f"saturation-limited: {name}: elevator/throttle at a limit "
-                  f"{100 * f['flight_checks']['max_saturation_fraction']:.0f} % of the run")
-        if (est := f.get("estimator_consistency")) is not None:
-            print(f"estimator: {name}: {_nees_line(est, est['error_states'])}")
+                  f"{100 * f.flight_checks.max_saturation_fraction:.0f} % of the run")
+        if (est := f.estimator_consistency) is not None:
+            print(f"estimator: {name}: {_nees_line(est)}")
     sims = " ".join(f"{r.scenario.name.removeprefix('paper_')}/{r.scenario.variant or '-'}/"
-                    f"{r.plant} {r.summary['sim_to_wall_ratio']:.0f}x" for _, r in results)
+                    f"{r.plant} {_ratio(r.run_summary.sim_to_wall_ratio)}x" for _, r in results)
     print(f"{len(results)} runs, {len(claims)} claims, "
           f"{'all hold' if ok else 'SOME FAIL'}; {wall_s:.1f} s wall -> {out}")
     print(f"sim/wall per run: {sims}")
 
 
-def _nees_line(est: dict, n_states: int) -> str:
+def _ratio(x: float | None) -> str:
+    return "n/a" if x is None else f"{x:.0f}"
+
+
+def _nees_line(est: EstimatorConsistency) -> str:
     """Mean NEES of the formation's estimates against its intervals (sim.metrics).
 
     The verdict is the one valid within a run: the agents' average NEES at each
     time against chi2(n N) / N (N agents, N draws); one run cannot show more
     (sim.metrics.nees_consistency).
     """
-    e, a = est["formation"], est["across_agents"]
-    lo, hi = a["interval"]
-    verdict = ("consistent" if a["time_average_inside"] else
-               "OPTIMISTIC: errors outside the reported covariance" if a["time_average"] > hi
+    e, a = est.formation, est.across_agents
+    lo, hi = a.interval
+    verdict = ("consistent" if a.time_average_inside else
+               "OPTIMISTIC: errors outside the reported covariance" if a.time_average > hi
                else "conservative: errors well inside the reported covariance")
-    return (f"mean NEES {e['mean_nees']:.2f} of {n_states}; the {a['runs']} agents' average "
-            f"inside {lo:.2f}-{hi:.2f} (chi2 of {a['dof']} dof / {a['runs']}) at "
-            f"{100 * a['fraction_inside']:.0f} % of the times; "
-            f"{100 * e['fraction_above_95']:.1f} % of samples above the 95 % point: {verdict}")
+    return (f"mean NEES {e.mean_nees:.2f} of {est.error_states}; the {a.runs} agents' average "
+            f"inside {lo:.2f}-{hi:.2f} (chi2 of {a.dof} dof / {a.runs}) at "
+            f"{100 * a.fraction_inside:.0f} % of the times; "
+            f"{100 * e.fraction_above_95:.1f} % of samples above the 95 % point: {verdict}")
 
 
 def run(args: argparse.Namespace) -> int:

@@ -180,23 +180,22 @@ def _announce(line: str) -> None:
 
 
 def _line(r: RunResult) -> str:
-    f = r.summary["formation"]
-    ratio = r.summary["sim_to_wall_ratio"]
-    sa = f["spectral_abscissa_after_faults"]
-    stable = f["stable"]
-    state = ("settled" if f["settled"] else "NOT settled") + (
-        ", NOT stable" if stable is False else "") + (
-        ", saturation-limited" if f.get("saturation_limited") else "")
-    faults = f["controller_faults"]["total"]
+    f = r.run_summary.formation
+    ratio = r.run_summary.sim_to_wall_ratio
+    sa = f.spectral_abscissa_after_faults
+    state = ("settled" if f.settled else "NOT settled") + (
+        ", NOT stable" if f.stable is False else "") + (
+        ", saturation-limited" if f.saturation_limited else "")
+    faults = f.controller_faults.total
+    lost = () if f.external_agents is None else f.external_agents.lost
     text = (f"  {r.plant:7s} {r.scenario.variant or '-':18s} "
-            f"max |height error| {_sci(f['max_abs_final_height_error_m'])} m  "
-            f"max |airspeed error| {_sci(f['max_abs_final_airspeed_error_mps'])} m/s  "
+            f"max |height error| {_sci(f.max_abs_final_height_error_m)} m  "
+            f"max |airspeed error| {_sci(f.max_abs_final_airspeed_error_mps)} m/s  "
             f"abscissa {'n/a' if sa is None else format(sa, '+.3f')} 1/s  "
-            f"{state}  {ratio:6.1f}x real time"
+            f"{state}  {'n/a' if ratio is None else format(ratio, '6.1f')}x real time"
             + (f"  {faults} CONTROLLER FAULTS" if faults else "")
-            + (f"  AGENTS LOST: {', '.join(map(str, lost))}"
-               if (lost := (f.get("external_agents") or {}).get("lost")) else ""))
-    reasons = f["flight_checks"]["reasons"]
+            + (f"  AGENTS LOST: {', '.join(map(str, lost))}" if lost else ""))
+    reasons = f.flight_checks.reasons
     if r.divergence is not None:
         text += f"\n    {r.outcome} (agent {r.divergence.agent_id})"
     elif reasons:
@@ -242,10 +241,10 @@ def run(args: argparse.Namespace) -> int:
         for r in results:
             print(_line(r))
     for r in results:  # lost external agents and faults are warnings even with --quiet
-        ext = r.summary["formation"].get("external_agents") or {}
-        for line in ext.get("events", []):
+        f = r.run_summary.formation
+        for line in () if f.external_agents is None else f.external_agents.events:
             print(f"warning: {r.scenario.label} on {r.plant}: {line}", file=sys.stderr)
-        for line in r.summary["formation"]["controller_faults"].get("last", []):
+        for line in f.controller_faults.last:
             print(f"warning: {r.scenario.label} on {r.plant}: controller fault, {line}",
                   file=sys.stderr)
     diverged = [(r, r.divergence) for r in results if r.divergence is not None]

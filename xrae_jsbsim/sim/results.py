@@ -39,7 +39,7 @@ from xrae_jsbsim.sim import result_folder as folder
 from xrae_jsbsim.sim.result_folder import MANIFEST, ResultsError
 
 if TYPE_CHECKING:
-    from xrae_jsbsim.sim.runner import RunResult
+    from xrae_jsbsim.sim.evaluation.result import RunResult
 
 __all__ = [
     "PACKAGES",

@@ -15,7 +15,8 @@
    fall due: impulses on w (momentum kicks on the plant), reference steps
    (COMMAND_LONG from the ground station on the MAVLink path), the wind of
    1-cos gusts and turbulence; link cuts are scheduled in the network,
-5. returns a :class:`RunResult` with the recorded series and a summary.
+5. returns a :class:`~xrae_jsbsim.sim.evaluation.result.RunResult`: the
+   recorded series and the summary the evaluation layer built from them.
 
 Events are applied at the first control tick at or after their time, so they
 are quantized to 1 / control_hz. Turbulence is a first-order Gauss-Markov
@@ -33,7 +34,7 @@ import math
 import sys
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -66,6 +67,10 @@ from xrae_jsbsim.sensing import OnboardEstimation, load_sensor_spec
 from xrae_jsbsim.sim.command_delay import command_delay_steps, flown_command_delay_s
 from xrae_jsbsim.sim.envelope import Divergence
 from xrae_jsbsim.sim.environment import Environment, air_relative_start
+from xrae_jsbsim.sim.evaluation.metrics import lost_links
+from xrae_jsbsim.sim.evaluation.result import RunOutput, RunResult
+from xrae_jsbsim.sim.evaluation.summary import summarize
+from xrae_jsbsim.sim.evaluation.summary_types import SampledData
 from xrae_jsbsim.sim.laws import (
     aircraft_law_limits,
     design_contexts,
@@ -74,10 +79,8 @@ from xrae_jsbsim.sim.laws import (
     trim_point,
 )
 from xrae_jsbsim.sim.loop import SimulationLoop
-from xrae_jsbsim.sim.metrics import lost_links
 from xrae_jsbsim.sim.record import RunRecord
 from xrae_jsbsim.sim.scenario import CONTROLLER_KINDS, ReferenceStep, Scenario
-from xrae_jsbsim.sim.summary import summarize
 
 __all__ = [
     "RunError",
@@ -93,114 +96,6 @@ __all__ = [
 
 class RunError(XraeError):
     """The scenario could not be run on this plant (no trim, design failed, bad plant)."""
-
-
-@dataclass(frozen=True)
-class RunResult:
-    """One run: the loop's record, unchanged, and what was measured on it.
-
-    Attributes
-    ----------
-    scenario
-        The scenario that ran.
-    plant
-        Plant name.
-    transport
-        Control path actually used: "inprocess", "udp" (MAVLink) or "direct".
-    record
-        What the loop recorded (:class:`~xrae_jsbsim.sim.record.RunRecord`,
-        agent-major); the per-agent series below are views of it.
-    operating_point
-        The trim the run started from.
-    summary
-        JSON-ready metrics (:func:`~xrae_jsbsim.sim.summary.summarize`).
-    counters
-        MAVLink counters of vehicles, agents and links (links only in direct mode).
-    wall_time_s
-        Wall time of the simulation loop [s].
-    divergence
-        The aircraft that left the flight envelope and ended the run, or None.
-    """
-
-    scenario: Scenario
-    plant: str
-    transport: str
-    record: RunRecord
-    operating_point: OperatingPoint
-    summary: dict[str, Any] = field(repr=False)
-    counters: dict[str, Any] = field(repr=False)
-    wall_time_s: float = 0.0
-    divergence: Divergence | None = None
-
-    @property
-    def agent_ids(self) -> tuple[int, ...]:
-        """Agent ids 1..N (row order of every per-agent array)."""
-        return self.scenario.agents
-
-    @property
-    def outcome(self) -> str:
-        """"completed", or the divergence that ended the run."""
-        return "completed" if self.divergence is None else self.divergence.outcome
-
-    @property
-    def time_s(self) -> np.ndarray:
-        """Sample times (T,) [s]."""
-        return self.record.time_s
-
-    @property
-    def height_m(self) -> np.ndarray:
-        """Heights above MSL (N, T) [m]."""
-        return self.record.height_m
-
-    @property
-    def airspeed_mps(self) -> np.ndarray:
-        """True airspeeds (N, T) [m/s]."""
-        return self.record.airspeed_mps
-
-    @property
-    def u_mps(self) -> np.ndarray:
-        """Forward body velocities (N, T) [m/s]."""
-        return self.record.u_mps
-
-    @property
-    def w_mps(self) -> np.ndarray:
-        """Downward body velocities (N, T) [m/s]."""
-        return self.record.w_mps
-
-    @property
-    def q_rps(self) -> np.ndarray:
-        """Pitch rates (N, T) [rad/s]."""
-        return self.record.q_rps
-
-    @property
-    def theta_rad(self) -> np.ndarray:
-        """Pitch angles (N, T) [rad]."""
-        return self.record.theta_rad
-
-    @property
-    def controls(self) -> np.ndarray:
-        """Applied controls (N, T, 4) [rad, rad, rad, 0..1]."""
-        return self.record.controls
-
-    @property
-    def saturated(self) -> np.ndarray:
-        """Controls at a limit (N, T, 4), as the loop saw them."""
-        return self.record.saturated
-
-    @property
-    def height_ref_m(self) -> np.ndarray:
-        """Height references the laws held (N, T) [m]."""
-        return self.record.height_ref_m
-
-    @property
-    def airspeed_ref_mps(self) -> np.ndarray:
-        """Airspeed references the laws held (N, T) [m/s]."""
-        return self.record.airspeed_ref_mps
-
-    @property
-    def height_deviation_m(self) -> np.ndarray:
-        """Height minus trim height (N, T) [m]."""
-        return self.height_m - self.operating_point.height_m
 
 
 # -------------------------------------------------------------------- trim
@@ -254,7 +149,7 @@ class Controller:
         Weights of the measured cost: own and pairwise weights on the plant
         states u, w, q, theta, and the input weight (rho I with integral action).
     flown
-        What :func:`~xrae_jsbsim.sim.stability.flown_loop_margins` evaluates:
+        What :func:`~xrae_jsbsim.sim.evaluation.stability.flown_loop_margins` evaluates:
         the integral design (with its integrator split) or the design; None
         for plain LQR (its own gain is read from the laws).
     """
@@ -637,7 +532,7 @@ def run_scenario(scenario: Scenario, plant: str | None = None,
     ``signing_key`` (32 bytes) signs every MAVLink endpoint; None takes the
     key of ``transport.signing_key_file`` (no signing when that is empty too).
     A run whose state leaves the flight envelope ends there and returns
-    normally, with ``result.divergence`` and ``summary["outcome"]`` saying so.
+    normally, with ``result.divergence`` and ``result.run_summary.outcome`` saying so.
     ``external`` (:class:`~xrae_jsbsim.sim.external.ExternalSettings`): the agents
     are separate processes on UDP agent ports (``announce`` gets one line per port);
     the scenario's controller then only describes them (ids, neighbours, tracked).
@@ -660,18 +555,16 @@ def run_scenario(scenario: Scenario, plant: str | None = None,
         scenario, sim_plant, controller, op, progress, f"{scenario.label} on {name}",
         signing_key, external, announce)
     wall = time.perf_counter() - wall0
-    result = RunResult(
+    output = RunOutput(
         scenario=scenario, plant=name, transport=transport, record=record,
-        operating_point=op, summary={}, counters=counters, wall_time_s=wall,
-        divergence=divergence,
+        operating_point=op, counters=counters, wall_time_s=wall, divergence=divergence,
     )
-    lost = lost_links(scenario)
-    result.summary.update(summarize(result, controller, _sampled_data(result, controller, lost)))
-    return result
+    sampled = _sampled_data(output, controller, lost_links(scenario))
+    return RunResult.of(output, summarize(output, controller, sampled))
 
 
-def _sampled_data(result: RunResult, controller: Controller,
-                  lost: list[tuple[int, int]]) -> dict[str, Any] | None:
+def _sampled_data(result: RunOutput, controller: Controller,
+                  lost: list[tuple[int, int]]) -> SampledData | None:
     """Spectral radius and delay margins of the loop flown, on the plant's linearization.
 
     None for a plug-in controller (its gains are not known here).
@@ -681,7 +574,7 @@ def _sampled_data(result: RunResult, controller: Controller,
     from controllers.margins import SampledLaw
     from controllers.sampled import with_actuators
     from xrae_jsbsim.sim.discrete_design import actuator_time_constants_s
-    from xrae_jsbsim.sim.stability import flown_loop_margins
+    from xrae_jsbsim.sim.evaluation.stability import flown_loop_margins
 
     s = result.scenario
     if result.plant == "linear":
@@ -694,7 +587,6 @@ def _sampled_data(result: RunResult, controller: Controller,
         own = controller.laws[0].gains.own
         flown = SampledLaw(*with_actuators(A, B, taus), A.shape[0], None, own,
                            np.zeros_like(own), s.graph(), None, taus)
-    return flown_loop_margins(flown, result.plant, float(s.physics_hz), float(s.control_hz),
-                              A, B, lost, taus,
-                              flown_command_delay_s(s.controller.command_delay_s,
-                                                    float(s.physics_hz)))
+    return SampledData.from_dict(flown_loop_margins(
+        flown, result.plant, float(s.physics_hz), float(s.control_hz), A, B, lost, taus,
+        flown_command_delay_s(s.controller.command_delay_s, float(s.physics_hz))))

@@ -1,0 +1,120 @@
+"""The typed run summary: its JSON form, its shipped JSON Schema, and summary paths checked at load.
+
+Checks that the schema shipped in docs/ is the one the dataclasses generate,
+that a real run's summary validates against it and reads back into the same
+dataclasses, that a RunResult is complete from construction (no dict filled
+afterwards), and that summary paths resolve against the schema.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+from pathlib import Path
+
+import jsonschema
+import pytest
+
+from xrae_jsbsim.sim.evaluation.compare import compare
+from xrae_jsbsim.sim.evaluation.result import RunResult
+from xrae_jsbsim.sim.evaluation.schema import (
+    SummaryPathError,
+    resolve_path,
+    schema_text,
+    summary_schema,
+)
+from xrae_jsbsim.sim.evaluation.summary_types import (
+    SCHEMA_VERSION,
+    FormationSummary,
+    RunSummary,
+    SummaryError,
+)
+from xrae_jsbsim.sim.runner import run_scenario
+from xrae_jsbsim.sim.scenario import load_scenario
+
+ROOT = Path(__file__).resolve().parents[1]
+SHIPPED = ROOT / "docs" / "summary.schema.json"
+BASE = ROOT / "scenarios" / "campaigns" / "base_impulse.toml"
+
+
+@pytest.fixture(scope="module")
+def short_run() -> RunResult:
+    """A 3 s linear run with an impulse at 1 s over in-process MAVLink (campaigns' base)."""
+    return run_scenario(load_scenario(BASE, ["duration_s=3.0", "disturbances.impulses.0.time_s=1.0",
+                                             'transport.kind="inprocess"']), "linear")
+
+
+def _validator() -> jsonschema.Draft202012Validator:
+    return jsonschema.Draft202012Validator(json.loads(SHIPPED.read_text(encoding="utf-8")))
+
+
+def test_the_shipped_schema_is_the_generated_one() -> None:
+    # Regenerate: python -m xrae_jsbsim.sim.evaluation.schema docs/summary.schema.json
+    assert SHIPPED.read_text(encoding="utf-8") == schema_text()
+    jsonschema.Draft202012Validator.check_schema(summary_schema())
+
+
+def test_every_key_of_a_summary_class_is_required_and_no_other_allowed() -> None:
+    defs = summary_schema()["$defs"]
+    formation = defs["FormationSummary"]
+    assert formation["required"] == [f.name for f in dataclasses.fields(FormationSummary)]
+    assert formation["additionalProperties"] is False
+    assert defs["RunSummary"]["properties"]["schema_version"] == {"const": SCHEMA_VERSION}
+    # An optional figure is a value or null, never left out.
+    assert formation["properties"]["cost"] == {"anyOf": [{"type": "number"}, {"type": "null"}]}
+
+
+def test_a_run_summary_validates_and_reads_back(short_run: RunResult) -> None:
+    data = short_run.summary
+    assert data["schema_version"] == SCHEMA_VERSION
+    assert list(data) == [f.name for f in dataclasses.fields(RunSummary)]
+    paper_file = {"all_claims_hold": True, "claims": [], "wall_time_s": 1.0, "figures": [],
+                  "runs": {"base/-/linear": data}}
+    _validator().validate(json.loads(json.dumps(paper_file)))
+    assert RunSummary.from_dict(data) == short_run.run_summary
+    # Through JSON and back: the same figures, exactly.
+    again = compare(data, json.loads(json.dumps(data)), tol=0.0)
+    assert again.differences == [] and again.numbers > 100
+
+
+def test_a_misspelled_or_mistyped_key_fails_validation(short_run: RunResult) -> None:
+    data = short_run.summary
+    data["formation"]["stabel"] = data["formation"].pop("stable")
+    with pytest.raises(SummaryError, match=r"formation: unknown key 'stabel'; missing 'stable'"):
+        RunSummary.from_dict(data)
+    paper_file = {"all_claims_hold": True, "claims": [], "wall_time_s": 1.0, "figures": [],
+                  "runs": {"r": json.loads(json.dumps(data))}}
+    assert not _validator().is_valid(paper_file)
+    fixed = short_run.summary
+    fixed["agents"]["1"]["failsafe_activations"] = "none"  # an integer expected
+    paper_file["runs"] = {"r": fixed}
+    assert not _validator().is_valid(paper_file)
+
+
+def test_a_run_result_is_complete_from_construction(short_run: RunResult) -> None:
+    # Nothing is filled in after construction: the summary is a frozen dataclass,
+    # and the JSON view is a new dict each time (editing it changes nothing).
+    assert isinstance(short_run.run_summary, RunSummary)
+    assert not any(f.name == "summary" for f in dataclasses.fields(RunResult))
+    view = short_run.summary
+    view["formation"]["stable"] = "edited"
+    assert short_run.summary["formation"]["stable"] is short_run.run_summary.formation.stable
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        short_run.run_summary.formation.stable = False  # type: ignore[misc]
+    # The agents' untracked height error is null, not a missing key.
+    agent = short_run.summary["agents"]["1"]
+    assert "final_height_error_m" in agent
+    assert (agent["final_height_error_m"] is None) is (not agent["height_tracked"])
+
+
+def test_summary_paths_resolve_with_the_closest_valid_path_named() -> None:
+    assert resolve_path("formation.sampled_data.spectral_radius") is float
+    assert resolve_path("agents.*.overshoot_m") == float | None
+    assert resolve_path("agents.2.failsafe_activations") is int
+    with pytest.raises(SummaryPathError, match=r"^summary\.formation\.stabel: no such entry in "
+                       r"the run summary \(schema 1; did you mean 'summary\.formation\.stable'"):
+        resolve_path("formation.stabel")
+    with pytest.raises(SummaryPathError, match="single figure"):
+        resolve_path("formation.cost.total")
+    with pytest.raises(SummaryPathError, match="is a table, not a figure"):
+        resolve_path("formation.flight_checks")

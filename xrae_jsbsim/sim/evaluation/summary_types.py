@@ -1,0 +1,612 @@
+"""What one run reports, as frozen dataclasses: the schema of a run's entry in ``summary.json``.
+
+:class:`RunSummary` is the whole of it (per agent, formation, sampled-data
+certificate, environment, lateral loop), built once by
+:func:`~xrae_jsbsim.sim.evaluation.summary.summarize`. :meth:`RunSummary.to_dict`
+is the JSON form (field names are the JSON keys, in field order; tuples and
+dataclasses become lists and objects); :meth:`RunSummary.from_dict` reads it
+back and refuses a key the schema does not have. An optional figure is
+``X | None`` and is written as null, never left out nor given a sentinel
+value. :func:`~xrae_jsbsim.sim.evaluation.schema.summary_schema` derives the
+JSON Schema (``docs/summary.schema.json``) from these type hints.
+
+:data:`SCHEMA_VERSION` is written in every run's summary. Raise it by one
+whenever a reader of an older ``summary.json`` would be misled: a key
+removed or renamed, a type or unit changed, a meaning changed (a figure
+measured differently). A new key added with its own meaning does not need
+a new version; readers must ignore keys they do not know. The test
+``tests/test_summary_schema.py`` fails until the shipped schema equals the
+generated one, so a change of these classes shows in the schema's diff.
+
+Units are in the names (SI, angles in radians); per-agent tables are keyed
+by the agent id as a string ("1".."N"), as JSON keys must be.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import types
+import typing
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any, TypeVar
+
+from controllers.margins import LoopMargins
+from xrae_jsbsim.errors import XraeError
+
+__all__ = [
+    "SCHEMA_VERSION",
+    "AgentSummary",
+    "ClaimRecord",
+    "ControllerFaults",
+    "EnvironmentSummary",
+    "EstimatorConsistency",
+    "ExternalAgentsSummary",
+    "FlightChecks",
+    "FormationSummary",
+    "LateralSummary",
+    "LateralTiming",
+    "LinkCounts",
+    "LinkTotals",
+    "NeesEnsemble",
+    "NeesFigures",
+    "OutsideChanges",
+    "PaperFile",
+    "RunEntry",
+    "RunFolderFile",
+    "RunSummary",
+    "SampledData",
+    "SummaryError",
+    "TrimSummary",
+    "from_dict",
+    "to_dict",
+]
+
+#: Version of the run summary's schema (module docstring: when it must change).
+SCHEMA_VERSION = 1
+
+T = TypeVar("T")
+
+
+class SummaryError(XraeError):
+    """A mapping does not have the shape of a run summary (a key missing or unknown)."""
+
+
+def to_dict(value: Any) -> Any:
+    """The JSON form of a summary dataclass (objects in field order, tuples as lists)."""
+    if dataclasses.is_dataclass(value) and not isinstance(value, type):
+        return {f.name: to_dict(getattr(value, f.name)) for f in dataclasses.fields(value)}
+    if isinstance(value, Mapping):
+        return {str(k): to_dict(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [to_dict(v) for v in value]
+    return value
+
+
+def from_dict(cls: type[T], data: Any, where: str = "summary") -> T:
+    """``cls`` built from its JSON form ``data``, nested dataclasses included.
+
+    Raises
+    ------
+    SummaryError
+        A key of ``cls`` missing from ``data``, or a key ``cls`` does not have
+        (the message names the path, e.g. ``summary.formation.stabel``).
+    """
+    return typing.cast(T, _convert(cls, data, where))
+
+
+def _convert(hint: Any, data: Any, where: str) -> Any:
+    """``data`` converted to the type ``hint`` (dataclasses, unions with None, containers)."""
+    origin = typing.get_origin(hint)
+    if origin in (typing.Union, types.UnionType):
+        args = [a for a in typing.get_args(hint) if a is not type(None)]
+        return None if data is None else _convert(args[0], data, where)
+    if dataclasses.is_dataclass(hint) and isinstance(hint, type):
+        if not isinstance(data, Mapping):
+            raise SummaryError(f"{where}: an object expected, got {type(data).__name__}")
+        hints = typing.get_type_hints(hint)
+        names = [f.name for f in dataclasses.fields(hint)]
+        unknown = [k for k in data if k not in hints]
+        missing = [n for n in names if n not in data]
+        if unknown or missing:
+            raise SummaryError(f"{where}: " + "; ".join(
+                [f"unknown key {k!r}" for k in unknown] + [f"missing {m!r}" for m in missing]))
+        return hint(**{n: _convert(hints[n], data[n], f"{where}.{n}") for n in names})
+    if origin is dict:
+        value_hint = typing.get_args(hint)[1]
+        return {str(k): _convert(value_hint, v, f"{where}.{k}") for k, v in data.items()}
+    if origin is tuple:
+        item = typing.get_args(hint)[0]
+        return tuple(_convert(item, v, f"{where}[{i}]") for i, v in enumerate(data))
+    return data
+
+
+class _Json:
+    """:meth:`to_dict` and :meth:`from_dict` for the summary dataclasses."""
+
+    def to_dict(self) -> dict[str, Any]:
+        """The JSON form (field names as keys, in field order)."""
+        out: dict[str, Any] = to_dict(self)
+        return out
+
+    @classmethod
+    def from_dict(cls: type[T], data: Mapping[str, Any]) -> T:
+        """Read the JSON form back (:func:`from_dict`; raises :class:`SummaryError`)."""
+        return from_dict(cls, data, cls.__name__)
+
+
+@dataclass(frozen=True)
+class TrimSummary(_Json):
+    """The operating point the run started from (:meth:`OperatingPoint.as_dict`).
+
+    Attributes: ``plant``; ``airspeed_mps`` [m/s]; ``height_m`` [m]; ``alpha_rad``,
+    ``theta_rad``, ``elevator_rad`` [rad]; ``throttle`` [0..1]; ``u_mps``,
+    ``w_mps`` body velocities [m/s]; ``residual`` of the trim's equations.
+    """
+
+    plant: str
+    airspeed_mps: float
+    height_m: float
+    alpha_rad: float
+    theta_rad: float
+    elevator_rad: float
+    throttle: float
+    u_mps: float
+    w_mps: float
+    residual: float
+
+
+@dataclass(frozen=True)
+class AgentSummary(_Json):
+    """One agent's figures (:mod:`~xrae_jsbsim.sim.evaluation.metrics`, one function each).
+
+    Attributes
+    ----------
+    outcome
+        "completed", the agent's own divergence, or "stopped: agent K diverged at t=... s".
+    height_tracked, airspeed_tracked
+        Whether the agent's law has a height / airspeed integrator.
+    final_height_m, final_height_deviation_m
+        Last height, and its deviation from the trim height [m].
+    final_height_error_m
+        Last height minus the demand then [m]; None when the height is not tracked.
+    settling_time_2pct_s
+        2 % settling time after the scenario's last event [s].
+    overshoot_m, overshoot_pct
+        Beyond the last height-reference change [m, %]; None without one.
+    peak_height_deviation_m, peak_airspeed_deviation_mps
+        Largest deviation from the references held [m, m/s].
+    final_airspeed_error_mps
+        Last airspeed minus the reference then [m/s].
+    control_effort_elevator_rad2s, control_effort_throttle_s, control_effort
+        Integral of the squared deviation from trim [rad^2 s, s] and their sum.
+    saturation_time_s, saturation_fraction
+        Elevator or throttle at a limit [s, fraction of samples].
+    failsafe_activations, failsafe_time_s
+        Entries into failsafe, time in failsafe [s].
+    neighbour_vectors_dropped
+        Neighbour vectors the law dropped (stale or absent) over the run.
+    """
+
+    outcome: str
+    height_tracked: bool
+    airspeed_tracked: bool
+    final_height_m: float
+    final_height_deviation_m: float
+    final_height_error_m: float | None
+    settling_time_2pct_s: float
+    overshoot_m: float | None
+    overshoot_pct: float | None
+    peak_height_deviation_m: float
+    peak_airspeed_deviation_mps: float
+    final_airspeed_error_mps: float
+    control_effort_elevator_rad2s: float
+    control_effort_throttle_s: float
+    control_effort: float
+    saturation_time_s: float
+    saturation_fraction: float
+    failsafe_activations: int
+    failsafe_time_s: float
+    neighbour_vectors_dropped: int
+
+
+@dataclass(frozen=True)
+class FlightChecks(_Json):
+    """What the flight says about stability (:func:`~.metrics.flight_checks`); ``ok`` the verdict.
+
+    Attributes
+    ----------
+    ok
+        No reason against stability in the flight.
+    finite_and_in_envelope
+        No state left the flight envelope.
+    vehicles_in_failsafe
+        Agent ids that were in failsafe at some time.
+    max_saturation_fraction, saturation_fraction_max
+        Worst agent's fraction of samples at a limit, and the bound of "saturation-limited".
+    saturation_limited
+        The worst fraction exceeds the bound (the run did not fly its linear design).
+    final_window_saturation_fraction
+        Worst agent's fraction at a limit over the final settled window.
+    linear_loop_stable
+        The flown loop's sampled-data certificate; None when unknown (plug-in controller).
+    settling_expected, settled
+        Nothing excites the formation; every |height rate| small at the end.
+    reasons
+        One line per failed check.
+    """
+
+    ok: bool
+    finite_and_in_envelope: bool
+    vehicles_in_failsafe: tuple[int, ...]
+    max_saturation_fraction: float
+    saturation_fraction_max: float
+    saturation_limited: bool
+    final_window_saturation_fraction: float
+    linear_loop_stable: bool | None
+    settling_expected: bool
+    settled: bool
+    reasons: tuple[str, ...]
+
+
+@dataclass(frozen=True)
+class LinkCounts(_Json):
+    """Frames on neighbour links: sent, delivered, dropped (of which cut and lost)."""
+
+    sent: int
+    delivered: int
+    dropped: int
+    dropped_cut: int
+    dropped_loss: int
+
+
+@dataclass(frozen=True)
+class LinkTotals(_Json):
+    """All neighbour links together, and each link that dropped a frame (``"agentI->agentJ"``)."""
+
+    neighbour: LinkCounts
+    with_drops: dict[str, LinkCounts]
+
+
+@dataclass(frozen=True)
+class ControllerFaults(_Json):
+    """Controller faults: total, per agent id (agents with faults only), last line of each."""
+
+    total: int
+    by_agent: dict[str, int]
+    last: tuple[str, ...]
+
+
+@dataclass(frozen=True)
+class ExternalAgentsSummary(_Json):
+    """Agents flown as separate processes (``--agents external``).
+
+    Attributes: ``connect_wall_s``, ``flight_wall_s`` wall times [s];
+    ``sim_to_wall_ratio`` of the flight (None when no wall time passed);
+    ``lockstep``; ``lost`` and ``absent_at_end`` agent ids; ``events``, one
+    line each; ``tick_timeouts``.
+    """
+
+    connect_wall_s: float
+    flight_wall_s: float
+    sim_to_wall_ratio: float | None
+    lockstep: bool
+    lost: tuple[int, ...]
+    absent_at_end: tuple[int, ...]
+    events: tuple[str, ...]
+    tick_timeouts: int
+
+
+@dataclass(frozen=True)
+class OutsideChanges(_Json):
+    """Reference and parameter changes the vehicles took beyond the scenario's own."""
+
+    references: int
+    parameters: int
+
+
+@dataclass(frozen=True)
+class SampledData(LoopMargins, _Json):
+    """The sampled-data certificate of the loop flown (:func:`~.stability.flown_loop_margins`).
+
+    The figures of :class:`controllers.margins.LoopMargins` (rate, delay
+    certified, spectral radii before and after the link faults, delay
+    margins; its docstring has each one), then how they were obtained:
+
+    Attributes
+    ----------
+    model
+        The linearization certified ("model (3)" or "<plant> linearization").
+    plant_command_delay_s, loop_command_delay_s
+        The plant's part and the loop's part of ``command_delay_s`` [s].
+    """
+
+    model: str
+    plant_command_delay_s: float
+    loop_command_delay_s: float
+
+
+@dataclass(frozen=True)
+class NeesFigures(_Json):
+    """Mean NEES of one agent or of the pooled formation (:func:`~.metrics.nees_consistency`).
+
+    Attributes: ``mean_nees`` and its ``ratio`` to the error states; ``samples``,
+    ``dof`` and the strict 95 % ``interval`` of the mean with its verdict
+    ``consistent``; ``effective_samples``, ``effective_dof``,
+    ``effective_interval`` and ``consistent_effective`` for the correlated
+    samples; ``optimistic`` (mean above the effective interval);
+    ``fraction_above_95`` of the samples above the chi-square 95 % point.
+    """
+
+    mean_nees: float
+    ratio: float
+    samples: int
+    dof: int
+    interval: tuple[float, ...]
+    consistent: bool
+    effective_samples: float
+    effective_dof: float
+    effective_interval: tuple[float, ...]
+    consistent_effective: bool
+    optimistic: bool
+    fraction_above_95: float
+
+
+@dataclass(frozen=True)
+class NeesEnsemble(_Json):
+    """The agents' NEES averaged at each time (:func:`~.metrics.nees_ensemble_consistency`).
+
+    Attributes: ``runs`` (here the agents), ``times``, ``dof``, ``confidence``,
+    the 95 % ``interval`` of the average; ``fraction_inside``,
+    ``fraction_above``, ``fraction_below`` of the times; ``time_average`` and
+    ``time_average_inside``.
+    """
+
+    runs: int
+    times: int
+    dof: int
+    confidence: float
+    interval: tuple[float, ...]
+    fraction_inside: float
+    fraction_above: float
+    fraction_below: float
+    time_average: float
+    time_average_inside: bool
+
+
+@dataclass(frozen=True)
+class EstimatorConsistency(_Json):
+    """The onboard estimates' NEES against the truth (:func:`~.metrics.nees_consistency`)."""
+
+    error_states: int
+    confidence: float
+    formation: NeesFigures
+    agents: dict[str, NeesFigures]
+    across_agents: NeesEnsemble
+
+
+@dataclass(frozen=True)
+class FormationSummary(_Json):
+    """The formation's figures (:func:`~xrae_jsbsim.sim.evaluation.summary.summarize`).
+
+    Attributes
+    ----------
+    n_agents
+        Agents flown.
+    spectral_abscissa, spectral_abscissa_before_faults, spectral_abscissa_after_faults
+        Of the design model's formation, before and after the link faults [1/s]
+        (the first is the second); None when unknown (plug-in controller).
+    lost_links
+        The links the scenario cuts, lower agent first.
+    stable
+        Design and flight stable; None when the design is unknown and the flight
+        gave no reason against.
+    stable_design, stable_flight, saturation_limited, flight_checks
+        The two verdicts and the flight's checks (:class:`FlightChecks`).
+    cost
+        Measured quadratic cost of eqs. (5)/(6); None when not finite.
+    final_height_spread_m
+        Largest minus smallest final height [m].
+    max_abs_final_height_error_m
+        Over the agents that track height [m]; None when none does.
+    max_abs_final_airspeed_error_mps, max_final_height_rate_mps
+        [m/s].
+    settled
+        ``max_final_height_rate_mps`` below the settled bound.
+    saturation_time_s, failsafe_time_s, failsafe_activations
+        Any agent at a limit / in failsafe [s], entries into failsafe (all agents).
+    links, controller_faults
+        Neighbour-link totals, controller faults.
+    external_agents
+        Separate agent processes; None when the agents ran in the simulator.
+    mavlink_rejected
+        Frames the vehicles rejected, by kind, and ``total``; None on the direct path.
+    outside_changes
+        Changes from outside the scenario; None on the direct path.
+    sampled_data
+        The loop's certificate; None for a plug-in controller.
+    estimator_consistency
+        None when the agents read the true state.
+    """
+
+    n_agents: int
+    spectral_abscissa: float | None
+    spectral_abscissa_before_faults: float | None
+    spectral_abscissa_after_faults: float | None
+    lost_links: tuple[tuple[int, ...], ...]
+    stable: bool | None
+    stable_design: bool | None
+    stable_flight: bool
+    saturation_limited: bool
+    flight_checks: FlightChecks
+    cost: float | None
+    final_height_spread_m: float
+    max_abs_final_height_error_m: float | None
+    max_abs_final_airspeed_error_mps: float
+    max_final_height_rate_mps: float
+    settled: bool
+    saturation_time_s: float
+    failsafe_time_s: float
+    failsafe_activations: int
+    links: LinkTotals
+    controller_faults: ControllerFaults
+    external_agents: ExternalAgentsSummary | None
+    mavlink_rejected: dict[str, int] | None
+    outside_changes: OutsideChanges | None
+    sampled_data: SampledData | None
+    estimator_consistency: EstimatorConsistency | None
+
+
+@dataclass(frozen=True)
+class EnvironmentSummary(_Json):
+    """The air and the sensing the run flew with.
+
+    Attributes: ``turbulence`` ("none", "dryden", "von_karman", ...);
+    ``wind_20ft_mps`` [m/s] from ``wind_from_deg`` [deg] with its
+    ``wind_profile``; ``sensing`` model; for the MIL-F-8785C forms the
+    ``severity`` and the intensities ``sigma_uvw_mps`` [m/s] and scales
+    ``length_uvw_m`` [m] of u, v, w (None for the other forms).
+    """
+
+    turbulence: str
+    wind_20ft_mps: float
+    wind_from_deg: float
+    wind_profile: str
+    sensing: str
+    severity: str | None
+    sigma_uvw_mps: tuple[float, ...] | None
+    length_uvw_m: tuple[float, ...] | None
+
+
+@dataclass(frozen=True)
+class LateralTiming(_Json):
+    """The wings-level loop's timing (:meth:`controllers.LoopTiming.as_dict`).
+
+    Attributes: ``control_hz``, ``physics_hz`` [Hz]; ``delay_steps``,
+    ``command_delay_steps`` [physics steps]; ``servo_lag_rps`` [rad/s], None
+    without servo states.
+    """
+
+    control_hz: float
+    physics_hz: float
+    delay_steps: float
+    command_delay_steps: float
+    servo_lag_rps: tuple[float, ...] | None
+
+
+@dataclass(frozen=True)
+class LateralSummary(_Json):
+    """The wings-level loop's sampled-data design (:meth:`controllers.LateralRegulator.summary`).
+
+    Attributes: ``timing``; ``states`` and ``inputs`` named; gain ``K`` (rows:
+    inputs); closed-loop ``poles_z`` and ``poles_equivalent_1ps`` (ln z
+    control_hz) as [real, imaginary]; ``spectral_radius``;
+    ``equivalent_abscissa_1ps`` [1/s]; ``surface_at_limit_fraction`` of the
+    samples with a surface at a limit.
+    """
+
+    timing: LateralTiming
+    states: tuple[str, ...]
+    inputs: tuple[str, ...]
+    K: tuple[tuple[float, ...], ...]
+    poles_z: tuple[tuple[float, ...], ...]
+    poles_equivalent_1ps: tuple[tuple[float, ...], ...]
+    spectral_radius: float
+    equivalent_abscissa_1ps: float
+    surface_at_limit_fraction: float
+
+
+@dataclass(frozen=True)
+class RunSummary(_Json):
+    """Everything one run reports: one entry of ``summary.json``'s ``runs``.
+
+    Attributes
+    ----------
+    schema_version
+        :data:`SCHEMA_VERSION` of the writer.
+    scenario, variant, plant, transport
+        What ran ("" for no variant) and the control path used.
+    outcome
+        "completed", or the divergence that ended the run.
+    duration_s, simulated_s
+        Scenario duration and time actually flown [s].
+    control_hz, physics_hz
+        Rates [Hz].
+    trim
+        The operating point.
+    wall_time_s, sim_to_wall_ratio
+        Wall time of the loop [s] and simulated over wall time (None at 0 s).
+    untracked_reference_steps
+        One line per reference step the agent's law cannot track.
+    agents
+        Per agent id.
+    formation, environment
+        The formation's figures; the air and sensing.
+    lateral
+        The wings-level loop; None when the plant has no lateral loop.
+    """
+
+    schema_version: int
+    scenario: str
+    variant: str
+    plant: str
+    transport: str
+    outcome: str
+    duration_s: float
+    simulated_s: float
+    control_hz: int
+    physics_hz: int
+    trim: TrimSummary
+    wall_time_s: float
+    sim_to_wall_ratio: float | None
+    untracked_reference_steps: tuple[str, ...]
+    agents: dict[str, AgentSummary]
+    formation: FormationSummary
+    environment: EnvironmentSummary
+    lateral: LateralSummary | None
+
+
+@dataclass(frozen=True)
+class RunEntry(RunSummary):
+    """A run's summary in a run folder's ``summary.json``, with its time series' file name."""
+
+    timeseries: str
+
+
+@dataclass(frozen=True)
+class ClaimRecord(_Json):
+    """One of the paper's claims on one plant (:meth:`~.claims.Claim.as_dict`).
+
+    Attributes: ``claim`` ("i".."iv"), its ``text``, the ``plant`` and the
+    ``design`` flown, whether it ``holds``, the ``measured`` figures in one
+    line and their ``values`` (by name, units in the names).
+    """
+
+    claim: str
+    text: str
+    plant: str
+    design: str
+    holds: bool
+    measured: str
+    values: dict[str, Any]
+
+
+@dataclass(frozen=True)
+class RunFolderFile(_Json):
+    """``summary.json`` of ``xrae-jsbsim run``: the scenario, its figures, one entry per run."""
+
+    scenario: str
+    source: str
+    figures: tuple[str, ...]
+    runs: dict[str, RunEntry]
+
+
+@dataclass(frozen=True)
+class PaperFile(_Json):
+    """``summary.json`` of ``xrae-jsbsim paper``: the claims, the figures, every run."""
+
+    all_claims_hold: bool
+    claims: tuple[ClaimRecord, ...]
+    wall_time_s: float
+    figures: tuple[str, ...]
+    runs: dict[str, RunSummary]
