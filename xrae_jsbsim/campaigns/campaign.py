@@ -75,6 +75,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from xrae_jsbsim.campaigns.metric_paths import MetricPathError, check_metric_paths
 from xrae_jsbsim.campaigns.recovery import RECOVERY_METRICS, Criterion
 from xrae_jsbsim.campaigns.sweep import (
     PLANT_KEY,
@@ -537,6 +538,10 @@ def campaign_from_dict(
     record = _parse_record(root)
     if criterion is not None:  # what the criterion reads is recorded too
         record += tuple(m for m in criterion.required_metrics() if m not in record)
+    try:  # summary.* paths against the run summary's schema (campaigns/metric_paths.py)
+        check_metric_paths(record)
+    except MetricPathError as exc:
+        raise root.error(str(exc), "metrics.record") from None
     params = [a.name for a in sweep.axes] + ([search.variable] if search else [])
     campaign = Campaign(
         name=name, source=source, scenario_path=scenario, description=description,
