@@ -115,15 +115,21 @@ def test_agents_fly_on_the_onboard_estimate() -> None:
 
 def test_a_reference_changed_from_outside_is_no_evidence_for_the_claims() -> None:
     # the scenario's own steps are not "outside"; one more DO_CHANGE_ALTITUDE is
-    from xrae_jsbsim.sim import claims
+    from dataclasses import replace
+
+    from xrae_jsbsim.sim.evaluation import claims
+    from xrae_jsbsim.sim.evaluation.summary_types import OutsideChanges
 
     s = _scenario(plants=["linear"], duration_s=3.0,
                   references=[{"agent": 1, "time_s": 0.5, "height_step_m": 2.0}])
     r = run_scenario(s, "linear")
     assert r.summary["formation"]["outside_changes"] == {"references": 0, "parameters": 0}
     assert claims._stable(r) == bool(r.summary["formation"]["stable"])
-    r.summary["formation"]["outside_changes"]["references"] = 1
-    assert claims._stable(r) is False
+    # The same run with one reference change from outside (the summary is frozen: a copy).
+    formation = replace(r.run_summary.formation,
+                        outside_changes=OutsideChanges(references=1, parameters=0))
+    changed = replace(r, run_summary=replace(r.run_summary, formation=formation))
+    assert claims._stable(changed) is False
 
 
 def test_a_step_of_height_and_airspeed_is_the_scenario_own_not_outside() -> None:

@@ -68,7 +68,7 @@ def criterion_text(campaign: Campaign) -> str:
         parts.append("the sampled-data loop the run flew stable (its control rate, command "
                      f"delay and actuators, with and without the lost links){when}")
     if c.claims:
-        from xrae_jsbsim.sim.claims import CLAIM_TEXT
+        from xrae_jsbsim.sim.evaluation.claims import CLAIM_TEXT
 
         parts.append("the paper's claims met as `xrae-jsbsim paper` judges them: "
                      + "; ".join(f"({k}) {CLAIM_TEXT[k]}" for k in c.claims))

@@ -106,7 +106,7 @@ def metrics_from_result(
     Always includes ``outcome``: "completed", or the divergence that ended the
     run ("diverged: ... at t=... s"), so a diverged run is a row like any other.
     Each of the paper's ``claims`` adds ``claim_<c>`` (met or not, as ``paper``
-    judges it: :func:`~xrae_jsbsim.sim.claims.single_run_claims`) and
+    judges it: :func:`~xrae_jsbsim.sim.evaluation.claims.single_run_claims`) and
     ``claim_<c>_measured`` (its figures in one line).
     """
     t, err, sat = height_error_series(result)
@@ -120,7 +120,7 @@ def metrics_from_result(
         if name.startswith("summary."):
             metrics[name] = lookup_summary(summary, name.removeprefix("summary."))
     if claims:
-        from xrae_jsbsim.sim.claims import single_run_claims
+        from xrae_jsbsim.sim.evaluation.claims import single_run_claims
 
         for claim in single_run_claims(result, claims):
             metrics[f"claim_{claim.claim}"] = bool(claim.holds)
