@@ -20,6 +20,7 @@ from xrae_jsbsim.sim.evaluation.result import RunResult
 from xrae_jsbsim.sim.evaluation.schema import (
     SummaryPathError,
     resolve_path,
+    schema_fingerprint,
     schema_text,
     summary_schema,
 )
@@ -35,6 +36,10 @@ from xrae_jsbsim.sim.scenario import load_scenario
 ROOT = Path(__file__).resolve().parents[1]
 SHIPPED = ROOT / "docs" / "summary.schema.json"
 BASE = ROOT / "scenarios" / "campaigns" / "base_impulse.toml"
+#: The structure of each schema version (schema_fingerprint). A change of the summary
+#: dataclasses changes it: raise SCHEMA_VERSION (summary_types' docstring says when)
+#: and add the new version's fingerprint here; never edit a recorded one.
+FINGERPRINTS = {1: "0c09df702d004d585984e7337dad3560ed0a1b373c7072a777eb686e33669f4e"}
 
 
 @pytest.fixture(scope="module")
@@ -52,6 +57,13 @@ def test_the_shipped_schema_is_the_generated_one() -> None:
     # Regenerate: python -m xrae_jsbsim.sim.evaluation.schema docs/summary.schema.json
     assert SHIPPED.read_text(encoding="utf-8") == schema_text()
     jsonschema.Draft202012Validator.check_schema(summary_schema())
+
+
+def test_a_change_of_the_schema_comes_with_a_new_version() -> None:
+    assert SCHEMA_VERSION in FINGERPRINTS, f"record {SCHEMA_VERSION}: {schema_fingerprint()!r}"
+    assert schema_fingerprint() == FINGERPRINTS[SCHEMA_VERSION], (
+        f"the summary's structure changed: raise SCHEMA_VERSION to {SCHEMA_VERSION + 1} and "
+        f"record {SCHEMA_VERSION + 1}: {schema_fingerprint()!r}")
 
 
 def test_every_key_of_a_summary_class_is_required_and_no_other_allowed() -> None:

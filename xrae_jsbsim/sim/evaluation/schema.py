@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import dataclasses
 import difflib
+import hashlib
 import json
 import sys
 import types
@@ -37,8 +38,8 @@ from xrae_jsbsim.sim.evaluation.summary_types import (
     RunSummary,
 )
 
-__all__ = ["SCHEMA_ID", "SummaryPathError", "main", "resolve_path", "schema_text",
-           "summary_schema"]
+__all__ = ["SCHEMA_ID", "SummaryPathError", "main", "resolve_path", "schema_fingerprint",
+           "schema_text", "summary_schema"]
 
 #: The ``$id`` of the shipped schema (its path in the checkout).
 SCHEMA_ID = "docs/summary.schema.json"
@@ -109,6 +110,25 @@ def summary_schema() -> dict[str, Any]:
         "anyOf": files,
         "$defs": dict(sorted(defs.items())),
     }
+
+
+def _structure(node: Any) -> Any:
+    """``node`` without its descriptions (prose, not structure)."""
+    if isinstance(node, dict):
+        return {k: _structure(v) for k, v in node.items() if k != "description"}
+    if isinstance(node, list):
+        return [_structure(v) for v in node]
+    return node
+
+
+def schema_fingerprint() -> str:
+    """SHA-256 of the schema's structure: keys, types, required, no descriptions.
+
+    Changes exactly when :data:`~.summary_types.SCHEMA_VERSION` must (its
+    docstring): a docstring edit leaves it alone.
+    """
+    text = json.dumps(_structure(summary_schema()), sort_keys=True)
+    return hashlib.sha256(text.encode("utf-8")).hexdigest()
 
 
 def schema_text() -> str:

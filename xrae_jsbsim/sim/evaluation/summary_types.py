@@ -11,12 +11,16 @@ value. :func:`~xrae_jsbsim.sim.evaluation.schema.summary_schema` derives the
 JSON Schema (``docs/summary.schema.json``) from these type hints.
 
 :data:`SCHEMA_VERSION` is written in every run's summary. Raise it by one
-whenever a reader of an older ``summary.json`` would be misled: a key
-removed or renamed, a type or unit changed, a meaning changed (a figure
-measured differently). A new key added with its own meaning does not need
-a new version; readers must ignore keys they do not know. The test
-``tests/test_summary_schema.py`` fails until the shipped schema equals the
-generated one, so a change of these classes shows in the schema's diff.
+with every change of the schema's structure: a key added, removed or
+renamed, a type changed (an optional made required, a number made a
+table), and also when a figure keeps its key but changes its unit or its
+meaning (measured differently), which no test can see. The schema allows
+no key it does not name, so a reader validating against version 1 knows
+exactly what it reads. ``tests/test_summary_schema.py`` fails until the
+shipped schema equals the generated one, and until the structure's
+fingerprint (:func:`~xrae_jsbsim.sim.evaluation.schema.schema_fingerprint`)
+is recorded there for the current version: a change of these classes
+without a new version does not pass.
 
 Units are in the names (SI, angles in radians); per-agent tables are keyed
 by the agent id as a string ("1".."N"), as JSON keys must be.
