@@ -28,6 +28,7 @@ from xrae_jsbsim.sim.evaluation.summary_types import (
     SCHEMA_VERSION,
     FormationSummary,
     RunSummary,
+    SampledData,
     SummaryError,
 )
 from xrae_jsbsim.sim.runner import run_scenario
@@ -74,6 +75,15 @@ def test_every_key_of_a_summary_class_is_required_and_no_other_allowed() -> None
     assert defs["RunSummary"]["properties"]["schema_version"] == {"const": SCHEMA_VERSION}
     # An optional figure is a value or null, never left out.
     assert formation["properties"]["cost"] == {"anyOf": [{"type": "number"}, {"type": "null"}]}
+
+
+def test_the_certificate_has_the_fields_of_the_loop_margins() -> None:
+    # SampledData writes LoopMargins' fields out (summary_types imports no design code).
+    from controllers.margins import LoopMargins
+
+    margins = [f.name for f in dataclasses.fields(LoopMargins)]
+    assert [f.name for f in dataclasses.fields(SampledData)] == [
+        *margins, "model", "plant_command_delay_s", "loop_command_delay_s"]
 
 
 def test_a_run_summary_validates_and_reads_back(short_run: RunResult) -> None:
@@ -130,3 +140,17 @@ def test_summary_paths_resolve_with_the_closest_valid_path_named() -> None:
         resolve_path("formation.cost.total")
     with pytest.raises(SummaryPathError, match="is a table, not a figure"):
         resolve_path("formation.flight_checks")
+
+
+def test_the_schema_and_the_path_check_import_no_design_or_protocol_code() -> None:
+    # A campaign file's paths are checked at load: that must not wait for scipy & co.
+    import subprocess
+    import sys
+
+    program = ("import sys; from xrae_jsbsim.campaigns.metric_paths import check_metric_paths; "
+               "check_metric_paths(['summary.formation.stable']); "
+               "print(sorted(m for m in ('scipy', 'control', 'matplotlib', 'pymavlink') "
+               "if m in sys.modules))")
+    done = subprocess.run([sys.executable, "-c", program], capture_output=True, text=True,
+                          check=True, timeout=60)
+    assert done.stdout.strip() == "[]"

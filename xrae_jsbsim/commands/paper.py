@@ -53,7 +53,7 @@ from xrae_jsbsim.sim.evaluation.claims import (
     paper_seeds,
     scenarios_dir,
 )
-from xrae_jsbsim.sim.evaluation.summary_types import EstimatorConsistency
+from xrae_jsbsim.sim.evaluation.summary_types import ClaimRecord, EstimatorConsistency, PaperFile
 from xrae_jsbsim.sim.plots import paper_figures
 from xrae_jsbsim.sim.results import ResultWriter, manifest
 from xrae_jsbsim.sim.runner import RunResult, run_scenario
@@ -129,14 +129,14 @@ def _write(out: Path, directory: Path, plants: Sequence[str], overrides: Sequenc
             paper_seeds([s for _, s, _ in items]), extra={
                 "plants": list(plants), "overrides": list(overrides),
                 "files": sorted({*writer.names, "manifest.json", "summary.json"})}))
-        writer.json("summary.json", {
-            "all_claims_hold": all(c.holds for c in claims),
-            "claims": [c.as_dict() for c in claims],
-            "wall_time_s": time.perf_counter() - t0,
-            "figures": figures,
-            "runs": {f"{r.scenario.name}/{r.scenario.variant or '-'}/{r.plant}": r.summary
-                     for _, r in results},
-        })
+        writer.json("summary.json", PaperFile(
+            all_claims_hold=all(c.holds for c in claims),
+            claims=tuple(ClaimRecord.from_dict(c.as_dict()) for c in claims),
+            wall_time_s=time.perf_counter() - t0,
+            figures=tuple(figures),
+            runs={f"{r.scenario.name}/{r.scenario.variant or '-'}/{r.plant}": r.run_summary
+                  for _, r in results},
+        ).to_dict())
         writer.commit()
 
 

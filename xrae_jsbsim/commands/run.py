@@ -233,8 +233,11 @@ def run(args: argparse.Namespace) -> int:
         writer.json("manifest.json", manifest([args.scenario], seeds, redacted_argv(sys.argv), {
             "overrides": list(args.overrides), "plants": plants,
             "files": sorted({*writer.names, "manifest.json", "summary.json"})}))
-        writer.json("summary.json", {"scenario": scenario.name, "source": str(args.scenario),
-                                     "figures": figures, "runs": runs})
+        from xrae_jsbsim.sim.evaluation.summary_types import RunFolderFile
+
+        writer.json("summary.json", RunFolderFile(
+            scenario=scenario.name, source=str(args.scenario), figures=tuple(figures),
+            runs=runs).to_dict())
         writer.commit()
     if not args.quiet:
         print(f"{scenario.name}: {len(results)} run(s) -> {out}")

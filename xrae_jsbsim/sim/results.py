@@ -40,6 +40,7 @@ from xrae_jsbsim.sim.result_folder import MANIFEST, ResultsError
 
 if TYPE_CHECKING:
     from xrae_jsbsim.sim.evaluation.result import RunResult
+    from xrae_jsbsim.sim.evaluation.summary_types import RunEntry
 
 __all__ = [
     "PACKAGES",
@@ -260,15 +261,17 @@ def run_key(result: RunResult) -> str:
     return f"{result.plant}-{v}" if v else result.plant
 
 
-def add_runs(writer: ResultWriter, results: Sequence[RunResult]) -> dict[str, Any]:
+def add_runs(writer: ResultWriter, results: Sequence[RunResult]) -> dict[str, RunEntry]:
     """Write one timeseries CSV per run; return the runs' summaries keyed by :func:`run_key`.
 
     A single run writes ``timeseries.csv``; several write ``timeseries_<key>.csv``.
     """
-    summaries: dict[str, Any] = {}
+    from xrae_jsbsim.sim.evaluation.summary_types import RunEntry
+
+    summaries: dict[str, RunEntry] = {}
     for r in results:
         key = run_key(r)
         name = "timeseries.csv" if len(results) == 1 else f"timeseries_{key}.csv"
         writer.csv(name, timeseries_columns(r.agent_ids), timeseries_table(r))
-        summaries[key] = {**r.summary, "timeseries": name}
+        summaries[key] = RunEntry.of(r.run_summary, name)
     return summaries

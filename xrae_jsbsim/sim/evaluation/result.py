@@ -11,15 +11,17 @@ from __future__ import annotations
 import dataclasses
 from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from xrae_jsbsim.operating_point import OperatingPoint
-from xrae_jsbsim.sim.envelope import Divergence
 from xrae_jsbsim.sim.evaluation.summary_types import RunSummary
-from xrae_jsbsim.sim.record import RunRecord
-from xrae_jsbsim.sim.scenario import Scenario
+
+if TYPE_CHECKING:  # annotations only: the summary's types stay light to import
+    from xrae_jsbsim.operating_point import OperatingPoint
+    from xrae_jsbsim.sim.envelope import Divergence
+    from xrae_jsbsim.sim.record import RunRecord
+    from xrae_jsbsim.sim.scenario import Scenario
 
 __all__ = ["RunOutput", "RunResult"]
 

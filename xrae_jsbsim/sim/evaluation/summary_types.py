@@ -35,7 +35,6 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any, TypeVar
 
-from controllers.margins import LoopMargins
 from xrae_jsbsim.errors import XraeError
 
 __all__ = [
@@ -310,21 +309,56 @@ class OutsideChanges(_Json):
 
 
 @dataclass(frozen=True)
-class SampledData(LoopMargins, _Json):
+class SampledData(_Json):
     """The sampled-data certificate of the loop flown (:func:`~.stability.flown_loop_margins`).
 
-    The figures of :class:`controllers.margins.LoopMargins` (rate, delay
-    certified, spectral radii before and after the link faults, delay
-    margins; its docstring has each one), then how they were obtained:
+    The fields of :class:`controllers.margins.LoopMargins` in its order (its
+    docstring has each one; written out here so that this module imports no
+    design code, and ``tests/test_summary_schema.py`` checks the two agree),
+    then how they were obtained.
 
     Attributes
     ----------
+    control_hz
+        Control rate [Hz].
+    command_delay_s
+        Command delay certified [s]: ``plant_command_delay_s`` + ``loop_command_delay_s``.
+    neighbour_timing
+        How old the neighbour vectors are ("one_tick_old").
+    actuator_time_constants_s
+        Elevator and throttle lags [s]; None without actuator states.
+    spectral_radius, spectral_radius_after_faults
+        Of the sampled-data formation, before and after the link faults (< 1: stable).
+    lost_links
+        The links the scenario cuts, lower agent first.
+    stable
+        Both radii below 1.
+    delay_margin_s, min_stable_delay_s, design_delay_s, delay_margin_fresh_s,
+    delay_margin_one_tick_old_s, delay_margin_after_faults_s
+        Delay margins and the delays they are measured from [s].
+    delay_margin_found
+        False when a margin is only a lower bound.
     model
         The linearization certified ("model (3)" or "<plant> linearization").
     plant_command_delay_s, loop_command_delay_s
         The plant's part and the loop's part of ``command_delay_s`` [s].
     """
 
+    control_hz: float
+    command_delay_s: float
+    neighbour_timing: str
+    actuator_time_constants_s: tuple[float, ...] | None
+    spectral_radius: float
+    spectral_radius_after_faults: float
+    lost_links: tuple[tuple[int, int], ...]
+    stable: bool
+    delay_margin_s: float
+    min_stable_delay_s: float
+    design_delay_s: float
+    delay_margin_fresh_s: float
+    delay_margin_one_tick_old_s: float
+    delay_margin_after_faults_s: float
+    delay_margin_found: bool
     model: str
     plant_command_delay_s: float
     loop_command_delay_s: float
@@ -575,6 +609,12 @@ class RunEntry(RunSummary):
     """A run's summary in a run folder's ``summary.json``, with its time series' file name."""
 
     timeseries: str
+
+    @classmethod
+    def of(cls, summary: RunSummary, timeseries: str) -> RunEntry:
+        """``summary`` with the name of its time-series file."""
+        fields = {f.name: getattr(summary, f.name) for f in dataclasses.fields(RunSummary)}
+        return cls(**fields, timeseries=timeseries)
 
 
 @dataclass(frozen=True)
