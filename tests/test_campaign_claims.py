@@ -70,7 +70,7 @@ def test_claims_are_recorded_with_the_metrics(base: Path) -> None:
 
 
 def test_single_run_claims_refuses_claim_iii() -> None:
-    from xrae_jsbsim.sim.claims import single_run_claims
+    from xrae_jsbsim.sim.evaluation.claims import single_run_claims
 
     with pytest.raises(XraeError, match="'iii' cannot be judged on one run"):
         single_run_claims(None, ["iii"])  # type: ignore[arg-type]

@@ -206,8 +206,8 @@ def test_discrete_design_is_made_for_the_delay_flown():
 def test_one_delay_for_every_model_of_the_loop(plant):
     """Wings-level timing, margins and discrete design see the same delay flown."""
     from xrae_jsbsim.sim.discrete_design import flown_delay_s
+    from xrae_jsbsim.sim.evaluation.stability import plant_command_delay_s
     from xrae_jsbsim.sim.runner import lateral_timing
-    from xrae_jsbsim.sim.stability import plant_command_delay_s
 
     s = scenario_from_dict({**_linear_scenario(command_delay_s=0.025), "plants": [plant]})
     timing = lateral_timing(s, plant)

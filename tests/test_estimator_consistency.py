@@ -17,13 +17,13 @@ from scipy.stats import chi2
 
 from xrae_jsbsim.cli import main
 from xrae_jsbsim.sensing import N_ERR
-from xrae_jsbsim.sim.claims import (
+from xrae_jsbsim.sim.evaluation.claims import (
     AIRSPEED_ERROR_MAX_MPS,
     HEIGHT_ERROR_MAX_M,
     NRMS_MAX,
     SPREAD_MIN_M,
 )
-from xrae_jsbsim.sim.metrics import (
+from xrae_jsbsim.sim.evaluation.metrics import (
     SETTLED_RATE_MPS,
     integrated_autocorrelation,
     nees_consistency,

@@ -19,11 +19,15 @@ from xrae_jsbsim.cli import main
 from xrae_jsbsim.mavlink.network import agent, vehicle
 from xrae_jsbsim.plants.linear_plant import LinearPlant, paper_operating_point
 from xrae_jsbsim.sim import runner
-from xrae_jsbsim.sim.claims import evaluate_claims
 from xrae_jsbsim.sim.envelope import ALPHA_MAX_RAD
+from xrae_jsbsim.sim.evaluation.claims import evaluate_claims
+from xrae_jsbsim.sim.evaluation.metrics import (
+    SATURATION_FRACTION_MAX,
+    SETTLED_WINDOW_S,
+    flight_checks,
+)
 from xrae_jsbsim.sim.laws import paper_laws
 from xrae_jsbsim.sim.loop import LoopError, SimulationLoop
-from xrae_jsbsim.sim.metrics import SATURATION_FRACTION_MAX, SETTLED_WINDOW_S, flight_checks
 from xrae_jsbsim.sim.record import RunRecord
 from xrae_jsbsim.sim.results import write_json
 from xrae_jsbsim.sim.runner import run_scenario

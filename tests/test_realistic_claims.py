@@ -17,7 +17,7 @@ from controllers.discrete import certify_discrete
 from controllers.margins import loop_margins
 from controllers.sampled import FormationTiming
 from xrae_jsbsim.cli import main
-from xrae_jsbsim.sim.claims import REALISTIC_SCENARIOS, scenarios_dir
+from xrae_jsbsim.sim.evaluation.claims import REALISTIC_SCENARIOS, scenarios_dir
 from xrae_jsbsim.sim.runner import build_controller, operating_point
 from xrae_jsbsim.sim.scenario import expand_variants, load_scenario
 

@@ -12,8 +12,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from xrae_jsbsim.sim.claims import height_nrms
-from xrae_jsbsim.sim.metrics import settling_time_s
+from xrae_jsbsim.sim.evaluation.claims import height_nrms
+from xrae_jsbsim.sim.evaluation.metrics import settling_time_s
 from xrae_jsbsim.sim.runner import RunError, run_scenario
 from xrae_jsbsim.sim.scenario import expand_variants, load_scenario, scenario_from_dict
 

@@ -58,7 +58,7 @@ def test_paper_variants_are_without_and_with_integral_action():
 
 def test_the_papers_runs_pin_ideal_actuators_and_the_paper_design():
     from xrae_jsbsim.plants.registry import PLANT_NAMES
-    from xrae_jsbsim.sim.claims import paper_runs
+    from xrae_jsbsim.sim.evaluation.claims import paper_runs
 
     runs = paper_runs(SCENARIOS, PLANT_NAMES)
     assert len(runs) == 9

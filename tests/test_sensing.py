@@ -15,7 +15,7 @@ from scipy.stats import chi2
 
 from xrae_jsbsim import sensing as sn
 from xrae_jsbsim.frames import body_to_ned
-from xrae_jsbsim.sim.metrics import nees_ensemble_consistency
+from xrae_jsbsim.sim.evaluation.metrics import nees_ensemble_consistency
 
 DT_S = 1.0 / 40.0
 SPEC = sn.load_sensor_spec()

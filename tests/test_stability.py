@@ -12,9 +12,9 @@ from controllers.margins import loop_margins
 from controllers.paper import A_PAPER, B_PAPER
 from controllers.sampled import FormationTiming
 from xrae_jsbsim import states as st
+from xrae_jsbsim.sim.evaluation.stability import flown_loop_margins, plant_command_delay_s
 from xrae_jsbsim.sim.runner import run_scenario
 from xrae_jsbsim.sim.scenario import scenario_from_dict
-from xrae_jsbsim.sim.stability import flown_loop_margins, plant_command_delay_s
 
 
 def test_command_delay_of_each_plant():
