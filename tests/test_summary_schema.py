@@ -94,6 +94,8 @@ def test_a_run_summary_validates_and_reads_back(short_run: RunResult) -> None:
                   "runs": {"base/-/linear": data}}
     _validator().validate(json.loads(json.dumps(paper_file)))
     assert RunSummary.from_dict(data) == short_run.run_summary
+    text = short_run.run_summary.to_json()
+    assert RunSummary.from_dict(json.loads(text)) == short_run.run_summary
     # Through JSON and back: the same figures, exactly.
     again = compare(data, json.loads(json.dumps(data)), tol=0.0)
     assert again.differences == [] and again.numbers > 100

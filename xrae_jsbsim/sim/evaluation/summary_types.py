@@ -4,11 +4,12 @@
 certificate, environment, lateral loop), built once by
 :func:`~xrae_jsbsim.sim.evaluation.summary.summarize`. :meth:`RunSummary.to_dict`
 is the JSON form (field names are the JSON keys, in field order; tuples and
-dataclasses become lists and objects); :meth:`RunSummary.from_dict` reads it
-back and refuses a key the schema does not have. An optional figure is
-``X | None`` and is written as null, never left out nor given a sentinel
-value. :func:`~xrae_jsbsim.sim.evaluation.schema.summary_schema` derives the
-JSON Schema (``docs/summary.schema.json``) from these type hints.
+dataclasses become lists and objects), :meth:`RunSummary.to_json` its text;
+:meth:`RunSummary.from_dict` reads it back and refuses a key the schema does
+not have. An optional figure is ``X | None`` and is written as null, never
+left out nor given a sentinel value.
+:func:`~xrae_jsbsim.sim.evaluation.schema.summary_schema` derives the JSON
+Schema (``docs/summary.schema.json``) from these type hints.
 
 :data:`SCHEMA_VERSION` is written in every run's summary. Raise it by one
 with every change of the schema's structure: a key added, removed or
@@ -29,6 +30,7 @@ by the agent id as a string ("1".."N"), as JSON keys must be.
 from __future__ import annotations
 
 import dataclasses
+import json
 import types
 import typing
 from collections.abc import Mapping
@@ -131,6 +133,10 @@ class _Json:
         """The JSON form (field names as keys, in field order)."""
         out: dict[str, Any] = to_dict(self)
         return out
+
+    def to_json(self, indent: int | None = 2) -> str:
+        """:meth:`to_dict` as JSON text (strict: a NaN or an infinity raises ValueError)."""
+        return json.dumps(self.to_dict(), indent=indent, allow_nan=False)
 
     @classmethod
     def from_dict(cls: type[T], data: Mapping[str, Any]) -> T:
