@@ -19,11 +19,15 @@ from xrae_jsbsim.cli import main
 from xrae_jsbsim.mavlink.network import agent, vehicle
 from xrae_jsbsim.plants.linear_plant import LinearPlant, paper_operating_point
 from xrae_jsbsim.sim import runner
-from xrae_jsbsim.sim.claims import evaluate_claims
 from xrae_jsbsim.sim.envelope import ALPHA_MAX_RAD
+from xrae_jsbsim.sim.evaluation.claims import evaluate_claims
+from xrae_jsbsim.sim.evaluation.metrics import (
+    SATURATION_FRACTION_MAX,
+    SETTLED_WINDOW_S,
+    flight_checks,
+)
 from xrae_jsbsim.sim.laws import paper_laws
 from xrae_jsbsim.sim.loop import LoopError, SimulationLoop
-from xrae_jsbsim.sim.metrics import SATURATION_FRACTION_MAX, SETTLED_WINDOW_S, flight_checks
 from xrae_jsbsim.sim.record import RunRecord
 from xrae_jsbsim.sim.results import write_json
 from xrae_jsbsim.sim.runner import run_scenario
@@ -43,7 +47,8 @@ def test_height_step_without_integral_action_is_untracked_not_an_error():
                references=[{"agent": 1, "time_s": 1.0, "height_step_m": 5.0}])
     r = run_scenario(s, "linear")
     a1 = r.summary["agents"]["1"]
-    assert a1["height_tracked"] is False and "final_height_error_m" not in a1
+    # An untracked height has no error: null (schema 1), never a number nor a missing key.
+    assert a1["height_tracked"] is False and a1["final_height_error_m"] is None
     assert a1["overshoot_m"] is None
     assert r.summary["formation"]["max_abs_final_height_error_m"] is None
     assert r.summary["untracked_reference_steps"] == [

@@ -17,7 +17,8 @@
    fall due: impulses on w (momentum kicks on the plant), reference steps
    (COMMAND_LONG from the ground station on the MAVLink path), the wind of
    1-cos gusts and turbulence; link cuts are scheduled in the network,
-5. returns a :class:`RunResult` with the recorded series and a summary.
+5. returns a :class:`~xrae_jsbsim.sim.evaluation.result.RunResult`: the
+   recorded series and the summary the evaluation layer built from them.
 
 Events are applied at the first control tick at or after their time, so they
 are quantized to 1 / control_hz. Turbulence is a first-order Gauss-Markov
@@ -32,7 +33,6 @@ from __future__ import annotations
 import sys
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -51,11 +51,13 @@ from xrae_jsbsim.sim.design import (
 )
 from xrae_jsbsim.sim.envelope import Divergence
 from xrae_jsbsim.sim.environment import Environment, air_relative_start
+from xrae_jsbsim.sim.evaluation.metrics import lost_links
+from xrae_jsbsim.sim.evaluation.result import RunOutput, RunResult
+from xrae_jsbsim.sim.evaluation.summary import summarize
+from xrae_jsbsim.sim.evaluation.summary_types import SampledData
 from xrae_jsbsim.sim.loop import SimulationLoop
-from xrae_jsbsim.sim.metrics import lost_links
 from xrae_jsbsim.sim.record import RunRecord
 from xrae_jsbsim.sim.scenario import ReferenceStep, Scenario
-from xrae_jsbsim.sim.summary import summarize
 
 __all__ = [
     "Controller",
@@ -69,113 +71,6 @@ __all__ = [
     "signing_key",
     "summarize",
 ]
-
-@dataclass(frozen=True)
-class RunResult:
-    """One run: the loop's record, unchanged, and what was measured on it.
-
-    Attributes
-    ----------
-    scenario
-        The scenario that ran.
-    plant
-        Plant name.
-    transport
-        Control path actually used: "inprocess", "udp" (MAVLink) or "direct".
-    record
-        What the loop recorded (:class:`~xrae_jsbsim.sim.record.RunRecord`,
-        agent-major); the per-agent series below are views of it.
-    operating_point
-        The trim the run started from.
-    summary
-        JSON-ready metrics (:func:`~xrae_jsbsim.sim.summary.summarize`).
-    counters
-        MAVLink counters of vehicles, agents and links (links only in direct mode).
-    wall_time_s
-        Wall time of the simulation loop [s].
-    divergence
-        The aircraft that left the flight envelope and ended the run, or None.
-    """
-
-    scenario: Scenario
-    plant: str
-    transport: str
-    record: RunRecord
-    operating_point: OperatingPoint
-    summary: dict[str, Any] = field(repr=False)
-    counters: dict[str, Any] = field(repr=False)
-    wall_time_s: float = 0.0
-    divergence: Divergence | None = None
-
-    @property
-    def agent_ids(self) -> tuple[int, ...]:
-        """Agent ids 1..N (row order of every per-agent array)."""
-        return self.scenario.agents
-
-    @property
-    def outcome(self) -> str:
-        """"completed", or the divergence that ended the run."""
-        return "completed" if self.divergence is None else self.divergence.outcome
-
-    @property
-    def time_s(self) -> np.ndarray:
-        """Sample times (T,) [s]."""
-        return self.record.time_s
-
-    @property
-    def height_m(self) -> np.ndarray:
-        """Heights above MSL (N, T) [m]."""
-        return self.record.height_m
-
-    @property
-    def airspeed_mps(self) -> np.ndarray:
-        """True airspeeds (N, T) [m/s]."""
-        return self.record.airspeed_mps
-
-    @property
-    def u_mps(self) -> np.ndarray:
-        """Forward body velocities (N, T) [m/s]."""
-        return self.record.u_mps
-
-    @property
-    def w_mps(self) -> np.ndarray:
-        """Downward body velocities (N, T) [m/s]."""
-        return self.record.w_mps
-
-    @property
-    def q_rps(self) -> np.ndarray:
-        """Pitch rates (N, T) [rad/s]."""
-        return self.record.q_rps
-
-    @property
-    def theta_rad(self) -> np.ndarray:
-        """Pitch angles (N, T) [rad]."""
-        return self.record.theta_rad
-
-    @property
-    def controls(self) -> np.ndarray:
-        """Applied controls (N, T, 4) [rad, rad, rad, 0..1]."""
-        return self.record.controls
-
-    @property
-    def saturated(self) -> np.ndarray:
-        """Controls at a limit (N, T, 4), as the loop saw them."""
-        return self.record.saturated
-
-    @property
-    def height_ref_m(self) -> np.ndarray:
-        """Height references the laws held (N, T) [m]."""
-        return self.record.height_ref_m
-
-    @property
-    def airspeed_ref_mps(self) -> np.ndarray:
-        """Airspeed references the laws held (N, T) [m/s]."""
-        return self.record.airspeed_ref_mps
-
-    @property
-    def height_deviation_m(self) -> np.ndarray:
-        """Height minus trim height (N, T) [m]."""
-        return self.height_m - self.operating_point.height_m
 
 
 # ------------------------------------------------------- trim and design
@@ -425,7 +320,7 @@ def run_scenario(scenario: Scenario, plant: str | None = None,
     ``signing_key`` (32 bytes) signs every MAVLink endpoint; None takes the
     key of ``transport.signing_key_file`` (no signing when that is empty too).
     A run whose state leaves the flight envelope ends there and returns
-    normally, with ``result.divergence`` and ``summary["outcome"]`` saying so.
+    normally, with ``result.divergence`` and ``result.run_summary.outcome`` saying so.
     ``external`` (:class:`~xrae_jsbsim.sim.external.ExternalSettings`): the agents
     are separate processes on UDP agent ports (``announce`` gets one line per port);
     the scenario's controller then only describes them (ids, neighbours, tracked).
@@ -448,12 +343,10 @@ def run_scenario(scenario: Scenario, plant: str | None = None,
         scenario, sim_plant, controller, op, progress, f"{scenario.label} on {name}",
         signing_key, external, announce)
     wall = time.perf_counter() - wall0
-    result = RunResult(
+    output = RunOutput(
         scenario=scenario, plant=name, transport=transport, record=record,
-        operating_point=op, summary={}, counters=counters, wall_time_s=wall,
-        divergence=divergence,
+        operating_point=op, counters=counters, wall_time_s=wall, divergence=divergence,
     )
-    lost = lost_links(scenario)
-    result.summary.update(summarize(result, controller,
-                                    controller.designed.sampled_data(lost)))
-    return result
+    margins = controller.designed.sampled_data(lost_links(scenario))
+    sampled = None if margins is None else SampledData.from_dict(margins)
+    return RunResult.of(output, summarize(output, controller, sampled))

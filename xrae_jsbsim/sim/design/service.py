@@ -27,6 +27,7 @@ from __future__ import annotations
 import dataclasses
 import functools
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -252,7 +253,7 @@ class Design:
     def sampled_data(self, lost: list[tuple[int, int]]) -> dict[str, Any] | None:
         """Spectral radius and delay margins of the loop flown, on the plant's own model.
 
-        :func:`~xrae_jsbsim.sim.stability.flown_loop_margins` at the delay the
+        :func:`~xrae_jsbsim.sim.evaluation.stability.flown_loop_margins` at the delay the
         plant flies, with the links ``lost``; None for a plug-in.
         """
         return _sampled_data(self, tuple(tuple(e) for e in lost))
@@ -300,9 +301,10 @@ class Controller:
         """Input weight of the measured cost."""
         return self.designed.R
 
-    def abscissa_fn(self, lost: list[tuple[int, int]]) -> float:
-        """Spectral abscissa [1/s] with the links ``lost`` (:meth:`Design.spectral_abscissa`)."""
-        return self.designed.spectral_abscissa(lost)
+    @property
+    def abscissa_fn(self) -> Callable[[list[tuple[int, int]]], float]:
+        """Spectral abscissa [1/s] with the links lost (:meth:`Design.spectral_abscissa`)."""
+        return self.designed.spectral_abscissa
 
 
 def design(scenario: Scenario, plant: str) -> Design:
@@ -426,7 +428,7 @@ def _sampled_data(d: Design, lost: tuple[tuple[int, int], ...]) -> dict[str, Any
     if d.is_plugin:
         return None
     from controllers.margins import SampledLaw
-    from xrae_jsbsim.sim.stability import flown_loop_margins
+    from xrae_jsbsim.sim.evaluation.stability import flown_loop_margins
 
     k = d.key
     A, B, taus = d.plant_model.A, d.plant_model.B, k.actuator_time_constants_s
