@@ -36,6 +36,7 @@ from xrae_jsbsim.sim.design.report import (
     DESIGNS,
     MODELS,
     DesignError,
+    DesignRequest,
     design_report,
     discrete_report,
 )
@@ -195,7 +196,7 @@ def run(args: argparse.Namespace) -> int:
     except ControllersError as exc:
         raise DesignError(str(exc)) from exc
     make = discrete_report if args.design == "discrete" else design_report
-    report = make(args.graph, outputs, args.a, args.b, args.model, timing,
-                  _lags(args.actuator_lag_ms), _models(args.margins_on))
+    report = make(DesignRequest(args.graph, outputs, args.a, args.b, args.model, timing,
+                                _lags(args.actuator_lag_ms), _models(args.margins_on)))
     print(json.dumps(report, indent=2) if args.json else _text(report))
     return 0

@@ -22,6 +22,7 @@ and actuator lags are the caller's (``--control-hz``, ``--delay-ms``,
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -57,6 +58,7 @@ __all__ = [
     "LINK_1_2",
     "MODELS",
     "DesignError",
+    "DesignRequest",
     "design_report",
     "discrete_report",
     "lateral_report",
@@ -185,17 +187,40 @@ def sampled_data(
     return out
 
 
-def design_report(
-    graph_spec: str,
-    integral_outputs: tuple[str, ...] | None = None,
-    a: float | None = None,
-    b: float = 1.0,
-    model: str = "paper",
-    timing: FormationTiming | None = None,
-    actuator_lags_s: tuple[float, ...] | None = None,
-    margins_on: tuple[str, ...] = (),
-) -> dict[str, object]:
-    """Design on ``graph_spec`` and return the report as plain JSON-ready data.
+@dataclass(frozen=True)
+class DesignRequest:
+    """What ``xrae-jsbsim design`` asks of a report: a graph, a design and where to certify it.
+
+    Attributes
+    ----------
+    graph_spec
+        The graph (:func:`controllers.parse_graph_spec`: paper, ring:N, ...).
+    integral_outputs
+        Outputs with integral action (height, airspeed); None: none.
+    a, b
+        M = aI - bA(G); a None = b d_max.
+    model
+        The agent model, one of :data:`MODELS`.
+    timing
+        Rate and command delay of the sampled-data figures (and of the discrete design).
+    actuator_lags_s
+        (elevator, throttle) first-order lags [s]; None: ideal actuators.
+    margins_on
+        Models the sampled-data figures are computed on; empty: none.
+    """
+
+    graph_spec: str
+    integral_outputs: tuple[str, ...] | None = None
+    a: float | None = None
+    b: float = 1.0
+    model: str = "paper"
+    timing: FormationTiming = field(default_factory=lambda: FormationTiming(40.0))
+    actuator_lags_s: tuple[float, ...] | None = None
+    margins_on: tuple[str, ...] = ()
+
+
+def design_report(request: DesignRequest) -> dict[str, object]:
+    """The paper's design of ``request`` and its certificates, as plain JSON-ready data.
 
     ``sampled_data`` is filled for the models of ``margins_on`` at ``timing``
     (default 40 Hz, no delay); it is None when ``margins_on`` is empty.
@@ -205,11 +230,12 @@ def design_report(
     DesignError
         Any :class:`controllers.ControllersError`, as a one-line message.
     """
+    r = request
+    model, timing, actuator_lags_s, margins_on = r.model, r.timing, r.actuator_lags_s, r.margins_on
     A, B, airspeed0_mps = paper_condition_model(model)
-    timing = FormationTiming(40.0) if timing is None else timing
     try:
-        graph = parse_graph_spec(graph_spec)
-        made = _design(A, B, graph, integral_outputs, a, b, airspeed0_mps)
+        graph = parse_graph_spec(r.graph_spec)
+        made = _design(A, B, graph, r.integral_outputs, r.a, r.b, airspeed0_mps)
         design = made.distributed if isinstance(made, IntegralDesign) else made
         cert = certify(design)
         lost = spectral_abscissa(design, [LINK_1_2]) if graph.has_link(*LINK_1_2) else None
@@ -238,30 +264,27 @@ def design_report(
     }
 
 
-def discrete_report(
-    graph_spec: str,
-    integral_outputs: tuple[str, ...] | None = None,
-    a: float | None = None,
-    b: float = 1.0,
-    model: str = "paper",
-    timing: FormationTiming | None = None,
-    actuator_lags_s: tuple[float, ...] | None = None,
-    margins_on: tuple[str, ...] = (),
-) -> dict[str, object]:
+def discrete_report(request: DesignRequest) -> dict[str, object]:
     """The discrete design (:func:`controllers.discrete.design_realistic`) and its certificates.
 
     Designed for ``timing`` (rate and command delay) and ``actuator_lags_s``;
     ``spectral_abscissa`` is the equivalent ``ln(spectral radius) * control_hz``.
+
+    Raises
+    ------
+    DesignError
+        Any :class:`controllers.ControllersError`, as a one-line message.
     """
+    r = request
+    model, timing, actuator_lags_s = r.model, r.timing, r.actuator_lags_s
     A, B, _ = paper_condition_model(model)
-    timing = FormationTiming(40.0) if timing is None else timing
     try:
-        graph = parse_graph_spec(graph_spec)
+        graph = parse_graph_spec(r.graph_spec)
         spec = DiscreteSpec(timing.control_hz, timing.delay_s,
                             (0.0, 0.0) if actuator_lags_s is None else actuator_lags_s)
-        made = design_realistic(graph, spec, integral_outputs, A, B, a, b)
+        made = design_realistic(graph, spec, r.integral_outputs, A, B, r.a, r.b)
         cert = certify_discrete(made, [LINK_1_2])
-        sampled = sampled_data(made, timing, None, margins_on) if margins_on else None
+        sampled = sampled_data(made, timing, None, r.margins_on) if r.margins_on else None
     except ControllersError as exc:
         raise DesignError(str(exc)) from exc
     d = made.distributed
