@@ -85,6 +85,7 @@ from controllers.interface import (
     check_controller,
     check_output,
     fault_line,
+    fault_text,
 )
 from controllers.lateral import (
     LATERAL_INPUTS,
@@ -210,6 +211,7 @@ __all__ = [
     "distributed_cost",
     "eigenvalue_set_distance",
     "fault_line",
+    "fault_text",
     "formation_transition",
     "global_weight",
     "grid",

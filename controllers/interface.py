@@ -76,6 +76,7 @@ __all__ = [
     "check_controller",
     "check_output",
     "fault_line",
+    "fault_text",
 ]
 
 #: Most entries a shared vector may have (DEBUG_FLOAT_ARRAY carries 58 floats).
@@ -412,8 +413,12 @@ def check_output(
     return (ControlCommand(e, t, a, r) if clipped else cmd), shared, clipped
 
 
+def fault_text(exc: Exception) -> str:
+    """What a controller fault was, in a few words (no agent, no time, no traceback)."""
+    return str(exc) if isinstance(exc, ControllerFaultError) else (
+        f"step raised {type(exc).__name__}: {exc}")
+
+
 def fault_line(agent_id: int, t_s: float, exc: Exception) -> str:
     """One line naming a controller fault of agent ``agent_id`` at ``t_s`` [s] (no traceback)."""
-    what = str(exc) if isinstance(exc, ControllerFaultError) else (
-        f"step raised {type(exc).__name__}: {exc}")
-    return f"agent {agent_id} at t = {t_s:.3f} s: {what}"
+    return f"agent {agent_id} at t = {t_s:.3f} s: {fault_text(exc)}"

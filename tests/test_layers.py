@@ -2,7 +2,7 @@
 
 The layers, top to bottom (docs/architecture.md): cli > commands > campaigns >
 sim > analysis | mavlink (independent of each other) > plants > the ground
-floor (errors, states, frames, atmosphere, turbulence, operating_point,
+floor (errors, faults, states, frames, atmosphere, turbulence, operating_point,
 aircraft_data, sensing); and controllers imports nothing of xrae_jsbsim. The contract
 is exhaustive: a new module of xrae_jsbsim fails here until it is given a
 layer.
@@ -26,8 +26,8 @@ EXPECTED_LAYERS = [
     "sim",
     "analysis | mavlink",
     "plants",
-    "errors : states : frames : atmosphere : turbulence : operating_point : aircraft_data"
-    " : sensing",
+    "errors : faults : states : frames : atmosphere : turbulence : operating_point"
+    " : aircraft_data : sensing",
 ]
 
 

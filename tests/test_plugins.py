@@ -16,13 +16,15 @@ from xrae_jsbsim.sim.laws import ControllerLoadError, load_factory
 from xrae_jsbsim.sim.runner import run_scenario
 from xrae_jsbsim.sim.scenario import ScenarioError, load_scenario, scenario_from_dict
 
-#: A plug-in module: a trim-holding controller whose step misbehaves as MODE says.
+#: A plug-in module: a trim-holding controller whose step misbehaves as MODE says, agent 2
+#: from FROM_S on (``PLUGIN.format(mode=..., from_s=...)``; test_logging.py uses it too).
 PLUGIN = '''
 import math
 import numpy as np
 from controllers.interface import ControlCommand, ControlOutput
 
 MODE = "{mode}"
+FROM_S = {from_s}
 
 class Hold:
     shared_size = 1
@@ -35,7 +37,7 @@ class Hold:
 
     def step(self, tick):
         tr = self.trim
-        bad = self.agent_id == 2 and tick.t_s >= 1.0
+        bad = self.agent_id == 2 and tick.t_s >= FROM_S
         e = tr.elevator0_rad
         shared = np.array([tick.own.height_m])
         if bad and MODE == "nan":
@@ -58,12 +60,13 @@ def factory(ctx):
 
 
 def _write(tmp_path: Path, mode: str, kind: str | None = None, transport: str = "inprocess",
-           module: str = "myplug") -> Path:
-    (tmp_path / f"{module}.py").write_text(PLUGIN.format(mode=mode))
+           module: str = "myplug", from_s: float = 1.0, duration_s: float = 2.5) -> Path:
+    """Scenario ``plug`` flying the plug-in in ``mode`` (agent 2 misbehaving from ``from_s``)."""
+    (tmp_path / f"{module}.py").write_text(PLUGIN.format(mode=mode, from_s=from_s))
     path = tmp_path / "s.toml"
     path.write_text(textwrap.dedent(f"""
         name = "plug"
-        duration_s = 2.5
+        duration_s = {duration_s}
         plants = ["linear"]
         [controller]
         kind = "{kind or module + ':factory'}"
@@ -165,7 +168,7 @@ def test_faults_are_reported_by_run_without_a_traceback(tmp_path, capsys):
 
 def test_an_entry_point_name_flies_like_a_module_path(tmp_path, monkeypatch):
     """An installed package registering ``xrae_jsbsim.controllers`` (a dist-info on sys.path)."""
-    (tmp_path / "ep_plug.py").write_text(PLUGIN.format(mode="ok"))
+    (tmp_path / "ep_plug.py").write_text(PLUGIN.format(mode="ok", from_s=1.0))
     info = tmp_path / "ep_plug-0.1.dist-info"
     info.mkdir()
     (info / "METADATA").write_text("Metadata-Version: 2.1\nName: ep-plug\nVersion: 0.1\n")

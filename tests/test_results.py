@@ -121,16 +121,17 @@ def test_manifest_lists_every_file_with_its_hash(tmp_path):
     _write_run(out, {"summary.json": {"ok": True}, "a.json": [1, 2]})
     man = json.loads((out / "manifest.json").read_text())
     assert man["what"] == "test"
-    assert man["files"] == _listing(out) == ["a.json", "manifest.json", "summary.json"]
+    assert man["files"] == _listing(out) == ["a.json", "manifest.json", "run.log",
+                                             "summary.json"]
     assert man["sha256"] == {n: hashlib.sha256((out / n).read_bytes()).hexdigest()
-                             for n in ("a.json", "summary.json")}
+                             for n in ("a.json", "run.log", "summary.json")}
 
 
 def test_rerun_with_fewer_files_leaves_no_stale_file(tmp_path):
     out = tmp_path / "out"
     _write_run(out, {"summary.json": {}, "timeseries_native.csv": [], "timeseries_jsbsim.csv": []})
     _write_run(out, {"summary.json": {}, "timeseries.csv": []})
-    assert _listing(out) == ["manifest.json", "summary.json", "timeseries.csv"]
+    assert _listing(out) == ["manifest.json", "run.log", "summary.json", "timeseries.csv"]
     assert _listing(tmp_path) == ["out"]
 
 
@@ -178,7 +179,7 @@ def test_leftovers_of_dead_writers_are_removed_live_ones_kept(tmp_path):
     (out / ".partial-legacy").mkdir()  # left inside by the writer of earlier versions
     _write_run(out, {"summary.json": {"run": 2}})
     assert not dead.exists() and live.exists() and other.exists()
-    assert _listing(out) == ["manifest.json", "summary.json"]
+    assert _listing(out) == ["manifest.json", "run.log", "summary.json"]
 
 
 @pytest.mark.parametrize("content", [
@@ -231,7 +232,7 @@ def test_run_command_writes_every_file(tmp_path, capsys):
     assert capsys.readouterr().out == ""  # --quiet
     names = sorted(p.name for p in out.iterdir())
     assert names == ["linear.png", "link_loss_agent1_linear.png", "manifest.json",
-                     "summary.json", "timeseries.csv"]
+                     "run.log", "summary.json", "timeseries.csv"]
     summary = json.loads((out / "summary.json").read_text())
     run = summary["runs"]["linear"]
     assert run["formation"]["lost_links"] == [[1, 2]]

@@ -126,7 +126,7 @@ def test_sigkill_at_every_step_of_the_writing_leaves_one_whole_run(setup):
     out, argv = setup
     assert main(argv("old")) == 0
     assert whole_run(out) == 1.0
-    assert len(os.listdir(out)) == 8  # 3 CSVs, 3 figures, summary, manifest
+    assert len(os.listdir(out)) == 9  # 3 CSVs, 3 figures, summary, run.log, manifest
     # count the steps of a new run over the old one, and where the commit starts
     commit_at = []
     real_commit = folder.commit_folder
@@ -140,8 +140,8 @@ def test_sigkill_at_every_step_of_the_writing_leaves_one_whole_run(setup):
         mp.setattr(folder, "commit_folder", spy)
         assert main(argv("new")) == 0
     steps = folder._steps
-    # 2 CSVs, 2 figures, summary, manifest: no stale file of the old run
-    assert whole_run(out) == 1.5 and len(os.listdir(out)) == 6
+    # 2 CSVs, 2 figures, summary, run.log, manifest: no stale file of the old run
+    assert whole_run(out) == 1.5 and len(os.listdir(out)) == 7
     assert main(argv("old")) == 0
     # 25 steps: 9 writing the hidden folder (its creation, 5 files, 2 torn CSVs, the
     # manifest), 16 inside the commit (6 flushes, the swap, the parent's flush, removing

@@ -122,6 +122,7 @@ def _write(out: Path, directory: Path, plants: Sequence[str], overrides: Sequenc
            claims: Sequence[Claim], t0: float, realistic: bool = False) -> None:
     files = REALISTIC_SCENARIOS if realistic else PAPER_SCENARIOS
     with ResultWriter(out) as writer:
+        writer.add_logs([r for _, r in results])
         figures = _figures(results, writer, realistic)
         writer.json("manifest.json", manifest(
             [directory / n for n in files.values()],

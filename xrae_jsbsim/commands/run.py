@@ -18,6 +18,7 @@ import sys
 from pathlib import Path
 
 from xrae_jsbsim.commands._common import finite_float
+from xrae_jsbsim.faults import CONTROLLER_FAULT
 from xrae_jsbsim.mavlink.signing import key_from_passphrase
 from xrae_jsbsim.plants.registry import PLANT_NAMES
 from xrae_jsbsim.sim.plots import write_figures
@@ -245,9 +246,11 @@ def run(args: argparse.Namespace) -> int:
         ext = r.summary["formation"].get("external_agents") or {}
         for line in ext.get("events", []):
             print(f"warning: {r.scenario.label} on {r.plant}: {line}", file=sys.stderr)
-        for line in r.summary["formation"]["controller_faults"].get("last", []):
-            print(f"warning: {r.scenario.label} on {r.plant}: controller fault, {line}",
-                  file=sys.stderr)
+        for f in r.log.first_faults(CONTROLLER_FAULT) if r.log is not None else ():
+            print(f"warning: {r.scenario.label} on {r.plant}: controller fault, "
+                  f"{f.line(f.first)}" + (f" ({f.count} in all, the last at t = "
+                                          f"{f.last.t_s:.3f} s; see run.log)"
+                                          if f.count > 1 else ""), file=sys.stderr)
     diverged = [(r, r.divergence) for r in results if r.divergence is not None]
     for r, d in diverged:
         print(f"{scenario.name}: {r.plant} {r.scenario.variant or '-'}: agent {d.agent_id} "

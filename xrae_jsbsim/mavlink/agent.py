@@ -32,6 +32,7 @@ forwarded by the own vehicle after it accepted them; the agent keeps them
 
 from __future__ import annotations
 
+import logging
 import math
 import struct
 from collections.abc import Sequence
@@ -49,8 +50,9 @@ from controllers.interface import (
     References,
     Tick,
     check_output,
-    fault_line,
+    fault_text,
 )
+from xrae_jsbsim.faults import CONTROLLER_FAULT, LAW_ERROR, FaultLog
 from xrae_jsbsim.frames import air_relative_v_mps
 from xrae_jsbsim.mavlink.codec import wire_index
 from xrae_jsbsim.mavlink.counters import Counters
@@ -72,6 +74,7 @@ from xrae_jsbsim.mavlink.protocol import (
 
 __all__ = ["AgentController", "AgentStats"]
 
+_log = logging.getLogger(__name__)
 _M = mavlink2
 _DFA_ID = DFA.msg_id
 _DFA_TIME = wire_index(DFA.cls, "time_usec")
@@ -161,8 +164,9 @@ class AgentController:
         self.stats = AgentStats()
         #: The controller's ``detail`` of its last good output (the law's Command), or its command.
         self.last_command: Any = None
-        #: The last controller fault, one line, or None.
-        self.last_fault: str | None = None
+        #: Controller faults and law errors: count, first and last, with the traceback.
+        self.faults = FaultLog(_log)
+        self._source = f"agent {self.sysid}"
         refs = references if references is not None else law.references  # type: ignore[attr-defined]
         self.references = References(float(refs[0]), float(refs[1]))
         self.limits = limits if limits is not None else _limits_of(channels)
@@ -326,12 +330,13 @@ class AgentController:
         try:
             output = self.law.step(Tick(t_s, own, self._samples, self.references))
             cmd, vector, clipped = check_output(output, self._n, self.limits)
-        except LawError:  # e.g. a measurement the law refuses: no command this tick
+        except LawError as exc:  # e.g. a measurement the law refuses: no command this tick
             self.stats.law_errors += 1
+            self.faults.record(LAW_ERROR, self._source, t_s, str(exc), exc)
             return None
         except Exception as exc:  # any controller bug: counted, the failsafe applies
             self.stats.controller_faults += 1
-            self.last_fault = fault_line(self.sysid, t_s, exc)
+            self.faults.record(CONTROLLER_FAULT, self._source, t_s, fault_text(exc), exc)
             return None
         self.stats.commands_clipped += clipped
         self.last_command = output.detail if output.detail is not None else cmd

@@ -19,6 +19,7 @@ ties in order of sending.
 from __future__ import annotations
 
 import heapq
+import logging
 import math
 import random
 from collections.abc import Callable, Iterable
@@ -26,6 +27,7 @@ from dataclasses import dataclass, field
 from enum import Enum
 
 from xrae_jsbsim.errors import XraeError
+from xrae_jsbsim.faults import LINK_CUT, LINK_LOSS, FaultLog
 
 __all__ = [
     "Link",
@@ -39,6 +41,9 @@ __all__ = [
     "gcs",
     "vehicle",
 ]
+
+
+_log = logging.getLogger(__name__)
 
 
 class NetworkError(XraeError):
@@ -194,6 +199,8 @@ class Network:
         self._queue: list[tuple[float, int, Link, bytes]] = []  # delayed frames (heap)
         self._now: list[tuple[Link, bytes]] = []  # frames without delay, in sending order
         self._order = 0
+        #: Frames dropped by a cut or lost at random: count, first and last per link.
+        self.faults = FaultLog(_log)
         for i in range(1, self.n_agents + 1):
             self._add(vehicle(i), agent(i), LinkKind.ONBOARD)
             self._add(agent(i), vehicle(i), LinkKind.ONBOARD)
@@ -304,9 +311,13 @@ class Network:
         if not link.ideal:
             if not link.is_up(t_s):
                 stats.dropped_cut += 1
+                self.faults.record(LINK_CUT, f"{link.src}->{link.dst}", t_s,
+                                   "frame dropped: the link is cut")
                 return
             if link.loss_probability and link.rng.random() < link.loss_probability:
                 stats.dropped_loss += 1
+                self.faults.record(LINK_LOSS, f"{link.src}->{link.dst}", t_s,
+                                   "frame lost at random")
                 return
             delay = link.latency_s
             if link.jitter_s:

@@ -22,6 +22,7 @@ the contract.
 from __future__ import annotations
 
 import dataclasses
+import logging
 import math
 import struct
 import time
@@ -31,6 +32,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from xrae_jsbsim import states as st
+from xrae_jsbsim.faults import FAILSAFE_ENTRY, HANDLER_ERROR, FaultLog
 from xrae_jsbsim.mavlink import messages as mm
 from xrae_jsbsim.mavlink.codec import wire_index
 from xrae_jsbsim.mavlink.counters import Counters
@@ -57,6 +59,7 @@ __all__ = [
     "odometry_tail",
 ]
 
+_log = logging.getLogger(__name__)
 _M = mavlink2
 _CHANNEL_TOLERANCE = 1e-6  # float32 slack on the normalized channel ranges
 _NAN21 = [math.nan] + [0.0] * 20  # "covariance unknown" (first element NaN, MAVLink spec)
@@ -224,6 +227,8 @@ class Vehicle:
         self.airspeed_ref_mps = float(airspeed_ref_mps)
         self.watchdog = CommandWatchdog(settings.failsafe)
         self.stats = VehicleStats()
+        #: Failsafe entries and handler errors: count, first and last (with the traceback).
+        self.faults = FaultLog(_log)
         #: Unsupported requests by name ("CMD_<id>", "MSG_<type>", "MISSION_<type>").
         self.unsupported: dict[str, int] = {}
         self.controls_changed = True
@@ -397,8 +402,11 @@ class Vehicle:
         for msg in ep.parse(frame):
             try:
                 self._dispatch(t_s, msg, link, replies)
-            except Exception:  # a handler bug must not take the aircraft down
+            except Exception as exc:  # a handler bug must not take the aircraft down
                 self.stats.handler_errors += 1
+                self.faults.record(HANDLER_ERROR, f"vehicle {self.sysid}", t_s,
+                                   f"{msg.get_type()} handler raised {type(exc).__name__}: "
+                                   f"{exc}", exc)
         self.stats.frames_sent += len(replies)
         return replies
 
@@ -537,6 +545,7 @@ class Vehicle:
             self.stats.failsafe_activations += 1
             text = (f"XRAE{self.sysid}: no valid command for "
                     f"{self.watchdog.settings.timeout_s:.2f} s, holding trim")
+            self.faults.record(FAILSAFE_ENTRY, f"vehicle {self.sysid}", t_s, text)
             severity = _M.MAV_SEVERITY_WARNING
         else:
             text = f"XRAE{self.sysid}: commands resumed"

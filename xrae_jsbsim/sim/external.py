@@ -40,6 +40,7 @@ The protocol (docs/controllers.md, "External agents"):
 
 from __future__ import annotations
 
+import logging
 import select
 import socket
 import struct
@@ -49,6 +50,7 @@ from dataclasses import dataclass, field
 
 from controllers.interface import AgentControl, ControlLimits, References
 from xrae_jsbsim.errors import XraeError
+from xrae_jsbsim.faults import AGENT_LOST, FaultLog
 from xrae_jsbsim.mavlink.counters import Counters
 from xrae_jsbsim.mavlink.network import LinkKind, Network, agent
 from xrae_jsbsim.mavlink.protocol import (
@@ -73,6 +75,7 @@ __all__ = [
 
 #: Vehicle i's agent port is DEFAULT_PORT_BASE + i unless told otherwise.
 DEFAULT_PORT_BASE = 14600
+_log = logging.getLogger(__name__)
 _M = mavlink2
 _MARKER_V2 = 0xFD
 _ODOMETRY = 331
@@ -227,6 +230,8 @@ class ExternalAgent:
         self.present = False
         #: What happened to the agent, one line each ("agent 2 lost at 10.250 s").
         self.events: list[str] = []
+        #: Losses of the agent: count, first and last.
+        self.faults = FaultLog(_log)
         self._inbox: list[bytes] = []
         self._telemetry: list[bytes] = []
         self._t_us = 0
@@ -305,6 +310,8 @@ class ExternalAgent:
             self.stats.losses += 1
             self.events.append(f"agent {self.sysid} lost at {t_s:.3f} s "
                                f"(no command for {self._misses} ticks)")
+            self.faults.record(AGENT_LOST, f"agent {self.sysid}", t_s,
+                               f"no command for {self._misses} ticks: port released")
 
     def _drain(self, t_us: int, t_s: float) -> bool:
         """Read every waiting datagram; True once the command stamped ``t_us`` went out."""

@@ -53,6 +53,7 @@ says who, when and why, and :meth:`SimulationLoop.step` returns False.
 
 from __future__ import annotations
 
+import logging
 import time
 from collections.abc import Callable, Sequence
 from functools import partial
@@ -68,11 +69,12 @@ from controllers.interface import (
     References,
     Tick,
     check_output,
-    fault_line,
+    fault_text,
 )
 from controllers.law import Command
 from xrae_jsbsim import states as st
 from xrae_jsbsim.errors import XraeError
+from xrae_jsbsim.faults import CONTROLLER_FAULT, FaultLog
 from xrae_jsbsim.frames import air_relative_v_mps
 from xrae_jsbsim.mavlink.agent import AgentController
 from xrae_jsbsim.mavlink.counters import rejections
@@ -197,10 +199,8 @@ class SimulationLoop:
         self._direct_refs = [refs] * n
         self._direct_details: list[Any] = [None] * n
         self._n_neighbours = np.array([len(law.neighbours) for law in self.laws], np.int32)
-        #: Direct path: controller faults per agent (the tick then flies trim) [counts].
-        self.direct_faults = [0] * n
-        #: Direct path: the last controller fault, one line, per agent (None: none yet).
-        self.direct_last_fault: list[str | None] = [None] * n
+        #: Direct path: controller faults (the tick then flies trim), first and last per agent.
+        self.direct_faults = FaultLog(logging.getLogger(__name__))
         self._wall_start: float | None = None
         #: Set when an aircraft left the flight envelope (the run is over).
         self.divergence: Divergence | None = None
@@ -590,8 +590,8 @@ class SimulationLoop:
                 out = law.step(Tick(t, own, self._direct_inbox[i], self._direct_refs[i]))
                 cmd, vector, _ = check_output(out, law.shared_size, self.limits)
             except Exception as exc:  # a controller fault: counted, this aircraft flies trim
-                self.direct_faults[i] += 1
-                self.direct_last_fault[i] = fault_line(i + 1, t, exc)
+                self.direct_faults.record(CONTROLLER_FAULT, f"agent {i + 1}", t,
+                                          fault_text(exc), exc)
                 row[:] = trim[i]
                 shared.append(None)
                 continue

@@ -1,4 +1,4 @@
-"""Write a run's results: timeseries.csv, summary.json, manifest.json, as one whole folder.
+"""Write a run's results: timeseries.csv, summary.json, run.log, manifest.json, as one whole folder.
 
 Every file is first written into a hidden sibling of the output folder;
 :meth:`ResultWriter.commit` writes ``manifest.json`` (the list of every file
@@ -15,6 +15,11 @@ a1.rudder_rad, a1.throttle_frac, a1.height_ref_m, a1.airspeed_ref_mps,
 a1.failsafe_flag, a1.neighbours_used, a1.neighbours_dropped, a2...``: the run's
 :class:`~xrae_jsbsim.sim.record.RunRecord`, column by column (references as
 the laws held them; failsafe 0/1; neighbour vectors used and dropped at the tick).
+
+run.log holds the log records of the command while the writer was open, then
+for each run its own records and its fault table: for each kind of fault and
+source the count, the first and the last occurrence with its time and its
+traceback (:mod:`xrae_jsbsim.sim.runlog`).
 """
 
 from __future__ import annotations
@@ -22,6 +27,7 @@ from __future__ import annotations
 import hashlib
 import importlib.metadata
 import json
+import logging
 import math
 import os
 import platform
@@ -37,12 +43,14 @@ import numpy as np
 
 from xrae_jsbsim.sim import result_folder as folder
 from xrae_jsbsim.sim.result_folder import MANIFEST, ResultsError
+from xrae_jsbsim.sim.runlog import RecordCapture, RunLog, run_log_text
 
 if TYPE_CHECKING:
     from xrae_jsbsim.sim.runner import RunResult
 
 __all__ = [
     "PACKAGES",
+    "RUN_LOG",
     "TIMESERIES_QUANTITIES",
     "ResultWriter",
     "ResultsError",
@@ -77,6 +85,8 @@ TIMESERIES_QUANTITIES: tuple[tuple[str, str | int], ...] = (
     ("wind_east_mps", "wind_east_mps"),
     ("wind_down_mps", "wind_down_mps"),
 )
+#: The log file of every results folder.
+RUN_LOG = "run.log"
 #: Distributions whose versions go into the manifest.
 PACKAGES: tuple[str, ...] = (
     "xrae-jsbsim", "numpy", "scipy", "control", "networkx", "numba", "pymavlink",
@@ -168,7 +178,10 @@ class ResultWriter:
     (an exception) discards everything and leaves ``out_dir`` as it was.
     ``manifest.json`` is written by :meth:`commit`, from what :meth:`json`
     was given for it plus ``files`` (every file of the folder) and
-    ``sha256`` (of each other file).
+    ``sha256`` (of each other file). :meth:`commit` also writes ``run.log``:
+    the records logged while the writer was open (on any logger, as far as
+    their levels let them through), then the :class:`~.runlog.RunLog` of
+    each run given to :meth:`add_logs`.
 
     Raises
     ------
@@ -184,7 +197,7 @@ class ResultWriter:
     ...     w.json("summary.json", {"ok": True})
     ...     _ = w.commit()
     >>> sorted(p.name for p in out.iterdir())
-    ['manifest.json', 'summary.json']
+    ['manifest.json', 'run.log', 'summary.json']
     """
 
     def __init__(self, out_dir: Path) -> None:
@@ -193,6 +206,11 @@ class ResultWriter:
         self._names: list[str] = []
         self._manifest: dict[str, Any] = {}
         self._done = False
+        self._runs: list[RunLog] = []
+        # The command's own records; a run's come with its RunLog (made in this
+        # process or a worker), so the ones a run already kept are skipped here.
+        self._records = RecordCapture(skip_marked=True)
+        logging.getLogger().addHandler(self._records)
 
     def path(self, name: str) -> Path:
         """Where to write ``name`` now (inside the hidden folder); registers it."""
@@ -223,13 +241,19 @@ class ResultWriter:
             folder.fault_point()
             np.savetxt(f, table, fmt="%.9g", delimiter=",")
 
+    def add_logs(self, results: Sequence[RunResult]) -> None:
+        """Put the records and fault tables of ``results`` into ``run.log``."""
+        self._runs += [r.log for r in results if r.log is not None]
+
     @property
     def names(self) -> list[str]:
         """Files written so far (manifest.json, written at commit, not among them)."""
         return list(self._names)
 
     def commit(self) -> list[Path]:
-        """Write the manifest and put the whole folder in place; return the final paths."""
+        """Write run.log and the manifest, put the whole folder in place; return the final paths."""
+        self._stop_capture()
+        self.path(RUN_LOG).write_text(run_log_text(self._records.lines, self._runs))
         files = sorted({*self._names, MANIFEST})
         digests = {n: sha256_file(self._tmp / n) for n in sorted(self._names)}
         write_json(self._tmp / MANIFEST, {**self._manifest, "files": files, "sha256": digests})
@@ -238,7 +262,11 @@ class ResultWriter:
         self._done = True
         return [self.out_dir / n for n in files]
 
+    def _stop_capture(self) -> None:
+        logging.getLogger().removeHandler(self._records)
+
     def _discard(self) -> None:
+        self._stop_capture()
         if not self._done:
             shutil.rmtree(self._tmp, ignore_errors=True)
 
@@ -263,8 +291,10 @@ def run_key(result: RunResult) -> str:
 def add_runs(writer: ResultWriter, results: Sequence[RunResult]) -> dict[str, Any]:
     """Write one timeseries CSV per run; return the runs' summaries keyed by :func:`run_key`.
 
-    A single run writes ``timeseries.csv``; several write ``timeseries_<key>.csv``.
+    A single run writes ``timeseries.csv``; several write ``timeseries_<key>.csv``;
+    their logs go into ``run.log`` (:meth:`ResultWriter.add_logs`).
     """
+    writer.add_logs(results)
     summaries: dict[str, Any] = {}
     for r in results:
         key = run_key(r)

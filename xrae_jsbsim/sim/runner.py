@@ -29,6 +29,7 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+import logging
 import math
 import sys
 import time
@@ -60,6 +61,7 @@ from controllers import (
 from controllers.paper import A_PAPER, B_PAPER, INPUTS, STATES
 from xrae_jsbsim import states as st
 from xrae_jsbsim.errors import XraeError
+from xrae_jsbsim.faults import FaultSummary
 from xrae_jsbsim.operating_point import OperatingPoint
 from xrae_jsbsim.plants.protocol import Plant
 from xrae_jsbsim.sensing import OnboardEstimation, load_sensor_spec
@@ -76,6 +78,7 @@ from xrae_jsbsim.sim.laws import (
 from xrae_jsbsim.sim.loop import SimulationLoop
 from xrae_jsbsim.sim.metrics import lost_links
 from xrae_jsbsim.sim.record import RunRecord
+from xrae_jsbsim.sim.runlog import RunLog, capture_records, controller_fault_report, loop_faults
 from xrae_jsbsim.sim.scenario import CONTROLLER_KINDS, ReferenceStep, Scenario
 from xrae_jsbsim.sim.summary import summarize
 
@@ -90,6 +93,9 @@ __all__ = [
     "signing_key",
     "summarize",
 ]
+
+_log = logging.getLogger(__name__)
+
 
 class RunError(XraeError):
     """The scenario could not be run on this plant (no trim, design failed, bad plant)."""
@@ -120,6 +126,9 @@ class RunResult:
         Wall time of the simulation loop [s].
     divergence
         The aircraft that left the flight envelope and ended the run, or None.
+    log
+        The records logged while it ran and its faults, first and last of each
+        (:class:`~xrae_jsbsim.sim.runlog.RunLog`; the results folder's ``run.log``).
     """
 
     scenario: Scenario
@@ -131,6 +140,7 @@ class RunResult:
     counters: dict[str, Any] = field(repr=False)
     wall_time_s: float = 0.0
     divergence: Divergence | None = None
+    log: RunLog | None = field(default=None, repr=False)
 
     @property
     def agent_ids(self) -> tuple[int, ...]:
@@ -562,10 +572,11 @@ def _simulate(
     scenario: Scenario, plant: Plant, controller: Controller, op: OperatingPoint,
     progress: bool, label: str, key: bytes | None = None,
     external: Any = None, announce: Callable[[str], None] | None = None,
-) -> tuple[RunRecord, dict[str, Any], Divergence | None, str]:
+) -> tuple[RunRecord, dict[str, Any], Divergence | None, str, tuple[FaultSummary, ...]]:
     """Drive the simulation loop, events before each tick, until the end or a divergence.
 
-    Returns the record, the counters, the divergence (or None) and the transport used.
+    Returns the record, the counters, the divergence (or None), the transport used
+    and the faults of every endpoint (first and last of each kind and source).
     """
     key = key if key is not None else signing_key(scenario)
     network = _build_network(scenario)
@@ -588,7 +599,8 @@ def _simulate(
         record = loop.record()
         counters: dict[str, Any] = loop.counters() if loop.path == "mavlink" else {
             "links": loop.network.counters()}
-        counters["controller_faults"] = _fault_report(loop)
+        faults = loop_faults(loop)
+        counters["controller_faults"] = controller_fault_report(faults, range(1, loop.n + 1))
         if loop.sensing is not None:
             counters["estimator_nees"] = loop.sensing.nees()
         if ports is not None:
@@ -598,7 +610,7 @@ def _simulate(
         if ports is not None:
             ports.close()
     return (record, counters, loop.divergence,
-            scenario.transport.kind if ports is None else "external")
+            scenario.transport.kind if ports is None else "external", faults)
 
 
 def _external_ports(scenario: Scenario, op: OperatingPoint, network: Any, settings: Any,
@@ -614,18 +626,6 @@ def _external_ports(scenario: Scenario, op: OperatingPoint, network: Any, settin
     return ExternalAgents(settings, network, scenario.n_agents, float(scenario.control_hz),
                           (fs.timeout_s, fs.staleness_s),
                           (op.elevator_rad, op.throttle, op.theta_rad), key, announce=announce)
-
-
-def _fault_report(loop: SimulationLoop) -> dict[str, Any]:
-    """Controller faults of the run: total, per agent, and the last one-line message of each."""
-    if loop.path == "mavlink":  # external agent ports have no controller: 0
-        counts = [getattr(a.stats, "controller_faults", 0) for a in loop.agents]
-        lines = [getattr(a, "last_fault", None) for a in loop.agents]
-    else:
-        counts, lines = list(loop.direct_faults), list(loop.direct_last_fault)
-    return {"total": int(sum(counts)),
-            "by_agent": {str(i): int(c) for i, c in enumerate(counts, start=1) if c},
-            "last": [line for line in lines if line]}
 
 
 def run_scenario(scenario: Scenario, plant: str | None = None,
@@ -652,18 +652,29 @@ def run_scenario(scenario: Scenario, plant: str | None = None,
     name = scenario.plants[0] if plant is None else plant
     if name not in PLANT_NAMES:
         raise RunError(f"unknown plant {name!r}; choose one of {', '.join(PLANT_NAMES)}")
-    op = operating_point(scenario, name)
-    controller = build_controller(scenario, name, op)
-    sim_plant = _build_plant(scenario, name, op)
-    wall0 = time.perf_counter()
-    record, counters, divergence, transport = _simulate(
-        scenario, sim_plant, controller, op, progress, f"{scenario.label} on {name}",
-        signing_key, external, announce)
-    wall = time.perf_counter() - wall0
+    label = f"{scenario.label} on {name}"
+    with capture_records() as captured:  # this run's records, for its run.log
+        _log.info("%s: %d agents, %s controller, transport %s, %.1f s", label,
+                  scenario.n_agents, scenario.controller.kind, scenario.transport.kind,
+                  scenario.duration_s)
+        op = operating_point(scenario, name)
+        _log.debug("%s: trim at %.2f m/s, %.1f m: alpha %.5f rad, elevator %.5f rad, "
+                   "throttle %.4f (residual %.1e)", label, op.airspeed_mps, op.height_m,
+                   op.alpha_rad, op.elevator_rad, op.throttle, op.residual)
+        controller = build_controller(scenario, name, op)
+        sim_plant = _build_plant(scenario, name, op)
+        wall0 = time.perf_counter()
+        record, counters, divergence, transport, faults = _simulate(
+            scenario, sim_plant, controller, op, progress, label, signing_key, external,
+            announce)
+        wall = time.perf_counter() - wall0
+        _log.info("%s: %s after %d samples, %.2f s wall; %d kind(s) of fault by source",
+                  label, "diverged" if divergence is not None else "done",
+                  len(record.time_s), wall, len(faults))
     result = RunResult(
         scenario=scenario, plant=name, transport=transport, record=record,
         operating_point=op, summary={}, counters=counters, wall_time_s=wall,
-        divergence=divergence,
+        divergence=divergence, log=RunLog(label, tuple(captured.lines), faults),
     )
     lost = lost_links(scenario)
     result.summary.update(summarize(result, controller, _sampled_data(result, controller, lost)))
