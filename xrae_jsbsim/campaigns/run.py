@@ -22,6 +22,7 @@ import contextlib
 import csv
 import hashlib
 import json
+import logging
 import os
 import platform
 import socket
@@ -48,6 +49,8 @@ __all__ = [
     "run_campaign",
     "run_variant",
 ]
+
+_log = logging.getLogger(__name__)
 
 RESULTS_FILE = "results.csv"
 SEARCH_FILE = "search.csv"
@@ -326,7 +329,7 @@ def _check_manifest(out_dir: Path, campaign: Campaign, task: Task) -> None:
 
     A change of the code (:func:`code_sha256`) is not refused, only recorded:
     every code version a directory's rows came from is listed in the
-    manifest (``code_sha256``) and a note goes to stderr.
+    manifest (``code_sha256``) and a warning is logged.
     """
     path = out_dir / MANIFEST_FILE
     finger = _fingerprint(campaign, task)
@@ -339,9 +342,8 @@ def _check_manifest(out_dir: Path, campaign: Campaign, task: Task) -> None:
             old = {}
         codes = list(old.get("code_sha256", []))
         if codes and code not in codes:
-            print(f"note: {out_dir}: the code changed since its first rows were made; they "
-                  "are kept (use another --out to run everything with this code)",
-                  file=sys.stderr)
+            _log.warning("%s: the code changed since its first rows were made; they are "
+                         "kept (use another --out to run everything with this code)", out_dir)
         changed = [k for k, v in finger.items() if old.get("fingerprint", {}).get(k) != v]
         if old and changed:
             names = ", ".join(c.removesuffix("_sha256") for c in changed)
