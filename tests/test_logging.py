@@ -226,3 +226,36 @@ def test_a_campaign_folder_made_by_other_code_is_a_warning_record(tmp_path, monk
                                    "with this code)")
     manifest = json.loads((tmp_path / "manifest.json").read_text())
     assert manifest["code_sha256"][-1] == "0" * 64 and len(manifest["code_sha256"]) == 2
+
+
+def test_refused_frames_are_logged_by_kind_with_first_and_last_time():
+    """A vehicle's refusals (the kinds of mavlink.counters.REJECTION_KINDS) in its fault log."""
+    import numpy as np
+
+    from xrae_jsbsim.mavlink import AGENT_COMPID, GCS_COMPID, GCS_SYSID, ChannelMap, Endpoint
+    from xrae_jsbsim.mavlink.protocol import mavlink2
+    from xrae_jsbsim.mavlink.vehicle import Vehicle, VehicleSettings
+
+    v = Vehicle(3, np.array([0.01, 0.0, 0.0, 0.6]), ChannelMap(), VehicleSettings(control_hz=50.0),
+                height_ref_m=100.0, airspeed_ref_mps=30.0)
+    companion, gcs = Endpoint(3, AGENT_COMPID), Endpoint(GCS_SYSID, GCS_COMPID)
+
+    def command(ep, stamp_s, t_s):
+        msg = mavlink2.MAVLink_set_actuator_control_target_message(
+            round(stamp_s * 1e6), 0, 3, 1, [0.0, 0.5, 0.0, 0.8, 0.0, 0.0, 0.0, 0.0])
+        return ep.encode(msg, t_s)
+
+    v.receive(1.0, command(companion, 1.0, 1.0), "onboard")  # accepted: no fault
+    v.receive(2.0, command(companion, 1.5, 2.0), "onboard")  # 0.5 s old: stale
+    v.receive(3.0, command(gcs, 3.0, 3.0), "gcs")  # a command on the ground link
+    v.receive(4.0, command(companion, 2.0, 4.0), "onboard")  # stale again
+    v.receive(4.0, b"\xfd\x09garbage", "onboard")  # malformed
+    assert v.stats.commands_accepted == 1
+    by_kind = {f.kind: f for f in v.faults.summaries()}
+    assert sorted(by_kind) == ["refused_malformed", "refused_stale", "refused_wrong_link"]
+    stale = by_kind["refused_stale"]
+    assert (stale.source, stale.count, stale.first.t_s, stale.last.t_s) == ("vehicle 3", 2,
+                                                                            2.0, 4.0)
+    assert stale.first.message == "frame refused: stale"
+    assert by_kind["refused_wrong_link"].first.t_s == 3.0
+    assert by_kind["refused_malformed"].count == 1

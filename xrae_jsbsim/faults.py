@@ -43,6 +43,7 @@ __all__ = [
     "LAW_ERROR",
     "LINK_CUT",
     "LINK_LOSS",
+    "REFUSED",
     "FaultLog",
     "FaultSummary",
     "Occurrence",
@@ -64,6 +65,9 @@ LINK_CUT = "link_cut"
 LINK_LOSS = "link_loss"
 #: An external agent process sent no command for too many ticks.
 AGENT_LOST = "agent_lost"
+#: Prefix of a vehicle's refused frames, by kind of refusal (``refused_stale``,
+#: ``refused_bad_signature``...: the kinds of ``mavlink.counters.REJECTION_KINDS``).
+REFUSED = "refused_"
 
 
 @dataclass(frozen=True)
@@ -123,8 +127,8 @@ class _Entry:
 
     __slots__ = ("count", "exc", "first", "message", "t_s")
 
-    def __init__(self, first: Occurrence, exc: BaseException | None) -> None:
-        self.count = 1
+    def __init__(self, first: Occurrence, exc: BaseException | None, count: int) -> None:
+        self.count = count
         self.first = first
         self.t_s = first.t_s
         self.message = first.message
@@ -155,15 +159,20 @@ class FaultLog:
         self._entries: dict[tuple[str, str], _Entry] = {}
 
     def record(self, kind: str, source: str, t_s: float, message: str,
-               exc: BaseException | None = None) -> None:
-        """Count one fault of ``kind`` by ``source`` at ``t_s`` [s]; ``exc`` gives the traceback."""
+               exc: BaseException | None = None, occurrences: int = 1) -> None:
+        """Count a fault of ``kind`` by ``source`` at ``t_s`` [s]; ``exc`` gives the traceback.
+
+        ``occurrences``: how many faults this one record stands for (frames refused
+        together, seen at once) [counts].
+        """
         entry = self._entries.get((kind, source))
         if entry is None:
-            self._entries[kind, source] = _Entry(Occurrence(t_s, message, _formatted(exc)), exc)
+            self._entries[kind, source] = _Entry(Occurrence(t_s, message, _formatted(exc)), exc,
+                                                 occurrences)
             self._log.info("%s %s at t = %.3f s: %s", kind, source, t_s, message,
                            exc_info=exc)
             return
-        entry.count += 1
+        entry.count += occurrences
         entry.t_s, entry.message, entry.exc = t_s, message, exc
         if self._log.isEnabledFor(logging.DEBUG):
             self._log.debug("%s %s at t = %.3f s (#%d): %s", kind, source, t_s, entry.count,

@@ -32,10 +32,10 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from xrae_jsbsim import states as st
-from xrae_jsbsim.faults import FAILSAFE_ENTRY, HANDLER_ERROR, FaultLog
+from xrae_jsbsim.faults import FAILSAFE_ENTRY, HANDLER_ERROR, REFUSED, FaultLog
 from xrae_jsbsim.mavlink import messages as mm
 from xrae_jsbsim.mavlink.codec import wire_index
-from xrae_jsbsim.mavlink.counters import Counters
+from xrae_jsbsim.mavlink.counters import Counters, rejections
 from xrae_jsbsim.mavlink.failsafe import CommandWatchdog, FailsafeSettings, Verdict
 from xrae_jsbsim.mavlink.params import Parameter, ParameterTable
 from xrae_jsbsim.mavlink.protocol import (
@@ -227,8 +227,9 @@ class Vehicle:
         self.airspeed_ref_mps = float(airspeed_ref_mps)
         self.watchdog = CommandWatchdog(settings.failsafe)
         self.stats = VehicleStats()
-        #: Failsafe entries and handler errors: count, first and last (with the traceback).
+        #: Failsafe entries, handler errors and refused frames by kind: count, first and last.
         self.faults = FaultLog(_log)
+        self._refused: dict[str, int] = {}  # refused frames by kind, as last noted
         #: Unsupported requests by name ("CMD_<id>", "MSG_<type>", "MISSION_<type>").
         self.unsupported: dict[str, int] = {}
         self.controls_changed = True
@@ -383,9 +384,12 @@ class Vehicle:
         ep = self.endpoint
         hot = HOT_DECODER.decode(ep.mav, frame, ep.parse_stats)  # ep.parse_hot, inlined
         if hot is not None:
-            if hot is not False:
+            if hot is False:  # a bad signature, counted by the decoder
+                self._note_refusals(t_s)
+            else:
                 msg_id, src, comp, v = hot
                 if msg_id == _SACT_ID:
+                    accepted = self.stats.commands_accepted
                     if link != "onboard":
                         self.stats.commands_wrong_link += 1
                     elif src != self.sysid or comp != AGENT_COMPID:
@@ -394,8 +398,11 @@ class Vehicle:
                         self._on_actuators(t_s, v[_SACT_TARGET_SYS], v[_SACT_TARGET_COMP],
                                            v[_SACT_GROUP], v[_SACT_CONTROLS:_SACT_CONTROLS + 4],
                                            v[_SACT_TIME])
+                    if self.stats.commands_accepted == accepted:
+                        self._note_refusals(t_s)
                 elif src == self.sysid and comp == VEHICLE_COMPID:
                     self.stats.own_source += 1
+                    self._note_refusals(t_s)
                 else:
                     self.stats.ignored_messages += 1
             return replies
@@ -407,8 +414,27 @@ class Vehicle:
                 self.faults.record(HANDLER_ERROR, f"vehicle {self.sysid}", t_s,
                                    f"{msg.get_type()} handler raised {type(exc).__name__}: "
                                    f"{exc}", exc)
+        self._note_refusals(t_s)  # frames off the hot path are few: check each
         self.stats.frames_sent += len(replies)
         return replies
+
+    def _note_refusals(self, t_s: float) -> None:
+        """Put the frames refused since the last call, by kind, into the fault log at ``t_s``.
+
+        Called after a frame that may have been refused (never after an accepted
+        command), so it costs nothing on the hot path of a run without refusals.
+        """
+        ep = self.endpoint
+        counts = {**self.stats.as_dict(),
+                  **{"parse_" + k: v for k, v in ep.parse_stats.as_dict().items()},
+                  **{"signing_" + k: v for k, v in ep.signing_stats.as_dict().items()}}
+        now = rejections({str(self.sysid): counts}, {})
+        for kind, n in now.items():
+            grown = n - self._refused.get(kind, 0)
+            if grown > 0 and kind not in ("total", "wrong_source_address"):
+                self._refused[kind] = n
+                self.faults.record(REFUSED + kind, f"vehicle {self.sysid}", t_s,
+                                   f"frame refused: {kind}", occurrences=grown)
 
     def _dispatch(self, t_s: float, msg: mavlink2.MAVLink_message, link: str,
                   replies: list[Reply]) -> None:
