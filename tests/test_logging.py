@@ -259,3 +259,16 @@ def test_refused_frames_are_logged_by_kind_with_first_and_last_time():
     assert stale.first.message == "frame refused: stale"
     assert by_kind["refused_wrong_link"].first.t_s == 3.0
     assert by_kind["refused_malformed"].count == 1
+
+
+def test_a_link_cut_on_the_direct_path_is_logged_too():
+    s = scenario_from_dict({"name": "cut", "duration_s": 3.0, "plants": ["linear"],
+                            "transport": {"kind": "direct"},
+                            "comms": {"cuts": [{"link": [1, 2], "at_s": 2.0,
+                                                "direction": "forward"}]}})
+    r = run_scenario(s)
+    assert r.log is not None
+    (cut,) = r.log.first_faults(LINK_CUT)
+    # One vector per tick from 2.0 s to 3.0 s, as on the MAVLink path.
+    assert (cut.source, cut.count, cut.first.t_s, cut.last.t_s) == ("agent1->agent2", 41,
+                                                                    2.0, 3.0)

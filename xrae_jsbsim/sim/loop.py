@@ -74,7 +74,7 @@ from controllers.interface import (
 from controllers.law import Command
 from xrae_jsbsim import states as st
 from xrae_jsbsim.errors import XraeError
-from xrae_jsbsim.faults import CONTROLLER_FAULT, FaultLog
+from xrae_jsbsim.faults import CONTROLLER_FAULT, LINK_CUT, FaultLog
 from xrae_jsbsim.frames import air_relative_v_mps
 from xrae_jsbsim.mavlink.agent import AgentController
 from xrae_jsbsim.mavlink.counters import rejections
@@ -199,7 +199,8 @@ class SimulationLoop:
         self._direct_refs = [refs] * n
         self._direct_details: list[Any] = [None] * n
         self._n_neighbours = np.array([len(law.neighbours) for law in self.laws], np.int32)
-        #: Direct path: controller faults (the tick then flies trim), first and last per agent.
+        #: Direct path: controller faults (the tick then flies trim) and vectors a cut link
+        #: dropped, first and last per agent and per link.
         self.direct_faults = FaultLog(logging.getLogger(__name__))
         self._wall_start: float | None = None
         #: Set when an aircraft left the flight envelope (the run is over).
@@ -611,6 +612,9 @@ class SimulationLoop:
             for i in law.neighbours:
                 if net.is_up(agent(j), agent(i), t):
                     self._direct_inbox[i - 1][j] = sample
+                else:
+                    self.direct_faults.record(LINK_CUT, f"agent{j}->agent{i}", t,
+                                              "neighbour vector dropped: the link is cut")
         return controls, ran
 
     def _air_relative_v(self, states: np.ndarray, wind: np.ndarray) -> list[float | None]:
