@@ -18,6 +18,7 @@ ties in order of sending.
 
 from __future__ import annotations
 
+import functools
 import heapq
 import logging
 import math
@@ -152,6 +153,11 @@ class Link:
     def is_up(self, t_s: float) -> bool:
         """True when the link is not cut at time ``t_s`` [s]."""
         return all(not start <= t_s < end for start, end in self.outages)
+
+    @functools.cached_property
+    def name(self) -> str:
+        """``src->dst`` (``agent1->agent2``): the link's name in counters and the fault log."""
+        return f"{self.src}->{self.dst}"
 
     @property
     def ideal(self) -> bool:
@@ -311,12 +317,12 @@ class Network:
         if not link.ideal:
             if not link.is_up(t_s):
                 stats.dropped_cut += 1
-                self.faults.record(LINK_CUT, f"{link.src}->{link.dst}", t_s,
+                self.faults.record(LINK_CUT, link.name, t_s,
                                    "frame dropped: the link is cut")
                 return
             if link.loss_probability and link.rng.random() < link.loss_probability:
                 stats.dropped_loss += 1
-                self.faults.record(LINK_LOSS, f"{link.src}->{link.dst}", t_s,
+                self.faults.record(LINK_LOSS, link.name, t_s,
                                    "frame lost at random")
                 return
             delay = link.latency_s
@@ -378,4 +384,4 @@ class Network:
 
     def counters(self) -> dict[str, dict[str, int]]:
         """Counters of every link, keyed ``"src->dst"``."""
-        return {f"{k.src}->{k.dst}": k.stats.as_dict() for k in self._links.values()}
+        return {k.name: k.stats.as_dict() for k in self._links.values()}
