@@ -17,6 +17,7 @@ import numpy as np
 import pytest
 from pymavlink.dialects.v20 import common as mavlink
 
+from xrae_jsbsim.faults import AGENT_LOST, FAILSAFE_ENTRY
 from xrae_jsbsim.mavlink.network import Network
 from xrae_jsbsim.mavlink.protocol import Endpoint
 from xrae_jsbsim.sim.external import ExternalAgent, ExternalSettings, References, frame_msgid
@@ -256,6 +257,13 @@ def test_a_killed_agent_is_held_at_trim_dropped_by_its_neighbours_and_can_come_b
     e = r.summary["formation"]["external_agents"]
     assert e["lost"] == [2] and e["absent_at_end"] == []
     assert [line.split(" at ")[0] for line in e["events"]] == ["agent 2 lost", "agent 2 back"]
+    # The loss and the failsafe entry it caused are in the run's fault log (run.log).
+    assert r.log is not None
+    (lost,) = r.log.first_faults(AGENT_LOST)
+    assert lost.source == "agent 2" and lost.count == 1
+    assert e["events"][0].startswith(f"agent 2 lost at {lost.first.t_s:.3f} s")
+    (held,) = r.log.first_faults(FAILSAFE_ENTRY)
+    assert held.source == "vehicle 2" and held.count == 1 and "holding trim" in held.first.message
     # Its vehicle held trim with a STATUSTEXT warning, then took commands again ("resumed").
     v2 = r.counters["vehicles"]["2"]
     assert v2["failsafe_activations"] == 1 and v2["statustext_sent"] == 2

@@ -143,9 +143,9 @@ def test_sigkill_at_every_step_of_the_writing_leaves_one_whole_run(setup):
     # 2 CSVs, 2 figures, summary, run.log, manifest: no stale file of the old run
     assert whole_run(out) == 1.5 and len(os.listdir(out)) == 7
     assert main(argv("old")) == 0
-    # 25 steps: 9 writing the hidden folder (its creation, 5 files, 2 torn CSVs, the
-    # manifest), 16 inside the commit (6 flushes, the swap, the parent's flush, removing
-    # the old run's 8 files)
+    # 28 steps: 10 writing the hidden folder (its creation, 6 files with run.log, 2 torn
+    # CSVs, the manifest), 18 inside the commit (7 flushes, the swap, the parent's flush,
+    # removing the old run's 9 files)
     assert steps >= 20 and steps - commit_at[0] >= 8, (steps, commit_at)
     seen = []
     for k in range(1, steps + 1):
