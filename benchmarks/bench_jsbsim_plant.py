@@ -30,7 +30,8 @@ import numpy as np
 
 from xrae_jsbsim.analysis.trim import trim
 from xrae_jsbsim.operating_point import OperatingPoint
-from xrae_jsbsim.plants.jsbsim_plant import JSBSimAircraft, JSBSimModel, JSBSimPlant
+from xrae_jsbsim.plants.jsbsim_aircraft import JSBSimAircraft
+from xrae_jsbsim.plants.jsbsim_plant import JSBSimModel, JSBSimPlant
 from xrae_jsbsim.plants.protocol import DEFAULT_PHYSICS_HZ
 
 #: Length of the precomputed control sweep [ticks].

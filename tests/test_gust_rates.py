@@ -17,7 +17,8 @@ import pytest
 from xrae_jsbsim import states as st
 from xrae_jsbsim.aircraft_data import load_aircraft
 from xrae_jsbsim.operating_point import OperatingPoint
-from xrae_jsbsim.plants.jsbsim_plant import JSBSimAircraft, JSBSimPlant
+from xrae_jsbsim.plants.jsbsim_aircraft import JSBSimAircraft
+from xrae_jsbsim.plants.jsbsim_plant import JSBSimPlant
 from xrae_jsbsim.plants.native_model import NativeModel
 from xrae_jsbsim.plants.native_plant import NativePlant
 from xrae_jsbsim.sim.environment import Environment
@@ -39,8 +40,7 @@ def _jsbsim_rates(x: np.ndarray, u: np.ndarray, gusts: np.ndarray) -> np.ndarray
     ac = JSBSimAircraft(load_aircraft())
     ac.write_ic(x)
     ac.write_controls(u, force=True)
-    for setter, value in zip(ac.gust_rate_setters, gusts.tolist(), strict=True):
-        setter(value)
+    ac.write_gust_rates(gusts.tolist())
     ac.settle_ic()
     return ac.read_rates()
 

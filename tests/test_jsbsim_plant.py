@@ -14,14 +14,9 @@ from xrae_jsbsim.aircraft_data import FT, SLUG, load_aircraft
 from xrae_jsbsim.errors import JSBSimLoadError, XraeError
 from xrae_jsbsim.frames import ned_to_body
 from xrae_jsbsim.operating_point import OperatingPoint
-from xrae_jsbsim.plants import jsbsim_plant
-from xrae_jsbsim.plants.jsbsim_plant import (
-    DEFAULT_INTEGRATORS,
-    INTEGRATOR_CODES,
-    JSBSimModel,
-    JSBSimPlant,
-    new_fdm,
-)
+from xrae_jsbsim.plants import jsbsim_aircraft, jsbsim_plant
+from xrae_jsbsim.plants.jsbsim_aircraft import DEFAULT_INTEGRATORS, INTEGRATOR_CODES, new_fdm
+from xrae_jsbsim.plants.jsbsim_plant import JSBSimModel, JSBSimPlant
 from xrae_jsbsim.plants.native_model import NativeModel
 from xrae_jsbsim.plants.native_plant import NativePlant
 from xrae_jsbsim.plants.protocol import DerivativeModel, Plant
@@ -59,8 +54,8 @@ def test_load_failure_names_the_file_searched(tmp_path: Path) -> None:
 
 
 def test_missing_property_is_an_error(monkeypatch: pytest.MonkeyPatch) -> None:
-    monkeypatch.setattr(jsbsim_plant, "_ALL_PROPS",
-                        (*jsbsim_plant._ALL_PROPS, "fcs/elevatr-cmd-norm"))
+    monkeypatch.setattr(jsbsim_aircraft, "_ALL_PROPS",
+                        (*jsbsim_aircraft._ALL_PROPS, "fcs/elevatr-cmd-norm"))
     with pytest.raises(JSBSimLoadError, match="fcs/elevatr-cmd-norm"):
         new_fdm()
 

@@ -82,12 +82,13 @@ def test_saturation_at_limits(op):
     plant = LinearPlant(op, 2, HZ, elevator_limits_rad=(-0.2, 0.3))
     plant.set_controls(np.array([[1.0, 0.0, 0.0, 1.5], [-1.0, 0.0, 0.0, np.nan]]))
     np.testing.assert_array_equal(plant.applied_controls()[:, st.ELEVATOR], [0.3, -0.2])
-    np.testing.assert_array_equal(plant.applied_controls()[:, st.THROTTLE], [1.0, op.throttle])
+    # The plant core's one rule: a NaN command counts as 0 (throttle closed, at its limit).
+    np.testing.assert_array_equal(plant.applied_controls()[:, st.THROTTLE], [1.0, 0.0])
     sat = plant.saturated()
     assert sat[0, st.ELEVATOR]
     assert sat[1, st.ELEVATOR]
     assert sat[0, st.THROTTLE]
-    assert not sat[1, st.THROTTLE]  # NaN became trim, not a limit
+    assert sat[1, st.THROTTLE]  # NaN became 0, the throttle's lower limit
 
 
 def test_w_impulse_equals_initial_deviation(op):

@@ -29,6 +29,10 @@ for all aircraft together. Lateral states
 (east, v, p, r, phi, psi) stay at zero. Full states are reported as
 ``trim + deviation`` in the layout of :mod:`xrae_jsbsim.states`.
 
+Saturation (and its NaN rule), the wind input and its checks and the
+impulse on w are the plant core's (:class:`~xrae_jsbsim.plants.core.PlantCore`);
+this module is the backend: the model, its transition matrices and its states.
+
 Sign conventions are those of :mod:`xrae_jsbsim.states`: positive ``w`` is
 downward, positive elevator is trailing edge down, the wind is given in NED
 with positive down meaning sinking air.
@@ -46,8 +50,9 @@ from xrae_jsbsim import states as st
 from xrae_jsbsim.aircraft_data import ActuatorData, load_aircraft
 from xrae_jsbsim.errors import XraeError
 from xrae_jsbsim.operating_point import OperatingPoint
-from xrae_jsbsim.plants.actuators import check_mode
+from xrae_jsbsim.plants.core import PlantCore
 from xrae_jsbsim.plants.protocol import control_limits
+from xrae_jsbsim.plants.protocol import initial_states as plant_initial_states
 
 __all__ = [
     "LinearPlant",
@@ -105,7 +110,7 @@ def _check_names(got: Sequence[str], want: Sequence[str], what: str) -> None:
         )
 
 
-class LinearPlant:
+class LinearPlant(PlantCore):
     """N aircraft on a linear longitudinal model; implements ``Plant`` and ``DerivativeModel``.
 
     Parameters
@@ -159,7 +164,7 @@ class LinearPlant:
         actuators: str = "ideal",
         actuator_data: ActuatorData | None = None,
     ) -> None:
-        self.actuators = check_mode(actuators)
+        x0 = plant_initial_states(operating_point, n_aircraft, physics_hz, initial_states)
         self._actuator_data = load_aircraft().actuators if actuator_data is None else actuator_data
         _check_names(state_names, STATES, "states")
         _check_names(input_names, INPUTS, "inputs")
@@ -169,10 +174,6 @@ class LinearPlant:
             raise LinearPlantError(f"A must be 4x4 and B 4x2, got {A.shape} and {B.shape}")
         if not (np.isfinite(A).all() and np.isfinite(B).all()):
             raise LinearPlantError("A and B must be finite")
-        if n_aircraft < 1:
-            raise LinearPlantError(f"n_aircraft must be at least 1, got {n_aircraft}")
-        if not physics_hz > 0:
-            raise LinearPlantError(f"physics_hz must be positive, got {physics_hz}")
         air_lo, air_hi = control_limits(load_aircraft())
         if elevator_limits_rad is None:
             elevator_limits_rad = (float(air_lo[st.ELEVATOR]), float(air_hi[st.ELEVATOR]))
@@ -182,8 +183,11 @@ class LinearPlant:
                 f"trim elevator {operating_point.elevator_rad} rad lies outside the "
                 f"elevator limits {elevator_limits_rad}: widen the limits"
             )
-        self.n_aircraft = int(n_aircraft)
-        self.physics_hz = float(physics_hz)
+        # Limits in CONTROL_NAMES order: elevator, aileron, rudder, throttle.
+        lower, upper = air_lo.copy(), air_hi.copy()
+        lower[st.ELEVATOR], upper[st.ELEVATOR] = lo, hi
+        super().__init__(n_aircraft, physics_hz, operating_point.controls, (lower, upper),
+                         actuators)
         self.operating_point = operating_point
         self.A = A.copy()
         self.B = B.copy()
@@ -191,22 +195,15 @@ class LinearPlant:
         self._theta0 = float(operating_point.theta_rad)
         self._trim = operating_point.state.copy()
         self._trim_controls = operating_point.controls.copy()
-        # Limits in CONTROL_NAMES order: elevator, aileron, rudder, throttle.
-        self._lower = air_lo.copy()
-        self._upper = air_hi.copy()
-        self._lower[st.ELEVATOR], self._upper[st.ELEVATOR] = lo, hi
         self._Fc, self._Gc = self._continuous(self.actuators == "realistic")
         self._F_rigid, self._G_rigid = self._continuous(False)  # trim: lags at rest
         self._Phi_T, self._Gamma_T = self._discretize(1.0 / self.physics_hz)
-        self._steps = 0
         self._z = np.zeros((self.n_aircraft, self._Fc.shape[0]))
         self._v = np.zeros((self.n_aircraft, _N_INPUTS_AUG))
         self._v[:, 4] = 1.0
-        self._commanded = np.tile(self._trim_controls, (self.n_aircraft, 1))
-        self._applied = self._commanded.copy()
-        self._wind_ned = np.zeros((self.n_aircraft, 3))
+        self._controls_set()
         if initial_states is not None:
-            self._set_initial(np.asarray(initial_states, dtype=float))
+            self._set_initial(x0)
 
     # -- model ---------------------------------------------------------------
 
@@ -249,10 +246,7 @@ class LinearPlant:
         return E[:n, :n].T.copy(), E[:n, n:].T.copy()
 
     def _set_initial(self, x: np.ndarray) -> None:
-        if x.shape != (self.n_aircraft, st.N_STATES):
-            raise LinearPlantError(
-                f"initial_states must have shape ({self.n_aircraft}, {st.N_STATES}), got {x.shape}"
-            )
+        """Deviations from trim of full states (N, 12) (shape checked by ``initial_states``)."""
         self._z[:, _ZU] = x[:, st.U] - self._trim[st.U]
         self._z[:, _ZW] = x[:, st.W] - self._trim[st.W]
         self._z[:, _ZQ] = x[:, st.Q]
@@ -297,11 +291,6 @@ class LinearPlant:
 
     # -- Plant -----------------------------------------------------------------
 
-    @property
-    def time_s(self) -> float:
-        """Simulation time [s]."""
-        return self._steps / self.physics_hz
-
     def states(self) -> np.ndarray:
         """Return full states (N, 12): trim plus deviation, lateral columns zero."""
         out = np.tile(self._trim, (self.n_aircraft, 1))
@@ -316,47 +305,26 @@ class LinearPlant:
 
     def airspeeds_mps(self) -> np.ndarray:
         """True airspeed [m/s] (N,) from the air-relative body velocities."""
-        uw, ww = self._wind_body(self._wind_ned)
+        uw, ww = self._wind_body(self._wind)
         u_air = self._trim[st.U] + self._z[:, _ZU] - uw
         w_air = self._trim[st.W] + self._z[:, _ZW] - ww
         return np.hypot(u_air, w_air)
 
-    def set_controls(self, controls: np.ndarray) -> None:
-        """Command absolute controls (N, 4), ``CONTROL_NAMES`` order; saturated at the limits.
-
-        Non-finite entries are replaced by the trim value of that control.
-        """
-        c = np.array(controls, dtype=float)
-        if c.shape != (self.n_aircraft, st.N_CONTROLS):
-            raise LinearPlantError(
-                f"controls must have shape ({self.n_aircraft}, {st.N_CONTROLS}), got {c.shape}"
-            )
-        bad = ~np.isfinite(c)
-        if bad.any():
-            c[bad] = np.broadcast_to(self._trim_controls, c.shape)[bad]
-        self._commanded = c
-        self._applied = np.clip(c, self._lower, self._upper)
-        self._v[:, 0] = self._applied[:, st.ELEVATOR] - self._trim_controls[st.ELEVATOR]
-        self._v[:, 1] = self._applied[:, st.THROTTLE] - self._trim_controls[st.THROTTLE]
-
-    def applied_controls(self) -> np.ndarray:
-        """Return the applied (saturated) controls (N, 4) (the actuators' commands)."""
-        return self._applied.copy()
+    def _controls_set(self) -> None:
+        """Hold the applied elevator and throttle deviations from trim as model inputs."""
+        self._v[:, 0] = self._u[:, st.ELEVATOR] - self._trim_controls[st.ELEVATOR]
+        self._v[:, 1] = self._u[:, st.THROTTLE] - self._trim_controls[st.THROTTLE]
 
     def surface_positions(self) -> np.ndarray:
         """Positions the aircraft flies with (N, 4): the lags' outputs when realistic.
 
         Aileron and rudder have no dynamics here (the linear plant has no lateral motion).
         """
-        out = self._applied.copy()
+        out = self._u.copy()
         if self.actuators == "realistic":
             out[:, st.ELEVATOR] = self._trim_controls[st.ELEVATOR] + self._z[:, _ZE]
             out[:, st.THROTTLE] = self._trim_controls[st.THROTTLE] + self._z[:, _ZT]
         return out
-
-    def saturated(self) -> np.ndarray:
-        """Return which commanded controls were clipped (N, 4), boolean."""
-        return (self._commanded < self._lower) | (self._commanded > self._upper)
 
     def step(self, n_steps: int = 1) -> None:
         """Advance ``n_steps`` exact zero-order-hold steps of 1 / physics_hz."""
@@ -368,22 +336,12 @@ class LinearPlant:
         self._z = z
         self._steps += n_steps
 
-    def apply_w_impulse(self, index: int, delta_w_mps: float) -> None:
+    def _add_w(self, index: int, delta_w_mps: float) -> None:
         """Add ``delta_w_mps`` [m/s] to aircraft ``index``'s body w deviation."""
-        self._z[index, _ZW] += float(delta_w_mps)
+        self._z[index, _ZW] += delta_w_mps
 
-    def set_wind_ned(self, wind_ned_mps: np.ndarray) -> None:
-        """Set the wind (N, 3) NED [m/s]; held until the next call."""
-        wind = np.array(wind_ned_mps, dtype=float)
-        if wind.shape != (self.n_aircraft, 3):
-            raise LinearPlantError(
-                f"wind must have shape ({self.n_aircraft}, 3), got {wind.shape}"
-            )
-        self._wind_ned = wind
-        uw, ww = self._wind_body(wind)
+    def _wind_set(self, wind_ned_mps: np.ndarray) -> None:
+        """Hold the wind's body (u, w) components at the trim pitch as model inputs."""
+        uw, ww = self._wind_body(wind_ned_mps)
         self._v[:, 2] = uw
         self._v[:, 3] = ww
-
-    def wind_ned(self) -> np.ndarray:
-        """The wind (N, 3) NED [m/s] as last set."""
-        return self._wind_ned.copy()

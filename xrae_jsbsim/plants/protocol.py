@@ -92,7 +92,9 @@ class Plant(Protocol):
         """Command the controls (N, 4); held until the next call.
 
         The plant saturates them at the aircraft's limits; see
-        :meth:`applied_controls` and :meth:`saturated`.
+        :meth:`applied_controls` and :meth:`saturated`. A NaN command counts
+        as 0, ``+/-inf`` saturates at the limit (the one rule of
+        :mod:`xrae_jsbsim.plants.core`).
         """
         ...
 
@@ -123,7 +125,8 @@ class Plant(Protocol):
     def set_wind_ned(self, wind_ned_mps: np.ndarray) -> None:
         """Set the wind at each aircraft, NED components [m/s], shape (N, 3).
 
-        Positive down component is a sinking air mass.
+        Positive down component is a sinking air mass. A wrong shape or a
+        value that is not finite is refused (``PlantInputError``).
         """
         ...
 

@@ -12,10 +12,12 @@ Two plant-side facts a run must not hide:
   stops integrating it and holds its last state with the height on the
   terrain, so no aircraft ever flies underground.
 
-Both plants offer the same three methods on top of the
-:class:`~xrae_jsbsim.plants.protocol.Plant` protocol: ``aero_angles_rad()``
-(N, 2), ``outside_validity()`` (N,) and ``crashed()`` (N,); this module
-holds the shared arithmetic.
+Both nonlinear plants offer the same three methods on top of the
+:class:`~xrae_jsbsim.plants.protocol.Plant` protocol, from their common
+core (:class:`~xrae_jsbsim.plants.core.NonlinearPlantCore`):
+``aero_angles_rad()`` (N, 2), ``outside_validity()`` (N,) and ``crashed()``
+(N,); this module holds the shared arithmetic, with the air-relative body
+velocity (:func:`air_velocity_b_mps`) that the plants' airspeeds use too.
 """
 
 from __future__ import annotations
@@ -27,11 +29,26 @@ from xrae_jsbsim.aircraft_data import AircraftData
 from xrae_jsbsim.errors import XraeError
 from xrae_jsbsim.frames import ned_to_body
 
-__all__ = ["DEFAULT_TERRAIN_HEIGHT_M", "aero_angles_rad", "check_above_terrain",
-           "outside_validity"]
+__all__ = ["DEFAULT_TERRAIN_HEIGHT_M", "aero_angles_rad", "air_velocity_b_mps",
+           "check_above_terrain", "outside_validity"]
 
 #: Terrain height above mean sea level [m] when a scenario names none.
 DEFAULT_TERRAIN_HEIGHT_M = 0.0
+
+
+def air_velocity_b_mps(states: np.ndarray, wind_ned_mps: np.ndarray) -> np.ndarray:
+    """Air-relative body velocity (u, v, w) - C_bn wind (N, 3) [m/s] of states (N, 12).
+
+    In still air (every wind component 0, the common case) the body velocity
+    itself, without the rotation.
+    """
+    x = np.atleast_2d(np.asarray(states, dtype=float))
+    wind = np.broadcast_to(np.asarray(wind_ned_mps, dtype=float), (x.shape[0], 3))
+    v_air = x[:, st.U:st.W + 1].copy()
+    if wind.any():
+        c_bn = ned_to_body(x[:, st.PHI], x[:, st.THETA], x[:, st.PSI])
+        v_air -= np.einsum("nij,nj->ni", c_bn, wind)
+    return v_air
 
 
 def aero_angles_rad(states: np.ndarray, wind_ned_mps: np.ndarray) -> np.ndarray:
@@ -40,12 +57,7 @@ def aero_angles_rad(states: np.ndarray, wind_ned_mps: np.ndarray) -> np.ndarray:
     alpha = atan2(w_a, u_a), beta = atan2(v_a, sqrt(u_a^2 + w_a^2)) of the
     air-relative body velocity, as both plants compute them.
     """
-    x = np.atleast_2d(np.asarray(states, dtype=float))
-    wind = np.broadcast_to(np.asarray(wind_ned_mps, dtype=float), (x.shape[0], 3))
-    v_air = x[:, st.U:st.W + 1].copy()
-    if wind.any():
-        c_bn = ned_to_body(x[:, st.PHI], x[:, st.THETA], x[:, st.PSI])
-        v_air -= np.einsum("nij,nj->ni", c_bn, wind)
+    v_air = air_velocity_b_mps(states, wind_ned_mps)
     ua, va, wa = v_air[:, 0], v_air[:, 1], v_air[:, 2]
     return np.column_stack((np.arctan2(wa, ua), np.arctan2(va, np.hypot(ua, wa))))
 
