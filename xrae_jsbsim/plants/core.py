@@ -39,6 +39,7 @@ from __future__ import annotations
 
 import operator
 from abc import ABC, abstractmethod
+from typing import SupportsIndex
 
 import numpy as np
 
@@ -208,7 +209,7 @@ class PlantCore(ABC):
         return self._wind.copy()
 
     # ------------------------------------------------------------- impulse
-    def apply_w_impulse(self, index: int, delta_w_mps: float) -> None:
+    def apply_w_impulse(self, index: SupportsIndex, delta_w_mps: float) -> None:
         """Add ``delta_w_mps`` [m/s] to aircraft ``index``'s body w at once (momentum kick).
 
         A crashed aircraft stays where it lies.
