@@ -15,7 +15,12 @@ import pytest
 from xrae_jsbsim import states as st
 from xrae_jsbsim.aircraft_data import load_aircraft
 from xrae_jsbsim.operating_point import OperatingPoint
-from xrae_jsbsim.plants.core import NonlinearPlantCore, PlantCore, PlantInputError
+from xrae_jsbsim.plants.core import (
+    NonlinearPlantCore,
+    PlantCore,
+    PlantInputError,
+    saturate_commands,
+)
 from xrae_jsbsim.plants.jsbsim_plant import JSBSimPlant
 from xrae_jsbsim.plants.linear_plant import LinearPlant, paper_operating_point
 from xrae_jsbsim.plants.native_plant import NativePlant
@@ -44,9 +49,11 @@ def make(request: pytest.FixtureRequest, native_trim: OperatingPoint,
     return lambda n=N: _build(kind, op, n)
 
 
-pytestmark = pytest.mark.parametrize("make", PLANT_KINDS, indirect=True)
+#: Each test of the core's promises runs on every plant.
+each_plant = pytest.mark.parametrize("make", PLANT_KINDS, indirect=True)
 
 
+@each_plant
 def test_every_plant_is_a_backend_of_the_core(make: Callable[..., PlantCore]) -> None:
     plant = make()
     assert isinstance(plant, PlantCore)
@@ -60,6 +67,7 @@ def test_every_plant_is_a_backend_of_the_core(make: Callable[..., PlantCore]) ->
     assert (caps.set_gust_rates_b is not None) == nonlinear
 
 
+@each_plant
 def test_a_nan_command_counts_as_zero_and_inf_saturates(make: Callable[..., PlantCore]) -> None:
     plant = make()
     commands = np.array([
@@ -79,6 +87,7 @@ def test_a_nan_command_counts_as_zero_and_inf_saturates(make: Callable[..., Plan
     assert np.isfinite(plant.states()).all()
 
 
+@each_plant
 def test_saturation_at_and_beside_the_limits(make: Callable[..., PlantCore]) -> None:
     plant = make()
     inside = np.nextafter(HI, 0.0)  # the largest command below each upper limit
@@ -95,6 +104,7 @@ def test_saturation_at_and_beside_the_limits(make: Callable[..., PlantCore]) -> 
     assert plant.saturated().all()
 
 
+@each_plant
 def test_wrong_control_shapes_are_refused(make: Callable[..., PlantCore]) -> None:
     plant = make()
     before = plant.applied_controls()
@@ -104,6 +114,7 @@ def test_wrong_control_shapes_are_refused(make: Callable[..., PlantCore]) -> Non
     np.testing.assert_array_equal(plant.applied_controls(), before)
 
 
+@each_plant
 @pytest.mark.parametrize("bad", [np.zeros(3), np.zeros((N, 2)), np.zeros((N + 1, 3)),
                                  np.zeros((N, 3, 1))])
 def test_a_wind_of_the_wrong_shape_is_refused(make: Callable[..., PlantCore],
@@ -114,6 +125,7 @@ def test_a_wind_of_the_wrong_shape_is_refused(make: Callable[..., PlantCore],
     np.testing.assert_array_equal(plant.wind_ned(), np.zeros((N, 3)))
 
 
+@each_plant
 @pytest.mark.parametrize("value", [np.nan, np.inf, -np.inf])
 def test_a_wind_that_is_not_finite_is_refused_and_nothing_changes(
         make: Callable[..., PlantCore], value: float) -> None:
@@ -133,6 +145,7 @@ def test_a_wind_that_is_not_finite_is_refused_and_nothing_changes(
     np.testing.assert_array_equal(plant.airspeeds_mps(), reference.airspeeds_mps())
 
 
+@each_plant
 @pytest.mark.parametrize("bad", [np.zeros(3), np.full((N, 3), np.nan), np.zeros((N, 4))])
 def test_gust_rates_get_the_same_checks(make: Callable[..., PlantCore], bad: np.ndarray) -> None:
     plant = make()
@@ -143,6 +156,7 @@ def test_gust_rates_get_the_same_checks(make: Callable[..., PlantCore], bad: np.
         plant.set_gust_rates_b(bad)
 
 
+@each_plant
 @pytest.mark.parametrize(("index", "delta", "message"), [
     (-1, 1.0, "no aircraft -1"),
     (N, 1.0, "no aircraft 2"),
@@ -158,6 +172,7 @@ def test_an_impulse_on_no_aircraft_or_of_no_size_is_refused(
     np.testing.assert_array_equal(plant.states(), before)
 
 
+@each_plant
 def test_an_impulse_moves_w_of_one_aircraft(make: Callable[..., PlantCore]) -> None:
     plant = make()
     before = plant.states()
@@ -167,6 +182,7 @@ def test_an_impulse_moves_w_of_one_aircraft(make: Callable[..., PlantCore]) -> N
     np.testing.assert_array_equal(after[0], before[0])
 
 
+@each_plant
 def test_trim_commands_beyond_a_limit_start_saturated(make: Callable[..., PlantCore],
                                                       native_trim: OperatingPoint) -> None:
     kind = make().name
@@ -175,3 +191,21 @@ def test_trim_commands_beyond_a_limit_start_saturated(make: Callable[..., PlantC
     over = _build(kind, dataclasses.replace(base, throttle=1.2), 1)
     assert over.applied_controls()[0, st.THROTTLE] == 1.0
     assert over.saturated()[0, st.THROTTLE]
+
+
+def test_the_compiled_rule_is_nan_as_zero_then_np_clip() -> None:
+    rng = np.random.default_rng(22)
+    commanded = rng.normal(0.0, 1.0, (500, 4))
+    commanded[rng.random(commanded.shape) < 0.1] = np.nan
+    commanded[rng.random(commanded.shape) < 0.05] = np.inf
+    commanded[rng.random(commanded.shape) < 0.05] = -np.inf
+    commanded[:4] = np.stack([LO, HI, np.nextafter(LO, HI), np.nextafter(HI, LO)])
+    held, applied = np.empty_like(commanded), np.empty_like(commanded)
+    saturated = np.empty(commanded.shape, dtype=np.bool_)
+    saturate_commands(commanded, LO, HI, held, applied, saturated)
+    want_held = np.where(np.isnan(commanded), 0.0, commanded)
+    np.testing.assert_array_equal(held, want_held)
+    np.testing.assert_array_equal(applied, np.clip(want_held, LO, HI))  # bit for bit
+    np.testing.assert_array_equal(saturated, (want_held <= LO) | (want_held >= HI))
+    np.testing.assert_array_equal(saturated[:4], [[True] * 4, [True] * 4, [False] * 4,
+                                                  [False] * 4])
