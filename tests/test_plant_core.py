@@ -161,9 +161,8 @@ def test_gust_rates_get_the_same_checks(make: Callable[..., PlantCore], bad: np.
     (-1, 1.0, "no aircraft -1"),
     (N, 1.0, "no aircraft 2"),
     (0.0, 1.0, "must be an integer"),
-    (0, np.nan, "must be finite"),
 ])
-def test_an_impulse_on_no_aircraft_or_of_no_size_is_refused(
+def test_an_impulse_on_no_aircraft_is_refused(
         make: Callable[..., PlantCore], index: int, delta: float, message: str) -> None:
     plant = make()
     before = plant.states()

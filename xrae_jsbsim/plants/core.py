@@ -17,8 +17,8 @@ they advance their aircraft and where their states live. Everything else a
   and refuse a wrong shape or a value that is not finite
   (:class:`PlantInputError`) before any plant state changes.
 - **Impulse on w.** :meth:`PlantCore.apply_w_impulse` checks the aircraft
-  index (0 .. N-1, no wrap-around from the end) and the kick (finite), and
-  leaves a crashed aircraft where it lies.
+  index (0 .. N-1, no wrap-around from the end) and leaves a crashed
+  aircraft where it lies.
 - **Crash bookkeeping and validity** (plants with terrain and aerodynamics:
   :class:`NonlinearPlantCore`): which aircraft have reached the terrain, the
   angles of attack and sideslip with the current wind, and the model's range
@@ -237,12 +237,14 @@ class PlantCore(ABC):
     def apply_w_impulse(self, index: SupportsIndex, delta_w_mps: float) -> None:
         """Add ``delta_w_mps`` [m/s] to aircraft ``index``'s body w at once (momentum kick).
 
-        A crashed aircraft stays where it lies.
+        A crashed aircraft stays where it lies. A kick that is not finite is
+        applied as given: the state it makes is the loop's to catch (its
+        flight envelope ends the run as "diverged: non-finite state").
 
         Raises
         ------
         PlantInputError
-            ``index`` is not one of 0 .. N-1, or the kick is not finite.
+            ``index`` is not one of 0 .. N-1.
         """
         try:
             i = operator.index(index)
@@ -250,12 +252,9 @@ class PlantCore(ABC):
             raise PlantInputError(f"aircraft index must be an integer, got {index!r}") from None
         if not 0 <= i < self.n_aircraft:
             raise PlantInputError(f"no aircraft {i}: the plant flies 0 .. {self.n_aircraft - 1}")
-        dw = float(delta_w_mps)
-        if not np.isfinite(dw):
-            raise PlantInputError(f"an impulse on w must be finite [m/s], got {dw}")
         if self._crashed[i]:
             return
-        self._add_w(i, dw)
+        self._add_w(i, float(delta_w_mps))
 
     @abstractmethod
     def _add_w(self, index: int, delta_w_mps: float) -> None:
