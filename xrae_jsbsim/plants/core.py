@@ -87,18 +87,23 @@ def checked_rows(values: np.ndarray, shape: tuple[int, int], what: str,
     PlantInputError
         Another shape, or a NaN or infinite entry (the message names the aircraft).
     """
-    a = np.asarray(values, dtype=float)
+    a = np.ascontiguousarray(values, dtype=float)  # one compiled layout
     if a.shape != shape:
         raise PlantInputError(f"{what} must have shape {shape}, got {a.shape}")
-    finite = np.isfinite(a)
-    if not finite.all():
-        rows = np.flatnonzero(~finite.all(axis=1)).tolist()
+    if not _all_finite(a):
+        rows = np.flatnonzero(~np.isfinite(a).all(axis=1)).tolist()
         raise PlantInputError(
             f"{what} must be finite [{unit}]; aircraft {rows} got "
             f"{a[rows].tolist()}: check what produced it (a wind field or turbulence "
             "evaluated outside its range, a division by zero)"
         )
     return a
+
+
+@njit(cache=True, fastmath=False)
+def _all_finite(a: np.ndarray) -> bool:  # pragma: no cover - compiled
+    """Whether every entry of a 2-D array is finite (the same in numpy costs ~5x the call)."""
+    return bool(np.isfinite(a).all())
 
 
 @njit(cache=True, fastmath=False)

@@ -40,14 +40,17 @@ def air_velocity_b_mps(states: np.ndarray, wind_ned_mps: np.ndarray) -> np.ndarr
     """Air-relative body velocity (u, v, w) - C_bn wind (N, 3) [m/s] of states (N, 12).
 
     In still air (every wind component 0, the common case) the body velocity
-    itself, without the rotation.
+    itself, without the rotation: then a view of ``states``, to read, not to
+    write into.
     """
-    x = np.atleast_2d(np.asarray(states, dtype=float))
-    wind = np.broadcast_to(np.asarray(wind_ned_mps, dtype=float), (x.shape[0], 3))
-    v_air = x[:, st.U:st.W + 1].copy()
+    x = np.asarray(states, dtype=float)
+    if x.ndim == 1:
+        x = x[None, :]
+    v_air = x[:, st.U:st.W + 1]
+    wind = np.asarray(wind_ned_mps, dtype=float)
     if wind.any():
         c_bn = ned_to_body(x[:, st.PHI], x[:, st.THETA], x[:, st.PSI])
-        v_air -= np.einsum("nij,nj->ni", c_bn, wind)
+        v_air = v_air - np.einsum("nij,nj->ni", c_bn, np.broadcast_to(wind, (x.shape[0], 3)))
     return v_air
 
 
