@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import warnings
 from pathlib import Path
@@ -10,7 +11,7 @@ import numpy as np
 import pytest
 
 from xrae_jsbsim import states as st
-from xrae_jsbsim.aircraft_data import FT, SLUG, load_aircraft
+from xrae_jsbsim.aircraft_data import FT, SLUG, ActuatorData, load_aircraft
 from xrae_jsbsim.errors import JSBSimLoadError, XraeError
 from xrae_jsbsim.frames import ned_to_body
 from xrae_jsbsim.operating_point import OperatingPoint
@@ -58,6 +59,17 @@ def test_missing_property_is_an_error(monkeypatch: pytest.MonkeyPatch) -> None:
                         (*jsbsim_aircraft._ALL_PROPS, "fcs/elevatr-cmd-norm"))
     with pytest.raises(JSBSimLoadError, match="fcs/elevatr-cmd-norm"):
         new_fdm()
+
+
+def test_every_actuator_property_written_is_one_checked_at_build() -> None:
+    """The lags a scenario may replace are written into the FDM through the checked table."""
+    written = set(ActuatorData(20.0, 5.0, 10.0).properties())
+    assert written == set(jsbsim_aircraft._ACTUATOR_PROPS)
+    assert written <= set(jsbsim_aircraft._ALL_PROPS)
+    data = dataclasses.replace(load_aircraft(), actuators=ActuatorData(20.0, 5.0, 10.0))
+    ac = jsbsim_aircraft.JSBSimAircraft(data, HZ, actuators="realistic")
+    for name, value in data.actuators.properties().items():
+        assert ac.fdm[name] == value  # [1/s, rad/s] as written
 
 
 def test_unknown_integrator_is_an_error() -> None:
