@@ -27,7 +27,7 @@ EXPECTED_LAYERS = [
     "analysis | mavlink",
     "plants",
     "errors : states : frames : atmosphere : turbulence : operating_point : aircraft_data"
-    " : sensing",
+    " : sensing : vehicle_limits",
 ]
 
 

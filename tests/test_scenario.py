@@ -295,7 +295,7 @@ def _key_paths(cls, prefix=""):
 
     hints = typing.get_type_hints(cls)
     for f in dataclasses.fields(cls):
-        if f.name in ("source", "raw", "variants", "variant"):
+        if f.name in ("source", "raw", "variants", "variant", "expanded"):
             continue
         tp = hints[f.name]
         args = typing.get_args(tp)

@@ -19,6 +19,7 @@ from xrae_jsbsim.frames import euler_to_quaternion, quaternion_to_euler
 from xrae_jsbsim.mavlink.codec import FrameDecoder, FrameEncoder, HotFrame
 from xrae_jsbsim.mavlink.counters import Counters
 from xrae_jsbsim.mavlink.signing import SigningMAVLink, SigningStats
+from xrae_jsbsim.vehicle_limits import GCS_SYSID
 
 __all__ = [
     "AGENT_COMPID",
@@ -46,8 +47,8 @@ __all__ = [
 VEHICLE_COMPID: int = mavlink2.MAV_COMP_ID_AUTOPILOT1
 #: Component id of an agent controller (the companion computer of vehicle i).
 AGENT_COMPID: int = mavlink2.MAV_COMP_ID_ONBOARD_COMPUTER
-#: System and component id the in-process ground station uses (MAVProxy's default too).
-GCS_SYSID: int = 255
+#: System and component id the in-process ground station uses (MAVProxy's default too);
+#: the system id lives in :mod:`xrae_jsbsim.vehicle_limits`, where scenarios read it.
 GCS_COMPID: int = mavlink2.MAV_COMP_ID_MISSIONPLANNER
 #: ``name`` field of the DEBUG_FLOAT_ARRAY that carries an agent's shared vector.
 SHARED_VECTOR_NAME: str = "XRAE_X"

@@ -51,6 +51,7 @@ from xrae_jsbsim.mavlink.protocol import (
     usec_to_seconds,
 )
 from xrae_jsbsim.mavlink.services import GroundServices
+from xrae_jsbsim.vehicle_limits import AIRSPEED_RANGE_MPS, HEIGHT_RANGE_M
 
 __all__ = [
     "AIRSPEED_RANGE_MPS", "HEIGHT_RANGE_M", "Reply", "Vehicle", "VehicleSettings", "VehicleStats",
@@ -105,12 +106,6 @@ _STREAMS: dict[int, float | None] = {
 
 #: (link kind, frame): a frame to send back on the kind of link a request came from.
 Reply = tuple[str, bytes]
-
-
-#: Heights DO_CHANGE_ALTITUDE accepts by default (MSL) [m]; scenarios are checked against it.
-HEIGHT_RANGE_M: tuple[float, float] = (10.0, 3000.0)
-#: Airspeeds DO_CHANGE_SPEED accepts by default [m/s]; scenarios are checked against it.
-AIRSPEED_RANGE_MPS: tuple[float, float] = (18.0, 45.0)
 
 
 @dataclass(frozen=True)

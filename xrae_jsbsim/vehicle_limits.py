@@ -1,0 +1,25 @@
+"""What a vehicle accepts in flight, and the MAVLink system-id space: the numbers only.
+
+Two layers read these: :mod:`xrae_jsbsim.mavlink` (the vehicles enforce the
+ranges, the ground station takes its system id) and the scenario layer
+(:mod:`xrae_jsbsim.sim.scenario` checks a scenario's reference steps and
+formation size against them when the file is loaded). They live on the
+ground floor so that checking a scenario file needs neither pymavlink nor
+the MAVLink package: importing the scenario layer stays cheap, and the
+command line answers at once (``xrae-jsbsim --version``, a bad scenario's
+one-line error).
+
+>>> HEIGHT_RANGE_M, AIRSPEED_RANGE_MPS, GCS_SYSID
+((10.0, 3000.0), (18.0, 45.0), 255)
+"""
+
+from __future__ import annotations
+
+__all__ = ["AIRSPEED_RANGE_MPS", "GCS_SYSID", "HEIGHT_RANGE_M"]
+
+#: Heights DO_CHANGE_ALTITUDE accepts by default (MSL) [m]; scenarios are checked against it.
+HEIGHT_RANGE_M: tuple[float, float] = (10.0, 3000.0)
+#: Airspeeds DO_CHANGE_SPEED accepts by default [m/s]; scenarios are checked against it.
+AIRSPEED_RANGE_MPS: tuple[float, float] = (18.0, 45.0)
+#: System id of the ground station; vehicles take 1..254 (system ids are 8-bit).
+GCS_SYSID: int = 255
