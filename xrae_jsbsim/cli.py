@@ -7,6 +7,13 @@ Errors of this package (:class:`~xrae_jsbsim.errors.XraeError`) become a
 one-line message on stderr and exit code 2, never a traceback; Ctrl-C is
 exit code 130. ``--version`` prints the installed distribution's version;
 every subcommand's ``--help`` ends with examples (:data:`EXAMPLES`).
+
+The command line answers at once: only the subcommand named on the command
+line is imported (and registers its parser); the others are listed by
+their one-line summary (:data:`COMMANDS`), so ``--version``, ``--help`` and
+a bad scenario file's one-line error load neither pymavlink, scipy,
+python-control nor matplotlib (tests/test_cli_imports.py holds it). A
+subcommand module imports what it needs to run when it runs.
 """
 
 from __future__ import annotations
@@ -15,25 +22,32 @@ import argparse
 import importlib
 import importlib.metadata
 import sys
-from collections.abc import Sequence
+from collections.abc import Collection, Sequence
 from typing import NoReturn
 
 from xrae_jsbsim.errors import XraeError
 
-__all__ = ["COMMAND_MODULES", "EXAMPLES", "build_parser", "main", "version"]
+__all__ = ["COMMANDS", "COMMAND_MODULES", "EXAMPLES", "build_parser", "chosen_command", "main",
+           "version"]
 
+#: Subcommand modules (under :mod:`xrae_jsbsim.commands`) and the summary ``--help`` lists
+#: for each, in that order; each module registers the same summary (a test holds them equal).
+COMMANDS: dict[str, str] = {
+    "identify": "identify the X-RAE1 coefficients from the paper's (3)",
+    "trim": "trim straight level flight (alpha, elevator, throttle)",
+    "linearize": "linearize about trim and compare with the paper's (3)",
+    "design": "distributed LQR gains (Theorem 4.1) and their certificates",
+    "crosscheck": "cross-validate the JSBSim plant against the native plant (trim, linear "
+    "models, open-loop responses, the envelope 18-35 m/s x 0-3000 m; --turbulence adds "
+    "JSBSim's turbulence against ours); exit 1 if a figure fails",
+    "run": "run a scenario file (MAVLink in-process by default) and write its results",
+    "paper": "reproduce Section V (Figs. 3-7) on the linear, native and JSBSim plants",
+    "campaign": "robustness campaign (sweep or bisection search) on Dask",
+    "agent": "run one external agent (the reference MAVLink agent) against a vehicle of "
+    "`run --agents external`",
+}
 #: Subcommand modules, in the order ``--help`` lists them.
-COMMAND_MODULES: tuple[str, ...] = (
-    "identify",
-    "trim",
-    "linearize",
-    "design",
-    "crosscheck",
-    "run",
-    "paper",
-    "campaign",
-    "agent",
-)
+COMMAND_MODULES: tuple[str, ...] = tuple(COMMANDS)
 
 
 #: Examples shown at the end of each subcommand's ``--help``.
@@ -70,8 +84,16 @@ class _Parser(argparse.ArgumentParser):
         self.exit(2, f"{self.prog}: error: {message} (see --help)\n")
 
 
-def build_parser() -> argparse.ArgumentParser:
-    """Return the parser with every available subcommand registered."""
+def build_parser(commands: Collection[str] | None = None) -> argparse.ArgumentParser:
+    """Return the parser with the subcommands registered.
+
+    Parameters
+    ----------
+    commands
+        The subcommands whose modules are imported and register their parsers;
+        every other one is listed by its summary only (it cannot be parsed by
+        this parser). None: all of them (what the tests and the docs read).
+    """
     parser = _Parser(
         prog="xrae-jsbsim",
         description="X-RAE1 formation testbed: plants, trim, linearization, "
@@ -79,8 +101,11 @@ def build_parser() -> argparse.ArgumentParser:
     )
     parser.add_argument("--version", action="version", version=f"%(prog)s {version()}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
-    for name in COMMAND_MODULES:
-        importlib.import_module(f"xrae_jsbsim.commands.{name}").register(sub)
+    for name, summary in COMMANDS.items():
+        if commands is None or name in commands:
+            importlib.import_module(f"xrae_jsbsim.commands.{name}").register(sub)
+        else:
+            sub.add_parser(name, help=summary)
     for name, examples in EXAMPLES.items():
         command = sub.choices.get(name)
         if command is not None:
@@ -90,9 +115,20 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def chosen_command(argv: Sequence[str]) -> str | None:
+    """The subcommand ``argv`` names (its first argument), or None (``--help``, ``--version``).
+
+    >>> chosen_command(["run", "x.toml"]), chosen_command(["--version"])
+    ('run', None)
+    """
+    return argv[0] if argv and argv[0] in COMMANDS else None
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the console script; returns the process exit code."""
-    parser = build_parser()
+    argv = list(sys.argv[1:] if argv is None else argv)
+    command = chosen_command(argv)
+    parser = build_parser(() if command is None else (command,))
     args = parser.parse_args(argv)
     try:
         code = int(args.func(args))

@@ -1,7 +1,8 @@
-"""What a vehicle accepts in flight, and the MAVLink system-id space: the numbers only.
+"""What a vehicle accepts in flight, and how vehicles are addressed: the numbers only.
 
-Two layers read these: :mod:`xrae_jsbsim.mavlink` (the vehicles enforce the
-ranges, the ground station takes its system id) and the scenario layer
+Two layers read these: :mod:`xrae_jsbsim.mavlink` and :mod:`xrae_jsbsim.sim.external`
+(the vehicles enforce the ranges, the ground station takes its system id,
+external agents listen on their ports) and the scenario layer
 (:mod:`xrae_jsbsim.sim.scenario` checks a scenario's reference steps and
 formation size against them when the file is loaded). They live on the
 ground floor so that checking a scenario file needs neither pymavlink nor
@@ -9,13 +10,13 @@ the MAVLink package: importing the scenario layer stays cheap, and the
 command line answers at once (``xrae-jsbsim --version``, a bad scenario's
 one-line error).
 
->>> HEIGHT_RANGE_M, AIRSPEED_RANGE_MPS, GCS_SYSID
-((10.0, 3000.0), (18.0, 45.0), 255)
+>>> HEIGHT_RANGE_M, AIRSPEED_RANGE_MPS, GCS_SYSID, AGENT_PORT_BASE
+((10.0, 3000.0), (18.0, 45.0), 255, 14600)
 """
 
 from __future__ import annotations
 
-__all__ = ["AIRSPEED_RANGE_MPS", "GCS_SYSID", "HEIGHT_RANGE_M"]
+__all__ = ["AGENT_PORT_BASE", "AIRSPEED_RANGE_MPS", "GCS_SYSID", "HEIGHT_RANGE_M"]
 
 #: Heights DO_CHANGE_ALTITUDE accepts by default (MSL) [m]; scenarios are checked against it.
 HEIGHT_RANGE_M: tuple[float, float] = (10.0, 3000.0)
@@ -23,3 +24,6 @@ HEIGHT_RANGE_M: tuple[float, float] = (10.0, 3000.0)
 AIRSPEED_RANGE_MPS: tuple[float, float] = (18.0, 45.0)
 #: System id of the ground station; vehicles take 1..254 (system ids are 8-bit).
 GCS_SYSID: int = 255
+#: External agents: vehicle i's agent listens on UDP port AGENT_PORT_BASE + i unless told
+#: otherwise (``xrae-jsbsim run --agents external --agent-port-base N``).
+AGENT_PORT_BASE: int = 14600

@@ -70,7 +70,7 @@ def add_plant_argument(parser: argparse.ArgumentParser) -> None:
 def add_condition_arguments(parser: argparse.ArgumentParser) -> None:
     """``--plant``, ``--airspeed``, ``--altitude`` and ``--json``: a trim condition."""
     from xrae_jsbsim.analysis.trim import DEFAULT_AIRSPEED_MPS, DEFAULT_HEIGHT_M
-    from xrae_jsbsim.sim.scenario_checks import MAX_SPEED_MPS, MAX_TRIM_HEIGHT_M
+    from xrae_jsbsim.sim.scenario.limits import MAX_SPEED_MPS, MAX_TRIM_HEIGHT_M
 
     add_plant_argument(parser)
     parser.add_argument("--airspeed", type=bounded_float(0.0, MAX_SPEED_MPS, low_open=True),

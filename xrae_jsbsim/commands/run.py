@@ -14,26 +14,58 @@ became non-finite or left the flight envelope: its results are written, its
 from __future__ import annotations
 
 import argparse
+import importlib
 import sys
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 from xrae_jsbsim.commands._common import finite_float
-from xrae_jsbsim.mavlink.signing import key_from_passphrase
 from xrae_jsbsim.plants.registry import PLANT_NAMES
-from xrae_jsbsim.sim.plots import write_figures
-from xrae_jsbsim.sim.results import ResultWriter, add_runs, manifest
-from xrae_jsbsim.sim.runner import RunResult, run_scenario
 from xrae_jsbsim.sim.scenario import (
+    MAX_REALTIME_FACTOR,
+    MIN_REALTIME_FACTOR,
     TRANSPORT_KINDS,
     Scenario,
     ScenarioError,
     expand_variants,
     load_scenario,
 )
-from xrae_jsbsim.sim.scenario_checks import MAX_REALTIME_FACTOR, MIN_REALTIME_FACTOR
+from xrae_jsbsim.vehicle_limits import AGENT_PORT_BASE
 
-__all__ = ["EXIT_DIVERGED", "add_signing_arguments", "realtime_factor", "redacted_argv",
-           "register", "run", "signing_key", "transport_overrides"]
+if TYPE_CHECKING:
+    from xrae_jsbsim.sim.runner import RunResult
+
+__all__ = ["EXIT_DIVERGED", "add_signing_arguments", "flag_overrides", "realtime_factor",
+           "redacted_argv", "register", "run", "signing_key"]
+
+#: What running needs and parsing the command line does not (the runner, the MAVLink
+#: signing, the results and the figures: pymavlink, scipy, python-control, matplotlib),
+#: imported on first use as module attributes (PEP 562), so that ``xrae-jsbsim run
+#: bad.toml`` answers at once and a test may still replace ``run_cmd.run_scenario``.
+_RUNNING: dict[str, str] = {
+    "run_scenario": "xrae_jsbsim.sim.runner",
+    "write_figures": "xrae_jsbsim.sim.plots",
+    "ResultWriter": "xrae_jsbsim.sim.results",
+    "add_runs": "xrae_jsbsim.sim.results",
+    "manifest": "xrae_jsbsim.sim.results",
+    "key_from_passphrase": "xrae_jsbsim.mavlink.signing",
+}
+
+
+def __getattr__(name: str) -> Any:
+    """A name of :data:`_RUNNING`, imported now and kept (``module.name`` afterwards)."""
+    module = _RUNNING.get(name)
+    if module is None:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    value = getattr(importlib.import_module(module), name)
+    globals()[name] = value
+    return value
+
+
+def _running(name: str) -> Any:
+    """``name`` of :data:`_RUNNING` as this module holds it (a test's replacement included)."""
+    return getattr(sys.modules[__name__], name)
+
 
 #: Exit code of a run command whose run diverged (an aircraft left the flight envelope).
 EXIT_DIVERGED = 3
@@ -77,17 +109,15 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 def add_external_arguments(parser: argparse.ArgumentParser) -> None:
     """``--agents external`` and its options (docs/controllers.md, "External agents")."""
-    from xrae_jsbsim.sim.external import DEFAULT_PORT_BASE
-
     parser.add_argument("--agents", choices=("inprocess", "external"), default="inprocess",
                         help="external: run the vehicles and the network only; each agent is "
                         "a separate process on UDP port BASE + i (xrae-jsbsim agent, or yours)")
     parser.add_argument("--lockstep", action="store_true",
                         help="external: advance a tick when every agent's command arrived "
                         "(the default unless --realtime)")
-    parser.add_argument("--agent-port-base", type=int, default=DEFAULT_PORT_BASE, metavar="N",
+    parser.add_argument("--agent-port-base", type=int, default=AGENT_PORT_BASE, metavar="N",
                         help=f"external: vehicle i's agent port is N + i (default "
-                        f"{DEFAULT_PORT_BASE}; 0 = ephemeral ports, printed)")
+                        f"{AGENT_PORT_BASE}; 0 = ephemeral ports, printed)")
     parser.add_argument("--tick-timeout", type=float, default=1.0, metavar="S",
                         help="external lockstep: wall time to wait for a tick's command [s]")
     parser.add_argument("--connect-timeout", type=float, default=60.0, metavar="S",
@@ -124,7 +154,7 @@ def signing_key(args: argparse.Namespace) -> bytes | None:
     """The key of ``--signing-passphrase`` (None without it; a key file goes in the scenario)."""
     if args.signing_passphrase is None:
         return None
-    return key_from_passphrase(args.signing_passphrase)
+    return bytes(_running("key_from_passphrase")(args.signing_passphrase))
 
 
 def redacted_argv(argv: list[str]) -> list[str]:
@@ -145,20 +175,26 @@ def redacted_argv(argv: list[str]) -> list[str]:
     return out
 
 
-def transport_overrides(args: argparse.Namespace) -> list[str]:
-    """``--set`` strings for the transport options given on the command line."""
-    out = []
+def flag_overrides(args: argparse.Namespace) -> dict[str, Any]:
+    """The scenario keys the command line's flags set, as typed overrides ``{key.path: value}``.
+
+    Applied after ``--set`` (a flag wins over a ``--set`` of the same key),
+    checked with the file like any key.
+
+    >>> flag_overrides(argparse.Namespace(transport="udp", gcs_port=None, realtime=2.0))
+    {'transport.kind': 'udp', 'transport.realtime_factor': 2.0}
+    """
+    out: dict[str, Any] = {}
     if args.transport is not None:
-        out.append(f'transport.kind="{args.transport}"')
+        out["transport.kind"] = args.transport
     if args.gcs_port is not None:
-        out.append(f"transport.gcs_port={int(args.gcs_port)}")
+        out["transport.gcs_port"] = args.gcs_port
     if args.realtime is not None:
-        out.append(f"transport.realtime_factor={float(args.realtime)!r}")
+        out["transport.realtime_factor"] = args.realtime
     if getattr(args, "allow_large_runs", False):
-        out.append("allow_large_runs=true")
+        out["allow_large_runs"] = True
     if getattr(args, "signing_key_file", None) is not None:
-        path = str(Path(args.signing_key_file).resolve()).replace("\\", "\\\\")
-        out.append(f'transport.signing_key_file="{path}"')
+        out["transport.signing_key_file"] = str(Path(args.signing_key_file).resolve())
     return out
 
 
@@ -207,8 +243,7 @@ def _line(r: RunResult) -> str:
 def run(args: argparse.Namespace) -> int:
     """Run the subcommand; returns the exit code."""
     try:
-        scenario: Scenario = load_scenario(args.scenario,
-                                           [*args.overrides, *transport_overrides(args)])
+        scenario: Scenario = load_scenario(args.scenario, args.overrides, flag_overrides(args))
         variants = expand_variants(scenario)
     except ScenarioError as exc:
         print(str(exc), file=sys.stderr)
@@ -222,12 +257,13 @@ def run(args: argparse.Namespace) -> int:
     except ScenarioError as exc:
         print(str(exc), file=sys.stderr)
         return 2
-    with ResultWriter(out) as writer:  # refuses an --out that is not a run's before running
+    run_scenario, manifest = _running("run_scenario"), _running("manifest")
+    with _running("ResultWriter")(out) as writer:  # refuses an --out that is not a run's first
         results = [run_scenario(v, p, progress=progress, signing_key=key, external=external,
                                 announce=_announce)
                    for v in variants for p in plants]
-        runs = add_runs(writer, results)
-        figures = write_figures(results, writer.path)
+        runs = _running("add_runs")(writer, results)
+        figures = _running("write_figures")(results, writer.path)
         seeds = {"seed": scenario.seed, "comms.seed": scenario.comms.seed,
                  "disturbances.turbulence.seed": scenario.disturbances.turbulence.seed,
                  "sensing.seed": scenario.sensing.seed}

@@ -58,6 +58,7 @@ from xrae_jsbsim.mavlink.protocol import (
     Endpoint,
     mavlink2,
 )
+from xrae_jsbsim.vehicle_limits import AGENT_PORT_BASE
 
 __all__ = [
     "DEFAULT_PORT_BASE",
@@ -71,8 +72,9 @@ __all__ = [
     "wait_for_agents",
 ]
 
-#: Vehicle i's agent port is DEFAULT_PORT_BASE + i unless told otherwise.
-DEFAULT_PORT_BASE = 14600
+#: Vehicle i's agent port is DEFAULT_PORT_BASE + i unless told otherwise (the number lives
+#: in :mod:`xrae_jsbsim.vehicle_limits`, where the command line reads it without this module).
+DEFAULT_PORT_BASE = AGENT_PORT_BASE
 _M = mavlink2
 _MARKER_V2 = 0xFD
 _ODOMETRY = 331
