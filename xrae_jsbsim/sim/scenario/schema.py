@@ -63,6 +63,7 @@ from xrae_jsbsim.errors import XraeError
 from xrae_jsbsim.sim.scenario.limits import MAX_DEPTH, MAX_NAME_CHARS
 
 __all__ = [
+    "UNIT_SUFFIXES",
     "Context",
     "FieldRule",
     "KeyRow",
@@ -83,6 +84,7 @@ __all__ = [
     "show",
     "suggest",
     "type_name",
+    "unit_of",
 ]
 
 #: Integers past this are refused before any arithmetic (TOML's own 64-bit range).
@@ -160,6 +162,8 @@ class FieldRule:
         Most entries of an array.
     parse
         Reads the raw value itself: ``parse(value, key path, context)``.
+    unit
+        The unit, where the key's name does not carry it (:func:`unit_of`).
     """
 
     doc: str = ""
@@ -173,9 +177,31 @@ class FieldRule:
     name: bool = False
     max_items: int | None = None
     parse: Callable[[Any, str, Context], Any] | None = None
+    unit: str | None = None
 
 
 _PLAIN = FieldRule()
+
+#: Units a key's name ends with (the house writes the unit into the name).
+UNIT_SUFFIXES: dict[str, str] = {
+    "_s": "s",
+    "_m": "m",
+    "_mps": "m/s",
+    "_hz": "Hz",
+    "_rps": "rad/s",
+    "_deg": "deg",
+}
+
+
+def unit_of(key: str, rule: FieldRule = _PLAIN) -> str:
+    """The unit of ``key``: the rule's, else its name's suffix (``""``: dimensionless).
+
+    >>> unit_of("duration_s"), unit_of("delta_w_mps"), unit_of("seed")
+    ('s', 'm/s', '')
+    """
+    if rule.unit is not None:
+        return rule.unit
+    return next((u for suffix, u in UNIT_SUFFIXES.items() if key.endswith(suffix)), "")
 
 
 def rule_of(f: dataclasses.Field[Any]) -> FieldRule:
@@ -442,10 +468,11 @@ def build(cls: type, data: Any, path: str, ctx: Context) -> Any:
 # ------------------------------------------------------------------ documentation
 @dataclass(frozen=True)
 class KeyRow:
-    """One documented key: its dotted path (``[]`` for an array of tables), type, default."""
+    """One documented key: its dotted path (``[]`` for an array of tables), type, unit, default."""
 
     path: str
     type: str
+    unit: str
     default: str
     doc: str
 
@@ -500,7 +527,9 @@ def key_table(cls: type, prefix: str = "", skip: Sequence[str] = ()) -> Iterator
         if dataclasses.is_dataclass(tp):
             yield from key_table(tp, f"{prefix}{f.name}.", skip)  # type: ignore[arg-type]
         elif args and args[-1] is Ellipsis and dataclasses.is_dataclass(args[0]):
-            yield KeyRow(f"[[{prefix}{f.name}]]", "array of tables", "[]", rule_of(f).doc)
+            yield KeyRow(f"[[{prefix}{f.name}]]", "array of tables", "", "[]", rule_of(f).doc)
             yield from key_table(args[0], f"{prefix}{f.name}[].", skip)  # type: ignore[arg-type]
         else:
-            yield KeyRow(prefix + f.name, _type_text(tp), default_text(f), rule_of(f).doc)
+            rule = rule_of(f)
+            yield KeyRow(prefix + f.name, _type_text(tp), unit_of(f.name, rule), default_text(f),
+                         rule.doc)

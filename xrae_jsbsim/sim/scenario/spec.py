@@ -448,6 +448,7 @@ class TransportSpec:
         "pace simulated time at this multiple of wall time; 0 = as fast as possible",
         ge=0.0,
         le=MAX_REALTIME_FACTOR,
+        unit="x real time",
     )
     signing_key_file: str = setting(
         "",
