@@ -67,8 +67,10 @@ the runner, not into the scenario. Every error names the file and the key:
 from __future__ import annotations
 
 import difflib
+import functools
 import hashlib
 import math
+import operator
 import tomllib
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
@@ -88,6 +90,16 @@ from xrae_jsbsim.campaigns.sweep import (
     render_template,
 )
 from xrae_jsbsim.errors import XraeError
+from xrae_jsbsim.sim.scenario.schema import (
+    Context,
+    FieldRule,
+    check_keys,
+    convert,
+    join,
+    one_line,
+    show,
+    type_name,
+)
 
 __all__ = [
     "FIGURE_KINDS",
@@ -247,66 +259,62 @@ class Campaign:
 # --------------------------------------------------------------------------- parsing
 
 
+def _campaign_error(source: str, key_path: str, problem: str) -> CampaignError:
+    """The one-line error of a campaign file: ``FILE: key.path: what is wrong``."""
+    return CampaignError(one_line(f"{source}: {key_path or '<top>'}: {problem}"))
+
+
 class _Reader:
-    """Reads one table, tracking the key path for messages."""
+    """Reads one table of a campaign file, tracking the key path for messages.
+
+    Every key, type and range goes through the scenario files' schema engine
+    (:mod:`xrae_jsbsim.sim.scenario.schema`): the same checks, the same words,
+    the closest valid key for an unknown one.
+    """
 
     def __init__(self, source: str, path: str, data: Any) -> None:
         self.source = source
         self.path = path
+        self.ctx = Context(source, _campaign_error)
         if not isinstance(data, Mapping):
-            raise self.error(f"must be a table, got {type(data).__name__}")
+            raise self.error(f"expected a table, got {type_name(data)} {show(data)}")
         self.data = data
 
     def error(self, message: str, key: str | None = None) -> CampaignError:
+        """The error of ``message`` at ``key`` of this table (the table itself: None)."""
         where = self.path if key is None else (f"{self.path}.{key}" if self.path else key)
-        return CampaignError(f"{self.source}: {where or '<top>'}: {message}")
+        return _campaign_error(self.source, where, message)
 
     def check_keys(self, allowed: Sequence[str]) -> None:
-        for key in self.data:
-            if key not in allowed:
-                close = difflib.get_close_matches(str(key), allowed, n=1)
-                hint = f" (did you mean {close[0]!r}?)" if close else (
-                    f" (valid keys: {', '.join(allowed)})")
-                raise self.error(f"unknown key{hint}", str(key))
+        """Refuse a key not in ``allowed``, naming the closest allowed key."""
+        check_keys(self.data, allowed, self.path, self.ctx)
 
     def sub(self, key: str, default: Any = None) -> _Reader:
+        """The reader of the table at ``key`` (``default``, or an empty table, when absent)."""
         value = self.data.get(key, {} if default is None else default)
         return _Reader(self.source, f"{self.path}.{key}" if self.path else key, value)
 
-    def get(self, key: str, kinds: type | tuple[type, ...], default: Any = ..., *,
-            what: str = "") -> Any:
+    def get(self, key: str, kinds: Any, default: Any = ..., *, what: str = "",
+            **rule: Any) -> Any:
+        """The value at ``key`` as the type ``kinds``, checked by ``rule`` (:class:`FieldRule`).
+
+        ``kinds`` is a type (``float``, ``list``, ``float | str``) or a tuple of
+        types, the first that takes the value winning (``(int, float)``: a number).
+        ``default`` when absent (``...``: the key is required; ``what`` says what for).
+        """
         if key not in self.data:
             if default is ...:
                 raise self.error(f"missing (required{': ' + what if what else ''})", key)
             return default
-        value = self.data[key]
-        ok_kinds = kinds if isinstance(kinds, tuple) else (kinds,)
-        if float in ok_kinds and isinstance(value, int) and not isinstance(value, bool):
-            value = float(value)
-        if isinstance(value, bool) and bool not in ok_kinds:
-            raise self.error(f"must be {_kind_names(ok_kinds)}, got a boolean", key)
-        if not isinstance(value, ok_kinds):
-            raise self.error(f"must be {_kind_names(ok_kinds)}, got {type(value).__name__}", key)
-        return value
+        if isinstance(kinds, tuple):  # float takes integers too, and makes them floats
+            kinds = tuple(k for k in kinds if not (k is int and float in kinds))
+        kind = functools.reduce(operator.or_, kinds) if isinstance(kinds, tuple) else kinds
+        return convert(kind, self.data[key], join(self.path, key), FieldRule(**rule), self.ctx)
 
     def number(self, key: str, default: Any = ..., *, positive: bool = False,
                minimum: float | None = None) -> Any:
-        if key not in self.data and default is not ...:
-            return default
-        value = float(self.get(key, (int, float)))
-        if not math.isfinite(value):
-            raise self.error("must be finite", key)
-        if positive and value <= 0:
-            raise self.error(f"must be > 0, got {value:g}", key)
-        if minimum is not None and value < minimum:
-            raise self.error(f"must be >= {minimum:g}, got {value:g}", key)
-        return value
-
-
-def _kind_names(kinds: tuple[type, ...]) -> str:
-    names = {int: "an integer", float: "a number", str: "a string", bool: "a boolean",
-             list: "an array", dict: "a table"}
-    return " or ".join(names.get(k, k.__name__) for k in kinds)
+        """A finite number at ``key``: > 0 with ``positive``, >= ``minimum`` when given."""
+        return self.get(key, (int, float), default, gt=0.0 if positive else None, ge=minimum)
 
 
 def _identifier(reader: _Reader, key: str, value: str) -> str:

@@ -24,7 +24,7 @@ import numpy as np
 
 from xrae_jsbsim import states as st
 from xrae_jsbsim.campaigns.recovery import recovery_metrics
-from xrae_jsbsim.campaigns.sweep import PLANT_KEY, toml_literal
+from xrae_jsbsim.campaigns.sweep import PLANT_KEY
 from xrae_jsbsim.plants.registry import PLANT_NAMES
 
 if TYPE_CHECKING:
@@ -156,13 +156,13 @@ class ScenarioTask:
 
         Raises
         ------
-        xrae_jsbsim.sim.scenario_checks.ScenarioError (also importable from sim.scenario)
+        xrae_jsbsim.sim.scenario.ScenarioError
             An override names no key of the scenario, or gives a bad value.
         """
         from xrae_jsbsim.sim.scenario import ScenarioError, load_scenario
 
-        strings = [f"{k}={toml_literal(v)}" for k, v in overrides.items() if k != PLANT_KEY]
-        scenario = load_scenario(Path(self.scenario_path), strings)
+        values = {k: v for k, v in overrides.items() if k != PLANT_KEY}  # typed, no TOML text
+        scenario = load_scenario(Path(self.scenario_path), values=values)
         plant = overrides.get(PLANT_KEY)
         if plant is not None and str(plant) not in PLANT_NAMES:
             raise ScenarioError(self.scenario_path, PLANT_KEY,

@@ -358,6 +358,8 @@ def convert(tp: Any, value: Any, path: str, rule: FieldRule, ctx: Context) -> An
         return build(tp, value, path, ctx)  # type: ignore[arg-type]
     if origin is tuple:
         return _convert_tuple(typing.get_args(tp), value, path, rule, ctx)
+    if tp is list:  # an array of anything, kept as a list
+        return list(_convert_tuple((Any, ...), value, path, rule, ctx))
     if tp is dict or origin is dict:
         if not isinstance(value, Mapping):
             raise ctx.fail(path, f"expected a table, got {type_name(value)} {value!r}")
