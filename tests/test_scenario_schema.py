@@ -142,3 +142,26 @@ def test_each_variant_is_validated_once(monkeypatch):
     assert calls == ["", "a", "b"]  # the base once, each variant once, nothing on expansion
     assert [v.variant for v in variants] == ["a", "b"] and variants == variants_again
     assert variants[1].duration_s == 4.0 and variants[0].controller.kind == "distributed"
+
+
+#: The scenario package bottom to top, as its docstring lists it: each module may import
+#: only modules before it (so no cycle can form among them).
+PACKAGE_ORDER = ("limits", "schema", "errors", "formation", "spec", "checks", "overrides",
+                 "loader")
+
+
+def test_the_scenario_package_imports_downward_only():
+    import grimp
+
+    graph = grimp.build_graph("xrae_jsbsim", include_external_packages=False)
+    prefix = "xrae_jsbsim.sim.scenario."
+    found = {m.removeprefix(prefix) for m in graph.modules if m.startswith(prefix)}
+    assert found == set(PACKAGE_ORDER)
+    upward = []
+    for k, name in enumerate(PACKAGE_ORDER):
+        imported = {m.removeprefix(prefix) for m in graph.find_modules_directly_imported_by(
+            prefix + name) if m.startswith(prefix)}
+        upward += [(name, other) for other in imported if other not in PACKAGE_ORDER[:k]]
+    assert upward == []
+    assert "xrae_jsbsim.sim.scenario_checks" not in graph.find_upstream_modules(
+        "xrae_jsbsim.sim.scenario")  # the old module re-exports the package, never the reverse
