@@ -20,7 +20,6 @@ from __future__ import annotations
 
 import argparse
 import importlib
-import importlib.metadata
 import sys
 from collections.abc import Collection, Sequence
 from typing import NoReturn
@@ -71,10 +70,26 @@ EXAMPLES: dict[str, tuple[str, ...]] = {
 
 def version() -> str:
     """The installed ``xrae-jsbsim`` distribution's version (``unknown`` when not installed)."""
+    import importlib.metadata  # here: reading the metadata costs more than parsing a command
+
     try:
         return importlib.metadata.version("xrae-jsbsim")
     except importlib.metadata.PackageNotFoundError:
         return "unknown"
+
+
+class _VersionAction(argparse.Action):
+    """``--version``: print ``xrae-jsbsim VERSION`` and exit, reading the version only then."""
+
+    def __init__(self, option_strings: Sequence[str], dest: str = argparse.SUPPRESS,
+                 default: str = argparse.SUPPRESS, help: str | None = None) -> None:
+        super().__init__(option_strings=option_strings, dest=dest, default=default, nargs=0,
+                         help=help or "show program's version number and exit")
+
+    def __call__(self, parser: argparse.ArgumentParser, namespace: argparse.Namespace,
+                 values: object, option_string: str | None = None) -> NoReturn:
+        print(f"{parser.prog} {version()}")
+        parser.exit()
 
 
 class _Parser(argparse.ArgumentParser):
@@ -99,7 +114,7 @@ def build_parser(commands: Collection[str] | None = None) -> argparse.ArgumentPa
         description="X-RAE1 formation testbed: plants, trim, linearization, "
         "distributed LQR, MAVLink scenarios.",
     )
-    parser.add_argument("--version", action="version", version=f"%(prog)s {version()}")
+    parser.add_argument("--version", action=_VersionAction)
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for name, summary in COMMANDS.items():
         if commands is None or name in commands:
