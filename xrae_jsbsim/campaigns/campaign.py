@@ -67,16 +67,26 @@ the runner, not into the scenario. Every error names the file and the key:
 from __future__ import annotations
 
 import difflib
-import functools
 import hashlib
 import math
-import operator
 import tomllib
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar, cast
 
+from xrae_jsbsim.campaigns.campaign_schema import (
+    AxisTable,
+    CampaignFile,
+    CriterionTable,
+    DerivedTable,
+    FigureTable,
+    HeadTable,
+    MetricsTable,
+    ReportTable,
+    SearchTable,
+    SweepTable,
+)
 from xrae_jsbsim.campaigns.recovery import RECOVERY_METRICS, Criterion
 from xrae_jsbsim.campaigns.sweep import (
     PLANT_KEY,
@@ -90,16 +100,7 @@ from xrae_jsbsim.campaigns.sweep import (
     render_template,
 )
 from xrae_jsbsim.errors import XraeError
-from xrae_jsbsim.sim.scenario.schema import (
-    Context,
-    FieldRule,
-    check_keys,
-    convert,
-    join,
-    one_line,
-    show,
-    type_name,
-)
+from xrae_jsbsim.sim.scenario.schema import Context, build, one_line, show, type_name
 
 __all__ = [
     "FIGURE_KINDS",
@@ -125,6 +126,9 @@ SEARCH_FINDS: tuple[str, ...] = ("largest_passing", "smallest_passing")
 HEIGHT_REFERENCES: tuple[str, ...] = ("demand", "final")
 #: Most variants a grid may expand to (a typo in a step should not launch a million runs).
 MAX_VARIANTS = 200_000
+
+
+T = TypeVar("T")
 
 
 class CampaignError(XraeError):
@@ -265,11 +269,13 @@ def _campaign_error(source: str, key_path: str, problem: str) -> CampaignError:
 
 
 class _Reader:
-    """Reads one table of a campaign file, tracking the key path for messages.
+    """One table of a campaign file: its declared table read, and its key path for messages.
 
     Every key, type and range goes through the scenario files' schema engine
-    (:mod:`xrae_jsbsim.sim.scenario.schema`): the same checks, the same words,
-    the closest valid key for an unknown one.
+    (:mod:`xrae_jsbsim.sim.scenario.schema`) against the tables declared in
+    :mod:`xrae_jsbsim.campaigns.campaign_schema`: the same checks, the same
+    words, the closest valid key for an unknown one. What spans keys is
+    checked by the ``_parse_*`` functions below, through :meth:`error`.
     """
 
     def __init__(self, source: str, path: str, data: Any) -> None:
@@ -285,36 +291,18 @@ class _Reader:
         where = self.path if key is None else (f"{self.path}.{key}" if self.path else key)
         return _campaign_error(self.source, where, message)
 
-    def check_keys(self, allowed: Sequence[str]) -> None:
-        """Refuse a key not in ``allowed``, naming the closest allowed key."""
-        check_keys(self.data, allowed, self.path, self.ctx)
+    def read(self, table: type[T]) -> T:
+        """This table as the declared ``table``: every key, type and range checked."""
+        return cast("T", build(table, self.data, self.path, self.ctx))
 
     def sub(self, key: str, default: Any = None) -> _Reader:
         """The reader of the table at ``key`` (``default``, or an empty table, when absent)."""
         value = self.data.get(key, {} if default is None else default)
         return _Reader(self.source, f"{self.path}.{key}" if self.path else key, value)
 
-    def get(self, key: str, kinds: Any, default: Any = ..., *, what: str = "",
-            **rule: Any) -> Any:
-        """The value at ``key`` as the type ``kinds``, checked by ``rule`` (:class:`FieldRule`).
-
-        ``kinds`` is a type (``float``, ``list``, ``float | str``) or a tuple of
-        types, the first that takes the value winning (``(int, float)``: a number).
-        ``default`` when absent (``...``: the key is required; ``what`` says what for).
-        """
-        if key not in self.data:
-            if default is ...:
-                raise self.error(f"missing (required{': ' + what if what else ''})", key)
-            return default
-        if isinstance(kinds, tuple):  # float takes integers too, and makes them floats
-            kinds = tuple(k for k in kinds if not (k is int and float in kinds))
-        kind = functools.reduce(operator.or_, kinds) if isinstance(kinds, tuple) else kinds
-        return convert(kind, self.data[key], join(self.path, key), FieldRule(**rule), self.ctx)
-
-    def number(self, key: str, default: Any = ..., *, positive: bool = False,
-               minimum: float | None = None) -> Any:
-        """A finite number at ``key``: > 0 with ``positive``, >= ``minimum`` when given."""
-        return self.get(key, (int, float), default, gt=0.0 if positive else None, ge=minimum)
+    def item(self, key: str, index: int, data: Any) -> _Reader:
+        """The reader of entry ``index`` of the array of tables at ``key``."""
+        return _Reader(self.source, f"{self.path}.{key}[{index}]", data)
 
 
 def _identifier(reader: _Reader, key: str, value: str) -> str:
@@ -323,80 +311,77 @@ def _identifier(reader: _Reader, key: str, value: str) -> str:
     return value
 
 
-def _axis_values(r: _Reader, mode: str) -> tuple[tuple[Any, ...], float | None, float | None,
-                                                 bool]:
-    forms = [k for k in ("values", "start", "low") if k in r.data]
+def _axis_values(r: _Reader, t: AxisTable, mode: str
+                 ) -> tuple[tuple[Any, ...], float | None, float | None, bool]:
+    values = t.values if t.values is not None or t.cases is None else tuple(t.cases)
+    forms = [v for v in (values, t.start, t.low) if v is not None]
     if len(forms) != 1:
         raise r.error("give exactly one of values = [...], start/stop/step (or num), "
                       "low/high (random sampling)")
-    if "values" in r.data:
-        values = r.get("values", list)
+    if values is not None:
         if not values:
             raise r.error("must not be empty", "values")
         return tuple(values), None, None, False
-    if "start" in r.data:
-        start = r.number("start")
-        stop = r.number("stop")
-        if stop < start:
-            raise r.error(f"must be >= start ({start:g}), got {stop:g}", "stop")
-        if ("step" in r.data) == ("num" in r.data):
-            raise r.error("give exactly one of step or num", "start")
-        if "step" in r.data:
-            step = r.number("step", positive=True)
-            count = math.floor((stop - start) / step + 1e-9) + 1
-        else:
-            count = int(r.get("num", int))
-            if count < 1:
-                raise r.error(f"must be >= 1, got {count}", "num")
-            step = (stop - start) / (count - 1) if count > 1 else 0.0
-        if count > MAX_VARIANTS:
-            raise r.error(f"expands to {count} values (more than {MAX_VARIANTS})", "step")
-        return tuple(float(f"{start + i * step:.12g}") for i in range(count)), None, None, False
+    if t.start is not None:
+        return _axis_range(r, t), None, None, False
     if mode != "random":
         raise r.error('low/high sample a range: only with sweep.mode = "random"', "low")
-    low = r.number("low")
-    high = r.number("high")
+    low, high = t.low, t.high
+    if low is None or high is None:
+        raise r.error("missing (required: random sampling: upper bound)", "high")
     if high <= low:
         raise r.error(f"must be > low ({low:g}), got {high:g}", "high")
-    log = bool(r.get("log", bool, False))
-    if log and low <= 0:
+    if t.log and low <= 0:
         raise r.error("log sampling needs low > 0", "low")
-    return (), low, high, log
+    return (), low, high, t.log
 
 
-def _parse_axes(sweep: _Reader, mode: str) -> tuple[Axis, ...]:
-    raw = sweep.data.get("axis", [])
-    if not isinstance(raw, list):
-        raise sweep.error("must be an array of tables ([[sweep.axis]])", "axis")
+def _axis_range(r: _Reader, t: AxisTable) -> tuple[float, ...]:
+    """The values of ``start``, ``stop`` and ``step`` (or ``num``)."""
+    start, stop = t.start, t.stop
+    assert start is not None
+    if stop is None:
+        raise r.error("missing (required: range: last value)", "stop")
+    if stop < start:
+        raise r.error(f"must be >= start ({start:g}), got {stop:g}", "stop")
+    if (t.step is None) == (t.num is None):
+        raise r.error("give exactly one of step or num", "start")
+    if t.step is not None:
+        step = t.step
+        count = math.floor((stop - start) / step + 1e-9) + 1
+    else:
+        count = int(t.num or 0)
+        if count < 1:
+            raise r.error(f"must be >= 1, got {count}", "num")
+        step = (stop - start) / (count - 1) if count > 1 else 0.0
+    if count > MAX_VARIANTS:
+        raise r.error(f"expands to {count} values (more than {MAX_VARIANTS})", "step")
+    return tuple(float(f"{start + i * step:.12g}") for i in range(count))
+
+
+def _parse_axes(sweep: _Reader, raw: Sequence[Any], mode: str) -> tuple[Axis, ...]:
     axes: list[Axis] = []
     for i, item in enumerate(raw):
-        r = _Reader(sweep.source, f"{sweep.path}.axis[{i}]", item)
-        r.check_keys(["name", "key", "values", "start", "stop", "step", "num", "low", "high",
-                      "log", "cases"])
-        cases = r.get("cases", dict, None)
-        if cases is not None:
-            for case, table in cases.items():
-                if not isinstance(table, Mapping):
-                    raise r.error("must be a table of overrides (key.path = value)",
-                                  f"cases.{case}")
-            if "values" not in r.data:
-                r.data = {**r.data, "values": list(cases)}
-        key = r.get("key", str, None)
-        name = r.get("name", str, None)
+        r = sweep.item("axis", i, item)
+        t = r.read(AxisTable)
+        for case, table in (t.cases or {}).items():
+            if not isinstance(table, Mapping):
+                raise r.error("must be a table of overrides (key.path = value)", f"cases.{case}")
+        name = t.name
         if name is None:
-            if key is None:
+            if t.key is None:
                 raise r.error("give key (a scenario key) or name (a parameter), or both")
-            name = key.rsplit(".", 1)[-1]
+            name = t.key.rsplit(".", 1)[-1]
         _identifier(r, "name", name)
         if any(a.name == name for a in axes):
             raise r.error(f"parameter {name!r} is already an axis; give this one a name", "name")
-        values, low, high, log = _axis_values(r, mode)
-        if cases is not None:
+        values, low, high, log = _axis_values(r, t, mode)
+        if t.cases is not None:
             for v in values:
-                if str(v) not in cases:
-                    raise r.error(_unknown_name(str(v), list(cases), "case"), "values")
-        axes.append(Axis(name=name, key=key, values=values, low=low, high=high, log=log,
-                         cases=cases))
+                if str(v) not in t.cases:
+                    raise r.error(_unknown_name(str(v), list(t.cases), "case"), "values")
+        axes.append(Axis(name=name, key=t.key, values=values, low=low, high=high, log=log,
+                         cases=t.cases))
     return tuple(axes)
 
 
@@ -404,54 +389,45 @@ def _parse_search(root: _Reader, axes: Sequence[Axis]) -> SearchSpec | None:
     if "search" not in root.data:
         return None
     r = root.sub("search")
-    r.check_keys(["variable", "key", "low", "high", "tolerance", "find"])
-    variable = _identifier(r, "variable", r.get("variable", str, what="parameter to search"))
+    t = r.read(SearchTable)
+    variable = _identifier(r, "variable", t.variable)
     if any(a.name == variable for a in axes):
         raise r.error(f"{variable!r} is also a sweep axis; the search variable must not be",
                       "variable")
-    low = r.number("low")
-    high = r.number("high")
-    if high <= low:
-        raise r.error(f"must be > low ({low:g}), got {high:g}", "high")
-    tol = r.number("tolerance", positive=True)
-    find = r.get("find", str, "largest_passing")
-    if find not in SEARCH_FINDS:
-        close = difflib.get_close_matches(find, SEARCH_FINDS, n=1)
+    if t.high <= t.low:
+        raise r.error(f"must be > low ({t.low:g}), got {t.high:g}", "high")
+    if t.find not in SEARCH_FINDS:
+        close = difflib.get_close_matches(t.find, SEARCH_FINDS, n=1)
         hint = f" (did you mean {close[0]!r}?)" if close else ""
         raise r.error(f"must be one of {', '.join(SEARCH_FINDS)}{hint}", "find")
-    return SearchSpec(variable, r.get("key", str, None), low, high, tol, find)
+    return SearchSpec(variable, t.key, t.low, t.high, t.tolerance, t.find)
 
 
 def _parse_criterion(root: _Reader) -> Criterion | None:
     if "criterion" not in root.data:
         return None
     r = root.sub("criterion")
-    r.check_keys(["height_tolerance_m", "recover_within_s", "after_s", "max_saturation_s",
-                  "max_height_error_m", "divergence_m", "height_reference", "claims",
-                  "sampled_data_stable"])
-    after = r.get("after_s", (int, float, str), 0.0)
-    reference = r.get("height_reference", str, "demand")
-    if reference not in HEIGHT_REFERENCES:
-        raise r.error(_unknown_name(reference, HEIGHT_REFERENCES, "height reference"),
+    t = r.read(CriterionTable)
+    if t.height_reference not in HEIGHT_REFERENCES:
+        raise r.error(_unknown_name(t.height_reference, HEIGHT_REFERENCES, "height reference"),
                       "height_reference")
     return Criterion(
-        claims=_parse_claims(r),
-        sampled_data_stable=r.get("sampled_data_stable", (bool, str), False),
-        height_tolerance_m=r.number("height_tolerance_m", 0.1, positive=True),
-        recover_within_s=r.number("recover_within_s", None, minimum=0.0),
-        after_s=float(after) if not isinstance(after, str) else after,
-        max_saturation_s=r.number("max_saturation_s", None, minimum=0.0),
-        max_height_error_m=r.number("max_height_error_m", None, positive=True),
-        divergence_m=r.number("divergence_m", 100.0, positive=True),
-        height_reference=reference,
+        claims=_parse_claims(r, t.claims),
+        sampled_data_stable=t.sampled_data_stable,
+        height_tolerance_m=t.height_tolerance_m,
+        recover_within_s=t.recover_within_s,
+        after_s=t.after_s,
+        max_saturation_s=t.max_saturation_s,
+        max_height_error_m=t.max_height_error_m,
+        divergence_m=t.divergence_m,
+        height_reference=t.height_reference,
     )
 
 
-def _parse_claims(r: _Reader) -> tuple[str, ...]:
+def _parse_claims(r: _Reader, claims: Sequence[Any]) -> tuple[str, ...]:
     """``criterion.claims``: distinct claims of ``sim.claims.SINGLE_RUN_CLAIMS``."""
     from xrae_jsbsim.sim.claims import SINGLE_RUN_CLAIMS
 
-    claims = r.get("claims", list, [])
     for k, c in enumerate(claims):
         if c == "iii":
             raise r.error("claim iii compares a nonlinear run with a linear one: it cannot "
@@ -467,40 +443,35 @@ def _parse_claims(r: _Reader) -> tuple[str, ...]:
 def _parse_report(root: _Reader, params: Sequence[str], record: Sequence[str],
                   search: SearchSpec | None) -> ReportSpec:
     r = root.sub("report")
-    r.check_keys(["question", "summarize_by", "figure"])
-    summarize = tuple(r.get("summarize_by", list, []))
-    for name in summarize:
+    t = r.read(ReportTable)
+    for name in t.summarize_by:
         if name not in params:
             raise r.error(_unknown_name(name, params, "parameter"), "summarize_by")
-    raw = r.data.get("figure", [])
-    if not isinstance(raw, list):
-        raise r.error("must be an array of tables ([[report.figure]])", "figure")
     columns = [*params, *record, "recovered"]
     if search is not None:
         columns += ["answer"]
-    figures = []
-    for i, item in enumerate(raw):
-        f = _Reader(r.source, f"{r.path}.figure[{i}]", item)
-        f.check_keys(["kind", "x", "y", "metric", "group", "facet", "title"])
-        kind = f.get("kind", str)
-        if kind not in FIGURE_KINDS:
-            raise f.error(_unknown_name(kind, FIGURE_KINDS, "kind"), "kind")
-        names = {k: f.get(k, str, None) for k in ("x", "y", "group", "facet")}
-        for k, v in names.items():
-            if v is not None and v not in params:
-                raise f.error(_unknown_name(v, params, "parameter"), k)
-        if names["x"] is None:
-            raise f.error("missing (the parameter on the horizontal axis)", "x")
-        if kind == "heatmap" and names["y"] is None:
-            raise f.error("a heatmap needs y (the parameter on the vertical axis)", "y")
-        metric = f.get("metric", str)
-        if metric not in columns:
-            raise f.error(_unknown_name(metric, columns, "column"), "metric")
-        figures.append(Figure(kind=kind, x=names["x"], metric=metric, y=names["y"],
-                              group=names["group"], facet=names["facet"],
-                              title=f.get("title", str, None)))
-    return ReportSpec(question=r.get("question", str, ""), summarize_by=summarize,
-                      figures=tuple(figures))
+    figures = [_parse_figure(r.item("figure", i, item), params, columns)
+               for i, item in enumerate(t.figure)]
+    return ReportSpec(question=t.question, summarize_by=t.summarize_by, figures=tuple(figures))
+
+
+def _parse_figure(f: _Reader, params: Sequence[str], columns: Sequence[str]) -> Figure:
+    """One ``[[report.figure]]``: its parameters and its column exist."""
+    t = f.read(FigureTable)
+    if t.kind not in FIGURE_KINDS:
+        raise f.error(_unknown_name(t.kind, FIGURE_KINDS, "kind"), "kind")
+    names = {"x": t.x, "y": t.y, "group": t.group, "facet": t.facet}
+    for k, v in names.items():
+        if v is not None and v not in params:
+            raise f.error(_unknown_name(v, params, "parameter"), k)
+    if t.x is None:
+        raise f.error("missing (the parameter on the horizontal axis)", "x")
+    if t.kind == "heatmap" and t.y is None:
+        raise f.error("a heatmap needs y (the parameter on the vertical axis)", "y")
+    if t.metric not in columns:
+        raise f.error(_unknown_name(t.metric, columns, "column"), "metric")
+    return Figure(kind=t.kind, x=t.x, metric=t.metric, y=t.y, group=t.group, facet=t.facet,
+                  title=t.title)
 
 
 def _unknown_name(name: str, valid: Sequence[str], what: str) -> str:
@@ -534,7 +505,7 @@ def campaign_from_dict(
         ``SOURCE: key.path: what is wrong (did you mean ...)``.
     """
     root = _Reader(source, "", data)
-    root.check_keys(["campaign", "sweep", "search", "criterion", "metrics", "report"])
+    root.read(CampaignFile)  # its tables, by name (each is read below by its own)
     name, scenario, description = _parse_head(root, base_dir)
     sweep = _parse_sweep(root)
     search = _parse_search(root, sweep.axes)
@@ -560,15 +531,14 @@ def campaign_from_dict(
 def _parse_head(root: _Reader, base_dir: Path | None) -> tuple[str, Path, str]:
     """``[campaign]``: (name, absolute path of the base scenario, description)."""
     head = root.sub("campaign")
-    head.check_keys(["name", "scenario", "description"])
-    scenario = Path(head.get("scenario", str, what="path of the base scenario file"))
+    t = head.read(HeadTable)
+    scenario = Path(t.scenario)
     if not scenario.is_absolute():
         scenario = (base_dir or Path.cwd()) / scenario
     if not scenario.is_file():
         raise head.error(f"scenario file {scenario} not found", "scenario")
     default_name = Path(root.source).stem if root.source != "<dict>" else "campaign"
-    name = head.get("name", str, default_name)
-    return name, scenario, head.get("description", str, "")
+    return t.name if t.name is not None else default_name, scenario, t.description
 
 
 @dataclass(frozen=True)
@@ -586,39 +556,25 @@ class _Sweep:
 def _parse_sweep(root: _Reader) -> _Sweep:
     """``[sweep]``: mode, sampling, shared overrides, axes and derived keys."""
     sweep = root.sub("sweep")
-    sweep.check_keys(["mode", "samples", "seed", "set", "axis", "derived"])
-    mode = sweep.get("mode", str, "grid")
-    if mode not in ("grid", "random"):
-        raise sweep.error(_unknown_name(mode, ("grid", "random"), "mode"), "mode")
-    samples = int(sweep.get("samples", int, 0))
-    if mode == "random" and samples < 1:
+    t = sweep.read(SweepTable)
+    if t.mode not in ("grid", "random"):
+        raise sweep.error(_unknown_name(t.mode, ("grid", "random"), "mode"), "mode")
+    if t.mode == "random" and t.samples < 1:
         raise sweep.error("random sampling needs samples >= 1", "samples")
-    seed = int(sweep.get("seed", int, 0))
-    fixed = dict(sweep.get("set", dict, {}))
-    axes = _parse_axes(sweep, mode)
-    return _Sweep(mode, samples, seed, fixed, axes, _parse_derived(sweep))
+    axes = _parse_axes(sweep, t.axis, t.mode)
+    return _Sweep(t.mode, t.samples, t.seed, dict(t.set), axes, _parse_derived(sweep, t.derived))
 
 
-def _parse_derived(sweep: _Reader) -> tuple[Derived, ...]:
+def _parse_derived(sweep: _Reader, raw: Sequence[Any]) -> tuple[Derived, ...]:
     """``[[sweep.derived]]``: scenario keys computed from the parameters."""
-    raw = sweep.data.get("derived", [])
-    if not isinstance(raw, list):
-        raise sweep.error("must be an array of tables ([[sweep.derived]])", "derived")
-    derived = []
-    for i, item in enumerate(raw):
-        r = _Reader(sweep.source, f"{sweep.path}.derived[{i}]", item)
-        r.check_keys(["key", "value"])
-        if "value" not in r.data:
-            raise r.error("missing (the value, with ${expressions} of parameters)", "value")
-        derived.append(Derived(key=r.get("key", str), template=r.data["value"]))
-    return tuple(derived)
+    tables = [sweep.item("derived", i, item).read(DerivedTable) for i, item in enumerate(raw)]
+    return tuple(Derived(key=t.key, template=t.value) for t in tables)
 
 
 def _parse_record(root: _Reader) -> tuple[str, ...]:
     """``[metrics]``: the metrics each row records (default: the recovery metrics)."""
-    metrics = root.sub("metrics")
-    metrics.check_keys(["record"])
-    return tuple(str(m) for m in metrics.get("record", list, list(RECOVERY_METRICS)))
+    t = root.sub("metrics").read(MetricsTable)
+    return tuple(str(m) for m in t.record)
 
 
 def _check_expansion(campaign: Campaign, root: _Reader) -> None:
