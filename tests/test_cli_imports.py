@@ -19,8 +19,9 @@ import pytest
 
 from xrae_jsbsim.cli import COMMANDS, build_parser
 
-#: Libraries a command that only parses, answers or refuses must not load.
-HEAVY = ("pymavlink", "scipy", "control", "matplotlib")
+#: Libraries a command that only parses, answers or refuses must not load (the issue's
+#: four, and numba: its compiler, llvmlite, costs more than the four together).
+HEAVY = ("pymavlink", "scipy", "control", "matplotlib", "numba")
 
 _PROBE = """
 import json, sys

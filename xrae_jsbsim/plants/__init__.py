@@ -11,7 +11,8 @@ validity), and its backends: :mod:`.native_model` and :mod:`.native_plant`
 (:mod:`xrae_jsbsim.states`, :mod:`~xrae_jsbsim.frames`, ...).
 """
 
-from xrae_jsbsim.plants.core import PlantInputError
+from typing import TYPE_CHECKING, Any
+
 from xrae_jsbsim.plants.protocol import (
     DEFAULT_PHYSICS_HZ,
     DerivativeModel,
@@ -26,6 +27,9 @@ from xrae_jsbsim.plants.registry import (
     make_plant,
 )
 
+if TYPE_CHECKING:
+    from xrae_jsbsim.plants.core import PlantInputError
+
 __all__ = [
     "DEFAULT_PHYSICS_HZ",
     "NONLINEAR_PLANTS",
@@ -38,3 +42,17 @@ __all__ = [
     "initial_states",
     "make_plant",
 ]
+
+
+def __getattr__(name: str) -> Any:
+    """``PlantInputError``, imported from :mod:`.core` when first asked for.
+
+    The core compiles with numba (which loads scipy): reading the plant names
+    (:mod:`.registry`) must not pay for it, so that checking a scenario file
+    and the command line stay cheap (tests/test_cli_imports.py).
+    """
+    if name == "PlantInputError":
+        from xrae_jsbsim.plants.core import PlantInputError
+
+        return PlantInputError
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
