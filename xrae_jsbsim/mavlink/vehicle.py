@@ -54,6 +54,7 @@ from xrae_jsbsim.mavlink.protocol import (
     usec_to_seconds,
 )
 from xrae_jsbsim.mavlink.services import GroundServices
+from xrae_jsbsim.vehicle_limits import AIRSPEED_RANGE_MPS, HEIGHT_RANGE_M
 
 __all__ = [
     "AIRSPEED_RANGE_MPS", "HEIGHT_RANGE_M", "Reply", "Vehicle", "VehicleSettings", "VehicleStats",
@@ -106,11 +107,6 @@ _STREAMS: dict[int, float | None] = {
     _M.MAVLINK_MSG_ID_VFR_HUD: None,
     _M.MAVLINK_MSG_ID_HOME_POSITION: 0.0,
 }
-
-#: Heights DO_CHANGE_ALTITUDE accepts by default (MSL) [m]; scenarios are checked against it.
-HEIGHT_RANGE_M: tuple[float, float] = (10.0, 3000.0)
-#: Airspeeds DO_CHANGE_SPEED accepts by default [m/s]; scenarios are checked against it.
-AIRSPEED_RANGE_MPS: tuple[float, float] = (18.0, 45.0)
 
 
 @dataclass(frozen=True)
