@@ -40,7 +40,7 @@ from xrae_jsbsim.sim.design.report import (
     design_report,
     discrete_report,
 )
-from xrae_jsbsim.sim.scenario_checks import (
+from xrae_jsbsim.sim.scenario import (
     LARGE_DESIGN_AGENTS,
     MAX_CONTROL_HZ,
     design_size_problem,
