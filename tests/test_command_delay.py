@@ -20,7 +20,7 @@ from xrae_jsbsim.sim.command_delay import (
     flown_command_delay_s,
 )
 from xrae_jsbsim.sim.laws import paper_laws
-from xrae_jsbsim.sim.loop import LoopError, SimulationLoop
+from xrae_jsbsim.sim.loop import LoopConfig, LoopError, SimulationLoop
 from xrae_jsbsim.sim.runner import run_scenario
 from xrae_jsbsim.sim.scenario import ScenarioError, scenario_from_dict
 
@@ -52,8 +52,9 @@ def _damper_run(physics_hz: float, delay_steps: int, path: str = "direct",
     op = paper_operating_point(height_m=100.0)
     plant = LinearPlant(op, 1, physics_hz)
     law = PitchDamper(1, op.elevator_rad, op.throttle)
-    loop = SimulationLoop(plant, [law], CONTROL_HZ, path=path, references=(100.0, 30.0),
-                          command_delay_steps=delay_steps)
+    loop = SimulationLoop(plant, [law], LoopConfig(CONTROL_HZ, path=path,
+                                                   references=(100.0, 30.0),
+                                                   command_delay_steps=delay_steps))
     plant.apply_w_impulse(0, KICK_MPS)
     for _ in range(n_ticks):
         loop.step()
@@ -108,9 +109,9 @@ def test_one_tick_delay_acts_from_the_next_tick():
     """25 ms at 40 Hz: the plant applies at tick k+1 the command of tick k, trim before."""
     op = paper_operating_point(height_m=100.0)
     plant = LinearPlant(op, 1, 120.0)
-    loop = SimulationLoop(plant, [PitchDamper(1, op.elevator_rad, op.throttle)], CONTROL_HZ,
-                          path="direct", references=(100.0, 30.0),
-                          command_delay_steps=command_delay_steps(0.025, 120.0))
+    loop = SimulationLoop(plant, [PitchDamper(1, op.elevator_rad, op.throttle)],
+                          LoopConfig(CONTROL_HZ, path="direct", references=(100.0, 30.0),
+                                     command_delay_steps=command_delay_steps(0.025, 120.0)))
     plant.apply_w_impulse(0, KICK_MPS)
     loop.run_until(1.0)
     rec = loop.record()
@@ -140,8 +141,8 @@ def test_pipe_and_rounding():
     assert pipe.pop_due(10)[0] == 2.0 and len(pipe) == 0  # the newest due wins
     with pytest.raises(LoopError, match="command_delay_steps"):
         SimulationLoop(LinearPlant(paper_operating_point(), 4, 40.0),
-                       paper_laws(paper_operating_point(), (-0.35, 0.35)), CONTROL_HZ,
-                       command_delay_steps=-1)
+                       paper_laws(paper_operating_point(), (-0.35, 0.35)),
+                       LoopConfig(CONTROL_HZ, command_delay_steps=-1))
 
 
 def _linear_scenario(**controller: object) -> dict:

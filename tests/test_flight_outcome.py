@@ -22,7 +22,7 @@ from xrae_jsbsim.sim import runner
 from xrae_jsbsim.sim.claims import evaluate_claims
 from xrae_jsbsim.sim.envelope import ALPHA_MAX_RAD
 from xrae_jsbsim.sim.laws import paper_laws
-from xrae_jsbsim.sim.loop import LoopError, SimulationLoop
+from xrae_jsbsim.sim.loop import LoopConfig, LoopError, SimulationLoop
 from xrae_jsbsim.sim.metrics import SATURATION_FRACTION_MAX, SETTLED_WINDOW_S, flight_checks
 from xrae_jsbsim.sim.record import RunRecord
 from xrae_jsbsim.sim.results import write_json
@@ -82,7 +82,7 @@ def test_impulse_of_60_mps_on_native_is_a_clean_divergence():
 def test_non_finite_state_ends_the_loop_and_is_recorded():
     op = paper_operating_point(height_m=100.0)
     plant = LinearPlant(op, 4, 120.0)
-    loop = SimulationLoop(plant, paper_laws(op, (-0.349, 0.349)), 40.0)
+    loop = SimulationLoop(plant, paper_laws(op, (-0.349, 0.349)), LoopConfig(40.0))
     loop.run_until(0.5)
     plant.apply_w_impulse(2, float("nan"))
     assert loop.step() is False
@@ -105,7 +105,8 @@ def test_an_aircraft_the_plant_holds_on_the_terrain_ends_the_run():
             hit[3] = self._steps >= 3 * 40  # agent 4 "hits" at 1 s (3 physics steps a tick)
             return hit
 
-    loop = SimulationLoop(Crashing(op, 4, 120.0), paper_laws(op, (-0.349, 0.349)), 40.0)
+    loop = SimulationLoop(Crashing(op, 4, 120.0), paper_laws(op, (-0.349, 0.349)),
+                          LoopConfig(40.0))
     loop.run_until(2.0)
     assert loop.divergence is not None and loop.divergence.agent_id == 4
     assert loop.divergence.outcome == "diverged: flew into the terrain (12 m) at t=1.000 s"

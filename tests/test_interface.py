@@ -26,7 +26,7 @@ from controllers.interface import (
 from controllers.paper import A_PAPER, B_PAPER, INPUTS, STATES
 from xrae_jsbsim.plants.linear_plant import LinearPlant, paper_operating_point
 from xrae_jsbsim.sim.laws import paper_laws, trim_point
-from xrae_jsbsim.sim.loop import SimulationLoop
+from xrae_jsbsim.sim.loop import LoopConfig, SimulationLoop
 
 LIMITS = ControlLimits(-0.349, 0.349)
 OWN = OwnMeasurement(29.9, -2.5, 0.01, -0.08, 101.0, 30.1)
@@ -119,8 +119,8 @@ def test_a_controller_of_the_interface_flies_both_loop_paths(path):
     op = paper_operating_point(height_m=100.0)
     plant = LinearPlant(op, 4, 80.0, elevator_limits_rad=(-0.349, 0.349))
     ctrls = [HoldTrim(c) for c in _contexts(op)]
-    loop = SimulationLoop(plant, ctrls, 40.0, path=path, limits=LIMITS,
-                          references=(op.height_m, op.airspeed_mps))
+    loop = SimulationLoop(plant, ctrls, LoopConfig(40.0, path=path, limits=LIMITS,
+                                                   references=(op.height_m, op.airspeed_mps)))
     loop.run_until(2.0)
     rec = loop.record()
     # Trimmed flight stays trimmed: exactly on the linear plant (float32 channels over

@@ -14,7 +14,7 @@ from xrae_jsbsim.mavlink import AGENT_COMPID, GCS_COMPID, GCS_SYSID, Endpoint
 from xrae_jsbsim.mavlink.protocol import mavlink2
 from xrae_jsbsim.plants.linear_plant import LinearPlant, paper_operating_point
 from xrae_jsbsim.sim.laws import paper_laws
-from xrae_jsbsim.sim.loop import SimulationLoop
+from xrae_jsbsim.sim.loop import LoopConfig, SimulationLoop
 
 M = mavlink2
 LIMITS_RAD = (-0.349, 0.349)
@@ -94,17 +94,17 @@ def test_ten_thousand_hostile_frames_during_a_run():
     op = paper_operating_point(height_m=100.0)
     plant = LinearPlant(op, 4, 100.0, elevator_limits_rad=LIMITS_RAD)
     plant.apply_w_impulse(0, 1.0)
-    loop = SimulationLoop(plant, paper_laws(op, LIMITS_RAD), 50.0, gcs_telemetry=True)
+    loop = SimulationLoop(plant, paper_laws(op, LIMITS_RAD), LoopConfig(50.0, gcs_telemetry=True))
     hostile = Hostile(seed=20261214)
     lo = np.array([LIMITS_RAD[0], -0.35, -0.35, 0.0])
     hi = np.array([LIMITS_RAD[1], 0.35, 0.35, 1.0])
     sent = 0
     while loop.time_s < DURATION_S - 1e-9:
         for _ in range(FRAMES_PER_TICK):
-            loop.ground_station.send_raw(hostile.frame(loop.time_s))
+            loop.path.ground_station.send_raw(hostile.frame(loop.time_s))
             sent += 1
         loop.step()  # no exception may escape
-        for v in loop.vehicles:  # what the vehicle commands, before the plant's own clip
+        for v in loop.path.vehicles:  # what the vehicle commands, before the plant's own clip
             c = v.applied_controls()
             assert np.all(np.isfinite(c))
             assert np.all(c >= lo - 1e-12)
@@ -142,7 +142,7 @@ def test_hostile_frames_to_an_agent_never_escape():
     """Spoofed ODOMETRY (old, NaN), bad neighbour vectors and garbage, straight to agent 1."""
     op = paper_operating_point(height_m=100.0)
     plant = LinearPlant(op, 4, 100.0, elevator_limits_rad=LIMITS_RAD)
-    loop = SimulationLoop(plant, paper_laws(op, LIMITS_RAD), 50.0)
+    loop = SimulationLoop(plant, paper_laws(op, LIMITS_RAD), LoopConfig(50.0))
     rng = random.Random(3)
     spoof_vehicle = Endpoint(1, 1)
     spoof_neighbour = Endpoint(2, AGENT_COMPID)
@@ -164,7 +164,7 @@ def test_hostile_frames_to_an_agent_never_escape():
                     round(t * 1e6), rng.choice([b"XRAE_X", b"OTHER"]), n, data), t)
             else:
                 frame = bytes(rng.randrange(256) for _ in range(rng.randrange(1, 120)))
-            loop.agents[0].receive(frame)  # must not raise
+            loop.path.agents[0].receive(frame)  # must not raise
             sent += 1
         loop.step()
     a = loop.counters()["agents"]["1"]

@@ -31,7 +31,7 @@ from xrae_jsbsim.mavlink.protocol import AGENT_COMPID, Endpoint, mavlink2
 from xrae_jsbsim.mavlink.signing import key_from_passphrase
 from xrae_jsbsim.plants.linear_plant import LinearPlant, paper_operating_point
 from xrae_jsbsim.sim.laws import paper_laws
-from xrae_jsbsim.sim.loop import SimulationLoop
+from xrae_jsbsim.sim.loop import LoopConfig, SimulationLoop
 
 M = mavlink2
 LIMITS_RAD = (-0.349, 0.349)
@@ -100,8 +100,9 @@ def make_loop(key: bytes | None, ground: list) -> SimulationLoop:
     op = paper_operating_point(height_m=100.0)
     plant = LinearPlant(op, 4, 100.0, elevator_limits_rad=LIMITS_RAD)
     plant.apply_w_impulse(1, 1.0)  # something to regulate
-    return SimulationLoop(plant, paper_laws(op, LIMITS_RAD), CONTROL_HZ, gcs_telemetry=True,
-                          ground=ground, signing_key=key)
+    return SimulationLoop(plant, paper_laws(op, LIMITS_RAD),
+                          LoopConfig(CONTROL_HZ, gcs_telemetry=True, signing_key=key),
+                          ground=ground)
 
 
 def attacked_run(secure: bool) -> tuple[SimulationLoop, dict[str, int]]:

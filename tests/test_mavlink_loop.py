@@ -15,7 +15,7 @@ from xrae_jsbsim.mavlink.network import agent, vehicle
 from xrae_jsbsim.mavlink.protocol import mavlink2
 from xrae_jsbsim.plants.linear_plant import LinearPlant, paper_operating_point
 from xrae_jsbsim.sim.laws import paper_laws
-from xrae_jsbsim.sim.loop import LoopError, SimulationLoop
+from xrae_jsbsim.sim.loop import LoopConfig, LoopError, SimulationLoop
 
 LIMITS_RAD = (-0.349, 0.349)
 PHYSICS_HZ = 100.0
@@ -30,7 +30,7 @@ def paper_run(path, duration_s=30.0, network=None, integral=True, height_steps=T
     op = paper_operating_point(height_m=100.0)
     plant = LinearPlant(op, 4, physics_hz, elevator_limits_rad=LIMITS_RAD)
     laws = paper_laws(op, LIMITS_RAD, integral=integral)
-    loop = SimulationLoop(plant, laws, control_hz, path=path, network=network)
+    loop = SimulationLoop(plant, laws, LoopConfig(control_hz, path=path), network=network)
     n_ticks = round(duration_s * control_hz)
     for k in range(n_ticks):
         t = k / control_hz
@@ -86,7 +86,7 @@ def test_every_frame_went_through_the_network(direct_and_mavlink):
     assert c["links"]["agent1->agent2"]["dropped"] == 0
     assert c["vehicles"]["2"]["command_long_accepted"] == 1
     assert c["vehicles"]["1"]["command_long_accepted"] == 0
-    acks = mav.ground_station.acks
+    acks = mav.path.ground_station.acks
     assert [(s, cmd, res) for _, s, cmd, res in acks] == [
         (2, mavlink2.MAV_CMD_DO_CHANGE_ALTITUDE, mavlink2.MAV_RESULT_ACCEPTED),
         (4, mavlink2.MAV_CMD_DO_CHANGE_ALTITUDE, mavlink2.MAV_RESULT_ACCEPTED),
@@ -118,7 +118,7 @@ def test_link_loss_through_network_equals_law_level_model():
     assert links["agent2->agent1"]["dropped_cut"] == 540
     assert links["agent1->agent3"]["dropped"] == 0
     # Agent 1 dropped neighbour 2 (stale after 0.25 s) and kept 3.
-    cmd = mav.agents[0].last_command
+    cmd = mav.path.agents[0].last_command
     assert cmd.neighbours_dropped == (2,)
     assert cmd.neighbours_used == (3,)
     # Agent 1 recovers: back at its 100 m demand within 1 cm at 20 s.
@@ -175,7 +175,7 @@ def test_failsafe_holds_trim_and_resumes():
     assert not fs[t >= 6.5].any()  # resumed with the first command after restore
     np.testing.assert_allclose(rec.controls[1, fs], np.tile(op.controls, (fs.sum(), 1)))
     assert not rec.failsafe[[0, 2, 3]].any()
-    texts = [(s, sev, txt) for _, s, sev, txt in loop.ground_station.statustexts]
+    texts = [(s, sev, txt) for _, s, sev, txt in loop.path.ground_station.statustexts]
     assert texts == [
         (2, mavlink2.MAV_SEVERITY_WARNING, "XRAE2: no valid command for 0.50 s, holding trim"),
         (2, mavlink2.MAV_SEVERITY_NOTICE, "XRAE2: commands resumed"),
@@ -186,7 +186,7 @@ def test_rates_must_divide():
     op = paper_operating_point(height_m=100.0)
     plant = LinearPlant(op, 4, 100.0)
     with pytest.raises(LoopError, match="multiple of control_hz"):
-        SimulationLoop(plant, paper_laws(op, LIMITS_RAD), 30.0)
+        SimulationLoop(plant, paper_laws(op, LIMITS_RAD), LoopConfig(30.0))
 
 
 def test_hold_then_drop_policy_runs_through_mavlink():
@@ -194,8 +194,8 @@ def test_hold_then_drop_policy_runs_through_mavlink():
     plant = LinearPlant(op, 4, PHYSICS_HZ)
     laws = paper_laws(op, LIMITS_RAD, policy=NeighbourPolicy.hold_then_drop(hold_s=1.0))
     net = _fig7_network()
-    loop = SimulationLoop(plant, laws, CONTROL_HZ, network=net)
+    loop = SimulationLoop(plant, laws, LoopConfig(CONTROL_HZ), network=net)
     loop.run_until(9.9)  # 0.7 s after the cut: agent 1 still holds 2's last vector
-    assert loop.agents[0].last_command.neighbours_held == (2,)
+    assert loop.path.agents[0].last_command.neighbours_held == (2,)
     loop.run_until(10.5)  # 1.3 s after: dropped
-    assert loop.agents[0].last_command.neighbours_dropped == (2,)
+    assert loop.path.agents[0].last_command.neighbours_dropped == (2,)

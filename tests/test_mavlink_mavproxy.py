@@ -23,7 +23,7 @@ from xrae_jsbsim.mavlink import UdpGroundLink
 from xrae_jsbsim.mavlink.signing import key_from_passphrase
 from xrae_jsbsim.plants.linear_plant import LinearPlant, paper_operating_point
 from xrae_jsbsim.sim.laws import paper_laws
-from xrae_jsbsim.sim.loop import SimulationLoop
+from xrae_jsbsim.sim.loop import LoopConfig, SimulationLoop
 
 pytestmark = [pytest.mark.network, pytest.mark.slow]
 
@@ -96,9 +96,10 @@ def session(tmp_path, request):
     op = paper_operating_point(height_m=100.0)
     plant = LinearPlant(op, 4, 100.0, elevator_limits_rad=LIMITS_RAD)
     udp = UdpGroundLink(gcs_port=port)
-    loop = SimulationLoop(plant, paper_laws(op, LIMITS_RAD), 50.0, gcs_telemetry=True,
-                          ground=[udp], realtime_factor=REALTIME_FACTOR,
-                          signing_key=vehicle_key)
+    loop = SimulationLoop(plant, paper_laws(op, LIMITS_RAD),
+                          LoopConfig(50.0, gcs_telemetry=True, realtime_factor=REALTIME_FACTOR,
+                                     signing_key=vehicle_key),
+                          ground=[udp])
     s = Session(proc, lines, loop)
     if mavproxy_passphrase is not None:
         s.type(f"signing key {mavproxy_passphrase}")
@@ -159,14 +160,14 @@ def test_param_set_of_a_writable_parameter_takes_effect(session):
     assert line is not None, session.log()
     assert float(line.split()[-1]) == pytest.approx(0.8, abs=1e-6)  # float32 on the wire
     # The watchdog of vehicle 1 (MAVProxy's target) uses it; the others keep 0.5 s.
-    timeouts = [v.watchdog.settings.timeout_s for v in session.loop.vehicles]
+    timeouts = [v.watchdog.settings.timeout_s for v in session.loop.path.vehicles]
     assert timeouts == [pytest.approx(0.8, abs=1e-6), 0.5, 0.5, 0.5]
     assert "invalid returned value" not in "\n".join(session.seen)
     # A read-only parameter answers with its unchanged value.
     session.type("param set XRAE_CTRL_HZ 10")
     session.run_for(1.0)
-    assert session.loop.vehicles[0].params.get("XRAE_CTRL_HZ").value == 50.0
-    assert session.loop.vehicles[0].stats.param_set_refused == 1
+    assert session.loop.path.vehicles[0].params.get("XRAE_CTRL_HZ").value == 50.0
+    assert session.loop.path.vehicles[0].stats.param_set_refused == 1
 
 
 def test_empty_mission_fence_and_rally_are_answered(session):

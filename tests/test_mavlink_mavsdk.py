@@ -19,7 +19,7 @@ from xrae_jsbsim.mavlink import UdpGroundLink
 from xrae_jsbsim.mavlink.network import agent, vehicle
 from xrae_jsbsim.plants.linear_plant import LinearPlant, paper_operating_point
 from xrae_jsbsim.sim.laws import paper_laws
-from xrae_jsbsim.sim.loop import SimulationLoop
+from xrae_jsbsim.sim.loop import LoopConfig, SimulationLoop
 
 pytestmark = [pytest.mark.network, pytest.mark.slow]
 
@@ -56,8 +56,9 @@ def flying():
     op = paper_operating_point(height_m=100.0)
     plant = LinearPlant(op, 4, 100.0, elevator_limits_rad=LIMITS_RAD)
     udp = UdpGroundLink(gcs_port=port)
-    loop = SimulationLoop(plant, paper_laws(op, LIMITS_RAD), CONTROL_HZ, gcs_telemetry=True,
-                          ground=[udp], realtime_factor=1.0)
+    loop = SimulationLoop(plant, paper_laws(op, LIMITS_RAD),
+                          LoopConfig(CONTROL_HZ, gcs_telemetry=True, realtime_factor=1.0),
+                          ground=[udp])
     stop = threading.Event()
     lock = threading.Lock()  # the test reads the loop's objects between ticks
 
@@ -106,7 +107,7 @@ def test_mavsdk_connects_and_every_query_answers(flying):
         assert param.set_param_float("XRAE_FS_TOUT", 0.75) == param_mod.ParamResult.SUCCESS
         assert param.get_param_float("XRAE_FS_TOUT") == pytest.approx(0.75, abs=1e-6)
         with lock:
-            assert loop.vehicles[sysid - 1].watchdog.settings.timeout_s == pytest.approx(
+            assert loop.path.vehicles[sysid - 1].watchdog.settings.timeout_s == pytest.approx(
                 0.75, abs=1e-6)
             # Cut the agent's commands: the vehicle fails safe and says so.
             loop.network.cut_link(agent(sysid), vehicle(sysid), at_s=loop.time_s + 0.1)
@@ -115,7 +116,7 @@ def test_mavsdk_connects_and_every_query_answers(flying):
         assert telemetry.status_text().type == telemetry_mod.StatusTextType.WARNING
         assert time.monotonic() - t0 < 6 * ANSWER_S
         with lock:
-            v = loop.vehicles[sysid - 1]
+            v = loop.path.vehicles[sysid - 1]
             assert v.stats.handler_errors == 0
             assert v.stats.param_changes == 1
     finally:

@@ -9,7 +9,7 @@ from xrae_jsbsim.analysis.trim import trim
 from xrae_jsbsim.plants.native_plant import NativePlant
 from xrae_jsbsim.plants.registry import derivative_model
 from xrae_jsbsim.sim.laws import paper_laws
-from xrae_jsbsim.sim.loop import SimulationLoop
+from xrae_jsbsim.sim.loop import LoopConfig, SimulationLoop
 
 PHYSICS_HZ = 120.0
 CONTROL_HZ = 40.0
@@ -24,7 +24,7 @@ def op():
 def run(op, path):
     plant = NativePlant(op, 4, PHYSICS_HZ)
     emax = plant.data.elevator_max_rad
-    loop = SimulationLoop(plant, paper_laws(op, (-emax, emax)), CONTROL_HZ, path=path)
+    loop = SimulationLoop(plant, paper_laws(op, (-emax, emax)), LoopConfig(CONTROL_HZ, path=path))
     for k in range(round(DURATION_S * CONTROL_HZ)):
         if k == CONTROL_HZ:  # impulses at 1 s [m/s]
             for i, dw in enumerate((1.0, -0.5, 0.8, -1.2)):

@@ -10,7 +10,7 @@ from xrae_jsbsim.mavlink.network import LinkKind, agent
 from xrae_jsbsim.mavlink.protocol import mavlink2
 from xrae_jsbsim.mavlink.signing import SigningMAVLink
 from xrae_jsbsim.plants.linear_plant import LinearPlant, paper_operating_point
-from xrae_jsbsim.sim.loop import SimulationLoop
+from xrae_jsbsim.sim.loop import LoopConfig, SimulationLoop
 
 LIMITS_RAD = (-0.349, 0.349)
 KEY = key_from_passphrase("xrae-formation")
@@ -24,7 +24,8 @@ def make_loop(signing_key):
     op = paper_operating_point(height_m=100.0)
     plant = LinearPlant(op, 4, 100.0, elevator_limits_rad=LIMITS_RAD)
     plant.apply_w_impulse(0, 1.0)
-    return SimulationLoop(plant, paper_laws(op, LIMITS_RAD), CONTROL_HZ, signing_key=signing_key)
+    return SimulationLoop(plant, paper_laws(op, LIMITS_RAD),
+                          LoopConfig(CONTROL_HZ, signing_key=signing_key))
 
 
 def forged_actuators(t_s, key=None):
@@ -43,7 +44,7 @@ def run(loop, forge=None, until_s=8.0):
     while loop.time_s < until_s - 1e-9:
         t = loop.time_s
         if forge is not None and FORGE_FROM_S <= t < FORGE_TO_S - 1e-9:
-            loop.ground_station.send_raw(forge(t))
+            loop.path.ground_station.send_raw(forge(t))
         if not loop.step():
             break  # an aircraft left the flight envelope: the run is over
     return loop.record()

@@ -46,8 +46,9 @@ import struct
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
-from controllers.interface import AgentControl, ControlLimits, References
+from controllers.interface import AgentControl, References
 from xrae_jsbsim.errors import XraeError
 from xrae_jsbsim.mavlink.counters import Counters
 from xrae_jsbsim.mavlink.network import LinkKind, Network, agent
@@ -58,12 +59,15 @@ from xrae_jsbsim.mavlink.protocol import (
     Endpoint,
     mavlink2,
 )
+from xrae_jsbsim.sim.control_path import PathSetup
+from xrae_jsbsim.sim.mavlink_path import MavlinkPath
 
 __all__ = [
     "DEFAULT_PORT_BASE",
     "ExternalAgent",
     "ExternalAgents",
     "ExternalError",
+    "ExternalPath",
     "ExternalSettings",
     "ExternalStats",
     "agent_parameters",
@@ -193,7 +197,7 @@ def agent_parameters(
 class ExternalAgent:
     """Vehicle ``sysid``'s agent port: the stand-in for the in-process agent (module docstring).
 
-    It has the agent side's shape for :class:`~xrae_jsbsim.sim.loop.SimulationLoop`:
+    It has the agent side's shape for :class:`ExternalPath`:
     ``on_frame(t_s, frame)`` receives what the network delivers to agent i and
     ``step()`` runs the tick (it sends what the agent answered into the network
     itself and returns None).
@@ -419,7 +423,8 @@ def wait_for_agents(ports: Sequence[ExternalAgent], timeout_s: float) -> float:
 
 @dataclass
 class ExternalAgents:
-    """The agent ports of one run, built by :meth:`factory` for the simulation loop."""
+    """The agent ports of one run, built by :meth:`path` (:class:`ExternalPath`) for the
+    simulation loop."""
 
     settings: ExternalSettings
     network: Network
@@ -433,9 +438,13 @@ class ExternalAgents:
     connect_wall_s: float = 0.0
     _flight_start: float = field(default_factory=time.monotonic)
 
-    def factory(self, law: AgentControl, channels: ChannelMap, signing_key: bytes | None,
-                references: References, limits: ControlLimits) -> ExternalAgent:
-        """The loop's agent side: a port for ``law.agent_id`` (``law`` only describes it)."""
+    def path(self, setup: PathSetup) -> ExternalPath:
+        """The loop's control path: the MAVLink path with these ports as its agents."""
+        return ExternalPath(setup, self)
+
+    def port(self, law: AgentControl, channels: ChannelMap, signing_key: bytes | None,
+             references: References) -> ExternalAgent:
+        """A port for ``law.agent_id`` (``law`` only describes the agent)."""
         params = agent_parameters(law.agent_id, self.n_agents, law.neighbours, self.control_hz,
                                   self.failsafe[0], self.failsafe[1], channels, self.trim,
                                   references)
@@ -477,3 +486,28 @@ class ExternalAgents:
         """Close every port."""
         for p in self.ports:
             p.close()
+
+
+class ExternalPath(MavlinkPath):
+    """The MAVLink path with agents as separate processes: each agent side is an
+    :class:`ExternalAgent` port of ``ports`` (module docstring).
+
+    The ports run no law here: they have no last command to record and no
+    controller faults to count (the agent process keeps its own).
+    """
+
+    def __init__(self, setup: PathSetup, ports: ExternalAgents) -> None:
+        self._ports = ports
+        super().__init__(setup)
+
+    def _agent_side(self, agent_id: int, channels: ChannelMap, setup: PathSetup) -> ExternalAgent:
+        """Agent ``agent_id``'s port."""
+        return self._ports.port(setup.laws[agent_id - 1], channels, setup.signing_key,
+                                setup.references)
+
+    def _details(self) -> list[Any]:
+        return [None] * len(self.agents)
+
+    def fault_counts(self) -> tuple[list[int], list[str | None]]:
+        """No controller runs in this process: none."""
+        return [0] * len(self.agents), [None] * len(self.agents)

@@ -73,7 +73,7 @@ from xrae_jsbsim.sim.laws import (
     plugin_laws,
     trim_point,
 )
-from xrae_jsbsim.sim.loop import SimulationLoop
+from xrae_jsbsim.sim.loop import LoopConfig, SimulationLoop
 from xrae_jsbsim.sim.metrics import lost_links
 from xrae_jsbsim.sim.record import RunRecord
 from xrae_jsbsim.sim.scenario import CONTROLLER_KINDS, ReferenceStep, Scenario
@@ -502,22 +502,20 @@ def _make_loop(scenario: Scenario, plant: Plant, controller: Controller, op: Ope
     tp = scenario.transport
     ground = [UdpGroundLink(tp.gcs_port)] if tp.kind == "udp" else []
     every = scenario.control_hz // scenario.record_hz if scenario.record_hz else 1
-    return SimulationLoop(
-        plant, controller.laws, float(scenario.control_hz),
+    config = LoopConfig(
+        float(scenario.control_hz),
         path="direct" if tp.kind == "direct" else "mavlink",
-        network=network,
         signing_key=key,
         gcs_telemetry=tp.kind == "udp",
-        ground=ground,
         realtime_factor=tp.realtime_factor or None,
         limits=controller.limits,
         references=(op.height_m, op.airspeed_mps),
         record_every=int(every),
-        agent_side=None if ports is None else ports.factory,
-        sensing=_sensing(scenario, plant),
         command_delay_steps=command_delay_steps(scenario.controller.command_delay_s,
                                                 float(scenario.physics_hz)),
     )
+    return SimulationLoop(plant, controller.laws, config, network=network, ground=ground,
+                          sensing=_sensing(scenario, plant), external=ports)
 
 
 def _sensing(scenario: Scenario, plant: Plant) -> OnboardEstimation | None:
@@ -586,9 +584,8 @@ def _simulate(
             if progress and (k % report_every == 0 or k == n_ticks - 1):
                 _progress((k + 1) / n_ticks, label)
         record = loop.record()
-        counters: dict[str, Any] = loop.counters() if loop.path == "mavlink" else {
-            "links": loop.network.counters()}
-        counters["controller_faults"] = _fault_report(loop)
+        counters = loop.counters()
+        counters["controller_faults"] = loop.controller_faults()
         if loop.sensing is not None:
             counters["estimator_nees"] = loop.sensing.nees()
         if ports is not None:
@@ -614,18 +611,6 @@ def _external_ports(scenario: Scenario, op: OperatingPoint, network: Any, settin
     return ExternalAgents(settings, network, scenario.n_agents, float(scenario.control_hz),
                           (fs.timeout_s, fs.staleness_s),
                           (op.elevator_rad, op.throttle, op.theta_rad), key, announce=announce)
-
-
-def _fault_report(loop: SimulationLoop) -> dict[str, Any]:
-    """Controller faults of the run: total, per agent, and the last one-line message of each."""
-    if loop.path == "mavlink":  # external agent ports have no controller: 0
-        counts = [getattr(a.stats, "controller_faults", 0) for a in loop.agents]
-        lines = [getattr(a, "last_fault", None) for a in loop.agents]
-    else:
-        counts, lines = list(loop.direct_faults), list(loop.direct_last_fault)
-    return {"total": int(sum(counts)),
-            "by_agent": {str(i): int(c) for i, c in enumerate(counts, start=1) if c},
-            "last": [line for line in lines if line]}
 
 
 def run_scenario(scenario: Scenario, plant: str | None = None,

@@ -1,0 +1,268 @@
+"""The MAVLink control path: vehicles and agents exchanging MAVLink 2 frames.
+
+Every control action is a real MAVLink 2 frame through the
+:class:`~xrae_jsbsim.mavlink.network.Network`: vehicle ODOMETRY and VFR_HUD
+(and WIND_COV in wind) to its agent, agent DEBUG_FLOAT_ARRAY to its
+neighbours, agent SET_ACTUATOR_CONTROL_TARGET to its vehicle; reference
+changes are COMMAND_LONGs from the in-process ground station. Cuts, loss,
+latency, jitter, signing, the vehicles' command watchdog (failsafe) and every
+counter apply as the network and the endpoints define them.
+
+One tick (:meth:`MavlinkPath.commands`), in order:
+
+1. vehicles send their telemetry of t_k, ground sides what they queued;
+2. frames due at t_k are delivered (agents get ODOMETRY of t_k and the
+   neighbour vectors of t_{k-1});
+3. every agent runs its law and sends its command and its shared vector;
+4. frames due are delivered (vehicles take the commands); vehicles check the
+   command timeout; what that sends is delivered;
+5. the vehicles' applied controls go back to the loop.
+
+The way of a command to the plant: the agent's frame leaves on its onboard
+link (:meth:`Network.send_on`), :meth:`Network.deliver_due` hands it to the
+link's sink, which is the vehicle's :meth:`Vehicle.receive` with its replies
+sent on (:class:`_VehicleInbox`); the vehicle's applied controls are read
+once per tick (and at a physics step where a delayed frame changed them).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from controllers.interface import References
+from xrae_jsbsim import states as st
+from xrae_jsbsim.mavlink.agent import AgentController
+from xrae_jsbsim.mavlink.counters import rejections
+from xrae_jsbsim.mavlink.ground import GroundSide, GroundStation, UdpGroundLink
+from xrae_jsbsim.mavlink.network import Link, LinkKind, Network, NodeKind, agent, gcs, vehicle
+from xrae_jsbsim.mavlink.protocol import ChannelMap, mavlink2
+from xrae_jsbsim.mavlink.vehicle import Vehicle, VehicleSettings, odometry_tail
+from xrae_jsbsim.sensing import InsEkf
+from xrae_jsbsim.sim.control_path import ControlPath, PathRows, PathSetup
+
+__all__ = ["AgentSide", "MavlinkPath", "endpoint_counters"]
+
+#: What stands where the agent controller stands: the in-process one, or an
+#: external agent's port (:class:`~xrae_jsbsim.sim.external.ExternalAgent`).
+AgentSide = Any
+
+
+class _VehicleInbox:
+    """The sink of the links into one vehicle: the vehicle receives, its replies go out."""
+
+    __slots__ = ("_gcs", "_net", "_onboard", "_vehicle")
+
+    def __init__(self, v: Vehicle, net: Network, gcs_out: list[Link],
+                 onboard_out: list[Link]) -> None:
+        self._vehicle = v
+        self._net = net
+        self._gcs = gcs_out
+        self._onboard = onboard_out
+
+    def onboard(self, t_s: float, frame: bytes) -> None:
+        """A frame from the agent side (its commands)."""
+        replies = self._vehicle.receive(t_s, frame, "onboard")
+        if replies:
+            self._reply(t_s, replies)
+
+    def from_gcs(self, t_s: float, frame: bytes) -> None:
+        """A frame from a ground side."""
+        replies = self._vehicle.receive(t_s, frame, "gcs")
+        if replies:
+            self._reply(t_s, replies)
+
+    def _reply(self, t_s: float, replies: list[tuple[str, bytes]]) -> None:
+        for link_name, reply in replies:
+            self._net.send_on(self._gcs if link_name == "gcs" else self._onboard, reply, t_s)
+
+
+class MavlinkPath(ControlPath):
+    """Vehicles and in-process agents over the network (module docstring)."""
+
+    def __init__(self, setup: PathSetup) -> None:
+        self.network = setup.network
+        self.control_hz = setup.control_hz
+        self.laws = setup.laws
+        self._gcs_telemetry = setup.gcs_telemetry
+        self._sensing = setup.sensing
+        #: The in-process ground station (reference commands, ACKs, STATUSTEXTs).
+        self.ground_station = GroundStation(setup.signing_key)
+        self._ground: list[GroundSide] = [self.ground_station, *setup.ground]
+        channels = ChannelMap.from_limits(setup.limits)
+        settings = VehicleSettings(control_hz=setup.control_hz, failsafe=setup.failsafe)
+        refs = setup.references
+        self.vehicles = [Vehicle(law.agent_id, setup.trim_controls[k], channels, settings,
+                                 refs.height_m, refs.airspeed_mps, setup.signing_key,
+                                 frozenset(law.tracked))
+                         for k, law in enumerate(setup.laws)]
+        self.agents: list[AgentSide] = [self._agent_side(law.agent_id, channels, setup)
+                                        for law in setup.laws]
+        net = self.network
+        self._onboard_out = [net.outgoing(vehicle(v.sysid), LinkKind.ONBOARD)
+                             for v in self.vehicles]
+        self._gcs_out = [net.outgoing(vehicle(v.sysid), LinkKind.GCS) for v in self.vehicles]
+        self._agent_onboard = [net.outgoing(agent(a.sysid), LinkKind.ONBOARD)
+                               for a in self.agents]
+        self._agent_radio = [net.outgoing(agent(a.sysid), LinkKind.NEIGHBOUR)
+                             for a in self.agents]
+        self._ground_out = net.outgoing(gcs(), LinkKind.GCS)
+        self._wire()
+        #: Reference commands this path's own ground station sent (the scenario's steps).
+        self.reference_commands_sent = 0
+
+    def _agent_side(self, agent_id: int, channels: ChannelMap, setup: PathSetup) -> AgentSide:
+        """Agent ``agent_id``'s side: the in-process agent controller of its law."""
+        return AgentController(setup.laws[agent_id - 1], channels, setup.signing_key,
+                               setup.references, setup.limits)
+
+    def _wire(self) -> None:
+        """Connect every link to its receiver."""
+        inboxes = [_VehicleInbox(v, self.network, self._gcs_out[k], self._onboard_out[k])
+                   for k, v in enumerate(self.vehicles)]
+        for link in self.network.links():
+            dst = link.dst
+            if dst.kind is NodeKind.AGENT:
+                link.sink = self.agents[dst.index - 1].on_frame
+            elif dst.kind is NodeKind.VEHICLE:
+                inbox = inboxes[dst.index - 1]
+                link.sink = inbox.from_gcs if link.src.kind is NodeKind.GCS else inbox.onboard
+            else:
+                link.sink = self._to_ground
+
+    def _to_ground(self, t_s: float, frame: bytes) -> None:
+        for side in self._ground:
+            side.deliver(t_s, frame)
+
+    # -- the tick ----------------------------------------------------------------
+
+    def commands(self, t_s: float, states: np.ndarray, airspeeds_mps: np.ndarray,
+                 wind_ned_mps: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The tick over MAVLink (module docstring); the vehicles' controls and who ran."""
+        net = self.network
+        send_on = net.send_on
+        onboard_out = self._onboard_out
+        for k, (v, x, va) in enumerate(zip(self.vehicles, states, airspeeds_mps.tolist(),
+                                           strict=True)):
+            wind_frame = v.wind_telemetry(t_s, wind_ned_mps[k], x[st.HEIGHT])  # None: still
+            if wind_frame is not None:
+                send_on(onboard_out[k], wind_frame, t_s)
+            od, hud = v.controller_telemetry(t_s, x, va, self._estimate_tail(k))
+            send_on(onboard_out[k], od, t_s)
+            send_on(onboard_out[k], hud, t_s)
+            if self._gcs_telemetry:
+                for frame in v.gcs_telemetry(t_s):
+                    send_on(self._gcs_out[k], frame, t_s)
+        for side in self._ground:
+            for frame in side.poll(t_s):
+                send_on(self._ground_out, frame, t_s)
+        net.deliver_due(t_s)
+        ran = self._run_agents(t_s)
+        net.deliver_due(t_s)
+        for k, v in enumerate(self.vehicles):
+            for frame in v.check_failsafe(t_s):
+                send_on(self._gcs_out[k], frame, t_s)
+        net.deliver_due(t_s)
+        return self._vehicle_controls(), ran
+
+    def _run_agents(self, t_s: float) -> np.ndarray:
+        """Step every agent side; send what it answers. Which agents ran (N,) bool."""
+        send_on = self.network.send_on
+        ran = np.zeros(len(self.agents), bool)
+        for k, a in enumerate(self.agents):
+            out = a.step()
+            if out is not None:
+                ran[k] = True
+                send_on(self._agent_onboard[k], out[0], t_s)
+                send_on(self._agent_radio[k], out[1], t_s)
+        return ran
+
+    def _estimate_tail(self, k: int) -> bytes | None:
+        """ODOMETRY's covariance fields of vehicle k's estimate (None: the truth is sent)."""
+        if self._sensing is None:
+            return None
+        pose, velocity = self._sensing.covariances(k)
+        return odometry_tail(pose, velocity, InsEkf.ESTIMATOR_TYPE)
+
+    def _vehicle_controls(self) -> np.ndarray:
+        for v in self.vehicles:
+            v.controls_changed = False
+        return np.array([v.applied_controls() for v in self.vehicles])
+
+    def frames_in_flight(self) -> bool:
+        """Frames wait in the network (latency, or sent at a physics step)."""
+        return self.network.in_flight > 0
+
+    def during_physics(self, t_s: float) -> np.ndarray | None:
+        """Deliver every frame due at ``t_s`` [s]; the vehicles' controls if one changed."""
+        net = self.network
+        if not net.in_flight:
+            return None
+        net.deliver_due(t_s)
+        if any(v.controls_changed for v in self.vehicles):
+            return self._vehicle_controls()
+        return None
+
+    # -- between ticks and at the end ------------------------------------------------
+
+    def set_reference(self, agent_id: int, t_s: float, height_m: float | None,
+                      airspeed_mps: float | None) -> None:
+        """The ground station sends COMMAND_LONG DO_CHANGE_ALTITUDE / DO_CHANGE_SPEED to
+        vehicle ``agent_id`` at the next tick; its COMMAND_ACK lands in :attr:`ground_station`."""
+        self.reference_commands_sent += (height_m is not None) + (airspeed_mps is not None)
+        if height_m is not None:
+            self.ground_station.command_long(
+                t_s, agent_id, mavlink2.MAV_CMD_DO_CHANGE_ALTITUDE,
+                (float(height_m), float(mavlink2.MAV_FRAME_GLOBAL)))
+        if airspeed_mps is not None:
+            self.ground_station.command_long(
+                t_s, agent_id, mavlink2.MAV_CMD_DO_CHANGE_SPEED,
+                (float(mavlink2.SPEED_TYPE_AIRSPEED), float(airspeed_mps), -1.0))
+
+    def record_rows(self) -> PathRows:
+        """The vehicles' failsafe; the references and last commands the agents hold."""
+        return PathRows(np.array([v.watchdog.active for v in self.vehicles]),
+                        self._references(), self._details())
+
+    def _references(self) -> list[References]:
+        return [a.references for a in self.agents]
+
+    def _details(self) -> list[Any]:
+        return [a.last_command for a in self.agents]
+
+    def counters(self) -> dict[str, Any]:
+        """Counters of every vehicle, agent, link and UDP ground link, and the frames
+        the vehicles rejected by kind (``"rejected"``, :func:`~xrae_jsbsim.mavlink.counters.
+        rejections`) (JSON-ready)."""
+        vehicles = {str(v.sysid): endpoint_counters(v) for v in self.vehicles}
+        ground = {f"udp{k}": side.stats.as_dict() for k, side in enumerate(
+            s for s in self._ground if isinstance(s, UdpGroundLink))}
+        return {
+            "vehicles": vehicles,
+            "agents": {str(a.sysid): endpoint_counters(a) for a in self.agents},
+            "links": self.network.counters(),
+            "ground": ground,
+            "rejected": rejections(vehicles, ground),
+            "reference_commands_sent": self.reference_commands_sent,
+        }
+
+    def fault_counts(self) -> tuple[list[int], list[str | None]]:
+        """The agent controllers' fault counters and last fault lines."""
+        return ([a.stats.controller_faults for a in self.agents],
+                [a.last_fault for a in self.agents])
+
+    def close(self) -> None:
+        """Close the ground sides (sockets)."""
+        for side in self._ground:
+            side.close()
+
+
+def endpoint_counters(node: Any) -> dict[str, int]:
+    """A vehicle's or agent side's counters with its endpoint's parse and signing counters."""
+    ep = node.endpoint
+    return {
+        **node.stats.as_dict(),
+        **{"parse_" + k: v for k, v in ep.parse_stats.as_dict().items()},
+        **{"signing_" + k: v for k, v in ep.signing_stats.as_dict().items()},
+    }
