@@ -269,8 +269,10 @@ class SimulationLoop:
         seen, seen_air = (states, airspeeds) if self.sensing is None else self.sensing.measure(
             t, states, airspeeds)
         controls, ran = self.path.commands(t, seen, seen_air, wind)
-        g = self._k * self.steps_per_tick
-        self._hand(g, controls)
+        if self._pipe is None:
+            self.plant.set_controls(controls)
+        else:
+            self._delay(self._pipe, self._k * self.steps_per_tick, controls)
         if self._k % self.config.record_every == 0:
             self._record(t, states, airspeeds, wind, ran)
         self._advance(t)
@@ -351,17 +353,11 @@ class SimulationLoop:
 
     # -- the plant's side of the commands --------------------------------------
 
-    def _hand(self, step: int, controls: np.ndarray) -> None:
-        """Controls sent at physics step ``step``: to the plant, or into the command delay
-        (and the plant takes what falls due then)."""
-        pipe = self._pipe
-        if pipe is None:
-            self.plant.set_controls(controls)
-            return
+    def _delay(self, pipe: CommandPipe, step: int, controls: np.ndarray) -> None:
+        """Controls sent at physics step ``step`` into the command delay ``pipe``; the plant
+        takes what falls due then (:meth:`_receive`)."""
         pipe.push(step, controls)
-        due = pipe.pop_due(step)
-        if due is not None:
-            self.plant.set_controls(due)
+        self._receive(step)
 
     def _receive(self, step: int) -> None:
         """Set on the plant the newest delayed command due at physics step ``step``."""
@@ -386,10 +382,12 @@ class SimulationLoop:
         for s in range(n_steps):
             if s > 0:
                 controls = path.during_physics(t + s * dt) if frames else None
-                if controls is not None:
-                    self._hand(g0 + s, controls)
-                else:
+                if controls is None:
                     self._receive(g0 + s)
+                elif pipe is None:
+                    plant.set_controls(controls)
+                else:
+                    self._delay(pipe, g0 + s, controls)
             plant.step(1)
 
     def _pace(self, factor: float) -> None:
