@@ -57,7 +57,8 @@ from xrae_jsbsim.plants.linear_plant import LinearPlant, paper_operating_point  
 from xrae_jsbsim.plants.native_plant import NativePlant  # noqa: E402
 from xrae_jsbsim.plants.registry import derivative_model  # noqa: E402
 from xrae_jsbsim.sim.laws import paper_laws  # noqa: E402
-from xrae_jsbsim.sim.loop import SimulationLoop  # noqa: E402
+from xrae_jsbsim.sim.loop import LoopConfig, SimulationLoop  # noqa: E402
+from xrae_jsbsim.sim.mavlink_path import MavlinkPath  # noqa: E402
 
 PHYSICS_HZ = 120.0
 CONTROL_HZ = 40.0
@@ -74,8 +75,9 @@ def build(plant_name: str, op: OperatingPoint, path: str, signing: bool,
         emax = 0.4363
         plant = LinearPlant(op, 4, PHYSICS_HZ, elevator_limits_rad=(-emax, emax))
     key = key_from_passphrase("bench") if signing else None
-    return SimulationLoop(plant, paper_laws(op, (-emax, emax)), CONTROL_HZ, path=path,
-                          signing_key=key, gcs_telemetry=gcs_telemetry)
+    return SimulationLoop(plant, paper_laws(op, (-emax, emax)),
+                          LoopConfig(CONTROL_HZ, path=path, signing_key=key,
+                                     gcs_telemetry=gcs_telemetry))
 
 
 def fly(loop: SimulationLoop, duration_s: float) -> tuple[float, float]:
@@ -121,14 +123,19 @@ def phase_costs(loop: SimulationLoop, duration_s: float) -> dict[str, float]:
         setattr(plant, name, _timed(ns, "plant", getattr(plant, name)))
     for law in loop.laws:
         law.update = _timed(ns, "law update", law.update)  # type: ignore[method-assign]
-    loop._direct_tick = _timed(ns, "direct tick", loop._direct_tick)  # type: ignore
-    for v in loop.vehicles:
-        v.controller_telemetry = _timed(  # type: ignore[method-assign]
-            ns, "vehicle telemetry", v.controller_telemetry)
-        v.check_failsafe = _timed(ns, "failsafe", v.check_failsafe)  # type: ignore
-    for a in loop.agents:
-        a.step = _timed(ns, "agent step", a.step)  # type: ignore[method-assign]
-    loop._vehicle_controls = _timed(ns, "failsafe", loop._vehicle_controls)  # type: ignore
+    path = loop.path
+    mavlink = isinstance(path, MavlinkPath)
+    if isinstance(path, MavlinkPath):
+        for v in path.vehicles:
+            v.controller_telemetry = _timed(  # type: ignore[method-assign]
+                ns, "vehicle telemetry", v.controller_telemetry)
+            v.check_failsafe = _timed(ns, "failsafe", v.check_failsafe)  # type: ignore
+        for a in path.agents:
+            a.step = _timed(ns, "agent step", a.step)
+        path._vehicle_controls = _timed(  # type: ignore[method-assign]
+            ns, "failsafe", path._vehicle_controls)
+    else:
+        path.commands = _timed(ns, "direct tick", path.commands)  # type: ignore
     for link in loop.network.links():
         kind = ("handle (ground)" if link.kind is LinkKind.GCS
                 else "handle neighbour vector (agent)" if link.kind is LinkKind.NEIGHBOUR
@@ -142,8 +149,8 @@ def phase_costs(loop: SimulationLoop, duration_s: float) -> dict[str, float]:
     us = {k: v * 1e-3 for k, v in ns.items()}
     us["deliver: network"] = (ns.get("deliver", 0) - handled) * 1e-3
     us["agent step minus law"] = us.pop("agent step", 0.0) - (
-        us["law update"] if loop.path == "mavlink" else 0.0)
-    if loop.path == "direct":
+        us["law update"] if mavlink else 0.0)
+    if not mavlink:
         us["direct tick minus law"] = us["direct tick"] - us["law update"]
     us["failsafe and applied controls"] = us.pop("failsafe", 0.0)
     timed = sum(us.get(k, 0.0) for k in PARTS[:-1])
@@ -177,7 +184,9 @@ def alone_costs(loop: SimulationLoop) -> dict[str, float]:
     loop.step()
     net.send_on = send_on  # type: ignore[method-assign]
     t = loop.time_s
-    v, a = loop.vehicles[0], loop.agents[0]
+    path = loop.path
+    assert isinstance(path, MavlinkPath)
+    v, a = path.vehicles[0], path.agents[0]
     x, va = loop.plant.states()[0], float(loop.plant.airspeeds_mps()[0])
 
     def copies(src: Any, dst_kind: NodeKind) -> list[tuple[list[Any], list[bytes]]]:
@@ -202,7 +211,7 @@ def alone_costs(loop: SimulationLoop) -> dict[str, float]:
         sink = command_links[0].sink
         for frame in commands:
             sink(t, frame)
-    quiet = [loop._onboard_out[0][0]]
+    quiet = [path._onboard_out[0][0]]
     receiver, quiet[0].sink = quiet[0].sink, lambda _t, _f: None
 
     def network() -> None:  # 5 frames per agent-tick, counted and handed to a no-op
@@ -220,7 +229,7 @@ def alone_costs(loop: SimulationLoop) -> dict[str, float]:
             "handle SET_ACTUATOR (vehicle)": _per_call_us(take_commands, 200),
             "failsafe and applied controls": _per_call_us(
                 lambda: [v.check_failsafe(t) for _ in range(200)], 200)
-            + _per_call_us(lambda: [loop._vehicle_controls() for _ in range(200)],
+            + _per_call_us(lambda: [path._vehicle_controls() for _ in range(200)],
                            200 * loop.n),
         }
     finally:
