@@ -159,6 +159,13 @@ def phase_costs(loop: SimulationLoop, duration_s: float) -> dict[str, float]:
     return {k: us.get(k, 0.0) / agent_ticks for k in PARTS}
 
 
+def _mavlink(loop: SimulationLoop) -> MavlinkPath:
+    """The loop's MAVLink path (the parts timed alone exist only there)."""
+    if not isinstance(loop.path, MavlinkPath):
+        raise TypeError("time the MAVLink parts on a loop built with path='mavlink'")
+    return loop.path
+
+
 def _per_call_us(fn: Callable[[], Any], calls: int) -> float:
     """Fastest of 5 timings of ``fn``, which makes ``calls`` calls; per call [us]."""
     return min(timeit.repeat(fn, number=20, repeat=5)) / 20 / calls * 1e6
@@ -184,8 +191,7 @@ def alone_costs(loop: SimulationLoop) -> dict[str, float]:
     loop.step()
     net.send_on = send_on  # type: ignore[method-assign]
     t = loop.time_s
-    path = loop.path
-    assert isinstance(path, MavlinkPath)
+    path = _mavlink(loop)
     v, a = path.vehicles[0], path.agents[0]
     x, va = loop.plant.states()[0], float(loop.plant.airspeeds_mps()[0])
 
