@@ -27,26 +27,50 @@ once per tick (and at a physics step where a delayed frame changed them).
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, Protocol
 
 import numpy as np
 
 from controllers.interface import References
 from xrae_jsbsim import states as st
 from xrae_jsbsim.mavlink.agent import AgentController
-from xrae_jsbsim.mavlink.counters import rejections
+from xrae_jsbsim.mavlink.counters import Counters, rejections
 from xrae_jsbsim.mavlink.ground import GroundSide, GroundStation, UdpGroundLink
 from xrae_jsbsim.mavlink.network import Link, LinkKind, Network, NodeKind, agent, gcs, vehicle
-from xrae_jsbsim.mavlink.protocol import ChannelMap, mavlink2
+from xrae_jsbsim.mavlink.protocol import ChannelMap, Endpoint, mavlink2
 from xrae_jsbsim.mavlink.vehicle import Vehicle, VehicleSettings, odometry_tail
 from xrae_jsbsim.sensing import InsEkf
 from xrae_jsbsim.sim.control_path import ControlPath, PathRows, PathSetup
 
 __all__ = ["AgentSide", "MavlinkPath", "endpoint_counters"]
 
-#: What stands where the agent controller stands: the in-process one, or an
-#: external agent's port (:class:`~xrae_jsbsim.sim.external.ExternalAgent`).
-AgentSide = Any
+class AgentSide(Protocol):
+    """What stands where an agent stands on the MAVLink path: the in-process
+    :class:`~xrae_jsbsim.mavlink.agent.AgentController`, or an external agent's port
+    (:class:`~xrae_jsbsim.sim.external.ExternalAgent`)."""
+
+    @property
+    def sysid(self) -> int:
+        """The agent's MAVLink system id (its agent id)."""
+
+    @property
+    def references(self) -> References:
+        """The references the agent holds."""
+
+    @property
+    def endpoint(self) -> Endpoint:
+        """Its MAVLink endpoint (parse and signing counters)."""
+
+    @property
+    def stats(self) -> Counters:
+        """What it did [counts]."""
+
+    def on_frame(self, t_s: float, frame: bytes, /) -> None:
+        """A frame the network delivers to the agent at ``t_s`` [s]."""
+
+    def step(self) -> tuple[bytes, bytes] | None:
+        """Run the tick: the command and shared-vector frames to send, or None (none, or
+        sent already)."""
 
 
 class _VehicleInbox:
@@ -93,6 +117,8 @@ class MavlinkPath(ControlPath):
         channels = ChannelMap.from_limits(setup.limits)
         settings = VehicleSettings(control_hz=setup.control_hz, failsafe=setup.failsafe)
         refs = setup.references
+        #: The in-process agent controllers (:meth:`_agent_side` makes them).
+        self._controllers: list[AgentController] = []
         self.vehicles = [Vehicle(law.agent_id, setup.trim_controls[k], channels, settings,
                                  refs.height_m, refs.airspeed_mps, setup.signing_key,
                                  frozenset(law.tracked))
@@ -114,8 +140,10 @@ class MavlinkPath(ControlPath):
 
     def _agent_side(self, agent_id: int, channels: ChannelMap, setup: PathSetup) -> AgentSide:
         """Agent ``agent_id``'s side: the in-process agent controller of its law."""
-        return AgentController(setup.laws[agent_id - 1], channels, setup.signing_key,
-                               setup.references, setup.limits)
+        controller = AgentController(setup.laws[agent_id - 1], channels, setup.signing_key,
+                                     setup.references, setup.limits)
+        self._controllers.append(controller)
+        return controller
 
     def _wire(self) -> None:
         """Connect every link to its receiver."""
@@ -229,7 +257,7 @@ class MavlinkPath(ControlPath):
         return [a.references for a in self.agents]
 
     def _details(self) -> list[Any]:
-        return [a.last_command for a in self.agents]
+        return [c.last_command for c in self._controllers]
 
     def counters(self) -> dict[str, Any]:
         """Counters of every vehicle, agent, link and UDP ground link, and the frames
@@ -249,8 +277,8 @@ class MavlinkPath(ControlPath):
 
     def fault_counts(self) -> tuple[list[int], list[str | None]]:
         """The agent controllers' fault counters and last fault lines."""
-        return ([a.stats.controller_faults for a in self.agents],
-                [a.last_fault for a in self.agents])
+        return ([c.stats.controller_faults for c in self._controllers],
+                [c.last_fault for c in self._controllers])
 
     def close(self) -> None:
         """Close the ground sides (sockets)."""
@@ -258,7 +286,7 @@ class MavlinkPath(ControlPath):
             side.close()
 
 
-def endpoint_counters(node: Any) -> dict[str, int]:
+def endpoint_counters(node: Vehicle | AgentSide) -> dict[str, int]:
     """A vehicle's or agent side's counters with its endpoint's parse and signing counters."""
     ep = node.endpoint
     return {
