@@ -217,7 +217,6 @@ class SimulationLoop:
         self._ground_m = (HEIGHT_MIN_M if self._caps.terrain_height_m is None
                           else self._caps.terrain_height_m)
 
-
     # -- public API ------------------------------------------------------------
 
     @property
