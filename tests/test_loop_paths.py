@@ -9,6 +9,7 @@ from typing import Any
 import pytest
 
 from controllers.interface import Tick
+from xrae_jsbsim.faults import CONTROLLER_FAULT, LINK_CUT
 from xrae_jsbsim.mavlink import Network, UdpGroundLink
 from xrae_jsbsim.plants.linear_plant import LinearPlant, paper_operating_point
 from xrae_jsbsim.sim.direct_path import DirectPath
@@ -16,6 +17,7 @@ from xrae_jsbsim.sim.external import ExternalAgents, ExternalPath, ExternalSetti
 from xrae_jsbsim.sim.laws import paper_laws
 from xrae_jsbsim.sim.loop import LoopConfig, LoopError, SimulationLoop
 from xrae_jsbsim.sim.mavlink_path import MavlinkPath
+from xrae_jsbsim.sim.runlog import controller_fault_report
 
 PACKAGE = Path(__file__).resolve().parents[1] / "xrae_jsbsim"
 #: The loop and its paths: every attribute of their classes is made in __init__.
@@ -116,14 +118,18 @@ def test_external_agents_and_ground_sides_need_the_mavlink_path() -> None:
 
 
 @pytest.mark.parametrize("path", ["direct", "mavlink"])
-def test_each_path_counts_its_own_controller_faults(path: str) -> None:
+def test_each_path_logs_its_own_controller_faults(path: str) -> None:
     loop = _loop(path, faulty=True)
     loop.run_until(1.5)
-    faults = loop.controller_faults()
-    assert faults["total"] == FAULT_TICKS
-    assert faults["by_agent"] == {str(FAULTY_AGENT): FAULT_TICKS}
-    (last,) = faults["last"]
-    assert "agent 2" in last and "0.975" in last and "sensor bus timeout" in last
+    (fault,) = [f for f in loop.faults() if f.kind == CONTROLLER_FAULT]
+    assert (fault.source, fault.count) == (f"agent {FAULTY_AGENT}", FAULT_TICKS)
+    assert (fault.first.t_s, fault.last.t_s) == (0.5, 0.975)
+    assert "sensor bus timeout" in fault.last.message
+    assert "RuntimeError" in (fault.first.traceback or "")
+    report = controller_fault_report(loop.faults(), range(1, 5))
+    assert report["total"] == FAULT_TICKS
+    assert report["by_agent"] == {str(FAULTY_AGENT): FAULT_TICKS}
+    assert not [f for f in loop.faults() if f.kind == LINK_CUT]  # no link was cut
 
 
 def test_each_path_reports_its_own_counters() -> None:

@@ -7,33 +7,58 @@ Errors of this package (:class:`~xrae_jsbsim.errors.XraeError`) become a
 one-line message on stderr and exit code 2, never a traceback; Ctrl-C is
 exit code 130. ``--version`` prints the installed distribution's version;
 every subcommand's ``--help`` ends with examples (:data:`EXAMPLES`).
+
+The command line answers at once: only the subcommand named on the command
+line is imported (and registers its parser); the others are listed by
+their one-line summary (:data:`COMMANDS`), so ``--version``, ``--help`` and
+a bad scenario file's one-line error load neither pymavlink, scipy,
+python-control nor matplotlib (tests/test_cli_imports.py holds it). A
+subcommand module imports what it needs to run when it runs.
+
+``--log-level`` (before or after the subcommand; default WARNING) sets what
+the console shows of the package's log records (one line each, ``warning:
+...``); the package's loggers themselves pass INFO and above whatever it says,
+so that each results folder's ``run.log`` holds the run's INFO records. The
+handler is the command line's: it is removed again when :func:`main` returns
+(the library itself configures none).
 """
 
 from __future__ import annotations
 
 import argparse
 import importlib
-import importlib.metadata
+import logging
 import sys
-from collections.abc import Sequence
+from collections.abc import Collection, Iterator, Sequence
+from contextlib import contextmanager
 from typing import NoReturn
 
 from xrae_jsbsim.errors import XraeError
 
-__all__ = ["COMMAND_MODULES", "EXAMPLES", "build_parser", "main", "version"]
+__all__ = ["COMMANDS", "COMMAND_MODULES", "EXAMPLES", "LOG_LEVELS", "build_parser",
+           "chosen_command", "main", "version"]
 
+#: Values of ``--log-level``, most verbose first.
+LOG_LEVELS: tuple[str, ...] = ("DEBUG", "INFO", "WARNING", "ERROR", "CRITICAL")
+
+#: Subcommand modules (under :mod:`xrae_jsbsim.commands`) and the summary ``--help`` lists
+#: for each, in that order; each module registers the same summary (a test holds them equal).
+COMMANDS: dict[str, str] = {
+    "identify": "identify the X-RAE1 coefficients from the paper's (3)",
+    "trim": "trim straight level flight (alpha, elevator, throttle)",
+    "linearize": "linearize about trim and compare with the paper's (3)",
+    "design": "distributed LQR gains (Theorem 4.1) and their certificates",
+    "crosscheck": "cross-validate the JSBSim plant against the native plant (trim, linear "
+    "models, open-loop responses, the envelope 18-35 m/s x 0-3000 m; --turbulence adds "
+    "JSBSim's turbulence against ours); exit 1 if a figure fails",
+    "run": "run a scenario file (MAVLink in-process by default) and write its results",
+    "paper": "reproduce Section V (Figs. 3-7) on the linear, native and JSBSim plants",
+    "campaign": "robustness campaign (sweep or bisection search) on Dask",
+    "agent": "run one external agent (the reference MAVLink agent) against a vehicle of "
+    "`run --agents external`",
+}
 #: Subcommand modules, in the order ``--help`` lists them.
-COMMAND_MODULES: tuple[str, ...] = (
-    "identify",
-    "trim",
-    "linearize",
-    "design",
-    "crosscheck",
-    "run",
-    "paper",
-    "campaign",
-    "agent",
-)
+COMMAND_MODULES: tuple[str, ...] = tuple(COMMANDS)
 
 
 #: Examples shown at the end of each subcommand's ``--help``.
@@ -57,10 +82,26 @@ EXAMPLES: dict[str, tuple[str, ...]] = {
 
 def version() -> str:
     """The installed ``xrae-jsbsim`` distribution's version (``unknown`` when not installed)."""
+    import importlib.metadata  # here: reading the metadata costs more than parsing a command
+
     try:
         return importlib.metadata.version("xrae-jsbsim")
     except importlib.metadata.PackageNotFoundError:
         return "unknown"
+
+
+class _VersionAction(argparse.Action):
+    """``--version``: print ``xrae-jsbsim VERSION`` and exit, reading the version only then."""
+
+    def __init__(self, option_strings: Sequence[str], dest: str = argparse.SUPPRESS,
+                 default: str = argparse.SUPPRESS, help: str | None = None) -> None:
+        super().__init__(option_strings=option_strings, dest=dest, default=default, nargs=0,
+                         help=help or "show program's version number and exit")
+
+    def __call__(self, parser: argparse.ArgumentParser, namespace: argparse.Namespace,
+                 values: object, option_string: str | None = None) -> NoReturn:
+        print(f"{parser.prog} {version()}")
+        parser.exit()
 
 
 class _Parser(argparse.ArgumentParser):
@@ -70,32 +111,103 @@ class _Parser(argparse.ArgumentParser):
         self.exit(2, f"{self.prog}: error: {message} (see --help)\n")
 
 
-def build_parser() -> argparse.ArgumentParser:
-    """Return the parser with every available subcommand registered."""
+class _ConsoleFormatter(logging.Formatter):
+    """``warning: message``; below WARNING the logger's name too (``debug: xrae_jsbsim.sim...``)."""
+
+    def format(self, record: logging.LogRecord) -> str:
+        text = super().format(record)
+        level = record.levelname.lower()
+        return (f"{level}: {text}" if record.levelno >= logging.WARNING
+                else f"{level}: {record.name}: {text}")
+
+
+@contextmanager
+def _console_logging(level_name: str) -> Iterator[None]:
+    """Log records at ``level_name`` and above to stderr while the command runs."""
+    level = logging.getLevelNamesMapping()[level_name]
+    handler = logging.StreamHandler(sys.stderr)
+    handler.setLevel(level)
+    handler.setFormatter(_ConsoleFormatter("%(message)s"))
+    package = logging.getLogger("xrae_jsbsim")
+    root = logging.getLogger()
+    before = package.level
+    package.setLevel(min(level, logging.INFO))  # run.log keeps INFO whatever the console shows
+    root.addHandler(handler)
+    try:
+        yield
+    finally:
+        root.removeHandler(handler)
+        package.setLevel(before)
+
+
+def _log_level(text: str) -> str:
+    """argparse type of ``--log-level``: a level name, any case."""
+    name = text.upper()
+    if name not in LOG_LEVELS:
+        raise argparse.ArgumentTypeError(f"{text!r} is not one of {', '.join(LOG_LEVELS)}")
+    return name
+
+
+def build_parser(commands: Collection[str] | None = None) -> argparse.ArgumentParser:
+    """Return the parser with the subcommands registered.
+
+    Parameters
+    ----------
+    commands
+        The subcommands whose modules are imported and register their parsers;
+        every other one is listed by its summary only (it cannot be parsed by
+        this parser). None: all of them (what the tests and the docs read).
+    """
     parser = _Parser(
         prog="xrae-jsbsim",
         description="X-RAE1 formation testbed: plants, trim, linearization, "
         "distributed LQR, MAVLink scenarios.",
     )
-    parser.add_argument("--version", action="version", version=f"%(prog)s {version()}")
+    parser.add_argument("--version", action=_VersionAction)
+    log_help = "log records shown on the console (default WARNING; run.log keeps INFO)"
+    parser.add_argument("--log-level", type=_log_level, default="WARNING", metavar="LEVEL",
+                        help=f"{log_help}: {', '.join(LOG_LEVELS)}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
-    for name in COMMAND_MODULES:
-        importlib.import_module(f"xrae_jsbsim.commands.{name}").register(sub)
+    for name, summary in COMMANDS.items():
+        if commands is None or name in commands:
+            importlib.import_module(f"xrae_jsbsim.commands.{name}").register(sub)
+        else:
+            sub.add_parser(name, help=summary)
     for name, examples in EXAMPLES.items():
         command = sub.choices.get(name)
         if command is not None:
             command.formatter_class = argparse.RawDescriptionHelpFormatter
             before = f"{command.epilog}\n\n" if command.epilog else ""
             command.epilog = before + "examples:\n" + "\n".join(f"  {e}" for e in examples)
+    for subcommand in sub.choices.values():  # also after it: run ... --log-level DEBUG
+        subcommand.add_argument("--log-level", type=_log_level, default=argparse.SUPPRESS,
+                                metavar="LEVEL", help=log_help)
     return parser
+
+
+def chosen_command(argv: Sequence[str]) -> str | None:
+    """The subcommand ``argv`` names, or None (``--help``, ``--version``).
+
+    The first argument that is a subcommand's name: global options such as
+    ``--log-level DEBUG`` may stand before it (no option's value is a command name).
+
+    >>> chosen_command(["run", "x.toml"]), chosen_command(["--version"])
+    ('run', None)
+    >>> chosen_command(["--log-level", "DEBUG", "trim"])
+    'trim'
+    """
+    return next((a for a in argv if a in COMMANDS), None)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the console script; returns the process exit code."""
-    parser = build_parser()
+    argv = list(sys.argv[1:] if argv is None else argv)
+    command = chosen_command(argv)
+    parser = build_parser(() if command is None else (command,))
     args = parser.parse_args(argv)
     try:
-        code = int(args.func(args))
+        with _console_logging(args.log_level):
+            code = int(args.func(args))
     except XraeError as exc:
         print(f"xrae-jsbsim {args.command}: {exc}", file=sys.stderr)
         return 2

@@ -25,7 +25,7 @@ t_k (PyFlyt's vehicles step through phases the same way):
 
 and, between ticks, :meth:`ControlPath.set_reference` (the scenario's
 reference steps); at the end :meth:`ControlPath.counters`,
-:meth:`ControlPath.controller_faults` and :meth:`ControlPath.close`.
+:meth:`ControlPath.fault_logs` and :meth:`ControlPath.close`.
 """
 
 from __future__ import annotations
@@ -39,12 +39,13 @@ import numpy as np
 
 from controllers.interface import AgentControl, ControlLimits, References
 from xrae_jsbsim.errors import XraeError
+from xrae_jsbsim.faults import FaultLog
 from xrae_jsbsim.mavlink.failsafe import FailsafeSettings
 from xrae_jsbsim.mavlink.ground import GroundSide
 from xrae_jsbsim.mavlink.network import Network
 from xrae_jsbsim.sensing import OnboardEstimation
 
-__all__ = ["ControlPath", "LoopError", "PathRows", "PathSetup", "fault_report"]
+__all__ = ["ControlPath", "LoopError", "PathRows", "PathSetup"]
 
 
 class LoopError(XraeError):
@@ -147,20 +148,11 @@ class ControlPath(ABC):
         """The path's counters (JSON-ready)."""
 
     @abstractmethod
-    def fault_counts(self) -> tuple[list[int], list[str | None]]:
-        """Controller faults per agent [counts] and the last one-line fault of each."""
-
-    def controller_faults(self) -> dict[str, Any]:
-        """Controller faults of the run (:func:`fault_report`)."""
-        return fault_report(*self.fault_counts())
+    def fault_logs(self) -> list[FaultLog]:
+        """The fault logs of the path's endpoints (count, first and last of each kind of
+        fault and source: controller faults, failsafe entries, cut links...)."""
 
     def close(self) -> None:
         """Release what the path holds (sockets); the default holds none."""
         return None
 
-
-def fault_report(counts: Sequence[int], lines: Sequence[str | None]) -> dict[str, Any]:
-    """Controller faults: total, per agent (those with any), and each agent's last line."""
-    return {"total": int(sum(counts)),
-            "by_agent": {str(i): int(c) for i, c in enumerate(counts, start=1) if c},
-            "last": [line for line in lines if line]}

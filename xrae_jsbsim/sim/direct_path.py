@@ -9,12 +9,15 @@ reference change is set on the law at once.
 
 A controller that raises, or returns what
 :func:`~controllers.interface.check_output` rejects, is a *fault*: the
-aircraft flies trim that tick, and :meth:`DirectPath._record_fault` counts it
-and keeps its line.
+aircraft flies trim that tick, and :meth:`DirectPath._record_fault` puts it
+in the path's fault log (:class:`~xrae_jsbsim.faults.FaultLog`: count, first
+and last, with the traceback), as the MAVLink agents do in theirs; so does a
+neighbour vector a cut link drops, as the network does on the MAVLink path.
 """
 
 from __future__ import annotations
 
+import logging
 from typing import Any
 
 import numpy as np
@@ -25,14 +28,17 @@ from controllers.interface import (
     References,
     Tick,
     check_output,
-    fault_line,
+    fault_text,
 )
 from xrae_jsbsim import states as st
+from xrae_jsbsim.faults import CONTROLLER_FAULT, LINK_CUT, FaultLog
 from xrae_jsbsim.frames import air_relative_v_mps
 from xrae_jsbsim.mavlink.network import agent
 from xrae_jsbsim.sim.control_path import ControlPath, LoopError, PathRows, PathSetup
 
 __all__ = ["DirectPath"]
+
+_log = logging.getLogger(__name__)
 
 
 class DirectPath(ControlPath):
@@ -50,10 +56,9 @@ class DirectPath(ControlPath):
         self._refs = [setup.references] * n
         self._details: list[Any] = [None] * n
         self._no_failsafe = np.zeros(n, bool)
-        #: Controller faults per agent (the tick then flies trim) [counts].
-        self.faults = [0] * n
-        #: The last controller fault, one line, per agent (None: none yet).
-        self.last_fault: list[str | None] = [None] * n
+        #: Controller faults (the tick then flies trim) and vectors a cut link dropped,
+        #: first and last per agent and per link.
+        self.faults = FaultLog(_log)
 
     def commands(self, t_s: float, states: np.ndarray, airspeeds_mps: np.ndarray,
                  wind_ned_mps: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -88,9 +93,8 @@ class DirectPath(ControlPath):
         return controls, ran
 
     def _record_fault(self, agent_id: int, t_s: float, exc: Exception) -> None:
-        """Count agent ``agent_id``'s controller fault at ``t_s`` [s] and keep its line."""
-        self.faults[agent_id - 1] += 1
-        self.last_fault[agent_id - 1] = fault_line(agent_id, t_s, exc)
+        """Agent ``agent_id``'s controller fault at ``t_s`` [s] into the fault log."""
+        self.faults.record(CONTROLLER_FAULT, f"agent {agent_id}", t_s, fault_text(exc), exc)
 
     def _share(self, t_s: float, shared: list[np.ndarray | None]) -> None:
         """Each law's vector into its neighbours' inboxes, over the links up at ``t_s``."""
@@ -104,6 +108,9 @@ class DirectPath(ControlPath):
             for i in law.neighbours:
                 if net.is_up(agent(j), agent(i), t_s):
                     inbox[i - 1][j] = sample
+                else:
+                    self.faults.record(LINK_CUT, f"agent{j}->agent{i}", t_s,
+                                       "neighbour vector dropped: the link is cut")
 
     def _air_relative_v(self, states: np.ndarray, wind: np.ndarray) -> list[float | None]:
         """Each aircraft's air-relative lateral velocity [m/s], as the MAVLink agent forms it
@@ -130,6 +137,6 @@ class DirectPath(ControlPath):
         """The links' counters (no frame is sent: cuts only)."""
         return {"links": self.network.counters()}
 
-    def fault_counts(self) -> tuple[list[int], list[str | None]]:
-        """The faults :meth:`_record_fault` counted."""
-        return list(self.faults), list(self.last_fault)
+    def fault_logs(self) -> list[FaultLog]:
+        """The path's own log (controller faults, cut links); the network sends no frame."""
+        return [self.network.faults, self.faults]

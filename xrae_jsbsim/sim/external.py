@@ -40,6 +40,7 @@ The protocol (docs/controllers.md, "External agents"):
 
 from __future__ import annotations
 
+import logging
 import select
 import socket
 import struct
@@ -50,6 +51,7 @@ from typing import Any
 
 from controllers.interface import AgentControl, References
 from xrae_jsbsim.errors import XraeError
+from xrae_jsbsim.faults import AGENT_LOST, FaultLog
 from xrae_jsbsim.mavlink.counters import Counters
 from xrae_jsbsim.mavlink.network import LinkKind, Network, agent
 from xrae_jsbsim.mavlink.protocol import (
@@ -61,6 +63,7 @@ from xrae_jsbsim.mavlink.protocol import (
 )
 from xrae_jsbsim.sim.control_path import PathSetup
 from xrae_jsbsim.sim.mavlink_path import MavlinkPath
+from xrae_jsbsim.vehicle_limits import AGENT_PORT_BASE
 
 __all__ = [
     "DEFAULT_PORT_BASE",
@@ -75,8 +78,10 @@ __all__ = [
     "wait_for_agents",
 ]
 
-#: Vehicle i's agent port is DEFAULT_PORT_BASE + i unless told otherwise.
-DEFAULT_PORT_BASE = 14600
+#: Vehicle i's agent port is DEFAULT_PORT_BASE + i unless told otherwise (the number lives
+#: in :mod:`xrae_jsbsim.vehicle_limits`, where the command line reads it without this module).
+DEFAULT_PORT_BASE = AGENT_PORT_BASE
+_log = logging.getLogger(__name__)
 _M = mavlink2
 _MARKER_V2 = 0xFD
 _ODOMETRY = 331
@@ -231,6 +236,8 @@ class ExternalAgent:
         self.present = False
         #: What happened to the agent, one line each ("agent 2 lost at 10.250 s").
         self.events: list[str] = []
+        #: Losses of the agent: count, first and last.
+        self.faults = FaultLog(_log)
         self._inbox: list[bytes] = []
         self._telemetry: list[bytes] = []
         self._t_us = 0
@@ -309,6 +316,8 @@ class ExternalAgent:
             self.stats.losses += 1
             self.events.append(f"agent {self.sysid} lost at {t_s:.3f} s "
                                f"(no command for {self._misses} ticks)")
+            self.faults.record(AGENT_LOST, f"agent {self.sysid}", t_s,
+                               f"no command for {self._misses} ticks: port released")
 
     def _drain(self, t_us: int, t_s: float) -> bool:
         """Read every waiting datagram; True once the command stamped ``t_us`` went out."""
@@ -492,8 +501,9 @@ class ExternalPath(MavlinkPath):
     """The MAVLink path with agents as separate processes: each agent side is an
     :class:`ExternalAgent` port of ``ports`` (module docstring).
 
-    The ports run no law here: they have no last command to record and no
-    controller faults to count (the agent process keeps its own).
+    The ports run no law here: they have no last command to record, and their
+    fault logs hold what the ports saw (an agent lost), not the agent process's
+    controller faults.
     """
 
     def __init__(self, setup: PathSetup, ports: ExternalAgents) -> None:
@@ -508,6 +518,3 @@ class ExternalPath(MavlinkPath):
     def _details(self) -> list[Any]:
         return [None] * len(self.agents)
 
-    def fault_counts(self) -> tuple[list[int], list[str | None]]:
-        """No controller runs in this process: none."""
-        return [0] * len(self.agents), [None] * len(self.agents)

@@ -46,7 +46,7 @@ The scenario runner builds a :class:`LoopConfig`, drives the loop with
 disturbances to :attr:`SimulationLoop.plant` between ticks, changes
 references with :meth:`SimulationLoop.set_reference`, and reads
 :meth:`SimulationLoop.record`, :meth:`SimulationLoop.counters` and
-:meth:`SimulationLoop.controller_faults` (the path's).
+:meth:`SimulationLoop.faults` (the path's).
 """
 
 from __future__ import annotations
@@ -61,6 +61,7 @@ import numpy as np
 from controllers.interface import AgentControl, ControlLimits, References
 from controllers.law import Command
 from xrae_jsbsim.errors import XraeError
+from xrae_jsbsim.faults import FaultSummary, merge
 from xrae_jsbsim.mavlink.failsafe import FailsafeSettings
 from xrae_jsbsim.mavlink.ground import GroundSide
 from xrae_jsbsim.mavlink.network import Network, gcs, vehicle
@@ -299,10 +300,10 @@ class SimulationLoop:
         kind; on the direct path the links'."""
         return self.path.counters()
 
-    def controller_faults(self) -> dict[str, Any]:
-        """Controller faults of the run: total, per agent, and the last one-line message
-        of each (external agents' ports have no controller: none)."""
-        return self.path.controller_faults()
+    def faults(self) -> tuple[FaultSummary, ...]:
+        """Every fault of the path's endpoints, merged: count, first and last of each kind
+        and source, in the order of the first occurrences (:func:`~xrae_jsbsim.faults.merge`)."""
+        return merge(self.path.fault_logs())
 
     def close(self) -> None:
         """Release what the path holds (the ground sides' sockets)."""

@@ -33,6 +33,7 @@ import numpy as np
 
 from controllers.interface import References
 from xrae_jsbsim import states as st
+from xrae_jsbsim.faults import FaultLog
 from xrae_jsbsim.mavlink.agent import AgentController
 from xrae_jsbsim.mavlink.counters import Counters, rejections
 from xrae_jsbsim.mavlink.ground import GroundSide, GroundStation, UdpGroundLink
@@ -64,6 +65,10 @@ class AgentSide(Protocol):
     @property
     def stats(self) -> Counters:
         """What it did [counts]."""
+
+    @property
+    def faults(self) -> FaultLog:
+        """Its faults (count, first and last of each kind)."""
 
     def on_frame(self, t_s: float, frame: bytes, /) -> None:
         """A frame the network delivers to the agent at ``t_s`` [s]."""
@@ -275,10 +280,10 @@ class MavlinkPath(ControlPath):
             "reference_commands_sent": self.reference_commands_sent,
         }
 
-    def fault_counts(self) -> tuple[list[int], list[str | None]]:
-        """The agent controllers' fault counters and last fault lines."""
-        return ([c.stats.controller_faults for c in self._controllers],
-                [c.last_fault for c in self._controllers])
+    def fault_logs(self) -> list[FaultLog]:
+        """The fault logs of the agent sides, the vehicles and the network."""
+        return [*(a.faults for a in self.agents), *(v.faults for v in self.vehicles),
+                self.network.faults]
 
     def close(self) -> None:
         """Close the ground sides (sockets)."""

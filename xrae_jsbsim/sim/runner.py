@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+import logging
 import math
 import sys
 import time
@@ -61,6 +62,7 @@ from controllers import (
 from controllers.paper import A_PAPER, B_PAPER, INPUTS, STATES
 from xrae_jsbsim import states as st
 from xrae_jsbsim.errors import XraeError
+from xrae_jsbsim.faults import FaultSummary
 from xrae_jsbsim.operating_point import OperatingPoint
 from xrae_jsbsim.plants.protocol import Plant
 from xrae_jsbsim.sensing import OnboardEstimation, load_sensor_spec
@@ -80,6 +82,7 @@ from xrae_jsbsim.sim.laws import (
 )
 from xrae_jsbsim.sim.loop import LoopConfig, SimulationLoop
 from xrae_jsbsim.sim.record import RunRecord
+from xrae_jsbsim.sim.runlog import RunLog, capture_records, controller_fault_report
 from xrae_jsbsim.sim.scenario import CONTROLLER_KINDS, ReferenceStep, Scenario
 
 __all__ = [
@@ -93,6 +96,9 @@ __all__ = [
     "signing_key",
     "summarize",
 ]
+
+_log = logging.getLogger(__name__)
+
 
 class RunError(XraeError):
     """The scenario could not be run on this plant (no trim, design failed, bad plant)."""
@@ -455,10 +461,11 @@ def _simulate(
     scenario: Scenario, plant: Plant, controller: Controller, op: OperatingPoint,
     progress: bool, label: str, key: bytes | None = None,
     external: Any = None, announce: Callable[[str], None] | None = None,
-) -> tuple[RunRecord, dict[str, Any], Divergence | None, str]:
+) -> tuple[RunRecord, dict[str, Any], Divergence | None, str, tuple[FaultSummary, ...]]:
     """Drive the simulation loop, events before each tick, until the end or a divergence.
 
-    Returns the record, the counters, the divergence (or None) and the transport used.
+    Returns the record, the counters, the divergence (or None), the transport used
+    and the faults of every endpoint (first and last of each kind and source).
     """
     key = key if key is not None else signing_key(scenario)
     network = _build_network(scenario)
@@ -480,7 +487,8 @@ def _simulate(
                 _progress((k + 1) / n_ticks, label)
         record = loop.record()
         counters = loop.counters()
-        counters["controller_faults"] = loop.controller_faults()
+        faults = loop.faults()
+        counters["controller_faults"] = controller_fault_report(faults, range(1, loop.n + 1))
         if loop.sensing is not None:
             counters["estimator_nees"] = loop.sensing.nees()
         if ports is not None:
@@ -490,7 +498,7 @@ def _simulate(
         if ports is not None:
             ports.close()
     return (record, counters, loop.divergence,
-            scenario.transport.kind if ports is None else "external")
+            scenario.transport.kind if ports is None else "external", faults)
 
 
 def _external_ports(scenario: Scenario, op: OperatingPoint, network: Any, settings: Any,
@@ -532,17 +540,29 @@ def run_scenario(scenario: Scenario, plant: str | None = None,
     name = scenario.plants[0] if plant is None else plant
     if name not in PLANT_NAMES:
         raise RunError(f"unknown plant {name!r}; choose one of {', '.join(PLANT_NAMES)}")
-    op = operating_point(scenario, name)
-    controller = build_controller(scenario, name, op)
-    sim_plant = _build_plant(scenario, name, op)
-    wall0 = time.perf_counter()
-    record, counters, divergence, transport = _simulate(
-        scenario, sim_plant, controller, op, progress, f"{scenario.label} on {name}",
-        signing_key, external, announce)
-    wall = time.perf_counter() - wall0
+    label = f"{scenario.label} on {name}"
+    with capture_records() as captured:  # this run's records, for its run.log
+        _log.info("%s: %d agents, %s controller, transport %s, %.1f s", label,
+                  scenario.n_agents, scenario.controller.kind, scenario.transport.kind,
+                  scenario.duration_s)
+        op = operating_point(scenario, name)
+        _log.debug("%s: trim at %.2f m/s, %.1f m: alpha %.5f rad, elevator %.5f rad, "
+                   "throttle %.4f (residual %.1e)", label, op.airspeed_mps, op.height_m,
+                   op.alpha_rad, op.elevator_rad, op.throttle, op.residual)
+        controller = build_controller(scenario, name, op)
+        sim_plant = _build_plant(scenario, name, op)
+        wall0 = time.perf_counter()
+        record, counters, divergence, transport, faults = _simulate(
+            scenario, sim_plant, controller, op, progress, label, signing_key, external,
+            announce)
+        wall = time.perf_counter() - wall0
+        _log.info("%s: %s after %d samples, %.2f s wall; %d kind(s) of fault by source",
+                  label, "diverged" if divergence is not None else "done",
+                  len(record.time_s), wall, len(faults))
     output = RunOutput(
         scenario=scenario, plant=name, transport=transport, record=record,
         operating_point=op, counters=counters, wall_time_s=wall, divergence=divergence,
+        log=RunLog(label, tuple(captured.lines), faults),
     )
     sampled = _sampled_data(output, controller, lost_links(scenario))
     return RunResult.of(output, summarize(output, controller, sampled))

@@ -21,6 +21,7 @@ if TYPE_CHECKING:  # annotations only: the summary's types stay light to import
     from xrae_jsbsim.operating_point import OperatingPoint
     from xrae_jsbsim.sim.envelope import Divergence
     from xrae_jsbsim.sim.record import RunRecord
+    from xrae_jsbsim.sim.runlog import RunLog
     from xrae_jsbsim.sim.scenario import Scenario
 
 __all__ = ["RunOutput", "RunResult"]
@@ -50,6 +51,9 @@ class RunOutput:
         Wall time of the simulation loop [s].
     divergence
         The aircraft that left the flight envelope and ended the run, or None.
+    log
+        The records logged while it ran and its faults, first and last of each
+        (:class:`~xrae_jsbsim.sim.runlog.RunLog`; the results folder's ``run.log``).
     """
 
     scenario: Scenario
@@ -60,6 +64,7 @@ class RunOutput:
     counters: Mapping[str, Any] = field(repr=False)
     wall_time_s: float = 0.0
     divergence: Divergence | None = None
+    log: RunLog | None = field(default=None, repr=False)
 
     @property
     def agent_ids(self) -> tuple[int, ...]:
