@@ -3,8 +3,9 @@
 A run (:func:`~xrae_jsbsim.sim.runner.run_scenario`) keeps the records the
 ``xrae_jsbsim`` loggers emitted while it ran (:func:`capture_records`) and the
 first and last occurrence of each kind of fault of each endpoint
-(:func:`loop_faults`, from the :class:`~xrae_jsbsim.faults.FaultLog` of every
-agent, vehicle, external agent port, the network and the direct path) in its
+(:meth:`~xrae_jsbsim.sim.loop.SimulationLoop.faults`, from the
+:class:`~xrae_jsbsim.faults.FaultLog` of every agent, vehicle, external agent
+port, the network and the direct path, as the control path holds them) in its
 :class:`RunLog`. Both are plain data, so a run made in a worker process brings
 them back with its result. :func:`run_log_text` writes them, after the
 records of the command itself, as the text of ``run.log``
@@ -24,7 +25,7 @@ from contextlib import contextmanager
 from dataclasses import dataclass
 from typing import Any
 
-from xrae_jsbsim.faults import CONTROLLER_FAULT, FaultLog, FaultSummary, fault_table, merge
+from xrae_jsbsim.faults import CONTROLLER_FAULT, FaultSummary, fault_table
 
 __all__ = [
     "PACKAGE_LOGGER",
@@ -33,7 +34,6 @@ __all__ = [
     "RunLog",
     "capture_records",
     "controller_fault_report",
-    "loop_faults",
     "run_log_text",
 ]
 
@@ -115,13 +115,6 @@ def capture_records(logger: str = PACKAGE_LOGGER, mark: bool = True
         yield handler
     finally:
         target.removeHandler(handler)
-
-
-def loop_faults(loop: Any) -> tuple[FaultSummary, ...]:
-    """Every fault of a simulation loop's endpoints, network and direct path, merged."""
-    sides = [*loop.agents, *loop.vehicles]
-    logs: list[FaultLog | None] = [getattr(s, "faults", None) for s in sides]
-    return merge([*logs, loop.network.faults, loop.direct_faults])
 
 
 def controller_fault_report(faults: Sequence[FaultSummary],

@@ -57,9 +57,9 @@ from xrae_jsbsim.sim.evaluation.metrics import lost_links
 from xrae_jsbsim.sim.evaluation.result import RunOutput, RunResult
 from xrae_jsbsim.sim.evaluation.summary import summarize
 from xrae_jsbsim.sim.evaluation.summary_types import SampledData
-from xrae_jsbsim.sim.loop import SimulationLoop
+from xrae_jsbsim.sim.loop import LoopConfig, SimulationLoop
 from xrae_jsbsim.sim.record import RunRecord
-from xrae_jsbsim.sim.runlog import RunLog, capture_records, controller_fault_report, loop_faults
+from xrae_jsbsim.sim.runlog import RunLog, capture_records, controller_fault_report
 from xrae_jsbsim.sim.scenario import ReferenceStep, Scenario
 
 __all__ = [
@@ -191,21 +191,19 @@ def _make_loop(scenario: Scenario, plant: Plant, controller: Controller, op: Ope
     tp = scenario.transport
     ground = [UdpGroundLink(tp.gcs_port)] if tp.kind == "udp" else []
     every = scenario.control_hz // scenario.record_hz if scenario.record_hz else 1
-    return SimulationLoop(
-        plant, controller.laws, float(scenario.control_hz),
+    config = LoopConfig(
+        float(scenario.control_hz),
         path="direct" if tp.kind == "direct" else "mavlink",
-        network=network,
         signing_key=key,
         gcs_telemetry=tp.kind == "udp",
-        ground=ground,
         realtime_factor=tp.realtime_factor or None,
         limits=controller.limits,
         references=(op.height_m, op.airspeed_mps),
         record_every=int(every),
-        agent_side=None if ports is None else ports.factory,
-        sensing=_sensing(scenario, plant),
         command_delay_steps=controller.designed.delay.loop_steps,
     )
+    return SimulationLoop(plant, controller.laws, config, network=network, ground=ground,
+                          sensing=_sensing(scenario, plant), external=ports)
 
 
 def _sensing(scenario: Scenario, plant: Plant) -> OnboardEstimation | None:
@@ -275,9 +273,8 @@ def _simulate(
             if progress and (k % report_every == 0 or k == n_ticks - 1):
                 _progress((k + 1) / n_ticks, label)
         record = loop.record()
-        counters: dict[str, Any] = loop.counters() if loop.path == "mavlink" else {
-            "links": loop.network.counters()}
-        faults = loop_faults(loop)
+        counters = loop.counters()
+        faults = loop.faults()
         counters["controller_faults"] = controller_fault_report(faults, range(1, loop.n + 1))
         if loop.sensing is not None:
             counters["estimator_nees"] = loop.sensing.nees()
