@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import os
 import re
+import select
 import socket
 import subprocess
 import sys
@@ -238,21 +239,92 @@ def test_the_plain_pymavlink_agent_flies_the_formation_to_its_height_demands():
     assert f["max_abs_final_airspeed_error_mps"] < 0.05
 
 
+class _Relay:
+    """A UDP relay that parks an agent process, then lets it through as a new address.
+
+    The agent is started with ``--port`` set to :attr:`port`; its frames are dropped
+    until :meth:`open`, then forwarded to the vehicle's agent port from a socket of
+    the relay's own (to the port: a new address identifying as the agent, as a
+    restarted agent is), and the vehicle's frames are sent back to the agent.
+    :meth:`wait_ready` returns once the agent's first HEARTBEAT arrived: it has
+    trimmed and designed, and flies as soon as it is let through.
+    """
+
+    def __init__(self, vehicle_port: int) -> None:
+        self.vehicle = ("127.0.0.1", vehicle_port)
+        self.inner = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        self.outer = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        self.inner.bind(("127.0.0.1", 0))
+        self.outer.bind(("127.0.0.1", 0))
+        self.port = self.inner.getsockname()[1]
+        self.agent: tuple[str, int] | None = None
+        self._ready, self._open, self._stop = (threading.Event() for _ in range(3))
+        self._thread = threading.Thread(target=self._serve, daemon=True)
+        self._thread.start()
+
+    def _serve(self) -> None:
+        while not self._stop.is_set():
+            ready, _, _ = select.select([self.inner, self.outer], [], [], 0.1)
+            for sock in ready:
+                try:
+                    frame, addr = sock.recvfrom(2048)
+                except OSError:
+                    return
+                if sock is self.inner:
+                    self.agent = addr
+                    self._ready.set()
+                    if self._open.is_set():
+                        self.outer.sendto(frame, self.vehicle)
+                elif addr == self.vehicle and self.agent is not None:
+                    self.inner.sendto(frame, self.agent)
+
+    def wait_ready(self, timeout_s: float) -> bool:
+        return self._ready.wait(timeout_s)
+
+    def open(self) -> None:
+        self._open.set()
+
+    def close(self) -> None:
+        self._stop.set()
+        self._thread.join(5.0)
+        self.inner.close()
+        self.outer.close()
+
+
+#: Pace of the kill-and-restart run [x real time]: the kill is timed in wall time at
+#: this pace (lockstep also holds the run back to its agents: measured 1.65-2.6x on a
+#: loaded machine, so the kill may come earlier in the flight, never later).
+KILL_RUN_REALTIME_FACTOR = 4.0
+
+
 @pytest.mark.slow
 @pytest.mark.network
 def test_a_killed_agent_is_held_at_trim_dropped_by_its_neighbours_and_can_come_back():
-    # Paced at real time (and lockstep): 120 s of flight leave the restarted agent
-    # time to start (trim and design, tens of seconds on a loaded machine).
-    overrides = ["duration_s=120.0", "transport.realtime_factor=1.0"]
-    run = _Run(FIG7, "native", overrides)
-    agents = [_agent("ours", i, p, FIG7, "native", overrides) for i, p in run.ports.items()]
-    assert run.flying.wait(300.0)
-    time.sleep(10.0)  # about 10 s of flight
-    agents[1].kill()
-    agents[1].communicate()
-    time.sleep(2.0)
-    agents.append(_agent("ours", 2, run.ports[2], FIG7, "native", overrides))  # restarted
-    r = run.join(agents)
+    # The restarted agent 2 is started (trim and design, tens of seconds on a loaded
+    # machine) before the flight, parked behind a relay, and let through 2 s of wall time
+    # (at least 2 s of flight) after agent 2 was lost (killed at about 10 s): to the
+    # vehicle it is a new address identifying as agent 2, as a restarted process is, and
+    # the flight need not leave it time to start. 40 s of flight at 4x real time.
+    r_factor = KILL_RUN_REALTIME_FACTOR
+    overrides = ["duration_s=40.0", f"transport.realtime_factor={r_factor}"]
+    run = _Run(FIG7, "native", overrides, tick_timeout_s=1.0)
+    settings = ExternalSettings(tick_timeout_s=1.0)
+    # Lockstep: the flight stands still while the port waits for the killed agent's
+    # commands (tick_timeout_s for each of absent_after_ticks ticks) before it is lost.
+    lost_after_s = settings.tick_timeout_s * settings.absent_after_ticks
+    relay = _Relay(run.ports[2])
+    try:
+        agents = [_agent("ours", i, p, FIG7, "native", overrides) for i, p in run.ports.items()]
+        agents.append(_agent("ours", 2, relay.port, FIG7, "native", overrides))  # restarted
+        assert relay.wait_ready(300.0) and run.flying.wait(300.0)
+        time.sleep(10.0 / r_factor)  # about 10 s of flight
+        agents[1].kill()
+        agents[1].communicate()
+        time.sleep(lost_after_s + 2.0)
+        relay.open()
+        r = run.join(agents)
+    finally:
+        relay.close()
     e = r.summary["formation"]["external_agents"]
     assert e["lost"] == [2] and e["absent_at_end"] == []
     assert [line.split(" at ")[0] for line in e["events"]] == ["agent 2 lost", "agent 2 back"]
