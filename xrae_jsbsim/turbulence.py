@@ -405,6 +405,22 @@ class FrozenTurbulence:
         see p - p_g, q - q_g, r - r_g.
         """
         at = self.field_at(positions_ned_m, t_s)
-        angular = np.column_stack([self._p, at[:, 3], at[:, 4]])
-        self._p = self._p_phi * self._p + self._p_gain * self._p_rng.standard_normal(self._p.size)
+        angular = np.column_stack([self.roll_gust_series(1)[0], at[:, 3], at[:, 4]])
         return at[:, :3] @ self._track_ned, angular
+
+    def roll_gust_series(self, n_samples: int) -> np.ndarray:
+        """The roll gust p_g of the next ``n_samples`` sample periods, (n_samples, N) [rad/s].
+
+        The first-order filtered state that :meth:`sample` returns in its
+        angular gusts' first column, advanced as ``n_samples`` calls of it
+        would advance it (the same numbers, bit for bit), without reading the
+        field: for a record of p_g alone.
+        """
+        noise = self._p_rng.standard_normal((n_samples, self._p.size))
+        out = np.empty_like(noise)
+        p = self._p
+        for k in range(n_samples):
+            out[k] = p
+            p = self._p_phi * p + self._p_gain * noise[k]
+        self._p = p
+        return out

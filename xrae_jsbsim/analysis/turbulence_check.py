@@ -183,7 +183,7 @@ def _our_record(severity: str, aircraft_s: float, seed: int, span_m: float) -> n
                                  v * RECORD_S * per_field)
         x = np.arange(n * per_field) * v * dt
         lin = field.field_at(np.column_stack([x, 0 * x, 0 * x]), 0.0)[:, :3]
-        p = np.array([field.sample(np.zeros((1, 3)), 0.0)[1][0, 0] for _ in x])
+        p = field.roll_gust_series(x.size)[:, 0]
         out.append(np.column_stack([lin, p]).reshape(per_field, n, 4))
     return np.concatenate(out)
 
