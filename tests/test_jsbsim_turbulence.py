@@ -17,6 +17,7 @@ import pytest
 from xrae_jsbsim import states as st
 from xrae_jsbsim.aircraft_data import load_aircraft
 from xrae_jsbsim.analysis.trim import trim
+from xrae_jsbsim.analysis.turbulence_check import TURBULENCE_SAMPLE_HZ, JSBSimTurbulenceRecord
 from xrae_jsbsim.errors import XraeError
 from xrae_jsbsim.plants.jsbsim_plant import JSBSimPlant
 from xrae_jsbsim.plants.native_model import NativeModel
@@ -51,9 +52,17 @@ def _rms(x: np.ndarray) -> np.ndarray:
 
 
 @pytest.mark.slow
-def test_jsbsim_milspec_and_our_dryden_have_the_standards_sigmas() -> None:
-    # 128 aircraft x 60 s after warm-up (~10 s of wall time).
-    gusts, heights = _jsbsim_gusts("milspec", 128, 90.0, seed=7)
+@pytest.mark.xdist_group("jsbsim_milspec_light")
+def test_jsbsim_milspec_and_our_dryden_have_the_standards_sigmas(
+        milspec_light_record: JSBSimTurbulenceRecord) -> None:
+    # 128 aircraft x 60 s after warm-up: the cross-check's flight (conftest.py), sampled
+    # there at 20 Hz; every other sample is this test's 10 Hz (t = 30.1, 30.2, ... 90 s),
+    # the same numbers as _jsbsim_gusts("milspec", 128, 90.0, seed=7) gives (JSBSim steps
+    # bit for bit alike however the steps are grouped).
+    r = milspec_light_record
+    assert r.n_aircraft == 128 and r.gusts.shape[0] == 128  # none left out of the record
+    assert round(1.0 / SAMPLE_S) * 2 == round(TURBULENCE_SAMPLE_HZ)
+    gusts, heights = r.gusts[:, 1::2, :3], r.heights_m[:, 1::2]
     assert heights.min() > 20.0 and heights.max() < 0.3048 * 1000.0  # low-altitude model throughout
     # JSBSim's sigmas follow each aircraft's drifting height: the reference is
     # the standard's sigma at every sample's height, RMS-averaged.
@@ -78,6 +87,7 @@ def test_jsbsim_milspec_and_our_dryden_have_the_standards_sigmas() -> None:
     np.testing.assert_allclose(theirs / ref, ours_rms / np.array(inten.sigma_mps), rtol=0.06)
 
 
+@pytest.mark.slow
 def test_jsbsim_turbulence_is_seeded_and_felt() -> None:
     a, _ = _jsbsim_gusts("tustin", 1, 31.0, seed=3)
     b, _ = _jsbsim_gusts("tustin", 1, 31.0, seed=3)

@@ -15,15 +15,32 @@ from xrae_jsbsim.analysis.crosscheck import CrosscheckReport, Figure
 from xrae_jsbsim.cli import main
 from xrae_jsbsim.turbulence import mil_f_8785c
 
+#: xdist group of the tests that read conftest.py's milspec_light_record.
+MILSPEC_LIGHT = "jsbsim_milspec_light"
+
 FT = 0.3048
 
 
 @pytest.fixture(scope="module")
-def figures() -> list[Figure]:
-    return tc.turbulence_figures()  # light, 128 JSBSim aircraft x 60 s at 150 m (~30 s)
+def figures(milspec_light_record: tc.JSBSimTurbulenceRecord) -> list[Figure]:
+    # turbulence_figures() at its defaults: light, 128 JSBSim aircraft x 60 s at 150 m,
+    # the flight shared with tests/test_jsbsim_turbulence.py (conftest.py)
+    return tc.figures_of_record(milspec_light_record)
 
 
 @pytest.mark.slow
+@pytest.mark.xdist_group(MILSPEC_LIGHT)
+def test_the_shared_flight_is_the_sections_default_one(
+        milspec_light_record: tc.JSBSimTurbulenceRecord) -> None:
+    r = milspec_light_record
+    assert (r.severity, r.n_aircraft, r.seed, r.physics_hz) == (
+        tc.TURBULENCE_SEVERITY, tc.N_AIRCRAFT, 7, 120.0)
+    n = round(tc.RECORD_S * tc.TURBULENCE_SAMPLE_HZ)
+    assert r.gusts.shape[1:] == (n, 4) and r.heights_m.shape[1] == n
+
+
+@pytest.mark.slow
+@pytest.mark.xdist_group(MILSPEC_LIGHT)
 def test_every_turbulence_figure_passes(figures: list[Figure]) -> None:
     assert [f.name for f in figures if not f.passed] == []
     # aircraft kept; 2 generators x 4 axes x (sigma, PSD); JSBSim vs ours per axis
@@ -31,6 +48,7 @@ def test_every_turbulence_figure_passes(figures: list[Figure]) -> None:
 
 
 @pytest.mark.slow
+@pytest.mark.xdist_group(MILSPEC_LIGHT)
 def test_tolerances_are_the_ones_written(figures: list[Figure]) -> None:
     def by(start: str) -> Figure:
         return next(f for f in figures if f.name.startswith(start))
@@ -69,6 +87,7 @@ def test_milspec_form_has_the_standards_variance_and_its_gap_to_dryden() -> None
     np.testing.assert_allclose(gap[1:3], 10.0 * math.log10(4.0 / 3.0), atol=0.01)  # [dB]
 
 
+@pytest.mark.slow
 def test_section_json_shape_with_few_aircraft() -> None:
     figs = tc.turbulence_figures(n_aircraft=4, seed=3)
     assert len(figs) == 21

@@ -74,6 +74,9 @@ __all__ = [
     "TURBULENCE_SAMPLE_HZ",
     "TURBULENCE_SEVERITY",
     "WARMUP_S",
+    "JSBSimTurbulenceRecord",
+    "figures_of_record",
+    "jsbsim_turbulence_record",
     "turbulence_figures",
 ]
 
@@ -138,11 +141,41 @@ def _references(heights: np.ndarray, speeds: np.ndarray, severity: str, omega: n
     return np.sqrt(sig2 / n), psd / n, tau / n
 
 
-def _jsbsim_record(severity: str, n_aircraft: int, seed: int, physics_hz: float
-                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """JSBSim milspec gusts (aircraft, samples, 4: u, v, w [m/s], p [rad/s]), heights [m]
-    and airspeeds [m/s] (aircraft, samples) of the aircraft that stayed in the
-    low-altitude model."""
+@dataclass(frozen=True)
+class JSBSimTurbulenceRecord:
+    """What the section's JSBSim aircraft flew through, sampled at
+    :data:`TURBULENCE_SAMPLE_HZ` after :data:`WARMUP_S` (first sample at
+    WARMUP_S + one period), for the aircraft that stayed in the low-altitude
+    model (10-1000 ft) and did not crash.
+
+    Attributes
+    ----------
+    gusts
+        (aircraft, samples, 4): JSBSim's total wind north, east, down [m/s] (the
+        mean wind is zero) and its roll gust p in local axes [rad/s].
+    heights_m, airspeeds_mps
+        (aircraft, samples) [m], [m/s].
+    n_aircraft
+        How many flew (those kept and those left out).
+    severity, seed, physics_hz
+        What they flew: the severity, JSBSim's seed, the physics rate [Hz].
+    """
+
+    gusts: np.ndarray
+    heights_m: np.ndarray
+    airspeeds_mps: np.ndarray
+    n_aircraft: int
+    severity: str
+    seed: int
+    physics_hz: float
+
+
+def jsbsim_turbulence_record(severity: str = TURBULENCE_SEVERITY, n_aircraft: int = N_AIRCRAFT,
+                             seed: int = 7, physics_hz: float = DEFAULT_PHYSICS_HZ
+                             ) -> JSBSimTurbulenceRecord:
+    """Fly ``n_aircraft`` JSBSim aircraft open loop from trim through its milspec turbulence."""
+    if severity not in SEVERITIES:
+        raise XraeError(f"unknown severity {severity!r}; use one of {', '.join(SEVERITIES)}")
     op = trim(NativeModel(), DEFAULT_AIRSPEED_MPS, TURBULENCE_HEIGHT_M)
     plant = JSBSimPlant(op, n_aircraft, physics_hz)
     plant.set_turbulence("milspec", *SEVERITIES[severity], seed)
@@ -167,7 +200,8 @@ def _jsbsim_record(severity: str, n_aircraft: int, seed: int, physics_hz: float
     g, h, v = (np.swapaxes(np.array(a), 0, 1) for a in (gusts, heights, speeds))
     keep = ((h.min(axis=1) > _LOW_ALTITUDE_M[0]) & (h.max(axis=1) < _LOW_ALTITUDE_M[1])
             & ~plant.crashed())
-    return g[keep], h[keep], v[keep]
+    return JSBSimTurbulenceRecord(g[keep], h[keep], v[keep], n_aircraft, severity, seed,
+                                  physics_hz)
 
 
 def _our_record(severity: str, aircraft_s: float, seed: int, span_m: float) -> np.ndarray:
@@ -264,10 +298,15 @@ def turbulence_figures(severity: str = TURBULENCE_SEVERITY, n_aircraft: int = N_
     Dryden); and JSBSim's sigma ratio against ours (tolerance 3 combined
     standard errors).
     """
-    if severity not in SEVERITIES:
-        raise XraeError(f"unknown severity {severity!r}; use one of {', '.join(SEVERITIES)}")
+    return figures_of_record(jsbsim_turbulence_record(severity, n_aircraft, seed, physics_hz))
+
+
+def figures_of_record(record: JSBSimTurbulenceRecord) -> list[Figure]:
+    """:func:`turbulence_figures` of a record already flown (ours made with its seed)."""
+    severity, n_aircraft, seed, physics_hz = (record.severity, record.n_aircraft, record.seed,
+                                              record.physics_hz)
     span = load_aircraft().span_m
-    g, h, v = _jsbsim_record(severity, n_aircraft, seed, physics_hz)
+    g, h, v = record.gusts, record.heights_m, record.airspeeds_mps
     lost = n_aircraft - g.shape[0]
     out = [Figure(f"turbulence JSBSim {severity}: aircraft that left 10-1000 ft or "
                             f"crashed ({lost} of {n_aircraft})", lost / n_aircraft, 0.25,
