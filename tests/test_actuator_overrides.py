@@ -112,6 +112,7 @@ def _sampled_data(servo_s: float, design: str) -> dict:
     return run_scenario(s, "native").summary["formation"]["sampled_data"]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("design", ["paper", "discrete"])
 def test_summary_margins_follow_the_lag(design: str) -> None:
     """A slower servo leaves less room for delay: the delay margin falls as the lag grows."""

@@ -90,6 +90,7 @@ def test_actuator_lag_campaign_expands_and_validates() -> None:
     check_overrides(c, default_task(c))  # every line, both bracket ends, on the base scenario
 
 
+@pytest.mark.slow
 def test_claims_of_one_run_of_the_base() -> None:
     """The discrete design meets (ii) and (iv) on the native plant; the paper's does not."""
     c = load_campaign(CAMPAIGNS / "actuator_lag.toml")

@@ -120,6 +120,7 @@ def test_store_refuses_a_table_of_another_campaign(tmp_path: Path) -> None:
 # ------------------------------------------------------------------ engine, in-process cluster
 
 
+@pytest.mark.slow
 def test_rows_metrics_criterion_and_failures(campaign: Campaign, tmp_path: Path,
                                              client: Any) -> None:
     out = run_campaign(campaign, tmp_path / "out", client, task=settle_task)
@@ -145,6 +146,7 @@ def test_rows_metrics_criterion_and_failures(campaign: Campaign, tmp_path: Path,
     assert retry.submitted == 3
 
 
+@pytest.mark.slow
 def test_interrupted_campaign_resumes_without_redoing_finished_variants(
         campaign: Campaign, tmp_path: Path, client: Any) -> None:
     task = CountingTask(tmp_path / "calls.log", delay_s=0.02)
@@ -172,6 +174,7 @@ def test_interrupted_campaign_resumes_without_redoing_finished_variants(
     assert len(ids) == len(set(ids)) == 12
 
 
+@pytest.mark.slow
 def test_search_resumes_from_its_recorded_steps(tmp_path: Path, client: Any) -> None:
     base = tmp_path / "base.toml"
     base.write_text('name = "b"\nduration_s = 10.0\n')
@@ -220,6 +223,7 @@ def slow_settle_task(overrides: dict[str, Any]) -> dict[str, Any]:
     return out
 
 
+@pytest.mark.slow
 def test_local_cluster_with_two_worker_processes(campaign: Campaign, tmp_path: Path) -> None:
     import cloudpickle
 
@@ -258,6 +262,7 @@ def test_open_client_checks_its_arguments() -> None:
         pass
 
 
+@pytest.mark.slow
 def test_progress_bar_counts_done_failed_remaining(campaign: Campaign, tmp_path: Path,
                                                    client: Any,
                                                    capsys: pytest.CaptureFixture[str]) -> None:
@@ -267,6 +272,7 @@ def test_progress_bar_counts_done_failed_remaining(campaign: Campaign, tmp_path:
     assert "12/12" in err
 
 
+@pytest.mark.slow
 def test_existing_scheduler_by_address(campaign: Campaign, tmp_path: Path, client: Any) -> None:
     address = client.scheduler.address  # the in-process cluster of this module
     with open_client(scheduler=address) as other:

@@ -157,6 +157,7 @@ def test_key_is_checked():
         scenario_from_dict(_linear_scenario(command_delay_s=-0.01))
 
 
+@pytest.mark.slow
 def test_default_is_the_zero_delay_run():
     """Default and an explicit 0: the same records and summary, to the bit."""
     a = run_scenario(scenario_from_dict(_linear_scenario()))

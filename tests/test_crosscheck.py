@@ -108,6 +108,7 @@ def test_figure_passes_at_its_tolerance() -> None:
     assert not cc.Figure("x", 0.0500001, 0.05, "1").passed
 
 
+@pytest.mark.slow
 def test_cli_json_is_the_report(capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["crosscheck", "--json", "--duration", "3"]) == 0
     doc = json.loads(capsys.readouterr().out)  # nothing but JSON on stdout
@@ -120,6 +121,7 @@ def test_cli_json_is_the_report(capsys: pytest.CaptureFixture[str]) -> None:
     assert len(doc["envelope"]) == len(cc.ENVELOPE_SPEEDS_MPS) * len(cc.ENVELOPE_HEIGHTS_M)
 
 
+@pytest.mark.slow
 def test_cli_exit_code_says_a_figure_failed(capsys: pytest.CaptureFixture[str],
                                             monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.setattr(cc, "RESPONSE_RMS_FRACTION", 1e-9)

@@ -73,6 +73,7 @@ def _check_crab(r: RunResult) -> None:
     assert np.abs(np.degrees(r.record.states[..., st.PHI])).max() < 0.05  # wings level
 
 
+@pytest.mark.slow
 def test_native_aircraft_crab_in_a_growing_crosswind_over_mavlink() -> None:
     _check_crab(_run("native"))
 

@@ -27,6 +27,7 @@ def run_json(capsys, *args: str) -> dict:
     return json.loads(capsys.readouterr().out)
 
 
+@pytest.mark.slow
 def test_json_report_for_the_paper(capsys):
     report = run_json(capsys)
     assert report.keys() >= REQUIRED
@@ -53,6 +54,7 @@ def test_json_report_with_integral_action(capsys):
     assert report["spectral_abscissa_link_1_2_lost"] == pytest.approx(-0.472977, abs=1e-6)
 
 
+@pytest.mark.slow
 def test_height_only_integral_and_other_graphs(capsys):
     report = run_json(capsys, "--integral", "--outputs", "height", "--graph", "ring:6")
     assert report["integral"]["outputs"] == ["height"]
@@ -149,6 +151,7 @@ def test_bad_sampled_data_arguments_exit_2(capsys, args, message):
     assert message in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_json_discrete_design_for_the_realistic_loop(capsys):
     report = run_json(capsys, "--design", "discrete", "--integral", "--delay-ms", "25",
                       "--actuator-lag-ms", "40", "--margins-on", "paper")

@@ -52,6 +52,7 @@ def test_state_vector_of_the_law(realistic):
     assert realistic.internal.Phi[0, 0] == pytest.approx(np.exp(-0.625), rel=1e-12)
 
 
+@pytest.mark.slow
 def test_delay_margin_of_at_least_one_tick(realistic):
     # flown with 40 ms servos and one tick of delay, neighbour vectors one tick old:
     # stable from 0 to at least 25 ms beyond the tick it was designed for

@@ -73,6 +73,7 @@ def realistic_runs():
             for design in ("paper", "discrete")}
 
 
+@pytest.mark.slow
 def test_discrete_design_flies_the_realistic_aircraft(realistic_runs):
     r = realistic_runs["discrete"]
     sd = r.summary["formation"]["sampled_data"]
@@ -84,6 +85,7 @@ def test_discrete_design_flies_the_realistic_aircraft(realistic_runs):
     assert r.summary["formation"]["saturation_time_s"] == 0.0
 
 
+@pytest.mark.slow
 def test_paper_design_does_not_stand_the_realistic_aircraft(realistic_runs):
     r = realistic_runs["paper"]
     sd = r.summary["formation"]["sampled_data"]

@@ -135,6 +135,7 @@ def test_certificate_on_families(graph):
     assert cert.cost_ratio < 1.2  # measured: ring 1.00008, path 1.003, grid 1.0096, star 1.14
 
 
+@pytest.mark.slow
 def test_large_ring_is_cheap_and_matches_small_ring():
     # eig(M) for a ring is a - b 2cos(2 pi k / N): a 10,000-agent certificate is O(N)
     big = design_paper(ring(10_000))
@@ -248,6 +249,7 @@ def _problem(draw):
     return graph, own + graph.d_max * pair, -pair, r, a, b
 
 
+@pytest.mark.slow
 @settings(max_examples=50, deadline=None)
 @given(_problem())
 def test_distributed_cost_is_never_below_centralized(problem):

@@ -34,6 +34,7 @@ def test_log_profile_meets_its_reference_and_blows_from_where_it_says() -> None:
         -5.0 * (300.0 / FT20_M) ** (1.0 / 7.0), rel=1e-12)
 
 
+@pytest.mark.slow
 def test_a_run_in_steady_wind_starts_at_the_trim_airspeed() -> None:
     # the aircraft is started at its trim relative to the air, ground speed = air + wind
     s = _scenario(disturbances={"wind": {"speed_20ft_mps": 4.0, "from_deg": 0.0}})
@@ -77,6 +78,7 @@ def test_same_turbulence_seed_same_gusts_on_native_and_jsbsim() -> None:
         assert np.sqrt(np.mean((da - db) ** 2)) / peak < 0.05, st.CONTROL_NAMES[k]
 
 
+@pytest.mark.slow
 def test_turbulence_correlates_neighbours_of_the_formation() -> None:
     # agents 30 m apart feel correlated vertical gusts (one frozen field)
     s = _scenario(plants=["linear"], duration_s=20.0, formation={"spacing_m": 30.0},

@@ -91,6 +91,7 @@ def test_ensemble_nees_of_a_consistent_and_an_optimistic_filter():
     assert under["fraction_below"] > 0.99 and not under["time_average_inside"]
 
 
+@pytest.mark.slow
 def test_realistic_sensing_run_reports_its_nees_and_an_ideal_run_none():
     pins = ['transport.kind="direct"', 'controller.design="paper"', 'aircraft.actuators="ideal"',
             "duration_s=15.0"]

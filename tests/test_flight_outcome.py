@@ -52,6 +52,7 @@ def test_height_step_without_integral_action_is_untracked_not_an_error():
     np.testing.assert_array_equal(r.height_ref_m, r.operating_point.height_m)
 
 
+@pytest.mark.slow
 def test_tracked_height_step_is_held_by_the_law_from_its_tick():
     s = _quick(references=[{"agent": 2, "time_s": 1.0, "height_step_m": 2.0}])
     r = run_scenario(s, "linear")
@@ -111,6 +112,7 @@ def test_an_aircraft_the_plant_holds_on_the_terrain_ends_the_run():
     assert loop.divergence.outcome == "diverged: flew into the terrain (12 m) at t=1.000 s"
 
 
+@pytest.mark.slow
 def test_run_command_exits_3_on_divergence_with_one_line(tmp_path, capsys):
     out = tmp_path / "out"
     code = main(["run", str(FIG7), "--plant", "native", "--out", str(out), "--quiet",
@@ -122,6 +124,7 @@ def test_run_command_exits_3_on_divergence_with_one_line(tmp_path, capsys):
     assert summary["runs"]["native"]["outcome"].startswith("diverged: alpha")
 
 
+@pytest.mark.slow
 def test_campaign_task_records_a_diverged_run_as_a_row(tmp_path):
     task = ScenarioTask(str(FIG7), ("summary.formation.stable",))
     row = task({"plant": "native", "disturbances.impulses.0.delta_w_mps": 80.0,
@@ -133,6 +136,7 @@ def test_campaign_task_records_a_diverged_run_as_a_row(tmp_path):
 
 
 # ------------------------------------------------------- stable from flight
+@pytest.mark.slow
 def test_vehicle_in_failsafe_is_not_stable_and_fails_the_claim(monkeypatch):
     build = runner._build_network
 
@@ -156,6 +160,7 @@ def test_vehicle_in_failsafe_is_not_stable_and_fails_the_claim(monkeypatch):
     assert "NOT stable in flight" in claim.measured
 
 
+@pytest.mark.slow
 def test_paper_runs_are_stable_from_the_flight_too():
     for plant in ("linear", "native"):
         f = run_scenario(load_scenario(FIG7), plant).summary["formation"]
@@ -257,6 +262,7 @@ def test_a_diverged_run_is_never_stable_whatever_the_saturation():
     assert not c["ok"] and c["reasons"] == ["a state left the flight envelope"]
 
 
+@pytest.mark.slow
 def test_severe_turbulence_saturates_the_throttle_but_the_formation_is_stable():
     """MIL-F-8785C severe Dryden gusts exceed the throttle's authority; the loop stays bounded."""
     pins = ['transport.kind="direct"', 'controller.design="paper"', 'aircraft.actuators="ideal"',

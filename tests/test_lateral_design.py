@@ -73,6 +73,7 @@ def _both_plants(sc: Scenario) -> dict[str, float]:
     return {k: float(np.sqrt(np.mean((a[k] - b[k]) ** 2)) / np.max(np.abs(a[k]))) for k in a}
 
 
+@pytest.mark.slow
 def test_lateral_gust_on_both_plants() -> None:
     """3 m/s 1-cos gust from the east on agent 1 of the paper's formation, 2 s long, 20 s run."""
     sc = scenario_from_dict({
@@ -91,6 +92,7 @@ def test_gust_field_on_both_plants() -> None:
     assert max(ratios.values()) <= 0.05  # measured worst: aileron 4.2 %, rudder 3.4 %
 
 
+@pytest.mark.slow
 def test_design_json_reports_the_wings_level_loop(capsys: pytest.CaptureFixture[str]) -> None:
     import json
 

@@ -183,6 +183,7 @@ def _simulate(design, spec, refs, t_end_s, dt_s=0.02, w_kick=2.0):
     return TRIM.height0_m + x[:, 4], airspeed
 
 
+@pytest.mark.slow
 def test_agents_reach_their_height_steps_with_integral_action():
     spec = IntegralSpec()
     design = design_paper_integral(paper_graph(), spec)
@@ -194,6 +195,7 @@ def test_agents_reach_their_height_steps_with_integral_action():
     np.testing.assert_allclose(airspeeds, V0, atol=1e-6)  # back to 30 m/s
 
 
+@pytest.mark.slow
 def test_height_only_integral_law_tracks_height():
     spec = IntegralSpec(outputs=("height",))
     design = design_paper_integral(paper_graph(), spec)

@@ -7,6 +7,7 @@ import random
 import struct
 
 import numpy as np
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as hs
 
@@ -90,6 +91,7 @@ class Hostile:
         return valid  # hostile_values: well-formed frame, adversarial content
 
 
+@pytest.mark.slow
 def test_ten_thousand_hostile_frames_during_a_run():
     op = paper_operating_point(height_m=100.0)
     plant = LinearPlant(op, 4, 100.0, elevator_limits_rad=LIMITS_RAD)
@@ -127,6 +129,7 @@ def test_ten_thousand_hostile_frames_during_a_run():
     assert np.isfinite(loop.record().states).all()
 
 
+@pytest.mark.slow
 @settings(max_examples=300, deadline=None)
 @given(hs.lists(hs.binary(min_size=0, max_size=400), min_size=1, max_size=5))
 def test_endpoint_parse_never_raises(datagrams):
@@ -138,6 +141,7 @@ def test_endpoint_parse_never_raises(datagrams):
     assert s.bytes_in == sum(len(d) for d in datagrams)
 
 
+@pytest.mark.slow
 def test_hostile_frames_to_an_agent_never_escape():
     """Spoofed ODOMETRY (old, NaN), bad neighbour vectors and garbage, straight to agent 1."""
     op = paper_operating_point(height_m=100.0)

@@ -174,6 +174,7 @@ def test_without_signing_actuator_frames_on_the_ground_link_have_no_effect():
     assert r["wrong_source_address"] == sent["other_address"]
 
 
+@pytest.mark.slow
 def test_a_future_time_usec_on_the_onboard_link_is_never_adopted():
     """One frame stamped 1e15 us put a vehicle in failsafe for the rest of a run."""
     ref = undisturbed(False, 200).record()

@@ -49,6 +49,7 @@ def direct_and_mavlink():
     return paper_run("direct"), paper_run("mavlink")
 
 
+@pytest.mark.slow
 def test_mavlink_equals_direct_within_float32(direct_and_mavlink):
     direct, mav = direct_and_mavlink
     a, b = direct.record(), mav.record()
@@ -75,6 +76,7 @@ def test_mavlink_equals_direct_within_float32(direct_and_mavlink):
     assert not b.failsafe.any()
 
 
+@pytest.mark.slow
 def test_every_frame_went_through_the_network(direct_and_mavlink):
     _, mav = direct_and_mavlink
     c = mav.counters()
@@ -99,6 +101,7 @@ def _fig7_network():
     return net
 
 
+@pytest.mark.slow
 def test_link_loss_through_network_equals_law_level_model():
     """Fig. 7: impulse on agent 1 at 9 s, link 1-2 lost at 9.2 s."""
     kw = {"duration_s": 20.0, "impulses_at_s": 9.0, "impulses": (2.0, 0.0, 0.0, 0.0),
@@ -132,6 +135,7 @@ def test_link_loss_through_network_equals_law_level_model():
         assert (rec.neighbours_dropped[3, t > 0.03] == 0).all()
 
 
+@pytest.mark.slow
 def test_link_loss_matches_continuous_closed_loop_of_controllers():
     """Without integral action, the sampled loop follows expm of closed_loop_matrix(lost)."""
     design = design_paper(paper_graph())
@@ -159,6 +163,7 @@ def test_link_loss_matches_continuous_closed_loop_of_controllers():
     assert worst < 0.03
 
 
+@pytest.mark.slow
 def test_failsafe_holds_trim_and_resumes():
     op = paper_operating_point(height_m=100.0)
     net = Network(4, paper_graph().edges, with_gcs=True)
@@ -189,6 +194,7 @@ def test_rates_must_divide():
         SimulationLoop(plant, paper_laws(op, LIMITS_RAD), 30.0)
 
 
+@pytest.mark.slow
 def test_hold_then_drop_policy_runs_through_mavlink():
     op = paper_operating_point(height_m=100.0)
     plant = LinearPlant(op, 4, PHYSICS_HZ)

@@ -35,6 +35,7 @@ def run(op, path):
     return loop
 
 
+@pytest.mark.slow
 def test_native_plant_mavlink_equals_direct(op):
     direct, mav = run(op, "direct").record(), run(op, "mavlink").record()
     # float32 MAVLink fields: heights within 1e-3 m (issue 5), as on the linear plant.

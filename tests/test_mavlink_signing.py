@@ -54,12 +54,14 @@ def signed_reference():
     return run(make_loop(KEY))
 
 
+@pytest.mark.slow
 def test_signing_does_not_change_the_flight(signed_reference):
     unsigned = run(make_loop(None))
     # Signing adds 13 bytes to each frame and nothing to its payload: identical runs.
     np.testing.assert_array_equal(unsigned.states, signed_reference.states)
 
 
+@pytest.mark.slow
 def test_forged_unsigned_command_has_no_effect(signed_reference):
     loop = make_loop(KEY)
     rec = run(loop, forge=forged_actuators)
@@ -78,6 +80,7 @@ def test_forged_unsigned_command_has_no_effect(signed_reference):
     assert c_open["commands_accepted"] == 400
 
 
+@pytest.mark.slow
 def test_wrong_key_is_rejected(signed_reference):
     loop = make_loop(KEY)
     other = key_from_passphrase("not-the-key")
@@ -86,6 +89,7 @@ def test_wrong_key_is_rejected(signed_reference):
     assert loop.counters()["vehicles"]["1"]["signing_bad_signature"] == 100
 
 
+@pytest.mark.slow
 def test_replayed_frames_are_rejected(signed_reference, monkeypatch):
     loop = make_loop(KEY)
     captured: list[bytes] = []

@@ -52,6 +52,7 @@ def test_key_file_first_line(tmp_path):
         key_from_file(tmp_path / "missing.txt")
 
 
+@pytest.mark.slow
 def test_scenario_key_file_signs_every_endpoint(tmp_path, scenario_file):
     (tmp_path / "key.txt").write_text("xrae-formation\n")
     s = load_scenario(scenario_file, ['transport.signing_key_file="key.txt"'])
@@ -67,6 +68,7 @@ def test_scenario_key_file_signs_every_endpoint(tmp_path, scenario_file):
     assert (r.height_m == plain.height_m).all()
 
 
+@pytest.mark.slow
 def test_cli_passphrase_is_not_written_anywhere(tmp_path, scenario_file, monkeypatch):
     out = tmp_path / "out"
     argv = ["run", str(scenario_file), "--quiet", "--out", str(out),

@@ -94,6 +94,7 @@ def test_euler_rates_use_r_sin_phi() -> None:
         (0.2 * math.sin(0.4) + 0.3 * math.cos(0.4)) / math.cos(0.1), abs=1e-14)
 
 
+@pytest.mark.slow
 def test_uniform_wind_moves_the_air_not_the_aircraft(native_model: NativeModel,
                                                       native_trim: OperatingPoint) -> None:
     # A steady horizontal wind only changes ground speed: same air-relative

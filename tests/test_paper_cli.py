@@ -18,6 +18,7 @@ def _claim_lines(text: str) -> list[str]:
     return [line for line in text.splitlines() if line.startswith("(")]
 
 
+@pytest.mark.slow
 def test_paper_on_linear_and_native_every_claim_holds(tmp_path, capsys):
     out = tmp_path / "paper"
     assert main(["paper", "--out", str(out), "--plants", "linear,native"]) == 0
@@ -40,6 +41,7 @@ def test_paper_on_linear_and_native_every_claim_holds(tmp_path, capsys):
     assert all(len(f["sha256"]) == 64 for f in manifest["scenario_files"])
 
 
+@pytest.mark.slow
 def test_a_failing_claim_exits_1(tmp_path, capsys):
     folder = tmp_path / "scenarios"
     shutil.copytree(SCENARIOS, folder, ignore=shutil.ignore_patterns("campaigns"))

@@ -154,6 +154,7 @@ def test_command_past_a_limit_is_clipped_never_applied(tmp_path):
     assert r.summary["formation"]["controller_faults"]["total"] == 0
 
 
+@pytest.mark.slow
 def test_faults_are_reported_by_run_without_a_traceback(tmp_path, capsys):
     path = _write(tmp_path, "nan", module="flt_cli")
     code, err = _cli(path, tmp_path, capsys)

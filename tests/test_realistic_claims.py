@@ -42,6 +42,7 @@ def test_realistic_scenarios_fly_one_tick_of_delay():
             assert set(v.plants) == {"native", "jsbsim"}
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("plant", ["native", "jsbsim"])
 def test_discrete_certificates_at_the_delay_flown(plant):
     seen = set()

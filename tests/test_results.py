@@ -223,6 +223,7 @@ def test_manifest_hashes_the_scenario_file(tmp_path):
     assert m["command_line"] == ["xrae-jsbsim", "run", str(path)]
 
 
+@pytest.mark.slow
 def test_run_command_writes_every_file(tmp_path, capsys):
     out = tmp_path / "fig7"
     code = main(["run", str(SCENARIOS / "paper_fig7_link_loss.toml"), "--plant", "linear",
@@ -243,6 +244,7 @@ def test_run_command_writes_every_file(tmp_path, capsys):
     assert (out / "linear.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
+@pytest.mark.slow
 def test_run_that_fails_leaves_no_summary(tmp_path, monkeypatch):
     import xrae_jsbsim.commands.run as run_cmd
 
@@ -262,6 +264,7 @@ def _fake_figures(results, path_for):
     return ["fig.png"]
 
 
+@pytest.mark.slow
 def test_runs_are_byte_for_byte_deterministic(tmp_path, monkeypatch):
     """Two runs of one scenario: identical CSV bytes and summaries but for the wall time."""
     import xrae_jsbsim.commands.run as run_cmd

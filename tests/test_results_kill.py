@@ -122,6 +122,7 @@ def _check_after_kill(out: Path, argv, next_run: str) -> float:
     return left
 
 
+@pytest.mark.slow
 def test_sigkill_at_every_step_of_the_writing_leaves_one_whole_run(setup):
     out, argv = setup
     assert main(argv("old")) == 0
@@ -158,6 +159,7 @@ def test_sigkill_at_every_step_of_the_writing_leaves_one_whole_run(setup):
     assert seen == sorted(seen)
 
 
+@pytest.mark.slow
 def test_sigkill_at_random_moments_leaves_one_whole_run(setup):
     out, argv = setup
     assert main(argv("old")) == 0
@@ -174,6 +176,7 @@ def test_sigkill_at_random_moments_leaves_one_whole_run(setup):
         _check_after_kill(out, argv, "old")
 
 
+@pytest.mark.slow
 def test_killed_runs_without_exchange_leave_one_whole_run(setup, monkeypatch):
     """The two-rename fallback: a kill between the renames leaves the old run aside, which
     the next run puts back before anything else."""

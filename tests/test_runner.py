@@ -63,6 +63,7 @@ def test_impulse_lands_on_w_at_its_tick():
     assert np.all(np.abs(r.w_mps[:, : k - 1] - r.operating_point.w_mps) < 1e-6)
 
 
+@pytest.mark.slow
 def test_reference_step_reaches_the_law_through_mavlink():
     s = scenario_from_dict({"name": "step", "duration_s": 30.0, "references": [
         {"agent": 3, "time_s": 1.0, "height_step_m": 2.0, "airspeed_step_mps": 0.5}]})
@@ -74,6 +75,7 @@ def test_reference_step_reaches_the_law_through_mavlink():
     assert r.summary["agents"]["3"]["overshoot_pct"] is not None
 
 
+@pytest.mark.slow
 def test_mavlink_matches_direct_calls_within_float32_resolution():
     base = {"name": "eq", "duration_s": 10.0, "disturbances": {"impulses": [
         {"agent": 1, "time_s": 1.0, "delta_w_mps": 0.8}]}}
@@ -84,6 +86,7 @@ def test_mavlink_matches_direct_calls_within_float32_resolution():
     assert np.max(np.abs(mav.height_m - direct.height_m)) < 1e-3
 
 
+@pytest.mark.slow
 def test_link_cut_drops_one_frame_per_tick_each_way():
     s = scenario_from_dict({"name": "cut", "duration_s": 5.0, "comms": {"cuts": [
         {"link": [1, 2], "at_s": 2.0, "restore_s": 4.0}]}})
@@ -104,6 +107,7 @@ def test_gust_moves_only_the_agent_it_hits():
     assert dev[3] > 3.0 * dev[:3].max()
 
 
+@pytest.mark.slow
 def test_turbulence_is_reproducible_by_seed():
     def run(seed):
         return run_scenario(_quick(disturbances={"turbulence": {"sigma_mps": 0.3, "seed": seed}}),
@@ -137,6 +141,7 @@ def test_settling_time_of_a_decaying_exponential():
 
 
 # ------------------------------------------------------ the paper's claims
+@pytest.mark.slow
 @pytest.mark.parametrize("plant", ["linear", "native"])
 def test_claim_i_without_integral_stable_at_different_heights(paper_runs, plant):
     f = paper_runs[("without_integral", plant)].summary["formation"]
@@ -148,6 +153,7 @@ def test_claim_i_without_integral_stable_at_different_heights(paper_runs, plant)
     assert f["saturation_time_s"] == 0.0
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("plant", ["linear", "native"])
 def test_claim_ii_with_integral_demands_reached(paper_runs, plant):
     r = paper_runs[("with_integral", plant)]
@@ -159,6 +165,7 @@ def test_claim_ii_with_integral_demands_reached(paper_runs, plant):
     np.testing.assert_allclose(final, [3.0, 1.0, -1.0, -2.0], atol=0.01)
 
 
+@pytest.mark.slow
 def test_claim_iii_native_close_to_linear(paper_runs):
     for variant in ("without_integral", "with_integral"):
         nrms = height_nrms(paper_runs[(variant, "native")], paper_runs[(variant, "linear")])
@@ -166,6 +173,7 @@ def test_claim_iii_native_close_to_linear(paper_runs):
         assert nrms <= 0.10, variant
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("plant", ["linear", "native"])
 def test_claim_iv_link_loss_stable_and_agent_1_recovers(paper_runs, plant):
     r = paper_runs[("link_loss", plant)]
@@ -182,6 +190,7 @@ def test_claim_iv_link_loss_stable_and_agent_1_recovers(paper_runs, plant):
     assert f["settled"]
 
 
+@pytest.mark.slow
 def test_paper_runs_report_their_speed(paper_runs):
     # How fast they fly (~20-30x real time on an idle 2-core machine) is measured
     # by benchmarks/bench_paper.py; a shared machine makes wall time noise here.
@@ -189,6 +198,7 @@ def test_paper_runs_report_their_speed(paper_runs):
         assert math.isfinite(r.summary["sim_to_wall_ratio"]) and r.summary["sim_to_wall_ratio"] > 0
 
 
+@pytest.mark.slow
 def test_seeded_loss_and_one_way_cut_reach_the_network():
     s = scenario_from_dict({"name": "lossy", "duration_s": 5.0, "comms": {
         "seed": 3,
@@ -208,6 +218,7 @@ def test_seeded_loss_and_one_way_cut_reach_the_network():
     assert again == total  # same seed, same losses
 
 
+@pytest.mark.slow
 def test_grid_of_100_agents_flies_and_tracks_through_mavlink():
     s = load_scenario(SCENARIOS / "grid_100_native.toml")
     r = run_scenario(s, "native")

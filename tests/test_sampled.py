@@ -119,6 +119,7 @@ def _kick_growth(delay_s: float, neighbours: str, duration_s: float = 8.0) -> fl
     return float(norms[-40:].max() / norms[0])  # largest over the last second
 
 
+@pytest.mark.slow
 def test_time_domain_agrees_with_the_margin_fresh():
     m = delay_margin(*_paper_args(), FormationTiming(40.0, 0.0, "fresh"))
     assert _kick_growth(m.delay_margin_s - 0.3e-3, "fresh") < 0.1  # decays: stable below

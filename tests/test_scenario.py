@@ -258,6 +258,7 @@ def _check_outcome(data):
         assert outcome.duration_s > 0 and outcome.physics_hz % outcome.control_hz == 0
 
 
+@pytest.mark.slow
 @settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(hs.dictionaries(_keys, _values, max_size=6))
 def test_fuzz_random_tables_raise_only_scenario_errors(data):
@@ -274,6 +275,7 @@ def test_fuzz_random_tables_raise_only_scenario_errors(data):
                      "references.0.height_step_m", "transport.kind", "record_hz",
                      "variants.v.controller.kind", "aircraft.name", "formation.offsets"]),
     _values), max_size=3))
+@pytest.mark.slow
 def test_fuzz_mutated_valid_scenario_raises_only_scenario_errors(edits):
     data = copy.deepcopy(BASE)
     for path, value in edits:

@@ -50,6 +50,7 @@ def test_run_summary_gives_the_loop_flown():
     assert sd["stable"]
 
 
+@pytest.mark.slow
 def test_default_scenario_flies_the_discrete_design_on_the_realistic_aircraft():
     # Defaults (docs/scenarios.md): realistic actuators, the discrete design, R = 50 I, rho = 50.
     # On the linear plant (model (3) with the servo and motor lags) the loop flown is
@@ -66,6 +67,7 @@ def test_default_scenario_flies_the_discrete_design_on_the_realistic_aircraft():
     assert sd["stable"]
 
 
+@pytest.mark.slow
 def test_linear_plant_flies_the_scenarios_servo_lag():
     # aircraft.servo_time_constant_s reaches the linear plant as it reaches the design:
     # the loop flown is the design's own, as with the aircraft file's lags

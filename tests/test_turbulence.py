@@ -124,6 +124,7 @@ def test_generated_gusts_have_the_standard_sigma_and_spectra(form: str) -> None:
         assert np.max(np.abs(db)) < 1.5, (k, db.min(), db.max())  # within 1.5 dB
 
 
+@pytest.mark.slow
 def test_roll_gust_is_yeagers_first_order_process() -> None:
     # 24 aircraft on one line: each has its own roll gust (they decorrelate over a span)
     inten = tb.mil_f_8785c(300.0, "moderate")
