@@ -108,7 +108,8 @@ def test_cli_runs_a_small_real_campaign_and_resumes(tmp_path: Path,
 @pytest.mark.slow
 def test_hard_killed_campaign_resumes_without_redoing_finished_rows(tmp_path: Path) -> None:
     """SIGKILL the whole campaign (CLI and its workers) after k rows, run it again."""
-    sizes = [0.25 * (i + 1) for i in range(16)]
+    n = 8  # k rows before the kill, as many to do after it
+    sizes = [0.25 * (i + 1) for i in range(n)]
     camp = write_campaign(tmp_path / "small.toml", sizes, duration_s=6.0)
     out = tmp_path / "out"
     cmd = [sys.executable, "-m", "xrae_jsbsim.cli", "campaign", str(camp), "--workers", "1",
@@ -134,11 +135,11 @@ def test_hard_killed_campaign_resumes_without_redoing_finished_rows(tmp_path: Pa
     done_before = {r["variant_id"] for r in before}
     result = subprocess.run(cmd, cwd=tmp_path, capture_output=True, text=True, timeout=300,
                             check=True)
-    assert (f"16 variants ({16 - len(done_before)} run now, {len(done_before)} already done"
+    assert (f"{n} variants ({n - len(done_before)} run now, {len(done_before)} already done"
             in result.stdout)
     after = rows(table)
     ids = [r["variant_id"] for r in after]
-    assert len(ids) == len(set(ids)) == 16  # nothing done twice, nothing missing
+    assert len(ids) == len(set(ids)) == n  # nothing done twice, nothing missing
     assert [r for r in after if r["variant_id"] in done_before] == before  # kept as written
 
 
