@@ -5,9 +5,19 @@ A session fixture is made once per process: under xdist (addopts ``-n auto``) on
 worker. Tests that share an expensive one carry ``@pytest.mark.xdist_group(NAME)`` with
 the fixture's group name below, so that ``--dist loadgroup`` runs them on one worker and
 the flight is flown once.
+
+And one session-wide check: every ``summary.json`` a run or ``paper`` wrote
+under pytest's temporary folders validates against the shipped JSON Schema
+(docs/summary.schema.json); the terminal summary says how many were checked (under
+xdist each worker checks its own folders and tells the controller how many).
 """
 
 from __future__ import annotations
+
+import json
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
 
 import pytest
 
@@ -48,3 +58,67 @@ def milspec_light_record() -> turbulence_check.JSBSimTurbulenceRecord:
     Its tests carry ``@pytest.mark.xdist_group("jsbsim_milspec_light")``.
     """
     return turbulence_check.jsbsim_turbulence_record()
+
+
+SUMMARY_SCHEMA = Path(__file__).resolve().parents[1] / "docs" / "summary.schema.json"
+#: summary.json files validated this session (for the terminal summary).
+_VALIDATED: list[Path] = []
+
+
+def _written_by_a_run(summary: Path) -> bool:
+    """A run's or ``paper``'s summary.json: its manifest has the command line and versions.
+
+    The results writer's own tests write placeholder summaries beside a
+    manifest without them; those are not run summaries.
+    """
+    manifest = summary.parent / "manifest.json"
+    try:
+        data = json.loads(manifest.read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return False
+    return isinstance(data, dict) and "command_line" in data and "versions" in data
+
+
+@pytest.fixture(scope="session", autouse=True)
+def summaries_validate_against_the_schema(
+        request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPathFactory
+) -> Iterator[None]:
+    """After the session: every run's summary.json under the tmp paths fits the schema."""
+    yield
+    import jsonschema
+
+    validator = jsonschema.Draft202012Validator(
+        json.loads(SUMMARY_SCHEMA.read_text(encoding="utf-8")))
+    bad = []
+    for path in sorted(tmp_path_factory.getbasetemp().rglob("summary.json")):
+        if not _written_by_a_run(path):
+            continue
+        _VALIDATED.append(path)
+        error = jsonschema.exceptions.best_match(
+            validator.iter_errors(json.loads(path.read_text(encoding="utf-8"))))
+        if error is not None:
+            bad.append(f"{path}: {error.json_path}: {error.message}")
+    workeroutput = getattr(request.config, "workeroutput", None)
+    if workeroutput is not None:  # an xdist worker: the controller writes the count
+        workeroutput["summaries_validated"] = len(_VALIDATED)
+    if bad:
+        pytest.fail("summary.json not valid against docs/summary.schema.json:\n"
+                    + "\n".join(bad), pytrace=False)
+
+
+#: How many summary.json files each xdist worker validated (read by the controller).
+_VALIDATED_BY_WORKERS: list[int] = []
+
+
+@pytest.hookimpl(optionalhook=True)
+def pytest_testnodedown(node: Any, error: object) -> None:
+    """xdist's controller: a worker finished; keep how many summaries it validated."""
+    _VALIDATED_BY_WORKERS.append(int(getattr(node, "workeroutput", {}).get(
+        "summaries_validated", 0)))
+
+
+def pytest_terminal_summary(terminalreporter: pytest.TerminalReporter) -> None:
+    validated = len(_VALIDATED) + sum(_VALIDATED_BY_WORKERS)
+    if validated:
+        terminalreporter.write_line(f"{validated} summary.json file(s) validated "
+                                    "against docs/summary.schema.json")

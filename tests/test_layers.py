@@ -2,7 +2,7 @@
 
 The layers, top to bottom (docs/architecture.md): cli > commands > campaigns >
 sim > analysis | mavlink (independent of each other) > plants > the ground
-floor (errors, states, frames, atmosphere, turbulence, operating_point,
+floor (errors, faults, states, frames, atmosphere, turbulence, operating_point,
 aircraft_data, sensing); and controllers imports nothing of xrae_jsbsim. The contract
 is exhaustive: a new module of xrae_jsbsim fails here until it is given a
 layer.
@@ -26,8 +26,8 @@ EXPECTED_LAYERS = [
     "sim",
     "analysis | mavlink",
     "plants",
-    "errors : states : frames : atmosphere : turbulence : operating_point : aircraft_data"
-    " : sensing",
+    "errors : faults : states : frames : atmosphere : turbulence : operating_point"
+    " : aircraft_data : sensing : vehicle_limits",
 ]
 
 
@@ -66,5 +66,12 @@ def test_import_linter_contracts_are_kept() -> None:
     )
     report = done.stdout + done.stderr
     assert done.returncode == 0, report
-    # Both contracts were checked, none broken (not a vacuous pass on an empty config).
-    assert "Contracts: 2 kept, 0 broken." in report, report
+    # Every contract was checked, none broken (not a vacuous pass on an empty config).
+    assert f"Contracts: {len(_contracts())} kept, 0 broken." in report, report
+
+
+def test_the_evaluation_layer_never_imports_the_runner() -> None:
+    # The summary is built once from the record; the runner <-> summary cycle is gone.
+    contract = _contracts()["evaluation-reads-the-record"]
+    assert contract["source_modules"] == ["xrae_jsbsim.sim.evaluation"]
+    assert "xrae_jsbsim.sim.runner" in contract["forbidden_modules"]

@@ -24,11 +24,11 @@ import numpy as np
 
 from xrae_jsbsim import states as st
 from xrae_jsbsim.campaigns.recovery import recovery_metrics
-from xrae_jsbsim.campaigns.sweep import PLANT_KEY, toml_literal
+from xrae_jsbsim.campaigns.sweep import PLANT_KEY
 from xrae_jsbsim.plants.registry import PLANT_NAMES
 
 if TYPE_CHECKING:
-    from xrae_jsbsim.sim.runner import RunResult
+    from xrae_jsbsim.sim.evaluation.result import RunResult
     from xrae_jsbsim.sim.scenario import Scenario
 
 __all__ = ["ScenarioTask", "lookup_summary", "metrics_from_result"]
@@ -83,7 +83,7 @@ def _is_number(value: Any) -> bool:
 def height_error_series(result: RunResult) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Time (T,), height error (N, T) and longitudinal-saturation flags (N, T) of a run.
 
-    Reads :class:`xrae_jsbsim.sim.runner.RunResult`: ``time_s``, ``height_m``,
+    Reads :class:`xrae_jsbsim.sim.evaluation.result.RunResult`: ``time_s``, ``height_m``,
     ``height_ref_m`` and ``saturated`` (N, T, 4), of which elevator and
     throttle count (as in the runner's summary).
     """
@@ -106,7 +106,7 @@ def metrics_from_result(
     Always includes ``outcome``: "completed", or the divergence that ended the
     run ("diverged: ... at t=... s"), so a diverged run is a row like any other.
     Each of the paper's ``claims`` adds ``claim_<c>`` (met or not, as ``paper``
-    judges it: :func:`~xrae_jsbsim.sim.claims.single_run_claims`) and
+    judges it: :func:`~xrae_jsbsim.sim.evaluation.claims.single_run_claims`) and
     ``claim_<c>_measured`` (its figures in one line).
     """
     t, err, sat = height_error_series(result)
@@ -120,7 +120,7 @@ def metrics_from_result(
         if name.startswith("summary."):
             metrics[name] = lookup_summary(summary, name.removeprefix("summary."))
     if claims:
-        from xrae_jsbsim.sim.claims import single_run_claims
+        from xrae_jsbsim.sim.evaluation.claims import single_run_claims
 
         for claim in single_run_claims(result, claims):
             metrics[f"claim_{claim.claim}"] = bool(claim.holds)
@@ -156,13 +156,13 @@ class ScenarioTask:
 
         Raises
         ------
-        xrae_jsbsim.sim.scenario_checks.ScenarioError (also importable from sim.scenario)
+        xrae_jsbsim.sim.scenario.ScenarioError
             An override names no key of the scenario, or gives a bad value.
         """
         from xrae_jsbsim.sim.scenario import ScenarioError, load_scenario
 
-        strings = [f"{k}={toml_literal(v)}" for k, v in overrides.items() if k != PLANT_KEY]
-        scenario = load_scenario(Path(self.scenario_path), strings)
+        values = {k: v for k, v in overrides.items() if k != PLANT_KEY}  # typed, no TOML text
+        scenario = load_scenario(Path(self.scenario_path), values=values)
         plant = overrides.get(PLANT_KEY)
         if plant is not None and str(plant) not in PLANT_NAMES:
             raise ScenarioError(self.scenario_path, PLANT_KEY,

@@ -18,7 +18,9 @@ ties in order of sending.
 
 from __future__ import annotations
 
+import functools
 import heapq
+import logging
 import math
 import random
 from collections.abc import Callable, Iterable
@@ -26,6 +28,7 @@ from dataclasses import dataclass, field
 from enum import Enum
 
 from xrae_jsbsim.errors import XraeError
+from xrae_jsbsim.faults import LINK_CUT, LINK_LOSS, FaultLog
 
 __all__ = [
     "Link",
@@ -39,6 +42,9 @@ __all__ = [
     "gcs",
     "vehicle",
 ]
+
+
+_log = logging.getLogger(__name__)
 
 
 class NetworkError(XraeError):
@@ -148,6 +154,11 @@ class Link:
         """True when the link is not cut at time ``t_s`` [s]."""
         return all(not start <= t_s < end for start, end in self.outages)
 
+    @functools.cached_property
+    def name(self) -> str:
+        """``src->dst`` (``agent1->agent2``): the link's name in counters and the fault log."""
+        return f"{self.src}->{self.dst}"
+
     @property
     def ideal(self) -> bool:
         """True when the link never loses, delays or cuts a frame."""
@@ -194,6 +205,8 @@ class Network:
         self._queue: list[tuple[float, int, Link, bytes]] = []  # delayed frames (heap)
         self._now: list[tuple[Link, bytes]] = []  # frames without delay, in sending order
         self._order = 0
+        #: Frames dropped by a cut or lost at random: count, first and last per link.
+        self.faults = FaultLog(_log)
         for i in range(1, self.n_agents + 1):
             self._add(vehicle(i), agent(i), LinkKind.ONBOARD)
             self._add(agent(i), vehicle(i), LinkKind.ONBOARD)
@@ -304,9 +317,13 @@ class Network:
         if not link.ideal:
             if not link.is_up(t_s):
                 stats.dropped_cut += 1
+                self.faults.record(LINK_CUT, link.name, t_s,
+                                   "frame dropped: the link is cut")
                 return
             if link.loss_probability and link.rng.random() < link.loss_probability:
                 stats.dropped_loss += 1
+                self.faults.record(LINK_LOSS, link.name, t_s,
+                                   "frame lost at random")
                 return
             delay = link.latency_s
             if link.jitter_s:
@@ -367,4 +384,4 @@ class Network:
 
     def counters(self) -> dict[str, dict[str, int]]:
         """Counters of every link, keyed ``"src->dst"``."""
-        return {f"{k.src}->{k.dst}": k.stats.as_dict() for k in self._links.values()}
+        return {k.name: k.stats.as_dict() for k in self._links.values()}

@@ -22,6 +22,7 @@ the contract.
 from __future__ import annotations
 
 import dataclasses
+import logging
 import math
 import struct
 import time
@@ -31,9 +32,10 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from xrae_jsbsim import states as st
+from xrae_jsbsim.faults import FAILSAFE_ENTRY, HANDLER_ERROR, REFUSED, FaultLog
 from xrae_jsbsim.mavlink import messages as mm
 from xrae_jsbsim.mavlink.codec import wire_index
-from xrae_jsbsim.mavlink.counters import Counters
+from xrae_jsbsim.mavlink.counters import VehicleStats, rejections
 from xrae_jsbsim.mavlink.failsafe import CommandWatchdog, FailsafeSettings, Verdict
 from xrae_jsbsim.mavlink.params import Parameter, ParameterTable
 from xrae_jsbsim.mavlink.protocol import (
@@ -46,17 +48,20 @@ from xrae_jsbsim.mavlink.protocol import (
     WIND_COV,
     ChannelMap,
     Endpoint,
+    Reply,
     euler_to_quaternion,
     mavlink2,
     usec_to_seconds,
 )
 from xrae_jsbsim.mavlink.services import GroundServices
+from xrae_jsbsim.vehicle_limits import AIRSPEED_RANGE_MPS, HEIGHT_RANGE_M
 
 __all__ = [
     "AIRSPEED_RANGE_MPS", "HEIGHT_RANGE_M", "Reply", "Vehicle", "VehicleSettings", "VehicleStats",
     "odometry_tail",
 ]
 
+_log = logging.getLogger(__name__)
 _M = mavlink2
 _CHANNEL_TOLERANCE = 1e-6  # float32 slack on the normalized channel ranges
 _NAN21 = [math.nan] + [0.0] * 20  # "covariance unknown" (first element NaN, MAVLink spec)
@@ -103,15 +108,6 @@ _STREAMS: dict[int, float | None] = {
     _M.MAVLINK_MSG_ID_HOME_POSITION: 0.0,
 }
 
-#: (link kind, frame): a frame to send back on the kind of link a request came from.
-Reply = tuple[str, bytes]
-
-
-#: Heights DO_CHANGE_ALTITUDE accepts by default (MSL) [m]; scenarios are checked against it.
-HEIGHT_RANGE_M: tuple[float, float] = (10.0, 3000.0)
-#: Airspeeds DO_CHANGE_SPEED accepts by default [m/s]; scenarios are checked against it.
-AIRSPEED_RANGE_MPS: tuple[float, float] = (18.0, 45.0)
-
 
 @dataclass(frozen=True)
 class VehicleSettings:
@@ -143,41 +139,6 @@ class VehicleSettings:
     origin_lat_deg: float = 47.397742
     origin_lon_deg: float = 8.545594
     home_height_m: float = 0.0
-
-
-@dataclass
-class VehicleStats(Counters):
-    """What a vehicle did with its input [counts].
-
-    ``command_long_*`` count COMMAND_LONG and COMMAND_INT alike.
-    """
-
-    commands_accepted: int = 0
-    commands_stale: int = 0
-    commands_out_of_order: int = 0
-    commands_future: int = 0
-    commands_bad_value: int = 0
-    commands_wrong_group: int = 0
-    commands_wrong_link: int = 0
-    commands_wrong_source: int = 0
-    wrong_target: int = 0
-    own_source: int = 0
-    command_long_accepted: int = 0
-    command_long_denied: int = 0
-    command_long_unsupported: int = 0
-    reference_changes: int = 0
-    param_requests: int = 0
-    param_changes: int = 0
-    param_set_refused: int = 0
-    param_unknown: int = 0
-    mission_requests: int = 0
-    setup_signing_refused: int = 0
-    unsupported: int = 0
-    ignored_messages: int = 0
-    handler_errors: int = 0
-    failsafe_activations: int = 0
-    statustext_sent: int = 0
-    frames_sent: int = 0
 
 
 class Vehicle:
@@ -224,6 +185,9 @@ class Vehicle:
         self.airspeed_ref_mps = float(airspeed_ref_mps)
         self.watchdog = CommandWatchdog(settings.failsafe)
         self.stats = VehicleStats()
+        #: Failsafe entries, handler errors and refused frames by kind: count, first and last.
+        self.faults = FaultLog(_log)
+        self._refused: dict[str, int] = {}  # refused frames by kind, as last noted
         #: Unsupported requests by name ("CMD_<id>", "MSG_<type>", "MISSION_<type>").
         self.unsupported: dict[str, int] = {}
         self.controls_changed = True
@@ -378,9 +342,12 @@ class Vehicle:
         ep = self.endpoint
         hot = HOT_DECODER.decode(ep.mav, frame, ep.parse_stats)  # ep.parse_hot, inlined
         if hot is not None:
-            if hot is not False:
+            if hot is False:  # a bad signature, counted by the decoder
+                self._note_refusals(t_s)
+            else:
                 msg_id, src, comp, v = hot
                 if msg_id == _SACT_ID:
+                    accepted = self.stats.commands_accepted
                     if link != "onboard":
                         self.stats.commands_wrong_link += 1
                     elif src != self.sysid or comp != AGENT_COMPID:
@@ -389,18 +356,43 @@ class Vehicle:
                         self._on_actuators(t_s, v[_SACT_TARGET_SYS], v[_SACT_TARGET_COMP],
                                            v[_SACT_GROUP], v[_SACT_CONTROLS:_SACT_CONTROLS + 4],
                                            v[_SACT_TIME])
+                    if self.stats.commands_accepted == accepted:
+                        self._note_refusals(t_s)
                 elif src == self.sysid and comp == VEHICLE_COMPID:
                     self.stats.own_source += 1
+                    self._note_refusals(t_s)
                 else:
                     self.stats.ignored_messages += 1
             return replies
         for msg in ep.parse(frame):
             try:
                 self._dispatch(t_s, msg, link, replies)
-            except Exception:  # a handler bug must not take the aircraft down
+            except Exception as exc:  # a handler bug must not take the aircraft down
                 self.stats.handler_errors += 1
+                self.faults.record(HANDLER_ERROR, f"vehicle {self.sysid}", t_s,
+                                   f"{msg.get_type()} handler raised {type(exc).__name__}: "
+                                   f"{exc}", exc)
+        self._note_refusals(t_s)  # frames off the hot path are few: check each
         self.stats.frames_sent += len(replies)
         return replies
+
+    def _note_refusals(self, t_s: float) -> None:
+        """Put the frames refused since the last call, by kind, into the fault log at ``t_s``.
+
+        Called after a frame that may have been refused (never after an accepted
+        command), so it costs nothing on the hot path of a run without refusals.
+        """
+        ep = self.endpoint
+        counts = {**self.stats.as_dict(),
+                  **{"parse_" + k: v for k, v in ep.parse_stats.as_dict().items()},
+                  **{"signing_" + k: v for k, v in ep.signing_stats.as_dict().items()}}
+        now = rejections({str(self.sysid): counts}, {})
+        for kind, n in now.items():
+            grown = n - self._refused.get(kind, 0)
+            if grown > 0 and kind not in ("total", "wrong_source_address"):
+                self._refused[kind] = n
+                self.faults.record(REFUSED + kind, f"vehicle {self.sysid}", t_s,
+                                   f"frame refused: {kind}", occurrences=grown)
 
     def _dispatch(self, t_s: float, msg: mavlink2.MAVLink_message, link: str,
                   replies: list[Reply]) -> None:
@@ -537,6 +529,7 @@ class Vehicle:
             self.stats.failsafe_activations += 1
             text = (f"XRAE{self.sysid}: no valid command for "
                     f"{self.watchdog.settings.timeout_s:.2f} s, holding trim")
+            self.faults.record(FAILSAFE_ENTRY, f"vehicle {self.sysid}", t_s, text)
             severity = _M.MAV_SEVERITY_WARNING
         else:
             text = f"XRAE{self.sysid}: commands resumed"

@@ -15,7 +15,8 @@
    fall due: impulses on w (momentum kicks on the plant), reference steps
    (COMMAND_LONG from the ground station on the MAVLink path), the wind of
    1-cos gusts and turbulence; link cuts are scheduled in the network,
-5. returns a :class:`RunResult` with the recorded series and a summary.
+5. returns a :class:`~xrae_jsbsim.sim.evaluation.result.RunResult`: the
+   recorded series and the summary the evaluation layer built from them.
 
 Events are applied at the first control tick at or after their time, so they
 are quantized to 1 / control_hz. Turbulence is a first-order Gauss-Markov
@@ -29,11 +30,12 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+import logging
 import math
 import sys
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -60,12 +62,17 @@ from controllers import (
 from controllers.paper import A_PAPER, B_PAPER, INPUTS, STATES
 from xrae_jsbsim import states as st
 from xrae_jsbsim.errors import XraeError
+from xrae_jsbsim.faults import FaultSummary
 from xrae_jsbsim.operating_point import OperatingPoint
 from xrae_jsbsim.plants.protocol import Plant
 from xrae_jsbsim.sensing import OnboardEstimation, load_sensor_spec
 from xrae_jsbsim.sim.command_delay import command_delay_steps, flown_command_delay_s
 from xrae_jsbsim.sim.envelope import Divergence
 from xrae_jsbsim.sim.environment import Environment, air_relative_start
+from xrae_jsbsim.sim.evaluation.metrics import lost_links
+from xrae_jsbsim.sim.evaluation.result import RunOutput, RunResult
+from xrae_jsbsim.sim.evaluation.summary import summarize
+from xrae_jsbsim.sim.evaluation.summary_types import SampledData
 from xrae_jsbsim.sim.laws import (
     aircraft_law_limits,
     design_contexts,
@@ -74,10 +81,9 @@ from xrae_jsbsim.sim.laws import (
     trim_point,
 )
 from xrae_jsbsim.sim.loop import SimulationLoop
-from xrae_jsbsim.sim.metrics import lost_links
 from xrae_jsbsim.sim.record import RunRecord
+from xrae_jsbsim.sim.runlog import RunLog, capture_records, controller_fault_report, loop_faults
 from xrae_jsbsim.sim.scenario import CONTROLLER_KINDS, ReferenceStep, Scenario
-from xrae_jsbsim.sim.summary import summarize
 
 __all__ = [
     "RunError",
@@ -91,116 +97,11 @@ __all__ = [
     "summarize",
 ]
 
+_log = logging.getLogger(__name__)
+
+
 class RunError(XraeError):
     """The scenario could not be run on this plant (no trim, design failed, bad plant)."""
-
-
-@dataclass(frozen=True)
-class RunResult:
-    """One run: the loop's record, unchanged, and what was measured on it.
-
-    Attributes
-    ----------
-    scenario
-        The scenario that ran.
-    plant
-        Plant name.
-    transport
-        Control path actually used: "inprocess", "udp" (MAVLink) or "direct".
-    record
-        What the loop recorded (:class:`~xrae_jsbsim.sim.record.RunRecord`,
-        agent-major); the per-agent series below are views of it.
-    operating_point
-        The trim the run started from.
-    summary
-        JSON-ready metrics (:func:`~xrae_jsbsim.sim.summary.summarize`).
-    counters
-        MAVLink counters of vehicles, agents and links (links only in direct mode).
-    wall_time_s
-        Wall time of the simulation loop [s].
-    divergence
-        The aircraft that left the flight envelope and ended the run, or None.
-    """
-
-    scenario: Scenario
-    plant: str
-    transport: str
-    record: RunRecord
-    operating_point: OperatingPoint
-    summary: dict[str, Any] = field(repr=False)
-    counters: dict[str, Any] = field(repr=False)
-    wall_time_s: float = 0.0
-    divergence: Divergence | None = None
-
-    @property
-    def agent_ids(self) -> tuple[int, ...]:
-        """Agent ids 1..N (row order of every per-agent array)."""
-        return self.scenario.agents
-
-    @property
-    def outcome(self) -> str:
-        """"completed", or the divergence that ended the run."""
-        return "completed" if self.divergence is None else self.divergence.outcome
-
-    @property
-    def time_s(self) -> np.ndarray:
-        """Sample times (T,) [s]."""
-        return self.record.time_s
-
-    @property
-    def height_m(self) -> np.ndarray:
-        """Heights above MSL (N, T) [m]."""
-        return self.record.height_m
-
-    @property
-    def airspeed_mps(self) -> np.ndarray:
-        """True airspeeds (N, T) [m/s]."""
-        return self.record.airspeed_mps
-
-    @property
-    def u_mps(self) -> np.ndarray:
-        """Forward body velocities (N, T) [m/s]."""
-        return self.record.u_mps
-
-    @property
-    def w_mps(self) -> np.ndarray:
-        """Downward body velocities (N, T) [m/s]."""
-        return self.record.w_mps
-
-    @property
-    def q_rps(self) -> np.ndarray:
-        """Pitch rates (N, T) [rad/s]."""
-        return self.record.q_rps
-
-    @property
-    def theta_rad(self) -> np.ndarray:
-        """Pitch angles (N, T) [rad]."""
-        return self.record.theta_rad
-
-    @property
-    def controls(self) -> np.ndarray:
-        """Applied controls (N, T, 4) [rad, rad, rad, 0..1]."""
-        return self.record.controls
-
-    @property
-    def saturated(self) -> np.ndarray:
-        """Controls at a limit (N, T, 4), as the loop saw them."""
-        return self.record.saturated
-
-    @property
-    def height_ref_m(self) -> np.ndarray:
-        """Height references the laws held (N, T) [m]."""
-        return self.record.height_ref_m
-
-    @property
-    def airspeed_ref_mps(self) -> np.ndarray:
-        """Airspeed references the laws held (N, T) [m/s]."""
-        return self.record.airspeed_ref_mps
-
-    @property
-    def height_deviation_m(self) -> np.ndarray:
-        """Height minus trim height (N, T) [m]."""
-        return self.height_m - self.operating_point.height_m
 
 
 # -------------------------------------------------------------------- trim
@@ -254,7 +155,7 @@ class Controller:
         Weights of the measured cost: own and pairwise weights on the plant
         states u, w, q, theta, and the input weight (rho I with integral action).
     flown
-        What :func:`~xrae_jsbsim.sim.stability.flown_loop_margins` evaluates:
+        What :func:`~xrae_jsbsim.sim.evaluation.stability.flown_loop_margins` evaluates:
         the integral design (with its integrator split) or the design; None
         for plain LQR (its own gain is read from the laws).
     """
@@ -562,10 +463,11 @@ def _simulate(
     scenario: Scenario, plant: Plant, controller: Controller, op: OperatingPoint,
     progress: bool, label: str, key: bytes | None = None,
     external: Any = None, announce: Callable[[str], None] | None = None,
-) -> tuple[RunRecord, dict[str, Any], Divergence | None, str]:
+) -> tuple[RunRecord, dict[str, Any], Divergence | None, str, tuple[FaultSummary, ...]]:
     """Drive the simulation loop, events before each tick, until the end or a divergence.
 
-    Returns the record, the counters, the divergence (or None) and the transport used.
+    Returns the record, the counters, the divergence (or None), the transport used
+    and the faults of every endpoint (first and last of each kind and source).
     """
     key = key if key is not None else signing_key(scenario)
     network = _build_network(scenario)
@@ -588,7 +490,8 @@ def _simulate(
         record = loop.record()
         counters: dict[str, Any] = loop.counters() if loop.path == "mavlink" else {
             "links": loop.network.counters()}
-        counters["controller_faults"] = _fault_report(loop)
+        faults = loop_faults(loop)
+        counters["controller_faults"] = controller_fault_report(faults, range(1, loop.n + 1))
         if loop.sensing is not None:
             counters["estimator_nees"] = loop.sensing.nees()
         if ports is not None:
@@ -598,7 +501,7 @@ def _simulate(
         if ports is not None:
             ports.close()
     return (record, counters, loop.divergence,
-            scenario.transport.kind if ports is None else "external")
+            scenario.transport.kind if ports is None else "external", faults)
 
 
 def _external_ports(scenario: Scenario, op: OperatingPoint, network: Any, settings: Any,
@@ -616,18 +519,6 @@ def _external_ports(scenario: Scenario, op: OperatingPoint, network: Any, settin
                           (op.elevator_rad, op.throttle, op.theta_rad), key, announce=announce)
 
 
-def _fault_report(loop: SimulationLoop) -> dict[str, Any]:
-    """Controller faults of the run: total, per agent, and the last one-line message of each."""
-    if loop.path == "mavlink":  # external agent ports have no controller: 0
-        counts = [getattr(a.stats, "controller_faults", 0) for a in loop.agents]
-        lines = [getattr(a, "last_fault", None) for a in loop.agents]
-    else:
-        counts, lines = list(loop.direct_faults), list(loop.direct_last_fault)
-    return {"total": int(sum(counts)),
-            "by_agent": {str(i): int(c) for i, c in enumerate(counts, start=1) if c},
-            "last": [line for line in lines if line]}
-
-
 def run_scenario(scenario: Scenario, plant: str | None = None,
                  progress: bool = False, signing_key: bytes | None = None,
                  external: Any = None,
@@ -637,7 +528,7 @@ def run_scenario(scenario: Scenario, plant: str | None = None,
     ``signing_key`` (32 bytes) signs every MAVLink endpoint; None takes the
     key of ``transport.signing_key_file`` (no signing when that is empty too).
     A run whose state leaves the flight envelope ends there and returns
-    normally, with ``result.divergence`` and ``summary["outcome"]`` saying so.
+    normally, with ``result.divergence`` and ``result.run_summary.outcome`` saying so.
     ``external`` (:class:`~xrae_jsbsim.sim.external.ExternalSettings`): the agents
     are separate processes on UDP agent ports (``announce`` gets one line per port);
     the scenario's controller then only describes them (ids, neighbours, tracked).
@@ -652,26 +543,36 @@ def run_scenario(scenario: Scenario, plant: str | None = None,
     name = scenario.plants[0] if plant is None else plant
     if name not in PLANT_NAMES:
         raise RunError(f"unknown plant {name!r}; choose one of {', '.join(PLANT_NAMES)}")
-    op = operating_point(scenario, name)
-    controller = build_controller(scenario, name, op)
-    sim_plant = _build_plant(scenario, name, op)
-    wall0 = time.perf_counter()
-    record, counters, divergence, transport = _simulate(
-        scenario, sim_plant, controller, op, progress, f"{scenario.label} on {name}",
-        signing_key, external, announce)
-    wall = time.perf_counter() - wall0
-    result = RunResult(
+    label = f"{scenario.label} on {name}"
+    with capture_records() as captured:  # this run's records, for its run.log
+        _log.info("%s: %d agents, %s controller, transport %s, %.1f s", label,
+                  scenario.n_agents, scenario.controller.kind, scenario.transport.kind,
+                  scenario.duration_s)
+        op = operating_point(scenario, name)
+        _log.debug("%s: trim at %.2f m/s, %.1f m: alpha %.5f rad, elevator %.5f rad, "
+                   "throttle %.4f (residual %.1e)", label, op.airspeed_mps, op.height_m,
+                   op.alpha_rad, op.elevator_rad, op.throttle, op.residual)
+        controller = build_controller(scenario, name, op)
+        sim_plant = _build_plant(scenario, name, op)
+        wall0 = time.perf_counter()
+        record, counters, divergence, transport, faults = _simulate(
+            scenario, sim_plant, controller, op, progress, label, signing_key, external,
+            announce)
+        wall = time.perf_counter() - wall0
+        _log.info("%s: %s after %d samples, %.2f s wall; %d kind(s) of fault by source",
+                  label, "diverged" if divergence is not None else "done",
+                  len(record.time_s), wall, len(faults))
+    output = RunOutput(
         scenario=scenario, plant=name, transport=transport, record=record,
-        operating_point=op, summary={}, counters=counters, wall_time_s=wall,
-        divergence=divergence,
+        operating_point=op, counters=counters, wall_time_s=wall, divergence=divergence,
+        log=RunLog(label, tuple(captured.lines), faults),
     )
-    lost = lost_links(scenario)
-    result.summary.update(summarize(result, controller, _sampled_data(result, controller, lost)))
-    return result
+    sampled = _sampled_data(output, controller, lost_links(scenario))
+    return RunResult.of(output, summarize(output, controller, sampled))
 
 
-def _sampled_data(result: RunResult, controller: Controller,
-                  lost: list[tuple[int, int]]) -> dict[str, Any] | None:
+def _sampled_data(result: RunOutput, controller: Controller,
+                  lost: list[tuple[int, int]]) -> SampledData | None:
     """Spectral radius and delay margins of the loop flown, on the plant's linearization.
 
     None for a plug-in controller (its gains are not known here).
@@ -681,7 +582,7 @@ def _sampled_data(result: RunResult, controller: Controller,
     from controllers.margins import SampledLaw
     from controllers.sampled import with_actuators
     from xrae_jsbsim.sim.discrete_design import actuator_time_constants_s
-    from xrae_jsbsim.sim.stability import flown_loop_margins
+    from xrae_jsbsim.sim.evaluation.stability import flown_loop_margins
 
     s = result.scenario
     if result.plant == "linear":
@@ -694,7 +595,6 @@ def _sampled_data(result: RunResult, controller: Controller,
         own = controller.laws[0].gains.own
         flown = SampledLaw(*with_actuators(A, B, taus), A.shape[0], None, own,
                            np.zeros_like(own), s.graph(), None, taus)
-    return flown_loop_margins(flown, result.plant, float(s.physics_hz), float(s.control_hz),
-                              A, B, lost, taus,
-                              flown_command_delay_s(s.controller.command_delay_s,
-                                                    float(s.physics_hz)))
+    return SampledData.from_dict(flown_loop_margins(
+        flown, result.plant, float(s.physics_hz), float(s.control_hz), A, B, lost, taus,
+        flown_command_delay_s(s.controller.command_delay_s, float(s.physics_hz))))
