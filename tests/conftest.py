@@ -1,8 +1,15 @@
-"""Shared fixtures: the native and JSBSim models and their trims at the paper's condition.
+"""Shared fixtures: the native and JSBSim models and their trims at the paper's condition,
+and flights that tests in several files check.
+
+A session fixture is made once per process: under xdist (addopts ``-n auto``) once per
+worker. Tests that share an expensive one carry ``@pytest.mark.xdist_group(NAME)`` with
+the fixture's group name below, so that ``--dist loadgroup`` runs them on one worker and
+the flight is flown once.
 
 And one session-wide check: every ``summary.json`` a run or ``paper`` wrote
 under pytest's temporary folders validates against the shipped JSON Schema
-(docs/summary.schema.json); the terminal summary says how many were checked.
+(docs/summary.schema.json); the terminal summary says how many were checked (under
+xdist each worker checks its own folders and tells the controller how many).
 """
 
 from __future__ import annotations
@@ -10,9 +17,11 @@ from __future__ import annotations
 import json
 from collections.abc import Iterator
 from pathlib import Path
+from typing import Any
 
 import pytest
 
+from xrae_jsbsim.analysis import turbulence_check
 from xrae_jsbsim.analysis.trim import trim
 from xrae_jsbsim.operating_point import OperatingPoint
 from xrae_jsbsim.plants.jsbsim_plant import JSBSimModel
@@ -41,6 +50,16 @@ def jsbsim_trim(jsbsim_model: JSBSimModel) -> OperatingPoint:
     return trim(jsbsim_model)
 
 
+@pytest.fixture(scope="session")
+def milspec_light_record() -> turbulence_check.JSBSimTurbulenceRecord:
+    """The cross-check's turbulence flight: 128 JSBSim aircraft through milspec "light" at
+    150 m, seed 7, 30 s of warm-up and 60 s sampled at 20 Hz (about 40 s of wall time).
+
+    Its tests carry ``@pytest.mark.xdist_group("jsbsim_milspec_light")``.
+    """
+    return turbulence_check.jsbsim_turbulence_record()
+
+
 SUMMARY_SCHEMA = Path(__file__).resolve().parents[1] / "docs" / "summary.schema.json"
 #: summary.json files validated this session (for the terminal summary).
 _VALIDATED: list[Path] = []
@@ -62,7 +81,8 @@ def _written_by_a_run(summary: Path) -> bool:
 
 @pytest.fixture(scope="session", autouse=True)
 def summaries_validate_against_the_schema(
-        tmp_path_factory: pytest.TempPathFactory) -> Iterator[None]:
+        request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPathFactory
+) -> Iterator[None]:
     """After the session: every run's summary.json under the tmp paths fits the schema."""
     yield
     import jsonschema
@@ -78,12 +98,27 @@ def summaries_validate_against_the_schema(
             validator.iter_errors(json.loads(path.read_text(encoding="utf-8"))))
         if error is not None:
             bad.append(f"{path}: {error.json_path}: {error.message}")
+    workeroutput = getattr(request.config, "workeroutput", None)
+    if workeroutput is not None:  # an xdist worker: the controller writes the count
+        workeroutput["summaries_validated"] = len(_VALIDATED)
     if bad:
         pytest.fail("summary.json not valid against docs/summary.schema.json:\n"
                     + "\n".join(bad), pytrace=False)
 
 
+#: How many summary.json files each xdist worker validated (read by the controller).
+_VALIDATED_BY_WORKERS: list[int] = []
+
+
+@pytest.hookimpl(optionalhook=True)
+def pytest_testnodedown(node: Any, error: object) -> None:
+    """xdist's controller: a worker finished; keep how many summaries it validated."""
+    _VALIDATED_BY_WORKERS.append(int(getattr(node, "workeroutput", {}).get(
+        "summaries_validated", 0)))
+
+
 def pytest_terminal_summary(terminalreporter: pytest.TerminalReporter) -> None:
-    if _VALIDATED:
-        terminalreporter.write_line(f"{len(_VALIDATED)} summary.json file(s) validated "
+    validated = len(_VALIDATED) + sum(_VALIDATED_BY_WORKERS)
+    if validated:
+        terminalreporter.write_line(f"{validated} summary.json file(s) validated "
                                     "against docs/summary.schema.json")
