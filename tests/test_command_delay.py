@@ -196,7 +196,7 @@ def test_discrete_design_is_made_for_the_delay_flown():
     s = scenario_from_dict(_linear_scenario(design="discrete", command_delay_s=0.025))
     c = build_controller(s, "linear")
     assert c.flown.spec.delay_s == pytest.approx(0.025, abs=1e-15)
-    # JSBSim adds its own half physics step (sim.stability); 120 Hz: 4.17 ms.
+    # JSBSim adds its own half physics step (sim.evaluation.stability); 120 Hz: 4.17 ms.
     assert command_delay(s, "jsbsim").flown_s == pytest.approx(0.025 + 0.5 / 120.0, abs=1e-15)
     # An explicit design delay wins over the flown one.
     s2 = scenario_from_dict(_linear_scenario(design="discrete", command_delay_s=0.025,

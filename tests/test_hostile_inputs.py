@@ -25,8 +25,7 @@ import pytest
 import xrae_jsbsim.commands.design as design_cmd
 import xrae_jsbsim.commands.run as run_cmd
 from xrae_jsbsim.cli import main
-from xrae_jsbsim.sim.scenario import load_scenario
-from xrae_jsbsim.sim.scenario_checks import MAX_EVENTS
+from xrae_jsbsim.sim.scenario import MAX_EVENTS, load_scenario
 
 HOSTILE = Path(__file__).resolve().parent / "hostile"
 BASE: dict[str, Any] = {"name": "h", "duration_s": 1.0, "plants": ["linear"]}

@@ -22,7 +22,8 @@ from xrae_jsbsim.sim.runner import build_controller
 from xrae_jsbsim.sim.scenario import expand_variants, load_scenario
 
 TICK_S = 0.025
-#: The plant's own command delay on top of the loop's (sim.stability): JSBSim half a step.
+#: The plant's own command delay on top of the loop's (sim.evaluation.stability): JSBSim
+#: half a step.
 PLANT_DELAY_S = {"native": 0.0, "jsbsim": 0.5 / 120.0}
 
 

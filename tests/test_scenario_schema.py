@@ -163,5 +163,3 @@ def test_the_scenario_package_imports_downward_only():
             prefix + name) if m.startswith(prefix)}
         upward += [(name, other) for other in imported if other not in PACKAGE_ORDER[:k]]
     assert upward == []
-    assert "xrae_jsbsim.sim.scenario_checks" not in graph.find_upstream_modules(
-        "xrae_jsbsim.sim.scenario")  # the old module re-exports the package, never the reverse

@@ -1,4 +1,4 @@
-"""sim.stability and the run summary's ``formation.sampled_data`` (the loop actually flown)."""
+"""sim.evaluation.stability and the summary's ``formation.sampled_data`` (the loop flown)."""
 
 from __future__ import annotations
 

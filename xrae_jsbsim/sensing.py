@@ -613,7 +613,7 @@ def monte_carlo_nees(spec: SensorSpec, states: np.ndarray, dt_s: float, runs: in
     run has its own sensor noise, bias draws and initial error (the streams of
     vehicle ``i`` of :class:`OnboardEstimation` with ``seed``); the first
     sample only primes the IMU. The input of the ensemble test
-    :func:`xrae_jsbsim.sim.metrics.nees_ensemble_consistency`.
+    :func:`xrae_jsbsim.sim.evaluation.metrics.nees_ensemble_consistency`.
     """
     traj = np.asarray(states, dtype=float)
     est = OnboardEstimation(spec, np.repeat(traj[:1], runs, axis=0), dt_s, seed)

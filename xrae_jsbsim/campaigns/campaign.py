@@ -426,8 +426,8 @@ def _parse_criterion(root: _Reader) -> Criterion | None:
 
 
 def _parse_claims(r: _Reader, claims: Sequence[Any]) -> tuple[str, ...]:
-    """``criterion.claims``: distinct claims of ``sim.claims.SINGLE_RUN_CLAIMS``."""
-    from xrae_jsbsim.sim.claims import SINGLE_RUN_CLAIMS
+    """``criterion.claims``: distinct claims of ``sim.evaluation.claims.SINGLE_RUN_CLAIMS``."""
+    from xrae_jsbsim.sim.evaluation.claims import SINGLE_RUN_CLAIMS
 
     for k, c in enumerate(claims):
         if c == "iii":

@@ -20,7 +20,7 @@ The criterion (every part optional except the tolerance):
 - no control is saturated for longer than ``max_saturation_s`` in one stretch;
 - no divergence: every sample finite and no height error beyond ``divergence_m``;
 - the paper's claims ``claims`` (any of "i", "ii", "iv"), judged on the run by
-  :func:`xrae_jsbsim.sim.claims.single_run_claims` exactly as ``paper`` judges
+  :func:`xrae_jsbsim.sim.evaluation.claims.single_run_claims` exactly as ``paper`` judges
   them (metrics ``claim_<c>`` and ``claim_<c>_measured`` from the task);
 - ``sampled_data_stable``: the sampled-data loop the run flew (its control
   rate, command delay, actuators; ``summary.formation.sampled_data.stable``)

@@ -9,7 +9,7 @@ from xrae_jsbsim.analysis.turbulence_check import TURBULENCE_SEVERITY
 from xrae_jsbsim.commands._common import bounded_float, print_json
 from xrae_jsbsim.errors import XraeError
 from xrae_jsbsim.plants.protocol import DEFAULT_PHYSICS_HZ
-from xrae_jsbsim.sim.scenario_checks import MAX_PHYSICS_HZ
+from xrae_jsbsim.sim.scenario import MAX_PHYSICS_HZ
 from xrae_jsbsim.turbulence import SEVERITIES
 
 #: Longest open-loop response the command accepts [s].

@@ -6,7 +6,7 @@ JSBSim plants, paper_fig7_link_loss.toml on all three), each controller
 variant, through the MAVLink loop; writes the figures, ``summary.json`` and
 ``manifest.json`` into ``--out`` and prints one line per claim and plant.
 The claims, their thresholds and how they are measured are in
-:mod:`xrae_jsbsim.sim.claims`; a claim holds only on runs that are stable in
+:mod:`xrae_jsbsim.sim.evaluation.claims`; a claim holds only on runs that are stable in
 flight as well as by design.
 
 ``--realistic`` flies the same experiments on the realistic aircraft instead
@@ -173,11 +173,11 @@ def _ratio(x: float | None) -> str:
 
 
 def _nees_line(est: EstimatorConsistency) -> str:
-    """Mean NEES of the formation's estimates against its intervals (sim.metrics).
+    """Mean NEES of the formation's estimates against its intervals (sim.evaluation.metrics).
 
     The verdict is the one valid within a run: the agents' average NEES at each
     time against chi2(n N) / N (N agents, N draws); one run cannot show more
-    (sim.metrics.nees_consistency).
+    (sim.evaluation.metrics.nees_consistency).
     """
     e, a = est.formation, est.across_agents
     lo, hi = a.interval

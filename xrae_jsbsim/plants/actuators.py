@@ -20,7 +20,7 @@ later; its third-order Adams-Bashforth integrator (weights 23/12, -16/12,
 step forward, so the response lags a continuous one by half a physics step
 on average. :data:`COMMAND_DELAY_STEPS` is that effective delay, the one
 value every model of the loop uses (the sampled-data margins of
-``xrae_jsbsim.sim.stability``, the wings-level design of
+``xrae_jsbsim.sim.evaluation.stability``, the wings-level design of
 ``xrae_jsbsim.analysis.lateral_design``, the discrete design's default
 delay). Measured (JSBSim's response to a surface step against the native
 plant integrated at 2400 Hz with the step delayed, best fit over 0.5 s):

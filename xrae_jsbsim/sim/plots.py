@@ -244,7 +244,7 @@ def paper_figures(results: Sequence[tuple[str, RunResult]],
     """The paper's Figs. 3-7 and the nonlinear-over-linear overlays of ``paper``'s runs.
 
     ``results`` are (role, run) with role "linear", "nonlinear" or "link_loss"
-    (:data:`~xrae_jsbsim.sim.claims.PAPER_SCENARIOS`); returns the file names.
+    (:data:`~xrae_jsbsim.sim.evaluation.claims.PAPER_SCENARIOS`); returns the file names.
     """
     names: list[str] = []
     by: dict[tuple[str, str], RunResult] = {}

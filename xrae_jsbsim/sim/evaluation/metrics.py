@@ -2,7 +2,7 @@
 
 Every function takes the recorded series (agent-major: agent first, sample
 second) and returns plain floats, ints or booleans; the runner's
-:func:`~xrae_jsbsim.sim.summary.summarize` only composes them. Nothing here
+:func:`~xrae_jsbsim.sim.evaluation.summary.summarize` only composes them. Nothing here
 recomputes what the loop recorded: references, saturation and failsafe are
 read as the loop saw them.
 
