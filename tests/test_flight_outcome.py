@@ -196,7 +196,11 @@ def test_fig7_on_jsbsim_at_40_hz_physics_is_not_stable(monkeypatch):
     # Measured: elevator/throttle at a limit 82 % of the run (25.5 of 30 s) with JSBSim's
     # own integrators (96 %, 29.2 s, with the AB3 ones before they were refused at 40 Hz).
     assert f["flight_checks"]["max_saturation_fraction"] > SATURATION_FRACTION_MAX
-    assert f["settled"] is False and f["saturation_limited"] is True
+    # issue 23: the elevator cycles between its limits, a limit cycle named with its
+    # frequency, not "saturation-limited" (kept for a loop held at a limit, not cycling)
+    assert f["settled"] is False and f["saturation_limited"] is False
+    assert f["limit_cycles"] and all(c["frequency_hz"] > 0.0 for c in f["limit_cycles"])
+    assert f["stability_verdict"] == "unstable"  # the certificate is unstable too
     # No disturbance acts at the end, and a control is still at a limit: a limit cycle.
     assert any(x.startswith("limit cycle") for x in f["flight_checks"]["reasons"])
     assert f["flight_checks"]["final_window_saturation_fraction"] > 0.0

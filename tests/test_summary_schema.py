@@ -40,7 +40,10 @@ BASE = ROOT / "scenarios" / "campaigns" / "base_impulse.toml"
 #: The structure of each schema version (schema_fingerprint). A change of the summary
 #: dataclasses changes it: raise SCHEMA_VERSION (summary_types' docstring says when)
 #: and add the new version's fingerprint here; never edit a recorded one.
-FINGERPRINTS = {1: "0c09df702d004d585984e7337dad3560ed0a1b373c7072a777eb686e33669f4e"}
+FINGERPRINTS = {1: "0c09df702d004d585984e7337dad3560ed0a1b373c7072a777eb686e33669f4e",
+                # issue 23 (wt/growth): formation.stability_verdict, stability_reasons, loops,
+                # growth, limit_cycles; SCHEMA_VERSION is raised to 2 by the lead at the merge
+                2: "93126a5788b280fd91562c33e44699bac11752649e748ca1659e1050f300f98e"}
 
 
 @pytest.fixture(scope="module")

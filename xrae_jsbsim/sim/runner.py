@@ -353,4 +353,5 @@ def run_scenario(scenario: Scenario, plant: str | None = None,
     )
     margins = controller.designed.sampled_data(lost_links(scenario))
     sampled = None if margins is None else SampledData.from_dict(margins)
-    return RunResult.of(output, summarize(output, controller, sampled))
+    return RunResult.of(output, summarize(output, controller, sampled,
+                                          controller.designed.sampled_data))

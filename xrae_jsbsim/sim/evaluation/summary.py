@@ -18,6 +18,7 @@ from typing import Any, Protocol
 import numpy as np
 
 from xrae_jsbsim import states as st
+from xrae_jsbsim.sim.evaluation.growth import limit_cycles, response_growth, too_short_reason
 from xrae_jsbsim.sim.evaluation.metrics import (
     SETTLED_RATE_MPS,
     control_effort,
@@ -50,13 +51,16 @@ from xrae_jsbsim.sim.evaluation.summary_types import (
     ExternalAgentsSummary,
     FlightChecks,
     FormationSummary,
+    GrowthTest,
     LateralSummary,
+    LimitCycle,
     LinkTotals,
     OutsideChanges,
     RunSummary,
     SampledData,
     TrimSummary,
 )
+from xrae_jsbsim.sim.evaluation.verdict import Certify, flown_loops, stability_verdict
 from xrae_jsbsim.sim.record import RunRecord
 from xrae_jsbsim.sim.scenario import Scenario
 
@@ -155,8 +159,38 @@ def _abscissae(scenario: Scenario, controller: DesignFacts
     return before, (controller.abscissa_fn(lost) if lost else before), lost
 
 
+def _certify_from(sampled_data: SampledData | None, lost_all: list[tuple[int, int]]
+                  ) -> Certify | None:
+    """The certificates ``sampled_data`` holds: intact, and with every cut link lost."""
+    if sampled_data is None:
+        return None
+    d = sampled_data.to_dict()
+    return lambda lost: d if lost in ([], lost_all) else None
+
+
+def _stability(result: RunOutput, flight: FlightChecks, stable_design: bool | None,
+               abscissa_1ps: float | None, certify: Certify | None) -> dict[str, Any]:
+    """The verdict's fields of :class:`FormationSummary` (:mod:`.verdict`)."""
+    s, rec, op = result.scenario, result.record, result.operating_point
+    t = result.time_s
+    # the time flown: to the scenario's end, or one sample past the last before a divergence
+    end = min(float(t[-1] + (t[1] - t[0])), float(s.duration_s)) if t.size > 1 else 0.0
+    loops = flown_loops(s, rec, certify, op.elevator_rad, op.w_mps, end)
+    growth = GrowthTest.from_dict(response_growth(rec, op.elevator_rad, op.w_mps, 0.0, end))
+    cycles = tuple(LimitCycle.from_dict(c) for c in limit_cycles(rec, op.elevator_rad))
+    short = too_short_reason(end, abscissa_1ps)
+    stable, verdict, reasons = stability_verdict(flight.reasons, stable_design, loops, growth,
+                                                 cycles, short)
+    return {"stable": stable, "stability_verdict": verdict, "stability_reasons": reasons,
+            "loops": loops, "growth": growth, "limit_cycles": cycles,
+            "stable_flight": flight.ok and not growth.growing and not cycles
+            and not any(c.growth.growing for c in loops),
+            "saturation_limited": flight.saturation_limited and not cycles}
+
+
 def _formation_summary(result: RunOutput, controller: DesignFacts, dt: float,
-                       sampled_data: SampledData | None) -> FormationSummary:
+                       sampled_data: SampledData | None,
+                       certify: Certify | None) -> FormationSummary:
     s, rec, op = result.scenario, result.record, result.operating_point
     sa_before, sa_after, lost = _abscissae(s, controller)
     known = math.isfinite(sa_before)  # a plug-in controller's abscissa is unknown (NaN)
@@ -167,6 +201,9 @@ def _formation_summary(result: RunOutput, controller: DesignFacts, dt: float,
     flight = FlightChecks.from_dict(flight_checks(
         rec, result.divergence is not None, settled, expects_settling(s),
         None if certificate is None else bool(certificate)))
+    verdict = _stability(result, flight, stable_design,
+                         max(sa_before, sa_after) if known else None,
+                         certify if certify is not None else _certify_from(sampled_data, lost))
     tracked = [k for k, on in enumerate(rec.height_tracked) if on]
     h, v = rec.height_m, rec.airspeed_mps
     counters = result.counters
@@ -178,10 +215,8 @@ def _formation_summary(result: RunOutput, controller: DesignFacts, dt: float,
         spectral_abscissa_before_faults=none_if_nan(sa_before),
         spectral_abscissa_after_faults=none_if_nan(sa_after),
         lost_links=tuple(tuple(e) for e in lost),
-        stable=(stable_design and flight.ok) if known else (False if not flight.ok else None),
+        **verdict,
         stable_design=stable_design,
-        stable_flight=flight.ok,
-        saturation_limited=flight.saturation_limited,
         flight_checks=flight,
         cost=none_if_nan(measured_cost(rec, op, s.edges, controller.Q_own, controller.W,
                                        controller.R, dt)),
@@ -237,7 +272,8 @@ def outside_changes(counters: Mapping[str, Any]) -> OutsideChanges | None:
 
 
 def summarize(result: RunOutput, controller: DesignFacts,
-              sampled_data: SampledData | None = None) -> RunSummary:
+              sampled_data: SampledData | None = None,
+              certify: Certify | None = None) -> RunSummary:
     """Per-agent and formation metrics of ``result`` (:mod:`.metrics`), typed.
 
     Per agent: outcome, whether height and airspeed are tracked, final
@@ -246,11 +282,16 @@ def summarize(result: RunOutput, controller: DesignFacts,
     height and airspeed deviation from the references held [m, m/s], final
     airspeed error [m/s], control effort, saturation and failsafe time [s].
     Formation: spectral abscissa before and after the link faults [1/s],
-    ``stable`` (design and flight, :func:`~.metrics.flight_checks`; None when
-    the design's abscissa is unknown and the flight gave no reason against),
-    ``stable_flight`` (bounded, no limit cycle, settled when nothing excites
-    the formation), ``saturation_limited`` (a control at a limit more than
-    10 % of the run: not flying the linear design),
+    ``stable`` with its ``stability_verdict`` and reasons (:mod:`.verdict`:
+    the certificate of every loop flown, ``loops``, each with the interval it
+    governed, from ``certify``, the design's ``sampled_data(lost)``; without
+    it the intact and all-cut certificates of ``sampled_data``; the growth
+    test and the limit cycles of :mod:`.growth`; None when the run is too
+    short to judge or nothing certifies the controller),
+    ``stable_flight`` (bounded, no growth, no limit cycle, settled when
+    nothing excites the formation), ``saturation_limited`` (a control at a
+    limit more than 10 % of the run and not cycling: not flying the linear
+    design),
     ``estimator_consistency`` (the onboard estimates' NEES against its
     chi-square intervals, :func:`~.metrics.nees_consistency`; None with ideal
     sensing),
@@ -283,7 +324,7 @@ def summarize(result: RunOutput, controller: DesignFacts,
         if result.wall_time_s > 0 else None,
         untracked_reference_steps=tuple(untracked_steps(s, result.record)),
         agents=agents,
-        formation=_formation_summary(result, controller, dt, sampled_data),
+        formation=_formation_summary(result, controller, dt, sampled_data, certify),
         environment=_environment(s),
         lateral=_lateral_summary(result, controller),
     )

@@ -49,10 +49,13 @@ __all__ = [
     "ExternalAgentsSummary",
     "FlightChecks",
     "FormationSummary",
+    "GrowthTest",
     "LateralSummary",
     "LateralTiming",
+    "LimitCycle",
     "LinkCounts",
     "LinkTotals",
+    "LoopCertificate",
     "NeesEnsemble",
     "NeesFigures",
     "OutsideChanges",
@@ -430,6 +433,85 @@ class EstimatorConsistency(_Json):
 
 
 @dataclass(frozen=True)
+class GrowthTest(_Json):
+    """The growth test over an interval (:func:`~.growth.response_growth`).
+
+    Attributes
+    ----------
+    growing
+        The response doubled against the interval's median window and still grows.
+    windows
+        Complete windows of :data:`~.growth.GROWTH_WINDOW_S` in the interval.
+    ratio
+        Largest last-window RMS over the median of the earlier windows; None
+        with fewer windows than the test needs.
+    factor_per_window
+        ``(r_n / r_{n-2}) ** 0.5`` of that signal; None when not defined.
+    agent, signal
+        The worst signal ("q_rps", "w_mps", "elevator_rad") and its agent; None
+        without a ratio.
+    window_rms
+        Its RMS per window, oldest first [the signal's unit].
+    """
+
+    growing: bool
+    windows: int
+    ratio: float | None
+    factor_per_window: float | None
+    agent: int | None
+    signal: str | None
+    window_rms: tuple[float, ...]
+
+
+@dataclass(frozen=True)
+class LoopCertificate(_Json):
+    """One loop the run flew: its graph's certificate over the interval it governed.
+
+    Attributes
+    ----------
+    t0_s, t1_s
+        The interval ``[t0_s, t1_s)`` the loop governed [s] (a link change or the run's ends).
+    lost_links
+        The links lost in it, lower agent first.
+    spectral_radius
+        Of the sampled-data loop with those links lost, at the delay flown (< 1: stable);
+        None without a certificate (plug-in controller).
+    command_delay_s
+        The command delay certified [s]; None without a certificate.
+    stable
+        The certificate's verdict; None without one.
+    growth
+        The growth test over the interval.
+    """
+
+    t0_s: float
+    t1_s: float
+    lost_links: tuple[tuple[int, ...], ...]
+    spectral_radius: float | None
+    command_delay_s: float | None
+    stable: bool | None
+    growth: GrowthTest
+
+
+@dataclass(frozen=True)
+class LimitCycle(_Json):
+    """A surface cycling between its limits (:func:`~.growth.limit_cycles`).
+
+    Attributes: ``agent``; ``surface`` ("elevator"); ``frequency_hz`` of the
+    spectral peak [Hz]; ``amplitude_rad``, half the peak-to-peak deviation
+    from trim [rad]; ``at_limit_fraction`` of the samples; ``peak_power_share``
+    of the power within +-2 bins of the peak.
+    """
+
+    agent: int
+    surface: str
+    frequency_hz: float
+    amplitude_rad: float
+    at_limit_fraction: float
+    peak_power_share: float
+
+
+@dataclass(frozen=True)
 class FormationSummary(_Json):
     """The formation's figures (:func:`~xrae_jsbsim.sim.evaluation.summary.summarize`).
 
@@ -443,10 +525,29 @@ class FormationSummary(_Json):
     lost_links
         The links the scenario cuts, lower agent first.
     stable
-        Design and flight stable; None when the design is unknown and the flight
-        gave no reason against.
+        The verdict (:mod:`~.verdict`): True only when every loop flown is
+        certified stable (or the design model is, for a design without a
+        sampled-data certificate), the flight gave no reason against, nothing
+        grew and no surface is in a limit cycle; None when the run is too
+        short to judge or no certificate is known and the flight gave no
+        reason against.
+    stability_verdict
+        "stable", "unstable" (a certificate unstable and the flight too),
+        "unstable by the model" (a certificate unstable, the flight not yet),
+        "unstable from the flight" (certificates stable or unknown, the flight
+        not), "limit cycle", "too short to judge" or "no certificate".
+    stability_reasons
+        One line per reason behind the verdict.
+    loops
+        Each loop flown with its certificate and the interval it governed.
+    growth
+        The growth test over the whole run.
+    limit_cycles
+        Each surface in a limit cycle.
     stable_design, stable_flight, saturation_limited, flight_checks
-        The two verdicts and the flight's checks (:class:`FlightChecks`).
+        The design model's verdict, the flight's checks (:class:`FlightChecks`)
+        and their verdict; saturation-limited: at a limit more than 10 % of the
+        run and not cycling.
     cost
         Measured quadratic cost of eqs. (5)/(6); None when not finite.
     final_height_spread_m
@@ -479,6 +580,11 @@ class FormationSummary(_Json):
     spectral_abscissa_after_faults: float | None
     lost_links: tuple[tuple[int, ...], ...]
     stable: bool | None
+    stability_verdict: str
+    stability_reasons: tuple[str, ...]
+    loops: tuple[LoopCertificate, ...]
+    growth: GrowthTest
+    limit_cycles: tuple[LimitCycle, ...]
     stable_design: bool | None
     stable_flight: bool
     saturation_limited: bool

@@ -1,0 +1,228 @@
+"""Growth of the flown response, limit cycles, and whether a run is long enough to judge.
+
+The flight's own evidence on stability, read from the :class:`RunRecord`
+and independent of saturation (summary ``formation.growth``,
+``formation.limit_cycles``; the verdict that combines them with the
+certificates of the loops flown is :mod:`.verdict`).
+
+Growth test (:func:`response_growth`)
+-------------------------------------
+Signals per agent: pitch rate q [rad/s], body w minus its trim [m/s] and the
+elevator minus its trim [rad], the short-period response a delay-unstable
+loop shows first. Each is cut into windows of :data:`GROWTH_WINDOW_S`
+aligned on the end of the interval judged (the last window is complete),
+and each window's RMS is taken about the window's own least-squares line
+(a slow drift or a step's new level is not an oscillation). With ``r_1 ..
+r_n`` the window RMS and ``r_ref`` the median of ``r_1 .. r_{n-2}`` (or the
+signal's floor :data:`GROWTH_FLOOR`, whichever is larger: a response that
+starts from rest is measured against the smallest response that counts), the
+signal grows when all of
+
+- ``r_n / r_ref >= GROWTH_RATIO_MIN`` (2),
+- ``r_{n-1} / r_ref >= sqrt(GROWTH_RATIO_MIN)``,
+- ``r_n >= r_{n-1}``,
+
+i.e. the response doubled against the interval's median and is still
+growing over the last two windows. Where the threshold comes from: the RMS
+of a stationary Gaussian response over a window holding N_eff independent
+samples scatters with sd(ln r) ~ 1/(2 sqrt(N_eff)). A 4 s window of the
+short-period and turbulence response (correlation time <= 0.5 s) holds
+N_eff >= 4, so sd(ln r) <= 0.25; ln 2 = 0.69 is 2.8 sd (one-sided p ~ 3e-3)
+against a median of several windows, and the second, independent
+condition (1.4 sd) with the ordering r_n >= r_{n-1} brings a stationary
+signal's false alarm below ~5e-4 per signal (12 signals for four agents:
+< 1 %). A loop that grows by a factor g per window passes after
+ln 2 / ln g windows past the reference (g = 1.4, the issue's 52.1 ms case,
+1.4 -> 2.0 -> 2.6 -> 3.9 -> 11 deg: two windows). The growth figure
+reported is the largest ``r_n / r_ref`` over the signals, with the factor
+per window ``(r_n / r_{n-2}) ** 0.5``.
+
+Limit cycle (:func:`limit_cycles`)
+----------------------------------
+An agent's elevator is in a limit cycle when it sits at a limit more than
+:data:`~.metrics.SATURATION_FRACTION_MAX` of the samples, at both the upper
+and the lower limit (each at least :data:`LIMIT_CYCLE_SIDE_FRACTION` of the
+samples), and its deviation from trim has a dominant frequency: the
+spectral peak (Hann-windowed periodogram, mean removed) holds at least
+:data:`LIMIT_CYCLE_PEAK_SHARE` of the power within +-2 bins. Its frequency
+[Hz] is the peak's, its amplitude [rad] half the peak-to-peak deviation.
+
+Too short to judge (:func:`too_short_reason`)
+---------------------------------------------
+A run can show instability at any length (a divergence, a failsafe), but
+stability only when it is long enough for the growth test and for the
+slowest closed-loop mode to decay: at least :data:`GROWTH_MIN_WINDOWS`
+windows and :data:`TIME_CONSTANTS_MIN` of the slowest closed-loop time
+constants 1/|abscissa| (when the design's abscissa is known and negative).
+A shorter run reports ``stable: null`` with the reason.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from xrae_jsbsim import states as st
+from xrae_jsbsim.sim.record import RunRecord
+
+__all__ = [
+    "GROWTH_FLOOR",
+    "GROWTH_MIN_WINDOWS",
+    "GROWTH_RATIO_MIN",
+    "GROWTH_WINDOW_S",
+    "LIMIT_CYCLE_PEAK_SHARE",
+    "LIMIT_CYCLE_SIDE_FRACTION",
+    "TIME_CONSTANTS_MIN",
+    "limit_cycles",
+    "response_growth",
+    "too_short_reason",
+    "window_rms",
+]
+
+#: Window of the growth test [s] (module docstring).
+GROWTH_WINDOW_S = 4.0
+#: Windows the growth test needs (a reference window and the last two).
+GROWTH_MIN_WINDOWS = 3
+#: Ratio of the last window's RMS to the median of the earlier ones that counts as growth.
+GROWTH_RATIO_MIN = 2.0
+#: Slowest closed-loop time constants a run must last to be judged stable.
+TIME_CONSTANTS_MIN = 5.0
+#: Smallest last-window RMS that counts as a response (q [rad/s], w [m/s], elevator [rad]):
+#: about a tenth of the light-turbulence response, below any sensor's resolution that matters.
+GROWTH_FLOOR = {"q_rps": math.radians(0.2), "w_mps": 0.05, "elevator_rad": math.radians(0.1)}
+#: Fraction of the samples at each of the two limits for a limit cycle.
+LIMIT_CYCLE_SIDE_FRACTION = 0.02
+#: Share of the (non-DC) power within +-2 bins of the spectral peak for a dominant frequency.
+LIMIT_CYCLE_PEAK_SHARE = 0.3
+#: Fraction of an agent's samples at a limit beyond which a run is saturation-limited
+#: (:data:`~.metrics.SATURATION_FRACTION_MAX`, repeated to keep this module leaf).
+_SATURATED_MIN = 0.10
+
+
+def window_rms(t_s: np.ndarray, x: np.ndarray, t0_s: float, t1_s: float,
+               window_s: float = GROWTH_WINDOW_S) -> np.ndarray:
+    """RMS about the least-squares line of ``x`` in complete windows of ``[t0_s, t1_s)``.
+
+    Windows are aligned on ``t1_s`` (the last one ends there), oldest first;
+    a window with fewer than 3 samples is left out.
+    """
+    n = math.floor((t1_s - t0_s) / window_s + 1e-9)
+    out = []
+    for k in range(n, 0, -1):
+        a, b = t1_s - k * window_s, t1_s - (k - 1) * window_s
+        m = (t_s >= a) & (t_s < b)
+        if np.count_nonzero(m) < 3:
+            continue
+        tt, xx = t_s[m], x[m]
+        coef = np.polyfit(tt - tt[0], xx, 1)
+        resid = xx - np.polyval(coef, tt - tt[0])
+        out.append(float(np.sqrt(np.mean(resid ** 2))))
+    return np.asarray(out)
+
+
+def _growth_of(r: np.ndarray, floor: float) -> tuple[bool, float, float]:
+    """(grows, r_n / r_ref, factor per window) of one signal's window RMS (docstring rule)."""
+    if r.size < GROWTH_MIN_WINDOWS:
+        return False, math.nan, math.nan
+    ref = max(float(np.median(r[:-2])), floor)
+    ratio = float(r[-1] / ref)
+    per_window = float(math.sqrt(r[-1] / r[-3])) if r[-3] > 0.0 else math.inf
+    grows = bool(r[-1] >= floor and ratio >= GROWTH_RATIO_MIN
+                 and r[-2] >= math.sqrt(GROWTH_RATIO_MIN) * ref and r[-1] >= r[-2])
+    return grows, ratio, per_window
+
+
+def _signals(record: RunRecord, elevator_trim_rad: float, w_trim_mps: float
+             ) -> dict[str, np.ndarray]:
+    return {"q_rps": record.q_rps, "w_mps": record.w_mps - w_trim_mps,
+            "elevator_rad": record.controls[:, :, st.ELEVATOR] - elevator_trim_rad}
+
+
+def response_growth(record: RunRecord, elevator_trim_rad: float, w_trim_mps: float,
+                    t0_s: float, t1_s: float) -> dict[str, object]:
+    """The growth test (module docstring) over ``[t0_s, t1_s)``, JSON-ready.
+
+    Returns ``growing``, ``windows`` (complete windows in the interval),
+    ``ratio`` (largest last-window RMS over the median of the earlier ones,
+    None with too few windows), ``factor_per_window``, and the ``agent``,
+    ``signal`` and ``window_rms`` of the worst signal (the one growing, or
+    the largest ratio).
+    """
+    t = record.time_s
+    best: tuple[float, bool, int, str, float, np.ndarray] | None = None
+    windows = 0
+    for name, series in _signals(record, elevator_trim_rad, w_trim_mps).items():
+        for k in range(series.shape[0]):
+            r = window_rms(t, series[k], t0_s, t1_s)
+            windows = max(windows, int(r.size))
+            grows, ratio, per_window = _growth_of(r, GROWTH_FLOOR[name])
+            if not math.isfinite(ratio) and not grows:
+                continue
+            key = (grows, ratio)
+            if best is None or key > (best[1], best[0]):
+                best = (ratio, grows, k + 1, name, per_window, r)
+    if best is None:
+        return {"growing": False, "windows": windows, "ratio": None, "factor_per_window": None,
+                "agent": None, "signal": None, "window_rms": ()}
+    ratio, grows, agent, name, per_window, r = best
+    return {"growing": grows, "windows": windows,
+            "ratio": ratio if math.isfinite(ratio) else None,
+            "factor_per_window": per_window if math.isfinite(per_window) else None,
+            "agent": agent, "signal": name, "window_rms": tuple(float(v) for v in r)}
+
+
+def _dominant_frequency_hz(x: np.ndarray, dt_s: float) -> tuple[float, float]:
+    """(peak frequency [Hz], share of the non-DC power within +-2 bins of it)."""
+    y = (x - np.mean(x)) * np.hanning(x.size)
+    p = np.abs(np.fft.rfft(y)) ** 2
+    p[0] = 0.0
+    total = float(p.sum())
+    if x.size < 8 or total <= 0.0:
+        return math.nan, 0.0
+    i = int(np.argmax(p))
+    share = float(p[max(i - 2, 0): i + 3].sum() / total)
+    return float(np.fft.rfftfreq(x.size, dt_s)[i]), share
+
+
+def limit_cycles(record: RunRecord, elevator_trim_rad: float) -> list[dict[str, object]]:
+    """One entry per agent whose elevator is in a limit cycle (module docstring).
+
+    Each: ``agent``, ``surface`` ("elevator"), ``frequency_hz``,
+    ``amplitude_rad`` (half the peak-to-peak deviation from trim),
+    ``at_limit_fraction`` and ``peak_power_share``.
+    """
+    t = record.time_s
+    if t.size < 8:
+        return []
+    dt = float(np.median(np.diff(t)))
+    out: list[dict[str, object]] = []
+    for k in range(record.n_agents):
+        sat = record.saturated[k, :, st.ELEVATOR]
+        dev = record.controls[k, :, st.ELEVATOR] - elevator_trim_rad
+        up, down = float(np.mean(sat & (dev > 0))), float(np.mean(sat & (dev < 0)))
+        if up + down <= _SATURATED_MIN or min(up, down) < LIMIT_CYCLE_SIDE_FRACTION:
+            continue
+        f_hz, share = _dominant_frequency_hz(dev, dt)
+        if not share >= LIMIT_CYCLE_PEAK_SHARE:
+            continue
+        out.append({"agent": k + 1, "surface": "elevator", "frequency_hz": f_hz,
+                    "amplitude_rad": float((dev.max() - dev.min()) / 2.0),
+                    "at_limit_fraction": up + down, "peak_power_share": share})
+    return out
+
+
+def too_short_reason(duration_s: float, abscissa_1ps: float | None) -> str | None:
+    """Why a run of ``duration_s`` is too short to be judged stable, or None (module docstring)."""
+    need = GROWTH_MIN_WINDOWS * GROWTH_WINDOW_S
+    why = f"{GROWTH_MIN_WINDOWS} growth windows of {GROWTH_WINDOW_S:g} s"
+    if abscissa_1ps is not None and math.isfinite(abscissa_1ps) and abscissa_1ps < 0.0:
+        tau = 1.0 / abs(abscissa_1ps)
+        if TIME_CONSTANTS_MIN * tau > need:
+            need = TIME_CONSTANTS_MIN * tau
+            why = (f"{TIME_CONSTANTS_MIN:g} of the slowest closed-loop time constants "
+                   f"(1/|abscissa| = {tau:.2f} s)")
+    if duration_s + 1e-9 >= need:
+        return None
+    return (f"run too short to judge stability: {duration_s:g} s flown, {need:g} s needed "
+            f"({why})")
