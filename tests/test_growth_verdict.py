@@ -59,12 +59,12 @@ def _record(elevator: np.ndarray, q: np.ndarray | None = None,
 
 def _coloured_noise(rng: np.random.Generator, n: int, m: int, tau_s: float) -> np.ndarray:
     """First-order (Dryden-like) noise of unit variance, correlation time ``tau_s``."""
+    from scipy.signal import lfilter
+
     a = math.exp(-1.0 / (HZ * tau_s))
     e = rng.standard_normal((n, m)) * math.sqrt(1.0 - a * a)
-    x = np.zeros((n, m))
-    for k in range(1, m):
-        x[:, k] = a * x[:, k - 1] + e[:, k]
-    return x
+    e[:, 0] = rng.standard_normal(n)  # start in the stationary distribution
+    return np.asarray(lfilter([1.0], [1.0, -a], e, axis=1))
 
 
 # ------------------------------------------------------------------ growth test
@@ -79,20 +79,21 @@ def test_window_rms_of_a_sine_about_a_ramp():
     np.testing.assert_allclose(r, 0.3 / math.sqrt(2.0), rtol=0.02)
 
 
-def test_stationary_turbulence_like_response_never_grows():
-    # 200 runs of four agents, 30 s, noise with 0.5 s correlation (the bound the docstring
-    # derives the threshold for), elevator 1 deg RMS, q 3 deg/s RMS: the docstring's false
-    # alarm bound is < 1 % per run; measured 0 of 200
+@pytest.mark.slow
+@pytest.mark.parametrize("tau_s", [0.5, 1.0])
+def test_stationary_turbulence_like_response_never_grows(tau_s):
+    # 200 runs of four agents, 30 s, first-order noise of correlation time tau_s (0.5 s: the
+    # bound the docstring derives the threshold for; 1 s beyond it), elevator 1 deg RMS,
+    # q 3 deg/s RMS: no alarm; measured over 600 runs the largest ratio 2.47 (0.5 s) and
+    # 2.93 (1 s) against the threshold 3
     rng = np.random.default_rng(23)
     m = int(30 * HZ)
-    alarms = 0
     for _ in range(200):
-        el = math.radians(1.0) * _coloured_noise(rng, 4, m, 0.5)
-        q = math.radians(3.0) * _coloured_noise(rng, 4, m, 0.5)
+        el = math.radians(1.0) * _coloured_noise(rng, 4, m, tau_s)
+        q = math.radians(3.0) * _coloured_noise(rng, 4, m, tau_s)
         g = response_growth(_record(el, q), 0.0, 0.0, 0.0, 30.0)
-        alarms += bool(g["growing"])
         assert g["windows"] == 7
-    assert alarms <= 2  # < 1 % of 200
+        assert not g["growing"] and g["ratio"] < GROWTH_RATIO_MIN
 
 
 @pytest.mark.parametrize("factor_per_window", [1.4, 2.0])
@@ -242,7 +243,7 @@ AT_6_67_MS = {"physics_hz": 2400, "controller.command_delay_s": 16 / 2400}
 @pytest.mark.slow
 def test_growing_oscillation_under_turbulence_is_unstable_with_growth_and_certificate():
     # the issue's Fig. 7 at 6.67 ms without the cut, light turbulence, 16 s (linear plant):
-    # certificate radius 1.0105 (> 1); the elevator RMS grows x52 (measured 51.6)
+    # certificate radius 1.0105 (> 1); the elevator RMS grows x51.6 (measured)
     s = _fig7(**AT_6_67_MS, **{"comms.cuts": [], "duration_s": 16.0,
                                "disturbances.turbulence": {"model": "dryden",
                                                            "severity": "light", "seed": 4}})
@@ -290,3 +291,42 @@ def test_the_issue_1_9_s_run_is_null_with_its_reason():
     assert f["stable"] is None and f["stability_verdict"] == "too short to judge"
     assert "1.9 s flown" in f["stability_reasons"][0]
     assert "time constants" in f["stability_reasons"][0]
+
+
+def _variant(path: Path, name: str, overrides: list[str]):
+    from xrae_jsbsim.sim.scenario import expand_variants, load_scenario
+
+    (v,) = [v for v in expand_variants(load_scenario(path, overrides)) if v.variant == name]
+    return v
+
+
+@pytest.mark.slow
+def test_realistic_sensing_on_the_paper_design_is_a_limit_cycle_with_its_frequency():
+    # the issue's case, 12 s of Figs. 5-6 with integral action on the native plant: the
+    # elevator bangs between +-25 deg; measured over 30 s: 7.8-8.1 Hz, 51-62 % at a limit
+    path = FIG7.parent / "paper_fig5_6_nonlinear.toml"
+    s = _variant(path, "with_integral", ['sensing.model="realistic"', "duration_s=12.0",
+                                         'transport.kind="direct"'])
+    f = run_scenario(s, "native").summary["formation"]
+    assert f["stable"] is False and f["stability_verdict"] == "limit cycle"
+    assert f["saturation_limited"] is False  # cycling, not held at a limit
+    assert len(f["limit_cycles"]) == 4
+    for c in f["limit_cycles"]:
+        assert 6.0 < c["frequency_hz"] < 10.0  # 7.8-8.4 Hz measured (the issue: about 8.4)
+        assert c["amplitude_rad"] == pytest.approx(ELEVATOR_LIMIT_RAD, rel=1e-6)
+    assert f["stability_reasons"][0].startswith("limit cycle: agent 1 elevator at ")
+
+
+@pytest.mark.slow
+def test_realistic_sensing_on_the_discrete_design_is_no_limit_cycle():
+    # the discrete design on the realistic aircraft under the same sensing: no surface at a
+    # limit, nothing grows; measured over 30 s: stable, elevator never at a limit
+    path = FIG7.parent / "realistic" / "fig5_6_realistic.toml"
+    s = _variant(path, "discrete_with_integral", ['sensing.model="realistic"',
+                                                  "duration_s=12.0", 'transport.kind="direct"'])
+    f = run_scenario(s, "native").summary["formation"]
+    assert f["limit_cycles"] == [] and not f["growth"]["growing"]
+    assert f["flight_checks"]["max_saturation_fraction"] == 0.0
+    # 12 s is under 5 of the discrete loop's slowest time constants: not yet "stable"
+    # (measured over 30 s: "stable"), and nothing against it
+    assert f["stable"] is None and f["stability_verdict"] == "too short to judge"

@@ -13,29 +13,37 @@ loop shows first. Each is cut into windows of :data:`GROWTH_WINDOW_S`
 aligned on the end of the interval judged (the last window is complete),
 and each window's RMS is taken about the window's own least-squares line
 (a slow drift or a step's new level is not an oscillation). With ``r_1 ..
-r_n`` the window RMS and ``r_ref`` the median of ``r_1 .. r_{n-2}`` (or the
+r_n`` the window RMS and ``r_ref`` the median of the earlier half of
+``r_1 .. r_{n-2}`` (the first ``max(1, (n - 1) // 2)`` windows; a median of
+all of them lags a response that grows throughout), or the
 signal's floor :data:`GROWTH_FLOOR`, whichever is larger: a response that
 starts from rest is measured against the smallest response that counts), the
 signal grows when all of
 
-- ``r_n / r_ref >= GROWTH_RATIO_MIN`` (2),
+- ``r_n / r_ref >= GROWTH_RATIO_MIN`` (3),
 - ``r_{n-1} / r_ref >= sqrt(GROWTH_RATIO_MIN)``,
 - ``r_n >= r_{n-1}``,
 
-i.e. the response doubled against the interval's median and is still
+i.e. the response tripled against the interval's median and is still
 growing over the last two windows. Where the threshold comes from: the RMS
 of a stationary Gaussian response over a window holding N_eff independent
 samples scatters with sd(ln r) ~ 1/(2 sqrt(N_eff)). A 4 s window of the
 short-period and turbulence response (correlation time <= 0.5 s) holds
-N_eff >= 4, so sd(ln r) <= 0.25; ln 2 = 0.69 is 2.8 sd (one-sided p ~ 3e-3)
-against a median of several windows, and the second, independent
-condition (1.4 sd) with the ordering r_n >= r_{n-1} brings a stationary
-signal's false alarm below ~5e-4 per signal (12 signals for four agents:
-< 1 %). A loop that grows by a factor g per window passes after
-ln 2 / ln g windows past the reference (g = 1.4, the issue's 52.1 ms case,
-1.4 -> 2.0 -> 2.6 -> 3.9 -> 11 deg: two windows). The growth figure
-reported is the largest ``r_n / r_ref`` over the signals, with the factor
-per window ``(r_n / r_{n-2}) ** 0.5``.
+N_eff >= 4, so sd(ln r) <= 0.25; ln 3 = 1.10 is 4.4 sd against the median
+of the earlier windows, and the second condition (ln sqrt 3 = 2.2 sd) with
+the ordering r_n >= r_{n-1} must hold as well. Measured on first-order
+noise (``tests/test_growth_verdict.py``), 600 runs of four agents, 30 s,
+elevator and q: no alarm at correlation times 0.25, 0.5 and 1 s, largest
+ratio 2.05, 2.47 and 2.93; 600 runs each of 12 s and 16 s (3 and 4
+windows) at 0.5 s: no alarm (largest ratio 3.17 and 2.96, the other two
+conditions failing). A bound of 2 against the median of all earlier
+windows gave an alarm in 1 % of the 30 s runs at 0.5 s. A loop that grows by a factor g per window passes ln 3 / ln g
+windows past the reference (g = 1.4, the issue's 52.1 ms case, 1.4 -> 2.0
+-> 2.6 -> 3.9 -> 11 deg: 3.3 windows); a constructed 1.4 per window under
+noise of the same size at the start is found at 30 s (ratio 4.4), 1.25 per
+window is not yet (2.2). The growth
+figure reported is the largest ``r_n / r_ref`` over the signals, with the
+factor per window ``(r_n / r_{n-2}) ** 0.5``.
 
 Limit cycle (:func:`limit_cycles`)
 ----------------------------------
@@ -85,7 +93,7 @@ GROWTH_WINDOW_S = 4.0
 #: Windows the growth test needs (a reference window and the last two).
 GROWTH_MIN_WINDOWS = 3
 #: Ratio of the last window's RMS to the median of the earlier ones that counts as growth.
-GROWTH_RATIO_MIN = 2.0
+GROWTH_RATIO_MIN = 3.0
 #: Slowest closed-loop time constants a run must last to be judged stable.
 TIME_CONSTANTS_MIN = 5.0
 #: Smallest last-window RMS that counts as a response (q [rad/s], w [m/s], elevator [rad]):
@@ -125,7 +133,8 @@ def _growth_of(r: np.ndarray, floor: float) -> tuple[bool, float, float]:
     """(grows, r_n / r_ref, factor per window) of one signal's window RMS (docstring rule)."""
     if r.size < GROWTH_MIN_WINDOWS:
         return False, math.nan, math.nan
-    ref = max(float(np.median(r[:-2])), floor)
+    early = r[:max(1, (r.size - 1) // 2)]  # the earlier half of r_1 .. r_{n-2}
+    ref = max(float(np.median(early)), floor)
     ratio = float(r[-1] / ref)
     per_window = float(math.sqrt(r[-1] / r[-3])) if r[-3] > 0.0 else math.inf
     grows = bool(r[-1] >= floor and ratio >= GROWTH_RATIO_MIN

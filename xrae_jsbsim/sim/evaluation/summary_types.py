@@ -439,7 +439,7 @@ class GrowthTest(_Json):
     Attributes
     ----------
     growing
-        The response doubled against the interval's median window and still grows.
+        The response tripled against the interval's median window and still grows.
     windows
         Complete windows of :data:`~.growth.GROWTH_WINDOW_S` in the interval.
     ratio
