@@ -92,3 +92,63 @@ def test_plants_report_leaving_the_range_of_validity(plant_cls: type, op: Operat
     plant.set_wind_ned(np.array([[0.0, 0.0, 0.0], [0.0, 0.0, 20.0]]))
     assert plant.outside_validity().tolist() == [False, True]
     assert math.degrees(plant.aero_angles_rad()[1, 0]) == pytest.approx(-38.6, abs=0.5)
+
+
+# ------------------------------------------------------------- the linear plant's ground
+def test_the_linear_plant_refuses_a_start_below_the_terrain() -> None:
+    from xrae_jsbsim.plants.linear_plant import LinearPlant, paper_operating_point
+
+    with pytest.raises(XraeError, match="at or below the terrain"):
+        LinearPlant(paper_operating_point(), 1, 120.0, terrain_height_m=301.0)
+
+
+def test_a_dive_on_the_linear_plant_ends_on_the_ground_as_crashed() -> None:
+    """Model (3) at trim, aircraft 0 kicked 5 m/s downward, terrain 1 m below: crashed, held."""
+    from xrae_jsbsim.plants.linear_plant import LinearPlant, paper_operating_point
+
+    terrain_m = 299.0
+    plant = LinearPlant(paper_operating_point(), 2, 120.0, terrain_height_m=terrain_m)
+    plant.apply_w_impulse(0, 5.0)  # positive w is down: ~5 m/s sink at once
+    lowest, contact_steps = math.inf, -1
+    for k in range(240):  # 2 s
+        plant.step(1)
+        lowest = min(lowest, float(plant.states()[:, st.HEIGHT].min()))
+        if contact_steps < 0 and plant.crashed()[0]:
+            contact_steps, at_contact = k + 1, plant.states()[0].copy()
+    # The same kick without ground (terrain 0 m): the first step below 299 m is the contact.
+    free = LinearPlant(paper_operating_point(), 2, 120.0)
+    free.apply_w_impulse(0, 5.0)
+    below = -1
+    for k in range(240):
+        free.step(1)
+        if below < 0 and free.states()[0, st.HEIGHT] < terrain_m:
+            below = k + 1
+    assert plant.crashed().tolist() == [True, False]
+    assert lowest >= terrain_m  # never underground
+    assert contact_steps == below == 37  # 0.31 s: the short period takes the sink off w
+    np.testing.assert_array_equal(plant.states()[0], at_contact)  # held where it hit
+    assert plant.states()[0, st.HEIGHT] == terrain_m
+    assert plant.states()[1, st.HEIGHT] == pytest.approx(300.0, abs=1e-9)  # trim flies on
+    plant.apply_w_impulse(0, -5.0)  # a crashed aircraft stays where it lies
+    np.testing.assert_array_equal(plant.states()[0], at_contact)
+
+
+def test_a_linear_run_into_the_terrain_diverges_with_exit_3(tmp_path, capsys) -> None:
+    """The paper's linear scenario with the terrain 0.1 m below the formation: agent 1's
+    +0.8 m/s kick at 1 s takes it to 299.81 m without ground (measured), so into the
+    terrain; the loop's envelope ends the run "diverged"."""
+    import json
+    from pathlib import Path
+
+    from xrae_jsbsim.cli import main
+
+    scenario = Path(__file__).parents[1] / "scenarios" / "paper_fig3_4_linear.toml"
+    code = main(["run", str(scenario), "--out", str(tmp_path / "out"), "--quiet",
+                 "--set", "duration_s=4.5", "--set", "aircraft.terrain_height_m=299.9",
+                 "--set", "variants={}", "--set", "references=[]"])
+    err = capsys.readouterr().err
+    assert code == 3, err
+    assert "flew into the terrain (299.9 m)" in err
+    summary = json.loads((tmp_path / "out" / "summary.json").read_text())
+    (run,) = summary["runs"].values()
+    assert "flew into the terrain" in run["outcome"]

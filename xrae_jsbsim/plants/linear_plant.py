@@ -29,6 +29,13 @@ for all aircraft together. Lateral states
 (east, v, p, r, phi, psi) stay at zero. Full states are reported as
 ``trim + deviation`` in the layout of :mod:`xrae_jsbsim.states`.
 
+Ground: as on the nonlinear plants (:mod:`xrae_jsbsim.plants.validity`),
+flat terrain at ``terrain_height_m``; every start must be above it, and an
+aircraft whose height falls below it after a physics step has *crashed*:
+its height is set on the terrain, it is no longer integrated, and
+:meth:`LinearPlant.crashed` says so (the loop's flight envelope then ends
+the run "diverged: flew into the terrain").
+
 Saturation (and its NaN rule), the wind input and its checks and the
 impulse on w are the plant core's (:class:`~xrae_jsbsim.plants.core.PlantCore`);
 this module is the backend: the model, its transition matrices and its states.
@@ -53,6 +60,7 @@ from xrae_jsbsim.operating_point import OperatingPoint
 from xrae_jsbsim.plants.core import PlantCore
 from xrae_jsbsim.plants.protocol import control_limits
 from xrae_jsbsim.plants.protocol import initial_states as plant_initial_states
+from xrae_jsbsim.plants.validity import DEFAULT_TERRAIN_HEIGHT_M, check_above_terrain
 
 __all__ = [
     "LinearPlant",
@@ -139,6 +147,14 @@ class LinearPlant(PlantCore):
     actuator_data
         The servo and motor lags to fly with ``actuators="realistic"`` (a
         scenario's ``aircraft.*_time_constant_s``); default the aircraft file's.
+    terrain_height_m
+        Flat terrain height above mean sea level [m]; every start state must be
+        above it. An aircraft that reaches it has crashed (:meth:`crashed`).
+
+    Raises
+    ------
+    XraeError
+        An aircraft would start at or below the terrain (as the nonlinear plants).
 
     Examples
     --------
@@ -163,8 +179,11 @@ class LinearPlant(PlantCore):
         initial_states: np.ndarray | None = None,
         actuators: str = "ideal",
         actuator_data: ActuatorData | None = None,
+        terrain_height_m: float = DEFAULT_TERRAIN_HEIGHT_M,
     ) -> None:
         x0 = plant_initial_states(operating_point, n_aircraft, physics_hz, initial_states)
+        #: Terrain height above mean sea level [m] (the plant's ground, as the nonlinear ones).
+        self.terrain_height_m = check_above_terrain(x0, terrain_height_m)
         self._actuator_data = load_aircraft().actuators if actuator_data is None else actuator_data
         _check_names(state_names, STATES, "states")
         _check_names(input_names, INPUTS, "inputs")
@@ -194,6 +213,8 @@ class LinearPlant(PlantCore):
         self._v0 = float(operating_point.airspeed_mps)
         self._theta0 = float(operating_point.theta_rad)
         self._trim = operating_point.state.copy()
+        # The height deviation at which an aircraft reaches the terrain [m].
+        self._ground_dz_m = self.terrain_height_m - float(self._trim[st.HEIGHT])
         self._trim_controls = operating_point.controls.copy()
         self._Fc, self._Gc = self._continuous(self.actuators == "realistic")
         self._F_rigid, self._G_rigid = self._continuous(False)  # trim: lags at rest
@@ -326,13 +347,30 @@ class LinearPlant(PlantCore):
             out[:, st.THROTTLE] = self._trim_controls[st.THROTTLE] + self._z[:, _ZT]
         return out
 
+    def crashed(self) -> np.ndarray:
+        """Which aircraft have reached the terrain (N,), boolean; they stay where they hit."""
+        return self._crashed.copy()
+
     def step(self, n_steps: int = 1) -> None:
-        """Advance ``n_steps`` exact zero-order-hold steps of 1 / physics_hz."""
+        """Advance ``n_steps`` exact zero-order-hold steps of 1 / physics_hz.
+
+        An aircraft whose height falls below the terrain after a step is set on
+        it and held there from then on (crashed; module docstring).
+        """
         z = self._z
         forced = self._v @ self._Gamma_T  # inputs are held across the steps
         Phi_T = self._Phi_T
+        ground = self._ground_dz_m
+        crashed = self._crashed
         for _ in range(n_steps):
+            held = z if crashed.any() else None
             z = z @ Phi_T + forced
+            if held is not None:
+                z[crashed] = held[crashed]
+            low = z[:, _ZH] < ground
+            if low.any():
+                z[low, _ZH] = ground
+                crashed |= low
         self._z = z
         self._steps += n_steps
 

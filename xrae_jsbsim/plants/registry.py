@@ -79,8 +79,8 @@ def make_plant(
     For "linear", the model is (3) about ``operating_point``, with the
     aircraft's servo and motor lags in front of it when ``actuators`` is
     "realistic" (no rate limits: a linear model). ``planet``
-    other than the test sphere needs the JSBSim plant; the linear plant has
-    no ground (``terrain_height_m`` applies to the nonlinear plants).
+    other than the test sphere needs the JSBSim plant. Every plant has flat
+    terrain at ``terrain_height_m``: an aircraft that reaches it has crashed.
     ``actuator_data``: the servo and motor dynamics the plants fly with
     ``actuators="realistic"`` (the linear plant: the lags only); default the
     aircraft file's.
@@ -104,5 +104,5 @@ def make_plant(
 
         return LinearPlant(operating_point, n_aircraft, physics_hz,
                            initial_states=initial_states, actuators=actuators,
-                           actuator_data=actuator_data)
+                           actuator_data=actuator_data, terrain_height_m=terrain_height_m)
     raise _unknown(name, PLANT_NAMES)
