@@ -313,3 +313,23 @@ def test_docs_list_every_key():
     text = (Path(__file__).resolve().parents[1] / "docs" / "scenarios.md").read_text()
     missing = [k for k in _key_paths(Scenario) if f"| `{k}` |" not in text]
     assert missing == []
+
+
+def test_two_offsets_for_one_agent_are_a_bad_input_with_exit_code_2(tmp_path, capsys):
+    """They used to be added silently (issue 23): now one line naming the key and the agent."""
+    path = tmp_path / "s.toml"
+    path.write_text("duration_s = 5.0\nplants = [\"linear\"]\n"
+                    "[[formation.offsets]]\nagent = 2\nheight_m = 10.0\n"
+                    "[[formation.offsets]]\nagent = 3\nheight_m = -5.0\n"
+                    "[[formation.offsets]]\nagent = 2\nnorth_m = 20.0\n")
+    assert main(["run", str(path), "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == [f"{path}: formation.offsets[2].agent: agent 2 already has an offset "
+                   "(formation.offsets[0]): give each agent one offset, with all its components"]
+    assert not (tmp_path / "out").exists()
+    # one offset per agent is fine
+    path.write_text("duration_s = 5.0\nplants = [\"linear\"]\n"
+                    "[[formation.offsets]]\nagent = 2\nheight_m = 10.0\nnorth_m = 20.0\n"
+                    "[[formation.offsets]]\nagent = 3\nheight_m = -5.0\n")
+    (off2, off3) = load_scenario(path).formation.offsets
+    assert (off2.agent, off2.height_m, off2.north_m, off3.agent) == (2, 10.0, 20.0, 3)

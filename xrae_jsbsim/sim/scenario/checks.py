@@ -2,7 +2,7 @@
 
 :mod:`.spec` checks each key on its own (type, sign, range) beside its
 field; this module checks what needs more than one key: rates that divide
-each other, agents and links that exist, event times inside the run,
+each other, agents and links that exist (one offset per agent), event times inside the run,
 reference steps inside what the vehicles accept in flight, the MAVLink
 system-id space, and the work of the run estimated before it starts (the
 limits are in :mod:`.limits`).
@@ -125,8 +125,14 @@ def _check_formation(s: Scenario, ctx: Context) -> Graph:
         if not graph.is_connected:
             raise ctx.fail("formation.edges", "the communication graph is disconnected: "
                            "link its components")
+    seen: dict[int, int] = {}
     for k, off in enumerate(f.offsets):
         _agent_ok(graph, ctx, f"formation.offsets[{k}].agent", off.agent)
+        if off.agent in seen:
+            raise ctx.fail(f"formation.offsets[{k}].agent", f"agent {off.agent} already has "
+                           f"an offset (formation.offsets[{seen[off.agent]}]): give each agent "
+                           "one offset, with all its components")
+        seen[off.agent] = k
     return graph
 
 
