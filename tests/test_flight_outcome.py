@@ -104,15 +104,13 @@ def test_an_aircraft_the_plant_holds_on_the_terrain_ends_the_run():
     op = paper_operating_point(height_m=100.0)
 
     class Crashing(LinearPlant):
-        terrain_height_m = 12.0
-
         def crashed(self):
             hit = np.zeros(self.n_aircraft, bool)
             hit[3] = self._steps >= 3 * 40  # agent 4 "hits" at 1 s (3 physics steps a tick)
             return hit
 
-    loop = SimulationLoop(Crashing(op, 4, 120.0), paper_laws(op, (-0.349, 0.349)),
-                          LoopConfig(40.0))
+    loop = SimulationLoop(Crashing(op, 4, 120.0, terrain_height_m=12.0),
+                          paper_laws(op, (-0.349, 0.349)), LoopConfig(40.0))
     loop.run_until(2.0)
     assert loop.divergence is not None and loop.divergence.agent_id == 4
     assert loop.divergence.outcome == "diverged: flew into the terrain (12 m) at t=1.000 s"
