@@ -40,7 +40,6 @@ __all__ = [
     "CONTROLLER_FAULT",
     "FAILSAFE_ENTRY",
     "HANDLER_ERROR",
-    "LAW_ERROR",
     "LINK_CUT",
     "LINK_LOSS",
     "REFUSED",
@@ -51,10 +50,9 @@ __all__ = [
     "merge",
 ]
 
-#: A controller raised, or returned a non-finite command or a wrong shape (no command).
+#: A controller raised (a law refusing its inputs, :class:`controllers.errors.LawError`,
+#: included), or returned a non-finite command or a wrong shape (no command that tick).
 CONTROLLER_FAULT = "controller_fault"
-#: The law refused its inputs (:class:`controllers.errors.LawError`; no command that tick).
-LAW_ERROR = "law_error"
 #: A vehicle entered failsafe (no valid command for its timeout: it holds trim).
 FAILSAFE_ENTRY = "failsafe_entry"
 #: A vehicle's message handler raised (the frame is dropped, the aircraft flies on).

@@ -15,8 +15,9 @@ its neighbours only from their DEBUG_FLOAT_ARRAY frames. At each control tick
    returns a SET_ACTUATOR_CONTROL_TARGET for its vehicle, stamped with the
    ODOMETRY time (the time of the state it was computed from), and a
    DEBUG_FLOAT_ARRAY with the shared vector for its neighbours, stamped the
-   same way. A controller that raises or returns a NaN or a wrong shape sends
-   nothing that tick (``controller_faults``; the vehicle's failsafe applies).
+   same way. A controller that raises (a :class:`~controllers.errors.LawError`
+   included) or returns a NaN or a wrong shape sends nothing that tick
+   (``controller_faults``; the vehicle's failsafe applies).
 
 Shared-vector message (common dialect, id 350): DEBUG_FLOAT_ARRAY with
 ``name = "XRAE_X"``, ``array_id`` = number of entries n, ``data[:n]`` the
@@ -52,7 +53,7 @@ from controllers.interface import (
     check_output,
     fault_text,
 )
-from xrae_jsbsim.faults import CONTROLLER_FAULT, LAW_ERROR, FaultLog
+from xrae_jsbsim.faults import CONTROLLER_FAULT, FaultLog
 from xrae_jsbsim.frames import air_relative_v_mps
 from xrae_jsbsim.mavlink.codec import wire_index
 from xrae_jsbsim.mavlink.counters import Counters
@@ -331,8 +332,11 @@ class AgentController:
             output = self.law.step(Tick(t_s, own, self._samples, self.references))
             cmd, vector, clipped = check_output(output, self._n, self.limits)
         except LawError as exc:  # e.g. a measurement the law refuses: no command this tick
+            # A controller fault like any other (the vehicle's failsafe applies), counted
+            # as one; ``law_errors`` says how many of the faults were the law's refusals.
             self.stats.law_errors += 1
-            self.faults.record(LAW_ERROR, self._source, t_s, str(exc), exc)
+            self.stats.controller_faults += 1
+            self.faults.record(CONTROLLER_FAULT, self._source, t_s, fault_text(exc), exc)
             return None
         except Exception as exc:  # any controller bug: counted, the failsafe applies
             self.stats.controller_faults += 1
