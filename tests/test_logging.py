@@ -12,6 +12,7 @@ import pytest
 from test_plugins import _write  # the plug-in fixture: agent 2 misbehaves from FROM_S on
 
 from xrae_jsbsim.cli import main
+from xrae_jsbsim.commands.exit_codes import EXIT_FAULTS
 from xrae_jsbsim.faults import (
     CONTROLLER_FAULT,
     FAILSAFE_ENTRY,
@@ -48,7 +49,7 @@ def test_run_log_has_the_first_and_last_fault_with_traceback_and_count(
     monkeypatch.syspath_prepend(str(tmp_path))
     out = tmp_path / "out"
     code = main(["run", str(_scenario(tmp_path, transport)), "--out", str(out), "--quiet"])
-    assert code == 0
+    assert code == EXIT_FAULTS  # a run with controller faults (README, "Exit codes")
     text = (out / "run.log").read_text()
     entry = _section(text, "controller_fault agent 2:")
     assert entry[0] == f"controller_fault agent 2: {FAULTY_TICKS} occurrences"
@@ -107,7 +108,7 @@ def test_log_level_debug_shows_debug_records_and_the_default_does_not(
     monkeypatch.syspath_prepend(str(tmp_path))
     path = _scenario(tmp_path, "direct")
     assert main(["--log-level", "DEBUG", "run", str(path), "--out", str(tmp_path / "d"),
-                 "--quiet"]) == 0
+                 "--quiet"]) == EXIT_FAULTS
     err = capsys.readouterr().err
     assert re.search(r"^debug: xrae_jsbsim\.sim\.runner: plug on linear: "
                      r"trim at 30\.00 m/s, 300\.0 m", err, re.MULTILINE)
@@ -117,10 +118,11 @@ def test_log_level_debug_shows_debug_records_and_the_default_does_not(
     assert " DEBUG xrae_jsbsim.sim.runner: plug on linear: trim at" in debug_log
     # After the subcommand too, any case; the default shows no debug or info, run.log INFO.
     assert main(["run", str(path), "--out", str(tmp_path / "w"), "--quiet",
-                 "--log-level", "info"]) == 0
+                 "--log-level", "info"]) == EXIT_FAULTS
     assert re.search(r"^info: xrae_jsbsim\.sim\.runner: plug on linear: 4 agents",
                      capsys.readouterr().err, re.MULTILINE)
-    assert main(["run", str(path), "--out", str(tmp_path / "q"), "--quiet"]) == 0
+    assert main(["run", str(path), "--out", str(tmp_path / "q"), "--quiet",
+                 "--allow-faults"]) == 0
     err = capsys.readouterr().err
     assert "debug:" not in err and "info:" not in err and "warning: plug" in err
     quiet_log = (tmp_path / "q" / "run.log").read_text()

@@ -12,6 +12,7 @@ import pytest
 
 from xrae_jsbsim import states as st
 from xrae_jsbsim.cli import main
+from xrae_jsbsim.commands.exit_codes import EXIT_FAULTS
 from xrae_jsbsim.sim.laws import ControllerLoadError, load_factory
 from xrae_jsbsim.sim.runner import run_scenario
 from xrae_jsbsim.sim.scenario import ScenarioError, load_scenario, scenario_from_dict
@@ -161,7 +162,7 @@ def test_command_past_a_limit_is_clipped_never_applied(tmp_path):
 def test_faults_are_reported_by_run_without_a_traceback(tmp_path, capsys):
     path = _write(tmp_path, "nan", module="flt_cli")
     code, err = _cli(path, tmp_path, capsys)
-    assert code == 0 and "Traceback" not in err
+    assert code == EXIT_FAULTS and "Traceback" not in err
     assert "controller fault, agent 2 at t = " in err and "non-finite command" in err
     summary = json.loads((tmp_path / "out" / "summary.json").read_text())
     assert summary["runs"]["linear"]["formation"]["controller_faults"]["total"] == 61

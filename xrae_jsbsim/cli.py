@@ -33,6 +33,7 @@ from collections.abc import Collection, Iterator, Sequence
 from contextlib import contextmanager
 from typing import NoReturn
 
+from xrae_jsbsim.commands.exit_codes import EXIT_BAD_INPUT, EXIT_INTERRUPTED
 from xrae_jsbsim.errors import XraeError
 
 __all__ = ["COMMANDS", "COMMAND_MODULES", "EXAMPLES", "LOG_LEVELS", "build_parser",
@@ -108,7 +109,7 @@ class _Parser(argparse.ArgumentParser):
     """Argument parser whose errors are one line (exit code 2, no usage dump)."""
 
     def error(self, message: str) -> NoReturn:
-        self.exit(2, f"{self.prog}: error: {message} (see --help)\n")
+        self.exit(EXIT_BAD_INPUT, f"{self.prog}: error: {message} (see --help)\n")
 
 
 class _ConsoleFormatter(logging.Formatter):
@@ -210,10 +211,10 @@ def main(argv: Sequence[str] | None = None) -> int:
             code = int(args.func(args))
     except XraeError as exc:
         print(f"xrae-jsbsim {args.command}: {exc}", file=sys.stderr)
-        return 2
+        return EXIT_BAD_INPUT
     except KeyboardInterrupt:
         print("xrae-jsbsim: interrupted", file=sys.stderr)
-        return 130
+        return EXIT_INTERRUPTED
     return code
 
 

@@ -5,10 +5,13 @@ Runs every variant of the scenario on every plant it lists (or on
 (default ``results/<scenario name>``): ``timeseries.csv`` (one per run when
 there are several: ``timeseries_<plant>-<variant>.csv``), ``summary.json``,
 the figures and ``manifest.json``, atomically (:mod:`xrae_jsbsim.sim.results`).
-Exit codes: 0 every run completed; 2 a bad scenario file or override (one
-line ``FILE: key.path: what is wrong`` on stderr); 3 a run diverged (a state
-became non-finite or left the flight envelope: its results are written, its
-``outcome`` in summary.json says which aircraft, when and why).
+Exit codes (:mod:`xrae_jsbsim.commands.exit_codes`, the README's table): 0
+every run completed and clean; 2 a bad scenario file or override (one line
+``FILE: key.path: what is wrong`` on stderr); 3 a run diverged (a state
+became non-finite, left the flight envelope or hit the terrain: its results
+are written, its ``outcome`` in summary.json says which aircraft, when and
+why); 4 every run completed, but with controller faults, a vehicle in
+failsafe or refused hostile frames (0 with ``--allow-faults``); 130 Ctrl-C.
 """
 
 from __future__ import annotations
@@ -20,6 +23,13 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from xrae_jsbsim.commands._common import finite_float
+from xrae_jsbsim.commands.exit_codes import (
+    EXIT_BAD_INPUT,
+    EXIT_DIVERGED,
+    EXIT_FAULTS,
+    EXIT_OK,
+    exit_code_help,
+)
 from xrae_jsbsim.faults import CONTROLLER_FAULT
 from xrae_jsbsim.plants.registry import PLANT_NAMES
 from xrae_jsbsim.sim.scenario import (
@@ -36,8 +46,9 @@ from xrae_jsbsim.vehicle_limits import AGENT_PORT_BASE
 if TYPE_CHECKING:
     from xrae_jsbsim.sim.runner import RunResult
 
-__all__ = ["EXIT_DIVERGED", "add_signing_arguments", "flag_overrides", "realtime_factor",
-           "redacted_argv", "register", "run", "signing_key"]
+__all__ = ["BENIGN_REJECTIONS", "EXIT_DIVERGED", "EXIT_FAULTS", "add_signing_arguments",
+           "exit_code", "fault_reasons", "flag_overrides", "realtime_factor", "redacted_argv",
+           "register", "run", "signing_key"]
 
 #: What running needs and parsing the command line does not (the runner, the MAVLink
 #: signing, the results and the figures: pymavlink, scipy, python-control, matplotlib),
@@ -68,8 +79,10 @@ def _running(name: str) -> Any:
     return getattr(sys.modules[__name__], name)
 
 
-#: Exit code of a run command whose run diverged (an aircraft left the flight envelope).
-EXIT_DIVERGED = 3
+#: Kinds of ``formation.mavlink_rejected`` that a delaying link makes of honest frames
+#: (a command that arrived too late or after a newer one); every other kind refused is
+#: a hostile or broken frame (unsigned, bad signature, replay, wrong source, malformed...).
+BENIGN_REJECTIONS: frozenset[str] = frozenset({"stale", "out_of_order", "total"})
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -77,10 +90,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser = subparsers.add_parser(
         "run",
         help="run a scenario file (MAVLink in-process by default) and write its results",
-        description=__doc__.split("\n\n")[0] + "\n\nexit codes: 0 every run completed; "
-        "2 a bad scenario file or override;\n"
-        f"  {EXIT_DIVERGED} a run diverged (a state became non-finite or left the flight "
-        "envelope;\n  its outcome in summary.json says which aircraft, when and why)",
+        description=__doc__.split("\n\n")[0] + "\n\n" + exit_code_help(),
+        formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     parser.add_argument("scenario", type=Path, metavar="SCENARIO", help="scenario TOML file")
     parser.add_argument("--plant", choices=PLANT_NAMES, default=None,
@@ -103,6 +114,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--allow-large-runs", action="store_true",
                         help="run past the size limits of docs/scenarios.md (sets "
                         "allow_large_runs = true)")
+    parser.add_argument("--allow-faults", action="store_true",
+                        help=f"exit 0, not {EXIT_FAULTS}, when a run completed with controller "
+                        "faults, vehicles in failsafe or refused frames (a run that expects "
+                        "them: a fault-injection test)")
     add_signing_arguments(parser)
     add_external_arguments(parser)
     parser.set_defaults(func=run)
@@ -247,7 +262,7 @@ def run(args: argparse.Namespace) -> int:
         variants = expand_variants(scenario)
     except ScenarioError as exc:
         print(str(exc), file=sys.stderr)
-        return 2
+        return EXIT_BAD_INPUT
     plants = [args.plant] if args.plant else list(scenario.plants)
     out = args.out if args.out is not None else Path("results") / scenario.name
     progress = not args.quiet and sys.stderr.isatty()
@@ -256,7 +271,7 @@ def run(args: argparse.Namespace) -> int:
         external = external_settings(args)
     except ScenarioError as exc:
         print(str(exc), file=sys.stderr)
-        return 2
+        return EXIT_BAD_INPUT
     run_scenario, manifest = _running("run_scenario"), _running("manifest")
     with _running("ResultWriter")(out) as writer:  # refuses an --out that is not a run's first
         results = [run_scenario(v, p, progress=progress, signing_key=key, external=external,
@@ -289,8 +304,50 @@ def run(args: argparse.Namespace) -> int:
                   f"{fault.line(fault.first)}" + (f" ({fault.count} in all, the last at t = "
                                                   f"{fault.last.t_s:.3f} s; see run.log)"
                                                   if fault.count > 1 else ""), file=sys.stderr)
+    return exit_code(scenario.name, results, getattr(args, "allow_faults", False))
+
+
+def fault_reasons(r: RunResult) -> list[str]:
+    """What of run ``r`` makes it a run with faults (:data:`EXIT_FAULTS`): one phrase each.
+
+    Controller faults (a :class:`~controllers.errors.LawError` included), the
+    vehicles that were in failsafe, and the frames the vehicles refused other
+    than those a delaying link makes (:data:`BENIGN_REJECTIONS`).
+    """
+    f = r.run_summary.formation
+    out: list[str] = []
+    if f.controller_faults.total:
+        out.append(f"{f.controller_faults.total} controller fault(s)")
+    if f.flight_checks.vehicles_in_failsafe:
+        out.append(f"vehicle(s) {list(f.flight_checks.vehicles_in_failsafe)} in failsafe "
+                   f"({f.failsafe_time_s:.3g} s)")
+    refused = {k: n for k, n in (f.mavlink_rejected or {}).items()
+               if k not in BENIGN_REJECTIONS and n}
+    if refused:
+        out.append(f"{sum(refused.values())} refused frame(s) ("
+                   + ", ".join(f"{k} {n}" for k, n in refused.items()) + ")")
+    return out
+
+
+def exit_code(name: str, results: list[RunResult], allow_faults: bool = False) -> int:
+    """The exit code of the runs of scenario ``name``, each reason on stderr.
+
+    :data:`EXIT_DIVERGED` when a run diverged; else :data:`EXIT_FAULTS` when a run
+    had faults (:func:`fault_reasons`) and ``allow_faults`` is false; else 0.
+    """
     diverged = [(r, r.divergence) for r in results if r.divergence is not None]
     for r, d in diverged:
-        print(f"{scenario.name}: {r.plant} {r.scenario.variant or '-'}: agent {d.agent_id} "
+        print(f"{name}: {r.plant} {r.scenario.variant or '-'}: agent {d.agent_id} "
               f"{d.outcome}", file=sys.stderr)
-    return EXIT_DIVERGED if diverged else 0
+    if diverged:
+        return EXIT_DIVERGED
+    faulty = False
+    for r in results:
+        reasons = fault_reasons(r)
+        faulty = faulty or bool(reasons)
+        if reasons:
+            print(f"{name}: {r.plant} {r.scenario.variant or '-'}: completed with "
+                  + "; ".join(reasons) + (" (allowed: --allow-faults)" if allow_faults else
+                                          f": exit {EXIT_FAULTS}; --allow-faults expects them"),
+                  file=sys.stderr)
+    return EXIT_FAULTS if faulty and not allow_faults else EXIT_OK
