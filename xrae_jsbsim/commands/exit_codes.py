@@ -24,7 +24,8 @@ __all__ = [
     "exit_code_help",
 ]
 
-#: Every run completed and every verdict is good (``paper``: every claim holds).
+#: Every run completed without a fault (``paper``: every claim holds). The stability
+#: verdict is the summary's (``formation.stable``), not the exit code's.
 EXIT_OK = 0
 #: ``paper`` / ``crosscheck``: a claim or a figure failed.
 EXIT_CHECK_FAILED = 1
@@ -40,8 +41,8 @@ EXIT_INTERRUPTED = 130
 
 #: What each code means, in the order of the README's table.
 EXIT_CODES: dict[int, str] = {
-    EXIT_OK: "completed; every run completed and every verdict is good "
-             "(`paper`: every claim holds)",
+    EXIT_OK: "completed; every run completed without a fault (`paper`: every claim "
+             "holds); whether it was stable is `formation.stable` in `summary.json`",
     EXIT_CHECK_FAILED: "check failed; `paper` or `crosscheck`: a claim or a figure failed",
     EXIT_BAD_INPUT: "bad input; a bad scenario file, override, flag or plug-in "
                     "(one line on stderr naming the key; nothing ran)",
@@ -54,7 +55,12 @@ EXIT_CODES: dict[int, str] = {
 }
 
 
-def exit_code_help() -> str:
-    """The table as the ``--help`` epilog of a subcommand prints it."""
-    return "exit codes:\n" + "\n".join(f"  {code:3d}  {text.replace('`', '')}"
-                                       for code, text in EXIT_CODES.items())
+def exit_code_help(width: int = 79) -> str:
+    """The table as a subcommand's ``--help`` prints it, wrapped to ``width`` columns."""
+    import textwrap
+
+    lines = ["exit codes:"]
+    for code, text in EXIT_CODES.items():
+        lines += textwrap.wrap(text.replace("`", ""), width, initial_indent=f"  {code:3d}  ",
+                               subsequent_indent=" " * 7)
+    return "\n".join(lines)
