@@ -59,10 +59,11 @@ def test_every_plant_is_a_backend_of_the_core(make: Callable[..., PlantCore]) ->
     assert isinstance(plant, PlantCore)
     assert isinstance(plant, Plant)
     caps = capabilities(plant)
-    # Terrain, validity and gusts only where the backend has aerodynamics of its own.
+    # Terrain on every plant (the linear one too, issue 23); validity and gusts only where
+    # the backend has aerodynamics of its own.
     nonlinear = isinstance(plant, NonlinearPlantCore)
     assert nonlinear == (plant.name != "linear")
-    assert (caps.crashed is not None) == nonlinear
+    assert caps.crashed is not None and caps.terrain_height_m == 0.0
     assert (caps.outside_validity is not None) == nonlinear
     assert (caps.set_gust_rates_b is not None) == nonlinear
 

@@ -20,9 +20,10 @@ they advance their aircraft and where their states live. Everything else a
   index (0 .. N-1, no wrap-around from the end) and leaves a crashed
   aircraft where it lies.
 - **Crash bookkeeping and validity** (plants with terrain and aerodynamics:
-  :class:`NonlinearPlantCore`): which aircraft have reached the terrain, the
-  angles of attack and sideslip with the current wind, and the model's range
-  of validity (:mod:`xrae_jsbsim.plants.validity`).
+  :class:`NonlinearPlantCore`; the linear plant keeps the terrain and
+  ``crashed()`` itself, on the core's crash flags): which aircraft have
+  reached the terrain, the angles of attack and sideslip with the current
+  wind, and the model's range of validity (:mod:`xrae_jsbsim.plants.validity`).
 
 A backend subclasses :class:`PlantCore` (the linear plant) or
 :class:`NonlinearPlantCore` (native, JSBSim), implements ``states``,
