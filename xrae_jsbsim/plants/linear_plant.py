@@ -362,15 +362,17 @@ class LinearPlant(PlantCore):
         Phi_T = self._Phi_T
         ground = self._ground_dz_m
         crashed = self._crashed
+        any_crashed = bool(crashed.any())
         for _ in range(n_steps):
-            held = z if crashed.any() else None
+            held = z
             z = z @ Phi_T + forced
-            if held is not None:
+            if any_crashed:  # those on the ground stay where they lie
                 z[crashed] = held[crashed]
-            low = z[:, _ZH] < ground
-            if low.any():
+            if z[:, _ZH].min() < ground:  # rare: one comparison a step otherwise
+                low = z[:, _ZH] < ground
                 z[low, _ZH] = ground
                 crashed |= low
+                any_crashed = True
         self._z = z
         self._steps += n_steps
 
