@@ -40,6 +40,14 @@ at trim (longitudinal, and lateral when the plant has one), the graph, the
 control rate and the scenario's ``[controller]`` table (``options``; a
 plug-in's own keys are in ``options["params"]``).
 
+Design figures, optionally. The testbed reports a design's figures (the
+spectral abscissa, ``stable_design``) only of a loop it knows. A plug-in
+controller may supply its formation's linear closed loop with the optional
+method ``closed_loop(lost_links) -> ClosedLoop | None`` (:class:`CertifiedControl`):
+the testbed asks the first agent's controller once per link state, and a
+controller without the method (or returning None) gets null figures with the
+reason in the summary. :func:`closed_loop_of` is how the testbed asks.
+
 This module depends on numpy only; docs/controllers.md is the tutorial.
 """
 
@@ -61,6 +69,8 @@ if TYPE_CHECKING:
 __all__ = [
     "MAX_SHARED_SIZE",
     "AgentControl",
+    "CertifiedControl",
+    "ClosedLoop",
     "ControlCommand",
     "ControlLimits",
     "ControlOutput",
@@ -75,6 +85,7 @@ __all__ = [
     "TrimPoint",
     "check_controller",
     "check_output",
+    "closed_loop_of",
     "fault_line",
     "fault_text",
 ]
@@ -329,6 +340,83 @@ class AgentControl(Protocol):
     def step(self, tick: Tick) -> ControlOutput:
         """Command and shared vector at this tick."""
         ...
+
+
+@dataclass(frozen=True)
+class ClosedLoop:
+    """A formation's linear closed loop, as a plug-in controller certifies it.
+
+    Attributes
+    ----------
+    A
+        Closed-loop state matrix (n, n) of the whole formation about trim:
+        ``x_dot = A x`` when :attr:`dt_s` is None, ``x[k+1] = A x[k]`` otherwise.
+    dt_s
+        Sample time of a discrete closed loop [s]; None for a continuous one.
+    """
+
+    A: np.ndarray
+    dt_s: float | None = None
+
+    def __post_init__(self) -> None:
+        A = np.asarray(self.A, dtype=float)
+        if A.ndim != 2 or A.shape[0] != A.shape[1] or A.size == 0 or not np.isfinite(A).all():
+            raise ControllerFaultError(
+                f"closed_loop: A must be a finite square matrix, got shape {A.shape}")
+        if self.dt_s is not None and not (math.isfinite(self.dt_s) and self.dt_s > 0.0):
+            raise ControllerFaultError(f"closed_loop: dt_s must be > 0 s or None, got "
+                                       f"{self.dt_s!r}")
+        object.__setattr__(self, "A", A)
+
+    @property
+    def spectral_abscissa_rps(self) -> float:
+        """Largest real part of the poles [1/s]; ``ln(spectral radius) / dt_s`` if discrete.
+
+        >>> ClosedLoop(np.diag([-1.0, -2.0])).spectral_abscissa_rps
+        -1.0
+        >>> round(ClosedLoop(np.diag([0.5]), dt_s=0.1).spectral_abscissa_rps, 3)  # ln(0.5)/0.1
+        -6.931
+        """
+        poles = np.linalg.eigvals(self.A)
+        if self.dt_s is None:
+            return float(np.max(poles.real))
+        radius = float(np.max(np.abs(poles)))
+        return -math.inf if radius == 0.0 else math.log(radius) / self.dt_s
+
+
+@runtime_checkable
+class CertifiedControl(AgentControl, Protocol):
+    """A controller that also supplies its formation's linear closed loop (optional)."""
+
+    def closed_loop(self, lost_links: tuple[tuple[int, int], ...]) -> ClosedLoop | None:
+        """The formation's closed loop with the links ``lost_links`` cut (lower agent first);
+        None when the controller cannot say."""
+        ...
+
+
+def closed_loop_of(controller: object,
+                   lost_links: tuple[tuple[int, int], ...]) -> ClosedLoop | None:
+    """``controller.closed_loop(lost_links)`` if it has the method, else None.
+
+    Raises
+    ------
+    ControllerFaultError
+        The method raised or returned something other than a ClosedLoop or None.
+    """
+    method = getattr(controller, "closed_loop", None)
+    if method is None or not callable(method):
+        return None
+    try:
+        out = method(tuple((int(a), int(b)) for a, b in lost_links))
+    except ControllerFaultError:
+        raise
+    except Exception as exc:
+        raise ControllerFaultError(
+            f"closed_loop raised {type(exc).__name__}: {exc}") from None
+    if out is not None and not isinstance(out, ClosedLoop):
+        raise ControllerFaultError(f"closed_loop returned {type(out).__name__}, not a "
+                                   "ClosedLoop or None")
+    return out
 
 
 #: A factory: one controller per agent from its design context.

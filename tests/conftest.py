@@ -8,8 +8,11 @@ the flight is flown once.
 
 And one session-wide check: every ``summary.json`` a run or ``paper`` wrote
 under pytest's temporary folders validates against the shipped JSON Schema
-(docs/summary.schema.json); the terminal summary says how many were checked (under
-xdist each worker checks its own folders and tells the controller how many).
+(docs/summary.schema.json) and holds no negative integer (every integer of a summary
+is a count, an id, a rate or a version: a negative one is a sentinel posing as a
+count, and an unknown count is null with its reason); the terminal summary says how
+many were checked (under xdist each worker checks its own folders and tells the
+controller how many).
 """
 
 from __future__ import annotations
@@ -79,6 +82,21 @@ def _written_by_a_run(summary: Path) -> bool:
     return isinstance(data, dict) and "command_line" in data and "versions" in data
 
 
+def negative_counts(node: Any, where: str = "summary") -> list[str]:
+    """Every negative integer in the JSON ``node``, as ``path = value`` (bools are not ints).
+
+    >>> negative_counts({"a": {"dropped": -1201, "ok": 3, "x": -0.5}, "b": [True, -2]})
+    ['summary.a.dropped = -1201', 'summary.b[1] = -2']
+    """
+    if isinstance(node, dict):
+        return [bad for k, v in node.items() for bad in negative_counts(v, f"{where}.{k}")]
+    if isinstance(node, list):
+        return [bad for i, v in enumerate(node) for bad in negative_counts(v, f"{where}[{i}]")]
+    if isinstance(node, int) and not isinstance(node, bool) and node < 0:
+        return [f"{where} = {node}"]
+    return []
+
+
 @pytest.fixture(scope="session", autouse=True)
 def summaries_validate_against_the_schema(
         request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPathFactory
@@ -94,15 +112,17 @@ def summaries_validate_against_the_schema(
         if not _written_by_a_run(path):
             continue
         _VALIDATED.append(path)
-        error = jsonschema.exceptions.best_match(
-            validator.iter_errors(json.loads(path.read_text(encoding="utf-8"))))
+        data = json.loads(path.read_text(encoding="utf-8"))
+        error = jsonschema.exceptions.best_match(validator.iter_errors(data))
         if error is not None:
             bad.append(f"{path}: {error.json_path}: {error.message}")
+        bad.extend(f"{path}: a negative count: {line}" for line in negative_counts(data))
     workeroutput = getattr(request.config, "workeroutput", None)
     if workeroutput is not None:  # an xdist worker: the controller writes the count
         workeroutput["summaries_validated"] = len(_VALIDATED)
     if bad:
-        pytest.fail("summary.json not valid against docs/summary.schema.json:\n"
+        pytest.fail("summary.json not valid against docs/summary.schema.json, or with a "
+                    "negative count:\n"
                     + "\n".join(bad), pytrace=False)
 
 

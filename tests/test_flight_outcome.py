@@ -243,9 +243,10 @@ def test_a_control_at_a_limit_at_the_end_with_nothing_acting_is_a_limit_cycle():
     window = 1 + round(SETTLED_WINDOW_S / 0.025)
     assert c["final_window_saturation_fraction"] == pytest.approx(0.5, abs=1.0 / window)
     assert c["reasons"][0].startswith("limit cycle: elevator/throttle at a limit")
-    # not settled without any control at a limit: named as such
+    # not settled without any control at a limit: a slow law, not an unstable one
+    # (issue 23: "not settled" and "unstable" are different words); settled says it
     c = flight_checks(_record(_saturated(800, [])), False, False, True)
-    assert c["reasons"] == ["not settled at the end"]
+    assert c["ok"] and c["reasons"] == [] and c["settled"] is False
 
 
 @pytest.mark.parametrize(("certificate", "ok"), [(True, True), (None, True), (False, False)])

@@ -37,7 +37,7 @@ if TYPE_CHECKING:
     from xrae_jsbsim.sim.runner import RunResult
 
 __all__ = ["EXIT_DIVERGED", "add_signing_arguments", "flag_overrides", "realtime_factor",
-           "redacted_argv", "register", "run", "signing_key"]
+           "redacted_argv", "register", "run", "signing_key", "verdict_words"]
 
 #: What running needs and parsing the command line does not (the runner, the MAVLink
 #: signing, the results and the figures: pymavlink, scipy, python-control, matplotlib),
@@ -220,8 +220,7 @@ def _line(r: RunResult) -> str:
     f = r.run_summary.formation
     ratio = r.run_summary.sim_to_wall_ratio
     sa = f.spectral_abscissa_after_faults
-    state = ("settled" if f.settled else "NOT settled") + (
-        ", NOT stable" if f.stable is False else "") + (
+    state = verdict_words(f.stable, f.settled) + (
         ", saturation-limited" if f.saturation_limited else "")
     faults = f.controller_faults.total
     lost = () if f.external_agents is None else f.external_agents.lost
@@ -237,7 +236,19 @@ def _line(r: RunResult) -> str:
         text += f"\n    {r.outcome} (agent {r.divergence.agent_id})"
     elif reasons:
         text += "\n    " + "; ".join(reasons)
+    elif f.stable is None and "stable_design" in f.null_reasons:
+        text += f"\n    stability not judged: {f.null_reasons['stable_design']}"
     return text
+
+
+def verdict_words(stable: bool | None, settled: bool) -> str:
+    """Stability and settling in two words apart: a slow stable law is "stable, not settled".
+
+    >>> verdict_words(True, False), verdict_words(False, True), verdict_words(None, False)
+    ('stable, not settled', 'NOT stable, settled', 'stability not judged, not settled')
+    """
+    judged = {True: "stable", False: "NOT stable", None: "stability not judged"}[stable]
+    return f"{judged}, {'settled' if settled else 'not settled'}"
 
 
 def run(args: argparse.Namespace) -> int:

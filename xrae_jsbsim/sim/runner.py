@@ -30,6 +30,7 @@ Per-agent arrays are agent-major: ``height_m[i]`` is agent ``i + 1``'s series.
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 import sys
 import time
@@ -337,6 +338,8 @@ def run_scenario(scenario: Scenario, plant: str | None = None,
                    "throttle %.4f (residual %.1e)", label, op.airspeed_mps, op.height_m,
                    op.alpha_rad, op.elevator_rad, op.throttle, op.residual)
         controller = build_controller(scenario, name)
+        if external is not None:  # the agents fly their own laws: no figure of this design
+            controller = dataclasses.replace(controller, external_agents=True)
         sim_plant = _build_plant(scenario, name, op)
         wall0 = time.perf_counter()
         record, counters, divergence, transport, faults = _simulate(
@@ -351,6 +354,6 @@ def run_scenario(scenario: Scenario, plant: str | None = None,
         operating_point=op, counters=counters, wall_time_s=wall, divergence=divergence,
         log=RunLog(label, tuple(captured.lines), faults),
     )
-    margins = controller.designed.sampled_data(lost_links(scenario))
+    margins = controller.sampled_data(lost_links(scenario))
     sampled = None if margins is None else SampledData.from_dict(margins)
     return RunResult.of(output, summarize(output, controller, sampled))

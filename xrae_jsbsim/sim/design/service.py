@@ -20,6 +20,13 @@ events, links cut, wind, transport) share one design.
 
 A :class:`Design` is shared: the laws, which hold state, are built afresh by
 :meth:`Design.laws` for every run.
+
+Figures only of what flew: a run's :class:`Controller` reports the design's
+figures (abscissa, sampled-data certificate, wings-level loop) only when the
+testbed's own laws fly; a plug-in's abscissa comes from its optional
+``closed_loop`` (:class:`controllers.interface.CertifiedControl`), and
+external agents (``--agents external``) fly laws the testbed does not know.
+Every figure left null has its reason in :attr:`Controller.figure_reasons`.
 """
 
 from __future__ import annotations
@@ -51,7 +58,7 @@ from controllers import (
     paper_weights,
     spectral_abscissa,
 )
-from controllers.interface import LinearModel
+from controllers.interface import ControllerFaultError, LinearModel, closed_loop_of
 from controllers.paper import INPUTS, STATES
 from xrae_jsbsim.operating_point import OperatingPoint
 from xrae_jsbsim.sim.command_delay import CommandDelay, command_delay
@@ -70,7 +77,26 @@ from xrae_jsbsim.sim.laws import (
 )
 from xrae_jsbsim.sim.scenario import CONTROLLER_KINDS, ControllerSpec, Scenario
 
-__all__ = ["Controller", "Design", "DesignKey", "design", "design_key", "lateral_timing"]
+__all__ = [
+    "EXTERNAL_AGENTS_REASON",
+    "PLUGIN_NO_CERTIFICATE_REASON",
+    "PLUGIN_NO_CLOSED_LOOP_REASON",
+    "Controller",
+    "Design",
+    "DesignKey",
+    "design",
+    "design_key",
+    "lateral_timing",
+]
+
+#: Why the design figures of an ``--agents external`` run are null.
+EXTERNAL_AGENTS_REASON = ("external agents fly their own laws: the testbed knows no linear "
+                          "closed loop of them")
+#: Why a plug-in's abscissa and stable_design are null (no ``closed_loop`` method, or None).
+PLUGIN_NO_CLOSED_LOOP_REASON = "plug-in controller supplies no linear closed loop"
+#: Why a plug-in's sampled-data certificate is null (the testbed builds it for its own laws).
+PLUGIN_NO_CERTIFICATE_REASON = ("plug-in controller: the sampled-data certificate is computed "
+                                "for the built-in laws only")
 
 
 @dataclass(frozen=True)
@@ -265,6 +291,56 @@ class Controller:
 
     laws: list[Any]
     designed: Design
+    external_agents: bool = False
+
+    def spectral_abscissa(self, lost: list[tuple[int, int]]) -> float:
+        """Closed-loop spectral abscissa [1/s] of the loop flown with ``lost`` cut; NaN unknown.
+
+        The built-in design's (:meth:`Design.spectral_abscissa`); a plug-in's from
+        its ``closed_loop`` (NaN without one); NaN for external agents.
+        """
+        if self.external_agents:
+            return math.nan
+        if not self.designed.is_plugin:
+            return self.designed.spectral_abscissa(lost)
+        loop, _ = self._plugin_loop(lost)
+        return math.nan if loop is None else loop.spectral_abscissa_rps
+
+    def sampled_data(self, lost: list[tuple[int, int]]) -> dict[str, Any] | None:
+        """The built-in loop's sampled-data certificate (:meth:`Design.sampled_data`);
+        None for a plug-in or external agents (:attr:`figure_reasons` says why)."""
+        if self.external_agents or self.designed.is_plugin:
+            return None
+        return self.designed.sampled_data(lost)
+
+    @property
+    def figure_reasons(self) -> dict[str, str]:
+        """Why each design figure of the summary is null, by its summary name (empty: none).
+
+        Keys: ``spectral_abscissa`` (also ``stable_design``), ``sampled_data`` and
+        ``lateral``.
+        """
+        if self.external_agents:
+            return {"spectral_abscissa": EXTERNAL_AGENTS_REASON,
+                    "stable_design": EXTERNAL_AGENTS_REASON,
+                    "sampled_data": EXTERNAL_AGENTS_REASON, "lateral": EXTERNAL_AGENTS_REASON}
+        if not self.designed.is_plugin:
+            return {}
+        out = {"sampled_data": PLUGIN_NO_CERTIFICATE_REASON}
+        loop, why = self._plugin_loop([])
+        if loop is None:
+            out["spectral_abscissa"] = out["stable_design"] = why
+        return out
+
+    def _plugin_loop(self, lost: list[tuple[int, int]]) -> tuple[Any, str]:
+        """The first agent's ``closed_loop(lost)`` (or None) and why it is None."""
+        if not self.laws:
+            return None, PLUGIN_NO_CLOSED_LOOP_REASON
+        try:
+            loop = closed_loop_of(self.laws[0], tuple((int(a), int(b)) for a, b in lost))
+        except ControllerFaultError as exc:
+            return None, f"plug-in controller's closed loop is unusable: {exc}"
+        return loop, PLUGIN_NO_CLOSED_LOOP_REASON
 
     @property
     def design(self) -> DistributedDesign | None:
@@ -278,8 +354,8 @@ class Controller:
 
     @property
     def lateral(self) -> LateralRegulator | None:
-        """The wings-level regulator, or None."""
-        return self.designed.lateral
+        """The wings-level regulator, or None (also for external agents: not flown)."""
+        return None if self.external_agents else self.designed.lateral
 
     @property
     def limits(self) -> ControlLimits:
@@ -303,8 +379,8 @@ class Controller:
 
     @property
     def abscissa_fn(self) -> Callable[[list[tuple[int, int]]], float]:
-        """Spectral abscissa [1/s] with the links lost (:meth:`Design.spectral_abscissa`)."""
-        return self.designed.spectral_abscissa
+        """Spectral abscissa [1/s] with the links lost (:meth:`spectral_abscissa`)."""
+        return self.spectral_abscissa
 
 
 def design(scenario: Scenario, plant: str) -> Design:

@@ -10,7 +10,8 @@ Definitions and constants (the paper's claims use the same ones):
 
 - settling time: last time the height leaves a band of
   :data:`SETTLING_FRACTION` of the peak excursion about its final value,
-  counted from the last event [s];
+  counted from the last event [s]; None when that peak excursion is under
+  :data:`SETTLING_MIN_EXCURSION_M` (nothing moved the agent: no response to settle);
 - settled: every |height rate| under :data:`SETTLED_RATE_MPS` over the last
   :data:`SETTLED_WINDOW_S` of the run;
 - saturation: elevator or throttle at a limit (the longitudinal loop);
@@ -28,9 +29,11 @@ Definitions and constants (the paper's claims use the same ones):
   in the envelope (:mod:`~xrae_jsbsim.sim.envelope`: the run's bound), no
   vehicle in failsafe, and no limit cycle:
 
-  - when settling is expected, settled at the end (a bang-bang limit cycle
-    with no disturbance acting never settles; it is named a limit cycle when
-    a control is still at a limit in the final window);
+  - when settling is expected and the run has not settled with a control
+    still at a limit in the final window, a limit cycle (a bang-bang limit
+    cycle with no disturbance acting never settles); not settled with every
+    control inside its limits is a slow law, not an unstable one: "settled"
+    (false) says so, and it is no reason against stability;
   - when the run is excited, a run that is saturation-limited on a loop
     whose linear sampled-data certificate is unstable (``sampled_data``
     spectral radius >= 1: the physics_hz = 40 JSBSim loop) is a limit cycle
@@ -60,6 +63,7 @@ __all__ = [
     "SETTLED_RATE_MPS",
     "SETTLED_WINDOW_S",
     "SETTLING_FRACTION",
+    "SETTLING_MIN_EXCURSION_M",
     "control_effort",
     "excited",
     "expects_settling",
@@ -86,6 +90,12 @@ __all__ = [
 
 #: Settling band of the settling time: 2 % of the peak excursion after the last event.
 SETTLING_FRACTION = 0.02
+#: Smallest peak height excursion [m] (about the final height, after the last event) that
+#: has a settling time. 2 % of 1 mm is 20 micrometres, under the float32 spacing of a height
+#: near 300 m (2**-15 m = 30.5 micrometres) that MAVLink carries to the vehicles: a smaller
+#: response's settling band is below what the loop resolves, and its "settling time" would
+#: be the time of numerical noise (a trim-holding agent moves 1e-6 m).
+SETTLING_MIN_EXCURSION_M = 1e-3
 #: Window at the end of a run over which "settled" is judged [s].
 SETTLED_WINDOW_S = 2.0
 #: Largest |height rate| over that window for a settled formation [m/s].
@@ -270,18 +280,24 @@ def expects_settling(scenario: Scenario) -> bool:
             and last_event_s(scenario) <= scenario.duration_s - SETTLED_WINDOW_S)
 
 
-def settling_time_s(t: np.ndarray, y: np.ndarray, t0: float) -> float:
-    """2 % settling time of ``y`` (T,) about its final value, from ``t0`` [s].
+def settling_time_s(t: np.ndarray, y: np.ndarray, t0: float,
+                    min_excursion: float = SETTLING_MIN_EXCURSION_M) -> float | None:
+    """2 % settling time of the height ``y`` (T,) [m] about its final value, from ``t0`` [s].
+
+    None when the peak excursion after ``t0`` is under ``min_excursion`` [m]
+    (:data:`SETTLING_MIN_EXCURSION_M`): no response to settle.
 
     >>> t = np.linspace(0.0, 10.0, 10001)
     >>> round(settling_time_s(t, np.exp(-t), 0.0), 2)  # ln(50) = 3.91
     3.91
+    >>> settling_time_s(t, 2.4e-6 * np.exp(-t), 0.0) is None
+    True
     """
     after = t >= t0 - 1e-9
     e = np.abs(y[after] - y[-1])
     peak = float(e.max()) if e.size else 0.0
-    if peak == 0.0:
-        return 0.0
+    if peak < min_excursion:
+        return None
     outside = np.nonzero(e > SETTLING_FRACTION * peak)[0]
     return float(t[after][outside[-1]] - t0) if outside.size else 0.0
 
@@ -423,11 +439,11 @@ def flight_checks(record: RunRecord, diverged: bool, settled: bool, settling_exp
         reasons.append("a state left the flight envelope")
     if in_failsafe:
         reasons.append(f"vehicle(s) {in_failsafe} in failsafe")
-    if settling_expected and not settled:
+    if settling_expected and not settled and final > 0.0:
+        # Not settled alone is slow, not unstable: "settled" says it apart.
         reasons.append(
             f"limit cycle: elevator/throttle at a limit {100 * final:.0f} % of the final "
-            f"{SETTLED_WINDOW_S:g} s with no disturbance acting" if final > 0.0
-            else "not settled at the end")
+            f"{SETTLED_WINDOW_S:g} s with no disturbance acting")
     elif not settling_expected and limited and linear_loop_stable is False:
         reasons.append(f"limit cycle: elevator/throttle at a limit {100 * worst:.0f} % of "
                        "the run on a loop whose linear sampled-data certificate is unstable")

@@ -20,6 +20,7 @@ import numpy as np
 from xrae_jsbsim import states as st
 from xrae_jsbsim.sim.evaluation.metrics import (
     SETTLED_RATE_MPS,
+    SETTLING_MIN_EXCURSION_M,
     control_effort,
     expects_settling,
     failsafe_activations,
@@ -60,7 +61,18 @@ from xrae_jsbsim.sim.evaluation.summary_types import (
 from xrae_jsbsim.sim.record import RunRecord
 from xrae_jsbsim.sim.scenario import Scenario
 
-__all__ = ["DesignFacts", "LateralDesign", "outside_changes", "summarize", "untracked_steps"]
+__all__ = [
+    "NEIGHBOURS_UNREPORTED_REASON",
+    "DesignFacts",
+    "LateralDesign",
+    "outside_changes",
+    "summarize",
+    "untracked_steps",
+]
+
+#: Why an agent's ``neighbour_vectors_dropped`` is null.
+NEIGHBOURS_UNREPORTED_REASON = ("the controller does not report which neighbour vectors it "
+                                "used (only the built-in law does)")
 
 
 class LateralDesign(Protocol):
@@ -76,8 +88,12 @@ class DesignFacts(Protocol):
 
     ``abscissa_fn``: the design model's spectral abscissa [1/s] with the given
     links lost (NaN when unknown); ``Q_own``, ``W``, ``R``: the weights of
-    the measured cost; ``lateral``: the wings-level regulator, or None.
+    the measured cost; ``lateral``: the wings-level regulator, or None;
+    ``figure_reasons``: why each design figure is null, by summary name.
     """
+
+    @property
+    def figure_reasons(self) -> Mapping[str, str]: ...
 
     @property
     def abscissa_fn(self) -> Callable[[list[tuple[int, int]]], float]: ...
@@ -124,6 +140,16 @@ def _agent_summary(result: RunOutput, k: int, t_event: float, dt: float) -> Agen
     effort_el = control_effort(rec.controls[k, :, st.ELEVATOR], op.elevator_rad, dt)
     effort_thr = control_effort(rec.controls[k, :, st.THROTTLE], op.throttle, dt)
     sat = longitudinal_saturation(rec)[k]
+    settling = settling_time_s(t, h, t_event)
+    dropped = rec.neighbours_dropped[k]
+    unreported = bool(np.any(dropped < 0))  # the loop's per-tick mark: not reported
+    reasons = {}
+    if settling is None:
+        reasons["settling_time_2pct_s"] = (
+            f"height excursion after the last event under {SETTLING_MIN_EXCURSION_M:g} m: "
+            "no response to settle")
+    if unreported:
+        reasons["neighbour_vectors_dropped"] = NEIGHBOURS_UNREPORTED_REASON
     return AgentSummary(
         outcome=_agent_outcome(result, result.agent_ids[k]),
         height_tracked=tracked,
@@ -131,7 +157,7 @@ def _agent_summary(result: RunOutput, k: int, t_event: float, dt: float) -> Agen
         final_height_m=float(h[-1]),
         final_height_deviation_m=float(h[-1] - op.height_m),
         final_height_error_m=final_error(h, href) if tracked else None,
-        settling_time_2pct_s=settling_time_s(t, h, t_event),
+        settling_time_2pct_s=settling,
         overshoot_m=over_m,
         overshoot_pct=over_pct,
         peak_height_deviation_m=peak_deviation(h, href),
@@ -144,7 +170,8 @@ def _agent_summary(result: RunOutput, k: int, t_event: float, dt: float) -> Agen
         saturation_fraction=saturation_fraction(sat),
         failsafe_activations=failsafe_activations(rec.failsafe[k]),
         failsafe_time_s=failsafe_time_s(rec.failsafe[k], dt),
-        neighbour_vectors_dropped=int(np.sum(rec.neighbours_dropped[k])),
+        neighbour_vectors_dropped=None if unreported else int(np.sum(dropped)),
+        null_reasons=reasons,
     )
 
 
@@ -204,6 +231,7 @@ def _formation_summary(result: RunOutput, controller: DesignFacts, dt: float,
         outside_changes=outside_changes(counters),
         sampled_data=sampled_data,
         estimator_consistency=_estimator(counters),
+        null_reasons=dict(controller.figure_reasons),
     )
 
 

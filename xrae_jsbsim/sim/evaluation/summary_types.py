@@ -180,7 +180,9 @@ class AgentSummary(_Json):
     final_height_error_m
         Last height minus the demand then [m]; None when the height is not tracked.
     settling_time_2pct_s
-        2 % settling time after the scenario's last event [s].
+        2 % settling time after the scenario's last event [s]; None when the
+        response was under :data:`~.metrics.SETTLING_MIN_EXCURSION_M` (reason in
+        ``null_reasons``).
     overshoot_m, overshoot_pct
         Beyond the last height-reference change [m, %]; None without one.
     peak_height_deviation_m, peak_airspeed_deviation_mps
@@ -194,7 +196,10 @@ class AgentSummary(_Json):
     failsafe_activations, failsafe_time_s
         Entries into failsafe, time in failsafe [s].
     neighbour_vectors_dropped
-        Neighbour vectors the law dropped (stale or absent) over the run.
+        Neighbour vectors the law dropped (stale or absent) over the run; None
+        when the controller does not report its neighbour use (a plug-in).
+    null_reasons
+        Why each figure above that could be a number is null, by field name.
     """
 
     outcome: str
@@ -203,7 +208,7 @@ class AgentSummary(_Json):
     final_height_m: float
     final_height_deviation_m: float
     final_height_error_m: float | None
-    settling_time_2pct_s: float
+    settling_time_2pct_s: float | None
     overshoot_m: float | None
     overshoot_pct: float | None
     peak_height_deviation_m: float
@@ -216,7 +221,8 @@ class AgentSummary(_Json):
     saturation_fraction: float
     failsafe_activations: int
     failsafe_time_s: float
-    neighbour_vectors_dropped: int
+    neighbour_vectors_dropped: int | None
+    null_reasons: dict[str, str]
 
 
 @dataclass(frozen=True)
@@ -439,7 +445,8 @@ class FormationSummary(_Json):
         Agents flown.
     spectral_abscissa, spectral_abscissa_before_faults, spectral_abscissa_after_faults
         Of the design model's formation, before and after the link faults [1/s]
-        (the first is the second); None when unknown (plug-in controller).
+        (the first is the second); None when unknown (a plug-in controller
+        without ``closed_loop``, external agents: reason in ``null_reasons``).
     lost_links
         The links the scenario cuts, lower agent first.
     stable
@@ -468,9 +475,13 @@ class FormationSummary(_Json):
     outside_changes
         Changes from outside the scenario; None on the direct path.
     sampled_data
-        The loop's certificate; None for a plug-in controller.
+        The loop's certificate; None for a plug-in controller or external agents.
     estimator_consistency
         None when the agents read the true state.
+    null_reasons
+        Why each design figure is null, by summary name (``spectral_abscissa``,
+        ``stable_design``, ``sampled_data``, ``lateral``); empty when every figure
+        is of the loop flown.
     """
 
     n_agents: int
@@ -499,6 +510,7 @@ class FormationSummary(_Json):
     outside_changes: OutsideChanges | None
     sampled_data: SampledData | None
     estimator_consistency: EstimatorConsistency | None
+    null_reasons: dict[str, str]
 
 
 @dataclass(frozen=True)
