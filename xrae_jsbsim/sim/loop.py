@@ -328,7 +328,8 @@ class SimulationLoop:
         Saturation: the plant's clipping, or-ed with the law's own (the built-in
         law's :class:`~controllers.law.Command`) or, for a controller that does
         not say, the applied control at a limit the loop clips to. Neighbour
-        counts: the law's own; -1 for a controller that does not report them.
+        counts: the law's own; -1 for a controller that does not report them (a
+        mark of the record only: the summary makes it null, timeseries.csv nan).
         """
         failsafe, references, details = self.path.record_rows()
         saturated = self.plant.saturated()

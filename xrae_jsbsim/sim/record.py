@@ -59,7 +59,8 @@ class RunRecord:
     failsafe
         Vehicle holding trim for lack of commands (N, T); always False on the direct path.
     neighbours_used, neighbours_dropped
-        Neighbour vectors the law used (fresh or held) and dropped at the tick (N, T).
+        Neighbour vectors the law used (fresh or held) and dropped at the tick (N, T);
+        -1 where the controller does not report them (a plug-in).
     height_tracked, airspeed_tracked
         Whether each agent's law integrates the height / airspeed error (N,).
     wind_ned_mps

@@ -14,7 +14,8 @@ a1.u_mps, a1.w_mps, a1.q_rps, a1.theta_rad, a1.elevator_rad, a1.aileron_rad,
 a1.rudder_rad, a1.throttle_frac, a1.height_ref_m, a1.airspeed_ref_mps,
 a1.failsafe_flag, a1.neighbours_used, a1.neighbours_dropped, a2...``: the run's
 :class:`~xrae_jsbsim.sim.record.RunRecord`, column by column (references as
-the laws held them; failsafe 0/1; neighbour vectors used and dropped at the tick).
+the laws held them; failsafe 0/1; neighbour vectors used and dropped at the tick,
+``nan`` where the controller does not report them: a plug-in).
 
 run.log holds the log records of the command while the writer was open, then
 for each run its own records and its fault table: for each kind of fault and
@@ -106,9 +107,16 @@ def timeseries_table(result: RunResult) -> np.ndarray:
     cols = [rec.time_s]
     for k in range(rec.n_agents):
         for _, src in TIMESERIES_QUANTITIES:
-            cols.append(rec.controls[k, :, src] if isinstance(src, int)
-                        else getattr(rec, src)[k])
+            col = (rec.controls[k, :, src] if isinstance(src, int)
+                   else getattr(rec, src)[k])
+            if src in _COUNTS:  # the loop's -1: not reported, not a count
+                col = np.where(col < 0, np.nan, col)
+            cols.append(col)
     return np.column_stack(cols)
+
+
+#: Record series of timeseries.csv that are counts (the loop marks "not reported" -1).
+_COUNTS = frozenset({"neighbours_used", "neighbours_dropped"})
 
 
 def _clean(obj: Any) -> Any:
