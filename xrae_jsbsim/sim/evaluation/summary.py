@@ -276,8 +276,11 @@ def summarize(result: RunOutput, controller: DesignFacts,
     Formation: spectral abscissa before and after the link faults [1/s],
     ``stable`` (design and flight, :func:`~.metrics.flight_checks`; None when
     the design's abscissa is unknown and the flight gave no reason against),
-    ``stable_flight`` (bounded, no limit cycle, settled when nothing excites
-    the formation), ``saturation_limited`` (a control at a limit more than
+    ``stable_flight`` (bounded, in no failsafe, no limit cycle; a run that has
+    not settled is slow, which ``settled`` says, not unstable),
+    ``null_reasons`` (why a design figure is null: a plug-in without
+    ``closed_loop``, external agents; :attr:`DesignFacts.figure_reasons`),
+    ``saturation_limited`` (a control at a limit more than
     10 % of the run: not flying the linear design),
     ``estimator_consistency`` (the onboard estimates' NEES against its
     chi-square intervals, :func:`~.metrics.nees_consistency`; None with ideal
