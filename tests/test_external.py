@@ -238,6 +238,10 @@ def test_the_plain_pymavlink_agent_flies_the_formation_to_its_height_demands():
     # the smallest step) at 40 s, through the loss of link 1-2 at 20 s.
     assert f["max_abs_final_height_error_m"] < 0.05
     assert f["max_abs_final_airspeed_error_mps"] < 0.05
+    # Issue 23: no figure of the scenario's design for laws the testbed cannot ask
+    assert f["spectral_abscissa"] is None and f["sampled_data"] is None
+    assert f["stable_design"] is None and f["stable"] in (None, False)
+    assert "external agents fly their own laws" in f["null_reasons"]["spectral_abscissa"]
 
 
 class _Relay:
