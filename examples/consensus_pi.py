@@ -15,6 +15,12 @@ freeze while their control sits at a limit (conditional anti-windup). With
 a lateral model at hand (the nonlinear plants) a wings-level LQR holds
 aileron and rudder; on the linear plant they stay at trim.
 
+It also supplies its formation's linear closed loop (the optional
+``closed_loop`` of ``controllers.interface.CertifiedControl``: states u, w, q,
+theta, h, z_h, z_V per agent on the context's model, the consensus through
+the graph's Laplacian with the lost links cut), so a run reports its
+spectral abscissa and ``stable_design`` instead of null.
+
 Gains are ``[controller.params]`` of the scenario, defaults below. On the
 paper's model (3) the single-aircraft loop's slowest pole is at -0.38 1/s
 and with k_c = 0.005 the formation's stays left of -0.17 1/s up to a
@@ -33,6 +39,7 @@ import control as ct
 import numpy as np
 
 from controllers.interface import (
+    ClosedLoop,
     ControlCommand,
     ControlOutput,
     DesignContext,
@@ -83,6 +90,34 @@ class ConsensusPI:
         self.z_h = 0.0
         self.z_v = 0.0
         self.t_last: float | None = None
+        self.model, self.graph = context.model, context.graph
+
+    def closed_loop(self, lost_links: tuple[tuple[int, int], ...]) -> ClosedLoop:
+        """The formation's continuous closed loop about trim, links ``lost_links`` cut.
+
+        Per agent (u, w, q, theta, h, z_h, z_V): the model's A and B, the height
+        rate sin(theta0) u - cos(theta0) w + (u0 cos(theta0) + w0 sin(theta0)) theta
+        and the airspeed (u0 u + w0 w) / V0 linearized at trim, the integrators,
+        and the law's gains; the consensus adds k_c L (x) (B_e e_h) with L the
+        Laplacian of the graph flown. Saturation and anti-windup are not in it.
+        """
+        g, tr = self.g, self.trim
+        th0, u0, w0 = tr.theta0_rad, tr.u0_mps, tr.w0_mps
+        v0 = float(np.hypot(u0, w0))
+        h_row = np.array([np.sin(th0), -np.cos(th0), 0.0, u0 * np.cos(th0) + w0 * np.sin(th0)])
+        v_row = np.array([u0 / v0, w0 / v0, 0.0, 0.0])
+        A, B = self.model.A, self.model.B
+        own = np.zeros((7, 7))
+        own[:4, :4], own[4, :4], own[5, 4], own[6, :4] = A, h_row, 1.0, v_row
+        K = np.zeros((2, 7))
+        K[0, 2], K[0, 3], K[0, 4], K[0, 5] = g["k_q"], g["k_theta"], g["k_h"], g["k_zh"]
+        K[1, :4], K[1, 6] = -g["k_V"] * v_row, -g["k_zV"]
+        own[:4, :] += B @ K
+        coupling = np.zeros((7, 7))
+        coupling[:4, 4] = B[:, 0] * g["k_c"]  # elevator on e_h - e_h,j
+        laplacian = np.asarray(self.graph.remove_links(lost_links).laplacian(), dtype=float)
+        n = self.graph.n_agents
+        return ClosedLoop(np.kron(np.eye(n), own) + np.kron(laplacian, coupling))
 
     def step(self, tick: Tick) -> ControlOutput:
         g, tr, lim, own = self.g, self.trim, self.limits, tick.own

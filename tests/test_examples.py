@@ -52,6 +52,20 @@ def test_consensus_pi_is_stable_on_model_3_as_its_docstring_says():
     assert _consensus_pi_abscissa(6.0) < -0.17
 
 
+def test_the_examples_closed_loop_is_the_consensus_loop_on_every_laplacian_mode():
+    """closed_loop's formation matrix against the per-mode loop above (block-diagonal in
+    the Laplacian's eigenvectors): the same slowest pole to rounding (1e-9 1/s)."""
+    from xrae_jsbsim.sim.runner import build_controller
+    from xrae_jsbsim.sim.scenario import load_scenario
+
+    c = build_controller(load_scenario(EXAMPLES / "consensus_pi.toml"), "linear")
+    for lost in ([], [(1, 2)]):
+        modes = np.linalg.eigvalsh(paper_graph().remove_links(lost).laplacian())
+        expected = max(_consensus_pi_abscissa(float(lam)) for lam in modes)
+        assert c.spectral_abscissa(lost) == pytest.approx(expected, abs=1e-9)
+    assert "spectral_abscissa" not in c.figure_reasons
+
+
 @pytest.mark.slow
 def test_the_example_plugin_flies_through_run(tmp_path: Path) -> None:
     out = tmp_path / "cpi"
@@ -65,7 +79,11 @@ def test_the_example_plugin_flies_through_run(tmp_path: Path) -> None:
         assert f["max_abs_final_height_error_m"] < 0.01
         assert f["max_abs_final_airspeed_error_mps"] < 0.01
         assert f["settled"] and f["controller_faults"]["total"] == 0
-        assert f["spectral_abscissa"] is None and f["stable"] is None  # unknown for a plug-in
+        # The example supplies its closed loop (closed_loop): its own abscissa, not null;
+        # after the cut of link 1-2 the slowest Laplacian mode is 0.586: -0.221 1/s.
+        assert f["spectral_abscissa_after_faults"] == pytest.approx(-0.2212, abs=1e-4)
+        assert f["stable_design"] is True and f["stable"] is True
+        assert f["sampled_data"] is None and "sampled_data" in f["null_reasons"]
         assert f["links"]["with_drops"]["agent1->agent2"]["dropped_cut"] == 40 * 40 + 1
 
 
