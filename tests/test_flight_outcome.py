@@ -104,15 +104,13 @@ def test_an_aircraft_the_plant_holds_on_the_terrain_ends_the_run():
     op = paper_operating_point(height_m=100.0)
 
     class Crashing(LinearPlant):
-        terrain_height_m = 12.0
-
         def crashed(self):
             hit = np.zeros(self.n_aircraft, bool)
             hit[3] = self._steps >= 3 * 40  # agent 4 "hits" at 1 s (3 physics steps a tick)
             return hit
 
-    loop = SimulationLoop(Crashing(op, 4, 120.0), paper_laws(op, (-0.349, 0.349)),
-                          LoopConfig(40.0))
+    loop = SimulationLoop(Crashing(op, 4, 120.0, terrain_height_m=12.0),
+                          paper_laws(op, (-0.349, 0.349)), LoopConfig(40.0))
     loop.run_until(2.0)
     assert loop.divergence is not None and loop.divergence.agent_id == 4
     assert loop.divergence.outcome == "diverged: flew into the terrain (12 m) at t=1.000 s"
@@ -247,9 +245,10 @@ def test_a_control_at_a_limit_at_the_end_with_nothing_acting_is_a_limit_cycle():
     window = 1 + round(SETTLED_WINDOW_S / 0.025)
     assert c["final_window_saturation_fraction"] == pytest.approx(0.5, abs=1.0 / window)
     assert c["reasons"][0].startswith("limit cycle: elevator/throttle at a limit")
-    # not settled without any control at a limit: named as such
+    # not settled without any control at a limit: a slow law, not an unstable one
+    # (issue 23: "not settled" and "unstable" are different words); settled says it
     c = flight_checks(_record(_saturated(800, [])), False, False, True)
-    assert c["reasons"] == ["not settled at the end"]
+    assert c["ok"] and c["reasons"] == [] and c["settled"] is False
 
 
 @pytest.mark.parametrize(("certificate", "ok"), [(True, True), (None, True), (False, False)])

@@ -24,26 +24,26 @@ signal grows when all of
 - ``r_{n-1} / r_ref >= sqrt(GROWTH_RATIO_MIN)``,
 - ``r_n >= r_{n-1}``,
 
-i.e. the response tripled against the interval's median and is still
-growing over the last two windows. Where the threshold comes from: the RMS
-of a stationary Gaussian response over a window holding N_eff independent
-samples scatters with sd(ln r) ~ 1/(2 sqrt(N_eff)). A 4 s window of the
-short-period and turbulence response (correlation time <= 0.5 s) holds
-N_eff >= 4, so sd(ln r) <= 0.25; ln 3 = 1.10 is 4.4 sd against the median
-of the earlier windows, and the second condition (ln sqrt 3 = 2.2 sd) with
-the ordering r_n >= r_{n-1} must hold as well. Measured on first-order
-noise (``tests/test_growth_verdict.py``), 600 runs of four agents, 30 s,
+i.e. the response tripled against the early windows and is still growing
+over the last two. Where the threshold comes from: the RMS of a stationary
+Gaussian response over a window holding N_eff independent samples scatters
+with sd(ln r) ~ 1/(2 sqrt(N_eff)). A 4 s window of the short-period and
+turbulence response (correlation time <= 0.5 s) holds N_eff >= 4, so
+sd(ln r) <= 0.25; ln 3 = 1.10 is 4.4 sd against the reference, and the
+second condition (ln sqrt 3 = 2.2 sd) with the ordering r_n >= r_{n-1}
+must hold as well. Measured on first-order noise
+(``tests/test_growth_verdict.py``), 600 runs of four agents, 30 s,
 elevator and q: no alarm at correlation times 0.25, 0.5 and 1 s, largest
 ratio 2.05, 2.47 and 2.93; 600 runs each of 12 s and 16 s (3 and 4
 windows) at 0.5 s: no alarm (largest ratio 3.17 and 2.96, the other two
 conditions failing). A bound of 2 against the median of all earlier
-windows gave an alarm in 1 % of the 30 s runs at 0.5 s. A loop that grows by a factor g per window passes ln 3 / ln g
-windows past the reference (g = 1.4, the issue's 52.1 ms case, 1.4 -> 2.0
--> 2.6 -> 3.9 -> 11 deg: 3.3 windows); a constructed 1.4 per window under
-noise of the same size at the start is found at 30 s (ratio 4.4), 1.25 per
-window is not yet (2.2). The growth
-figure reported is the largest ``r_n / r_ref`` over the signals, with the
-factor per window ``(r_n / r_{n-2}) ** 0.5``.
+windows gave an alarm in 1 % of the 30 s runs at 0.5 s. A loop that grows
+by a factor g per window passes ln 3 / ln g windows past the reference
+(g = 1.4, the issue's 52.1 ms case, 1.4 -> 2.0 -> 2.6 -> 3.9 -> 11 deg:
+3.3 windows); a constructed 1.4 per window under noise of the same size
+at the start is found at 30 s (ratio 4.4), 1.25 per window is not yet
+(2.2). The growth figure reported is the largest ``r_n / r_ref`` over the
+signals, with the factor per window ``(r_n / r_{n-2}) ** 0.5``.
 
 Limit cycle (:func:`limit_cycles`)
 ----------------------------------
@@ -92,7 +92,7 @@ __all__ = [
 GROWTH_WINDOW_S = 4.0
 #: Windows the growth test needs (a reference window and the last two).
 GROWTH_MIN_WINDOWS = 3
-#: Ratio of the last window's RMS to the median of the earlier ones that counts as growth.
+#: Ratio of the last window's RMS to the reference (median of the early ones) that counts as growth.
 GROWTH_RATIO_MIN = 3.0
 #: Slowest closed-loop time constants a run must last to be judged stable.
 TIME_CONSTANTS_MIN = 5.0
@@ -153,7 +153,7 @@ def response_growth(record: RunRecord, elevator_trim_rad: float, w_trim_mps: flo
     """The growth test (module docstring) over ``[t0_s, t1_s)``, JSON-ready.
 
     Returns ``growing``, ``windows`` (complete windows in the interval),
-    ``ratio`` (largest last-window RMS over the median of the earlier ones,
+    ``ratio`` (largest last-window RMS over the reference (median of the early ones),
     None with too few windows), ``factor_per_window``, and the ``agent``,
     ``signal`` and ``window_rms`` of the worst signal (the one growing, or
     the largest ratio).

@@ -94,7 +94,7 @@ def growth_line(g: GrowthTest, where: str) -> str:
     rms = " -> ".join(f"{v:.3g}" for v in g.window_rms)
     per = "" if g.factor_per_window is None else f", x{g.factor_per_window:.2f} per window"
     return (f"response grows {where}: agent {g.agent} {g.signal} RMS x{g.ratio:.2f} against "
-            f"the median window{per} ({GROWTH_WINDOW_S:g} s windows: {rms})")
+            f"the early windows{per} ({GROWTH_WINDOW_S:g} s windows: {rms})")
 
 
 def _model_lines(loops: Sequence[LoopCertificate], stable_design: bool | None) -> list[str]:
