@@ -330,3 +330,16 @@ def test_realistic_sensing_on_the_discrete_design_is_no_limit_cycle():
     # 12 s is under 5 of the discrete loop's slowest time constants: not yet "stable"
     # (measured over 30 s: "stable"), and nothing against it
     assert f["stable"] is None and f["stability_verdict"] == "too short to judge"
+
+
+@pytest.mark.parametrize("duration_s", [1e-9, 0.0125, 1.0])
+def test_runs_of_a_sample_or_a_second_are_null_and_name_the_time_flown(duration_s):
+    # the 1e-9 s and 0.0125 s runs (one recorded sample) and a 1 s run, linear plant
+    s = scenario_from_dict({"name": "q", "duration_s": duration_s, "plants": ["linear"],
+                            "transport": {"kind": "direct"}})
+    f = run_scenario(s, "linear").summary["formation"]
+    assert f["stable"] is None and f["stability_verdict"] == "too short to judge"
+    assert f"{duration_s:g} s flown" in f["stability_reasons"][0]
+    (loop,) = f["loops"]  # the one loop flown, over the time flown
+    assert (loop["t0_s"], loop["t1_s"]) == (0.0, pytest.approx(duration_s, rel=1e-12))
+    assert loop["stable"] is True and f["growth"]["windows"] == 0

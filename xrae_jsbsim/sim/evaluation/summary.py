@@ -196,12 +196,14 @@ def _certify_from(sampled_data: SampledData | None, lost_all: list[tuple[int, in
 
 
 def _stability(result: RunOutput, flight: FlightChecks, stable_design: bool | None,
-               abscissa_1ps: float | None, certify: Certify | None) -> dict[str, Any]:
-    """The verdict's fields of :class:`FormationSummary` (:mod:`.verdict`)."""
+               abscissa_1ps: float | None, certify: Certify | None,
+               dt: float) -> dict[str, Any]:
+    """The verdict's fields of :class:`FormationSummary` (:mod:`.verdict`; ``dt`` [s]
+    the record's sample interval)."""
     s, rec, op = result.scenario, result.record, result.operating_point
     t = result.time_s
     # the time flown: to the scenario's end, or one sample past the last before a divergence
-    end = min(float(t[-1] + (t[1] - t[0])), float(s.duration_s)) if t.size > 1 else 0.0
+    end = min(float(t[-1]) + dt, float(s.duration_s)) if t.size else 0.0
     loops = flown_loops(s, rec, certify, op.elevator_rad, op.w_mps, end)
     growth = GrowthTest.from_dict(response_growth(rec, op.elevator_rad, op.w_mps, 0.0, end))
     cycles = tuple(LimitCycle.from_dict(c) for c in limit_cycles(rec, op.elevator_rad))
@@ -230,7 +232,8 @@ def _formation_summary(result: RunOutput, controller: DesignFacts, dt: float,
         None if certificate is None else bool(certificate)))
     verdict = _stability(result, flight, stable_design,
                          max(sa_before, sa_after) if known else None,
-                         certify if certify is not None else _certify_from(sampled_data, lost))
+                         certify if certify is not None else _certify_from(sampled_data, lost),
+                         dt)
     tracked = [k for k, on in enumerate(rec.height_tracked) if on]
     h, v = rec.height_m, rec.airspeed_mps
     counters = result.counters
