@@ -106,7 +106,8 @@ def test_a_plugin_pd_law_carries_no_figure_of_the_named_lqr_design(tmp_path):
 
 
 def test_a_plugin_that_supplies_its_closed_loop_gets_its_own_abscissa(tmp_path):
-    path = _pd_scenario(tmp_path, certified=True, module="pd_cert")
+    # 12 s: the growth test's three windows (issue 23: a shorter run is "too short to judge")
+    path = _pd_scenario(tmp_path, certified=True, module="pd_cert", duration_s=12.0)
     f = run_scenario(load_scenario(path)).summary["formation"]
     expected = _pd_abscissa(0.5, path)
     # eigvals of the same matrix (kron of 4 copies of one block): equal to rounding, 1e-9

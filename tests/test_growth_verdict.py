@@ -196,22 +196,23 @@ def test_verdict_table(radii, growing, cycle, expected):
 
 
 def test_a_short_run_is_null_unless_the_flight_already_says_unstable():
-    short = too_short_reason(1.9, -0.473)
+    short = too_short_reason(1.9)
     assert short is not None and "1.9 s flown" in short
     loops = (_loop(0.0, 1.9, 0.99),)
     assert stability_verdict((), True, loops, _growth(False), (), short)[:2] == (
         None, "too short to judge")
     assert stability_verdict(("vehicle(s) [1] in failsafe",), True, loops, _growth(False), (),
                              short)[:2] == (False, "unstable from the flight")
+    # a certificate unstable needs no length either
+    assert stability_verdict((), True, (_loop(0.0, 1.9, 1.01),), _growth(False), (),
+                             short)[:2] == (False, "unstable by the model")
 
 
-def test_too_short_rule_counts_windows_and_time_constants():
-    need_windows = 3 * GROWTH_WINDOW_S
-    assert too_short_reason(need_windows, None) is None
-    assert too_short_reason(need_windows - 0.1, None) is not None
-    # abscissa -0.1 1/s: 5 time constants = 50 s are needed
-    assert too_short_reason(30.0, -0.1) is not None and "10.00 s" in too_short_reason(30.0, -0.1)
-    assert too_short_reason(50.0, -0.1) is None
+def test_too_short_rule_counts_the_growth_windows():
+    need = 3 * GROWTH_WINDOW_S
+    assert too_short_reason(need) is None
+    assert too_short_reason(need - 0.1) is not None
+    assert "12 s needed" in too_short_reason(need - 0.1)
 
 
 def test_loop_intervals_follow_cuts_and_restores():
@@ -283,14 +284,14 @@ def test_certificate_unstable_loop_not_yet_grown_is_unstable_by_the_model():
 def test_the_issue_1_9_s_run_is_null_with_its_reason():
     # agent 1 offset 250 m low, 1.9 s on the native plant (the linear plant leaves its
     # envelope, which is a verdict: False): saturated 100 %, not settled, nothing says
-    # unstable yet, and 1.9 s cannot say stable: 5 x 3.20 s are needed
+    # unstable yet, and 1.9 s cannot say stable: 12 s are needed
     s = scenario_from_dict({"name": "q", "duration_s": 1.9, "plants": ["native"],
                             "transport": {"kind": "direct"},
                             "formation": {"offsets": [{"agent": 1, "height_m": -250.0}]}})
     f = run_scenario(s, "native").summary["formation"]
     assert f["stable"] is None and f["stability_verdict"] == "too short to judge"
     assert "1.9 s flown" in f["stability_reasons"][0]
-    assert "time constants" in f["stability_reasons"][0]
+    assert "12 s needed" in f["stability_reasons"][0]
 
 
 def _variant(path: Path, name: str, overrides: list[str]):
@@ -327,9 +328,7 @@ def test_realistic_sensing_on_the_discrete_design_is_no_limit_cycle():
     f = run_scenario(s, "native").summary["formation"]
     assert f["limit_cycles"] == [] and not f["growth"]["growing"]
     assert f["flight_checks"]["max_saturation_fraction"] == 0.0
-    # 12 s is under 5 of the discrete loop's slowest time constants: not yet "stable"
-    # (measured over 30 s: "stable"), and nothing against it
-    assert f["stable"] is None and f["stability_verdict"] == "too short to judge"
+    assert f["stable"] is True and f["stability_verdict"] == "stable"
 
 
 @pytest.mark.parametrize("duration_s", [1e-9, 0.0125, 1.0])

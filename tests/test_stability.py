@@ -109,7 +109,7 @@ def test_default_scenario_keeps_a_delay_margin_of_a_control_tick(plant):
     assert sd["model"] == f"{plant} linearization"
     assert sd["stable"] and sd["spectral_radius"] < 0.993  # measured 0.99222
     assert sd["delay_margin_s"] >= 1.0 / 40.0 + sd["plant_command_delay_s"]
-    # 2 s cannot show stability (issue 23: 3 growth windows of 4 s, 5 time constants)
+    # 2 s cannot show stability (issue 23: the growth test's 3 windows of 4 s)
     f = r.summary["formation"]
     assert f["stable"] is None and f["stability_verdict"] == "too short to judge"
     assert f["stability_reasons"][0].startswith("run too short to judge stability: 2 s flown")

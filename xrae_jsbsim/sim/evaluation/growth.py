@@ -57,12 +57,13 @@ spectral peak (Hann-windowed periodogram, mean removed) holds at least
 
 Too short to judge (:func:`too_short_reason`)
 ---------------------------------------------
-A run can show instability at any length (a divergence, a failsafe), but
-stability only when it is long enough for the growth test and for the
-slowest closed-loop mode to decay: at least :data:`GROWTH_MIN_WINDOWS`
-windows and :data:`TIME_CONSTANTS_MIN` of the slowest closed-loop time
-constants 1/|abscissa| (when the design's abscissa is known and negative).
-A shorter run reports ``stable: null`` with the reason.
+A run can show instability at any length (a divergence, a failsafe, a
+certificate), but stability only when the growth test can speak: at least
+:data:`GROWTH_MIN_WINDOWS` windows of :data:`GROWTH_WINDOW_S` (12 s). A
+shorter run reports ``stable: null`` with the reason. The slowest
+closed-loop time constant 1/|abscissa| is not part of the rule: it says how
+slowly a stable loop converges (a slow law is "not settled", not unknown),
+not how fast an unstable one grows, which is what the length must show.
 """
 
 from __future__ import annotations
@@ -81,7 +82,6 @@ __all__ = [
     "GROWTH_WINDOW_S",
     "LIMIT_CYCLE_PEAK_SHARE",
     "LIMIT_CYCLE_SIDE_FRACTION",
-    "TIME_CONSTANTS_MIN",
     "limit_cycles",
     "response_growth",
     "too_short_reason",
@@ -94,8 +94,6 @@ GROWTH_WINDOW_S = 4.0
 GROWTH_MIN_WINDOWS = 3
 #: Ratio of the last window's RMS to the reference (median of the early ones) that counts as growth.
 GROWTH_RATIO_MIN = 3.0
-#: Slowest closed-loop time constants a run must last to be judged stable.
-TIME_CONSTANTS_MIN = 5.0
 #: Smallest last-window RMS that counts as a response (q [rad/s], w [m/s], elevator [rad]):
 #: about a tenth of the light-turbulence response, below any sensor's resolution that matters.
 GROWTH_FLOOR = {"q_rps": math.radians(0.2), "w_mps": 0.05, "elevator_rad": math.radians(0.1)}
@@ -221,17 +219,10 @@ def limit_cycles(record: RunRecord, elevator_trim_rad: float) -> list[dict[str, 
     return out
 
 
-def too_short_reason(duration_s: float, abscissa_1ps: float | None) -> str | None:
-    """Why a run of ``duration_s`` is too short to be judged stable, or None (module docstring)."""
+def too_short_reason(duration_s: float) -> str | None:
+    """Why a run of ``duration_s`` [s] is too short to be judged stable, or None (docstring)."""
     need = GROWTH_MIN_WINDOWS * GROWTH_WINDOW_S
-    why = f"{GROWTH_MIN_WINDOWS} growth windows of {GROWTH_WINDOW_S:g} s"
-    if abscissa_1ps is not None and math.isfinite(abscissa_1ps) and abscissa_1ps < 0.0:
-        tau = 1.0 / abs(abscissa_1ps)
-        if TIME_CONSTANTS_MIN * tau > need:
-            need = TIME_CONSTANTS_MIN * tau
-            why = (f"{TIME_CONSTANTS_MIN:g} of the slowest closed-loop time constants "
-                   f"(1/|abscissa| = {tau:.2f} s)")
     if duration_s + 1e-9 >= need:
         return None
     return (f"run too short to judge stability: {duration_s:g} s flown, {need:g} s needed "
-            f"({why})")
+            f"(the growth test's {GROWTH_MIN_WINDOWS} windows of {GROWTH_WINDOW_S:g} s)")

@@ -196,8 +196,7 @@ def _certify_from(sampled_data: SampledData | None, lost_all: list[tuple[int, in
 
 
 def _stability(result: RunOutput, flight: FlightChecks, stable_design: bool | None,
-               abscissa_1ps: float | None, certify: Certify | None,
-               dt: float) -> dict[str, Any]:
+               certify: Certify | None, dt: float) -> dict[str, Any]:
     """The verdict's fields of :class:`FormationSummary` (:mod:`.verdict`; ``dt`` [s]
     the record's sample interval)."""
     s, rec, op = result.scenario, result.record, result.operating_point
@@ -207,7 +206,7 @@ def _stability(result: RunOutput, flight: FlightChecks, stable_design: bool | No
     loops = flown_loops(s, rec, certify, op.elevator_rad, op.w_mps, end)
     growth = GrowthTest.from_dict(response_growth(rec, op.elevator_rad, op.w_mps, 0.0, end))
     cycles = tuple(LimitCycle.from_dict(c) for c in limit_cycles(rec, op.elevator_rad))
-    short = too_short_reason(end, abscissa_1ps)
+    short = too_short_reason(end)
     stable, verdict, reasons = stability_verdict(flight.reasons, stable_design, loops, growth,
                                                  cycles, short)
     return {"stable": stable, "stability_verdict": verdict, "stability_reasons": reasons,
@@ -231,7 +230,6 @@ def _formation_summary(result: RunOutput, controller: DesignFacts, dt: float,
         rec, result.divergence is not None, settled, expects_settling(s),
         None if certificate is None else bool(certificate)))
     verdict = _stability(result, flight, stable_design,
-                         max(sa_before, sa_after) if known else None,
                          certify if certify is not None else _certify_from(sampled_data, lost),
                          dt)
     tracked = [k for k, on in enumerate(rec.height_tracked) if on]
