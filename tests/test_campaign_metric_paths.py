@@ -13,6 +13,7 @@ import pytest
 
 from xrae_jsbsim.campaigns.metric_paths import MetricPathError, check_metric_paths
 from xrae_jsbsim.cli import main
+from xrae_jsbsim.sim.evaluation.summary_types import SCHEMA_VERSION
 
 ROOT = Path(__file__).resolve().parents[1]
 BASE = ROOT / "scenarios" / "campaigns" / "base_impulse.toml"
@@ -43,6 +44,6 @@ record = ["worst_height_error_m", "summary.formation.stabel"]
     assert main(["campaign", str(bad), "--out", str(tmp_path / "o")]) == 2
     err = capsys.readouterr().err
     assert err == (f"xrae-jsbsim campaign: {bad}: metrics.record: summary.formation.stabel: "
-                   "no such entry in the run summary (schema 1; did you mean "
+                   f"no such entry in the run summary (schema {SCHEMA_VERSION}; did you mean "
                    "'summary.formation.stable'?)\n")
     assert not (tmp_path / "o").exists()  # nothing ran

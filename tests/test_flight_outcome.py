@@ -47,7 +47,7 @@ def test_height_step_without_integral_action_is_untracked_not_an_error():
                references=[{"agent": 1, "time_s": 1.0, "height_step_m": 5.0}])
     r = run_scenario(s, "linear")
     a1 = r.summary["agents"]["1"]
-    # An untracked height has no error: null (schema 1), never a number nor a missing key.
+    # An untracked height has no error: null (since schema 1), never a number nor a missing key.
     assert a1["height_tracked"] is False and a1["final_height_error_m"] is None
     assert a1["overshoot_m"] is None
     assert r.summary["formation"]["max_abs_final_height_error_m"] is None

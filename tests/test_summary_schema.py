@@ -40,11 +40,11 @@ BASE = ROOT / "scenarios" / "campaigns" / "base_impulse.toml"
 #: The structure of each schema version (schema_fingerprint). A change of the summary
 #: dataclasses changes it: raise SCHEMA_VERSION (summary_types' docstring says when)
 #: and add the new version's fingerprint here; never edit a recorded one.
-# 1: the schema with the plug-in figures, sentinels and settling of issue 23 item 4 and the
-# stability verdict of items 1-3 (formation.stability_verdict, stability_reasons, loops,
-# growth, limit_cycles) (the lead raises SCHEMA_VERSION when merging issue 23: was
-# 0c09df70...69f4e, then 410787bf...8cea5 with item 4 alone).
-FINGERPRINTS = {1: "292ffffa66ef7042404a8474f7d5a886aae75f41748710187c8fd5fc77bf11c1"}
+# 1: the typed summary of issue 22. 2: issue 23's plug-in figures, counts and settling
+# (formation.null_reasons, ...) and the stability verdict (formation.stability_verdict,
+# stability_reasons, loops, growth, limit_cycles; ``stable`` may be null).
+FINGERPRINTS = {1: "0c09df702d004d585984e7337dad3560ed0a1b373c7072a777eb686e33669f4e",
+                2: "382fb43a767cdd52018d4b117bf10386e6224b146b23bb0f342dc018e529250a"}
 
 
 @pytest.fixture(scope="module")
@@ -140,7 +140,8 @@ def test_summary_paths_resolve_with_the_closest_valid_path_named() -> None:
     assert resolve_path("agents.*.overshoot_m") == float | None
     assert resolve_path("agents.2.failsafe_activations") is int
     with pytest.raises(SummaryPathError, match=r"^summary\.formation\.stabel: no such entry in "
-                       r"the run summary \(schema 1; did you mean 'summary\.formation\.stable'"):
+                       rf"the run summary \(schema {SCHEMA_VERSION}; did you mean "
+                       r"'summary\.formation\.stable'"):
         resolve_path("formation.stabel")
     with pytest.raises(SummaryPathError, match="single figure"):
         resolve_path("formation.cost.total")

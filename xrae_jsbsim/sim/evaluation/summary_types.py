@@ -71,7 +71,7 @@ __all__ = [
 ]
 
 #: Version of the run summary's schema (module docstring: when it must change).
-SCHEMA_VERSION = 1
+SCHEMA_VERSION = 2
 
 T = TypeVar("T")
 
