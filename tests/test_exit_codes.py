@@ -20,6 +20,7 @@ from xrae_jsbsim.commands.exit_codes import (
     EXIT_FAULTS,
     EXIT_INTERRUPTED,
     EXIT_OK,
+    EXIT_UNSTABLE,
 )
 from xrae_jsbsim.sim.runner import run_scenario
 from xrae_jsbsim.sim.scenario import load_scenario, scenario_from_dict
@@ -81,8 +82,8 @@ def test_the_readme_table_is_the_table_of_the_code():
     assert {int(c): f"{name.strip()}; {what.strip()}" for c, name, what in rows} == EXIT_CODES
     assert [int(c) for c, _, _ in rows] == list(EXIT_CODES)  # the same order
     assert (EXIT_OK, EXIT_CHECK_FAILED, EXIT_BAD_INPUT, EXIT_DIVERGED, EXIT_FAULTS,
-            EXIT_INTERRUPTED) == (0, 1, 2, 3, 4, 130)
-    assert len(set(EXIT_CODES)) == len(EXIT_CODES) == 6  # distinct codes
+            EXIT_UNSTABLE, EXIT_INTERRUPTED) == (0, 1, 2, 3, 4, 5, 130)
+    assert len(set(EXIT_CODES)) == len(EXIT_CODES) == 7  # distinct codes
 
 
 @pytest.mark.slow
@@ -132,6 +133,21 @@ def test_a_clean_paper_scenario_exits_0(tmp_path, capsys):
                  str(tmp_path / "out"), "--quiet", "--set", "duration_s=12.0"])
     assert code == EXIT_OK, capsys.readouterr().err
     assert capsys.readouterr().err == ""
+
+
+def test_a_completed_run_judged_not_stable_exits_with_the_unstable_code(tmp_path, capsys):
+    """Fig. 7's intact loop at 16/2400 s = 6.67 ms of command delay (its margin is 6.3 ms),
+    calm and without the impulse, 12 s on the linear plant: nothing moves, so nothing grows,
+    but its certificate (spectral radius 1.0105) says unstable: never exit 0."""
+    code = main(["run", str(ROOT / "scenarios" / "paper_fig7_link_loss.toml"), "--plant",
+                 "linear", "--transport", "direct", "--out", str(tmp_path / "out"), "--quiet",
+                 "--set", "physics_hz=2400", "--set", f"controller.command_delay_s={16 / 2400!r}",
+                 "--set", "comms.cuts=[]", "--set", "disturbances.impulses=[]",
+                 "--set", "duration_s=12.0"])
+    err = capsys.readouterr().err
+    assert code == EXIT_UNSTABLE, err
+    assert "not stable (unstable by the model): certificate unstable for 0-12 s" in err
+    assert f"exit {EXIT_UNSTABLE}" in err
 
 
 def test_refused_hostile_frames_are_faults_and_late_ones_are_not():

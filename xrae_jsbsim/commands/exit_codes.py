@@ -21,11 +21,13 @@ __all__ = [
     "EXIT_FAULTS",
     "EXIT_INTERRUPTED",
     "EXIT_OK",
+    "EXIT_UNSTABLE",
     "exit_code_help",
 ]
 
-#: Every run completed without a fault (``paper``: every claim holds). The stability
-#: verdict is the summary's (``formation.stable``), not the exit code's.
+#: Every run completed without a fault and no run's verdict is "not stable" (``paper``:
+#: every claim holds). A run too short to judge (``formation.stable`` null) is not a
+#: bad verdict: its reason is on stderr.
 EXIT_OK = 0
 #: ``paper`` / ``crosscheck``: a claim or a figure failed.
 EXIT_CHECK_FAILED = 1
@@ -36,13 +38,18 @@ EXIT_DIVERGED = 3
 #: Every run completed, but with controller faults, vehicles in failsafe or refused
 #: hostile frames (``run --allow-faults`` when they are expected: then 0).
 EXIT_FAULTS = 4
+#: Every run completed without a fault, but a run's verdict is not stable
+#: (``formation.stable`` false: unstable, unstable by the model, a limit cycle;
+#: ``formation.stability_verdict`` and ``stability_reasons`` say which and why).
+EXIT_UNSTABLE = 5
 #: Interrupted (Ctrl-C, SIGINT): 128 + 2, the shell's convention.
 EXIT_INTERRUPTED = 130
 
 #: What each code means, in the order of the README's table.
 EXIT_CODES: dict[int, str] = {
-    EXIT_OK: "completed; every run completed without a fault (`paper`: every claim "
-             "holds); whether it was stable is `formation.stable` in `summary.json`",
+    EXIT_OK: "completed; every run completed without a fault and none was judged not "
+             "stable (`paper`: every claim holds); a run too short to judge "
+             "(`formation.stable` null) says so on stderr",
     EXIT_CHECK_FAILED: "check failed; `paper` or `crosscheck`: a claim or a figure failed",
     EXIT_BAD_INPUT: "bad input; a bad scenario file, override, flag or plug-in "
                     "(one line on stderr naming the key; nothing ran)",
@@ -51,6 +58,9 @@ EXIT_CODES: dict[int, str] = {
                    "aircraft, when and why)",
     EXIT_FAULTS: "completed with faults; controller faults, a vehicle in failsafe or "
                  "refused hostile frames (`run --allow-faults` expects them: then 0)",
+    EXIT_UNSTABLE: "not stable; every run completed without a fault, but a run's "
+                   "`formation.stable` is false (unstable, unstable by the model or a limit "
+                   "cycle: `formation.stability_verdict` says which)",
     EXIT_INTERRUPTED: "interrupted; Ctrl-C",
 }
 

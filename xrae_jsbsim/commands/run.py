@@ -28,6 +28,7 @@ from xrae_jsbsim.commands.exit_codes import (
     EXIT_DIVERGED,
     EXIT_FAULTS,
     EXIT_OK,
+    EXIT_UNSTABLE,
     exit_code_help,
 )
 from xrae_jsbsim.faults import CONTROLLER_FAULT
@@ -344,7 +345,9 @@ def exit_code(name: str, results: list[RunResult], allow_faults: bool = False) -
     """The exit code of the runs of scenario ``name``, each reason on stderr.
 
     :data:`EXIT_DIVERGED` when a run diverged; else :data:`EXIT_FAULTS` when a run
-    had faults (:func:`fault_reasons`) and ``allow_faults`` is false; else 0.
+    had faults (:func:`fault_reasons`) and ``allow_faults`` is false (0 when it is
+    true); else :data:`EXIT_UNSTABLE` when a run's verdict is not stable; else 0 (a
+    run too short to judge says so on stderr).
     """
     diverged = [(r, r.divergence) for r in results if r.divergence is not None]
     for r, d in diverged:
@@ -361,4 +364,15 @@ def exit_code(name: str, results: list[RunResult], allow_faults: bool = False) -
                   + "; ".join(reasons) + (" (allowed: --allow-faults)" if allow_faults else
                                           f": exit {EXIT_FAULTS}; --allow-faults expects them"),
                   file=sys.stderr)
-    return EXIT_FAULTS if faulty and not allow_faults else EXIT_OK
+    if faulty:  # the verdict of a faulted run is the faults' (failsafe is a reason against it)
+        return EXIT_OK if allow_faults else EXIT_FAULTS
+    unstable = False
+    for r in results:
+        f = r.run_summary.formation
+        if f.stable is None or f.stable is False:
+            why = "; ".join(f.stability_reasons) or f.stability_verdict
+            print(f"{name}: {r.plant} {r.scenario.variant or '-'}: "
+                  + (f"not stable ({f.stability_verdict}): {why}: exit {EXIT_UNSTABLE}"
+                     if f.stable is False else f"stability not judged: {why}"), file=sys.stderr)
+            unstable = unstable or f.stable is False
+    return EXIT_UNSTABLE if unstable else EXIT_OK
