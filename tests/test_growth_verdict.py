@@ -151,6 +151,20 @@ def test_noise_driven_bang_bang_elevator_is_a_limit_cycle_at_its_frequency():
     assert 0.4 < c["at_limit_fraction"] < 0.6  # sin beyond 1/1.5: 46 % of a period
 
 
+def test_an_aileron_banging_between_its_limits_is_named_as_the_aileron():
+    # the same bang-bang at 3 Hz on the aileron of agent 2, the elevator quiet: the cycle is
+    # found on that surface and that agent only
+    m = int(30 * HZ)
+    t = np.arange(m) / HZ
+    raw = 1.5 * ELEVATOR_LIMIT_RAD * np.sin(2 * math.pi * 3.0 * t)
+    rec = _record(np.zeros((2, m)))
+    rec.controls[1, :, st.AILERON] = np.clip(raw, -ELEVATOR_LIMIT_RAD, ELEVATOR_LIMIT_RAD)
+    rec.saturated[1, :, st.AILERON] = np.abs(raw) >= ELEVATOR_LIMIT_RAD
+    cycles = limit_cycles(rec, np.zeros(4))
+    assert [(c["agent"], c["surface"]) for c in cycles] == [(2, "aileron")]
+    assert cycles[0]["frequency_hz"] == pytest.approx(3.0, abs=1.0 / 30.0)
+
+
 def test_an_elevator_held_at_one_limit_is_saturation_not_a_cycle():
     # pinned at the upper limit a third of the run (a gust beyond the authority): no cycle
     m = int(30 * HZ)

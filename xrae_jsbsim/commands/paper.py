@@ -154,11 +154,13 @@ def _print(claims: Sequence[Claim], results: Sequence[tuple[str, RunResult]], ou
         f = r.run_summary.formation
         name = f"{r.scenario.name}/{r.scenario.variant or '-'}/{r.plant}"
         if r.divergence is not None or f.stable is False:
-            why = f.flight_checks.reasons
-            print(f"NOT stable: {name}: {r.outcome}; {'; '.join(why) or 'design unstable'}")
+            why = f.stability_reasons or f.flight_checks.reasons
+            print(f"NOT stable ({f.stability_verdict}): {name}: {r.outcome}; "
+                  f"{'; '.join(why) or 'design unstable'}")
         elif f.stable is None:
-            print(f"stability not judged: {name}: "
-                  f"{f.null_reasons.get('stable_design', 'no design figure')}")
+            why = f.stability_reasons or (f.null_reasons.get("stable_design",
+                                                             "no design figure"),)
+            print(f"stability not judged ({f.stability_verdict}): {name}: {'; '.join(why)}")
         if f.flight_checks.settling_expected and not f.settled and f.stable is not False:
             print(f"not settled (a slow response, not an instability): {name}: "
                   f"|height rate| {f.max_final_height_rate_mps:.3g} m/s at the end")

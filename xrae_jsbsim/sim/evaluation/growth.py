@@ -47,7 +47,9 @@ signals, with the factor per window ``(r_n / r_{n-2}) ** 0.5``.
 
 Limit cycle (:func:`limit_cycles`)
 ----------------------------------
-An agent's elevator is in a limit cycle when it sits at a limit more than
+A surface of an agent (elevator, aileron or rudder: :data:`SURFACES`; the
+throttle is no surface and has no angle) is in a limit cycle when it sits at
+a limit more than
 :data:`~.metrics.SATURATION_FRACTION_MAX` of the samples, at both the upper
 and the lower limit (each at least :data:`LIMIT_CYCLE_SIDE_FRACTION` of the
 samples), and its deviation from trim has a dominant frequency: the
@@ -82,6 +84,7 @@ __all__ = [
     "GROWTH_WINDOW_S",
     "LIMIT_CYCLE_PEAK_SHARE",
     "LIMIT_CYCLE_SIDE_FRACTION",
+    "SURFACES",
     "limit_cycles",
     "response_growth",
     "too_short_reason",
@@ -94,6 +97,8 @@ GROWTH_WINDOW_S = 4.0
 GROWTH_MIN_WINDOWS = 3
 #: Ratio of the last window's RMS to the reference (median of the early ones) that counts as growth.
 GROWTH_RATIO_MIN = 3.0
+#: The control surfaces the limit-cycle test reads, by name -> control index.
+SURFACES: dict[str, int] = {"elevator": st.ELEVATOR, "aileron": st.AILERON, "rudder": st.RUDDER}
 #: Smallest last-window RMS that counts as a response (q [rad/s], w [m/s], elevator [rad]):
 #: about a tenth of the light-turbulence response, below any sensor's resolution that matters.
 GROWTH_FLOOR = {"q_rps": math.radians(0.2), "w_mps": 0.05, "elevator_rad": math.radians(0.1)}
@@ -192,10 +197,13 @@ def _dominant_frequency_hz(x: np.ndarray, dt_s: float) -> tuple[float, float]:
     return float(np.fft.rfftfreq(x.size, dt_s)[i]), share
 
 
-def limit_cycles(record: RunRecord, elevator_trim_rad: float) -> list[dict[str, object]]:
-    """One entry per agent whose elevator is in a limit cycle (module docstring).
+def limit_cycles(record: RunRecord, trim_controls: float | np.ndarray
+                 ) -> list[dict[str, object]]:
+    """One entry per agent and surface in a limit cycle (module docstring).
 
-    Each: ``agent``, ``surface`` ("elevator"), ``frequency_hz``,
+    ``trim_controls``: the trim's controls (4,) in :data:`~xrae_jsbsim.states.CONTROL_NAMES`
+    order [rad, rad, rad, fraction], or a scalar: the same trim [rad] for every surface.
+    Each entry: ``agent``, ``surface`` (a name of :data:`SURFACES`), ``frequency_hz``,
     ``amplitude_rad`` (half the peak-to-peak deviation from trim),
     ``at_limit_fraction`` and ``peak_power_share``.
     """
@@ -203,19 +211,21 @@ def limit_cycles(record: RunRecord, elevator_trim_rad: float) -> list[dict[str, 
     if t.size < 8:
         return []
     dt = float(np.median(np.diff(t)))
+    trim = np.broadcast_to(np.asarray(trim_controls, dtype=float), (4,))
     out: list[dict[str, object]] = []
     for k in range(record.n_agents):
-        sat = record.saturated[k, :, st.ELEVATOR]
-        dev = record.controls[k, :, st.ELEVATOR] - elevator_trim_rad
-        up, down = float(np.mean(sat & (dev > 0))), float(np.mean(sat & (dev < 0)))
-        if up + down <= _SATURATED_MIN or min(up, down) < LIMIT_CYCLE_SIDE_FRACTION:
-            continue
-        f_hz, share = _dominant_frequency_hz(dev, dt)
-        if not share >= LIMIT_CYCLE_PEAK_SHARE:
-            continue
-        out.append({"agent": k + 1, "surface": "elevator", "frequency_hz": f_hz,
-                    "amplitude_rad": float((dev.max() - dev.min()) / 2.0),
-                    "at_limit_fraction": up + down, "peak_power_share": share})
+        for name, j in SURFACES.items():
+            sat = record.saturated[k, :, j]
+            dev = record.controls[k, :, j] - trim[j]
+            up, down = float(np.mean(sat & (dev > 0))), float(np.mean(sat & (dev < 0)))
+            if up + down <= _SATURATED_MIN or min(up, down) < LIMIT_CYCLE_SIDE_FRACTION:
+                continue
+            f_hz, share = _dominant_frequency_hz(dev, dt)
+            if not share >= LIMIT_CYCLE_PEAK_SHARE:
+                continue
+            out.append({"agent": k + 1, "surface": name, "frequency_hz": f_hz,
+                        "amplitude_rad": float((dev.max() - dev.min()) / 2.0),
+                        "at_limit_fraction": up + down, "peak_power_share": share})
     return out
 
 

@@ -205,7 +205,7 @@ def _stability(result: RunOutput, flight: FlightChecks, stable_design: bool | No
     end = min(float(t[-1]) + dt, float(s.duration_s)) if t.size else 0.0
     loops = flown_loops(s, rec, certify, op.elevator_rad, op.w_mps, end)
     growth = GrowthTest.from_dict(response_growth(rec, op.elevator_rad, op.w_mps, 0.0, end))
-    cycles = tuple(LimitCycle.from_dict(c) for c in limit_cycles(rec, op.elevator_rad))
+    cycles = tuple(LimitCycle.from_dict(c) for c in limit_cycles(rec, op.controls))
     short = too_short_reason(end)
     stable, verdict, reasons = stability_verdict(flight.reasons, stable_design, loops, growth,
                                                  cycles, short)

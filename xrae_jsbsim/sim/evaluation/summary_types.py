@@ -503,8 +503,8 @@ class LoopCertificate(_Json):
 class LimitCycle(_Json):
     """A surface cycling between its limits (:func:`~.growth.limit_cycles`).
 
-    Attributes: ``agent``; ``surface`` ("elevator"); ``frequency_hz`` of the
-    spectral peak [Hz]; ``amplitude_rad``, half the peak-to-peak deviation
+    Attributes: ``agent``; ``surface`` ("elevator", "aileron" or "rudder");
+    ``frequency_hz`` of the spectral peak [Hz]; ``amplitude_rad``, half the peak-to-peak deviation
     from trim [rad]; ``at_limit_fraction`` of the samples; ``peak_power_share``
     of the power within +-2 bins of the peak.
     """
