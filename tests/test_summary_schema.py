@@ -161,3 +161,19 @@ def test_the_schema_and_the_path_check_import_no_design_or_protocol_code() -> No
     done = subprocess.run([sys.executable, "-c", program], capture_output=True, text=True,
                           check=True, timeout=60)
     assert done.stdout.strip() == "[]"
+
+
+def test_compare_reads_a_file_or_a_results_folder_and_refuses_garbage_in_one_line(
+        tmp_path, capsys):
+    from xrae_jsbsim.sim.evaluation.compare import main as compare_main
+
+    (tmp_path / "a").mkdir()
+    (tmp_path / "a" / "summary.json").write_text('{"x": 1.0, "y": [2, 3]}')
+    (tmp_path / "b.json").write_text('{"x": 1.0, "y": [2, 4]}')
+    assert compare_main([str(tmp_path / "a"), str(tmp_path / "a" / "summary.json")]) == 0
+    assert compare_main([str(tmp_path / "a"), str(tmp_path / "b.json")]) == 1
+    assert "differs: y[1]: 3 -> 4" in capsys.readouterr().out
+    (tmp_path / "garbage.json").write_bytes(b"\xff\x00 not json")
+    assert compare_main([str(tmp_path / "garbage.json"), str(tmp_path / "b.json")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "not a readable summary.json" in err

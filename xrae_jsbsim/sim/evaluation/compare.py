@@ -85,13 +85,24 @@ def compare(old: Any, new: Any, tol: float = 1e-9,
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """``OLD NEW``: print the comparison; 0 when equal, 1 when not."""
+    """``OLD NEW``: print the comparison; 0 when equal, 1 when not, 2 on bad input.
+
+    Each of OLD and NEW is a ``summary.json`` or a results folder holding one.
+    """
     args = list(sys.argv[1:] if argv is None else argv)
     if len(args) != 2:
-        print("usage: python -m xrae_jsbsim.sim.evaluation.compare OLD.json NEW.json",
-              file=sys.stderr)
+        print("usage: python -m xrae_jsbsim.sim.evaluation.compare OLD NEW (each a "
+              "summary.json or a results folder)", file=sys.stderr)
         return 2
-    old, new = (json.loads(Path(a).read_text(encoding="utf-8")) for a in args)
+    docs = []
+    for a in args:
+        path = Path(a) / "summary.json" if Path(a).is_dir() else Path(a)
+        try:
+            docs.append(json.loads(path.read_text(encoding="utf-8")))
+        except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+            print(f"{path}: not a readable summary.json: {exc}", file=sys.stderr)
+            return 2
+    old, new = docs
     c = compare(old, new)
     for line in c.differences:
         print(f"differs: {line}")
