@@ -369,7 +369,7 @@ def exit_code(name: str, results: list[RunResult], allow_faults: bool = False) -
     unstable = False
     for r in results:
         f = r.run_summary.formation
-        if f.stable is None or f.stable is False:
+        if f.stable is not True:
             why = "; ".join(f.stability_reasons) or f.stability_verdict
             print(f"{name}: {r.plant} {r.scenario.variant or '-'}: "
                   + (f"not stable ({f.stability_verdict}): {why}: exit {EXIT_UNSTABLE}"

@@ -214,6 +214,14 @@ class Endpoint:
         """Signature counters (all zero without a key)."""
         return self.mav.stats
 
+    def counters_with(self, stats: Counters) -> dict[str, int]:
+        """``stats`` (its owner's counters) with this endpoint's parse and signing counters,
+        prefixed ``parse_`` and ``signing_``: the names :data:`~.counters.REJECTION_KINDS`
+        sums."""
+        return {**stats.as_dict(),
+                **{"parse_" + k: v for k, v in self.parse_stats.as_dict().items()},
+                **{"signing_" + k: v for k, v in self.signing_stats.as_dict().items()}}
+
     def frame(
         self, encoder: FrameEncoder, payload: bytes, t_s: float, link: str | None = None
     ) -> bytes:

@@ -382,11 +382,7 @@ class Vehicle:
         Called after a frame that may have been refused (never after an accepted
         command), so it costs nothing on the hot path of a run without refusals.
         """
-        ep = self.endpoint
-        counts = {**self.stats.as_dict(),
-                  **{"parse_" + k: v for k, v in ep.parse_stats.as_dict().items()},
-                  **{"signing_" + k: v for k, v in ep.signing_stats.as_dict().items()}}
-        now = rejections({str(self.sysid): counts}, {})
+        now = rejections({str(self.sysid): self.endpoint.counters_with(self.stats)}, {})
         for kind, n in now.items():
             grown = n - self._refused.get(kind, 0)
             if grown > 0 and kind not in ("total", "wrong_source_address"):

@@ -293,9 +293,4 @@ class MavlinkPath(ControlPath):
 
 def endpoint_counters(node: Vehicle | AgentSide) -> dict[str, int]:
     """A vehicle's or agent side's counters with its endpoint's parse and signing counters."""
-    ep = node.endpoint
-    return {
-        **node.stats.as_dict(),
-        **{"parse_" + k: v for k, v in ep.parse_stats.as_dict().items()},
-        **{"signing_" + k: v for k, v in ep.signing_stats.as_dict().items()},
-    }
+    return node.endpoint.counters_with(node.stats)
