@@ -19,6 +19,9 @@ Run time, at the tick of time ``t_s`` [s] (k / control_hz)::
                       the state it carries; a neighbour that never got through is
                       absent; age = t_s - stamp_s (a lost link shows as a growing age)
     tick.references   References(height_m, airspeed_mps), absolute demands
+    tick.slot         SlotReference: the agent's slot in the formation's moving frame
+                      (position, velocity, course, turn rate, feedforward airspeed and
+                      bank), or None when the scenario flies heights only (the paper)
 
 The controller returns ``ControlOutput(command, shared)``: absolute controls
 [rad, 0..1, rad, rad] and a float vector of ``shared_size`` entries that its
@@ -85,6 +88,7 @@ __all__ = [
     "NeighbourSample",
     "OwnMeasurement",
     "References",
+    "SlotReference",
     "Tick",
     "TrimPoint",
     "check_controller",
@@ -218,6 +222,11 @@ class OwnMeasurement:
         Air-relative lateral body velocity, V sin(beta) [m/s] (the autopilot's
         sideslip: body v minus the wind's body-y component); None when not
         measured. :attr:`lateral_v_mps` is what a wings-level loop regulates.
+    north_m, east_m
+        Position over flat ground [m] (north-east-down origin of the run; with
+        ``height_m`` the aircraft's position).
+    psi_rad
+        Heading (3-2-1 yaw) [rad], from north, clockwise positive.
     """
 
     u_mps: float
@@ -231,6 +240,9 @@ class OwnMeasurement:
     r_rps: float = 0.0
     phi_rad: float = 0.0
     v_air_mps: float | None = None
+    north_m: float = 0.0
+    east_m: float = 0.0
+    psi_rad: float = 0.0
 
     @property
     def lateral_v_mps(self) -> float:
@@ -259,13 +271,78 @@ class References(NamedTuple):
 
 
 @dataclass(frozen=True, slots=True)
+class SlotReference:
+    """Where the agent's slot in a moving formation is at the tick, and how it moves.
+
+    The formation's frame moves at the commanded airspeed along its course
+    and turns at ``turn_rate_rps``; the slot is fixed in that frame at
+    (``along_m`` forward, ``cross_m`` right, ``up_m`` up) from the frame's
+    reference point, so in a turn it moves as a point of a rigid body: its
+    ground velocity is ``(V - turn_rate * cross) along + turn_rate * along cross``.
+
+    Attributes
+    ----------
+    north_m, east_m, height_m
+        The slot's position now [m] (height up).
+    velocity_north_mps, velocity_east_mps
+        The slot's ground velocity [m/s].
+    course_rad
+        The formation frame's course: the along-track axis, from north,
+        clockwise positive [rad].
+    turn_rate_rps
+        The frame's turn rate [rad/s], positive turning right (clockwise seen
+        from above).
+    airspeed_mps
+        The slot's feedforward airspeed [m/s] (the frame's airspeed scaled by
+        the slot's turn radius over the frame's in a turn).
+    bank_rad
+        The slot's feedforward bank [rad]: ``atan(speed * turn_rate / g)``.
+    along_m, cross_m, up_m
+        The slot's offset in the formation frame [m] (forward, right, up).
+    """
+
+    north_m: float
+    east_m: float
+    height_m: float
+    velocity_north_mps: float
+    velocity_east_mps: float
+    course_rad: float
+    turn_rate_rps: float
+    airspeed_mps: float
+    bank_rad: float
+    along_m: float
+    cross_m: float
+    up_m: float
+
+    def errors_m(self, north_m: float, east_m: float, height_m: float
+                 ) -> tuple[float, float, float]:
+        """An aircraft's slot errors (along-track, cross-track, height) [m]: its position
+        minus the slot's, along the frame's course, to its right, and up.
+
+        >>> s = SlotReference(100.0, 0.0, 50.0, 30.0, 0.0, 0.0, 0.0, 30.0, 0.0, 0.0, 0.0, 0.0)
+        >>> s.errors_m(101.0, -2.0, 50.5)
+        (1.0, -2.0, 0.5)
+        """
+        dn, de = north_m - self.north_m, east_m - self.east_m
+        c, s = math.cos(self.course_rad), math.sin(self.course_rad)
+        return (dn * c + de * s, -dn * s + de * c, height_m - self.height_m)
+
+
+@dataclass(frozen=True, slots=True)
 class Tick:
-    """What an agent receives at one control tick (module docstring)."""
+    """What an agent receives at one control tick (module docstring).
+
+    ``slot`` is the agent's slot in the formation's moving frame
+    (:class:`SlotReference`) when the scenario flies a formation in three
+    dimensions (``[formation]`` with a shape or offsets), else None (the
+    paper's height formation: every aircraft on its own line due north).
+    """
 
     t_s: float
     own: OwnMeasurement
     neighbours: Mapping[int, NeighbourSample]
     references: References
+    slot: SlotReference | None = None
 
 
 @dataclass(frozen=True, slots=True)

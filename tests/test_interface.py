@@ -142,3 +142,18 @@ def test_a_law_that_shares_nothing_is_no_fault():
         ControlOutput(ControlCommand(0.1, 0.5, 0.0, 0.0), np.zeros(0)), 0, LIMITS)
     assert (cmd.elevator_rad, cmd.throttle, shared.shape, clipped) == (0.1, 0.5, (0,), False)
     assert not shared.flags.writeable
+
+
+def test_slot_errors_are_the_position_minus_the_slot_in_the_formation_frame():
+    """Along-track, cross-track and height errors of a slot whose frame flies east
+    (course +90 deg): north is then to the frame's left. Exact to 1e-12 m (rounding)."""
+    import math
+
+    from controllers.interface import SlotReference
+
+    slot = SlotReference(north_m=10.0, east_m=200.0, height_m=100.0, velocity_north_mps=0.0,
+                         velocity_east_mps=30.0, course_rad=math.pi / 2, turn_rate_rps=0.0,
+                         airspeed_mps=30.0, bank_rad=0.0, along_m=-20.0, cross_m=20.0,
+                         up_m=0.0)
+    along, cross, up = slot.errors_m(north_m=13.0, east_m=205.0, height_m=99.0)
+    assert abs(along - 5.0) < 1e-12 and abs(cross + 3.0) < 1e-12 and abs(up + 1.0) < 1e-12

@@ -324,7 +324,7 @@ class AgentController:
             self.stats.no_measurement += 1
             return None
         self._fresh = False
-        t_us, _x, _y, z, q0, q1, q2, q3, vx, vy, vz, p, q, r = od
+        t_us, x, y, z, q0, q1, q2, q3, vx, vy, vz, p, q, r = od
         t_us = int(t_us)
         self._last_stamp_us = t_us
         t_s = t_us * 1e-6
@@ -334,7 +334,7 @@ class AgentController:
         own = OwnMeasurement(
             u_mps=vx, w_mps=vz, q_rps=q, theta_rad=theta, height_m=-z,
             airspeed_mps=self._airspeed_mps, v_mps=vy, p_rps=p, r_rps=r, phi_rad=phi,
-            v_air_mps=v_air,
+            v_air_mps=v_air, north_m=x, east_m=y, psi_rad=psi,
         )
         try:
             output = self.law.step(Tick(t_s, own, self._samples, self.references))

@@ -81,6 +81,7 @@ class DirectPath(ControlPath):
                 u_mps=x[st.U], w_mps=x[st.W], q_rps=x[st.Q], theta_rad=x[st.THETA],
                 height_m=x[st.HEIGHT], airspeed_mps=va, v_mps=x[st.V], p_rps=x[st.P],
                 r_rps=x[st.R], phi_rad=x[st.PHI], v_air_mps=v_air[i],
+                north_m=x[st.NORTH], east_m=x[st.EAST], psi_rad=x[st.PSI],
             )
             try:
                 out = law.step(Tick(t_s, own, self._inbox[i], self._refs[i]))

@@ -241,7 +241,7 @@ def _own_tick(tick: Tick) -> Tick:
         v = np.array(s.vector, dtype=float)
         v.flags.writeable = False
         mine[j] = NeighbourSample(s.stamp_s, v)
-    return Tick(tick.t_s, tick.own, mine, tick.references)
+    return Tick(tick.t_s, tick.own, mine, tick.references, tick.slot)
 
 
 class GuardedControl:
