@@ -157,3 +157,32 @@ def test_slot_errors_are_the_position_minus_the_slot_in_the_formation_frame():
                          up_m=0.0)
     along, cross, up = slot.errors_m(north_m=13.0, east_m=205.0, height_m=99.0)
     assert abs(along - 5.0) < 1e-12 and abs(cross + 3.0) < 1e-12 and abs(up + 1.0) < 1e-12
+
+
+def test_record_slot_errors_equal_the_slot_reference_errors_at_every_sample():
+    """RunRecord.slot_errors_m is SlotReference.errors_m at each sample (1e-12 m)."""
+    import numpy as np
+
+    from controllers.interface import SlotReference
+    from xrae_jsbsim import states as st
+    from xrae_jsbsim.sim.record import RunRecord
+
+    rng = np.random.default_rng(3)
+    n, t = 2, 5
+    states = rng.normal(0.0, 50.0, (n, t, st.N_STATES))
+    slot = rng.normal(0.0, 50.0, (n, t, 3))
+    frame = np.zeros((t, 6))
+    frame[:, 3] = rng.uniform(-np.pi, np.pi, t)
+    z = np.zeros((n, t))
+    rec = RunRecord(np.arange(t) * 0.1, states, z + 30, np.zeros((n, t, 4)),
+                    np.zeros((n, t, 4), bool), z, z, z.astype(bool), z, z, (False,) * n,
+                    (False,) * n, np.zeros((n, t, 3)), slot_m=slot, frame=frame)
+    errors = rec.slot_errors_m
+    assert errors is not None
+    for i in range(n):
+        for k in range(t):
+            ref = SlotReference(slot[i, k, 0], slot[i, k, 1], slot[i, k, 2], 0.0, 0.0,
+                                frame[k, 3], 0.0, 30.0, 0.0, 0.0, 0.0, 0.0)
+            x = states[i, k]
+            expected = ref.errors_m(x[st.NORTH], x[st.EAST], x[st.HEIGHT])
+            assert np.allclose(errors[i, k], expected, rtol=0.0, atol=1e-12)

@@ -34,7 +34,16 @@ import numpy as np
 
 from xrae_jsbsim import states as st
 
-__all__ = ["Recorder", "RunRecord"]
+__all__ = ["FRAME_COLUMNS", "FRAME_COURSE", "Recorder", "RunRecord"]
+
+#: Columns of :attr:`RunRecord.frame`: the formation frame's reference point, its units in
+#: the names.
+FRAME_COLUMNS: tuple[str, ...] = (
+    "frame_north_m", "frame_east_m", "frame_height_m", "frame_course_rad",
+    "frame_turn_rate_rps", "frame_airspeed_mps",
+)
+#: Index of the frame's course in :data:`FRAME_COLUMNS`.
+FRAME_COURSE: int = 3
 
 
 @dataclass(frozen=True)
@@ -66,6 +75,14 @@ class RunRecord:
     wind_ned_mps
         Wind at each aircraft (N, T, 3) NED [m/s] (velocity of the air mass,
         positive down = sinking).
+    slot_m
+        Each aircraft's slot in the formation's moving frame (N, T, 3): north,
+        east, height [m]; None when the scenario flies heights only (no
+        ``[formation]`` shape or offsets).
+    frame
+        The formation frame's reference point (T, 6) in :data:`FRAME_COLUMNS`
+        order (north, east, height [m], course [rad, from north clockwise],
+        turn rate [rad/s, positive right], airspeed [m/s]); None with ``slot_m``.
     """
 
     time_s: np.ndarray
@@ -81,6 +98,22 @@ class RunRecord:
     height_tracked: tuple[bool, ...]
     airspeed_tracked: tuple[bool, ...]
     wind_ned_mps: np.ndarray
+    slot_m: np.ndarray | None = None
+    frame: np.ndarray | None = None
+
+    @property
+    def slot_errors_m(self) -> np.ndarray | None:
+        """Slot errors (N, T, 3): along-track, cross-track (right), height (up) [m], the
+        aircraft's position minus its slot's in the frame's axes at each sample; None
+        without a formation frame (:meth:`controllers.interface.SlotReference.errors_m`
+        at every sample)."""
+        if self.slot_m is None or self.frame is None:
+            return None
+        d = self.states[:, :, [st.NORTH, st.EAST, st.HEIGHT]] - self.slot_m
+        course = self.frame[:, FRAME_COURSE]
+        c, s = np.cos(course), np.sin(course)
+        return np.stack([d[..., 0] * c + d[..., 1] * s, -d[..., 0] * s + d[..., 1] * c,
+                         d[..., 2]], axis=-1)
 
     @property
     def n_agents(self) -> int:
