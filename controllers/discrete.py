@@ -81,6 +81,7 @@ __all__ = [
     "dare",
     "design_discrete",
     "design_realistic",
+    "law_coordinates",
     "realistic_weights",
     "spectral_radius_discrete",
 ]
@@ -216,6 +217,15 @@ def _law_coordinates(
 ) -> tuple[np.ndarray, np.ndarray, int, int, int]:
     """Per-tick (Phi, Gamma) on v = [x(, h), z, delta, u in flight]; sizes (n_meas, p, q)."""
     A_s, B_s, C = _measured_model(A, B, integral)
+    return law_coordinates(A_s, B_s, C, spec)
+
+
+def law_coordinates(
+    A_s: np.ndarray, B_s: np.ndarray, C: np.ndarray | None, spec: DiscreteSpec
+) -> tuple[np.ndarray, np.ndarray, int, int, int]:
+    """Per-tick (Phi, Gamma) of any measured agent (A_s, B_s) with the law's integrators
+    ``z_k = z_{k-1} + T C s_k`` (C None: none) on v = [s, z, delta, u in flight]; sizes
+    (n_meas, p, q): measured states, integrators, actuator and in-flight states."""
     n_meas = A_s.shape[0]
     A_a, B_a = with_actuators(A_s, B_s, spec.actuator_time_constants_s)
     n_s = A_a.shape[0]

@@ -80,6 +80,7 @@ __all__ = [
     "PolicyKind",
     "TrimPoint",
     "link_loss_closed_loop",
+    "neighbour_sum",
 ]
 
 
@@ -158,6 +159,51 @@ class Command:
     neighbours_used: tuple[int, ...]
     neighbours_held: tuple[int, ...]
     neighbours_dropped: tuple[int, ...]
+
+
+def neighbour_sum(
+    policy: NeighbourPolicy, gains: LocalGains, memory: dict[int, NeighbourSample],
+    t_s: float, samples: Mapping[int, NeighbourSample],
+) -> tuple[np.ndarray, tuple[int, ...], tuple[int, ...], tuple[int, ...]]:
+    """The sum of the usable neighbour vectors under ``policy`` and who was used, held, dropped.
+
+    ``memory`` keeps the newest sample of each neighbour (HOLD_THEN_DROP) and is
+    updated in place; a vector of the wrong length is a :class:`LawError`.
+    """
+    n = len(gains.states)
+    total = np.zeros(n)
+    used: list[int] = []
+    held: list[int] = []
+    dropped: list[int] = []
+    hold = policy.kind is PolicyKind.HOLD_THEN_DROP
+    for j in gains.neighbours:
+        sample = samples.get(j)
+        if sample is not None:
+            vec = np.asarray(sample.vector, dtype=float)
+            if vec.shape != (n,):
+                raise LawError(
+                    f"agent {j}'s vector has shape {vec.shape}, expected ({n},) "
+                    f"for states {gains.states}"
+                )
+            if hold:
+                last = memory.get(j)
+                if last is None or sample.stamp_s >= last.stamp_s:
+                    memory[j] = NeighbourSample(float(sample.stamp_s), vec.copy())
+        if hold:
+            sample = memory.get(j)
+        if sample is None:
+            dropped.append(j)
+            continue
+        age = max(0.0, t_s - float(sample.stamp_s))
+        if age <= policy.stale_after_s:
+            used.append(j)
+        elif hold and age <= policy.hold_s:
+            held.append(j)
+        else:
+            dropped.append(j)
+            continue
+        total += np.asarray(sample.vector, dtype=float)
+    return total, tuple(used), tuple(held), tuple(dropped)
 
 
 def _clip(value: float, low: float, high: float) -> tuple[float, bool]:
@@ -298,39 +344,7 @@ class AgentLaw:
     def _neighbour_sum(
         self, t_s: float, samples: Mapping[int, NeighbourSample]
     ) -> tuple[np.ndarray, tuple[int, ...], tuple[int, ...], tuple[int, ...]]:
-        total = np.zeros(self._n)
-        used: list[int] = []
-        held: list[int] = []
-        dropped: list[int] = []
-        hold = self.policy.kind is PolicyKind.HOLD_THEN_DROP
-        for j in self.gains.neighbours:
-            sample = samples.get(j)
-            if sample is not None:
-                vec = np.asarray(sample.vector, dtype=float)
-                if vec.shape != (self._n,):
-                    raise LawError(
-                        f"agent {j}'s vector has shape {vec.shape}, expected ({self._n},) "
-                        f"for states {self.gains.states}"
-                    )
-                if hold:
-                    last = self._memory.get(j)
-                    if last is None or sample.stamp_s >= last.stamp_s:
-                        self._memory[j] = NeighbourSample(float(sample.stamp_s), vec.copy())
-            if hold:
-                sample = self._memory.get(j)
-            if sample is None:
-                dropped.append(j)
-                continue
-            age = max(0.0, t_s - float(sample.stamp_s))
-            if age <= self.policy.stale_after_s:
-                used.append(j)
-            elif hold and age <= self.policy.hold_s:
-                held.append(j)
-            else:
-                dropped.append(j)
-                continue
-            total += np.asarray(sample.vector, dtype=float)
-        return total, tuple(used), tuple(held), tuple(dropped)
+        return neighbour_sum(self.policy, self.gains, self._memory, t_s, samples)
 
     # --------------------------------------------------------------- update
     def step(self, tick: Tick) -> ControlOutput:

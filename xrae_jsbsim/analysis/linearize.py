@@ -5,7 +5,10 @@ with a step chosen per variable (:data:`FD_STEPS`) give the full 12-state,
 4-input Jacobians; from them come the longitudinal model in the paper's
 variables (x = u, w, q, theta; inputs elevator, throttle), the lateral model
 (v, p, r, phi; aileron, rudder) and the height row
-h_dot = C_h [u, w, q, theta].
+h_dot = C_h [u, w, q, theta]; and the model of one aircraft on the full motion
+(:func:`full_motion`: both blocks with the heading and the slot errors, whose
+rows are the finite differences of the position derivatives at course 0:
+along = north, cross = east, up = height).
 """
 
 from __future__ import annotations
@@ -15,6 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from controllers import interface
+from controllers.full_motion import FULL_INPUTS, FULL_STATES, FullMotionModel
 from xrae_jsbsim import states as st
 from xrae_jsbsim.operating_point import OperatingPoint
 from xrae_jsbsim.plants.protocol import DerivativeModel
@@ -27,6 +31,7 @@ __all__ = [
     "LONGITUDINAL_STATES",
     "LinearModel",
     "Linearization",
+    "full_motion",
     "jacobians",
     "linearize",
 ]
@@ -136,6 +141,24 @@ def _sub(A: np.ndarray, B: np.ndarray, states: tuple[str, ...],
     i = [st.STATE_NAMES.index(s) for s in states]
     k = [st.CONTROL_NAMES.index(c) for c in inputs]
     return LinearModel(A=A[np.ix_(i, i)], B=B[np.ix_(i, k)], states=states, inputs=inputs)
+
+
+#: The plant's state behind each state of :data:`controllers.full_motion.FULL_STATES` at
+#: course 0: the slot errors' derivatives are those of north, east and height.
+FULL_MOTION_PLANT_STATES: dict[str, str] = {"along": "north", "cross": "east", "up": "height"}
+
+
+def full_motion(lin: Linearization) -> FullMotionModel:
+    """The full-motion model of one aircraft from its finite-difference Jacobians.
+
+    States :data:`~controllers.full_motion.FULL_STATES` (the slot errors are
+    the position deviations at course 0, :data:`FULL_MOTION_PLANT_STATES`),
+    inputs (elevator, throttle, aileron, rudder); about the linearization's trim.
+    """
+    names = tuple(FULL_MOTION_PLANT_STATES.get(s, s) for s in FULL_STATES)
+    sub = _sub(lin.A_full, lin.B_full, names, FULL_INPUTS)
+    x = lin.operating_point.state
+    return FullMotionModel(sub.A, sub.B, float(x[st.U]), float(x[st.W]), float(x[st.THETA]))
 
 
 def linearize(model: DerivativeModel, op: OperatingPoint) -> Linearization:

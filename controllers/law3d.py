@@ -1,0 +1,271 @@
+"""The per-agent law of the full-motion design: fly a slot of a moving formation frame.
+
+A :class:`SlotLaw` flies the gains of :func:`controllers.formation3d.design_3d`
+(continuous or discrete) about straight flight, with the slot's turn entering
+as a reference with feedforward. At each tick, from ``tick.slot``
+(:class:`~controllers.interface.SlotReference`) it forms the deviation state
+
+    x = (u - u_ref, w - w_ref, q - q_ff, theta - theta_ff,
+         v, p - p_ff, r - r_ff, phi - phi_ff, psi - course,
+         along, cross, up)
+
+- the slot errors in the frame's axes (:meth:`SlotReference.errors_m`), the
+  heading against the slot's course (wrapped to +-pi);
+- the airspeed against the slot's feedforward airspeed: ``u_ref, w_ref`` are the
+  trim's body velocities moved by ``(V_slot - V0)`` along the trim's velocity
+  (``cos(theta0), sin(theta0)``);
+- the steady turn at the slot's bank ``phi_ff`` and turn rate ``Omega``:
+  ``p_ff = -Omega sin(theta_ff)``, ``q_ff = Omega sin(phi_ff) cos(theta_ff)``,
+  ``r_ff = Omega cos(phi_ff) cos(theta_ff)``, with the pitch and the control
+  increments of a steady coordinated turn at that bank (:class:`TurnFeedforward`,
+  from the plant's trimmed turns; none: straight-flight trim).
+
+It integrates the three slot errors (rectangle rule at the ticks, conditional
+integration against windup on all four inputs:
+:func:`controllers.integral.conditional_integration`), propagates a discrete
+design's actuator estimates and commands in flight (:class:`~controllers.
+sampled.InternalModel`) from what it sent, shares its whole design vector
+``v = (x, z, eta)`` and uses its neighbours' by the height law's policy
+(:func:`controllers.law.neighbour_sum`: drop or hold then drop): a lost link
+leaves each aircraft flying its slot on what it still receives.
+
+    u = trim + feedforward(phi_ff) - own v_i - neighbour sum_j v_j
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from controllers.distributed import LocalGains
+from controllers.errors import LawError
+from controllers.full_motion import FULL_INPUTS, FULL_STATES, SLOT_INTEGRATORS
+from controllers.integral import conditional_integration
+from controllers.interface import (
+    ControlCommand,
+    ControlLimits,
+    ControlOutput,
+    NeighbourSample,
+    OwnMeasurement,
+    SlotReference,
+    Tick,
+    TrimPoint,
+)
+from controllers.law import Command, NeighbourPolicy, neighbour_sum
+from controllers.sampled import InternalModel
+
+__all__ = ["SlotLaw", "TurnFeedforward", "neighbour_vectors"]
+
+
+@dataclass(frozen=True)
+class TurnFeedforward:
+    """Steady coordinated turns at the trim airspeed, as increments on wings-level trim.
+
+    Attributes
+    ----------
+    banks_rad
+        Bank angles, ascending from 0 [rad] (turns to the right).
+    theta_rad, elevator_rad, throttle, aileron_rad, rudder_rad
+        Pitch and controls of each turn minus the wings-level trim's [rad, 1].
+        A left turn has the same pitch, elevator and throttle and the opposite
+        aileron and rudder (the aircraft is symmetric).
+    """
+
+    banks_rad: tuple[float, ...]
+    theta_rad: tuple[float, ...]
+    elevator_rad: tuple[float, ...]
+    throttle: tuple[float, ...]
+    aileron_rad: tuple[float, ...]
+    rudder_rad: tuple[float, ...]
+
+    def __post_init__(self) -> None:
+        n = len(self.banks_rad)
+        cols = (self.theta_rad, self.elevator_rad, self.throttle, self.aileron_rad,
+                self.rudder_rad)
+        if n < 2 or any(len(c) != n for c in cols) or self.banks_rad[0] != 0.0 or any(
+                b2 <= b1 for b1, b2 in zip(self.banks_rad, self.banks_rad[1:], strict=False)):
+            raise LawError("turn feedforward needs >= 2 ascending banks from 0 rad with one "
+                           "value of each increment per bank")
+
+    def at(self, bank_rad: float) -> tuple[float, np.ndarray]:
+        """(pitch increment [rad], control increments in FULL_INPUTS order) at ``bank_rad``.
+
+        Interpolated linearly in |bank|, held beyond the last bank tabulated.
+        """
+        b = abs(float(bank_rad))
+        sign = 1.0 if bank_rad >= 0.0 else -1.0
+
+        def f(col: tuple[float, ...]) -> float:
+            return float(np.interp(b, self.banks_rad, col))
+
+        du = np.array([f(self.elevator_rad), f(self.throttle), sign * f(self.aileron_rad),
+                       sign * f(self.rudder_rad)])
+        return f(self.theta_rad), du
+
+
+def _wrap(angle_rad: float) -> float:
+    return (angle_rad + math.pi) % (2.0 * math.pi) - math.pi
+
+
+def _limits(lim: ControlLimits) -> tuple[np.ndarray, np.ndarray]:
+    low = np.array([lim.elevator_min_rad, lim.throttle_min, lim.aileron_min_rad,
+                    lim.rudder_min_rad])
+    high = np.array([lim.elevator_max_rad, lim.throttle_max, lim.aileron_max_rad,
+                     lim.rudder_max_rad])
+    return low, high
+
+
+class SlotLaw:
+    """One agent's full-motion law (module docstring); a :class:`~controllers.interface.
+    AgentControl`.
+
+    Parameters
+    ----------
+    agent_id
+        Must equal ``gains.agent_id``.
+    gains
+        Own and neighbour gains on ``(x, z[, eta])`` (:meth:`controllers.formation3d.
+        Design3D.local_gains`).
+    trim, limits
+        Absolute wings-level trim and the actuator limits.
+    neighbour_policy
+        What to do with missing or stale neighbour vectors.
+    internal
+        The discrete design's actuator and in-flight states, or None.
+    feedforward
+        Steady-turn increments, or None (straight-flight trim in a turn).
+    """
+
+    tracked: frozenset[str] = frozenset()
+
+    def __init__(self, agent_id: int, gains: LocalGains, trim: TrimPoint,
+                 limits: ControlLimits, neighbour_policy: NeighbourPolicy,
+                 internal: InternalModel | None = None,
+                 feedforward: TurnFeedforward | None = None) -> None:
+        expected = (*FULL_STATES, *SLOT_INTEGRATORS,
+                    *(() if internal is None else internal.states))
+        if gains.agent_id != agent_id:
+            raise LawError(f"gains are for agent {gains.agent_id}, not agent {agent_id}")
+        if tuple(gains.states) != expected or tuple(gains.inputs) != FULL_INPUTS:
+            raise LawError(f"gains are for states {gains.states} and inputs {gains.inputs}; "
+                           f"the slot law needs {expected} and {FULL_INPUTS}: design them "
+                           "with controllers.formation3d.design_3d")
+        self.agent_id = agent_id
+        self.gains = gains
+        self.trim = trim
+        self.limits = limits
+        self.policy = neighbour_policy
+        self.internal = internal
+        self.feedforward = feedforward
+        self._n = len(expected)
+        self._low, self._high = _limits(limits)
+        self._trim_u = np.array([trim.elevator0_rad, trim.throttle0, trim.aileron0_rad,
+                                 trim.rudder0_rad])
+        k = len(FULL_STATES)
+        self._integrator_gain = gains.own[:, k : k + len(SLOT_INTEGRATORS)]
+        self._z = np.zeros(len(SLOT_INTEGRATORS))
+        self._eta = np.zeros(0 if internal is None else internal.n_states)
+        self._memory: dict[int, NeighbourSample] = {}
+        self._t_last: float | None = None
+        self._shared = np.zeros(self._n)
+
+    @property
+    def neighbours(self) -> tuple[int, ...]:
+        return self.gains.neighbours
+
+    @property
+    def shared_size(self) -> int:
+        """Length of the shared vector (x, z, eta)."""
+        return self._n
+
+    @property
+    def integrators(self) -> np.ndarray:
+        """The slot-error integrators (along, cross, up) [m s]."""
+        return self._z.copy()
+
+    def deviation(self, own: OwnMeasurement, slot: SlotReference) -> tuple[np.ndarray,
+                                                                           np.ndarray]:
+        """(x of the module docstring (12,), the feedforward control increments (4,))."""
+        tr = self.trim
+        theta_ff, du_ff = (0.0, np.zeros(4)) if self.feedforward is None else (
+            self.feedforward.at(slot.bank_rad))
+        theta_ref = tr.theta0_rad + theta_ff
+        dv = slot.airspeed_mps - tr.airspeed0_mps
+        c0, s0 = math.cos(tr.theta0_rad), math.sin(tr.theta0_rad)
+        om, phi = slot.turn_rate_rps, slot.bank_rad
+        ct = math.cos(theta_ref)
+        along, cross, up = slot.errors_m(own.north_m, own.east_m, own.height_m)
+        x = np.array([
+            own.u_mps - tr.u0_mps - c0 * dv, own.w_mps - tr.w0_mps - s0 * dv,
+            own.q_rps - om * math.sin(phi) * ct, own.theta_rad - theta_ref,
+            own.lateral_v_mps, own.p_rps + om * math.sin(theta_ref),
+            own.r_rps - om * math.cos(phi) * ct, own.phi_rad - phi,
+            _wrap(own.psi_rad - slot.course_rad), along, cross, up])
+        return x, du_ff
+
+    def step(self, tick: Tick) -> ControlOutput:
+        """The interface call: command and shared vector at this tick (module docstring).
+
+        Raises
+        ------
+        LawError
+            No slot in the tick (the scenario flies heights only), time going
+            back, a non-finite measurement or a neighbour vector of the wrong size.
+        """
+        if tick.slot is None:
+            raise LawError(f"agent {self.agent_id}: the slot law flies a slot of a moving "
+                           "formation frame and the tick has none: give the scenario a "
+                           "[formation] with a shape or offsets, or use kind "
+                           "'distributed_integral' for the paper's heights")
+        t_s = self._checked_time(tick.t_s, tick.own)
+        dt = 0.0 if self._t_last is None else t_s - self._t_last
+        total, used, held, dropped = neighbour_sum(self.policy, self.gains, self._memory,
+                                                   t_s, tick.neighbours)
+        x, du_ff = self.deviation(tick.own, tick.slot)
+        base = self._trim_u + du_ff
+
+        def command(z: np.ndarray) -> np.ndarray:
+            v = np.concatenate([x, z, self._eta])
+            return base - self.gains.own @ v - self.gains.neighbour @ total
+
+        raw = command(self._z)
+        self._z = conditional_integration(self._z, x[9:12], dt, self._integrator_gain,
+                                          list(raw > self._high), list(raw < self._low))
+        raw = command(self._z)
+        sat = np.clip(raw, self._low, self._high)
+        self._shared = np.concatenate([x, self._z, self._eta])
+        self._t_last = t_s
+        if self.internal is not None:
+            self._eta = self.internal.Phi @ self._eta + self.internal.Gamma @ (sat - base)
+        clipped = sat != raw
+        detail = Command(
+            elevator_rad=float(sat[0]), throttle=float(sat[1]), aileron_rad=float(sat[2]),
+            rudder_rad=float(sat[3]), elevator_unsaturated_rad=float(raw[0]),
+            throttle_unsaturated=float(raw[1]), elevator_saturated=bool(clipped[0]),
+            throttle_saturated=bool(clipped[1]), aileron_saturated=bool(clipped[2]),
+            rudder_saturated=bool(clipped[3]), neighbours_used=used, neighbours_held=held,
+            neighbours_dropped=dropped)
+        return ControlOutput(ControlCommand(float(sat[0]), float(sat[1]), float(sat[2]),
+                                            float(sat[3])), self._shared.copy(), detail)
+
+    def _checked_time(self, t_s: float, own: OwnMeasurement) -> float:
+        t_s = float(t_s)
+        if self._t_last is not None and t_s < self._t_last:
+            raise LawError(f"time went back from {self._t_last} s to {t_s} s: pass a "
+                           "monotonic clock")
+        values: Sequence[float | None] = (own.u_mps, own.w_mps, own.q_rps, own.theta_rad,
+                                          own.height_m, own.v_mps, own.p_rps, own.r_rps,
+                                          own.phi_rad, own.north_m, own.east_m, own.psi_rad)
+        if not math.isfinite(t_s) or not all(v is None or math.isfinite(v) for v in values):
+            raise LawError(f"non-finite input to agent {self.agent_id}'s slot law: check "
+                           "the state estimate")
+        return t_s
+
+
+def neighbour_vectors(outputs: Mapping[int, ControlOutput], t_s: float
+                      ) -> dict[int, NeighbourSample]:
+    """Each agent's shared vector of ``outputs`` as a sample stamped ``t_s`` (tests, loops)."""
+    return {i: NeighbourSample(float(t_s), np.asarray(o.shared)) for i, o in outputs.items()}
