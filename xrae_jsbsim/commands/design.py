@@ -18,6 +18,13 @@ it gives the spectral radius at that delay (neighbour vectors one tick old, as
 the simulation loop has them; and fresh) with the graph whole and without link
 1-2, and the delay margins with fresh and with one-tick-old neighbour vectors
 (:func:`controllers.margins.loop_margins`).
+
+``--full-motion`` (issue 27): the distributed design on the full motion of
+each aircraft with its slot errors (:mod:`controllers.formation3d`, the
+``distributed_3d`` kind's), continuous with ``--design paper`` and discrete
+with ``--design discrete``; ``--actuator-lag-ms`` then takes one value or
+four (elevator, throttle, aileron, rudder); its certificates
+(:mod:`xrae_jsbsim.sim.design.report3d`) scale to 1,000 agents.
 """
 
 from __future__ import annotations
@@ -107,6 +114,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--margins-on", default=",".join(MODELS),
                         help="models the sampled-data figures are computed on, comma "
                              f"separated from {', '.join(MODELS)} (default: all)")
+    parser.add_argument("--full-motion", action="store_true",
+                        help="the full-motion design of issue 27 (slot errors along, cross, "
+                             "up; four inputs): kind distributed_3d")
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     parser.add_argument("--allow-large-runs", action="store_true",
                         help=f"design for more than {LARGE_DESIGN_AGENTS} agents (slow: the "
@@ -170,7 +180,7 @@ def _lags(text: str | None) -> tuple[float, ...] | None:
                           ) from None
     if len(values) == 1:
         values *= len(INPUTS)
-    if len(values) != len(INPUTS):
+    if len(values) not in (len(INPUTS), 4):
         raise DesignError(f"--actuator-lag-ms takes 'E,T' or one value in ms, got {text!r}")
     return tuple(values)
 
@@ -195,8 +205,32 @@ def run(args: argparse.Namespace) -> int:
         timing = FormationTiming(args.control_hz, args.delay_ms * 1e-3, "one_tick_old")
     except ControllersError as exc:
         raise DesignError(str(exc)) from exc
+    request = DesignRequest(args.graph, outputs, args.a, args.b, args.model, timing,
+                            _lags(args.actuator_lag_ms), _models(args.margins_on))
+    if args.full_motion:
+        from xrae_jsbsim.sim.design.report3d import full_motion_report
+
+        report = full_motion_report(request, args.design == "discrete")
+        print(json.dumps(report, indent=2) if args.json else _text_3d(report))
+        return 0
     make = discrete_report if args.design == "discrete" else design_report
-    report = make(DesignRequest(args.graph, outputs, args.a, args.b, args.model, timing,
-                                _lags(args.actuator_lag_ms), _models(args.margins_on)))
+    report = make(request)
     print(json.dumps(report, indent=2) if args.json else _text(report))
     return 0
+
+
+def _text_3d(report: dict[str, object]) -> str:
+    cert = report["certificate"]
+    assert isinstance(cert, dict)
+    loop = cert.get("loop") or {}
+    return "\n".join([
+        f"full-motion design ({report['form']}) on model {report['model']}; graph "
+        f"{report['graph']}; solved by {report['solved']} in {report['design_time_s']:.3f} s",
+        f"identity |P_a11 + (N_min-1) P_a12 - P| / |P| = {report['identity_relative_error']:.3e}",
+        f"spectral abscissa: {_fmt(report['spectral_abscissa'])} 1/s; link 1-2 lost: "
+        f"{_fmt(report['spectral_abscissa_link_1_2_lost'])} 1/s; stable {report['stable']}",
+        f"cost ratio to centralized LQR: {_fmt(report['cost_ratio_to_centralized'])}",
+        f"sampled-data spectral radius {_fmt(loop.get('spectral_radius'))} (link 1-2 lost "
+        f"{_fmt(loop.get('spectral_radius_after_faults'))}); delay margin "
+        f"{_fmt(loop.get('delay_margin_s'), '.4f')} s",
+    ])

@@ -30,16 +30,24 @@ from xrae_jsbsim.errors import XraeError
 from xrae_jsbsim.operating_point import OperatingPoint
 
 if TYPE_CHECKING:
+    from controllers.full_motion import FullMotionModel
+    from controllers.law3d import TurnFeedforward
     from xrae_jsbsim.analysis.linearize import Linearization
 
 __all__ = [
     "DEFAULT_PLANET",
+    "TURN_FEEDFORWARD_BANKS_DEG",
     "RunError",
+    "full_motion_plant_model",
     "longitudinal_model",
     "model_linearization",
     "paper_condition_model",
     "trim_operating_point",
+    "turn_feedforward",
 ]
+
+#: Banks of the steady turns the full-motion law's feedforward is tabulated at [deg].
+TURN_FEEDFORWARD_BANKS_DEG: tuple[float, ...] = (0.0, 10.0, 20.0, 30.0, 40.0)
 
 #: The planet of a derivative model when none is named (the native plant's gravity).
 DEFAULT_PLANET = "test_sphere"
@@ -131,3 +139,61 @@ def paper_condition_model(model: str) -> tuple[np.ndarray, np.ndarray, float]:
                        f"{lon.inputs}; the design needs {STATES} and {INPUTS}")
     return (np.array(lon.A, dtype=float), np.array(lon.B, dtype=float),
             lin.operating_point.airspeed_mps)
+
+
+@functools.lru_cache(maxsize=32)
+def full_motion_plant_model(plant: str, airspeed_mps: float, height_m: float,
+                            planet: str = DEFAULT_PLANET) -> FullMotionModel:
+    """The model of one aircraft on the full motion (:mod:`controllers.full_motion`).
+
+    A nonlinear plant's own: its 12-state finite differences about its trim
+    (:func:`xrae_jsbsim.analysis.linearize.full_motion`). The linear plant's:
+    model (3), the native aircraft's lateral linearization at the same trim, and
+    the kinematic rows in closed form (:func:`controllers.full_motion.full_motion_model`).
+    """
+    from controllers.full_motion import full_motion_model
+    from xrae_jsbsim import states as st
+    from xrae_jsbsim.analysis.linearize import full_motion
+
+    if plant != "linear":
+        return full_motion(model_linearization(plant, airspeed_mps, height_m, planet))
+    op = trim_operating_point(plant, airspeed_mps, height_m, planet)
+    lat = model_linearization("native", airspeed_mps, height_m, planet).lateral
+    x = op.state
+    return full_motion_model(A_PAPER, B_PAPER, lat.A, lat.B, float(x[st.U]), float(x[st.W]),
+                             float(x[st.THETA]))
+
+
+@functools.lru_cache(maxsize=32)
+def turn_feedforward(plant: str, airspeed_mps: float, height_m: float,
+                     planet: str = DEFAULT_PLANET) -> TurnFeedforward:
+    """Steady coordinated turns of ``plant`` at :data:`TURN_FEEDFORWARD_BANKS_DEG`, as
+    increments on its wings-level trim (:func:`xrae_jsbsim.analysis.trim.trim_turn`).
+
+    The linear plant flies the native aircraft's turns (model (3) is its
+    linearization). Raises :class:`RunError` when a bank has no trim.
+    """
+    from controllers.law3d import TurnFeedforward
+    from xrae_jsbsim.analysis.trim import trim_turn
+    from xrae_jsbsim.errors import TrimError
+    from xrae_jsbsim.plants.registry import derivative_model
+
+    source = "native" if plant == "linear" else plant
+    level = trim_operating_point(source, airspeed_mps, height_m, planet)
+    cols: dict[str, list[float]] = {k: [] for k in ("theta", "elev", "thr", "ail", "rud")}
+    for bank in TURN_FEEDFORWARD_BANKS_DEG:
+        try:
+            t = (level if bank == 0.0 else
+                 trim_turn(derivative_model(source, planet), airspeed_mps, math.radians(bank),
+                           height_m))
+        except TrimError as exc:
+            raise RunError(f"no steady turn of {plant} at {bank:g} deg bank for the slot "
+                           f"law's feedforward: {exc}") from None
+        cols["theta"].append(t.theta_rad - level.theta_rad)
+        cols["elev"].append(t.elevator_rad - level.elevator_rad)
+        cols["thr"].append(t.throttle - level.throttle)
+        cols["ail"].append(getattr(t, "aileron_rad", 0.0))
+        cols["rud"].append(getattr(t, "rudder_rad", 0.0))
+    return TurnFeedforward(tuple(math.radians(b) for b in TURN_FEEDFORWARD_BANKS_DEG),
+                           tuple(cols["theta"]), tuple(cols["elev"]), tuple(cols["thr"]),
+                           tuple(cols["ail"]), tuple(cols["rud"]))

@@ -59,6 +59,7 @@ from controllers import (
     spectral_abscissa,
 )
 from controllers.interface import ControllerFaultError, LinearModel, closed_loop_of
+from controllers.law3d import SlotLaw, TurnFeedforward
 from controllers.paper import INPUTS, STATES
 from xrae_jsbsim.operating_point import OperatingPoint
 from xrae_jsbsim.sim.command_delay import CommandDelay, command_delay
@@ -78,6 +79,7 @@ from xrae_jsbsim.sim.laws import (
 from xrae_jsbsim.sim.scenario import CONTROLLER_KINDS, ControllerSpec, Scenario
 
 __all__ = [
+    "DISTRIBUTED_3D",
     "EXTERNAL_AGENTS_REASON",
     "PLUGIN_NO_CERTIFICATE_REASON",
     "PLUGIN_NO_CLOSED_LOOP_REASON",
@@ -89,6 +91,8 @@ __all__ = [
     "lateral_timing",
 ]
 
+#: The full-motion kind (issue 27): :mod:`controllers.formation3d` and its slot law.
+DISTRIBUTED_3D = "distributed_3d"
 #: Why the design figures of an ``--agents external`` run are null.
 EXTERNAL_AGENTS_REASON = ("external agents fly their own laws: the testbed knows no linear "
                           "closed loop of them")
@@ -200,6 +204,9 @@ class Design:
         theta, and the input weight (rho I with integral action).
     source
         The scenario file it was designed for (named in errors).
+    feedforward
+        ``distributed_3d``: the steady-turn increments its slot laws fly in a
+        turn (:func:`~xrae_jsbsim.sim.design.models.turn_feedforward`); else None.
     """
 
     key: DesignKey
@@ -218,6 +225,7 @@ class Design:
     W: np.ndarray
     R: np.ndarray
     source: str = ""
+    feedforward: TurnFeedforward | None = None
 
     @property
     def delay(self) -> CommandDelay:
@@ -262,6 +270,9 @@ class Design:
                   else NeighbourPolicy.hold_then_drop(c.hold_s, c.stale_after_s))
         trim = trim_point(self.operating_point)
         internal = getattr(self.flown, "internal", None)
+        if c.kind == DISTRIBUTED_3D:
+            return [SlotLaw(i, g, trim, self.limits, policy, internal, self.feedforward)
+                    for i, g in zip(self.key.graph.agents, self.gains, strict=True)]
         try:
             return [AgentLaw(i, g, trim, self.limits, policy, self.integral, self.lateral,
                              internal)
@@ -443,6 +454,11 @@ def _design(key: DesignKey, source: str) -> Design:
             from xrae_jsbsim.analysis.lateral_design import design as design_lateral
 
             lateral = design_lateral(lat, timing)
+        if c.kind == DISTRIBUTED_3D:
+            from xrae_jsbsim.sim.design.service3d import design_3d_of
+
+            return Design(**base, lateral_model=lat, lateral=None, R=R,
+                          **design_3d_of(key))
         made = _gains(key, op, A, B, q_ii, q_ij, R)
     except ControllersError as exc:
         raise RunError(f"{source}: controller: {exc}") from None
@@ -491,6 +507,10 @@ def _abscissa(d: Design, lost: tuple[tuple[int, int], ...]) -> float:
     if c.kind == "lqr":
         K = d.gains[0].own
         return float(np.max(np.linalg.eigvals(d.model.A - d.model.B @ K).real))
+    if c.kind == DISTRIBUTED_3D:
+        from xrae_jsbsim.sim.design.service3d import abscissa_3d
+
+        return abscissa_3d(d.flown, lost)
     if c.design == "discrete":
         from xrae_jsbsim.sim.discrete_design import equivalent_abscissa
 
@@ -507,6 +527,10 @@ def _sampled_data(d: Design, lost: tuple[tuple[int, int], ...]) -> dict[str, Any
     from xrae_jsbsim.sim.evaluation.stability import flown_loop_margins
 
     k = d.key
+    if k.controller.kind == DISTRIBUTED_3D:
+        from xrae_jsbsim.sim.design.service3d import sampled_data_3d
+
+        return sampled_data_3d(k, d.flown, lost)
     A, B, taus = d.plant_model.A, d.plant_model.B, k.actuator_time_constants_s
     flown = d.flown
     if flown is None:  # plain LQR: no neighbour term

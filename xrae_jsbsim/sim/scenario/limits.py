@@ -107,8 +107,10 @@ LARGE_DESIGN_AGENTS = 200
 
 # ----------------------------------------------------------------- closed lists
 #: The built-in control laws (``controller.kind``): plain single-agent LQR, distributed
-#: LQR (Theorem 4.1), distributed LQR with integral action.
-CONTROLLER_KINDS: tuple[str, ...] = ("lqr", "distributed", "distributed_integral")
+#: LQR (Theorem 4.1), distributed LQR with integral action, and the full-motion distributed
+#: LQR that flies a slot of a moving formation frame (issue 27, ``controllers.formation3d``).
+CONTROLLER_KINDS: tuple[str, ...] = ("lqr", "distributed", "distributed_integral",
+                                     "distributed_3d")
 #: ``controller.kind`` of a plug-in: ``package.module:factory`` (dotted attribute allowed).
 PLUGIN_KIND_PATTERN = re.compile(r"^[A-Za-z_]\w*(\.[A-Za-z_]\w*)*:[A-Za-z_]\w*(\.[A-Za-z_]\w*)*$")
 #: Entry-point group in which an installed package registers controller names.

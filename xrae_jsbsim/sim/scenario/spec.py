@@ -173,7 +173,7 @@ class ControllerSpec:
 
     kind: str = setting(
         "distributed_integral",
-        "lqr | distributed | distributed_integral | "
+        "lqr | distributed | distributed_integral | distributed_3d | "
         "package.module:factory (a plug-in) | a name registered in the "
         "xrae_jsbsim.controllers entry-point group",
     )
@@ -286,7 +286,8 @@ def default_design(kind: str) -> str:
     >>> default_design("distributed_integral"), default_design("lqr")
     ('discrete', 'paper')
     """
-    return "discrete" if kind in ("distributed", "distributed_integral") else "paper"
+    return "discrete" if kind in ("distributed", "distributed_integral",
+                                  "distributed_3d") else "paper"
 
 
 def design_defaults(design: str) -> tuple[tuple[float, ...], float]:
