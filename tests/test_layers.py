@@ -27,7 +27,7 @@ EXPECTED_LAYERS = [
     "analysis | mavlink",
     "plants",
     "errors : faults : states : frames : atmosphere : turbulence : operating_point"
-    " : aircraft_data : sensing : vehicle_limits",
+    " : aircraft_data : sensing : vehicle_limits : formation_frame",
 ]
 
 

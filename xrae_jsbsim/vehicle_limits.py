@@ -16,7 +16,8 @@ one-line error).
 
 from __future__ import annotations
 
-__all__ = ["AGENT_PORT_BASE", "AIRSPEED_RANGE_MPS", "GCS_SYSID", "HEIGHT_RANGE_M"]
+__all__ = ["AGENT_PORT_BASE", "AIRSPEED_RANGE_MPS", "BANK_LIMIT_RANGE_DEG", "FORMATION_SHAPES",
+           "GCS_SYSID", "HEIGHT_RANGE_M", "SPACING_RANGE_M"]
 
 #: Heights DO_CHANGE_ALTITUDE accepts by default (MSL) [m]; scenarios are checked against it.
 HEIGHT_RANGE_M: tuple[float, float] = (10.0, 3000.0)
@@ -27,3 +28,11 @@ GCS_SYSID: int = 255
 #: External agents: vehicle i's agent listens on UDP port AGENT_PORT_BASE + i unless told
 #: otherwise (``xrae-jsbsim run --agents external --agent-port-base N``).
 AGENT_PORT_BASE: int = 14600
+#: The formation's named shapes (:mod:`xrae_jsbsim.formation_frame`), in the order the
+#: vehicles' XRAE_FORM_SHAPE parameter indexes them (0 = line_abreast).
+FORMATION_SHAPES: tuple[str, ...] = ("line_abreast", "column", "echelon_left",
+                                     "echelon_right", "v", "box", "diamond")
+#: Spacings of a named shape the vehicles' XRAE_FORM_SPACE accepts [m].
+SPACING_RANGE_M: tuple[float, float] = (0.0, 1000.0)
+#: Bank limits of a formation turn a scenario may set [deg].
+BANK_LIMIT_RANGE_DEG: tuple[float, float] = (1.0, 60.0)

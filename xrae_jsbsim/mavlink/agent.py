@@ -52,6 +52,7 @@ from controllers.interface import (
     NeighbourSample,
     OwnMeasurement,
     References,
+    SlotReference,
     Tick,
     check_output,
     fault_text,
@@ -60,6 +61,7 @@ from xrae_jsbsim.faults import CONTROLLER_FAULT, FaultLog
 from xrae_jsbsim.frames import air_relative_v_mps
 from xrae_jsbsim.mavlink.codec import wire_index
 from xrae_jsbsim.mavlink.counters import Counters
+from xrae_jsbsim.mavlink.formation_service import slot_from_values
 from xrae_jsbsim.mavlink.neighbour_guard import SHARED_VALUE_MAX
 from xrae_jsbsim.mavlink.protocol import (
     AGENT_COMPID,
@@ -68,6 +70,8 @@ from xrae_jsbsim.mavlink.protocol import (
     ODOMETRY,
     SACT,
     SHARED_VECTOR_NAME,
+    SLOT_SIZE,
+    SLOT_VECTOR_NAME,
     VEHICLE_COMPID,
     VFR_HUD,
     WIND_COV,
@@ -95,6 +99,7 @@ _HUD_AIRSPEED = wire_index(VFR_HUD.cls, "airspeed")
 # ones cannot overflow float64 and is finite exactly when all of them are (a NaN or
 # an inf makes the sum NaN or inf): one C-level sum instead of a test per value.
 _NAME_FIELD = SHARED_VECTOR_NAME.encode("ascii") + b"\x00"  # name[10], NUL-terminated
+_SLOT_NAME_FIELD = SLOT_VECTOR_NAME.encode("ascii") + b"\x00"
 # The sample of the last DEBUG_FLOAT_ARRAY values decoded (the decoder hands every
 # neighbour the same tuple): (values, n, sample or None if not finite).
 _last_sample: tuple[tuple[Any, ...] | None, int, NeighbourSample | None] = (None, 0, None)
@@ -190,6 +195,9 @@ class AgentController:
         self._fresh = False
         self._last_stamp_us = -1
         self._shared_head = struct.Struct(f"<QH10s{self._n}f")
+        #: The newest slot the vehicle sent (XRAE_SLOT), handed to the law as ``Tick.slot``;
+        #: None outside a formation frame (the paper's heights).
+        self.slot: SlotReference | None = None
         self._name_raw = SHARED_VECTOR_NAME.encode("ascii")
 
     # -- input ---------------------------------------------------------------
@@ -225,6 +233,9 @@ class AgentController:
                 self._on_airspeed(v[_HUD_AIRSPEED])
             elif msg_id == _WIND_COV_ID:
                 self._on_wind(v[_WIND])
+            elif msg_id == _DFA_ID:
+                self._on_slot(v[_DFA_NAME], v[_DFA_ARRAY_ID],
+                              v[_DFA_DATA:_DFA_DATA + SLOT_SIZE])
             else:
                 self.stats.ignored_messages += 1
         except Exception:  # a handler bug must not stop the controller
@@ -246,6 +257,9 @@ class AgentController:
             self._on_airspeed(msg.airspeed)
         elif mtype == "WIND_COV":
             self._on_wind((msg.wind_x, msg.wind_y, msg.wind_z))
+        elif mtype == "DEBUG_FLOAT_ARRAY":
+            self._on_slot(msg.name.encode("ascii") + b"\x00", msg.array_id,
+                          tuple(msg.data[:SLOT_SIZE]))
         elif mtype == "COMMAND_LONG" and msg.target_component == AGENT_COMPID:
             self._on_reference(msg)
         else:
@@ -272,6 +286,18 @@ class AgentController:
             self.stats.bad_measurements += 1
             return
         self._wind_ned = np.array(wind_ned_mps, dtype=float)
+
+    def _on_slot(self, name: bytes, array_id: int, values: Sequence[float]) -> None:
+        """The vehicle's XRAE_SLOT: the agent's slot in the formation frame (the newest
+        received goes into every tick's ``Tick.slot`` from now on)."""
+        if not name.startswith(_SLOT_NAME_FIELD) or array_id != SLOT_SIZE:
+            self.stats.ignored_messages += 1
+            return
+        slot = slot_from_values(tuple(values))
+        if slot is None:
+            self.stats.bad_measurements += 1
+            return
+        self.slot = slot
 
     def _on_vector(
         self, src: int, name: str, array_id: int, time_usec: int, data: Sequence[float]
@@ -337,7 +363,7 @@ class AgentController:
             v_air_mps=v_air, north_m=x, east_m=y, psi_rad=psi,
         )
         try:
-            output = self.law.step(Tick(t_s, own, self._samples, self.references))
+            output = self.law.step(Tick(t_s, own, self._samples, self.references, self.slot))
             cmd, vector, clipped = check_output(output, self._n, self.limits)
         except LawError as exc:  # e.g. a measurement the law refuses: no command this tick
             # A controller fault like any other (the vehicle's failsafe applies), counted

@@ -111,6 +111,12 @@ class GroundStation:
         msg = _M.MAVLink_command_long_message(target_system, VEHICLE_COMPID, command, 0, *p)
         self._outbox.append(self.endpoint.encode(msg, t_s))
 
+    def param_set(self, t_s: float, target_system: int, name: str, value: float) -> None:
+        """Queue a PARAM_SET of ``name`` (REAL32) for the next poll; PARAM_VALUE answers."""
+        msg = _M.MAVLink_param_set_message(target_system, VEHICLE_COMPID, name.encode("ascii"),
+                                           float(value), _M.MAV_PARAM_TYPE_REAL32)
+        self._outbox.append(self.endpoint.encode(msg, t_s))
+
     def send_raw(self, frame: bytes) -> None:
         """Queue arbitrary bytes (tests: forged or malformed frames)."""
         self._outbox.append(frame)

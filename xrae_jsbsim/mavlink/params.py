@@ -44,6 +44,8 @@ class Parameter:
         Range a PARAM_SET must respect (inclusive).
     description
         What it is, with its unit.
+    whole
+        PARAM_SET takes whole numbers only (an index).
     """
 
     name: str
@@ -52,6 +54,7 @@ class Parameter:
     low: float = -math.inf
     high: float = math.inf
     description: str = ""
+    whole: bool = False
 
     def __post_init__(self) -> None:
         if len(self.name) > 16:
@@ -98,7 +101,8 @@ class ParameterTable:
         p = self.params[k]
         if not p.writable:
             return "read_only", k
-        if not (math.isfinite(value) and p.low <= value <= p.high):
+        if not (math.isfinite(value) and p.low <= value <= p.high
+                and (not p.whole or float(value).is_integer())):
             return "bad_value", k
         self._on_set(p.name, float(value))
         p.value = float(value)

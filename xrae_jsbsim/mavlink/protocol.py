@@ -30,6 +30,8 @@ __all__ = [
     "ODOMETRY",
     "SACT",
     "SHARED_VECTOR_NAME",
+    "SLOT_SIZE",
+    "SLOT_VECTOR_NAME",
     "VEHICLE_COMPID",
     "VFR_HUD",
     "WIND_COV",
@@ -53,6 +55,10 @@ AGENT_COMPID: int = mavlink2.MAV_COMP_ID_ONBOARD_COMPUTER
 GCS_COMPID: int = mavlink2.MAV_COMP_ID_MISSIONPLANNER
 #: ``name`` field of the DEBUG_FLOAT_ARRAY that carries an agent's shared vector.
 SHARED_VECTOR_NAME: str = "XRAE_X"
+#: DEBUG_FLOAT_ARRAY name of the slot a vehicle sends its agent in a formation frame.
+SLOT_VECTOR_NAME: str = "XRAE_SLOT"
+#: Entries of the slot frame (its array_id): the fields of controllers.interface.SlotReference.
+SLOT_SIZE: int = 12
 
 _US_PER_S = 1_000_000
 

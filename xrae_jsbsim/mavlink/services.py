@@ -4,7 +4,9 @@ Every request a ground station may send gets the answer its MAVLink
 microservice specifies, or a clean refusal that is counted:
 
 - commands (COMMAND_LONG and COMMAND_INT, the same set): DO_CHANGE_ALTITUDE,
-  DO_CHANGE_SPEED, REQUEST_MESSAGE, REQUEST_AUTOPILOT_CAPABILITIES, GET_HOME_POSITION,
+  DO_CHANGE_SPEED, CONDITION_YAW (a formation's heading, :mod:`.formation_service`;
+  unsupported without a formation frame), REQUEST_MESSAGE,
+  REQUEST_AUTOPILOT_CAPABILITIES, GET_HOME_POSITION,
   SET_MESSAGE_INTERVAL, GET_MESSAGE_INTERVAL, COMPONENT_ARM_DISARM, DO_SET_MODE
   (and the SET_MODE message that stands for it); any other: COMMAND_ACK
   MAV_RESULT_UNSUPPORTED;
@@ -83,6 +85,11 @@ class ServedVehicle(Protocol):
 
     def change_speed(self, speed_type: float, airspeed_mps: float) -> int:
         """Apply MAV_CMD_DO_CHANGE_SPEED; returns a MAV_RESULT."""
+        ...
+
+    def condition_yaw(self, target_deg: float, rate_dps: float, direction: float,
+                      relative: float) -> int:
+        """Apply MAV_CMD_CONDITION_YAW (the formation's heading); returns a MAV_RESULT."""
         ...
 
 
@@ -178,6 +185,8 @@ class GroundServices:
             return v.change_altitude(p[0], p[1]), None
         if command == _M.MAV_CMD_DO_CHANGE_SPEED:
             return v.change_speed(p[0], p[1]), None
+        if command == _M.MAV_CMD_CONDITION_YAW:
+            return v.condition_yaw(p[0], p[1], p[2], p[3]), None
         if command == _M.MAV_CMD_REQUEST_MESSAGE:
             m = v.message(_msg_id(p[0]), t_s)
             return (_M.MAV_RESULT_ACCEPTED, m) if m is not None else (

@@ -31,15 +31,22 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from controllers.interface import SlotReference
 from xrae_jsbsim import states as st
 from xrae_jsbsim.faults import FAILSAFE_ENTRY, HANDLER_ERROR, REFUSED, FaultLog
 from xrae_jsbsim.mavlink import messages as mm
 from xrae_jsbsim.mavlink.codec import wire_index
 from xrae_jsbsim.mavlink.counters import VehicleStats, rejections
 from xrae_jsbsim.mavlink.failsafe import CommandWatchdog, FailsafeSettings, Verdict
+from xrae_jsbsim.mavlink.formation_service import (
+    FORMATION_PARAMS,
+    FormationService,
+    slot_payload,
+)
 from xrae_jsbsim.mavlink.params import Parameter, ParameterTable
 from xrae_jsbsim.mavlink.protocol import (
     AGENT_COMPID,
+    DFA,
     HOT_DECODER,
     ODOMETRY,
     SACT,
@@ -183,6 +190,7 @@ class Vehicle:
         airspeed_ref_mps: float,
         signing_key: bytes | None = None,
         tracked: frozenset[str] = frozenset({"height", "airspeed"}),
+        formation: FormationService | None = None,
     ) -> None:
         self.sysid = int(sysid)
         self.endpoint = Endpoint(self.sysid, VEHICLE_COMPID, signing_key)
@@ -216,6 +224,8 @@ class Vehicle:
         self.gps_fix: mm.GpsFix | None = None
         for mid in STREAMS:
             self.set_interval(mid, 0.0)
+        #: The formation commands it takes (None: the paper's heights, no formation frame).
+        self.formation = formation
         self.params = self._parameters()
         self.services = GroundServices(self)
 
@@ -485,10 +495,17 @@ class Vehicle:
     # -- references and parameters ----------------------------------------------
 
     def change_altitude(self, height_m: float, frame: float) -> int:
-        """MAV_CMD_DO_CHANGE_ALTITUDE: height [m] MSL in MAV_FRAME_GLOBAL; the MAV_RESULT."""
+        """MAV_CMD_DO_CHANGE_ALTITUDE: height [m] MSL in MAV_FRAME_GLOBAL; the MAV_RESULT.
+
+        In a formation frame it is the formation's height too (:attr:`formation`)."""
         if frame != _M.MAV_FRAME_GLOBAL:
             return _M.MAV_RESULT_UNSUPPORTED
         lo, hi = self.settings.height_range_m
+        if self.formation is not None and lo <= height_m <= hi:
+            self.formation.height(height_m)
+            if "height" not in self.tracked:
+                self.stats.reference_changes += 1
+                return _M.MAV_RESULT_ACCEPTED
         if "height" not in self.tracked or not lo <= height_m <= hi:  # NaN fails
             return _M.MAV_RESULT_DENIED
         self.height_ref_m = float(height_m)
@@ -503,6 +520,11 @@ class Vehicle:
         if airspeed_mps == -1.0:  # "no change" in the MAVLink spec
             return _M.MAV_RESULT_ACCEPTED
         lo, hi = self.settings.airspeed_range_mps
+        if self.formation is not None and lo <= airspeed_mps <= hi:
+            self.formation.airspeed(airspeed_mps)
+            if "airspeed" not in self.tracked:
+                self.stats.reference_changes += 1
+                return _M.MAV_RESULT_ACCEPTED
         if "airspeed" not in self.tracked or not lo <= airspeed_mps <= hi:
             return _M.MAV_RESULT_DENIED
         self.airspeed_ref_mps = float(airspeed_mps)
@@ -510,9 +532,27 @@ class Vehicle:
         self.stats.reference_changes += 1
         return _M.MAV_RESULT_ACCEPTED
 
+    def condition_yaw(self, target_deg: float, rate_dps: float, direction: float,
+                      relative: float) -> int:
+        """MAV_CMD_CONDITION_YAW: the formation's heading (:mod:`.formation_service`); the
+        MAV_RESULT (unsupported without a formation frame)."""
+        if self.formation is None:
+            return _M.MAV_RESULT_UNSUPPORTED
+        result = self.formation.condition_yaw(target_deg, rate_dps, direction, relative)
+        if result == _M.MAV_RESULT_ACCEPTED:
+            self.stats.reference_changes += 1
+        return result
+
+    def slot_telemetry(self, t_s: float, slot: SlotReference) -> bytes:
+        """DEBUG_FLOAT_ARRAY ``XRAE_SLOT``: the agent's slot in the formation frame at ``t_s``
+        [s] (:func:`~.formation_service.slot_payload`), sent to the agent after ODOMETRY."""
+        self.stats.frames_sent += 1
+        return self.endpoint.frame(DFA, slot_payload(t_s, slot), t_s)
+
     def _parameters(self) -> ParameterTable:
         s = self.settings
         fs = s.failsafe
+        extra = [] if self.formation is None else self.formation.parameters()
         return ParameterTable([
             Parameter("XRAE_CTRL_HZ", s.control_hz, description="control rate [Hz]"),
             Parameter("XRAE_FS_TOUT", fs.timeout_s, True, 0.05, 60.0,
@@ -537,9 +577,15 @@ class Vehicle:
                       description="rudder travel, lower limit [rad] (positive: nose left)"),
             Parameter("XRAE_RUD_MAX", self.channels.rudder_rad[1],
                       description="rudder travel, upper limit [rad]"),
+            *extra,
         ], self._on_param_set)
 
     def _on_param_set(self, name: str, value: float) -> None:
+        if self.formation is not None and name in FORMATION_PARAMS:
+            self.formation.on_param_set(name, value)
+            if name == "XRAE_FORM_SHAPE":  # a named shape: its spacing may be set now
+                self.params.get("XRAE_FORM_SPACE").writable = True
+            return
         fs = self.watchdog.settings
         if name == "XRAE_FS_TOUT":
             fs = dataclasses.replace(fs, timeout_s=value)

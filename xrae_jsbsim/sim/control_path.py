@@ -40,6 +40,7 @@ import numpy as np
 from controllers.interface import AgentControl, ControlLimits, References
 from xrae_jsbsim.errors import XraeError
 from xrae_jsbsim.faults import FaultLog
+from xrae_jsbsim.formation_frame import FormationFrame, FrameCommand
 from xrae_jsbsim.mavlink.failsafe import FailsafeSettings
 from xrae_jsbsim.mavlink.ground import GroundSide
 from xrae_jsbsim.mavlink.network import Network
@@ -82,6 +83,9 @@ class PathSetup:
         Extra ground sides (UDP links); the MAVLink paths add their in-process station.
     sensing
         Sensors and estimators (None: the agents read the true state).
+    frame
+        The formation's moving frame, the run's one (None: the paper's heights, no slots):
+        the path hands every law its slot (``Tick.slot``) and flies the frame commands.
     """
 
     laws: tuple[AgentControl, ...]
@@ -95,6 +99,7 @@ class PathSetup:
     gcs_telemetry: bool
     ground: tuple[GroundSide, ...]
     sensing: OnboardEstimation | None
+    frame: FormationFrame | None = None
 
     @property
     def n(self) -> int:
@@ -138,6 +143,16 @@ class ControlPath(ABC):
     def set_reference(self, agent_id: int, t_s: float, height_m: float | None,
                       airspeed_mps: float | None) -> None:
         """Change agent ``agent_id``'s references [m, m/s] at ``t_s`` [s]; None: unchanged."""
+
+    def formation_command(self, t_s: float, command: FrameCommand) -> None:
+        """Fly ``command`` on the formation frame from ``t_s`` [s] (the scenario's events).
+
+        Raises
+        ------
+        LoopError
+            The run has no formation frame.
+        """
+        raise LoopError("this run has no formation frame: give [formation] a shape or slots")
 
     @abstractmethod
     def record_rows(self) -> PathRows:

@@ -38,6 +38,7 @@ from controllers.interface import (
 )
 from xrae_jsbsim import states as st
 from xrae_jsbsim.faults import CONTROLLER_FAULT, LINK_CUT, FaultLog
+from xrae_jsbsim.formation_frame import FrameCommand
 from xrae_jsbsim.frames import air_relative_v_mps
 from xrae_jsbsim.mavlink.network import agent
 from xrae_jsbsim.sim.control_path import ControlPath, LoopError, PathRows, PathSetup
@@ -64,6 +65,8 @@ class DirectPath(ControlPath):
         self._refs = [setup.references] * n
         self._details: list[Any] = [None] * n
         self._no_failsafe = np.zeros(n, bool)
+        #: The formation's moving frame (None: the paper's heights, Tick.slot None).
+        self.frame = setup.frame
         #: Controller faults (the tick then flies trim) and vectors a cut link dropped,
         #: first and last per agent and per link.
         self.faults = FaultLog(_log)
@@ -75,6 +78,8 @@ class DirectPath(ControlPath):
         ran = np.zeros(len(self.laws), bool)
         shared: list[np.ndarray | None] = []
         v_air = self._air_relative_v(states, wind_ned_mps)
+        slots = (self.frame.slots(t_s) if self.frame is not None
+                 else [None] * len(self.laws))
         for i, (law, x, va) in enumerate(zip(self.laws, states.tolist(),
                                              airspeeds_mps.tolist(), strict=True)):
             own = OwnMeasurement(
@@ -84,7 +89,7 @@ class DirectPath(ControlPath):
                 north_m=x[st.NORTH], east_m=x[st.EAST], psi_rad=x[st.PSI],
             )
             try:
-                out = law.step(Tick(t_s, own, self._inbox[i], self._refs[i]))
+                out = law.step(Tick(t_s, own, self._inbox[i], self._refs[i], slots[i]))
                 cmd, vector, _ = check_output(out, law.shared_size, self._limits)
             except Exception as exc:  # a controller fault: this aircraft flies trim
                 self._record_fault(i + 1, t_s, exc)
@@ -141,6 +146,21 @@ class DirectPath(ControlPath):
         self._refs[agent_id - 1] = References(
             h if height_m is None else float(height_m),
             v if airspeed_mps is None else float(airspeed_mps))
+
+    def formation_command(self, t_s: float, command: FrameCommand) -> None:
+        """The frame flies ``command`` from ``t_s`` [s] at once (no vehicle to command); its
+        height and airspeed become every law's references too where the law tracks them,
+        as the vehicles forward them on the MAVLink path."""
+        if self.frame is None:
+            super().formation_command(t_s, command)
+            return
+        command.apply(self.frame, t_s)
+        for law in self.laws:
+            tracked = law.tracked
+            self.set_reference(
+                law.agent_id, t_s,
+                command.height_m if "height" in tracked else None,
+                command.airspeed_mps if "airspeed" in tracked else None)
 
     def record_rows(self) -> PathRows:
         """No failsafe; the laws' references and details."""

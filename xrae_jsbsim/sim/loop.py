@@ -62,6 +62,7 @@ from controllers.interface import AgentControl, ControlLimits, References
 from controllers.law import Command
 from xrae_jsbsim.errors import XraeError
 from xrae_jsbsim.faults import FaultSummary, merge
+from xrae_jsbsim.formation_frame import FormationFrame, FrameCommand
 from xrae_jsbsim.mavlink.failsafe import FailsafeSettings
 from xrae_jsbsim.mavlink.ground import GroundSide
 from xrae_jsbsim.mavlink.network import Network, gcs, vehicle
@@ -171,12 +172,18 @@ class SimulationLoop:
     external
         The agent ports of external agents (:class:`~xrae_jsbsim.sim.external.
         ExternalAgents`): the MAVLink path with these in place of in-process agents.
+    frame
+        The formation's moving frame (:class:`~xrae_jsbsim.formation_frame.FormationFrame`),
+        the run's authoritative one: every law gets its slot in ``Tick.slot``, the record
+        keeps the slots and the frame (``RunRecord.slot_m``, ``.frame``); None: the
+        paper's heights.
     """
 
     def __init__(self, plant: Plant, laws: Sequence[AgentControl], config: LoopConfig,
                  network: Network | None = None, ground: Sequence[GroundSide] = (),
                  sensing: OnboardEstimation | None = None,
-                 external: ExternalAgents | None = None) -> None:
+                 external: ExternalAgents | None = None,
+                 frame: FormationFrame | None = None) -> None:
         _check_plant(plant, laws, config.control_hz)
         n = plant.n_aircraft
         self.plant = plant
@@ -195,7 +202,9 @@ class SimulationLoop:
         setup = PathSetup(self.laws, self.control_hz, plant.applied_controls().copy(),
                           self.limits, _initial_references(config, self.laws), self.network,
                           config.signing_key, config.failsafe, config.gcs_telemetry,
-                          tuple(ground), sensing)
+                          tuple(ground), sensing, frame)
+        #: The formation's moving frame (None: the paper's heights).
+        self.frame = frame
         #: The control path (:mod:`xrae_jsbsim.sim.control_path`).
         self.path: ControlPath = _make_path(config.path, setup, external)
         #: The commands on their way to the plant (None: no command delay).
@@ -203,7 +212,8 @@ class SimulationLoop:
                       else None)
         self._k = 0
         self._recorder = Recorder(n, tuple("height" in law.tracked for law in self.laws),
-                                  tuple("airspeed" in law.tracked for law in self.laws))
+                                  tuple("airspeed" in law.tracked for law in self.laws),
+                                  in_frame=frame is not None)
         self._n_neighbours = np.array([len(law.neighbours) for law in self.laws], np.int32)
         lim = self.limits
         self._lo = np.array([lim.elevator_min_rad, lim.aileron_min_rad, lim.rudder_min_rad,
@@ -238,6 +248,16 @@ class SimulationLoop:
         if not 1 <= agent_id <= self.n:
             raise LoopError(f"agent {agent_id} does not exist; agents are 1..{self.n}")
         self.path.set_reference(agent_id, self.time_s, height_m, airspeed_mps)
+
+    def formation_command(self, command: FrameCommand) -> None:
+        """Fly ``command`` on the formation frame from the next tick on.
+
+        MAVLink path: the in-process ground station sends it to every vehicle
+        (MAV_CMD_CONDITION_YAW, DO_CHANGE_SPEED, DO_CHANGE_ALTITUDE, PARAM_SET of
+        XRAE_FORM_*) at the next tick, and the frame takes it from the vehicles that
+        accepted it; direct path: the frame takes it at once.
+        """
+        self.path.formation_command(self.time_s, command)
 
     def step(self) -> bool:
         """Run one control tick and advance the plant one control period.
@@ -349,8 +369,11 @@ class SimulationLoop:
                 law_sat = (applied[i] <= lo) | (applied[i] >= hi)
             if not failsafe[i]:  # a vehicle in failsafe applies trim, not the command
                 saturated[i] |= np.asarray(law_sat, bool)
+        frame = self.frame
         self._recorder.add(t, states, airspeeds, applied, saturated,
-                           np.array(references), failsafe, used, dropped, wind)
+                           np.array(references), failsafe, used, dropped, wind,
+                           None if frame is None else frame.slot_positions(t),
+                           None if frame is None else frame.state(t).row())
 
     # -- the plant's side of the commands --------------------------------------
 

@@ -27,6 +27,7 @@ once per tick (and at a physics step where a delayed frame changed them).
 
 from __future__ import annotations
 
+import math
 from typing import Any, Protocol
 
 import numpy as np
@@ -34,8 +35,10 @@ import numpy as np
 from controllers.interface import References
 from xrae_jsbsim import states as st
 from xrae_jsbsim.faults import FaultLog
+from xrae_jsbsim.formation_frame import FormationFrame, FrameCommand
 from xrae_jsbsim.mavlink.agent import AgentController
 from xrae_jsbsim.mavlink.counters import Counters, rejections
+from xrae_jsbsim.mavlink.formation_service import FormationService
 from xrae_jsbsim.mavlink.ground import ALL_VEHICLES, GroundSide, GroundStation, UdpGroundLink
 from xrae_jsbsim.mavlink.messages import GpsFix
 from xrae_jsbsim.mavlink.network import Link, LinkKind, Network, NodeKind, agent, gcs, vehicle
@@ -44,6 +47,7 @@ from xrae_jsbsim.mavlink.tlog import TlogRecorder
 from xrae_jsbsim.mavlink.vehicle import Vehicle, VehicleSettings, odometry_tail
 from xrae_jsbsim.sensing import InsEkf, OnboardEstimation
 from xrae_jsbsim.sim.control_path import ControlPath, PathRows, PathSetup
+from xrae_jsbsim.vehicle_limits import FORMATION_SHAPES
 
 __all__ = ["AgentSide", "MavlinkPath", "endpoint_counters"]
 
@@ -128,9 +132,12 @@ class MavlinkPath(ControlPath):
         refs = setup.references
         #: The in-process agent controllers (:meth:`_agent_side` makes them).
         self._controllers: list[AgentController] = []
+        #: The run's one formation frame (None: the paper's heights): the vehicles take its
+        #: commands, the path flies them on it and hands every vehicle its agent's slot.
+        self.frame = setup.frame
         self.vehicles = [Vehicle(law.agent_id, setup.trim_controls[k], channels, settings,
                                  refs.height_m, refs.airspeed_mps, setup.signing_key,
-                                 frozenset(law.tracked))
+                                 frozenset(law.tracked), _formation_service(setup.frame))
                          for k, law in enumerate(setup.laws)]
         for v in self.vehicles[1:]:  # one clock (SYSTEM_TIME's origin) for the whole run
             v.unix_start_s = self.vehicles[0].unix_start_s
@@ -150,8 +157,14 @@ class MavlinkPath(ControlPath):
         #: The ground's link to one vehicle, by system id (a frame of a port of its own).
         self._ground_to = {link.dst.index: [link] for link in self._ground_out}
         self._wire()
-        #: Reference commands this path's own ground station sent (the scenario's steps).
+        #: Reference commands this path's own ground station sent (the scenario's steps), as
+        #: the vehicles count them (a formation command: one per vehicle it reaches).
         self.reference_commands_sent = 0
+        #: Parameter writes this path's own ground station sent (the formation's shape,
+        #: spacing and bank limit: one per vehicle).
+        self.parameter_commands_sent = 0
+        #: Formation commands the frame flew (distinct per tick, from the vehicles).
+        self.formation_commands_flown = 0
 
     def _agent_side(self, agent_id: int, channels: ChannelMap, setup: PathSetup) -> AgentSide:
         """Agent ``agent_id``'s side: the in-process agent controller of its law."""
@@ -204,6 +217,9 @@ class MavlinkPath(ControlPath):
                 send_on(self._ground_out if to == ALL_VEHICLES else self._ground_to.get(to, []),
                         frame, t_s)
         net.deliver_due(t_s)
+        if self.frame is not None:
+            self._fly_frame(t_s)
+            net.deliver_due(t_s)
         ran = self._run_agents(t_s)
         net.deliver_due(t_s)
         for k, v in enumerate(self.vehicles):
@@ -211,6 +227,22 @@ class MavlinkPath(ControlPath):
                 send_on(self._gcs_out[k], frame, t_s)
         net.deliver_due(t_s)
         return self._vehicle_controls(), ran
+
+    def _fly_frame(self, t_s: float) -> None:
+        """The formation commands the vehicles accepted onto the frame (each distinct command
+        of the tick once, in the order first seen), then every vehicle's slot to its agent."""
+        frame = self.frame
+        assert frame is not None
+        taken: list[FrameCommand] = []
+        for v in self.vehicles:
+            if v.formation is not None:
+                taken.extend(c for c in v.formation.take() if c not in taken)
+        for command in taken:
+            command.apply(frame, t_s)
+        self.formation_commands_flown += len(taken)
+        send_on = self.network.send_on
+        for k, (v, slot) in enumerate(zip(self.vehicles, frame.slots(t_s), strict=True)):
+            send_on(self._onboard_out[k], v.slot_telemetry(t_s, slot), t_s)
 
     def _run_agents(self, t_s: float) -> np.ndarray:
         """Step every agent side; send what it answers. Which agents ran (N,) bool."""
@@ -266,6 +298,38 @@ class MavlinkPath(ControlPath):
                 t_s, agent_id, mavlink2.MAV_CMD_DO_CHANGE_SPEED,
                 (float(mavlink2.SPEED_TYPE_AIRSPEED), float(airspeed_mps), -1.0))
 
+    def formation_command(self, t_s: float, command: FrameCommand) -> None:
+        """The ground station sends ``command`` to every vehicle at the next tick: PARAM_SET
+        XRAE_FORM_SHAPE, XRAE_FORM_SPACE, XRAE_FORM_BANK, then COMMAND_LONG CONDITION_YAW,
+        DO_CHANGE_SPEED, DO_CHANGE_ALTITUDE (docs/mavlink.md); the frame flies what the
+        vehicles accept (:meth:`_fly_frame`)."""
+        if self.frame is None:
+            super().formation_command(t_s, command)
+            return
+        gs, n = self.ground_station, len(self.vehicles)
+        params = []
+        if command.shape is not None:
+            params.append(("XRAE_FORM_SHAPE", float(FORMATION_SHAPES.index(command.shape))))
+        if command.spacing_m is not None:
+            params.append(("XRAE_FORM_SPACE", float(command.spacing_m)))
+        if command.bank_limit_rad is not None:
+            params.append(("XRAE_FORM_BANK", math.degrees(command.bank_limit_rad)))
+        for name, value in params:
+            gs.param_set(t_s, ALL_VEHICLES, name, value)
+        self.parameter_commands_sent += n * len(params)
+        if command.heading_rad is not None:
+            gs.command_long(t_s, ALL_VEHICLES, mavlink2.MAV_CMD_CONDITION_YAW, (
+                math.degrees(command.heading_rad), math.degrees(command.rate_rps),
+                float(command.direction), float(command.relative)))
+        if command.airspeed_mps is not None:
+            gs.command_long(t_s, ALL_VEHICLES, mavlink2.MAV_CMD_DO_CHANGE_SPEED,
+                            (float(mavlink2.SPEED_TYPE_AIRSPEED), command.airspeed_mps, -1.0))
+        if command.height_m is not None:
+            gs.command_long(t_s, ALL_VEHICLES, mavlink2.MAV_CMD_DO_CHANGE_ALTITUDE,
+                            (command.height_m, float(mavlink2.MAV_FRAME_GLOBAL)))
+        self.reference_commands_sent += n * sum(
+            x is not None for x in (command.heading_rad, command.airspeed_mps, command.height_m))
+
     def record_rows(self) -> PathRows:
         """The vehicles' failsafe; the references and last commands the agents hold."""
         return PathRows(np.array([v.watchdog.active for v in self.vehicles]),
@@ -294,6 +358,9 @@ class MavlinkPath(ControlPath):
             "rejected": rejections(vehicles, ground, self.neighbour_guard.refused),
             "refused_senders": self.neighbour_guard.senders(),
             "reference_commands_sent": self.reference_commands_sent,
+            **({} if self.frame is None else {
+                "parameter_commands_sent": self.parameter_commands_sent,
+                "formation_commands_flown": self.formation_commands_flown}),
         }
 
     def attach_tlog(self, recorder: TlogRecorder) -> None:
@@ -311,6 +378,14 @@ class MavlinkPath(ControlPath):
         """Close the ground sides (sockets)."""
         for side in self._ground:
             side.close()
+
+
+def _formation_service(frame: FormationFrame | None) -> FormationService | None:
+    """A vehicle's formation commands in ``frame`` (None: no frame)."""
+    if frame is None:
+        return None
+    spacing = 30.0 if frame.spacing_m is None else frame.spacing_m
+    return FormationService(frame.shape, spacing, math.degrees(frame.limits.bank_limit_rad))
 
 
 def endpoint_counters(node: Vehicle | AgentSide) -> dict[str, int]:

@@ -171,6 +171,9 @@ class Recorder:
         Per agent, whether its law integrates that output.
     capacity
         Initial number of samples.
+    in_frame
+        The run flies a formation frame: :meth:`add` takes the slots and the frame's row
+        at every tick (``RunRecord.slot_m``, ``.frame``).
 
     Examples
     --------
@@ -184,8 +187,10 @@ class Recorder:
     """
 
     def __init__(self, n_agents: int, height_tracked: tuple[bool, ...],
-                 airspeed_tracked: tuple[bool, ...], capacity: int = 1024) -> None:
+                 airspeed_tracked: tuple[bool, ...], capacity: int = 1024,
+                 in_frame: bool = False) -> None:
         self.n = int(n_agents)
+        self._in_frame = bool(in_frame)
         self._tracked = (tuple(height_tracked), tuple(airspeed_tracked))
         self._k = 0
         self._alloc(max(1, int(capacity)))
@@ -204,11 +209,14 @@ class Recorder:
             "neighbours_dropped": np.empty((n, cap), np.int32),
             "wind_ned_mps": np.empty((n, cap, 3)),
         }
+        if self._in_frame:
+            new["slot_m"] = np.empty((n, cap, 3))
+            new["frame"] = np.empty((cap, len(FRAME_COLUMNS)))
         old = getattr(self, "_buf", None)
         if old is not None:
             k = self._k
             for name, arr in new.items():
-                if arr.ndim == 1:
+                if name in ("time_s", "frame"):  # sample-major
                     arr[:k] = old[name][:k]
                 else:
                     arr[:, :k] = old[name][:, :k]
@@ -221,8 +229,10 @@ class Recorder:
     def add(self, t_s: float, states: np.ndarray, airspeed_mps: np.ndarray,
             controls: np.ndarray, saturated: np.ndarray, references: np.ndarray,
             failsafe: np.ndarray, neighbours_used: np.ndarray,
-            neighbours_dropped: np.ndarray, wind_ned_mps: np.ndarray | None = None) -> None:
-        """Append one tick: per-agent rows (N, ...) as the loop holds them (no wind: calm)."""
+            neighbours_dropped: np.ndarray, wind_ned_mps: np.ndarray | None = None,
+            slot_m: np.ndarray | None = None, frame_row: np.ndarray | None = None) -> None:
+        """Append one tick: per-agent rows (N, ...) as the loop holds them (no wind: calm);
+        with a formation frame (``in_frame``) the slots (N, 3) and the frame's row (6,)."""
         if self._k == self._cap:
             self._alloc(2 * self._cap)
         b, k = self._buf, self._k
@@ -236,6 +246,12 @@ class Recorder:
         b["neighbours_used"][:, k] = neighbours_used
         b["neighbours_dropped"][:, k] = neighbours_dropped
         b["wind_ned_mps"][:, k] = 0.0 if wind_ned_mps is None else wind_ned_mps
+        if self._in_frame:
+            if slot_m is None or frame_row is None:
+                raise ValueError("a recorder in a formation frame records the slots and the "
+                                 "frame at every tick")
+            b["slot_m"][:, k] = slot_m
+            b["frame"][k] = frame_row
         self._k = k + 1
 
     def record(self) -> RunRecord:
@@ -256,4 +272,6 @@ class Recorder:
             height_tracked=self._tracked[0],
             airspeed_tracked=self._tracked[1],
             wind_ned_mps=b["wind_ned_mps"][:, :k].copy(),
+            slot_m=b["slot_m"][:, :k].copy() if self._in_frame else None,
+            frame=b["frame"][:k].copy() if self._in_frame else None,
         )

@@ -42,6 +42,7 @@ import numpy as np
 
 from xrae_jsbsim import states as st
 from xrae_jsbsim.faults import FaultSummary
+from xrae_jsbsim.formation_frame import FormationFrame
 from xrae_jsbsim.mavlink.tlog import TlogRecorder
 from xrae_jsbsim.operating_point import OperatingPoint
 from xrae_jsbsim.plants.protocol import Plant
@@ -59,6 +60,7 @@ from xrae_jsbsim.sim.evaluation.metrics import lost_links
 from xrae_jsbsim.sim.evaluation.result import RunOutput, RunResult
 from xrae_jsbsim.sim.evaluation.summary import summarize
 from xrae_jsbsim.sim.evaluation.summary_types import SampledData
+from xrae_jsbsim.sim.frame_setup import event_command, scenario_frame, start_in_slots
 from xrae_jsbsim.sim.loop import LoopConfig, SimulationLoop
 from xrae_jsbsim.sim.mavlink_path import MavlinkPath
 from xrae_jsbsim.sim.record import RunRecord
@@ -103,10 +105,16 @@ def build_controller(scenario: Scenario, plant: str) -> Controller:
 
 
 # ------------------------------------------------------------------ plant
-def _initial_states(scenario: Scenario, op: OperatingPoint) -> np.ndarray:
+def _initial_states(scenario: Scenario, op: OperatingPoint,
+                    frame: FormationFrame | None) -> np.ndarray:
+    """Trim states (N, 12): in line abreast ``spacing_m`` apart to the east (the paper's),
+    or each in its slot of the formation frame on its course; then the offsets."""
     n = scenario.n_agents
     x = np.tile(op.state, (n, 1))
-    x[:, st.EAST] = np.arange(n) * scenario.formation.spacing_m
+    if frame is None:
+        x[:, st.EAST] = np.arange(n) * scenario.formation.spacing_m
+    else:
+        x = start_in_slots(x, frame)
     for o in scenario.formation.offsets:
         row = x[o.agent - 1]
         row[st.NORTH] += o.north_m
@@ -116,11 +124,12 @@ def _initial_states(scenario: Scenario, op: OperatingPoint) -> np.ndarray:
     return x
 
 
-def _build_plant(scenario: Scenario, plant: str, op: OperatingPoint) -> Plant:
+def _build_plant(scenario: Scenario, plant: str, op: OperatingPoint,
+                 frame: FormationFrame | None = None) -> Plant:
     from xrae_jsbsim.plants.registry import make_plant
     from xrae_jsbsim.sim.discrete_design import scenario_actuators
 
-    x0 = _initial_states(scenario, op)
+    x0 = _initial_states(scenario, op, frame)
     if scenario.disturbances.wind.speed_20ft_mps > 0.0:
         x0 = air_relative_start(scenario, x0, scenario.aircraft.terrain_height_m)
     return make_plant(plant, op, scenario.n_agents, float(scenario.physics_hz),
@@ -252,7 +261,8 @@ def signing_key(scenario: Scenario) -> bytes | None:
 
 
 def _make_loop(scenario: Scenario, plant: Plant, controller: Controller, op: OperatingPoint,
-               key: bytes | None, network: Any, ports: Any) -> SimulationLoop:
+               key: bytes | None, network: Any, ports: Any,
+               frame: FormationFrame | None = None) -> SimulationLoop:
     from xrae_jsbsim.mavlink.ground import UdpGroundLink
 
     tp = scenario.transport
@@ -271,7 +281,7 @@ def _make_loop(scenario: Scenario, plant: Plant, controller: Controller, op: Ope
         command_delay_steps=controller.designed.delay.loop_steps,
     )
     return SimulationLoop(plant, controller.laws, config, network=network, ground=ground,
-                          sensing=_sensing(scenario, plant), external=ports)
+                          sensing=_sensing(scenario, plant), external=ports, frame=frame)
 
 
 def _sensing(scenario: Scenario, plant: Plant) -> OnboardEstimation | None:
@@ -293,7 +303,8 @@ def _apply_events(scenario: Scenario, loop: SimulationLoop, op: OperatingPoint
     wind = Environment(scenario, plant.states(), scenario.aircraft.terrain_height_m)
     wind.configure(plant)
     tracked = [frozenset(law.tracked) for law in loop.laws]
-    at = {"impulse": 0, "reference": 0}
+    events = sorted(scenario.events, key=lambda e: e.time_s)
+    at = {"impulse": 0, "reference": 0, "event": 0}
 
     def apply(t: float) -> None:
         while at["impulse"] < len(impulses) and impulses[at["impulse"]].time_s <= t + eps:
@@ -306,6 +317,9 @@ def _apply_events(scenario: Scenario, loop: SimulationLoop, op: OperatingPoint
             if h is not None or v is not None:
                 loop.set_reference(r.agent, height_m=h, airspeed_mps=v)
             at["reference"] += 1
+        while at["event"] < len(events) and events[at["event"]].time_s <= t + eps:
+            loop.formation_command(event_command(events[at["event"]]))
+            at["event"] += 1
         if wind.active:
             wind.apply(t, plant)
 
@@ -326,6 +340,7 @@ def _simulate(
     scenario: Scenario, plant: Plant, controller: Controller, op: OperatingPoint,
     watch: _Watch, label: str, key: bytes | None = None,
     external: Any = None, announce: Callable[[str], None] | None = None,
+    frame: FormationFrame | None = None,
 ) -> tuple[RunRecord, dict[str, Any], Divergence | None, str, tuple[FaultSummary, ...]]:
     """Drive the simulation loop, events before each tick, until the end or a divergence.
 
@@ -336,7 +351,7 @@ def _simulate(
     network = _build_network(scenario)
     ports = None if external is None else _external_ports(
         scenario, op, network, external, key, announce)
-    loop = _make_loop(scenario, plant, controller, op, key, network, ports)
+    loop = _make_loop(scenario, plant, controller, op, key, network, ports, frame)
     if watch.tlog is not None and isinstance(loop.path, MavlinkPath):
         loop.path.attach_tlog(watch.tlog)
     tick = 1.0 / scenario.control_hz
@@ -428,13 +443,14 @@ def run_scenario(scenario: Scenario, plant: str | None = None,
         controller = build_controller(scenario, name)
         if external is not None:  # the agents fly their own laws: no figure of this design
             controller = dataclasses.replace(controller, external_agents=True)
-        sim_plant = _build_plant(scenario, name, op)
+        frame = scenario_frame(scenario, op)  # fresh per run: commands change it
+        sim_plant = _build_plant(scenario, name, op, frame)
         wall0 = time.perf_counter()
         recorder = TlogRecorder() if tlog and scenario.transport.tlog else None
         record, counters, divergence, transport, faults = _simulate(
             scenario, sim_plant, controller, op,
             _Watch(progress, status, status_every_s, recorder), label, signing_key,
-            external, announce)
+            external, announce, frame)
         wall = time.perf_counter() - wall0
         _log.info("%s: %s after %d samples, %.2f s wall; %d kind(s) of fault by source",
                   label, "diverged" if divergence is not None else "done",

@@ -301,7 +301,8 @@ def outside_changes(counters: Mapping[str, Any]) -> OutsideChanges | None:
     taken = sum(int(v.get("reference_changes", 0)) for v in vehicles.values())
     return OutsideChanges(
         references=max(0, taken - own),
-        parameters=sum(int(v.get("param_changes", 0)) for v in vehicles.values()))
+        parameters=max(0, sum(int(v.get("param_changes", 0)) for v in vehicles.values())
+                       - int(counters.get("parameter_commands_sent", 0))))
 
 
 def summarize(result: RunOutput, controller: DesignFacts,

@@ -35,6 +35,7 @@ from xrae_jsbsim.sim.scenario.limits import (
     PLUGIN_KIND_PATTERN,
 )
 from xrae_jsbsim.sim.scenario.schema import Context, show, suggest
+from xrae_jsbsim.vehicle_limits import SPACING_RANGE_M
 
 if TYPE_CHECKING:
     from controllers import Graph
@@ -216,6 +217,63 @@ def _check_references(s: Scenario, graph: Graph, ctx: Context) -> None:
                       s.aircraft.airspeed_mps, AIRSPEED_RANGE_MPS, "airspeed")
 
 
+#: Keys of [formation] that describe the moving frame: set without a shape or slots, refused.
+_FRAME_KEYS = ("heading_deg", "north_m", "east_m", "bank_limit_deg", "roll_rate_dps",
+               "climb_rate_mps", "acceleration_mps2", "transition_s")
+
+
+def _check_frame(s: Scenario, graph: Graph, ctx: Context) -> None:
+    f = s.formation
+    default = type(f)()
+    if f.shape and f.slots:
+        raise ctx.fail("formation.slots", f"both a shape ({f.shape!r}) and explicit slots: "
+                       "give one of them")
+    if not f.in_frame:
+        for key in _FRAME_KEYS:  # set away from its default
+            if getattr(f, key) != getattr(default, key):
+                raise ctx.fail(f"formation.{key}", "describes the moving formation frame: "
+                               "give formation.shape or formation.slots too (or remove it)")
+        return
+    if f.slots and len(f.slots) != graph.n_agents:
+        raise ctx.fail("formation.slots", f"{len(f.slots)} slots for {graph.n_agents} agents: "
+                       "give one [along, cross, up] per agent, in id order")
+    if f.shape and not SPACING_RANGE_M[0] <= f.spacing_m <= SPACING_RANGE_M[1]:
+        raise ctx.fail("formation.spacing_m", f"{f.spacing_m:g} m is outside the "
+                       f"{SPACING_RANGE_M[0]:g}..{SPACING_RANGE_M[1]:g} m a shape's spacing "
+                       "may take")
+
+
+def _check_events(s: Scenario, ctx: Context) -> None:
+    shaped = bool(s.formation.shape)
+    for e in sorted(s.events, key=lambda e: e.time_s):
+        path = f"events[{s.events.index(e)}]"
+        if not s.formation.in_frame:
+            raise ctx.fail(path, "a formation command needs a formation frame: give "
+                           "formation.shape or formation.slots")
+        _time_ok(s, ctx, f"{path}.time_s", e.time_s)
+        what = (e.heading_deg, e.airspeed_mps, e.height_m, e.shape or None, e.spacing_m)
+        if all(v is None for v in what):
+            raise ctx.fail(path, "commands nothing: give heading_deg, airspeed_mps, "
+                           "height_m, shape or spacing_m")
+        if e.heading_deg is None and (e.bank_limit_deg is not None or e.turn_rate_dps
+                                      is not None or e.relative or e.direction != "shortest"):
+            raise ctx.fail(f"{path}.heading_deg", "direction, relative, bank_limit_deg and "
+                           "turn_rate_dps shape a turn: give the heading_deg to turn to")
+        if e.airspeed_mps is not None:
+            _in_range(ctx, f"{path}.airspeed_mps", e.airspeed_mps, 0.0, AIRSPEED_RANGE_MPS,
+                      "airspeed")
+        if e.height_m is not None:
+            _in_range(ctx, f"{path}.height_m", e.height_m, 0.0, HEIGHT_RANGE_M, "height")
+        shaped = shaped or bool(e.shape)
+        if e.spacing_m is not None and not shaped:
+            raise ctx.fail(f"{path}.spacing_m", "the slots are explicit (formation.slots): a "
+                           "spacing applies to a named shape; give a shape first")
+        if e.spacing_m is not None and not (
+                SPACING_RANGE_M[0] <= e.spacing_m <= SPACING_RANGE_M[1]):
+            raise ctx.fail(f"{path}.spacing_m", f"{e.spacing_m:g} m is outside "
+                           f"{SPACING_RANGE_M[0]:g}..{SPACING_RANGE_M[1]:g} m")
+
+
 def _check_comms(s: Scenario, graph: Graph, ctx: Context) -> None:
     for k, cut in enumerate(s.comms.cuts):
         path = f"comms.cuts[{k}]"
@@ -292,6 +350,8 @@ def check_scenario(s: Scenario, ctx: Context) -> None:
     _check_transport(s, graph, ctx)
     _check_disturbances(s, graph, ctx)
     _check_references(s, graph, ctx)
+    _check_frame(s, graph, ctx)
+    _check_events(s, ctx)
     _check_comms(s, graph, ctx)
     _check_controller(s, graph, ctx)
     _check_work(s, graph, ctx)

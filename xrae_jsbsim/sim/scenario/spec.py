@@ -46,6 +46,7 @@ from xrae_jsbsim.sim.scenario.schema import (
     type_name,
 )
 from xrae_jsbsim.turbulence import SEVERITIES
+from xrae_jsbsim.vehicle_limits import BANK_LIMIT_RANGE_DEG, FORMATION_SHAPES
 
 if TYPE_CHECKING:
     from controllers import Graph
@@ -55,6 +56,7 @@ __all__ = [
     "CommsSpec",
     "ControllerSpec",
     "DisturbanceSpec",
+    "FormationEvent",
     "FormationSpec",
     "Gust",
     "Impulse",
@@ -155,9 +157,63 @@ class FormationSpec:
         (), "explicit undirected links [[i, j], ...]", max_items=MAX_LINKS
     )
     spacing_m: float = setting(
-        30.0, "east spacing of agents in the initial line-abreast [m]", ge=0.0, le=MAX_DISTANCE_M
+        30.0,
+        "east spacing of agents in the initial line-abreast [m]; with a shape, the "
+        "shape's spacing",
+        ge=0.0,
+        le=MAX_DISTANCE_M,
     )
     offsets: tuple[Offset, ...] = setting((), "per-agent initial offsets", max_items=MAX_EVENTS)
+    shape: str = setting(
+        "",
+        "slots in a moving formation frame: " + " | ".join(FORMATION_SHAPES)
+        + '; "" (and no slots) = the paper\'s height formation, every aircraft on its own '
+        "line due north",
+        choices=("", *FORMATION_SHAPES),
+        empty_ok=True,
+    )
+    slots: tuple[tuple[float, float, float], ...] = setting(
+        (),
+        "explicit slot offsets [[along, cross, up], ...] [m], one per agent in id order "
+        "(forward, right, up of the reference point); in place of a shape",
+        max_items=MAX_AGENTS,
+        unit="m",
+    )
+    heading_deg: float = setting(
+        0.0, "formation frame: initial course [deg from north, clockwise]", ge=-360.0, le=360.0
+    )
+    north_m: float = setting(
+        0.0, "formation frame: initial reference point, north [m]", ge=-MAX_DISTANCE_M,
+        le=MAX_DISTANCE_M,
+    )
+    east_m: float = setting(
+        0.0, "formation frame: initial reference point, east [m]", ge=-MAX_DISTANCE_M,
+        le=MAX_DISTANCE_M,
+    )
+    bank_limit_deg: float = setting(
+        20.0, "formation frame: bank of its turns [deg]", ge=BANK_LIMIT_RANGE_DEG[0],
+        le=BANK_LIMIT_RANGE_DEG[1],
+    )
+    roll_rate_dps: float = setting(
+        10.0, "formation frame: roll-in and roll-out rate of its turns [deg/s]", gt=0.0,
+        le=180.0, unit="deg/s",
+    )
+    climb_rate_mps: float = setting(
+        2.0, "formation frame: rate of its height changes [m/s]", gt=0.0, le=MAX_SPEED_MPS
+    )
+    acceleration_mps2: float = setting(
+        0.5, "formation frame: rate of its airspeed changes [m/s^2]", gt=0.0, le=10.0,
+        unit="m/s^2",
+    )
+    transition_s: float = setting(
+        10.0, "formation frame: time a change of shape or spacing takes [s]", gt=0.0,
+        le=MAX_DURATION_S,
+    )
+
+    @property
+    def in_frame(self) -> bool:
+        """Whether the formation flies slots in a moving frame (a shape or slots given)."""
+        return bool(self.shape or self.slots)
 
 
 @dataclass(frozen=True)
@@ -447,6 +503,44 @@ class ReferenceStep:
 
 
 @dataclass(frozen=True)
+class FormationEvent:
+    """From ``time_s`` on, the formation frame flies a new heading, airspeed, height, shape or
+    spacing (each omitted: unchanged); a formation in a moving frame only."""
+
+    time_s: float = required("time of the command [s]", ge=0.0, le=MAX_DURATION_S)
+    heading_deg: float | None = setting(
+        None, "turn to this course [deg from north, clockwise] (relative: by this much)",
+        ge=-360.0, le=360.0,
+    )
+    direction: str = setting(
+        "shortest", "way of the turn: shortest | left | right",
+        choices=("shortest", "left", "right"),
+    )
+    relative: bool = setting(False, "heading_deg is a change of the course, not a course")
+    bank_limit_deg: float | None = setting(
+        None, "bank limit from now on [deg]; omitted = unchanged",
+        ge=BANK_LIMIT_RANGE_DEG[0], le=BANK_LIMIT_RANGE_DEG[1],
+    )
+    turn_rate_dps: float | None = setting(
+        None, "cap of this turn's rate below the bank limit's [deg/s]; omitted = none",
+        gt=0.0, le=90.0, unit="deg/s",
+    )
+    airspeed_mps: float | None = setting(
+        None, "fly at this airspeed [m/s], within the DO_CHANGE_SPEED range"
+    )
+    height_m: float | None = setting(
+        None, "fly at this height [m], within the DO_CHANGE_ALTITUDE range"
+    )
+    shape: str = setting(
+        "", "change to this shape; empty = unchanged", choices=("", *FORMATION_SHAPES),
+        empty_ok=True,
+    )
+    spacing_m: float | None = setting(
+        None, "change the shape's spacing [m]", ge=0.0, le=MAX_DISTANCE_M
+    )
+
+
+@dataclass(frozen=True)
 class TransportSpec:
     """How the agents talk to the vehicles."""
 
@@ -541,6 +635,10 @@ class Scenario:
     comms: CommsSpec = field(default_factory=CommsSpec, metadata=described("communication faults"))
     sensing: SensingSpec = field(default_factory=SensingSpec, metadata=described("sensing"))
     references: tuple[ReferenceStep, ...] = setting((), "reference steps", max_items=MAX_EVENTS)
+    events: tuple[FormationEvent, ...] = setting(
+        (), "formation commands (heading, airspeed, height, shape, spacing)",
+        max_items=MAX_EVENTS,
+    )
     transport: TransportSpec = field(default_factory=TransportSpec, metadata=described("transport"))
     variants: tuple[Variant, ...] = setting((), "named override sets", parse=_variants)
     variant: str = setting(
