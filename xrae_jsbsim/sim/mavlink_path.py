@@ -32,7 +32,7 @@ from typing import Any, Protocol
 
 import numpy as np
 
-from controllers.interface import References
+from controllers.interface import References, SlotReference
 from xrae_jsbsim import states as st
 from xrae_jsbsim.faults import FaultLog
 from xrae_jsbsim.formation_frame import FormationFrame, FrameCommand
@@ -195,15 +195,26 @@ class MavlinkPath(ControlPath):
 
     def commands(self, t_s: float, states: np.ndarray, airspeeds_mps: np.ndarray,
                  wind_ned_mps: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """The tick over MAVLink (module docstring); the vehicles' controls and who ran."""
+        """The tick over MAVLink (module docstring); the vehicles' controls and who ran.
+
+        In a formation frame the ground sides go first: the frame takes the commands the
+        vehicles accepted at t, and every vehicle sends its agent's slot of t (XRAE_SLOT)
+        before ODOMETRY, inside the tick's inputs (docs/mavlink.md, "The tick")."""
         net = self.network
         send_on = net.send_on
         onboard_out = self._onboard_out
+        slots = None
+        if self.frame is not None:
+            self._poll_ground(t_s)
+            net.deliver_due(t_s)
+            slots = self._fly_frame(t_s)
         for k, (v, x, va) in enumerate(zip(self.vehicles, states, airspeeds_mps.tolist(),
                                            strict=True)):
             wind_frame = v.wind_telemetry(t_s, wind_ned_mps[k], x[st.HEIGHT])  # None: still
             if wind_frame is not None:
                 send_on(onboard_out[k], wind_frame, t_s)
+            if slots is not None:
+                send_on(onboard_out[k], v.slot_telemetry(t_s, slots[k]), t_s)
             od, hud = v.controller_telemetry(t_s, x, va, self._estimate_tail(k))
             send_on(onboard_out[k], od, t_s)
             send_on(onboard_out[k], hud, t_s)
@@ -212,14 +223,9 @@ class MavlinkPath(ControlPath):
                     _give_gps_fix(self._sensing, k, v)
                 for frame in v.gcs_telemetry(t_s):
                     send_on(self._gcs_out[k], frame, t_s)
-        for side in self._ground:
-            for to, frame in side.poll(t_s):
-                send_on(self._ground_out if to == ALL_VEHICLES else self._ground_to.get(to, []),
-                        frame, t_s)
+        if slots is None:
+            self._poll_ground(t_s)
         net.deliver_due(t_s)
-        if self.frame is not None:
-            self._fly_frame(t_s)
-            net.deliver_due(t_s)
         ran = self._run_agents(t_s)
         net.deliver_due(t_s)
         for k, v in enumerate(self.vehicles):
@@ -228,9 +234,17 @@ class MavlinkPath(ControlPath):
         net.deliver_due(t_s)
         return self._vehicle_controls(), ran
 
-    def _fly_frame(self, t_s: float) -> None:
+    def _poll_ground(self, t_s: float) -> None:
+        """Send what the ground sides queued (to one vehicle or all)."""
+        send_on = self.network.send_on
+        for side in self._ground:
+            for to, frame in side.poll(t_s):
+                send_on(self._ground_out if to == ALL_VEHICLES else self._ground_to.get(to, []),
+                        frame, t_s)
+
+    def _fly_frame(self, t_s: float) -> list[SlotReference]:
         """The formation commands the vehicles accepted onto the frame (each distinct command
-        of the tick once, in the order first seen), then every vehicle's slot to its agent."""
+        of the tick once, in the order first seen); every agent's slot at ``t_s``."""
         frame = self.frame
         assert frame is not None
         taken: list[FrameCommand] = []
@@ -240,9 +254,7 @@ class MavlinkPath(ControlPath):
         for command in taken:
             command.apply(frame, t_s)
         self.formation_commands_flown += len(taken)
-        send_on = self.network.send_on
-        for k, (v, slot) in enumerate(zip(self.vehicles, frame.slots(t_s), strict=True)):
-            send_on(self._onboard_out[k], v.slot_telemetry(t_s, slot), t_s)
+        return frame.slots(t_s)
 
     def _run_agents(self, t_s: float) -> np.ndarray:
         """Step every agent side; send what it answers. Which agents ran (N,) bool."""
