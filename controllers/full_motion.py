@@ -59,6 +59,7 @@ __all__ = [
     "FullMotionModel",
     "full_motion_model",
     "kinematic_rows",
+    "speed_steady_state",
 ]
 
 #: States of one aircraft on the full motion, in order.
@@ -194,3 +195,26 @@ def full_motion_model(A_lon: np.ndarray, B_lon: np.ndarray, A_lat: np.ndarray,
     rows = kinematic_rows(u0_mps, w0_mps, theta0_rad)
     A[_index(("psi", "along", "cross", "up"))] = rows
     return FullMotionModel(A, B, float(u0_mps), float(w0_mps), float(theta0_rad))
+
+
+def speed_steady_state(model: FullMotionModel) -> np.ndarray:
+    """Level straight flight 1 m/s faster: (du, dw, dtheta, d_elevator, d_throttle) per m/s.
+
+    Solves the model's u', w', q' rows with q = 0, up' = 0 and along' = 1 m/s
+    (five equations, five unknowns): the slot law's feedforward for a slot
+    that flies faster or slower than trim (the outer and inner slots of a turn).
+
+    Raises
+    ------
+    DesignParameterError
+        The model has no such steady state (singular equations).
+    """
+    cols_x = [FULL_STATES.index(n) for n in ("u", "w", "theta")]
+    rows = [FULL_STATES.index(n) for n in ("u", "w", "q", "up", "along")]
+    M = np.hstack([model.A[np.ix_(rows, cols_x)], model.B[np.ix_(rows, [0, 1])]])
+    rhs = np.array([0.0, 0.0, 0.0, 0.0, 1.0])
+    try:
+        return np.linalg.solve(M, rhs)
+    except np.linalg.LinAlgError:
+        raise DesignParameterError("the model has no level steady state at another airspeed "
+                                   "(singular u, w, q, up, along rows)") from None

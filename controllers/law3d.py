@@ -11,14 +11,16 @@ as a reference with feedforward. At each tick, from ``tick.slot``
 
 - the slot errors in the frame's axes (:meth:`SlotReference.errors_m`), the
   heading against the slot's course (wrapped to +-pi);
-- the airspeed against the slot's feedforward airspeed: ``u_ref, w_ref`` are the
-  trim's body velocities moved by ``(V_slot - V0)`` along the trim's velocity
-  (``cos(theta0), sin(theta0)``);
+- the airspeed against the slot's feedforward airspeed: ``u_ref, w_ref,
+  theta_ref`` and the elevator and throttle are moved by ``(V_slot - V0)``
+  times the model's level steady state per m/s
+  (:func:`controllers.full_motion.speed_steady_state`);
 - the steady turn at the slot's bank ``phi_ff`` and turn rate ``Omega``:
   ``p_ff = -Omega sin(theta_ff)``, ``q_ff = Omega sin(phi_ff) cos(theta_ff)``,
-  ``r_ff = Omega cos(phi_ff) cos(theta_ff)``, with the pitch and the control
-  increments of a steady coordinated turn at that bank (:class:`TurnFeedforward`,
-  from the plant's trimmed turns; none: straight-flight trim).
+  ``r_ff = Omega cos(phi_ff) cos(theta_ff)``, with the pitch, body velocities
+  and control increments of a steady coordinated turn at that bank
+  (:class:`TurnFeedforward`, from the plant's trimmed turns; none:
+  straight-flight trim).
 
 It integrates the three slot errors (rectangle rule at the ticks, conditional
 integration against windup on all four inputs:
@@ -72,6 +74,9 @@ class TurnFeedforward:
         Pitch and controls of each turn minus the wings-level trim's [rad, 1].
         A left turn has the same pitch, elevator and throttle and the opposite
         aileron and rudder (the aircraft is symmetric).
+    u_mps, v_mps, w_mps
+        Body velocities of each turn minus the trim's [m/s] (v odd in the bank);
+        empty: zeros.
     """
 
     banks_rad: tuple[float, ...]
@@ -80,11 +85,17 @@ class TurnFeedforward:
     throttle: tuple[float, ...]
     aileron_rad: tuple[float, ...]
     rudder_rad: tuple[float, ...]
+    u_mps: tuple[float, ...] = ()
+    v_mps: tuple[float, ...] = ()
+    w_mps: tuple[float, ...] = ()
 
     def __post_init__(self) -> None:
         n = len(self.banks_rad)
+        for name in ("u_mps", "v_mps", "w_mps"):
+            if not getattr(self, name):
+                object.__setattr__(self, name, (0.0,) * n)
         cols = (self.theta_rad, self.elevator_rad, self.throttle, self.aileron_rad,
-                self.rudder_rad)
+                self.rudder_rad, self.u_mps, self.v_mps, self.w_mps)
         if n < 2 or any(len(c) != n for c in cols) or self.banks_rad[0] != 0.0 or any(
                 b2 <= b1 for b1, b2 in zip(self.banks_rad, self.banks_rad[1:], strict=False)):
             raise LawError("turn feedforward needs >= 2 ascending banks from 0 rad with one "
@@ -95,6 +106,10 @@ class TurnFeedforward:
 
         Interpolated linearly in |bank|, held beyond the last bank tabulated.
         """
+        return self.state_at(bank_rad)[0], self.state_at(bank_rad)[2]
+
+    def state_at(self, bank_rad: float) -> tuple[float, np.ndarray, np.ndarray]:
+        """(pitch increment [rad], (du, dv, dw) [m/s], control increments) at ``bank_rad``."""
         b = abs(float(bank_rad))
         sign = 1.0 if bank_rad >= 0.0 else -1.0
 
@@ -103,7 +118,8 @@ class TurnFeedforward:
 
         du = np.array([f(self.elevator_rad), f(self.throttle), sign * f(self.aileron_rad),
                        sign * f(self.rudder_rad)])
-        return f(self.theta_rad), du
+        dvel = np.array([f(self.u_mps), sign * f(self.v_mps), f(self.w_mps)])
+        return f(self.theta_rad), dvel, du
 
 
 def _wrap(angle_rad: float) -> float:
@@ -137,6 +153,10 @@ class SlotLaw:
         The discrete design's actuator and in-flight states, or None.
     feedforward
         Steady-turn increments, or None (straight-flight trim in a turn).
+    speed_per_mps
+        Level flight per m/s faster than trim: (du, dw, dtheta, d_elevator,
+        d_throttle) (:func:`controllers.full_motion.speed_steady_state`); None:
+        the trim's velocity direction scaled, ``(cos(theta0), sin(theta0), 0, 0, 0)``.
     """
 
     tracked: frozenset[str] = frozenset()
@@ -144,7 +164,8 @@ class SlotLaw:
     def __init__(self, agent_id: int, gains: LocalGains, trim: TrimPoint,
                  limits: ControlLimits, neighbour_policy: NeighbourPolicy,
                  internal: InternalModel | None = None,
-                 feedforward: TurnFeedforward | None = None) -> None:
+                 feedforward: TurnFeedforward | None = None,
+                 speed_per_mps: np.ndarray | None = None) -> None:
         expected = (*FULL_STATES, *SLOT_INTEGRATORS,
                     *(() if internal is None else internal.states))
         if gains.agent_id != agent_id:
@@ -160,6 +181,9 @@ class SlotLaw:
         self.policy = neighbour_policy
         self.internal = internal
         self.feedforward = feedforward
+        self._speed = (np.array([math.cos(trim.theta0_rad), math.sin(trim.theta0_rad), 0.0,
+                                 0.0, 0.0]) if speed_per_mps is None
+                       else np.asarray(speed_per_mps, dtype=float).reshape(5))
         self._n = len(expected)
         self._low, self._high = _limits(limits)
         self._trim_u = np.array([trim.elevator0_rad, trim.throttle0, trim.aileron0_rad,
@@ -190,18 +214,20 @@ class SlotLaw:
                                                                            np.ndarray]:
         """(x of the module docstring (12,), the feedforward control increments (4,))."""
         tr = self.trim
-        theta_ff, du_ff = (0.0, np.zeros(4)) if self.feedforward is None else (
-            self.feedforward.at(slot.bank_rad))
-        theta_ref = tr.theta0_rad + theta_ff
+        theta_ff, vel_ff, du_ff = (0.0, np.zeros(3), np.zeros(4)) if (
+            self.feedforward is None) else self.feedforward.state_at(slot.bank_rad)
         dv = slot.airspeed_mps - tr.airspeed0_mps
-        c0, s0 = math.cos(tr.theta0_rad), math.sin(tr.theta0_rad)
+        speed = self._speed * dv
+        theta_ref = tr.theta0_rad + theta_ff + speed[2]
+        du_ff = du_ff + np.array([speed[3], speed[4], 0.0, 0.0])
         om, phi = slot.turn_rate_rps, slot.bank_rad
         ct = math.cos(theta_ref)
         along, cross, up = slot.errors_m(own.north_m, own.east_m, own.height_m)
         x = np.array([
-            own.u_mps - tr.u0_mps - c0 * dv, own.w_mps - tr.w0_mps - s0 * dv,
+            own.u_mps - tr.u0_mps - speed[0] - vel_ff[0],
+            own.w_mps - tr.w0_mps - speed[1] - vel_ff[2],
             own.q_rps - om * math.sin(phi) * ct, own.theta_rad - theta_ref,
-            own.lateral_v_mps, own.p_rps + om * math.sin(theta_ref),
+            own.lateral_v_mps - vel_ff[1], own.p_rps + om * math.sin(theta_ref),
             own.r_rps - om * math.cos(phi) * ct, own.phi_rad - phi,
             _wrap(own.psi_rad - slot.course_rad), along, cross, up])
         return x, du_ff

@@ -73,3 +73,28 @@ def test_design_full_motion_json(capsys):
     assert 1.0 <= out["cost_ratio_to_centralized"] < 1.01
     assert out["certificate"]["loop"]["stable"]
     assert out["actuator_time_constants_s"] == [0.04, 0.04, 0.02, 0.02]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("plant", ["linear", "native"])
+def test_box_back_within_1_m_of_its_slots_within_10_s(plant):
+    """Direct path, a box of four in the moving frame (wt/frame): the paper's impulses on w
+    (0.8, -0.6, 0.5, -0.4 m/s at 1-4 s) and a 3 m/s 1-cos gust from the east (5-7 s) on
+    every aircraft. Measured: native peak 2.04 m, the last time above 1 m 7.98 s, 0.16 m at
+    15 s (JSBSim: 2.05 m, 7.98 s, 0.16 m; linear with its lateral model: 2.00 m, 7.98 s,
+    0.14 m)."""
+    from xrae_jsbsim.sim.runner import run_scenario
+
+    imps = [{"agent": i, "time_s": float(i), "delta_w_mps": w}
+            for i, w in ((1, 0.8), (2, -0.6), (3, 0.5), (4, -0.4))]
+    gusts = [{"agent": i, "start_s": 5.0, "duration_s": 2.0,
+              "amplitude_ned_mps": [0.0, 3.0, 0.0]} for i in (1, 2, 3, 4)]
+    s = scenario_from_dict({
+        "name": "design3d_box", "duration_s": 15.5, "plants": [plant],
+        "transport": {"kind": "direct"}, "aircraft": {"actuators": "realistic"},
+        "formation": {"shape": "box"}, "controller": {"kind": "distributed_3d"},
+        "disturbances": {"impulses": imps, "gusts": gusts}})
+    rec = run_scenario(s, plant).record
+    err = np.linalg.norm(rec.slot_errors_m, axis=2)
+    assert err.max() > 1.0  # the disturbances moved them off their slots
+    assert err[:, rec.time_s >= 15.0].max() < 1.0

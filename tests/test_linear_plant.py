@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 import scipy.linalg
@@ -187,3 +189,44 @@ def test_realistic_actuators_rest_at_trim(op):
                                atol=1e-15)
     with pytest.raises(XraeError, match="unknown actuators"):
         LinearPlant(op, 1, HZ, actuators="sluggish")
+
+
+def _lateral_plant(psi_rad: float = 0.0, **kw):
+    from xrae_jsbsim.sim.design.models import model_linearization
+
+    lin = model_linearization("native", 30.0, 300.0)
+    op = paper_operating_point()
+    x0 = np.tile(op.state, (2, 1))
+    x0[:, st.PSI] = psi_rad
+    return LinearPlant(op, 2, 100.0, initial_states=x0,
+                       lateral_model=(lin.lateral.A, lin.lateral.B), **kw)
+
+
+def test_lateral_model_at_trim_flies_its_heading_by_the_kinematics():
+    """With a lateral model (issue 27) a trimmed aircraft heading east flies east at its
+    ground speed u0 cos(theta0) + w0 sin(theta0) = 30 m/s (1e-9 m after 1 s: exact
+    kinematics at rest), lateral states at zero, the longitudinal ones as without it."""
+    plant = _lateral_plant(math.pi / 2)
+    plain = LinearPlant(paper_operating_point(), 2, 100.0)
+    plant.step(100)
+    plain.step(100)
+    x, y = plant.states(), plain.states()
+    assert x[:, st.EAST] == pytest.approx(30.0, abs=1e-9)
+    assert np.abs(x[:, st.NORTH]).max() < 1e-9
+    assert np.abs(x[:, [st.V, st.P, st.R, st.PHI]]).max() < 1e-12
+    lon = [st.U, st.W, st.Q, st.THETA, st.HEIGHT]
+    np.testing.assert_array_equal(x[:, lon], y[:, lon])
+
+
+def test_lateral_model_turns_on_aileron():
+    """A right aileron deviation rolls the aircraft right and turns it right: phi, psi and
+    east all grow positive (signs of xrae_jsbsim.states)."""
+    plant = _lateral_plant()
+    c = np.tile(plant.operating_point.controls, (2, 1))
+    c[:, st.AILERON] += 0.02
+    plant.set_controls(c)
+    plant.step(200)
+    x = plant.states()
+    assert (x[:, st.PHI] > 0.0).all() and (x[:, st.PSI] > 0.0).all()
+    assert (x[:, st.EAST] > 0.0).all()
+    assert plant.surface_positions()[0, st.AILERON] == pytest.approx(0.02, abs=1e-15)

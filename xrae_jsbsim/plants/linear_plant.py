@@ -26,7 +26,11 @@ Inputs are held between physics steps, so the six states (eight with the
 actuators) are advanced exactly with the zero-order-hold transition matrix
 ``expm`` of the augmented system; the step costs one small matrix product
 for all aircraft together. Lateral states
-(east, v, p, r, phi, psi) stay at zero. Full states are reported as
+(east, v, p, r, phi, psi) stay at zero, unless the plant is given a lateral
+model (``lateral_model``, for a formation in three dimensions): then it also
+flies v, p, r, phi linearly and the heading and horizontal position by the
+kinematics (:mod:`xrae_jsbsim.plants.linear_lateral`); the longitudinal
+part is the same computation either way. Full states are reported as
 ``trim + deviation`` in the layout of :mod:`xrae_jsbsim.states`.
 
 Ground: as on the nonlinear plants (:mod:`xrae_jsbsim.plants.validity`),
@@ -58,6 +62,7 @@ from xrae_jsbsim.aircraft_data import ActuatorData, load_aircraft
 from xrae_jsbsim.errors import XraeError
 from xrae_jsbsim.operating_point import OperatingPoint
 from xrae_jsbsim.plants.core import PlantCore
+from xrae_jsbsim.plants.linear_lateral import LateralMotion
 from xrae_jsbsim.plants.protocol import control_limits
 from xrae_jsbsim.plants.protocol import initial_states as plant_initial_states
 from xrae_jsbsim.plants.validity import DEFAULT_TERRAIN_HEIGHT_M, check_above_terrain
@@ -150,6 +155,10 @@ class LinearPlant(PlantCore):
     terrain_height_m
         Flat terrain height above mean sea level [m]; every start state must be
         above it. An aircraft that reaches it has crashed (:meth:`crashed`).
+    lateral_model
+        (A_lat, B_lat) over (v, p, r, phi) and (aileron, rudder): fly the
+        lateral motion, heading and horizontal position too (module docstring);
+        None: model (3) alone, lateral columns zero.
 
     Raises
     ------
@@ -180,7 +189,9 @@ class LinearPlant(PlantCore):
         actuators: str = "ideal",
         actuator_data: ActuatorData | None = None,
         terrain_height_m: float = DEFAULT_TERRAIN_HEIGHT_M,
+        lateral_model: tuple[np.ndarray, np.ndarray] | None = None,
     ) -> None:
+        self._lateral: LateralMotion | None = None
         x0 = plant_initial_states(operating_point, n_aircraft, physics_hz, initial_states)
         #: Terrain height above mean sea level [m] (the plant's ground, as the nonlinear ones).
         self.terrain_height_m = check_above_terrain(x0, terrain_height_m)
@@ -222,6 +233,12 @@ class LinearPlant(PlantCore):
         self._z = np.zeros((self.n_aircraft, self._Fc.shape[0]))
         self._v = np.zeros((self.n_aircraft, _N_INPUTS_AUG))
         self._v[:, 4] = 1.0
+        if lateral_model is not None:
+            lag = (self._actuator_data.lags_rps()[st.AILERON] if self.actuators == "realistic"
+                   else None)
+            self._lateral = LateralMotion(lateral_model[0], lateral_model[1], self.n_aircraft,
+                                          self.physics_hz, lag)
+            self._lateral.set_initial(x0)
         self._controls_set()
         if initial_states is not None:
             self._set_initial(x0)
@@ -322,6 +339,8 @@ class LinearPlant(PlantCore):
         out[:, st.THETA] += z[:, _ZTH]
         out[:, st.HEIGHT] += z[:, _ZH]
         out[:, st.NORTH] = z[:, _ZN]
+        if self._lateral is not None:
+            self._lateral.write(out)
         return out
 
     def airspeeds_mps(self) -> np.ndarray:
@@ -329,22 +348,33 @@ class LinearPlant(PlantCore):
         uw, ww = self._wind_body(self._wind)
         u_air = self._trim[st.U] + self._z[:, _ZU] - uw
         w_air = self._trim[st.W] + self._z[:, _ZW] - ww
+        if self._lateral is not None:
+            v_air = self._lateral.y[:, 0] - self._lateral.inputs[:, 2]
+            return np.sqrt(u_air**2 + v_air**2 + w_air**2)
         return np.hypot(u_air, w_air)
 
     def _controls_set(self) -> None:
         """Hold the applied elevator and throttle deviations from trim as model inputs."""
         self._v[:, 0] = self._u[:, st.ELEVATOR] - self._trim_controls[st.ELEVATOR]
         self._v[:, 1] = self._u[:, st.THROTTLE] - self._trim_controls[st.THROTTLE]
+        if self._lateral is not None:
+            self._lateral.set_surfaces(
+                self._u[:, st.AILERON] - self._trim_controls[st.AILERON],
+                self._u[:, st.RUDDER] - self._trim_controls[st.RUDDER])
 
     def surface_positions(self) -> np.ndarray:
         """Positions the aircraft flies with (N, 4): the lags' outputs when realistic.
 
-        Aileron and rudder have no dynamics here (the linear plant has no lateral motion).
+        Aileron and rudder have no dynamics without a lateral model.
         """
         out = self._u.copy()
         if self.actuators == "realistic":
             out[:, st.ELEVATOR] = self._trim_controls[st.ELEVATOR] + self._z[:, _ZE]
             out[:, st.THROTTLE] = self._trim_controls[st.THROTTLE] + self._z[:, _ZT]
+        if self._lateral is not None:
+            surf = self._lateral.surfaces()
+            out[:, st.AILERON] = self._trim_controls[st.AILERON] + surf[:, 0]
+            out[:, st.RUDDER] = self._trim_controls[st.RUDDER] + surf[:, 1]
         return out
 
     def crashed(self) -> np.ndarray:
@@ -357,6 +387,9 @@ class LinearPlant(PlantCore):
         An aircraft whose height falls below the terrain after a step is set on
         it and held there from then on (crashed; module docstring).
         """
+        if self._lateral is not None:
+            self._step_with_lateral(n_steps)
+            return
         z = self._z
         forced = self._v @ self._Gamma_T  # inputs are held across the steps
         Phi_T = self._Phi_T
@@ -376,12 +409,51 @@ class LinearPlant(PlantCore):
         self._z = z
         self._steps += n_steps
 
+    def _lon_absolute(self, z: np.ndarray) -> np.ndarray:
+        """(u, w, q, theta) absolute (N, 4) of deviations z."""
+        out = z[:, [_ZU, _ZW, _ZQ, _ZTH]].copy()
+        out[:, 0] += self._trim[st.U]
+        out[:, 1] += self._trim[st.W]
+        out[:, 3] += self._trim[st.THETA]
+        return out
+
+    def _step_with_lateral(self, n_steps: int) -> None:
+        """:meth:`step` with the lateral motion: the same longitudinal steps, and the lateral
+        model, heading and position after each (the wind's body components at the heading
+        of the call's start, held over its steps as the controls are)."""
+        lat = self._lateral
+        assert lat is not None
+        self._wind_set(self._wind)
+        forced = self._v @ self._Gamma_T
+        ground = self._ground_dz_m
+        crashed = self._crashed
+        z = self._z
+        for _ in range(n_steps):
+            held = z
+            z = z @ self._Phi_T + forced
+            z[crashed] = held[crashed]
+            low = z[:, _ZH] < ground
+            if low.any():
+                z[low, _ZH] = ground
+                crashed |= low
+            lat.step(self._lon_absolute(held), self._lon_absolute(z), ~crashed)
+        self._z = z
+        self._steps += n_steps
+
     def _add_w(self, index: int, delta_w_mps: float) -> None:
         """Add ``delta_w_mps`` [m/s] to aircraft ``index``'s body w deviation."""
         self._z[index, _ZW] += delta_w_mps
 
     def _wind_set(self, wind_ned_mps: np.ndarray) -> None:
         """Hold the wind's body (u, w) components at the trim pitch as model inputs."""
+        if self._lateral is not None:  # at each aircraft's heading
+            self._lateral.set_wind(wind_ned_mps)
+            s0, c0 = np.sin(self._theta0), np.cos(self._theta0)
+            psi = self._lateral.psi_rad
+            along = np.cos(psi) * wind_ned_mps[:, 0] + np.sin(psi) * wind_ned_mps[:, 1]
+            self._v[:, 2] = c0 * along - s0 * wind_ned_mps[:, 2]
+            self._v[:, 3] = s0 * along + c0 * wind_ned_mps[:, 2]
+            return
         uw, ww = self._wind_body(wind_ned_mps)
         self._v[:, 2] = uw
         self._v[:, 3] = ww

@@ -72,6 +72,7 @@ def make_plant(
     planet: str = "test_sphere",
     terrain_height_m: float = DEFAULT_TERRAIN_HEIGHT_M,
     actuator_data: ActuatorData | None = None,
+    linear_lateral: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> Plant:
     """Build N aircraft of plant ``name`` starting at ``operating_point``.
 
@@ -83,7 +84,10 @@ def make_plant(
     terrain at ``terrain_height_m``: an aircraft that reaches it has crashed.
     ``actuator_data``: the servo and motor dynamics the plants fly with
     ``actuators="realistic"`` (the linear plant: the lags only); default the
-    aircraft file's.
+    aircraft file's. ``linear_lateral``: the linear plant's lateral model
+    (A_lat, B_lat) for a formation in three dimensions (its lateral motion,
+    heading and position: :mod:`xrae_jsbsim.plants.linear_lateral`); ignored
+    by the nonlinear plants.
     """
     _check_planet(name, planet)
     if name == "native":
@@ -104,5 +108,6 @@ def make_plant(
 
         return LinearPlant(operating_point, n_aircraft, physics_hz,
                            initial_states=initial_states, actuators=actuators,
-                           actuator_data=actuator_data, terrain_height_m=terrain_height_m)
+                           actuator_data=actuator_data, terrain_height_m=terrain_height_m,
+                           lateral_model=linear_lateral)
     raise _unknown(name, PLANT_NAMES)

@@ -132,11 +132,19 @@ def _build_plant(scenario: Scenario, plant: str, op: OperatingPoint,
     x0 = _initial_states(scenario, op, frame)
     if scenario.disturbances.wind.speed_20ft_mps > 0.0:
         x0 = air_relative_start(scenario, x0, scenario.aircraft.terrain_height_m)
+    lateral = None
+    if plant == "linear" and scenario.formation.in_frame:  # issue 27: the three plants fly 3D
+        from xrae_jsbsim.sim.design.models import model_linearization
+
+        lat = model_linearization("native", op.airspeed_mps, op.height_m,
+                                  scenario.aircraft.planet).lateral
+        lateral = (np.asarray(lat.A, dtype=float), np.asarray(lat.B, dtype=float))
     return make_plant(plant, op, scenario.n_agents, float(scenario.physics_hz),
                       x0, actuators=scenario.aircraft.actuators,
                       actuator_data=scenario_actuators(scenario.aircraft),
                       planet=scenario.aircraft.planet,
-                      terrain_height_m=scenario.aircraft.terrain_height_m)
+                      terrain_height_m=scenario.aircraft.terrain_height_m,
+                      linear_lateral=lateral)
 
 
 def _build_network(scenario: Scenario) -> Any:

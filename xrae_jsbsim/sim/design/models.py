@@ -174,13 +174,15 @@ def turn_feedforward(plant: str, airspeed_mps: float, height_m: float,
     linearization). Raises :class:`RunError` when a bank has no trim.
     """
     from controllers.law3d import TurnFeedforward
+    from xrae_jsbsim import states as st
     from xrae_jsbsim.analysis.trim import trim_turn
     from xrae_jsbsim.errors import TrimError
     from xrae_jsbsim.plants.registry import derivative_model
 
     source = "native" if plant == "linear" else plant
     level = trim_operating_point(source, airspeed_mps, height_m, planet)
-    cols: dict[str, list[float]] = {k: [] for k in ("theta", "elev", "thr", "ail", "rud")}
+    keys = ("theta", "elev", "thr", "ail", "rud", "u", "v", "w")
+    cols: dict[str, list[float]] = {k: [] for k in keys}
     for bank in TURN_FEEDFORWARD_BANKS_DEG:
         try:
             t = (level if bank == 0.0 else
@@ -194,6 +196,7 @@ def turn_feedforward(plant: str, airspeed_mps: float, height_m: float,
         cols["thr"].append(t.throttle - level.throttle)
         cols["ail"].append(getattr(t, "aileron_rad", 0.0))
         cols["rud"].append(getattr(t, "rudder_rad", 0.0))
+        for k, j in (("u", st.U), ("v", st.V), ("w", st.W)):
+            cols[k].append(float(t.state[j] - level.state[j]))
     return TurnFeedforward(tuple(math.radians(b) for b in TURN_FEEDFORWARD_BANKS_DEG),
-                           tuple(cols["theta"]), tuple(cols["elev"]), tuple(cols["thr"]),
-                           tuple(cols["ail"]), tuple(cols["rud"]))
+                           *(tuple(cols[k]) for k in keys))

@@ -271,7 +271,10 @@ class Design:
         trim = trim_point(self.operating_point)
         internal = getattr(self.flown, "internal", None)
         if c.kind == DISTRIBUTED_3D:
-            return [SlotLaw(i, g, trim, self.limits, policy, internal, self.feedforward)
+            from controllers.full_motion import speed_steady_state
+
+            speed = speed_steady_state(self.flown.model)
+            return [SlotLaw(i, g, trim, self.limits, policy, internal, self.feedforward, speed)
                     for i, g in zip(self.key.graph.agents, self.gains, strict=True)]
         try:
             return [AgentLaw(i, g, trim, self.limits, policy, self.integral, self.lateral,
