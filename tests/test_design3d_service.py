@@ -82,7 +82,8 @@ def test_box_back_within_1_m_of_its_slots_within_10_s(plant):
     (0.8, -0.6, 0.5, -0.4 m/s at 1-4 s) and a 3 m/s 1-cos gust from the east (5-7 s) on
     every aircraft. Measured: native peak 2.04 m, the last time above 1 m 7.98 s, 0.16 m at
     15 s (JSBSim: 2.05 m, 7.98 s, 0.16 m; linear with its lateral model: 2.00 m, 7.98 s,
-    0.14 m)."""
+    0.14 m). On the linear plant link 1-2 is also cut at 0.5 s: each aircraft flies its slot
+    on what it still receives, and the summary certifies the reduced graph."""
     from xrae_jsbsim.sim.runner import run_scenario
 
     imps = [{"agent": i, "time_s": float(i), "delta_w_mps": w}
@@ -93,8 +94,15 @@ def test_box_back_within_1_m_of_its_slots_within_10_s(plant):
         "name": "design3d_box", "duration_s": 15.5, "plants": [plant],
         "transport": {"kind": "direct"}, "aircraft": {"actuators": "realistic"},
         "formation": {"shape": "box"}, "controller": {"kind": "distributed_3d"},
-        "disturbances": {"impulses": imps, "gusts": gusts}})
-    rec = run_scenario(s, plant).record
+        "disturbances": {"impulses": imps, "gusts": gusts},
+        "comms": {"cuts": [{"link": [1, 2], "at_s": 0.5}] if plant == "linear" else []}})
+    result = run_scenario(s, plant)
+    rec = result.record
     err = np.linalg.norm(rec.slot_errors_m, axis=2)
     assert err.max() > 1.0  # the disturbances moved them off their slots
     assert err[:, rec.time_s >= 15.0].max() < 1.0
+    form = result.summary["formation"]
+    assert form["stable"] and form["sampled_data"]["stable"]
+    if plant == "linear":  # the reduced graph's certificate (-0.1865 1/s, radius 0.99535)
+        assert form["spectral_abscissa_after_faults"] < form["spectral_abscissa"] < 0.0
+        assert form["sampled_data"]["spectral_radius_after_faults"] < 1.0
