@@ -262,8 +262,8 @@ def test_stdout_closed_by_its_reader_still_writes_the_results(stderr_too: bool, 
         assert r.stderr.splitlines() == [f"short: linear -: {TOO_SHORT}: 1 s flown, 12 s "
                                          "needed (the growth test's 3 windows of 4 s)"]
     assert sorted(p.name for p in out.iterdir()) == [
-        "linear.png", "manifest.json", "run.log", "summary.json", "telemetry.tlog",
-        "timeseries.csv"]
+        "flight.acmi", "linear.png", "manifest.json", "run.log", "summary.json",
+        "telemetry.tlog", "timeseries.csv"]
 
 
 @pytest.mark.slow

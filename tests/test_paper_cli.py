@@ -106,3 +106,10 @@ def test_paper_on_all_three_plants(paper_all_plants):
             c["plant"] == "jsbsim")
     assert max(nrms.values()) <= 0.10  # measured 5.2 % / 0.06 %
     assert (out / "fig5_height_jsbsim.png").read_bytes()[:8] == PNG
+    # every run's tracks for Tacview (sim.acmi), one file each, listed in the manifest
+    acmi = sorted(p.name for p in out.glob("flight_*.acmi"))
+    assert len(acmi) == len(summary["runs"]) == 9
+    assert "flight_paper_fig7_link_loss-base-jsbsim.acmi" in acmi
+    assert set(acmi) <= set(json.loads((out / "manifest.json").read_text())["files"])
+    assert all((out / n).read_bytes().startswith(b"\xef\xbb\xbfFileType=text/acmi/tacview\n")
+               for n in acmi)

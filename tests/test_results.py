@@ -36,11 +36,14 @@ def short_run():
 
 def test_header_names_agent_quantity_and_unit():
     cols = timeseries_columns((1, 2))
-    assert cols[0] == "time_s" and len(cols) == 1 + 2 * 18
+    # the 18 older columns per agent keep their places; the 6 track columns per agent
+    # (positions, roll, yaw, air angles: sim.tracks) come after all of them
+    assert cols[0] == "time_s" and len(cols) == 1 + 2 * 18 + 2 * 6
     assert cols[1:4] == ["a1.height_m", "a1.airspeed_mps", "a1.u_mps"]
     assert "a2.throttle_frac" in cols and "a2.height_ref_m" in cols
     assert cols[13:16] == ["a1.failsafe_flag", "a1.neighbours_used", "a1.neighbours_dropped"]
     assert cols[16:19] == ["a1.wind_north_mps", "a1.wind_east_mps", "a1.wind_down_mps"]
+    assert cols[1 + 2 * 18:1 + 2 * 18 + 2] == ["a1.north_m", "a1.east_m"]
     assert all("_" in c for c in cols)  # every column carries a unit
 
 
@@ -69,10 +72,11 @@ def test_csv_round_trip(tmp_path, short_run):
 def test_table_is_the_record_column_by_column(short_run):
     table = timeseries_table(short_run)
     rec = short_run.record
-    n = len(TIMESERIES_QUANTITIES)
+    cols = timeseries_columns(short_run.agent_ids)
+    assert table.shape[1] == len(cols) and len(TIMESERIES_QUANTITIES) == 18
     np.testing.assert_array_equal(table[:, 0], rec.time_s)
-    np.testing.assert_array_equal(table[:, 1 + n + 0], rec.height_m[1])  # a2.height_m
-    np.testing.assert_array_equal(table[:, 1 + n + 10], rec.height_ref_m[1])
+    np.testing.assert_array_equal(table[:, cols.index("a2.height_m")], rec.height_m[1])
+    np.testing.assert_array_equal(table[:, cols.index("a2.height_ref_m")], rec.height_ref_m[1])
 
 
 def _listing(folder: Path) -> list[str]:
@@ -232,8 +236,9 @@ def test_run_command_writes_every_file(tmp_path, capsys):
     assert code == 0
     assert capsys.readouterr().out == ""  # --quiet
     names = sorted(p.name for p in out.iterdir())
-    assert names == ["linear.png", "link_loss_agent1_linear.png", "manifest.json",
-                     "run.log", "summary.json", "telemetry.tlog", "timeseries.csv"]
+    assert names == ["flight.acmi", "linear.png", "link_loss_agent1_linear.png",
+                     "manifest.json", "run.log", "summary.json", "telemetry.tlog",
+                     "timeseries.csv"]
     summary = json.loads((out / "summary.json").read_text())
     run = summary["runs"]["linear"]
     assert run["formation"]["lost_links"] == [[1, 2]]
@@ -277,6 +282,7 @@ def test_runs_are_byte_for_byte_deterministic(tmp_path, monkeypatch):
                      "--out", str(out), "--set", "duration_s=10.0", "--quiet"]) == 0
     one, two = ({n: (o / n).read_bytes() for n in _listing(o)} for o in outs)
     assert one["timeseries.csv"] == two["timeseries.csv"]
+    assert one["flight.acmi"] == two["flight.acmi"]  # a fixed ReferenceTime: reproducible
     man = [json.loads(d["manifest.json"]) for d in (one, two)]
     assert man[0]["sha256"]["timeseries.csv"] == man[1]["sha256"]["timeseries.csv"]
 

@@ -42,6 +42,7 @@ from pathlib import Path
 
 from xrae_jsbsim.commands._common import bounded_int
 from xrae_jsbsim.plants.registry import PLANT_NAMES
+from xrae_jsbsim.sim.acmi import run_acmi
 from xrae_jsbsim.sim.evaluation.claims import (
     CLAIM_TEXT,
     PAPER_SCENARIOS,
@@ -59,7 +60,14 @@ from xrae_jsbsim.sim.results import ResultWriter, manifest
 from xrae_jsbsim.sim.runner import RunResult, run_scenario
 from xrae_jsbsim.sim.scenario import TRANSPORT_KINDS, Scenario, ScenarioError
 
-__all__ = ["register", "run"]
+__all__ = ["paper_acmi_name", "register", "run"]
+
+
+def paper_acmi_name(result: RunResult) -> str:
+    """``flight_<scenario>-<variant>-<plant>.acmi``: one paper run's ACMI recording (the
+    variant ``base`` when the scenario has none)."""
+    s = result.scenario
+    return f"flight_{s.name}-{s.variant or 'base'}-{result.plant}.acmi"
 
 
 def _task(item: tuple[str, Scenario, str]) -> RunResult:
@@ -125,6 +133,8 @@ def _write(out: Path, directory: Path, plants: Sequence[str], overrides: Sequenc
     with ResultWriter(out) as writer:
         writer.add_logs([r for _, r in results])
         figures = _figures(results, writer, realistic)
+        for _, r in results:  # every run's tracks, for Tacview (sim.acmi)
+            writer.text(paper_acmi_name(r), run_acmi(r))
         writer.json("manifest.json", manifest(
             [directory / n for n in files.values()],
             paper_seeds([s for _, s, _ in items]), extra={

@@ -1,5 +1,5 @@
-"""Write a run's results: timeseries.csv, summary.json, run.log, telemetry.tlog, manifest.json,
-as one whole folder.
+"""Write a run's results: timeseries.csv, flight.acmi, summary.json, run.log, telemetry.tlog,
+manifest.json, as one whole folder.
 
 Every file is first written into a hidden sibling of the output folder;
 :meth:`ResultWriter.commit` writes ``manifest.json`` (the list of every file
@@ -16,7 +16,14 @@ a1.rudder_rad, a1.throttle_frac, a1.height_ref_m, a1.airspeed_ref_mps,
 a1.failsafe_flag, a1.neighbours_used, a1.neighbours_dropped, a2...``: the run's
 :class:`~xrae_jsbsim.sim.record.RunRecord`, column by column (references as
 the laws held them; failsafe 0/1; neighbour vectors used and dropped at the tick,
-``nan`` where the controller does not report them: a plug-in).
+``nan`` where the controller does not report them: a plug-in). After those, so that no
+older column moves, the tracks (:mod:`xrae_jsbsim.sim.tracks`): per agent
+``aI.north_m, aI.east_m, aI.roll_rad, aI.yaw_rad, aI.alpha_rad, aI.sideslip_rad``, and
+with a formation frame ``aI.slot_north_m, aI.slot_east_m, aI.slot_height_m,
+aI.slot_along_error_m, aI.slot_cross_error_m, aI.slot_height_error_m``, then the frame's
+columns once (``frame_north_m ... frame_airspeed_mps``).
+
+flight.acmi is the run as a Tacview ACMI 2.2 recording (:mod:`xrae_jsbsim.sim.acmi`).
 
 telemetry.tlog (when the run recorded it) holds every MAVLink frame of the
 run in the ``.tlog`` layout (:mod:`xrae_jsbsim.mavlink.tlog`), listed in the
@@ -49,8 +56,10 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from xrae_jsbsim.sim import result_folder as folder
+from xrae_jsbsim.sim.acmi import acmi_name, run_acmi
 from xrae_jsbsim.sim.result_folder import MANIFEST, ResultsError
 from xrae_jsbsim.sim.runlog import RecordCapture, RunLog, run_log_text
+from xrae_jsbsim.sim.tracks import track_columns, track_table, tracks_of
 
 if TYPE_CHECKING:
     from xrae_jsbsim.sim.evaluation.result import RunResult
@@ -65,6 +74,7 @@ __all__ = [
     "ResultWriter",
     "ResultsError",
     "add_runs",
+    "has_frame",
     "manifest",
     "run_key",
     "sha256_file",
@@ -111,13 +121,18 @@ PACKAGES: tuple[str, ...] = (
 )
 
 
-def timeseries_columns(agent_ids: Sequence[int]) -> list[str]:
-    """Header of timeseries.csv for these agents."""
-    return ["time_s"] + [f"a{a}.{q}" for a in agent_ids for q, _ in TIMESERIES_QUANTITIES]
+def timeseries_columns(agent_ids: Sequence[int], with_frame: bool = False) -> list[str]:
+    """Header of timeseries.csv for these agents: ``time_s``, each agent's
+    :data:`TIMESERIES_QUANTITIES`, then the track columns (:func:`~.tracks.track_columns`:
+    positions, roll, yaw, air angles; with a formation frame the slots, slot errors and
+    the frame's columns), after the older ones so that no older column moves."""
+    return (["time_s"] + [f"a{a}.{q}" for a in agent_ids for q, _ in TIMESERIES_QUANTITIES]
+            + track_columns(list(agent_ids), with_frame))
 
 
 def timeseries_table(result: RunResult) -> np.ndarray:
-    """The (T, 1 + 18 N) table of a run, read from its record as the loop left it."""
+    """The (T, 1 + 18 N + track columns) table of a run, read from its record as the loop
+    left it, in :func:`timeseries_columns` order."""
     rec = result.record
     cols = [rec.time_s]
     for k in range(rec.n_agents):
@@ -127,7 +142,12 @@ def timeseries_table(result: RunResult) -> np.ndarray:
             if src in _COUNTS:  # the loop's -1: not reported, not a count
                 col = np.where(col < 0, np.nan, col)
             cols.append(col)
-    return np.column_stack(cols)
+    return np.column_stack([*cols, track_table(tracks_of(rec))])
+
+
+def has_frame(result: RunResult) -> bool:
+    """Whether the run flew a formation in a moving frame (its CSV has the slot columns)."""
+    return result.record.slot_m is not None and result.record.frame is not None
 
 
 #: Record series of timeseries.csv that are counts (the loop marks "not reported" -1).
@@ -267,6 +287,14 @@ class ResultWriter:
         except OSError as exc:
             raise self.write_failed(exc) from None
 
+    def text(self, name: str, text: str) -> None:
+        """Write ``text`` as UTF-8 with LF line ends (flight.acmi)."""
+        try:
+            with self.path(name).open("w", encoding="utf-8", newline="\n") as f:
+                f.write(text)
+        except OSError as exc:
+            raise self.write_failed(exc) from None
+
     def csv(self, name: str, header: Sequence[str], table: np.ndarray) -> None:
         """Write a numeric table with a header line (9 significant digits)."""
         path = self.path(name)
@@ -350,9 +378,11 @@ def tlog_name(key: str, n_runs: int) -> str:
 
 
 def add_runs(writer: ResultWriter, results: Sequence[RunResult]) -> dict[str, RunEntry]:
-    """Write one timeseries CSV per run; return the runs' summaries keyed by :func:`run_key`.
+    """Write one timeseries CSV and one ACMI recording per run; return the runs' summaries
+    keyed by :func:`run_key`.
 
-    A single run writes ``timeseries.csv``; several write ``timeseries_<key>.csv``;
+    A single run writes ``timeseries.csv`` and ``flight.acmi``; several write
+    ``timeseries_<key>.csv`` and ``flight_<key>.acmi`` (:mod:`xrae_jsbsim.sim.acmi`);
     their logs go into ``run.log`` (:meth:`ResultWriter.add_logs`); a run that
     recorded its MAVLink frames (``result.tlog``) writes them to :func:`tlog_name`.
     """
@@ -363,8 +393,9 @@ def add_runs(writer: ResultWriter, results: Sequence[RunResult]) -> dict[str, Ru
     for r in results:
         key = run_key(r)
         name = "timeseries.csv" if len(results) == 1 else f"timeseries_{key}.csv"
-        writer.csv(name, timeseries_columns(r.agent_ids), timeseries_table(r))
+        writer.csv(name, timeseries_columns(r.agent_ids, has_frame(r)), timeseries_table(r))
         if r.tlog is not None:
             writer.binary(tlog_name(key, len(results)), r.tlog)
+        writer.text(acmi_name(key, len(results)), run_acmi(r))
         summaries[key] = RunEntry.of(r.run_summary, name)
     return summaries
