@@ -7,6 +7,9 @@
   link-loss times marked (Fig. 7).
 - :func:`plot_plant_overlay`: the nonlinear plants' heights over the linear
   ones (the "close to linear" claim).
+- :func:`track_figures` (a formation in a moving frame only): the top view
+  (:func:`plot_top_view`), the side view (:func:`plot_side_view`) and the slot
+  errors against time with the run's events (:func:`plot_slot_errors`).
 
 Heights are deviations from the trim height [m], airspeeds deviations from
 the trim airspeed [m/s], as the paper plots them. Large formations draw at
@@ -28,18 +31,26 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 from xrae_jsbsim.plants.registry import NONLINEAR_PLANTS, PLANT_NAMES
+from xrae_jsbsim.sim.record import FRAME_COURSE
 from xrae_jsbsim.sim.scenario import Scenario
+from xrae_jsbsim.sim.tracks import RunEvent, Tracks, run_events, tracks_of
 
 if TYPE_CHECKING:
     from xrae_jsbsim.sim.runner import RunResult
 
 __all__ = [
     "MAX_LINES",
+    "TRACK_MARKER_EVERY_S",
+    "along_track_m",
     "paper_figures",
     "plot_integral_comparison",
     "plot_link_loss",
     "plot_plant_overlay",
     "plot_run",
+    "plot_side_view",
+    "plot_slot_errors",
+    "plot_top_view",
+    "track_figures",
     "write_figures",
 ]
 
@@ -203,7 +214,8 @@ def write_figures(results: Sequence[RunResult], path_for: Callable[[str], Path])
     ``path_for(name)`` gives the path to write file ``name`` to. Always one
     ``<plant>[-<variant>].png`` per run; per plant, the side-by-side
     comparison when runs without and with integral action exist; the Fig. 7
-    view of the first cut link's lower agent when the scenario cuts links.
+    view of the first cut link's lower agent when the scenario cuts links; the track
+    figures of a run that flew a formation in a moving frame (:func:`track_figures`).
     """
     names: list[str] = []
 
@@ -231,7 +243,138 @@ def write_figures(results: Sequence[RunResult], path_for: Callable[[str], Path])
             name = f"link_loss_agent{agent}_{key(r)}.png"
             plot_link_loss(r, path_for(name), agent, _marks(r.scenario, agent))
             names.append(name)
+    for r in results:
+        names += track_figures(r, key(r), path_for)
     return names
+
+
+def track_figures(result: RunResult, key: str, path_for: Callable[[str], Path]) -> list[str]:
+    """A run's track figures when it flew a formation in a moving frame (none otherwise,
+    the paper's runs among them): ``tracks_top_<key>.png`` (:func:`plot_top_view`),
+    ``tracks_side_<key>.png`` (:func:`plot_side_view`) and ``slot_errors_<key>.png``
+    (:func:`plot_slot_errors`)."""
+    tracks = tracks_of(result.record)
+    if not tracks.has_frame:
+        return []
+    events = run_events(result.scenario, float(result.time_s[-1]), result.divergence)
+    title = f"{result.scenario.label} on {result.plant}"
+    names = [f"tracks_top_{key}.png", f"tracks_side_{key}.png", f"slot_errors_{key}.png"]
+    plot_top_view(tracks, result.agent_ids, path_for(names[0]), title)
+    plot_side_view(tracks, result.agent_ids, path_for(names[1]), title)
+    plot_slot_errors(tracks, result.agent_ids, path_for(names[2]), title, events)
+    return names
+
+
+#: Time between two markers on the tracks of the top view [s].
+TRACK_MARKER_EVERY_S = 10.0
+
+
+def _colour_rows(n: int) -> list[int]:
+    """Rows drawn in colour in the track figures: the first :data:`MAX_LINES` (slot order)."""
+    return list(range(min(n, MAX_LINES)))
+
+
+def _line_style(k: int, coloured: list[int]) -> tuple[str, float]:
+    """Colour and line width of row ``k``: its own colour, or light grey."""
+    return (f"C{k % 10}", 1.2) if k in coloured else ("0.75", 0.5)
+
+
+def plot_top_view(tracks: Tracks, agent_ids: Sequence[int], path: Path, title: str,
+                  marker_every_s: float = TRACK_MARKER_EVERY_S) -> Path:
+    """Every aircraft's track (solid) and its slot's (dashed) seen from above: east right,
+    north up, equal axes; a marker on each every ``marker_every_s`` (dot: aircraft, cross:
+    slot), the frame's reference point dotted black."""
+    if tracks.slot_m is None or tracks.frame is None:
+        raise ValueError("a top view needs a formation frame: the record has no slots")
+    fig = Figure(figsize=(7, 7))
+    ax = fig.subplots()
+    t = tracks.time_s
+    marks = np.flatnonzero(np.diff(np.floor((t - t[0]) / marker_every_s), prepend=-1) > 0)
+    coloured = _colour_rows(tracks.n_agents)
+    ax.plot(tracks.frame[:, 1], tracks.frame[:, 0], ":", color="k", lw=0.8,
+            label="formation reference")
+    for k, agent in enumerate(agent_ids):
+        colour, lw = _line_style(k, coloured)
+        label = f"agent {agent}" if k in coloured else None
+        ax.plot(tracks.east_m[k], tracks.north_m[k], "-", label=label, color=colour, lw=lw)
+        ax.plot(tracks.slot_m[k, :, 1], tracks.slot_m[k, :, 0], "--", color=colour, lw=lw)
+        ax.plot(tracks.east_m[k, marks], tracks.north_m[k, marks], "o", ms=3, color=colour)
+        ax.plot(tracks.slot_m[k, marks, 1], tracks.slot_m[k, marks, 0], "x", ms=4,
+                color=colour)
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.set_xlabel("east [m]")
+    ax.set_ylabel("north [m]")
+    ax.set_title(f"tracks (solid) and slots (dashed), marks every {marker_every_s:g} s: "
+                 f"{title}", fontsize=9)
+    ax.grid(True, alpha=0.3)
+    _legend(ax, len(coloured))
+    fig.tight_layout()
+    return _save(fig, path)
+
+
+def along_track_m(tracks: Tracks, north_m: np.ndarray, east_m: np.ndarray) -> np.ndarray:
+    """Along-track distance [m] of points (N, T): the distance the frame's reference point
+    has flown (its path length) plus the points' offset ahead of it along its course."""
+    if tracks.frame is None:
+        raise ValueError("along-track distance needs a formation frame")
+    fr = tracks.frame
+    flown = np.concatenate([[0.0], np.cumsum(np.hypot(np.diff(fr[:, 0]), np.diff(fr[:, 1])))])
+    course = fr[:, FRAME_COURSE]
+    ahead = (north_m - fr[:, 0]) * np.cos(course) + (east_m - fr[:, 1]) * np.sin(course)
+    return flown + ahead
+
+
+def plot_side_view(tracks: Tracks, agent_ids: Sequence[int], path: Path, title: str) -> Path:
+    """Height against along-track distance (:func:`along_track_m`) of every aircraft
+    (solid) and its slot (dashed)."""
+    if tracks.slot_m is None:
+        raise ValueError("a side view needs a formation frame: the record has no slots")
+    fig = Figure(figsize=(10, 4))
+    ax = fig.subplots()
+    along = along_track_m(tracks, tracks.north_m, tracks.east_m)
+    slot_along = along_track_m(tracks, tracks.slot_m[:, :, 0], tracks.slot_m[:, :, 1])
+    coloured = _colour_rows(tracks.n_agents)
+    for k, agent in enumerate(agent_ids):
+        colour, lw = _line_style(k, coloured)
+        ax.plot(along[k], tracks.height_m[k], "-",
+                label=f"agent {agent}" if k in coloured else None, color=colour, lw=lw)
+        ax.plot(slot_along[k], tracks.slot_m[k, :, 2], "--", color=colour, lw=lw)
+    ax.set_xlabel("along-track distance [m]")
+    ax.set_ylabel("height [m]")
+    ax.set_title(f"side view, aircraft (solid) and slots (dashed): {title}", fontsize=9)
+    ax.grid(True, alpha=0.3)
+    _legend(ax, len(coloured))
+    fig.tight_layout()
+    return _save(fig, path)
+
+
+def plot_slot_errors(tracks: Tracks, agent_ids: Sequence[int], path: Path, title: str,
+                     events: Sequence[RunEvent] = ()) -> Path:
+    """Slot errors against time, one axes each (along-track, cross-track right, height up),
+    a line per aircraft, the ``events`` marked."""
+    if tracks.slot_errors_m is None:
+        raise ValueError("slot errors need a formation frame: the record has no slots")
+    fig = Figure(figsize=(10, 8))
+    axes = fig.subplots(3, 1, sharex=True)
+    coloured = _colour_rows(tracks.n_agents)
+    names = ("along-track error [m]", "cross-track error (right) [m]", "height error (up) [m]")
+    for j, (ax, name) in enumerate(zip(axes, names, strict=True)):
+        for k, agent in enumerate(agent_ids):
+            colour, lw = _line_style(k, coloured)
+            ax.plot(tracks.time_s, tracks.slot_errors_m[k, :, j], color=colour, lw=lw,
+                    label=f"agent {agent}" if k in coloured else None)
+        for n, e in enumerate(events):
+            ax.axvline(e.time_s, color="tab:red", ls="--", lw=0.8)
+            if j == 0:
+                ax.text(e.time_s, 0.97 - 0.08 * (n % 6), f" {e.text}", fontsize=7, va="top",
+                        color="tab:red", transform=ax.get_xaxis_transform())
+        ax.set_ylabel(name)
+        ax.grid(True, alpha=0.3)
+    axes[0].set_title(f"slot errors: {title}", fontsize=10)
+    axes[-1].set_xlabel("time [s]")
+    _legend(axes[0], len(coloured))
+    fig.tight_layout()
+    return _save(fig, path)
 
 
 #: Figure numbers of the paper's height and airspeed figures per plant.
