@@ -185,3 +185,43 @@ def test_results_folder_holds_the_acmi_file(tmp_path, turn, straight):
     _csv(tmp_path, turn)
     assert (tmp_path / "out" / "flight.acmi").read_bytes().startswith(
         b"\xef\xbb\xbfFileType=text/acmi/tacview\nFileVersion=2.2\n")
+
+
+@pytest.mark.slow  # a 2 s run with its design: 3.3 s on the loaded machine
+def test_a_formation_flown_in_its_frame_writes_its_tracks(tmp_path):
+    """The loop's own slots and frame (sim.frame_setup), not a made-up record: the CSV's
+    slot columns are the record's, flight.acmi reads back with pyacmi, the figures exist."""
+    from pyacmi import Acmi
+
+    from xrae_jsbsim.sim.acmi import FlatEarth, written_samples
+
+    s = scenario_from_dict({"name": "v", "duration_s": 2.0, "formation": {
+        "shape": "v", "spacing_m": 20.0, "heading_deg": 45.0},
+        "events": [{"time_s": 1.0, "heading_deg": 90.0}]})
+    r = run_scenario(s, "linear")
+    rec = r.record
+    assert rec.slot_m is not None and rec.frame is not None and rec.slot_errors_m is not None
+    header, data = _csv(tmp_path, r)
+    for k, a in enumerate(r.agent_ids):
+        for j, q in enumerate(SLOT_QUANTITIES):
+            truth = rec.slot_m[k, :, j] if j < 3 else rec.slot_errors_m[k, :, j - 3]
+            np.testing.assert_allclose(data[:, header.index(f"a{a}.{q}")], truth, rtol=2e-9,
+                                       atol=CSV_POSITION_TOL_M, err_msg=q)
+    acmi = Acmi()
+    acmi.load_acmi(str(tmp_path / "out" / "flight.acmi"))
+    assert len(acmi.objects) == 2 * len(r.agent_ids) + 1
+    earth = FlatEarth(acmi.reference_latitude, acmi.reference_longitude)
+    idx = written_samples(rec.time_s)
+    for k, a in enumerate(r.agent_ids):
+        obj = acmi.objects[f"{0x20000000 + a:x}"]  # the slot, as the loop flew it
+        lat = np.array(list(obj.data["Latitude"].values()))
+        lon = np.array(list(obj.data["Longitude"].values()))
+        n, e = earth.north_east_m(lat - acmi.reference_latitude,
+                                  lon - acmi.reference_longitude)
+        assert np.abs(n - rec.slot_m[k, idx, 0]).max() < 0.01  # the issue's 0.01 m
+        assert np.abs(e - rec.slot_m[k, idx, 1]).max() < 0.01
+    text = (tmp_path / "out" / "flight.acmi").read_text(encoding="utf-8")
+    assert "\n#1.0\n0,Event=Bookmark|formation: heading 90 deg\n" in text
+    assert write_figures([r], lambda n: tmp_path / n) == [
+        "linear.png", "tracks_top_linear.png", "tracks_side_linear.png",
+        "slot_errors_linear.png"]

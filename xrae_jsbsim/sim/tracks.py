@@ -32,12 +32,14 @@ from xrae_jsbsim.sim.record import FRAME_COLUMNS, RunRecord
 if TYPE_CHECKING:
     from xrae_jsbsim.sim.envelope import Divergence
     from xrae_jsbsim.sim.scenario import Scenario
+    from xrae_jsbsim.sim.scenario.spec import FormationEvent
 
 __all__ = [
     "SLOT_QUANTITIES",
     "TRACK_QUANTITIES",
     "RunEvent",
     "Tracks",
+    "formation_event_text",
     "run_events",
     "track_columns",
     "track_table",
@@ -167,6 +169,35 @@ def track_table(tracks: Tracks) -> np.ndarray:
     return np.column_stack(cols)
 
 
+def formation_event_text(event: FormationEvent) -> str:
+    """A formation command in a few words.
+
+    >>> from xrae_jsbsim.sim.scenario.spec import FormationEvent
+    >>> formation_event_text(FormationEvent(time_s=5.0, heading_deg=90.0, direction="right",
+    ...                                     bank_limit_deg=20.0))
+    'formation: heading 90 deg (right), bank limit 20 deg'
+    >>> formation_event_text(FormationEvent(time_s=5.0, heading_deg=-45.0, relative=True,
+    ...                                     shape="line_abreast", spacing_m=30.0))
+    'formation: turn by -45 deg, shape line_abreast, spacing 30 m'
+    """
+    what = []
+    if event.heading_deg is not None:
+        turn = (f"turn by {event.heading_deg:+g} deg" if event.relative
+                else f"heading {event.heading_deg:g} deg")
+        what.append(turn + ("" if event.direction == "shortest" else f" ({event.direction})"))
+    for value, text in ((event.bank_limit_deg, "bank limit {:g} deg"),
+                        (event.turn_rate_dps, "turn rate at most {:g} deg/s"),
+                        (event.airspeed_mps, "airspeed {:g} m/s"),
+                        (event.height_m, "height {:g} m")):
+        if value is not None:
+            what.append(text.format(value))
+    if event.shape:
+        what.append(f"shape {event.shape}")
+    if event.spacing_m is not None:
+        what.append(f"spacing {event.spacing_m:g} m")
+    return "formation: " + (", ".join(what) or "no change")
+
+
 @dataclass(frozen=True)
 class RunEvent:
     """Something that happened at one time of a run, to mark in the figures and to
@@ -190,7 +221,8 @@ class RunEvent:
 def run_events(scenario: Scenario, duration_s: float,
                divergence: Divergence | None = None) -> tuple[RunEvent, ...]:
     """The events of a run in time order: the scenario's impulses, gusts, reference steps,
-    link cuts and restores that fall inside ``duration_s``, and the divergence that ended it.
+    formation commands (``[[events]]``), link cuts and restores that fall inside
+    ``duration_s``, and the divergence that ended it.
 
     Examples
     --------
@@ -215,6 +247,7 @@ def run_events(scenario: Scenario, duration_s: float,
             what.append(f"airspeed {r.airspeed_step_mps:+g} m/s")
         events.append(RunEvent(r.time_s, f"reference step of agent {r.agent}: "
                                f"{', '.join(what) or 'trim'} from trim", (r.agent,)))
+    events += [RunEvent(f.time_s, formation_event_text(f)) for f in scenario.events]
     for c in scenario.comms.cuts:
         link = f"link {c.link[0]}-{c.link[1]}" + ("" if c.direction == "both"
                                                    else f" ({c.direction})")
