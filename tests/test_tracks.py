@@ -225,3 +225,32 @@ def test_a_formation_flown_in_its_frame_writes_its_tracks(tmp_path):
     assert write_figures([r], lambda n: tmp_path / n) == [
         "linear.png", "tracks_top_linear.png", "tracks_side_linear.png",
         "slot_errors_linear.png"]
+
+
+@pytest.mark.parametrize("own_turbulence", [False, True])
+def test_air_angles_are_jsbsims_own(own_turbulence):
+    """The track's alpha and sideslip, from the recorded state and wind, are JSBSim's own
+    ``aero/alpha-rad`` and ``aero/beta-rad`` in a 3D wind, its Tustin turbulence too
+    (measured 2.6e-14 / 1.2e-13 rad without, 1.2e-12 / 4.7e-12 rad with)."""
+    from xrae_jsbsim.analysis.trim import trim
+    from xrae_jsbsim.plants.jsbsim_plant import JSBSimPlant
+    from xrae_jsbsim.plants.native_model import NativeModel
+    from xrae_jsbsim.sim.record import Recorder
+
+    plant = JSBSimPlant(trim(NativeModel()), 1, 120.0)
+    plant.set_wind_ned(np.array([[1.0, 3.0, 0.5]]))
+    if own_turbulence:
+        plant.set_turbulence("tustin", 7.5, 4, 3)
+    rec = Recorder(1, (False,), (False,))
+    theirs = []
+    for k in range(120):
+        plant.step(3)
+        rec.add(k / 40, plant.states(), np.full(1, 30.0), np.zeros((1, 4)),
+                np.zeros((1, 4), bool), np.array([[300.0, 30.0]]), np.zeros(1, bool),
+                np.zeros(1, int), np.zeros(1, int), wind_ned_mps=plant.wind_ned())
+        theirs.append((plant.fdms[0]["aero/alpha-rad"], plant.fdms[0]["aero/beta-rad"]))
+    tracks = tracks_of(rec.record())
+    jsb = np.array(theirs)
+    np.testing.assert_allclose(tracks.alpha_rad[0], jsb[:, 0], rtol=0, atol=1e-10)
+    np.testing.assert_allclose(tracks.sideslip_rad[0], jsb[:, 1], rtol=0, atol=1e-10)
+    assert np.abs(jsb[:, 1]).max() > 0.02  # the crosswind is seen: -0.1 rad at first
