@@ -216,3 +216,21 @@ def test_offsets_of_the_slots_in_the_file(tmp_path, turn):
         cross = -(n - fn) * np.sin(course) + (e - fe) * np.cos(course)
         np.testing.assert_allclose(along, OFFSETS_M[k, 0], rtol=0, atol=POSITION_TOL_M)
         np.testing.assert_allclose(cross, OFFSETS_M[k, 1], rtol=0, atol=POSITION_TOL_M)
+
+
+def test_a_sample_that_is_not_finite_is_left_out(tmp_path, turn):
+    """A state that became non-finite (the envelope then ends the run) never reaches the
+    file as ``nan``: that object's line is left out of that frame, the others stay."""
+    import dataclasses
+
+    states = turn.record.states.copy()
+    idx = written_samples(turn.time_s)
+    states[2, idx[3], 0] = np.nan  # agent 3's north at the 4th written sample
+    bad = dataclasses.replace(turn, record=dataclasses.replace(turn.record, states=states))
+    text = run_acmi(bad)
+    assert "nan" not in text.lower()
+    acmi = _read(tmp_path, text)
+    t3, _ = _series(acmi.objects[f"{AIRCRAFT_ID_BASE + 3:x}"], "Latitude")
+    t1, _ = _series(acmi.objects[f"{AIRCRAFT_ID_BASE + 1:x}"], "Latitude")
+    np.testing.assert_array_equal(t1, turn.time_s[idx])
+    np.testing.assert_array_equal(t3, np.delete(turn.time_s[idx], 3))

@@ -179,12 +179,6 @@ class AcmiObjects:
     source: str = "xrae-jsbsim"
 
 
-def _t_line(lat: float, lon: float, alt: float, angles_deg: Sequence[float]) -> str:
-    d = DEGREE_DECIMALS
-    return (f"T={lon:.{d}f}|{lat:.{d}f}|{alt:.4f}|"
-            + "|".join(f"{a:.4f}" for a in angles_deg))
-
-
 def _header(objects: AcmiObjects, earth: FlatEarth) -> list[str]:
     note = (f"positions on a flat Earth around the reference point: latitude offset "
             f"degrees(north / {earth.radius_m:.1f} m), longitude offset degrees(east / "
@@ -215,46 +209,74 @@ def _bookmark(event: RunEvent, objects: AcmiObjects) -> str:
     return f"0,Event=Bookmark|{ids}{escape_text(event.text.replace('|', '/'))}"
 
 
-def _sample_lines(tracks: Tracks, objects: AcmiObjects, earth: FlatEarth, j: int,
-                  first: bool) -> list[str]:
-    lines = []
-    dlat, dlon = earth.offsets_deg(tracks.north_m[:, j], tracks.east_m[:, j])
-    att = np.degrees(np.stack([tracks.roll_rad[:, j], tracks.pitch_rad[:, j],
-                               tracks.yaw_rad[:, j]], axis=1))
-    air = np.degrees(np.stack([tracks.alpha_rad[:, j], tracks.sideslip_rad[:, j]], axis=1))
+@dataclass(frozen=True)
+class _Object:
+    """One object's lines: its id, its properties (written once, on its first line) and
+    the rest of each written sample's line (None where a value is not finite)."""
+
+    oid: int
+    properties: str
+    bodies: list[str | None]
+
+
+def _bodies(dlat: np.ndarray, dlon: np.ndarray, alt: np.ndarray, angles_deg: np.ndarray,
+            extra: np.ndarray | None = None) -> list[str | None]:
+    """``T=...`` (and ``TAS``, ``AOA``, ``AOS`` when ``extra`` (S, 3) is given) per sample."""
+    d = DEGREE_DECIMALS
+    cols = np.column_stack([dlon, dlat, alt, angles_deg] + ([] if extra is None else [extra]))
+    finite = np.isfinite(cols).all(axis=1).tolist()
+    rows = cols.tolist()
+    if extra is None:
+        return [f"T={r[0]:.{d}f}|{r[1]:.{d}f}|{r[2]:.4f}|{r[3]:.4f}|{r[4]:.4f}|{r[5]:.4f}"
+                if ok else None for r, ok in zip(rows, finite, strict=True)]
+    return [f"T={r[0]:.{d}f}|{r[1]:.{d}f}|{r[2]:.4f}|{r[3]:.4f}|{r[4]:.4f}|{r[5]:.4f},"
+            f"TAS={r[6]:.3f},AOA={r[7]:.3f},AOS={r[8]:.3f}" if ok else None
+            for r, ok in zip(rows, finite, strict=True)]
+
+
+def _objects(tracks: Tracks, objects: AcmiObjects, earth: FlatEarth,
+             idx: np.ndarray) -> list[_Object]:
+    """Every object of the file, its lines at the samples ``idx``."""
+    out = []
     for k, agent in enumerate(objects.agent_ids):
-        lines.append(f"{AIRCRAFT_ID_BASE + agent:x},"
-                     + _t_line(dlat[k], dlon[k], tracks.height_m[k, j], att[k])
-                     + f",TAS={tracks.airspeed_mps[k, j]:.3f},AOA={air[k, 0]:.3f},"
-                     f"AOS={air[k, 1]:.3f}" + (_first_properties(objects, k) if first else ""))
-    if tracks.slot_m is not None and tracks.frame is not None:
-        slot = tracks.slot_m[:, j]
-        slat, slon = earth.offsets_deg(slot[:, 0], slot[:, 1])
-        course_deg = math.degrees(tracks.frame[j, FRAME_COURSE])
-        for k, agent in enumerate(objects.agent_ids):
-            lines.append(f"{SLOT_ID_BASE + agent:x},"
-                         + _t_line(slat[k], slon[k], slot[k, 2], (0.0, 0.0, course_deg))
-                         + (_marker_properties(objects, f"slot of agent {agent}", k)
-                            if first else ""))
-        fr = tracks.frame[j]
-        flat, flon = earth.offsets_deg(fr[0:1], fr[1:2])
-        lines.append(f"{FRAME_OBJECT_ID:x},"
-                     + _t_line(flat[0], flon[0], fr[2], (0.0, 0.0, course_deg))
-                     + (_marker_properties(objects, "formation reference", None)
-                        if first else ""))
-    return lines
+        dlat, dlon = earth.offsets_deg(tracks.north_m[k, idx], tracks.east_m[k, idx])
+        att = np.degrees(np.column_stack([tracks.roll_rad[k, idx], tracks.pitch_rad[k, idx],
+                                          tracks.yaw_rad[k, idx]]))
+        extra = np.column_stack([tracks.airspeed_mps[k, idx],
+                                 np.degrees(tracks.alpha_rad[k, idx]),
+                                 np.degrees(tracks.sideslip_rad[k, idx])])
+        out.append(_Object(AIRCRAFT_ID_BASE + agent, _first_properties(objects, k),
+                           _bodies(dlat, dlon, tracks.height_m[k, idx], att, extra)))
+    if tracks.slot_m is None or tracks.frame is None:
+        return out
+    heading = np.column_stack([np.zeros((idx.size, 2)),
+                               np.degrees(tracks.frame[idx, FRAME_COURSE])])
+    for k, agent in enumerate(objects.agent_ids):
+        slot = tracks.slot_m[k, idx]
+        dlat, dlon = earth.offsets_deg(slot[:, 0], slot[:, 1])
+        out.append(_Object(SLOT_ID_BASE + agent,
+                           _marker_properties(objects, f"slot of agent {agent}", k),
+                           _bodies(dlat, dlon, slot[:, 2], heading)))
+    fr = tracks.frame[idx]
+    dlat, dlon = earth.offsets_deg(fr[:, 0], fr[:, 1])
+    out.append(_Object(FRAME_OBJECT_ID, _marker_properties(objects, "formation reference", None),
+                       _bodies(dlat, dlon, fr[:, 2], heading)))
+    return out
 
 
 def acmi_text(tracks: Tracks, objects: AcmiObjects, events: Sequence[RunEvent] = (),
               earth: FlatEarth | None = None, max_rate_hz: float = MAX_RATE_HZ) -> str:
     """The ACMI 2.2 text of ``tracks`` (their rows in ``objects.agent_ids`` order), with a
-    bookmark at each of ``events``; ``earth`` defaults to the vehicles' NED origin."""
+    bookmark at each of ``events``; ``earth`` defaults to the vehicles' NED origin. A
+    sample with a value that is not finite is left out of its object's lines."""
     earth = earth or FlatEarth(ORIGIN_LAT_DEG, ORIGIN_LON_DEG)
     lines = _header(objects, earth)
     pending = sorted(events, key=lambda e: e.time_s)
+    idx = written_samples(tracks.time_s, max_rate_hz)
+    items = _objects(tracks, objects, earth, idx)
+    named = [False] * len(items)
     e = 0
-    for n, j in enumerate(written_samples(tracks.time_s, max_rate_hz)):
-        t = float(tracks.time_s[j])
+    for n, t in enumerate(tracks.time_s[idx].tolist()):
         while e < len(pending) and pending[e].time_s < t:
             lines += [f"#{pending[e].time_s!r}", _bookmark(pending[e], objects)]
             e += 1
@@ -262,7 +284,12 @@ def acmi_text(tracks: Tracks, objects: AcmiObjects, events: Sequence[RunEvent] =
         while e < len(pending) and pending[e].time_s == t:
             lines.append(_bookmark(pending[e], objects))
             e += 1
-        lines += _sample_lines(tracks, objects, earth, int(j), n == 0)
+        for m, item in enumerate(items):
+            body = item.bodies[n]
+            if body is None:
+                continue
+            lines.append(f"{item.oid:x},{body}" + ("" if named[m] else item.properties))
+            named[m] = True
     for event in pending[e:]:
         lines += [f"#{event.time_s!r}", _bookmark(event, objects)]
     return "\n".join(lines) + "\n"
