@@ -20,7 +20,7 @@ from xrae_jsbsim.formation_frame import FormationFrame
 from xrae_jsbsim.sim.frame_setup import event_command, scenario_frame
 from xrae_jsbsim.sim.loop import LoopConfig, SimulationLoop
 from xrae_jsbsim.sim.runner import _build_plant, build_controller, operating_point, run_scenario
-from xrae_jsbsim.sim.scenario import ScenarioError, scenario_from_dict
+from xrae_jsbsim.sim.scenario import ScenarioError, load_scenario, scenario_from_dict
 
 BASE: dict[str, Any] = {
     "name": "frame_paths",
@@ -157,3 +157,54 @@ def test_bad_frame_keys_are_one_line_naming_the_key(patch: dict[str, Any], messa
     with pytest.raises(ScenarioError) as info:
         scenario_from_dict(table)
     assert message in str(info.value) and "\n" not in str(info.value)
+
+
+#: A plug-in whose elevator depends on its slot (a fault without one), for the external run.
+SLOT_PLUGIN = '''
+import numpy as np
+from controllers.interface import ControlCommand, ControlOutput
+
+class SlotLaw:
+    shared_size = 1
+    tracked = frozenset()
+
+    def __init__(self, ctx):
+        self.agent_id, self.neighbours, self.trim = ctx.agent_id, ctx.neighbours, ctx.trim
+
+    def step(self, tick):
+        s = tick.slot
+        if s is None:
+            raise RuntimeError("no slot")
+        e = self.trim.elevator0_rad + 1e-3 * s.turn_rate_rps + 1e-6 * s.east_m
+        return ControlOutput(ControlCommand(e, self.trim.throttle0, 0.0, 0.0),
+                             np.array([s.north_m]))
+
+def factory(ctx):
+    return SlotLaw(ctx)
+'''
+
+
+@pytest.mark.slow
+@pytest.mark.network
+def test_external_agents_get_their_slots_as_in_process_agents_do(tmp_path) -> None:
+    import test_external as ext  # the suite's external-run helpers
+
+    (tmp_path / "slotlaw.py").write_text(SLOT_PLUGIN)
+    path = tmp_path / "slots.toml"
+    path.write_text(
+        'name = "slots"\nduration_s = 2.0\nplants = ["linear"]\n'
+        '[formation]\ngraph = "path:2"\nshape = "echelon_right"\n'
+        '[controller]\nkind = "slotlaw:factory"\n'
+        '[[events]]\ntime_s = 0.5\nheading_deg = 45.0\n')
+    tokens = tmp_path / "slots.agent-tokens"
+    run = ext._Run(path, "linear", token_file=tokens)
+    agents = [ext._agent("ours", i, p, path, "linear", token_file=tokens)
+              for i, p in run.ports.items()]
+    external = run.join(agents)
+    inproc = run_scenario(load_scenario(path))
+    for r in (external, inproc):
+        assert r.counters["controller_faults"]["total"] == 0  # a slot at every tick
+    assert external.transport == "external"
+    # the same frames to the same code in other processes: the same heights (float32: 1e-3 m)
+    assert np.abs(external.height_m - inproc.height_m).max() < 1e-3
+    np.testing.assert_array_equal(external.record.slot_m, inproc.record.slot_m)
