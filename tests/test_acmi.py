@@ -90,15 +90,15 @@ def test_every_object_its_times_and_positions_equal_the_runs(tmp_path, turn, cap
             np.testing.assert_array_equal(t_alt, times)
             n, e = earth.north_east_m(lat - acmi.reference_latitude,
                                       lon - acmi.reference_longitude)
-            err = max(np.abs(n - north[idx]).max(), np.abs(e - east[idx]).max(),
-                      np.abs(alt - height[idx]).max())
+            err = max(np.abs(n - north[idx]).max(), np.abs(e - east[idx]).max())
             assert err < POSITION_TOL_M, (oid, err)
+            assert np.abs(alt - height[idx]).max() <= 5e-5 + 1e-9  # 4 decimals
             worst = max(worst, err)
     frame = acmi.objects[f"{FRAME_OBJECT_ID:x}"]
     _, lat = _series(frame, "Latitude")
     n, _ = earth.north_east_m(lat - acmi.reference_latitude, 0.0 * lat)
     assert np.abs(n - tracks.frame[idx, 0]).max() < POSITION_TOL_M
-    assert worst < 2e-5  # what the 10 decimals give (measured 1.5e-5 m)
+    assert worst < 2e-5  # what the 10 decimals give horizontally (measured 5.5e-6 m)
     assert "Unknown Object property" not in capsys.readouterr().out  # every property known
 
 
