@@ -2,9 +2,11 @@
 
 Runs every variant of the scenario on every plant it lists (or on
 ``--plant``) through the MAVLink simulation loop, and writes into ``--out``
-(default ``results/<scenario name>``): ``timeseries.csv`` (one per run when
-there are several: ``timeseries_<plant>-<variant>.csv``), ``summary.json``,
-the figures and ``manifest.json``, atomically (:mod:`xrae_jsbsim.sim.results`).
+(default ``results/<scenario name>``): ``timeseries.csv`` and the Tacview
+recording ``flight.acmi`` (one of each per run when there are several:
+``timeseries_<plant>-<variant>.csv``, ``flight_<plant>-<variant>.acmi``),
+``summary.json``, the figures and ``manifest.json``, atomically
+(:mod:`xrae_jsbsim.sim.results`).
 Exit codes (:mod:`xrae_jsbsim.commands.exit_codes`, the README's table): 0
 every run completed and clean; 2 a bad scenario file or override (one line
 ``FILE: key.path: what is wrong`` on stderr); 3 a run diverged (a state
