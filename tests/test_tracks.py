@@ -254,3 +254,21 @@ def test_air_angles_are_jsbsims_own(own_turbulence):
     np.testing.assert_allclose(tracks.alpha_rad[0], jsb[:, 0], rtol=0, atol=1e-10)
     np.testing.assert_allclose(tracks.sideslip_rad[0], jsb[:, 1], rtol=0, atol=1e-10)
     assert np.abs(jsb[:, 1]).max() > 0.02  # the crosswind is seen: -0.1 rad at first
+
+
+def test_a_run_that_recorded_nothing_writes_empty_tracks(tmp_path, turn):
+    """A run that ended before its first recorded tick: a header-only CSV's table, an ACMI
+    file of its header and bookmarks only, no track figure."""
+    from xrae_jsbsim.sim.acmi import run_acmi
+
+    rec = turn.record
+    empty = dataclasses.replace(rec, **{
+        name: getattr(rec, name)[:, :0] for name in (
+            "states", "airspeed_mps", "controls", "saturated", "height_ref_m",
+            "airspeed_ref_mps", "failsafe", "neighbours_used", "neighbours_dropped",
+            "wind_ned_mps", "slot_m")}, time_s=rec.time_s[:0], frame=rec.frame[:0])
+    r = dataclasses.replace(turn, record=empty)
+    assert timeseries_table(r).shape == (0, len(timeseries_columns(r.agent_ids, True)))
+    text = run_acmi(r)
+    assert text.count("\n10000001,") == 0 and text.startswith("\ufeffFileType=")
+    assert track_figures(r, "linear", lambda n: tmp_path / n) == []

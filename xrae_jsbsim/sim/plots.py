@@ -252,9 +252,9 @@ def track_figures(result: RunResult, key: str, path_for: Callable[[str], Path]) 
     """A run's track figures when it flew a formation in a moving frame (none otherwise,
     the paper's runs among them): ``tracks_top_<key>.png`` (:func:`plot_top_view`),
     ``tracks_side_<key>.png`` (:func:`plot_side_view`) and ``slot_errors_<key>.png``
-    (:func:`plot_slot_errors`)."""
+    (:func:`plot_slot_errors`); none for a run that recorded no sample."""
     tracks = tracks_of(result.record)
-    if not tracks.has_frame:
+    if not tracks.has_frame or tracks.time_s.size == 0:
         return []
     events = run_events(result.scenario, float(result.time_s[-1]), result.divergence)
     title = f"{result.scenario.label} on {result.plant}"
