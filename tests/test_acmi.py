@@ -30,7 +30,7 @@ from xrae_jsbsim.sim.acmi import (
 from xrae_jsbsim.sim.evaluation.result import RunResult
 from xrae_jsbsim.sim.runner import run_scenario
 from xrae_jsbsim.sim.scenario import scenario_from_dict
-from xrae_jsbsim.sim.tracks import run_events, tracks_of
+from xrae_jsbsim.sim.tracks import record_events, run_events, tracks_of
 
 #: Positions read back within 0.01 m (the issue's figure); the file's 1e-10 deg gives
 #: 1.1e-5 m north and 1.6e-5 m east at 47.4 deg, altitude 4 decimals 5e-5 m.
@@ -128,9 +128,16 @@ def test_attitude_airspeed_and_names(tmp_path, turn):
 
 def test_bookmarks_at_the_events(turn):
     text = run_acmi(turn)
-    events = run_events(turn.scenario, float(turn.time_s[-1]))
-    assert [e.text for e in events] == ["impulse on agent 1: w +0.5 m/s", "link 1-2 lost",
-                                        "link 1-2 restored"]
+    events = sorted(run_events(turn.scenario, float(turn.time_s[-1]))
+                    + record_events(turn.record, turn.agent_ids), key=lambda e: e.time_s)
+    # the scenario's, and what the record shows: agents 1 and 2 drop each other's vector
+    # 0.25 s after the cut and have it again 0.025 s (a tick) after the restore
+    assert [(e.time_s, e.text) for e in events] == [
+        (0.5, "impulse on agent 1: w +0.5 m/s"), (1.0, "link 1-2 lost"),
+        (1.25, "agent 1 drops 1 neighbour vector(s)"),
+        (1.25, "agent 2 drops 1 neighbour vector(s)"), (1.5, "link 1-2 restored"),
+        (1.525, "agent 1 has every neighbour again"),
+        (1.525, "agent 2 has every neighbour again")]
     now, marks = None, []
     for line in text.splitlines():
         if line.startswith("#"):
@@ -139,7 +146,7 @@ def test_bookmarks_at_the_events(turn):
             marks.append((now, line.split("|")[-1], line.split("|")[1:-1]))
     assert [(t, m) for t, m, _ in marks] == [(e.time_s, e.text) for e in events]
     a1, a2 = f"{AIRCRAFT_ID_BASE + 1:x}", f"{AIRCRAFT_ID_BASE + 2:x}"
-    assert marks[0][2] == [a1] and marks[1][2] == [a1, a2]  # the aircraft concerned
+    assert marks[0][2] == [a1] and marks[1][2] == [a1, a2] and marks[3][2] == [a2]
     times = [float(line[1:]) for line in text.splitlines() if line.startswith("#")]
     assert times == sorted(times)  # frames in time order
 

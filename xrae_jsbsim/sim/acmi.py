@@ -15,7 +15,10 @@ The file (UTF-8 with a byte-order mark, LF line ends) holds:
   aircraft's slot (id ``20000000 + agent``) as ``Navaid+Waypoint`` objects of the group,
   their yaw the frame's course;
 - a bookmark ``0,Event=Bookmark|ids|text`` at each event of the run (:func:`.tracks.run_events`:
-  impulses, gusts, reference steps, link cuts and restores, a divergence), at its own time.
+  impulses, gusts, reference steps, formation commands, link cuts and restores, a
+  divergence) and at each lost link the record shows (:func:`.tracks.record_events`: a
+  vehicle in and out of failsafe, a law starting and stopping to drop neighbour vectors),
+  at its own time.
 
 Positions: a flat Earth around the NED origin, the MAVLink vehicles' own
 (:class:`xrae_jsbsim.mavlink.messages.Geodesy`, GLOBAL_POSITION_INT): latitude offset
@@ -45,7 +48,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from xrae_jsbsim.sim.record import FRAME_COURSE
-from xrae_jsbsim.sim.tracks import RunEvent, Tracks, run_events, tracks_of
+from xrae_jsbsim.sim.tracks import RunEvent, Tracks, record_events, run_events, tracks_of
 
 if TYPE_CHECKING:
     from xrae_jsbsim.sim.evaluation.result import RunOutput
@@ -308,5 +311,6 @@ def run_acmi(result: RunOutput) -> str:
                           source=f"xrae-jsbsim, {result.plant} plant, {result.transport}")
     record = result.record
     duration = float(record.time_s[-1]) if record.time_s.size else 0.0
-    return acmi_text(tracks_of(record), objects,
-                     run_events(s, duration, result.divergence))
+    events = run_events(s, duration, result.divergence) + record_events(
+        record, result.agent_ids)
+    return acmi_text(tracks_of(record), objects, sorted(events, key=lambda e: e.time_s))

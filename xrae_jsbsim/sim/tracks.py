@@ -35,11 +35,13 @@ if TYPE_CHECKING:
     from xrae_jsbsim.sim.scenario.spec import FormationEvent
 
 __all__ = [
+    "MAX_RECORD_EVENTS_PER_AGENT",
     "SLOT_QUANTITIES",
     "TRACK_QUANTITIES",
     "RunEvent",
     "Tracks",
     "formation_event_text",
+    "record_events",
     "run_events",
     "track_columns",
     "track_table",
@@ -259,3 +261,56 @@ def run_events(scenario: Scenario, duration_s: float,
         events.append(RunEvent(divergence.t_s, f"agent {divergence.agent_id} diverged: "
                                f"{divergence.reason}", (divergence.agent_id,)))
     return tuple(sorted(events, key=lambda e: e.time_s))
+
+
+#: Most bookmarks of one kind (failsafe, dropped neighbours) per agent: a link that
+#: flickers under random loss would otherwise bookmark every tick.
+MAX_RECORD_EVENTS_PER_AGENT = 10
+
+
+def _edges(flags: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Indices where a boolean series (T,) turns on and off (a start already on counts)."""
+    f = np.concatenate([[False], flags.astype(bool)])
+    d = np.diff(f.astype(np.int8))
+    return np.flatnonzero(d > 0), np.flatnonzero(d < 0)
+
+
+def record_events(record: RunRecord, agent_ids: tuple[int, ...] | list[int]
+                  ) -> tuple[RunEvent, ...]:
+    """What the record shows of lost links, in time order: a vehicle entering and leaving
+    failsafe (no commands from its agent), and a law starting and stopping to drop neighbour
+    vectors (a neighbour silent past its timeout) once it has had them all (at t = 0 none
+    has arrived yet); at most :data:`MAX_RECORD_EVENTS_PER_AGENT` of each kind per agent.
+
+    Examples
+    --------
+    >>> from xrae_jsbsim.sim.record import Recorder
+    >>> rec = Recorder(1, (False,), (False,), capacity=1)
+    >>> for k, dropped in enumerate([1, 0, 0, 1, 1, 0]):
+    ...     rec.add(0.5 * k, np.zeros((1, 12)), np.full(1, 30.0), np.zeros((1, 4)),
+    ...             np.zeros((1, 4), bool), np.array([[100.0, 30.0]]), np.zeros(1, bool),
+    ...             np.ones(1, int), np.full(1, dropped))
+    >>> [(e.time_s, e.text) for e in record_events(rec.record(), (7,))]
+    [(1.5, 'agent 7 drops 1 neighbour vector(s)'), (2.5, 'agent 7 has every neighbour again')]
+    """
+    t = record.time_s
+    events: list[RunEvent] = []
+    cap = MAX_RECORD_EVENTS_PER_AGENT
+    for k, agent in enumerate(agent_ids):
+        on, off = _edges(record.failsafe[k])
+        events += [RunEvent(float(t[j]), f"vehicle of agent {agent} in failsafe (no "
+                            "commands: holding trim)", (agent,)) for j in on[:cap]]
+        events += [RunEvent(float(t[j]), f"vehicle of agent {agent} out of failsafe",
+                            (agent,)) for j in off[:cap]]
+        dropped = record.neighbours_dropped[k]
+        whole = np.flatnonzero(dropped == 0)
+        if whole.size == 0:
+            continue
+        after = dropped[whole[0]:]
+        on, off = _edges(after > 0)
+        events += [RunEvent(float(t[whole[0] + j]), f"agent {agent} drops "
+                            f"{int(after[j])} neighbour vector(s)", (agent,)) for j in on[:cap]]
+        events += [RunEvent(float(t[whole[0] + j]), f"agent {agent} has every neighbour "
+                            "again", (agent,)) for j in off[:cap]]
+    return tuple(sorted(events, key=lambda e: e.time_s))
+
