@@ -118,18 +118,24 @@ def test_the_paper_formation_has_no_slot_and_no_frame() -> None:
         scenario_from_dict(table), "linear")) is None
 
 
-def test_a_run_in_a_frame_starts_every_aircraft_in_its_slot_on_the_frames_heading() -> None:
-    table = {**BASE, "plants": ["native"], "duration_s": 0.1, "events": [],
+@pytest.mark.parametrize("plant", ["native", "jsbsim"])
+def test_a_run_in_a_frame_starts_every_aircraft_in_its_slot_on_the_frames_heading(
+        plant: str) -> None:
+    table = {**BASE, "plants": [plant], "duration_s": 0.1, "events": [],
              "formation": {**BASE["formation"], "heading_deg": 90.0, "north_m": 100.0}}
     scenario = scenario_from_dict(table)
-    op = operating_point(scenario, "native")
+    op = operating_point(scenario, plant)
     frame = scenario_frame(scenario, op)
     assert frame is not None
-    x0 = _build_plant(scenario, "native", op, frame).states()
+    aircraft = _build_plant(scenario, plant, op, frame)
+    x0 = aircraft.states()
     slots = frame.slot_positions(0.0)
     np.testing.assert_allclose(x0[:, :3], slots, atol=1e-6)  # the plant's own round trip
     np.testing.assert_allclose(x0[:, 11], math.pi / 2, atol=1e-9)
-    assert slots[1].tolist() == pytest.approx([100.0 - 25.0, -25.0, op.height_m])  # v: behind
+    # heading 090: 25 m behind is 25 m west, 25 m right is 25 m south
+    assert slots[1].tolist() == pytest.approx([100.0 - 25.0, -25.0, op.height_m])
+    aircraft.step(round(aircraft.physics_hz))  # one second at trim, on the slots' course
+    np.testing.assert_allclose(aircraft.states()[:, :3], frame.slot_positions(1.0), atol=1e-3)
 
 
 @pytest.mark.parametrize(("patch", "message"), [

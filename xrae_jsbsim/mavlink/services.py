@@ -44,6 +44,11 @@ _MISSION_TYPES = (_M.MAV_MISSION_TYPE_MISSION, _M.MAV_MISSION_TYPE_FENCE,
 _QUIET = frozenset({"HEARTBEAT", "SYSTEM_TIME", "MISSION_ACK", "COMMAND_ACK", "RADIO_STATUS"})
 
 
+#: The reference output each reference command changes (forwarded to an agent tracking it).
+_REFERENCE_OUTPUTS = {_M.MAV_CMD_DO_CHANGE_ALTITUDE: "height",
+                      _M.MAV_CMD_DO_CHANGE_SPEED: "airspeed"}
+
+
 class ServedVehicle(Protocol):
     """What the services need of the vehicle they answer for (:class:`~.vehicle.Vehicle`).
 
@@ -54,6 +59,7 @@ class ServedVehicle(Protocol):
     endpoint: Endpoint
     stats: VehicleStats
     params: ParameterTable
+    tracked: frozenset[str]
 
     def for_me(self, target_system: int, target_component: int) -> bool:
         """Whether a request addresses this vehicle."""
@@ -170,8 +176,10 @@ class GroundServices:
             msg.command, result, 0, 0, msg.get_srcSystem(), msg.get_srcComponent()))
         if then is not None:  # the answer a command asked for comes after its ACK
             self._reply(replies, link, t_s, then)
-        if result == _M.MAV_RESULT_ACCEPTED and msg.command in (
-                _M.MAV_CMD_DO_CHANGE_ALTITUDE, _M.MAV_CMD_DO_CHANGE_SPEED):
+        output = _REFERENCE_OUTPUTS.get(msg.command)
+        if result == _M.MAV_RESULT_ACCEPTED and output in v.tracked:
+            # to the agent whose law tracks it (in a formation frame a vehicle accepts a
+            # height or airspeed for the formation also when its law does not)
             forward = _M.MAVLink_command_long_message(
                 v.sysid, AGENT_COMPID, msg.command, 0, *params)
             replies.append(("onboard", v.endpoint.encode(forward, t_s)))
