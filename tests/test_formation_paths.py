@@ -28,7 +28,8 @@ BASE: dict[str, Any] = {
     "plants": ["linear"],
     "formation": {"graph": "ring:4", "shape": "v", "spacing_m": 25.0, "heading_deg": 0.0},
     "events": [{"time_s": 1.0, "heading_deg": 60.0},
-               {"time_s": 2.0, "shape": "line_abreast", "airspeed_mps": 31.0}],
+               {"time_s": 2.0, "shape": "line_abreast", "airspeed_mps": 31.0},
+               {"time_s": 4.0, "heading_deg": -90.0, "direction": "left"}],
 }
 
 
@@ -84,7 +85,9 @@ def test_the_direct_path_hands_every_law_the_frames_slot_and_records_it() -> Non
     for k, t in enumerate(rec.time_s):
         np.testing.assert_array_equal(rec.slot_m[:, k], frame.slot_positions(float(t)))
         np.testing.assert_array_equal(rec.frame[k], frame.state(float(t)).row())
-    assert rec.frame[-1, 3] > 0.0  # the turn to 60 deg is under way
+    assert rec.frame[-1, 3] > 0.0  # still right of north: on the way left to 270 deg
+    assert math.remainder(frame.course_target_rad + math.pi / 2, 2 * math.pi) == pytest.approx(
+        0.0, abs=1e-12)
     assert frame.shape == "line_abreast"
 
 
@@ -103,11 +106,11 @@ def test_lockstep_mavlink_hands_the_laws_the_direct_paths_slots_within_float32()
     np.testing.assert_array_equal(rd.frame, rm.frame)
     np.testing.assert_array_equal(rd.slot_m, rm.slot_m)
     counters = loop_m.counters()
-    assert counters["formation_commands_flown"] == 3  # heading; shape and airspeed
-    assert counters["reference_commands_sent"] == 4 * 2  # heading + airspeed to 4 vehicles
+    assert counters["formation_commands_flown"] == 4  # heading; shape and airspeed; heading
+    assert counters["reference_commands_sent"] == 4 * 3  # 2 headings + airspeed, 4 vehicles
     assert counters["parameter_commands_sent"] == 4  # XRAE_FORM_SHAPE to 4 vehicles
     acks = loop_m.path.ground_station.acks  # type: ignore[attr-defined]
-    assert len(acks) == 8 and {a[3] for a in acks} == {0}  # MAV_RESULT_ACCEPTED
+    assert len(acks) == 12 and {a[3] for a in acks} == {0}  # MAV_RESULT_ACCEPTED
 
 
 def test_the_paper_formation_has_no_slot_and_no_frame() -> None:
@@ -214,3 +217,13 @@ def test_external_agents_get_their_slots_as_in_process_agents_do(tmp_path) -> No
     # the same frames to the same code in other processes: the same heights (float32: 1e-3 m)
     assert np.abs(external.height_m - inproc.height_m).max() < 1e-3
     np.testing.assert_array_equal(external.record.slot_m, inproc.record.slot_m)
+
+
+def test_the_runs_own_formation_commands_are_not_outside_changes() -> None:
+    result = run_scenario(scenario_from_dict(BASE))  # in-process MAVLink: events over it
+    changes = result.run_summary.formation.outside_changes
+    assert changes is not None
+    assert (changes.references, changes.parameters) == (0, 0)
+    assert result.counters["parameter_commands_sent"] == 4  # the shape, to 4 vehicles
+    assert result.record.frame is not None
+    assert result.record.frame[-1, 5] == pytest.approx(31.0)  # the commanded airspeed

@@ -329,9 +329,10 @@ class MavlinkPath(ControlPath):
         for name, value in params:
             gs.param_set(t_s, ALL_VEHICLES, name, value)
         self.parameter_commands_sent += n * len(params)
-        if command.heading_rad is not None:
+        if command.heading_rad is not None:  # an absolute course in 0..360 deg, as asked
+            deg = math.degrees(command.heading_rad)
             gs.command_long(t_s, ALL_VEHICLES, mavlink2.MAV_CMD_CONDITION_YAW, (
-                math.degrees(command.heading_rad), math.degrees(command.rate_rps),
+                deg if command.relative else deg % 360.0, math.degrees(command.rate_rps),
                 float(command.direction), float(command.relative)))
         if command.airspeed_mps is not None:
             gs.command_long(t_s, ALL_VEHICLES, mavlink2.MAV_CMD_DO_CHANGE_SPEED,
