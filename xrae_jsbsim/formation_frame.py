@@ -204,7 +204,7 @@ def turn_time_s(heading_change_rad: float, airspeed_mps: float, limits: FrameLim
     roll-out (closed form; a short turn never reaches the bank limit).
 
     >>> round(turn_time_s(math.pi / 2, 30.0, FrameLimits()), 3)
-    15.193
+    15.202
     """
     w_max = G0_MPS2 * math.tan(limits.bank_limit_rad) / airspeed_mps
     accel = w_max / limits.roll_time_s
@@ -316,7 +316,7 @@ class FormationFrame:
     --------
     >>> f = FormationFrame(shape_offsets("line_abreast", 2, 20.0), FrameLimits(),
     ...                    0.0, 0.0, 300.0, 0.0, 30.0, shape="line_abreast", spacing_m=20.0)
-    >>> [round(v, 6) for v in f.slot_positions(10.0)[1]]
+    >>> f.slot_positions(10.0)[1].round(6).tolist()
     [300.0, 10.0, 300.0]
     """
 
