@@ -8,14 +8,17 @@
    plant's finite-difference linearization, ``controller.design_model = "plant"``),
    both through the design service (:func:`xrae_jsbsim.sim.design.design`,
    cached per design; fresh laws per run),
-3. builds N aircraft of the plant and one :class:`~controllers.law.AgentLaw`
+3. builds N aircraft of the plant (each in its slot of the formation frame when
+   ``[formation]`` has a shape or slots) and one :class:`~controllers.law.AgentLaw`
    per agent, the :class:`~xrae_jsbsim.mavlink.network.Network` with the
    scenario's link faults, and the :class:`~xrae_jsbsim.sim.loop.SimulationLoop`
    (MAVLink in-process lockstep by default; UDP with a ground-station port;
    or the law called directly, ``transport.kind = "direct"``),
 4. steps the loop tick by tick, applying before each tick the events that
    fall due: impulses on w (momentum kicks on the plant), reference steps
-   (COMMAND_LONG from the ground station on the MAVLink path), the wind of
+   (COMMAND_LONG from the ground station on the MAVLink path), formation
+   commands (``[[events]]``: the formation frame's heading, airspeed, height,
+   shape, spacing; :mod:`~xrae_jsbsim.sim.frame_setup`), the wind of
    1-cos gusts and turbulence; link cuts are scheduled in the network,
 5. returns a :class:`~xrae_jsbsim.sim.evaluation.result.RunResult`: the
    recorded series and the summary the evaluation layer built from them.
