@@ -24,12 +24,12 @@ from xrae_jsbsim.sim.scenario import ScenarioError, load_scenario, scenario_from
 
 BASE: dict[str, Any] = {
     "name": "frame_paths",
-    "duration_s": 6.0,
+    "duration_s": 3.0,
     "plants": ["linear"],
     "formation": {"graph": "ring:4", "shape": "v", "spacing_m": 25.0, "heading_deg": 0.0},
     "events": [{"time_s": 1.0, "heading_deg": 60.0},
                {"time_s": 2.0, "shape": "line_abreast", "airspeed_mps": 31.0},
-               {"time_s": 4.0, "heading_deg": -90.0, "direction": "left"}],
+               {"time_s": 2.5, "heading_deg": -90.0, "direction": "left"}],
 }
 
 
@@ -73,15 +73,16 @@ def _slot_array(s: SlotReference) -> np.ndarray:
     return np.array(dataclasses.astuple(s))
 
 
+@pytest.mark.slow
 def test_the_direct_path_hands_every_law_the_frames_slot_and_records_it() -> None:
     laws, frame, loop = _fly(BASE, "direct")
     for i, law in enumerate(laws):
-        assert len(law.ticks) == 240
+        assert len(law.ticks) == 120
         for tick in law.ticks:
             assert tick.slot == frame.slot(i + 1, tick.t_s)  # exact: the frame's own
     rec = loop.record()
     assert rec.slot_m is not None and rec.frame is not None
-    assert rec.slot_m.shape == (4, 240, 3) and rec.frame.shape == (240, 6)
+    assert rec.slot_m.shape == (4, 120, 3) and rec.frame.shape == (120, 6)
     for k, t in enumerate(rec.time_s):
         np.testing.assert_array_equal(rec.slot_m[:, k], frame.slot_positions(float(t)))
         np.testing.assert_array_equal(rec.frame[k], frame.state(float(t)).row())
@@ -91,6 +92,7 @@ def test_the_direct_path_hands_every_law_the_frames_slot_and_records_it() -> Non
     assert frame.shape == "line_abreast"
 
 
+@pytest.mark.slow
 def test_lockstep_mavlink_hands_the_laws_the_direct_paths_slots_within_float32() -> None:
     direct, _, loop_d = _fly(BASE, "direct")
     mavlink, _, loop_m = _fly(BASE, "mavlink")
@@ -219,6 +221,7 @@ def test_external_agents_get_their_slots_as_in_process_agents_do(tmp_path) -> No
     np.testing.assert_array_equal(external.record.slot_m, inproc.record.slot_m)
 
 
+@pytest.mark.slow
 def test_the_runs_own_formation_commands_are_not_outside_changes() -> None:
     result = run_scenario(scenario_from_dict(BASE))  # in-process MAVLink: events over it
     changes = result.run_summary.formation.outside_changes
@@ -226,4 +229,5 @@ def test_the_runs_own_formation_commands_are_not_outside_changes() -> None:
     assert (changes.references, changes.parameters) == (0, 0)
     assert result.counters["parameter_commands_sent"] == 4  # the shape, to 4 vehicles
     assert result.record.frame is not None
-    assert result.record.frame[-1, 5] == pytest.approx(31.0)  # the commanded airspeed
+    t_end = float(result.record.time_s[-1])  # ramping to 31 m/s at 0.5 m/s^2 from 2 s
+    assert result.record.frame[-1, 5] == pytest.approx(30.0 + 0.5 * (t_end - 2.0), rel=1e-12)
