@@ -20,15 +20,16 @@ from xrae_jsbsim.formation_frame import FormationFrame
 from xrae_jsbsim.sim.frame_setup import event_command, scenario_frame
 from xrae_jsbsim.sim.loop import LoopConfig, SimulationLoop
 from xrae_jsbsim.sim.runner import _build_plant, build_controller, operating_point, run_scenario
-from xrae_jsbsim.sim.scenario import ScenarioError, scenario_from_dict
+from xrae_jsbsim.sim.scenario import ScenarioError, load_scenario, scenario_from_dict
 
 BASE: dict[str, Any] = {
     "name": "frame_paths",
-    "duration_s": 6.0,
+    "duration_s": 3.0,
     "plants": ["linear"],
     "formation": {"graph": "ring:4", "shape": "v", "spacing_m": 25.0, "heading_deg": 0.0},
     "events": [{"time_s": 1.0, "heading_deg": 60.0},
-               {"time_s": 2.0, "shape": "line_abreast", "airspeed_mps": 31.0}],
+               {"time_s": 2.0, "shape": "line_abreast", "airspeed_mps": 31.0},
+               {"time_s": 2.5, "heading_deg": -90.0, "direction": "left"}],
 }
 
 
@@ -72,22 +73,26 @@ def _slot_array(s: SlotReference) -> np.ndarray:
     return np.array(dataclasses.astuple(s))
 
 
+@pytest.mark.slow
 def test_the_direct_path_hands_every_law_the_frames_slot_and_records_it() -> None:
     laws, frame, loop = _fly(BASE, "direct")
     for i, law in enumerate(laws):
-        assert len(law.ticks) == 240
+        assert len(law.ticks) == 120
         for tick in law.ticks:
             assert tick.slot == frame.slot(i + 1, tick.t_s)  # exact: the frame's own
     rec = loop.record()
     assert rec.slot_m is not None and rec.frame is not None
-    assert rec.slot_m.shape == (4, 240, 3) and rec.frame.shape == (240, 6)
+    assert rec.slot_m.shape == (4, 120, 3) and rec.frame.shape == (120, 6)
     for k, t in enumerate(rec.time_s):
         np.testing.assert_array_equal(rec.slot_m[:, k], frame.slot_positions(float(t)))
         np.testing.assert_array_equal(rec.frame[k], frame.state(float(t)).row())
-    assert rec.frame[-1, 3] > 0.0  # the turn to 60 deg is under way
+    assert rec.frame[-1, 3] > 0.0  # still right of north: on the way left to 270 deg
+    assert math.remainder(frame.course_target_rad + math.pi / 2, 2 * math.pi) == pytest.approx(
+        0.0, abs=1e-12)
     assert frame.shape == "line_abreast"
 
 
+@pytest.mark.slow
 def test_lockstep_mavlink_hands_the_laws_the_direct_paths_slots_within_float32() -> None:
     direct, _, loop_d = _fly(BASE, "direct")
     mavlink, _, loop_m = _fly(BASE, "mavlink")
@@ -103,11 +108,11 @@ def test_lockstep_mavlink_hands_the_laws_the_direct_paths_slots_within_float32()
     np.testing.assert_array_equal(rd.frame, rm.frame)
     np.testing.assert_array_equal(rd.slot_m, rm.slot_m)
     counters = loop_m.counters()
-    assert counters["formation_commands_flown"] == 3  # heading; shape and airspeed
-    assert counters["reference_commands_sent"] == 4 * 2  # heading + airspeed to 4 vehicles
+    assert counters["formation_commands_flown"] == 4  # heading; shape and airspeed; heading
+    assert counters["reference_commands_sent"] == 4 * 3  # 2 headings + airspeed, 4 vehicles
     assert counters["parameter_commands_sent"] == 4  # XRAE_FORM_SHAPE to 4 vehicles
     acks = loop_m.path.ground_station.acks  # type: ignore[attr-defined]
-    assert len(acks) == 8 and {a[3] for a in acks} == {0}  # MAV_RESULT_ACCEPTED
+    assert len(acks) == 12 and {a[3] for a in acks} == {0}  # MAV_RESULT_ACCEPTED
 
 
 def test_the_paper_formation_has_no_slot_and_no_frame() -> None:
@@ -118,18 +123,24 @@ def test_the_paper_formation_has_no_slot_and_no_frame() -> None:
         scenario_from_dict(table), "linear")) is None
 
 
-def test_a_run_in_a_frame_starts_every_aircraft_in_its_slot_on_the_frames_heading() -> None:
-    table = {**BASE, "plants": ["native"], "duration_s": 0.1, "events": [],
+@pytest.mark.parametrize("plant", ["native", "jsbsim"])
+def test_a_run_in_a_frame_starts_every_aircraft_in_its_slot_on_the_frames_heading(
+        plant: str) -> None:
+    table = {**BASE, "plants": [plant], "duration_s": 0.1, "events": [],
              "formation": {**BASE["formation"], "heading_deg": 90.0, "north_m": 100.0}}
     scenario = scenario_from_dict(table)
-    op = operating_point(scenario, "native")
+    op = operating_point(scenario, plant)
     frame = scenario_frame(scenario, op)
     assert frame is not None
-    x0 = _build_plant(scenario, "native", op, frame).states()
+    aircraft = _build_plant(scenario, plant, op, frame)
+    x0 = aircraft.states()
     slots = frame.slot_positions(0.0)
     np.testing.assert_allclose(x0[:, :3], slots, atol=1e-6)  # the plant's own round trip
     np.testing.assert_allclose(x0[:, 11], math.pi / 2, atol=1e-9)
-    assert slots[1].tolist() == pytest.approx([100.0 - 25.0, -25.0, op.height_m])  # v: behind
+    # heading 090: 25 m behind is 25 m west, 25 m right is 25 m south
+    assert slots[1].tolist() == pytest.approx([100.0 - 25.0, -25.0, op.height_m])
+    aircraft.step(round(aircraft.physics_hz))  # one second at trim, on the slots' course
+    np.testing.assert_allclose(aircraft.states()[:, :3], frame.slot_positions(1.0), atol=1e-3)
 
 
 @pytest.mark.parametrize(("patch", "message"), [
@@ -157,3 +168,66 @@ def test_bad_frame_keys_are_one_line_naming_the_key(patch: dict[str, Any], messa
     with pytest.raises(ScenarioError) as info:
         scenario_from_dict(table)
     assert message in str(info.value) and "\n" not in str(info.value)
+
+
+#: A plug-in whose elevator depends on its slot (a fault without one), for the external run.
+SLOT_PLUGIN = '''
+import numpy as np
+from controllers.interface import ControlCommand, ControlOutput
+
+class SlotLaw:
+    shared_size = 1
+    tracked = frozenset()
+
+    def __init__(self, ctx):
+        self.agent_id, self.neighbours, self.trim = ctx.agent_id, ctx.neighbours, ctx.trim
+
+    def step(self, tick):
+        s = tick.slot
+        if s is None:
+            raise RuntimeError("no slot")
+        e = self.trim.elevator0_rad + 1e-3 * s.turn_rate_rps + 1e-6 * s.east_m
+        return ControlOutput(ControlCommand(e, self.trim.throttle0, 0.0, 0.0),
+                             np.array([s.north_m]))
+
+def factory(ctx):
+    return SlotLaw(ctx)
+'''
+
+
+@pytest.mark.slow
+@pytest.mark.network
+def test_external_agents_get_their_slots_as_in_process_agents_do(tmp_path) -> None:
+    import test_external as ext  # the suite's external-run helpers
+
+    (tmp_path / "slotlaw.py").write_text(SLOT_PLUGIN)
+    path = tmp_path / "slots.toml"
+    path.write_text(
+        'name = "slots"\nduration_s = 2.0\nplants = ["linear"]\n'
+        '[formation]\ngraph = "path:2"\nshape = "echelon_right"\n'
+        '[controller]\nkind = "slotlaw:factory"\n'
+        '[[events]]\ntime_s = 0.5\nheading_deg = 45.0\n')
+    tokens = tmp_path / "slots.agent-tokens"
+    run = ext._Run(path, "linear", token_file=tokens)
+    agents = [ext._agent("ours", i, p, path, "linear", token_file=tokens)
+              for i, p in run.ports.items()]
+    external = run.join(agents)
+    inproc = run_scenario(load_scenario(path))
+    for r in (external, inproc):
+        assert r.counters["controller_faults"]["total"] == 0  # a slot at every tick
+    assert external.transport == "external"
+    # the same frames to the same code in other processes: the same heights (float32: 1e-3 m)
+    assert np.abs(external.height_m - inproc.height_m).max() < 1e-3
+    np.testing.assert_array_equal(external.record.slot_m, inproc.record.slot_m)
+
+
+@pytest.mark.slow
+def test_the_runs_own_formation_commands_are_not_outside_changes() -> None:
+    result = run_scenario(scenario_from_dict(BASE))  # in-process MAVLink: events over it
+    changes = result.run_summary.formation.outside_changes
+    assert changes is not None
+    assert (changes.references, changes.parameters) == (0, 0)
+    assert result.counters["parameter_commands_sent"] == 4  # the shape, to 4 vehicles
+    assert result.record.frame is not None
+    t_end = float(result.record.time_s[-1])  # ramping to 31 m/s at 0.5 m/s^2 from 2 s
+    assert result.record.frame[-1, 5] == pytest.approx(30.0 + 0.5 * (t_end - 2.0), rel=1e-12)
