@@ -71,6 +71,7 @@ from controllers.sampled import FormationTiming, InternalModel, with_actuators
 
 __all__ = [
     "DEFAULT_WEIGHTS_3D",
+    "DENSE_MAX_STATES",
     "N_MIN_SOLVE_MAX_STATES",
     "Certificate3D",
     "Design3D",

@@ -37,7 +37,7 @@ leaves each aircraft flying its slot on what it still receives.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -59,7 +59,7 @@ from controllers.interface import (
 from controllers.law import Command, NeighbourPolicy, neighbour_sum
 from controllers.sampled import InternalModel
 
-__all__ = ["SlotLaw", "TurnFeedforward", "neighbour_vectors"]
+__all__ = ["SlotLaw", "TurnFeedforward"]
 
 
 @dataclass(frozen=True)
@@ -157,6 +157,9 @@ class SlotLaw:
         Level flight per m/s faster than trim: (du, dw, dtheta, d_elevator,
         d_throttle) (:func:`controllers.full_motion.speed_steady_state`); None:
         the trim's velocity direction scaled, ``(cos(theta0), sin(theta0), 0, 0, 0)``.
+
+    The law tracks no height or airspeed reference of its own (``tracked`` is
+    empty): both come with the slot, which the formation frame moves.
     """
 
     tracked: frozenset[str] = frozenset()
@@ -290,8 +293,3 @@ class SlotLaw:
                            "the state estimate")
         return t_s
 
-
-def neighbour_vectors(outputs: Mapping[int, ControlOutput], t_s: float
-                      ) -> dict[int, NeighbourSample]:
-    """Each agent's shared vector of ``outputs`` as a sample stamped ``t_s`` (tests, loops)."""
-    return {i: NeighbourSample(float(t_s), np.asarray(o.shared)) for i, o in outputs.items()}
