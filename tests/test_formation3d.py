@@ -240,3 +240,19 @@ def test_scale_to_1000_agents(native, graph):
     assert c.stable and c.spectral_bound < 1.0 and c.spectral_bound_after_faults < 1.0
     assert c.eigenvalue_match_error is None  # no dense formation at 23,000 states
     assert c.identity_relative_error < 1e-12
+
+
+def test_speed_steady_state_is_level_flight_1_mps_faster(native):
+    """The speed feedforward solves u' = w' = q' = 0, up' = 0, along' = 1 m/s of the model
+    (residual 1e-12: one 5x5 solve); faster flight needs more throttle and less pitch."""
+    from controllers.full_motion import speed_steady_state
+
+    fm = native[1]
+    du, dw, dth, de, dt = speed_steady_state(fm)
+    x = np.zeros(len(FULL_STATES))
+    x[[K("u"), K("w"), K("theta")]] = du, dw, dth
+    xdot = fm.A @ x + fm.B @ np.array([de, dt, 0.0, 0.0])
+    rows = [K("u"), K("w"), K("q"), K("up")]
+    assert np.abs(xdot[rows]).max() < 1e-12
+    assert xdot[K("along")] == pytest.approx(1.0, abs=1e-12)
+    assert dt > 0.0 and dth < 0.0
