@@ -10,8 +10,9 @@ certifies it (:func:`controllers.formation3d.certify_3d`): the identities of
 PAPER-NOTES.md section 5, the closed-loop spectrum as the union of the
 per-eigenvalue blocks (checked against the dense formation up to 400
 states), the cost ratio to the centralized LQR (same limit), the sampled-data
-spectral radius at the loop's rate and delay and the delay margins, with the
-graph whole and with link 1-2 lost. Plain JSON-ready data.
+spectral radius at the loop's rate and delay and the delay margins (up to
+:data:`LOOP_MAX_AGENTS` agents; null above), with the graph whole and with
+link 1-2 lost. Plain JSON-ready data.
 """
 
 from __future__ import annotations
@@ -27,8 +28,11 @@ from controllers.sampled import FormationTiming
 from xrae_jsbsim.sim.design.models import full_motion_plant_model, turn_feedforward
 from xrae_jsbsim.sim.design.report import LINK_1_2, DesignError, DesignRequest
 
-__all__ = ["full_motion_report"]
+__all__ = ["LOOP_MAX_AGENTS", "full_motion_report"]
 
+#: Most agents for which the sampled-data figures (``certificate.loop``) are computed: the
+#: delay-margin scan evaluates every distinct graph eigenvalue at some 400 delays.
+LOOP_MAX_AGENTS = 200
 #: Where the 3D design's model is made: model (3)'s full motion (the linear plant's) or a plant's.
 _SOURCES = {"paper": "linear", "native": "native", "jsbsim": "jsbsim"}
 
@@ -68,7 +72,8 @@ def full_motion_report(request: DesignRequest, discrete: bool) -> dict[str, obje
         spec = DiscreteSpec(r.timing.control_hz, r.timing.delay_s, lags) if discrete else None
         made = design_3d(model, graph, DEFAULT_WEIGHTS_3D, spec, r.a, r.b)
         lost = [LINK_1_2] if graph.has_link(*LINK_1_2) else []
-        timing = FormationTiming(r.timing.control_hz, r.timing.delay_s, "one_tick_old")
+        timing = (FormationTiming(r.timing.control_hz, r.timing.delay_s, "one_tick_old")
+                  if graph.n_agents <= LOOP_MAX_AGENTS else None)
         cert = certify_3d(made, lost, timing, lags)
     except ControllersError as exc:
         raise DesignError(str(exc)) from exc
