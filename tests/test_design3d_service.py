@@ -106,3 +106,24 @@ def test_box_back_within_1_m_of_its_slots_within_10_s(plant):
     if plant == "linear":  # the reduced graph's certificate (-0.1865 1/s, radius 0.99535)
         assert form["spectral_abscissa_after_faults"] < form["spectral_abscissa"] < 0.0
         assert form["sampled_data"]["spectral_radius_after_faults"] < 1.0
+
+
+@pytest.mark.slow
+def test_mavlink_path_flies_the_slot_law_as_the_direct_path():
+    """In-process MAVLink (slots and shared vectors over DEBUG_FLOAT_ARRAY, float32) against
+    the direct path: the same slot errors within 1e-3 m over a 3 s run with an impulse
+    (float32 rounding of the 19-float vectors and the slots; measured 9.9e-7 m)."""
+    from xrae_jsbsim.sim.runner import run_scenario
+
+    errs = {}
+    for kind in ("inprocess", "direct"):
+        s = scenario_from_dict({
+            "name": "design3d_paths", "duration_s": 3.0, "plants": ["native"],
+            "transport": {"kind": kind}, "aircraft": {"actuators": "realistic"},
+            "formation": {"shape": "box"}, "controller": {"kind": "distributed_3d"},
+            "disturbances": {"impulses": [{"agent": 1, "time_s": 1.0, "delta_w_mps": 0.8}]}})
+        result = run_scenario(s, "native")
+        assert result.summary["formation"]["controller_faults"]["total"] == 0
+        errs[kind] = result.record.slot_errors_m
+    assert np.abs(errs["direct"]).max() > 0.05
+    assert float(np.abs(errs["inprocess"] - errs["direct"]).max()) < 1e-3
