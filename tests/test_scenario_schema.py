@@ -146,8 +146,8 @@ def test_each_variant_is_validated_once(monkeypatch):
 
 #: The scenario package bottom to top, as its docstring lists it: each module may import
 #: only modules before it (so no cycle can form among them).
-PACKAGE_ORDER = ("limits", "schema", "errors", "formation", "spec", "checks", "overrides",
-                 "loader")
+PACKAGE_ORDER = ("limits", "schema", "errors", "formation", "claim_spec", "spec", "checks",
+                 "overrides", "loader")
 
 
 def test_the_scenario_package_imports_downward_only():

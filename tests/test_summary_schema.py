@@ -46,9 +46,13 @@ BASE = ROOT / "scenarios" / "campaigns" / "base_impulse.toml"
 # 3: issue 24's formation.controller_faults.by_kind, formation.refused_senders (the
 # neighbour links' refusals by sender) and formation.external_agents.refused_claimants
 # (the agent ports' refused claimants).
+# Pending (wt/formeval, issue 27): the run's slots and claims blocks and the run folder's
+# claims and plants. Recorded under 3 until the lead raises SCHEMA_VERSION to 4 when
+# merging: then 3 goes back to 35bb64b2bc77767c622cb75698a5a54106d6c64345f9d4b7f3a66f3cd4c47ae8
+# and this one becomes 4's.
 FINGERPRINTS = {1: "0c09df702d004d585984e7337dad3560ed0a1b373c7072a777eb686e33669f4e",
                 2: "382fb43a767cdd52018d4b117bf10386e6224b146b23bb0f342dc018e529250a",
-                3: "35bb64b2bc77767c622cb75698a5a54106d6c64345f9d4b7f3a66f3cd4c47ae8"}
+                3: "1204e04c32d95b24f018fe61d23d616bf3a9eb101beb1df224c921f0f20b4d91"}
 
 
 @pytest.fixture(scope="module")

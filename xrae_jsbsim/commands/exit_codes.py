@@ -29,7 +29,8 @@ __all__ = [
 #: every claim holds). A run too short to judge (``formation.stable`` null) is not a
 #: bad verdict: its reason is on stderr.
 EXIT_OK = 0
-#: ``paper`` / ``crosscheck``: a claim or a figure failed.
+#: ``paper`` / ``crosscheck``: a claim or a figure failed; ``run``: a claim the scenario
+#: declares (``[[claims]]``) is not met.
 EXIT_CHECK_FAILED = 1
 #: A bad scenario file, override, flag or plug-in: one line on stderr, nothing ran; or
 #: results that could not be written (a full disk): one line, the previous results whole.
@@ -51,7 +52,9 @@ EXIT_CODES: dict[int, str] = {
     EXIT_OK: "completed; every run completed without a fault and none was judged not "
              "stable (`paper`: every claim holds); a run too short to judge "
              "(`formation.stable` null) says so on stderr",
-    EXIT_CHECK_FAILED: "check failed; `paper` or `crosscheck`: a claim or a figure failed",
+    EXIT_CHECK_FAILED: "check failed; `paper` or `crosscheck`: a claim or a figure failed; "
+                       "`run`: a claim of the scenario's `[[claims]]` is not met (each one "
+                       "line on stderr; `summary.json`'s `claims` block)",
     EXIT_BAD_INPUT: "bad input; a bad scenario file, override, flag or plug-in "
                     "(one line on stderr naming the key; nothing ran), or results that "
                     "could not be written (a full disk, a file size limit: one line; the "

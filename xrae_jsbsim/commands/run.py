@@ -26,6 +26,7 @@ from typing import TYPE_CHECKING, Any
 from xrae_jsbsim.commands._common import bounded_float, finite_float
 from xrae_jsbsim.commands.exit_codes import (
     EXIT_BAD_INPUT,
+    EXIT_CHECK_FAILED,
     EXIT_DIVERGED,
     EXIT_FAULTS,
     EXIT_OK,
@@ -46,7 +47,11 @@ from xrae_jsbsim.sim.scenario import (
 from xrae_jsbsim.vehicle_limits import AGENT_PORT_BASE
 
 if TYPE_CHECKING:
-    from xrae_jsbsim.sim.evaluation.summary_types import RefusedClaimant, RefusedSender
+    from xrae_jsbsim.sim.evaluation.summary_types import (
+        ClaimsSummary,
+        RefusedClaimant,
+        RefusedSender,
+    )
     from xrae_jsbsim.sim.runner import RunResult, RunStatus
 
 __all__ = ["BENIGN_REJECTIONS", "EXIT_DIVERGED", "EXIT_FAULTS", "MAX_CONNECT_TIMEOUT_S",
@@ -363,11 +368,28 @@ def verdict_words(stable: bool | None, settled: bool) -> str:
     return f"{judged}, {'settled' if settled else 'not settled'}"
 
 
+def _load(args: argparse.Namespace) -> tuple[Scenario, list[Scenario]]:
+    """The scenario and its variants, each claim's metric path checked against the summary.
+
+    Raises
+    ------
+    ScenarioError
+        A bad file, override or claim path (one line).
+    """
+    scenario: Scenario = load_scenario(args.scenario, args.overrides, flag_overrides(args))
+    variants = expand_variants(scenario)
+    if any(v.claims for v in variants):
+        from xrae_jsbsim.sim.evaluation.scenario_claims import check_claims
+
+        for v in variants:
+            check_claims(v)
+    return scenario, variants
+
+
 def run(args: argparse.Namespace) -> int:
     """Run the subcommand; returns the exit code."""
     try:
-        scenario: Scenario = load_scenario(args.scenario, args.overrides, flag_overrides(args))
-        variants = expand_variants(scenario)
+        scenario, variants = _load(args)
     except ScenarioError as exc:
         print(str(exc), file=sys.stderr)
         return EXIT_BAD_INPUT
@@ -400,17 +422,25 @@ def run(args: argparse.Namespace) -> int:
         writer.json("manifest.json", manifest([args.scenario], seeds, redacted_argv(sys.argv), {
             "overrides": list(args.overrides), "plants": plants,
             "files": sorted({*writer.names, "manifest.json", "summary.json"})}))
+        from xrae_jsbsim.sim.evaluation.scenario_claims import judge_folder
         from xrae_jsbsim.sim.evaluation.summary_types import RunFolderFile
 
+        claims, plants_compared = judge_folder(scenario, results)
         writer.json("summary.json", RunFolderFile(
             scenario=scenario.name, source=str(args.scenario), figures=tuple(figures),
-            runs=runs).to_dict())
+            runs=runs, claims=claims, plants=plants_compared).to_dict())
         writer.commit()
     if not args.quiet:
         print(f"{scenario.name}: {len(results)} run(s) -> {out}")
         for r in results:
             print(_line(r))
-    for r in results:  # lost external agents and faults are warnings even with --quiet
+    _warnings(results)
+    return exit_code(scenario.name, results, getattr(args, "allow_faults", False), claims)
+
+
+def _warnings(results: Sequence[RunResult]) -> None:
+    """Lost external agents, refused senders and faults: warnings, even with ``--quiet``."""
+    for r in results:
         f = r.run_summary.formation
         for line in () if f.external_agents is None else f.external_agents.events:
             print(f"warning: {r.scenario.label} on {r.plant}: {line}", file=sys.stderr)
@@ -424,7 +454,6 @@ def run(args: argparse.Namespace) -> int:
                   f"{fault.line(fault.first)}" + (f" ({fault.count} in all, the last at t = "
                                                   f"{fault.last.t_s:.3f} s; see run.log)"
                                                   if fault.count > 1 else ""), file=sys.stderr)
-    return exit_code(scenario.name, results, getattr(args, "allow_faults", False))
 
 
 def refused_claimant_line(claimants: Sequence[RefusedClaimant]) -> str:
@@ -494,14 +523,18 @@ def fault_reasons(r: RunResult) -> list[str]:
     return out
 
 
-def exit_code(name: str, results: list[RunResult], allow_faults: bool = False) -> int:
+def exit_code(name: str, results: list[RunResult], allow_faults: bool = False,
+              claims: ClaimsSummary | None = None) -> int:
     """The exit code of the runs of scenario ``name``, each reason on stderr.
 
     :data:`EXIT_DIVERGED` when a run diverged; else :data:`EXIT_FAULTS` when a run
     had faults (:func:`fault_reasons`) and ``allow_faults`` is false (0 when it is
-    true); else :data:`EXIT_UNSTABLE` when a run's verdict is not stable; else 0 (a
-    run too short to judge says so on stderr).
+    true); else :data:`EXIT_UNSTABLE` when a run's verdict is not stable; else
+    :data:`EXIT_CHECK_FAILED` when one of the scenario's ``claims`` is not met (each
+    failed claim one line on stderr, whatever the code); else 0 (a run too short to
+    judge, or a claim that could not be judged on these runs, says so on stderr).
     """
+    failed = _claim_lines(name, claims)
     diverged = [(r, r.divergence) for r in results if r.divergence is not None]
     for r, d in diverged:
         print(f"{name}: {r.plant} {r.scenario.variant or '-'}: agent {d.agent_id} "
@@ -518,7 +551,9 @@ def exit_code(name: str, results: list[RunResult], allow_faults: bool = False) -
                                           f": exit {EXIT_FAULTS}; --allow-faults expects them"),
                   file=sys.stderr)
     if faulty:  # the verdict of a faulted run is the faults' (failsafe is a reason against it)
-        return EXIT_OK if allow_faults else EXIT_FAULTS
+        if not allow_faults:
+            return EXIT_FAULTS
+        return EXIT_CHECK_FAILED if failed else EXIT_OK
     unstable = False
     for r in results:
         f = r.run_summary.formation
@@ -528,4 +563,19 @@ def exit_code(name: str, results: list[RunResult], allow_faults: bool = False) -
                   + (f"not stable ({f.stability_verdict}): {why}: exit {EXIT_UNSTABLE}"
                      if f.stable is False else f"stability not judged: {why}"), file=sys.stderr)
             unstable = unstable or f.stable is False
-    return EXIT_UNSTABLE if unstable else EXIT_OK
+    if unstable:
+        return EXIT_UNSTABLE
+    return EXIT_CHECK_FAILED if failed else EXIT_OK
+
+
+def _claim_lines(name: str, claims: ClaimsSummary | None) -> bool:
+    """Print each failed claim, and each claim not judged, on stderr; whether one failed."""
+    if claims is None:
+        return False
+    for c in claims.judged:
+        if not c.holds:
+            print(f"{name}: {c.plant} {c.variant or '-'}: claim not met: {c.name}: "
+                  f"{c.measured}: exit {EXIT_CHECK_FAILED}", file=sys.stderr)
+    for line in claims.not_judged:
+        print(f"{name}: claim not judged: {line}", file=sys.stderr)
+    return not claims.all_hold

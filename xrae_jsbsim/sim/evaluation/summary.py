@@ -11,6 +11,7 @@ It never imports the runner.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Callable, Mapping
 from typing import Any, Protocol
@@ -18,6 +19,7 @@ from typing import Any, Protocol
 import numpy as np
 
 from xrae_jsbsim import states as st
+from xrae_jsbsim.sim.evaluation.formation_summary import slot_summary
 from xrae_jsbsim.sim.evaluation.growth import limit_cycles, response_growth, too_short_reason
 from xrae_jsbsim.sim.evaluation.metrics import (
     SETTLED_RATE_MPS,
@@ -43,6 +45,7 @@ from xrae_jsbsim.sim.evaluation.metrics import (
     settling_time_s,
 )
 from xrae_jsbsim.sim.evaluation.result import RunOutput
+from xrae_jsbsim.sim.evaluation.scenario_claims import judge_run
 from xrae_jsbsim.sim.evaluation.summary_types import (
     SCHEMA_VERSION,
     AgentSummary,
@@ -335,14 +338,17 @@ def summarize(result: RunOutput, controller: DesignFacts,
     flown, :func:`~.stability.flown_loop_margins`, from the runner).
     Lateral: the wings-level loop's timing, gain and sampled-data poles
     (spectral radius, ln|z| control_hz) and the fraction of samples with a
-    surface at a limit.
+    surface at a limit. Slots (a formation in a moving frame only:
+    :func:`~.formation_summary.slot_summary`): slot errors, separation, turns,
+    recoveries, control effort. Claims: the scenario's ``[[claims]]`` judged on
+    the rest of this summary (:func:`~.scenario_claims.judge_run`).
     """
     s, op = result.scenario, result.operating_point
     dt = 1.0 / (s.record_hz or s.control_hz)
     t_event = last_event_s(s)
     agents = {str(a): _agent_summary(result, k, t_event, dt)
               for k, a in enumerate(result.agent_ids)}
-    return RunSummary(
+    summary = RunSummary(
         schema_version=SCHEMA_VERSION,
         scenario=s.name,
         variant=s.variant,
@@ -362,7 +368,11 @@ def summarize(result: RunOutput, controller: DesignFacts,
         formation=_formation_summary(result, controller, dt, sampled_data, certify),
         environment=_environment(s),
         lateral=_lateral_summary(result, controller),
+        slots=slot_summary(result, dt),
+        claims=None,
     )
+    claims = judge_run(s, summary.to_dict(), result.plant)
+    return summary if claims is None else dataclasses.replace(summary, claims=claims)
 
 
 def _environment(s: Scenario) -> EnvironmentSummary:

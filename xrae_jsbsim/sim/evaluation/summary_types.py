@@ -33,12 +33,26 @@ import dataclasses
 from dataclasses import dataclass
 from typing import Any
 
+from xrae_jsbsim.sim.evaluation.formation_types import (
+    AgentSlots,
+    ClaimResult,
+    ClaimsSummary,
+    PlantComparison,
+    Recovery,
+    Separation,
+    SlotErrors,
+    SlotSummary,
+    SteadyTurn,
+)
 from xrae_jsbsim.sim.evaluation.summary_json import SummaryError, _Json, from_dict, to_dict
 
 __all__ = [
     "SCHEMA_VERSION",
+    "AgentSlots",
     "AgentSummary",
     "ClaimRecord",
+    "ClaimResult",
+    "ClaimsSummary",
     "ControllerFaults",
     "EnvironmentSummary",
     "EstimatorConsistency",
@@ -56,12 +70,18 @@ __all__ = [
     "NeesFigures",
     "OutsideChanges",
     "PaperFile",
+    "PlantComparison",
+    "Recovery",
     "RefusedClaimant",
     "RefusedSender",
     "RunEntry",
     "RunFolderFile",
     "RunSummary",
     "SampledData",
+    "Separation",
+    "SlotErrors",
+    "SlotSummary",
+    "SteadyTurn",
     "SummaryError",
     "TrimSummary",
     "from_dict",
@@ -675,6 +695,12 @@ class RunSummary(_Json):
         The formation's figures; the air and sensing.
     lateral
         The wings-level loop; None when the plant has no lateral loop.
+    slots
+        The formation in its moving frame (slot errors, separation, turns,
+        recoveries, control effort: :class:`~.formation_types.SlotSummary`); None
+        when the run flew no formation frame (the paper's height formation).
+    claims
+        The scenario's ``[[claims]]`` judged on this run; None when it declares none.
     """
 
     schema_version: int
@@ -695,6 +721,8 @@ class RunSummary(_Json):
     formation: FormationSummary
     environment: EnvironmentSummary
     lateral: LateralSummary | None
+    slots: SlotSummary | None
+    claims: ClaimsSummary | None
 
 
 @dataclass(frozen=True)
@@ -730,12 +758,19 @@ class ClaimRecord(_Json):
 
 @dataclass(frozen=True)
 class RunFolderFile(_Json):
-    """``summary.json`` of ``xrae-jsbsim run``: the scenario, its figures, one entry per run."""
+    """``summary.json`` of ``xrae-jsbsim run``: the scenario, its figures, one entry per run.
+
+    ``claims``: every claim of the scenario judged on these runs (each run's own and
+    those on plants comparisons), None when it declares none; ``plants``: the
+    comparisons of two plants' slot errors those claims read, None without claims.
+    """
 
     scenario: str
     source: str
     figures: tuple[str, ...]
     runs: dict[str, RunEntry]
+    claims: ClaimsSummary | None
+    plants: tuple[PlantComparison, ...] | None
 
 
 @dataclass(frozen=True)

@@ -35,6 +35,7 @@ The package, bottom to top (each module imports only those before it):
   which campaign files use too;
 - :mod:`.errors`: :class:`ScenarioError`;
 - :mod:`.formation`: the communication graph, sized before it is built;
+- :mod:`.claim_spec`: a claim a scenario declares about its runs;
 - :mod:`.spec`: the dataclasses, one per table;
 - :mod:`.checks`: what spans several keys;
 - :mod:`.overrides`: ``--set`` text and typed overrides;
@@ -63,6 +64,7 @@ from xrae_jsbsim.sim.scenario.checks import (
     check_scenario,
     registered_controllers,
 )
+from xrae_jsbsim.sim.scenario.claim_spec import COMPARISONS, ClaimSpec
 from xrae_jsbsim.sim.scenario.errors import ScenarioError, scenario_context
 from xrae_jsbsim.sim.scenario.formation import design_size_problem, formation_graph, graph_size
 from xrae_jsbsim.sim.scenario.limits import (
@@ -121,6 +123,7 @@ from xrae_jsbsim.sim.scenario.spec import (
 )
 
 __all__ = [
+    "COMPARISONS",
     "CONTROLLER_ENTRY_POINTS",
     "CONTROLLER_KINDS",
     "DESIGNS",
@@ -151,6 +154,7 @@ __all__ = [
     "PLUGIN_KIND_PATTERN",
     "TRANSPORT_KINDS",
     "AircraftSpec",
+    "ClaimSpec",
     "CommsSpec",
     "ControllerSpec",
     "DisturbanceSpec",

@@ -66,6 +66,24 @@ def _check_plants(s: Scenario, ctx: Context) -> None:
             raise ctx.fail(f"plants[{k}]", f"{p!r} is listed twice")
 
 
+def _check_claims(s: Scenario, ctx: Context) -> None:
+    """Each claim's plants are plants, once each; a comparison of plants names two at least.
+
+    Its metric path is checked against the summary's schema by the evaluation layer
+    (:func:`xrae_jsbsim.sim.evaluation.scenario_claims.check_claims`)."""
+    for k, c in enumerate(s.claims):
+        for j, p in enumerate(c.plants):
+            if p not in PLANT_NAMES:
+                raise ctx.fail(f"claims[{k}].plants[{j}]",
+                               f"unknown plant {show(p)} ({suggest(p, PLANT_NAMES)})")
+            if p in c.plants[:j]:
+                raise ctx.fail(f"claims[{k}].plants[{j}]", f"{p!r} is listed twice")
+        flown = c.plants or s.plants
+        if c.metric.startswith("plants.") and len(flown) < 2:
+            raise ctx.fail(f"claims[{k}].metric", f"{c.metric} compares two plants' runs: "
+                           f"list two plants at least (plants = {list(flown)})")
+
+
 def _aircraft_exists(name: str) -> bool:
     from xrae_jsbsim.aircraft_data import aircraft_root
 
@@ -287,6 +305,7 @@ def check_scenario(s: Scenario, ctx: Context) -> None:
     """Every check that spans keys, section by section; the first problem raises."""
     _check_rates(s, ctx)
     _check_plants(s, ctx)
+    _check_claims(s, ctx)
     _check_aircraft(s, ctx)
     graph = _check_formation(s, ctx)
     _check_transport(s, graph, ctx)

@@ -16,6 +16,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
+from xrae_jsbsim.sim.scenario.claim_spec import ClaimSpec
 from xrae_jsbsim.sim.scenario.formation import formation_graph
 from xrae_jsbsim.sim.scenario.limits import (
     DESIGN_WEIGHTS,
@@ -542,6 +543,8 @@ class Scenario:
     sensing: SensingSpec = field(default_factory=SensingSpec, metadata=described("sensing"))
     references: tuple[ReferenceStep, ...] = setting((), "reference steps", max_items=MAX_EVENTS)
     transport: TransportSpec = field(default_factory=TransportSpec, metadata=described("transport"))
+    claims: tuple[ClaimSpec, ...] = setting(
+        (), "claims judged on each run's summary", max_items=MAX_EVENTS)
     variants: tuple[Variant, ...] = setting((), "named override sets", parse=_variants)
     variant: str = setting(
         "",
