@@ -25,7 +25,11 @@ from xrae_jsbsim.sim.evaluation.formation_metrics import (
     steady_turns,
     time_at_limits_s,
 )
-from xrae_jsbsim.sim.evaluation.formation_summary import formation_events, slot_summary
+from xrae_jsbsim.sim.evaluation.formation_summary import (
+    bank_limit_rad,
+    formation_events,
+    slot_summary,
+)
 from xrae_jsbsim.sim.evaluation.result import RunOutput
 from xrae_jsbsim.sim.record import FRAME_COLUMNS, RunRecord
 from xrae_jsbsim.sim.scenario import scenario_from_dict
@@ -107,15 +111,16 @@ def test_a_rigid_turn_flown_exactly_meets_its_turn_rate_and_speed_ratio() -> Non
     # The plateau of a linear roll-in of 2 s: from 2 s after the roll-in starts, one sample.
     assert t[i] == pytest.approx(7.0, abs=0.025) and t[j] == pytest.approx(
         7.0 + math.pi / 2 / OMEGA_RPS - 2.0, abs=0.025)
-    scenario = scenario_from_dict({"name": "turn", "duration_s": 40.0})
+    scenario = scenario_from_dict({"name": "turn", "duration_s": 40.0, "formation": {
+        "shape": "v", "spacing_m": 20.0, "bank_limit_deg": 20.0}})
     op = OperatingPoint(V_MPS, 300.0, 0.0, 0.0, 0.5, 0.0, "native")
     out = RunOutput(scenario, "native", "direct", rec, op, counters={})
     summary = slot_summary(out, 0.025)
     assert summary is not None and summary.errors.peak_3d_m < 1e-9  # on the slots exactly
     (turn,) = summary.turns
     assert turn.frame_turn_rate_rps == pytest.approx(OMEGA_RPS, rel=1e-12)
-    # Without a bank limit in the scenario there is nothing to set the rate against.
-    assert turn.expected_turn_rate_rps is None and turn.max_abs_turn_rate_error_fraction is None
+    assert turn.expected_turn_rate_rps == pytest.approx(OMEGA_RPS, rel=1e-12)
+    assert turn.bank_limit_rad == pytest.approx(BANK_RAD, rel=1e-15)
     # Outer aircraft: slot 4 (40 m left, turning right); inner: slot 3 (20 m right).
     assert (turn.outer_agent, turn.inner_agent) == (4, 3)
     assert turn.radius_ratio == pytest.approx(radius[3] / radius[2], rel=1e-9)
@@ -125,6 +130,13 @@ def test_a_rigid_turn_flown_exactly_meets_its_turn_rate_and_speed_ratio() -> Non
     # is the rectangle rule's (1e-4 at 40 Hz: |measured / expected - 1| < 1e-3).
     for rate in turn.measured_turn_rate_rps.values():
         assert rate == pytest.approx(OMEGA_RPS, rel=1e-3)
+    assert turn.max_abs_turn_rate_error_fraction < 1e-3
+    # A turn whose rate a command caps below the bank limit's has no g tan(phi) / V.
+    capped = scenario_from_dict({"name": "turn", "duration_s": 40.0, "formation": {
+        "shape": "v", "spacing_m": 20.0}, "events": [
+            {"time_s": 5.0, "heading_deg": 90.0, "turn_rate_dps": 5.0}]})
+    assert bank_limit_rad(capped, 4.0) == pytest.approx(BANK_RAD, rel=1e-15)
+    assert bank_limit_rad(capped, 6.0) is None
 
 
 def test_turn_rate_against_g_tan_phi_over_v_with_a_bank_limit() -> None:
@@ -219,9 +231,14 @@ def test_the_events_recoveries_are_measured_from() -> None:
         "disturbances": {"impulses": [{"agent": 2, "time_s": 3.0, "delta_w_mps": 1.0}],
                          "gusts": [{"agent": 1, "start_s": 5.0, "duration_s": 2.0,
                                     "amplitude_ned_mps": [0.0, 3.0, 0.0]}]},
-        "comms": {"cuts": [{"link": [1, 2], "at_s": 8.0, "restore_s": 12.0}]}})
-    assert formation_events(s) == [(3.0, "impulse on agent 2"), (5.0, "gust on agent 1"),
-                                   (8.0, "link 1-2 lost"), (12.0, "link 1-2 restored")]
+        "comms": {"cuts": [{"link": [1, 2], "at_s": 8.0, "restore_s": 12.0}]},
+        "formation": {"shape": "echelon_left"},
+        "events": [{"time_s": 10.0, "heading_deg": 90.0, "bank_limit_deg": 25.0},
+                   {"time_s": 15.0, "shape": "line_abreast", "spacing_m": 25.0}]})
+    assert formation_events(s) == [
+        (3.0, "impulse on agent 2"), (5.0, "gust on agent 1"), (8.0, "link 1-2 lost"),
+        (10.0, "command: heading 90 deg, bank limit 25 deg"), (12.0, "link 1-2 restored"),
+        (15.0, "command: spacing 25 m, shape line_abreast")]
 
 
 def test_a_run_without_a_formation_frame_has_no_slots_block() -> None:
