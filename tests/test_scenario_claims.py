@@ -156,3 +156,36 @@ def test_run_judges_the_claims_in_its_summary_and_exits_1_when_one_fails(tmp_pat
     assert code == EXIT_BAD_INPUT and err.count("\n") == 1
     assert "claims[0].metric: summary.agents.1.peak_height_deviation: no such entry" in err
     assert not (tmp_path / "bad").exists()
+
+
+def _run(plant: str, errors, claims=None):
+    """What judge_folder reads of a run: plant, variant, slot errors, its own claims."""
+    from types import SimpleNamespace
+
+    return SimpleNamespace(plant=plant, scenario=SimpleNamespace(variant=""),
+                           record=SimpleNamespace(slot_errors_m=errors),
+                           run_summary=SimpleNamespace(claims=claims))
+
+
+def test_a_plants_claim_compares_the_runs_of_two_plants_and_says_when_it_cannot():
+    import numpy as np
+
+    from xrae_jsbsim.sim.evaluation.scenario_claims import judge_folder
+
+    s = scenario_from_dict({"name": "c", "duration_s": 1.0, "plants": ["native", "jsbsim"],
+                            "claims": [{"name": "plants agree", "metric": "plants.fraction_of_peak",
+                                        "compare": "<=", "threshold": 0.05, "why": "5 %"}]})
+    native = np.zeros((2, 4, 3))
+    native[0, :, 1] = [0.0, 2.0, 2.0, 0.0]  # peak 2 m
+    jsbsim = native.copy()
+    jsbsim[0, 1, 1] += 0.8  # one sample of 8 off by 0.8 m: RMS 0.8 / sqrt(8) = 0.283 m
+    claims, plants = judge_folder(s, [_run("native", native), _run("jsbsim", jsbsim)])
+    (c,) = claims.judged
+    assert plants[0].fraction_of_peak == pytest.approx(0.8 / np.sqrt(8.0) / 2.0, rel=1e-12)
+    assert (c.plant, c.value, c.holds) == ("native/jsbsim", plants[0].fraction_of_peak, False)
+    assert not claims.all_hold and claims.not_judged == ()
+    # Only native flown (run --plant native): not judged, said, and no failure.
+    claims, plants = judge_folder(s, [_run("native", native)])
+    assert claims.judged == () and claims.all_hold and plants == ()
+    assert claims.not_judged == ("plants agree: needs the runs of native and jsbsim with a "
+                                 "formation frame (flown: native)",)

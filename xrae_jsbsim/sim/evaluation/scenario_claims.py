@@ -138,10 +138,10 @@ def judge_run(scenario: Scenario, summary: Mapping[str, Any], plant: str) -> Cla
     return ClaimsSummary(all_hold=all(r.holds for r in judged), judged=judged, not_judged=())
 
 
-def _pairs(claim: ClaimSpec, flown: Sequence[str]) -> list[tuple[str, str]]:
-    """(reference, other) plants a plants claim compares."""
-    listed = list(claim.plants) or (["native", *[p for p in flown if p != "native"]]
-                                    if "native" in flown else list(flown))
+def _pairs(claim: ClaimSpec, plants: Sequence[str]) -> list[tuple[str, str]]:
+    """(reference, other) plants a plants claim compares, of the scenario's ``plants``."""
+    listed = list(claim.plants) or (["native", *[p for p in plants if p != "native"]]
+                                    if "native" in plants else list(plants))
     return [(listed[0], other) for other in listed[1:]]
 
 
@@ -174,11 +174,11 @@ def judge_folder(scenario: Scenario, results: Sequence[RunResult]
               for c in r.run_summary.claims.judged]
     flown = list(dict.fromkeys(r.plant for r in results))
     plants_claims = [c for c in scenario.claims if c.metric.startswith(PLANTS_PREFIX)]
-    pairs = [p for c in plants_claims for p in _pairs(c, flown)]
+    pairs = [p for c in plants_claims for p in _pairs(c, scenario.plants)]
     comparisons = plant_comparisons(results, pairs)
     not_judged = []
     for c in plants_claims:
-        for ref, other in _pairs(c, flown):
+        for ref, other in _pairs(c, scenario.plants):
             found = [m for m in comparisons if (m.reference, m.other) == (ref, other)]
             if not found:
                 not_judged.append(f"{c.name}: needs the runs of {ref} and {other} with a "
