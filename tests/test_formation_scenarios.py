@@ -96,6 +96,12 @@ def test_the_turns_steady_part_radii_and_separation(turn):
     assert ratio.value == t.airspeed_ratio_error_fraction and ratio.holds
     apart = claims["minimum separation at least 10 m"]
     assert apart.value == slots.min_separation.distance_m and apart.holds
+    # xrae-jsbsim run's line for the run names the same figures.
+    from xrae_jsbsim.commands.run import _line
+
+    sep = slots.min_separation
+    assert (f"slot error peak {slots.errors.peak_3d_m:.3g} m, RMS {slots.errors.rms_3d_m:.3g} "
+            f"m, closest {sep.distance_m:.3g} m at {sep.t_s:g} s") in _line(turn)
 
 
 @pytest.mark.slow

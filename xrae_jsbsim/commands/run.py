@@ -348,6 +348,13 @@ def _line(r: RunResult) -> str:
             f"{state}  {'n/a' if ratio is None else format(ratio, '6.1f')}x real time"
             + (f"  {faults} CONTROLLER FAULTS" if faults else "")
             + (f"  AGENTS LOST: {', '.join(map(str, lost))}" if lost else ""))
+    slots = r.run_summary.slots
+    if slots is not None:
+        sep = slots.min_separation
+        text += (f"\n    slot error peak {slots.errors.peak_3d_m:.3g} m, RMS "
+                 f"{slots.errors.rms_3d_m:.3g} m"
+                 + ("" if sep is None else f", closest {sep.distance_m:.3g} m at "
+                    f"{sep.t_s:g} s (agents {sep.agents[0]}, {sep.agents[1]})"))
     reasons = f.flight_checks.reasons
     if r.divergence is not None:
         text += f"\n    {r.outcome} (agent {r.divergence.agent_id})"
