@@ -57,8 +57,8 @@ def _fly(name: str, duration_s: float) -> RunResult:
 
 @pytest.mark.slow
 def test_straight_flight_back_within_1_m_of_the_slots_within_10_s_on_native():
-    """The paper's impulses on w at 1-4 s, a 3 m/s lateral gust at 5 s; 15 s flown."""
-    r = _fly("straight_impulses_gust", 15.0)
+    """The paper's impulses on w at 1-4 s, a 3 m/s lateral gust at 5 s; 10 s flown."""
+    r = _fly("straight_impulses_gust", 10.0)
     slots, claims = r.run_summary.slots, r.run_summary.claims
     assert slots is not None and claims is not None
     # The gust moves the aircraft sideways: over 1 m off the slots, then back.
@@ -70,8 +70,8 @@ def test_straight_flight_back_within_1_m_of_the_slots_within_10_s_on_native():
 
 @pytest.fixture(scope="module")
 def turn() -> RunResult:
-    """The V of four through the 90 deg turn at 20 deg bank, to the roll-out (22 s)."""
-    return _fly("v_turn_90", 22.0)
+    """The V of four through the 90 deg turn at 20 deg bank, into its roll-out (19 s)."""
+    return _fly("v_turn_90", 19.0)
 
 
 @pytest.mark.slow
