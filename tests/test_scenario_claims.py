@@ -147,8 +147,10 @@ def test_run_judges_the_claims_in_its_summary_and_exits_1_when_one_fails(tmp_pat
         compare = ">"
         threshold = 0.0
     """)
-    assert main(["run", str(path), "--out", str(tmp_path / "ok"), "--quiet"]) == EXIT_OK
-    assert "claim not met" not in capsys.readouterr().err
+    assert main(["run", str(path), "--out", str(tmp_path / "ok")]) == EXIT_OK
+    printed = capsys.readouterr()
+    assert "claim not met" not in printed.err
+    assert "claims: 1 of 1 hold\n  holds    linear  -          agent 1 moved: " in printed.out
     # A misspelt path: one line, exit 2, nothing ran.
     code = main(["run", str(path), "--out", str(tmp_path / "bad"), "--quiet",
                  "--set", 'claims.0.metric="agents.1.peak_height_deviation"'])

@@ -55,7 +55,7 @@ if TYPE_CHECKING:
     from xrae_jsbsim.sim.runner import RunResult, RunStatus
 
 __all__ = ["BENIGN_REJECTIONS", "EXIT_DIVERGED", "EXIT_FAULTS", "MAX_CONNECT_TIMEOUT_S",
-           "MAX_TICK_TIMEOUT_S", "add_signing_arguments",
+           "MAX_TICK_TIMEOUT_S", "add_signing_arguments", "claim_lines",
            "exit_code", "fault_reasons", "flag_overrides", "realtime_factor", "redacted_argv",
            "refused_claimant_line", "refused_sender_lines", "register", "run", "signing_key",
            "startup_line", "token_file",
@@ -441,6 +441,8 @@ def run(args: argparse.Namespace) -> int:
         print(f"{scenario.name}: {len(results)} run(s) -> {out}")
         for r in results:
             print(_line(r))
+        for line in claim_lines(claims):
+            print(line)
     _warnings(results)
     return exit_code(scenario.name, results, getattr(args, "allow_faults", False), claims)
 
@@ -573,6 +575,28 @@ def exit_code(name: str, results: list[RunResult], allow_faults: bool = False,
     if unstable:
         return EXIT_UNSTABLE
     return EXIT_CHECK_FAILED if failed else EXIT_OK
+
+
+def claim_lines(claims: ClaimsSummary | None) -> list[str]:
+    """The scenario's claims as ``run`` prints them: a count, then one line each.
+
+    >>> from xrae_jsbsim.sim.evaluation.formation_types import ClaimResult, ClaimsSummary
+    >>> c = ClaimResult("apart", "slots.min_separation.distance_m", ">=", 10.0, "", "native",
+    ...                 "", 26.1, True,
+    ...                 "slots.min_separation.distance_m = 26.1 (needs >= 10): holds")
+    >>> for line in claim_lines(ClaimsSummary(True, (c,), ())):
+    ...     print(line)
+    claims: 1 of 1 hold
+      holds    native  -          apart: slots.min_separation.distance_m = 26.1 (needs >= 10)
+    """
+    if claims is None:
+        return []
+    held = sum(c.holds for c in claims.judged)
+    out = [f"claims: {held} of {len(claims.judged)} hold"
+           + (f", {len(claims.not_judged)} not judged" if claims.not_judged else "")]
+    out += [f"  {'holds' if c.holds else 'NOT MET':8s} {c.plant:7s} {c.variant or '-':10s} "
+            f"{c.name}: {c.measured.rsplit(': ', 1)[0]}" for c in claims.judged]
+    return out
 
 
 def _claim_lines(name: str, claims: ClaimsSummary | None) -> bool:
