@@ -131,6 +131,7 @@ def test_a_rigid_turn_flown_exactly_meets_its_turn_rate_and_speed_ratio() -> Non
     for rate in turn.measured_turn_rate_rps.values():
         assert rate == pytest.approx(OMEGA_RPS, rel=1e-3)
     assert turn.max_abs_turn_rate_error_fraction < 1e-3
+    assert abs(turn.mean_turn_rate_error_fraction) < 1e-3
     # A turn whose rate a command caps below the bank limit's has no g tan(phi) / V.
     capped = scenario_from_dict({"name": "turn", "duration_s": 40.0, "formation": {
         "shape": "v", "spacing_m": 20.0}, "events": [
@@ -156,8 +157,9 @@ def test_turn_rate_against_g_tan_phi_over_v_with_a_bank_limit() -> None:
     # A bank limit of 21 deg asks 5.5 % more rate than 20 deg gives: tan 21 / tan 20 - 1.
     off = turn_figures(rec_states, np.full((4, t.size), V_MPS), slots, frame, t, part,
                        math.radians(21.0))
-    assert off["max_abs_turn_rate_error_fraction"] == pytest.approx(
-        1.0 - math.tan(BANK_RAD) / math.tan(math.radians(21.0)), abs=1e-3)
+    slower = 1.0 - math.tan(BANK_RAD) / math.tan(math.radians(21.0))  # 0.0519
+    assert off["max_abs_turn_rate_error_fraction"] == pytest.approx(slower, abs=1e-3)
+    assert off["mean_turn_rate_error_fraction"] == pytest.approx(-slower, abs=1e-3)
 
 
 def test_recovery_of_an_exponential_return_to_the_slot() -> None:

@@ -52,7 +52,7 @@ BASE = ROOT / "scenarios" / "campaigns" / "base_impulse.toml"
 # and this one becomes 4's.
 FINGERPRINTS = {1: "0c09df702d004d585984e7337dad3560ed0a1b373c7072a777eb686e33669f4e",
                 2: "382fb43a767cdd52018d4b117bf10386e6224b146b23bb0f342dc018e529250a",
-                3: "1204e04c32d95b24f018fe61d23d616bf3a9eb101beb1df224c921f0f20b4d91"}
+                3: "f19ee9f1c569d0f7c050cbf51e7349d435a278e4e7d5ca79a87324215c1fe048"}
 
 
 @pytest.fixture(scope="module")

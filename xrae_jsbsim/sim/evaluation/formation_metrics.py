@@ -180,7 +180,8 @@ def turn_figures(record_states: np.ndarray, airspeed_mps: np.ndarray, slot_m: np
     ``slot_m`` (N, T, 3), ``airspeed_mps`` (N, T). Returns the part's times,
     the frame's mean turn rate and airspeed, the expected rate g tan(phi) / V
     (None without a bank limit), each aircraft's measured rate (by agent id),
-    the largest |measured / expected - 1|, and the outer and inner aircraft's
+    the largest |measured / expected - 1| and the aircraft's mean rate over the
+    expected minus 1, and the outer and inner aircraft's
     slot radii, mean airspeeds and ratios (module docstring).
     """
     i, j = part
@@ -206,6 +207,8 @@ def turn_figures(record_states: np.ndarray, airspeed_mps: np.ndarray, slot_m: np
         "measured_turn_rate_rps": {str(k + 1): float(x) for k, x in enumerate(measured)},
         "max_abs_turn_rate_error_fraction":
             None if errors is None else float(np.max(np.abs(errors))),
+        "mean_turn_rate_error_fraction":
+            None if expected is None else float(np.mean(measured)) / expected - 1.0,
         "outer_agent": outer + 1, "inner_agent": inner + 1,
         "outer_radius_m": float(radii[outer]), "inner_radius_m": float(radii[inner]),
         "outer_airspeed_mps": float(va[outer]), "inner_airspeed_mps": float(va[inner]),

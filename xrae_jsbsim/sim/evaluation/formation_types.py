@@ -100,6 +100,9 @@ class SteadyTurn(_Json):
         Each aircraft's ground-track course change over the part's duration [rad/s].
     max_abs_turn_rate_error_fraction
         Largest |measured / expected - 1| over the aircraft; None without a bank limit.
+    mean_turn_rate_error_fraction
+        The aircraft's mean measured rate over the expected, minus 1 (the formation's
+        turn as a whole); None without a bank limit.
     outer_agent, inner_agent, outer_radius_m, inner_radius_m
         The aircraft whose slots are farthest from and nearest to the turn's centre,
         and those radii [m].
@@ -119,6 +122,7 @@ class SteadyTurn(_Json):
     frame_turn_rate_error_fraction: float | None
     measured_turn_rate_rps: dict[str, float]
     max_abs_turn_rate_error_fraction: float | None
+    mean_turn_rate_error_fraction: float | None
     outer_agent: int
     inner_agent: int
     outer_radius_m: float
