@@ -48,9 +48,10 @@ airframe file sets them), so they do not apply: ``k_pos`` = 0.1 (m/s per m),
 segment; here an aircraft hears only its graph neighbours. A follower with
 no fresh leader among its neighbours takes as its reference (for the carrot,
 the height and the course of the slot frame) its fresh neighbour nearest the
-leader in hops (the lower id on a tie); with no fresh neighbour at all it
-holds its last course, height and airspeed (the module would fly on to the
-leader's stale carrot).
+leader in hops (the lower id on a tie), among those nearer the leader than
+itself (so that two aircraft never take each other as reference); with none
+fresh it holds its last course, height and airspeed (the module would fly on
+to the leader's stale carrot).
 
 Inner loops: ``rival_inner.InnerLoops``, the same as examples/plane_follow.py
 (the comparison is of the rules). ``[controller.params]``: the keys of
@@ -187,8 +188,11 @@ class PaparazziFormation:
                 f"paparazzi_formation: agent {context.agent_id} has no path to the leader "
                 f"{self.leader_id} in the formation's graph: connect it or set "
                 "[controller.params] leader_id")
-        #: Neighbours in the order they are taken as the reference: nearest the leader first.
-        self.preference = tuple(sorted((j for j in context.neighbours if j in hops),
+        #: Neighbours in the order they are taken as the reference: only those nearer the
+        #: leader than this aircraft (references never loop), nearest first.
+        mine = hops[context.agent_id]
+        self.preference = tuple(sorted((j for j in context.neighbours
+                                        if j in hops and hops[j] < mine),
                                        key=lambda j: (hops[j], j)))
         self.inner = InnerLoops(context, params)
         self.guidance: Guidance | None = None

@@ -1,6 +1,6 @@
 """The rival formation rules of examples/ (plane_follow.py, paparazzi_formation.py) and their
 shared inner loops (rival_inner.py): each rule against hand-made ticks in closed form, the
-interface check, and short flights on the native plant (tests/rival_flight.py)."""
+interface check, and short flights on the native plant (benchmarks/formation_bare_loop.py)."""
 
 from __future__ import annotations
 
@@ -28,9 +28,10 @@ from controllers.interface import (
 from controllers.lateral import LATERAL_INPUTS, LATERAL_STATES
 from controllers.paper import A_PAPER, B_PAPER, INPUTS, STATES
 
-EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
-if str(EXAMPLES) not in sys.path:
-    sys.path.insert(0, str(EXAMPLES))
+ROOT = Path(__file__).resolve().parent.parent
+for _folder in (ROOT / "examples", ROOT / "benchmarks"):
+    if str(_folder) not in sys.path:
+        sys.path.insert(0, str(_folder))
 rival_inner = importlib.import_module("rival_inner")
 plane_follow = importlib.import_module("plane_follow")
 paparazzi = importlib.import_module("paparazzi_formation")
@@ -327,7 +328,7 @@ def test_rivals_refuse_unknown_parameters_and_a_tick_without_a_slot(module) -> N
 
 # ---------------------------------------------------------------- flights (native plant)
 def _flight(module, frame, duration_s: float, cuts=()):
-    import rival_flight  # tests/rival_flight.py: the native plant, imports xrae_jsbsim
+    import formation_bare_loop as rival_flight  # the native plant (imports xrae_jsbsim)
 
     contexts = rival_flight.native_contexts(paper_graph(), {})
     return rival_flight.fly(module.factory, contexts, V_SLOTS, frame, duration_s, cuts)
@@ -336,7 +337,7 @@ def _flight(module, frame, duration_s: float, cuts=()):
 @pytest.mark.slow
 @pytest.mark.parametrize("module", [plane_follow, paparazzi])
 def test_rivals_hold_a_v_flown_straight_on_the_native_plant(module) -> None:
-    import rival_flight
+    import formation_bare_loop as rival_flight
 
     flight = _flight(module, rival_flight.Frame(30.0, 100.0), 10.0)
     # each aircraft starts at its slot at trim: measured peak 0.12 m (30 s, agent 4's
@@ -346,7 +347,7 @@ def test_rivals_hold_a_v_flown_straight_on_the_native_plant(module) -> None:
 
 @pytest.mark.slow
 def test_plane_follow_flies_the_outside_faster_in_the_ratio_of_the_radii() -> None:
-    import rival_flight
+    import formation_bare_loop as rival_flight
 
     from xrae_jsbsim import states as st
 
@@ -362,3 +363,76 @@ def test_plane_follow_flies_the_outside_faster_in_the_ratio_of_the_radii() -> No
     # agents 2 (20 m left, outside) and 3 (20 m right, inside) follow the leader's roll:
     # measured 1.185 against (R + 20) / (R - 20) = 1.172; the issue's 5 %
     assert ratio == pytest.approx((radius + 20.0) / (radius - 20.0), rel=0.05)
+
+
+def test_paparazzi_references_only_aircraft_nearer_the_leader() -> None:
+    # paper graph: 2 and 3 may take only the leader, 4 takes 2 then 3 (never each other)
+    prefs = [paparazzi.factory(c).preference for c in _contexts()]
+    assert prefs == [(), (1,), (1,), (2, 3)]
+    law = paparazzi.factory(_contexts()[3])
+    three = _state(0.0, 0.0, 100.0, 30.0, 0.0, (0.0, 0.0, 0.0), 0.1)
+    stale_two = _state(0.0, 0.0, 100.0, 30.0, 0.0, (0.0, 0.0, 0.0), 2.5)
+    assert law.reference({2: stale_two, 3: three}) is three  # 2 lost (FORM_CARROT 2 s)
+    assert law.reference({2: stale_two}) is None
+
+
+@pytest.mark.parametrize("module", [rival_inner, paparazzi])
+def test_examples_docstring_examples_hold(module) -> None:
+    # examples/ is outside the suite's doctest paths (testpaths): run them here
+    import doctest
+
+    result = doctest.testmod(module)
+    assert result.attempted > 0 and result.failed == 0
+
+
+# ---------------------------------------------------------------- the comparison
+compare = importlib.import_module("compare_formation")
+
+
+def test_comparison_figures_in_closed_form() -> None:
+    t = np.arange(0.0, 10.0, 0.5)  # 20 ticks
+    errors = np.zeros((2, t.size, 3))
+    errors[0, :, 0] = 3.0  # aircraft 1: 3 m along, then 4 m cross from 6 s: norm 5 m
+    errors[0, t >= 6.0, 1] = 4.0
+    errors[1, t < 2.0, 2] = 2.0  # aircraft 2: 2 m up before 2 s, then on its slot
+    controls = np.tile([0.01, 0.0, 0.0, 0.5], (2, t.size, 1))
+    controls[1, :5, 1] = 0.35  # aircraft 2's aileron at its limit 5 ticks = 2.5 s
+    trim = np.array([0.0, 0.0, 0.0, 0.5])
+    lower, upper = np.array([-0.35, -0.35, -0.35, 0.0]), np.array([0.35, 0.35, 0.35, 1.0])
+    row = compare.figures("c", "r", "1", t, errors, controls, trim, lower, upper,
+                          [("e", 1.0)], 1.0)
+    norm_sq = np.concatenate([np.where(t >= 6.0, 25.0, 9.0), np.where(t < 2.0, 4.0, 0.0)])
+    assert row.rms_m == pytest.approx(math.sqrt(norm_sq.mean()), rel=1e-12)
+    assert (row.peak_m, row.worst, row.final_m) == (5.0, 1, 5.0)
+    assert row.recovery_s == "e: never"  # aircraft 1 never within 1 m
+    surfaces_sq = (0.01**2 * 2 * t.size + 0.35**2 * 5) / (2 * t.size * 3)
+    assert row.effort_deg == pytest.approx(math.degrees(math.sqrt(surfaces_sq)), rel=1e-12)
+    assert row.throttle == 0.0
+    assert row.at_limits_s == pytest.approx(2.5 / 2, abs=1e-12)  # mean per aircraft
+
+
+def test_comparison_recovery_counts_from_the_event_to_staying_within() -> None:
+    t = np.arange(0.0, 10.0, 1.0)
+    norm = np.array([[0.0, 3.0, 2.0, 0.5, 1.5, 0.9, 0.5, 0.2, 0.1, 0.0]])
+    assert compare.recovery_s(t, norm, 1.0, 1.0) == 4.0  # last outside at 4 s
+    assert compare.recovery_s(t, norm, 6.0, 1.0) == 0.0
+    assert compare.recovery_s(t, norm + 1.5, 1.0, 1.0) is None  # never within
+
+
+def test_comparison_writes_its_table_between_the_markers(tmp_path: Path) -> None:
+    row = compare.Row("V", "paparazzi", "none", 1.0, 2.0, 4, "-", 0.5, 0.3, 0.01, 0.0)
+    doc = tmp_path / "doc.md"
+    doc.write_text(f"# Title\n\nbefore\n{compare.BEGIN}\nold\n{compare.END}\nafter\n")
+    compare._write(doc, compare.markdown([row], "cmd"))
+    text = doc.read_text()
+    assert text.startswith("# Title\n\nbefore\n") and text.endswith("after\n")
+    assert "old" not in text
+    assert "| V | paparazzi | none | 1.00 | 2.00 | 4 | - | 0.50 | 0.30 | 0.010 | 0.00 |" in text
+
+
+@pytest.mark.slow
+def test_comparison_flies_every_rule_on_a_bare_case() -> None:
+    rows = compare.bare_rows([compare.Case("short", 2.0, cuts=((1, 2, 0.5, 1.0),))], 1.0)
+    assert [r.rule for r in rows] == ["own slot", "plane_follow", "paparazzi"]
+    for r in rows:  # 2 s straight from the slots at trim: within 0.5 m, back at once
+        assert r.peak_m < 0.5 and r.recovery_s == "link 1-2: 0.0"

@@ -1,5 +1,6 @@
-"""A bare closed loop for the rival plug-ins' tests: the native plant, a formation frame in
-closed form, ticks with slots, neighbours one control tick late, optional link cuts.
+"""A bare closed loop for the rival formation plug-ins (tests/test_rivals.py,
+benchmarks/compare_formation.py): the native plant, a formation frame in closed
+form, ticks with slots, neighbours one control tick late, optional link cuts.
 
 Not the testbed's loop (sim.loop): no MAVLink, no sensing, no command delay, no
 envelope. It flies a plug-in's per-agent controllers against the public
@@ -80,16 +81,22 @@ class Frame:
 @dataclass
 class Flight:
     """What :func:`fly` recorded: times (T,), states (N, T, 12), slot errors (N, T, 3),
-    controls (N, T, 4)."""
+    controls (N, T, 4: elevator, aileron, rudder, throttle, as xrae_jsbsim.states), and
+    the trim controls and the limits (4,) in the same order."""
 
     t_s: np.ndarray
     states: np.ndarray
     slot_errors_m: np.ndarray
     controls: np.ndarray
+    trim: np.ndarray
+    lower: np.ndarray
+    upper: np.ndarray
 
 
 #: The scenario whose native design the contexts come from (trim, models, limits, timing).
 SCENARIO = Path(__file__).resolve().parent.parent / "examples" / "consensus_pi.toml"
+
+__all__ = ["SCENARIO", "Flight", "Frame", "fly", "native_contexts"]
 
 
 @functools.cache
@@ -148,8 +155,14 @@ def fly(factory: Callable[[DesignContext], object], contexts: Sequence[DesignCon
         plant.set_controls(np.array(outs))
         plant.step(round(physics_hz / control_hz))
     t_s = np.arange(steps) / control_hz
+    lim, tr = contexts[0].limits, contexts[0].trim
     return Flight(t_s, np.stack(rows, axis=1), np.array(errs).reshape(steps, n, 3)
-                  .transpose(1, 0, 2), np.array(ctrls).transpose(1, 0, 2))
+                  .transpose(1, 0, 2), np.array(ctrls).transpose(1, 0, 2),
+                  np.array([tr.elevator0_rad, tr.aileron0_rad, tr.rudder0_rad, tr.throttle0]),
+                  np.array([lim.elevator_min_rad, lim.aileron_min_rad, lim.rudder_min_rad,
+                            lim.throttle_min]),
+                  np.array([lim.elevator_max_rad, lim.aileron_max_rad, lim.rudder_max_rad,
+                            lim.throttle_max]))
 
 
 def _cut(cuts: Sequence[tuple[int, int, float, float]], i: int, j: int, t_s: float) -> bool:
