@@ -25,9 +25,10 @@ Two sources of runs:
 DIR through the testbed's runner (``xrae_jsbsim.sim.runner.run_scenario``) on
 ``--plant``, flown with the scenario's own ``controller.kind`` (ours) and with
 each rival (``controller.kind = "plane_follow:factory"``, ...; examples/ on
-sys.path). The seeds are the scenario's (``disturbances.turbulence.seed``),
-printed per row. This needs the formation frame's plumbing (Tick.slot on the
-control paths) and the scenarios.
+sys.path; the rivals on their default ``[controller.params]``). The seeds
+are the scenario's, printed per row as ``seed/comms.seed/turbulence.seed``.
+This needs the formation frame's plumbing (Tick.slot on the control paths)
+and the scenarios.
 
 ``--bare``: the cases of :data:`BARE_CASES` on the bare loop
 (benchmarks/formation_bare_loop.py: the native plant, the frame in closed
@@ -63,7 +64,7 @@ for _folder in (ROOT / "examples", ROOT / "benchmarks"):
         sys.path.insert(0, str(_folder))
 
 __all__ = ["BARE_CASES", "BEGIN", "END", "RIVALS", "Case", "Row", "figures", "main",
-           "markdown", "recovery_s"]
+           "markdown", "recovery_s", "rival_overrides", "scenario_inputs"]
 
 #: The rival plug-ins, by the name the table gives them, and their controller.kind.
 RIVALS: dict[str, str] = {"plane_follow": "plane_follow:factory",
@@ -219,7 +220,7 @@ def bare_rows(cases: Sequence[Case], within_m: float) -> list[Row]:
 
 def scenario_rows(folder: Path, plant: str, within_m: float) -> list[Row]:
     """Every scenario of ``folder``, ours and each rival, through the testbed's runner."""
-    from xrae_jsbsim.sim.runner import operating_point, run_scenario
+    from xrae_jsbsim.sim.runner import run_scenario
     from xrae_jsbsim.sim.scenario import load_scenario
 
     rows = []
@@ -227,34 +228,44 @@ def scenario_rows(folder: Path, plant: str, within_m: float) -> list[Row]:
         base = load_scenario(path)
         kinds = {f"ours ({base.controller.kind})": None, **RIVALS}
         for rule, kind in kinds.items():
-            scenario = base if kind is None else load_scenario(
-                path, [f'controller.kind = "{kind}"'])
+            scenario = base if kind is None else load_scenario(path, rival_overrides(kind))
             result = run_scenario(scenario, plant)
             rec = result.record
             if rec.slot_errors_m is None:
-                raise SystemExit(f"{path}: no slot errors recorded: not a 3D formation")
-            op = operating_point(scenario, plant)
-            lim = result_limits(scenario, plant)
-            seed = str(getattr(scenario.disturbances.turbulence, "seed", "-"))
-            losses = [(f"link {c.link[0]}-{c.link[1]}",
-                       c.restore_s if math.isfinite(c.restore_s) else c.at_s)
-                      for c in scenario.comms.cuts]
+                raise SystemExit(f"{path}: no slot errors recorded: not a formation in three "
+                                 "dimensions (give [formation] a shape or offsets)")
+            trim, lower, upper, seed, events = scenario_inputs(scenario, plant)
             rows.append(figures(base.name, rule, seed, rec.time_s, rec.slot_errors_m,
-                                rec.controls, np.array([op.elevator_rad, 0.0, 0.0,
-                                                        op.throttle]), *lim, losses,
-                                within_m))
+                                rec.controls, trim, lower, upper, events, within_m))
     return rows
 
 
-def result_limits(scenario: Any, plant: str) -> tuple[np.ndarray, np.ndarray]:
-    """The control limits (lower, upper) the design gave the laws, in the record's order."""
+def rival_overrides(kind: str) -> list[str]:
+    """The ``--set`` texts that fly ``kind`` instead of the scenario's controller, on the
+    rivals' default parameters (ours' ``[controller.params]`` mean nothing to them)."""
+    return [f'controller.kind="{kind}"', "controller.params={}"]
+
+
+def scenario_inputs(scenario: Any, plant: str
+                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, str, list[tuple[str, float]]]:
+    """What :func:`figures` needs of a scenario besides its record: the trim controls and
+    the limits the design gave the laws (4,: elevator, aileron, rudder, throttle), the
+    seeds, and the events (each link's return, or its cut when never restored)."""
     from xrae_jsbsim.sim.design import design
 
-    lim = design(scenario, plant).limits
-    return (np.array([lim.elevator_min_rad, lim.aileron_min_rad, lim.rudder_min_rad,
-                      lim.throttle_min]),
-            np.array([lim.elevator_max_rad, lim.aileron_max_rad, lim.rudder_max_rad,
-                      lim.throttle_max]))
+    made = design(scenario, plant)
+    op, lim = made.operating_point, made.limits
+    trim = np.array([op.elevator_rad, 0.0, 0.0, op.throttle])
+    lower = np.array([lim.elevator_min_rad, lim.aileron_min_rad, lim.rudder_min_rad,
+                      lim.throttle_min])
+    upper = np.array([lim.elevator_max_rad, lim.aileron_max_rad, lim.rudder_max_rad,
+                      lim.throttle_max])
+    seed = (f"{scenario.seed}/{scenario.comms.seed}/"
+            f"{scenario.disturbances.turbulence.seed}")
+    events = [(f"link {c.link[0]}-{c.link[1]}",
+               c.restore_s if math.isfinite(c.restore_s) else c.at_s)
+              for c in scenario.comms.cuts]
+    return trim, lower, upper, seed, events
 
 
 def markdown(rows: Sequence[Row], command: str) -> str:

@@ -436,3 +436,17 @@ def test_comparison_flies_every_rule_on_a_bare_case() -> None:
     assert [r.rule for r in rows] == ["own slot", "plane_follow", "paparazzi"]
     for r in rows:  # 2 s straight from the slots at trim: within 0.5 m, back at once
         assert r.peak_m < 0.5 and r.recovery_s == "link 1-2: 0.0"
+
+
+def test_comparison_reads_a_scenario_s_trim_limits_seeds_and_link_events() -> None:
+    from xrae_jsbsim.sim.scenario import load_scenario
+
+    path = ROOT / "scenarios" / "paper_fig7_link_loss.toml"
+    rival = load_scenario(path, compare.rival_overrides("plane_follow:factory"))
+    assert (rival.controller.kind, dict(rival.controller.params)) == ("plane_follow:factory",
+                                                                      {})
+    trim, lower, upper, seed, events = compare.scenario_inputs(load_scenario(path), "linear")
+    assert seed == "0/0/0"
+    assert events == [("link 1-2", 9.2)]  # Fig. 7's cut at 9.2 s, never restored
+    assert np.all(lower < trim) and np.all(trim <= upper)
+    assert upper[3] == 1.0 and lower[3] == 0.0  # the throttle's range
