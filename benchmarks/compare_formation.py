@@ -9,10 +9,11 @@ and controls:
 - ``rms_m``, ``peak_m``: RMS and peak of the slot-error norm over every
   aircraft and tick [m];
 - ``worst``: the aircraft with the largest peak;
-- ``recovery_s``: after each event (the turn's roll-out, each link's return,
-  or its cut when never restored), the time until every aircraft is within
-  ``--recovery-m`` (1 m, the issue's) of its slot and stays there to the end;
-  ``never`` when it is not; ``-`` without an event;
+- ``recovery_s``: after each event (each turn's roll-out, from the frame's
+  turn rate, and each link's return, or its cut when never restored), the
+  time until every aircraft is within ``--recovery-m`` (1 m, the issue's) of
+  its slot and stays there to the end; ``never`` when it is not; ``-``
+  without an event;
 - ``final_m``: the largest slot-error norm at the run's last tick [m];
 - ``effort_deg``: RMS of the surface deflections from trim (elevator,
   aileron, rudder together) [deg]; ``throttle``: RMS of the throttle from trim;
@@ -21,20 +22,24 @@ and controls:
 
 Two sources of runs:
 
-``--scenarios DIR`` (default ``scenarios/formation``): every scenario file of
-DIR through the testbed's runner (``xrae_jsbsim.sim.runner.run_scenario``) on
-``--plant``, flown with the scenario's own ``controller.kind`` (ours) and with
-each rival (``controller.kind = "plane_follow:factory"``, ...; examples/ on
-sys.path; the rivals on their default ``[controller.params]``). The seeds
-are the scenario's, printed per row as ``seed/comms.seed/turbulence.seed``.
-This needs the formation frame's plumbing (Tick.slot on the control paths)
-and the scenarios.
+``--scenarios PATH`` (default ``scenarios/formation``): a scenario file, or
+every scenario file of a folder, through the testbed's runner
+(``xrae_jsbsim.sim.runner.run_scenario``) on ``--plant``, flown with the
+scenario's own ``controller.kind`` (ours, unless it names one of
+:data:`RIVALS`) and with each of :data:`RIVALS`
+(``controller.kind = "plane_follow:factory"``, ...; examples/ on sys.path; on
+their default ``[controller.params]``); ``--set KEY=VALUE`` overrides every
+run. The seeds are the scenario's, printed per row as
+``seed/comms.seed/turbulence.seed``.
 
 ``--bare``: the cases of :data:`BARE_CASES` on the bare loop
 (benchmarks/formation_bare_loop.py: the native plant, the frame in closed
-form, neighbours one tick late, no noise: deterministic, no seed), with a
-reference row in place of ours: ``own slot`` (each aircraft flies its own
-slot with the same inner loops, ``rival_inner.fly_slot``, and no links).
+form with the turn rate stepped in, neighbours one tick late, no noise:
+deterministic, no seed).
+
+Both have the reference row ``own slot`` (``rival_inner:own_slot``: each
+aircraft flies its own slot on the same inner loops, ``rival_inner.fly_slot``,
+and listens to no one): what the inner loops alone make of the slots' motion.
 
 ``--out FILE`` writes the table as Markdown (with the command that made it)
 between the markers of :data:`BEGIN` and :data:`END` in FILE, or as the whole
@@ -44,6 +49,7 @@ Run by hand (not a test)::
 
     python benchmarks/compare_formation.py --bare --out docs/formation_rivals.md
     python benchmarks/compare_formation.py --scenarios scenarios/formation --plant native
+    python benchmarks/compare_formation.py --scenarios examples/formation_rivals.toml
 """
 
 from __future__ import annotations
@@ -64,10 +70,12 @@ for _folder in (ROOT / "examples", ROOT / "benchmarks"):
         sys.path.insert(0, str(_folder))
 
 __all__ = ["BARE_CASES", "BEGIN", "END", "RIVALS", "Case", "Row", "figures", "main",
-           "markdown", "recovery_s", "rival_overrides", "scenario_inputs"]
+           "markdown", "recovery_s", "rival_overrides", "rollouts_s", "scenario_inputs"]
 
-#: The rival plug-ins, by the name the table gives them, and their controller.kind.
-RIVALS: dict[str, str] = {"plane_follow": "plane_follow:factory",
+#: The rival plug-ins and the reference row, by the name the table gives them, and their
+#: controller.kind.
+RIVALS: dict[str, str] = {"own slot": "rival_inner:own_slot",
+                          "plane_follow": "plane_follow:factory",
                           "paparazzi": "paparazzi_formation:factory"}
 #: Markers of the table's place in a Markdown file.
 BEGIN = "<!-- compare_formation: begin -->"
@@ -169,32 +177,12 @@ def figures(case: str, rule: str, seed: str, t_s: np.ndarray, errors_m: np.ndarr
                float(at_limit.sum(axis=1).mean() * dt))
 
 
-class OwnSlot:
-    """The bare loop's reference row: each aircraft flies its own slot, no links."""
-
-    shared_size = 1
-    tracked = frozenset({"height", "airspeed"})
-
-    def __init__(self, context: Any) -> None:
-        import rival_inner
-
-        self.agent_id = context.agent_id
-        self.neighbours: tuple[int, ...] = ()
-        self.inner = rival_inner.InnerLoops(context, {})
-        self._fly = rival_inner.fly_slot
-
-    def step(self, tick: Any) -> Any:
-        from controllers.interface import ControlOutput
-
-        command, _ = self.inner.command(tick.t_s, tick.own, self._fly(tick.slot, tick.own))
-        return ControlOutput(command, np.zeros(1))
-
-
 def _bare_factories() -> dict[str, Callable[[Any], Any]]:
     import paparazzi_formation
     import plane_follow
+    import rival_inner
 
-    return {"own slot": OwnSlot, "plane_follow": plane_follow.factory,
+    return {"own slot": rival_inner.own_slot, "plane_follow": plane_follow.factory,
             "paparazzi": paparazzi_formation.factory}
 
 
@@ -218,26 +206,49 @@ def bare_rows(cases: Sequence[Case], within_m: float) -> list[Row]:
     return rows
 
 
-def scenario_rows(folder: Path, plant: str, within_m: float) -> list[Row]:
-    """Every scenario of ``folder``, ours and each rival, through the testbed's runner."""
+def scenario_rows(where: Path, plant: str, within_m: float,
+                  overrides: Sequence[str] = ()) -> list[Row]:
+    """The scenario file ``where``, or every one of the folder ``where``, through the
+    testbed's runner: ours (the scenario's ``controller.kind``, unless it names one of
+    :data:`RIVALS`) and each of :data:`RIVALS`; ``overrides`` (``--set`` texts) apply
+    to every run."""
     from xrae_jsbsim.sim.runner import run_scenario
     from xrae_jsbsim.sim.scenario import load_scenario
 
     rows = []
-    for path in sorted(folder.glob("*.toml")):
-        base = load_scenario(path)
-        kinds = {f"ours ({base.controller.kind})": None, **RIVALS}
+    for path in [where] if where.is_file() else sorted(where.glob("*.toml")):
+        base = load_scenario(path, overrides)
+        kinds: dict[str, str | None] = {} if base.controller.kind in RIVALS.values() else {
+            f"ours ({base.controller.kind})": None}
+        kinds.update(RIVALS)
         for rule, kind in kinds.items():
-            scenario = base if kind is None else load_scenario(path, rival_overrides(kind))
+            scenario = base if kind is None else load_scenario(
+                path, [*overrides, *rival_overrides(kind)])
             result = run_scenario(scenario, plant)
             rec = result.record
             if rec.slot_errors_m is None:
                 raise SystemExit(f"{path}: no slot errors recorded: not a formation in three "
                                  "dimensions (give [formation] a shape or offsets)")
             trim, lower, upper, seed, events = scenario_inputs(scenario, plant)
+            if rec.frame is not None:
+                from xrae_jsbsim.sim.record import FRAME_COLUMNS
+
+                rate = rec.frame[:, FRAME_COLUMNS.index("frame_turn_rate_rps")]
+                events = [*(("roll-out", t) for t in rollouts_s(rec.time_s, rate)), *events]
             rows.append(figures(base.name, rule, seed, rec.time_s, rec.slot_errors_m,
                                 rec.controls, trim, lower, upper, events, within_m))
     return rows
+
+
+def rollouts_s(t_s: np.ndarray, turn_rate_rps: np.ndarray) -> list[float]:
+    """Times [s] at which the frame's turn rate comes back to zero (each turn's roll-out).
+
+    >>> rollouts_s(np.arange(6.0), np.array([0.0, 0.1, 0.1, 0.0, 0.0, -0.1]))
+    [3.0]
+    """
+    turning = np.abs(turn_rate_rps) > 0.0
+    ends = np.flatnonzero(turning[:-1] & ~turning[1:]) + 1
+    return [float(t_s[k]) for k in ends]
 
 
 def rival_overrides(kind: str) -> list[str]:
@@ -298,8 +309,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--bare", action="store_true", help="fly the bare-loop cases")
     parser.add_argument("--scenarios", type=Path, default=None,
-                        help="fly every scenario of this folder through the runner")
+                        help="fly this scenario, or every one of this folder, through the "
+                        "runner")
     parser.add_argument("--plant", default="native", help="plant of the scenario runs")
+    parser.add_argument("--set", dest="overrides", action="append", default=[],
+                        metavar="KEY=VALUE", help="override of every scenario run (TOML value)")
     parser.add_argument("--recovery-m", type=float, default=1.0,
                         help="distance of the recovery criterion [m]")
     parser.add_argument("--out", type=Path, default=None, help="Markdown file to write")
@@ -310,10 +324,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.bare:
         rows += bare_rows(BARE_CASES, args.recovery_m)
     if args.scenarios is not None:
-        if not args.scenarios.is_dir():
-            raise SystemExit(f"{args.scenarios}: no such folder of scenarios (--bare flies "
-                             "the bare-loop cases instead)")
-        rows += scenario_rows(args.scenarios, args.plant, args.recovery_m)
+        if not args.scenarios.exists():
+            raise SystemExit(f"{args.scenarios}: no such scenario file or folder (--bare "
+                             "flies the bare-loop cases instead)")
+        rows += scenario_rows(args.scenarios, args.plant, args.recovery_m, args.overrides)
     command = "python benchmarks/compare_formation.py " + " ".join(
         sys.argv[1:] if argv is None else argv)
     table = markdown(rows, command.strip())

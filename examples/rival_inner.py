@@ -56,10 +56,12 @@ import numpy as np
 from controllers.interface import (
     ControlCommand,
     ControlLimits,
+    ControlOutput,
     DesignContext,
     LinearModel,
     OwnMeasurement,
     SlotReference,
+    Tick,
 )
 
 __all__ = [
@@ -74,9 +76,11 @@ __all__ = [
     "Guidance",
     "InnerLoops",
     "NeighbourState",
+    "OwnSlot",
     "fly_slot",
     "ground_velocity",
     "hops_to",
+    "own_slot",
     "shared_state",
     "wrap_pi",
 ]
@@ -385,3 +389,29 @@ def fly_slot(slot: SlotReference, own: OwnMeasurement) -> Guidance:
 
 class FormationError(ValueError):
     """A rival rule was flown without what it needs (a slot, a reachable leader)."""
+
+
+class OwnSlot:
+    """A reference, not a rule: every aircraft flies its own slot (:func:`fly_slot`) on
+    these inner loops and listens to no one (``rival_inner:own_slot`` as a plug-in)."""
+
+    shared_size = 1
+    tracked = frozenset({"height", "airspeed"})
+
+    def __init__(self, context: DesignContext) -> None:
+        self.agent_id = context.agent_id
+        self.neighbours: tuple[int, ...] = ()
+        self.inner = InnerLoops(context, context.params)
+
+    def step(self, tick: Tick) -> ControlOutput:
+        """Its slot, every tick."""
+        if tick.slot is None:
+            raise FormationError("own_slot flies a formation in three dimensions: give the "
+                                 "scenario's [formation] a shape or offsets")
+        command, _ = self.inner.command(tick.t_s, tick.own, fly_slot(tick.slot, tick.own))
+        return ControlOutput(command, np.zeros(1))
+
+
+def own_slot(context: DesignContext) -> OwnSlot:
+    """The :class:`OwnSlot` reference of ``context.agent_id``."""
+    return OwnSlot(context)

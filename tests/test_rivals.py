@@ -29,6 +29,8 @@ from controllers.lateral import LATERAL_INPUTS, LATERAL_STATES
 from controllers.paper import A_PAPER, B_PAPER, INPUTS, STATES
 
 ROOT = Path(__file__).resolve().parent.parent
+#: The rivals' scenario: a V of four through a turn (examples/formation_rivals.toml).
+EXAMPLES_SCENARIO = ROOT / "examples" / "formation_rivals.toml"
 for _folder in (ROOT / "examples", ROOT / "benchmarks"):
     if str(_folder) not in sys.path:
         sys.path.insert(0, str(_folder))
@@ -335,17 +337,6 @@ def _flight(module, frame, duration_s: float, cuts=()):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("module", [plane_follow, paparazzi])
-def test_rivals_hold_a_v_flown_straight_on_the_native_plant(module) -> None:
-    import formation_bare_loop as rival_flight
-
-    flight = _flight(module, rival_flight.Frame(30.0, 100.0), 10.0)
-    # each aircraft starts at its slot at trim: measured peak 0.12 m (30 s, agent 4's
-    # height); 0.5 m leaves room for a change of trim, not for a rule that drifts
-    assert np.abs(flight.slot_errors_m).max() < 0.5
-
-
-@pytest.mark.slow
 def test_plane_follow_flies_the_outside_faster_in_the_ratio_of_the_radii() -> None:
     import formation_bare_loop as rival_flight
 
@@ -450,3 +441,32 @@ def test_comparison_reads_a_scenario_s_trim_limits_seeds_and_link_events() -> No
     assert events == [("link 1-2", 9.2)]  # Fig. 7's cut at 9.2 s, never restored
     assert np.all(lower < trim) and np.all(trim <= upper)
     assert upper[3] == 1.0 and lower[3] == 0.0  # the throttle's range
+
+
+# ---------------------------------------------------------------- through the runner
+@pytest.mark.slow
+@pytest.mark.parametrize("kind", ["plane_follow:factory", "paparazzi_formation:factory"])
+def test_rivals_fly_a_v_straight_through_the_runner(kind: str) -> None:
+    from xrae_jsbsim.sim.runner import run_scenario
+    from xrae_jsbsim.sim.scenario import load_scenario
+
+    scenario = load_scenario(EXAMPLES_SCENARIO, [
+        f'controller.kind="{kind}"', "duration_s=8.0", "events=[]", "comms.cuts=[]",
+        'transport.kind="direct"', "disturbances.impulses=[{agent=2, time_s=0.5, "
+        "delta_w_mps=0.5}]"])
+    result = run_scenario(scenario, "native")
+    errors = result.record.slot_errors_m
+    assert errors is not None and errors.shape[0] == 4
+    norm = np.linalg.norm(errors, axis=2)
+    assert not np.any(result.record.failsafe)  # no controller fault, no failsafe
+    # an impulse of 0.5 m/s on agent 2's w: measured peak 0.101 m, 0.014 / 0.015 m at 8 s
+    # (plane_follow / paparazzi); bounds with room for a change of trim
+    assert norm[1].max() < 0.2 and norm[1, -1] < 0.05
+    if kind.startswith("plane_follow"):
+        # leader-follower: the leader and agent 3 (following the leader) never see it
+        # (measured exactly 0: each starts in its slot at trim); agent 4 follows agent 2
+        assert norm[0].max() < 1e-9 and norm[2].max() < 1e-9
+        assert norm[3].max() > 0.02
+    else:
+        # consensus: every aircraft moves with agent 2 (measured 0.010 m and 0.018 m)
+        assert norm[0].max() > 1e-3 and norm[2].max() > 1e-3
