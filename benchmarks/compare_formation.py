@@ -24,9 +24,9 @@ Two sources of runs:
 
 ``--scenarios PATH`` (default ``scenarios/formation``): a scenario file, or
 every scenario file of a folder, through the testbed's runner
-(``xrae_jsbsim.sim.runner.run_scenario``) on ``--plant``, flown with the
-scenario's own ``controller.kind`` (ours, unless it names one of
-:data:`RIVALS`) and with each of :data:`RIVALS`
+(``xrae_jsbsim.sim.runner.run_scenario``) on ``--plant``, flown with ours
+(``--ours KIND``, else the scenario's own ``controller.kind`` unless it
+names one of :data:`RIVALS`) and with each of :data:`RIVALS`
 (``controller.kind = "plane_follow:factory"``, ...; examples/ on sys.path; on
 their default ``[controller.params]``); ``--set KEY=VALUE`` overrides every
 run. The seeds are the scenario's, printed per row as
@@ -49,7 +49,7 @@ Run by hand (not a test)::
 
     python benchmarks/compare_formation.py --bare --out docs/formation_rivals.md
     python benchmarks/compare_formation.py --scenarios scenarios/formation --plant native
-    python benchmarks/compare_formation.py --scenarios examples/formation_rivals.toml
+    python benchmarks/compare_formation.py --ours distributed_3d --scenarios FILE
 """
 
 from __future__ import annotations
@@ -207,22 +207,22 @@ def bare_rows(cases: Sequence[Case], within_m: float) -> list[Row]:
 
 
 def scenario_rows(where: Path, plant: str, within_m: float,
-                  overrides: Sequence[str] = ()) -> list[Row]:
+                  overrides: Sequence[str] = (), ours: str | None = None) -> list[Row]:
     """The scenario file ``where``, or every one of the folder ``where``, through the
-    testbed's runner: ours (the scenario's ``controller.kind``, unless it names one of
-    :data:`RIVALS`) and each of :data:`RIVALS`; ``overrides`` (``--set`` texts) apply
-    to every run."""
+    testbed's runner: ours (``ours``, else the scenario's ``controller.kind`` unless it
+    names one of :data:`RIVALS`) and each of :data:`RIVALS`; ``overrides`` (``--set``
+    texts) apply to every run."""
     from xrae_jsbsim.sim.runner import run_scenario
     from xrae_jsbsim.sim.scenario import load_scenario
 
     rows = []
     for path in [where] if where.is_file() else sorted(where.glob("*.toml")):
         base = load_scenario(path, overrides)
-        kinds: dict[str, str | None] = {} if base.controller.kind in RIVALS.values() else {
-            f"ours ({base.controller.kind})": None}
+        own_kind = ours if ours is not None else base.controller.kind
+        kinds = {} if own_kind in RIVALS.values() else {f"ours ({own_kind})": own_kind}
         kinds.update(RIVALS)
         for rule, kind in kinds.items():
-            scenario = base if kind is None else load_scenario(
+            scenario = base if kind == base.controller.kind else load_scenario(
                 path, [*overrides, *rival_overrides(kind)])
             result = run_scenario(scenario, plant)
             rec = result.record
@@ -312,6 +312,8 @@ def main(argv: Sequence[str] | None = None) -> int:
                         help="fly this scenario, or every one of this folder, through the "
                         "runner")
     parser.add_argument("--plant", default="native", help="plant of the scenario runs")
+    parser.add_argument("--ours", default=None, metavar="KIND",
+                        help="controller.kind of our row (default: the scenario's own)")
     parser.add_argument("--set", dest="overrides", action="append", default=[],
                         metavar="KEY=VALUE", help="override of every scenario run (TOML value)")
     parser.add_argument("--recovery-m", type=float, default=1.0,
@@ -327,7 +329,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         if not args.scenarios.exists():
             raise SystemExit(f"{args.scenarios}: no such scenario file or folder (--bare "
                              "flies the bare-loop cases instead)")
-        rows += scenario_rows(args.scenarios, args.plant, args.recovery_m, args.overrides)
+        rows += scenario_rows(args.scenarios, args.plant, args.recovery_m, args.overrides,
+                              args.ours)
     command = "python benchmarks/compare_formation.py " + " ".join(
         sys.argv[1:] if argv is None else argv)
     table = markdown(rows, command.strip())
