@@ -70,7 +70,8 @@ for _folder in (ROOT / "examples", ROOT / "benchmarks"):
         sys.path.insert(0, str(_folder))
 
 __all__ = ["BARE_CASES", "BEGIN", "END", "RIVALS", "Case", "Row", "figures", "main",
-           "markdown", "recovery_s", "rival_overrides", "rollouts_s", "scenario_inputs"]
+           "markdown", "recovery_s", "rival_overrides", "rollouts_s", "rules",
+           "scenario_inputs"]
 
 #: The rival plug-ins and the reference row, by the name the table gives them, and their
 #: controller.kind.
@@ -218,10 +219,7 @@ def scenario_rows(where: Path, plant: str, within_m: float,
     rows = []
     for path in [where] if where.is_file() else sorted(where.glob("*.toml")):
         base = load_scenario(path, overrides)
-        own_kind = ours if ours is not None else base.controller.kind
-        kinds = {} if own_kind in RIVALS.values() else {f"ours ({own_kind})": own_kind}
-        kinds.update(RIVALS)
-        for rule, kind in kinds.items():
+        for rule, kind in rules(base.controller.kind, ours).items():
             scenario = base if kind == base.controller.kind else load_scenario(
                 path, [*overrides, *rival_overrides(kind)])
             result = run_scenario(scenario, plant)
@@ -249,6 +247,19 @@ def rollouts_s(t_s: np.ndarray, turn_rate_rps: np.ndarray) -> list[float]:
     turning = np.abs(turn_rate_rps) > 0.0
     ends = np.flatnonzero(turning[:-1] & ~turning[1:]) + 1
     return [float(t_s[k]) for k in ends]
+
+
+def rules(scenario_kind: str, ours: str | None) -> dict[str, str]:
+    """The rows of a scenario, ``{name: controller.kind}``: ours (``ours``, else the
+    scenario's own unless it is one of :data:`RIVALS`), then :data:`RIVALS`.
+
+    >>> list(rules("plane_follow:factory", None))
+    ['own slot', 'plane_follow', 'paparazzi']
+    >>> rules("distributed_3d", None)["ours (distributed_3d)"]
+    'distributed_3d'
+    """
+    own = ours if ours is not None else scenario_kind
+    return {**({} if own in RIVALS.values() else {f"ours ({own})": own}), **RIVALS}
 
 
 def rival_overrides(kind: str) -> list[str]:

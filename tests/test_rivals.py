@@ -367,6 +367,13 @@ def test_paparazzi_references_only_aircraft_nearer_the_leader() -> None:
     assert law.reference({2: stale_two}) is None
 
 
+def test_comparison_docstring_examples_hold() -> None:
+    import doctest
+
+    result = doctest.testmod(compare)
+    assert result.attempted > 0 and result.failed == 0
+
+
 @pytest.mark.parametrize("module", [rival_inner, paparazzi])
 def test_examples_docstring_examples_hold(module) -> None:
     # examples/ is outside the suite's doctest paths (testpaths): run them here
