@@ -71,7 +71,7 @@ for _folder in (ROOT / "examples", ROOT / "benchmarks"):
 
 __all__ = ["BARE_CASES", "BEGIN", "END", "RIVALS", "Case", "Row", "figures", "main",
            "markdown", "recovery_s", "rival_overrides", "rollouts_s", "rules",
-           "scenario_inputs"]
+           "scenario_inputs", "scenario_row", "scenario_rows"]
 
 #: The rival plug-ins and the reference row, by the name the table gives them, and their
 #: controller.kind.
@@ -209,12 +209,11 @@ def bare_rows(cases: Sequence[Case], within_m: float) -> list[Row]:
 
 def scenario_rows(where: Path, plant: str, within_m: float,
                   overrides: Sequence[str] = (), ours: str | None = None) -> list[Row]:
-    """The scenario file ``where``, or every one of the folder ``where``, through the
-    testbed's runner: ours (``ours``, else the scenario's ``controller.kind`` unless it
-    names one of :data:`RIVALS`) and each of :data:`RIVALS`; ``overrides`` (``--set``
-    texts) apply to every run."""
-    from xrae_jsbsim.sim.runner import run_scenario
-    from xrae_jsbsim.sim.scenario import load_scenario
+    """The scenario file ``where``, or every one of the folder ``where``, each of its
+    variants, through the testbed's runner: ours (``ours``, else the scenario's
+    ``controller.kind`` unless it names one of :data:`RIVALS`) and each of
+    :data:`RIVALS`; ``overrides`` (``--set`` texts) apply to every run."""
+    from xrae_jsbsim.sim.scenario import expand_variants, load_scenario
 
     rows = []
     for path in [where] if where.is_file() else sorted(where.glob("*.toml")):
@@ -222,20 +221,27 @@ def scenario_rows(where: Path, plant: str, within_m: float,
         for rule, kind in rules(base.controller.kind, ours).items():
             scenario = base if kind == base.controller.kind else load_scenario(
                 path, [*overrides, *rival_overrides(kind)])
-            result = run_scenario(scenario, plant)
-            rec = result.record
-            if rec.slot_errors_m is None:
-                raise SystemExit(f"{path}: no slot errors recorded: not a formation in three "
-                                 "dimensions (give [formation] a shape or offsets)")
-            trim, lower, upper, seed, events = scenario_inputs(scenario, plant)
-            if rec.frame is not None:
-                from xrae_jsbsim.sim.record import FRAME_COLUMNS
-
-                rate = rec.frame[:, FRAME_COLUMNS.index("frame_turn_rate_rps")]
-                events = [*(("roll-out", t) for t in rollouts_s(rec.time_s, rate)), *events]
-            rows.append(figures(base.name, rule, seed, rec.time_s, rec.slot_errors_m,
-                                rec.controls, trim, lower, upper, events, within_m))
+            for variant in expand_variants(scenario):
+                case = base.name + (f" ({variant.variant})" if variant.variant else "")
+                rows.append(scenario_row(variant, case, rule, plant, within_m))
     return rows
+
+
+def scenario_row(scenario: Any, case: str, rule: str, plant: str, within_m: float) -> Row:
+    """One run of ``scenario`` on ``plant`` through the runner, as a :class:`Row`."""
+    from xrae_jsbsim.sim.record import FRAME_COLUMNS
+    from xrae_jsbsim.sim.runner import run_scenario
+
+    rec = run_scenario(scenario, plant).record
+    if rec.slot_errors_m is None:
+        raise SystemExit(f"{scenario.source}: no slot errors recorded: not a formation in "
+                         "three dimensions (give [formation] a shape or offsets)")
+    trim, lower, upper, seed, events = scenario_inputs(scenario, plant)
+    if rec.frame is not None:
+        rate = rec.frame[:, FRAME_COLUMNS.index("frame_turn_rate_rps")]
+        events = [*(("roll-out", t) for t in rollouts_s(rec.time_s, rate)), *events]
+    return figures(case, rule, seed, rec.time_s, rec.slot_errors_m, rec.controls, trim,
+                   lower, upper, events, within_m)
 
 
 def rollouts_s(t_s: np.ndarray, turn_rate_rps: np.ndarray) -> list[float]:
