@@ -42,8 +42,8 @@ aircraft flies its own slot on the same inner loops, ``rival_inner.fly_slot``,
 and listens to no one): what the inner loops alone make of the slots' motion.
 
 ``--out FILE`` writes the table as Markdown (with the command that made it)
-between the markers of :data:`BEGIN` and :data:`END` in FILE, or as the whole
-file when it has none.
+between the markers of :data:`BEGIN` and :data:`END` in FILE (``--block NAME``:
+the markers of that name, :func:`markers`), appended when FILE has none.
 
 Run by hand (not a test)::
 
@@ -70,7 +70,7 @@ for _folder in (ROOT / "examples", ROOT / "benchmarks"):
         sys.path.insert(0, str(_folder))
 
 __all__ = ["BARE_CASES", "BEGIN", "END", "RIVALS", "Case", "Row", "figures", "main",
-           "markdown", "recovery_s", "rival_overrides", "rollouts_s", "rules",
+           "markdown", "markers", "recovery_s", "rival_overrides", "rollouts_s", "rules",
            "scenario_inputs", "scenario_row", "scenario_rows"]
 
 #: The rival plug-ins and the reference row, by the name the table gives them, and their
@@ -310,15 +310,28 @@ def markdown(rows: Sequence[Row], command: str) -> str:
     return "\n".join(lines) + "\n"
 
 
-def _write(path: Path, table: str) -> None:
-    """``table`` between the markers of ``path`` (the whole file when it has none)."""
+def markers(block: str = "") -> tuple[str, str]:
+    """The begin and end markers of the table named ``block`` ("" = :data:`BEGIN`, :data:`END`).
+
+    >>> markers("scenarios")[0]
+    '<!-- compare_formation scenarios: begin -->'
+    """
+    if not block:
+        return BEGIN, END
+    return (f"<!-- compare_formation {block}: begin -->",
+            f"<!-- compare_formation {block}: end -->")
+
+
+def _write(path: Path, table: str, block: str = "") -> None:
+    """``table`` between the markers of ``block`` in ``path`` (appended when it has none)."""
+    begin, end = markers(block)
     text = path.read_text() if path.exists() else ""
-    if BEGIN in text and END in text:
-        head, rest = text.split(BEGIN, 1)
-        _, tail = rest.split(END, 1)
-        text = f"{head}{BEGIN}\n{table}{END}{tail}"
+    if begin in text and end in text:
+        head, rest = text.split(begin, 1)
+        _, tail = rest.split(end, 1)
+        text = f"{head}{begin}\n{table}{end}{tail}"
     else:
-        text = f"{BEGIN}\n{table}{END}\n"
+        text = f"{text}{begin}\n{table}{end}\n"
     path.write_text(text)
 
 
@@ -336,6 +349,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--recovery-m", type=float, default=1.0,
                         help="distance of the recovery criterion [m]")
     parser.add_argument("--out", type=Path, default=None, help="Markdown file to write")
+    parser.add_argument("--block", default="", help="name of the table's markers in --out")
     args = parser.parse_args(argv)
     if not args.bare and args.scenarios is None:
         args.scenarios = ROOT / "scenarios" / "formation"
@@ -353,7 +367,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     table = markdown(rows, command.strip())
     print(table, end="")
     if args.out is not None:
-        _write(args.out, table)
+        _write(args.out, table, args.block)
     return 0
 
 

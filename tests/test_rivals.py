@@ -426,6 +426,13 @@ def test_comparison_writes_its_table_between_the_markers(tmp_path: Path) -> None
     assert text.startswith("# Title\n\nbefore\n") and text.endswith("after\n")
     assert "old" not in text
     assert "| V | paparazzi | none | 1.00 | 2.00 | 4 | - | 0.50 | 0.30 | 0.010 | 0.00 |" in text
+    # a named block: appended the first time, replaced in place the next
+    compare._write(doc, "first\n", "scenarios")
+    compare._write(doc, "second\n", "scenarios")
+    again = doc.read_text()
+    begin, end = compare.markers("scenarios")
+    assert again.startswith(text) and again.endswith(f"{begin}\nsecond\n{end}\n")
+    assert "first" not in again
 
 
 @pytest.mark.slow
