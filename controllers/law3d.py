@@ -122,6 +122,20 @@ class TurnFeedforward:
         return f(self.theta_rad), dvel, du
 
 
+def _slot_course_rad(slot: SlotReference) -> float:
+    """The slot's ground course [rad]: its velocity's direction, or the frame's when still."""
+    vn, ve = slot.velocity_north_mps, slot.velocity_east_mps
+    return math.atan2(ve, vn) if vn * vn + ve * ve > 1e-6 else slot.course_rad
+
+
+def _errors_along_course(slot: SlotReference, course_rad: float,
+                         own: OwnMeasurement) -> tuple[float, float, float]:
+    """The aircraft's position minus the slot's along ``course_rad``, to its right, and up [m]."""
+    dn, de = own.north_m - slot.north_m, own.east_m - slot.east_m
+    c, s = math.cos(course_rad), math.sin(course_rad)
+    return dn * c + de * s, -dn * s + de * c, own.height_m - slot.height_m
+
+
 def _wrap(angle_rad: float) -> float:
     return (angle_rad + math.pi) % (2.0 * math.pi) - math.pi
 
@@ -225,14 +239,17 @@ class SlotLaw:
         du_ff = du_ff + np.array([speed[3], speed[4], 0.0, 0.0])
         om, phi = slot.turn_rate_rps, slot.bank_rad
         ct = math.cos(theta_ref)
-        along, cross, up = slot.errors_m(own.north_m, own.east_m, own.height_m)
+        # The slot's own ground course (a slot off the frame's centre line moves across
+        # the frame in a turn: (V - w y, w x)), and the errors along and across it.
+        course = _slot_course_rad(slot)
+        along, cross, up = _errors_along_course(slot, course, own)
         x = np.array([
             own.u_mps - tr.u0_mps - speed[0] - vel_ff[0],
             own.w_mps - tr.w0_mps - speed[1] - vel_ff[2],
             own.q_rps - om * math.sin(phi) * ct, own.theta_rad - theta_ref,
             own.lateral_v_mps - vel_ff[1], own.p_rps + om * math.sin(theta_ref),
             own.r_rps - om * math.cos(phi) * ct, own.phi_rad - phi,
-            _wrap(own.psi_rad - slot.course_rad), along, cross, up])
+            _wrap(own.psi_rad - course), along, cross, up])
         return x, du_ff
 
     def step(self, tick: Tick) -> ControlOutput:

@@ -26,13 +26,17 @@ from xrae_jsbsim.formation_frame import (
 )
 
 V = 30.0
-LIMITS = FrameLimits()  # 20 deg bank, 10 deg/s roll rate
+LIMITS = FrameLimits()  # 20 deg bank, 10 deg/s roll rate, 0.5 m/s^2
+#: The same with an acceleration limit that never binds: turns ramp at the roll rate and
+#: shape changes take transition_s, the closed forms of the roll rate the tests check.
+ROLL_LIMITED = FrameLimits(acceleration_mps2=1e3)
 W = G0_MPS2 * math.tan(math.radians(20.0)) / V  # 0.11898 rad/s
 R = V / W  # 252.15 m
 
 
-def _frame(shape: str = "v", n: int = 4, spacing: float = 20.0) -> FormationFrame:
-    return FormationFrame(shape_offsets(shape, n, spacing), LIMITS, 0.0, 0.0, 300.0, 0.0, V,
+def _frame(shape: str = "v", n: int = 4, spacing: float = 20.0,
+           limits: FrameLimits = ROLL_LIMITED) -> FormationFrame:
+    return FormationFrame(shape_offsets(shape, n, spacing), limits, 0.0, 0.0, 300.0, 0.0, V,
                           shape=shape, spacing_m=spacing)
 
 
@@ -158,7 +162,7 @@ def test_a_turn_rate_cap_slows_the_turn() -> None:
 
 
 def test_airspeed_and_height_ramp_at_their_limits() -> None:
-    f = _frame()
+    f = _frame(limits=LIMITS)
     f.command_airspeed(1.0, 32.0)  # 0.5 m/s^2: 4 s
     f.command_height(1.0, 310.0)  # 2 m/s: 5 s
     assert f.state(3.0).airspeed_mps == pytest.approx(31.0, rel=1e-12)
@@ -189,7 +193,10 @@ def test_the_offsets_of_each_shape() -> None:
 
 
 def test_a_shape_change_moves_the_slots_smoothly_over_the_transition() -> None:
-    f = _frame("echelon_right", 4, 20.0)
+    # limits that leave transition_s (10 s) binding: at 20 deg bank agent 1's 30 m move
+    # across would need 10.04 s (transition_time_s), at 30 deg 8.3 s
+    f = _frame("echelon_right", 4, 20.0,
+               limits=FrameLimits(bank_limit_rad=math.radians(30.0), acceleration_mps2=1e3))
     f.command_shape(10.0, "line_abreast")
     start, end = shape_offsets("echelon_right", 4, 20.0), shape_offsets("line_abreast", 4, 20.0)
     off, rate = f.offsets(10.0)
@@ -223,3 +230,34 @@ def test_a_frame_command_flies_each_part() -> None:
     assert f.limits.bank_limit_rad == pytest.approx(math.radians(30.0))
     assert f.state(1.0).turn_rate_rps > 0.0
     assert f.airspeed_target_mps == 31.0 and f.shape == "column" and f.spacing_m == 15.0
+
+
+def test_the_turn_ramps_no_faster_than_the_widest_slot_can_change_speed() -> None:
+    """A V of four at 20 m (inner slot 40 m right): its speed V - w y may change at most at
+    0.5 m/s^2, so the turn rate ramps at 0.5 / 40 rad/s^2, over W / 0.0125 = 9.52 s, not the
+    roll rate's 2 s; the slot's speed rate then equals the limit (1e-9 relative)."""
+    f = _frame(limits=LIMITS)
+    f.command_heading(0.0, math.pi / 2)
+    ramp_s = W / (0.5 / 40.0)
+    assert f.state(ramp_s / 2).turn_rate_rps == pytest.approx(W / 2, rel=1e-9)
+    assert f.state(ramp_s + 0.5).turn_rate_rps == pytest.approx(W, rel=1e-9)
+    h = 1e-3
+    rate = (f.slot(4, 3.0 + h).airspeed_mps - f.slot(4, 3.0 - h).airspeed_mps) / (2 * h)
+    assert abs(rate) <= 0.5 * (1 + 1e-6)
+    # the mid-line slot of a column has no cross offset: the roll rate binds
+    col = _frame("column", 3, 20.0, limits=LIMITS)
+    col.command_heading(0.0, math.pi / 2)
+    assert col.state(2.0).turn_rate_rps == pytest.approx(W, rel=1e-9)
+
+
+def test_a_shape_change_lasts_as_long_as_its_largest_move_needs() -> None:
+    """Echelon right to line abreast at 20 m: agent 4 moves 60 m forward; the smooth step's
+    peak acceleration 6 d / T^2 held to 0.5 m/s^2 gives T = sqrt(6 * 60 / 0.5) = 26.83 s."""
+    f = _frame("echelon_right", 4, 20.0, limits=LIMITS)
+    f.command_shape(10.0, "line_abreast")
+    end = shape_offsets("line_abreast", 4, 20.0)
+    duration = math.sqrt(6.0 * 60.0 / 0.5)
+    off, rate = f.offsets(10.0 + duration)
+    np.testing.assert_allclose(off, end, atol=1e-12)
+    assert not rate.any()
+    assert not np.allclose(f.offsets(10.0 + duration - 1.0)[0], end, atol=1e-3)

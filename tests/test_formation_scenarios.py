@@ -80,12 +80,18 @@ def test_the_turns_steady_part_radii_and_separation(turn):
     assert slots is not None
     (t,) = slots.turns
     omega = G0_MPS2 * math.tan(math.radians(20.0)) / 30.0  # 0.1190 rad/s
-    # The frame's plan: heading command at 5 s, 2 s roll-in, 90 deg at omega, 2 s roll-out.
-    plateau_s = math.pi / 2 / omega - 2.0  # 11.2 s
-    assert t.t0_s == pytest.approx(7.0, abs=0.025)  # one sample at 40 Hz
-    assert t.t1_s == pytest.approx(7.0 + plateau_s, abs=0.05)
+    # The frame's plan: heading command at 5 s; the turn rate ramps at 0.5 m/s^2 over the
+    # inner slot's 40 m (formation_frame: its speed V - w y changes no faster), over
+    # ramp_s = omega / (0.5 / 40) = 9.52 s each way, the steady arc between; the steady
+    # part is where the turn rate is within 1 % of omega.
+    ramp_s = omega / (0.5 / 40.0)
+    plateau_s = math.pi / 2 / omega - ramp_s  # 3.68 s
+    assert t.t0_s == pytest.approx(5.0 + 0.99 * ramp_s, abs=0.025)  # one sample at 40 Hz
+    assert t.t1_s == pytest.approx(5.0 + 1.01 * ramp_s + plateau_s, abs=0.05)
     assert t.expected_turn_rate_rps == pytest.approx(omega, rel=1e-12)
-    assert abs(t.frame_turn_rate_error_fraction) < 1e-9  # the frame flies the bank limit
+    # the frame flies the bank limit; the mean over the steady part takes in the ramps' last
+    # 1 % (0.095 s each end, within 1 % of omega): 2.5e-4 below omega
+    assert abs(t.frame_turn_rate_error_fraction) < 1e-3
     # V of 20 m turning right: agent 3 (20 m left) outer, agent 4 (40 m right) inner.
     radius = 30.0 / omega
     assert (t.outer_agent, t.inner_agent) == (3, 4)
@@ -105,8 +111,9 @@ def test_the_turns_steady_part_radii_and_separation(turn):
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="the 3D law's slot errors in the 90 deg turn peak at "
-                   "10.9 m native (claim: below 3 m); docs/formation_evaluation.md")
 def test_the_turns_slot_errors_stay_below_3_m(turn):
+    """The issue's bound through the roll-in and the steady arc (19 s; the whole 40 s run
+    peaks at 1.93 m native, 1.99 m JSBSim: docs/formation_evaluation.md)."""
     claims = {c.name: c for c in turn.run_summary.claims.judged}
-    assert claims["slot errors below 3 m throughout"].holds
+    claim = claims["slot errors below 3 m throughout"]
+    assert claim.holds and claim.value is not None and claim.value < 3.0

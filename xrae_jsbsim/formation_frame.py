@@ -77,6 +77,7 @@ __all__ = [
     "FrameLimits",
     "FrameState",
     "shape_offsets",
+    "transition_time_s",
     "turn_time_s",
 ]
 
@@ -240,6 +241,32 @@ class _Transition:
         ds = 6.0 * u * (1.0 - u) / self.duration_s
         delta = self.end - self.start
         return self.start + delta * s, delta * ds
+
+
+def transition_time_s(moves_m: np.ndarray, limits: FrameLimits) -> float:
+    """How long slots moving by ``moves_m`` (N, 3: along, cross, up [m]) take [s]: the
+    limits' ``transition_s``, or longer where the smooth step would ask a slot for more
+    than the formation can fly.
+
+    The step ``3 u^2 - 2 u^3`` over ``T`` moves a slot by ``d`` with a peak acceleration
+    ``6 d / T^2`` and a peak rate ``1.5 d / T``. So ``T`` is at least
+    ``sqrt(6 |d_along| / acceleration)`` (an aircraft gains or sheds speed at the
+    acceleration limit), ``1.5 |d_up| / climb_rate`` and
+    ``sqrt(6 |d_cross| / (g tan(bank) / 2))`` (half the bank limit's lateral
+    acceleration, the rest left to correct errors).
+
+    >>> round(transition_time_s(np.array([[60.0, 0.0, 0.0]]), FrameLimits()), 2)
+    26.83
+    >>> transition_time_s(np.array([[5.0, 5.0, 2.0]]), FrameLimits())
+    10.0
+    """
+    moves = np.abs(np.asarray(moves_m, dtype=float)).reshape(-1, 3)
+    if moves.size == 0:
+        return limits.transition_s
+    along, cross, up = (float(v) for v in moves.max(axis=0))
+    lateral_mps2 = 0.5 * G0_MPS2 * math.tan(limits.bank_limit_rad)
+    return max(limits.transition_s, math.sqrt(6.0 * along / limits.acceleration_mps2),
+               1.5 * up / limits.climb_rate_mps, math.sqrt(6.0 * cross / lateral_mps2))
 
 
 @dataclass(frozen=True)
@@ -466,12 +493,30 @@ class FormationFrame:
                 target = now.course_rad - (-gap) % (2.0 * math.pi)
         lim = self.limits
         w_bank = G0_MPS2 * math.tan(lim.bank_limit_rad) / now.airspeed_mps
-        accel = w_bank / lim.roll_time_s
+        accel = self._turn_acceleration_rps2(t_s, w_bank)
         w_max = min(w_bank, rate_rps) if rate_rps > 0.0 else w_bank
         self._course_target = target
         self._turn = _turn_phases(t_s, now.turn_rate_rps, target - now.course_rad, accel,
                                   w_max)
         self._replan(now)
+
+    def _turn_acceleration_rps2(self, t_s: float, w_bank_rps: float) -> float:
+        """The turn rate's ramp [rad/s^2]: the roll rate's, or slower where a slot's speed
+        would change faster than the acceleration limit.
+
+        A slot ``y`` m across the track flies at ``V - w y``: while the turn rate ramps at
+        ``w'`` its speed changes at ``w' |y|``, and an aircraft cannot shed speed much
+        faster than its drag allows (the X-RAE1 at idle: about g / (L/D) = 0.5 m/s^2).
+        So the ramp is also held to ``acceleration_mps2 / max |y|``: a V of four with its
+        inner slot 40 m across rolls in over 9.5 s at 0.5 m/s^2 instead of 2 s.
+        """
+        lim = self.limits
+        accel = w_bank_rps / lim.roll_time_s
+        off, _ = self.offsets(t_s)
+        widest_m = float(np.max(np.abs(off[:, 1]))) if off.size else 0.0
+        if widest_m > 0.0:
+            accel = min(accel, lim.acceleration_mps2 / widest_m)
+        return accel
 
     def set_bank_limit(self, bank_limit_rad: float) -> None:
         """The bank limit of the turns commanded from now on [rad] (a turn in progress
@@ -509,8 +554,8 @@ class FormationFrame:
         self._replan(self._command_at(t_s))
         start, _ = self.offsets(t_s)
         self._transitions = [tr for tr in self._transitions if tr.t0_s < t_s]
-        self._transitions.append(_Transition(float(t_s), self.limits.transition_s, start,
-                                             offsets))
+        duration = transition_time_s(offsets - start, self.limits)
+        self._transitions.append(_Transition(float(t_s), duration, start, offsets))
         self.shape, self.spacing_m = shape, spacing_m
 
     def command_shape(self, t_s: float, shape: str) -> None:
