@@ -57,6 +57,7 @@ __all__ = [
     "SLOT_ERRORS",
     "SLOT_INTEGRATORS",
     "FullMotionModel",
+    "acceleration_steady_state",
     "full_motion_model",
     "kinematic_rows",
     "speed_steady_state",
@@ -213,6 +214,33 @@ def speed_steady_state(model: FullMotionModel) -> np.ndarray:
     rows = [FULL_STATES.index(n) for n in ("u", "w", "q", "up", "along")]
     M = np.hstack([model.A[np.ix_(rows, cols_x)], model.B[np.ix_(rows, [0, 1])]])
     rhs = np.array([0.0, 0.0, 0.0, 0.0, 1.0])
+    try:
+        return np.linalg.solve(M, rhs)
+    except np.linalg.LinAlgError:
+        raise DesignParameterError("the model has no level steady state at another airspeed "
+                                   "(singular u, w, q, up, along rows)") from None
+
+
+def acceleration_steady_state(model: FullMotionModel) -> np.ndarray:
+    """Level flight gaining 1 m/s per s along its path, quasi-steadily: (du, dw, dtheta,
+    d_elevator, d_throttle) per m/s^2.
+
+    The rows of :func:`speed_steady_state` with ``u' = cos(alpha0)``, ``w' =
+    sin(alpha0)`` (the velocity's direction in the body at trim) and no
+    extra ``along'``: mostly the throttle that pushes the aircraft at 1 m/s^2. The
+    slot law's feedforward for a slot whose speed ramps (the inner and outer slots
+    while a turn rolls in and out).
+
+    Raises
+    ------
+    DesignParameterError
+        The model has no such steady state (singular equations).
+    """
+    cols_x = [FULL_STATES.index(n) for n in ("u", "w", "theta")]
+    rows = [FULL_STATES.index(n) for n in ("u", "w", "q", "up", "along")]
+    M = np.hstack([model.A[np.ix_(rows, cols_x)], model.B[np.ix_(rows, [0, 1])]])
+    alpha0 = math.atan2(model.w0_mps, model.u0_mps)  # = theta0 in level trim
+    rhs = np.array([math.cos(alpha0), math.sin(alpha0), 0.0, 0.0, 0.0])
     try:
         return np.linalg.solve(M, rhs)
     except np.linalg.LinAlgError:

@@ -171,6 +171,10 @@ class SlotLaw:
         Level flight per m/s faster than trim: (du, dw, dtheta, d_elevator,
         d_throttle) (:func:`controllers.full_motion.speed_steady_state`); None:
         the trim's velocity direction scaled, ``(cos(theta0), sin(theta0), 0, 0, 0)``.
+    accel_per_mps2
+        The elevator and throttle of level flight gaining speed at 1 m/s^2
+        (the last two of :func:`controllers.full_motion.acceleration_steady_state`),
+        times the slot's airspeed rate (differenced over the ticks); None: none.
 
     The law tracks no height or airspeed reference of its own (``tracked`` is
     empty): both come with the slot, which the formation frame moves.
@@ -182,7 +186,8 @@ class SlotLaw:
                  limits: ControlLimits, neighbour_policy: NeighbourPolicy,
                  internal: InternalModel | None = None,
                  feedforward: TurnFeedforward | None = None,
-                 speed_per_mps: np.ndarray | None = None) -> None:
+                 speed_per_mps: np.ndarray | None = None,
+                 accel_per_mps2: np.ndarray | None = None) -> None:
         expected = (*FULL_STATES, *SLOT_INTEGRATORS,
                     *(() if internal is None else internal.states))
         if gains.agent_id != agent_id:
@@ -211,6 +216,9 @@ class SlotLaw:
         self._eta = np.zeros(0 if internal is None else internal.n_states)
         self._memory: dict[int, NeighbourSample] = {}
         self._t_last: float | None = None
+        self._accel = (np.zeros(2) if accel_per_mps2 is None
+                       else np.asarray(accel_per_mps2, dtype=float).reshape(-1)[-2:])
+        self._slot_airspeed_last: float | None = None
         self._shared = np.zeros(self._n)
 
     @property
@@ -271,6 +279,13 @@ class SlotLaw:
         total, used, held, dropped = neighbour_sum(self.policy, self.gains, self._memory,
                                                    t_s, tick.neighbours)
         x, du_ff = self.deviation(tick.own, tick.slot)
+        v_slot = tick.slot.airspeed_mps
+        if dt > 0.0 and self._slot_airspeed_last is not None:
+            # the slot's speed ramps while a turn rolls in and out: push (or hold back) with
+            # the elevator and throttle of that acceleration in level flight
+            rate = (v_slot - self._slot_airspeed_last) / dt
+            du_ff = du_ff + np.array([self._accel[0] * rate, self._accel[1] * rate, 0.0, 0.0])
+        self._slot_airspeed_last = v_slot
         base = self._trim_u + du_ff
 
         def command(z: np.ndarray) -> np.ndarray:

@@ -271,10 +271,12 @@ class Design:
         trim = trim_point(self.operating_point)
         internal = getattr(self.flown, "internal", None)
         if c.kind == DISTRIBUTED_3D:
-            from controllers.full_motion import speed_steady_state
+            from controllers.full_motion import acceleration_steady_state, speed_steady_state
 
             speed = speed_steady_state(self.flown.model)
-            return [SlotLaw(i, g, trim, self.limits, policy, internal, self.feedforward, speed)
+            accel = acceleration_steady_state(self.flown.model)
+            return [SlotLaw(i, g, trim, self.limits, policy, internal, self.feedforward, speed,
+                            accel)
                     for i, g in zip(self.key.graph.agents, self.gains, strict=True)]
         try:
             return [AgentLaw(i, g, trim, self.limits, policy, self.integral, self.lateral,
