@@ -51,6 +51,13 @@ the testbed asks the first agent's controller once per link state, and a
 controller without the method (or returning None) gets null figures with the
 reason in the summary. :func:`closed_loop_of` is how the testbed asks.
 
+Batch form, optionally. A controller class may also run the controllers of many
+agents at once: a static or class method ``batch_form(controllers) -> BatchControl
+| None`` (:class:`BatchControl`) that takes the formation's controllers of that
+class and returns one object stepping them all (or None: call them one by one).
+The built-in law's batch form is :class:`controllers.batch.BatchLaw`;
+:func:`controllers.batch.batch_groups` is how the testbed asks.
+
 This module depends on numpy only; docs/controllers.md is the tutorial.
 """
 
@@ -73,6 +80,7 @@ __all__ = [
     "FLOAT32_MAX",
     "MAX_SHARED_SIZE",
     "AgentControl",
+    "BatchControl",
     "CertifiedControl",
     "ClosedLoop",
     "ControlCommand",
@@ -461,6 +469,44 @@ class AgentControl(Protocol):
 
     def step(self, tick: Tick) -> ControlOutput:
         """Command and shared vector at this tick."""
+        ...
+
+
+@runtime_checkable
+class BatchControl(Protocol):
+    """The controllers of many agents stepped at once (module docstring: batch form).
+
+    Arrays at one tick (:class:`controllers.batch.BatchLaw` documents them):
+    ``own`` (N, len(controllers.batch.OWN_COLUMNS)), the inbox as one row per directed
+    edge (vectors (E, shared_size), stamps (E,) [s], NaN where nothing came yet),
+    references (N, 2), the air-relative v (N,) or None. ``step`` returns an object with
+    the attributes of :class:`controllers.batch.BatchOutput` (commands (N, 4) in
+    :class:`ControlCommand` order, shared (N, shared_size), ran (N,), unsaturated,
+    saturated, neighbours).
+
+    Attributes
+    ----------
+    agent_ids
+        The agents it flies (N,), in its order.
+    edge_receiver, edge_sender
+        Per directed edge (E,): the receiver's position in ``agent_ids``, the sender's id.
+    shared_size
+        Length of the vectors it shares.
+    """
+
+    agent_ids: np.ndarray
+    shared_size: int
+
+    @property
+    def edge_receiver(self) -> np.ndarray: ...
+
+    @property
+    def edge_sender(self) -> np.ndarray: ...
+
+    def step(self, t_s: float, own: np.ndarray, inbox_vectors: np.ndarray,
+             inbox_stamps: np.ndarray, references: np.ndarray,
+             v_air_mps: np.ndarray | None = None, active: np.ndarray | None = None) -> Any:
+        """Commands and shared vectors of every agent at this tick."""
         ...
 
 
