@@ -49,7 +49,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, TypeGuard
 
 import numpy as np
 import scipy.sparse as sp
@@ -64,6 +64,7 @@ __all__ = [
     "BatchOutput",
     "NeighbourTable",
     "NeighbourUse",
+    "StackedGains",
     "batch_groups",
     "gain_products",
     "own_array",
@@ -93,6 +94,23 @@ def own_array(measurements: Sequence[OwnMeasurement]) -> tuple[np.ndarray, np.nd
 def gain_products(gains: np.ndarray, x: np.ndarray) -> np.ndarray:
     """``gains[i] @ x[i]`` for every agent: (N, m, n) by (N, n) -> (N, m)."""
     return np.einsum("imn,in->im", gains, x)
+
+
+class StackedGains:
+    """Per-agent gains (N, m, n) applied as ``gains[i] @ x[i]``: one matrix product
+    ``x @ G.T`` when every agent has the same gain (the usual formation), else
+    :func:`gain_products`."""
+
+    def __init__(self, stacked: np.ndarray) -> None:
+        self.stacked = np.asarray(stacked, float)
+        same = self.stacked.shape[0] > 0 and bool((self.stacked == self.stacked[0]).all())
+        self._common = np.ascontiguousarray(self.stacked[0].T) if same else None
+
+    def __call__(self, x: np.ndarray) -> np.ndarray:
+        """(N, m) products for the states ``x`` (N, n)."""
+        if self._common is not None:
+            return x @ self._common
+        return gain_products(self.stacked, x)
 
 
 @dataclass(frozen=True)
@@ -248,10 +266,10 @@ class BatchLaw:
         self._q = first._eta.size
         self._outputs = () if first.integral is None else first.integral.outputs
         self._tracks_height = bool(first.integral is not None and first.integral.tracks_height)
-        self._own = _stack([law.gains.own for law in laws])
-        self._neighbour = _stack([law.gains.neighbour for law in laws])
+        self._own = StackedGains(_stack([law.gains.own for law in laws]))
+        self._neighbour = StackedGains(_stack([law.gains.neighbour for law in laws]))
         end = self.shared_size - self._q
-        self._int_gain = self._own[:, :, end - self._p:end]
+        self._int_gain = self._own.stacked[:, :, end - self._p:end]
         self._trim_arrays(laws)
         self._limit_arrays(laws)
         self.table = NeighbourTable(
@@ -311,14 +329,21 @@ class BatchLaw:
         self._refs = np.array([law.references for law in laws], float)
         first = laws[0]
         if first.internal is not None:
-            self._phi = _stack([law.internal.Phi for law in laws])  # type: ignore[union-attr]
-            self._gamma = _stack([law.internal.Gamma for law in laws])  # type: ignore[union-attr]
-        self._lat_k = self._lat_ad = self._lat_bd = None
+            self._phi = StackedGains(_stack([law.internal.Phi  # type: ignore[union-attr]
+                                             for law in laws]))
+            self._gamma = StackedGains(_stack([law.internal.Gamma  # type: ignore[union-attr]
+                                               for law in laws]))
+        self._lat_k: StackedGains | None = None
+        self._lat_ad: StackedGains | None = None
+        self._lat_bd: StackedGains | None = None
         if first.lateral is not None:
-            self._lat_k = _stack([law.lateral.K for law in laws])  # type: ignore[union-attr]
+            self._lat_k = StackedGains(_stack([law.lateral.K  # type: ignore[union-attr]
+                                               for law in laws]))
             n_z = len(first.lateral.loop_states)
-            self._lat_ad = _stack([law.lateral.Ad[4:, 4:] for law in laws])  # type: ignore[union-attr]
-            self._lat_bd = _stack([law.lateral.Bd[4:] for law in laws])  # type: ignore[union-attr]
+            self._lat_ad = StackedGains(_stack([law.lateral.Ad[4:, 4:]  # type: ignore[union-attr]
+                                                for law in laws]))
+            self._lat_bd = StackedGains(_stack([law.lateral.Bd[4:]  # type: ignore[union-attr]
+                                                for law in laws]))
             self._lat_z = _stack([law._lat_z for law in laws]).reshape(self.n_agents, n_z)
 
     # ------------------------------------------------------------------ views
@@ -364,7 +389,7 @@ class BatchLaw:
                  ) -> tuple[np.ndarray, np.ndarray]:
         """(states (N, n), absolute elevator and throttle (N, 2)) with integrators ``z``."""
         x = self._state(own, z)
-        delta = -gain_products(self._own, x) - gain_products(self._neighbour, total)
+        delta = -self._own(x) - self._neighbour(total)
         return x, self._u0[:, :2] + delta
 
     def _integrate(self, own: np.ndarray, total: np.ndarray, dt: np.ndarray) -> np.ndarray:
@@ -384,7 +409,7 @@ class BatchLaw:
             return np.zeros((self.n_agents, 2))
         v = own[:, _V] if v_air is None else v_air
         x = np.column_stack([v, own[:, _P], own[:, _R], own[:, _PHI], self._lat_z])
-        return -gain_products(self._lat_k, x)
+        return -self._lat_k(x)
 
     def _checked(self, t_s: float, own: np.ndarray, v_air: np.ndarray | None,
                  active: np.ndarray | None) -> np.ndarray:
@@ -443,22 +468,29 @@ class BatchLaw:
         """The running agents' states one tick on (the others keep theirs)."""
         sent = sat - self._u0
         if self._lat_ad is not None and self._lat_bd is not None:
-            lat_z = (gain_products(self._lat_ad, self._lat_z)
-                     + gain_products(self._lat_bd, sent[:, 2:]))
+            lat_z = self._lat_ad(self._lat_z) + self._lat_bd(sent[:, 2:])
             self._lat_z[run] = lat_z[run]
         self._z[run] = z[run]
         self._shared[run] = x[run]
         self._t_last[run] = float(t_s)
         if self._q:
-            eta = gain_products(self._phi, self._eta) + gain_products(self._gamma, sent[:, :2])
+            eta = self._phi(self._eta) + self._gamma(sent[:, :2])
             self._eta[run] = eta[run]
+
+
+def _plain_law(c: object) -> TypeGuard[AgentLaw]:
+    """An AgentLaw as built (its class exactly, no method replaced on the object): what a
+    batch computes is then what its step would."""
+    return type(c) is AgentLaw and not any(
+        callable(getattr(AgentLaw, name, None)) for name in vars(c))
 
 
 def batch_groups(controllers: Sequence[object]) -> tuple[list[BatchLaw], list[int]]:
     """The batches a formation's controllers make, and the positions of those left alone.
 
-    Built-in laws (:class:`~controllers.law.AgentLaw`) of one structure make one
-    :class:`BatchLaw` each (in agent order); a controller of another class makes a batch
+    Built-in laws (:class:`~controllers.law.AgentLaw` itself, no subclass, no method
+    replaced on the object) of one structure make one :class:`BatchLaw` each (in agent
+    order); a controller of another class makes a batch
     with the others of its class when the class has the optional batch form, a static
     or class method ``batch_form(controllers) -> BatchLaw-like | None``
     (:class:`controllers.interface.BatchControl`); every other controller (a plug-in
@@ -467,7 +499,7 @@ def batch_groups(controllers: Sequence[object]) -> tuple[list[BatchLaw], list[in
     """
     groups: dict[object, list[int]] = {}
     for i, c in enumerate(controllers):
-        if isinstance(c, AgentLaw):
+        if _plain_law(c):
             integral = c.integral.outputs if c.integral is not None else None
             key: object = ("AgentLaw", c.gains.states, integral, c._eta.size,
                            None if c.lateral is None else c.lateral.K.shape)

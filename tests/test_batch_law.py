@@ -171,6 +171,9 @@ def test_batch_groups_take_the_built_in_laws_and_leave_the_others() -> None:
     groups, rest = batch_groups(laws)
     assert len(groups) == 1 and groups[0].agent_ids.tolist() == [1, 2, 4]
     assert rest == [2]
+    laws[2] = _design_laws("linear")[2]
+    laws[2].step = lambda tick: None  # type: ignore[attr-defined]  # a replaced step is kept
+    assert batch_groups(laws)[1] == [2]
 
 
 def test_batch_refuses_what_a_law_refuses() -> None:

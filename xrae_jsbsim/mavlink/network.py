@@ -218,6 +218,9 @@ class Network:
         self.faults = FaultLog(_log)
         #: The gate of the neighbour links (:meth:`guard_neighbours`); None: no gate.
         self.guard: NeighbourGuard | None = None
+        #: Outages added so far (:meth:`cut_link`): a path that caches which links are ever
+        #: cut reads them again when this changes.
+        self.cut_count = 0
         #: Called ``tap(t_s, frame)`` once per frame sent on one or more links (None: no tap).
         self.tap: Callable[[float, bytes], None] | None = None
         for i in range(1, self.n_agents + 1):
@@ -275,6 +278,7 @@ class Network:
         if not restore_s > at_s:
             raise NetworkError(f"restore time {restore_s} s must be after cut time {at_s} s")
         self.link(src, dst).outages.append((float(at_s), float(restore_s)))
+        self.cut_count += 1
 
     def impair(
         self,

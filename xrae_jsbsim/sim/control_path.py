@@ -82,6 +82,8 @@ class PathSetup:
         Extra ground sides (UDP links); the MAVLink paths add their in-process station.
     sensing
         Sensors and estimators (None: the agents read the true state).
+    batch
+        Batch the built-in laws where the path can (False: every law on its own).
     """
 
     laws: tuple[AgentControl, ...]
@@ -95,6 +97,7 @@ class PathSetup:
     gcs_telemetry: bool
     ground: tuple[GroundSide, ...]
     sensing: OnboardEstimation | None
+    batch: bool = True
 
     @property
     def n(self) -> int:
@@ -107,10 +110,15 @@ class PathRows(NamedTuple):
 
     #: Aircraft whose vehicle holds trim because its commands stopped (N,) bool.
     failsafe: np.ndarray
-    #: The references in force, as the agents hold them (and hand them to their laws).
-    references: Sequence[References]
+    #: The references in force, as the agents hold them (and hand them to their laws):
+    #: one References per agent, or an (N, 2) array of height [m] and airspeed [m/s].
+    references: Sequence[References] | np.ndarray
     #: Each law's last ``detail`` (the built-in law's Command) or command; None: none known.
     details: Sequence[Any]
+    #: Rows of batched laws (:class:`~xrae_jsbsim.sim.direct_batch.LawRows`: neighbour use
+    #: and the law's saturation per agent, where ``known``) in place of their details;
+    #: None: every row from ``details``.
+    law_rows: Any = None
 
 
 class ControlPath(ABC):

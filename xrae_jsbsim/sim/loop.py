@@ -118,6 +118,10 @@ class LoopConfig:
     command_delay_steps
         Physics steps between a command leaving the vehicle and the plant receiving it
         (module docstring); 0: at once.
+    batch
+        Run the built-in laws of the formation batched
+        (:class:`controllers.batch.BatchLaw`) where the path can (the direct path);
+        False calls every law on its own (the per-agent path, for comparison).
     """
 
     control_hz: float
@@ -130,6 +134,7 @@ class LoopConfig:
     references: tuple[float, float] | None = None
     record_every: int = 1
     command_delay_steps: int = 0
+    batch: bool = True
 
     def __post_init__(self) -> None:
         if self.path not in CONTROL_PATHS:
@@ -195,7 +200,7 @@ class SimulationLoop:
         setup = PathSetup(self.laws, self.control_hz, plant.applied_controls().copy(),
                           self.limits, _initial_references(config, self.laws), self.network,
                           config.signing_key, config.failsafe, config.gcs_telemetry,
-                          tuple(ground), sensing)
+                          tuple(ground), sensing, config.batch)
         #: The control path (:mod:`xrae_jsbsim.sim.control_path`).
         self.path: ControlPath = _make_path(config.path, setup, external)
         #: The commands on their way to the plant (None: no command delay).
@@ -331,13 +336,20 @@ class SimulationLoop:
         counts: the law's own; -1 for a controller that does not report them (a
         mark of the record only: the summary makes it null, timeseries.csv nan).
         """
-        failsafe, references, details = self.path.record_rows()
+        failsafe, references, details, rows = self.path.record_rows()
         saturated = self.plant.saturated()
         applied = self.plant.applied_controls()
         used = np.zeros(self.n, np.int32)
         dropped = self._n_neighbours.copy()
         lo, hi = self._lo, self._hi
-        for i in np.nonzero(ran)[0].tolist():
+        one_by_one = ran
+        if rows is not None:  # batched laws: their rows at once
+            batched = ran & rows.known
+            used[batched] = rows.used[batched]
+            dropped[batched] = rows.dropped[batched]
+            saturated[batched] |= rows.saturated[batched] & ~failsafe[batched, None]
+            one_by_one = ran & ~rows.known
+        for i in np.nonzero(one_by_one)[0].tolist():
             c = details[i]
             if isinstance(c, Command):
                 used[i] = len(c.neighbours_used) + len(c.neighbours_held)
