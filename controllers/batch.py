@@ -327,6 +327,12 @@ class BatchLaw:
         self._t_last = np.array([np.nan if law._t_last is None else law._t_last
                                  for law in laws])
         self._refs = np.array([law.references for law in laws], float)
+        self._t_max = (-np.inf if np.isnan(self._t_last).all()
+                       else float(np.nanmax(self._t_last)))
+        #: Columns of the references (height 0, airspeed 1) the laws integrate.
+        self._tracked_cols = np.array([0 if o == "height" else 1 for o in self._outputs],
+                                      np.int64)
+        self._lat_cols = np.array([_V, _P, _R, _PHI])
         first = laws[0]
         if first.internal is not None:
             self._phi = StackedGains(_stack([law.internal.Phi  # type: ignore[union-attr]
@@ -407,8 +413,9 @@ class BatchLaw:
         """Aileron and rudder deviations (N, 2) of the wings-level loops (zeros without)."""
         if self._lat_k is None:
             return np.zeros((self.n_agents, 2))
-        v = own[:, _V] if v_air is None else v_air
-        x = np.column_stack([v, own[:, _P], own[:, _R], own[:, _PHI], self._lat_z])
+        x = np.concatenate([own[:, self._lat_cols], self._lat_z], axis=1)
+        if v_air is not None:
+            x[:, 0] = v_air
         return -self._lat_k(x)
 
     def _checked(self, t_s: float, own: np.ndarray, v_air: np.ndarray | None,
@@ -420,7 +427,7 @@ class BatchLaw:
             raise LawError(f"own has shape {own.shape}, expected ({n}, {len(OWN_COLUMNS)}) "
                            "(OWN_COLUMNS)")
         t_s = float(t_s)
-        last = np.nanmax(self._t_last) if not np.isnan(self._t_last).all() else -np.inf
+        last = self._t_max
         if t_s < last:
             raise LawError(f"time went back from {last} s to {t_s} s: pass a monotonic "
                            "clock to step()")
@@ -445,9 +452,13 @@ class BatchLaw:
             raise LawError(f"inbox_vectors has shape {inbox_vectors.shape}, expected "
                            f"({self.table.n_edges}, {self.shared_size})")
         if self._p:  # set on every agent called, as AgentLaw.step does before its checks
-            called = np.ones(self.n_agents, bool) if active is None else np.asarray(active, bool)
-            tracked = np.array([0 if o == "height" else 1 for o in self._outputs])
-            self._refs[np.ix_(called, tracked)] = np.asarray(references, float)[called][:, tracked]
+            cols = self._tracked_cols
+            refs = np.asarray(references, float)
+            if active is None:
+                self._refs[:, cols] = refs[:, cols]
+            else:
+                called = np.asarray(active, bool)
+                self._refs[np.ix_(called, cols)] = refs[called][:, cols]
         total, use = self.table.usable(float(t_s), inbox_vectors, inbox_stamps,
                                        run[self.table.receiver])
         z = self._z
@@ -473,6 +484,8 @@ class BatchLaw:
         self._z[run] = z[run]
         self._shared[run] = x[run]
         self._t_last[run] = float(t_s)
+        if run.any():
+            self._t_max = max(self._t_max, float(t_s))
         if self._q:
             eta = self._phi(self._eta) + self._gamma(sent[:, :2])
             self._eta[run] = eta[run]
