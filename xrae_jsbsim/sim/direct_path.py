@@ -42,12 +42,14 @@ from controllers.interface import (
     NeighbourSample,
     OwnMeasurement,
     References,
+    SlotReference,
     Tick,
     check_output,
     fault_text,
 )
 from xrae_jsbsim import states as st
 from xrae_jsbsim.faults import CONTROLLER_FAULT, LINK_CUT, FaultLog
+from xrae_jsbsim.formation_frame import FrameCommand
 from xrae_jsbsim.frames import air_relative_v_mps
 from xrae_jsbsim.mavlink.network import agent
 from xrae_jsbsim.sim.control_path import ControlPath, LoopError, PathRows, PathSetup
@@ -88,6 +90,8 @@ class DirectPath(ControlPath):
                              np.zeros((n, 4), bool))
         for slot in self.slots:
             self._rows.known[slot.index] = True
+        #: The formation's moving frame (None: the paper's heights, Tick.slot None).
+        self.frame = setup.frame
         #: Controller faults (the tick then flies trim) and vectors a cut link dropped,
         #: first and last per agent and per link.
         self.faults = FaultLog(_log)
@@ -99,10 +103,13 @@ class DirectPath(ControlPath):
         ran = np.zeros(len(self.laws), bool)
         v_air = self._air_relative_v(states, wind_ned_mps)
         faults: list[tuple[int, Exception]] = []
+        slots = (self.frame.slots(t_s) if self.frame is not None
+                 else [None] * len(self.laws))
         ticks = self._run_slots(t_s, states, airspeeds_mps, v_air, controls, ran, faults)
         shared: dict[int, np.ndarray] = {}
         for i in self.rest:
-            vector = self._run_one(i, t_s, states, airspeeds_mps, v_air, controls, ran, faults)
+            vector = self._run_one(i, t_s, states, airspeeds_mps, v_air, slots[i], controls,
+                                   ran, faults)
             if vector is not None:
                 shared[i] = vector
         for i, exc in sorted(faults, key=lambda f: f[0]):
@@ -136,9 +143,10 @@ class DirectPath(ControlPath):
         return ticks
 
     def _run_one(self, i: int, t_s: float, states: np.ndarray, airspeeds_mps: np.ndarray,
-                 v_air: np.ndarray | None, controls: np.ndarray, ran: np.ndarray,
-                 faults: list[tuple[int, Exception]]) -> np.ndarray | None:
-        """Controller ``i`` (0-based) called on its own; its checked vector, or None."""
+                 v_air: np.ndarray | None, slot: SlotReference | None, controls: np.ndarray,
+                 ran: np.ndarray, faults: list[tuple[int, Exception]]) -> np.ndarray | None:
+        """Controller ``i`` (0-based) called on its own with its ``slot``; its checked vector,
+        or None."""
         law = self.laws[i]
         x = states[i].tolist()
         own = OwnMeasurement(
@@ -150,7 +158,7 @@ class DirectPath(ControlPath):
         )
         refs = References(float(self._refs[i, 0]), float(self._refs[i, 1]))
         try:
-            out = law.step(Tick(t_s, own, self._inbox[i], refs))
+            out = law.step(Tick(t_s, own, self._inbox[i], refs, slot))
             cmd, vector, _ = check_output(out, law.shared_size, self._limits)
         except Exception as exc:  # a controller fault: this aircraft flies trim
             faults.append((i, exc))
@@ -238,6 +246,21 @@ class DirectPath(ControlPath):
             self._refs[agent_id - 1, 0] = float(height_m)
         if airspeed_mps is not None:
             self._refs[agent_id - 1, 1] = float(airspeed_mps)
+
+    def formation_command(self, t_s: float, command: FrameCommand) -> None:
+        """The frame flies ``command`` from ``t_s`` [s] at once (no vehicle to command); its
+        height and airspeed become every law's references too where the law tracks them,
+        as the vehicles forward them on the MAVLink path."""
+        if self.frame is None:
+            super().formation_command(t_s, command)
+            return
+        command.apply(self.frame, t_s)
+        for law in self.laws:
+            tracked = law.tracked
+            self.set_reference(
+                law.agent_id, t_s,
+                command.height_m if "height" in tracked else None,
+                command.airspeed_mps if "airspeed" in tracked else None)
 
     def record_rows(self) -> PathRows:
         """No failsafe; the laws' references and details (the batches' as rows)."""
