@@ -84,8 +84,9 @@ class DirectPath(ControlPath):
         #: Positions (0-based) of the controllers called one by one.
         self.rest = rest
         #: (sender, receiver) pairs of the one-by-one deliveries, in the per-agent order.
+        alone = set(rest)
         self._rest_pairs = [(law.agent_id, i) for law in self.laws for i in law.neighbours
-                            if i - 1 in set(rest)]
+                            if i - 1 in alone]
         self._rows = LawRows(np.zeros(n, bool), np.zeros(n, np.int32), np.zeros(n, np.int32),
                              np.zeros((n, 4), bool))
         for slot in self.slots:
