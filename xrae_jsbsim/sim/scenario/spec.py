@@ -16,6 +16,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
+from xrae_jsbsim.sim.scenario.claim_spec import ClaimSpec
 from xrae_jsbsim.sim.scenario.formation import formation_graph
 from xrae_jsbsim.sim.scenario.limits import (
     DESIGN_WEIGHTS,
@@ -229,7 +230,7 @@ class ControllerSpec:
 
     kind: str = setting(
         "distributed_integral",
-        "lqr | distributed | distributed_integral | "
+        "lqr | distributed | distributed_integral | distributed_3d | "
         "package.module:factory (a plug-in) | a name registered in the "
         "xrae_jsbsim.controllers entry-point group",
     )
@@ -342,7 +343,8 @@ def default_design(kind: str) -> str:
     >>> default_design("distributed_integral"), default_design("lqr")
     ('discrete', 'paper')
     """
-    return "discrete" if kind in ("distributed", "distributed_integral") else "paper"
+    return "discrete" if kind in ("distributed", "distributed_integral",
+                                  "distributed_3d") else "paper"
 
 
 def design_defaults(design: str) -> tuple[tuple[float, ...], float]:
@@ -640,6 +642,8 @@ class Scenario:
         max_items=MAX_EVENTS,
     )
     transport: TransportSpec = field(default_factory=TransportSpec, metadata=described("transport"))
+    claims: tuple[ClaimSpec, ...] = setting(
+        (), "claims judged on each run's summary", max_items=MAX_EVENTS)
     variants: tuple[Variant, ...] = setting((), "named override sets", parse=_variants)
     variant: str = setting(
         "",
