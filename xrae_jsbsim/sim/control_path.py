@@ -86,6 +86,8 @@ class PathSetup:
     frame
         The formation's moving frame, the run's one (None: the paper's heights, no slots):
         the path hands every law its slot (``Tick.slot``) and flies the frame commands.
+    batch
+        Batch the built-in laws where the path can (False: every law on its own).
     """
 
     laws: tuple[AgentControl, ...]
@@ -100,6 +102,7 @@ class PathSetup:
     ground: tuple[GroundSide, ...]
     sensing: OnboardEstimation | None
     frame: FormationFrame | None = None
+    batch: bool = True
 
     @property
     def n(self) -> int:
@@ -112,10 +115,15 @@ class PathRows(NamedTuple):
 
     #: Aircraft whose vehicle holds trim because its commands stopped (N,) bool.
     failsafe: np.ndarray
-    #: The references in force, as the agents hold them (and hand them to their laws).
-    references: Sequence[References]
+    #: The references in force, as the agents hold them (and hand them to their laws):
+    #: one References per agent, or an (N, 2) array of height [m] and airspeed [m/s].
+    references: Sequence[References] | np.ndarray
     #: Each law's last ``detail`` (the built-in law's Command) or command; None: none known.
     details: Sequence[Any]
+    #: Rows of batched laws (:class:`~xrae_jsbsim.sim.direct_batch.LawRows`: neighbour use
+    #: and the law's saturation per agent, where ``known``) in place of their details;
+    #: None: every row from ``details``.
+    law_rows: Any = None
 
 
 class ControlPath(ABC):
