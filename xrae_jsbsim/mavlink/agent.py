@@ -41,7 +41,7 @@ import math
 import struct
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -77,7 +77,7 @@ from xrae_jsbsim.mavlink.protocol import (
     quaternion_to_euler,
 )
 
-__all__ = ["AgentController", "AgentStats"]
+__all__ = ["AgentController", "AgentStats", "Decision"]
 
 _log = logging.getLogger(__name__)
 _M = mavlink2
@@ -316,8 +316,16 @@ class AgentController:
         """Run the law on the newest measurement; return (command frame, shared-vector frame).
 
         Returns None when no new ODOMETRY arrived since the previous step (the
-        vehicle's failsafe then takes over if that lasts).
+        vehicle's failsafe then takes over if that lasts). :meth:`decide` and
+        :meth:`frames_of`: a batch of agents frames their decisions together
+        (:mod:`.batch_endpoints`), with the same bytes.
         """
+        decision = self.decide()
+        return None if decision is None else self.frames_of(decision)
+
+    def decide(self) -> Decision | None:
+        """The tick without its frames: the law run on the newest measurement, its command
+        as normalized channels and its shared vector (None: no command this tick)."""
         self.stats.steps += 1
         od = self._odometry
         if od is None or not self._fresh or not math.isfinite(self._airspeed_mps):
@@ -355,15 +363,39 @@ class AgentController:
             return None
         self.stats.commands_clipped += clipped
         self.last_command = output.detail if output.detail is not None else cmd
-        roll, pitch, yaw, thr = self.channels.to_channels(
+        channels = self.channels.to_channels(
             cmd.elevator_rad, cmd.aileron_rad, cmd.rudder_rad, cmd.throttle
         )
+        self.stats.commands_sent += 1
+        return Decision(t_us, channels, vector)
+
+    def frames_of(self, decision: Decision) -> tuple[bytes, bytes]:
+        """The SET_ACTUATOR_CONTROL_TARGET and DEBUG_FLOAT_ARRAY frames of ``decision``."""
+        t_us = decision.time_usec
+        roll, pitch, yaw, thr = decision.channels
         command = SACT.unpacker.pack(t_us, roll, pitch, yaw, thr, 0.0, 0.0, 0.0, 0.0,
                                      0, self.sysid, VEHICLE_COMPID)
-        shared = self._shared_head.pack(t_us, self._n, self._name_raw, *vector.tolist())
-        ep = self.endpoint
-        self.stats.commands_sent += 1
-        return ep.frame_pair(SACT, command, DFA, shared, t_s, "neighbour")
+        shared = self._shared_head.pack(t_us, self._n, self._name_raw,
+                                        *decision.vector.tolist())
+        return self.endpoint.frame_pair(SACT, command, DFA, shared, t_us * 1e-6, "neighbour")
+
+
+class Decision(NamedTuple):
+    """What an agent decided at a tick (:meth:`AgentController.decide`).
+
+    Attributes
+    ----------
+    time_usec
+        Stamp of the state the command was computed from [us] (the ODOMETRY's).
+    channels
+        Normalized (roll, pitch, yaw, throttle) of SET_ACTUATOR_CONTROL_TARGET group 0.
+    vector
+        The shared vector (n,) for the neighbours, in the law's gain-state order.
+    """
+
+    time_usec: int
+    channels: tuple[float, float, float, float]
+    vector: np.ndarray
 
 
 def _limits_of(channels: ChannelMap) -> ControlLimits:

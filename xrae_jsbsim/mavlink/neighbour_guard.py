@@ -37,7 +37,10 @@ from __future__ import annotations
 import functools
 import math
 import struct
+from collections.abc import Sequence
 from dataclasses import dataclass, field
+
+import numpy as np
 
 from xrae_jsbsim.errors import XraeError
 from xrae_jsbsim.mavlink.protocol import AGENT_COMPID, DFA, SHARED_VECTOR_NAME
@@ -179,6 +182,27 @@ class NeighbourGuard:
         self._buckets[source] = (tokens - 1.0, max(t_s, last))
         return None
 
+    def check_batch(self, sources: Sequence[int], frames: Sequence[bytes], t_s: float
+                    ) -> list[str | None]:
+        """:meth:`check` of ``frames[k]`` from agent ``sources[k]`` for every k, in order:
+        the content checks vectorized over the batch (:func:`_contents`), the radios'
+        tokens taken frame by frame as :meth:`check` takes them."""
+        kinds = _contents(sources, frames, t_s + self.tolerance_s)
+        buckets = self._buckets
+        rate = self._rate_per_s
+        out: list[str | None] = []
+        for source, kind in zip(sources, kinds, strict=True):
+            if kind is None:
+                tokens, last = buckets.get(source, (FLOOD_BURST, t_s))
+                tokens = min(FLOOD_BURST, tokens + max(0.0, t_s - last) * rate)
+                if tokens < 1.0:
+                    kind = "rate_limited"
+                else:
+                    tokens -= 1.0
+                buckets[source] = (tokens, max(t_s, last))
+            out.append(kind)
+        return out
+
     def _content(self, source: int, frame: bytes, t_s: float) -> str | None:
         """The refusal of ``frame``'s header, stamp or values; None if they pass."""
         if len(frame) < _HEADER + _CRC or frame[0] != _MARKER_V2:
@@ -218,3 +242,44 @@ class NeighbourGuard:
     def senders(self) -> list[dict[str, object]]:
         """Every sender of refused frames (:meth:`RefusedSender.as_dict`), by agent and ids."""
         return [self._senders[k].as_dict() for k in sorted(self._senders)]
+
+
+_NAME_FIELD = np.frombuffer(_NAME.ljust(10, b"\x00"), np.uint8)
+_KINDS = np.array([None, *NEIGHBOUR_REJECTION_KINDS[:5]], dtype=object)
+
+
+def _contents(sources: Sequence[int], frames: Sequence[bytes], latest_s: float
+              ) -> list[str | None]:
+    """:meth:`NeighbourGuard._content` of every frame of a batch, vectorized: the refusal
+    of ``frames[k]`` from agent ``sources[k]`` (None if it passes), the first of the
+    module docstring's kinds 1-4 that applies, stamps later than ``latest_s`` [s] future."""
+    m = len(frames)
+    if m == 0:
+        return []
+    lengths = np.fromiter(map(len, frames), np.int64, m)
+    starts = np.zeros(m, np.int64)
+    np.cumsum(lengths[:-1], out=starts[1:])
+    buf = np.frombuffer(b"".join(frames) + bytes(_HEADER + _DFA_LEN), np.uint8)
+    head = buf[starts[:, None] + np.arange(_HEADER)].astype(np.int64)
+    plen = head[:, 1]
+    tail = _CRC + np.where(head[:, 2] & _SIGNED, _SIGNATURE, 0)
+    msg_id = head[:, 7] | (head[:, 8] << 8) | (head[:, 9] << 16)
+    framed = ((lengths >= _HEADER + _CRC) & (head[:, 0] == _MARKER_V2) & (msg_id == _DFA_ID)
+              & (plen <= _DFA_LEN) & (lengths >= _HEADER + plen + tail))
+    cols = np.arange(_DFA_LEN)
+    take = framed[:, None] & (cols < plen[:, None])
+    rows = np.where(take, buf[np.where(take, starts[:, None] + _HEADER + cols, 0)], 0
+                    ).astype(np.uint8)
+    time_usec = rows[:, :8].copy().view("<u8")[:, 0]
+    n = rows[:, 8:10].copy().view("<u2")[:, 0].astype(np.int64)
+    shared = (framed & (rows[:, 10:20] == _NAME_FIELD).all(axis=1)
+              & (n >= 1) & (n <= _MAX_ENTRIES))
+    spoofed = (head[:, 5] != np.asarray(sources, np.int64)) | (head[:, 6] != AGENT_COMPID)
+    future = time_usec * 1e-6 > latest_s
+    data = rows[:, _HEAD.size:].copy().view("<f4").astype(np.float64)
+    used = np.arange(_MAX_ENTRIES) < n[:, None]
+    non_finite = ~np.where(used, np.isfinite(data), True).all(axis=1)
+    out_of_range = np.where(used & ~np.isnan(data), np.abs(data), 0.0).max(
+        axis=1) > SHARED_VALUE_MAX
+    kind = np.select([~shared, spoofed, future, non_finite, out_of_range], [1, 2, 3, 4, 5], 0)
+    return _KINDS[kind].tolist()

@@ -318,6 +318,22 @@ class Network:
         """Send ``frame`` on each of ``links`` (as returned by :meth:`outgoing`)."""
         if self.guard is not None and any(k.kind is LinkKind.NEIGHBOUR for k in links):
             links = self._admitted(links, frame, t_s)
+        self._put(links, frame, t_s)
+
+    def send_vetted(self, radio: list[Link], frame: bytes, t_s: float,
+                    verdict: str | None) -> None:
+        """:meth:`send_on` of ``frame`` on one agent's NEIGHBOUR links ``radio``, with the
+        guard's ``verdict`` on it already taken in a batch
+        (:meth:`~.neighbour_guard.NeighbourGuard.check_batch`): refused (counted by kind
+        and sender, sent on no link) unless None."""
+        if verdict is not None and radio:
+            assert self.guard is not None
+            self.guard.refuse(radio[0].src.index, frame, verdict, tuple(k.name for k in radio))
+            return
+        self._put(radio, frame, t_s)
+
+    def _put(self, links: list[Link], frame: bytes, t_s: float) -> None:
+        """Send ``frame`` on each of ``links``, admitted already."""
         if links and self.tap is not None:
             self.tap(t_s, frame)
         for link in links:

@@ -248,6 +248,15 @@ class Vehicle:
         self.stats.frames_sent += 2
         return ep.frame_pair(ODOMETRY, odometry, VFR_HUD, hud, t_s)
 
+    def took_state(self, x: list[float], airspeed_mps: float) -> None:
+        """Keep state row ``x`` (12 values) and ``airspeed_mps`` [m/s] as the newest sent
+        to the agent and count its ODOMETRY and VFR_HUD: what :meth:`controller_telemetry`
+        does beside its frames, when a batch (:class:`~.batch_endpoints.VehicleTelemetry`)
+        frames them."""
+        self._x = x
+        self._airspeed_mps = airspeed_mps
+        self.stats.frames_sent += 2
+
     def wind_telemetry(self, t_s: float, wind_ned_mps: np.ndarray,
                        height_m: float) -> bytes | None:
         """WIND_COV of the wind at the aircraft (NED [m/s], at ``height_m``) for the agent, or None.

@@ -34,7 +34,8 @@ import numpy as np
 from controllers.interface import References
 from xrae_jsbsim import states as st
 from xrae_jsbsim.faults import FaultLog
-from xrae_jsbsim.mavlink.agent import AgentController
+from xrae_jsbsim.mavlink.agent import AgentController, Decision
+from xrae_jsbsim.mavlink.batch_endpoints import AgentFrames, VehicleTelemetry
 from xrae_jsbsim.mavlink.counters import Counters, rejections
 from xrae_jsbsim.mavlink.ground import ALL_VEHICLES, GroundSide, GroundStation, UdpGroundLink
 from xrae_jsbsim.mavlink.messages import GpsFix
@@ -45,7 +46,14 @@ from xrae_jsbsim.mavlink.vehicle import Vehicle, VehicleSettings, odometry_tail
 from xrae_jsbsim.sensing import InsEkf, OnboardEstimation
 from xrae_jsbsim.sim.control_path import ControlPath, PathRows, PathSetup
 
-__all__ = ["AgentSide", "MavlinkPath", "endpoint_counters"]
+__all__ = ["BATCH_MIN_AGENTS", "AgentSide", "MavlinkPath", "endpoint_counters"]
+
+#: Smallest formation whose hot frames are framed and checked in batches
+#: (:mod:`xrae_jsbsim.mavlink.batch_endpoints`, ``NeighbourGuard.check_batch``): a batch
+#: costs a few hundred microseconds a tick whatever its size, which 4 agents do not
+#: repay (docs/performance.md: +40 % CPU per agent-tick at N = 4, -17 % at N = 100).
+#: Smaller formations frame one endpoint at a time; the bytes are the same either way.
+BATCH_MIN_AGENTS = 16
 
 class AgentSide(Protocol):
     """What stands where an agent stands on the MAVLink path: the in-process
@@ -150,6 +158,14 @@ class MavlinkPath(ControlPath):
         #: The ground's link to one vehicle, by system id (a frame of a port of its own).
         self._ground_to = {link.dst.index: [link] for link in self._ground_out}
         self._wire()
+        #: The vehicles' ODOMETRY and VFR_HUD framed together (the same bytes as one by one).
+        self._telemetry = VehicleTelemetry(self.vehicles)
+        #: The in-process agents' commands and shared vectors framed together; which agent
+        #: sides are in-process agents (others, wrapped or external, frame their own).
+        self._agent_frames = AgentFrames()
+        batched = len(self.agents) >= BATCH_MIN_AGENTS
+        self._in_process: list[AgentController | None] = [
+            a if batched and type(a) is AgentController else None for a in self.agents]
         #: Reference commands this path's own ground station sent (the scenario's steps).
         self.reference_commands_sent = 0
 
@@ -186,12 +202,14 @@ class MavlinkPath(ControlPath):
         net = self.network
         send_on = net.send_on
         onboard_out = self._onboard_out
-        for k, (v, x, va) in enumerate(zip(self.vehicles, states, airspeeds_mps.tolist(),
-                                           strict=True)):
-            wind_frame = v.wind_telemetry(t_s, wind_ned_mps[k], x[st.HEIGHT])  # None: still
+        # WIND_COV first (it takes the sequence number before ODOMETRY's), then the batch
+        winds = [v.wind_telemetry(t_s, wind_ned_mps[k], x[st.HEIGHT])  # None: still air
+                 for k, (v, x) in enumerate(zip(self.vehicles, states, strict=True))]
+        telemetry = self._controller_telemetry(t_s, states, airspeeds_mps)
+        for k, (v, wind_frame, (od, hud)) in enumerate(zip(self.vehicles, winds, telemetry,
+                                                             strict=True)):
             if wind_frame is not None:
                 send_on(onboard_out[k], wind_frame, t_s)
-            od, hud = v.controller_telemetry(t_s, x, va, self._estimate_tail(k))
             send_on(onboard_out[k], od, t_s)
             send_on(onboard_out[k], hud, t_s)
             if self._gcs_telemetry:
@@ -212,17 +230,59 @@ class MavlinkPath(ControlPath):
         net.deliver_due(t_s)
         return self._vehicle_controls(), ran
 
+    def _controller_telemetry(self, t_s: float, states: np.ndarray,
+                              airspeeds_mps: np.ndarray) -> list[tuple[bytes, bytes]]:
+        """Every vehicle's ODOMETRY and VFR_HUD of the tick, framed together
+        (:class:`~xrae_jsbsim.mavlink.batch_endpoints.VehicleTelemetry`); one by one in a
+        formation under :data:`BATCH_MIN_AGENTS` or when a state is not finite (the
+        vehicle's own checks then apply)."""
+        tails = [self._estimate_tail(k) for k in range(len(self.vehicles))]
+        if (len(self.vehicles) >= BATCH_MIN_AGENTS and np.isfinite(states).all()
+                and np.isfinite(airspeeds_mps).all()):
+            od, hud = self._telemetry.frames(t_s, states, airspeeds_mps, tails)
+            return list(zip(od, hud, strict=True))
+        return [v.controller_telemetry(t_s, x, va, tail) for v, x, va, tail in
+                zip(self.vehicles, states, airspeeds_mps.tolist(), tails, strict=True)]
+
     def _run_agents(self, t_s: float) -> np.ndarray:
-        """Step every agent side; send what it answers. Which agents ran (N,) bool."""
+        """Step every agent side; send what it answers, in agent order. Which agents ran
+        (N,) bool. The in-process agents decide first and frame together
+        (:class:`~xrae_jsbsim.mavlink.batch_endpoints.AgentFrames`); any other side steps
+        at its turn (a wrapped agent may send frames of its own meanwhile)."""
         send_on = self.network.send_on
+        decided: list[AgentController] = []
+        decisions: dict[int, Decision] = {}
+        for k, c in enumerate(self._in_process):
+            if c is not None and (d := c.decide()) is not None:
+                decided.append(c)
+                decisions[k] = d
+        framed = dict(zip(decisions, self._agent_frames.frames(
+            decided, list(decisions.values())), strict=True))
+        verdicts = self._vet(framed, t_s)
         ran = np.zeros(len(self.agents), bool)
-        for k, a in enumerate(self.agents):
-            out = a.step()
+        net = self.network
+        for k, (a, c) in enumerate(zip(self.agents, self._in_process, strict=True)):
+            out = framed.get(k) if c is not None else a.step()
             if out is not None:
                 ran[k] = True
                 send_on(self._agent_onboard[k], out[0], t_s)
-                send_on(self._agent_radio[k], out[1], t_s)
+                if k in verdicts:
+                    net.send_vetted(self._agent_radio[k], out[1], t_s, verdicts[k])
+                else:
+                    send_on(self._agent_radio[k], out[1], t_s)
         return ran
+
+    def _vet(self, framed: dict[int, tuple[bytes, bytes]], t_s: float) -> dict[int, str | None]:
+        """The neighbour guard's verdicts on the shared vectors of ``framed`` (agent index ->
+        frames), checked as one batch; only agents with neighbour links (the network
+        checks nothing else)."""
+        if self.network.guard is None:
+            return {}
+        radio = self._agent_radio
+        ks = [k for k in framed if radio[k]]
+        kinds = self.network.guard.check_batch([self.agents[k].sysid for k in ks],
+                                               [framed[k][1] for k in ks], t_s)
+        return dict(zip(ks, kinds, strict=True))
 
     def _estimate_tail(self, k: int) -> bytes | None:
         """ODOMETRY's covariance fields of vehicle k's estimate (None: the truth is sent)."""
