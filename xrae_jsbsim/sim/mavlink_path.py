@@ -31,6 +31,7 @@ from typing import Any, Protocol
 
 import numpy as np
 
+from controllers.batch import BatchLaw, batch_groups
 from controllers.interface import References
 from xrae_jsbsim import states as st
 from xrae_jsbsim.faults import FaultLog
@@ -45,6 +46,9 @@ from xrae_jsbsim.mavlink.tlog import TlogRecorder
 from xrae_jsbsim.mavlink.vehicle import Vehicle, VehicleSettings, odometry_tail
 from xrae_jsbsim.sensing import InsEkf, OnboardEstimation
 from xrae_jsbsim.sim.control_path import ControlPath, PathRows, PathSetup
+from xrae_jsbsim.sim.direct_batch import LawRows
+from xrae_jsbsim.sim.mavlink_batch import AgentBatch
+from xrae_jsbsim.sim.mavlink_inbox import AgentInbox
 
 __all__ = ["BATCH_MIN_AGENTS", "AgentSide", "MavlinkPath", "endpoint_counters"]
 
@@ -54,6 +58,8 @@ __all__ = ["BATCH_MIN_AGENTS", "AgentSide", "MavlinkPath", "endpoint_counters"]
 #: repay (docs/performance.md: +40 % CPU per agent-tick at N = 4, -17 % at N = 100).
 #: Smaller formations frame one endpoint at a time; the bytes are the same either way.
 BATCH_MIN_AGENTS = 16
+#: ControlCommand's order (elevator, throttle, aileron, rudder) -> CONTROL_NAMES' order.
+_TO_CONTROL_NAMES = [0, 2, 3, 1]
 
 class AgentSide(Protocol):
     """What stands where an agent stands on the MAVLink path: the in-process
@@ -158,16 +164,28 @@ class MavlinkPath(ControlPath):
         #: The ground's link to one vehicle, by system id (a frame of a port of its own).
         self._ground_to = {link.dst.index: [link] for link in self._ground_out}
         self._wire()
-        #: The vehicles' ODOMETRY and VFR_HUD framed together (the same bytes as one by one).
-        self._telemetry = VehicleTelemetry(self.vehicles)
-        #: The in-process agents' commands and shared vectors framed together; which agent
-        #: sides are in-process agents (others, wrapped or external, frame their own).
-        self._agent_frames = AgentFrames()
-        batched = len(self.agents) >= BATCH_MIN_AGENTS
-        self._in_process: list[AgentController | None] = [
-            a if batched and type(a) is AgentController else None for a in self.agents]
+        self._telemetry = VehicleTelemetry(self.vehicles)  # ODOMETRY, VFR_HUD framed together
+        self._agent_frames = AgentFrames()  # the in-process agents' answers framed together
+        self._in_process = self._in_process_agents()
+        self._agent_batches = self._law_batches() if setup.batch else []
+        self._law_rows = _law_rows(len(self.agents), self._agent_batches)
+        self._inbox = self._agent_inbox()  # their frames parsed together
         #: Reference commands this path's own ground station sent (the scenario's steps).
         self.reference_commands_sent = 0
+
+    def _in_process_agents(self) -> list[AgentController | None]:
+        """Each agent side that is an in-process agent controller of a formation of at least
+        :data:`BATCH_MIN_AGENTS` (batched), else None (wrapped, external: on its own)."""
+        batched = len(self.agents) >= BATCH_MIN_AGENTS
+        return [a if batched and type(a) is AgentController else None for a in self.agents]
+
+    def _agent_inbox(self) -> AgentInbox:
+        """The inbox of the in-process agents, made the sink of the links into them."""
+        inbox = AgentInbox(self._in_process)
+        for link in self.network.links():
+            if link.dst.kind is NodeKind.AGENT and self._in_process[link.dst.index - 1]:
+                link.sink = inbox.sink(link.dst.index - 1)
+        return inbox
 
     def _agent_side(self, agent_id: int, channels: ChannelMap, setup: PathSetup) -> AgentSide:
         """Agent ``agent_id``'s side: the in-process agent controller of its law."""
@@ -221,14 +239,19 @@ class MavlinkPath(ControlPath):
             for to, frame in side.poll(t_s):
                 send_on(self._ground_out if to == ALL_VEHICLES else self._ground_to.get(to, []),
                         frame, t_s)
-        net.deliver_due(t_s)
+        self._deliver(t_s)
         ran = self._run_agents(t_s)
-        net.deliver_due(t_s)
+        self._deliver(t_s)
         for k, v in enumerate(self.vehicles):
             for frame in v.check_failsafe(t_s):
                 send_on(self._gcs_out[k], frame, t_s)
-        net.deliver_due(t_s)
+        self._deliver(t_s)
         return self._vehicle_controls(), ran
+
+    def _deliver(self, t_s: float) -> None:
+        """Deliver every frame due at ``t_s`` [s]; the in-process agents parse theirs."""
+        self.network.deliver_due(t_s)
+        self._inbox.flush()
 
     def _controller_telemetry(self, t_s: float, states: np.ndarray,
                               airspeeds_mps: np.ndarray) -> list[tuple[bytes, bytes]]:
@@ -250,12 +273,18 @@ class MavlinkPath(ControlPath):
         (:class:`~xrae_jsbsim.mavlink.batch_endpoints.AgentFrames`); any other side steps
         at its turn (a wrapped agent may send frames of its own meanwhile)."""
         send_on = self.network.send_on
-        decided: list[AgentController] = []
         decisions: dict[int, Decision] = {}
+        for b in self._agent_batches:
+            for k, d in zip(b.index.tolist(), b.decide(), strict=True):
+                if d is not None:
+                    decisions[k] = d
+        law_rows = self._law_rows
         for k, c in enumerate(self._in_process):
-            if c is not None and (d := c.decide()) is not None:
-                decided.append(c)
+            if c is not None and (law_rows is None or not law_rows.known[k]) and (
+                    d := c.decide()) is not None:
                 decisions[k] = d
+        decisions = dict(sorted(decisions.items()))
+        decided = [self._agent_controller(k) for k in decisions]
         framed = dict(zip(decisions, self._agent_frames.frames(
             decided, list(decisions.values())), strict=True))
         verdicts = self._vet(framed, t_s)
@@ -271,6 +300,22 @@ class MavlinkPath(ControlPath):
                 else:
                     send_on(self._agent_radio[k], out[1], t_s)
         return ran
+
+    def _agent_controller(self, k: int) -> AgentController:
+        c = self._in_process[k]
+        assert c is not None
+        return c
+
+    def _law_batches(self) -> list[AgentBatch]:
+        """The batched laws (:func:`controllers.batch.batch_groups`) of the in-process
+        agents' controllers, each with its agents."""
+        members = [c for c in self._in_process if c is not None]
+        if not members:
+            return []
+        batches, _ = batch_groups([c.law for c in members])
+        by_id = {c.sysid: c for c in members}
+        return [AgentBatch(b, [by_id[int(i)] for i in b.agent_ids.tolist()])
+                for b in batches if isinstance(b, BatchLaw)]
 
     def _vet(self, framed: dict[int, tuple[bytes, bytes]], t_s: float) -> dict[int, str | None]:
         """The neighbour guard's verdicts on the shared vectors of ``framed`` (agent index ->
@@ -305,7 +350,7 @@ class MavlinkPath(ControlPath):
         net = self.network
         if not net.in_flight:
             return None
-        net.deliver_due(t_s)
+        self._deliver(t_s)
         if any(v.controls_changed for v in self.vehicles):
             return self._vehicle_controls()
         return None
@@ -328,8 +373,13 @@ class MavlinkPath(ControlPath):
 
     def record_rows(self) -> PathRows:
         """The vehicles' failsafe; the references and last commands the agents hold."""
+        rows = self._law_rows
+        if rows is not None:
+            for b in self._agent_batches:
+                rows.used[b.index], rows.dropped[b.index] = b.used, b.dropped
+                rows.saturated[b.index] = b.saturated[:, _TO_CONTROL_NAMES]
         return PathRows(np.array([v.watchdog.active for v in self.vehicles]),
-                        self._references(), self._details())
+                        self._references(), self._details(), rows)
 
     def _references(self) -> list[References]:
         return [a.references for a in self.agents]
@@ -371,6 +421,17 @@ class MavlinkPath(ControlPath):
         """Close the ground sides (sockets)."""
         for side in self._ground:
             side.close()
+
+
+def _law_rows(n: int, batches: list[AgentBatch]) -> LawRows | None:
+    """The record's rows of the batched laws' agents (None: no batch)."""
+    if not batches:
+        return None
+    rows = LawRows(np.zeros(n, bool), np.zeros(n, np.int32), np.zeros(n, np.int32),
+                   np.zeros((n, 4), bool))
+    for b in batches:
+        rows.known[b.index] = True
+    return rows
 
 
 def endpoint_counters(node: Vehicle | AgentSide) -> dict[str, int]:
