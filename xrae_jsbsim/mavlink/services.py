@@ -4,7 +4,9 @@ Every request a ground station may send gets the answer its MAVLink
 microservice specifies, or a clean refusal that is counted:
 
 - commands (COMMAND_LONG and COMMAND_INT, the same set): DO_CHANGE_ALTITUDE,
-  DO_CHANGE_SPEED, REQUEST_MESSAGE, REQUEST_AUTOPILOT_CAPABILITIES, GET_HOME_POSITION,
+  DO_CHANGE_SPEED, CONDITION_YAW (a formation's heading, :mod:`.formation_service`;
+  unsupported without a formation frame), REQUEST_MESSAGE,
+  REQUEST_AUTOPILOT_CAPABILITIES, GET_HOME_POSITION,
   SET_MESSAGE_INTERVAL, GET_MESSAGE_INTERVAL, COMPONENT_ARM_DISARM, DO_SET_MODE
   (and the SET_MODE message that stands for it); any other: COMMAND_ACK
   MAV_RESULT_UNSUPPORTED;
@@ -42,6 +44,11 @@ _MISSION_TYPES = (_M.MAV_MISSION_TYPE_MISSION, _M.MAV_MISSION_TYPE_FENCE,
 _QUIET = frozenset({"HEARTBEAT", "SYSTEM_TIME", "MISSION_ACK", "COMMAND_ACK", "RADIO_STATUS"})
 
 
+#: The reference output each reference command changes (forwarded to an agent tracking it).
+_REFERENCE_OUTPUTS = {_M.MAV_CMD_DO_CHANGE_ALTITUDE: "height",
+                      _M.MAV_CMD_DO_CHANGE_SPEED: "airspeed"}
+
+
 class ServedVehicle(Protocol):
     """What the services need of the vehicle they answer for (:class:`~.vehicle.Vehicle`).
 
@@ -52,6 +59,7 @@ class ServedVehicle(Protocol):
     endpoint: Endpoint
     stats: VehicleStats
     params: ParameterTable
+    tracked: frozenset[str]
 
     def for_me(self, target_system: int, target_component: int) -> bool:
         """Whether a request addresses this vehicle."""
@@ -83,6 +91,11 @@ class ServedVehicle(Protocol):
 
     def change_speed(self, speed_type: float, airspeed_mps: float) -> int:
         """Apply MAV_CMD_DO_CHANGE_SPEED; returns a MAV_RESULT."""
+        ...
+
+    def condition_yaw(self, target_deg: float, rate_dps: float, direction: float,
+                      relative: float) -> int:
+        """Apply MAV_CMD_CONDITION_YAW (the formation's heading); returns a MAV_RESULT."""
         ...
 
 
@@ -163,8 +176,10 @@ class GroundServices:
             msg.command, result, 0, 0, msg.get_srcSystem(), msg.get_srcComponent()))
         if then is not None:  # the answer a command asked for comes after its ACK
             self._reply(replies, link, t_s, then)
-        if result == _M.MAV_RESULT_ACCEPTED and msg.command in (
-                _M.MAV_CMD_DO_CHANGE_ALTITUDE, _M.MAV_CMD_DO_CHANGE_SPEED):
+        output = _REFERENCE_OUTPUTS.get(msg.command)
+        if result == _M.MAV_RESULT_ACCEPTED and output in v.tracked:
+            # to the agent whose law tracks it (in a formation frame a vehicle accepts a
+            # height or airspeed for the formation also when its law does not)
             forward = _M.MAVLink_command_long_message(
                 v.sysid, AGENT_COMPID, msg.command, 0, *params)
             replies.append(("onboard", v.endpoint.encode(forward, t_s)))
@@ -178,6 +193,8 @@ class GroundServices:
             return v.change_altitude(p[0], p[1]), None
         if command == _M.MAV_CMD_DO_CHANGE_SPEED:
             return v.change_speed(p[0], p[1]), None
+        if command == _M.MAV_CMD_CONDITION_YAW:
+            return v.condition_yaw(p[0], p[1], p[2], p[3]), None
         if command == _M.MAV_CMD_REQUEST_MESSAGE:
             m = v.message(_msg_id(p[0]), t_s)
             return (_M.MAV_RESULT_ACCEPTED, m) if m is not None else (

@@ -42,12 +42,14 @@ from controllers.interface import (
     NeighbourSample,
     OwnMeasurement,
     References,
+    SlotReference,
     Tick,
     check_output,
     fault_text,
 )
 from xrae_jsbsim import states as st
 from xrae_jsbsim.faults import CONTROLLER_FAULT, LINK_CUT, FaultLog
+from xrae_jsbsim.formation_frame import FrameCommand
 from xrae_jsbsim.frames import air_relative_v_mps
 from xrae_jsbsim.mavlink.network import agent
 from xrae_jsbsim.sim.control_path import ControlPath, LoopError, PathRows, PathSetup
@@ -75,7 +77,10 @@ class DirectPath(ControlPath):
         self._refs = np.tile(np.array(setup.references, float), (n, 1))
         self._details: list[Any] = [None] * n
         self._no_failsafe = np.zeros(n, bool)
-        batches, rest = (batch_groups(self.laws) if setup.batch
+        #: The formation's moving frame (None: the paper's heights, Tick.slot None).
+        self.frame = setup.frame
+        # the batched laws take no slot: a formation in a moving frame calls each law
+        batches, rest = (batch_groups(self.laws) if setup.batch and setup.frame is None
                          else ([], list(range(n))))
         #: The batched groups of built-in laws (:mod:`xrae_jsbsim.sim.direct_batch`).
         self.slots = [BatchSlot(b, self.laws, self.network) for b in batches]
@@ -101,8 +106,10 @@ class DirectPath(ControlPath):
         faults: list[tuple[int, Exception]] = []
         ticks = self._run_slots(t_s, states, airspeeds_mps, v_air, controls, ran, faults)
         shared: dict[int, np.ndarray] = {}
+        slots = self.frame.slots(t_s) if self.frame is not None else None
         for i in self.rest:
-            vector = self._run_one(i, t_s, states, airspeeds_mps, v_air, controls, ran, faults)
+            vector = self._run_one(i, t_s, states, airspeeds_mps, v_air, controls, ran, faults,
+                                   None if slots is None else slots[i])
             if vector is not None:
                 shared[i] = vector
         for i, exc in sorted(faults, key=lambda f: f[0]):
@@ -137,8 +144,10 @@ class DirectPath(ControlPath):
 
     def _run_one(self, i: int, t_s: float, states: np.ndarray, airspeeds_mps: np.ndarray,
                  v_air: np.ndarray | None, controls: np.ndarray, ran: np.ndarray,
-                 faults: list[tuple[int, Exception]]) -> np.ndarray | None:
-        """Controller ``i`` (0-based) called on its own; its checked vector, or None."""
+                 faults: list[tuple[int, Exception]], slot: SlotReference | None = None
+                 ) -> np.ndarray | None:
+        """Controller ``i`` (0-based) called on its own, with its ``slot`` in the moving
+        frame (None: none); its checked vector, or None."""
         law = self.laws[i]
         x = states[i].tolist()
         own = OwnMeasurement(
@@ -150,7 +159,7 @@ class DirectPath(ControlPath):
         )
         refs = References(float(self._refs[i, 0]), float(self._refs[i, 1]))
         try:
-            out = law.step(Tick(t_s, own, self._inbox[i], refs))
+            out = law.step(Tick(t_s, own, self._inbox[i], refs, slot))
             cmd, vector, _ = check_output(out, law.shared_size, self._limits)
         except Exception as exc:  # a controller fault: this aircraft flies trim
             faults.append((i, exc))
@@ -238,6 +247,21 @@ class DirectPath(ControlPath):
             self._refs[agent_id - 1, 0] = float(height_m)
         if airspeed_mps is not None:
             self._refs[agent_id - 1, 1] = float(airspeed_mps)
+
+    def formation_command(self, t_s: float, command: FrameCommand) -> None:
+        """The frame flies ``command`` from ``t_s`` [s] at once (no vehicle to command); its
+        height and airspeed become every law's references too where the law tracks them,
+        as the vehicles forward them on the MAVLink path."""
+        if self.frame is None:
+            super().formation_command(t_s, command)
+            return
+        command.apply(self.frame, t_s)
+        for law in self.laws:
+            tracked = law.tracked
+            self.set_reference(
+                law.agent_id, t_s,
+                command.height_m if "height" in tracked else None,
+                command.airspeed_mps if "airspeed" in tracked else None)
 
     def record_rows(self) -> PathRows:
         """No failsafe; the laws' references and details (the batches' as rows)."""

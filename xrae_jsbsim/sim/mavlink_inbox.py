@@ -4,8 +4,9 @@ On the MAVLink path the network hands each frame to its link's sink, one at a
 time, as before: the links' counters, cuts, loss and latency are untouched.
 For the in-process agents of a batched formation the sink only notes the
 frame (:meth:`AgentInbox.sink`); after each delivery :meth:`AgentInbox.flush`
-parses what arrived: the ODOMETRY, VFR_HUD and DEBUG_FLOAT_ARRAY frames of
-all agents by type with :class:`~xrae_jsbsim.mavlink.batch_codec.BatchDecoder`
+parses what arrived: the ODOMETRY, VFR_HUD and (the neighbours')
+DEBUG_FLOAT_ARRAY frames of all agents by type with
+:class:`~xrae_jsbsim.mavlink.batch_codec.BatchDecoder`
 (headers, lengths, CRCs in one compiled loop; each signed frame verified by
 its receiver's endpoint), and each accepted frame goes to the receiving
 agent's own handler with the values :class:`~xrae_jsbsim.mavlink.codec.FrameDecoder`
@@ -83,7 +84,9 @@ class AgentInbox:
         for k, t_s, frame in noted:
             msg_id = (frame[7] | (frame[8] << 8) | (frame[9] << 16)
                       if len(frame) >= 12 and frame[0] == 0xFD else -1)
-            if msg_id not in self._decoders:
+            if msg_id not in self._decoders or (msg_id == DFA.msg_id
+                                                and frame[6] != AGENT_COMPID):
+                # any other message, and the vehicle's own DEBUG_FLOAT_ARRAY (XRAE_SLOT)
                 if k in rank:
                     self._parse_all(groups)
                     rank.clear()

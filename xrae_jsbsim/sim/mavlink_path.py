@@ -27,17 +27,20 @@ once per tick (and at a physics step where a delayed frame changed them).
 
 from __future__ import annotations
 
+import math
 from typing import Any, Protocol
 
 import numpy as np
 
 from controllers.batch import BatchLaw, batch_groups
-from controllers.interface import References
+from controllers.interface import References, SlotReference
 from xrae_jsbsim import states as st
 from xrae_jsbsim.faults import FaultLog
+from xrae_jsbsim.formation_frame import FormationFrame, FrameCommand
 from xrae_jsbsim.mavlink.agent import AgentController, Decision
 from xrae_jsbsim.mavlink.batch_endpoints import AgentFrames, VehicleTelemetry
 from xrae_jsbsim.mavlink.counters import Counters, rejections
+from xrae_jsbsim.mavlink.formation_service import FormationService
 from xrae_jsbsim.mavlink.ground import ALL_VEHICLES, GroundSide, GroundStation, UdpGroundLink
 from xrae_jsbsim.mavlink.messages import GpsFix
 from xrae_jsbsim.mavlink.network import Link, LinkKind, Network, NodeKind, agent, gcs, vehicle
@@ -49,6 +52,7 @@ from xrae_jsbsim.sim.control_path import ControlPath, PathRows, PathSetup
 from xrae_jsbsim.sim.direct_batch import LawRows
 from xrae_jsbsim.sim.mavlink_batch import AgentBatch
 from xrae_jsbsim.sim.mavlink_inbox import AgentInbox
+from xrae_jsbsim.vehicle_limits import FORMATION_SHAPES
 
 __all__ = ["BATCH_MIN_AGENTS", "AgentSide", "MavlinkPath", "endpoint_counters"]
 
@@ -142,9 +146,12 @@ class MavlinkPath(ControlPath):
         refs = setup.references
         #: The in-process agent controllers (:meth:`_agent_side` makes them).
         self._controllers: list[AgentController] = []
+        #: The run's one formation frame (None: the paper's heights): the vehicles take its
+        #: commands, the path flies them on it and hands every vehicle its agent's slot.
+        self.frame = setup.frame
         self.vehicles = [Vehicle(law.agent_id, setup.trim_controls[k], channels, settings,
                                  refs.height_m, refs.airspeed_mps, setup.signing_key,
-                                 frozenset(law.tracked))
+                                 frozenset(law.tracked), _formation_service(setup.frame))
                          for k, law in enumerate(setup.laws)]
         for v in self.vehicles[1:]:  # one clock (SYSTEM_TIME's origin) for the whole run
             v.unix_start_s = self.vehicles[0].unix_start_s
@@ -167,11 +174,19 @@ class MavlinkPath(ControlPath):
         self._telemetry = VehicleTelemetry(self.vehicles)  # ODOMETRY, VFR_HUD framed together
         self._agent_frames = AgentFrames()  # the in-process agents' answers framed together
         self._in_process = self._in_process_agents()
-        self._agent_batches = self._law_batches() if setup.batch else []
+        # batched laws take no slot: a formation in a moving frame steps each agent's law
+        self._agent_batches = (self._law_batches() if setup.batch and setup.frame is None
+                               else [])
         self._law_rows = _law_rows(len(self.agents), self._agent_batches)
         self._inbox = self._agent_inbox()  # their frames parsed together
-        #: Reference commands this path's own ground station sent (the scenario's steps).
+        #: Reference commands this path's own ground station sent (the scenario's steps), as
+        #: the vehicles count them (a formation command: one per vehicle it reaches).
         self.reference_commands_sent = 0
+        #: Parameter writes this path's own ground station sent (the formation's shape,
+        #: spacing and bank limit: one per vehicle).
+        self.parameter_commands_sent = 0
+        #: Formation commands the frame flew (distinct per tick, from the vehicles).
+        self.formation_commands_flown = 0
 
     def _in_process_agents(self) -> list[AgentController | None]:
         """Each agent side that is an in-process agent controller of a formation of at least
@@ -216,18 +231,31 @@ class MavlinkPath(ControlPath):
 
     def commands(self, t_s: float, states: np.ndarray, airspeeds_mps: np.ndarray,
                  wind_ned_mps: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """The tick over MAVLink (module docstring); the vehicles' controls and who ran."""
+        """The tick over MAVLink (module docstring); the vehicles' controls and who ran.
+
+        In a formation frame the ground sides go first: the frame takes the commands the
+        vehicles accepted at t, and every vehicle sends its agent's slot of t (XRAE_SLOT)
+        before ODOMETRY, inside the tick's inputs (docs/mavlink.md, "The tick")."""
         net = self.network
         send_on = net.send_on
         onboard_out = self._onboard_out
-        # WIND_COV first (it takes the sequence number before ODOMETRY's), then the batch
-        winds = [v.wind_telemetry(t_s, wind_ned_mps[k], x[st.HEIGHT])  # None: still air
-                 for k, (v, x) in enumerate(zip(self.vehicles, states, strict=True))]
+        slots = None
+        if self.frame is not None:
+            self._poll_ground(t_s)
+            self._deliver(t_s)
+            slots = self._fly_frame(t_s)
+        # WIND_COV and XRAE_SLOT first (they take sequence numbers before ODOMETRY's), then
+        # every vehicle's ODOMETRY and VFR_HUD at once
+        early: list[list[bytes]] = []
+        for k, (v, x) in enumerate(zip(self.vehicles, states, strict=True)):
+            wind_frame = v.wind_telemetry(t_s, wind_ned_mps[k], x[st.HEIGHT])  # None: still
+            early.append(([] if wind_frame is None else [wind_frame])
+                         + ([] if slots is None else [v.slot_telemetry(t_s, slots[k])]))
         telemetry = self._controller_telemetry(t_s, states, airspeeds_mps)
-        for k, (v, wind_frame, (od, hud)) in enumerate(zip(self.vehicles, winds, telemetry,
-                                                             strict=True)):
-            if wind_frame is not None:
-                send_on(onboard_out[k], wind_frame, t_s)
+        for k, (v, pre, (od, hud)) in enumerate(zip(self.vehicles, early, telemetry,
+                                                      strict=True)):
+            for frame in pre:
+                send_on(onboard_out[k], frame, t_s)
             send_on(onboard_out[k], od, t_s)
             send_on(onboard_out[k], hud, t_s)
             if self._gcs_telemetry:
@@ -235,10 +263,8 @@ class MavlinkPath(ControlPath):
                     _give_gps_fix(self._sensing, k, v)
                 for frame in v.gcs_telemetry(t_s):
                     send_on(self._gcs_out[k], frame, t_s)
-        for side in self._ground:
-            for to, frame in side.poll(t_s):
-                send_on(self._ground_out if to == ALL_VEHICLES else self._ground_to.get(to, []),
-                        frame, t_s)
+        if slots is None:
+            self._poll_ground(t_s)
         self._deliver(t_s)
         ran = self._run_agents(t_s)
         self._deliver(t_s)
@@ -266,6 +292,28 @@ class MavlinkPath(ControlPath):
             return list(zip(od, hud, strict=True))
         return [v.controller_telemetry(t_s, x, va, tail) for v, x, va, tail in
                 zip(self.vehicles, states, airspeeds_mps.tolist(), tails, strict=True)]
+
+    def _poll_ground(self, t_s: float) -> None:
+        """Send what the ground sides queued (to one vehicle or all)."""
+        send_on = self.network.send_on
+        for side in self._ground:
+            for to, frame in side.poll(t_s):
+                send_on(self._ground_out if to == ALL_VEHICLES else self._ground_to.get(to, []),
+                        frame, t_s)
+
+    def _fly_frame(self, t_s: float) -> list[SlotReference]:
+        """The formation commands the vehicles accepted onto the frame (each distinct command
+        of the tick once, in the order first seen); every agent's slot at ``t_s``."""
+        frame = self.frame
+        assert frame is not None
+        taken: list[FrameCommand] = []
+        for v in self.vehicles:
+            if v.formation is not None:
+                taken.extend(c for c in v.formation.take() if c not in taken)
+        for command in taken:
+            command.apply(frame, t_s)
+        self.formation_commands_flown += len(taken)
+        return frame.slots(t_s)
 
     def _run_agents(self, t_s: float) -> np.ndarray:
         """Step every agent side; send what it answers, in agent order. Which agents ran
@@ -371,6 +419,39 @@ class MavlinkPath(ControlPath):
                 t_s, agent_id, mavlink2.MAV_CMD_DO_CHANGE_SPEED,
                 (float(mavlink2.SPEED_TYPE_AIRSPEED), float(airspeed_mps), -1.0))
 
+    def formation_command(self, t_s: float, command: FrameCommand) -> None:
+        """The ground station sends ``command`` to every vehicle at the next tick: PARAM_SET
+        XRAE_FORM_SHAPE, XRAE_FORM_SPACE, XRAE_FORM_BANK, then COMMAND_LONG CONDITION_YAW,
+        DO_CHANGE_SPEED, DO_CHANGE_ALTITUDE (docs/mavlink.md); the frame flies what the
+        vehicles accept (:meth:`_fly_frame`)."""
+        if self.frame is None:
+            super().formation_command(t_s, command)
+            return
+        gs, n = self.ground_station, len(self.vehicles)
+        params = []
+        if command.shape is not None:
+            params.append(("XRAE_FORM_SHAPE", float(FORMATION_SHAPES.index(command.shape))))
+        if command.spacing_m is not None:
+            params.append(("XRAE_FORM_SPACE", float(command.spacing_m)))
+        if command.bank_limit_rad is not None:
+            params.append(("XRAE_FORM_BANK", math.degrees(command.bank_limit_rad)))
+        for name, value in params:
+            gs.param_set(t_s, ALL_VEHICLES, name, value)
+        self.parameter_commands_sent += n * len(params)
+        if command.heading_rad is not None:  # an absolute course in 0..360 deg, as asked
+            deg = math.degrees(command.heading_rad)
+            gs.command_long(t_s, ALL_VEHICLES, mavlink2.MAV_CMD_CONDITION_YAW, (
+                deg if command.relative else deg % 360.0, math.degrees(command.rate_rps),
+                float(command.direction), float(command.relative)))
+        if command.airspeed_mps is not None:
+            gs.command_long(t_s, ALL_VEHICLES, mavlink2.MAV_CMD_DO_CHANGE_SPEED,
+                            (float(mavlink2.SPEED_TYPE_AIRSPEED), command.airspeed_mps, -1.0))
+        if command.height_m is not None:
+            gs.command_long(t_s, ALL_VEHICLES, mavlink2.MAV_CMD_DO_CHANGE_ALTITUDE,
+                            (command.height_m, float(mavlink2.MAV_FRAME_GLOBAL)))
+        self.reference_commands_sent += n * sum(
+            x is not None for x in (command.heading_rad, command.airspeed_mps, command.height_m))
+
     def record_rows(self) -> PathRows:
         """The vehicles' failsafe; the references and last commands the agents hold."""
         rows = self._law_rows
@@ -404,6 +485,9 @@ class MavlinkPath(ControlPath):
             "rejected": rejections(vehicles, ground, self.neighbour_guard.refused),
             "refused_senders": self.neighbour_guard.senders(),
             "reference_commands_sent": self.reference_commands_sent,
+            **({} if self.frame is None else {
+                "parameter_commands_sent": self.parameter_commands_sent,
+                "formation_commands_flown": self.formation_commands_flown}),
         }
 
     def attach_tlog(self, recorder: TlogRecorder) -> None:
@@ -432,6 +516,14 @@ def _law_rows(n: int, batches: list[AgentBatch]) -> LawRows | None:
     for b in batches:
         rows.known[b.index] = True
     return rows
+
+
+def _formation_service(frame: FormationFrame | None) -> FormationService | None:
+    """A vehicle's formation commands in ``frame`` (None: no frame)."""
+    if frame is None:
+        return None
+    spacing = 30.0 if frame.spacing_m is None else frame.spacing_m
+    return FormationService(frame.shape, spacing, math.degrees(frame.limits.bank_limit_rad))
 
 
 def endpoint_counters(node: Vehicle | AgentSide) -> dict[str, int]:
