@@ -88,3 +88,38 @@ def test_batched_gate_refuses_what_the_gate_refuses(monkeypatch: pytest.MonkeyPa
     assert one.counters["refused_senders"] == batch.counters["refused_senders"]
     kinds: Any = batch.counters["rejected"]
     assert all(kinds[k] > 0 for k in NEIGHBOUR_REJECTION_KINDS if k != "not_shared_vector")
+
+
+@pytest.mark.slow  # four 3 s runs in a moving frame: 4-8 s measured
+def test_batched_frames_fly_a_moving_frame_as_one_by_one(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    """A V of four turning and changing shape (the frame's XRAE_SLOT before ODOMETRY, the
+    formation commands through the vehicles): batched frames and inbox, laws one by one
+    (batched laws take no slot), the same flight and counters bit for bit."""
+    from test_formation_paths import BASE
+
+    from xrae_jsbsim.sim.scenario import scenario_from_dict
+
+    runs = []
+    for batched in (False, True):
+        with monkeypatch.context() as m:
+            m.setattr(mavlink_path, "BATCH_MIN_AGENTS", 1 if batched else 10**6)
+            runs.append(run_scenario(scenario_from_dict(BASE), "linear"))
+    one, batch = runs
+    _same(one, batch)
+    assert batch.record.slot_m is not None
+    np.testing.assert_array_equal(one.record.slot_m, batch.record.slot_m)
+    assert batch.counters["formation_commands_flown"] == 4
+    # every law was handed its slot (XRAE_SLOT parsed by the agents) at every tick, batched
+    from test_formation_paths import _fly, _slot_array
+
+    flown = []
+    for batched in (False, True):
+        with monkeypatch.context() as m:
+            m.setattr(mavlink_path, "BATCH_MIN_AGENTS", 1 if batched else 10**6)
+            flown.append(_fly(BASE, "mavlink")[0])
+    for a, b in zip(*flown, strict=True):
+        assert len(a.ticks) == len(b.ticks) == 3 * 40
+        for ta, tb in zip(a.ticks, b.ticks, strict=True):
+            assert ta.slot is not None and tb.slot is not None
+            np.testing.assert_array_equal(_slot_array(ta.slot), _slot_array(tb.slot))
