@@ -32,11 +32,13 @@ from typing import Any, Protocol
 
 import numpy as np
 
+from controllers.batch import BatchLaw, batch_groups
 from controllers.interface import References, SlotReference
 from xrae_jsbsim import states as st
 from xrae_jsbsim.faults import FaultLog
 from xrae_jsbsim.formation_frame import FormationFrame, FrameCommand
-from xrae_jsbsim.mavlink.agent import AgentController
+from xrae_jsbsim.mavlink.agent import AgentController, Decision
+from xrae_jsbsim.mavlink.batch_endpoints import AgentFrames, VehicleTelemetry
 from xrae_jsbsim.mavlink.counters import Counters, rejections
 from xrae_jsbsim.mavlink.formation_service import FormationService
 from xrae_jsbsim.mavlink.ground import ALL_VEHICLES, GroundSide, GroundStation, UdpGroundLink
@@ -47,9 +49,21 @@ from xrae_jsbsim.mavlink.tlog import TlogRecorder
 from xrae_jsbsim.mavlink.vehicle import Vehicle, VehicleSettings, odometry_tail
 from xrae_jsbsim.sensing import InsEkf, OnboardEstimation
 from xrae_jsbsim.sim.control_path import ControlPath, PathRows, PathSetup
+from xrae_jsbsim.sim.direct_batch import LawRows
+from xrae_jsbsim.sim.mavlink_batch import AgentBatch
+from xrae_jsbsim.sim.mavlink_inbox import AgentInbox
 from xrae_jsbsim.vehicle_limits import FORMATION_SHAPES
 
-__all__ = ["AgentSide", "MavlinkPath", "endpoint_counters"]
+__all__ = ["BATCH_MIN_AGENTS", "AgentSide", "MavlinkPath", "endpoint_counters"]
+
+#: Smallest formation whose hot frames are framed and checked in batches
+#: (:mod:`xrae_jsbsim.mavlink.batch_endpoints`, ``NeighbourGuard.check_batch``): a batch
+#: costs a few hundred microseconds a tick whatever its size, which 4 agents do not
+#: repay (docs/performance.md: +40 % CPU per agent-tick at N = 4, -17 % at N = 100).
+#: Smaller formations frame one endpoint at a time; the bytes are the same either way.
+BATCH_MIN_AGENTS = 16
+#: ControlCommand's order (elevator, throttle, aileron, rudder) -> CONTROL_NAMES' order.
+_TO_CONTROL_NAMES = [0, 2, 3, 1]
 
 class AgentSide(Protocol):
     """What stands where an agent stands on the MAVLink path: the in-process
@@ -157,6 +171,14 @@ class MavlinkPath(ControlPath):
         #: The ground's link to one vehicle, by system id (a frame of a port of its own).
         self._ground_to = {link.dst.index: [link] for link in self._ground_out}
         self._wire()
+        self._telemetry = VehicleTelemetry(self.vehicles)  # ODOMETRY, VFR_HUD framed together
+        self._agent_frames = AgentFrames()  # the in-process agents' answers framed together
+        self._in_process = self._in_process_agents()
+        # batched laws take no slot: a formation in a moving frame steps each agent's law
+        self._agent_batches = (self._law_batches() if setup.batch and setup.frame is None
+                               else [])
+        self._law_rows = _law_rows(len(self.agents), self._agent_batches)
+        self._inbox = self._agent_inbox()  # their frames parsed together
         #: Reference commands this path's own ground station sent (the scenario's steps), as
         #: the vehicles count them (a formation command: one per vehicle it reaches).
         self.reference_commands_sent = 0
@@ -165,6 +187,20 @@ class MavlinkPath(ControlPath):
         self.parameter_commands_sent = 0
         #: Formation commands the frame flew (distinct per tick, from the vehicles).
         self.formation_commands_flown = 0
+
+    def _in_process_agents(self) -> list[AgentController | None]:
+        """Each agent side that is an in-process agent controller of a formation of at least
+        :data:`BATCH_MIN_AGENTS` (batched), else None (wrapped, external: on its own)."""
+        batched = len(self.agents) >= BATCH_MIN_AGENTS
+        return [a if batched and type(a) is AgentController else None for a in self.agents]
+
+    def _agent_inbox(self) -> AgentInbox:
+        """The inbox of the in-process agents, made the sink of the links into them."""
+        inbox = AgentInbox(self._in_process)
+        for link in self.network.links():
+            if link.dst.kind is NodeKind.AGENT and self._in_process[link.dst.index - 1]:
+                link.sink = inbox.sink(link.dst.index - 1)
+        return inbox
 
     def _agent_side(self, agent_id: int, channels: ChannelMap, setup: PathSetup) -> AgentSide:
         """Agent ``agent_id``'s side: the in-process agent controller of its law."""
@@ -206,16 +242,20 @@ class MavlinkPath(ControlPath):
         slots = None
         if self.frame is not None:
             self._poll_ground(t_s)
-            net.deliver_due(t_s)
+            self._deliver(t_s)
             slots = self._fly_frame(t_s)
-        for k, (v, x, va) in enumerate(zip(self.vehicles, states, airspeeds_mps.tolist(),
-                                           strict=True)):
+        # WIND_COV and XRAE_SLOT first (they take sequence numbers before ODOMETRY's), then
+        # every vehicle's ODOMETRY and VFR_HUD at once
+        early: list[list[bytes]] = []
+        for k, (v, x) in enumerate(zip(self.vehicles, states, strict=True)):
             wind_frame = v.wind_telemetry(t_s, wind_ned_mps[k], x[st.HEIGHT])  # None: still
-            if wind_frame is not None:
-                send_on(onboard_out[k], wind_frame, t_s)
-            if slots is not None:
-                send_on(onboard_out[k], v.slot_telemetry(t_s, slots[k]), t_s)
-            od, hud = v.controller_telemetry(t_s, x, va, self._estimate_tail(k))
+            early.append(([] if wind_frame is None else [wind_frame])
+                         + ([] if slots is None else [v.slot_telemetry(t_s, slots[k])]))
+        telemetry = self._controller_telemetry(t_s, states, airspeeds_mps)
+        for k, (v, pre, (od, hud)) in enumerate(zip(self.vehicles, early, telemetry,
+                                                      strict=True)):
+            for frame in pre:
+                send_on(onboard_out[k], frame, t_s)
             send_on(onboard_out[k], od, t_s)
             send_on(onboard_out[k], hud, t_s)
             if self._gcs_telemetry:
@@ -225,14 +265,33 @@ class MavlinkPath(ControlPath):
                     send_on(self._gcs_out[k], frame, t_s)
         if slots is None:
             self._poll_ground(t_s)
-        net.deliver_due(t_s)
+        self._deliver(t_s)
         ran = self._run_agents(t_s)
-        net.deliver_due(t_s)
+        self._deliver(t_s)
         for k, v in enumerate(self.vehicles):
             for frame in v.check_failsafe(t_s):
                 send_on(self._gcs_out[k], frame, t_s)
-        net.deliver_due(t_s)
+        self._deliver(t_s)
         return self._vehicle_controls(), ran
+
+    def _deliver(self, t_s: float) -> None:
+        """Deliver every frame due at ``t_s`` [s]; the in-process agents parse theirs."""
+        self.network.deliver_due(t_s)
+        self._inbox.flush()
+
+    def _controller_telemetry(self, t_s: float, states: np.ndarray,
+                              airspeeds_mps: np.ndarray) -> list[tuple[bytes, bytes]]:
+        """Every vehicle's ODOMETRY and VFR_HUD of the tick, framed together
+        (:class:`~xrae_jsbsim.mavlink.batch_endpoints.VehicleTelemetry`); one by one in a
+        formation under :data:`BATCH_MIN_AGENTS` or when a state is not finite (the
+        vehicle's own checks then apply)."""
+        tails = [self._estimate_tail(k) for k in range(len(self.vehicles))]
+        if (len(self.vehicles) >= BATCH_MIN_AGENTS and np.isfinite(states).all()
+                and np.isfinite(airspeeds_mps).all()):
+            od, hud = self._telemetry.frames(t_s, states, airspeeds_mps, tails)
+            return list(zip(od, hud, strict=True))
+        return [v.controller_telemetry(t_s, x, va, tail) for v, x, va, tail in
+                zip(self.vehicles, states, airspeeds_mps.tolist(), tails, strict=True)]
 
     def _poll_ground(self, t_s: float) -> None:
         """Send what the ground sides queued (to one vehicle or all)."""
@@ -257,16 +316,66 @@ class MavlinkPath(ControlPath):
         return frame.slots(t_s)
 
     def _run_agents(self, t_s: float) -> np.ndarray:
-        """Step every agent side; send what it answers. Which agents ran (N,) bool."""
+        """Step every agent side; send what it answers, in agent order. Which agents ran
+        (N,) bool. The in-process agents decide first and frame together
+        (:class:`~xrae_jsbsim.mavlink.batch_endpoints.AgentFrames`); any other side steps
+        at its turn (a wrapped agent may send frames of its own meanwhile)."""
         send_on = self.network.send_on
+        decisions: dict[int, Decision] = {}
+        for b in self._agent_batches:
+            for k, d in zip(b.index.tolist(), b.decide(), strict=True):
+                if d is not None:
+                    decisions[k] = d
+        law_rows = self._law_rows
+        for k, c in enumerate(self._in_process):
+            if c is not None and (law_rows is None or not law_rows.known[k]) and (
+                    d := c.decide()) is not None:
+                decisions[k] = d
+        decisions = dict(sorted(decisions.items()))
+        decided = [self._agent_controller(k) for k in decisions]
+        framed = dict(zip(decisions, self._agent_frames.frames(
+            decided, list(decisions.values())), strict=True))
+        verdicts = self._vet(framed, t_s)
         ran = np.zeros(len(self.agents), bool)
-        for k, a in enumerate(self.agents):
-            out = a.step()
+        net = self.network
+        for k, (a, c) in enumerate(zip(self.agents, self._in_process, strict=True)):
+            out = framed.get(k) if c is not None else a.step()
             if out is not None:
                 ran[k] = True
                 send_on(self._agent_onboard[k], out[0], t_s)
-                send_on(self._agent_radio[k], out[1], t_s)
+                if k in verdicts:
+                    net.send_vetted(self._agent_radio[k], out[1], t_s, verdicts[k])
+                else:
+                    send_on(self._agent_radio[k], out[1], t_s)
         return ran
+
+    def _agent_controller(self, k: int) -> AgentController:
+        c = self._in_process[k]
+        assert c is not None
+        return c
+
+    def _law_batches(self) -> list[AgentBatch]:
+        """The batched laws (:func:`controllers.batch.batch_groups`) of the in-process
+        agents' controllers, each with its agents."""
+        members = [c for c in self._in_process if c is not None]
+        if not members:
+            return []
+        batches, _ = batch_groups([c.law for c in members])
+        by_id = {c.sysid: c for c in members}
+        return [AgentBatch(b, [by_id[int(i)] for i in b.agent_ids.tolist()])
+                for b in batches if isinstance(b, BatchLaw)]
+
+    def _vet(self, framed: dict[int, tuple[bytes, bytes]], t_s: float) -> dict[int, str | None]:
+        """The neighbour guard's verdicts on the shared vectors of ``framed`` (agent index ->
+        frames), checked as one batch; only agents with neighbour links (the network
+        checks nothing else)."""
+        if self.network.guard is None:
+            return {}
+        radio = self._agent_radio
+        ks = [k for k in framed if radio[k]]
+        kinds = self.network.guard.check_batch([self.agents[k].sysid for k in ks],
+                                               [framed[k][1] for k in ks], t_s)
+        return dict(zip(ks, kinds, strict=True))
 
     def _estimate_tail(self, k: int) -> bytes | None:
         """ODOMETRY's covariance fields of vehicle k's estimate (None: the truth is sent)."""
@@ -289,7 +398,7 @@ class MavlinkPath(ControlPath):
         net = self.network
         if not net.in_flight:
             return None
-        net.deliver_due(t_s)
+        self._deliver(t_s)
         if any(v.controls_changed for v in self.vehicles):
             return self._vehicle_controls()
         return None
@@ -345,8 +454,13 @@ class MavlinkPath(ControlPath):
 
     def record_rows(self) -> PathRows:
         """The vehicles' failsafe; the references and last commands the agents hold."""
+        rows = self._law_rows
+        if rows is not None:
+            for b in self._agent_batches:
+                rows.used[b.index], rows.dropped[b.index] = b.used, b.dropped
+                rows.saturated[b.index] = b.saturated[:, _TO_CONTROL_NAMES]
         return PathRows(np.array([v.watchdog.active for v in self.vehicles]),
-                        self._references(), self._details())
+                        self._references(), self._details(), rows)
 
     def _references(self) -> list[References]:
         return [a.references for a in self.agents]
@@ -391,6 +505,17 @@ class MavlinkPath(ControlPath):
         """Close the ground sides (sockets)."""
         for side in self._ground:
             side.close()
+
+
+def _law_rows(n: int, batches: list[AgentBatch]) -> LawRows | None:
+    """The record's rows of the batched laws' agents (None: no batch)."""
+    if not batches:
+        return None
+    rows = LawRows(np.zeros(n, bool), np.zeros(n, np.int32), np.zeros(n, np.int32),
+                   np.zeros((n, 4), bool))
+    for b in batches:
+        rows.known[b.index] = True
+    return rows
 
 
 def _formation_service(frame: FormationFrame | None) -> FormationService | None:
