@@ -182,9 +182,9 @@ def test_fig7_on_jsbsim_at_40_hz_physics_is_not_stable(monkeypatch):
     """
     from xrae_jsbsim.plants.jsbsim_plant import JSBSIM_DEFAULT_INTEGRATORS, JSBSimPlant
 
-    def jsbsim_own_integrators(scenario, plant, op):
+    def jsbsim_own_integrators(scenario, plant, op, frame=None):
         return JSBSimPlant(op, scenario.n_agents, float(scenario.physics_hz),
-                           runner._initial_states(scenario, op),
+                           runner._initial_states(scenario, op, frame),
                            integrators=JSBSIM_DEFAULT_INTEGRATORS)
 
     monkeypatch.setattr(runner, "_build_plant", jsbsim_own_integrators)
