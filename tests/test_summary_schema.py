@@ -46,13 +46,12 @@ BASE = ROOT / "scenarios" / "campaigns" / "base_impulse.toml"
 # 3: issue 24's formation.controller_faults.by_kind, formation.refused_senders (the
 # neighbour links' refusals by sender) and formation.external_agents.refused_claimants
 # (the agent ports' refused claimants).
-# Pending (wt/formeval, issue 27): the run's slots and claims blocks and the run folder's
-# claims and plants. Recorded under 3 until the lead raises SCHEMA_VERSION to 4 when
-# merging: then 3 goes back to 35bb64b2bc77767c622cb75698a5a54106d6c64345f9d4b7f3a66f3cd4c47ae8
-# and this one becomes 4's.
+# 4: issue 27's slots block of a run in a moving formation frame (slot errors, turns,
+# recoveries, separation, effort) and the claims blocks (a run's, the folder's, plants).
 FINGERPRINTS = {1: "0c09df702d004d585984e7337dad3560ed0a1b373c7072a777eb686e33669f4e",
                 2: "382fb43a767cdd52018d4b117bf10386e6224b146b23bb0f342dc018e529250a",
-                3: "f19ee9f1c569d0f7c050cbf51e7349d435a278e4e7d5ca79a87324215c1fe048"}
+                3: "35bb64b2bc77767c622cb75698a5a54106d6c64345f9d4b7f3a66f3cd4c47ae8",
+                4: "469ac96352f8ff8b2a47e50db01b573417eecc2cdb8463f50f1330cfffab2296"}
 
 
 @pytest.fixture(scope="module")

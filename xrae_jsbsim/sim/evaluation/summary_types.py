@@ -89,7 +89,7 @@ __all__ = [
 ]
 
 #: Version of the run summary's schema (module docstring: when it must change).
-SCHEMA_VERSION = 3
+SCHEMA_VERSION = 4
 
 
 @dataclass(frozen=True)
