@@ -5,7 +5,12 @@ start-up line and the periodic status of ``xrae-jsbsim run`` on a pipe.
 The Fig. 7 scenario (four agents, link 1-2 cut at 9.2 s) is flown on the linear plant for a
 few simulated seconds past the cut (``duration_s`` overridden), with the UDP transport and a
 plain socket standing where the ground station listens: what that socket receives is an
-independent record of what went over the ground link.
+independent record of what went over the ground link. The counts are those of what the run
+handed to the ground link's socket (a wrapper around
+:meth:`~xrae_jsbsim.mavlink.ground.UdpGroundLink.deliver` keeps each frame a ``sendto``
+took): UDP on loopback may drop datagrams when the listening thread falls behind under load
+(measured once: 89 of 1589 dropped; ``SO_RCVBUF`` is capped by ``net.core.rmem_max``), so
+what the socket received is checked as an in-order part of it, never by its count.
 """
 
 from __future__ import annotations
@@ -25,6 +30,7 @@ from pymavlink import mavutil
 
 from xrae_jsbsim.cli import main
 from xrae_jsbsim.commands.run import startup_line
+from xrae_jsbsim.mavlink.ground import UdpGroundLink
 from xrae_jsbsim.mavlink.protocol import AGENT_COMPID, GCS_COMPID, GCS_SYSID, VEHICLE_COMPID
 from xrae_jsbsim.mavlink.tlog import TLOG_STAMP_BYTES, records
 from xrae_jsbsim.sim.results import sha256_file
@@ -96,22 +102,41 @@ def is_subsequence(part: list[bytes], whole: list[bytes]) -> bool:
     return all(any(x == y for y in it) for x in part)
 
 
+def handed_to_the_socket(monkeypatch: pytest.MonkeyPatch) -> list[bytes]:
+    """Every frame a :class:`UdpGroundLink` of the run handed to a ``sendto`` that took it,
+    in order (the real ``deliver`` runs; the wrapper only keeps what it counted as sent)."""
+    handed: list[bytes] = []
+    deliver = UdpGroundLink.deliver
+
+    def counted(self: UdpGroundLink, t_s: float, frame: bytes) -> None:
+        before = self.stats.sent
+        deliver(self, t_s, frame)
+        if self.stats.sent > before:
+            handed.append(frame)
+
+    monkeypatch.setattr(UdpGroundLink, "deliver", counted)
+    return handed
+
+
 @pytest.fixture(scope="module")
 def udp_run(tmp_path_factory):
-    """The short Fig. 7 UDP run with its tlog, and what the ground station's socket got."""
+    """The short Fig. 7 UDP run with its tlog, the frames its ground link sent and what the
+    ground station's socket got."""
     listener = Listener()
-    try:
-        result = run_scenario(fig7(listener.port), "linear", tlog=True)
-    finally:
-        datagrams = listener.close()
+    with pytest.MonkeyPatch.context() as mp:
+        handed = handed_to_the_socket(mp)
+        try:
+            result = run_scenario(fig7(listener.port), "linear", tlog=True)
+        finally:
+            datagrams = listener.close()
     path = tmp_path_factory.mktemp("tlog") / "telemetry.tlog"
     path.write_bytes(result.tlog)
-    return result, path, datagrams
+    return result, path, handed, datagrams
 
 
 @pytest.mark.slow
 def test_pymavlink_reads_every_frame_in_order(udp_run):
-    result, path, _ = udp_run
+    result, path, _, _ = udp_run
     recs = list(records(result.tlog))
     msgs = read_with_pymavlink(path)
     # Every record, as pymavlink parsed it, is the frame that was recorded, byte for byte.
@@ -133,7 +158,7 @@ def test_pymavlink_reads_every_frame_in_order(udp_run):
 
 @pytest.mark.slow
 def test_counts_per_type_and_system_equal_the_counters(udp_run):
-    result, path, datagrams = udp_run
+    result, path, handed, datagrams = udp_run
     c = result.counters
     by = collections.Counter((m.get_type(), m.get_srcSystem(), m.get_srcComponent())
                              for m in read_with_pymavlink(path))
@@ -156,10 +181,15 @@ def test_counts_per_type_and_system_equal_the_counters(udp_run):
     ground = links["gcs->vehicle1"]["sent"]
     assert per_source[GCS_SYSID, GCS_COMPID] == ground == c["reference_commands_sent"] == 1
     assert by["COMMAND_ACK", 2, VEHICLE_COMPID] == 1  # vehicle 2 answers the step
-    # The ground link: every frame the socket received is in the log, in order.
+    # The ground link: every frame the network sent to the ground went out on the socket
+    # (counted where sendto took it), and each is in the log, in order.
     to_gcs = sum(links[f"vehicle{i}->gcs"]["sent"] for i in result.agent_ids)
-    assert c["ground"]["udp0"]["sent"] == to_gcs == len(datagrams) > 0
-    assert is_subsequence(datagrams, [f for _, f in records(result.tlog)])
+    assert c["ground"]["udp0"]["sent"] == to_gcs == len(handed) > 0
+    assert c["ground"]["udp0"]["send_errors"] == 0
+    assert is_subsequence(handed, [f for _, f in records(result.tlog)])
+    # What the listening socket received are those frames, in order (a loaded machine may
+    # drop some on loopback: no count of them is asserted, module docstring).
+    assert 0 < len(datagrams) <= len(handed) and is_subsequence(datagrams, handed)
     # The link cut at 9.2 s: frames sent to agent 2 and dropped are in the log (as sent).
     cut = links["agent1->agent2"]
     assert cut["dropped_cut"] > 0 and cut["sent"] == by["DEBUG_FLOAT_ARRAY", 1, AGENT_COMPID]
