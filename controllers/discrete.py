@@ -49,7 +49,6 @@ from __future__ import annotations
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 
-import control as ct
 import numpy as np
 import scipy.linalg as sla
 
@@ -120,6 +119,8 @@ def dare(A: np.ndarray, B: np.ndarray, Q: np.ndarray, R: np.ndarray) -> np.ndarr
         python-control finds no stabilizing solution (a mode on or outside
         the unit circle that the input cannot move or the cost does not see).
     """
+    import control as ct  # here, not at the top: see controllers/lqr.py
+
     try:
         P, _, _ = ct.dare(A, B, Q, R)
     except (ValueError, np.linalg.LinAlgError, ct.ControlArgument) as exc:

@@ -53,7 +53,6 @@ import math
 from dataclasses import dataclass, field
 from typing import Protocol
 
-import control as ct
 import numpy as np
 
 from controllers.errors import LawError
@@ -172,6 +171,8 @@ class LoopTiming:
 
 def _zoh(A: np.ndarray, B: np.ndarray, dt_s: float) -> tuple[np.ndarray, np.ndarray]:
     """Exact zero-order hold (Phi, Gamma) over ``dt_s`` [s] (python-control ``c2d``)."""
+    import control as ct  # here, not at the top: see controllers/lqr.py
+
     if dt_s <= 0.0:
         return np.eye(A.shape[0]), np.zeros_like(B)
     sysd = ct.c2d(ct.ss(A, B, np.eye(A.shape[0]), np.zeros_like(B)), dt_s, "zoh")
@@ -307,6 +308,8 @@ class LateralRegulator:
             raise LawError(f"Q must be 4x4 and R 2x2, got {q.shape} and {r.shape}")
         Qa = np.zeros((n, n))
         Qa[:4, :4] = q
+        import control as ct  # here, not at the top: see controllers/lqr.py
+
         try:
             K, _, _ = ct.dlqr(Ad, Bd, Qa, r)
         except (ValueError, np.linalg.LinAlgError) as exc:

@@ -14,6 +14,12 @@ raises, naming the failing condition and what to do:
 - :class:`~controllers.errors.NotDetectableError`: (Q, A) has a mode with
   Re >= 0 the cost does not see (PBH: rank [A - lambda I; Q] < n).
 
+python-control is imported inside the functions that solve (here, in
+:mod:`controllers.discrete` and in :mod:`controllers.lateral`), not at the top of
+the modules: importing it loads matplotlib.pyplot, scipy.signal and scipy.stats
+(1.7 s of the 2.7 s an external agent spent importing), which a process that
+only flies a law never needs (docs/performance.md, "The suite's time").
+
 Examples
 --------
 A scalar integrator x' = u with cost q x^2 + r u^2 has K = sqrt(q / r):
@@ -28,7 +34,6 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import control as ct
 import numpy as np
 
 from controllers.errors import NotDetectableError, NotStabilizableError, WeightError
@@ -190,6 +195,8 @@ def check_lqr_problem(
 
 def care(A: np.ndarray, B: np.ndarray, Q: np.ndarray, R: np.ndarray) -> np.ndarray:
     """Stabilizing solution P of A^T P + P A - P B R^-1 B^T P + Q = 0 (checked, symmetrized)."""
+    import control as ct  # here, not at the top (module docstring)
+
     A, B, Q, R = check_lqr_problem(A, B, Q, R)
     P, _, _ = ct.care(A, B, Q, R)
     P = np.asarray(P, dtype=float)
@@ -198,6 +205,8 @@ def care(A: np.ndarray, B: np.ndarray, Q: np.ndarray, R: np.ndarray) -> np.ndarr
 
 def lqr(A: np.ndarray, B: np.ndarray, Q: np.ndarray, R: np.ndarray) -> LqrResult:
     """Continuous LQR gain ``K`` for ``u = -K x`` (python-control ``lqr``) after the checks."""
+    import control as ct  # here, not at the top (module docstring)
+
     A, B, Q, R = check_lqr_problem(A, B, Q, R)
     K, P, poles = ct.lqr(A, B, Q, R)
     P = np.asarray(P, dtype=float)
