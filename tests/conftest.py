@@ -18,7 +18,7 @@ controller how many).
 from __future__ import annotations
 
 import json
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -61,6 +61,37 @@ def milspec_light_record() -> turbulence_check.JSBSimTurbulenceRecord:
     Its tests carry ``@pytest.mark.xdist_group("jsbsim_milspec_light")``.
     """
     return turbulence_check.jsbsim_turbulence_record()
+
+
+@pytest.fixture(scope="session")
+def agent_law_file(tmp_path_factory: pytest.TempPathFactory
+                   ) -> Callable[[Path, str, Sequence[str]], Path]:
+    """``law_file(scenario, plant, overrides)``: a law file (xrae_jsbsim/sim/design/law_file.py)
+    of that design, written once per design key and process from the in-process design.
+
+    The external-agent tests hand it to their ``xrae-jsbsim agent`` processes
+    (``--design-file``): each agent builds its law from it instead of importing
+    python-control, trimming and designing (1.9 s of CPU per agent, measured). Those tests
+    compare the agents' flight with the in-process run bit for bit, so a file that
+    differed from the design would fail them.
+    """
+    from xrae_jsbsim.sim.design import design, design_key
+    from xrae_jsbsim.sim.design.law_file import key_text, write_law_file
+    from xrae_jsbsim.sim.scenario import load_scenario
+
+    folder = tmp_path_factory.mktemp("law_files")
+    written: dict[str, Path] = {}
+
+    def law_file(scenario: Path, plant: str, overrides: Sequence[str] = ()) -> Path:
+        loaded = load_scenario(scenario, list(overrides))
+        key = key_text(design_key(loaded, plant))
+        if key not in written:
+            path = folder / f"design{len(written)}.json"
+            assert write_law_file(path, design(loaded, plant))
+            written[key] = path
+        return written[key]
+
+    return law_file
 
 
 SUMMARY_SCHEMA = Path(__file__).resolve().parents[1] / "docs" / "summary.schema.json"

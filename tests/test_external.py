@@ -339,13 +339,16 @@ class _Run:
 
     def join(self, agents: list[subprocess.Popen[str]]) -> Any:
         self.thread.join(RUN_TIMEOUT_S)
+        errors = []
         for a in agents:  # communicate: reads and closes their stderr pipes
             try:
-                a.communicate(timeout=60)
+                errors.append(a.communicate(timeout=60)[1] or "")
             except subprocess.TimeoutExpired:
                 a.kill()
                 a.communicate()
         assert not self.thread.is_alive(), "the external run did not finish in time"
+        # An agent given a law file (--design-file) flew the law built from it.
+        assert not [e for e in errors if "design file not used" in e], errors
         if self.error is not None:
             raise self.error
         if self.token_file is not None:
@@ -355,13 +358,18 @@ class _Run:
 
 def _agent(kind: str, i: int, port: int, scenario: Path, plant: str,
            overrides: Sequence[str] = (), token_file: Path | None = None,
-           passphrase_file: Path | None = None) -> subprocess.Popen[str]:
+           passphrase_file: Path | None = None,
+           design_file: Path | None = None) -> subprocess.Popen[str]:
     """An agent process: ``ours`` (xrae-jsbsim agent), ``pymavlink`` (the example) or
-    ``plain_signed`` (tests/agents/plain_signed_agent.py, pymavlink's setup_signing)."""
+    ``plain_signed`` (tests/agents/plain_signed_agent.py, pymavlink's setup_signing).
+
+    ``design_file``: ours builds its law from this law file (conftest's ``agent_law_file``)
+    instead of designing it."""
     if kind == "ours":
         cmd = [sys.executable, "-m", "xrae_jsbsim.cli", "agent", "--id", str(i), "--port",
                str(port), str(scenario), "--plant", plant, "--idle-exit", "5",
-               *[a for o in overrides for a in ("--set", o)]]
+               *[a for o in overrides for a in ("--set", o)],
+               *(() if design_file is None else ("--design-file", str(design_file)))]
     elif kind == "pymavlink":
         cmd = [sys.executable, str(ROOT / "examples" / "pymavlink_agent.py"), "--id", str(i),
                "--port", str(port), "--idle-exit", "5"]
@@ -379,10 +387,12 @@ def _agent(kind: str, i: int, port: int, scenario: Path, plant: str,
 
 @pytest.mark.slow
 @pytest.mark.network
-def test_four_external_agents_reproduce_the_inprocess_fig7_run(tmp_path: Path):
+def test_four_external_agents_reproduce_the_inprocess_fig7_run(tmp_path: Path,
+                                                               agent_law_file: Any):
     tokens = tmp_path / "fig7.agent-tokens"
     run = _Run(FIG7, "native", token_file=tokens)
-    agents = [_agent("ours", i, p, FIG7, "native", token_file=tokens)
+    laws = agent_law_file(FIG7, "native")
+    agents = [_agent("ours", i, p, FIG7, "native", token_file=tokens, design_file=laws)
               for i, p in run.ports.items()]
     ext = run.join(agents)
     inproc = run_scenario(load_scenario(FIG7), "native")
@@ -477,7 +487,7 @@ KILL_RUN_REALTIME_FACTOR = 4.0
 @pytest.mark.slow
 @pytest.mark.network
 def test_a_killed_agent_is_held_at_trim_dropped_by_its_neighbours_and_can_come_back(
-        tmp_path: Path):
+        tmp_path: Path, agent_law_file: Any):
     # The restarted agent 2 is started (trim and design, tens of seconds on a loaded
     # machine) before the flight, parked behind a relay, and let through 2 s of wall time
     # (at least 2 s of flight) after agent 2 was lost (killed at about 10 s): to the
@@ -493,9 +503,11 @@ def test_a_killed_agent_is_held_at_trim_dropped_by_its_neighbours_and_can_come_b
     lost_after_s = settings.tick_timeout_s * settings.absent_after_ticks
     relay = _Relay(run.ports[2])
     try:
-        agents = [_agent("ours", i, p, FIG7, "native", overrides, tokens)
+        laws = agent_law_file(FIG7, "native", overrides)
+        agents = [_agent("ours", i, p, FIG7, "native", overrides, tokens, design_file=laws)
                   for i, p in run.ports.items()]
-        agents.append(_agent("ours", 2, relay.port, FIG7, "native", overrides, tokens))
+        agents.append(_agent("ours", 2, relay.port, FIG7, "native", overrides, tokens,
+                             design_file=laws))
         assert relay.wait_ready(300.0) and run.flying.wait(300.0)
         time.sleep(10.0 / r_factor)  # about 10 s of flight
         agents[1].kill()
@@ -586,7 +598,7 @@ def _verdicts(r: Any) -> dict[str, Any]:
 @pytest.mark.slow
 @pytest.mark.network
 def test_fig7_with_four_external_agents_in_real_time_loses_none_and_keeps_the_verdicts(
-        tmp_path: Path):
+        tmp_path: Path, agent_law_file: Any):
     # The lost/back cycle (1064 warnings in 10 s): in real time a command answers the
     # telemetry the port sent at the tick before (measured 1065 of 1070 one tick late),
     # and the port waited for a command stamped with the tick being sent.
@@ -596,7 +608,8 @@ def test_fig7_with_four_external_agents_in_real_time_loses_none_and_keeps_the_ve
     tokens = tmp_path / "fig7.agent-tokens"
     overrides = ["transport.realtime_factor=1.0", "duration_s=15.0"]
     run = _Run(FIG7, "native", overrides, token_file=tokens, lockstep=False)
-    agents = [_agent("ours", i, p, FIG7, "native", overrides, tokens)
+    laws = agent_law_file(FIG7, "native", overrides)
+    agents = [_agent("ours", i, p, FIG7, "native", overrides, tokens, design_file=laws)
               for i, p in run.ports.items()]
     rt = run.join(agents)
     e = rt.summary["formation"]["external_agents"]
@@ -618,12 +631,14 @@ def test_fig7_with_four_external_agents_in_real_time_loses_none_and_keeps_the_ve
 # Signed lockstep is flown by the signed squatter test below (every vehicle by its own
 # agent, no failsafe, no replay, the in-process heights bit for bit): only real time here.
 @pytest.mark.parametrize("lockstep", [False], ids=["realtime"])
-def test_signed_external_runs_fly_every_vehicle_as_in_process(tmp_path: Path, lockstep: bool):
+def test_signed_external_runs_fly_every_vehicle_as_in_process(tmp_path: Path, lockstep: bool,
+                                                              agent_law_file: Any):
     passphrase, key = _passphrase_file(tmp_path)
     overrides = SHORT_FIG7 + ([] if lockstep else ["transport.realtime_factor=1.0"])
     run = _Run(FIG7, "linear", overrides, lockstep=lockstep, signing_key=key)
-    agents = [_agent("ours", i, p, FIG7, "linear", overrides, passphrase_file=passphrase)
-              for i, p in run.ports.items()]
+    laws = agent_law_file(FIG7, "linear", overrides)
+    agents = [_agent("ours", i, p, FIG7, "linear", overrides, passphrase_file=passphrase,
+                     design_file=laws) for i, p in run.ports.items()]
     ext = run.join(agents)
     e = ext.summary["formation"]["external_agents"]
     assert e["lost"] == [] and e["events"] == [] and e["refused_claimants"] == []
@@ -661,15 +676,18 @@ def test_signed_pymavlink_example_and_plain_setup_signing_agents_fly(tmp_path: P
 @pytest.mark.network
 @pytest.mark.parametrize("signed", [False, True], ids=["unsigned", "signed"])
 def test_a_squatter_before_and_during_the_run_never_flies_and_is_named(tmp_path: Path,
-                                                                       signed: bool):
+                                                                       signed: bool,
+                                                                       agent_law_file: Any):
     passphrase, key = _passphrase_file(tmp_path)
     tokens = tmp_path / "fig7.agent-tokens"
     run = _Run(FIG7, "linear", SHORT_FIG7, token_file=tokens,
                signing_key=key if signed else None)
     before, before_addr = _squatter(run.ports[1], 1, 120.0)  # before any agent starts
     time.sleep(1.0)
+    laws = agent_law_file(FIG7, "linear", SHORT_FIG7)
     agents = [_agent("ours", i, p, FIG7, "linear", SHORT_FIG7, None if signed else tokens,
-                     passphrase if signed else None) for i, p in run.ports.items()]
+                     passphrase if signed else None, design_file=laws)
+              for i, p in run.ports.items()]
     assert run.flying.wait(300.0)
     during, during_addr = _squatter(run.ports[3], 3, 120.0)  # in flight
     try:

@@ -12,6 +12,7 @@ import subprocess
 import sys
 import time
 from pathlib import Path
+from typing import Any
 
 import pytest
 
@@ -241,8 +242,10 @@ def _start_run(tmp_path: Path, overrides: list[str], connect_timeout_s: float
 
 @pytest.mark.network
 @pytest.mark.slow
-def test_both_reference_agents_exit_0_on_the_end_of_run_signal(tmp_path: Path):
+def test_both_reference_agents_exit_0_on_the_end_of_run_signal(tmp_path: Path,
+                                                              agent_law_file: Any):
     overrides = ["duration_s=1.0", "disturbances.impulses=[]", "comms.cuts=[]"]  # 1 s of it
+    laws = agent_law_file(FIG7, "linear", overrides)
     run, ports, tokens = _start_run(tmp_path, overrides, 60.0)
     agents: list[subprocess.Popen[str]] = []
     try:
@@ -251,7 +254,8 @@ def test_both_reference_agents_exit_0_on_the_end_of_run_signal(tmp_path: Path):
             common = ["--id", str(i), "--port", str(port), "--idle-exit", "60",
                       "--token-file", str(tokens)]
             cmd = ([sys.executable, "-m", "xrae_jsbsim.cli", "agent", str(FIG7), "--plant",
-                    "linear", *[a for o in overrides for a in ("--set", o)], *common]
+                    "linear", *[a for o in overrides for a in ("--set", o)], *common,
+                    "--design-file", str(laws)]
                    if i <= 2 else
                    [sys.executable, str(ROOT / "examples" / "pymavlink_agent.py"), *common])
             agents.append(subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE,

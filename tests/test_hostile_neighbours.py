@@ -344,10 +344,10 @@ def test_an_honest_run_refuses_nothing(undisturbed: RunResult) -> None:
 
 
 # ----------------------------------------------------------- an external attacker process
-def _attacker_process(port: int, token_file: Path) -> subprocess.Popen[str]:
+def _attacker_process(port: int, token_file: Path, design_file: Path) -> subprocess.Popen[str]:
     cmd = [sys.executable, str(ATTACKER), "--attack", "all", str(FIG7), "--port", str(port),
            "--plant", "linear", "--idle-exit", "5", "--token-file", str(token_file),
-           *[a for o in SHORT for a in ("--set", o)]]
+           "--design-file", str(design_file), *[a for o in SHORT for a in ("--set", o)]]
     env = _env()
     env["PYTHONPATH"] = str(ROOT / "tests") + ":" + env["PYTHONPATH"]
     return subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
@@ -357,11 +357,13 @@ def _attacker_process(port: int, token_file: Path) -> subprocess.Popen[str]:
 @pytest.mark.slow
 @pytest.mark.network
 def test_an_external_attacker_process_changes_no_other_aircraft(undisturbed: RunResult,
-                                                                tmp_path: Path) -> None:
+                                                                tmp_path: Path,
+                                                                agent_law_file: Any) -> None:
     tokens = tmp_path / "fig7.agent-tokens"  # agent 1 is the run's own (its token), hostile
     run = _Run(FIG7, "linear", SHORT, token_file=tokens)
-    attacker = _attacker_process(run.ports[1], tokens)
-    agents = [_agent("ours", i, p, FIG7, "linear", SHORT, token_file=tokens)
+    laws = agent_law_file(FIG7, "linear", SHORT)
+    attacker = _attacker_process(run.ports[1], tokens, laws)
+    agents = [_agent("ours", i, p, FIG7, "linear", SHORT, token_file=tokens, design_file=laws)
               for i, p in run.ports.items() if i != 1]
     result = run.join(agents)
     out, err = attacker.communicate(timeout=60)

@@ -20,13 +20,16 @@ silent for ``--idle-exit`` seconds after the first frame, or after
 from __future__ import annotations
 
 import argparse
+import os
 import select
 import socket
 import sys
 import time
 from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
+from controllers.interface import ControlLimits
 from xrae_jsbsim.commands._common import bounded_float, bounded_int
 from xrae_jsbsim.commands.run import add_signing_arguments, signing_key
 from xrae_jsbsim.mavlink.agent import AgentController
@@ -34,7 +37,7 @@ from xrae_jsbsim.mavlink.protocol import ChannelMap, mavlink2
 from xrae_jsbsim.plants.registry import PLANT_NAMES
 from xrae_jsbsim.sim.external import frame_msgid
 from xrae_jsbsim.sim.port_guard import TOKEN_ENV, TokenFileError, read_token
-from xrae_jsbsim.sim.scenario import ScenarioError, load_scenario
+from xrae_jsbsim.sim.scenario import Scenario, ScenarioError, load_scenario
 
 __all__ = ["register", "run"]
 
@@ -70,13 +73,16 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--token-file", type=Path, default=None, metavar="FILE",
                         help="the run's agent token file (lines 'I TOKEN', printed by the "
                         f"run; default: the token in ${TOKEN_ENV}); unsigned runs only")
+    parser.add_argument("--design-file", type=Path, default=None, metavar="FILE",
+                        help="a law file (sim/design/law_file.py): when it holds this "
+                        "scenario's design on this plant and passes its checks, the law is "
+                        "built from it instead of trimming and designing; otherwise the "
+                        "agent designs and writes it there for the next agent")
     add_signing_arguments(parser)
     parser.set_defaults(func=run)
 
 
 def _build(args: argparse.Namespace) -> AgentController:
-    from xrae_jsbsim.sim.runner import build_controller, operating_point
-
     key_file = getattr(args, "signing_key_file", None)  # the run's, as `run` reads it
     scenario = load_scenario(args.scenario, args.overrides, {} if key_file is None else {
         "transport.signing_key_file": str(Path(key_file).resolve())})
@@ -84,16 +90,41 @@ def _build(args: argparse.Namespace) -> AgentController:
     if not 1 <= args.agent_id <= scenario.n_agents:
         raise ScenarioError(str(args.scenario), "", f"agent {args.agent_id} is not in the "
                             f"formation (agents 1..{scenario.n_agents})")
-    op = operating_point(scenario, plant)
-    controller = build_controller(scenario, plant)
-    law = controller.laws[args.agent_id - 1]
-    limits = controller.limits
-    assert limits is not None
+    law, limits, references = _law(scenario, plant, args.agent_id,
+                                   getattr(args, "design_file", None))
     from xrae_jsbsim.sim.runner import signing_key as scenario_key
 
     key = signing_key(args) or scenario_key(scenario)
-    return AgentController(law, ChannelMap.from_limits(limits), key,
-                           (op.height_m, op.airspeed_mps), limits)
+    return AgentController(law, ChannelMap.from_limits(limits), key, references, limits)
+
+
+def _law(scenario: Scenario, plant: str, agent_id: int, design_file: Path | None
+         ) -> tuple[Any, ControlLimits, tuple[float, float]]:
+    """Agent ``agent_id``'s law, the limits and the initial references: from ``design_file``
+    when it holds this design and passes its checks, else designed (and written there)."""
+    from xrae_jsbsim.sim.design import design_key
+    from xrae_jsbsim.sim.design.law_file import LawFileError, read_law_file, write_law_file
+
+    refused = False
+    if design_file is not None and os.path.lexists(design_file):
+        try:
+            made = read_law_file(design_file, design_key(scenario, plant))
+            return made.laws[agent_id - 1], made.limits, made.references
+        except LawFileError as exc:
+            print(f"agent {agent_id}: design file not used: {exc}; designing",
+                  file=sys.stderr)
+            refused = True
+    from xrae_jsbsim.sim.runner import build_controller
+
+    controller = build_controller(scenario, plant)
+    op = controller.designed.operating_point
+    if design_file is not None and not refused:
+        try:
+            write_law_file(design_file, controller.designed)
+        except LawFileError as exc:
+            print(f"agent {agent_id}: {exc}", file=sys.stderr)
+    return (controller.laws[agent_id - 1], controller.limits,
+            (op.height_m, op.airspeed_mps))
 
 
 def run(args: argparse.Namespace) -> int:
