@@ -28,6 +28,7 @@ from typing import TYPE_CHECKING, Any
 from xrae_jsbsim.commands._common import bounded_float, finite_float
 from xrae_jsbsim.commands.exit_codes import (
     EXIT_BAD_INPUT,
+    EXIT_CHECK_FAILED,
     EXIT_DIVERGED,
     EXIT_FAULTS,
     EXIT_OK,
@@ -48,11 +49,15 @@ from xrae_jsbsim.sim.scenario import (
 from xrae_jsbsim.vehicle_limits import AGENT_PORT_BASE
 
 if TYPE_CHECKING:
-    from xrae_jsbsim.sim.evaluation.summary_types import RefusedClaimant, RefusedSender
+    from xrae_jsbsim.sim.evaluation.summary_types import (
+        ClaimsSummary,
+        RefusedClaimant,
+        RefusedSender,
+    )
     from xrae_jsbsim.sim.runner import RunResult, RunStatus
 
 __all__ = ["BENIGN_REJECTIONS", "EXIT_DIVERGED", "EXIT_FAULTS", "MAX_CONNECT_TIMEOUT_S",
-           "MAX_TICK_TIMEOUT_S", "add_signing_arguments",
+           "MAX_TICK_TIMEOUT_S", "add_signing_arguments", "claim_lines",
            "exit_code", "fault_reasons", "flag_overrides", "realtime_factor", "redacted_argv",
            "refused_claimant_line", "refused_sender_lines", "register", "run", "signing_key",
            "startup_line", "token_file",
@@ -345,6 +350,13 @@ def _line(r: RunResult) -> str:
             f"{state}  {'n/a' if ratio is None else format(ratio, '6.1f')}x real time"
             + (f"  {faults} CONTROLLER FAULTS" if faults else "")
             + (f"  AGENTS LOST: {', '.join(map(str, lost))}" if lost else ""))
+    slots = r.run_summary.slots
+    if slots is not None:
+        sep = slots.min_separation
+        text += (f"\n    slot error peak {slots.errors.peak_3d_m:.3g} m, RMS "
+                 f"{slots.errors.rms_3d_m:.3g} m"
+                 + ("" if sep is None else f", closest {sep.distance_m:.3g} m at "
+                    f"{sep.t_s:g} s (agents {sep.agents[0]}, {sep.agents[1]})"))
     reasons = f.flight_checks.reasons
     if r.divergence is not None:
         text += f"\n    {r.outcome} (agent {r.divergence.agent_id})"
@@ -365,11 +377,28 @@ def verdict_words(stable: bool | None, settled: bool) -> str:
     return f"{judged}, {'settled' if settled else 'not settled'}"
 
 
+def _load(args: argparse.Namespace) -> tuple[Scenario, list[Scenario]]:
+    """The scenario and its variants, each claim's metric path checked against the summary.
+
+    Raises
+    ------
+    ScenarioError
+        A bad file, override or claim path (one line).
+    """
+    scenario: Scenario = load_scenario(args.scenario, args.overrides, flag_overrides(args))
+    variants = expand_variants(scenario)
+    if any(v.claims for v in variants):
+        from xrae_jsbsim.sim.evaluation.scenario_claims import check_claims
+
+        for v in variants:
+            check_claims(v)
+    return scenario, variants
+
+
 def run(args: argparse.Namespace) -> int:
     """Run the subcommand; returns the exit code."""
     try:
-        scenario: Scenario = load_scenario(args.scenario, args.overrides, flag_overrides(args))
-        variants = expand_variants(scenario)
+        scenario, variants = _load(args)
     except ScenarioError as exc:
         print(str(exc), file=sys.stderr)
         return EXIT_BAD_INPUT
@@ -402,17 +431,27 @@ def run(args: argparse.Namespace) -> int:
         writer.json("manifest.json", manifest([args.scenario], seeds, redacted_argv(sys.argv), {
             "overrides": list(args.overrides), "plants": plants,
             "files": sorted({*writer.names, "manifest.json", "summary.json"})}))
+        from xrae_jsbsim.sim.evaluation.scenario_claims import judge_folder
         from xrae_jsbsim.sim.evaluation.summary_types import RunFolderFile
 
+        claims, plants_compared = judge_folder(scenario, results)
         writer.json("summary.json", RunFolderFile(
             scenario=scenario.name, source=str(args.scenario), figures=tuple(figures),
-            runs=runs).to_dict())
+            runs=runs, claims=claims, plants=plants_compared).to_dict())
         writer.commit()
     if not args.quiet:
         print(f"{scenario.name}: {len(results)} run(s) -> {out}")
         for r in results:
             print(_line(r))
-    for r in results:  # lost external agents and faults are warnings even with --quiet
+        for line in claim_lines(claims):
+            print(line)
+    _warnings(results)
+    return exit_code(scenario.name, results, getattr(args, "allow_faults", False), claims)
+
+
+def _warnings(results: Sequence[RunResult]) -> None:
+    """Lost external agents, refused senders and faults: warnings, even with ``--quiet``."""
+    for r in results:
         f = r.run_summary.formation
         for line in () if f.external_agents is None else f.external_agents.events:
             print(f"warning: {r.scenario.label} on {r.plant}: {line}", file=sys.stderr)
@@ -426,7 +465,6 @@ def run(args: argparse.Namespace) -> int:
                   f"{fault.line(fault.first)}" + (f" ({fault.count} in all, the last at t = "
                                                   f"{fault.last.t_s:.3f} s; see run.log)"
                                                   if fault.count > 1 else ""), file=sys.stderr)
-    return exit_code(scenario.name, results, getattr(args, "allow_faults", False))
 
 
 def refused_claimant_line(claimants: Sequence[RefusedClaimant]) -> str:
@@ -496,14 +534,18 @@ def fault_reasons(r: RunResult) -> list[str]:
     return out
 
 
-def exit_code(name: str, results: list[RunResult], allow_faults: bool = False) -> int:
+def exit_code(name: str, results: list[RunResult], allow_faults: bool = False,
+              claims: ClaimsSummary | None = None) -> int:
     """The exit code of the runs of scenario ``name``, each reason on stderr.
 
     :data:`EXIT_DIVERGED` when a run diverged; else :data:`EXIT_FAULTS` when a run
     had faults (:func:`fault_reasons`) and ``allow_faults`` is false (0 when it is
-    true); else :data:`EXIT_UNSTABLE` when a run's verdict is not stable; else 0 (a
-    run too short to judge says so on stderr).
+    true); else :data:`EXIT_UNSTABLE` when a run's verdict is not stable; else
+    :data:`EXIT_CHECK_FAILED` when one of the scenario's ``claims`` is not met (each
+    failed claim one line on stderr, whatever the code); else 0 (a run too short to
+    judge, or a claim that could not be judged on these runs, says so on stderr).
     """
+    failed = _claim_lines(name, claims)
     diverged = [(r, r.divergence) for r in results if r.divergence is not None]
     for r, d in diverged:
         print(f"{name}: {r.plant} {r.scenario.variant or '-'}: agent {d.agent_id} "
@@ -520,7 +562,9 @@ def exit_code(name: str, results: list[RunResult], allow_faults: bool = False) -
                                           f": exit {EXIT_FAULTS}; --allow-faults expects them"),
                   file=sys.stderr)
     if faulty:  # the verdict of a faulted run is the faults' (failsafe is a reason against it)
-        return EXIT_OK if allow_faults else EXIT_FAULTS
+        if not allow_faults:
+            return EXIT_FAULTS
+        return EXIT_CHECK_FAILED if failed else EXIT_OK
     unstable = False
     for r in results:
         f = r.run_summary.formation
@@ -530,4 +574,41 @@ def exit_code(name: str, results: list[RunResult], allow_faults: bool = False) -
                   + (f"not stable ({f.stability_verdict}): {why}: exit {EXIT_UNSTABLE}"
                      if f.stable is False else f"stability not judged: {why}"), file=sys.stderr)
             unstable = unstable or f.stable is False
-    return EXIT_UNSTABLE if unstable else EXIT_OK
+    if unstable:
+        return EXIT_UNSTABLE
+    return EXIT_CHECK_FAILED if failed else EXIT_OK
+
+
+def claim_lines(claims: ClaimsSummary | None) -> list[str]:
+    """The scenario's claims as ``run`` prints them: a count, then one line each.
+
+    >>> from xrae_jsbsim.sim.evaluation.formation_types import ClaimResult, ClaimsSummary
+    >>> c = ClaimResult("apart", "slots.min_separation.distance_m", ">=", 10.0, "", "native",
+    ...                 "", 26.1, True,
+    ...                 "slots.min_separation.distance_m = 26.1 (needs >= 10): holds")
+    >>> for line in claim_lines(ClaimsSummary(True, (c,), ())):
+    ...     print(line)
+    claims: 1 of 1 hold
+      holds    native  -          apart: slots.min_separation.distance_m = 26.1 (needs >= 10)
+    """
+    if claims is None:
+        return []
+    held = sum(c.holds for c in claims.judged)
+    out = [f"claims: {held} of {len(claims.judged)} hold"
+           + (f", {len(claims.not_judged)} not judged" if claims.not_judged else "")]
+    out += [f"  {'holds' if c.holds else 'NOT MET':8s} {c.plant:7s} {c.variant or '-':10s} "
+            f"{c.name}: {c.measured.rsplit(': ', 1)[0]}" for c in claims.judged]
+    return out
+
+
+def _claim_lines(name: str, claims: ClaimsSummary | None) -> bool:
+    """Print each failed claim, and each claim not judged, on stderr; whether one failed."""
+    if claims is None:
+        return False
+    for c in claims.judged:
+        if not c.holds:
+            print(f"{name}: {c.plant} {c.variant or '-'}: claim not met: {c.name}: "
+                  f"{c.measured}: exit {EXIT_CHECK_FAILED}", file=sys.stderr)
+    for line in claims.not_judged:
+        print(f"{name}: claim not judged: {line}", file=sys.stderr)
+    return not claims.all_hold
