@@ -127,8 +127,8 @@ def test_sigkill_at_every_step_of_the_writing_leaves_one_whole_run(setup):
     out, argv = setup
     assert main(argv("old")) == 0
     assert whole_run(out) == 1.0
-    # 3 CSVs, 3 telemetry logs, 3 figures, summary, run.log, manifest
-    assert len(os.listdir(out)) == 12
+    # 3 CSVs, 3 telemetry logs, 3 Tacview recordings, 3 figures, summary, run.log, manifest
+    assert len(os.listdir(out)) == 15
     # count the steps of a new run over the old one, and where the commit starts
     commit_at = []
     real_commit = folder.commit_folder
@@ -142,9 +142,9 @@ def test_sigkill_at_every_step_of_the_writing_leaves_one_whole_run(setup):
         mp.setattr(folder, "commit_folder", spy)
         assert main(argv("new")) == 0
     steps = folder._steps
-    # 2 CSVs, 2 telemetry logs, 2 figures, summary, run.log, manifest: no stale file of
-    # the old run
-    assert whole_run(out) == 1.5 and len(os.listdir(out)) == 9
+    # 2 CSVs, 2 telemetry logs, 2 Tacview recordings, 2 figures, summary, run.log,
+    # manifest: no stale file of the old run
+    assert whole_run(out) == 1.5 and len(os.listdir(out)) == 11
     assert main(argv("old")) == 0
     # 35 steps: 12 writing the hidden folder (its creation, 8 files with run.log and the
     # 2 telemetry logs, 2 torn CSVs, the manifest), 23 inside the commit (9 flushes, the
