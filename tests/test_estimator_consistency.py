@@ -158,8 +158,12 @@ def _claim_holds_from_summaries(c: dict, runs: dict) -> bool:
 @pytest.mark.slow
 def test_paper_under_realistic_sensing_prints_which_claims_hold(tmp_path, capsys):
     out = tmp_path / "paper"
+    # 15 s of each run, not 30: past every event of the paper's scenarios (the height
+    # steps at 10 s, the link loss at 9.2 s) and the growth test's 12 s; the table,
+    # the NEES and the verdicts are what is checked here, not the settled values
     code = main(["paper", "--out", str(out), "--plants", "linear,native",
-                 "--set", "sensing.model=realistic", "--jobs", "1"])
+                 "--set", "sensing.model=realistic", "--set", "duration_s=15.0",
+                 "--jobs", "1"])
     text = capsys.readouterr().out
     summary = json.loads((out / "summary.json").read_text())
     claims, runs = summary["claims"], summary["runs"]
@@ -182,7 +186,7 @@ def test_paper_under_realistic_sensing_prints_which_claims_hold(tmp_path, capsys
         if f["saturation_limited"]:
             assert f"saturation-limited: {name}:" in text
     manifest = json.loads((out / "manifest.json").read_text())
-    assert manifest["overrides"] == ["sensing.model=realistic"]
+    assert manifest["overrides"] == ["sensing.model=realistic", "duration_s=15.0"]
     # Measured: the paper's gains on the EKF's noisy estimates hold the elevator at a
     # limit 54-62 % of every run: no claim holds (docs/campaigns.md).
     assert not any(c["holds"] for c in claims)
