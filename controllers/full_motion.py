@@ -210,15 +210,7 @@ def speed_steady_state(model: FullMotionModel) -> np.ndarray:
     DesignParameterError
         The model has no such steady state (singular equations).
     """
-    cols_x = [FULL_STATES.index(n) for n in ("u", "w", "theta")]
-    rows = [FULL_STATES.index(n) for n in ("u", "w", "q", "up", "along")]
-    M = np.hstack([model.A[np.ix_(rows, cols_x)], model.B[np.ix_(rows, [0, 1])]])
-    rhs = np.array([0.0, 0.0, 0.0, 0.0, 1.0])
-    try:
-        return np.linalg.solve(M, rhs)
-    except np.linalg.LinAlgError:
-        raise DesignParameterError("the model has no level steady state at another airspeed "
-                                   "(singular u, w, q, up, along rows)") from None
+    return _level_steady_state(model, np.array([0.0, 0.0, 0.0, 0.0, 1.0]))
 
 
 def acceleration_steady_state(model: FullMotionModel) -> np.ndarray:
@@ -236,11 +228,17 @@ def acceleration_steady_state(model: FullMotionModel) -> np.ndarray:
     DesignParameterError
         The model has no such steady state (singular equations).
     """
+    alpha0 = math.atan2(model.w0_mps, model.u0_mps)  # = theta0 in level trim
+    return _level_steady_state(model, np.array([math.cos(alpha0), math.sin(alpha0), 0.0,
+                                                0.0, 0.0]))
+
+
+def _level_steady_state(model: FullMotionModel, rhs: np.ndarray) -> np.ndarray:
+    """(du, dw, dtheta, d_elevator, d_throttle) that give the model's u', w', q', up',
+    along' rows the values ``rhs`` (five equations, five unknowns)."""
     cols_x = [FULL_STATES.index(n) for n in ("u", "w", "theta")]
     rows = [FULL_STATES.index(n) for n in ("u", "w", "q", "up", "along")]
     M = np.hstack([model.A[np.ix_(rows, cols_x)], model.B[np.ix_(rows, [0, 1])]])
-    alpha0 = math.atan2(model.w0_mps, model.u0_mps)  # = theta0 in level trim
-    rhs = np.array([math.cos(alpha0), math.sin(alpha0), 0.0, 0.0, 0.0])
     try:
         return np.linalg.solve(M, rhs)
     except np.linalg.LinAlgError:

@@ -256,3 +256,23 @@ def test_speed_steady_state_is_level_flight_1_mps_faster(native):
     assert np.abs(xdot[rows]).max() < 1e-12
     assert xdot[K("along")] == pytest.approx(1.0, abs=1e-12)
     assert dt > 0.0 and dth < 0.0
+
+
+def test_acceleration_steady_state_is_level_flight_gaining_1_mps_per_s(native):
+    """The acceleration feedforward solves u' = cos(alpha0), w' = sin(alpha0) (1 m/s^2 along
+    the trim's velocity), q' = 0, up' = 0, along' = 0 (residual 1e-12: one 5x5 solve); it
+    is mostly throttle: about 1 / X_throttle (X_throttle = B[u, throttle] = 1.444 1/s^2)."""
+    import math
+
+    from controllers.full_motion import acceleration_steady_state
+
+    fm = native[1]
+    du, dw, dth, de, dt = acceleration_steady_state(fm)
+    x = np.zeros(len(FULL_STATES))
+    x[[K("u"), K("w"), K("theta")]] = du, dw, dth
+    xdot = fm.A @ x + fm.B @ np.array([de, dt, 0.0, 0.0])
+    alpha0 = math.atan2(fm.w0_mps, fm.u0_mps)
+    assert xdot[K("u")] == pytest.approx(math.cos(alpha0), abs=1e-12)
+    assert xdot[K("w")] == pytest.approx(math.sin(alpha0), abs=1e-12)
+    assert np.abs(xdot[[K("q"), K("up"), K("along")]]).max() < 1e-12
+    assert dt == pytest.approx(1.0 / fm.B[K("u"), 1], rel=0.05)
