@@ -271,6 +271,8 @@ def test_the_users_ctrl_c_is_still_exit_130(tmp_path):
         if proc.poll() is None:
             proc.kill()
             proc.wait()
+        if proc.stderr is not None:  # a timed-out communicate leaves the pipe open
+            proc.stderr.close()
     assert proc.returncode == EXIT_INTERRUPTED, err
 
 
