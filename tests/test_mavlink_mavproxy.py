@@ -154,6 +154,9 @@ def test_mavproxy_commands_one_vehicle(session):
 
 def test_param_set_of_a_writable_parameter_takes_effect(session):
     assert session.wait(lambda line: "Received 12 parameters" in line), session.log()
+    # MAVProxy targets the first vehicle whose HEARTBEAT it read; name it, so that the
+    # write goes to vehicle 1 however the four first datagrams were ordered
+    session.type("vehicle 1")
     session.type("param set XRAE_FS_TOUT 0.8")
     session.run_for(1.0)
     session.type("param show XRAE_FS_TOUT")
