@@ -322,17 +322,19 @@ class SlotReference:
     cross_m: float
     up_m: float
 
-    def errors_m(self, north_m: float, east_m: float, height_m: float
-                 ) -> tuple[float, float, float]:
+    def errors_m(self, north_m: float, east_m: float, height_m: float,
+                 course_rad: float | None = None) -> tuple[float, float, float]:
         """An aircraft's slot errors (along-track, cross-track, height) [m]: its position
-        minus the slot's, along the frame's course, to its right, and up.
+        minus the slot's, along the frame's course (or ``course_rad`` when given), to its
+        right, and up.
 
         >>> s = SlotReference(100.0, 0.0, 50.0, 30.0, 0.0, 0.0, 0.0, 30.0, 0.0, 0.0, 0.0, 0.0)
         >>> s.errors_m(101.0, -2.0, 50.5)
         (1.0, -2.0, 0.5)
         """
         dn, de = north_m - self.north_m, east_m - self.east_m
-        c, s = math.cos(self.course_rad), math.sin(self.course_rad)
+        course = self.course_rad if course_rad is None else course_rad
+        c, s = math.cos(course), math.sin(course)
         return (dn * c + de * s, -dn * s + de * c, height_m - self.height_m)
 
 

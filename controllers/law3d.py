@@ -128,14 +128,6 @@ def _slot_course_rad(slot: SlotReference) -> float:
     return math.atan2(ve, vn) if vn * vn + ve * ve > 1e-6 else slot.course_rad
 
 
-def _errors_along_course(slot: SlotReference, course_rad: float,
-                         own: OwnMeasurement) -> tuple[float, float, float]:
-    """The aircraft's position minus the slot's along ``course_rad``, to its right, and up [m]."""
-    dn, de = own.north_m - slot.north_m, own.east_m - slot.east_m
-    c, s = math.cos(course_rad), math.sin(course_rad)
-    return dn * c + de * s, -dn * s + de * c, own.height_m - slot.height_m
-
-
 def _wrap(angle_rad: float) -> float:
     return (angle_rad + math.pi) % (2.0 * math.pi) - math.pi
 
@@ -250,7 +242,7 @@ class SlotLaw:
         # The slot's own ground course (a slot off the frame's centre line moves across
         # the frame in a turn: (V - w y, w x)), and the errors along and across it.
         course = _slot_course_rad(slot)
-        along, cross, up = _errors_along_course(slot, course, own)
+        along, cross, up = slot.errors_m(own.north_m, own.east_m, own.height_m, course)
         x = np.array([
             own.u_mps - tr.u0_mps - speed[0] - vel_ff[0],
             own.w_mps - tr.w0_mps - speed[1] - vel_ff[2],
