@@ -55,7 +55,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from controllers.errors import LawError
-from controllers.interface import OwnMeasurement
+from controllers.interface import FLOAT32_MAX, OwnMeasurement
 from controllers.law import AgentLaw, PolicyKind
 
 __all__ = [
@@ -225,6 +225,21 @@ class BatchOutput:
     unsaturated: np.ndarray
     saturated: np.ndarray
     neighbours: NeighbourUse
+
+    def refusal(self, p: int) -> str | None:
+        """Why member ``p``'s output that ran is refused, in the per-agent check's words
+        (:func:`~controllers.interface.plain_output`): a non-finite command, a non-finite
+        shared entry, or one beyond float32's range; None for one that did not run (the
+        caller says why it did not)."""
+        if not self.ran[p]:
+            return None
+        if not np.isfinite(self.commands[p]).all():
+            return "non-finite command"
+        if not np.isfinite(self.shared[p]).all():
+            return "shared vector has a non-finite entry"
+        worst = float(self.shared[p][np.argmax(np.abs(self.shared[p]))])
+        return (f"shared vector entry {worst:.6g} is beyond float32's range "
+                f"(+-{FLOAT32_MAX:.8g}): it travels as float32")
 
 
 def _outputs(law: AgentLaw) -> tuple[str, ...]:

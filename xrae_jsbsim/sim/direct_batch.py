@@ -157,17 +157,12 @@ class BatchSlot:
 def _fault_message(out: BatchOutput, p: int, own_row: np.ndarray, v_air: np.ndarray | None,
                    i: int) -> str:
     """What the per-agent path would say of member ``p``'s failed output (fault_text)."""
-    if not out.ran[p]:
-        values = dict(zip(OWN_COLUMNS, own_row.tolist(), strict=True))
-        values["v_air_mps"] = 0.0 if v_air is None else float(v_air[i])
-        names = [f.name for f in fields(OwnMeasurement) if not np.isfinite(values[f.name])]
-        return (f"step raised LawError: non-finite input to agent {i + 1}'s law "
-                f"({', '.join(names) or 't_s'}): check the state estimate before calling "
-                "update()")
-    if not np.isfinite(out.commands[p]).all():
-        return "non-finite command"
-    if not np.isfinite(out.shared[p]).all():
-        return "shared vector has a non-finite entry"
-    worst = float(out.shared[p][np.argmax(np.abs(out.shared[p]))])
-    return (f"shared vector entry {worst:.6g} is beyond float32's range "
-            f"(+-{FLOAT32_MAX:.8g}): it travels as float32")
+    refusal = out.refusal(p)
+    if refusal is not None:
+        return refusal
+    values = dict(zip(OWN_COLUMNS, own_row.tolist(), strict=True))
+    values["v_air_mps"] = 0.0 if v_air is None else float(v_air[i])
+    names = [f.name for f in fields(OwnMeasurement) if not np.isfinite(values[f.name])]
+    return (f"step raised LawError: non-finite input to agent {i + 1}'s law "
+            f"({', '.join(names) or 't_s'}): check the state estimate before calling "
+            "update()")

@@ -204,12 +204,5 @@ class AgentBatch:
 
 def _refusal(res: BatchOutput, p: int) -> str:
     """What the per-agent path says of member ``p``'s refused output (fault_text's words)."""
-    if not res.ran[p]:
-        return "step raised LawError: non-finite input to the law"
-    if not np.isfinite(res.commands[p]).all():
-        return "non-finite command"
-    if not np.isfinite(res.shared[p]).all():
-        return "shared vector has a non-finite entry"
-    worst = float(res.shared[p][np.argmax(np.abs(res.shared[p]))])
-    return (f"shared vector entry {worst:.6g} is beyond float32's range "
-            f"(+-{FLOAT32_MAX:.8g}): it travels as float32")
+    refusal = res.refusal(p)
+    return "step raised LawError: non-finite input to the law" if refusal is None else refusal
